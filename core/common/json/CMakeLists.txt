@@ -1,0 +1,1 @@
+# owned by the json work; sources are added with target_sources()

@@ -1,0 +1,1 @@
+# owned by the ident work; sources are added with target_sources()

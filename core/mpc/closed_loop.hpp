@@ -1,0 +1,32 @@
+// Host-side closed-loop simulation of the MPC against a linear discrete plant, with the
+// sensorless estimator (the model itself) or with perfect output feedback. Used by the demo,
+// the design previews and the tests; the nonlinear rig lives in core/plant.
+#pragma once
+
+#include <vector>
+
+#include "core/common/status.hpp"
+#include "core/mpc/mpc.hpp"
+#include "core/signal/reference.hpp"
+
+namespace motorlab::mpc {
+
+struct ClosedLoopOptions {
+  double duration = 10.0;  // [s]
+  bool preview = false;    // feed r(k+1..k+Np) instead of holding r(k)
+  // The plant the controller acts on; empty A = the design model itself.
+  model::StateSpaceXd plant;
+};
+
+struct ClosedLoopTrace {
+  std::vector<double> t, reference, position, speed, u, solveIterations;
+  std::vector<int> status;  // SolveStatus per step
+  int cappedSteps = 0;
+};
+
+// Discrete design model, MPC settings, position reference: runs and records every sample.
+Status simulateClosedLoop(const model::StateSpaceXd& discreteModel, const HostMpc::Config& config,
+                          const signal::ReferenceSpec<double>& reference,
+                          const ClosedLoopOptions& options, ClosedLoopTrace& trace);
+
+}  // namespace motorlab::mpc

@@ -1,0 +1,1 @@
+# owned by the protocol work; sources are added with target_sources()

@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+# Debian's python3 has numpy/scipy; a pyenv python3 earlier on PATH may not.
+find_program(MOTORLAB_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+
+# motorlab_add_test(NAME SOURCES... [LIBS ...]): one ctest entry per test binary.
+function(motorlab_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main
+                                        motorlab_warnings)
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
+  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
+endfunction()
+
+# motorlab_golden(OUT SCRIPT [DEPENDS...]): a header of golden values written at build time
+# by a checked-in python3 + numpy/scipy script, so the values never come from our own code.
+function(motorlab_golden out script)
+  add_custom_command(
+    OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/${out}"
+    COMMAND "${MOTORLAB_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/${script}"
+            "${CMAKE_CURRENT_BINARY_DIR}/${out}"
+    DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${script}" ${ARGN}
+    COMMENT "golden values: ${script}")
+endfunction()
+
+add_subdirectory(core)
+if(MOTORLAB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,141 @@
+// Closed loop: the paper's model (Eq. 1) under the Table 1 MPC, with the sensorless estimator.
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "core/estimate/sensorless.hpp"
+#include "core/model/paper_model.hpp"
+#include "core/mpc/closed_loop.hpp"
+#include "core/signal/metrics.hpp"
+
+namespace mpc = motorlab::mpc;
+namespace model = motorlab::model;
+namespace sig = motorlab::signal;
+
+namespace {
+
+model::StateSpaceXd discretePaper() {
+  model::StateSpaceXd d;
+  EXPECT_TRUE(model::c2dZoh(model::paperModel<model::StateSpaceXd>(), 0.02, d).ok());
+  return d;
+}
+
+sig::ReferenceSpec<double> sine2m() {
+  sig::ReferenceSpec<double> r;
+  r.kind = sig::ReferenceKind::kSine;
+  r.amplitude = 2.0;
+  r.period = 10.0;
+  return r;
+}
+
+double maxAbs(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m = std::max(m, std::abs(x));
+  return m;
+}
+
+}  // namespace
+
+TEST(ClosedLoop, GivenTable1MpcWhenA2mStepThenItSettlesWithZeroErrorWithinTheDutyLimits) {
+  // GIVEN the paper's model and the Table 1 MPC with duty limits -100..100 %
+  sig::ReferenceSpec<double> step;  // 2 m step at t = 0
+  mpc::ClosedLoopOptions opt;
+  opt.duration = 40.0;
+  mpc::ClosedLoopTrace trace;
+  // WHEN it tracks a 2 m step
+  ASSERT_TRUE(mpc::simulateClosedLoop(discretePaper(), {}, step, opt, trace).ok());
+  // THEN it lands on 2 m with no steady-state error (the embedded integrator) ...
+  const auto m = sig::stepMetrics(trace.position.data(), trace.position.size(), 0.02, 0.0, 2.0);
+  EXPECT_NEAR(trace.position.back(), 2.0, 1e-6);
+  EXPECT_LT(std::abs(m.finalError), 1e-5);
+  // ... with the response this model gives (overshoot ~28 %, as the paper-model notes say) ...
+  EXPECT_GT(m.overshoot, 20.0);
+  EXPECT_LT(m.overshoot, 35.0);
+  EXPECT_LT(m.riseTime, 1.5);
+  EXPECT_GT(m.settlingTime, 0.0);
+  EXPECT_LT(m.settlingTime, 12.0);
+  // ... and the duty never leaves its limits although it comes close.
+  EXPECT_LE(maxAbs(trace.u), 100.0);
+  EXPECT_GT(maxAbs(trace.u), 90.0);
+  EXPECT_EQ(trace.cappedSteps, 0);
+}
+
+TEST(ClosedLoop, GivenTheSineWhenPreviewIsOnThenTheErrorDrops) {
+  mpc::ClosedLoopOptions opt;
+  opt.duration = 30.0;
+  mpc::ClosedLoopTrace plain, preview;
+  ASSERT_TRUE(mpc::simulateClosedLoop(discretePaper(), {}, sine2m(), opt, plain).ok());
+  opt.preview = true;
+  ASSERT_TRUE(mpc::simulateClosedLoop(discretePaper(), {}, sine2m(), opt, preview).ok());
+  const std::size_t skip = 500;  // after the first period
+  const double rmsPlain = sig::rmsError(plain.position.data(), plain.reference.data(), plain.position.size(), skip);
+  const double rmsPreview = sig::rmsError(preview.position.data(), preview.reference.data(), preview.position.size(), skip);
+  // Tracks: the error is a lag, well below the 2 m amplitude (1.41 m RMS of the sine itself).
+  EXPECT_LT(rmsPlain, 0.6);
+  // Preview at least halves it.
+  EXPECT_LT(rmsPreview, 0.5 * rmsPlain);
+  EXPECT_LE(maxAbs(preview.u), 100.0);
+}
+
+TEST(ClosedLoop, FloatDeviceAndDoubleHostAgreeOver500Steps) {
+  // The same loop written out: the device configuration in float against the host in double.
+  auto host = std::make_unique<mpc::HostMpc>();
+  auto dev = std::make_unique<mpc::DeviceMpc>();
+  mpc::HostMpc::Model hm;
+  mpc::DeviceMpc::Model dm;
+  ASSERT_TRUE(model::c2dZoh(model::paperModel<mpc::HostMpc::Model>(), 0.02, hm).ok());
+  ASSERT_TRUE(model::c2dZoh(model::paperModel<mpc::DeviceMpc::Model>(), 0.02f, dm).ok());
+  ASSERT_TRUE(host->setup(hm, {}).ok());
+  ASSERT_TRUE(dev->setup(dm, {}).ok());
+  motorlab::estimate::SensorlessEstimator<double, 8, 1, 2> he;
+  motorlab::estimate::SensorlessEstimator<float, 6, 1, 2> de;
+  ASSERT_TRUE(he.setup(hm).ok());
+  ASSERT_TRUE(de.setup(dm).ok());
+  mpc::HostMpc::Result hr;
+  mpc::DeviceMpc::Result dr;
+  double worstU = 0, worstY = 0;
+  for (int k = 0; k < 500; ++k) {
+    const double r = k < 250 ? 2.0 : -1.0;
+    mpc::HostMpc::OutputVector hrf(2);
+    hrf << r, 0.0;
+    mpc::DeviceMpc::OutputVector drf(2);
+    drf << static_cast<float>(r), 0.0f;
+    ASSERT_TRUE(host->step(he.delta(), he.output(), hrf, hr).ok());
+    ASSERT_TRUE(dev->step(de.delta(), de.output(), drf, dr).ok());
+    worstU = std::max(worstU, std::abs(hr.u[0] - dr.u[0]));
+    worstY = std::max(worstY, std::abs(he.output()[0] - de.output()[0]));
+    ASSERT_TRUE(he.propagate(hr.u).ok());
+    ASSERT_TRUE(de.propagate(dr.u).ok());
+  }
+  // Stated tolerance: 0.5 % duty and 5 mm of position over a 2 m / 3 m manoeuvre.
+  EXPECT_LT(worstU, 0.5);
+  EXPECT_LT(worstY, 5e-3);
+  RecordProperty("worst_duty_difference", std::to_string(worstU));
+  RecordProperty("worst_position_difference", std::to_string(worstY));
+}
+
+TEST(ClosedLoop, RetuneWhileRunningIsBumpless) {
+  auto c = std::make_unique<mpc::HostMpc>();
+  mpc::HostMpc::Model m;
+  ASSERT_TRUE(model::c2dZoh(model::paperModel<mpc::HostMpc::Model>(), 0.02, m).ok());
+  mpc::HostMpc::Config cfg;
+  cfg.duMin = mpc::HostMpc::InputVector::Constant(1, -5.0);
+  cfg.duMax = mpc::HostMpc::InputVector::Constant(1, 5.0);
+  ASSERT_TRUE(c->setup(m, cfg).ok());
+  motorlab::estimate::SensorlessEstimator<double, 8, 1, 2> est;
+  ASSERT_TRUE(est.setup(m).ok());
+  mpc::HostMpc::OutputVector r(2);
+  r << 2.0, 0.0;
+  mpc::HostMpc::Result res;
+  double last = 0;
+  for (int k = 0; k < 200; ++k) {
+    if (k == 100) {
+      cfg.inputWeight = 0.01;  // a much more aggressive controller, mid-manoeuvre
+      ASSERT_TRUE(c->setup(m, cfg).ok());
+    }
+    ASSERT_TRUE(c->step(est.delta(), est.output(), r, res).ok());
+    if (k == 100) EXPECT_LE(std::abs(res.u[0] - last), 5.0 + 1e-9);
+    last = res.u[0];
+    ASSERT_TRUE(est.propagate(res.u).ok());
+  }
+}

@@ -1,0 +1,60 @@
+// Hildreth's procedure against an exact active-set QP solution (numpy, by enumeration of the
+// KKT conditions) on 60 random strictly convex, feasible problems.
+#include <gtest/gtest.h>
+
+#include "../test_util.hpp"
+#include <Eigen/LU>
+
+#include "core/mpc/hildreth.hpp"
+#include "golden_core.hpp"
+
+using motorlab::test::fromRowMajor;
+
+TEST(Hildreth, AgreesWithAnExactQpSolverOnRandomFeasibleProblems) {
+  int offE = 0, offF = 0, offM = 0, offG = 0;
+  double worst = 0;
+  for (int k = 0; k < golden::kQpCount; ++k) {
+    const int n = golden::kQpSizes[2 * k], m = golden::kQpSizes[2 * k + 1];
+    const Eigen::MatrixXd e = fromRowMajor(golden::kQpE + offE, n, n);
+    const Eigen::VectorXd f = Eigen::Map<const Eigen::VectorXd>(golden::kQpf + offF, n);
+    const Eigen::MatrixXd mm = fromRowMajor(golden::kQpM + offM, m, n);
+    const Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(golden::kQpg + offG, m);
+    const Eigen::VectorXd expected = Eigen::Map<const Eigen::VectorXd>(golden::kQpx + offF, n);
+    offE += n * n;
+    offF += n;
+    offM += m * n;
+    offG += m;
+
+    const Eigen::MatrixXd eInv = e.inverse();
+    const Eigen::MatrixXd p = mm * eInv * mm.transpose();
+    const Eigen::VectorXd d = g + mm * eInv * f;
+    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(m);
+    const auto out = motorlab::mpc::hildreth(p, d, lambda, 20000, 1e-12);
+    const Eigen::VectorXd x = -eInv * (f + mm.transpose() * lambda);
+    EXPECT_TRUE(out.converged) << "problem " << k;
+    const double err = (x - expected).cwiseAbs().maxCoeff() / (1.0 + expected.cwiseAbs().maxCoeff());
+    worst = std::max(worst, err);
+    EXPECT_LT(err, 1e-6) << "problem " << k << " n=" << n << " m=" << m;
+    EXPECT_LE((mm * x - g).maxCoeff(), 1e-6) << "problem " << k;
+  }
+  RecordProperty("worst_relative_error", std::to_string(worst));
+}
+
+TEST(Hildreth, ConflictingConstraintsGiveACompromiseNotACrash) {
+  // x <= -1 and -x <= -1 (x >= 1): infeasible. Hildreth runs to its cap and leaves a violation.
+  Eigen::MatrixXd e = Eigen::MatrixXd::Identity(1, 1);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(1);
+  Eigen::MatrixXd mm(2, 1);
+  mm << 1, -1;
+  Eigen::VectorXd g(2);
+  g << -1, -1;
+  const Eigen::MatrixXd p = mm * mm.transpose();
+  const Eigen::VectorXd d = g + mm * f;
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(2);
+  const auto out = motorlab::mpc::hildreth(p, d, lambda, 50, 1e-10);
+  EXPECT_FALSE(out.converged);
+  EXPECT_EQ(out.iterations, 50);
+  const Eigen::VectorXd x = -(f + mm.transpose() * lambda);
+  EXPECT_TRUE(x.allFinite());
+  EXPECT_GT((mm * x - g).maxCoeff(), 0.5);
+}
