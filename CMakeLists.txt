@@ -10,6 +10,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(MOTORLAB_BUILD_TESTS "Build the unit tests" ON)
 option(MOTORLAB_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(MOTORLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MOTORLAB_FUZZ "Build the libFuzzer targets (clang only; tools/fuzz.sh runs them)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -36,6 +37,7 @@ if(MOTORLAB_SANITIZE)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(firmware)
 
 if(NOT CMAKE_CROSSCOMPILING)
   if(MOTORLAB_BUILD_TESTS)

@@ -1,4 +1,22 @@
-# app/: the layer between the GUI and core. For now the headless closed-loop demonstration;
-# the Qt Core links, sessions and runners arrive with the device work.
+# app/: the layer between the GUI and core, Qt Core only (no widgets): device links, and the
+# executables that run without a GUI.
+find_package(Qt6 6.2 REQUIRED COMPONENTS Core SerialPort)
+set(CMAKE_AUTOMOC ON)
+
+add_library(motorlab_app STATIC
+  link/device_link.cpp link/device_link.hpp
+  link/serial_link.cpp link/serial_link.hpp
+  link/sim_link.cpp link/sim_link.hpp
+)
+target_include_directories(motorlab_app PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(motorlab_app PUBLIC Qt6::Core Qt6::SerialPort motorlab_host_board
+                                           motorlab_core_host PRIVATE motorlab_warnings)
+
+# The simulated device on a pseudo-terminal, in real time.
+add_executable(motorlab-sim sim/main.cpp)
+target_link_libraries(motorlab-sim PRIVATE motorlab_host_board motorlab_plant_preset
+                                           motorlab_warnings)
+
+# Headless closed-loop demonstration of the paper's model under the Table 1 MPC.
 add_executable(motorlab-demo demo/main.cpp)
 target_link_libraries(motorlab-demo PRIVATE motorlab_core_host motorlab_warnings)

@@ -1,1 +1,6 @@
-# owned by the protocol work; sources are added with target_sources()
+# The wire protocol, portable (host and Cortex-M4F): framing, messages, streaming decoder.
+target_sources(motorlab_core PRIVATE
+  frame.cpp
+  messages.cpp
+  stream_decoder.cpp
+)

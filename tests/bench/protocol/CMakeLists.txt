@@ -1,1 +1,2 @@
-# filled by the work on tests/bench/protocol
+# benchmarks for core/protocol
+motorlab_add_bench(bench_protocol SOURCES bench_protocol.cpp LIBS motorlab_core)

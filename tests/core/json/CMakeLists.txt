@@ -1,1 +1,2 @@
-# filled by the work on tests/core/json
+# tests for core/common/json
+motorlab_add_test(test_core_json SOURCES test_json.cpp LIBS motorlab_json)

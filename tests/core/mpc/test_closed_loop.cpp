@@ -134,7 +134,9 @@ TEST(ClosedLoop, RetuneWhileRunningIsBumpless) {
       ASSERT_TRUE(c->setup(m, cfg).ok());
     }
     ASSERT_TRUE(c->step(est.delta(), est.output(), r, res).ok());
-    if (k == 100) EXPECT_LE(std::abs(res.u[0] - last), 5.0 + 1e-9);
+    if (k == 100) {
+      EXPECT_LE(std::abs(res.u[0] - last), 5.0 + 1e-9);
+    }
     last = res.u[0];
     ASSERT_TRUE(est.propagate(res.u).ok());
   }

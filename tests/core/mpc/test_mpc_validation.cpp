@@ -95,7 +95,7 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"ToleranceZero", [](Model&, Config& c) { c.tolerance = 0; }, ErrorCode::kInvalidArgument, "tolerance"},
         Case{"OutputStepsAboveNp", [](Model&, Config& c) { c.np = 5; c.nc = 2; c.outputConstraintSteps = 6; }, ErrorCode::kInvalidArgument, "outputConstraintSteps"},
         Case{"OutputStepsAboveMax", [](Model&, Config& c) { c.outputConstraintSteps = 9; }, ErrorCode::kExceedsCapacity, "outputConstraintSteps"}),
-    [](const ::testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
+    [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.name); });
 
 TEST(MpcMisuse, StepBeforeSetupAndBadStepInputsAreErrorsNotCrashes) {
   auto c = std::make_unique<mpc::HostMpc>();

@@ -1,0 +1,148 @@
+#include "app/link/device_link.hpp"
+
+namespace motorlab::app {
+
+DeviceLink::DeviceLink(QObject* parent) : QObject(parent) {
+  qRegisterMetaType<motorlab::protocol::HelloAck>();
+  qRegisterMetaType<motorlab::protocol::Telemetry>();
+  qRegisterMetaType<motorlab::protocol::Nack>();
+  qRegisterMetaType<motorlab::protocol::Fault>();
+  heartbeat_.setTimerType(Qt::PreciseTimer);
+  connect(&heartbeat_, &QTimer::timeout, this, &DeviceLink::tick);
+  clock_.start();
+}
+
+DeviceLink::~DeviceLink() = default;
+
+void DeviceLink::setTiming(int heartbeatMs, int timeoutMs) {
+  heartbeatMs_ = std::max(1, heartbeatMs);
+  timeoutMs_ = std::max(heartbeatMs_ * 2, timeoutMs);
+  if (heartbeat_.isActive()) heartbeat_.start(heartbeatMs_);
+}
+
+bool DeviceLink::open() {
+  if (state_ != State::Disconnected) return true;
+  QString error;
+  if (!openTransport(error)) {
+    setError(error);
+    return false;
+  }
+  decoder_.reset();
+  decoder_.resetSequence();
+  haveInfo_ = false;
+  heartbeatSentAt_.clear();
+  sinceValidFrame_.start();
+  setState(State::Connected);
+  heartbeat_.start(heartbeatMs_);
+  // A lone delimiter first: whatever junk the device's decoder holds ends as one bad frame
+  // instead of spoiling the HELLO.
+  writeTransport(QByteArray(1, '\0'));
+  send(protocol::Hello{});
+  return true;
+}
+
+void DeviceLink::close() {
+  if (state_ == State::Disconnected) return;
+  heartbeat_.stop();
+  closeTransport();
+  setState(State::Disconnected);
+}
+
+void DeviceLink::setError(const QString& message) {
+  error_ = message;
+  emit errorOccurred(message);
+}
+
+void DeviceLink::transportFailed(const QString& message) {
+  setError(message);
+  if (state_ == State::Connected) setState(State::Lost);
+}
+
+void DeviceLink::setState(State s) {
+  if (s == state_) return;
+  state_ = s;
+  emit stateChanged(s);
+}
+
+int DeviceLink::writeFrame(const std::uint8_t* frame, std::size_t size, std::uint8_t type) {
+  const std::uint8_t seq = txSeq_++;
+  if (!writeTransport(QByteArray(reinterpret_cast<const char*>(frame), static_cast<qsizetype>(size)))) {
+    setError(QStringLiteral("write failed: %1").arg(description()));
+    return -1;
+  }
+  stats_.bytesOut += size;
+  ++stats_.framesOut;
+  if (type == static_cast<std::uint8_t>(protocol::MessageType::kHeartbeat)) {
+    heartbeatSentAt_.insert(seq, clock_.elapsed());
+    if (heartbeatSentAt_.size() > 64) heartbeatSentAt_.clear();  // unanswered ones age out
+  }
+  return seq;
+}
+
+void DeviceLink::bytesArrived(const QByteArray& bytes) {
+  stats_.bytesIn += static_cast<quint64>(bytes.size());
+  decoder_.feedAll(reinterpret_cast<const std::uint8_t*>(bytes.constData()),
+                   static_cast<std::size_t>(bytes.size()),
+                   [this](const protocol::Frame& f) { onFrame(f); });
+  const protocol::LinkCounters& c = decoder_.counters();
+  stats_.crcErrors = c.crcErrors;
+  stats_.framingErrors = c.framingErrors + c.oversizeErrors;
+  stats_.sequenceErrors = c.sequenceErrors;
+  stats_.lostFrames = c.lostFrames;
+}
+
+void DeviceLink::onFrame(const protocol::Frame& f) {
+  ++stats_.framesIn;
+  sinceValidFrame_.restart();
+  if (state_ == State::Lost) setState(State::Connected);
+  struct Handler {
+    DeviceLink& link;
+    void operator()(const protocol::HelloAck& m) {
+      link.info_ = m;
+      link.haveInfo_ = true;
+      emit link.helloReceived(m);
+    }
+    void operator()(const protocol::Telemetry& m) { emit link.telemetryReceived(m); }
+    void operator()(const protocol::Ack& m) {
+      const auto it = link.heartbeatSentAt_.find(m.seq);
+      if (it != link.heartbeatSentAt_.end() &&
+          m.type == static_cast<std::uint8_t>(protocol::MessageType::kHeartbeat)) {
+        link.stats_.rttMs = static_cast<double>(link.clock_.elapsed() - it.value());
+        link.rttSum_ += link.stats_.rttMs;
+        link.stats_.rttMeanMs = link.rttSum_ / static_cast<double>(++link.rttCount_);
+        link.heartbeatSentAt_.erase(it);
+      }
+      emit link.ackReceived(m.seq, m.type);
+    }
+    void operator()(const protocol::Nack& m) {
+      ++link.stats_.nacks;
+      emit link.nackReceived(m);
+    }
+    void operator()(const protocol::Fault& m) { emit link.faultReceived(m); }
+    void operator()(const protocol::Log& m) {
+      emit link.logReceived(static_cast<int>(m.level),
+                            QString::fromUtf8(m.text.data(), static_cast<qsizetype>(m.length)));
+    }
+  };
+  Handler handler{*this};
+  if (protocol::dispatchReport(f, handler) != protocol::Error::kOk) ++stats_.decodeErrors;
+}
+
+void DeviceLink::tick() {
+  if (state_ == State::Disconnected) return;
+  send(protocol::Heartbeat{});
+  if (state_ == State::Connected && sinceValidFrame_.elapsed() > timeoutMs_) {
+    setError(QStringLiteral("link lost: no valid frame for %1 ms").arg(sinceValidFrame_.elapsed()));
+    setState(State::Lost);
+  }
+  const qint64 now = clock_.elapsed();
+  if (now - lastSecondMark_ >= 1000) {
+    stats_.framesPerSecond = static_cast<double>(stats_.framesIn - framesAtLastSecond_) * 1000.0 /
+                             static_cast<double>(now - lastSecondMark_);
+    framesAtLastSecond_ = stats_.framesIn;
+    lastSecondMark_ = now;
+  }
+  emit statisticsChanged();
+}
+
+}  // namespace motorlab::app

@@ -1,0 +1,63 @@
+// SerialLink: a DeviceLink over a serial port (the Discovery board's ST-LINK virtual COM port,
+// a USB-serial adapter, a pseudo-terminal served by motorlab-sim, QEMU's pty).
+// With auto-reconnect on, a port that disappears is retried every second until it returns.
+#pragma once
+
+#include <QList>
+#include <QSerialPort>
+#include <QTimer>
+
+#include "app/link/device_link.hpp"
+
+namespace motorlab::app {
+
+struct SerialPortEntry {
+  QString name;         // e.g. ttyACM0
+  QString systemPath;   // e.g. /dev/ttyACM0
+  QString description;  // e.g. "STM32 STLink"
+  QString manufacturer;
+  QString serialNumber;
+  quint16 vendorId = 0;  // 0 when unknown
+  quint16 productId = 0;
+  // ST-LINK/V2-1 (the STM32F407G-DISC1's probe): VID 0x0483.
+  bool looksLikeStLink() const { return vendorId == 0x0483; }
+};
+
+class SerialLink final : public DeviceLink {
+  Q_OBJECT
+
+ public:
+  explicit SerialLink(QObject* parent = nullptr);
+  ~SerialLink() override;
+
+  static QList<SerialPortEntry> availablePorts();
+
+  void setPortName(const QString& nameOrPath) { portName_ = nameOrPath; }
+  QString portName() const { return portName_; }
+  void setBaudRate(qint32 baud) { baud_ = baud; }
+  qint32 baudRate() const { return baud_; }
+  void setAutoReconnect(bool on) { autoReconnect_ = on; }
+  bool autoReconnect() const { return autoReconnect_; }
+  int reconnectAttempts() const { return reconnectAttempts_; }
+
+  QString description() const override;
+
+ protected:
+  bool openTransport(QString& error) override;
+  void closeTransport() override;
+  bool writeTransport(const QByteArray& bytes) override;
+
+ private:
+  void onError(QSerialPort::SerialPortError e);
+  void tryReconnect();
+
+  QSerialPort port_;
+  QString portName_;
+  qint32 baud_ = 115200;
+  bool autoReconnect_ = true;
+  bool closing_ = false;
+  QTimer reconnect_;
+  int reconnectAttempts_ = 0;
+};
+
+}  // namespace motorlab::app

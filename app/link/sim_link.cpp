@@ -1,0 +1,110 @@
+#include "app/link/sim_link.hpp"
+
+#include <cmath>
+
+#include "firmware/boards/host/host_board.hpp"
+
+namespace motorlab::app {
+
+namespace {
+constexpr int kPaceMs = 5;  // timer granularity; the device steps whole 20 ms periods
+}
+
+SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
+  pace_.setTimerType(Qt::PreciseTimer);
+  connect(&pace_, &QTimer::timeout, this, &SimLink::advance);
+}
+
+SimLink::~SimLink() { close(); }
+
+void SimLink::setTimeScale(double scale) {
+  timeScale_ = std::clamp(scale, 0.05, 200.0);
+  setTiming(static_cast<int>(std::lround(100.0 / timeScale_)),
+            static_cast<int>(std::lround(1000.0 / timeScale_)));
+}
+
+bool SimLink::openTransport(QString& error) {
+  auto sim = std::make_unique<firmware::SimulatedDevice>("sim");
+  if (const Status s = sim->configurePlant(params_); !s.ok()) {
+    error = QStringLiteral("simulated device: %1").arg(QString::fromLatin1(s.message));
+    return false;
+  }
+  sim_ = std::move(sim);
+  delayed_.clear();
+  periodsDone_ = 0;
+  wall_.start();
+  pace_.start(kPaceMs);
+  return true;
+}
+
+void SimLink::closeTransport() {
+  pace_.stop();
+  sim_.reset();
+  delayed_.clear();
+}
+
+QByteArray SimLink::applyFaults(const QByteArray& bytes) {
+  if (corruptRate_ <= 0 && dropRate_ <= 0) return bytes;
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  std::uniform_int_distribution<int> bit(0, 7);
+  QByteArray out;
+  out.reserve(bytes.size());
+  for (char c : bytes) {
+    if (dropRate_ > 0 && uniform(rng_) < dropRate_) {
+      ++faults_.bytesDropped;
+      continue;
+    }
+    if (corruptRate_ > 0 && uniform(rng_) < corruptRate_) {
+      c = static_cast<char>(c ^ (1 << bit(rng_)));
+      ++faults_.bytesCorrupted;
+    }
+    out.append(c);
+  }
+  return out;
+}
+
+bool SimLink::writeTransport(const QByteArray& bytes) {
+  if (!sim_) return false;
+  if (commLost_) {
+    faults_.bytesHeldByCommLost += static_cast<quint64>(bytes.size());
+    return true;  // the cable is "cut": the write succeeds, nothing arrives
+  }
+  const QByteArray b = applyFaults(bytes);
+  sim_->board().hostWrite(reinterpret_cast<const std::uint8_t*>(b.constData()),
+                          static_cast<std::size_t>(b.size()));
+  return true;
+}
+
+void SimLink::advance() {
+  if (!sim_) return;
+  // Whole control periods owed by the wall clock at this time scale.
+  const double due = static_cast<double>(wall_.elapsed()) * timeScale_ / 20.0;
+  int periods = static_cast<int>(due - periodsDone_);
+  periods = std::min(periods, 500);  // after a stall, catch up in bounded chunks
+  for (int i = 0; i < periods; ++i) sim_->step();
+  periodsDone_ += periods;
+  if (due - periodsDone_ > 1000) periodsDone_ = due;  // do not try to repay a long stall
+
+  std::uint8_t buffer[4096];
+  QByteArray fromDevice;
+  for (;;) {
+    const std::size_t n = sim_->board().hostRead(buffer, sizeof buffer);
+    if (n == 0) break;
+    fromDevice.append(reinterpret_cast<const char*>(buffer), static_cast<qsizetype>(n));
+  }
+  const qint64 now = wall_.elapsed();
+  if (!fromDevice.isEmpty()) {
+    if (commLost_) {
+      faults_.bytesHeldByCommLost += static_cast<quint64>(fromDevice.size());
+    } else {
+      delayed_.emplace_back(now + delayMs_, applyFaults(fromDevice));
+    }
+  }
+  while (!delayed_.empty() && delayed_.front().first <= now) {
+    const QByteArray bytes = std::move(delayed_.front().second);
+    delayed_.pop_front();
+    if (!bytes.isEmpty()) bytesArrived(bytes);
+  }
+}
+
+}  // namespace motorlab::app

@@ -1,0 +1,254 @@
+// The nonlinear rig of DESIGN.md "The simulated plant": an MY1016Z2-like DC gear motor driving a
+// wheel, behind a PWM H-bridge and a quadrature encoder. All quantities are referred to the
+// output shaft.
+//
+//   driver      V = (u/100)·(Vsupply − Rs·|i|), V = 0 inside the dead band |u| < deadBand
+//               (the bridge then shorts the armature: brake mode)
+//   armature    L di/dt = V − R i − Ke ω
+//   mechanics   J dω/dt = Kt i − b ω − τc·sgn(ω) − τload,   Kt = Ke
+//               stick-slip (Karnopp): at rest the wheel holds while |Kt i − τload| ≤ τc;
+//               a speed that would cross zero inside a sub-step stops at zero and sticks
+//   wheel       x = r θ
+//   encoder     countsPerRev counts/rev (500 P/R quadrature = 2000) on the output shaft;
+//               measured speed = count difference over the control period
+//
+// Integration, per sub-step h (period/ceil(period/maxSubstep), default ≤ 100 µs): the current
+// by the exact exponential solution for V and ω held over h, unconditionally stable whatever
+// L/R (2.5 ms here); then the speed semi-implicitly (viscous term implicit) with the new
+// current. The electro-mechanical coupling gain per sub-step is ~1e-4, so float is as stable
+// as double; the angle is kept as whole counts + a fraction so it stays exact in float.
+//
+// Templated on the scalar: float on the device (no heap, no double), double on the host.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "core/common/status.hpp"
+#include "core/signal/prng.hpp"
+
+namespace motorlab::plant {
+
+template <typename T>
+struct PlantParams {
+  // Defaults: DESIGN.md, matching the paper's rig (no load: 434 rpm = 5.9 m/s, 1.8 A at 24 V).
+  T R = static_cast<T>(0.6);                   // [Ω] armature resistance, > 0
+  T L = static_cast<T>(1.5e-3);                // [H] armature inductance, > 0
+  T Ke = static_cast<T>(0.504);                // [V·s/rad] back-EMF constant = Kt [N·m/A], > 0
+  T J = static_cast<T>(0.05);                  // [kg·m²] inertia at the output shaft, > 0
+  T b = static_cast<T>(0.009);                 // [N·m·s/rad] viscous friction, >= 0
+  T tauC = static_cast<T>(0.5);                // [N·m] Coulomb (= static) friction, >= 0
+  T wheelRadius = static_cast<T>(0.13);        // [m], > 0
+  T vSupply = static_cast<T>(24.0);            // [V], > 0
+  T deadBand = static_cast<T>(2.0);            // [%] of duty, in [0, 50]
+  T supplyResistance = static_cast<T>(0.0);    // [Ω] supply droop: Vsupply − Rs·|i|, >= 0
+  T loadTorque = static_cast<T>(0.0);          // [N·m] external torque against positive rotation
+  std::int32_t countsPerRev = 2000;            // encoder counts per output revolution, > 0
+  T encoderNoiseCounts = static_cast<T>(0.0);  // [counts] std dev added to the read count, >= 0
+  T speedNoise = static_cast<T>(0.0);          // [m/s] std dev added to the measured speed, >= 0
+  std::uint32_t seed = 1;                      // noise PRNG seed
+  T maxSubstep = static_cast<T>(1e-4);         // [s] longest integration sub-step, in (0, 1e-3]
+};
+
+// Checks every parameter; the message names it, e.g. "plant.R: must be positive".
+template <typename T>
+[[nodiscard]] Status validate(const PlantParams<T>& p) {
+  const auto bad = [](const char* what) { return Status::fail(ErrorCode::kInvalidArgument, what); };
+  const T all[] = {p.R,           p.L,
+                   p.Ke,          p.J,
+                   p.b,           p.tauC,
+                   p.wheelRadius, p.vSupply,
+                   p.deadBand,    p.supplyResistance,
+                   p.loadTorque,  p.encoderNoiseCounts,
+                   p.speedNoise,  p.maxSubstep};
+  for (T x : all) {
+    if (!std::isfinite(x))
+      return Status::fail(ErrorCode::kNotFinite, "plant: a parameter is not finite");
+  }
+  const T zero = static_cast<T>(0);
+  if (!(p.R > zero)) return bad("plant.R: must be positive");
+  if (!(p.L > zero)) return bad("plant.L: must be positive");
+  if (!(p.Ke > zero)) return bad("plant.Ke: must be positive");
+  if (!(p.J > zero)) return bad("plant.J: must be positive");
+  if (p.b < zero) return bad("plant.b: must not be negative");
+  if (p.tauC < zero) return bad("plant.tauC: must not be negative");
+  if (!(p.wheelRadius > zero)) return bad("plant.wheelRadius: must be positive");
+  if (!(p.vSupply > zero)) return bad("plant.vSupply: must be positive");
+  if (p.deadBand < zero || p.deadBand > static_cast<T>(50)) {
+    return bad("plant.deadBand: must be in [0, 50] %");
+  }
+  if (p.supplyResistance < zero) return bad("plant.supplyResistance: must not be negative");
+  if (p.countsPerRev <= 0) return bad("plant.countsPerRev: must be positive");
+  if (p.encoderNoiseCounts < zero) return bad("plant.encoderNoiseCounts: must not be negative");
+  if (p.speedNoise < zero) return bad("plant.speedNoise: must not be negative");
+  if (!(p.maxSubstep > zero) || p.maxSubstep > static_cast<T>(1e-3)) {
+    return bad("plant.maxSubstep: must be in (0, 1e-3] s");
+  }
+  return Status::success();
+}
+
+template <typename T>
+class Plant {
+ public:
+  using Params = PlantParams<T>;
+
+  Plant() { reset(); }
+
+  // Validates and takes the parameters; the state returns to rest at x = 0. On error the
+  // previous parameters and state stay.
+  [[nodiscard]] Status configure(const Params& p) {
+    const Status s = validate(p);
+    if (!s.ok()) return s;
+    params_ = p;
+    cachedDt_ = static_cast<T>(-1);
+    reset();
+    return s;
+  }
+
+  // Back to rest at x = 0, current 0, stuck; the noise PRNG restarts from the seed.
+  void reset() {
+    current_ = omega_ = voltage_ = static_cast<T>(0);
+    counts_ = 0;
+    frac_ = static_cast<T>(0);
+    stuck_ = true;
+    measuredCounts_ = 0;
+    measuredSpeed_ = static_cast<T>(0);
+    lastReadCounts_ = 0;
+    time_ = static_cast<T>(0);
+    rng_.reseed(params_.seed);
+  }
+
+  // Advances by dt [s] (one control period) with the duty u [%] held, clipped to ±100 %.
+  // Updates the encoder reading and the measured speed over this period.
+  void step(T duty, T dt) {
+    if (!(dt > static_cast<T>(0))) return;
+    prepare(dt);
+    const T u = clamp(duty, static_cast<T>(-100), static_cast<T>(100));
+    const bool driven = std::fabs(u) >= params_.deadBand;
+    for (int k = 0; k < substeps_; ++k) substep(u, driven);
+    time_ += dt;
+
+    // Encoder: the count read at the end of the period, with optional read noise.
+    std::int64_t read = counts_;
+    if (params_.encoderNoiseCounts > static_cast<T>(0)) {
+      read += static_cast<std::int64_t>(std::lround(gaussian() * params_.encoderNoiseCounts));
+    }
+    measuredCounts_ = read;
+    measuredSpeed_ = static_cast<T>(read - lastReadCounts_) * metresPerCount() / dt;
+    if (params_.speedNoise > static_cast<T>(0)) measuredSpeed_ += gaussian() * params_.speedNoise;
+    lastReadCounts_ = read;
+  }
+
+  // ---- What the firmware sees ----
+  // The quadrature counter as a 32-bit timer would hold it (wraps).
+  std::int32_t encoderCounts() const { return static_cast<std::int32_t>(measuredCounts_); }
+  std::int64_t encoderCounts64() const { return measuredCounts_; }
+  T measuredPosition() const { return static_cast<T>(measuredCounts_) * metresPerCount(); }  // [m]
+  T measuredSpeed() const { return measuredSpeed_; }  // [m/s] over the last period
+
+  // ---- Ground truth ----
+  T position() const {  // [m]
+    return (static_cast<T>(counts_) + frac_) * metresPerCount();
+  }
+  T speed() const { return omega_ * params_.wheelRadius; }  // [m/s]
+  T omega() const { return omega_; }                        // [rad/s] output shaft
+  T angle() const { return (static_cast<T>(counts_) + frac_) * radiansPerCount(); }  // [rad]
+  T current() const { return current_; }                                             // [A]
+  T voltage() const { return voltage_; }      // [V] at the armature in the last sub-step
+  bool stuck() const { return stuck_; }       // held by static friction
+  T time() const { return time_; }            // [s] simulated
+  int substeps() const { return substeps_; }  // per period of the last step()
+
+  void setLoadTorque(T tau) { params_.loadTorque = tau; }  // [N·m], a disturbance at run time
+  const Params& params() const { return params_; }
+
+  T metresPerCount() const { return radiansPerCount() * params_.wheelRadius; }
+  T radiansPerCount() const {
+    return static_cast<T>(2.0 * 3.14159265358979323846) / static_cast<T>(params_.countsPerRev);
+  }
+
+ private:
+  static T clamp(T x, T lo, T hi) { return x < lo ? lo : (x > hi ? hi : x); }
+  static T sign(T x) {
+    return x > static_cast<T>(0) ? static_cast<T>(1)
+                                 : (x < static_cast<T>(0) ? static_cast<T>(-1) : static_cast<T>(0));
+  }
+
+  void prepare(T dt) {
+    if (dt == cachedDt_) return;
+    cachedDt_ = dt;
+    const T n = std::ceil(dt / params_.maxSubstep);
+    substeps_ = n < static_cast<T>(1) ? 1 : static_cast<int>(n);
+    h_ = dt / static_cast<T>(substeps_);
+    decay_ = std::exp(-h_ * params_.R / params_.L);
+  }
+
+  void substep(T u, bool driven) {
+    const Params& p = params_;
+    const T zero = static_cast<T>(0);
+    // Driver: supply droop from the previous current; brake (short) inside the dead band.
+    const T supply = std::fmax(p.vSupply - p.supplyResistance * std::fabs(current_), zero);
+    voltage_ = driven ? supply * u / static_cast<T>(100) : zero;
+
+    // Armature: exact for V and ω held over h.
+    const T iSteady = (voltage_ - p.Ke * omega_) / p.R;
+    current_ = iSteady + (current_ - iSteady) * decay_;
+
+    // Mechanics with stick-slip.
+    const T drive = p.Ke * current_ - p.loadTorque;  // Kt = Ke
+    if (stuck_) {
+      if (std::fabs(drive) <= p.tauC) {
+        omega_ = zero;  // static friction balances the drive torque
+      } else {
+        omega_ = h_ * (drive - p.tauC * sign(drive)) / (p.J + h_ * p.b);
+        stuck_ = false;
+      }
+    } else {
+      const T next = (p.J * omega_ + h_ * (drive - p.tauC * sign(omega_))) / (p.J + h_ * p.b);
+      if (next * omega_ < zero || next == zero) {
+        // Crossing zero inside a sub-step: friction stops the wheel; breakaway is checked
+        // against the static friction from the next sub-step on.
+        omega_ = zero;
+        stuck_ = true;
+      } else {
+        omega_ = next;
+      }
+    }
+
+    // Angle as whole counts + fraction in [0, 1) count: exact in float for any run length.
+    frac_ += omega_ * h_ / radiansPerCount();
+    const T whole = std::floor(frac_);
+    if (whole != zero) {
+      counts_ += static_cast<std::int64_t>(whole);
+      frac_ -= whole;
+    }
+  }
+
+  // Standard normal by Box–Muller from the shared PRNG (same sequence on host and device).
+  T gaussian() {
+    const T tiny = static_cast<T>(1.0 / 16777216.0);
+    const T u1 = rng_.template uniform<T>() + tiny;  // (0, 1]
+    const T u2 = rng_.template uniform<T>();
+    return std::sqrt(static_cast<T>(-2) * std::log(u1)) *
+           std::cos(static_cast<T>(2.0 * 3.14159265358979323846) * u2);
+  }
+
+  Params params_{};
+  signal::Xoshiro128pp rng_{1};
+  T current_{};
+  T omega_{};
+  T voltage_{};
+  std::int64_t counts_ = 0;
+  T frac_{};
+  bool stuck_ = true;
+  std::int64_t measuredCounts_ = 0;
+  std::int64_t lastReadCounts_ = 0;
+  T measuredSpeed_{};
+  T time_{};
+  T cachedDt_ = static_cast<T>(-1);
+  int substeps_ = 1;
+  T h_{};
+  T decay_{};
+};
+
+}  // namespace motorlab::plant

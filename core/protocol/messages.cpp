@@ -1,0 +1,548 @@
+#include "core/protocol/messages.hpp"
+
+#include <cmath>
+
+namespace motorlab::protocol {
+
+namespace {
+
+bool finite(float x) { return std::isfinite(x); }
+
+template <typename E>
+bool enumInRange(E e) {
+  return static_cast<std::uint8_t>(e) < static_cast<std::uint8_t>(E::kCount);
+}
+
+bool dutyInRange(float d) { return finite(d) && d >= -kMaxDuty && d <= kMaxDuty; }
+
+// Reads an enum byte and range-checks it.
+template <typename E>
+bool readEnum(Reader& r, E& e) {
+  e = static_cast<E>(r.u8());
+  return enumInRange(e);
+}
+
+}  // namespace
+
+const char* messageTypeName(std::uint8_t type) {
+  switch (static_cast<MessageType>(type)) {
+    case MessageType::kHello:
+      return "HELLO";
+    case MessageType::kHeartbeat:
+      return "HEARTBEAT";
+    case MessageType::kStop:
+      return "STOP";
+    case MessageType::kSetMode:
+      return "SET_MODE";
+    case MessageType::kSetModel:
+      return "SET_MODEL";
+    case MessageType::kSetMpc:
+      return "SET_MPC";
+    case MessageType::kSetEstimator:
+      return "SET_ESTIMATOR";
+    case MessageType::kStartExcitation:
+      return "START_EXCITATION";
+    case MessageType::kSetReference:
+      return "SET_REFERENCE";
+    case MessageType::kSetpointChunk:
+      return "SETPOINT_CHUNK";
+    case MessageType::kSetTelemetry:
+      return "SET_TELEMETRY";
+    case MessageType::kGetInfo:
+      return "GET_INFO";
+    case MessageType::kHelloAck:
+      return "HELLO_ACK";
+    case MessageType::kAck:
+      return "ACK";
+    case MessageType::kNack:
+      return "NACK";
+    case MessageType::kTelemetry:
+      return "TELEMETRY";
+    case MessageType::kFault:
+      return "FAULT";
+    case MessageType::kLog:
+      return "LOG";
+  }
+  return "UNKNOWN";
+}
+
+// ---- Messages without payload ------------------------------------------------------------------
+
+#define MOTORLAB_EMPTY_MESSAGE(M)                 \
+  Error validate(const M&) { return Error::kOk; } \
+  void write(Writer&, const M&) {}                \
+  Error read(Reader&, M&) { return Error::kOk; }
+
+MOTORLAB_EMPTY_MESSAGE(Heartbeat)
+MOTORLAB_EMPTY_MESSAGE(Stop)
+MOTORLAB_EMPTY_MESSAGE(GetInfo)
+
+#undef MOTORLAB_EMPTY_MESSAGE
+
+// ---- HELLO -------------------------------------------------------------------------------------
+
+Error validate(const Hello&) { return Error::kOk; }  // any version: the device answers with its own
+void write(Writer& w, const Hello& m) { w.u16(m.protocolVersion); }
+Error read(Reader& r, Hello& m) {
+  m.protocolVersion = r.u16();
+  return validate(m);
+}
+
+// ---- SET_MODE ----------------------------------------------------------------------------------
+
+Error validate(const SetMode& m) {
+  if (!enumInRange(m.mode)) return Error::kOutOfRange;
+  if (!finite(m.duty)) return Error::kNotFinite;
+  if (!dutyInRange(m.duty)) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const SetMode& m) {
+  w.u8(static_cast<std::uint8_t>(m.mode));
+  w.f32(m.duty);
+}
+Error read(Reader& r, SetMode& m) {
+  m.mode = static_cast<Mode>(r.u8());
+  m.duty = r.f32();
+  return validate(m);
+}
+
+// ---- SET_MODEL ---------------------------------------------------------------------------------
+
+namespace {
+Error checkModelDims(std::uint8_t nx, std::uint8_t nu, std::uint8_t ny) {
+  if (nx == 0 || ny == 0 || nu != kNu) return Error::kOutOfRange;
+  if (nx > kMaxNx || ny > kMaxNy) return Error::kExceedsCapacity;
+  return Error::kOk;
+}
+}  // namespace
+
+Error validate(const SetModel& m) {
+  if (const Error e = checkModelDims(m.nx, m.nu, m.ny); e != Error::kOk) return e;
+  if (!finite(m.ts)) return Error::kNotFinite;
+  if (m.ts <= 0.0f) return Error::kOutOfRange;
+  const std::size_t nx = m.nx;
+  for (std::size_t i = 0; i < nx * nx; ++i) {
+    if (!finite(m.a[i])) return Error::kNotFinite;
+  }
+  for (std::size_t i = 0; i < nx * kNu; ++i) {
+    if (!finite(m.b[i])) return Error::kNotFinite;
+  }
+  for (std::size_t i = 0; i < m.ny * nx; ++i) {
+    if (!finite(m.c[i])) return Error::kNotFinite;
+  }
+  return Error::kOk;
+}
+void write(Writer& w, const SetModel& m) {
+  w.u8(m.nx);
+  w.u8(m.nu);
+  w.u8(m.ny);
+  w.f32(m.ts);
+  const std::size_t nx = m.nx;
+  for (std::size_t i = 0; i < nx * nx; ++i) w.f32(m.a[i]);
+  for (std::size_t i = 0; i < nx * kNu; ++i) w.f32(m.b[i]);
+  for (std::size_t i = 0; i < m.ny * nx; ++i) w.f32(m.c[i]);
+}
+Error read(Reader& r, SetModel& m) {
+  m = SetModel{};
+  m.nx = r.u8();
+  m.nu = r.u8();
+  m.ny = r.u8();
+  if (!r.ok()) return Error::kBadLength;
+  // Check the sizes before they index the arrays.
+  if (const Error e = checkModelDims(m.nx, m.nu, m.ny); e != Error::kOk) return e;
+  m.ts = r.f32();
+  const std::size_t nx = m.nx;
+  for (std::size_t i = 0; i < nx * nx; ++i) m.a[i] = r.f32();
+  for (std::size_t i = 0; i < nx * kNu; ++i) m.b[i] = r.f32();
+  for (std::size_t i = 0; i < m.ny * nx; ++i) m.c[i] = r.f32();
+  if (!r.ok()) return Error::kBadLength;
+  return validate(m);
+}
+
+// ---- SET_MPC -----------------------------------------------------------------------------------
+
+Error validate(const SetMpc& m) {
+  if (m.np == 0 || m.nc == 0 || m.nc > m.np) return Error::kOutOfRange;
+  if (m.np > kMaxNp || m.nc > kMaxNc) return Error::kExceedsCapacity;
+  const float all[] = {m.outputWeight[0], m.outputWeight[1], m.rWeight, m.uMin,    m.uMax,
+                       m.duMin,           m.duMax,           m.yMin[0], m.yMin[1], m.yMax[0],
+                       m.yMax[1],         m.tolerance};
+  for (float x : all) {
+    if (!finite(x)) return Error::kNotFinite;
+  }
+  if (m.outputWeight[0] < 0.0f || m.outputWeight[1] < 0.0f || m.rWeight < 0.0f) {
+    return Error::kOutOfRange;
+  }
+  if (m.uMin < -kMaxDuty || m.uMax > kMaxDuty || !(m.uMin < m.uMax)) return Error::kOutOfRange;
+  if (!(m.duMin < 0.0f) || !(m.duMax > 0.0f)) return Error::kOutOfRange;
+  if ((m.flags & ~SetMpc::kKnownFlags) != 0) return Error::kOutOfRange;
+  if ((m.flags & SetMpc::kFlagOutputBounds) != 0 &&
+      (m.yMin[0] > m.yMax[0] || m.yMin[1] > m.yMax[1])) {
+    return Error::kOutOfRange;
+  }
+  if (m.maxIterations == 0 || !(m.tolerance > 0.0f)) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const SetMpc& m) {
+  w.u8(m.np);
+  w.u8(m.nc);
+  w.f32(m.outputWeight[0]);
+  w.f32(m.outputWeight[1]);
+  w.f32(m.rWeight);
+  w.f32(m.uMin);
+  w.f32(m.uMax);
+  w.f32(m.duMin);
+  w.f32(m.duMax);
+  w.u8(m.flags);
+  w.f32(m.yMin[0]);
+  w.f32(m.yMin[1]);
+  w.f32(m.yMax[0]);
+  w.f32(m.yMax[1]);
+  w.u16(m.maxIterations);
+  w.f32(m.tolerance);
+}
+Error read(Reader& r, SetMpc& m) {
+  m.np = r.u8();
+  m.nc = r.u8();
+  m.outputWeight[0] = r.f32();
+  m.outputWeight[1] = r.f32();
+  m.rWeight = r.f32();
+  m.uMin = r.f32();
+  m.uMax = r.f32();
+  m.duMin = r.f32();
+  m.duMax = r.f32();
+  m.flags = r.u8();
+  m.yMin[0] = r.f32();
+  m.yMin[1] = r.f32();
+  m.yMax[0] = r.f32();
+  m.yMax[1] = r.f32();
+  m.maxIterations = r.u16();
+  m.tolerance = r.f32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- SET_ESTIMATOR -----------------------------------------------------------------------------
+
+Error validate(const SetEstimator& m) {
+  if (!enumInRange(m.kind)) return Error::kOutOfRange;
+  const float all[] = {m.processNoise, m.positionNoise, m.speedNoise};
+  for (float x : all) {
+    if (!finite(x)) return Error::kNotFinite;
+    if (x < 0.0f) return Error::kOutOfRange;
+  }
+  return Error::kOk;
+}
+void write(Writer& w, const SetEstimator& m) {
+  w.u8(static_cast<std::uint8_t>(m.kind));
+  w.f32(m.processNoise);
+  w.f32(m.positionNoise);
+  w.f32(m.speedNoise);
+}
+Error read(Reader& r, SetEstimator& m) {
+  m.kind = static_cast<EstimatorKind>(r.u8());
+  m.processNoise = r.f32();
+  m.positionNoise = r.f32();
+  m.speedNoise = r.f32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- START_EXCITATION --------------------------------------------------------------------------
+
+Error validate(const StartExcitation& m) {
+  if (!enumInRange(m.kind)) return Error::kOutOfRange;
+  const float all[] = {m.duration, m.amplitude, m.minAmplitude, m.offset,
+                       m.f0,       m.f1,        m.period,       m.positionLimit};
+  for (float x : all) {
+    if (!finite(x)) return Error::kNotFinite;
+  }
+  if (!(m.duration > 0.0f)) return Error::kOutOfRange;
+  if (m.amplitude < 0.0f || std::fabs(m.offset) + m.amplitude > kMaxDuty) {
+    return Error::kOutOfRange;
+  }
+  if (m.minAmplitude < 0.0f || m.minAmplitude > m.amplitude) return Error::kOutOfRange;
+  if (m.holdMin == 0 || m.holdMax < m.holdMin) return Error::kOutOfRange;
+  if (m.prbsOrder < StartExcitation::kMinPrbsOrder ||
+      m.prbsOrder > StartExcitation::kMaxPrbsOrder) {
+    return Error::kOutOfRange;
+  }
+  if (m.f0 < 0.0f || m.f1 < 0.0f || !(m.period > 0.0f)) return Error::kOutOfRange;
+  if (m.steps == 0 || m.positionLimit < 0.0f) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const StartExcitation& m) {
+  w.u8(static_cast<std::uint8_t>(m.kind));
+  w.u32(m.seed);
+  w.f32(m.duration);
+  w.f32(m.amplitude);
+  w.f32(m.minAmplitude);
+  w.f32(m.offset);
+  w.u16(m.holdMin);
+  w.u16(m.holdMax);
+  w.u8(m.prbsOrder);
+  w.f32(m.f0);
+  w.f32(m.f1);
+  w.f32(m.period);
+  w.u8(m.steps);
+  w.f32(m.positionLimit);
+}
+Error read(Reader& r, StartExcitation& m) {
+  m.kind = static_cast<ExcitationKind>(r.u8());
+  m.seed = r.u32();
+  m.duration = r.f32();
+  m.amplitude = r.f32();
+  m.minAmplitude = r.f32();
+  m.offset = r.f32();
+  m.holdMin = r.u16();
+  m.holdMax = r.u16();
+  m.prbsOrder = r.u8();
+  m.f0 = r.f32();
+  m.f1 = r.f32();
+  m.period = r.f32();
+  m.steps = r.u8();
+  m.positionLimit = r.f32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- SET_REFERENCE -----------------------------------------------------------------------------
+
+Error validate(const SetReference& m) {
+  if (!enumInRange(m.kind)) return Error::kOutOfRange;
+  const float all[] = {m.amplitude, m.offset, m.start, m.period, m.slope, m.rampTime, m.holdTime};
+  for (float x : all) {
+    if (!finite(x)) return Error::kNotFinite;
+  }
+  switch (m.kind) {
+    case ReferenceKind::kSine:
+    case ReferenceKind::kSquare:
+      if (!(m.period > 0.0f)) return Error::kOutOfRange;
+      break;
+    case ReferenceKind::kTrapezoid:
+      if (!(m.rampTime > 0.0f) || m.holdTime < 0.0f) return Error::kOutOfRange;
+      if (m.period < 2.0f * m.rampTime + m.holdTime) return Error::kOutOfRange;
+      break;
+    default:
+      break;
+  }
+  return Error::kOk;
+}
+void write(Writer& w, const SetReference& m) {
+  w.u8(static_cast<std::uint8_t>(m.kind));
+  w.f32(m.amplitude);
+  w.f32(m.offset);
+  w.f32(m.start);
+  w.f32(m.period);
+  w.f32(m.slope);
+  w.f32(m.rampTime);
+  w.f32(m.holdTime);
+  w.u32(m.totalSamples);
+}
+Error read(Reader& r, SetReference& m) {
+  m.kind = static_cast<ReferenceKind>(r.u8());
+  m.amplitude = r.f32();
+  m.offset = r.f32();
+  m.start = r.f32();
+  m.period = r.f32();
+  m.slope = r.f32();
+  m.rampTime = r.f32();
+  m.holdTime = r.f32();
+  m.totalSamples = r.u32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- SETPOINT_CHUNK ----------------------------------------------------------------------------
+
+Error validate(const SetpointChunk& m) {
+  if (m.count == 0 || m.count > kMaxChunkSamples) return Error::kOutOfRange;
+  for (std::size_t i = 0; i < m.count; ++i) {
+    if (!finite(m.samples[i])) return Error::kNotFinite;
+  }
+  return Error::kOk;
+}
+void write(Writer& w, const SetpointChunk& m) {
+  w.u32(m.startIndex);
+  w.u8(m.count);
+  for (std::size_t i = 0; i < m.count; ++i) w.f32(m.samples[i]);
+}
+Error read(Reader& r, SetpointChunk& m) {
+  m = SetpointChunk{};
+  m.startIndex = r.u32();
+  m.count = r.u8();
+  if (!r.ok()) return Error::kBadLength;
+  if (m.count == 0 || m.count > kMaxChunkSamples) return Error::kOutOfRange;
+  for (std::size_t i = 0; i < m.count; ++i) m.samples[i] = r.f32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- SET_TELEMETRY -----------------------------------------------------------------------------
+
+Error validate(const SetTelemetry& m) {
+  return m.decimation == 0 ? Error::kOutOfRange : Error::kOk;
+}
+void write(Writer& w, const SetTelemetry& m) {
+  w.u16(m.rateHz);
+  w.u16(m.decimation);
+}
+Error read(Reader& r, SetTelemetry& m) {
+  m.rateHz = r.u16();
+  m.decimation = r.u16();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- HELLO_ACK ---------------------------------------------------------------------------------
+
+Error validate(const HelloAck& m) {
+  if (!enumInRange(m.board)) return Error::kOutOfRange;
+  if (m.maxNx == 0 || m.maxNx > kMaxNx || m.maxNy == 0 || m.maxNy > kMaxNy) {
+    return Error::kOutOfRange;
+  }
+  if (m.maxNp == 0 || m.maxNp > kMaxNp || m.maxNc == 0 || m.maxNc > kMaxNc) {
+    return Error::kOutOfRange;
+  }
+  if (m.controlPeriodUs == 0) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const HelloAck& m) {
+  w.u16(m.protocolVersion);
+  w.u8(m.fwMajor);
+  w.u8(m.fwMinor);
+  w.u8(m.fwPatch);
+  for (char c : m.gitHash) w.u8(static_cast<std::uint8_t>(c));
+  w.u8(static_cast<std::uint8_t>(m.board));
+  w.u8(m.maxNx);
+  w.u8(m.maxNy);
+  w.u8(m.maxNp);
+  w.u8(m.maxNc);
+  w.u16(m.setpointBuffer);
+  w.u32(m.controlPeriodUs);
+  w.u16(m.maxTelemetryRateHz);
+}
+Error read(Reader& r, HelloAck& m) {
+  m.protocolVersion = r.u16();
+  m.fwMajor = r.u8();
+  m.fwMinor = r.u8();
+  m.fwPatch = r.u8();
+  for (char& c : m.gitHash) c = static_cast<char>(r.u8());
+  m.board = static_cast<Board>(r.u8());
+  m.maxNx = r.u8();
+  m.maxNy = r.u8();
+  m.maxNp = r.u8();
+  m.maxNc = r.u8();
+  m.setpointBuffer = r.u16();
+  m.controlPeriodUs = r.u32();
+  m.maxTelemetryRateHz = r.u16();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- ACK / NACK --------------------------------------------------------------------------------
+
+Error validate(const Ack&) { return Error::kOk; }
+void write(Writer& w, const Ack& m) {
+  w.u8(m.seq);
+  w.u8(m.type);
+}
+Error read(Reader& r, Ack& m) {
+  m.seq = r.u8();
+  m.type = r.u8();
+  return Error::kOk;
+}
+
+Error validate(const Nack& m) {
+  return (m.code == Error::kOk || !enumInRange(m.code)) ? Error::kOutOfRange : Error::kOk;
+}
+void write(Writer& w, const Nack& m) {
+  w.u8(m.seq);
+  w.u8(m.type);
+  w.u8(static_cast<std::uint8_t>(m.code));
+  w.u8(m.detail);
+}
+Error read(Reader& r, Nack& m) {
+  m.seq = r.u8();
+  m.type = r.u8();
+  m.code = static_cast<Error>(r.u8());
+  m.detail = r.u8();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- TELEMETRY ---------------------------------------------------------------------------------
+
+Error validate(const Telemetry& m) {
+  if (!enumInRange(m.mode)) return Error::kOutOfRange;
+  if (!finite(m.u)) return Error::kNotFinite;
+  if (!dutyInRange(m.u)) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const Telemetry& m) {
+  w.u64(m.timeUs);
+  w.u32(m.sampleIndex);
+  w.u8(static_cast<std::uint8_t>(m.mode));
+  w.f32(m.u);
+  w.i32(m.encoderCounts);
+  w.f32(m.measuredPosition);
+  w.f32(m.measuredSpeed);
+  w.f32(m.estimatedPosition);
+  w.f32(m.estimatedSpeed);
+  w.f32(m.reference);
+  w.u16(m.qpIterations);
+  w.u16(m.solveTimeUs);
+  w.u16(m.statusFlags);
+  w.u32(m.reserved);
+}
+Error read(Reader& r, Telemetry& m) {
+  m.timeUs = r.u64();
+  m.sampleIndex = r.u32();
+  m.mode = static_cast<Mode>(r.u8());
+  m.u = r.f32();
+  m.encoderCounts = r.i32();
+  m.measuredPosition = r.f32();
+  m.measuredSpeed = r.f32();
+  m.estimatedPosition = r.f32();
+  m.estimatedSpeed = r.f32();
+  m.reference = r.f32();
+  m.qpIterations = r.u16();
+  m.solveTimeUs = r.u16();
+  m.statusFlags = r.u16();
+  m.reserved = r.u32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- FAULT -------------------------------------------------------------------------------------
+
+Error validate(const Fault& m) {
+  if (m.code == FaultCode::kNone || !enumInRange(m.code)) return Error::kOutOfRange;
+  if (!enumInRange(m.modeBefore)) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const Fault& m) {
+  w.u8(static_cast<std::uint8_t>(m.code));
+  w.u8(static_cast<std::uint8_t>(m.modeBefore));
+  w.u64(m.timeUs);
+  w.f32(m.value);
+}
+Error read(Reader& r, Fault& m) {
+  m.code = static_cast<FaultCode>(r.u8());
+  m.modeBefore = static_cast<Mode>(r.u8());
+  m.timeUs = r.u64();
+  m.value = r.f32();
+  return r.ok() ? validate(m) : Error::kBadLength;
+}
+
+// ---- LOG ---------------------------------------------------------------------------------------
+
+Error validate(const Log& m) {
+  if (!enumInRange(m.level) || m.length > kMaxLogText) return Error::kOutOfRange;
+  return Error::kOk;
+}
+void write(Writer& w, const Log& m) {
+  w.u8(static_cast<std::uint8_t>(m.level));
+  for (std::size_t i = 0; i < m.length; ++i) w.u8(static_cast<std::uint8_t>(m.text[i]));
+}
+Error read(Reader& r, Log& m) {
+  m = Log{};
+  if (!readEnum(r, m.level)) return r.ok() ? Error::kOutOfRange : Error::kBadLength;
+  if (r.remaining() > kMaxLogText) return Error::kBadLength;
+  m.length = static_cast<std::uint8_t>(r.remaining());
+  for (std::size_t i = 0; i < m.length; ++i) m.text[i] = static_cast<char>(r.u8());
+  return Error::kOk;
+}
+
+}  // namespace motorlab::protocol

@@ -1,0 +1,470 @@
+// Messages of the MotorLab wire protocol (DESIGN.md "The wire protocol"), as plain structs with
+// explicit little-endian layouts. Every field is listed in wire order with its type and unit;
+// floats are IEEE-754 binary32. Decoders check the exact payload length and every range and
+// return an Error; encoders refuse what a decoder would refuse, so a frame that leaves one end
+// always passes the other end's checks.
+//
+// Layout changes bump kProtocolVersion (frame.hpp). Portable: no heap, no exceptions, no double.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "core/protocol/frame.hpp"
+#include "core/protocol/wire.hpp"
+
+namespace motorlab::protocol {
+
+// ---- Limits that fix payload sizes ----------------------------------------------------------
+
+inline constexpr std::uint8_t kMaxNx = 6;            // model states
+inline constexpr std::uint8_t kNu = 1;               // model inputs (the duty)
+inline constexpr std::uint8_t kMaxNy = 2;            // model outputs (position, speed)
+inline constexpr std::uint8_t kMaxNp = 60;           // prediction horizon (core/mpc maximum)
+inline constexpr std::uint8_t kMaxNc = 10;           // control horizon (core/mpc maximum)
+inline constexpr std::size_t kMaxChunkSamples = 50;  // setpoints per SETPOINT_CHUNK
+inline constexpr std::size_t kMaxLogText = 200;      // bytes of LOG text
+inline constexpr std::size_t kGitHashSize = 8;       // short hash, ASCII, zero padded
+inline constexpr float kMaxDuty = 100.0f;            // [%] duty limit of the H-bridge
+
+// ---- Message types ----------------------------------------------------------------------------
+
+// Host -> device types are below 0x80, device -> host types from 0x80.
+enum class MessageType : std::uint8_t {
+  kHello = 0x01,
+  kHeartbeat = 0x02,
+  kStop = 0x03,
+  kSetMode = 0x04,
+  kSetModel = 0x05,
+  kSetMpc = 0x06,
+  kSetEstimator = 0x07,
+  kStartExcitation = 0x08,
+  kSetReference = 0x09,
+  kSetpointChunk = 0x0A,
+  kSetTelemetry = 0x0B,
+  kGetInfo = 0x0C,
+
+  kHelloAck = 0x81,
+  kAck = 0x82,
+  kNack = 0x83,
+  kTelemetry = 0x84,
+  kFault = 0x85,
+  kLog = 0x86,
+};
+
+inline constexpr bool isHostToDevice(std::uint8_t type) { return type < 0x80; }
+// Stable name ("SET_MODEL"), or "UNKNOWN".
+const char* messageTypeName(std::uint8_t type);
+
+enum class Mode : std::uint8_t { kIdle = 0, kOpenLoop, kExcitation, kClosedLoop, kCount };
+enum class Board : std::uint8_t {
+  kUnknown = 0,
+  kStm32f407Disco,
+  kQemuNetduinoplus2,
+  kHost,
+  kCount
+};
+enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kCount };
+enum class ExcitationKind : std::uint8_t {
+  kRandomPwm = 0,
+  kPrbs,
+  kChirp,
+  kMultisine,
+  kSteps,
+  kCount
+};
+enum class ReferenceKind : std::uint8_t {
+  kStep = 0,
+  kSine,
+  kSquare,
+  kRamp,
+  kTrapezoid,
+  kStreamed,
+  kCount
+};
+enum class FaultCode : std::uint8_t {
+  kNone = 0,
+  kLinkLost,           // no valid frame for 300 ms: u = 0, idle
+  kEstop,              // STOP received
+  kPositionLimit,      // soft position limit reached
+  kSetpointUnderrun,   // streamed reference ran dry (holds the last sample)
+  kWatchdog,           // control step overran its period
+  kEstimatorDiverged,  // non-finite or implausible estimate
+  kCount
+};
+enum class LogLevel : std::uint8_t { kDebug = 0, kInfo, kWarning, kError, kCount };
+
+// TELEMETRY status flag bits.
+namespace flags {
+inline constexpr std::uint16_t kQpIterationCap = 1u << 0;    // Hildreth stopped at its cap
+inline constexpr std::uint16_t kConstraintActive = 1u << 1;  // some constraint binds
+inline constexpr std::uint16_t kSetpointUnderrun = 1u << 2;
+inline constexpr std::uint16_t kLinkLost = 1u << 3;
+inline constexpr std::uint16_t kEstop = 1u << 4;
+inline constexpr std::uint16_t kDutyLimited = 1u << 5;  // u clipped by a duty limit
+inline constexpr std::uint16_t kPositionLimit = 1u << 6;
+inline constexpr std::uint16_t kFault = 1u << 7;  // a FAULT is latched
+inline constexpr std::uint16_t kExcitationDone = 1u << 8;
+inline constexpr std::uint16_t kModelLoaded = 1u << 9;
+inline constexpr std::uint16_t kMpcLoaded = 1u << 10;
+}  // namespace flags
+
+// ---- Host -> device ---------------------------------------------------------------------------
+
+// The host opens a session; the device answers HELLO_ACK.        payload: 2 bytes
+struct Hello {
+  static constexpr MessageType kType = MessageType::kHello;
+  std::uint16_t protocolVersion = kProtocolVersion;  // u16: the host's kProtocolVersion
+  friend bool operator==(const Hello&, const Hello&) = default;
+};
+
+// Liveness, every 100 ms; the device ACKs it (the host measures round-trip time). payload: 0
+struct Heartbeat {
+  static constexpr MessageType kType = MessageType::kHeartbeat;
+  friend bool operator==(const Heartbeat&, const Heartbeat&) = default;
+};
+
+// E-stop: u = 0, idle, always honoured whatever the state.        payload: 0
+struct Stop {
+  static constexpr MessageType kType = MessageType::kStop;
+  friend bool operator==(const Stop&, const Stop&) = default;
+};
+
+// payload: 5 bytes
+struct SetMode {
+  static constexpr MessageType kType = MessageType::kSetMode;
+  Mode mode = Mode::kIdle;  // u8 < Mode::kCount
+  float duty = 0.0f;        // f32 [%] in [-100, 100]; used by kOpenLoop only
+  friend bool operator==(const SetMode&, const SetMode&) = default;
+};
+
+// Discrete model x+ = A x + B u, y = C x (D = 0: a ZOH model of a strictly proper plant).
+// payload: 3 + 4 + 4 (nx² + nx·nu + ny·nx) bytes, at most 223
+struct SetModel {
+  static constexpr MessageType kType = MessageType::kSetModel;
+  std::uint8_t nx = 0;    // u8 in [1, kMaxNx]
+  std::uint8_t nu = kNu;  // u8 == kNu
+  std::uint8_t ny = 0;    // u8 in [1, kMaxNy]
+  float ts = 0.0f;        // f32 [s] > 0, the sample time
+  // Row-major, only the first nx·nx / nx·nu / ny·nx entries are on the wire; all finite.
+  std::array<float, kMaxNx * kMaxNx> a{};
+  std::array<float, kMaxNx * kNu> b{};
+  std::array<float, kMaxNy * kMaxNx> c{};
+  float& A(int i, int j) { return a[static_cast<std::size_t>(i * nx + j)]; }
+  float& C(int i, int j) { return c[static_cast<std::size_t>(i * nx + j)]; }
+  friend bool operator==(const SetModel&, const SetModel&) = default;
+};
+
+// MPC tuning (Wang's formulation, DESIGN.md core/mpc).                payload: 53 bytes
+struct SetMpc {
+  static constexpr std::uint8_t kFlagOutputBounds = 1u << 0;      // yMin/yMax are active
+  static constexpr std::uint8_t kFlagReferencePreview = 1u << 1;  // use future references
+  static constexpr std::uint8_t kKnownFlags = kFlagOutputBounds | kFlagReferencePreview;
+  static constexpr MessageType kType = MessageType::kSetMpc;
+  std::uint8_t np = 30;                                // u8 in [1, kMaxNp]
+  std::uint8_t nc = 4;                                 // u8 in [1, min(np, kMaxNc)]
+  std::array<float, kMaxNy> outputWeight{1.0f, 0.0f};  // f32 x2, >= 0: position, speed
+  float rWeight = 0.1f;                                // f32 >= 0, weight on ΔU
+  float uMin = -100.0f;                                // f32 [%], -100 <= uMin < uMax <= 100
+  float uMax = 100.0f;
+  float duMin = -100.0f;  // f32 [%/sample], duMin < 0 < duMax
+  float duMax = 100.0f;
+  std::uint8_t flags = 0;             // u8, only kKnownFlags bits
+  std::array<float, kMaxNy> yMin{};   // f32 x2 [m, m/s], yMin <= yMax; on the wire always
+  std::array<float, kMaxNy> yMax{};   // f32 x2
+  std::uint16_t maxIterations = 100;  // u16 >= 1, Hildreth's iteration cap
+  float tolerance = 1e-4f;            // f32 > 0, Hildreth's convergence tolerance
+  friend bool operator==(const SetMpc&, const SetMpc&) = default;
+};
+
+// payload: 13 bytes
+struct SetEstimator {
+  static constexpr MessageType kType = MessageType::kSetEstimator;
+  EstimatorKind kind = EstimatorKind::kSensorless;  // u8 < kCount
+  float processNoise = 1e-4f;   // f32 >= 0, Kalman Q (scaled identity); unused if sensorless
+  float positionNoise = 1e-6f;  // f32 >= 0 [m²], Kalman R for the position output
+  float speedNoise = 1e-2f;     // f32 >= 0 [(m/s)²], Kalman R for the speed output
+  friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
+};
+
+// The excitation is generated on the device from seed + parameters, so the host can reproduce
+// it bit for bit. Fields map 1:1 onto signal::ExcitationSpec (core/signal/excitation.hpp; the
+// sample time is the device's control period). The device also runs signal::validate and NACKs
+// kRejected with its ErrorCode as detail.                             payload: 43 bytes
+struct StartExcitation {
+  static constexpr std::uint8_t kMinPrbsOrder = 3;
+  static constexpr std::uint8_t kMaxPrbsOrder = 16;
+  static constexpr MessageType kType = MessageType::kStartExcitation;
+  ExcitationKind kind = ExcitationKind::kRandomPwm;  // u8 < kCount
+  std::uint32_t seed = 1;                            // u32, PRNG seed
+  float duration = 60.0f;                            // f32 [s] > 0
+  float amplitude = 60.0f;                           // f32 [%] in [0, 100], largest |u|
+  float minAmplitude = 15.0f;  // f32 [%] in [0, amplitude], random PWM smallest |u|
+  float offset = 0.0f;         // f32 [%], |offset| + amplitude <= 100
+  std::uint16_t holdMin = 5;   // u16 >= 1 [samples], random PWM shortest hold; PRBS/steps hold
+  std::uint16_t holdMax = 25;  // u16 >= holdMin [samples], random PWM longest hold
+  std::uint8_t prbsOrder = 9;  // u8 in [3, 16], PRBS register length
+  float f0 = 0.1f;             // f32 [Hz] >= 0, chirp start
+  float f1 = 5.0f;             // f32 [Hz] >= 0, chirp end; multisine highest harmonic
+  float period = 10.0f;        // f32 [s] > 0, multisine period
+  std::uint8_t steps = 5;      // u8 >= 1, staircase levels on each side of zero
+  float positionLimit = 0.0f;  // f32 [m] >= 0, soft |x| limit of the experiment; 0 = none
+  friend bool operator==(const StartExcitation&, const StartExcitation&) = default;
+};
+
+// Reference generator on the device (fields map 1:1 onto signal::ReferenceSpec,
+// core/signal/reference.hpp), or kStreamed for samples sent in SETPOINT_CHUNKs at the control
+// period (signal::ReferenceKind::kSamples).                            payload: 33 bytes
+struct SetReference {
+  static constexpr MessageType kType = MessageType::kSetReference;
+  ReferenceKind kind = ReferenceKind::kStep;  // u8 < kCount
+  float amplitude = 2.0f;          // f32 [m] finite (step height, sine/square amplitude, plateau)
+  float offset = 0.0f;             // f32 [m] finite
+  float start = 0.0f;              // f32 [s] finite, from the start of closed loop
+  float period = 10.0f;            // f32 [s] > 0 for sine/square/trapezoid
+  float slope = 0.5f;              // f32 [m/s] finite, ramp
+  float rampTime = 2.0f;           // f32 [s] > 0 for a trapezoid
+  float holdTime = 3.0f;           // f32 [s] >= 0; trapezoid period >= 2 rampTime + holdTime
+  std::uint32_t totalSamples = 0;  // u32, kStreamed: samples to expect (0 = open-ended)
+  friend bool operator==(const SetReference&, const SetReference&) = default;
+};
+
+// Streamed reference samples.                              payload: 5 + 4·count bytes (<= 205)
+struct SetpointChunk {
+  static constexpr MessageType kType = MessageType::kSetpointChunk;
+  std::uint32_t startIndex = 0;                   // u32, sample index of samples[0]
+  std::uint8_t count = 0;                         // u8 in [1, kMaxChunkSamples]
+  std::array<float, kMaxChunkSamples> samples{};  // f32 x count [m], finite
+  friend bool operator==(const SetpointChunk&, const SetpointChunk&) = default;
+};
+
+// payload: 4 bytes
+struct SetTelemetry {
+  static constexpr MessageType kType = MessageType::kSetTelemetry;
+  std::uint16_t rateHz = 50;     // u16 [Hz], 0 = off; the device clamps to what it can send
+  std::uint16_t decimation = 1;  // u16 >= 1, send every Nth sample of that rate
+  friend bool operator==(const SetTelemetry&, const SetTelemetry&) = default;
+};
+
+// The device answers with HELLO_ACK.                                  payload: 0
+struct GetInfo {
+  static constexpr MessageType kType = MessageType::kGetInfo;
+  friend bool operator==(const GetInfo&, const GetInfo&) = default;
+};
+
+// ---- Device -> host ---------------------------------------------------------------------------
+
+// payload: 26 bytes
+struct HelloAck {
+  static constexpr MessageType kType = MessageType::kHelloAck;
+  std::uint16_t protocolVersion = kProtocolVersion;  // u16
+  std::uint8_t fwMajor = 0;                          // u8 x3, firmware version
+  std::uint8_t fwMinor = 0;
+  std::uint8_t fwPatch = 0;
+  std::array<char, kGitHashSize> gitHash{};  // 8 bytes ASCII, zero padded
+  Board board = Board::kUnknown;             // u8 < kCount
+  std::uint8_t maxNx = kMaxNx;               // u8 in [1, kMaxNx], compile-time limits
+  std::uint8_t maxNy = kMaxNy;               // u8 in [1, kMaxNy]
+  std::uint8_t maxNp = kMaxNp;               // u8 in [1, kMaxNp]
+  std::uint8_t maxNc = kMaxNc;               // u8 in [1, kMaxNc]
+  std::uint16_t setpointBuffer = 0;          // u16 [samples], streamed-reference buffer
+  std::uint32_t controlPeriodUs = 20000;     // u32 [µs] >= 1
+  std::uint16_t maxTelemetryRateHz = 50;     // u16 [Hz]
+  friend bool operator==(const HelloAck&, const HelloAck&) = default;
+};
+
+// payload: 2 bytes
+struct Ack {
+  static constexpr MessageType kType = MessageType::kAck;
+  std::uint8_t seq = 0;   // u8, seq of the acknowledged frame
+  std::uint8_t type = 0;  // u8, its type
+  friend bool operator==(const Ack&, const Ack&) = default;
+};
+
+// payload: 4 bytes
+struct Nack {
+  static constexpr MessageType kType = MessageType::kNack;
+  std::uint8_t seq = 0;     // u8, seq of the refused frame
+  std::uint8_t type = 0;    // u8, its type (may be an unknown one)
+  Error code = Error::kOk;  // u8 in [1, Error::kCount)
+  std::uint8_t detail = 0;  // u8, motorlab::ErrorCode of a failed validation (kRejected), else 0
+  friend bool operator==(const Nack&, const Nack&) = default;
+};
+
+// One control sample.                                                    payload: 51 bytes
+struct Telemetry {
+  static constexpr MessageType kType = MessageType::kTelemetry;
+  std::uint64_t timeUs = 0;        // u64 [µs] device time
+  std::uint32_t sampleIndex = 0;   // u32, control period counter
+  Mode mode = Mode::kIdle;         // u8 < kCount
+  float u = 0.0f;                  // f32 [%] applied duty, finite, in [-100, 100]
+  std::int32_t encoderCounts = 0;  // i32, 2000 counts/rev
+  float measuredPosition = 0.0f;   // f32 [m]
+  float measuredSpeed = 0.0f;      // f32 [m/s]
+  float estimatedPosition = 0.0f;  // f32 [m] (may be non-finite if the estimator diverged)
+  float estimatedSpeed = 0.0f;     // f32 [m/s]
+  float reference = 0.0f;          // f32 [m]
+  std::uint16_t qpIterations = 0;  // u16
+  std::uint16_t solveTimeUs = 0;   // u16 [µs], saturates at 65535
+  std::uint16_t statusFlags = 0;   // u16, flags::k*
+  std::uint32_t reserved = 0;      // u32, 0 (room for a counter)
+  friend bool operator==(const Telemetry&, const Telemetry&) = default;
+};
+
+// payload: 14 bytes
+struct Fault {
+  static constexpr MessageType kType = MessageType::kFault;
+  FaultCode code = FaultCode::kNone;  // u8 in [1, kCount)
+  Mode modeBefore = Mode::kIdle;      // u8 < Mode::kCount, the mode the fault ended
+  std::uint64_t timeUs = 0;           // u64 [µs] device time
+  float value = 0.0f;                 // f32, code-specific (position at a limit, ms silent)
+  friend bool operator==(const Fault&, const Fault&) = default;
+};
+
+// payload: 1 + length bytes (length <= kMaxLogText)
+struct Log {
+  static constexpr MessageType kType = MessageType::kLog;
+  LogLevel level = LogLevel::kInfo;      // u8 < kCount
+  std::uint8_t length = 0;               // not on the wire: the rest of the payload is the text
+  std::array<char, kMaxLogText> text{};  // UTF-8 bytes, not terminated
+  friend bool operator==(const Log&, const Log&) = default;
+};
+
+// ---- Per-message layout (defined in messages.cpp) ----------------------------------------------
+
+#define MOTORLAB_PROTOCOL_MESSAGE(M)        \
+  [[nodiscard]] Error validate(const M& m); \
+  void write(Writer& w, const M& m);        \
+  [[nodiscard]] Error read(Reader& r, M& m);
+
+MOTORLAB_PROTOCOL_MESSAGE(Hello)
+MOTORLAB_PROTOCOL_MESSAGE(Heartbeat)
+MOTORLAB_PROTOCOL_MESSAGE(Stop)
+MOTORLAB_PROTOCOL_MESSAGE(SetMode)
+MOTORLAB_PROTOCOL_MESSAGE(SetModel)
+MOTORLAB_PROTOCOL_MESSAGE(SetMpc)
+MOTORLAB_PROTOCOL_MESSAGE(SetEstimator)
+MOTORLAB_PROTOCOL_MESSAGE(StartExcitation)
+MOTORLAB_PROTOCOL_MESSAGE(SetReference)
+MOTORLAB_PROTOCOL_MESSAGE(SetpointChunk)
+MOTORLAB_PROTOCOL_MESSAGE(SetTelemetry)
+MOTORLAB_PROTOCOL_MESSAGE(GetInfo)
+MOTORLAB_PROTOCOL_MESSAGE(HelloAck)
+MOTORLAB_PROTOCOL_MESSAGE(Ack)
+MOTORLAB_PROTOCOL_MESSAGE(Nack)
+MOTORLAB_PROTOCOL_MESSAGE(Telemetry)
+MOTORLAB_PROTOCOL_MESSAGE(Fault)
+MOTORLAB_PROTOCOL_MESSAGE(Log)
+
+#undef MOTORLAB_PROTOCOL_MESSAGE
+
+// ---- Generic encode / decode --------------------------------------------------------------------
+
+// Serialises a valid message into a payload buffer; size receives the payload length.
+template <typename M>
+[[nodiscard]] Error encodePayload(const M& m, std::uint8_t* out, std::size_t capacity,
+                                  std::size_t& size) {
+  size = 0;
+  if (const Error e = validate(m); e != Error::kOk) return e;
+  Writer w(out, capacity);
+  write(w, m);
+  if (!w.ok()) return Error::kBufferTooSmall;
+  size = w.size();
+  return Error::kOk;
+}
+
+// A complete wire frame (COBS + 0x00) for a valid message; written receives its length.
+template <typename M>
+[[nodiscard]] Error encodeMessage(const M& m, std::uint8_t seq, std::uint8_t* out,
+                                  std::size_t capacity, std::size_t& written) {
+  written = 0;
+  std::uint8_t payload[kMaxPayloadSize];
+  std::size_t size = 0;
+  if (const Error e = encodePayload(m, payload, sizeof payload, size); e != Error::kOk) return e;
+  written = encodeFrame(static_cast<std::uint8_t>(M::kType), seq, payload, size, out, capacity);
+  return written == 0 ? Error::kBufferTooSmall : Error::kOk;
+}
+
+// Parses a payload: exact length, every range. On error `m` is unspecified.
+template <typename M>
+[[nodiscard]] Error decodePayload(const std::uint8_t* payload, std::size_t size, M& m) {
+  Reader r(payload, size);
+  const Error e = read(r, m);
+  if (!r.ok() || (e == Error::kOk && r.remaining() != 0)) return Error::kBadLength;
+  return e;
+}
+
+// Decodes a frame as M; kUnknownType when the frame is of another type.
+template <typename M>
+[[nodiscard]] Error decodeMessage(const Frame& f, M& m) {
+  if (f.type != static_cast<std::uint8_t>(M::kType)) return Error::kUnknownType;
+  return decodePayload(f.payload, f.size, m);
+}
+
+namespace detail {
+template <typename M, typename Handler>
+Error decodeAndCall(const Frame& f, Handler& handler) {
+  M m;
+  const Error e = decodePayload(f.payload, f.size, m);
+  if (e == Error::kOk) handler(static_cast<const M&>(m));
+  return e;
+}
+}  // namespace detail
+
+// Decodes a host -> device frame and calls handler(const M&) with the message. Returns
+// kUnknownType for any other type (the device NACKs it), or the decode error (NACK code).
+template <typename Handler>
+[[nodiscard]] Error dispatchCommand(const Frame& f, Handler&& handler) {
+  switch (static_cast<MessageType>(f.type)) {
+    case MessageType::kHello:
+      return detail::decodeAndCall<Hello>(f, handler);
+    case MessageType::kHeartbeat:
+      return detail::decodeAndCall<Heartbeat>(f, handler);
+    case MessageType::kStop:
+      return detail::decodeAndCall<Stop>(f, handler);
+    case MessageType::kSetMode:
+      return detail::decodeAndCall<SetMode>(f, handler);
+    case MessageType::kSetModel:
+      return detail::decodeAndCall<SetModel>(f, handler);
+    case MessageType::kSetMpc:
+      return detail::decodeAndCall<SetMpc>(f, handler);
+    case MessageType::kSetEstimator:
+      return detail::decodeAndCall<SetEstimator>(f, handler);
+    case MessageType::kStartExcitation:
+      return detail::decodeAndCall<StartExcitation>(f, handler);
+    case MessageType::kSetReference:
+      return detail::decodeAndCall<SetReference>(f, handler);
+    case MessageType::kSetpointChunk:
+      return detail::decodeAndCall<SetpointChunk>(f, handler);
+    case MessageType::kSetTelemetry:
+      return detail::decodeAndCall<SetTelemetry>(f, handler);
+    case MessageType::kGetInfo:
+      return detail::decodeAndCall<GetInfo>(f, handler);
+    default:
+      return Error::kUnknownType;
+  }
+}
+
+// Decodes a device -> host frame and calls handler(const M&); kUnknownType for other types.
+template <typename Handler>
+[[nodiscard]] Error dispatchReport(const Frame& f, Handler&& handler) {
+  switch (static_cast<MessageType>(f.type)) {
+    case MessageType::kHelloAck:
+      return detail::decodeAndCall<HelloAck>(f, handler);
+    case MessageType::kAck:
+      return detail::decodeAndCall<Ack>(f, handler);
+    case MessageType::kNack:
+      return detail::decodeAndCall<Nack>(f, handler);
+    case MessageType::kTelemetry:
+      return detail::decodeAndCall<Telemetry>(f, handler);
+    case MessageType::kFault:
+      return detail::decodeAndCall<Fault>(f, handler);
+    case MessageType::kLog:
+      return detail::decodeAndCall<Log>(f, handler);
+    default:
+      return Error::kUnknownType;
+  }
+}
+
+}  // namespace motorlab::protocol

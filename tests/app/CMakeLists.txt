@@ -1,0 +1,17 @@
+find_package(Qt6 REQUIRED COMPONENTS Test)
+
+function(motorlab_add_qt_test name)
+  add_executable(${name} ${ARGN})
+  set_target_properties(${name} PROPERTIES AUTOMOC ON)
+  target_link_libraries(${name} PRIVATE motorlab_app Qt6::Test motorlab_warnings)
+  target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}/tests")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen")
+endfunction()
+
+motorlab_add_qt_test(test_app_sim_link test_sim_link.cpp)
+
+motorlab_add_qt_test(test_app_serial_pty test_serial_pty.cpp)
+add_dependencies(test_app_serial_pty motorlab-sim)
+target_compile_definitions(test_app_serial_pty PRIVATE
+                           MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")

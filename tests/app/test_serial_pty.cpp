@@ -1,0 +1,98 @@
+// SerialLink against motorlab-sim over a real pseudo-terminal: HELLO, a 10 s excitation (at 5x
+// real time), a closed-loop step with a supplied model, and the link-lost path when the
+// simulator is killed. The test starts and stops the simulator itself.
+#include <QProcess>
+#include <QSignalSpy>
+#include <QTest>
+#include <vector>
+
+#include "app/link/serial_link.hpp"
+#include "core/signal/excitation.hpp"
+#include "firmware/rig_model.hpp"
+
+using motorlab::app::DeviceLink;
+using motorlab::app::SerialLink;
+namespace proto = motorlab::protocol;
+
+class TestSerialPty : public QObject {
+  Q_OBJECT
+
+  QProcess sim_;
+  QString path_;
+
+ private slots:
+  void init() {
+    sim_.setProgram(QStringLiteral(MOTORLAB_SIM_EXE));
+    sim_.setArguments({"--time-scale", "5", "--until-stdin-closes"});
+    sim_.start();
+    QVERIFY(sim_.waitForStarted(5000));
+    QVERIFY(sim_.waitForReadyRead(5000));
+    path_ = QString::fromLocal8Bit(sim_.readLine()).trimmed();
+    QVERIFY2(path_.startsWith("/dev/pts/"), qPrintable(path_));
+  }
+  void cleanup() {
+    sim_.closeWriteChannel();
+    if (!sim_.waitForFinished(3000)) sim_.kill();
+  }
+
+  void helloExcitationClosedLoopAndLoss() {
+    SerialLink link;
+    link.setPortName(path_);
+    link.setAutoReconnect(false);
+    link.setTiming(20, 200);  // the simulator runs at 5x: 100 ms / 1 s of device time
+    QSignalSpy hello(&link, &DeviceLink::helloReceived);
+    std::vector<proto::Telemetry> samples;
+    connect(&link, &DeviceLink::telemetryReceived, this,
+            [&](const proto::Telemetry& t) { samples.push_back(t); });
+    QVERIFY2(link.open(), qPrintable(link.errorString()));
+    QVERIFY(hello.wait(3000));
+    QCOMPARE(link.deviceInfo().board, proto::Board::kHost);
+
+    // A 10 s random-PWM excitation, recorded from telemetry.
+    proto::StartExcitation ex;
+    ex.seed = 2024;
+    ex.duration = 10.0f;
+    QVERIFY(link.send(ex) >= 0);
+    QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() && samples.back().mode == proto::Mode::kIdle &&
+                                 (samples.back().statusFlags & proto::flags::kExcitationDone) != 0,
+                             10000);
+    motorlab::signal::ExcitationSpec<float> spec;  // the message's defaults, field for field
+    spec.seed = 2024;
+    spec.duration = 10.0f;
+    motorlab::signal::Excitation<float> expected;
+    QVERIFY(expected.reset(spec).ok());
+    int recorded = 0;
+    for (const auto& t : samples) {
+      if (t.mode != proto::Mode::kExcitation) continue;
+      QCOMPARE(t.u, expected.next());
+      ++recorded;
+    }
+    QCOMPARE(recorded, 500);
+
+    // Closed loop: the rig's linear model, Table 1 MPC, a 2 m step.
+    QVERIFY(link.send(motorlab::test::toSetModel(motorlab::test::rigLinearModel())) >= 0);
+    proto::SetMpc mpc;
+    QVERIFY(link.send(mpc) >= 0);
+    proto::SetReference ref;  // 2 m step
+    QVERIFY(link.send(ref) >= 0);
+    proto::SetMode mode;
+    mode.mode = proto::Mode::kClosedLoop;
+    QVERIFY(link.send(mode) >= 0);
+    QTest::qWait(2000);  // 10 s of device time
+    QCOMPARE(link.statistics().nacks, 0u);
+    QCOMPARE(samples.back().mode, proto::Mode::kClosedLoop);
+    QVERIFY(std::abs(samples.back().estimatedPosition - 2.0f) < 0.02f);
+    QVERIFY(std::abs(samples.back().measuredPosition - 2.0f) < 0.15f);
+
+    // Kill the simulator: the link is declared lost within 1 s.
+    QSignalSpy state(&link, &DeviceLink::stateChanged);
+    QElapsedTimer t;
+    t.start();
+    sim_.kill();
+    QTRY_COMPARE_WITH_TIMEOUT(link.state(), DeviceLink::State::Lost, 2000);
+    QVERIFY(t.elapsed() < 1000);
+  }
+};
+
+QTEST_GUILESS_MAIN(TestSerialPty)
+#include "test_serial_pty.moc"

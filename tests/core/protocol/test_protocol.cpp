@@ -1,0 +1,828 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <type_traits>
+#include <vector>
+
+#include "core/protocol/frame.hpp"
+#include "core/protocol/messages.hpp"
+#include "core/protocol/stream_decoder.hpp"
+#include "core/signal/excitation.hpp"
+#include "core/signal/reference.hpp"
+#include "golden_frames.hpp"
+
+namespace p = motorlab::protocol;
+using Bytes = std::vector<std::uint8_t>;
+
+// Counts heap allocations while armed, to show the decode path allocates nothing.
+namespace {
+bool gCountAllocations = false;
+int gAllocations = 0;
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (gCountAllocations) ++gAllocations;
+  if (void* q = std::malloc(n == 0 ? 1 : n)) return q;
+  std::abort();
+}
+// GCC flags free() on memory from the replaced operator new, which is malloc here by design.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+void operator delete(void* q) noexcept { std::free(q); }
+void operator delete(void* q, std::size_t) noexcept { std::free(q); }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+namespace {
+
+template <typename M>
+Bytes wire(const M& m, std::uint8_t seq) {
+  std::uint8_t buf[p::kMaxEncodedFrameSize];
+  std::size_t n = 0;
+  const p::Error e = p::encodeMessage(m, seq, buf, sizeof buf, n);
+  EXPECT_EQ(e, p::Error::kOk) << p::errorName(e);
+  return Bytes(buf, buf + n);
+}
+
+template <typename M>
+Bytes payloadOf(const M& m) {
+  std::uint8_t buf[p::kMaxPayloadSize];
+  std::size_t n = 0;
+  EXPECT_EQ(p::encodePayload(m, buf, sizeof buf, n), p::Error::kOk);
+  return Bytes(buf, buf + n);
+}
+
+// Decodes all frames of a byte stream.
+struct Received {
+  std::uint8_t type;
+  std::uint8_t seq;
+  Bytes payload;
+};
+std::vector<Received> decodeAll(p::StreamDecoder& d, const Bytes& bytes) {
+  std::vector<Received> out;
+  d.feedAll(bytes.data(), bytes.size(), [&](const p::Frame& f) {
+    out.push_back({f.type, f.seq, Bytes(f.payload, f.payload + f.size)});
+  });
+  return out;
+}
+
+template <typename M>
+M roundTrip(const M& m, std::uint8_t seq, std::size_t expectedPayload) {
+  const Bytes w = wire(m, seq);
+  p::StreamDecoder d;
+  const auto frames = decodeAll(d, w);
+  EXPECT_EQ(frames.size(), 1u);
+  M back{};
+  if (frames.size() != 1) return back;
+  EXPECT_EQ(frames[0].type, static_cast<std::uint8_t>(M::kType));
+  EXPECT_EQ(frames[0].seq, seq);
+  EXPECT_EQ(frames[0].payload.size(), expectedPayload) << p::messageTypeName(frames[0].type);
+  p::Frame f{frames[0].type, frames[0].seq, frames[0].payload.data(), frames[0].payload.size()};
+  EXPECT_EQ(p::decodeMessage(f, back), p::Error::kOk);
+  return back;
+}
+
+template <typename M>
+p::Error decodeBytes(const Bytes& payload, M& m) {
+  return p::decodePayload(payload.data(), payload.size(), m);
+}
+
+p::SetModel sampleModel() {
+  p::SetModel m;
+  m.nx = 4;
+  m.ny = 2;
+  m.ts = 0.02f;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) m.A(i, j) = (i == j ? 0.9f : 0.01f * static_cast<float>(i - j));
+    m.b[static_cast<std::size_t>(i)] = 0.001f * static_cast<float>(i + 1);
+  }
+  m.C(0, 0) = 1.0f;
+  m.C(1, 1) = 1.0f;
+  m.C(1, 3) = -0.5f;
+  return m;
+}
+
+}  // namespace
+
+// START_EXCITATION and SET_REFERENCE carry core/signal's specs field for field, kinds included.
+template <typename A, typename B>
+constexpr bool sameValue(A a, B b) {
+  return static_cast<int>(a) == static_cast<int>(b);
+}
+static_assert(sameValue(p::ExcitationKind::kRandomPwm,
+                        motorlab::signal::ExcitationKind::kRandomPwm));
+static_assert(sameValue(p::ExcitationKind::kPrbs, motorlab::signal::ExcitationKind::kPrbs));
+static_assert(sameValue(p::ExcitationKind::kChirp, motorlab::signal::ExcitationKind::kChirp));
+static_assert(sameValue(p::ExcitationKind::kMultisine,
+                        motorlab::signal::ExcitationKind::kMultisine));
+static_assert(sameValue(p::ExcitationKind::kSteps, motorlab::signal::ExcitationKind::kSteps));
+static_assert(sameValue(p::ExcitationKind::kCount, motorlab::signal::ExcitationKind::kCount));
+static_assert(sameValue(p::ReferenceKind::kStep, motorlab::signal::ReferenceKind::kStep));
+static_assert(sameValue(p::ReferenceKind::kSine, motorlab::signal::ReferenceKind::kSine));
+static_assert(sameValue(p::ReferenceKind::kSquare, motorlab::signal::ReferenceKind::kSquare));
+static_assert(sameValue(p::ReferenceKind::kRamp, motorlab::signal::ReferenceKind::kRamp));
+static_assert(sameValue(p::ReferenceKind::kTrapezoid, motorlab::signal::ReferenceKind::kTrapezoid));
+static_assert(sameValue(p::ReferenceKind::kStreamed, motorlab::signal::ReferenceKind::kSamples));
+static_assert(sameValue(p::ReferenceKind::kCount, motorlab::signal::ReferenceKind::kCount));
+
+TEST(Messages, DefaultsMatchTheSignalSpecs) {
+  const p::StartExcitation ex;
+  const motorlab::signal::ExcitationSpec<float> spec;
+  EXPECT_EQ(ex.amplitude, spec.amplitude);
+  EXPECT_EQ(ex.minAmplitude, spec.minAmplitude);
+  EXPECT_EQ(ex.holdMin, spec.holdMin);
+  EXPECT_EQ(ex.holdMax, spec.holdMax);
+  EXPECT_EQ(ex.prbsOrder, spec.prbsOrder);
+  EXPECT_EQ(ex.f0, spec.f0);
+  EXPECT_EQ(ex.f1, spec.f1);
+  EXPECT_EQ(ex.period, spec.period);
+  EXPECT_EQ(ex.steps, spec.steps);
+  EXPECT_EQ(ex.duration, spec.duration);
+  const p::SetReference ref;
+  const motorlab::signal::ReferenceSpec<float> r;
+  EXPECT_EQ(ref.amplitude, r.amplitude);
+  EXPECT_EQ(ref.period, r.period);
+  EXPECT_EQ(ref.slope, r.slope);
+  EXPECT_EQ(ref.rampTime, r.rampTime);
+  EXPECT_EQ(ref.holdTime, r.holdTime);
+}
+
+// ---- CRC and COBS -------------------------------------------------------------------------------
+
+TEST(Crc16, CcittFalseCheckValue) {
+  const char* check = "123456789";
+  EXPECT_EQ(p::crc16(reinterpret_cast<const std::uint8_t*>(check), 9), 0x29B1);
+  EXPECT_EQ(p::crc16(nullptr, 0), 0xFFFF);
+  // Incremental = one shot.
+  const auto* b = reinterpret_cast<const std::uint8_t*>(check);
+  EXPECT_EQ(p::crc16(b + 4, 5, p::crc16(b, 4)), 0x29B1);
+}
+
+TEST(Cobs, KnownVectors) {
+  const Bytes in = {0x11, 0x22, 0x00, 0x33};
+  std::uint8_t out[16];
+  ASSERT_EQ(p::cobsEncode(in.data(), in.size(), out, sizeof out), 5u);
+  EXPECT_EQ(Bytes(out, out + 5), (Bytes{0x03, 0x11, 0x22, 0x02, 0x33}));
+  const std::uint8_t zero = 0;
+  ASSERT_EQ(p::cobsEncode(&zero, 1, out, sizeof out), 2u);
+  EXPECT_EQ(Bytes(out, out + 2), (Bytes{0x01, 0x01}));
+  ASSERT_EQ(p::cobsEncode(nullptr, 0, out, sizeof out), 1u);
+  EXPECT_EQ(out[0], 0x01);
+}
+
+TEST(Cobs, RoundTripAllSizesAndRejectsGarbage) {
+  std::mt19937 gen(3);
+  for (std::size_t n = 0; n <= 600; ++n) {
+    Bytes in(n);
+    for (auto& b : in) b = static_cast<std::uint8_t>(gen() % 4 == 0 ? 0 : gen());
+    if (n % 3 == 0) std::fill(in.begin(), in.end(), 0x5A);  // long non-zero runs
+    Bytes enc(p::cobsMaxEncodedSize(n));
+    const std::size_t m = p::cobsEncode(in.data(), n, enc.data(), enc.size());
+    ASSERT_GT(m, 0u);
+    ASSERT_LE(m, p::cobsMaxEncodedSize(n));
+    for (std::size_t i = 0; i < m; ++i) ASSERT_NE(enc[i], 0) << n;
+    Bytes dec(n + 1);
+    ASSERT_EQ(p::cobsDecode(enc.data(), m, dec.data(), dec.size()), static_cast<int>(n));
+    dec.resize(n);
+    ASSERT_EQ(dec, in);
+    // In place, as the stream decoder does.
+    Bytes inplace(enc.begin(), enc.begin() + static_cast<long>(m));
+    ASSERT_EQ(p::cobsDecode(inplace.data(), m, inplace.data(), inplace.size()),
+              static_cast<int>(n));
+  }
+  std::uint8_t out[8];
+  const std::uint8_t pastEnd[] = {0x05, 0x11, 0x22};
+  EXPECT_EQ(p::cobsDecode(pastEnd, sizeof pastEnd, out, sizeof out), -1);
+  const std::uint8_t innerZero[] = {0x03, 0x11, 0x00};
+  EXPECT_EQ(p::cobsDecode(innerZero, sizeof innerZero, out, sizeof out), -1);
+  const std::uint8_t tooBig[] = {0x09, 1, 2, 3, 4, 5, 6, 7, 8};
+  EXPECT_EQ(p::cobsDecode(tooBig, sizeof tooBig, out, 4), -1);
+  EXPECT_EQ(p::cobsEncode(tooBig, sizeof tooBig, out, sizeof out), 0u);  // 10 > 8
+}
+
+TEST(Frame, RefusesOversizedPayloadAndSmallBuffers) {
+  std::uint8_t payload[p::kMaxPayloadSize + 1] = {};
+  std::uint8_t out[p::kMaxEncodedFrameSize + 8];
+  EXPECT_EQ(p::encodeFrame(1, 0, payload, p::kMaxPayloadSize + 1, out, sizeof out), 0u);
+  EXPECT_GT(p::encodeFrame(1, 0, payload, p::kMaxPayloadSize, out, sizeof out), 0u);
+  EXPECT_EQ(p::encodeFrame(1, 0, payload, 10, out, 10), 0u);
+  EXPECT_EQ(p::kMaxPayloadSize, 252u);
+  EXPECT_EQ(p::kMaxEncodedFrameSize, 259u);
+}
+
+// ---- Golden frames from the independent generator ----------------------------------------------
+
+TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
+  EXPECT_EQ(wire(p::Hello{}, golden::kHelloSeq),
+            Bytes(std::begin(golden::kHelloWire), std::end(golden::kHelloWire)));
+  EXPECT_EQ(wire(p::Heartbeat{}, golden::kHeartbeatSeq),
+            Bytes(std::begin(golden::kHeartbeatWire), std::end(golden::kHeartbeatWire)));
+  EXPECT_EQ(wire(p::SetMode{p::Mode::kClosedLoop, 12.5f}, golden::kSetModeSeq),
+            Bytes(std::begin(golden::kSetModeWire), std::end(golden::kSetModeWire)));
+
+  p::SetModel model;
+  model.nx = 2;
+  model.ny = 2;
+  model.ts = 0.02f;
+  model.a = {1.0f, 0.02f, 0.0f, 0.9f};
+  model.b = {0.001f, 0.05f};
+  model.c = {1.0f, 0.0f, 0.0f, 1.0f};
+  EXPECT_EQ(wire(model, golden::kSetModelSeq),
+            Bytes(std::begin(golden::kSetModelWire), std::end(golden::kSetModelWire)));
+
+  p::SetpointChunk chunk;
+  chunk.startIndex = 1000;
+  chunk.count = 3;
+  chunk.samples[0] = 0.0f;
+  chunk.samples[1] = 0.5f;
+  chunk.samples[2] = -2.0f;
+  EXPECT_EQ(wire(chunk, golden::kSetpointChunkSeq),
+            Bytes(std::begin(golden::kSetpointChunkWire), std::end(golden::kSetpointChunkWire)));
+
+  EXPECT_EQ(wire(p::Nack{42, 0x05, p::Error::kExceedsCapacity, 4}, golden::kNackSeq),
+            Bytes(std::begin(golden::kNackWire), std::end(golden::kNackWire)));
+
+  p::Telemetry t;
+  t.timeUs = 123456789012ull;
+  t.sampleIndex = 4242;
+  t.mode = p::Mode::kClosedLoop;
+  t.u = -37.5f;
+  t.encoderCounts = -2000;
+  t.measuredPosition = -0.8168f;
+  t.measuredSpeed = 1.25f;
+  t.estimatedPosition = -0.8f;
+  t.estimatedSpeed = 1.2f;
+  t.reference = -1.0f;
+  t.qpIterations = 7;
+  t.solveTimeUs = 35;
+  t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded;
+  EXPECT_EQ(wire(t, golden::kTelemetrySeq),
+            Bytes(std::begin(golden::kTelemetryWire), std::end(golden::kTelemetryWire)));
+}
+
+TEST(Golden, LongFrameUsesTheFullCobsBlock) {
+  std::uint8_t out[p::kMaxEncodedFrameSize];
+  const std::size_t n = p::encodeFrame(golden::kLongType, golden::kLongSeq, golden::kLongPayload,
+                                       golden::kLongPayloadSize, out, sizeof out);
+  EXPECT_EQ(Bytes(out, out + n), Bytes(std::begin(golden::kLongWire), std::end(golden::kLongWire)));
+  EXPECT_EQ(out[0], 0xFF);
+}
+
+TEST(Golden, StreamDecoderAcceptsEveryGoldenFrame) {
+  Bytes stream;
+  auto add = [&](const auto& arr) { stream.insert(stream.end(), std::begin(arr), std::end(arr)); };
+  add(golden::kHelloWire);
+  add(golden::kHeartbeatWire);
+  add(golden::kSetModeWire);
+  add(golden::kSetModelWire);
+  add(golden::kSetpointChunkWire);
+  add(golden::kNackWire);
+  add(golden::kTelemetryWire);
+  add(golden::kLongWire);
+  p::StreamDecoder d;
+  const auto frames = decodeAll(d, stream);
+  ASSERT_EQ(frames.size(), 8u);
+  EXPECT_EQ(frames[2].type, golden::kSetModeType);
+  EXPECT_EQ(frames[2].payload, Bytes(golden::kSetModePayload, golden::kSetModePayload + 5));
+  EXPECT_EQ(frames[7].payload.size(), 252u);
+  EXPECT_EQ(d.counters().badFrames(), 0u);
+
+  p::SetpointChunk chunk;
+  p::Frame f{frames[4].type, frames[4].seq, frames[4].payload.data(), frames[4].payload.size()};
+  ASSERT_EQ(p::decodeMessage(f, chunk), p::Error::kOk);
+  EXPECT_EQ(chunk.startIndex, 1000u);
+  EXPECT_EQ(chunk.count, 3);
+  EXPECT_EQ(chunk.samples[2], -2.0f);
+}
+
+// ---- Every message round-trips ------------------------------------------------------------------
+
+TEST(Messages, EveryTypeRoundTrips) {
+  EXPECT_EQ(roundTrip(p::Hello{7}, 1, 2), p::Hello{7});
+  EXPECT_EQ(roundTrip(p::Heartbeat{}, 2, 0), p::Heartbeat{});
+  EXPECT_EQ(roundTrip(p::Stop{}, 3, 0), p::Stop{});
+  EXPECT_EQ(roundTrip(p::SetMode{p::Mode::kOpenLoop, -42.25f}, 4, 5),
+            (p::SetMode{p::Mode::kOpenLoop, -42.25f}));
+
+  const p::SetModel model = sampleModel();
+  EXPECT_EQ(roundTrip(model, 5, 3 + 4 + 4 * (16 + 4 + 8)), model);
+  p::SetModel full;
+  full.nx = p::kMaxNx;
+  full.ny = p::kMaxNy;
+  full.ts = 0.001f;
+  for (std::size_t i = 0; i < full.a.size(); ++i) full.a[i] = static_cast<float>(i) * 0.5f - 3.0f;
+  full.b.fill(0.25f);
+  full.c.fill(-1.0f);
+  EXPECT_EQ(roundTrip(full, 6, 223), full);
+
+  p::SetMpc mpc;
+  mpc.np = 60;
+  mpc.nc = 10;
+  mpc.outputWeight = {1.0f, 0.05f};
+  mpc.rWeight = 0.1f;
+  mpc.uMin = -80.0f;
+  mpc.uMax = 90.0f;
+  mpc.duMin = -20.0f;
+  mpc.duMax = 25.0f;
+  mpc.flags = p::SetMpc::kFlagOutputBounds | p::SetMpc::kFlagReferencePreview;
+  mpc.yMin = {-3.0f, -6.0f};
+  mpc.yMax = {3.0f, 6.0f};
+  mpc.maxIterations = 250;
+  mpc.tolerance = 1e-5f;
+  EXPECT_EQ(roundTrip(mpc, 7, 53), mpc);
+
+  const p::SetEstimator est{p::EstimatorKind::kKalman, 1e-3f, 2e-6f, 0.05f};
+  EXPECT_EQ(roundTrip(est, 8, 13), est);
+
+  p::StartExcitation ex;
+  ex.kind = p::ExcitationKind::kChirp;
+  ex.seed = 0xDEADBEEF;
+  ex.duration = 60.0f;
+  ex.amplitude = 60.0f;
+  ex.minAmplitude = 20.0f;
+  ex.offset = -10.0f;
+  ex.holdMin = 2;
+  ex.holdMax = 25;
+  ex.prbsOrder = 11;
+  ex.f0 = 0.1f;
+  ex.f1 = 10.0f;
+  ex.period = 5.0f;
+  ex.steps = 4;
+  ex.positionLimit = 1.5f;
+  EXPECT_EQ(roundTrip(ex, 9, 43), ex);
+
+  const p::SetReference ref{
+      p::ReferenceKind::kTrapezoid, 2.0f, -0.5f, 1.0f, 8.0f, 0.75f, 2.5f, 1.5f, 0};
+  EXPECT_EQ(roundTrip(ref, 10, 33), ref);
+
+  p::SetpointChunk chunk;
+  chunk.startIndex = 123456;
+  chunk.count = p::kMaxChunkSamples;
+  for (std::size_t i = 0; i < p::kMaxChunkSamples; ++i)
+    chunk.samples[i] = std::sin(0.1f * static_cast<float>(i));
+  EXPECT_EQ(roundTrip(chunk, 11, 205), chunk);
+
+  EXPECT_EQ(roundTrip(p::SetTelemetry{1000, 4}, 12, 4), (p::SetTelemetry{1000, 4}));
+  EXPECT_EQ(roundTrip(p::GetInfo{}, 13, 0), p::GetInfo{});
+
+  p::HelloAck ack;
+  ack.fwMajor = 1;
+  ack.fwMinor = 2;
+  ack.fwPatch = 3;
+  std::memcpy(ack.gitHash.data(), "a1b2c3d4", 8);
+  ack.board = p::Board::kQemuNetduinoplus2;
+  ack.maxNx = 6;
+  ack.maxNy = 2;
+  ack.maxNp = 40;
+  ack.maxNc = 8;
+  ack.setpointBuffer = 512;
+  ack.controlPeriodUs = 20000;
+  ack.maxTelemetryRateHz = 1000;
+  EXPECT_EQ(roundTrip(ack, 14, 26), ack);
+
+  EXPECT_EQ(roundTrip(p::Ack{200, 0x05}, 15, 2), (p::Ack{200, 0x05}));
+  const p::Nack nack{17, 0x44, p::Error::kUnknownType, 0};
+  EXPECT_EQ(roundTrip(nack, 16, 4), nack);
+
+  p::Telemetry t;
+  t.timeUs = 0xFFFFFFFF12ull;
+  t.sampleIndex = 99;
+  t.mode = p::Mode::kExcitation;
+  t.u = 100.0f;
+  t.encoderCounts = std::numeric_limits<std::int32_t>::min();
+  t.measuredPosition = 1.0f;
+  t.measuredSpeed = -2.0f;
+  t.estimatedPosition = 1.5f;
+  t.estimatedSpeed = -2.5f;
+  t.reference = 3.0f;
+  t.qpIterations = 65535;
+  t.solveTimeUs = 12;
+  t.statusFlags = 0xFFFF;
+  EXPECT_EQ(roundTrip(t, 17, 51), t);
+
+  const p::Fault fault{p::FaultCode::kLinkLost, p::Mode::kClosedLoop, 987654321ull, 300.0f};
+  EXPECT_EQ(roundTrip(fault, 18, 14), fault);
+
+  p::Log log;
+  log.level = p::LogLevel::kWarning;
+  const char* msg = "model rejected: nx > 6";
+  log.length = static_cast<std::uint8_t>(std::strlen(msg));
+  std::memcpy(log.text.data(), msg, log.length);
+  EXPECT_EQ(roundTrip(log, 19, 1 + log.length), log);
+}
+
+// ---- Decoders check lengths and ranges
+// -----------------------------------------------------------
+
+TEST(Messages, WrongLengthIsBadLength) {
+  Bytes mode = payloadOf(p::SetMode{p::Mode::kIdle, 0.0f});
+  p::SetMode m;
+  Bytes shorter(mode.begin(), mode.end() - 1);
+  EXPECT_EQ(decodeBytes(shorter, m), p::Error::kBadLength);
+  mode.push_back(0);
+  EXPECT_EQ(decodeBytes(mode, m), p::Error::kBadLength);
+
+  p::Stop stop;
+  EXPECT_EQ(decodeBytes(Bytes{1}, stop), p::Error::kBadLength);
+
+  // A model whose nx promises more matrices than the payload has.
+  Bytes model = payloadOf(sampleModel());
+  p::SetModel sm;
+  EXPECT_EQ(decodeBytes(Bytes(model.begin(), model.end() - 4), sm), p::Error::kBadLength);
+  model.insert(model.end(), {0, 0, 0, 0});
+  EXPECT_EQ(decodeBytes(model, sm), p::Error::kBadLength);
+
+  // A chunk whose count does not match its samples.
+  Bytes chunk = {0, 0, 0, 0, 3, 0, 0, 0, 0, 0, 0, 0, 0};  // count 3, only 2 samples
+  p::SetpointChunk c;
+  EXPECT_EQ(decodeBytes(chunk, c), p::Error::kBadLength);
+
+  p::Log log;
+  EXPECT_EQ(decodeBytes(Bytes(2 + p::kMaxLogText, 'a'), log), p::Error::kOutOfRange);  // level 'a'
+  Bytes longLog(1 + p::kMaxLogText + 1, 'a');
+  longLog[0] = 1;
+  EXPECT_EQ(decodeBytes(longLog, log), p::Error::kBadLength);
+  EXPECT_EQ(decodeBytes(Bytes{}, log), p::Error::kBadLength);
+}
+
+TEST(Messages, OutOfRangeAndNonFiniteFieldsAreRefused) {
+  p::SetMode m;
+  EXPECT_EQ(decodeBytes(Bytes{4, 0, 0, 0, 0}, m), p::Error::kOutOfRange);  // mode 4
+  EXPECT_EQ(p::validate(p::SetMode{p::Mode::kOpenLoop, 100.5f}), p::Error::kOutOfRange);
+  EXPECT_EQ(p::validate(p::SetMode{p::Mode::kOpenLoop, std::nanf("")}), p::Error::kNotFinite);
+  EXPECT_EQ(p::validate(p::SetMode{p::Mode::kOpenLoop, -100.0f}), p::Error::kOk);
+
+  p::SetModel sm;
+  EXPECT_EQ(decodeBytes(Bytes{7, 1, 2}, sm), p::Error::kExceedsCapacity);  // nx 7 before arrays
+  EXPECT_EQ(decodeBytes(Bytes{2, 1, 3}, sm), p::Error::kExceedsCapacity);
+  EXPECT_EQ(decodeBytes(Bytes{0, 1, 1}, sm), p::Error::kOutOfRange);
+  EXPECT_EQ(decodeBytes(Bytes{2, 2, 1}, sm), p::Error::kOutOfRange);  // nu must be 1
+  p::SetModel model = sampleModel();
+  model.ts = 0.0f;
+  EXPECT_EQ(p::validate(model), p::Error::kOutOfRange);
+  model = sampleModel();
+  model.A(3, 2) = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(p::validate(model), p::Error::kNotFinite);
+  model = sampleModel();
+  model.a[20] = std::nanf("");  // outside the 4x4 block: not on the wire, not checked
+  EXPECT_EQ(p::validate(model), p::Error::kOk);
+
+  p::SetMpc mpc;
+  EXPECT_EQ(p::validate(mpc), p::Error::kOk);  // defaults are the paper's tuning
+  mpc.nc = 31;
+  EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);  // Nc > Np
+  mpc = {};
+  mpc.np = 61;
+  EXPECT_EQ(p::validate(mpc), p::Error::kExceedsCapacity);
+  mpc = {};
+  mpc.rWeight = -0.1f;
+  EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);
+  mpc = {};
+  mpc.uMin = 50.0f;
+  mpc.uMax = 40.0f;
+  EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);
+  mpc = {};
+  mpc.flags = 0x80;
+  EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);
+  mpc = {};
+  mpc.flags = p::SetMpc::kFlagOutputBounds;
+  mpc.yMin = {1.0f, 0.0f};
+  mpc.yMax = {0.0f, 0.0f};
+  EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);
+  mpc.flags = 0;  // bounds inactive: their values do not matter
+  EXPECT_EQ(p::validate(mpc), p::Error::kOk);
+  mpc = {};
+  mpc.tolerance = 0.0f;
+  EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);
+  mpc = {};
+  mpc.duMax = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(p::validate(mpc), p::Error::kNotFinite);
+
+  p::StartExcitation ex;  // defaults: the paper-like random PWM, valid
+  EXPECT_EQ(p::validate(ex), p::Error::kOk);
+  ex.offset = 50.0f;  // 60 + 50 > 100 %
+  EXPECT_EQ(p::validate(ex), p::Error::kOutOfRange);
+  ex = {};
+  ex.holdMin = 5;
+  ex.holdMax = 4;
+  EXPECT_EQ(p::validate(ex), p::Error::kOutOfRange);
+  ex = {};
+  ex.minAmplitude = 70.0f;  // above the amplitude
+  EXPECT_EQ(p::validate(ex), p::Error::kOutOfRange);
+  ex = {};
+  ex.prbsOrder = 17;
+  EXPECT_EQ(p::validate(ex), p::Error::kOutOfRange);
+  ex = {};
+  ex.duration = 0.0f;
+  EXPECT_EQ(p::validate(ex), p::Error::kOutOfRange);
+  ex = {};
+  ex.f1 = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(p::validate(ex), p::Error::kNotFinite);
+
+  p::SetReference ref;  // defaults: the paper's 2 m step
+  EXPECT_EQ(p::validate(ref), p::Error::kOk);
+  ref.kind = p::ReferenceKind::kSine;
+  ref.period = 0.0f;  // a sine needs a period
+  EXPECT_EQ(p::validate(ref), p::Error::kOutOfRange);
+  ref = {};
+  ref.kind = p::ReferenceKind::kTrapezoid;
+  ref.period = 6.0f;  // < 2·2 + 3 s
+  EXPECT_EQ(p::validate(ref), p::Error::kOutOfRange);
+  ref.period = 7.0f;
+  EXPECT_EQ(p::validate(ref), p::Error::kOk);
+  ref = {};
+  ref.kind = p::ReferenceKind::kRamp;
+  ref.slope = -0.25f;  // a ramp may go down
+  EXPECT_EQ(p::validate(ref), p::Error::kOk);
+  ref.start = std::nanf("");
+  EXPECT_EQ(p::validate(ref), p::Error::kNotFinite);
+
+  p::SetpointChunk c;
+  EXPECT_EQ(decodeBytes(Bytes{0, 0, 0, 0, 51}, c), p::Error::kOutOfRange);
+  EXPECT_EQ(decodeBytes(Bytes{0, 0, 0, 0, 0}, c), p::Error::kOutOfRange);
+  EXPECT_EQ(decodeBytes(Bytes{0, 0, 0, 0, 1, 0x00, 0x00, 0xC0, 0x7F}, c), p::Error::kNotFinite);
+
+  EXPECT_EQ(p::validate(p::SetTelemetry{50, 0}), p::Error::kOutOfRange);
+  EXPECT_EQ(p::validate(p::Nack{1, 2, p::Error::kOk, 0}), p::Error::kOutOfRange);
+  p::Fault f;
+  EXPECT_EQ(p::validate(f), p::Error::kOutOfRange);  // kNone is not a fault
+  p::HelloAck ack;
+  ack.maxNx = 7;
+  EXPECT_EQ(p::validate(ack), p::Error::kOutOfRange);
+
+  // An encoder refuses what a decoder would refuse.
+  std::uint8_t out[p::kMaxEncodedFrameSize];
+  std::size_t n = 99;
+  EXPECT_EQ(p::encodeMessage(p::SetTelemetry{50, 0}, 0, out, sizeof out, n), p::Error::kOutOfRange);
+  EXPECT_EQ(n, 0u);
+  EXPECT_EQ(p::encodeMessage(p::SetTelemetry{50, 1}, 0, out, 5, n), p::Error::kBufferTooSmall);
+}
+
+TEST(Messages, DispatchReportsUnknownTypesForNack) {
+  int commands = 0;
+  int models = 0;
+  auto handler = [&](const auto& m) {
+    ++commands;
+    if constexpr (std::is_same_v<std::decay_t<decltype(m)>, p::SetModel>) ++models;
+  };
+  const std::uint8_t payload[1] = {0};
+  p::Frame unknown{0x42, 5, payload, 0};
+  EXPECT_EQ(p::dispatchCommand(unknown, handler), p::Error::kUnknownType);
+  p::Frame report{static_cast<std::uint8_t>(p::MessageType::kTelemetry), 5, payload, 0};
+  EXPECT_EQ(p::dispatchCommand(report, handler), p::Error::kUnknownType);  // wrong direction
+  EXPECT_EQ(commands, 0);
+
+  const Bytes model = payloadOf(sampleModel());
+  p::Frame ok{static_cast<std::uint8_t>(p::MessageType::kSetModel), 6, model.data(), model.size()};
+  EXPECT_EQ(p::dispatchCommand(ok, handler), p::Error::kOk);
+  EXPECT_EQ(models, 1);
+  p::Frame truncated{ok.type, 7, model.data(), model.size() - 1};
+  EXPECT_EQ(p::dispatchCommand(truncated, handler), p::Error::kBadLength);
+  EXPECT_EQ(models, 1);  // a bad frame never reaches the handler
+
+  int reports = 0;
+  const Bytes tel = payloadOf(p::Telemetry{});
+  p::Frame t{static_cast<std::uint8_t>(p::MessageType::kTelemetry), 1, tel.data(), tel.size()};
+  EXPECT_EQ(p::dispatchReport(t, [&](const auto&) { ++reports; }), p::Error::kOk);
+  EXPECT_EQ(p::dispatchReport(ok, [&](const auto&) { ++reports; }), p::Error::kUnknownType);
+  EXPECT_EQ(reports, 1);
+  EXPECT_STREQ(p::messageTypeName(0x05), "SET_MODEL");
+  EXPECT_STREQ(p::messageTypeName(0x42), "UNKNOWN");
+  EXPECT_STREQ(p::errorName(p::Error::kCrc), "crc");
+}
+
+// ---- Streaming decoder
+// ---------------------------------------------------------------------------
+
+namespace {
+
+// A stream of n telemetry frames with seq 0, 1, 2, ... and sampleIndex = i.
+Bytes telemetryStream(int n, std::vector<std::size_t>* offsets = nullptr) {
+  Bytes out;
+  for (int i = 0; i < n; ++i) {
+    p::Telemetry t;
+    t.sampleIndex = static_cast<std::uint32_t>(i);
+    t.u = static_cast<float>(i % 200) - 100.0f;
+    t.encoderCounts = i * 7;
+    t.timeUs = static_cast<std::uint64_t>(i) * 20000u;
+    if (offsets) offsets->push_back(out.size());
+    const Bytes w = wire(t, static_cast<std::uint8_t>(i));
+    out.insert(out.end(), w.begin(), w.end());
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(StreamDecoder, ByteByByteEqualsBulk) {
+  const Bytes s = telemetryStream(40);
+  p::StreamDecoder bulk;
+  const auto a = decodeAll(bulk, s);
+  p::StreamDecoder single;
+  std::vector<Received> b;
+  for (std::uint8_t byte : s) {
+    single.feedAll(&byte, 1, [&](const p::Frame& f) {
+      b.push_back({f.type, f.seq, Bytes(f.payload, f.payload + f.size)});
+    });
+  }
+  ASSERT_EQ(a.size(), 40u);
+  ASSERT_EQ(b.size(), 40u);
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].payload, b[i].payload);
+  EXPECT_EQ(bulk.counters().bytes, s.size());
+  EXPECT_EQ(single.counters().frames, 40u);
+  EXPECT_EQ(single.counters().sequenceErrors, 0u);
+}
+
+TEST(StreamDecoder, RandomBytesAreNeverAccepted) {
+  std::mt19937 gen(11);
+  Bytes noise(200000);
+  for (auto& b : noise) b = static_cast<std::uint8_t>(gen());
+  p::StreamDecoder d;
+  const auto frames = decodeAll(d, noise);
+  EXPECT_EQ(frames.size(), 0u);
+  // About one delimiter per 256 random bytes, each ending a bad frame of some kind.
+  EXPECT_GT(d.counters().badFrames(), 500u);
+  EXPECT_GT(d.counters().framingErrors + d.counters().crcErrors, 0u);
+  EXPECT_EQ(d.counters().bytes, noise.size());
+
+  // Resynchronises: after a delimiter, good frames decode again.
+  Bytes tail = {0x00};
+  const Bytes good = telemetryStream(5);
+  tail.insert(tail.end(), good.begin(), good.end());
+  const auto after = decodeAll(d, tail);
+  ASSERT_EQ(after.size(), 5u);
+  EXPECT_EQ(after[4].seq, 4);
+}
+
+TEST(StreamDecoder, GarbageWithoutDelimiterCostsOneFrameAndIsCounted) {
+  std::vector<std::size_t> offsets;
+  const Bytes good = telemetryStream(3, &offsets);
+  Bytes s = {0x13, 0x37, 0x42};  // junk glued to the first frame
+  s.insert(s.end(), good.begin(), good.end());
+  p::StreamDecoder d;
+  const auto frames = decodeAll(d, s);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].seq, 1);
+  EXPECT_EQ(d.counters().badFrames(), 1u);
+}
+
+TEST(StreamDecoder, TruncatedFramesAreCountedAndTheNextFrameDecodes) {
+  std::vector<std::size_t> offsets;
+  const Bytes one = telemetryStream(1, &offsets);
+  const Bytes next = wire(p::Hello{}, 1);
+  for (std::size_t cut = 1; cut + 1 < one.size(); ++cut) {
+    Bytes s(one.begin(), one.begin() + static_cast<long>(cut));
+    s.push_back(0x00);  // the line went quiet, a delimiter arrives
+    s.insert(s.end(), next.begin(), next.end());
+    p::StreamDecoder d;
+    const auto frames = decodeAll(d, s);
+    ASSERT_EQ(frames.size(), 1u) << cut;
+    EXPECT_EQ(frames[0].type, static_cast<std::uint8_t>(p::MessageType::kHello));
+    EXPECT_EQ(d.counters().badFrames(), 1u) << cut;
+    EXPECT_EQ(d.counters().frames, 1u);
+  }
+}
+
+TEST(StreamDecoder, EveryBitFlipIsRejected) {
+  const Bytes one = telemetryStream(1);
+  const Bytes next = wire(p::Hello{}, 1);
+  int flips = 0;
+  for (std::size_t i = 0; i + 1 < one.size(); ++i) {  // not the delimiter
+    for (int bit = 0; bit < 8; ++bit) {
+      Bytes bad = one;
+      bad.at(i) = static_cast<std::uint8_t>(bad.at(i) ^ (1u << bit));
+      Bytes s(1, 0x00);
+      s.insert(s.end(), bad.begin(), bad.end());
+      s.insert(s.end(), next.begin(), next.end());
+      p::StreamDecoder d;
+      const auto frames = decodeAll(d, s);
+      ++flips;
+      // Only the untouched HELLO comes through; the corrupted telemetry is counted, not accepted.
+      ASSERT_EQ(frames.size(), 1u) << "byte " << i << " bit " << bit;
+      EXPECT_EQ(frames[0].type, static_cast<std::uint8_t>(p::MessageType::kHello));
+      EXPECT_GE(d.counters().badFrames(), 1u);
+    }
+  }
+  EXPECT_EQ(flips, static_cast<int>(8 * (one.size() - 1)));
+}
+
+TEST(StreamDecoder, OversizeIsSkippedToTheNextDelimiter) {
+  Bytes s(1000, 0x55);
+  s.push_back(0x00);
+  const Bytes good = telemetryStream(2);
+  s.insert(s.end(), good.begin(), good.end());
+  p::StreamDecoder d;
+  const auto frames = decodeAll(d, s);
+  EXPECT_EQ(frames.size(), 2u);
+  EXPECT_EQ(d.counters().oversizeErrors, 1u);
+  EXPECT_EQ(d.counters().badFrames(), 1u);
+  EXPECT_EQ(d.lastError(), p::Error::kOversize);
+}
+
+TEST(StreamDecoder, CountsSequenceGapsWithWrapAround) {
+  Bytes s;
+  for (int seq : {250, 251, 252, 253, 254, 255, 0, 1, 5, 6, 6}) {
+    const Bytes w = wire(p::Heartbeat{}, static_cast<std::uint8_t>(seq));
+    s.insert(s.end(), w.begin(), w.end());
+  }
+  p::StreamDecoder d;
+  EXPECT_EQ(decodeAll(d, s).size(), 11u);
+  EXPECT_EQ(d.counters().sequenceErrors, 2u);  // 1 -> 5, and the repeated 6
+  EXPECT_EQ(d.counters().lostFrames, 3u);      // the repeat is flagged, not counted as 255 lost
+  d.resetSequence();
+  const Bytes w = wire(p::Heartbeat{}, 100);
+  EXPECT_EQ(decodeAll(d, w).size(), 1u);
+  EXPECT_EQ(d.counters().sequenceErrors, 2u);
+}
+
+TEST(StreamDecoder, LongRunWithByteCorruptionCountsEveryBadFrame) {
+  // 1e-3 byte corruption (random byte value) over ~3 MB of telemetry.
+  constexpr int kFrames = 60000;
+  constexpr double kByteErrorRate = 1e-3;
+  std::vector<std::size_t> offsets;
+  Bytes s = telemetryStream(kFrames, &offsets);
+  offsets.push_back(s.size());
+  std::mt19937_64 gen(2024);
+  std::bernoulli_distribution hit(kByteErrorRate);
+  std::vector<bool> touched(kFrames, false);
+  int corruptions = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (!hit(gen)) continue;
+    const auto old = s[i];
+    do {
+      s[i] = static_cast<std::uint8_t>(gen());
+    } while (s[i] == old);
+    ++corruptions;
+    const auto frame = static_cast<std::size_t>(
+        std::upper_bound(offsets.begin(), offsets.end(), i) - offsets.begin() - 1);
+    touched[frame] = true;
+    // A damaged delimiter merges this frame into the next one.
+    if (i == offsets[frame + 1] - 1 && frame + 1 < touched.size()) touched[frame + 1] = true;
+  }
+  // A frame is clean when neither its bytes nor the delimiter before it were touched.
+  std::vector<bool> clean(kFrames);
+  for (int i = 0; i < kFrames; ++i)
+    clean[static_cast<std::size_t>(i)] = !touched[static_cast<std::size_t>(i)];
+
+  p::StreamDecoder d;
+  std::vector<bool> got(kFrames, false);
+  int accepted = 0;
+  int wrong = 0;
+  const Bytes expectedPayloadSizeProbe = payloadOf(p::Telemetry{});
+  d.feedAll(s.data(), s.size(), [&](const p::Frame& f) {
+    ++accepted;
+    p::Telemetry t;
+    if (p::decodeMessage(f, t) != p::Error::kOk || t.sampleIndex >= kFrames ||
+        static_cast<std::uint8_t>(t.sampleIndex) != f.seq ||
+        t.encoderCounts != static_cast<std::int32_t>(t.sampleIndex) * 7 ||
+        t.timeUs != static_cast<std::uint64_t>(t.sampleIndex) * 20000u) {
+      ++wrong;
+      return;
+    }
+    got[t.sampleIndex] = true;
+  });
+  EXPECT_GT(corruptions, 2000);
+  EXPECT_EQ(wrong, 0);  // no corrupted frame accepted
+  int cleanCount = 0;
+  for (int i = 0; i < kFrames; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    cleanCount += clean[k] ? 1 : 0;
+    ASSERT_EQ(got[k], clean[k]) << "frame " << i;  // accepted exactly the clean ones
+  }
+  EXPECT_EQ(accepted, cleanCount);
+  const auto& c = d.counters();
+  EXPECT_EQ(c.frames, static_cast<std::uint32_t>(accepted));
+  // Every frame that did not arrive is visible as a sequence gap, and every damaged stretch
+  // between two delimiters is counted as a bad frame.
+  EXPECT_EQ(c.lostFrames, static_cast<std::uint32_t>(kFrames - accepted));
+  EXPECT_GE(c.badFrames(), c.sequenceErrors);
+  EXPECT_GT(c.crcErrors, 0u);
+  EXPECT_GT(c.framingErrors, 0u);
+  EXPECT_EQ(expectedPayloadSizeProbe.size(), 51u);
+}
+
+TEST(StreamDecoder, DecodingAllocatesNothing) {
+  const Bytes s = telemetryStream(200);
+  p::StreamDecoder d;
+  int decoded = 0;
+  gAllocations = 0;
+  gCountAllocations = true;
+  d.feedAll(s.data(), s.size(), [&](const p::Frame& f) {
+    p::Telemetry t;
+    if (p::decodeMessage(f, t) == p::Error::kOk) ++decoded;
+    std::uint8_t out[p::kMaxEncodedFrameSize];
+    std::size_t n = 0;
+    if (p::encodeMessage(t, f.seq, out, sizeof out, n) == p::Error::kOk) ++decoded;
+  });
+  gCountAllocations = false;
+  EXPECT_EQ(decoded, 400);
+  EXPECT_EQ(gAllocations, 0);
+}

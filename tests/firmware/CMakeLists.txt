@@ -1,0 +1,1 @@
+motorlab_add_test(test_firmware_device SOURCES test_device.cpp LIBS motorlab_host_board)

@@ -1,0 +1,85 @@
+// A minimal host end for device tests: encodes commands into the simulated device's serial
+// queue and decodes everything it sends back.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "core/protocol/messages.hpp"
+#include "core/protocol/stream_decoder.hpp"
+#include "firmware/boards/host/host_board.hpp"
+#include "rig_model.hpp"
+
+namespace motorlab::test {
+
+struct DeviceClient {
+  firmware::SimulatedDevice& sim;
+  protocol::StreamDecoder decoder;
+  std::uint8_t seq = 0;
+  std::vector<protocol::Telemetry> telemetry;
+  std::vector<protocol::Ack> acks;
+  std::vector<protocol::Nack> nacks;
+  std::vector<protocol::Fault> faults;
+  std::vector<protocol::HelloAck> hellos;
+
+  explicit DeviceClient(firmware::SimulatedDevice& s) : sim(s) {}
+
+  template <typename M>
+  std::uint8_t send(const M& m) {
+    std::uint8_t frame[protocol::kMaxEncodedFrameSize];
+    std::size_t n = 0;
+    EXPECT_EQ(protocol::encodeMessage(m, seq, frame, sizeof frame, n), protocol::Error::kOk);
+    sim.board().hostWrite(frame, n);
+    return seq++;
+  }
+
+  // Reads what the device sent so far.
+  void drain() {
+    std::uint8_t buf[4096];
+    for (;;) {
+      const std::size_t n = sim.board().hostRead(buf, sizeof buf);
+      if (n == 0) break;
+      decoder.feedAll(buf, n, [this](const protocol::Frame& f) {
+        const protocol::Error e = protocol::dispatchReport(f, [this](const auto& m) { keep(m); });
+        EXPECT_EQ(e, protocol::Error::kOk);
+      });
+    }
+  }
+
+  // Steps the device, sending a heartbeat every 5 periods (100 ms) like the host does.
+  void run(int periods, bool heartbeats = true) {
+    for (int i = 0; i < periods; ++i) {
+      if (heartbeats && i % 5 == 0) send(protocol::Heartbeat{});
+      sim.step();
+      drain();
+    }
+  }
+
+  // Sends a command, steps once so the device handles it, and tells whether it was ACKed.
+  template <typename M>
+  bool command(const M& m) {
+    const std::size_t acksBefore = acks.size(), nacksBefore = nacks.size();
+    const std::uint8_t s = send(m);
+    sim.step();
+    drain();
+    for (std::size_t i = acksBefore; i < acks.size(); ++i) {
+      if (acks[i].seq == s) return true;
+    }
+    for (std::size_t i = nacksBefore; i < nacks.size(); ++i) {
+      if (nacks[i].seq == s) return false;
+    }
+    ADD_FAILURE() << "no ACK or NACK for " << protocol::messageTypeName(static_cast<std::uint8_t>(M::kType));
+    return false;
+  }
+
+ private:
+  void keep(const protocol::Telemetry& m) { telemetry.push_back(m); }
+  void keep(const protocol::Ack& m) { acks.push_back(m); }
+  void keep(const protocol::Nack& m) { nacks.push_back(m); }
+  void keep(const protocol::Fault& m) { faults.push_back(m); }
+  void keep(const protocol::HelloAck& m) { hellos.push_back(m); }
+  void keep(const protocol::Log&) {}
+};
+
+}  // namespace motorlab::test

@@ -1,0 +1,236 @@
+// The device logic on the host board, in virtual time: modes, excitation, closed loop, safety.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "core/signal/excitation.hpp"
+#include "device_client.hpp"
+
+namespace fw = motorlab::firmware;
+namespace proto = motorlab::protocol;
+using motorlab::test::DeviceClient;
+
+namespace {
+
+struct DeviceTest : ::testing::Test {
+  std::unique_ptr<fw::SimulatedDevice> sim = std::make_unique<fw::SimulatedDevice>();
+  DeviceClient host{*sim};
+
+  void loadController(float r = 0.1f) {
+    ASSERT_TRUE(host.command(motorlab::test::toSetModel(motorlab::test::rigLinearModel())));
+    proto::SetMpc mpc;  // Table 1: Np 30, Nc 4, R 0.1, weights position 1 / speed 0
+    mpc.rWeight = r;
+    mpc.duMin = -20.0f;
+    mpc.duMax = 20.0f;
+    ASSERT_TRUE(host.command(mpc));
+  }
+  void startStep(float amplitude = 2.0f) {
+    proto::SetReference ref;
+    ref.kind = proto::ReferenceKind::kStep;
+    ref.amplitude = amplitude;
+    ASSERT_TRUE(host.command(ref));
+    proto::SetMode mode;
+    mode.mode = proto::Mode::kClosedLoop;
+    ASSERT_TRUE(host.command(mode));
+  }
+};
+
+}  // namespace
+
+TEST_F(DeviceTest, HelloIsAnsweredWithVersionBoardAndLimits) {
+  host.send(proto::Hello{});
+  host.run(1);
+  ASSERT_EQ(host.hellos.size(), 1u);
+  const proto::HelloAck& a = host.hellos[0];
+  EXPECT_EQ(a.protocolVersion, proto::kProtocolVersion);
+  EXPECT_EQ(a.board, proto::Board::kHost);
+  EXPECT_EQ(a.maxNx, 6);
+  EXPECT_EQ(a.maxNp, 50);
+  EXPECT_EQ(a.maxNc, 6);
+  EXPECT_EQ(a.controlPeriodUs, 20000u);
+  EXPECT_EQ(std::string(a.gitHash.data(), 4), "host");
+}
+
+TEST_F(DeviceTest, ModeTransitionsAndWhatEachModeRefuses) {
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  proto::SetMode closed;
+  closed.mode = proto::Mode::kClosedLoop;
+  EXPECT_FALSE(host.command(closed));  // no model, no MPC yet
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);
+  proto::SetMode open;
+  open.mode = proto::Mode::kOpenLoop;
+  open.duty = 30.0f;
+  EXPECT_TRUE(host.command(open));
+  host.run(50);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kOpenLoop);
+  EXPECT_FLOAT_EQ(sim->board().duty(), 30.0f);
+  EXPECT_GT(sim->board().plant().speed(), 1.0);  // the wheel turns
+  proto::SetMode idle;
+  EXPECT_TRUE(host.command(idle));
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  EXPECT_EQ(sim->board().duty(), 0.0f);
+  loadController();
+  EXPECT_TRUE(host.command(closed));
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kClosedLoop);
+  EXPECT_FALSE(host.command(motorlab::test::toSetModel(motorlab::test::rigLinearModel())));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);  // no model swap mid-run
+}
+
+TEST_F(DeviceTest, ExcitationIsCoreSignalForTheSameSeed) {
+  proto::StartExcitation ex;
+  ex.kind = proto::ExcitationKind::kRandomPwm;
+  ex.seed = 777;
+  ex.duration = 10.0f;  // 500 samples
+  ex.minAmplitude = 15.0f;
+  ex.amplitude = 60.0f;
+  ex.holdMin = 5;
+  ex.holdMax = 25;
+  ASSERT_TRUE(host.command(ex));
+  host.run(520);
+  // The same generator, as the host would build it from the same parameters.
+  motorlab::signal::ExcitationSpec<float> spec;
+  spec.seed = 777;
+  spec.duration = 500 * 0.02f;
+  spec.amplitude = 60.0f;
+  spec.minAmplitude = 15.0f;
+  spec.holdMin = 5;
+  spec.holdMax = 25;
+  motorlab::signal::Excitation<float> expected;
+  ASSERT_TRUE(expected.reset(spec).ok());
+  int compared = 0;
+  for (const auto& t : host.telemetry) {
+    if (t.mode != proto::Mode::kExcitation) continue;
+    ASSERT_EQ(t.u, expected.next()) << "sample " << compared;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 500);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);  // back to idle when done
+  EXPECT_NE(host.telemetry.back().statusFlags & proto::flags::kExcitationDone, 0);
+  EXPECT_EQ(sim->board().duty(), 0.0f);
+}
+
+TEST_F(DeviceTest, LinkLossStopsTheMotorWithin300msOfDeviceTime) {
+  proto::SetMode open;
+  open.mode = proto::Mode::kOpenLoop;
+  open.duty = 40.0f;
+  ASSERT_TRUE(host.command(open));
+  host.run(20);
+  ASSERT_EQ(sim->board().duty(), 40.0f);
+  const std::uint64_t silentFrom = sim->timeUs();
+  std::uint64_t stoppedAt = 0;
+  for (int i = 0; i < 50 && stoppedAt == 0; ++i) {
+    host.run(1, /*heartbeats=*/false);
+    if (sim->board().duty() == 0.0f) stoppedAt = sim->timeUs();
+  }
+  ASSERT_NE(stoppedAt, 0u);
+  EXPECT_LE(stoppedAt - silentFrom, 300000u + 20000u + 20000u);  // 300 ms + one period + the last frame's
+  ASSERT_FALSE(host.faults.empty());
+  EXPECT_EQ(host.faults.back().code, proto::FaultCode::kLinkLost);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  EXPECT_EQ(sim->device().counters().linkLossStops, 1u);
+}
+
+TEST_F(DeviceTest, EstopIsHonouredInEveryMode) {
+  loadController();
+  proto::SetMode open;
+  open.mode = proto::Mode::kOpenLoop;
+  open.duty = 50.0f;
+  proto::StartExcitation ex;
+  ex.duration = 20.0f;
+  ex.minAmplitude = 10.0f;
+  ex.amplitude = 50.0f;
+  ex.holdMin = 5;
+  ex.holdMax = 10;
+  for (int which = 0; which < 3; ++which) {
+    if (which == 0) {
+      ASSERT_TRUE(host.command(open));
+    } else if (which == 1) {
+      ASSERT_TRUE(host.command(ex));
+    } else {
+      startStep();
+    }
+    host.run(10);
+    ASSERT_NE(sim->device().mode(), proto::Mode::kIdle);
+    EXPECT_TRUE(host.command(proto::Stop{}));
+    EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle) << "mode " << which;
+    EXPECT_EQ(sim->board().duty(), 0.0f);
+    EXPECT_EQ(host.faults.back().code, proto::FaultCode::kEstop);
+    host.run(50);
+    EXPECT_LT(std::abs(sim->board().plant().speed()), 1e-9) << "the wheel has stopped";
+  }
+}
+
+TEST_F(DeviceTest, ClosedLoopStepWithASuppliedModelConverges) {
+  loadController();
+  startStep(2.0f);
+  host.run(400);  // 8 s
+  const proto::Telemetry& t = host.telemetry.back();
+  EXPECT_EQ(t.mode, proto::Mode::kClosedLoop);
+  EXPECT_NEAR(t.estimatedPosition, 2.0f, 0.01f);  // the controller lands on its estimate
+  // The encoder judges the sensorless estimate: Coulomb friction and the dead band, which the
+  // linear model does not know, cost some accuracy but not the landing.
+  EXPECT_NEAR(t.measuredPosition, 2.0f, 0.15f);  // measured here: 1.91 m
+  EXPECT_NEAR(sim->board().plant().position(), t.measuredPosition, 0.001);
+  float peak = 0;
+  for (const auto& s : host.telemetry) peak = std::max(peak, std::abs(s.u));
+  EXPECT_LE(peak, 100.0f);
+}
+
+TEST_F(DeviceTest, InvalidConfigurationIsNackedAndTheOldOneKeepsRunning) {
+  loadController();
+  startStep();
+  host.run(50);
+  const double kyBefore = sim->device().controller().Ky()(0, 0);
+  proto::SetMpc bad;
+  bad.np = 10;
+  bad.nc = 8;  // Nc beyond the device's maximum of 6
+  EXPECT_FALSE(host.command(bad));
+  EXPECT_NE(host.nacks.back().code, proto::Error::kOk);
+  proto::SetMpc zeroR;
+  zeroR.rWeight = 0.0f;  // the wire allows >= 0, the MPC needs > 0
+  EXPECT_FALSE(host.command(zeroR));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kRejected);
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(motorlab::ErrorCode::kInvalidArgument));
+  EXPECT_EQ(sim->device().controller().Ky()(0, 0), kyBefore);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kClosedLoop);
+  host.run(350);
+  EXPECT_NEAR(host.telemetry.back().estimatedPosition, 2.0f, 0.01f);
+}
+
+TEST_F(DeviceTest, RetuneWhileRunningIsBumpless) {
+  loadController(0.1f);
+  startStep();
+  host.run(30);  // mid-manoeuvre, duty moving
+  proto::SetMpc aggressive;
+  aggressive.rWeight = 0.01f;
+  aggressive.duMin = -20.0f;
+  aggressive.duMax = 20.0f;
+  const std::size_t before = host.telemetry.size();
+  ASSERT_TRUE(host.command(aggressive));
+  host.run(5);
+  ASSERT_GT(host.telemetry.size(), before + 2);
+  float worst = 0;
+  for (std::size_t i = before - 1; i + 1 < host.telemetry.size(); ++i) {
+    worst = std::max(worst, std::abs(host.telemetry[i + 1].u - host.telemetry[i].u));
+  }
+  EXPECT_LE(worst, 20.0f + 1e-3f);  // never more than the du limit across the switch
+  EXPECT_NEAR(sim->device().controller().config().inputWeight, 0.01f, 1e-9f);
+}
+
+TEST_F(DeviceTest, UnknownAndMalformedFramesAreNackedAndNothingMoves) {
+  const std::uint8_t junkPayload[3] = {1, 2, 3};
+  std::uint8_t frame[proto::kMaxEncodedFrameSize];
+  const std::size_t n = proto::encodeFrame(0x7E, 9, junkPayload, 3, frame, sizeof frame);
+  sim->board().hostWrite(frame, n);
+  // A SET_MODE with a mode byte out of range.
+  const std::uint8_t badMode[5] = {9, 0, 0, 0, 0};
+  const std::size_t m = proto::encodeFrame(static_cast<std::uint8_t>(proto::MessageType::kSetMode), 10, badMode, 5, frame, sizeof frame);
+  sim->board().hostWrite(frame, m);
+  host.run(2);
+  ASSERT_EQ(host.nacks.size(), 2u);
+  EXPECT_EQ(host.nacks[0].code, proto::Error::kUnknownType);
+  EXPECT_EQ(host.nacks[1].code, proto::Error::kOutOfRange);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  EXPECT_EQ(sim->board().duty(), 0.0f);
+}

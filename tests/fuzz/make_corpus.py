@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""Seed corpus for fuzz_decoder: valid frames of every message type, both input modes.
+
+Usage: make_corpus.py OUTDIR. Frames are built here from the spec (COBS + CRC-16/CCITT-FALSE
+written in this script), like tests/core/protocol/golden_frames.py.
+"""
+import os
+import struct
+import sys
+
+
+def crc16(data: bytes) -> int:
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
+            crc &= 0xFFFF
+    return crc
+
+
+def cobs(data: bytes) -> bytes:
+    out, block = bytearray(), bytearray()
+    for i, byte in enumerate(data):
+        if byte == 0:
+            out += bytes([len(block) + 1]) + block
+            block = bytearray()
+        else:
+            block.append(byte)
+            if len(block) == 254:
+                out += b"\xff" + block
+                block = bytearray()
+                if i == len(data) - 1:
+                    return bytes(out)
+    return bytes(out + bytes([len(block) + 1]) + block)
+
+
+def frame(t: int, seq: int, payload: bytes) -> bytes:
+    raw = bytes([t, seq]) + payload
+    return cobs(raw + struct.pack("<H", crc16(raw))) + b"\x00"
+
+
+def f32(*xs):
+    return b"".join(struct.pack("<f", x) for x in xs)
+
+
+payloads = {
+    "hello": (0x01, struct.pack("<H", 1)),
+    "heartbeat": (0x02, b""),
+    "stop": (0x03, b""),
+    "set_mode": (0x04, bytes([1]) + f32(25.0)),
+    "set_model": (0x05, bytes([2, 1, 2]) + f32(0.02, 1, 0.02, 0, 0.9, 0.001, 0.05, 1, 0, 0, 1)),
+    "set_mpc": (0x06, bytes([30, 4]) + f32(1, 0, 0.1, -100, 100, -100, 100) + bytes([1]) +
+                f32(-3, -6, 3, 6) + struct.pack("<H", 100) + f32(1e-4)),
+    "set_estimator": (0x07, bytes([1]) + f32(1e-4, 1e-6, 1e-2)),
+    "start_excitation": (0x08, bytes([0]) + struct.pack("<I", 42) + f32(60, 60, 15, 0) +
+                         struct.pack("<HHB", 5, 25, 9) + f32(0.1, 5, 10) + bytes([5]) + f32(1.5)),
+    "set_reference": (0x09, bytes([1]) + f32(2, 0, 0, 10, 0.5, 2, 3) + struct.pack("<I", 0)),
+    "setpoint_chunk": (0x0A, struct.pack("<IB", 0, 4) + f32(0, 0.5, 1.0, 1.5)),
+    "set_telemetry": (0x0B, struct.pack("<HH", 50, 1)),
+    "get_info": (0x0C, b""),
+    "hello_ack": (0x81, struct.pack("<HBBB", 1, 0, 1, 0) + b"abcdef12" + bytes([3, 6, 2, 60, 10]) +
+                  struct.pack("<HIH", 512, 20000, 50)),
+    "ack": (0x82, bytes([5, 0x04])),
+    "nack": (0x83, bytes([5, 0x42, 1, 0])),
+    "telemetry": (0x84, struct.pack("<QIB", 1000, 1, 3) + f32(12.5) + struct.pack("<i", 100) +
+                  f32(0.04, 0.5, 0.04, 0.5, 0.05) + struct.pack("<HHHI", 3, 20, 0, 0)),
+    "fault": (0x85, bytes([1, 3]) + struct.pack("<Q", 300000) + f32(300)),
+    "log": (0x86, bytes([1]) + b"hello from the device"),
+}
+
+out_dir = sys.argv[1]
+os.makedirs(out_dir, exist_ok=True)
+json_dir = os.path.join(out_dir, "json")
+os.makedirs(json_dir, exist_ok=True)
+json_seeds = {
+    "preset": '{"name": "default", "plant": {"R": 0.6, "L": 1.5e-3, "countsPerRev": 2000}}',
+    "model": '{"Ts": 0.02, "A": [[1, 0.02], [0, 0.9]], "B": [[0.001], [0.05]], "ok": true}',
+    "strings": '["a\\n\\u00e9\\ud83d\\ude00", "\u00e9", null, -0.0, 1e-300]',
+    "bad": '{"a": [1, 2,], "b" 3}',
+}
+for name, text in json_seeds.items():
+    with open(os.path.join(json_dir, name + ".json"), "w", encoding="utf-8") as fh:
+        fh.write(text)
+stream = bytearray()
+for seq, (name, (t, payload)) in enumerate(payloads.items()):
+    wire = frame(t, seq, payload)
+    stream += wire
+    # Mode 0 (even first byte): a byte stream; byte 1 sets the chunk size.
+    with open(os.path.join(out_dir, f"stream_{name}"), "wb") as fh:
+        fh.write(bytes([0, 63]) + wire)
+    # Mode 1 (odd first byte): type, seq, payload, framed by the target with a good CRC.
+    with open(os.path.join(out_dir, f"raw_{name}"), "wb") as fh:
+        fh.write(bytes([1, t, seq]) + payload)
+with open(os.path.join(out_dir, "stream_all"), "wb") as fh:
+    fh.write(bytes([0, 7]) + stream)
+with open(os.path.join(out_dir, "stream_garbage"), "wb") as fh:
+    fh.write(bytes([2, 0]) + b"\x13\x37\x42" + stream[:40] + b"\x00\x00" + bytes(range(1, 255)))
