@@ -3,14 +3,19 @@
 find_package(Qt6 6.2 REQUIRED COMPONENTS Core SerialPort)
 set(CMAKE_AUTOMOC ON)
 
+
 add_library(motorlab_app STATIC
   link/device_link.cpp link/device_link.hpp
   link/serial_link.cpp link/serial_link.hpp
   link/sim_link.cpp link/sim_link.hpp
+  runner/run_recorder.cpp runner/run_recorder.hpp
+  session/recording.cpp session/recording.hpp
+  session/session.cpp session/session.hpp
 )
 target_include_directories(motorlab_app PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(motorlab_app PUBLIC Qt6::Core Qt6::SerialPort motorlab_host_board
-                                           motorlab_core_host PRIVATE motorlab_warnings)
+                                           motorlab_core_host motorlab_json
+                                    PRIVATE motorlab_warnings)
 
 # The simulated device on a pseudo-terminal, in real time.
 add_executable(motorlab-sim sim/main.cpp)
@@ -20,3 +25,12 @@ target_link_libraries(motorlab-sim PRIVATE motorlab_host_board motorlab_plant_pr
 # Headless closed-loop demonstration of the paper's model under the Table 1 MPC.
 add_executable(motorlab-demo demo/main.cpp)
 target_link_libraries(motorlab-demo PRIVATE motorlab_core_host motorlab_warnings)
+
+# Every step of the workflow as a command (needs the identification library).
+if(TARGET motorlab_ident)
+  add_library(motorlab_cli_pipeline STATIC cli/pipeline.cpp cli/pipeline.hpp)
+  target_link_libraries(motorlab_cli_pipeline PUBLIC motorlab_app motorlab_ident
+                                              PRIVATE motorlab_warnings)
+  add_executable(motorlab-cli cli/main.cpp)
+  target_link_libraries(motorlab-cli PRIVATE motorlab_cli_pipeline motorlab_warnings)
+endif()

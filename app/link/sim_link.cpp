@@ -7,7 +7,10 @@
 namespace motorlab::app {
 
 namespace {
-constexpr int kPaceMs = 5;  // timer granularity; the device steps whole 20 ms periods
+// The device may run at most this many control periods (100 ms of device time, a third of its
+// link timeout) per turn of the event loop, so the host's heartbeats, sent from the same loop,
+// always reach it in time. Time lost to a stalled loop is not repaid.
+constexpr int kMaxPeriodsPerTurn = 5;
 }
 
 SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
@@ -33,7 +36,8 @@ bool SimLink::openTransport(QString& error) {
   delayed_.clear();
   periodsDone_ = 0;
   wall_.start();
-  pace_.start(kPaceMs);
+  // Often enough that kMaxPeriodsPerTurn keeps up with the time scale.
+  pace_.start(std::clamp(static_cast<int>(100.0 / timeScale_ / 2.0), 1, 5));
   return true;
 }
 
@@ -79,11 +83,10 @@ void SimLink::advance() {
   if (!sim_) return;
   // Whole control periods owed by the wall clock at this time scale.
   const double due = static_cast<double>(wall_.elapsed()) * timeScale_ / 20.0;
-  int periods = static_cast<int>(due - periodsDone_);
-  periods = std::min(periods, 500);  // after a stall, catch up in bounded chunks
+  const int owed = static_cast<int>(due - periodsDone_);
+  const int periods = std::min(owed, kMaxPeriodsPerTurn);
   for (int i = 0; i < periods; ++i) sim_->step();
-  periodsDone_ += periods;
-  if (due - periodsDone_ > 1000) periodsDone_ = due;  // do not try to repay a long stall
+  periodsDone_ = owed > kMaxPeriodsPerTurn ? due : periodsDone_ + periods;
 
   std::uint8_t buffer[4096];
   QByteArray fromDevice;

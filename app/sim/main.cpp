@@ -118,7 +118,13 @@ int main(int argc, char** argv) {
       if (n <= 0) break;
       sim.board().hostWrite(buffer, static_cast<std::size_t>(n));
     }
-    while (Clock::now() >= next) {
+    // At most 5 periods (100 ms of device time) per turn: after a stall the device must not
+    // run ahead of the host's heartbeats, which only this loop reads. Lost time is not repaid.
+    for (int caughtUp = 0; Clock::now() >= next; ++caughtUp) {
+      if (caughtUp == 5) {
+        next = Clock::now() + period;
+        break;
+      }
       sim.step();
       next += period;
     }

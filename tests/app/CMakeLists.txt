@@ -15,3 +15,18 @@ motorlab_add_qt_test(test_app_serial_pty test_serial_pty.cpp)
 add_dependencies(test_app_serial_pty motorlab-sim)
 target_compile_definitions(test_app_serial_pty PRIVATE
                            MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
+
+if(TARGET motorlab_ident)
+  motorlab_add_qt_test(test_app_runs test_runs.cpp)
+  target_link_libraries(test_app_runs PRIVATE motorlab_ident)
+endif()
+
+if(TARGET motorlab-cli)
+  motorlab_add_qt_test(test_app_cli test_cli.cpp)
+  add_dependencies(test_app_cli motorlab-cli)
+  target_compile_definitions(test_app_cli PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
+  motorlab_add_qt_test(test_app_replicate test_replicate.cpp)
+  add_dependencies(test_app_replicate motorlab-cli)
+  target_compile_definitions(test_app_replicate PRIVATE
+                             MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
+endif()

@@ -1,4 +1,4 @@
-// SerialLink against motorlab-sim over a real pseudo-terminal: HELLO, a 10 s excitation (at 5x
+// SerialLink against motorlab-sim over a real pseudo-terminal: HELLO, a 10 s excitation (at 2x
 // real time), a closed-loop step with a supplied model, and the link-lost path when the
 // simulator is killed. The test starts and stops the simulator itself.
 #include <QProcess>
@@ -23,7 +23,7 @@ class TestSerialPty : public QObject {
  private slots:
   void init() {
     sim_.setProgram(QStringLiteral(MOTORLAB_SIM_EXE));
-    sim_.setArguments({"--time-scale", "5", "--until-stdin-closes"});
+    sim_.setArguments({"--time-scale", "2", "--until-stdin-closes"});
     sim_.start();
     QVERIFY(sim_.waitForStarted(5000));
     QVERIFY(sim_.waitForReadyRead(5000));
@@ -39,7 +39,7 @@ class TestSerialPty : public QObject {
     SerialLink link;
     link.setPortName(path_);
     link.setAutoReconnect(false);
-    link.setTiming(20, 200);  // the simulator runs at 5x: 100 ms / 1 s of device time
+    link.setTiming(25, 500);  // the simulator runs at 2x: 50 ms / 1 s of device time
     QSignalSpy hello(&link, &DeviceLink::helloReceived);
     std::vector<proto::Telemetry> samples;
     connect(&link, &DeviceLink::telemetryReceived, this,
@@ -55,7 +55,7 @@ class TestSerialPty : public QObject {
     QVERIFY(link.send(ex) >= 0);
     QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() && samples.back().mode == proto::Mode::kIdle &&
                                  (samples.back().statusFlags & proto::flags::kExcitationDone) != 0,
-                             10000);
+                             15000);
     motorlab::signal::ExcitationSpec<float> spec;  // the message's defaults, field for field
     spec.seed = 2024;
     spec.duration = 10.0f;
@@ -78,7 +78,7 @@ class TestSerialPty : public QObject {
     proto::SetMode mode;
     mode.mode = proto::Mode::kClosedLoop;
     QVERIFY(link.send(mode) >= 0);
-    QTest::qWait(2000);  // 10 s of device time
+    QTest::qWait(4000);  // 8 s of device time
     QCOMPARE(link.statistics().nacks, 0u);
     QCOMPARE(samples.back().mode, proto::Mode::kClosedLoop);
     QVERIFY(std::abs(samples.back().estimatedPosition - 2.0f) < 0.02f);

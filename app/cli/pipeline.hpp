@@ -1,0 +1,71 @@
+// The headless workflow motorlab-cli runs, step by step, over the same app/ and core/ code as
+// the GUI: connect, experiment, identify, validate, design, track, and the paper replication.
+// Every step returns a Step: ok, or the exit category and a message that names the problem.
+#pragma once
+
+#include <QJsonObject>
+#include <QString>
+#include <functional>
+#include <memory>
+
+#include "app/link/device_link.hpp"
+#include "app/runner/run_recorder.hpp"
+#include "core/ident/model_file.hpp"
+
+namespace motorlab::app::cli {
+
+// Exit codes (sysexits.h where one fits).
+enum Exit : int {
+  kOk = 0,
+  kCheckFailed = 1,  // the command ran but a requested check did not pass
+  kUsage = 64,       // bad command line
+  kDataError = 65,   // a file that is missing, malformed or unusable
+  kDeviceError = 69, // no device, no answer, a refusal or a lost link
+  kInternal = 70,
+};
+
+struct Step {
+  Exit exit = kOk;
+  QString message;
+  bool ok() const { return exit == kOk; }
+  static Step fail(Exit e, const QString& m) { return {e, m}; }
+};
+
+// Progress lines for long steps go to stderr through this (never to stdout).
+using Progress = std::function<void(const QString&)>;
+
+// "sim", "sim:SCALE" (time scale, default 50), or a serial port path. Waits for HELLO_ACK.
+Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs = 3000);
+
+// Runs an excitation and records it; blocks in a local event loop.
+Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const QString& path,
+                   const Progress& progress);
+
+struct IdentifySettings {
+  int order = 4;
+  double smoothHz = 8.0;  // zero-phase low-pass on input and outputs alike; 0 = none
+  bool refine = true;
+};
+// Estimation data -> model file (fits on the estimation data; validation filled by validate).
+Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFile& out,
+                   const Progress& progress);
+// Simulation fit [%] per output on a data set from an estimated initial state.
+Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit,
+                   bool& diverged);
+
+// Closed loop on the device; the recording and its samples.
+Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
+                 const Progress& progress, std::vector<protocol::Telemetry>& samples);
+
+// Tracking metrics of a run against the encoder (the truth).
+QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
+                            const protocol::SetReference& reference);
+
+// report.md: the settings beside the paper's Table 1 and every metric, as tables.
+Step writeReport(const QString& path, const QJsonObject& metrics);
+
+// The whole paper replication into dir (experiments, model, runs, metrics.json, report.md).
+Step replicate(const QString& deviceSpec, const QString& dir, const Progress& progress,
+               QJsonObject& metrics);
+
+}  // namespace motorlab::app::cli

@@ -1,0 +1,119 @@
+// motorlab-cli: each command's success path and its errors, with exit codes and messages.
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QJsonArray>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QTest>
+
+namespace {
+
+struct Run {
+  int code = -1;
+  QString out, err;
+};
+
+Run cli(const QStringList& args, int timeoutMs = 60000) {
+  QProcess p;
+  p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
+  Run r;
+  if (!p.waitForFinished(timeoutMs)) {
+    p.kill();
+    p.waitForFinished();
+    r.err = "timed out";
+    return r;
+  }
+  r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
+  r.out = QString::fromUtf8(p.readAllStandardOutput());
+  r.err = QString::fromUtf8(p.readAllStandardError());
+  return r;
+}
+
+}  // namespace
+
+class TestCli : public QObject {
+  Q_OBJECT
+
+  QTemporaryDir dir_;
+  QString path(const QString& name) const { return dir_.filePath(name); }
+
+ private slots:
+  void usageErrorsExitWith64AndSayWhy() {
+    Run r = cli({});
+    QCOMPARE(r.code, 64);
+    QVERIFY(r.err.contains("no command given"));
+    r = cli({"frobnicate"});
+    QCOMPARE(r.code, 64);
+    QVERIFY(r.err.contains("unknown command 'frobnicate'"));
+    r = cli({"identify", "--data", "x.csv", "--out", "m.json", "--device", "sim"});
+    QCOMPARE(r.code, 64);
+    QVERIFY(r.err.contains("identify does not take --device"));
+    r = cli({"experiment", "--device", "sim", "--out", path("e.csv"), "--amplitude", "150"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("--amplitude must be a number in [1, 100]"), qPrintable(r.err));
+    r = cli({"track", "--device", "sim", "--model", "m.json"});
+    QCOMPARE(r.code, 64);
+    QVERIFY(r.err.contains("track needs --out"));
+    r = cli({"info", "--device", "sim:abc"});
+    QCOMPARE(r.code, 64);
+    QVERIFY(r.err.contains("time scale"));
+  }
+
+  void dataErrorsExitWith65AndNameTheFile() {
+    Run r = cli({"identify", "--data", path("missing.csv"), "--out", path("m.json")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("missing.csv"), qPrintable(r.err));
+    QFile bad(path("bad.csv"));
+    QVERIFY(bad.open(QIODevice::WriteOnly));
+    bad.write("time,duty,position\n0,1,2\n0.02,x,3\n");
+    bad.close();
+    r = cli({"identify", "--data", path("bad.csv"), "--out", path("m.json")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("line 3"), qPrintable(r.err));
+    r = cli({"validate", "--model", path("nope.json"), "--data", path("bad.csv")});
+    QCOMPARE(r.code, 65);
+    QVERIFY(r.err.contains("nope.json"));
+  }
+
+  void aDeviceThatDoesNotAnswerExitsWith69() {
+    Run r = cli({"info", "--device", "/dev/motorlab-no-such-port"});
+    QCOMPARE(r.code, 69);
+    QVERIFY2(r.err.contains("motorlab-no-such-port"), qPrintable(r.err));
+  }
+
+  void theWholeWorkflowOnTheSimulatedDevice() {
+    Run r = cli({"--json", "info", "--device", "sim"});
+    QCOMPARE(r.code, 0);
+    const QJsonObject info = QJsonDocument::fromJson(r.out.toUtf8()).object();
+    QCOMPARE(info["max_nx"].toInt(), 6);
+    QCOMPARE(info["control_period_us"].toInt(), 20000);
+
+    const QString est = path("est.csv"), val = path("val.csv"), model = path("model.json");
+    r = cli({"experiment", "--device", "sim", "--out", est, "--seed", "11", "--duration", "40"});
+    QCOMPARE(r.code, 0);
+    QVERIFY(r.err.contains("experiment: 50 %"));  // progress on stderr
+    r = cli({"experiment", "--device", "sim", "--out", est});
+    QCOMPARE(r.code, 65);  // never overwrites a recording
+    QVERIFY(r.err.contains("exists"));
+    QCOMPARE(cli({"experiment", "--device", "sim", "--out", val, "--seed", "12", "--duration", "40"}).code, 0);
+
+    r = cli({"--json", "identify", "--data", est, "--out", model});
+    QCOMPARE(r.code, 0);
+    QVERIFY(r.err.contains("PEM iteration"));
+    r = cli({"--json", "validate", "--model", model, "--data", val, "--min-fit", "80"});
+    QCOMPARE(r.code, 0);
+    const QJsonObject v = QJsonDocument::fromJson(r.out.toUtf8()).object();
+    QVERIFY(v["fit_percent"].toArray()[0].toDouble() > 85.0);
+    QVERIFY(v["fit_percent"].toArray()[1].toDouble() > 85.0);
+    QCOMPARE(cli({"validate", "--model", model, "--data", val, "--min-fit", "99.99"}).code, 1);
+
+    r = cli({"--json", "track", "--device", "sim", "--model", model, "--out", path("step.csv"), "--duration", "10"});
+    QCOMPARE(r.code, 0);
+    const QJsonObject t = QJsonDocument::fromJson(r.out.toUtf8()).object();
+    QVERIFY2(t["final_error_m"].toDouble() < 0.1, qPrintable(r.out));
+    QVERIFY(QFile::exists(path("step.csv")));
+  }
+};
+
+QTEST_GUILESS_MAIN(TestCli)
+#include "test_cli.moc"

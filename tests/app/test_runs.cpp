@@ -1,0 +1,128 @@
+// Experiments and tracking runs on the simulated device, recorded into a session folder.
+#include <QSignalSpy>
+#include <QTemporaryDir>
+#include <QTest>
+
+#include "app/link/sim_link.hpp"
+#include "app/runner/run_recorder.hpp"
+#include "app/session/session.hpp"
+#include "core/ident/dataset.hpp"
+#include "core/signal/excitation.hpp"
+#include "firmware/boards/host/host_board.hpp"
+#include "firmware/rig_model.hpp"
+
+using namespace motorlab::app;
+namespace proto = motorlab::protocol;
+
+class TestRuns : public QObject {
+  Q_OBJECT
+
+ private slots:
+  void experimentIsRecordedAndReadsBackAsADataset() {
+    QTemporaryDir dir;
+    Session session;
+    QString error;
+    QVERIFY2(session.create(dir.path(), "test", error), qPrintable(error));
+    SimLink link;
+    link.setTimeScale(25.0);
+    QSignalSpy hello(&link, &DeviceLink::helloReceived);
+    QVERIFY(link.open());
+    QVERIFY(hello.wait(2000));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    proto::StartExcitation ex;
+    ex.seed = 99;
+    ex.duration = 20.0f;
+    const QString path = session.newPath("experiment", "random-pwm", "csv");
+    QVERIFY2(run.startExperiment(ex, path, {{"plant", "default"}}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+    QCOMPARE(outcome.rows, 1000);
+    QVERIFY(session.add("experiment", path, "random PWM, 20 s", error));
+
+    const auto data = motorlab::ident::readCsv(path.toStdString());
+    QVERIFY2(data.ok(), data.ok() ? "" : data.error().message.c_str());
+    QCOMPARE(data.value().size(), 1000);
+    QCOMPARE(data.value().nu(), 1);
+    QCOMPARE(data.value().ny(), 2);
+    QCOMPARE(data.value().ts, 0.02);
+    QVERIFY(data.value().meta("seed") != nullptr && *data.value().meta("seed") == "99");
+    motorlab::signal::ExcitationSpec<float> spec;
+    spec.seed = 99;
+    spec.duration = 20.0f;
+    motorlab::signal::Excitation<float> expected;
+    QVERIFY(expected.reset(spec).ok());
+    for (int k = 0; k < 1000; ++k) QCOMPARE(data.value().u(0, k), static_cast<double>(expected.next()));
+    // The wheel moved, and the recorded position is the encoder's.
+    QVERIFY(data.value().y.row(0).cwiseAbs().maxCoeff() > 0.5);
+
+    Session reopened;
+    QVERIFY2(reopened.open(dir.path(), error), qPrintable(error));
+    QCOMPARE(reopened.entries().size(), 1);
+    QCOMPARE(reopened.entries()[0].path, QStringLiteral("experiments/random-pwm-001.csv"));
+  }
+
+  void linkLossMidExperimentKeepsEveryRowReceived() {
+    QTemporaryDir dir;
+    SimLink link;
+    link.setTimeScale(10.0);
+    QSignalSpy hello(&link, &DeviceLink::helloReceived);
+    QVERIFY(link.open());
+    QVERIFY(hello.wait(2000));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    proto::StartExcitation ex;
+    ex.duration = 60.0f;
+    QString error;
+    const QString path = dir.filePath("cut.csv");
+    QVERIFY(run.startExperiment(ex, path, {}, error));
+    QTRY_VERIFY_WITH_TIMEOUT(run.samples().size() > 100, 5000);
+    link.setCommLost(true);
+    QVERIFY(done.wait(3000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
+    QCOMPARE(outcome.message, QStringLiteral("link lost"));
+    QCOMPARE(outcome.rows, static_cast<qint64>(run.samples().size()));
+    const auto data = motorlab::ident::readCsv(path.toStdString());
+    QVERIFY(data.ok());
+    QCOMPARE(static_cast<qint64>(data.value().size()), outcome.rows);
+    // The device stopped the motor on its own.
+    QTRY_COMPARE_WITH_TIMEOUT(link.device()->board().duty(), 0.0f, 2000);
+  }
+
+  void trackingRunLandsAndANackFailsTheRunWithTheReason() {
+    QTemporaryDir dir;
+    SimLink link;
+    link.setTimeScale(25.0);
+    QSignalSpy hello(&link, &DeviceLink::helloReceived);
+    QVERIFY(link.open());
+    QVERIFY(hello.wait(2000));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    TrackPlan plan;
+    plan.model = motorlab::test::rigLinearModel();
+    plan.duration = 8.0;
+    QString error;
+    QVERIFY2(run.startTracking(plan, dir.filePath("step.csv"), {}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+    QCOMPARE(outcome.rows, 400);
+    QVERIFY(std::abs(run.samples().back().estimatedPosition - 2.0f) < 0.02f);
+    QVERIFY(std::abs(run.samples().back().measuredPosition - 2.0f) < 0.15f);
+    QTRY_COMPARE_WITH_TIMEOUT(link.device()->device().mode(), proto::Mode::kIdle, 2000);
+
+    plan.mpc.rWeight = 0.0f;  // the device's MPC refuses R = 0
+    done.clear();
+    QVERIFY(run.startTracking(plan, dir.filePath("bad.csv"), {}, error));
+    QVERIFY(done.wait(5000));
+    outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
+    QVERIFY2(outcome.message.contains("SET_MPC") && outcome.message.contains("invalid argument"), qPrintable(outcome.message));
+    QCOMPARE(link.device()->board().duty(), 0.0f);
+  }
+};
+
+QTEST_GUILESS_MAIN(TestRuns)
+#include "test_runs.moc"
