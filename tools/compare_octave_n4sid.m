@@ -68,16 +68,20 @@ for c = 1:rows(cases)
   end
 end
 
-% The README's reference setting: raw data, 50 Hz by taking every 20th sample (no anti-alias).
-E = dlmread(fullfile(raw, 'emps_estimation.csv'), ',', 1, 0);
-V = dlmread(fullfile(raw, 'emps_validation.csv'), ',', 1, 0);
-E = E(1:20:end, :); V = V(1:20:end, :);
-for n = 2:4
-  tic;
-  sys = n4sid(iddata(E(:, 3), E(:, 2), 0.02), n);
-  t = toc;
-  sysm = sys(:, 1);
-  yz = lsim(sysm, V(:, 2), [], zeros(n, 1));
-  printf('octave n4sid, README setting (raw, every 20th sample) 50Hz order %d: time %8.1f ms  fit (x0 = 0) %s%s\n', ...
-         n, 1000 * t, pct(fitp(V(:, 3), yz)), sprintf('  max|z| %.6f', max(abs(eig(sysm.a)))));
+% The README's reference setting: raw data (force offset kept), x0 = 0; 50 Hz by taking every
+% 20th sample (no anti-alias filter).
+E0 = dlmread(fullfile(raw, 'emps_estimation.csv'), ',', 1, 0);
+V0 = dlmread(fullfile(raw, 'emps_validation.csv'), ',', 1, 0);
+for q = [1, 20]
+  E = E0(1:q:end, :); V = V0(1:q:end, :);
+  for n = 2:4
+    tic;
+    sys = n4sid(iddata(E(:, 3), E(:, 2), 0.001 * q), n);
+    t = toc;
+    sysm = sys(:, 1);
+    yz = lsim(sysm, V(:, 2), [], zeros(n, 1));
+    printf('octave n4sid, README setting (raw%s) %s order %d: time %8.1f ms  fit (x0 = 0) %s%s\n', ...
+           ifelse_str(q == 1, '', ', every 20th sample'), ifelse_str(q == 1, '1kHz', '50Hz'), n, 1000 * t, pct(fitp(V(:, 3), yz)), ...
+           sprintf('  max|z| %.6f', max(abs(eig(sysm.a)))));
+  end
 end

@@ -5,15 +5,20 @@
 //                                    [--amplitude PCT] [--min-amplitude PCT]
 //   motorlab-cli [--json] identify   --data FILE.csv --out MODEL.json [--order N] [--smooth HZ]
 //   motorlab-cli [--json] validate   --model MODEL.json --data FILE.csv [--min-fit PCT]
-//   motorlab-cli [--json] track      --device DEV --model MODEL.json --out FILE.csv
-//                                    [--reference step|sine] [--amplitude M] [--period S]
-//                                    [--duration S] [--preview] [--estimator sensorless|kalman]
+//   motorlab-cli [--json] design     --model MODEL.json [--out CTRL.json] [MPC]
+//   motorlab-cli [--json] simulate   --model MODEL.json [REF] [MPC]   closed loop on the model
+//   motorlab-cli [--json] track      --device DEV --model MODEL.json --out FILE.csv [REF] [MPC]
+//                                    [--estimator sensorless|kalman]
+//     MPC: [--np 30] [--nc 4] [--r 0.1] [--weight-position 1] [--weight-speed 0]
+//          [--umin -100] [--umax 100] [--du 100]          (the paper's Table 1 by default)
+//     REF: [--reference step|sine] [--amplitude M] [--period S] [--duration S] [--preview]
 //   motorlab-cli [--json] replicate  --out DIR [--device DEV]
 //
 // DEV is sim (the simulated device, 50x real time), sim:SCALE, or a serial port path.
 // Progress goes to stderr; results to stdout (JSON with --json). Exit codes: 0 ok, 1 a check
 // failed, 64 usage, 65 bad data or file, 69 device error, 70 internal error.
 #include <QCoreApplication>
+#include <QFile>
 #include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
@@ -44,7 +49,9 @@ const QHash<QString, QStringList> kCommandOptions{
     {"experiment", {"device", "out", "seed", "duration", "amplitude", "min-amplitude"}},
     {"identify", {"data", "out", "order", "smooth"}},
     {"validate", {"model", "data", "min-fit"}},
-    {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator"}},
+    {"design", {"model", "out", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
+    {"simulate", {"model", "reference", "amplitude", "period", "duration", "preview", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
+    {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"replicate", {"out", "device"}},
 };
 
@@ -55,7 +62,7 @@ int usage(const QString& why) {
   std::fprintf(stderr, "motorlab-cli: %s\n", qPrintable(why));
   std::fprintf(stderr,
                "usage: motorlab-cli [--json] COMMAND [OPTIONS]\n"
-               "commands: info, experiment, identify, validate, track, replicate\n"
+               "commands: info, experiment, identify, validate, design, simulate, track, replicate\n"
                "see the comment at the top of app/cli/main.cpp or README.md for the options\n");
   return kUsage;
 }
@@ -150,6 +157,101 @@ QJsonArray toJson(const Eigen::VectorXd& v) {
   return arr;
 }
 
+// The MPC settings of design, simulate and track; Table 1 by default.
+bool mpcOptions(const Args& a, proto::SetMpc& m, QString& error) {
+  double np = 30, nc = 4, r = 0.1, wp = 1, ws = 0, umin = -100, umax = 100, du = 100;
+  if (!number(a, "np", 30, 1, 60, np, error) || !number(a, "nc", 4, 1, 10, nc, error) ||
+      !number(a, "r", 0.1, 1e-9, 1e9, r, error) || !number(a, "weight-position", 1, 0, 1e9, wp, error) ||
+      !number(a, "weight-speed", 0, 0, 1e9, ws, error) || !number(a, "umin", -100, -100, 100, umin, error) ||
+      !number(a, "umax", 100, -100, 100, umax, error) || !number(a, "du", 100, 1e-6, 200, du, error)) {
+    return false;
+  }
+  if (nc > np) {
+    error = QStringLiteral("--nc (%1) must not exceed --np (%2)").arg(nc).arg(np);
+    return false;
+  }
+  if (umin >= umax) {
+    error = QStringLiteral("--umin (%1) must be below --umax (%2)").arg(umin).arg(umax);
+    return false;
+  }
+  if (wp == 0 && ws == 0) {
+    error = QStringLiteral("at least one of --weight-position and --weight-speed must be > 0");
+    return false;
+  }
+  m.np = static_cast<std::uint8_t>(np);
+  m.nc = static_cast<std::uint8_t>(nc);
+  m.rWeight = static_cast<float>(r);
+  m.outputWeight = {static_cast<float>(wp), static_cast<float>(ws)};
+  m.uMin = static_cast<float>(umin);
+  m.uMax = static_cast<float>(umax);
+  m.duMin = static_cast<float>(-du);
+  m.duMax = static_cast<float>(du);
+  if (a.flags.contains("preview")) m.flags |= proto::SetMpc::kFlagReferencePreview;
+  return true;
+}
+
+bool referenceOptions(const Args& a, proto::SetReference& ref, double& duration, QString& error) {
+  const QString kind = a.value("reference", "step");
+  if (kind != "step" && kind != "sine") {
+    error = QStringLiteral("--reference must be step or sine, got '%1'").arg(kind);
+    return false;
+  }
+  double amplitude = 2, period = 10;
+  if (!number(a, "amplitude", 2, -100, 100, amplitude, error) || !number(a, "period", 10, 0.1, 3600, period, error) ||
+      !number(a, "duration", 15, 0.02, 3600, duration, error)) {
+    return false;
+  }
+  ref.kind = kind == "step" ? proto::ReferenceKind::kStep : proto::ReferenceKind::kSine;
+  ref.amplitude = static_cast<float>(amplitude);
+  ref.period = static_cast<float>(period);
+  return true;
+}
+
+Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d) {
+  const auto model = motorlab::ident::readModelJson(path.toStdString());
+  if (!model.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(path, QString::fromStdString(model.error().message)));
+  const auto discrete = model.value().discrete();
+  if (!discrete.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(path, QString::fromStdString(discrete.error().message)));
+  d = discrete.value();
+  return {};
+}
+
+int cmdDesign(const Args& a) {
+  QString error;
+  proto::SetMpc m;
+  if (!required(a, {"model"}, error) || !mpcOptions(a, m, error)) return usage(error);
+  motorlab::model::StateSpaceXd d;
+  if (Step s = loadDiscreteModel(a.value("model"), d); !s.ok()) return fail(s);
+  QJsonObject gains;
+  if (Step s = designController(d, m, gains); !s.ok()) return fail(s);
+  if (a.options.contains("out")) {
+    QFile f(a.value("out"));
+    if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate)) return fail(Step::fail(kDataError, QStringLiteral("cannot write %1").arg(a.value("out"))));
+    f.write(QJsonDocument(gains).toJson());
+  }
+  QStringList ky, kmpc;
+  for (const auto& v : gains["Ky"].toArray()) ky << QString::number(v.toDouble(), 'g', 5);
+  for (const auto& v : gains["Kmpc"].toArray()) kmpc << QString::number(v.toDouble(), 'g', 5);
+  emitResult(a, gains, QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]").arg(m.np).arg(m.nc).arg(m.rWeight).arg(ky.join(", "), kmpc.join(", ")));
+  return kOk;
+}
+
+int cmdSimulate(const Args& a) {
+  QString error;
+  proto::SetMpc m;
+  proto::SetReference ref;
+  double duration = 15;
+  if (!required(a, {"model"}, error) || !mpcOptions(a, m, error) || !referenceOptions(a, ref, duration, error)) return usage(error);
+  motorlab::model::StateSpaceXd d;
+  if (Step s = loadDiscreteModel(a.value("model"), d); !s.ok()) return fail(s);
+  QJsonObject metrics;
+  if (Step s = simulateOnModel(d, m, ref, duration, metrics); !s.ok()) return fail(s);
+  QStringList text;
+  for (auto it = metrics.begin(); it != metrics.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
+  emitResult(a, metrics, text.join("\n"));
+  return kOk;
+}
+
 int cmdInfo(const Args& a) {
   QString error;
   if (!required(a, {"device"}, error)) return usage(error);
@@ -238,28 +340,13 @@ int cmdValidate(const Args& a) {
 int cmdTrack(const Args& a) {
   QString error;
   if (!required(a, {"device", "model", "out"}, error)) return usage(error);
-  const QString kind = a.value("reference", "step");
-  if (kind != "step" && kind != "sine") return usage(QStringLiteral("--reference must be step or sine, got '%1'").arg(kind));
   const QString estimator = a.value("estimator", "sensorless");
   if (estimator != "sensorless" && estimator != "kalman") return usage(QStringLiteral("--estimator must be sensorless or kalman, got '%1'").arg(estimator));
-  double amplitude = 2, period = 10, duration = 15;
-  if (!number(a, "amplitude", 2, -100, 100, amplitude, error) || !number(a, "period", 10, 0.1, 3600, period, error) ||
-      !number(a, "duration", 15, 0.02, 3600, duration, error)) {
-    return usage(error);
-  }
-  const auto model = motorlab::ident::readModelJson(a.value("model").toStdString());
-  if (!model.ok()) return fail(Step::fail(kDataError, QStringLiteral("%1: %2").arg(a.value("model"), QString::fromStdString(model.error().message))));
-  const auto discrete = model.value().discrete();
-  if (!discrete.ok()) return fail(Step::fail(kDataError, QString::fromStdString(discrete.error().message)));
-  if (QFileInfo::exists(a.value("out"))) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(a.value("out"))));
   TrackPlan plan;
-  plan.model = discrete.value();
-  plan.reference.kind = kind == "step" ? proto::ReferenceKind::kStep : proto::ReferenceKind::kSine;
-  plan.reference.amplitude = static_cast<float>(amplitude);
-  plan.reference.period = static_cast<float>(period);
+  if (!mpcOptions(a, plan.mpc, error) || !referenceOptions(a, plan.reference, plan.duration, error)) return usage(error);
+  if (Step s = loadDiscreteModel(a.value("model"), plan.model); !s.ok()) return fail(s);
+  if (QFileInfo::exists(a.value("out"))) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(a.value("out"))));
   plan.estimator.kind = estimator == "kalman" ? proto::EstimatorKind::kKalman : proto::EstimatorKind::kSensorless;
-  plan.mpc.flags = a.flags.contains("preview") ? proto::SetMpc::kFlagReferencePreview : 0;
-  plan.duration = duration;
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(a.value("device"), link); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
@@ -291,6 +378,8 @@ int main(int argc, char** argv) {
   if (a.command == "experiment") return cmdExperiment(a);
   if (a.command == "identify") return cmdIdentify(a);
   if (a.command == "validate") return cmdValidate(a);
+  if (a.command == "design") return cmdDesign(a);
+  if (a.command == "simulate") return cmdSimulate(a);
   if (a.command == "track") return cmdTrack(a);
   if (a.command == "replicate") return cmdReplicate(a);
   return usage(QStringLiteral("unknown command '%1'").arg(a.command));

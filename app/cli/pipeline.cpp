@@ -14,6 +14,7 @@
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
 #include "core/model/analysis.hpp"
+#include "core/mpc/closed_loop.hpp"
 #include "core/signal/metrics.hpp"
 
 namespace motorlab::app::cli {
@@ -156,6 +157,72 @@ Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorX
   if (!c.ok()) return Step::fail(kDataError, QString::fromStdString(c.error().message));
   fit = c.value().fit;
   diverged = c.value().diverged;
+  return {};
+}
+
+namespace {
+// The host MPC's configuration for the settings a SET_MPC carries.
+mpc::HostMpc::Config hostConfig(const protocol::SetMpc& m, int ny) {
+  mpc::HostMpc::Config c;
+  c.np = m.np;
+  c.nc = m.nc;
+  c.outputWeight.resize(ny);
+  for (int i = 0; i < ny; ++i) c.outputWeight[i] = m.outputWeight[static_cast<std::size_t>(i)];
+  c.inputWeight = m.rWeight;
+  c.uMin.setConstant(1, m.uMin);
+  c.uMax.setConstant(1, m.uMax);
+  c.duMin.setConstant(1, m.duMin);
+  c.duMax.setConstant(1, m.duMax);
+  return c;
+}
+
+bool fitsHostMpc(const model::StateSpaceXd& d) {
+  return d.nx() <= mpc::HostMpc::kMaxNx && d.nu() <= mpc::HostMpc::kMaxNu && d.ny() <= mpc::HostMpc::kMaxNy;
+}
+}  // namespace
+
+Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& settings, QJsonObject& out) {
+  if (!fitsHostMpc(d)) return Step::fail(kDataError, QStringLiteral("the model (nx %1, ny %2) exceeds the MPC's maxima").arg(d.nx()).arg(d.ny()));
+  auto c = std::make_unique<mpc::HostMpc>();
+  mpc::HostMpc::Model m;
+  m.A = d.A; m.B = d.B; m.C = d.C; m.D = d.D; m.ts = d.ts;
+  if (const Status s = c->setup(m, hostConfig(settings, d.ny())); !s.ok()) return Step::fail(kUsage, QString::fromLatin1(s.message));
+  QJsonArray ky, kmpc;
+  for (Eigen::Index i = 0; i < c->Ky().cols(); ++i) ky.append(c->Ky()(0, i));
+  for (Eigen::Index i = 0; i < c->Kmpc().cols(); ++i) kmpc.append(c->Kmpc()(0, i));
+  out = QJsonObject{{"format", "motorlab-controller"}, {"Np", settings.np}, {"Nc", settings.nc},
+                    {"R", settings.rWeight}, {"output_weights", QJsonArray{settings.outputWeight[0], settings.outputWeight[1]}},
+                    {"u_limits_percent", QJsonArray{settings.uMin, settings.uMax}},
+                    {"du_limits_percent", QJsonArray{settings.duMin, settings.duMax}},
+                    {"Ts_s", d.ts}, {"constraints", c->constraintCount()}, {"Ky", ky}, {"Kmpc", kmpc}};
+  return {};
+}
+
+Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& settings,
+                     const protocol::SetReference& reference, double duration, QJsonObject& metrics) {
+  if (!fitsHostMpc(d)) return Step::fail(kDataError, QStringLiteral("the model exceeds the MPC's maxima"));
+  signal::ReferenceSpec<double> r;
+  r.kind = reference.kind == protocol::ReferenceKind::kSine ? signal::ReferenceKind::kSine : signal::ReferenceKind::kStep;
+  r.amplitude = reference.amplitude;
+  r.period = reference.period;
+  mpc::ClosedLoopOptions opt;
+  opt.duration = duration;
+  opt.preview = (settings.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
+  mpc::ClosedLoopTrace trace;
+  if (const Status s = mpc::simulateClosedLoop(d, hostConfig(settings, d.ny()), r, opt, trace); !s.ok()) {
+    return Step::fail(kUsage, QString::fromLatin1(s.message));
+  }
+  std::vector<protocol::Telemetry> samples(trace.t.size());
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    samples[k].measuredPosition = static_cast<float>(trace.position[k]);
+    samples[k].estimatedPosition = static_cast<float>(trace.position[k]);
+    samples[k].reference = static_cast<float>(trace.reference[k]);
+    samples[k].qpIterations = static_cast<std::uint16_t>(trace.solveIterations[k]);
+  }
+  metrics = trackingMetrics(samples, reference);
+  double peak = 0;
+  for (double u : trace.u) peak = std::max(peak, std::abs(u));
+  metrics["peak_duty_percent"] = peak;
   return {};
 }
 

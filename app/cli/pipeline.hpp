@@ -53,6 +53,14 @@ Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFi
 Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit,
                    bool& diverged);
 
+// The MPC of the given settings on a discrete model: the gains and the design matrices' sizes,
+// or the controller's own error naming the parameter.
+Step designController(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
+                      QJsonObject& out);
+// Closed loop of that MPC on the linear model itself (a design preview), with its metrics.
+Step simulateOnModel(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
+                     const protocol::SetReference& reference, double duration, QJsonObject& metrics);
+
 // Closed loop on the device; the recording and its samples.
 Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
                  const Progress& progress, std::vector<protocol::Telemetry>& samples);

@@ -1,1 +1,11 @@
-# owned by the ident work; sources are added with target_sources()
+# Host-only system identification: dataset and CSV, preprocessing, subspace, prediction-error
+# refinement, validation and model export. Double precision, dynamic sizes, no exceptions.
+add_library(motorlab_ident STATIC
+  dataset.cpp
+  preprocess.cpp
+  subspace.cpp
+  pem.cpp
+  validate.cpp
+  model_file.cpp
+)
+target_link_libraries(motorlab_ident PUBLIC motorlab_core_host PRIVATE motorlab_json motorlab_warnings)

@@ -107,6 +107,25 @@ class TestCli : public QObject {
     QVERIFY(v["fit_percent"].toArray()[1].toDouble() > 85.0);
     QCOMPARE(cli({"validate", "--model", model, "--data", val, "--min-fit", "99.99"}).code, 1);
 
+    r = cli({"--json", "design", "--model", model, "--out", path("ctrl.json")});
+    QCOMPARE(r.code, 0);
+    const QJsonObject g = QJsonDocument::fromJson(r.out.toUtf8()).object();
+    QCOMPARE(g["Np"].toInt(), 30);
+    QCOMPARE(g["Kmpc"].toArray().size(), 6);  // [dx (4); y (2)]
+    QVERIFY(g["Ky"].toArray()[0].toDouble() != 0.0);
+    QCOMPARE(g["Ky"].toArray()[1].toDouble(), 0.0);  // speed has no weight
+    QVERIFY(QFile::exists(path("ctrl.json")));
+    r = cli({"design", "--model", model, "--np", "5", "--nc", "6"});
+    QCOMPARE(r.code, 64);
+    QVERIFY(r.err.contains("--nc (6) must not exceed --np (5)"));
+    r = cli({"--json", "simulate", "--model", model, "--reference", "sine", "--duration", "30"});
+    QCOMPARE(r.code, 0);
+    const double plain = QJsonDocument::fromJson(r.out.toUtf8()).object()["rms_error_m"].toDouble();
+    r = cli({"--json", "simulate", "--model", model, "--reference", "sine", "--duration", "30", "--preview"});
+    QCOMPARE(r.code, 0);
+    const double preview = QJsonDocument::fromJson(r.out.toUtf8()).object()["rms_error_m"].toDouble();
+    QVERIFY2(preview < 0.5 * plain, qPrintable(QStringLiteral("%1 vs %2").arg(preview).arg(plain)));
+
     r = cli({"--json", "track", "--device", "sim", "--model", model, "--out", path("step.csv"), "--duration", "10"});
     QCOMPARE(r.code, 0);
     const QJsonObject t = QJsonDocument::fromJson(r.out.toUtf8()).object();

@@ -1,0 +1,66 @@
+// An identification data set: uniformly sampled input and output channels with names, units
+// and provenance, and its CSV form (a '# key: value' header block, a column-name row, data).
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/ident/expected.hpp"
+
+namespace motorlab::ident {
+
+struct Channel {
+  std::string name;
+  std::string unit;
+};
+
+// Samples are columns: u is nu x N, y is ny x N, time has N entries [s].
+struct Dataset {
+  Eigen::VectorXd time;
+  Eigen::MatrixXd u;
+  Eigen::MatrixXd y;
+  std::vector<Channel> inputs;
+  std::vector<Channel> outputs;
+  double ts = 0.0;  // sample time [s]
+  // Provenance, in file order: source, plant, seed, firmware, and anything else.
+  std::vector<std::pair<std::string, std::string>> metadata;
+
+  Eigen::Index size() const { return time.size(); }
+  int nu() const { return static_cast<int>(u.rows()); }
+  int ny() const { return static_cast<int>(y.rows()); }
+  const std::string* meta(const std::string& key) const;
+  void setMeta(const std::string& key, const std::string& value);
+};
+
+// Checks sizes, names, finiteness and that ts > 0; the message names the channel at fault.
+Error validateDataset(const Dataset& d);
+
+// Fails with a message naming N, the order and the horizon when the data cannot support a
+// subspace fit: the block Hankel matrix needs j = N - 2i + 1 >= 2i(nu + ny) + order columns.
+Error checkSamplesFor(const Dataset& d, int order, int horizon);
+Eigen::Index minSamplesFor(int nu, int ny, int order, int horizon);
+
+struct CsvOptions {
+  // Column names. Empty = take them from the file's '# roles:' line (time/input/output);
+  // without that line, the first column is time, the last is the output, the rest inputs.
+  std::string time_column;
+  std::vector<std::string> input_columns;
+  std::vector<std::string> output_columns;
+  // Largest allowed |dt - Ts| / Ts between consecutive samples (printed times round).
+  double time_tolerance = 1e-3;
+};
+
+// Parses CSV text. Header lines '# key: value' before the column-name row; recognised keys:
+// 'Ts' [s], 'units' (comma list, one per column), 'roles' (time|input|output|ignore per
+// column); other keys become metadata. Errors give the line (1-based) and column.
+Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options = {});
+Expected<Dataset> readCsv(const std::string& path, const CsvOptions& options = {});
+
+// Writes the format parseCsv reads (round-trip exact: shortest round-trip decimal).
+std::string formatCsv(const Dataset& d);
+Error writeCsv(const Dataset& d, const std::string& path);
+
+}  // namespace motorlab::ident

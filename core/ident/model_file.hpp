@@ -1,0 +1,46 @@
+// Model files: the identified model as JSON (continuous A, B, C, D; the discrete predictor gain
+// K and initial state x0 at the sample time Ts; channel names and units; fit figures; dataset
+// provenance), and exports as an Octave/MATLAB script and as a C header.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/ident/dataset.hpp"
+#include "core/ident/expected.hpp"
+#include "core/model/state_space.hpp"
+
+namespace motorlab::ident {
+
+struct ModelFile {
+  model::StateSpaceXd continuous;  // ts = 0
+  double ts = 0.0;                 // sample time of the discrete form [s]
+  Eigen::MatrixXd K;               // discrete predictor gain nx x ny (empty: none)
+  Eigen::VectorXd x0;              // initial state of the estimation data (may be empty)
+  std::vector<Channel> inputs;
+  std::vector<Channel> outputs;
+  Eigen::VectorXd fit_estimation;  // [%] per output (may be empty)
+  Eigen::VectorXd fit_validation;  // [%] per output (may be empty)
+  std::string method;              // e.g. "MOESP i=15 + PEM (simulation focus)"
+  std::vector<std::pair<std::string, std::string>> dataset;  // provenance of the estimation data
+
+  // ZOH discretisation at ts (C, D unchanged).
+  Expected<model::StateSpaceXd> discrete() const;
+};
+
+Expected<std::string> modelToJson(const ModelFile& m);
+Expected<ModelFile> modelFromJson(const std::string& text);
+Error writeModelJson(const ModelFile& m, const std::string& path);
+Expected<ModelFile> readModelJson(const std::string& path);
+
+// An Octave/MATLAB script defining Ac, Bc, Cc, Dc, Ts, K, x0 and, with the control package,
+// sysc = ss(Ac, Bc, Cc, Dc) and sysd = c2d(sysc, Ts) with names and units.
+Expected<std::string> exportOctave(const ModelFile& m);
+// A C header with the discrete model as static const double arrays (row-major), sizes and Ts.
+// `prefix` must be a C identifier.
+Expected<std::string> exportCHeader(const ModelFile& m,
+                                    const std::string& prefix = "motorlab_model");
+
+}  // namespace motorlab::ident

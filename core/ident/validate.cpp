@@ -1,0 +1,190 @@
+#include "core/ident/validate.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace motorlab::ident {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+VectorXd fitPercent(const MatrixXd& y, const MatrixXd& yhat) {
+  VectorXd f(y.rows());
+  for (Index o = 0; o < y.rows(); ++o) {
+    const double den = (y.row(o).array() - y.row(o).mean()).matrix().norm();
+    const double num = (y.row(o) - yhat.row(o)).norm();
+    f[o] = den > 0 ? 100.0 * (1.0 - num / den)
+                   : (num == 0 ? 100.0 : -std::numeric_limits<double>::infinity());
+  }
+  return f;
+}
+
+VectorXd rmse(const MatrixXd& y, const MatrixXd& yhat) {
+  VectorXd r(y.rows());
+  for (Index o = 0; o < y.rows(); ++o)
+    r[o] = std::sqrt((y.row(o) - yhat.row(o)).squaredNorm() /
+                     static_cast<double>(std::max<Index>(1, y.cols())));
+  return r;
+}
+
+namespace {
+Error checkModelData(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixXd& y) {
+  if (Status s = model::validate(m); !s.ok()) return makeError(s.code, s.message);
+  if (!m.isDiscrete())
+    return makeError(ErrorCode::kInvalidArgument,
+                     "validate: the model must be discrete (discretise it at the data's Ts)");
+  if (u.rows() != m.nu() || y.rows() != m.ny() || u.cols() != y.cols()) {
+    return makeError(ErrorCode::kDimensionMismatch,
+                     "validate: u must be nu x N and y ny x N for this model");
+  }
+  if (u.cols() < 1) return makeError(ErrorCode::kInvalidArgument, "validate: no samples");
+  if (!u.allFinite() || !y.allFinite())
+    return makeError(ErrorCode::kNotFinite, "validate: the data have a NaN or inf sample");
+  return {};
+}
+}  // namespace
+
+Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const MatrixXd& u,
+                                        const MatrixXd& y, const VectorXd& weights) {
+  if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
+  const Index n = m.nx(), l = m.ny(), N = u.cols();
+  MatrixXd g = MatrixXd::Zero(n, n);
+  VectorXd h = VectorXd::Zero(n);
+  VectorXd x = VectorXd::Zero(n), xn(n);
+  MatrixXd p = MatrixXd::Identity(n, n), pn(n, n), psi(l, n);
+  for (Index k = 0; k < N; ++k) {
+    const VectorXd e = y.col(k) - m.C * x - m.D * u.col(k);
+    psi.noalias() = m.C * p;
+    for (Index o = 0; o < l; ++o) {
+      const double w = weights.size() == l ? weights[o] : 1.0;
+      g.noalias() += w * psi.row(o).transpose() * psi.row(o);
+      h.noalias() += w * psi.row(o).transpose() * e[o];
+    }
+    xn.noalias() = m.A * x + m.B * u.col(k);
+    x.swap(xn);
+    pn.noalias() = m.A * p;
+    p.swap(pn);
+    if (!p.allFinite() || !x.allFinite())
+      return makeError(ErrorCode::kNotFinite,
+                       "validate: the simulation overflowed (unstable model)");
+  }
+  g.diagonal().array() += 1e-12 * std::max(g.diagonal().maxCoeff(), 1e-300);
+  VectorXd x0 = g.ldlt().solve(h);
+  if (!x0.allFinite())
+    return makeError(ErrorCode::kSingular,
+                     "validate: the initial state is not identifiable from these data");
+  return x0;
+}
+
+Expected<Comparison> compare(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixXd& y,
+                             int k, const MatrixXd& K) {
+  if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
+  if (k < 0)
+    return makeError(ErrorCode::kInvalidArgument, "compare: the prediction horizon k must be >= 0");
+  const Index n = m.nx(), N = u.cols();
+  const bool has_k = K.size() > 0 && k > 0;
+  if (has_k && (K.rows() != n || K.cols() != m.ny()))
+    return makeError(ErrorCode::kDimensionMismatch, "compare: K must be nx x ny");
+  Comparison c;
+  // x0 for the predictor (or the simulation) by least squares on the same data.
+  model::StateSpaceXd pred = m;
+  if (has_k) {
+    pred.A = m.A - K * m.C;
+    pred.B = m.B - K * m.D;
+  }
+  if (!has_k) {
+    Expected<VectorXd> x0 = estimateInitialState(m, u, y);
+    if (!x0.ok()) return x0.error();
+    c.x0 = x0.value();
+  } else {
+    // Predictor driven by [u; y]: estimate its initial state the same way.
+    model::StateSpaceXd aug = pred;
+    aug.B.resize(n, m.nu() + m.ny());
+    aug.B << pred.B, K;
+    aug.D = MatrixXd::Zero(m.ny(), m.nu() + m.ny());
+    aug.D.leftCols(m.nu()) = m.D;
+    MatrixXd uy(m.nu() + m.ny(), N);
+    uy << u, y;
+    Expected<VectorXd> x0 = estimateInitialState(aug, uy, y);
+    if (!x0.ok()) return x0.error();
+    c.x0 = x0.value();
+  }
+  c.yhat.resize(m.ny(), N);
+  const double range = std::max(1e-300, (y.maxCoeff() - y.minCoeff()));
+  if (!has_k) {
+    VectorXd x = c.x0, xn(n);
+    for (Index t = 0; t < N; ++t) {
+      c.yhat.col(t).noalias() = m.C * x + m.D * u.col(t);
+      xn.noalias() = m.A * x + m.B * u.col(t);
+      x.swap(xn);
+    }
+  } else {
+    // xp[t] = x(t | t-1) from the one-step predictor, then k - 1 open-loop steps.
+    MatrixXd xp(n, N + 1);
+    xp.col(0) = c.x0;
+    for (Index t = 0; t < N; ++t) {
+      xp.col(t + 1).noalias() = pred.A * xp.col(t) + pred.B * u.col(t) + K * y.col(t);
+    }
+    VectorXd x(n), xn(n);
+    for (Index t = 0; t < N; ++t) {
+      const Index s = std::max<Index>(0, t - (k - 1));
+      x = xp.col(s);
+      for (Index q = s; q < t; ++q) {
+        xn.noalias() = m.A * x + m.B * u.col(q);
+        x.swap(xn);
+      }
+      c.yhat.col(t).noalias() = m.C * x + m.D * u.col(t);
+    }
+  }
+  c.diverged =
+      !c.yhat.allFinite() || (c.yhat.cwiseAbs().maxCoeff() > 1e6 * range + y.cwiseAbs().maxCoeff());
+  if (!c.yhat.allFinite())
+    c.yhat = c.yhat.unaryExpr([](double v) { return std::isfinite(v) ? v : 0.0; });
+  c.fit = fitPercent(y, c.yhat);
+  c.rmse = rmse(y, c.yhat);
+  return c;
+}
+
+Expected<ResidualAnalysis> analyseResiduals(const MatrixXd& e, const MatrixXd& u, int lags) {
+  const Index N = e.cols();
+  if (u.cols() != N)
+    return makeError(ErrorCode::kDimensionMismatch,
+                     "resid: residuals and inputs must have the same N");
+  if (lags < 1 || lags >= N)
+    return makeError(ErrorCode::kInvalidArgument, "resid: lags must be in 1..N-1");
+  if (!e.allFinite() || !u.allFinite())
+    return makeError(ErrorCode::kNotFinite, "resid: NaN or inf in the residuals or inputs");
+  ResidualAnalysis r;
+  r.band = 2.576 / std::sqrt(static_cast<double>(N));
+  const Index ny = e.rows(), nu = u.rows();
+  MatrixXd ec = e.colwise() - e.rowwise().mean();
+  MatrixXd uc = u.colwise() - u.rowwise().mean();
+  r.autocorrelation.resize(ny, lags + 1);
+  r.crosscorrelation.resize(ny * nu, 2 * lags + 1);
+  r.auto_outside = VectorXd::Zero(ny);
+  r.cross_outside = VectorXd::Zero(ny * nu);
+  for (Index o = 0; o < ny; ++o) {
+    const double r0 = ec.row(o).squaredNorm();
+    for (int tau = 0; tau <= lags; ++tau) {
+      const double v = ec.row(o).head(N - tau).dot(ec.row(o).tail(N - tau));
+      r.autocorrelation(o, tau) = r0 > 0 ? v / r0 : 0.0;
+      if (tau > 0 && std::abs(r.autocorrelation(o, tau)) > r.band) r.auto_outside[o] += 1.0 / lags;
+    }
+    for (Index j = 0; j < nu; ++j) {
+      const double den = std::sqrt(r0 * uc.row(j).squaredNorm());
+      for (int tau = -lags; tau <= lags; ++tau) {
+        // R_eu(tau) = sum_t e(t + tau) u(t)
+        const Index len = N - std::abs(tau);
+        const double v = tau >= 0 ? ec.row(o).tail(len).dot(uc.row(j).head(len))
+                                  : ec.row(o).head(len).dot(uc.row(j).tail(len));
+        const double c = den > 0 ? v / den : 0.0;
+        r.crosscorrelation(o * nu + j, tau + lags) = c;
+        if (std::abs(c) > r.band) r.cross_outside[o * nu + j] += 1.0 / (2 * lags + 1);
+      }
+    }
+  }
+  return r;
+}
+
+}  // namespace motorlab::ident

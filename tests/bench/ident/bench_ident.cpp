@@ -1,0 +1,149 @@
+// Identification benchmarks (figures in BENCHMARKS.md, section Identification).
+//   bench_ident --benchmark_filter='Identify|Subspace10k'      timings
+//   /usr/bin/time -v bench_ident --benchmark_filter=Subspace1M    peak memory at N = 10^6
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "core/ident/pem.hpp"
+#include "core/ident/subspace.hpp"
+#include "core/model/analysis.hpp"
+
+namespace {
+
+using motorlab::ident::Dataset;
+namespace model = motorlab::model;
+namespace ident = motorlab::ident;
+
+model::StateSpaceXd paperModel() {
+  model::StateSpaceXd m;
+  m.A.resize(4, 4);
+  m.A << -1.333, 7.031, -0.42, -3.491, -2.939, -1.179, 14.85, 0.9376, -3.443, -20.04, -28.43,
+      0.1822, -2.551, -5.397, -70.18, -11.46;
+  m.B.resize(4, 1);
+  m.B << -0.3208, 0.3304, -0.2069, -1.852;
+  m.C.resize(2, 4);
+  m.C << 104, -74.58, 50.87, -36.96, 0.3189, 1.599, -0.8143, 0.5318;
+  m.D = Eigen::MatrixXd::Zero(2, 1);
+  return m;
+}
+
+// The paper's random PWM through Eq. 1 at Ts = 0.02 s, 1 % output noise.
+Dataset paperData(Eigen::Index n) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> level(-50, 50);
+  std::uniform_int_distribution<int> hold(5, 40);
+  std::normal_distribution<double> g;
+  Dataset d;
+  d.u.resize(1, n);
+  for (Eigen::Index k = 0; k < n;) {
+    const double v = level(rng);
+    for (int h = hold(rng); h > 0 && k < n; --h) d.u(0, k++) = v;
+  }
+  model::StateSpaceXd dm;
+  (void)model::c2dZoh(paperModel(), 0.02, dm);
+  (void)model::simulate(dm, d.u, Eigen::VectorXd::Zero(4), d.y);
+  for (Eigen::Index o = 0; o < 2; ++o) {
+    const double s = std::sqrt((d.y.row(o).array() - d.y.row(o).mean()).square().mean());
+    for (Eigen::Index k = 0; k < n; ++k) d.y(o, k) += 0.01 * s * g(rng);
+  }
+  d.ts = 0.02;
+  d.time = Eigen::VectorXd::LinSpaced(n, 0.0, 0.02 * static_cast<double>(n - 1));
+  d.inputs = {{"duty", "%"}};
+  d.outputs = {{"position", "m"}, {"speed", "m/s"}};
+  return d;
+}
+
+// The default pipeline: 9 subspace candidates (3 horizons x MOESP/CVA/N4SID), AIC order, PEM.
+void BM_IdentifyN3000(benchmark::State& state) {
+  const Dataset d = paperData(3000);
+  ident::IdentifyOptions io;
+  io.order = static_cast<int>(state.range(0));
+  int order = 0, iters = 0;
+  for (auto _ : state) {
+    auto r = ident::identify(d, io);
+    if (!r.ok())
+      state.SkipWithError(r.error().message.c_str());
+    else {
+      order = r->subspace.order;
+      iters = r->pem.iterations;
+    }
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["order"] = order;
+  state.counters["pem_iterations"] = iters;
+}
+BENCHMARK(BM_IdentifyN3000)->Arg(4)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// One subspace candidate then PEM (order 4): the ssest-like minimum.
+void BM_SubspacePemN3000(benchmark::State& state) {
+  const Dataset d = paperData(3000);
+  ident::IdentifyOptions io;
+  io.order = 4;
+  io.horizons = {15};
+  io.weightings = {ident::Weighting::kMoesp};
+  int iters = 0;
+  for (auto _ : state) {
+    auto r = ident::identify(d, io);
+    if (!r.ok())
+      state.SkipWithError(r.error().message.c_str());
+    else
+      iters = r->pem.iterations;
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["pem_iterations"] = iters;
+}
+BENCHMARK(BM_SubspacePemN3000)->Unit(benchmark::kMillisecond);
+
+void subspaceAt(benchmark::State& state, Eigen::Index n, ident::Factorisation f) {
+  const Dataset d = paperData(n);
+  ident::SubspaceOptions so;
+  so.factorisation = f;
+  for (auto _ : state) {
+    auto r = ident::subspaceIdentify(d, so);
+    if (!r.ok()) state.SkipWithError(r.error().message.c_str());
+    benchmark::DoNotOptimize(r);
+  }
+}
+void BM_SubspaceAicN3000(benchmark::State& state) {
+  const Dataset d = paperData(3000);
+  ident::SubspaceOptions so;
+  so.selection = ident::OrderSelection::kAic;
+  int order = 0;
+  for (auto _ : state) {
+    auto r = ident::subspaceIdentify(d, so);
+    if (!r.ok())
+      state.SkipWithError(r.error().message.c_str());
+    else
+      order = r->order;
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["order"] = order;
+}
+BENCHMARK(BM_SubspaceAicN3000)->Unit(benchmark::kMillisecond);
+void BM_Subspace10k(benchmark::State& state) {
+  subspaceAt(state, 10000, ident::Factorisation::kCorrelation);
+}
+void BM_Subspace10kQr(benchmark::State& state) {
+  subspaceAt(state, 10000, ident::Factorisation::kQr);
+}
+void BM_Subspace1M(benchmark::State& state) {
+  subspaceAt(state, 1000000, ident::Factorisation::kCorrelation);
+}
+void BM_Subspace1MQr(benchmark::State& state) {
+  subspaceAt(state, 1000000, ident::Factorisation::kQr);
+}
+// Only generates the data: the baseline for the memory figures.
+void BM_DataOnly1M(benchmark::State& state) {
+  for (auto _ : state) {
+    const Dataset d = paperData(1000000);
+    benchmark::DoNotOptimize(d.y.data());
+  }
+}
+BENCHMARK(BM_Subspace10k)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Subspace10kQr)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Subspace1M)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_Subspace1MQr)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_DataOnly1M)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
