@@ -3,6 +3,7 @@
 find_package(Qt6 6.2 REQUIRED COMPONENTS Core SerialPort)
 set(CMAKE_AUTOMOC ON)
 
+add_subdirectory(flash)
 
 add_library(motorlab_app STATIC
   link/device_link.cpp link/device_link.hpp

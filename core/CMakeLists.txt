@@ -13,7 +13,9 @@ if(CMAKE_CROSSCOMPILING)
   # only the host needs are left out (MOTORLAB_DEVICE_BUILD).
   target_compile_definitions(motorlab_core PUBLIC EIGEN_NO_MALLOC EIGEN_DONT_VECTORIZE
                                                   MOTORLAB_DEVICE_BUILD)
-  target_compile_options(motorlab_core PRIVATE -Werror=double-promotion)
+  # -O2 rather than the image's -Os: the control step runs 2.3x faster in QEMU for ~5 KiB of
+  # flash (BENCHMARKS.md, Firmware).
+  target_compile_options(motorlab_core PRIVATE -Werror=double-promotion -O2)
 endif()
 
 add_subdirectory(protocol)

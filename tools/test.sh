@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds everything (host release, host debug with
-# ASan + UBSan, the Cortex-M4F build of core) and runs every test offscreen.
+# ASan + UBSan, the Cortex-M4F build of core and the firmware images) and runs every test
+# offscreen.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
@@ -9,20 +10,23 @@ jobs=$(nproc)
 
 bash tools/setup.sh
 
+# First, so that the host tests find the QEMU image (tests/e2e runs it under qemu-system-arm).
+echo "== Cortex-M4F cross build: core/ and the firmware images (size and budget checked at link)"
+cmake --preset firmware
+cmake --build --preset firmware -j "$jobs"
+bash tools/check-device-lib.sh build/firmware/core/libmotorlab_core.a
+
 echo "== host release: build and test"
 cmake --preset host-release
 cmake --build --preset host-release -j "$jobs"
-ctest --preset host-release -j "$jobs"
+MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
+  ctest --preset host-release -j "$jobs"
 
 echo "== host debug with AddressSanitizer + UndefinedBehaviorSanitizer: build and test"
 cmake --preset host-debug
 cmake --build --preset host-debug -j "$jobs"
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --preset host-debug -j "$jobs"
-
-echo "== Cortex-M4F cross build of core/"
-cmake --preset firmware
-cmake --build --preset firmware -j "$jobs"
-bash tools/check-device-lib.sh build/firmware/core/libmotorlab_core.a
+MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --preset host-debug -j "$jobs"
 
 if [ -x tools/fuzz.sh ]; then
   echo "== protocol decoder fuzzing (bounded)"

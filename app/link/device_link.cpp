@@ -37,6 +37,7 @@ bool DeviceLink::open() {
   // A lone delimiter first: whatever junk the device's decoder holds ends as one bad frame
   // instead of spoiling the HELLO.
   writeTransport(QByteArray(1, '\0'));
+  lastHelloMs_ = clock_.elapsed();
   send(protocol::Hello{});
   return true;
 }
@@ -131,6 +132,12 @@ void DeviceLink::onFrame(const protocol::Frame& f) {
 void DeviceLink::tick() {
   if (state_ == State::Disconnected) return;
   send(protocol::Heartbeat{});
+  // Some ports drop what is written before the far end has noticed the connection (QEMU's pty
+  // polls for a client about once a second): ask again until the device has answered.
+  if (!haveInfo_ && clock_.elapsed() - lastHelloMs_ >= 1000) {
+    lastHelloMs_ = clock_.elapsed();
+    send(protocol::Hello{});
+  }
   if (state_ == State::Connected && sinceValidFrame_.elapsed() > timeoutMs_) {
     setError(QStringLiteral("link lost: no valid frame for %1 ms").arg(sinceValidFrame_.elapsed()));
     setState(State::Lost);

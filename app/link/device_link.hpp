@@ -4,7 +4,8 @@
 //
 // Liveness (DESIGN.md): a HEARTBEAT every 100 ms; the link is declared lost when no valid frame
 // arrived for 1 s, even if the port stays open, and recovers by itself when frames return.
-// The round-trip time is measured on the heartbeats' ACKs.
+// The round-trip time is measured on the heartbeats' ACKs. HELLO is repeated every second until
+// the device answers it.
 //
 // Threading: a DeviceLink lives in one thread (the GUI's, usually); all signals are emitted
 // from it. Nothing here blocks.
@@ -131,6 +132,7 @@ class DeviceLink : public QObject {
   quint64 rttCount_ = 0;
   quint64 framesAtLastSecond_ = 0;
   qint64 lastSecondMark_ = 0;
+  qint64 lastHelloMs_ = 0;
   int heartbeatMs_ = 100;
   int timeoutMs_ = 1000;
 };

@@ -2,26 +2,13 @@
 
 #include <cmath>
 
+#include "core/protocol/model_frame.hpp"
+
 namespace motorlab::app {
 
 namespace {
 constexpr double kTs = 0.02;  // the device's control period [s]
 
-protocol::SetModel toSetModel(const model::StateSpaceXd& d) {
-  protocol::SetModel m;
-  m.nx = static_cast<std::uint8_t>(d.nx());
-  m.nu = static_cast<std::uint8_t>(d.nu());
-  m.ny = static_cast<std::uint8_t>(d.ny());
-  m.ts = static_cast<float>(d.ts);
-  for (int i = 0; i < d.nx(); ++i) {
-    for (int j = 0; j < d.nx(); ++j) m.a[static_cast<std::size_t>(i * d.nx() + j)] = static_cast<float>(d.A(i, j));
-    m.b[static_cast<std::size_t>(i)] = static_cast<float>(d.B(i, 0));
-  }
-  for (int i = 0; i < d.ny(); ++i) {
-    for (int j = 0; j < d.nx(); ++j) m.c[static_cast<std::size_t>(i * d.nx() + j)] = static_cast<float>(d.C(i, j));
-  }
-  return m;
-}
 }  // namespace
 
 RunRecorder::RunRecorder(DeviceLink* link, QObject* parent) : QObject(parent), link_(link) {
@@ -134,7 +121,7 @@ bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
   protocol::SetMode closed;
   closed.mode = protocol::Mode::kClosedLoop;
   enqueue(idle);
-  enqueue(toSetModel(plan.model));
+  enqueue(protocol::setModelFrom(plan.model));
   enqueue(plan.mpc);
   enqueue(plan.estimator);
   enqueue(plan.reference);

@@ -6,15 +6,16 @@
 // remaining violation. Any l >= 0 is a valid start, which allows warm starts.
 //
 // Coordinate ascent converges only linearly when constraints are coupled (duty bounds over the
-// horizon are), so every few sweeps the multipliers are polished: the dual is solved exactly on
-// the current active set {i : l_i > 0}, and the result is kept only if it satisfies the KKT
-// conditions (l >= 0, every inactive row feasible). Then it is the exact optimum, found in a
-// handful of sweeps instead of dozens.
+// horizon are), so after a sweep that changed the active set {i : l_i > 0} the multipliers are
+// polished: the dual is solved exactly on that set, and the result is kept only if it satisfies
+// the KKT conditions (l >= 0, every inactive row feasible). Then it is the exact optimum, found
+// in a handful of sweeps instead of dozens.
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "core/model/cholesky.hpp"
@@ -84,13 +85,16 @@ template <int MaxActive = Eigen::Dynamic, typename PMatrix, typename Vector>
 HildrethOutcome hildreth(const PMatrix& p, const Vector& d, Vector& lambda, int maxIterations,
                          typename Vector::Scalar tolerance) {
   using S = typename Vector::Scalar;
-  constexpr int kPolishEvery = 2;
   HildrethOutcome out;
   const Eigen::Index m = d.size();
   const S tol2 = tolerance * tolerance;
   const S feasTol = std::sqrt(tolerance) * (S(1) + d.cwiseAbs().maxCoeff()) * S(1e-3);
+  // Polishing is tried after every sweep whose active set differs from the last one tried (a
+  // signature of the set; a collision only delays a polish).
+  std::uint32_t triedSignature = 0;
   for (int it = 1; it <= maxIterations; ++it) {
     S change = S(0), norm = S(0);
+    std::uint32_t signature = 0;
     for (Eigen::Index i = 0; i < m; ++i) {
       const S pii = p(i, i);
       const S old = lambda[i];
@@ -102,16 +106,20 @@ HildrethOutcome hildreth(const PMatrix& p, const Vector& d, Vector& lambda, int 
       lambda[i] = next;
       change += (next - old) * (next - old);
       norm += next * next;
+      if (next > S(0)) signature = signature * 31u + static_cast<std::uint32_t>(i) + 1u;
     }
     out.iterations = it;
     if (change <= tol2 * norm) {
       out.converged = true;
       break;
     }
-    if (it % kPolishEvery == 0 && detail::polishActiveSet<MaxActive>(p, d, lambda, feasTol)) {
-      out.converged = true;
-      out.polished = true;
-      break;
+    if (signature != 0 && signature != triedSignature) {
+      triedSignature = signature;
+      if (detail::polishActiveSet<MaxActive>(p, d, lambda, feasTol)) {
+        out.converged = true;
+        out.polished = true;
+        break;
+      }
     }
   }
   return out;

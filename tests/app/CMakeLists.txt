@@ -21,6 +21,12 @@ if(TARGET motorlab_ident)
   target_link_libraries(test_app_runs PRIVATE motorlab_ident)
 endif()
 
+# The flasher against fake st-flash / openocd / dfu-util scripts (no hardware, no real tools).
+add_executable(test_app_flasher test_flasher.cpp)
+set_target_properties(test_app_flasher PROPERTIES AUTOMOC ON)
+target_link_libraries(test_app_flasher PRIVATE motorlab_flash Qt6::Test motorlab_warnings)
+add_test(NAME test_app_flasher COMMAND test_app_flasher)
+
 if(TARGET motorlab-cli)
   motorlab_add_qt_test(test_app_cli test_cli.cpp)
   add_dependencies(test_app_cli motorlab-cli)

@@ -14,6 +14,15 @@
 using namespace motorlab::app;
 namespace proto = motorlab::protocol;
 
+namespace {
+// Opens the simulated device at a time scale and waits for its HELLO_ACK.
+bool openSim(SimLink& link, double timeScale) {
+  link.setTimeScale(timeScale);
+  QSignalSpy hello(&link, &DeviceLink::helloReceived);
+  return link.open() && hello.wait(2000);
+}
+}  // namespace
+
 class TestRuns : public QObject {
   Q_OBJECT
 
@@ -24,10 +33,7 @@ class TestRuns : public QObject {
     QString error;
     QVERIFY2(session.create(dir.path(), "test", error), qPrintable(error));
     SimLink link;
-    link.setTimeScale(25.0);
-    QSignalSpy hello(&link, &DeviceLink::helloReceived);
-    QVERIFY(link.open());
-    QVERIFY(hello.wait(2000));
+    QVERIFY(openSim(link, 25.0));
     RunRecorder run(&link);
     QSignalSpy done(&run, &RunRecorder::finished);
     proto::StartExcitation ex;
@@ -66,10 +72,7 @@ class TestRuns : public QObject {
   void linkLossMidExperimentKeepsEveryRowReceived() {
     QTemporaryDir dir;
     SimLink link;
-    link.setTimeScale(10.0);
-    QSignalSpy hello(&link, &DeviceLink::helloReceived);
-    QVERIFY(link.open());
-    QVERIFY(hello.wait(2000));
+    QVERIFY(openSim(link, 10.0));
     RunRecorder run(&link);
     QSignalSpy done(&run, &RunRecorder::finished);
     proto::StartExcitation ex;
@@ -94,10 +97,7 @@ class TestRuns : public QObject {
   void trackingRunLandsAndANackFailsTheRunWithTheReason() {
     QTemporaryDir dir;
     SimLink link;
-    link.setTimeScale(25.0);
-    QSignalSpy hello(&link, &DeviceLink::helloReceived);
-    QVERIFY(link.open());
-    QVERIFY(hello.wait(2000));
+    QVERIFY(openSim(link, 25.0));
     RunRecorder run(&link);
     QSignalSpy done(&run, &RunRecorder::finished);
     TrackPlan plan;

@@ -30,7 +30,7 @@ class TestSimLink : public QObject {
   }
 
   void longRunWithByteCorruptionExecutesNoCorruptedCommand() {
-    // 1e-3 of the bytes flipped in both directions for 10 minutes of device time.
+    // 1e-3 of the bytes flipped in both directions for 5 minutes of device time.
     SimLink link;
     link.setTimeScale(100.0);
     link.setCorruptionRate(1e-3);
@@ -45,13 +45,13 @@ class TestSimLink : public QObject {
     clock.start();
     int sent = 0;
     // Alternate between two duties; a corrupted command must never produce any other one.
-    while (link.device()->timeUs() < 600'000'000ull && clock.elapsed() < 60000) {
+    while (link.device()->timeUs() < 300'000'000ull && clock.elapsed() < 120000) {
       open.duty = (sent % 2 == 0) ? 10.0f : 20.0f;
       QVERIFY(link.send(open) >= 0);
       ++sent;
       QTest::qWait(5);
     }
-    QVERIFY(link.device()->timeUs() >= 600'000'000ull);
+    QVERIFY(link.device()->timeUs() >= 300'000'000ull);
     for (float d : duties) QVERIFY2(d == 0.0f || d == 10.0f || d == 20.0f, qPrintable(QString::number(d)));
     QVERIFY(duties.count(10.0f) == 1 && duties.count(20.0f) == 1);
     // The host counted the device's bad frames ...

@@ -1,1 +1,9 @@
 motorlab_add_test(test_firmware_device SOURCES test_device.cpp LIBS motorlab_host_board)
+
+# The Discovery board's and the images' pure logic, built for the host.
+motorlab_add_test(test_firmware_disco_logic SOURCES test_disco_logic.cpp)
+target_include_directories(test_firmware_disco_logic PRIVATE "${PROJECT_SOURCE_DIR}")
+motorlab_add_test(test_firmware_ring_buffer SOURCES test_ring_buffer.cpp)
+target_include_directories(test_firmware_ring_buffer PRIVATE "${PROJECT_SOURCE_DIR}")
+motorlab_add_test(test_firmware_float_to_int64 SOURCES test_float_to_int64.cpp
+                  "${PROJECT_SOURCE_DIR}/firmware/boards/common/float_to_int64.cpp")

@@ -4,26 +4,12 @@
 #include <cstdlib>
 
 #include "core/model/state_space.hpp"
-#include "core/protocol/messages.hpp"
+#include "core/protocol/model_frame.hpp"
 
 namespace motorlab::test {
 
 // A SET_MODEL frame from a discrete double model.
-inline protocol::SetModel toSetModel(const model::StateSpaceXd& d) {
-  protocol::SetModel m;
-  m.nx = static_cast<std::uint8_t>(d.nx());
-  m.nu = 1;
-  m.ny = static_cast<std::uint8_t>(d.ny());
-  m.ts = static_cast<float>(d.ts);
-  for (int i = 0; i < d.nx(); ++i) {
-    for (int j = 0; j < d.nx(); ++j) m.a[static_cast<std::size_t>(i * d.nx() + j)] = static_cast<float>(d.A(i, j));
-    m.b[static_cast<std::size_t>(i)] = static_cast<float>(d.B(i, 0));
-  }
-  for (int i = 0; i < d.ny(); ++i) {
-    for (int j = 0; j < d.nx(); ++j) m.c[static_cast<std::size_t>(i * d.nx() + j)] = static_cast<float>(d.C(i, j));
-  }
-  return m;
-}
+inline protocol::SetModel toSetModel(const model::StateSpaceXd& d) { return protocol::setModelFrom(d); }
 
 // The rig's linear physics (DESIGN.md defaults, Coulomb friction and dead band left out):
 // states [i, omega, theta], input duty [%], outputs position [m] and speed [m/s].

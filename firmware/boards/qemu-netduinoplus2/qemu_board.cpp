@@ -1,0 +1,60 @@
+#include "firmware/boards/qemu-netduinoplus2/qemu_board.hpp"
+
+namespace motorlab::firmware {
+
+namespace {
+// Priorities (0 = most urgent): the USART before the tick, so a byte is taken before the plant
+// step (~200 sub-steps) runs.
+constexpr std::uint8_t kUsartPriority = 1;
+constexpr std::uint8_t kSysTickPriority = 2;
+constexpr float kTickSeconds = 1.0f / static_cast<float>(QemuBoard::kTickHz);
+}  // namespace
+
+void QemuBoard::start() {
+  plant_.reset();
+  counts_.store(plant_.encoderCounts(), std::memory_order_relaxed);
+  // SysTick priority: SHPR3 bits 31:24 (PM0214 §4.4.8).
+  cm4::reg(cm4::kScbShpr3) = (cm4::reg(cm4::kScbShpr3) & 0x00FFFFFFu) |
+                             (static_cast<std::uint32_t>(kSysTickPriority << 4) << 24);
+  cm4::reg(cm4::kSysTickLoad) = kCyclesPerTick - 1;
+  cm4::reg(cm4::kSysTickVal) = 0;
+  cm4::reg(cm4::kSysTickCtrl) =
+      cm4::kSysTickEnable | cm4::kSysTickTickInt | cm4::kSysTickClkSourceCpu;
+  usart_.start(0, kUsartPriority);
+}
+
+void QemuBoard::onSysTick() {
+  // The motor runs the last period on the duty that was applied during it.
+  plant_.step(duty_.load(std::memory_order_relaxed), kTickSeconds);
+  counts_.store(plant_.encoderCounts(), std::memory_order_relaxed);
+  ticks_.fetch_add(1, std::memory_order_relaxed);
+  tickPending_.store(true, std::memory_order_release);
+}
+
+void QemuBoard::snapshot(std::uint32_t& ticks, std::uint32_t& elapsed) {
+  // With interrupts off the tick count cannot move. A reload that happened before the PENDSTSET
+  // check belongs to a tick not yet counted: count it and read VAL again, after that reload.
+  cm4::disableIrq();
+  ticks = ticks_.load(std::memory_order_relaxed);
+  std::uint32_t val = cm4::reg(cm4::kSysTickVal);
+  if ((cm4::reg(cm4::kScbIcsr) & cm4::kIcsrPendStSet) != 0) {
+    val = cm4::reg(cm4::kSysTickVal);
+    ++ticks;
+  }
+  cm4::enableIrq();
+  elapsed = kCyclesPerTick - 1u - val;  // SysTick counts down from LOAD
+}
+
+std::uint32_t QemuBoard::cycleCount() {
+  std::uint32_t ticks = 0, elapsed = 0;
+  snapshot(ticks, elapsed);
+  return ticks * kCyclesPerTick + elapsed;  // wraps like DWT_CYCCNT
+}
+
+std::uint64_t QemuBoard::timeUs() {
+  std::uint32_t ticks = 0, elapsed = 0;
+  snapshot(ticks, elapsed);
+  return static_cast<std::uint64_t>(ticks) * (1000000u / kTickHz) + elapsed / cyclesPerUs();
+}
+
+}  // namespace motorlab::firmware

@@ -1,0 +1,35 @@
+// The STM32F407 Discovery image: the device logic on the real board. Same main loop as the QEMU
+// image: poll the link whenever an interrupt brought work, one control step per TIM6 tick,
+// sleep (WFI) in between.
+#include "firmware/app/device.hpp"
+#include "firmware/boards/stm32f407-disco/disco_board.hpp"
+
+namespace {
+motorlab::firmware::DiscoBoard* g_board = nullptr;
+}
+
+extern "C" void TIM6_DAC_IRQHandler() {
+  g_board->onTick();
+}
+extern "C" void USART2_IRQHandler() {
+  g_board->onUsart();
+}
+extern "C" void motorlab_fault_stop() {
+  motorlab::firmware::DiscoBoard::faultStop();
+}
+
+extern "C" [[noreturn]] void motorlab_main() {
+  using namespace motorlab;
+  static firmware::DiscoBoard board;
+  g_board = &board;
+  board.start();
+  static firmware::Device device(
+      board, firmware::DeviceIdentity{protocol::Board::kStm32f407Disco, MOTORLAB_GIT_HASH});
+  for (;;) {
+    device.poll();
+    if (board.takeTick()) device.controlStep();
+    firmware::cm4::disableIrq();
+    if (board.idle()) firmware::cm4::waitForInterrupt();
+    firmware::cm4::enableIrq();
+  }
+}

@@ -1,0 +1,205 @@
+// Firmware in the loop: the QEMU image (firmware/app + core + the qemu-netduinoplus2 board,
+// cross-compiled for the Cortex-M4F) booted in qemu-system-arm -M netduinoplus2, its USART2 on
+// a pseudo-terminal, driven by SerialLink exactly as the desktop drives a Discovery board.
+// GIVEN the booted image
+// WHEN  the host says HELLO, runs a short excitation, a closed-loop step, then goes silent
+// THEN  HELLO_ACK names the QEMU board; telemetry u equals core/signal's excitation for the
+//       seed; the step converges on the rig's simulated motor; silence stops the motor.
+// QEMU runs in real time (SysTick at 50 Hz), so this test takes ~15 s.
+//
+// The image comes from the firmware preset (build/firmware/firmware/motorlab-fw-qemu.elf, or
+// MOTORLAB_QEMU_IMAGE in the environment). The test skips, saying why, only when
+// qemu-system-arm or the image is missing.
+#include <QFileInfo>
+#include <QProcess>
+#include <QRegularExpression>
+#include <QSerialPort>
+#include <QSignalSpy>
+#include <QStandardPaths>
+#include <QTest>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "app/link/serial_link.hpp"
+#include "core/protocol/stream_decoder.hpp"
+#include "core/signal/excitation.hpp"
+#include "firmware/rig_model.hpp"
+
+using motorlab::app::DeviceLink;
+using motorlab::app::SerialLink;
+namespace proto = motorlab::protocol;
+
+class TestQemuFirmware : public QObject {
+  Q_OBJECT
+
+  QProcess qemu_;
+  QString pty_;
+
+ private slots:
+  void init() {
+    const QString qemu = QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm"));
+    if (qemu.isEmpty()) QSKIP("qemu-system-arm not found on PATH (Debian: qemu-system-arm)");
+    QString image = qEnvironmentVariable("MOTORLAB_QEMU_IMAGE");
+    if (image.isEmpty()) image = QStringLiteral(MOTORLAB_QEMU_IMAGE_DEFAULT);
+    if (!QFileInfo::exists(image)) {
+      QSKIP(qPrintable(QStringLiteral("QEMU image %1 not built (cmake --preset firmware && "
+                                      "cmake --build --preset firmware)")
+                           .arg(image)));
+    }
+    // netduinoplus2 wires -serial N to USART(N+1): the first is USART1 (unused), the second
+    // USART2, the firmware's link.
+    qemu_.setProgram(qemu);
+    QStringList args{"-M",  "netduinoplus2", "-nographic", "-monitor", "none", "-kernel",
+                     image, "-serial",       "null",       "-serial",  "pty"};
+    // E.g. "-icount shift=0" to measure the control step in instructions (BENCHMARKS.md).
+    args += QProcess::splitCommand(qEnvironmentVariable("MOTORLAB_QEMU_ARGS"));
+    qemu_.setArguments(args);
+    qemu_.setProcessChannelMode(QProcess::MergedChannels);
+    qemu_.start();
+    QVERIFY2(qemu_.waitForStarted(5000), qPrintable(qemu_.errorString()));
+    const QRegularExpression redirected(
+        QStringLiteral("char device redirected to (/dev/pts/\\d+)"));
+    QString output;
+    QElapsedTimer waited;
+    waited.start();
+    while (pty_.isEmpty() && waited.elapsed() < 10000) {
+      if (!qemu_.waitForReadyRead(1000) && qemu_.state() != QProcess::Running) break;
+      output += QString::fromLocal8Bit(qemu_.readAll());
+      if (const auto m = redirected.match(output); m.hasMatch()) pty_ = m.captured(1);
+    }
+    QVERIFY2(!pty_.isEmpty(), qPrintable("no pty from QEMU: " + output));
+  }
+  void cleanup() {
+    if (qemu_.state() != QProcess::NotRunning) {
+      qemu_.terminate();
+      if (!qemu_.waitForFinished(3000)) qemu_.kill();
+      qemu_.waitForFinished(1000);
+    }
+    pty_.clear();
+  }
+
+  void helloExcitationClosedLoopAndLinkLoss() {
+    SerialLink link;
+    link.setPortName(pty_);
+    link.setAutoReconnect(false);
+    QSignalSpy hello(&link, &DeviceLink::helloReceived);
+    std::vector<proto::Telemetry> samples;
+    connect(&link, &DeviceLink::telemetryReceived, this,
+            [&](const proto::Telemetry& t) { samples.push_back(t); });
+    QVERIFY2(link.open(), qPrintable(link.errorString()));
+    // QEMU's pty backend notices a newly opened slave by polling (about once a second) and drops
+    // guest output until then, so the HELLO_ACK to the HELLO sent at open may be lost. Telemetry
+    // arriving proves the path is up; then GET_INFO asks for the HELLO_ACK again.
+    QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() || hello.count() > 0, 5000);
+    if (hello.count() == 0) {
+      QVERIFY(link.send(proto::GetInfo{}) >= 0);
+      QVERIFY(hello.wait(2000));
+    }
+    QCOMPARE(link.deviceInfo().board, proto::Board::kQemuNetduinoplus2);
+    QCOMPARE(link.deviceInfo().controlPeriodUs, 20000u);
+
+    // A 4 s random-PWM excitation (200 samples); the firmware's float arithmetic on the
+    // Cortex-M4F must reproduce core/signal on the host for the same seed.
+    proto::StartExcitation ex;
+    ex.seed = 2024;
+    ex.duration = 4.0f;
+    QVERIFY(link.send(ex) >= 0);
+    QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() && samples.back().mode == proto::Mode::kIdle &&
+                                 (samples.back().statusFlags & proto::flags::kExcitationDone) != 0,
+                             8000);
+    motorlab::signal::ExcitationSpec<float> spec;  // the message's defaults, field for field
+    spec.seed = 2024;
+    spec.duration = 4.0f;
+    motorlab::signal::Excitation<float> expected;
+    QVERIFY(expected.reset(spec).ok());
+    int recorded = 0;
+    bool moved = false;
+    for (const auto& t : samples) {
+      if (t.mode != proto::Mode::kExcitation) continue;
+      QCOMPARE(t.u, expected.next());
+      moved = moved || t.encoderCounts != samples.front().encoderCounts;
+      ++recorded;
+    }
+    QCOMPARE(recorded, 200);
+    QVERIFY2(moved, "the simulated motor in the image never moved");
+
+    // Closed loop on the rig's linear model, Table 1 MPC, a 2 m step: converges on the image's
+    // nonlinear plant (friction, dead band) as in the host's pty test.
+    QVERIFY(link.send(motorlab::test::toSetModel(motorlab::test::rigLinearModel())) >= 0);
+    QVERIFY(link.send(proto::SetMpc{}) >= 0);
+    QVERIFY(link.send(proto::SetReference{}) >= 0);  // 2 m step
+    proto::SetMode mode;
+    mode.mode = proto::Mode::kClosedLoop;
+    QVERIFY(link.send(mode) >= 0);
+    // 8 s in closed loop (the step overshoots ~28 % and settles in ~4 s), then the last second
+    // must sit on the target: a crossing of 2 m on the way up does not count. The estimate is
+    // the controlled quantity; the encoder only judges it, and the plant's Coulomb friction and
+    // dead band (absent from the linear model) leave the wheel 4-8 % short over runs whose
+    // commands land on different ticks of the real-time clock.
+    const auto closedLoopSamples = [&] {
+      return std::count_if(samples.begin(), samples.end(), [](const proto::Telemetry& t) {
+        return t.mode == proto::Mode::kClosedLoop;
+      });
+    };
+    QTRY_VERIFY_WITH_TIMEOUT(closedLoopSamples() >= 400, 12000);
+    QVERIFY(samples.size() >= 50);
+    for (auto it = samples.end() - 50; it != samples.end(); ++it) {
+      QCOMPARE(it->mode, proto::Mode::kClosedLoop);
+      QVERIFY2(std::abs(it->estimatedPosition - 2.0f) < 0.02f,
+               qPrintable(QString::number(it->estimatedPosition)));
+      QVERIFY2(std::abs(it->measuredPosition - 2.0f) < 0.2f,
+               qPrintable(QString::number(it->measuredPosition)));
+    }
+    QCOMPARE(link.statistics().nacks, 0u);
+    QVERIFY(samples.back().qpIterations < 50);
+    // The control step's cost as the firmware measures it (SysTick cycles at 168 MHz of QEMU's
+    // virtual clock, which follows the host's wall clock, or the instruction count under
+    // -icount shift=0, 1 ns per instruction: then solveTimeUs x 1000 = instructions).
+    std::vector<int> cost;
+    int maxIterations = 0, constrained = 0;
+    for (const auto& t : samples) {
+      if (t.mode != proto::Mode::kClosedLoop) continue;
+      cost.push_back(t.solveTimeUs);
+      maxIterations = std::max(maxIterations, static_cast<int>(t.qpIterations));
+      if ((t.statusFlags & proto::flags::kConstraintActive) != 0) ++constrained;
+    }
+    std::sort(cost.begin(), cost.end());
+    qInfo(
+        "closed loop: estimate %.3f m, encoder %.3f m; control step solveTimeUs median %d, "
+        "max %d over %zu steps (%d with an active constraint, up to %d QP iterations)",
+        static_cast<double>(samples.back().estimatedPosition),
+        static_cast<double>(samples.back().measuredPosition), cost[cost.size() / 2], cost.back(),
+        cost.size(), constrained, maxIterations);
+
+    // Heartbeats stop (the link closes); the device must stop the motor within 300 ms on its
+    // own. A plain port then listens without sending, so the device stays unheard.
+    link.close();
+    QTest::qWait(1000);
+    QSerialPort raw;
+    raw.setPortName(pty_);
+    QVERIFY2(raw.open(QIODevice::ReadOnly), qPrintable(raw.errorString()));
+    QByteArray bytes;
+    QElapsedTimer listened;
+    listened.start();
+    while (listened.elapsed() < 1000) {
+      if (raw.waitForReadyRead(100)) bytes += raw.readAll();
+    }
+    motorlab::protocol::StreamDecoder decoder;
+    std::vector<proto::Telemetry> silent;
+    decoder.feedAll(reinterpret_cast<const std::uint8_t*>(bytes.constData()),
+                    static_cast<std::size_t>(bytes.size()), [&](const proto::Frame& f) {
+                      proto::Telemetry t;
+                      if (proto::decodeMessage(f, t) == proto::Error::kOk) silent.push_back(t);
+                    });
+    QVERIFY2(silent.size() >= 10, qPrintable(QString::number(silent.size())));
+    const proto::Telemetry& last = silent.back();
+    QCOMPARE(last.mode, proto::Mode::kIdle);
+    QCOMPARE(last.u, 0.0f);
+    QVERIFY((last.statusFlags & proto::flags::kLinkLost) != 0);
+    QVERIFY((last.statusFlags & proto::flags::kFault) != 0);
+  }
+};
+
+QTEST_GUILESS_MAIN(TestQemuFirmware)
+#include "test_qemu_firmware.moc"

@@ -1,0 +1,127 @@
+// The Discovery board's pure logic on the host (firmware/boards/stm32f407-disco/disco_logic.hpp):
+// the numbers that end up in RCC, TIM and USART registers, checked against RM0090's worked
+// values and the limits the reference manual states.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+
+#include "firmware/boards/stm32f407-disco/disco_logic.hpp"
+
+namespace disco = motorlab::firmware::disco;
+
+TEST(DiscoClocks, PllGives168MHzAnd48MHzFromHseAndHsi) {
+  for (std::uint32_t in : {8000000u, 16000000u}) {
+    const disco::PllConfig c = disco::pll168MHz(in);
+    ASSERT_NE(c.m, 0u);
+    EXPECT_EQ(in / c.m, 1000000u);  // VCO input in 1..2 MHz
+    const std::uint32_t vco = in / c.m * c.n;
+    EXPECT_GE(vco, 100000000u);
+    EXPECT_LE(vco, 432000000u);
+    EXPECT_EQ(disco::pllOutputHz(in, c), 168000000u);
+    EXPECT_EQ(vco / c.q, 48000000u);  // USB OTG FS needs exactly 48 MHz
+  }
+  EXPECT_EQ(disco::pll168MHz(12500000u).m, 0u);  // not whole MHz: refused
+}
+
+TEST(DiscoClocks, PllcfgrFieldsMatchRm0090Layout) {
+  // HSE 8 MHz: M = 8, N = 336, P = 2 (field 0), Q = 7, PLLSRC = 1.
+  EXPECT_EQ(disco::pllcfgrFields(disco::pll168MHz(8000000u), true),
+            8u | (336u << 6) | (0u << 16) | (1u << 22) | (7u << 24));
+  // The reset value's fields (M = 16, N = 192, P = 2, Q = 4, HSI) would encode as 0x04003010.
+  EXPECT_EQ(disco::pllcfgrFields(disco::PllConfig{16, 192, 2, 4}, false), 0x04003010u);
+}
+
+TEST(DiscoClocks, BusAndTimerClocks) {
+  const disco::ClockTree pll = disco::clockTree(disco::ClockSource::kHsePll);
+  EXPECT_EQ(pll.sysclkHz, 168000000u);
+  EXPECT_EQ(pll.apb1Hz, 42000000u);         // APB1 maximum
+  EXPECT_EQ(pll.apb2Hz, 84000000u);         // APB2 maximum
+  EXPECT_EQ(pll.apb1TimerHz(), 84000000u);  // x2 when the APB prescaler is not 1
+  EXPECT_EQ(pll.apb2TimerHz(), 168000000u);
+  const disco::ClockTree hsi = disco::clockTree(disco::ClockSource::kHsi);
+  EXPECT_EQ(hsi.sysclkHz, 16000000u);
+  EXPECT_EQ(hsi.apb1TimerHz(), 16000000u);            // prescaler 1: not doubled
+  EXPECT_EQ(disco::flashWaitStates(168000000u), 5u);  // RM0090 Table 10, 2.7-3.6 V
+  EXPECT_EQ(disco::flashWaitStates(30000000u), 0u);
+  EXPECT_EQ(disco::flashWaitStates(30000001u), 1u);
+}
+
+TEST(DiscoUsart, BaudRateRegister) {
+  // 115200 baud from APB1 = 42 MHz: USARTDIV 22.786 -> mantissa 22, fraction 13 (0x16D).
+  EXPECT_EQ(disco::usartBrr(42000000u, 115200u), 0x16Du);
+  // fPCLK = 16 MHz (the HSI fallback), 115200 baud: USARTDIV 8.6875 = 8 + 11/16 (0x8B).
+  EXPECT_EQ(disco::usartBrr(16000000u, 115200u), 0x8Bu);
+}
+
+TEST(DiscoPwm, TwentyKilohertzTiming) {
+  const disco::PwmTiming t = disco::pwmTiming(168000000u, 20000u);
+  EXPECT_EQ(t.prescaler, 0u);
+  EXPECT_EQ(t.reload, 8399u);  // 8400 counts per 50 us period
+  const disco::PwmTiming slow = disco::pwmTiming(16000000u, 20000u);
+  EXPECT_EQ(slow.reload, 799u);
+  // A frequency a 16-bit counter cannot reach at prescaler 1 gets a prescaler.
+  const disco::PwmTiming low = disco::pwmTiming(168000000u, 1000u);
+  EXPECT_GT(low.prescaler, 0u);
+  EXPECT_LE(low.reload, 0xFFFFu);
+  EXPECT_EQ((low.prescaler + 1) * (low.reload + 1), 168000u);
+}
+
+TEST(DiscoPwm, DutyToCompareAndDirection) {
+  const std::uint32_t arr = 8399;
+  EXPECT_EQ(disco::bridgeCommand(0.0f, arr).compare, 0u);
+  EXPECT_FALSE(disco::bridgeCommand(0.0f, arr).reverse);
+  EXPECT_EQ(disco::bridgeCommand(50.0f, arr).compare, 4200u);
+  EXPECT_EQ(disco::bridgeCommand(100.0f, arr).compare, 8400u);  // CCR > ARR: always high
+  EXPECT_EQ(disco::bridgeCommand(-25.0f, arr).compare, 2100u);
+  EXPECT_TRUE(disco::bridgeCommand(-25.0f, arr).reverse);
+  EXPECT_EQ(disco::bridgeCommand(150.0f, arr).compare, 8400u);  // clipped
+  EXPECT_EQ(disco::bridgeCommand(-150.0f, arr).compare, 8400u);
+  EXPECT_EQ(disco::bridgeCommand(0.006f, arr).compare, 1u);  // rounded to the nearest count
+  EXPECT_EQ(disco::bridgeCommand(0.005f, arr).compare, 0u);
+  const disco::BridgeCommand nan = disco::bridgeCommand(__builtin_nanf(""), arr);
+  EXPECT_EQ(nan.compare, 0u);
+  EXPECT_FALSE(nan.reverse);
+}
+
+TEST(DiscoTick, MicrosecondPrescaler) {
+  EXPECT_EQ(disco::microsecondPrescaler(84000000u), 83u);
+  EXPECT_EQ(disco::microsecondPrescaler(16000000u), 15u);
+}
+
+TEST(DiscoEncoder, UnwrapsThe16BitCounterBothWays) {
+  disco::EncoderUnwrapper e(65000);
+  EXPECT_EQ(e.update(65000), 0);
+  EXPECT_EQ(e.update(65535), 535);
+  EXPECT_EQ(e.update(200), 535 + 1 + 200);  // forward across the wrap
+  EXPECT_EQ(e.update(65000), 0);            // and back across it
+  EXPECT_EQ(e.update(64000), -1000);
+}
+
+TEST(DiscoEncoder, LongRunsAccumulateBeyond16Bits) {
+  // 10 minutes at the rig's top speed (14 467 counts/s) read at 50 Hz: 8.68 M counts.
+  disco::EncoderUnwrapper e(0);
+  std::uint16_t raw = 0;
+  std::int32_t total = 0;
+  for (int i = 0; i < 30000; ++i) {
+    raw = static_cast<std::uint16_t>(raw + 289);
+    total = e.update(raw);
+  }
+  EXPECT_EQ(total, 30000 * 289);
+  for (int i = 0; i < 30000; ++i) {
+    raw = static_cast<std::uint16_t>(raw - 289);
+    total = e.update(raw);
+  }
+  EXPECT_EQ(total, 0);
+}
+
+TEST(DiscoEncoder, WrapsLikeA32BitCounter) {
+  disco::EncoderUnwrapper e(0);
+  std::uint16_t raw = 0;
+  std::int32_t total = 0;
+  // Drive the total past INT32_MAX in 30 000-count steps: it wraps to negative, no UB.
+  for (std::int64_t done = 0; done <= 2147483647LL; done += 30000) {
+    raw = static_cast<std::uint16_t>(raw + 30000);
+    total = e.update(raw);
+  }
+  EXPECT_LT(total, 0);
+}
