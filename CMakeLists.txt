@@ -41,6 +41,7 @@ add_subdirectory(firmware)
 
 if(NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(app)
+  add_subdirectory(ui)
   if(MOTORLAB_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests)

@@ -7,6 +7,7 @@ add_subdirectory(flash)
 
 add_library(motorlab_app STATIC
   link/device_link.cpp link/device_link.hpp
+  link/link_factory.cpp link/link_factory.hpp
   link/serial_link.cpp link/serial_link.hpp
   link/sim_link.cpp link/sim_link.hpp
   runner/run_recorder.cpp runner/run_recorder.hpp

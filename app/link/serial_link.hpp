@@ -8,20 +8,10 @@
 #include <QTimer>
 
 #include "app/link/device_link.hpp"
+#include "app/link/link_factory.hpp"
 
 namespace motorlab::app {
 
-struct SerialPortEntry {
-  QString name;         // e.g. ttyACM0
-  QString systemPath;   // e.g. /dev/ttyACM0
-  QString description;  // e.g. "STM32 STLink"
-  QString manufacturer;
-  QString serialNumber;
-  quint16 vendorId = 0;  // 0 when unknown
-  quint16 productId = 0;
-  // ST-LINK/V2-1 (the STM32F407G-DISC1's probe): VID 0x0483.
-  bool looksLikeStLink() const { return vendorId == 0x0483; }
-};
 
 class SerialLink final : public DeviceLink {
   Q_OBJECT

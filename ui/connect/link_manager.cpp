@@ -1,0 +1,65 @@
+#include "ui/connect/link_manager.hpp"
+
+#include "app/link/sim_link.hpp"
+#include "app/link/link_factory.hpp"
+
+namespace motorlab::ui {
+
+LinkManager::LinkManager(QObject* parent) : QObject(parent) {}
+
+LinkManager::~LinkManager() {
+  // Listeners may be half destroyed by now (siblings in a widget tree): close silently.
+  if (m_link) {
+    m_link->blockSignals(true);
+    m_link->close();
+  }
+}
+
+bool LinkManager::connectSimulated(double timeScale) {
+  auto sim = std::make_unique<app::SimLink>();
+  sim->setTimeScale(timeScale);
+  return adopt(std::move(sim), true);
+}
+
+bool LinkManager::connectSerial(const QString& port, qint32 baud, bool autoReconnect) {
+  return adopt(app::makeSerialLink(port, baud, autoReconnect), false);
+}
+
+bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, bool isSim) {
+  disconnectLink();
+  if (!link->open()) {
+    emit errorOccurred(
+        tr("cannot connect to the %1: %2").arg(link->description(), link->errorString()));
+    return false;
+  }
+  m_link = std::move(link);
+  m_isSim = isSim;
+  emit linkChanged(m_link.get());
+  return true;
+}
+
+void LinkManager::disconnectLink() {
+  if (!m_link) return;
+  std::unique_ptr<app::DeviceLink> old = std::move(m_link);
+  m_isSim = false;
+  old->close();
+  emit linkChanged(nullptr);
+  // Not deleted now: this may run inside one of its own signals (a Disconnect clicked while
+  // it emits). The one before it is long done and goes.
+  m_retired = std::move(old);
+}
+
+app::SimLink* LinkManager::simLink() const {
+  return m_isSim ? static_cast<app::SimLink*>(m_link.get()) : nullptr;
+}
+
+bool LinkManager::isOpen() const {
+  return m_link && m_link->state() != app::DeviceLink::State::Disconnected;
+}
+
+bool LinkManager::emergencyStop() {
+  if (!isOpen()) return false;
+  return m_link->send(protocol::Stop{}) >= 0;
+}
+
+}  // namespace motorlab::ui

@@ -1,0 +1,54 @@
+// LinkManager: owns the GUI's one device link (QGroundControl's rule: only a manager creates
+// links). Pages ask it to connect or disconnect and listen to linkChanged(); the link's own
+// signals carry everything else. The e-stop goes through here so it always reaches whatever
+// link is current.
+//
+// Threading: GUI thread only, like the links it owns.
+#pragma once
+
+#include <QObject>
+#include <QString>
+#include <memory>
+
+#include "app/link/device_link.hpp"
+
+namespace motorlab::app {
+class SimLink;
+}
+
+namespace motorlab::ui {
+
+class LinkManager : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit LinkManager(QObject* parent = nullptr);
+  ~LinkManager() override;
+
+  // Each closes the current link first. False (with errorOccurred emitted) if it cannot open.
+  bool connectSimulated(double timeScale);
+  bool connectSerial(const QString& port, qint32 baud, bool autoReconnect);
+  void disconnectLink();
+
+  app::DeviceLink* link() const { return m_link.get(); }
+  // The current link if it is the simulated device (tests read its ground truth), else null.
+  app::SimLink* simLink() const;
+  bool isOpen() const;
+
+  // Sends protocol::Stop{} on the current link. False if there is no open link.
+  bool emergencyStop();
+
+ signals:
+  // After a link was created and opened (link != null) or closed and destroyed (null).
+  void linkChanged(motorlab::app::DeviceLink* link);
+  void errorOccurred(const QString& message);
+
+ private:
+  bool adopt(std::unique_ptr<app::DeviceLink> link, bool isSim);
+
+  std::unique_ptr<app::DeviceLink> m_link;
+  std::unique_ptr<app::DeviceLink> m_retired;  // the last closed link, kept one round
+  bool m_isSim = false;
+};
+
+}  // namespace motorlab::ui

@@ -1,0 +1,148 @@
+// motorlab: the MotorLab ground station.
+//
+//   motorlab [--connect sim|serial:/dev/ttyACM0] [--sim-speed X] [--theme light|dark|system]
+//            [--excite] [--page NAME] [--size WxH] [--screenshot DIR [--screenshot-delay MS]]
+//
+// --screenshot grabs every page (QWidget::grab) into DIR as <W>x<H>-<NN>-<page>[-<theme>].png
+// after the delay and exits; tools/screenshots.sh runs it under xvfb-run.
+#include <QApplication>
+#include <QCommandLineParser>
+#include <QDir>
+#include <QTimer>
+
+#include "ui/connect/link_manager.hpp"
+#include "ui/main_window.hpp"
+#include "ui/pages/connect_page.hpp"
+
+using motorlab::ui::MainWindow;
+
+namespace {
+
+int grabAll(MainWindow& window, const QString& dir, const QString& tag) {
+  if (!QDir().mkpath(dir)) {
+    qCritical("motorlab: cannot create %s", qPrintable(dir));
+    return 1;
+  }
+  const QStringList names = window.pageNames();
+  int failures = 0;
+  for (int i = 0; i < names.size(); ++i) {
+    window.showPage(i);
+    // Let the scopes redraw (their timer) and the layouts settle.
+    QElapsedTimer t;
+    t.start();
+    while (t.elapsed() < 300) QApplication::processEvents(QEventLoop::AllEvents, 50);
+    const QString path = QDir(dir).filePath(QStringLiteral("%1-%2-%3.png")
+                                                .arg(tag)
+                                                .arg(i + 1, 2, 10, QLatin1Char('0'))
+                                                .arg(names[i].toLower()));
+    if (!window.grab().save(path)) {
+      qCritical("motorlab: cannot write %s", qPrintable(path));
+      ++failures;
+    } else {
+      qInfo("motorlab: wrote %s", qPrintable(path));
+    }
+  }
+  return failures == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  QApplication app(argc, argv);
+  QApplication::setOrganizationName(QStringLiteral("MotorLab"));
+  QApplication::setApplicationName(QStringLiteral("motorlab"));
+  QApplication::setApplicationVersion(QStringLiteral(MOTORLAB_VERSION_STRING));
+  QApplication::setWindowIcon(QIcon(QStringLiteral(":/motorlab/motorlab-256.png")));
+  QApplication::setDesktopFileName(QStringLiteral("motorlab"));
+
+  QCommandLineParser parser;
+  parser.setApplicationDescription(QStringLiteral("MotorLab ground station"));
+  parser.addHelpOption();
+  parser.addVersionOption();
+  const QCommandLineOption connectOpt(QStringLiteral("connect"),
+                                      QStringLiteral("Connect at start: sim or serial:PATH."),
+                                      QStringLiteral("device"));
+  const QCommandLineOption speedOpt(QStringLiteral("sim-speed"),
+                                    QStringLiteral("Simulated device speed (1 = real time)."),
+                                    QStringLiteral("x"));
+  const QCommandLineOption themeOpt(
+      QStringLiteral("theme"), QStringLiteral("light, dark or system."), QStringLiteral("theme"));
+  const QCommandLineOption pageOpt(QStringLiteral("page"),
+                                   QStringLiteral("Page to show (e.g. monitor)."),
+                                   QStringLiteral("name"));
+  const QCommandLineOption sizeOpt(QStringLiteral("size"), QStringLiteral("Window size WxH."),
+                                   QStringLiteral("WxH"));
+  const QCommandLineOption shotOpt(QStringLiteral("screenshot"),
+                                   QStringLiteral("Grab every page into DIR and exit."),
+                                   QStringLiteral("dir"));
+  const QCommandLineOption delayOpt(QStringLiteral("screenshot-delay"),
+                                    QStringLiteral("Wait before grabbing [ms], default 3000."),
+                                    QStringLiteral("ms"), QStringLiteral("3000"));
+  const QCommandLineOption exciteOpt(
+      QStringLiteral("excite"), QStringLiteral("After connecting, start the default random-PWM "
+                                               "excitation (for demonstrations and screenshots)."));
+  parser.addOptions(
+      {connectOpt, speedOpt, themeOpt, pageOpt, sizeOpt, shotOpt, delayOpt, exciteOpt});
+  parser.process(app);
+
+  MainWindow window;
+  window.setTheme(parser.isSet(themeOpt) ? motorlab::ui::themeFromString(parser.value(themeOpt))
+                                         : window.theme());
+  if (parser.isSet(sizeOpt)) {
+    const QStringList wh = parser.value(sizeOpt).split(QLatin1Char('x'));
+    if (wh.size() == 2) {
+      window.setWindowState(Qt::WindowNoState);
+      window.resize(wh[0].toInt(), wh[1].toInt());
+    }
+  }
+  if (parser.isSet(pageOpt)) {
+    const QStringList names = window.pageNames();
+    for (int k = 0; k < static_cast<int>(names.size()); ++k)
+      if (names[k].compare(parser.value(pageOpt), Qt::CaseInsensitive) == 0) window.showPage(k);
+  }
+  window.show();
+
+  if (parser.isSet(connectOpt)) {
+    const QString choice = parser.value(connectOpt);
+    auto* page = window.connectPage();
+    const bool known = page->selectChoice(choice);
+    bool ok = false;
+    if (choice == QLatin1String("sim")) {
+      ok = window.links().connectSimulated(
+          parser.isSet(speedOpt) ? parser.value(speedOpt).toDouble() : 1.0);
+    } else if (choice.startsWith(QLatin1String("serial:"))) {
+      ok = window.links().connectSerial(choice.mid(7), 115200, true);
+    }
+    if (ok && parser.isSet(exciteOpt)) {
+      auto* link = window.links().link();
+      QObject::connect(
+          link, &motorlab::app::DeviceLink::helloReceived, link,
+          [link] {
+            motorlab::protocol::StartExcitation e;  // the paper's random PWM, 60 s
+            e.amplitude = 40.0f;
+            e.positionLimit = 0.0f;  // the random PWM keeps the position bounded by itself
+            link->send(e);
+          },
+          Qt::SingleShotConnection);
+    }
+    if (!ok)
+      qWarning("motorlab: could not connect to %s%s", qPrintable(choice),
+               known ? "" : " (not listed)");
+  }
+
+  if (parser.isSet(shotOpt)) {
+    const QString dir = parser.value(shotOpt);
+    const QString tag = QStringLiteral("%1x%2-%3")
+                            .arg(window.width())
+                            .arg(window.height())
+                            .arg(motorlab::ui::themeToString(window.theme()));
+    int rc = 0;
+    QTimer::singleShot(parser.value(delayOpt).toInt(), &window, [&] {
+      rc = grabAll(window, dir, tag);
+      window.close();
+      QApplication::exit(rc);
+    });
+    return QApplication::exec();
+  }
+  return QApplication::exec();
+}

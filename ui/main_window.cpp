@@ -1,0 +1,355 @@
+#include "ui/main_window.hpp"
+
+#include <QActionGroup>
+#include <QApplication>
+#include <QCloseEvent>
+#include <QDateTime>
+#include <QDockWidget>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QListWidget>
+#include <QMenuBar>
+#include <QMessageBox>
+#include <QPlainTextEdit>
+#include <QPushButton>
+#include <QSettings>
+#include <QShortcut>
+#include <QStackedWidget>
+#include <QStatusBar>
+#include <QToolBar>
+
+#include "ui/connect/link_manager.hpp"
+#include "ui/pages/connect_page.hpp"
+#include "ui/pages/monitor_panel.hpp"
+#include "ui/pages/placeholder_page.hpp"
+#include "ui/protocol_text.hpp"
+
+namespace motorlab::ui {
+
+MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
+  setObjectName(QStringLiteral("mainWindow"));
+  setWindowTitle(tr("MotorLab"));
+  setWindowIcon(QIcon(QStringLiteral(":/motorlab/motorlab-256.png")));
+  m_links = new LinkManager(this);
+  buildPages();
+  buildSafetyBar();
+  buildStatusBar();
+  buildLogDock();
+  buildMenus();
+  connect(m_links, &LinkManager::linkChanged, this, &MainWindow::onLinkChanged);
+  connect(m_links, &LinkManager::errorOccurred, this, [this](const QString& m) {
+    log(m);
+    statusBar()->showMessage(m, 10000);
+  });
+  resize(1280, 800);
+  restoreSettings();
+  updateLinkStatus();
+}
+
+MainWindow::~MainWindow() {
+  // Close the link while every page that listens to it is still whole.
+  m_links->disconnectLink();
+}
+
+void MainWindow::buildPages() {
+  auto* central = new QWidget(this);
+  auto* row = new QHBoxLayout(central);
+  row->setContentsMargins(4, 4, 4, 4);
+  m_pageList = new QListWidget(central);
+  m_pageList->setObjectName(QStringLiteral("pageList"));
+  m_pageList->setToolTip(tr("Pages (Ctrl+1 … Ctrl+7)"));
+  m_pageList->setSizePolicy(QSizePolicy::Fixed, QSizePolicy::Expanding);
+  m_pageList->setSpacing(3);
+  m_stack = new QStackedWidget(central);
+  m_stack->setObjectName(QStringLiteral("pageStack"));
+
+  m_connectPage = new ConnectPage(*m_links, m_stack);
+  m_connectPage->setObjectName(QStringLiteral("connectPage"));
+  m_monitor = new MonitorPanel(*m_links, m_stack);
+  m_monitor->setObjectName(QStringLiteral("monitorPage"));
+  struct Pending {
+    const char* name;
+    QString title;
+    QString arrives;
+  };
+  const QList<Pending> pending = {
+      {"experimentPage", tr("Experiment"),
+       tr("excitation designer (random PWM, PRBS, chirp, multisine, steps) with preview, safety "
+          "limits, run/abort, live plots and recording to the session folder.")},
+      {"identifyPage", tr("Identify"),
+       tr("datasets, preprocessing, model order from singular values, fitting in a worker "
+          "thread with progress and cancel, validation plots (the paper's Figs 3–4), residuals, "
+          "model export.")},
+      {"controlPage", tr("Control"),
+       tr("MPC design (Np, Nc, Ts, weights, limits), closed-loop preview on the model and the "
+          "plant, upload and live tuning with revert.")},
+      {"trackPage", tr("Track"),
+       tr("references (step, sine, square, ramp, CSV), streaming, live plots like the paper's "
+          "Figs 6–8 and tracking metrics. The live telemetry is on the Monitor page now.")},
+      {"firmwarePage", tr("Firmware"),
+       tr("image choice, st-flash/openocd/dfu-util detection, flash with progress, verify, "
+          "reset and log.")},
+  };
+  const auto addPage = [this](QWidget* page, const QString& name) {
+    m_stack->addWidget(page);
+    m_pageList->addItem(name);
+  };
+  addPage(m_connectPage, tr("Connect"));
+  addPage(m_monitor, tr("Monitor"));
+  for (const Pending& p : pending) {
+    auto* page = new PlaceholderPage(p.title, p.arrives, m_stack);
+    page->setObjectName(QString::fromLatin1(p.name));
+    addPage(page, p.title);
+  }
+  m_pageList->setFixedWidth(m_pageList->sizeHintForColumn(0) + 32);
+  connect(m_pageList, &QListWidget::currentRowChanged, m_stack, &QStackedWidget::setCurrentIndex);
+  m_pageList->setCurrentRow(0);
+  for (int i = 0; i < m_stack->count(); ++i) {
+    auto* sc = new QShortcut(QKeySequence(Qt::CTRL | static_cast<Qt::Key>(Qt::Key_1 + i)), this);
+    connect(sc, &QShortcut::activated, this, [this, i] { showPage(i); });
+  }
+  row->addWidget(m_pageList);
+  row->addWidget(m_stack, 1);
+  setCentralWidget(central);
+}
+
+void MainWindow::buildSafetyBar() {
+  auto* bar = new QToolBar(tr("Safety"), this);
+  bar->setObjectName(QStringLiteral("safetyBar"));
+  bar->setMovable(false);
+  bar->setFloatable(false);
+  bar->toggleViewAction()->setVisible(false);  // cannot be hidden
+  bar->toggleViewAction()->setEnabled(false);
+  m_estop = new QPushButton(tr("E-STOP  (Esc)"), bar);
+  m_estop->setObjectName(QStringLiteral("estopButton"));
+  m_estop->setToolTip(
+      tr("Emergency stop: sends STOP; the device sets duty 0 % and goes idle.\n"
+         "Shortcuts: Esc or Ctrl+Space, anywhere in the window."));
+  m_estop->setMinimumHeight(36);
+  m_estop->setStyleSheet(QStringLiteral(
+      "QPushButton#estopButton { background: #c62828; color: white; font-weight: bold;"
+      " border: 2px solid #8e0000; border-radius: 4px; padding: 4px 18px; }"
+      "QPushButton#estopButton:pressed { background: #8e0000; }"));
+  m_estop->setFocusPolicy(Qt::NoFocus);
+  connect(m_estop, &QPushButton::clicked, this, [this] { emergencyStop(); });
+  bar->addWidget(m_estop);
+  for (const QKeySequence& key :
+       {QKeySequence(Qt::Key_Escape), QKeySequence(Qt::CTRL | Qt::Key_Space)}) {
+    auto* sc = new QShortcut(key, this);
+    sc->setContext(Qt::ApplicationShortcut);
+    connect(sc, &QShortcut::activated, this, [this] { emergencyStop(); });
+  }
+  addToolBar(Qt::TopToolBarArea, bar);
+}
+
+void MainWindow::buildStatusBar() {
+  const auto make = [this](const char* name, const QString& tip) {
+    auto* l = new QLabel(this);
+    l->setObjectName(QString::fromLatin1(name));
+    l->setToolTip(tip);
+    statusBar()->addPermanentWidget(l);
+    return l;
+  };
+  m_statusLink = make("statusLink", tr("Link state; lost = no valid frame for 1 s"));
+  m_statusMode = make("statusMode", tr("Device mode from the latest telemetry"));
+  m_statusFirmware = make("statusFirmware", tr("Firmware version (git hash) from HELLO_ACK"));
+  m_statusRate = make("statusRate", tr("Valid frames received per second [1/s]"));
+  m_statusErrors = make("statusErrors", tr("CRC / framing errors and lost frames"));
+  m_statusRtt = make("statusRtt", tr("Heartbeat round-trip time [ms]"));
+}
+
+void MainWindow::buildLogDock() {
+  m_logDock = new QDockWidget(tr("Log"), this);
+  m_logDock->setObjectName(QStringLiteral("logDock"));
+  m_logView = new QPlainTextEdit(m_logDock);
+  m_logView->setObjectName(QStringLiteral("logView"));
+  m_logView->setReadOnly(true);
+  m_logView->setMaximumBlockCount(5000);
+  m_logView->setToolTip(tr("Link errors, NACKs, FAULTs and the device's LOG messages"));
+  m_logDock->setWidget(m_logView);
+  addDockWidget(Qt::BottomDockWidgetArea, m_logDock);
+  resizeDocks({m_logDock}, {140}, Qt::Vertical);
+}
+
+void MainWindow::buildMenus() {
+  QMenu* file = menuBar()->addMenu(tr("&File"));
+  QAction* quit = file->addAction(tr("&Quit"), this, &QWidget::close);
+  quit->setShortcut(QKeySequence::Quit);
+
+  QMenu* view = menuBar()->addMenu(tr("&View"));
+  view->addAction(m_logDock->toggleViewAction());
+  QMenu* themes = view->addMenu(tr("&Theme"));
+  auto* group = new QActionGroup(this);
+  for (Theme t : {Theme::System, Theme::Light, Theme::Dark}) {
+    QAction* a = themes->addAction(t == Theme::System  ? tr("System")
+                                   : t == Theme::Light ? tr("Light")
+                                                       : tr("Dark"));
+    a->setCheckable(true);
+    a->setData(themeToString(t));
+    group->addAction(a);
+    connect(a, &QAction::triggered, this, [this, t] { setTheme(t); });
+  }
+  connect(themes, &QMenu::aboutToShow, this, [this, group] {
+    for (QAction* a : group->actions())
+      a->setChecked(a->data().toString() == themeToString(m_theme));
+  });
+
+  QMenu* help = menuBar()->addMenu(tr("&Help"));
+  help->addAction(tr("&Keyboard shortcuts"), this, [this] {
+    QMessageBox::information(this, tr("Keyboard shortcuts"),
+                             tr("E-STOP: Esc or Ctrl+Space\nPages: Ctrl+1 … Ctrl+7\nQuit: Ctrl+Q\n"
+                                "Scopes: mouse wheel zooms time, drag pans; Follow returns to "
+                                "the latest samples"));
+  });
+  help->addAction(tr("&About MotorLab"), this, [this] {
+    QMessageBox::about(this, tr("About MotorLab"),
+                       tr("MotorLab %1\nSensorless position control of a DC motor with MPC.")
+                           .arg(QStringLiteral(MOTORLAB_VERSION)));
+  });
+}
+
+QStringList MainWindow::pageNames() const {
+  QStringList names;
+  for (int i = 0; i < m_pageList->count(); ++i) names << m_pageList->item(i)->text();
+  return names;
+}
+
+void MainWindow::showPage(int index) {
+  if (index >= 0 && index < m_stack->count()) m_pageList->setCurrentRow(index);
+}
+
+int MainWindow::currentPage() const {
+  return m_stack->currentIndex();
+}
+
+void MainWindow::setTheme(Theme theme) {
+  m_theme = theme;
+  applyTheme(theme);
+  updateLinkStatus();  // its colours depend on the palette
+}
+
+void MainWindow::log(const QString& text) {
+  m_logView->appendPlainText(QStringLiteral("%1  %2").arg(
+      QDateTime::currentDateTime().toString(QStringLiteral("HH:mm:ss.zzz")), text));
+}
+
+bool MainWindow::emergencyStop() {
+  if (m_links->emergencyStop()) {
+    log(tr("E-STOP sent"));
+    statusBar()->showMessage(tr("E-STOP sent"), 5000);
+    return true;
+  }
+  log(tr("E-STOP: no device connected, nothing to stop"));
+  statusBar()->showMessage(tr("E-STOP: no device connected"), 5000);
+  return false;
+}
+
+void MainWindow::onLinkChanged(app::DeviceLink* link) {
+  m_link = link;
+  m_lastMode = -1;
+  if (link) {
+    log(tr("connected: %1").arg(link->description()));
+    connect(link, &app::DeviceLink::stateChanged, this, [this](app::DeviceLink::State s) {
+      if (s == app::DeviceLink::State::Lost) log(tr("link lost: no valid frame for 1 s"));
+      if (s == app::DeviceLink::State::Connected) log(tr("link back"));
+      updateLinkStatus();
+    });
+    connect(link, &app::DeviceLink::errorOccurred, this,
+            [this](const QString& m) { log(tr("link error: %1").arg(m)); });
+    connect(link, &app::DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
+      log(tr("NACK for %1 (seq %2): %3, detail %4")
+              .arg(messageName(n.type))
+              .arg(n.seq)
+              .arg(protocolErrorName(n.code))
+              .arg(n.detail));
+    });
+    connect(link, &app::DeviceLink::faultReceived, this, [this](const protocol::Fault& f) {
+      log(tr("FAULT: %1 in %2 at t = %3 s (value %4)")
+              .arg(faultName(f.code), modeName(f.modeBefore))
+              .arg(static_cast<double>(f.timeUs) * 1e-6, 0, 'f', 3)
+              .arg(f.value));
+    });
+    connect(link, &app::DeviceLink::logReceived, this, [this](int level, const QString& text) {
+      static const char* const kLevels[] = {"debug", "info", "warning", "error"};
+      log(tr("device %1: %2")
+              .arg(QString::fromLatin1(level >= 0 && level < 4 ? kLevels[level] : "?"), text));
+    });
+    connect(link, &app::DeviceLink::helloReceived, this, [this](const protocol::HelloAck& h) {
+      m_statusFirmware->setText(tr("firmware %1").arg(firmwareVersion(h)));
+    });
+    connect(link, &app::DeviceLink::telemetryReceived, this, &MainWindow::onTelemetry);
+    connect(link, &app::DeviceLink::statisticsChanged, this, &MainWindow::updateStatistics);
+  } else {
+    log(tr("disconnected"));
+  }
+  updateLinkStatus();
+}
+
+void MainWindow::onTelemetry(const protocol::Telemetry& t) {
+  if (static_cast<int>(t.mode) == m_lastMode) return;
+  m_lastMode = static_cast<int>(t.mode);
+  m_statusMode->setText(tr("mode: %1").arg(modeName(t.mode)));
+}
+
+void MainWindow::updateLinkStatus() {
+  QString text, color;
+  const bool dark = palette().color(QPalette::Window).lightness() < 128;
+  if (!m_link || m_link->state() == app::DeviceLink::State::Disconnected) {
+    text = tr("link: disconnected");
+    m_statusMode->setText(tr("mode: —"));
+    m_statusFirmware->setText(tr("firmware: —"));
+  } else if (m_link->state() == app::DeviceLink::State::Lost) {
+    text = tr("link: LOST");
+    color = dark ? QStringLiteral("#ef5350") : QStringLiteral("#c62828");
+  } else {
+    text = tr("link: connected (%1)").arg(m_link->description());
+    color = dark ? QStringLiteral("#81c784") : QStringLiteral("#2e7d32");
+  }
+  m_statusLink->setText(text);
+  m_statusLink->setStyleSheet(
+      color.isEmpty() ? QString()
+                      : QStringLiteral("QLabel { color: %1; font-weight: bold; }").arg(color));
+  updateStatistics();
+}
+
+void MainWindow::updateStatistics() {
+  if (!m_link || m_link->state() == app::DeviceLink::State::Disconnected) {
+    m_statusRate->setText(tr("— frames/s"));
+    m_statusErrors->setText(tr("errors: —"));
+    m_statusRtt->setText(tr("RTT: —"));
+    return;
+  }
+  const app::LinkStatistics& s = m_link->statistics();
+  m_statusRate->setText(tr("%1 frames/s").arg(s.framesPerSecond, 0, 'f', 0));
+  m_statusErrors->setText(
+      tr("CRC %1, framing %2, lost %3").arg(s.crcErrors).arg(s.framingErrors).arg(s.lostFrames));
+  m_statusRtt->setText(s.rttMs < 0 ? tr("RTT: —") : tr("RTT %1 ms").arg(s.rttMs, 0, 'f', 1));
+}
+
+void MainWindow::saveSettings() const {
+  QSettings settings;
+  settings.setValue(QStringLiteral("window/geometry"), saveGeometry());
+  settings.setValue(QStringLiteral("window/state"), saveState());
+  settings.setValue(QStringLiteral("window/page"), currentPage());
+  settings.setValue(QStringLiteral("window/theme"), themeToString(m_theme));
+  m_connectPage->saveSettings(settings);
+}
+
+void MainWindow::restoreSettings() {
+  const QSettings settings;
+  if (settings.contains(QStringLiteral("window/geometry")))
+    restoreGeometry(settings.value(QStringLiteral("window/geometry")).toByteArray());
+  if (settings.contains(QStringLiteral("window/state")))
+    restoreState(settings.value(QStringLiteral("window/state")).toByteArray());
+  showPage(settings.value(QStringLiteral("window/page"), 0).toInt());
+  m_theme = themeFromString(settings.value(QStringLiteral("window/theme")).toString());
+  m_connectPage->restoreSettings(settings);
+}
+
+void MainWindow::closeEvent(QCloseEvent* event) {
+  saveSettings();
+  m_links->disconnectLink();
+  event->accept();
+}
+
+}  // namespace motorlab::ui

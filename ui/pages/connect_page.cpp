@@ -1,0 +1,301 @@
+#include "ui/pages/connect_page.hpp"
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFormLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QLabel>
+#include <QPushButton>
+#include <QSettings>
+#include <QStandardItemModel>
+#include <QVBoxLayout>
+
+#include "app/link/link_factory.hpp"
+#include "ui/connect/link_manager.hpp"
+#include "ui/protocol_text.hpp"
+
+namespace motorlab::ui {
+
+namespace {
+constexpr int kQemuRow = 1;
+const QString kSim = QStringLiteral("sim");
+const QString kQemu = QStringLiteral("qemu");
+const QString kSerialPrefix = QStringLiteral("serial:");
+
+QLabel* valueLabel(const QString& name, const QString& tip, QWidget* parent) {
+  auto* l = new QLabel(QStringLiteral("—"), parent);
+  l->setObjectName(name);
+  l->setToolTip(tip);
+  l->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  return l;
+}
+}  // namespace
+
+ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent), m_links(links) {
+  auto* outer = new QVBoxLayout(this);
+
+  // --- Device choice ---------------------------------------------------------------------
+  auto* choose = new QGroupBox(tr("Device"), this);
+  auto* form = new QFormLayout(choose);
+  form->setFieldGrowthPolicy(QFormLayout::FieldsStayAtSizeHint);
+  m_device = new QComboBox(choose);
+  m_device->setObjectName(QStringLiteral("deviceCombo"));
+  m_device->setToolTip(
+      tr("The simulated device runs the firmware's logic in-process on a "
+         "simulated motor; serial ports show their USB VID:PID"));
+  m_device->setSizeAdjustPolicy(QComboBox::AdjustToContents);
+  m_device->setMinimumWidth(fontMetrics().averageCharWidth() * 40);
+  m_device->addItem(tr("Simulated device"), kSim);
+  m_device->addItem(tr("QEMU firmware"), kQemu);
+  if (auto* model = qobject_cast<QStandardItemModel*>(m_device->model())) {
+    QStandardItem* item = model->item(kQemuRow);
+    item->setFlags(item->flags() & ~(Qt::ItemIsEnabled | Qt::ItemIsSelectable));
+    item->setToolTip(
+        tr("Needs the QEMU firmware image (firmware/boards/qemu-netduinoplus2), "
+           "which is not built yet"));
+  }
+  m_refresh = new QPushButton(tr("Refresh"), choose);
+  m_refresh->setObjectName(QStringLiteral("refreshPortsButton"));
+  m_refresh->setToolTip(tr("Re-read the serial ports now (they are re-read every %1 s anyway)")
+                            .arg(kPortRefreshMs / 1000));
+  auto* deviceRow = new QHBoxLayout;
+  deviceRow->addWidget(m_device, 1);
+  deviceRow->addWidget(m_refresh);
+  form->addRow(tr("Connect to:"), deviceRow);
+
+  m_simSpeed = new QDoubleSpinBox(choose);
+  m_simSpeed->setObjectName(QStringLiteral("simSpeedSpin"));
+  m_simSpeed->setRange(0.1, 50.0);
+  m_simSpeed->setDecimals(1);
+  m_simSpeed->setValue(1.0);
+  m_simSpeed->setSuffix(QStringLiteral(" ×"));
+  m_simSpeed->setToolTip(
+      tr("Simulated device time per wall-clock time (1 × = real time); the "
+         "heartbeat and the 1 s loss timeout scale with it"));
+  form->addRow(tr("Simulation speed:"), m_simSpeed);
+
+  m_baud = new QComboBox(choose);
+  m_baud->setObjectName(QStringLiteral("baudCombo"));
+  for (int b : {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600})
+    m_baud->addItem(QString::number(b), b);
+  m_baud->setCurrentIndex(m_baud->findData(115200));
+  m_baud->setToolTip(tr("Serial baud rate [bit/s]; the firmware uses 115200"));
+  form->addRow(tr("Baud rate:"), m_baud);
+
+  m_autoReconnect = new QCheckBox(tr("Reconnect automatically when the port returns"), choose);
+  m_autoReconnect->setObjectName(QStringLiteral("autoReconnectCheck"));
+  m_autoReconnect->setChecked(true);
+  m_autoReconnect->setToolTip(tr("Retry an unplugged serial port every 1 s until it is back"));
+  form->addRow(QString(), m_autoReconnect);
+
+  m_connect = new QPushButton(tr("Connect"), choose);
+  m_connect->setObjectName(QStringLiteral("connectButton"));
+  m_connect->setDefault(true);
+  m_connect->setToolTip(tr("Open the link, send HELLO and start the 100 ms heartbeat"));
+  form->addRow(QString(), m_connect);
+  auto* top = new QHBoxLayout;
+  top->addWidget(choose);
+  top->addStretch(1);
+  outer->addLayout(top);
+
+  auto* columns = new QHBoxLayout;
+  // --- Device info -----------------------------------------------------------------------
+  auto* info = new QGroupBox(tr("Device information (HELLO_ACK)"), this);
+  auto* infoForm = new QFormLayout(info);
+  m_infoFirmware =
+      valueLabel(QStringLiteral("infoFirmware"), tr("Firmware version and git hash"), info);
+  m_infoBoard =
+      valueLabel(QStringLiteral("infoBoard"), tr("The board the firmware was built for"), info);
+  m_infoProtocol = valueLabel(QStringLiteral("infoProtocol"), tr("Wire protocol version"), info);
+  m_infoLimits =
+      valueLabel(QStringLiteral("infoLimits"),
+                 tr("Compile-time limits: model order nx, outputs ny, horizons Np, Nc"), info);
+  m_infoTiming = valueLabel(
+      QStringLiteral("infoTiming"),
+      tr("Control period [ms], highest telemetry rate [Hz], setpoint buffer [samples]"), info);
+  infoForm->addRow(tr("Firmware:"), m_infoFirmware);
+  infoForm->addRow(tr("Board:"), m_infoBoard);
+  infoForm->addRow(tr("Protocol:"), m_infoProtocol);
+  infoForm->addRow(tr("Limits:"), m_infoLimits);
+  infoForm->addRow(tr("Timing:"), m_infoTiming);
+  columns->addWidget(info, 1);
+
+  // --- Link health -----------------------------------------------------------------------
+  auto* health = new QGroupBox(tr("Link health"), this);
+  auto* healthForm = new QFormLayout(health);
+  m_healthState =
+      valueLabel(QStringLiteral("healthState"),
+                 tr("Lost = no valid frame for 1 s; the link recovers by itself"), health);
+  m_healthRate = valueLabel(QStringLiteral("healthRate"),
+                            tr("Valid frames received per second [1/s]"), health);
+  m_healthBytes = valueLabel(QStringLiteral("healthBytes"), tr("Bytes received / sent"), health);
+  m_healthCrc =
+      valueLabel(QStringLiteral("healthCrc"), tr("Frames dropped for a bad CRC-16"), health);
+  m_healthFraming = valueLabel(QStringLiteral("healthFraming"),
+                               tr("Frames dropped for bad COBS framing or oversize"), health);
+  m_healthLost = valueLabel(QStringLiteral("healthLost"),
+                            tr("Frames missing by sequence number (sequence errors)"), health);
+  m_healthNacks =
+      valueLabel(QStringLiteral("healthNacks"), tr("Commands the device refused (NACK)"), health);
+  m_healthRtt = valueLabel(QStringLiteral("healthRtt"),
+                           tr("Heartbeat round-trip time [ms]: last / mean"), health);
+  healthForm->addRow(tr("State:"), m_healthState);
+  healthForm->addRow(tr("Frames/s:"), m_healthRate);
+  healthForm->addRow(tr("Bytes in/out:"), m_healthBytes);
+  healthForm->addRow(tr("CRC errors:"), m_healthCrc);
+  healthForm->addRow(tr("Framing errors:"), m_healthFraming);
+  healthForm->addRow(tr("Lost frames:"), m_healthLost);
+  healthForm->addRow(tr("NACKs:"), m_healthNacks);
+  healthForm->addRow(tr("Round trip:"), m_healthRtt);
+  columns->addWidget(health, 1);
+  outer->addLayout(columns);
+  outer->addStretch(1);
+
+  connect(m_device, qOverload<int>(&QComboBox::currentIndexChanged), this,
+          [this](int) { updateControls(); });
+  connect(m_refresh, &QPushButton::clicked, this, &ConnectPage::refreshPorts);
+  connect(m_connect, &QPushButton::clicked, this, [this] {
+    if (m_links.isOpen())
+      m_links.disconnectLink();
+    else
+      connectCurrent();
+  });
+  connect(&m_links, &LinkManager::linkChanged, this, &ConnectPage::onLinkChanged);
+  connect(&m_portTimer, &QTimer::timeout, this, &ConnectPage::refreshPorts);
+  m_portTimer.start(kPortRefreshMs);
+  refreshPorts();
+  updateControls();
+}
+
+QString ConnectPage::currentChoice() const {
+  return m_device->currentData().toString();
+}
+
+bool ConnectPage::selectChoice(const QString& choice) {
+  const int i = m_device->findData(choice);
+  if (i < 0 || i == kQemuRow) return false;
+  m_device->setCurrentIndex(i);
+  return true;
+}
+
+bool ConnectPage::connectCurrent() {
+  const QString choice = currentChoice();
+  if (choice == kSim) return m_links.connectSimulated(m_simSpeed->value());
+  if (choice.startsWith(kSerialPrefix))
+    return m_links.connectSerial(choice.mid(kSerialPrefix.size()), m_baud->currentData().toInt(),
+                                 m_autoReconnect->isChecked());
+  return false;
+}
+
+void ConnectPage::refreshPorts() {
+  const QList<app::SerialPortEntry> ports = app::listSerialPorts();
+  QStringList paths;
+  for (const app::SerialPortEntry& p : ports) paths << p.systemPath;
+  if (paths == m_portPaths) return;
+  const QString keep = currentChoice();
+  const QSignalBlocker block(m_device);
+  while (m_device->count() > kQemuRow + 1) m_device->removeItem(m_device->count() - 1);
+  for (const app::SerialPortEntry& p : ports) {
+    m_device->addItem(p.label(), kSerialPrefix + p.systemPath);
+    QString tip = tr("%1, manufacturer %2, serial number %3")
+                      .arg(p.systemPath, p.manufacturer.isEmpty() ? tr("unknown") : p.manufacturer,
+                           p.serialNumber.isEmpty() ? tr("unknown") : p.serialNumber);
+    if (p.looksLikeStLink()) tip += tr("; an ST-LINK (the Discovery board's probe)");
+    m_device->setItemData(m_device->count() - 1, tip, Qt::ToolTipRole);
+  }
+  m_portPaths = paths;
+  const int i = m_device->findData(keep);
+  m_device->setCurrentIndex(i >= 0 ? i : 0);
+  updateControls();
+}
+
+void ConnectPage::updateControls() {
+  const bool open = m_links.isOpen();
+  const QString choice = currentChoice();
+  const bool serial = choice.startsWith(kSerialPrefix);
+  m_device->setEnabled(!open);
+  m_refresh->setEnabled(!open);
+  m_simSpeed->setEnabled(!open && choice == kSim);
+  m_baud->setEnabled(!open && serial);
+  m_autoReconnect->setEnabled(!open && serial);
+  m_connect->setText(open ? tr("Disconnect") : tr("Connect"));
+  m_connect->setEnabled(open || choice == kSim || serial);
+}
+
+void ConnectPage::onLinkChanged(app::DeviceLink* link) {
+  m_link = link;
+  updateControls();
+  for (QLabel* l : {m_infoFirmware, m_infoBoard, m_infoProtocol, m_infoLimits, m_infoTiming})
+    l->setText(QStringLiteral("—"));
+  if (link) {
+    connect(link, &app::DeviceLink::helloReceived, this, &ConnectPage::onHello);
+    connect(link, &app::DeviceLink::statisticsChanged, this, &ConnectPage::updateHealth);
+    connect(link, &app::DeviceLink::stateChanged, this, &ConnectPage::updateHealth);
+  }
+  updateHealth();
+}
+
+void ConnectPage::onHello(const protocol::HelloAck& h) {
+  m_infoFirmware->setText(firmwareVersion(h));
+  m_infoBoard->setText(boardName(h.board));
+  m_infoProtocol->setText(QString::number(h.protocolVersion));
+  m_infoLimits->setText(
+      tr("nx ≤ %1, ny ≤ %2, Np ≤ %3, Nc ≤ %4").arg(h.maxNx).arg(h.maxNy).arg(h.maxNp).arg(h.maxNc));
+  m_infoTiming->setText(tr("control period %1 ms, telemetry ≤ %2 Hz, setpoint buffer %3")
+                            .arg(h.controlPeriodUs / 1000.0)
+                            .arg(h.maxTelemetryRateHz)
+                            .arg(h.setpointBuffer));
+}
+
+void ConnectPage::updateHealth() {
+  if (!m_link) {
+    m_healthState->setText(tr("disconnected"));
+    for (QLabel* l : {m_healthRate, m_healthBytes, m_healthCrc, m_healthFraming, m_healthLost,
+                      m_healthNacks, m_healthRtt})
+      l->setText(QStringLiteral("—"));
+    return;
+  }
+  const app::LinkStatistics& s = m_link->statistics();
+  switch (m_link->state()) {
+    case app::DeviceLink::State::Connected:
+      m_healthState->setText(tr("connected (%1)").arg(m_link->description()));
+      break;
+    case app::DeviceLink::State::Lost:
+      m_healthState->setText(tr("LOST: no valid frame for 1 s"));
+      break;
+    case app::DeviceLink::State::Disconnected:
+      m_healthState->setText(tr("disconnected"));
+      break;
+  }
+  m_healthRate->setText(QString::number(s.framesPerSecond, 'f', 1));
+  m_healthBytes->setText(QStringLiteral("%1 / %2").arg(s.bytesIn).arg(s.bytesOut));
+  m_healthCrc->setText(QString::number(s.crcErrors));
+  m_healthFraming->setText(QString::number(s.framingErrors));
+  m_healthLost->setText(tr("%1 (%2 sequence errors)").arg(s.lostFrames).arg(s.sequenceErrors));
+  m_healthNacks->setText(QString::number(s.nacks));
+  m_healthRtt->setText(
+      s.rttMs < 0
+          ? QStringLiteral("—")
+          : QStringLiteral("%1 / %2 ms").arg(s.rttMs, 0, 'f', 1).arg(s.rttMeanMs, 0, 'f', 1));
+}
+
+void ConnectPage::saveSettings(QSettings& settings) const {
+  settings.setValue(QStringLiteral("connect/device"), currentChoice());
+  settings.setValue(QStringLiteral("connect/baud"), m_baud->currentData().toInt());
+  settings.setValue(QStringLiteral("connect/autoReconnect"), m_autoReconnect->isChecked());
+  settings.setValue(QStringLiteral("connect/simSpeed"), m_simSpeed->value());
+}
+
+void ConnectPage::restoreSettings(const QSettings& settings) {
+  selectChoice(settings.value(QStringLiteral("connect/device"), kSim).toString());
+  const int baud = m_baud->findData(settings.value(QStringLiteral("connect/baud"), 115200).toInt());
+  if (baud >= 0) m_baud->setCurrentIndex(baud);
+  m_autoReconnect->setChecked(
+      settings.value(QStringLiteral("connect/autoReconnect"), true).toBool());
+  m_simSpeed->setValue(settings.value(QStringLiteral("connect/simSpeed"), 1.0).toDouble());
+  updateControls();
+}
+
+}  // namespace motorlab::ui

@@ -1,0 +1,78 @@
+// Connect page: choose the device (simulated device, QEMU firmware, a serial port with its
+// VID/PID), connect/disconnect, and watch the device info (HELLO_ACK) and the link's health.
+// The page never creates a link itself: it asks the LinkManager.
+//
+// Widgets by objectName (tests find them so): deviceCombo, simSpeedSpin, baudCombo,
+// autoReconnectCheck, refreshPortsButton, connectButton, infoFirmware, infoBoard, infoProtocol,
+// infoLimits, infoTiming, healthState, healthRate, healthBytes, healthCrc, healthFraming,
+// healthLost, healthNacks, healthRtt.
+#pragma once
+
+#include <QTimer>
+#include <QWidget>
+
+#include "app/link/device_link.hpp"
+
+class QCheckBox;
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QPushButton;
+class QSettings;
+
+namespace motorlab::ui {
+
+class LinkManager;
+
+class ConnectPage : public QWidget {
+  Q_OBJECT
+
+ public:
+  static constexpr int kPortRefreshMs = 2000;
+
+  explicit ConnectPage(LinkManager& links, QWidget* parent = nullptr);
+
+  // "sim", "qemu" or "serial:<path>".
+  QString currentChoice() const;
+  bool selectChoice(const QString& choice);
+  // Connects with the current choice (what the Connect button does when disconnected).
+  bool connectCurrent();
+
+  void saveSettings(QSettings& settings) const;
+  void restoreSettings(const QSettings& settings);
+
+  // Re-reads the serial ports now (the timer does it every kPortRefreshMs).
+  void refreshPorts();
+
+ private:
+  void onLinkChanged(app::DeviceLink* link);
+  void onHello(const protocol::HelloAck& info);
+  void updateHealth();
+  void updateControls();
+
+  LinkManager& m_links;
+  app::DeviceLink* m_link = nullptr;
+  QComboBox* m_device = nullptr;
+  QDoubleSpinBox* m_simSpeed = nullptr;
+  QComboBox* m_baud = nullptr;
+  QCheckBox* m_autoReconnect = nullptr;
+  QPushButton* m_refresh = nullptr;
+  QPushButton* m_connect = nullptr;
+  QLabel* m_infoFirmware = nullptr;
+  QLabel* m_infoBoard = nullptr;
+  QLabel* m_infoProtocol = nullptr;
+  QLabel* m_infoLimits = nullptr;
+  QLabel* m_infoTiming = nullptr;
+  QLabel* m_healthState = nullptr;
+  QLabel* m_healthRate = nullptr;
+  QLabel* m_healthBytes = nullptr;
+  QLabel* m_healthCrc = nullptr;
+  QLabel* m_healthFraming = nullptr;
+  QLabel* m_healthLost = nullptr;
+  QLabel* m_healthNacks = nullptr;
+  QLabel* m_healthRtt = nullptr;
+  QTimer m_portTimer;
+  QStringList m_portPaths;  // what the combo shows now
+};
+
+}  // namespace motorlab::ui
