@@ -3,6 +3,7 @@
 // events the core sleeps (WFI), which keeps QEMU from spinning a host core.
 #include "firmware/app/device.hpp"
 #include "firmware/boards/qemu-netduinoplus2/qemu_board.hpp"
+#include "firmware/boards/common/main_loop.hpp"
 
 namespace {
 motorlab::firmware::QemuBoard* g_board = nullptr;
@@ -24,11 +25,5 @@ extern "C" [[noreturn]] void motorlab_main() {
   board.start();
   static firmware::Device device(
       board, firmware::DeviceIdentity{protocol::Board::kQemuNetduinoplus2, MOTORLAB_GIT_HASH});
-  for (;;) {
-    device.poll();
-    if (board.takeTick()) device.controlStep();
-    firmware::cm4::disableIrq();
-    if (board.idle()) firmware::cm4::waitForInterrupt();
-    firmware::cm4::enableIrq();
-  }
+  firmware::runMainLoop(board, device);
 }

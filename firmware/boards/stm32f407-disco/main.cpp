@@ -3,6 +3,7 @@
 // sleep (WFI) in between.
 #include "firmware/app/device.hpp"
 #include "firmware/boards/stm32f407-disco/disco_board.hpp"
+#include "firmware/boards/common/main_loop.hpp"
 
 namespace {
 motorlab::firmware::DiscoBoard* g_board = nullptr;
@@ -25,11 +26,5 @@ extern "C" [[noreturn]] void motorlab_main() {
   board.start();
   static firmware::Device device(
       board, firmware::DeviceIdentity{protocol::Board::kStm32f407Disco, MOTORLAB_GIT_HASH});
-  for (;;) {
-    device.poll();
-    if (board.takeTick()) device.controlStep();
-    firmware::cm4::disableIrq();
-    if (board.idle()) firmware::cm4::waitForInterrupt();
-    firmware::cm4::enableIrq();
-  }
+  firmware::runMainLoop(board, device);
 }

@@ -1,0 +1,23 @@
+// The images' main loop: poll the link whenever an interrupt brought work, one control step per
+// tick, sleep (WFI) in between. Interrupts are masked around the idle check so that one
+// arriving after it still wakes the WFI.
+#pragma once
+
+#include "firmware/app/device.hpp"
+#include "firmware/boards/common/cortex_m4.hpp"
+
+namespace motorlab::firmware {
+
+// Board needs takeTick() (true once per control period) and idle() (no pending work).
+template <typename Board>
+[[noreturn]] void runMainLoop(Board& board, Device& device) {
+  for (;;) {
+    device.poll();
+    if (board.takeTick()) device.controlStep();
+    cm4::disableIrq();
+    if (board.idle()) cm4::waitForInterrupt();
+    cm4::enableIrq();
+  }
+}
+
+}  // namespace motorlab::firmware
