@@ -96,7 +96,6 @@ class KalmanEstimator {
     x_ = xPrior_;
     xPrevPost_ = x_;
     dx_.setZero(n);
-    next_.setZero(n);
     innovation_.setZero(nm);
     y_.resize(discrete.ny());
     y_.noalias() = model_.C.lazyProduct(x_);
@@ -135,6 +134,8 @@ class KalmanEstimator {
   const OutputVector& output() const { return y_; }    // C x(k|k)
   const OutputVector& innovation() const { return innovation_; }
   const Gain& gain() const { return gain_; }
+  // Steady-state a-priori error covariance P (the Riccati solution) [output units^2].
+  const model::BoundedMatrix<Scalar, MaxNx, MaxNx>& covariance() const { return covariance_; }
   bool isSetUp() const { return ready_; }
 
  private:
@@ -143,7 +144,7 @@ class KalmanEstimator {
   Config config_{};
   Gain gain_;
   Covariance covariance_;
-  StateVector x_, xPrior_, xPrevPost_, dx_, next_;
+  StateVector x_, xPrior_, xPrevPost_, dx_;
   OutputVector y_, innovation_;
   bool ready_ = false;
 };

@@ -12,13 +12,6 @@
 
 namespace motorlab::mpc {
 
-namespace detail {
-template <typename V>
-bool allFinite(const V& v) {
-  return v.size() == 0 || v.allFinite();
-}
-}  // namespace detail
-
 template <typename S, int NX, int NU, int NY, int NP, int NC, int NOS>
 void Mpc<S, NX, NU, NY, NP, NC, NOS>::reset() {
   if (nu_ > 0) uPrev_.setZero(nu_);
