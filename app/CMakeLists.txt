@@ -34,5 +34,5 @@ if(TARGET motorlab_ident)
   target_link_libraries(motorlab_cli_pipeline PUBLIC motorlab_app motorlab_ident
                                               PRIVATE motorlab_warnings)
   add_executable(motorlab-cli cli/main.cpp)
-  target_link_libraries(motorlab-cli PRIVATE motorlab_cli_pipeline motorlab_warnings)
+  target_link_libraries(motorlab-cli PRIVATE motorlab_cli_pipeline motorlab_flash motorlab_warnings)
 endif()

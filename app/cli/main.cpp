@@ -13,11 +13,13 @@
 //          [--umin -100] [--umax 100] [--du 100]          (the paper's Table 1 by default)
 //     REF: [--reference step|sine] [--amplitude M] [--period S] [--duration S] [--preview]
 //   motorlab-cli [--json] replicate  --out DIR [--device DEV]
+//   motorlab-cli [--json] flash      --image FILE [--tool st-flash|openocd|dfu-util] [--no-verify]
 //
 // DEV is sim (the simulated device, 50x real time), sim:SCALE, or a serial port path.
 // Progress goes to stderr; results to stdout (JSON with --json). Exit codes: 0 ok, 1 a check
 // failed, 64 usage, 65 bad data or file, 69 device error, 70 internal error.
 #include <QCoreApplication>
+#include <QEventLoop>
 #include <QFile>
 #include <QFileInfo>
 #include <QJsonArray>
@@ -27,6 +29,7 @@
 #include <cstdio>
 
 #include "app/cli/pipeline.hpp"
+#include "app/flash/flasher.hpp"
 
 using namespace motorlab::app;
 using namespace motorlab::app::cli;
@@ -43,7 +46,7 @@ struct Args {
   QString value(const QString& key, const QString& fallback = {}) const { return options.value(key, fallback); }
 };
 
-const QSet<QString> kFlags{"json", "preview", "help"};
+const QSet<QString> kFlags{"json", "preview", "help", "no-verify"};
 const QHash<QString, QStringList> kCommandOptions{
     {"info", {"device"}},
     {"experiment", {"device", "out", "seed", "duration", "amplitude", "min-amplitude"}},
@@ -53,6 +56,7 @@ const QHash<QString, QStringList> kCommandOptions{
     {"simulate", {"model", "reference", "amplitude", "period", "duration", "preview", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"replicate", {"out", "device"}},
+    {"flash", {"image", "tool", "no-verify"}},
 };
 
 void print(const QString& s) { std::fprintf(stdout, "%s\n", qPrintable(s)); }
@@ -62,7 +66,7 @@ int usage(const QString& why) {
   std::fprintf(stderr, "motorlab-cli: %s\n", qPrintable(why));
   std::fprintf(stderr,
                "usage: motorlab-cli [--json] COMMAND [OPTIONS]\n"
-               "commands: info, experiment, identify, validate, design, simulate, track, replicate\n"
+               "commands: info, experiment, identify, validate, design, simulate, track, replicate, flash\n"
                "see the comment at the top of app/cli/main.cpp or README.md for the options\n");
   return kUsage;
 }
@@ -358,6 +362,51 @@ int cmdTrack(const Args& a) {
   return kOk;
 }
 
+int cmdFlash(const Args& a) {
+  QString error;
+  if (!required(a, {"image"}, error)) return usage(error);
+  const QString toolName = a.value("tool", "st-flash");
+  FlashRequest request;
+  if (toolName == "st-flash") {
+    request.tool = FlashTool::kStFlash;
+  } else if (toolName == "openocd") {
+    request.tool = FlashTool::kOpenOcd;
+  } else if (toolName == "dfu-util") {
+    request.tool = FlashTool::kDfuUtil;
+  } else {
+    return usage(QStringLiteral("--tool must be st-flash, openocd or dfu-util, got '%1'").arg(toolName));
+  }
+  request.image = a.value("image");
+  request.verify = !a.flags.contains("no-verify");
+  Flasher flasher;
+  int lastPercent = -1;
+  QObject::connect(&flasher, &Flasher::progress, &flasher, [&](int percent, const QString& stage) {
+    if (percent / 10 != lastPercent / 10) progressLine(QStringLiteral("flash: %1 % %2").arg(percent).arg(stage));
+    lastPercent = percent;
+  });
+  bool ok = false;
+  QString message;
+  QEventLoop loop;
+  QObject::connect(&flasher, &Flasher::finished, &loop, [&](bool success, const QString& m) {
+    ok = success;
+    message = m;
+    loop.quit();
+  });
+  if (!flasher.start(request)) {
+    ok = false;
+    message = flasher.errorString();
+  } else {
+    loop.exec();
+  }
+  const FlashError e = flasher.error();
+  if (!ok) {
+    // A file the user named is a data error; everything the tool or the board says is a device one.
+    return fail(Step::fail(e == FlashError::kImageMissing ? kDataError : kDeviceError, message));
+  }
+  emitResult(a, QJsonObject{{"image", request.image}, {"tool", toolName}, {"message", message}}, message);
+  return kOk;
+}
+
 int cmdReplicate(const Args& a) {
   QString error;
   if (!required(a, {"out"}, error)) return usage(error);
@@ -382,5 +431,6 @@ int main(int argc, char** argv) {
   if (a.command == "simulate") return cmdSimulate(a);
   if (a.command == "track") return cmdTrack(a);
   if (a.command == "replicate") return cmdReplicate(a);
+  if (a.command == "flash") return cmdFlash(a);
   return usage(QStringLiteral("unknown command '%1'").arg(a.command));
 }

@@ -2,7 +2,9 @@
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QJsonArray>
+#include <QDir>
 #include <QProcess>
+#include <QProcessEnvironment>
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -13,8 +15,13 @@ struct Run {
   QString out, err;
 };
 
-Run cli(const QStringList& args, int timeoutMs = 60000) {
+Run cli(const QStringList& args, int timeoutMs = 60000, const QString& pathPrefix = {}) {
   QProcess p;
+  if (!pathPrefix.isEmpty()) {
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert("PATH", pathPrefix + ":" + env.value("PATH"));
+    p.setProcessEnvironment(env);
+  }
   p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
   Run r;
   if (!p.waitForFinished(timeoutMs)) {
@@ -79,6 +86,39 @@ class TestCli : public QObject {
     Run r = cli({"info", "--device", "/dev/motorlab-no-such-port"});
     QCOMPARE(r.code, 69);
     QVERIFY2(r.err.contains("motorlab-no-such-port"), qPrintable(r.err));
+  }
+
+  void flashReportsToolOutcomesWithExitCodes() {
+    // A fake st-flash on PATH that prints what stlink-tools 1.7 prints (see test_flasher.cpp for
+    // the full set of tools and outcomes).
+    QDir bin(path("bin"));
+    QVERIFY(bin.mkpath("."));
+    QFile tool(bin.filePath("st-flash"));
+    QVERIFY(tool.open(QIODevice::WriteOnly));
+    tool.write("#!/bin/sh\necho \"st-flash 1.7.0\"\n"
+               "if [ -n \"$FAKE_NOPROBE\" ]; then echo \"WARN usb.c: Couldn't find any ST-Link devices\" >&2; exit 255; fi\n"
+               "echo \"INFO common.c: F4xx: 192 KiB SRAM, 1024 KiB flash in at least 16 KiB pages.\" >&2\n"
+               "echo \"INFO common.c: Starting verification of write complete\" >&2\n"
+               "echo \"INFO common.c: Flash written and verified! jolly good!\" >&2\n");
+    tool.close();
+    tool.setPermissions(QFile::ReadOwner | QFile::WriteOwner | QFile::ExeOwner);
+    QFile image(path("fw.bin"));
+    QVERIFY(image.open(QIODevice::WriteOnly));
+    image.write(QByteArray(1024, '\x5a'));
+    image.close();
+
+    Run r = cli({"flash", "--image", path("fw.bin")}, 30000, bin.path());
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.contains("verified", Qt::CaseInsensitive), qPrintable(r.out + r.err));
+    qputenv("FAKE_NOPROBE", "1");
+    r = cli({"flash", "--image", path("fw.bin")}, 30000, bin.path());
+    qunsetenv("FAKE_NOPROBE");
+    QCOMPARE(r.code, 69);
+    QVERIFY2(r.err.contains("ST-LINK", Qt::CaseInsensitive), qPrintable(r.err));
+    r = cli({"flash", "--image", path("missing.bin")}, 30000, bin.path());
+    QCOMPARE(r.code, 65);
+    r = cli({"flash", "--image", path("fw.bin"), "--tool", "jtag"});
+    QCOMPARE(r.code, 64);
   }
 
   void theWholeWorkflowOnTheSimulatedDevice() {
