@@ -12,6 +12,18 @@ function(motorlab_add_test name)
   add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
 endfunction()
 
+# motorlab_add_qt_test(NAME LIBRARY SOURCES...): a QtTest binary against one of our Qt
+# libraries, run offscreen as one ctest entry.
+function(motorlab_add_qt_test name library)
+  find_package(Qt6 REQUIRED COMPONENTS Test)
+  add_executable(${name} ${ARGN})
+  set_target_properties(${name} PROPERTIES AUTOMOC ON)
+  target_link_libraries(${name} PRIVATE ${library} Qt6::Test motorlab_warnings)
+  target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}/tests")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen")
+endfunction()
+
 # motorlab_golden(OUT SCRIPT [DEPENDS...]): a header of golden values written at build time
 # by a checked-in python3 + numpy/scipy script, so the values never come from our own code.
 function(motorlab_golden out script)

@@ -8,6 +8,7 @@
 #include "core/ident/pem.hpp"
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
+#include "core/model/paper_model.hpp"
 
 namespace {
 
@@ -15,18 +16,7 @@ using motorlab::ident::Dataset;
 namespace model = motorlab::model;
 namespace ident = motorlab::ident;
 
-model::StateSpaceXd paperModel() {
-  model::StateSpaceXd m;
-  m.A.resize(4, 4);
-  m.A << -1.333, 7.031, -0.42, -3.491, -2.939, -1.179, 14.85, 0.9376, -3.443, -20.04, -28.43,
-      0.1822, -2.551, -5.397, -70.18, -11.46;
-  m.B.resize(4, 1);
-  m.B << -0.3208, 0.3304, -0.2069, -1.852;
-  m.C.resize(2, 4);
-  m.C << 104, -74.58, 50.87, -36.96, 0.3189, 1.599, -0.8143, 0.5318;
-  m.D = Eigen::MatrixXd::Zero(2, 1);
-  return m;
-}
+model::StateSpaceXd paperModel() { return model::paperModel<model::StateSpaceXd>(); }
 
 // The paper's random PWM through Eq. 1 at Ts = 0.02 s, 1 % output noise.
 Dataset paperData(Eigen::Index n) {

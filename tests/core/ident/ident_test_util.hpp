@@ -6,6 +6,7 @@
 
 #include "core/ident/dataset.hpp"
 #include "core/model/analysis.hpp"
+#include "core/model/paper_model.hpp"
 #include "core/model/state_space.hpp"
 
 namespace motorlab::ident::test {
@@ -18,19 +19,7 @@ inline constexpr bool kOptimised = false;
 #endif
 
 // Eq. 1 of the paper (resources/paper-model.json): duty [%] -> position [m], speed [m/s].
-inline model::StateSpaceXd paperModel() {
-  model::StateSpaceXd m;
-  m.A.resize(4, 4);
-  m.A << -1.333, 7.031, -0.42, -3.491, -2.939, -1.179, 14.85, 0.9376, -3.443, -20.04, -28.43,
-      0.1822, -2.551, -5.397, -70.18, -11.46;
-  m.B.resize(4, 1);
-  m.B << -0.3208, 0.3304, -0.2069, -1.852;
-  m.C.resize(2, 4);
-  m.C << 104, -74.58, 50.87, -36.96, 0.3189, 1.599, -0.8143, 0.5318;
-  m.D = Eigen::MatrixXd::Zero(2, 1);
-  m.ts = 0.0;
-  return m;
-}
+inline model::StateSpaceXd paperModel() { return model::paperModel<model::StateSpaceXd>(); }
 
 // The paper's excitation: random duty levels in [-amp, amp] % held for random times in
 // [min_hold, max_hold] samples.
