@@ -7,7 +7,7 @@ set(MOTORLAB_QEMU_IMAGE "${PROJECT_SOURCE_DIR}/build/firmware/firmware/motorlab-
 
 find_package(Qt6 REQUIRED COMPONENTS Test SerialPort)
 
-motorlab_add_qt_test(test_e2e_qemu_firmware test_qemu_firmware.cpp)
+motorlab_add_qt_test(test_e2e_qemu_firmware motorlab_app test_qemu_firmware.cpp)
 target_compile_definitions(test_e2e_qemu_firmware PRIVATE
                            MOTORLAB_QEMU_IMAGE_DEFAULT="${MOTORLAB_QEMU_IMAGE}")
 # Real time: ~15 s. RUN_SERIAL: QEMU's real-time SysTick must not starve behind a parallel ctest.
