@@ -28,11 +28,11 @@ target_link_libraries(motorlab-sim PRIVATE motorlab_host_board motorlab_plant_pr
 add_executable(motorlab-demo demo/main.cpp)
 target_link_libraries(motorlab-demo PRIVATE motorlab_core_host motorlab_warnings)
 
-# Every step of the workflow as a command (needs the identification library).
+# The workflow steps (they need the identification library), and every step as a command.
 if(TARGET motorlab_ident)
-  add_library(motorlab_cli_pipeline STATIC cli/pipeline.cpp cli/pipeline.hpp)
-  target_link_libraries(motorlab_cli_pipeline PUBLIC motorlab_app motorlab_ident
-                                              PRIVATE motorlab_warnings)
+  add_library(motorlab_workflow STATIC workflow/workflow.cpp workflow/workflow.hpp)
+  target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident
+                                          PRIVATE motorlab_warnings)
   add_executable(motorlab-cli cli/main.cpp)
-  target_link_libraries(motorlab-cli PRIVATE motorlab_cli_pipeline motorlab_flash motorlab_warnings)
+  target_link_libraries(motorlab-cli PRIVATE motorlab_workflow motorlab_flash motorlab_warnings)
 endif()

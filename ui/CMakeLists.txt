@@ -14,12 +14,13 @@ add_library(motorlab_ui STATIC
   pages/monitor_panel.cpp pages/monitor_panel.hpp
   pages/placeholder_page.cpp pages/placeholder_page.hpp
   protocol_text.hpp
+  workflow/workspace.cpp workflow/workspace.hpp
   theme.cpp theme.hpp
   main_window.cpp main_window.hpp
   "${PROJECT_SOURCE_DIR}/resources/motorlab.qrc"
 )
 target_include_directories(motorlab_ui PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(motorlab_ui PUBLIC motorlab_app Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
+target_link_libraries(motorlab_ui PUBLIC motorlab_app motorlab_workflow Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
                                   PRIVATE motorlab_warnings)
 target_compile_definitions(motorlab_ui PRIVATE
                            MOTORLAB_VERSION="${PROJECT_VERSION}")

@@ -28,11 +28,11 @@
 #include <QStringList>
 #include <cstdio>
 
-#include "app/cli/pipeline.hpp"
+#include "app/workflow/workflow.hpp"
 #include "app/flash/flasher.hpp"
 
 using namespace motorlab::app;
-using namespace motorlab::app::cli;
+using namespace motorlab::app::workflow;
 namespace proto = motorlab::protocol;
 
 namespace {

@@ -1,5 +1,5 @@
-// The headless workflow motorlab-cli runs, step by step, over the same app/ and core/ code as
-// the GUI: connect, experiment, identify, validate, design, track, and the paper replication.
+// The operator workflow as blocking steps over app/ and core/, shared by motorlab-cli and the
+// GUI: connect, experiment, identify, validate, design, track, and the paper replication.
 // Every step returns a Step: ok, or the exit category and a message that names the problem.
 #pragma once
 
@@ -12,7 +12,7 @@
 #include "app/runner/run_recorder.hpp"
 #include "core/ident/model_file.hpp"
 
-namespace motorlab::app::cli {
+namespace motorlab::app::workflow {
 
 // Exit codes (sysexits.h where one fits).
 enum Exit : int {
@@ -76,4 +76,4 @@ Step writeReport(const QString& path, const QJsonObject& metrics);
 Step replicate(const QString& deviceSpec, const QString& dir, const Progress& progress,
                QJsonObject& metrics);
 
-}  // namespace motorlab::app::cli
+}  // namespace motorlab::app::workflow

@@ -1,4 +1,4 @@
-#include "app/cli/pipeline.hpp"
+#include "app/workflow/workflow.hpp"
 
 #include <QDir>
 #include <QEventLoop>
@@ -17,7 +17,7 @@
 #include "core/mpc/closed_loop.hpp"
 #include "core/signal/metrics.hpp"
 
-namespace motorlab::app::cli {
+namespace motorlab::app::workflow {
 
 namespace {
 
@@ -407,4 +407,4 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
   return {};
 }
 
-}  // namespace motorlab::app::cli
+}  // namespace motorlab::app::workflow

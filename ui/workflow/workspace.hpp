@@ -1,0 +1,80 @@
+// Workspace: what the pages of one operator session share. The open session folder (created on
+// first need under the user's data folder when the operator has not chosen one), the
+// experiment recordings in it, the current model (Identify -> Control) and the current
+// controller design (Control -> Track). Pages read and set these and listen to the signals;
+// no page talks to another page directly.
+//
+// The model is held behind a pointer so this header stays free of Eigen.
+#pragma once
+
+#include <QObject>
+#include <QString>
+#include <QStringList>
+#include <memory>
+
+#include "app/session/session.hpp"
+#include "core/protocol/messages.hpp"
+
+namespace motorlab::ident {
+struct ModelFile;
+}
+
+namespace motorlab::ui {
+
+class Workspace : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit Workspace(QObject* parent = nullptr);
+  ~Workspace() override;
+
+  // Session folder. create/open replace the current one (model and controller are cleared and
+  // reloaded from the session's latest files when it has them).
+  bool createSession(const QString& folder, const QString& name, QString& error);
+  bool openSession(const QString& folder, QString& error);
+  // Opens a new session in defaultSessionRoot() when none is open.
+  bool ensureSession(QString& error);
+  bool hasSession() const { return m_session.isOpen(); }
+  const app::Session& session() const { return m_session; }
+  // The folder new sessions go into by default (overridable for tests via
+  // MOTORLAB_SESSION_ROOT).
+  static QString defaultSessionRoot();
+
+  // A new file path in the session (ensureSession first) and its registration.
+  QString newPath(const QString& kind, const QString& stem, const QString& extension);
+  bool addFile(const QString& kind, const QString& absolutePath, const QString& summary,
+               QString& error);
+
+  // Absolute paths of the session's experiment recordings, oldest first.
+  QStringList experiments() const;
+
+  // The current model (continuous, with its Ts and fit figures); null when there is none.
+  const ident::ModelFile* model() const { return m_model.get(); }
+  QString modelPath() const { return m_modelPath; }
+  void setModel(const ident::ModelFile& model, const QString& path);
+
+  // The current controller design: what the Control page designed and uploaded last.
+  bool hasController() const { return m_hasController; }
+  const protocol::SetMpc& controller() const { return m_mpc; }
+  const protocol::SetEstimator& estimator() const { return m_estimator; }
+  void setController(const protocol::SetMpc& mpc, const protocol::SetEstimator& estimator);
+
+ signals:
+  void sessionChanged();
+  void experimentAdded(const QString& path);
+  void runAdded(const QString& path);
+  void modelChanged();
+  void controllerChanged();
+
+ private:
+  void reloadLatest();
+
+  app::Session m_session;
+  std::unique_ptr<ident::ModelFile> m_model;
+  QString m_modelPath;
+  bool m_hasController = false;
+  protocol::SetMpc m_mpc;
+  protocol::SetEstimator m_estimator;
+};
+
+}  // namespace motorlab::ui
