@@ -7,9 +7,11 @@
 //
 // Coordinate ascent converges only linearly when constraints are coupled (duty bounds over the
 // horizon are), so after a sweep that changed the active set {i : l_i > 0} the multipliers are
-// polished: the dual is solved exactly on that set, and the result is kept only if it satisfies
-// the KKT conditions (l >= 0, every inactive row feasible). Then it is the exact optimum, found
-// in a handful of sweeps instead of dozens.
+// polished: starting from that set, a few rounds of an exact active-set method solve the dual
+// on the set, drop the most negative multiplier or add the most violated row, until the KKT
+// conditions hold (l >= 0, every row feasible). Then it is the exact optimum, found in a
+// handful of sweeps instead of dozens. Rows that are linear combinations of rows already in the
+// set (a duty bound reached by rate-bounded moves) are skipped: their multiplier stays 0.
 #pragma once
 
 #include <Eigen/Core>
@@ -30,50 +32,108 @@ struct HildrethOutcome {
 
 namespace detail {
 
-// Exact dual solution on the active set of lambda, if it satisfies KKT. MaxActive bounds the
-// workspace (Eigen::Dynamic on the host); larger active sets are left to the sweeps.
+// Exact dual solution near the active set of lambda, if one satisfying KKT is found within a
+// few rounds. MaxActive must be at least the number of QP variables (the moves), which bounds
+// the independent active rows (Eigen::Dynamic: 64); the sweeps remain the fallback.
 template <int MaxActive, typename PMatrix, typename Vector>
 bool polishActiveSet(const PMatrix& p, const Vector& d, Vector& lambda,
                      typename Vector::Scalar feasTol) {
   using S = typename Vector::Scalar;
   // Host callers without a bound get 64, far above any MPC's number of moves.
   constexpr int kCap = MaxActive == Eigen::Dynamic ? 64 : MaxActive;
+  constexpr int kMaxRows =
+      Vector::MaxRowsAtCompileTime == Eigen::Dynamic ? 1024 : Vector::MaxRowsAtCompileTime;
+  constexpr int kRounds = 2 * kCap + 4;
+  // A pivot below this fraction of its diagonal marks a row as dependent on the set.
+  const S kDependent = S(1e3) * std::numeric_limits<S>::epsilon();
   using Small = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kCap, kCap>;
   using SmallVec = Eigen::Matrix<S, Eigen::Dynamic, 1, Eigen::ColMajor, kCap, 1>;
   const Eigen::Index m = d.size();
+  if (m > kMaxRows) return false;
+  bool inSet[kMaxRows];
+  for (Eigen::Index i = 0; i < m; ++i) inSet[i] = lambda[i] > S(0);
+
   Eigen::Index idx[kCap];
-  Eigen::Index na = 0;
-  for (Eigen::Index i = 0; i < m; ++i) {
-    if (lambda[i] > S(0)) {
-      if (na == kCap) return false;
+  Small l(kCap, kCap);
+  SmallVec la(kCap), dep(kCap);
+  for (int round = 0; round < kRounds; ++round) {
+    // Incremental Cholesky of P on the set; a row whose pivot vanishes depends on the rows
+    // before it and leaves the set.
+    Eigen::Index na = 0;
+    for (Eigen::Index i = 0; i < m; ++i) {
+      if (!inSet[i]) continue;
+      // At most as many independent rows as variables, and MaxActive is at least that.
+      if (na == kCap) {
+        inSet[i] = false;
+        continue;
+      }
+      S diag = p(i, i);
+      for (Eigen::Index b = 0; b < na; ++b) {
+        S v = p(i, idx[b]);
+        for (Eigen::Index k = 0; k < b; ++k) v -= l(na, k) * l(b, k);
+        l(na, b) = v / l(b, b);
+        diag -= l(na, b) * l(na, b);
+      }
+      if (!(diag > kDependent * p(i, i)) || !std::isfinite(diag)) {
+        inSet[i] = false;
+        continue;
+      }
+      l(na, na) = std::sqrt(diag);
       idx[na++] = i;
     }
+    if (na == 0) return false;
+    const auto factor = l.topLeftCorner(na, na);
+    auto sol = la.head(na);
+    for (Eigen::Index a = 0; a < na; ++a) sol[a] = -d[idx[a]];
+    model::choleskySolveInPlace(factor, sol);
+    if (!sol.allFinite()) return false;
+    // A multiplier that wants to leave: drop the most negative and solve again.
+    Eigen::Index leave = -1;
+    for (Eigen::Index a = 0; a < na; ++a) {
+      if (sol[a] < S(0) && (leave < 0 || sol[a] < sol[leave])) leave = a;
+    }
+    if (leave >= 0) {
+      inSet[idx[leave]] = false;
+      continue;
+    }
+    // Every row must be primal feasible: w_i = d_i + (P l)_i >= 0 (= 0 on the set). The most
+    // violated one joins the set.
+    Eigen::Index enter = -1;
+    S worst = -feasTol;
+    for (Eigen::Index i = 0; i < m; ++i) {
+      if (inSet[i]) continue;
+      S w = d[i];
+      for (Eigen::Index a = 0; a < na; ++a) w += p(i, idx[a]) * sol[a];
+      if (w < worst) {
+        worst = w;
+        enter = i;
+      }
+    }
+    if (enter >= 0) {
+      // If the entering row is a combination sum(alpha_a row_a) of the set's rows, one of them
+      // must make room (the dual ratio test of Goldfarb and Idnani): the first multiplier that
+      // l - t alpha drives to zero. No alpha_a > 0 means the row cannot be met: infeasible.
+      auto alpha = dep.head(na);
+      for (Eigen::Index a = 0; a < na; ++a) alpha[a] = p(idx[a], enter);
+      model::choleskySolveInPlace(factor, alpha);
+      S pivot = p(enter, enter);
+      for (Eigen::Index a = 0; a < na; ++a) pivot -= p(enter, idx[a]) * alpha[a];
+      if (!(pivot > kDependent * p(enter, enter))) {
+        Eigen::Index out = -1;
+        for (Eigen::Index a = 0; a < na; ++a) {
+          if (alpha[a] > S(0) && (out < 0 || sol[a] * alpha[out] < sol[out] * alpha[a])) out = a;
+        }
+        if (out < 0) return false;
+        inSet[idx[out]] = false;
+      }
+      inSet[enter] = true;
+      continue;
+    }
+    for (Eigen::Index i = 0; i < m; ++i) lambda[i] = S(0);
+    for (Eigen::Index a = 0; a < na; ++a) lambda[idx[a]] = sol[a];
+    return true;
   }
-  if (na == 0) return false;
-  Small paa(na, na);
-  SmallVec rhs(na);
-  for (Eigen::Index a = 0; a < na; ++a) {
-    rhs[a] = -d[idx[a]];
-    for (Eigen::Index b = 0; b < na; ++b) paa(a, b) = p(idx[a], idx[b]);
-  }
-  // P restricted to linearly independent active rows is positive definite; dependent rows
-  // (the same bound reached twice) fail the factorisation and are left to the sweeps.
-  if (!model::choleskyInPlace(paa)) return false;
-  SmallVec la = rhs;
-  model::choleskySolveInPlace(paa, la);
-  if (!la.allFinite()) return false;
-  for (Eigen::Index a = 0; a < na; ++a) {
-    if (la[a] < S(0)) return false;  // a multiplier that wants to leave: not the optimum yet
-  }
-  // Every row must be primal feasible: w_i = d_i + (P l)_i >= 0 (= 0 on the active set).
-  for (Eigen::Index i = 0; i < m; ++i) {
-    S w = d[i];
-    for (Eigen::Index a = 0; a < na; ++a) w += p(i, idx[a]) * la[a];
-    if (w < -feasTol) return false;
-  }
-  for (Eigen::Index i = 0; i < m; ++i) lambda[i] = S(0);
-  for (Eigen::Index a = 0; a < na; ++a) lambda[idx[a]] = la[a];
-  return true;
+  return false;
 }
 
 }  // namespace detail

@@ -188,6 +188,38 @@ def main():
     out.arr("kMidXa", xa2)
     out.arr("kMidDu", qp_exact(e, fvec2, m3, g3))
 
+    # Degenerate MPC QPs: duty and rate bounds that meet. With u(k-1) = umax - j*dumax the
+    # optimum that pushes up takes j full-rate moves and then sits on the duty bound, so the
+    # duty row at move j-1 and the j rate rows before it are all active and linearly dependent.
+    # Such active sets defeat a plain exact polish; the solver has to skip the dependent rows.
+    deg = {"g": [], "x": [], "rank_deficient": 0}
+    m_deg = None
+    for j in (1, 2, 3, 4):
+        for sign in (1.0, -1.0):
+            for scale in (5.0, 20.0, 80.0):
+                u_prev = sign * (20.0 - 2.0 * j)
+                # Push hard towards the bound: the reference that drives the duty in its direction
+                # (the position gain is negative).
+                rs_d = np.tile([-2.0 * sign * scale, 0.0], NP)
+                fd = -2 * w["Phi"].T @ np.diag(np.tile(Q_OUT, NP)) @ (rs_d - w["F"] @ xa)
+                md, gd = mpc_constraints(NC, u_prev, -20.0, 20.0, -2.0, 2.0)
+                m_deg = md
+                xd = qp_exact(e, fd, md, gd, max_active=md.shape[0])
+                active = np.abs(md @ xd - gd) < 1e-8
+                if np.linalg.matrix_rank(md[active]) < active.sum():
+                    deg["rank_deficient"] += 1
+                deg["g"] += list(gd)
+                deg["x"] += list(xd)
+                deg.setdefault("f", []).extend(list(fd))
+    out.scalar("kDegCount", len(deg["g"]) // m_deg.shape[0], "int")
+    out.scalar("kDegRows", m_deg.shape[0], "int")
+    out.scalar("kDegRankDeficient", deg["rank_deficient"], "int")
+    out.arr("kDegE", e.reshape(-1))
+    out.arr("kDegM", m_deg.reshape(-1))
+    out.arr("kDegf", deg["f"])
+    out.arr("kDegg", deg["g"])
+    out.arr("kDegx", deg["x"])
+
     # Random strictly convex, feasible QPs for Hildreth.
     rng = np.random.default_rng(20261213)
     count = 60

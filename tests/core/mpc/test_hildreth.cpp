@@ -1,5 +1,6 @@
 // Hildreth's procedure against an exact active-set QP solution (numpy, by enumeration of the
-// KKT conditions) on 60 random strictly convex, feasible problems.
+// KKT conditions) on 60 random strictly convex, feasible problems, and on the degenerate MPC
+// problems where duty and rate bounds meet (dependent active rows).
 #include <gtest/gtest.h>
 
 #include "../test_util.hpp"
@@ -38,6 +39,36 @@ TEST(Hildreth, AgreesWithAnExactQpSolverOnRandomFeasibleProblems) {
     EXPECT_LE((mm * x - g).maxCoeff(), 1e-6) << "problem " << k;
   }
   RecordProperty("worst_relative_error", std::to_string(worst));
+}
+
+// The Table 1 MPC's QP (Nc 4, u in +-20 %, du in +-2 %/sample) pushed hard towards a duty bound
+// that j full-rate moves reach exactly: the optimal active set holds the duty row and the rate
+// rows before it, which are linearly dependent. The polish skips dependent rows, so these end
+// in the first or second sweep (before it, such steps took up to 41 sweeps).
+TEST(Hildreth, DegenerateDutyAndRateBoundsEndInTwoSweeps) {
+  ASSERT_GE(golden::kDegRankDeficient, 12) << "the golden set must exercise dependent active sets";
+  const int n = 4, m = golden::kDegRows;
+  const Eigen::MatrixXd e = fromRowMajor(golden::kDegE, n, n);
+  const Eigen::MatrixXd mm = fromRowMajor(golden::kDegM, m, n);
+  const Eigen::MatrixXd eInv = e.inverse();
+  const Eigen::MatrixXd p = mm * eInv * mm.transpose();
+  int worstSweeps = 0;
+  for (int k = 0; k < golden::kDegCount; ++k) {
+    const Eigen::VectorXd f = Eigen::Map<const Eigen::VectorXd>(golden::kDegf + n * k, n);
+    const Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(golden::kDegg + m * k, m);
+    const Eigen::VectorXd expected = Eigen::Map<const Eigen::VectorXd>(golden::kDegx + n * k, n);
+    const Eigen::VectorXd d = g + mm * eInv * f;
+    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(m);
+    const auto out = motorlab::mpc::hildreth<4>(p, d, lambda, 200, 1e-9);
+    const Eigen::VectorXd x = -eInv * (f + mm.transpose() * lambda);
+    EXPECT_TRUE(out.converged) << "problem " << k;
+    EXPECT_LE(out.iterations, 2) << "problem " << k;
+    worstSweeps = std::max(worstSweeps, out.iterations);
+    EXPECT_LT((x - expected).cwiseAbs().maxCoeff(), 1e-7 * (1.0 + expected.cwiseAbs().maxCoeff()))
+        << "problem " << k;
+    EXPECT_LE((mm * x - g).maxCoeff(), 1e-9) << "problem " << k;
+  }
+  RecordProperty("worst_sweeps", worstSweeps);
 }
 
 TEST(Hildreth, ConflictingConstraintsGiveACompromiseNotACrash) {
