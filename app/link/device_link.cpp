@@ -7,6 +7,7 @@ DeviceLink::DeviceLink(QObject* parent) : QObject(parent) {
   qRegisterMetaType<motorlab::protocol::Telemetry>();
   qRegisterMetaType<motorlab::protocol::Nack>();
   qRegisterMetaType<motorlab::protocol::Fault>();
+  qRegisterMetaType<motorlab::protocol::ControllerInfo>();
   heartbeat_.setTimerType(Qt::PreciseTimer);
   connect(&heartbeat_, &QTimer::timeout, this, &DeviceLink::tick);
   clock_.start();
@@ -120,6 +121,7 @@ void DeviceLink::onFrame(const protocol::Frame& f) {
       emit link.nackReceived(m);
     }
     void operator()(const protocol::Fault& m) { emit link.faultReceived(m); }
+    void operator()(const protocol::ControllerInfo& m) { emit link.controllerInfoReceived(m); }
     void operator()(const protocol::Log& m) {
       emit link.logReceived(static_cast<int>(m.level),
                             QString::fromUtf8(m.text.data(), static_cast<qsizetype>(m.length)));

@@ -98,6 +98,8 @@ class DeviceLink : public QObject {
   void nackReceived(const motorlab::protocol::Nack& nack);
   void faultReceived(const motorlab::protocol::Fault& fault);
   void logReceived(int level, const QString& text);
+  // The gains the device built after an accepted SET_MPC (or SET_MODEL with an MPC loaded).
+  void controllerInfoReceived(const motorlab::protocol::ControllerInfo& info);
   void statisticsChanged();
 
  protected:
@@ -143,3 +145,4 @@ Q_DECLARE_METATYPE(motorlab::protocol::HelloAck)
 Q_DECLARE_METATYPE(motorlab::protocol::Telemetry)
 Q_DECLARE_METATYPE(motorlab::protocol::Nack)
 Q_DECLARE_METATYPE(motorlab::protocol::Fault)
+Q_DECLARE_METATYPE(motorlab::protocol::ControllerInfo)

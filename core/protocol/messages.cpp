@@ -62,6 +62,8 @@ const char* messageTypeName(std::uint8_t type) {
       return "FAULT";
     case MessageType::kLog:
       return "LOG";
+    case MessageType::kControllerInfo:
+      return "CONTROLLER_INFO";
   }
   return "UNKNOWN";
 }
@@ -543,6 +545,47 @@ Error read(Reader& r, Log& m) {
   m.length = static_cast<std::uint8_t>(r.remaining());
   for (std::size_t i = 0; i < m.length; ++i) m.text[i] = static_cast<char>(r.u8());
   return Error::kOk;
+}
+
+// ---- CONTROLLER_INFO ---------------------------------------------------------------------------
+
+Error validate(const ControllerInfo& m) {
+  if (m.nx == 0 || m.ny == 0 || m.np == 0 || m.nc == 0 || m.nc > m.np) return Error::kOutOfRange;
+  if (m.nx > kMaxNx || m.ny > kMaxNy || m.np > kMaxNp || m.nc > kMaxNc) {
+    return Error::kExceedsCapacity;
+  }
+  for (std::size_t i = 0; i < m.ny; ++i) {
+    if (!finite(m.ky[i])) return Error::kNotFinite;
+  }
+  for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) {
+    if (!finite(m.kmpc[i])) return Error::kNotFinite;
+  }
+  return Error::kOk;
+}
+void write(Writer& w, const ControllerInfo& m) {
+  w.u8(m.nx);
+  w.u8(m.ny);
+  w.u8(m.np);
+  w.u8(m.nc);
+  w.u16(m.constraints);
+  for (std::size_t i = 0; i < m.ny; ++i) w.f32(m.ky[i]);
+  for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) w.f32(m.kmpc[i]);
+}
+Error read(Reader& r, ControllerInfo& m) {
+  m = ControllerInfo{};
+  m.nx = r.u8();
+  m.ny = r.u8();
+  m.np = r.u8();
+  m.nc = r.u8();
+  m.constraints = r.u16();
+  if (!r.ok()) return Error::kBadLength;
+  // Check the sizes before they index the arrays.
+  if (m.nx == 0 || m.ny == 0) return Error::kOutOfRange;
+  if (m.nx > kMaxNx || m.ny > kMaxNy) return Error::kExceedsCapacity;
+  for (std::size_t i = 0; i < m.ny; ++i) m.ky[i] = r.f32();
+  for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) m.kmpc[i] = r.f32();
+  if (!r.ok()) return Error::kBadLength;
+  return validate(m);
 }
 
 }  // namespace motorlab::protocol

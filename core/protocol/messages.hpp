@@ -51,6 +51,7 @@ enum class MessageType : std::uint8_t {
   kTelemetry = 0x84,
   kFault = 0x85,
   kLog = 0x86,
+  kControllerInfo = 0x87,
 };
 
 inline constexpr bool isHostToDevice(std::uint8_t type) { return type < 0x80; }
@@ -331,6 +332,21 @@ struct Log {
   friend bool operator==(const Log&, const Log&) = default;
 };
 
+// The running controller's first-move gains, sent after the ACK of every SET_MPC, and of a
+// SET_MODEL when an MPC is loaded, so the host can check the device built what it designed:
+// du(k) = Ky r(k) - Kmpc [dx(k); y(k)].           payload: 6 + 4·(2 ny + nx) bytes (<= 46)
+struct ControllerInfo {
+  static constexpr MessageType kType = MessageType::kControllerInfo;
+  std::uint8_t nx = 0;            // u8 in [1, kMaxNx], model states
+  std::uint8_t ny = 0;            // u8 in [1, kMaxNy], outputs
+  std::uint8_t np = 0;            // u8 in [1, kMaxNp], horizons in force
+  std::uint8_t nc = 0;            // u8 in [1, min(np, kMaxNc)]
+  std::uint16_t constraints = 0;  // u16, rows of the QP's constraint matrix
+  std::array<float, kMaxNy> ky{};             // f32 x ny, finite
+  std::array<float, kMaxNx + kMaxNy> kmpc{};  // f32 x (nx + ny), finite
+  friend bool operator==(const ControllerInfo&, const ControllerInfo&) = default;
+};
+
 // ---- Per-message layout (defined in messages.cpp) ----------------------------------------------
 
 #define MOTORLAB_PROTOCOL_MESSAGE(M)        \
@@ -356,6 +372,7 @@ MOTORLAB_PROTOCOL_MESSAGE(Nack)
 MOTORLAB_PROTOCOL_MESSAGE(Telemetry)
 MOTORLAB_PROTOCOL_MESSAGE(Fault)
 MOTORLAB_PROTOCOL_MESSAGE(Log)
+MOTORLAB_PROTOCOL_MESSAGE(ControllerInfo)
 
 #undef MOTORLAB_PROTOCOL_MESSAGE
 
@@ -462,6 +479,8 @@ template <typename Handler>
       return detail::decodeAndCall<Fault>(f, handler);
     case MessageType::kLog:
       return detail::decodeAndCall<Log>(f, handler);
+    case MessageType::kControllerInfo:
+      return detail::decodeAndCall<ControllerInfo>(f, handler);
     default:
       return Error::kUnknownType;
   }

@@ -97,6 +97,24 @@ void Device::handleFrame(const protocol::Frame& f) {
   ack.seq = f.seq;
   ack.type = f.type;
   send(ack);
+  // The host checks the gains the device built against its own design.
+  if (type == protocol::MessageType::kSetMpc || (type == protocol::MessageType::kSetModel && mpcLoaded_)) {
+    sendControllerInfo();
+  }
+}
+
+void Device::sendControllerInfo() {
+  protocol::ControllerInfo info;
+  info.nx = static_cast<std::uint8_t>(model_.nx());
+  info.ny = static_cast<std::uint8_t>(model_.ny());
+  info.np = mpcMessage_.np;
+  info.nc = mpcMessage_.nc;
+  info.constraints = static_cast<std::uint16_t>(mpc_.constraintCount());
+  const auto ky = mpc_.Ky();
+  const auto kmpc = mpc_.Kmpc();
+  for (int i = 0; i < info.ny; ++i) info.ky[static_cast<std::size_t>(i)] = ky(0, i);
+  for (int i = 0; i < info.nx + info.ny; ++i) info.kmpc[static_cast<std::size_t>(i)] = kmpc(0, i);
+  send(info);
 }
 
 // ---- Commands ------------------------------------------------------------------------------

@@ -105,6 +105,7 @@ class Device {
   template <typename M>
   void send(const M& message);
   void nack(const protocol::Frame& f, protocol::Error code, std::uint8_t detail);
+  void sendControllerInfo();  // CONTROLLER_INFO of the running MPC
 
   hal::Board& board_;
   DeviceIdentity identity_;

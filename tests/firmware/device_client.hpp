@@ -22,6 +22,7 @@ struct DeviceClient {
   std::vector<protocol::Nack> nacks;
   std::vector<protocol::Fault> faults;
   std::vector<protocol::HelloAck> hellos;
+  std::vector<protocol::ControllerInfo> controllerInfos;
 
   explicit DeviceClient(firmware::SimulatedDevice& s) : sim(s) {}
 
@@ -80,6 +81,7 @@ struct DeviceClient {
   void keep(const protocol::Fault& m) { faults.push_back(m); }
   void keep(const protocol::HelloAck& m) { hellos.push_back(m); }
   void keep(const protocol::Log&) {}
+  void keep(const protocol::ControllerInfo& m) { controllerInfos.push_back(m); }
 };
 
 }  // namespace motorlab::test

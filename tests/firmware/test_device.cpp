@@ -4,6 +4,7 @@
 #include <cmath>
 #include <memory>
 
+#include "core/mpc/mpc_impl.hpp"
 #include "core/signal/excitation.hpp"
 #include "device_client.hpp"
 
@@ -216,6 +217,56 @@ TEST_F(DeviceTest, RetuneWhileRunningIsBumpless) {
   }
   EXPECT_LE(worst, 20.0f + 1e-3f);  // never more than the du limit across the switch
   EXPECT_NEAR(sim->device().controller().config().inputWeight, 0.01f, 1e-9f);
+}
+
+// The device reports the gains it built, and they are the host's double-precision design of
+// the same model and settings (float against double: within 0.5 %).
+TEST_F(DeviceTest, ControllerInfoFollowsEachAcceptedSetMpcWithTheDesignedGains) {
+  loadController(0.1f);
+  ASSERT_EQ(host.controllerInfos.size(), 1u);  // SET_MODEL before any SET_MPC sends none
+  const proto::ControllerInfo info = host.controllerInfos[0];  // a copy: the vector grows
+  const auto d = motorlab::test::rigLinearModel();
+  EXPECT_EQ(info.nx, d.nx());
+  EXPECT_EQ(info.ny, 2);
+  EXPECT_EQ(info.np, 30);
+  EXPECT_EQ(info.nc, 4);
+  EXPECT_EQ(info.constraints, 16);  // u and du, both sides, over Nc = 4 moves
+
+  using Host = motorlab::mpc::Mpc<double, 8, 1, 2, 60, 10, 8>;
+  auto design = std::make_unique<Host>();
+  Host::Model m;
+  m.A = d.A;
+  m.B = d.B;
+  m.C = d.C;
+  m.D = d.D;
+  m.ts = d.ts;
+  Host::Config c;
+  c.outputWeight.resize(2);
+  c.outputWeight << 1.0, 0.0;
+  c.inputWeight = 0.1;
+  c.uMin.setConstant(1, -100);
+  c.uMax.setConstant(1, 100);
+  c.duMin.setConstant(1, -20);
+  c.duMax.setConstant(1, 20);
+  ASSERT_TRUE(design->setup(m, c).ok());
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NEAR(info.ky[static_cast<std::size_t>(i)], design->Ky()(0, i),
+                5e-3 * std::abs(design->Ky()(0, 0)) + 1e-9);
+  }
+  const double scale = design->Kmpc().cwiseAbs().maxCoeff();
+  for (int i = 0; i < info.nx + info.ny; ++i) {
+    EXPECT_NEAR(info.kmpc[static_cast<std::size_t>(i)], design->Kmpc()(0, i), 5e-3 * scale) << i;
+  }
+
+  proto::SetMpc refused;
+  refused.nc = 8;  // > the device's Nc maximum of 6: NACKed, and no CONTROLLER_INFO
+  EXPECT_FALSE(host.command(refused));
+  EXPECT_EQ(host.controllerInfos.size(), 1u);
+  proto::SetMpc lighter;
+  lighter.rWeight = 1.0f;
+  ASSERT_TRUE(host.command(lighter));
+  ASSERT_EQ(host.controllerInfos.size(), 2u);
+  EXPECT_LT(std::abs(host.controllerInfos[1].ky[0]), std::abs(info.ky[0]));  // heavier R, gentler
 }
 
 TEST_F(DeviceTest, UnknownAndMalformedFramesAreNackedAndNothingMoves) {

@@ -78,6 +78,9 @@ frames["Telemetry"] = (0x84, 255,
                        struct.pack("<QIB", 123456789012, 4242, 3) + f32(-37.5) +
                        struct.pack("<i", -2000) + f32(-0.8168, 1.25, -0.8, 1.2, -1.0) +
                        struct.pack("<HHHI", 7, 35, 0x0202, 0))
+# CONTROLLER_INFO seq 10: nx 2, ny 2, Np 30, Nc 4, 16 constraint rows, Ky (2), Kmpc (nx + ny).
+frames["ControllerInfo"] = (0x87, 10, bytes([2, 2, 30, 4]) + struct.pack("<H", 16) +
+                            f32(0.75, 0.0) + f32(12.5, -3.25, 0.75, 0.0))
 # A raw frame with a 252-byte payload and no zero: the 0xFF COBS code, then a longer tail.
 frames["Long"] = (0x7E, 0x11, bytes((i % 255) + 1 for i in range(252)))
 

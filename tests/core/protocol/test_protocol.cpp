@@ -266,6 +266,19 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded;
   EXPECT_EQ(wire(t, golden::kTelemetrySeq),
             Bytes(std::begin(golden::kTelemetryWire), std::end(golden::kTelemetryWire)));
+
+  p::ControllerInfo info;
+  info.nx = 2;
+  info.ny = 2;
+  info.np = 30;
+  info.nc = 4;
+  info.constraints = 16;
+  info.ky = {0.75f, 0.0f};
+  info.kmpc[0] = 12.5f;
+  info.kmpc[1] = -3.25f;
+  info.kmpc[2] = 0.75f;
+  EXPECT_EQ(wire(info, golden::kControllerInfoSeq),
+            Bytes(std::begin(golden::kControllerInfoWire), std::end(golden::kControllerInfoWire)));
 }
 
 TEST(Golden, LongFrameUsesTheFullCobsBlock) {
@@ -417,6 +430,16 @@ TEST(Messages, EveryTypeRoundTrips) {
   log.length = static_cast<std::uint8_t>(std::strlen(msg));
   std::memcpy(log.text.data(), msg, log.length);
   EXPECT_EQ(roundTrip(log, 19, 1 + log.length), log);
+
+  p::ControllerInfo info;
+  info.nx = p::kMaxNx;
+  info.ny = p::kMaxNy;
+  info.np = 30;
+  info.nc = 4;
+  info.constraints = 16;
+  info.ky = {0.5f, -0.25f};
+  for (std::size_t i = 0; i < info.kmpc.size(); ++i) info.kmpc[i] = static_cast<float>(i) - 2.5f;
+  EXPECT_EQ(roundTrip(info, 20, 6 + 4 * (2 + p::kMaxNx + 2)), info);
 }
 
 // ---- Decoders check lengths and ranges
@@ -451,6 +474,23 @@ TEST(Messages, WrongLengthIsBadLength) {
   longLog[0] = 1;
   EXPECT_EQ(decodeBytes(longLog, log), p::Error::kBadLength);
   EXPECT_EQ(decodeBytes(Bytes{}, log), p::Error::kBadLength);
+
+  // Gains promised by nx/ny but cut short, and sizes past the arrays before they are read.
+  p::ControllerInfo info;
+  info.nx = 2;
+  info.ny = 1;
+  info.np = 30;
+  info.nc = 4;
+  Bytes infoBytes = payloadOf(info);
+  p::ControllerInfo back;
+  EXPECT_EQ(decodeBytes(Bytes(infoBytes.begin(), infoBytes.end() - 1), back), p::Error::kBadLength);
+  EXPECT_EQ(decodeBytes(Bytes{7, 2, 30, 4, 0, 0}, back), p::Error::kExceedsCapacity);
+  EXPECT_EQ(decodeBytes(Bytes{2, 0, 30, 4, 0, 0}, back), p::Error::kOutOfRange);
+  info.nc = 31;
+  EXPECT_EQ(p::validate(info), p::Error::kOutOfRange);
+  info.nc = 4;
+  info.kmpc[2] = std::nanf("");
+  EXPECT_EQ(p::validate(info), p::Error::kNotFinite);
 }
 
 TEST(Messages, OutOfRangeAndNonFiniteFieldsAreRefused) {
