@@ -1,5 +1,6 @@
 #include "app/link/sim_link.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "firmware/boards/host/host_board.hpp"
@@ -11,6 +12,7 @@ namespace {
 // link timeout) per turn of the event loop, so the host's heartbeats, sent from the same loop,
 // always reach it in time. Time lost to a stalled loop is not repaid.
 constexpr int kMaxPeriodsPerTurn = 5;
+constexpr int kMinLossTimeoutMs = 250;
 }
 
 SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
@@ -22,8 +24,12 @@ SimLink::~SimLink() { close(); }
 
 void SimLink::setTimeScale(double scale) {
   timeScale_ = std::clamp(scale, 0.05, 200.0);
+  // Heartbeats keep their device-time rate. The host's loss timeout shrinks with the scale
+  // but not below kMinLossTimeoutMs of wall time: a loaded GUI thread (a replot, a big dialog)
+  // stalls for tens of milliseconds, the device does not run ahead meanwhile, and 1 s / 50
+  // would call that a lost link. The operator still sees a real loss well within 1 s.
   setTiming(static_cast<int>(std::lround(100.0 / timeScale_)),
-            static_cast<int>(std::lround(1000.0 / timeScale_)));
+            std::max(kMinLossTimeoutMs, static_cast<int>(std::lround(1000.0 / timeScale_))));
 }
 
 bool SimLink::openTransport(QString& error) {
