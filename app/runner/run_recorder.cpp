@@ -1,5 +1,6 @@
 #include "app/runner/run_recorder.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/protocol/model_frame.hpp"
@@ -10,6 +11,94 @@ namespace {
 constexpr double kTs = 0.02;  // the device's control period [s]
 
 }  // namespace
+
+// ---- CommandSequence -------------------------------------------------------------------------
+
+CommandSequence::CommandSequence(DeviceLink* link, QObject* parent) : QObject(parent), link_(link) {
+  answerTimeout_.setSingleShot(true);
+  connect(&answerTimeout_, &QTimer::timeout, this, [this] {
+    fail(QStringLiteral("the device did not answer %1").arg(pendingName_));
+  });
+}
+
+QString CommandSequence::nackReason(const protocol::Nack& n) {
+  QString why = QString::fromLatin1(protocol::errorName(n.code));
+  if (n.code == protocol::Error::kRejected && n.detail != 0) {
+    why += QStringLiteral(" (%1)").arg(QString::fromLatin1(errorCodeName(static_cast<ErrorCode>(n.detail))));
+  }
+  return why;
+}
+
+bool CommandSequence::start(QString& error) {
+  if (running_) {
+    error = QStringLiteral("a command sequence is already in progress");
+    return false;
+  }
+  if (link_ == nullptr || link_->state() != DeviceLink::State::Connected) {
+    error = QStringLiteral("the device is not connected");
+    return false;
+  }
+  running_ = true;
+  pendingSeq_ = -1;
+  connections_ << connect(link_, &DeviceLink::ackReceived, this, [this](quint8 seq, quint8) {
+    if (pendingSeq_ != static_cast<int>(seq)) return;
+    pendingSeq_ = -1;
+    answerTimeout_.stop();
+    emit commandAcked(pendingName_);
+    QString sendError;
+    if (!sendNext(sendError)) fail(sendError);
+  });
+  connections_ << connect(link_, &DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
+    if (pendingSeq_ != static_cast<int>(n.seq)) return;
+    fail(QStringLiteral("the device refused %1: %2").arg(pendingName_, nackReason(n)));
+  });
+  connections_ << connect(link_, &DeviceLink::stateChanged, this, [this](DeviceLink::State s) {
+    if (s != DeviceLink::State::Connected) fail(QStringLiteral("link lost"));
+  });
+  if (sendNext(error)) return true;
+  stopListening();
+  return false;
+}
+
+bool CommandSequence::sendNext(QString& error) {
+  if (queue_.empty()) {
+    stopListening();
+    emit completed();
+    return true;
+  }
+  pendingName_ = names_.front();
+  const int seq = queue_.front()();
+  queue_.erase(queue_.begin());
+  names_.erase(names_.begin());
+  if (seq < 0) {
+    error = QStringLiteral("cannot send %1: %2").arg(pendingName_, link_->errorString());
+    return false;
+  }
+  pendingSeq_ = seq;
+  // Generous: the link itself is declared lost after timeoutMs without any frame.
+  answerTimeout_.start(std::max(1000, 3 * link_->timeoutMs()));
+  return true;
+}
+
+void CommandSequence::fail(const QString& message) {
+  if (!running_) return;
+  stopListening();
+  emit failed(message);
+}
+
+void CommandSequence::cancel() { stopListening(); }
+
+void CommandSequence::stopListening() {
+  running_ = false;
+  pendingSeq_ = -1;
+  queue_.clear();
+  names_.clear();
+  answerTimeout_.stop();
+  for (const auto& c : connections_) disconnect(c);
+  connections_.clear();
+}
+
+// ---- RunRecorder -----------------------------------------------------------------------------
 
 RunRecorder::RunRecorder(DeviceLink* link, QObject* parent) : QObject(parent), link_(link) {
   qRegisterMetaType<motorlab::app::RunOutcome>();
@@ -33,25 +122,15 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
   meta.append(qMakePair(QStringLiteral("link"), link_->description()));
   if (!writer_.open(path, telemetryColumns(), kTs, meta, error)) return false;
   samples_.clear();
-  queue_.clear();
-  queueNames_.clear();
-  pendingSeq_ = -1;
   haveFirst_ = false;
   running_ = true;
+  if (sequence_ != nullptr) sequence_->deleteLater();
+  sequence_ = new CommandSequence(link_, this);
+  connect(sequence_, &CommandSequence::failed, this, [this](const QString& message) {
+    if (link_ != nullptr) link_->send(protocol::SetMode{});  // whatever was accepted, the motor stays off
+    finish(RunOutcome::Status::kFailed, message);
+  });
   connections_ << connect(link_, &DeviceLink::telemetryReceived, this, &RunRecorder::onTelemetry);
-  connections_ << connect(link_, &DeviceLink::ackReceived, this, [this](quint8 seq, quint8) {
-    if (pendingSeq_ != static_cast<int>(seq)) return;
-    pendingSeq_ = -1;
-    QString sendError;
-    if (!sendNext(sendError)) finish(RunOutcome::Status::kFailed, sendError);
-  });
-  connections_ << connect(link_, &DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
-    if (pendingSeq_ != static_cast<int>(n.seq)) return;
-    QString why = QString::fromLatin1(protocol::errorName(n.code));
-    if (n.code == protocol::Error::kRejected) why += QStringLiteral(" (%1)").arg(QString::fromLatin1(errorCodeName(static_cast<ErrorCode>(n.detail))));
-    link_->send(protocol::SetMode{});  // whatever was already accepted, the motor stays off
-    finish(RunOutcome::Status::kFailed, QStringLiteral("the device refused %1: %2").arg(pendingName_, why));
-  });
   connections_ << connect(link_, &DeviceLink::stateChanged, this, [this](DeviceLink::State s) {
     if (s != DeviceLink::State::Connected) finish(RunOutcome::Status::kFailed, QStringLiteral("link lost"));
   });
@@ -64,24 +143,10 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
   return true;
 }
 
-template <typename M>
-void RunRecorder::enqueue(const M& m) {
-  queue_.push_back([this, m] { return link_->send(m); });
-  queueNames_.push_back(QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType))));
-}
-
-bool RunRecorder::sendNext(QString& error) {
-  if (queue_.empty()) return true;
-  pendingName_ = queueNames_.front();
-  const int seq = queue_.front()();
-  queue_.erase(queue_.begin());
-  queueNames_.erase(queueNames_.begin());
-  if (seq < 0) {
-    error = QStringLiteral("cannot send %1: %2").arg(pendingName_, link_->errorString());
-    return false;
-  }
-  pendingSeq_ = seq;
-  return true;
+bool RunRecorder::startSequence(QString& error) {
+  if (sequence_->start(error)) return true;
+  finish(RunOutcome::Status::kFailed, error);
+  return false;
 }
 
 bool RunRecorder::startExperiment(const protocol::StartExcitation& excitation, const QString& path,
@@ -96,10 +161,8 @@ bool RunRecorder::startExperiment(const protocol::StartExcitation& excitation, c
   if (!begin(path, meta, error)) return false;
   runMode_ = protocol::Mode::kExcitation;
   plannedSamples_ = static_cast<std::uint32_t>(std::lround(excitation.duration / kTs));
-  enqueue(excitation);
-  if (sendNext(error)) return true;
-  finish(RunOutcome::Status::kFailed, error);
-  return false;
+  sequence_->add(excitation);
+  return startSequence(error);
 }
 
 bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
@@ -112,23 +175,75 @@ bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
     error = QStringLiteral("the duration must be a positive number of seconds");
     return false;
   }
+  const bool streamed = !plan.setpoints.empty();
+  if (streamed) {
+    for (std::size_t i = 0; i < plan.setpoints.size(); ++i) {
+      if (!std::isfinite(plan.setpoints[i])) {
+        error = QStringLiteral("streamed reference sample %1 is not a finite number").arg(i);
+        return false;
+      }
+    }
+    if (link_ == nullptr || !link_->hasDeviceInfo() || link_->deviceInfo().setpointBuffer == 0) {
+      error = QStringLiteral("the device reported no setpoint buffer: it cannot take a streamed reference");
+      return false;
+    }
+  }
   QList<QPair<QString, QString>> meta = metadata;
   meta.append(qMakePair(QStringLiteral("source"), QStringLiteral("closed loop")));
   if (!begin(path, meta, error)) return false;
   runMode_ = protocol::Mode::kClosedLoop;
   plannedSamples_ = static_cast<std::uint32_t>(std::lround(plan.duration / kTs));
+  setpoints_ = plan.setpoints;
+  setpointsSent_ = 0;
+  setpointBuffer_ = streamed ? link_->deviceInfo().setpointBuffer : 0;
   protocol::SetMode idle;  // a model can only change while not in closed loop
   protocol::SetMode closed;
   closed.mode = protocol::Mode::kClosedLoop;
-  enqueue(idle);
-  enqueue(protocol::setModelFrom(plan.model));
-  enqueue(plan.mpc);
-  enqueue(plan.estimator);
-  enqueue(plan.reference);
-  enqueue(closed);
-  if (sendNext(error)) return true;
-  finish(RunOutcome::Status::kFailed, error);
-  return false;
+  sequence_->add(idle);
+  sequence_->add(protocol::setModelFrom(plan.model));
+  sequence_->add(plan.mpc);
+  sequence_->add(plan.estimator);
+  if (streamed) {
+    protocol::SetReference r;
+    r.kind = protocol::ReferenceKind::kStreamed;
+    r.totalSamples = static_cast<std::uint32_t>(setpoints_.size());
+    sequence_->add(r);
+    // Fill the device's buffer before the loop starts; telemetry keeps it ahead afterwards.
+    const auto prefill = std::min<std::size_t>(setpoints_.size(), setpointBuffer_);
+    for (std::size_t start = 0; start < prefill; start += protocol::kMaxChunkSamples) {
+      protocol::SetpointChunk c;
+      c.startIndex = static_cast<std::uint32_t>(start);
+      c.count = static_cast<std::uint8_t>(std::min(protocol::kMaxChunkSamples, prefill - start));
+      for (std::size_t i = 0; i < c.count; ++i) c.samples[i] = setpoints_[start + i];
+      sequence_->add(c);
+    }
+    setpointsSent_ = static_cast<std::uint32_t>(prefill);
+    // A chunk refused later in the run (one lost on the way) is sent again from its start.
+    connections_ << connect(link_, &DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
+      const auto it = chunkStarts_.find(n.seq);
+      if (it != chunkStarts_.end()) setpointsSent_ = std::min(setpointsSent_, it.value());
+    });
+  } else {
+    sequence_->add(plan.reference);
+  }
+  sequence_->add(closed);
+  return startSequence(error);
+}
+
+void RunRecorder::sendSetpoints(std::uint32_t until) {
+  until = std::min<std::uint32_t>(until, static_cast<std::uint32_t>(setpoints_.size()));
+  // Whole chunks while far from the end, so the link does not carry one frame per sample.
+  while (setpointsSent_ < until &&
+         (until - setpointsSent_ >= protocol::kMaxChunkSamples || until == setpoints_.size())) {
+    protocol::SetpointChunk c;
+    c.startIndex = setpointsSent_;
+    c.count = static_cast<std::uint8_t>(std::min<std::uint32_t>(protocol::kMaxChunkSamples, until - setpointsSent_));
+    for (std::uint32_t i = 0; i < c.count; ++i) c.samples[i] = setpoints_[setpointsSent_ + i];
+    const int seq = link_->send(c);
+    if (seq < 0) return;
+    chunkStarts_.insert(static_cast<quint8>(seq), setpointsSent_);
+    setpointsSent_ += c.count;
+  }
 }
 
 void RunRecorder::abort() {
@@ -150,6 +265,8 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
     haveFirst_ = true;
     firstSample_ = t.sampleIndex;
   }
+  // The device is at or past this sample, so its buffer has room up to here + its size.
+  if (!setpoints_.empty()) sendSetpoints(t.sampleIndex - firstSample_ + setpointBuffer_);
   QString error;
   if (!writer_.append(telemetryRow(t, firstSample_, kTs), error)) {
     finish(RunOutcome::Status::kFailed, error);
@@ -167,8 +284,10 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
 void RunRecorder::finish(RunOutcome::Status status, const QString& message) {
   if (!running_) return;
   running_ = false;
+  if (sequence_ != nullptr) sequence_->cancel();
   for (const auto& c : connections_) disconnect(c);
   connections_.clear();
+  chunkStarts_.clear();
   RunOutcome outcome;
   outcome.status = status;
   outcome.message = message;

@@ -5,11 +5,16 @@
 // reason), records every telemetry sample of the run's mode, and ends when the device reports
 // the excitation done, when the requested duration has been recorded, on abort (the motor is
 // stopped), or on link loss / a device FAULT (the rows received so far stay on disk).
+//
+// CommandSequence is the configuration part on its own (the Control page's upload uses it):
+// commands go one at a time, each only after the device ACKed the one before.
 #pragma once
 
 #include <functional>
+#include <QHash>
 #include <QObject>
 #include <QPointer>
+#include <QTimer>
 #include <vector>
 
 #include "app/link/device_link.hpp"
@@ -31,8 +36,56 @@ struct TrackPlan {
   model::StateSpaceXd model;  // discrete, at the device's Ts
   protocol::SetMpc mpc;
   protocol::SetEstimator estimator;
-  protocol::SetReference reference;
+  protocol::SetReference reference;  // ignored when setpoints is not empty
+  // A streamed reference [m], one sample per control period: sent in SETPOINT_CHUNKs, the
+  // device's buffer filled before closed loop starts and kept ahead of it during the run. The
+  // device holds the last sample after the end.
+  std::vector<float> setpoints;
   double duration = 10.0;  // [s] of closed loop to record
+};
+
+// Sends device commands one at a time: the next only after the device ACKed the last, so a
+// refused command stops the sequence before anything after it (a mode change, say) is applied.
+// Ends with completed(), or failed() naming the refused command and the device's reason
+// ("the device refused SET_MPC: rejected (invalid argument)"), a lost link, or no answer.
+class CommandSequence : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit CommandSequence(DeviceLink* link, QObject* parent = nullptr);
+
+  template <typename M>
+  void add(const M& m) {
+    queue_.push_back([this, m] { return link_->send(m); });
+    names_.push_back(QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType))));
+  }
+  // Sends the first command. False (nothing pending) if the link is not connected or the first
+  // command cannot be sent; an empty sequence completes at once.
+  bool start(QString& error);
+  // Stops waiting; nothing more is sent and no signal follows.
+  void cancel();
+  bool isRunning() const { return running_; }
+  // The device's reason for a NACK, as operators read it.
+  static QString nackReason(const protocol::Nack& n);
+
+ signals:
+  void completed();
+  void failed(const QString& message);
+  void commandAcked(const QString& name);
+
+ private:
+  bool sendNext(QString& error);
+  void fail(const QString& message);
+  void stopListening();
+
+  QPointer<DeviceLink> link_;
+  std::vector<std::function<int()>> queue_;  // commands not sent yet; each returns its seq
+  std::vector<QString> names_;
+  int pendingSeq_ = -1;  // the command waiting for its ACK
+  QString pendingName_;
+  bool running_ = false;
+  QTimer answerTimeout_;
+  QList<QMetaObject::Connection> connections_;
 };
 
 class RunRecorder : public QObject {
@@ -60,12 +113,12 @@ class RunRecorder : public QObject {
 
  private:
   bool begin(const QString& path, const QList<QPair<QString, QString>>& metadata, QString& error);
-  // Configuration goes one command at a time: the next only after the device ACKed the last,
-  // so a refused command stops the sequence before the motor is started on an old setup.
-  template <typename M>
-  void enqueue(const M& m);
-  bool sendNext(QString& error);
+  // Configuration goes through a CommandSequence, so a refused command stops it before the
+  // motor is started on an old setup.
+  bool startSequence(QString& error);
   void onTelemetry(const protocol::Telemetry& t);
+  // Streamed reference: chunks up to `until` (exclusive), never past the device's buffer.
+  void sendSetpoints(std::uint32_t until);
   void finish(RunOutcome::Status status, const QString& message);
 
   QPointer<DeviceLink> link_;
@@ -76,10 +129,11 @@ class RunRecorder : public QObject {
   bool haveFirst_ = false;
   std::uint32_t firstSample_ = 0;
   std::vector<protocol::Telemetry> samples_;
-  std::vector<std::function<int()>> queue_;  // commands not sent yet; each returns its seq
-  std::vector<QString> queueNames_;
-  int pendingSeq_ = -1;  // the command waiting for its ACK
-  QString pendingName_;
+  CommandSequence* sequence_ = nullptr;  // the current run's configuration
+  std::vector<float> setpoints_;         // streamed reference of the current run
+  std::uint32_t setpointsSent_ = 0;
+  std::uint32_t setpointBuffer_ = 0;     // the device's buffer [samples]
+  QHash<quint8, std::uint32_t> chunkStarts_;  // seq of a chunk sent during the run -> its start
   QList<QMetaObject::Connection> connections_;
 };
 

@@ -2,6 +2,8 @@
 #include <QSignalSpy>
 #include <QTemporaryDir>
 #include <QTest>
+#include <algorithm>
+#include <cmath>
 
 #include "app/link/sim_link.hpp"
 #include "app/runner/run_recorder.hpp"
@@ -120,6 +122,62 @@ class TestRuns : public QObject {
     outcome = done.at(0).at(0).value<RunOutcome>();
     QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
     QVERIFY2(outcome.message.contains("SET_MPC") && outcome.message.contains("invalid argument"), qPrintable(outcome.message));
+    QCOMPARE(link.device()->board().duty(), 0.0f);
+  }
+
+  void streamedReferenceIsKeptAheadOfTheDeviceBeyondItsBuffer() {
+    QTemporaryDir dir;
+    SimLink link;
+    QVERIFY(openSim(link, 25.0));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    TrackPlan plan;
+    plan.model = motorlab::test::rigLinearModel();
+    plan.duration = 12.0;
+    // 0 for 1 s, then 1.5 m, 600 samples: more than twice the device's 256-sample buffer.
+    plan.setpoints.assign(600, 1.5f);
+    std::fill(plan.setpoints.begin(), plan.setpoints.begin() + 50, 0.0f);
+    QString error;
+    QVERIFY2(run.startTracking(plan, dir.filePath("streamed.csv"), {}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+    QCOMPARE(outcome.rows, 600);
+    const auto& s = run.samples();
+    QCOMPARE(s[49].reference, 0.0f);
+    QCOMPARE(s[50].reference, 1.5f);
+    QCOMPARE(s[599].reference, 1.5f);
+    QCOMPARE(link.device()->device().counters().underruns, 0u);
+    QVERIFY(std::abs(s.back().estimatedPosition - 1.5f) < 0.02f);
+
+    // A reference sample that is not a number is refused before anything is sent.
+    plan.setpoints[300] = std::nanf("");
+    QVERIFY(!run.startTracking(plan, dir.filePath("nan.csv"), {}, error));
+    QCOMPARE(error, QStringLiteral("streamed reference sample 300 is not a finite number"));
+  }
+
+  void commandSequenceStopsAtTheRefusedCommand() {
+    SimLink link;
+    QVERIFY(openSim(link, 10.0));
+    CommandSequence seq(&link);
+    QSignalSpy failed(&seq, &CommandSequence::failed);
+    QSignalSpy acked(&seq, &CommandSequence::commandAcked);
+    seq.add(proto::SetTelemetry{});
+    seq.add(proto::SetMpc{});  // no model on the device yet: refused
+    proto::SetMode open;
+    open.mode = proto::Mode::kOpenLoop;
+    open.duty = 30.0f;
+    seq.add(open);
+    QString error;
+    QVERIFY2(seq.start(error), qPrintable(error));
+    QVERIFY(failed.wait(3000));
+    QCOMPARE(failed.at(0).at(0).toString(), QStringLiteral("the device refused SET_MPC: wrong mode"));
+    QCOMPARE(acked.size(), 1);
+    QCOMPARE(acked.at(0).at(0).toString(), QStringLiteral("SET_TELEMETRY"));
+    QVERIFY(!seq.isRunning());
+    // The open-loop command after the refusal never went out.
+    QTest::qWait(200);
+    QCOMPARE(link.device()->device().mode(), proto::Mode::kIdle);
     QCOMPARE(link.device()->board().duty(), 0.0f);
   }
 };
