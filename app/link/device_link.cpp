@@ -140,8 +140,8 @@ void DeviceLink::tick() {
     lastHelloMs_ = clock_.elapsed();
     send(protocol::Hello{});
   }
-  if (state_ == State::Connected && sinceValidFrame_.elapsed() > timeoutMs_) {
-    setError(QStringLiteral("link lost: no valid frame for %1 ms").arg(sinceValidFrame_.elapsed()));
+  if (const qint64 silence = silenceMs(); state_ == State::Connected && silence > timeoutMs_) {
+    setError(QStringLiteral("link lost: no valid frame for %1 ms").arg(silence));
     setState(State::Lost);
   }
   const qint64 now = clock_.elapsed();

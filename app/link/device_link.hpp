@@ -107,6 +107,9 @@ class DeviceLink : public QObject {
   virtual bool openTransport(QString& error) = 0;
   virtual void closeTransport() = 0;
   virtual bool writeTransport(const QByteArray& bytes) = 0;
+  // How long the link has been silent, against the loss timeout: wall time since the last
+  // valid frame. A link to a device that runs on another clock can count that clock instead.
+  virtual qint64 silenceMs() const { return sinceValidFrame_.elapsed(); }
   // Subclasses call this with every chunk of bytes from the device.
   void bytesArrived(const QByteArray& bytes);
   // Subclasses call this when the transport itself failed (port unplugged).

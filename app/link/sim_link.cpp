@@ -12,7 +12,6 @@ namespace {
 // link timeout) per turn of the event loop, so the host's heartbeats, sent from the same loop,
 // always reach it in time. Time lost to a stalled loop is not repaid.
 constexpr int kMaxPeriodsPerTurn = 5;
-constexpr int kMinLossTimeoutMs = 250;
 }
 
 SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
@@ -24,12 +23,15 @@ SimLink::~SimLink() { close(); }
 
 void SimLink::setTimeScale(double scale) {
   timeScale_ = std::clamp(scale, 0.05, 200.0);
-  // Heartbeats keep their device-time rate. The host's loss timeout shrinks with the scale
-  // but not below kMinLossTimeoutMs of wall time: a loaded GUI thread (a replot, a big dialog)
-  // stalls for tens of milliseconds, the device does not run ahead meanwhile, and 1 s / 50
-  // would call that a lost link. The operator still sees a real loss well within 1 s.
+  // Heartbeat and loss timeout keep their device-time values (100 ms, 1 s).
   setTiming(static_cast<int>(std::lround(100.0 / timeScale_)),
-            std::max(kMinLossTimeoutMs, static_cast<int>(std::lround(1000.0 / timeScale_))));
+            static_cast<int>(std::lround(1000.0 / timeScale_)));
+}
+
+qint64 SimLink::silenceMs() const {
+  const double deviceWallMs =
+      static_cast<double>(periodsRun_ - periodsAtArrival_) * 20.0 / timeScale_;
+  return std::min(DeviceLink::silenceMs(), static_cast<qint64>(deviceWallMs));
 }
 
 bool SimLink::openTransport(QString& error) {
@@ -41,6 +43,7 @@ bool SimLink::openTransport(QString& error) {
   sim_ = std::move(sim);
   delayed_.clear();
   periodsDone_ = 0;
+  periodsRun_ = periodsAtArrival_ = 0;
   wall_.start();
   // Often enough that kMaxPeriodsPerTurn keeps up with the time scale.
   pace_.start(std::clamp(static_cast<int>(100.0 / timeScale_ / 2.0), 1, 5));
@@ -92,6 +95,7 @@ void SimLink::advance() {
   const int owed = static_cast<int>(due - periodsDone_);
   const int periods = std::min(owed, kMaxPeriodsPerTurn);
   for (int i = 0; i < periods; ++i) sim_->step();
+  periodsRun_ += static_cast<std::uint64_t>(std::max(periods, 0));
   periodsDone_ = owed > kMaxPeriodsPerTurn ? due : periodsDone_ + periods;
 
   std::uint8_t buffer[4096];
@@ -112,7 +116,10 @@ void SimLink::advance() {
   while (!delayed_.empty() && delayed_.front().first <= now) {
     const QByteArray bytes = std::move(delayed_.front().second);
     delayed_.pop_front();
-    if (!bytes.isEmpty()) bytesArrived(bytes);
+    if (!bytes.isEmpty()) {
+      periodsAtArrival_ = periodsRun_;
+      bytesArrived(bytes);
+    }
   }
 }
 

@@ -59,6 +59,9 @@ class SimLink final : public DeviceLink {
   bool openTransport(QString& error) override;
   void closeTransport() override;
   bool writeTransport(const QByteArray& bytes) override;
+  // Silence counts device time, not wall time: while the host's event loop stalls (a replot, a
+  // window grab) the device does not run either, so it sends nothing and is not lost.
+  qint64 silenceMs() const override;
 
  private:
   void advance();
@@ -70,6 +73,8 @@ class SimLink final : public DeviceLink {
   QElapsedTimer wall_;
   double timeScale_ = 1.0;
   double periodsDone_ = 0;
+  std::uint64_t periodsRun_ = 0;       // control periods the device really ran
+  std::uint64_t periodsAtArrival_ = 0;  // periodsRun_ when bytes last reached the host
   double corruptRate_ = 0, dropRate_ = 0;
   int delayMs_ = 0;
   bool commLost_ = false;
