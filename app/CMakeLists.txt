@@ -18,6 +18,10 @@ target_include_directories(motorlab_app PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(motorlab_app PUBLIC Qt6::Core Qt6::SerialPort motorlab_host_board
                                            motorlab_core_host motorlab_json
                                     PRIVATE motorlab_warnings)
+# The QEMU image as a device: the firmware preset's output is the default image.
+target_sources(motorlab_app PRIVATE link/qemu_link.cpp link/qemu_link.hpp)
+set_source_files_properties(link/qemu_link.cpp PROPERTIES COMPILE_DEFINITIONS
+  "MOTORLAB_QEMU_IMAGE_BUILD=\"${PROJECT_SOURCE_DIR}/build/firmware/firmware/motorlab-fw-qemu.elf\"")
 
 # The simulated device on a pseudo-terminal, in real time.
 add_executable(motorlab-sim sim/main.cpp)
@@ -35,4 +39,11 @@ if(TARGET motorlab_ident)
                                           PRIVATE motorlab_warnings)
   add_executable(motorlab-cli cli/main.cpp)
   target_link_libraries(motorlab-cli PRIVATE motorlab_workflow motorlab_flash motorlab_warnings)
+endif()
+
+# cmake --install: the command-line tools beside the GUI.
+include(GNUInstallDirs)
+install(TARGETS motorlab-sim RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+if(TARGET motorlab-cli)
+  install(TARGETS motorlab-cli RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()

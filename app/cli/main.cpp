@@ -12,10 +12,13 @@
 //     MPC: [--np 30] [--nc 4] [--r 0.1] [--weight-position 1] [--weight-speed 0]
 //          [--umin -100] [--umax 100] [--du 100]          (the paper's Table 1 by default)
 //     REF: [--reference step|sine] [--amplitude M] [--period S] [--duration S] [--preview]
-//   motorlab-cli [--json] replicate  --out DIR [--device DEV]
+//   motorlab-cli [--json] replicate  --out DIR [--device DEV] [--schedule auto|paper|short]
+//                                    (figures/*.png and their data, metrics.json, report.md)
 //   motorlab-cli [--json] flash      --image FILE [--tool st-flash|openocd|dfu-util] [--no-verify]
 //
-// DEV is sim (the simulated device, 50x real time), sim:SCALE, or a serial port path.
+// DEV is sim (the simulated device, 50x real time), sim:SCALE, qemu (the firmware image in
+// QEMU, real time; the image from MOTORLAB_QEMU_IMAGE or the build), qemu:IMAGE, or a serial
+// port path.
 // Progress goes to stderr; results to stdout (JSON with --json). Exit codes: 0 ok, 1 a check
 // failed, 64 usage, 65 bad data or file, 69 device error, 70 internal error.
 #include <QCoreApplication>
@@ -28,8 +31,9 @@
 #include <QStringList>
 #include <cstdio>
 
-#include "app/workflow/workflow.hpp"
 #include "app/flash/flasher.hpp"
+#include "app/workflow/workflow.hpp"
+#include "ui/report/figures.hpp"
 
 using namespace motorlab::app;
 using namespace motorlab::app::workflow;
@@ -55,7 +59,7 @@ const QHash<QString, QStringList> kCommandOptions{
     {"design", {"model", "out", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"simulate", {"model", "reference", "amplitude", "period", "duration", "preview", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
-    {"replicate", {"out", "device"}},
+    {"replicate", {"out", "device", "schedule"}},
     {"flash", {"image", "tool", "no-verify"}},
 };
 
@@ -410,8 +414,18 @@ int cmdFlash(const Args& a) {
 int cmdReplicate(const Args& a) {
   QString error;
   if (!required(a, {"out"}, error)) return usage(error);
+  ReplicateOptions options;
+  const QString schedule = a.value("schedule", "auto");
+  if (schedule == "paper") {
+    options.schedule = ReplicateOptions::Schedule::kPaper;
+  } else if (schedule == "short") {
+    options.schedule = ReplicateOptions::Schedule::kShort;
+  } else if (schedule != "auto") {
+    return usage(QStringLiteral("--schedule must be auto, paper or short, got '%1'").arg(schedule));
+  }
+  options.renderFigure = &motorlab::report::savePng;
   QJsonObject metrics;
-  if (Step s = replicate(a.value("device", "sim"), a.value("out"), progressLine, metrics); !s.ok()) return fail(s);
+  if (Step s = replicate(a.value("device", "sim"), a.value("out"), options, progressLine, metrics); !s.ok()) return fail(s);
   emitResult(a, metrics, QString::fromUtf8(QJsonDocument(metrics).toJson(QJsonDocument::Indented)).trimmed());
   return kOk;
 }
@@ -419,10 +433,14 @@ int cmdReplicate(const Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  QCoreApplication app(argc, argv);
+  QStringList argList;
+  for (int i = 0; i < argc; ++i) argList << QString::fromLocal8Bit(argv[i]);
   Args a;
   QString error;
-  if (!parse(app.arguments(), a, error)) return usage(error);
+  if (!parse(argList, a, error)) return usage(error);
+  // Only replicate draws (QCustomPlot needs a QApplication); the rest stay console-only.
+  const auto app = a.command == "replicate" ? motorlab::report::makeApplication(argc, argv)
+                                            : std::make_unique<QCoreApplication>(argc, argv);
   if (a.command == "info") return cmdInfo(a);
   if (a.command == "experiment") return cmdExperiment(a);
   if (a.command == "identify") return cmdIdentify(a);

@@ -7,6 +7,7 @@
 #include <QString>
 #include <functional>
 #include <memory>
+#include <vector>
 
 #include "app/link/device_link.hpp"
 #include "app/runner/run_recorder.hpp"
@@ -34,7 +35,8 @@ struct Step {
 // Progress lines for long steps go to stderr through this (never to stdout).
 using Progress = std::function<void(const QString&)>;
 
-// "sim", "sim:SCALE" (time scale, default 50), or a serial port path. Waits for HELLO_ACK.
+// "sim", "sim:SCALE" (time scale, default 50), "qemu" (the firmware image in QEMU, real time;
+// the image as QemuLink finds it), "qemu:IMAGE", or a serial port path. Waits for HELLO_ACK.
 Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs = 3000);
 
 // Runs an excitation and records it; blocks in a local event loop.
@@ -69,11 +71,46 @@ Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
                             const protocol::SetReference& reference);
 
-// report.md: the settings beside the paper's Table 1 and every metric, as tables.
+// report.md: the settings beside the paper's Table 1, every metric as tables, and the figures
+// listed in metrics["figures"] beside them.
 Step writeReport(const QString& path, const QJsonObject& metrics);
 
-// The whole paper replication into dir (experiments, model, runs, metrics.json, report.md).
-Step replicate(const QString& deviceSpec, const QString& dir, const Progress& progress,
-               QJsonObject& metrics);
+// One figure's data: a common time axis and panels stacked under it, each with named series.
+struct FigureSeries {
+  QString name;  // legend entry and CSV column
+  std::vector<double> y;
+  bool dashed = false;  // references and models; measurements are solid
+};
+struct FigurePanel {
+  QString yLabel;  // with the unit, "position [m]"
+  std::vector<FigureSeries> series;
+};
+struct FigureData {
+  QString name;     // file stem, "fig6_step_tracking"
+  QString title;    // "Fig. 6 - ..."
+  QString caption;  // for report.md: what it shows, against what in the paper
+  QString xLabel = QStringLiteral("time [s]");
+  std::vector<double> t;
+  std::vector<FigurePanel> panels;
+};
+// NAME.csv: t then one column per series, "panel/series" named; series shorter than t leave
+// their cells empty.
+Step writeFigureCsv(const FigureData& figure, const QString& path);
+// Draws a figure into a PNG. app/ has no widgets: motorlab-cli passes ui/report's renderer.
+using FigureRenderer = std::function<Step(const FigureData&, const QString& pngPath)>;
+
+struct ReplicateOptions {
+  // Paper: 60 s experiments, 15 s steps, 30 s sines (4 min of device time). Short: 30 s and
+  // 20 s experiments, 10 s steps, 20 s sines (2 min 10 s), for real-time devices such as
+  // QEMU. Auto: short on QEMU, the paper's elsewhere.
+  enum class Schedule { kAuto, kPaper, kShort };
+  Schedule schedule = Schedule::kAuto;
+  FigureRenderer renderFigure;  // empty: the figures' CSVs only
+};
+
+// The whole paper replication into dir (experiments, model, runs, figures, metrics.json,
+// report.md).
+Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOptions& options,
+               const Progress& progress, QJsonObject& metrics);
 
 }  // namespace motorlab::app::workflow

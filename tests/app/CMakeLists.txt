@@ -23,3 +23,25 @@ if(TARGET motorlab-cli)
   target_compile_definitions(test_app_replicate PRIVATE
                              MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
 endif()
+
+# The QEMU firmware image as a DeviceLink (real time, ~10 s; RUN_SERIAL like tests/e2e so QEMU's
+# real-time SysTick does not starve behind a parallel ctest). Skips when QEMU or the image is
+# missing.
+motorlab_add_qt_test(test_app_qemu_link motorlab_app test_qemu_link.cpp)
+set_tests_properties(test_app_qemu_link PROPERTIES TIMEOUT 120 RUN_SERIAL ON)
+
+# test_cli's info on QEMU; replicate's PNGs are decoded with QImage; replicate --device qemu
+# against the simulated device runs as its own entry: real time (~2.5 min), RUN_SERIAL like the
+# QEMU tests.
+if(TARGET motorlab-cli)
+  find_package(Qt6 REQUIRED COMPONENTS Gui)
+  target_link_libraries(test_app_replicate PRIVATE Qt6::Gui)
+  target_compile_definitions(test_app_cli PRIVATE
+    MOTORLAB_QEMU_IMAGE_DEFAULT="${PROJECT_SOURCE_DIR}/build/firmware/firmware/motorlab-fw-qemu.elf")
+  target_compile_definitions(test_app_replicate PRIVATE
+    MOTORLAB_QEMU_IMAGE_DEFAULT="${PROJECT_SOURCE_DIR}/build/firmware/firmware/motorlab-fw-qemu.elf")
+  add_test(NAME test_app_replicate_qemu
+           COMMAND test_app_replicate replicateOnQemuAgreesWithTheSimulatedDevice)
+  set_tests_properties(test_app_replicate_qemu PROPERTIES TIMEOUT 360 RUN_SERIAL ON ENVIRONMENT
+                       "QT_QPA_PLATFORM=offscreen;MOTORLAB_REPLICATE_QEMU=1")
+endif()

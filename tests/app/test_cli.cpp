@@ -3,8 +3,10 @@
 #include <QJsonObject>
 #include <QJsonArray>
 #include <QDir>
+#include <QFileInfo>
 #include <QProcess>
 #include <QProcessEnvironment>
+#include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
 
@@ -86,6 +88,37 @@ class TestCli : public QObject {
     Run r = cli({"info", "--device", "/dev/motorlab-no-such-port"});
     QCOMPARE(r.code, 69);
     QVERIFY2(r.err.contains("motorlab-no-such-port"), qPrintable(r.err));
+    // QEMU with an image that is not there: a device error naming the image.
+    r = cli({"info", "--device", "qemu:" + path("no-such-image.elf")});
+    QCOMPARE(r.code, 69);
+    QVERIFY2(r.err.contains(path("no-such-image.elf") + " not found"), qPrintable(r.err));
+    r = cli({"info", "--device", "qemu:"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("qemu:IMAGE needs an image path"), qPrintable(r.err));
+    r = cli({"replicate", "--out", path("rep"), "--schedule", "weekly"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("--schedule must be auto, paper or short, got 'weekly'"), qPrintable(r.err));
+  }
+
+  void infoFromTheFirmwareInQemu() {
+    if (QStandardPaths::findExecutable("qemu-system-arm").isEmpty()) QSKIP("qemu-system-arm not found on PATH");
+    const QString image = qEnvironmentVariable("MOTORLAB_QEMU_IMAGE", QStringLiteral(MOTORLAB_QEMU_IMAGE_DEFAULT));
+    if (!QFileInfo::exists(image)) QSKIP(qPrintable(image + " not built (firmware preset)"));
+    const Run r = cli({"--json", "info", "--device", "qemu:" + image});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject info = QJsonDocument::fromJson(r.out.toUtf8()).object();
+    QCOMPARE(info["board"].toInt(), 2);  // protocol::Board::kQemuNetduinoplus2
+    QCOMPARE(info["control_period_us"].toInt(), 20000);
+    // The same image without QEMU on PATH: a device error that says what is missing.
+    QTemporaryDir emptyBin;
+    QProcess p;
+    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+    env.insert("PATH", emptyBin.path());
+    p.setProcessEnvironment(env);
+    p.start(QStringLiteral(MOTORLAB_CLI_EXE), {"info", "--device", "qemu:" + image});
+    QVERIFY(p.waitForFinished(10000));
+    QCOMPARE(p.exitCode(), 69);
+    QVERIFY(QString::fromUtf8(p.readAllStandardError()).contains("qemu-system-arm not found on PATH"));
   }
 
   void flashReportsToolOutcomesWithExitCodes() {

@@ -1,14 +1,101 @@
-// motorlab-cli replicate on the simulated device, faster than real time: the paper's whole
-// method end to end, with the figures it reaches asserted. Issue 7's targets that the default
+// motorlab-cli replicate, end to end.
+//
+// replicateOnTheSimulatedDevice (ctest test_app_replicate): the paper's schedule on the
+// simulated device, faster than real time, with the figures it reaches asserted and the report's
+// PNGs checked (they decode at their size and are not blank). Issue 7's targets that the default
 // rig under the Table 1 settings does not reach are asserted at what is reached (see the
-// comments) so that a regression still fails.
+// comments; report.md's "MPC on its own model" section holds the evidence) so that a
+// regression still fails.
+//
+// replicateOnQemuAgreesWithTheSimulatedDevice (ctest test_app_replicate_qemu, RUN_SERIAL): the
+// short schedule on the firmware image in QEMU, in real time (~2 min 20 s), against the same
+// schedule on the simulated device. It runs only when MOTORLAB_REPLICATE_QEMU=1 (that ctest
+// entry sets it) and skips, saying why, when qemu-system-arm or the image is missing. A run
+// the loaded host's scheduling broke (the device stops on 300 ms without heartbeats) is
+// repeated once by replicate and logged here.
+#include <QColor>
+#include <QDir>
 #include <QFile>
+#include <QFileInfo>
+#include <QImage>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QProcess>
+#include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
+#include <cmath>
+
+namespace {
+
+QJsonObject replicate(const QString& dir, const QStringList& extra, int timeoutMs, QString& error) {
+  QProcess p;
+  p.start(QStringLiteral(MOTORLAB_CLI_EXE),
+          QStringList{"--json", "replicate", "--out", dir} + extra);
+  if (!p.waitForFinished(timeoutMs)) {
+    p.kill();
+    p.waitForFinished();
+    error = QStringLiteral("replicate %1 timed out").arg(extra.join(' '));
+    return {};
+  }
+  if (p.exitStatus() != QProcess::NormalExit || p.exitCode() != 0) {
+    error = QStringLiteral("replicate %1 exited %2: %3")
+                .arg(extra.join(' '))
+                .arg(p.exitCode())
+                .arg(QString::fromUtf8(p.readAllStandardError()));
+    return {};
+  }
+  QFile f(QDir(dir).filePath("metrics.json"));
+  if (!f.open(QIODevice::ReadOnly)) {
+    error = QStringLiteral("no metrics.json in %1").arg(dir);
+    return {};
+  }
+  return QJsonDocument::fromJson(f.readAll()).object();
+}
+
+double metric(const QJsonObject& m, const char* run, const char* key) {
+  return m["tracking"].toObject()[run].toObject()[key].toDouble(NAN);
+}
+
+// Grey-level variance over all pixels: 0 for a blank image.
+double greyVariance(const QImage& image) {
+  double sum = 0, sum2 = 0;
+  const double n = static_cast<double>(image.width()) * image.height();
+  for (int y = 0; y < image.height(); ++y) {
+    for (int x = 0; x < image.width(); ++x) {
+      const double g = qGray(image.pixel(x, y));
+      sum += g;
+      sum2 += g * g;
+    }
+  }
+  return sum2 / n - (sum / n) * (sum / n);
+}
+
+// Pixels near one of the series colours (ui/report's palette: #1f77b4, #d62728, #2ca02c,
+// #ff7f0e, #9467bd): data drawn, not only axes, grid and text, which are grey.
+int seriesPixels(const QImage& image) {
+  const QColor palette[] = {QColor(0x1f, 0x77, 0xb4), QColor(0xd6, 0x27, 0x28),
+                            QColor(0x2c, 0xa0, 0x2c), QColor(0xff, 0x7f, 0x0e),
+                            QColor(0x94, 0x67, 0xbd)};
+  int count = 0;
+  for (int y = 0; y < image.height(); ++y) {
+    for (int x = 0; x < image.width(); ++x) {
+      const QColor p = image.pixelColor(x, y);
+      for (const QColor& c : palette) {
+        if (std::abs(p.red() - c.red()) + std::abs(p.green() - c.green()) +
+                std::abs(p.blue() - c.blue()) <
+            40) {
+          ++count;
+          break;
+        }
+      }
+    }
+  }
+  return count;
+}
+
+}  // namespace
 
 class TestReplicate : public QObject {
   Q_OBJECT
@@ -16,34 +103,182 @@ class TestReplicate : public QObject {
  private slots:
   void replicateOnTheSimulatedDevice() {
     QTemporaryDir dir;
-    QProcess p;
-    p.start(QStringLiteral(MOTORLAB_CLI_EXE), {"--json", "replicate", "--out", dir.path(), "--device", "sim"});
-    QVERIFY(p.waitForFinished(180000));
-    QVERIFY2(p.exitCode() == 0, qPrintable(QString::fromUtf8(p.readAllStandardError())));
-    QFile f(dir.filePath("metrics.json"));
-    QVERIFY(f.open(QIODevice::ReadOnly));
-    const QJsonObject m = QJsonDocument::fromJson(f.readAll()).object();
+    QString error;
+    const QJsonObject m = replicate(dir.path(), {"--device", "sim"}, 180000, error);
+    QVERIFY2(!m.isEmpty(), qPrintable(error));
     QVERIFY(QFile::exists(dir.filePath("report.md")));
     QVERIFY(QFile::exists(dir.filePath("models/model.json")));
+    QCOMPARE(m["schedule"].toString(), QStringLiteral("paper"));
 
     const QJsonObject id = m["identification"].toObject();
     const double fitPos = id["fit_validation_percent"].toArray()[0].toDouble();
     const double fitSpeed = id["fit_validation_percent"].toArray()[1].toDouble();
-    QVERIFY2(fitPos >= 90.0, qPrintable(QString::number(fitPos)));  // target 97; reached ~94
+    // The targets (random PWM at 40..60 %: ~97.9 % position, ~99.2 % speed on the 60 s run).
+    QVERIFY2(fitPos >= 97.0, qPrintable(QString::number(fitPos)));
     QVERIFY2(fitSpeed >= 85.0, qPrintable(QString::number(fitSpeed)));
     QVERIFY(!id["validation_diverged"].toBool());
+    // The same model on the validation run's first 10, 20, 30 and 60 s: the integrated
+    // position's simulation error grows with the run's length (~99.8, 99.5, 99.3, 97.9 %), so a
+    // fit figure needs its run length beside it (the QEMU schedule validates on 20 s).
+    const QJsonArray byLength = id["fit_validation_by_length"].toArray();
+    QCOMPARE(byLength.size(), 4);
+    double previous = 100.0;
+    for (const auto& v : byLength) {
+      const double f = v.toObject()["fit_percent"].toArray()[0].toDouble();
+      QVERIFY2(f < previous, qPrintable(QString::number(f)));
+      previous = f;
+    }
+    QCOMPARE(byLength[3].toObject()["fit_percent"].toArray()[0].toDouble(), fitPos);
 
-    const QJsonObject t = m["tracking"].toObject();
-    const QJsonObject step = t["step_sensorless"].toObject();
-    QVERIFY2(step["final_error_m"].toDouble() <= 0.10, qPrintable(QString::number(step["final_error_m"].toDouble())));
-    QVERIFY2(step["overshoot_percent"].toDouble() <= 20.0, qPrintable(QString::number(step["overshoot_percent"].toDouble())));  // target 10; reached ~16
-    const double sinePlain = t["sine_sensorless"].toObject()["rms_error_m"].toDouble();
-    const double sinePreview = t["sine_sensorless_preview"].toObject()["rms_error_m"].toDouble();
+    const double stepFinal = metric(m, "step_sensorless", "final_error_m");
+    const double stepOvershoot = metric(m, "step_sensorless", "overshoot_percent");
+    QVERIFY2(stepFinal <= 0.10, qPrintable(QString::number(stepFinal)));
+    // Target 10; reached ~14, and the MPC overshoots ~17 % on its own model (below).
+    QVERIFY2(stepOvershoot <= 20.0, qPrintable(QString::number(stepOvershoot)));
+    const double sinePlain = metric(m, "sine_sensorless", "rms_error_m");
+    const double sinePreview = metric(m, "sine_sensorless_preview", "rms_error_m");
     QVERIFY2(sinePreview <= 0.15, qPrintable(QString::number(sinePreview)));
     QVERIFY(sinePreview < 0.5 * sinePlain);
-    QVERIFY2(t["step_encoder"].toObject()["final_error_m"].toDouble() <= 0.02, qPrintable(QString::number(t["step_encoder"].toObject()["final_error_m"].toDouble())));
-    const double sineEncoder = t["sine_encoder_preview"].toObject()["rms_error_m"].toDouble();
-    QVERIFY2(sineEncoder <= 0.06, qPrintable(QString::number(sineEncoder)));  // target 0.02; reached ~0.04
+    const double stepEncoder = metric(m, "step_encoder", "final_error_m");
+    QVERIFY2(stepEncoder <= 0.02, qPrintable(QString::number(stepEncoder)));
+    // Target 0.02; reached ~0.04, and the MPC lags ~0.03 m RMS on its own model (below).
+    const double sineEncoder = metric(m, "sine_encoder_preview", "rms_error_m");
+    QVERIFY2(sineEncoder <= 0.06, qPrintable(QString::number(sineEncoder)));
+
+    // The evidence: the Table 1 MPC on the identified model itself (no friction, no noise, the
+    // state exact) already overshoots the step by more than 10 % and lags the sine by more
+    // than 0.02 m RMS, so no estimator or plant can bring the device runs below those targets.
+    const QJsonObject modelOnly = m["model_only"].toObject();
+    const double modelOvershoot =
+        modelOnly["step_table1"].toObject()["overshoot_percent"].toDouble();
+    const double modelSineRms =
+        modelOnly["sine_preview_table1"].toObject()["rms_error_m"].toDouble();
+    QVERIFY2(modelOvershoot > 10.0 && modelOvershoot < 25.0,
+             qPrintable(QString::number(modelOvershoot)));
+    QVERIFY2(modelSineRms > 0.02 && modelSineRms < sineEncoder,
+             qPrintable(QString::number(modelSineRms)));
+    // ... while a retune reaches both on the same model (R 0.01: ~0 % and ~0.019 m).
+    bool retuneMeetsBoth = false;
+    for (const auto& v : modelOnly["tunings"].toArray()) {
+      const QJsonObject t = v.toObject();
+      if (t["R"].toDouble() == 0.01) {
+        retuneMeetsBoth = t["step_overshoot_percent"].toDouble() <= 10.0 &&
+                          t["sine_preview_rms_error_m"].toDouble() <= 0.02;
+      }
+    }
+    QVERIFY(retuneMeetsBoth);
+
+    // The figures: every one drawn, decodable, at its size, not blank, its data beside it.
+    const QJsonArray figures = m["figures"].toArray();
+    QStringList names;
+    for (const auto& v : figures) names << v.toObject()["name"].toString();
+    QCOMPARE(names,
+             (QStringList{"fig2_excitation", "fig3_position_validation", "fig4_speed_validation",
+                          "fig6_step_tracking", "fig7_sine_tracking", "fig8_sine_speed",
+                          "fig9_encoder_feedback"}));
+    const QString report = [&] {
+      QFile f(dir.filePath("report.md"));
+      return f.open(QIODevice::ReadOnly) ? QString::fromUtf8(f.readAll()) : QString();
+    }();
+    for (const auto& v : figures) {
+      const QJsonObject f = v.toObject();
+      const QString name = f["name"].toString();
+      QImage image;
+      QVERIFY2(image.load(dir.filePath(f["png"].toString())), qPrintable(name));
+      // 1200 wide; a 60 px title and 420 px per panel (the encoder comparison has two).
+      QCOMPARE(image.width(), 1200);
+      QCOMPARE(image.height(), name == "fig9_encoder_feedback" ? 900 : 480);
+      const double variance = greyVariance(image);
+      QVERIFY2(variance > 200.0,
+               qPrintable(QStringLiteral("%1: grey variance %2").arg(name).arg(variance)));
+      // Thousands of pixels of series colour: curves, not a legend's few line samples.
+      const int drawn = seriesPixels(image);
+      QVERIFY2(drawn > 1000,
+               qPrintable(QStringLiteral("%1: %2 pixels in series colours").arg(name).arg(drawn)));
+      QVERIFY2(report.contains(QStringLiteral("](%1)").arg(f["png"].toString())), qPrintable(name));
+
+      QFile csv(dir.filePath(f["csv"].toString()));
+      QVERIFY2(csv.open(QIODevice::ReadOnly), qPrintable(name));
+      const QList<QByteArray> lines = csv.readAll().trimmed().split('\n');
+      QVERIFY(lines.first().startsWith("t_s,"));
+      QVERIFY2(lines.size() >= 500,
+               qPrintable(QStringLiteral("%1: %2 rows").arg(name).arg(lines.size())));
+    }
+    // Fig. 2's data is the estimation experiment's duty: 60 s at 50 Hz.
+    QFile fig2(dir.filePath("figures/fig2_excitation.csv"));
+    QVERIFY(fig2.open(QIODevice::ReadOnly));
+    QCOMPARE(fig2.readAll().trimmed().split('\n').size(), 1 + 3000);
+  }
+
+  void replicateOnQemuAgreesWithTheSimulatedDevice() {
+    if (qEnvironmentVariable("MOTORLAB_REPLICATE_QEMU") != "1") {
+      QSKIP("runs as ctest test_app_replicate_qemu (MOTORLAB_REPLICATE_QEMU=1)");
+    }
+    if (QStandardPaths::findExecutable("qemu-system-arm").isEmpty())
+      QSKIP("qemu-system-arm not found on PATH");
+    const QString image =
+        qEnvironmentVariable("MOTORLAB_QEMU_IMAGE", QStringLiteral(MOTORLAB_QEMU_IMAGE_DEFAULT));
+    if (!QFileInfo::exists(image)) QSKIP(qPrintable(image + " not built (firmware preset)"));
+    QTemporaryDir simDir, qemuDir;
+    QString error;
+    const QJsonObject sim =
+        replicate(simDir.path(), {"--device", "sim", "--schedule", "short"}, 60000, error);
+    QVERIFY2(!sim.isEmpty(), qPrintable(error));
+    const QJsonObject qemu =
+        replicate(qemuDir.path(), {"--device", "qemu:" + image}, 240000, error);
+    QVERIFY2(!qemu.isEmpty(), qPrintable(error));
+    QCOMPARE(qemu["schedule"].toString(), QStringLiteral("short"));  // auto on QEMU
+    QVERIFY2(qemu["device"].toString().startsWith("QEMU netduinoplus2"),
+             qPrintable(qemu["device"].toString()));
+
+    // Both run the same firmware/app and core (the controller, the estimator, core/plant as
+    // the motor) on the same seeds; every run starts from rest (replicate waits for it). What
+    // differs: the Cortex-M4F's float code (-Os, fused multiply-adds) against the host's, and
+    // which control tick a host command lands on (real time against 50x). Measured
+    // (2026-12-13): fits within 0.02 points, step overshoot 0.02 points, every error within
+    // 1e-4 m. The bounds leave at least 20x that for tick jitter (rise and settling: 3 and 10
+    // ticks), yet fail if a run started with the wheel still moving (before the rest wait:
+    // overshoot 1.4 points, sine RMS 0.05 m apart).
+    const auto fits = [](const QJsonObject& m) {
+      return m["identification"].toObject()["fit_validation_percent"].toArray();
+    };
+    for (int o = 0; o < 2; ++o) {
+      const double a = fits(sim)[o].toDouble(), b = fits(qemu)[o].toDouble();
+      QVERIFY2(std::abs(a - b) <= 0.5,
+               qPrintable(QStringLiteral("fit %1: sim %2, qemu %3").arg(o).arg(a).arg(b)));
+    }
+    struct Bound {
+      const char* key;
+      double tolerance;
+    };
+    // estimate_rms_error_m, not estimate_drift_m: the drift is one sample, taken while the sine
+    // still moves (1.3 m/s), so a tick's shift moves it by centimetres.
+    const Bound bounds[] = {{"final_error_m", 0.01}, {"overshoot_percent", 0.5},
+                            {"rise_time_s", 0.06},   {"settling_time_s", 0.2},
+                            {"rms_error_m", 0.005},  {"estimate_rms_error_m", 0.01}};
+    const QJsonObject simRuns = sim["tracking"].toObject();
+    QCOMPARE(simRuns.size(), 5);
+    QStringList outside;
+    for (auto run = simRuns.begin(); run != simRuns.end(); ++run) {
+      for (const Bound& b : bounds) {
+        const QJsonObject s = run.value().toObject();
+        if (!s.contains(b.key)) continue;
+        const double a = s[b.key].toDouble();
+        const double q = metric(qemu, qPrintable(run.key()), b.key);
+        const QString line = QStringLiteral("%1 %2: sim %3, qemu %4 (bound %5)")
+                                 .arg(run.key(), b.key)
+                                 .arg(a)
+                                 .arg(q)
+                                 .arg(b.tolerance);
+        qInfo("%s", qPrintable(line));
+        if (!(std::abs(a - q) <= b.tolerance)) outside << line;
+      }
+    }
+    for (const auto& v : qemu["retried_runs"].toArray()) {
+      qInfo("qemu run %s was repeated: %s", qPrintable(v.toObject()["run"].toString()),
+            qPrintable(v.toObject()["reason"].toString()));
+    }
+    QVERIFY2(outside.isEmpty(), qPrintable(outside.join("; ")));
   }
 };
 

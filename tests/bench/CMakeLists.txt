@@ -13,3 +13,7 @@ add_subdirectory(ident)
 add_subdirectory(protocol)
 add_subdirectory(firmware)
 add_subdirectory(ui)
+# tools/compare_octave.sh's C++ side: dumps the replication controller's QPs for Octave's qp.
+if(TARGET motorlab_workflow)
+  add_subdirectory(octave)
+endif()

@@ -1,0 +1,47 @@
+#!/bin/sh
+# Our identification and MPC against GNU Octave, in one run (issue 7, BENCHMARKS.md "Against
+# GNU Octave"):
+#   1. order-4 identification on the replication's experiments: the workflow's identifyModel
+#      against Octave's n4sid on the same low-passed data, both scored on the validation run;
+#   2. the same on the EMPS data (tests/data/emps) via tools/compare_octave_n4sid.sh;
+#   3. every QP of the replication controller closing a 2 m step, with Table 1's limits and
+#      constrained (duty +-30 %, rate +-3 %/sample): the controller's moves and core/mpc's
+#      Hildreth against Octave's qp on the same H, f, A, b.
+#   tools/compare_octave.sh [BUILD_DIR [REPLICATION_DIR]]
+# BUILD_DIR defaults to build/host-release; without REPLICATION_DIR, `motorlab-cli replicate
+# --device sim` (the paper's schedule, ~10 s) makes one. Skips (exit 0) without Octave or its
+# control package (Debian: apt-get install octave octave-control). Not part of ctest.
+set -eu
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/.." && pwd)
+build=${1:-${BUILD_DIR:-$root/build/host-release}}
+rep=${2:-}
+
+if ! command -v octave-cli >/dev/null 2>&1; then
+  echo "compare_octave: octave-cli not found (apt-get install octave octave-control); skipping"
+  exit 0
+fi
+if ! octave-cli -q --eval "pkg load control" >/dev/null 2>&1; then
+  echo "compare_octave: the Octave control package is not installed (octave-control); skipping"
+  exit 0
+fi
+ninja -C "$build" octave_compare_dump ident_compare motorlab-cli >/dev/null
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT INT TERM
+if [ -z "$rep" ]; then
+  rep="$tmp/replication"
+  "$build/app/motorlab-cli" replicate --device sim --out "$rep" >/dev/null 2>"$tmp/replicate.log" ||
+    { cat "$tmp/replicate.log" >&2; exit 1; }
+fi
+[ -f "$rep/models/model.json" ] || { echo "compare_octave: $rep is not a replication folder" >&2; exit 1; }
+
+echo "date: $(date -u +%Y-%m-%d)"
+echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "octave: $(octave-cli --version 2>/dev/null | head -n1); control $(octave-cli -q --eval 'pkg load control; p = pkg("describe", "control"); disp(p{1}.version)' 2>/dev/null)"
+echo "replication: $rep ($(sed -n 's/.*"schedule": "\(.*\)".*/\1/p' "$rep/metrics.json") schedule)"
+mkdir -p "$tmp/dump"
+"$build/tests/bench/octave/octave_compare_dump" "$rep" "$tmp/dump"
+# (Octave 7.3 prints a spurious 'ignoring const execution_exception' line at exit: filtered.)
+octave-cli -q "$here/compare_octave.m" "$tmp/dump" 2>&1 | grep -v 'execution_exception'
+echo "EMPS (tests/data/emps):"
+"$here/compare_octave_n4sid.sh" "$build" | grep -v '^machine:\|^octave: GNU'
