@@ -1,10 +1,13 @@
 // motorlab: the MotorLab ground station.
 //
 //   motorlab [--connect sim|serial:/dev/ttyACM0] [--sim-speed X] [--theme light|dark|system]
-//            [--excite] [--page NAME] [--size WxH] [--screenshot DIR [--screenshot-delay MS]]
+//            [--excite | --demo] [--page NAME] [--size WxH]
+//            [--screenshot DIR [--screenshot-delay MS]]
 //
-// --screenshot grabs every page (QWidget::grab) into DIR as <W>x<H>-<NN>-<page>[-<theme>].png
-// after the delay and exits; tools/screenshots.sh runs it under xvfb-run.
+// --demo plays the whole workflow on the connected device (ui/workflow/guided_demo.hpp).
+// --screenshot grabs every page (QWidget::grab) into DIR as <W>x<H>-<theme>-<NN>-<page>.png
+// after the delay (after the demo, with --demo) and exits; tools/screenshots.sh runs it under
+// xvfb-run.
 #include <QApplication>
 #include <QCommandLineParser>
 #include <QDir>
@@ -13,6 +16,7 @@
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
 #include "ui/pages/connect_page.hpp"
+#include "ui/workflow/guided_demo.hpp"
 
 using motorlab::ui::MainWindow;
 
@@ -81,8 +85,12 @@ int main(int argc, char** argv) {
   const QCommandLineOption exciteOpt(
       QStringLiteral("excite"), QStringLiteral("After connecting, start the default random-PWM "
                                                "excitation (for demonstrations and screenshots)."));
+  const QCommandLineOption demoOpt(
+      QStringLiteral("demo"),
+      QStringLiteral("After connecting, play the whole workflow: two experiments, a fit, the "
+                     "Table 1 MPC, a 2 m step."));
   parser.addOptions(
-      {connectOpt, speedOpt, themeOpt, pageOpt, sizeOpt, shotOpt, delayOpt, exciteOpt});
+      {connectOpt, speedOpt, themeOpt, pageOpt, sizeOpt, shotOpt, delayOpt, exciteOpt, demoOpt});
   parser.process(app);
 
   MainWindow window;
@@ -130,18 +138,35 @@ int main(int argc, char** argv) {
                known ? "" : " (not listed)");
   }
 
+  motorlab::ui::GuidedDemo demo(window);
+  bool demoDone = !parser.isSet(demoOpt);
+  if (parser.isSet(demoOpt)) {
+    QObject::connect(&demo, &motorlab::ui::GuidedDemo::finished, &window,
+                     [&](bool ok, const QString& message) {
+                       demoDone = true;
+                       if (!ok) qWarning("motorlab: demo: %s", qPrintable(message));
+                     });
+    demo.start();
+  }
+
   if (parser.isSet(shotOpt)) {
     const QString dir = parser.value(shotOpt);
     const QString tag = QStringLiteral("%1x%2-%3")
                             .arg(window.width())
                             .arg(window.height())
                             .arg(motorlab::ui::themeToString(window.theme()));
-    int rc = 0;
-    QTimer::singleShot(parser.value(delayOpt).toInt(), &window, [&] {
-      rc = grabAll(window, dir, tag);
+    // After the delay, and with --demo once the demo is done.
+    QTimer poll;
+    QElapsedTimer since;
+    since.start();
+    QObject::connect(&poll, &QTimer::timeout, &window, [&] {
+      if (!demoDone || since.elapsed() < parser.value(delayOpt).toInt()) return;
+      poll.stop();
+      const int rc = grabAll(window, dir, tag);
       window.close();
       QApplication::exit(rc);
     });
+    poll.start(100);
     return QApplication::exec();
   }
   return QApplication::exec();

@@ -4,7 +4,10 @@
 #include <QApplication>
 #include <QCloseEvent>
 #include <QDateTime>
+#include <QDir>
 #include <QDockWidget>
+#include <QFileDialog>
+#include <QFileInfo>
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QListWidget>
@@ -12,6 +15,7 @@
 #include <QMessageBox>
 #include <QPlainTextEdit>
 #include <QPushButton>
+#include <QScrollArea>
 #include <QSettings>
 #include <QShortcut>
 #include <QStackedWidget>
@@ -20,9 +24,14 @@
 
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/connect_page.hpp"
+#include "ui/pages/control_page.hpp"
+#include "ui/pages/experiment_page.hpp"
+#include "ui/pages/firmware_page.hpp"
+#include "ui/pages/identify_page.hpp"
 #include "ui/pages/monitor_panel.hpp"
-#include "ui/pages/placeholder_page.hpp"
+#include "ui/pages/track_page.hpp"
 #include "ui/protocol_text.hpp"
+#include "ui/workflow/workspace.hpp"
 
 namespace motorlab::ui {
 
@@ -31,6 +40,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   setWindowTitle(tr("MotorLab"));
   setWindowIcon(QIcon(QStringLiteral(":/motorlab/motorlab-256.png")));
   m_links = new LinkManager(this);
+  m_workspace = new Workspace(this);
   buildPages();
   buildSafetyBar();
   buildStatusBar();
@@ -41,9 +51,11 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
     log(m);
     statusBar()->showMessage(m, 10000);
   });
+  connect(m_workspace, &Workspace::sessionChanged, this, &MainWindow::onSessionChanged);
   resize(1280, 800);
   restoreSettings();
   updateLinkStatus();
+  onSessionChanged();
 }
 
 MainWindow::~MainWindow() {
@@ -67,40 +79,34 @@ void MainWindow::buildPages() {
   m_connectPage->setObjectName(QStringLiteral("connectPage"));
   m_monitor = new MonitorPanel(*m_links, m_stack);
   m_monitor->setObjectName(QStringLiteral("monitorPage"));
-  struct Pending {
-    const char* name;
-    QString title;
-    QString arrives;
-  };
-  const QList<Pending> pending = {
-      {"experimentPage", tr("Experiment"),
-       tr("excitation designer (random PWM, PRBS, chirp, multisine, steps) with preview, safety "
-          "limits, run/abort, live plots and recording to the session folder.")},
-      {"identifyPage", tr("Identify"),
-       tr("datasets, preprocessing, model order from singular values, fitting in a worker "
-          "thread with progress and cancel, validation plots (the paper's Figs 3–4), residuals, "
-          "model export.")},
-      {"controlPage", tr("Control"),
-       tr("MPC design (Np, Nc, Ts, weights, limits), closed-loop preview on the model and the "
-          "plant, upload and live tuning with revert.")},
-      {"trackPage", tr("Track"),
-       tr("references (step, sine, square, ramp, CSV), streaming, live plots like the paper's "
-          "Figs 6–8 and tracking metrics. The live telemetry is on the Monitor page now.")},
-      {"firmwarePage", tr("Firmware"),
-       tr("image choice, st-flash/openocd/dfu-util detection, flash with progress, verify, "
-          "reset and log.")},
-  };
+  m_experimentPage = new ExperimentPage(*m_links, *m_workspace, m_stack);
+  m_experimentPage->setObjectName(QStringLiteral("experimentPage"));
+  m_identifyPage = new IdentifyPage(*m_workspace, m_stack);
+  m_identifyPage->setObjectName(QStringLiteral("identifyPage"));
+  m_controlPage = new ControlPage(*m_links, *m_workspace, m_stack);
+  m_controlPage->setObjectName(QStringLiteral("controlPage"));
+  m_trackPage = new TrackPage(*m_links, *m_workspace, m_stack);
+  m_trackPage->setObjectName(QStringLiteral("trackPage"));
+  m_firmwarePage = new FirmwarePage(*m_links, m_stack);
+  m_firmwarePage->setObjectName(QStringLiteral("firmwarePage"));
+  // Each page sits in a scroll area: a page fills the window when it fits, and a small screen
+  // scrolls it instead of the page forcing the window taller than the screen.
   const auto addPage = [this](QWidget* page, const QString& name) {
-    m_stack->addWidget(page);
+    auto* scroll = new QScrollArea(m_stack);
+    scroll->setObjectName(page->objectName() + QStringLiteral("Scroll"));
+    scroll->setFrameShape(QFrame::NoFrame);
+    scroll->setWidgetResizable(true);
+    scroll->setWidget(page);
+    m_stack->addWidget(scroll);
     m_pageList->addItem(name);
   };
   addPage(m_connectPage, tr("Connect"));
   addPage(m_monitor, tr("Monitor"));
-  for (const Pending& p : pending) {
-    auto* page = new PlaceholderPage(p.title, p.arrives, m_stack);
-    page->setObjectName(QString::fromLatin1(p.name));
-    addPage(page, p.title);
-  }
+  addPage(m_experimentPage, tr("Experiment"));
+  addPage(m_identifyPage, tr("Identify"));
+  addPage(m_controlPage, tr("Control"));
+  addPage(m_trackPage, tr("Track"));
+  addPage(m_firmwarePage, tr("Firmware"));
   m_pageList->setFixedWidth(m_pageList->sizeHintForColumn(0) + 32);
   connect(m_pageList, &QListWidget::currentRowChanged, m_stack, &QStackedWidget::setCurrentIndex);
   m_pageList->setCurrentRow(0);
@@ -156,6 +162,8 @@ void MainWindow::buildStatusBar() {
   m_statusRate = make("statusRate", tr("Valid frames received per second [1/s]"));
   m_statusErrors = make("statusErrors", tr("CRC / framing errors and lost frames"));
   m_statusRtt = make("statusRtt", tr("Heartbeat round-trip time [ms]"));
+  m_statusSession = make("statusSession", tr("The session folder recordings, models, "
+                                             "controllers and runs are written to"));
 }
 
 void MainWindow::buildLogDock() {
@@ -172,7 +180,27 @@ void MainWindow::buildLogDock() {
 }
 
 void MainWindow::buildMenus() {
-  QMenu* file = menuBar()->addMenu(tr("&File"));
+  QMenu* file = menuBar()->addMenu(tr("&Session"));
+  file->setObjectName(QStringLiteral("sessionMenu"));
+  QAction* create = file->addAction(tr("&New session…"), this, [this] {
+    const QString folder = QFileDialog::getExistingDirectory(
+        this, tr("New session: choose or create an empty folder"), Workspace::defaultSessionRoot());
+    if (!folder.isEmpty()) newSession(folder);
+  });
+  create->setShortcut(QKeySequence::New);
+  QAction* open = file->addAction(tr("&Open session…"), this, [this] {
+    const QString folder = QFileDialog::getExistingDirectory(
+        this, tr("Open session: a folder with a session.json"), Workspace::defaultSessionRoot());
+    if (!folder.isEmpty()) openSession(folder);
+  });
+  open->setShortcut(QKeySequence::Open);
+  QAction* save = file->addAction(tr("&Save session"), this, [this] { saveSession(); });
+  save->setShortcut(QKeySequence::Save);
+  save->setToolTip(tr("Recordings, runs and controllers are saved as they happen; this also "
+                      "writes the current model if it has no file in the session yet"));
+  m_recentMenu = file->addMenu(tr("&Recent sessions"));
+  m_recentMenu->setObjectName(QStringLiteral("recentMenu"));
+  file->addSeparator();
   QAction* quit = file->addAction(tr("&Quit"), this, &QWidget::close);
   quit->setShortcut(QKeySequence::Quit);
 
@@ -206,6 +234,70 @@ void MainWindow::buildMenus() {
                        tr("MotorLab %1\nSensorless position control of a DC motor with MPC.")
                            .arg(QStringLiteral(MOTORLAB_VERSION)));
   });
+}
+
+bool MainWindow::newSession(const QString& folder) {
+  QString error;
+  if (!m_workspace->createSession(folder, QString(), error)) {
+    log(tr("new session failed: %1").arg(error));
+    QMessageBox::warning(this, tr("New session"), error);
+    return false;
+  }
+  log(tr("new session in %1").arg(m_workspace->session().root()));
+  return true;
+}
+
+bool MainWindow::openSession(const QString& folder) {
+  QString error;
+  if (!m_workspace->openSession(folder, error)) {
+    log(tr("open session failed: %1").arg(error));
+    QMessageBox::warning(this, tr("Open session"), error);
+    if (!QFileInfo::exists(QDir(folder).filePath(QStringLiteral("session.json")))) {
+      m_recent.removeAll(QDir(folder).absolutePath());  // gone: no longer offered
+      rebuildRecentMenu();
+    }
+    return false;
+  }
+  log(tr("opened session %1 (%2 files)")
+          .arg(m_workspace->session().name())
+          .arg(m_workspace->session().entries().size()));
+  return true;
+}
+
+bool MainWindow::saveSession() {
+  QString error;
+  if (!m_workspace->ensureSession(error) || !m_workspace->saveModel(error)) {
+    log(tr("save session failed: %1").arg(error));
+    QMessageBox::warning(this, tr("Save session"), error);
+    return false;
+  }
+  statusBar()->showMessage(tr("Session saved in %1").arg(m_workspace->session().root()), 5000);
+  return true;
+}
+
+void MainWindow::onSessionChanged() {
+  if (!m_workspace->hasSession()) {
+    setWindowTitle(tr("MotorLab"));
+    m_statusSession->setText(tr("session: none yet (one is created on the first recording)"));
+    rebuildRecentMenu();
+    return;
+  }
+  const app::Session& s = m_workspace->session();
+  setWindowTitle(tr("%1 — MotorLab").arg(s.name()));
+  m_statusSession->setText(tr("session: %1").arg(s.name()));
+  m_statusSession->setToolTip(s.root());
+  m_recent.removeAll(s.root());
+  m_recent.prepend(s.root());
+  while (m_recent.size() > 8) m_recent.removeLast();
+  rebuildRecentMenu();
+}
+
+void MainWindow::rebuildRecentMenu() {
+  m_recentMenu->clear();
+  for (const QString& folder : m_recent) {
+    m_recentMenu->addAction(folder, this, [this, folder] { openSession(folder); });
+  }
+  m_recentMenu->setEnabled(!m_recent.isEmpty());
 }
 
 QStringList MainWindow::pageNames() const {
@@ -332,6 +424,7 @@ void MainWindow::saveSettings() const {
   settings.setValue(QStringLiteral("window/state"), saveState());
   settings.setValue(QStringLiteral("window/page"), currentPage());
   settings.setValue(QStringLiteral("window/theme"), themeToString(m_theme));
+  settings.setValue(QStringLiteral("session/recent"), m_recent);
   m_connectPage->saveSettings(settings);
 }
 
@@ -343,6 +436,8 @@ void MainWindow::restoreSettings() {
     restoreState(settings.value(QStringLiteral("window/state")).toByteArray());
   showPage(settings.value(QStringLiteral("window/page"), 0).toInt());
   m_theme = themeFromString(settings.value(QStringLiteral("window/theme")).toString());
+  m_recent = settings.value(QStringLiteral("session/recent")).toStringList();
+  rebuildRecentMenu();
   m_connectPage->restoreSettings(settings);
 }
 

@@ -6,13 +6,19 @@
 // shortcuts Esc and Ctrl+Space, active in the whole application. It sends protocol::Stop{}
 // on the current link (the device sets u = 0 and goes idle, always honoured).
 //
+// Session menu: New (a folder for a new session), Open (a folder with a session.json), Save
+// (writes the current model into the session if it has no file there yet; recordings, runs and
+// controllers are written as they happen), and the recent sessions. The window title names the
+// open session. Pages share the session, the model and the controller through the Workspace.
+//
 // Settings (QSettings "MotorLab"/"motorlab"): window geometry and dock/tool-bar state, the
-// current page, the theme, and the last connection choice (device, baud, auto-reconnect,
-// simulation speed). Restored by the constructor, saved on close.
+// current page, the theme, the recent sessions, and the last connection choice (device, baud,
+// auto-reconnect, simulation speed). Restored by the constructor, saved on close.
 //
 // objectNames: pageList, pageStack, estopButton, logDock, logView, statusLink, statusMode,
-// statusFirmware, statusRate, statusErrors, statusRtt; pages: connectPage, monitorPage,
-// experimentPage, identifyPage, controlPage, trackPage, firmwarePage.
+// statusFirmware, statusRate, statusErrors, statusRtt, statusSession; pages: connectPage,
+// monitorPage, experimentPage, identifyPage, controlPage, trackPage, firmwarePage; menus:
+// sessionMenu, recentMenu.
 #pragma once
 
 #include <QMainWindow>
@@ -27,12 +33,19 @@ class QPlainTextEdit;
 class QPushButton;
 class QStackedWidget;
 class QDockWidget;
+class QMenu;
 
 namespace motorlab::ui {
 
 class ConnectPage;
+class ControlPage;
+class ExperimentPage;
+class FirmwarePage;
+class IdentifyPage;
 class LinkManager;
 class MonitorPanel;
+class TrackPage;
+class Workspace;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -44,6 +57,18 @@ class MainWindow : public QMainWindow {
   LinkManager& links() const { return *m_links; }
   ConnectPage* connectPage() const { return m_connectPage; }
   MonitorPanel* monitor() const { return m_monitor; }
+  ExperimentPage* experimentPage() const { return m_experimentPage; }
+  IdentifyPage* identifyPage() const { return m_identifyPage; }
+  ControlPage* controlPage() const { return m_controlPage; }
+  TrackPage* trackPage() const { return m_trackPage; }
+  FirmwarePage* firmwarePage() const { return m_firmwarePage; }
+  Workspace& workspace() const { return *m_workspace; }
+
+  // What the session menu does once a folder is chosen; false with the reason logged and shown.
+  bool newSession(const QString& folder);
+  bool openSession(const QString& folder);
+  bool saveSession();
+  QStringList recentSessions() const { return m_recent; }
 
   // Page names as shown in the sidebar, in order.
   QStringList pageNames() const;
@@ -75,11 +100,22 @@ class MainWindow : public QMainWindow {
   void onTelemetry(const protocol::Telemetry& t);
   void updateLinkStatus();
   void updateStatistics();
+  void onSessionChanged();
+  void rebuildRecentMenu();
 
   LinkManager* m_links = nullptr;
+  Workspace* m_workspace = nullptr;
   app::DeviceLink* m_link = nullptr;
   ConnectPage* m_connectPage = nullptr;
   MonitorPanel* m_monitor = nullptr;
+  ExperimentPage* m_experimentPage = nullptr;
+  IdentifyPage* m_identifyPage = nullptr;
+  ControlPage* m_controlPage = nullptr;
+  TrackPage* m_trackPage = nullptr;
+  FirmwarePage* m_firmwarePage = nullptr;
+  QMenu* m_recentMenu = nullptr;
+  QStringList m_recent;
+  QLabel* m_statusSession = nullptr;
   QListWidget* m_pageList = nullptr;
   QStackedWidget* m_stack = nullptr;
   QPushButton* m_estop = nullptr;

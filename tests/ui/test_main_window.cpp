@@ -4,6 +4,7 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
+#include <QFileInfo>
 #include <QLabel>
 #include <QPlainTextEdit>
 #include <QPushButton>
@@ -12,6 +13,7 @@
 #include <QStandardPaths>
 #include <QTest>
 
+#include "app/link/qemu_link.hpp"
 #include "app/link/sim_link.hpp"
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
@@ -55,22 +57,30 @@ class TestMainWindow : public QObject {
     QSettings().clear();
   }
 
-  void pagesAreListedAndUnbuiltOnesSaySo() {
+  void pagesAreListedAndQemuSaysWhatItNeeds() {
     MainWindow w;
     QCOMPARE(w.pageNames(), (QStringList{"Connect", "Monitor", "Experiment", "Identify", "Control",
                                          "Track", "Firmware"}));
-    auto* placeholder = w.findChild<QWidget*>(QStringLiteral("identifyPage"))
-                            ->findChild<QLabel*>(QStringLiteral("placeholderText"));
-    QVERIFY(placeholder);
-    QVERIFY(placeholder->text().startsWith(QStringLiteral("Arrives with issue 6: ")));
-    // QEMU is listed but cannot be chosen yet, and says why.
+    for (const char* name : {"connectPage", "monitorPage", "experimentPage", "identifyPage",
+                             "controlPage", "trackPage", "firmwarePage"}) {
+      QVERIFY2(w.findChild<QWidget*>(QString::fromLatin1(name)), name);
+    }
+    // QEMU can be chosen when qemu-system-arm and the image are there; otherwise it says why.
     auto* device = find<QComboBox>(w, "deviceCombo");
     const int qemu = device->findData(QStringLiteral("qemu"));
     QVERIFY(qemu >= 0);
-    QVERIFY(!device->model()->flags(device->model()->index(qemu, 0)).testFlag(Qt::ItemIsEnabled));
-    QVERIFY(device->itemData(qemu, Qt::ToolTipRole)
-                .toString()
-                .contains(QStringLiteral("firmware image")));
+    const bool runnable =
+        !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty() &&
+        QFileInfo::exists(motorlab::app::QemuLink::defaultImagePath());
+    const bool enabled =
+        device->model()->flags(device->model()->index(qemu, 0)).testFlag(Qt::ItemIsEnabled);
+    QCOMPARE(enabled, runnable);
+    if (!runnable) {
+      const QString tip = device->itemData(qemu, Qt::ToolTipRole).toString();
+      QVERIFY2(tip.contains(QStringLiteral("not found on PATH")) ||
+                   tip.contains(QStringLiteral("is not there")),
+               qPrintable(tip));
+    }
     QCOMPARE(device->currentData().toString(), QStringLiteral("sim"));  // the default
   }
 
@@ -87,8 +97,8 @@ class TestMainWindow : public QObject {
     QVERIFY(find<QLabel>(w, "statusFirmware")->text().startsWith(QStringLiteral("firmware ")));
     QVERIFY(find<QLabel>(w, "statusLink")->text().contains(QStringLiteral("connected")));
     // 10x real time at 50 Hz: ~500 samples/s of wall time.
-    auto* position = find<ScopeWidget>(w, "positionScope");
-    auto* duty = find<ScopeWidget>(w, "dutyScope");
+    auto* position = find<ScopeWidget>(*w.monitor(), "positionScope");
+    auto* duty = find<ScopeWidget>(*w.monitor(), "dutyScope");
     QTRY_VERIFY_WITH_TIMEOUT(position->buffer(0).size() > 200, 5000);
     QCOMPARE(position->channelCount(), 3);
     QVERIFY(duty->buffer(0).size() > 200);

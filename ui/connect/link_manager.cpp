@@ -1,7 +1,8 @@
 #include "ui/connect/link_manager.hpp"
 
-#include "app/link/sim_link.hpp"
 #include "app/link/link_factory.hpp"
+#include "app/link/qemu_link.hpp"
+#include "app/link/sim_link.hpp"
 
 namespace motorlab::ui {
 
@@ -18,14 +19,20 @@ LinkManager::~LinkManager() {
 bool LinkManager::connectSimulated(double timeScale) {
   auto sim = std::make_unique<app::SimLink>();
   sim->setTimeScale(timeScale);
-  return adopt(std::move(sim), true);
+  return adopt(std::move(sim), Kind::Simulated);
 }
 
 bool LinkManager::connectSerial(const QString& port, qint32 baud, bool autoReconnect) {
-  return adopt(app::makeSerialLink(port, baud, autoReconnect), false);
+  return adopt(app::makeSerialLink(port, baud, autoReconnect), Kind::Serial);
 }
 
-bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, bool isSim) {
+bool LinkManager::connectQemu(const QString& imagePath) {
+  auto qemu = std::make_unique<app::QemuLink>();
+  qemu->setImagePath(imagePath);
+  return adopt(std::move(qemu), Kind::Qemu);
+}
+
+bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, Kind kind) {
   disconnectLink();
   if (!link->open()) {
     emit errorOccurred(
@@ -33,7 +40,7 @@ bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, bool isSim) {
     return false;
   }
   m_link = std::move(link);
-  m_isSim = isSim;
+  m_kind = kind;
   emit linkChanged(m_link.get());
   return true;
 }
@@ -41,7 +48,7 @@ bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, bool isSim) {
 void LinkManager::disconnectLink() {
   if (!m_link) return;
   std::unique_ptr<app::DeviceLink> old = std::move(m_link);
-  m_isSim = false;
+  m_kind = Kind::None;
   old->close();
   emit linkChanged(nullptr);
   // Not deleted now: this may run inside one of its own signals (a Disconnect clicked while
@@ -50,7 +57,11 @@ void LinkManager::disconnectLink() {
 }
 
 app::SimLink* LinkManager::simLink() const {
-  return m_isSim ? static_cast<app::SimLink*>(m_link.get()) : nullptr;
+  return m_kind == Kind::Simulated ? static_cast<app::SimLink*>(m_link.get()) : nullptr;
+}
+
+app::QemuLink* LinkManager::qemuLink() const {
+  return m_kind == Kind::Qemu ? static_cast<app::QemuLink*>(m_link.get()) : nullptr;
 }
 
 bool LinkManager::isOpen() const {

@@ -13,8 +13,9 @@
 #include "app/link/device_link.hpp"
 
 namespace motorlab::app {
+class QemuLink;
 class SimLink;
-}
+}  // namespace motorlab::app
 
 namespace motorlab::ui {
 
@@ -22,18 +23,27 @@ class LinkManager : public QObject {
   Q_OBJECT
 
  public:
+  // What the current link talks to (the Firmware page closes a Serial link before flashing).
+  enum class Kind { None, Simulated, Serial, Qemu };
+
   explicit LinkManager(QObject* parent = nullptr);
   ~LinkManager() override;
 
   // Each closes the current link first. False (with errorOccurred emitted) if it cannot open.
   bool connectSimulated(double timeScale);
   bool connectSerial(const QString& port, qint32 baud, bool autoReconnect);
+  // Starts qemu-system-arm with the image (empty: QemuLink::defaultImagePath()) and connects
+  // over its pty; blocks until QEMU has printed the pty (well under a second).
+  bool connectQemu(const QString& imagePath);
   void disconnectLink();
 
   app::DeviceLink* link() const { return m_link.get(); }
   // The current link if it is the simulated device (tests read its ground truth), else null.
   app::SimLink* simLink() const;
+  // The current link if it is the QEMU firmware (tests read QEMU's process id), else null.
+  app::QemuLink* qemuLink() const;
   bool isOpen() const;
+  Kind kind() const { return m_link ? m_kind : Kind::None; }
 
   // Sends protocol::Stop{} on the current link. False if there is no open link.
   bool emergencyStop();
@@ -44,11 +54,11 @@ class LinkManager : public QObject {
   void errorOccurred(const QString& message);
 
  private:
-  bool adopt(std::unique_ptr<app::DeviceLink> link, bool isSim);
+  bool adopt(std::unique_ptr<app::DeviceLink> link, Kind kind);
 
   std::unique_ptr<app::DeviceLink> m_link;
   std::unique_ptr<app::DeviceLink> m_retired;  // the last closed link, kept one round
-  bool m_isSim = false;
+  Kind m_kind = Kind::None;
 };
 
 }  // namespace motorlab::ui

@@ -3,16 +3,21 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
+#include <QFileDialog>
+#include <QFileInfo>
 #include <QFormLayout>
 #include <QGroupBox>
 #include <QHBoxLayout>
 #include <QLabel>
+#include <QLineEdit>
 #include <QPushButton>
 #include <QSettings>
 #include <QStandardItemModel>
+#include <QStandardPaths>
 #include <QVBoxLayout>
 
 #include "app/link/link_factory.hpp"
+#include "app/link/qemu_link.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
 
@@ -48,14 +53,7 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   m_device->setSizeAdjustPolicy(QComboBox::AdjustToContents);
   m_device->setMinimumWidth(fontMetrics().averageCharWidth() * 40);
   m_device->addItem(tr("Simulated device"), kSim);
-  m_device->addItem(tr("QEMU firmware"), kQemu);
-  if (auto* model = qobject_cast<QStandardItemModel*>(m_device->model())) {
-    QStandardItem* item = model->item(kQemuRow);
-    item->setFlags(item->flags() & ~(Qt::ItemIsEnabled | Qt::ItemIsSelectable));
-    item->setToolTip(
-        tr("Needs the QEMU firmware image (firmware/boards/qemu-netduinoplus2), "
-           "which is not built yet"));
-  }
+  m_device->addItem(tr("QEMU firmware"), kQemu);  // enabled by updateQemuEntry()
   m_refresh = new QPushButton(tr("Refresh"), choose);
   m_refresh->setObjectName(QStringLiteral("refreshPortsButton"));
   m_refresh->setToolTip(tr("Re-read the serial ports now (they are re-read every %1 s anyway)")
@@ -76,6 +74,20 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
          "heartbeat and the 1 s loss timeout scale with it"));
   form->addRow(tr("Simulation speed:"), m_simSpeed);
 
+  m_qemuImage = new QLineEdit(app::QemuLink::defaultImagePath(), choose);
+  m_qemuImage->setObjectName(QStringLiteral("qemuImageEdit"));
+  m_qemuImage->setMinimumWidth(fontMetrics().averageCharWidth() * 48);
+  m_qemuImage->setToolTip(
+      tr("The QEMU firmware image (motorlab-fw-qemu.elf, from the firmware build or the "
+         "installation) that qemu-system-arm -M netduinoplus2 runs in real time"));
+  m_qemuBrowse = new QPushButton(tr("Browse…"), choose);
+  m_qemuBrowse->setObjectName(QStringLiteral("qemuImageBrowse"));
+  m_qemuBrowse->setToolTip(tr("Choose the QEMU firmware image (.elf)"));
+  auto* qemuRow = new QHBoxLayout;
+  qemuRow->addWidget(m_qemuImage, 1);
+  qemuRow->addWidget(m_qemuBrowse);
+  form->addRow(tr("QEMU image:"), qemuRow);
+
   m_baud = new QComboBox(choose);
   m_baud->setObjectName(QStringLiteral("baudCombo"));
   for (int b : {9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600})
@@ -93,7 +105,6 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   m_connect = new QPushButton(tr("Connect"), choose);
   m_connect->setObjectName(QStringLiteral("connectButton"));
   m_connect->setDefault(true);
-  m_connect->setToolTip(tr("Open the link, send HELLO and start the 100 ms heartbeat"));
   form->addRow(QString(), m_connect);
   auto* top = new QHBoxLayout;
   top->addWidget(choose);
@@ -156,6 +167,16 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   connect(m_device, qOverload<int>(&QComboBox::currentIndexChanged), this,
           [this](int) { updateControls(); });
   connect(m_refresh, &QPushButton::clicked, this, &ConnectPage::refreshPorts);
+  connect(m_qemuImage, &QLineEdit::textChanged, this, [this] {
+    updateQemuEntry();
+    updateControls();
+  });
+  connect(m_qemuBrowse, &QPushButton::clicked, this, [this] {
+    const QString file =
+        QFileDialog::getOpenFileName(this, tr("QEMU firmware image"), QFileInfo(qemuImage()).path(),
+                                     tr("ELF images (*.elf);;All files (*)"));
+    if (!file.isEmpty()) setQemuImage(file);
+  });
   connect(m_connect, &QPushButton::clicked, this, [this] {
     if (m_links.isOpen())
       m_links.disconnectLink();
@@ -175,7 +196,9 @@ QString ConnectPage::currentChoice() const {
 
 bool ConnectPage::selectChoice(const QString& choice) {
   const int i = m_device->findData(choice);
-  if (i < 0 || i == kQemuRow) return false;
+  if (i < 0) return false;
+  if (!m_device->model()->flags(m_device->model()->index(i, 0)).testFlag(Qt::ItemIsEnabled))
+    return false;
   m_device->setCurrentIndex(i);
   return true;
 }
@@ -183,13 +206,53 @@ bool ConnectPage::selectChoice(const QString& choice) {
 bool ConnectPage::connectCurrent() {
   const QString choice = currentChoice();
   if (choice == kSim) return m_links.connectSimulated(m_simSpeed->value());
+  if (choice == kQemu) return qemuAvailable() && m_links.connectQemu(qemuImage());
   if (choice.startsWith(kSerialPrefix))
     return m_links.connectSerial(choice.mid(kSerialPrefix.size()), m_baud->currentData().toInt(),
                                  m_autoReconnect->isChecked());
   return false;
 }
 
+QString ConnectPage::qemuImage() const {
+  return m_qemuImage->text().trimmed();
+}
+
+void ConnectPage::setQemuImage(const QString& path) {
+  m_qemuImage->setText(path);
+}
+
+bool ConnectPage::qemuAvailable() const {
+  return !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty() &&
+         QFileInfo(qemuImage()).isFile();
+}
+
+void ConnectPage::updateQemuEntry() {
+  auto* model = qobject_cast<QStandardItemModel*>(m_device->model());
+  if (!model) return;
+  QStandardItem* item = model->item(kQemuRow);
+  const bool qemu = !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty();
+  const bool image = QFileInfo(qemuImage()).isFile();
+  const Qt::ItemFlags on = Qt::ItemIsEnabled | Qt::ItemIsSelectable;
+  item->setFlags(qemu && image ? item->flags() | on : item->flags() & ~on);
+  if (!qemu) {
+    item->setToolTip(
+        tr("qemu-system-arm not found on PATH (Debian: apt install "
+           "qemu-system-arm)"));
+  } else if (!image) {
+    item->setToolTip(
+        tr("The QEMU firmware image %1 is not there: build it (cmake --preset firmware && "
+           "cmake --build --preset firmware) or choose one under QEMU image")
+            .arg(qemuImage().isEmpty() ? tr("(none chosen)") : qemuImage()));
+  } else {
+    item->setToolTip(tr("%1 in qemu-system-arm -M netduinoplus2, in real time, over its serial "
+                        "pty")
+                         .arg(QFileInfo(qemuImage()).fileName()));
+  }
+}
+
 void ConnectPage::refreshPorts() {
+  updateQemuEntry();
+  updateControls();
   const QList<app::SerialPortEntry> ports = app::listSerialPorts();
   QStringList paths;
   for (const app::SerialPortEntry& p : ports) paths << p.systemPath;
@@ -218,10 +281,16 @@ void ConnectPage::updateControls() {
   m_device->setEnabled(!open);
   m_refresh->setEnabled(!open);
   m_simSpeed->setEnabled(!open && choice == kSim);
+  m_qemuImage->setEnabled(!open);
+  m_qemuBrowse->setEnabled(!open);
   m_baud->setEnabled(!open && serial);
   m_autoReconnect->setEnabled(!open && serial);
   m_connect->setText(open ? tr("Disconnect") : tr("Connect"));
-  m_connect->setEnabled(open || choice == kSim || serial);
+  const bool qemuReady = choice == kQemu && qemuAvailable();
+  m_connect->setEnabled(open || choice == kSim || serial || qemuReady);
+  m_connect->setToolTip(choice == kQemu && !open && !qemuReady
+                            ? m_device->itemData(kQemuRow, Qt::ToolTipRole).toString()
+                            : tr("Open the link, send HELLO and start the 100 ms heartbeat"));
 }
 
 void ConnectPage::onLinkChanged(app::DeviceLink* link) {
@@ -286,9 +355,13 @@ void ConnectPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("connect/baud"), m_baud->currentData().toInt());
   settings.setValue(QStringLiteral("connect/autoReconnect"), m_autoReconnect->isChecked());
   settings.setValue(QStringLiteral("connect/simSpeed"), m_simSpeed->value());
+  settings.setValue(QStringLiteral("connect/qemuImage"), qemuImage());
 }
 
 void ConnectPage::restoreSettings(const QSettings& settings) {
+  // A remembered image that is gone (a cleaned build) gives way to the default.
+  const QString image = settings.value(QStringLiteral("connect/qemuImage")).toString();
+  if (QFileInfo(image).isFile()) setQemuImage(image);
   selectChoice(settings.value(QStringLiteral("connect/device"), kSim).toString());
   const int baud = m_baud->findData(settings.value(QStringLiteral("connect/baud"), 115200).toInt());
   if (baud >= 0) m_baud->setCurrentIndex(baud);

@@ -2,10 +2,14 @@
 // VID/PID), connect/disconnect, and watch the device info (HELLO_ACK) and the link's health.
 // The page never creates a link itself: it asks the LinkManager.
 //
-// Widgets by objectName (tests find them so): deviceCombo, simSpeedSpin, baudCombo,
-// autoReconnectCheck, refreshPortsButton, connectButton, infoFirmware, infoBoard, infoProtocol,
-// infoLimits, infoTiming, healthState, healthRate, healthBytes, healthCrc, healthFraming,
-// healthLost, healthNacks, healthRtt.
+// "QEMU firmware" runs the QEMU image (default: the firmware build's or the installed one)
+// in qemu-system-arm; the entry is disabled, its tooltip saying why, while qemu-system-arm or
+// the image is missing. The image row stays usable so that choosing an image enables it.
+//
+// Widgets by objectName (tests find them so): deviceCombo, simSpeedSpin, qemuImageEdit,
+// qemuImageBrowse, baudCombo, autoReconnectCheck, refreshPortsButton, connectButton,
+// infoFirmware, infoBoard, infoProtocol, infoLimits, infoTiming, healthState, healthRate,
+// healthBytes, healthCrc, healthFraming, healthLost, healthNacks, healthRtt.
 #pragma once
 
 #include <QTimer>
@@ -17,6 +21,7 @@ class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
+class QLineEdit;
 class QPushButton;
 class QSettings;
 
@@ -41,19 +46,27 @@ class ConnectPage : public QWidget {
   void saveSettings(QSettings& settings) const;
   void restoreSettings(const QSettings& settings);
 
-  // Re-reads the serial ports now (the timer does it every kPortRefreshMs).
+  // Re-reads the serial ports and whether QEMU can run now (the timer does it every
+  // kPortRefreshMs).
   void refreshPorts();
+  // The QEMU image the "QEMU firmware" entry runs.
+  QString qemuImage() const;
+  void setQemuImage(const QString& path);
 
  private:
   void onLinkChanged(app::DeviceLink* link);
   void onHello(const protocol::HelloAck& info);
   void updateHealth();
   void updateControls();
+  void updateQemuEntry();
+  bool qemuAvailable() const;
 
   LinkManager& m_links;
   app::DeviceLink* m_link = nullptr;
   QComboBox* m_device = nullptr;
   QDoubleSpinBox* m_simSpeed = nullptr;
+  QLineEdit* m_qemuImage = nullptr;
+  QPushButton* m_qemuBrowse = nullptr;
   QComboBox* m_baud = nullptr;
   QCheckBox* m_autoReconnect = nullptr;
   QPushButton* m_refresh = nullptr;

@@ -123,6 +123,27 @@ void Workspace::setModel(const ident::ModelFile& model, const QString& path) {
   emit modelChanged();
 }
 
+bool Workspace::saveModel(QString& error) {
+  if (!m_model) return true;
+  if (!m_modelPath.isEmpty() && m_modelPath.startsWith(m_session.root() + QLatin1Char('/')) &&
+      QFileInfo::exists(m_modelPath)) {
+    return true;
+  }
+  const QString path = newPath(QStringLiteral("model"), QStringLiteral("model"), QStringLiteral("json"));
+  if (path.isEmpty()) {
+    error = tr("no session folder to save the model in");
+    return false;
+  }
+  const ident::Error e = ident::writeModelJson(*m_model, path.toStdString());
+  if (e.code != ErrorCode::kOk) {
+    error = QString::fromStdString(e.message);
+    return false;
+  }
+  if (!addFile(QStringLiteral("model"), path, QString::fromStdString(m_model->method), error)) return false;
+  m_modelPath = path;
+  return true;
+}
+
 void Workspace::setController(const protocol::SetMpc& mpc, const protocol::SetEstimator& estimator) {
   m_mpc = mpc;
   m_estimator = estimator;

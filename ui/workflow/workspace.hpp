@@ -52,6 +52,9 @@ class Workspace : public QObject {
   const ident::ModelFile* model() const { return m_model.get(); }
   QString modelPath() const { return m_modelPath; }
   void setModel(const ident::ModelFile& model, const QString& path);
+  // Writes the current model into the session if it has no file there yet (a preset, or a fit
+  // not saved). False with the reason on a write error; true when there was nothing to do.
+  bool saveModel(QString& error);
 
   // The current controller design: what the Control page designed and uploaded last.
   bool hasController() const { return m_hasController; }

@@ -1,0 +1,266 @@
+// The Control page offscreen on the simulated device, with a model identified in the test from
+// a random-PWM experiment (as the operator would get it from the Identify page): the Table 1
+// design gives app::workflow::designController's gains and previews that land; invalid settings
+// are refused naming the field and nothing reaches the device; an upload is ACKed and the device
+// builds the designed gains; a NACK keeps the previous controller; undo restores an edit.
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QJsonArray>
+#include <QLabel>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QSpinBox>
+#include <QStandardPaths>
+#include <QTemporaryDir>
+#include <QTest>
+#include <memory>
+
+#include "app/link/sim_link.hpp"
+#include "app/workflow/workflow.hpp"
+#include "core/ident/model_file.hpp"
+#include "firmware/boards/host/host_board.hpp"
+#include "ui/connect/link_manager.hpp"
+#include "ui/pages/control_page.hpp"
+#include "ui/workflow/workspace.hpp"
+
+using motorlab::ui::ControlPage;
+using motorlab::ui::LinkManager;
+using motorlab::ui::Workspace;
+namespace proto = motorlab::protocol;
+namespace wf = motorlab::app::workflow;
+
+namespace {
+template <typename W>
+W* find(QWidget& root, const char* name) {
+  W* w = root.findChild<W*>(QString::fromLatin1(name));
+  if (!w) qWarning("no widget %s", name);
+  return w;
+}
+
+bool connectSim(LinkManager& links, double scale) {
+  if (!links.connectSimulated(scale)) return false;
+  QSignalSpy hello(links.link(), &motorlab::app::DeviceLink::helloReceived);
+  return links.link()->hasDeviceInfo() || hello.wait(3000);
+}
+}  // namespace
+
+class TestControlPage : public QObject {
+  Q_OBJECT
+
+  QTemporaryDir m_dir;
+  std::unique_ptr<motorlab::ident::ModelFile> m_model;
+
+  // A fresh workspace holding the identified model, its session in the test's folder.
+  std::unique_ptr<Workspace> workspace(const char* name) {
+    auto ws = std::make_unique<Workspace>();
+    QString error;
+    if (!ws->createSession(m_dir.filePath(QString::fromLatin1(name)), QString::fromLatin1(name),
+                           error)) {
+      qWarning("%s", qPrintable(error));
+    }
+    ws->setModel(*m_model, QString());
+    return ws;
+  }
+
+ private slots:
+  void initTestCase() {
+    QStandardPaths::setTestModeEnabled(true);
+    QVERIFY(m_dir.isValid());
+    // The model as the Identify page would make it: random PWM, order 4, subspace + PEM.
+    std::unique_ptr<motorlab::app::DeviceLink> link;
+    QVERIFY(wf::connectDevice(QStringLiteral("sim:50"), link).ok());
+    const QString csv = m_dir.filePath(QStringLiteral("estimation.csv"));
+    proto::StartExcitation ex;
+    ex.duration = 30.0f;  // half the paper's: enough for these checks, and PEM's cost halves
+    const wf::Step ran = wf::runExperiment(*link, ex, csv, {});
+    QVERIFY2(ran.ok(), qPrintable(ran.message));
+    link->close();
+    m_model = std::make_unique<motorlab::ident::ModelFile>();
+    const wf::Step fit = wf::identifyModel(csv, {}, *m_model, {});
+    QVERIFY2(fit.ok(), qPrintable(fit.message));
+  }
+
+  void table1DesignGivesTheWorkflowGainsAndPreviewsThatLand() {
+    auto ws = workspace("design");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    // The defaults are the paper's Table 1.
+    QCOMPARE(find<QSpinBox>(page, "npSpin")->value(), 30);
+    QCOMPARE(find<QSpinBox>(page, "ncSpin")->value(), 4);
+    QCOMPARE(find<QDoubleSpinBox>(page, "rSpin")->value(), 0.1);
+    QCOMPARE(find<QDoubleSpinBox>(page, "positionWeightSpin")->value(), 1.0);
+    QCOMPARE(find<QDoubleSpinBox>(page, "speedWeightSpin")->value(), 0.0);
+    QVERIFY(find<QLabel>(page, "tsLabel")->text().startsWith(QStringLiteral("0.02 s")));
+    QString error;
+    QVERIFY2(page.design(&error), qPrintable(error));
+
+    const auto d = m_model->discrete();
+    QVERIFY(d.ok());
+    QJsonObject expected;
+    QVERIFY(wf::designController(d.value(), proto::SetMpc{}, expected).ok());
+    const QJsonObject got = page.designResult();
+    QCOMPARE(got["Ky"].toArray(), expected["Ky"].toArray());
+    QCOMPARE(got["Kmpc"].toArray(), expected["Kmpc"].toArray());
+    QCOMPARE(got["Kmpc"].toArray().size(), 6);  // [Δx (4); y (2)]
+    QVERIFY(find<QLabel>(page, "gainsLabel")
+                ->text()
+                .contains(QString::number(expected["Ky"].toArray()[0].toDouble(), 'g', 4)));
+
+    // Previews: the model tracks itself tightly; the rig (sensorless, nonlinear) lands within
+    // the paper's 0.1 m.
+    const QJsonObject p = got["preview"].toObject();
+    const double modelStep = p["model_step"].toObject()["final_error_m"].toDouble();
+    const double rigStep = p["device_step"].toObject()["final_error_m"].toDouble();
+    const double rigSine = p["device_sine"].toObject()["rms_error_m"].toDouble();
+    qInfo("preview: model step final error %.4f m, rig step %.4f m, rig sine RMS %.4f m", modelStep,
+          rigStep, rigSine);
+    QVERIFY2(modelStep < 0.01, qPrintable(QString::number(modelStep)));
+    QVERIFY2(rigStep <= 0.1, qPrintable(QString::number(rigStep)));
+    QVERIFY2(rigSine < 0.5, qPrintable(QString::number(rigSine)));
+    QCOMPARE(p["device_step"].toObject()["samples"].toDouble(), 750.0);  // 15 s at 20 ms
+    // The model preview scores as the CLI's app::workflow::simulateOnModel does.
+    QJsonObject cli;
+    QVERIFY(wf::simulateOnModel(d.value(), proto::SetMpc{}, proto::SetReference{}, 15.0, cli).ok());
+    for (const char* key :
+         {"final_error_m", "overshoot_percent", "rise_time_s", "settling_time_s"}) {
+      QCOMPARE(p["model_step"].toObject()[QLatin1String(key)].toDouble(),
+               cli[QLatin1String(key)].toDouble());
+    }
+    QVERIFY(find<QLabel>(page, "solveTimeLabel")->text().contains(QStringLiteral("STM32F407")));
+  }
+
+  void invalidSettingsAreRefusedNamingTheFieldAndNothingIsSent() {
+    auto ws = workspace("invalid");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    QVERIFY(connectSim(links, 10.0));
+    auto* device = links.simLink()->device();
+    auto* nc = find<QSpinBox>(page, "ncSpin");
+    auto* r = find<QDoubleSpinBox>(page, "rSpin");
+    auto* uMin = find<QDoubleSpinBox>(page, "uMinSpin");
+    auto* uMax = find<QDoubleSpinBox>(page, "uMaxSpin");
+    auto* status = find<QLabel>(page, "controlStatus");
+    QString error;
+
+    nc->setValue(31);  // Np is 30
+    QVERIFY(!page.upload(&error));
+    QVERIFY2(error.startsWith(QStringLiteral("Nc must be")) &&
+                 error.contains(QStringLiteral("Nc 31 with Np 30")),
+             qPrintable(error));
+    QVERIFY(status->text().contains(error));
+    nc->setValue(4);
+
+    r->setValue(-0.1);
+    QVERIFY(!page.upload(&error));
+    QCOMPARE(error, QStringLiteral("R must be > 0 (got -0.1)"));
+    r->setValue(0.1);
+
+    uMin->setValue(50);
+    uMax->setValue(20);
+    QVERIFY(!page.upload(&error));
+    QCOMPARE(error, QStringLiteral("duty min (50 %) must be below duty max (20 %)"));
+    uMin->setValue(20);
+    QVERIFY(!page.upload(&error));  // equal is refused too
+    QVERIFY(error.startsWith(QStringLiteral("duty min")));
+
+    // Nothing was sent: the device has no model and no MPC, and the workspace no controller.
+    QTest::qWait(200);
+    QVERIFY(!device->device().hasModel());
+    QVERIFY(!device->device().hasMpc());
+    QVERIFY(!page.isBusy());
+    QVERIFY(!ws->hasController());
+  }
+
+  void uploadIsAckedAndANackKeepsTheOldController() {
+    auto ws = workspace("upload");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    QVERIFY(connectSim(links, 10.0));
+    auto* device = links.simLink()->device();
+    QSignalSpy answered(&page, &ControlPage::deviceAnswered);
+    QString error;
+    QVERIFY2(page.upload(&error), qPrintable(error));
+    QVERIFY(answered.wait(5000));
+    QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));
+    QVERIFY(device->device().hasModel() && device->device().hasMpc());
+    QCOMPARE(device->device().controller().config().np, 30);
+    QCOMPARE(device->device().controller().config().inputWeight, 0.1f);
+    QVERIFY(ws->hasController());
+    QCOMPARE(ws->controller(), proto::SetMpc{});
+    QCOMPARE(page.acceptedCount(), 1);
+    // The device reported the gains it built (CONTROLLER_INFO) and they are the design's.
+    auto* check = find<QLabel>(page, "deviceCheckLabel");
+    QTRY_VERIFY_WITH_TIMEOUT(!page.deviceCheck().isEmpty(), 2000);
+    qInfo("device gains vs design: largest difference %.3g (relative)",
+          page.deviceCheck()["max_relative_difference"].toDouble());
+    QVERIFY2(page.deviceCheck()["matches"].toBool(), qPrintable(check->text()));
+    QVERIFY(check->text().startsWith(QStringLiteral("Device gains match")));
+    // The controller is in the session, and reads back as the Workspace's.
+    int controllers = 0;
+    for (const auto& e : ws->session().entries())
+      controllers += e.kind == QLatin1String("controller");
+    QCOMPARE(controllers, 1);
+
+    // Np 55 is within the protocol's and the host's limits but beyond the device's (50): the
+    // device refuses SET_MPC, and the Table 1 controller stays on it and in the workspace.
+    find<QSpinBox>(page, "npSpin")->setValue(55);
+    answered.clear();
+    QVERIFY2(page.upload(&error), qPrintable(error));
+    QVERIFY(answered.wait(5000));
+    QVERIFY(!answered.at(0).at(0).toBool());
+    const QString why = answered.at(0).at(1).toString();
+    QVERIFY2(why.contains(QStringLiteral("refused SET_MPC")) &&
+                 why.contains(QStringLiteral("exceeds capacity")),
+             qPrintable(why));
+    QVERIFY(find<QLabel>(page, "controlStatus")
+                ->text()
+                .contains(QStringLiteral("previous controller stays")));
+    QCOMPARE(device->device().controller().config().np, 30);
+    QCOMPARE(ws->controller().np, std::uint8_t{30});
+    QCOMPARE(page.acceptedCount(), 1);
+    QCOMPARE(page.acceptedMpc().np, std::uint8_t{30});
+  }
+
+  void undoPutsTheLastEditBack() {
+    auto ws = workspace("undo");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    auto* r = find<QDoubleSpinBox>(page, "rSpin");
+    auto* wPos = find<QDoubleSpinBox>(page, "positionWeightSpin");
+    r->setValue(0.2);
+    r->setValue(0.3);  // the same field again: one undo step
+    wPos->setValue(2.0);
+    QVERIFY(page.undo());
+    QCOMPARE(wPos->value(), 1.0);
+    QCOMPARE(r->value(), 0.3);
+    QVERIFY(page.undo());
+    QCOMPARE(r->value(), 0.1);
+    QVERIFY(!page.undo());
+  }
+
+  void settingsPersistAcrossPages() {
+    auto ws = workspace("settings");
+    LinkManager links;
+    QSettings settings(m_dir.filePath(QStringLiteral("control.ini")), QSettings::IniFormat);
+    {
+      ControlPage page(links, *ws);
+      find<QSpinBox>(page, "npSpin")->setValue(25);
+      find<QDoubleSpinBox>(page, "rSpin")->setValue(0.25);
+      find<QDoubleSpinBox>(page, "duMaxSpin")->setValue(12.5);
+      find<QComboBox>(page, "estimatorCombo")->setCurrentIndex(1);
+      page.saveSettings(settings);
+    }
+    ControlPage page(links, *ws);
+    page.restoreSettings(settings);
+    const proto::SetMpc m = page.mpcSettings();
+    QCOMPARE(m.np, std::uint8_t{25});
+    QCOMPARE(m.rWeight, 0.25f);
+    QCOMPARE(m.duMax, 12.5f);
+    QCOMPARE(m.duMin, -100.0f);
+    QCOMPARE(page.estimatorSettings().kind, proto::EstimatorKind::kKalman);
+    QVERIFY(!page.undo());  // restoring is not an edit
+  }
+};
+
+QTEST_MAIN(TestControlPage)
+#include "test_control_page.moc"

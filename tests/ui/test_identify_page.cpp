@@ -1,0 +1,288 @@
+// The Identify page offscreen, on two 60 s random-PWM experiments recorded from the simulated
+// device through the Experiment page (estimation seed 1, validation seed 2, the page defaults):
+// an order-4 fit in the worker thread validates at >= 95 % position and >= 85 % speed on the
+// other run while the GUI thread keeps serving the link; Accept writes a model JSON that
+// readModelJson loads; Cancel mid-fit leaves the previous model; a malformed CSV is refused
+// naming its line; a split, decimated run, the paper preset and the exports work.
+#include <qcustomplot.h>
+#include <QComboBox>
+#include <QFile>
+#include <QLabel>
+#include <QPlainTextEdit>
+#include <QPushButton>
+#include <QSignalSpy>
+#include <QSpinBox>
+#include <QTableWidget>
+#include <QTemporaryDir>
+#include <QTest>
+
+#include "app/link/sim_link.hpp"
+#include "core/ident/model_file.hpp"
+#include "ui/connect/link_manager.hpp"
+#include "ui/pages/experiment_page.hpp"
+#include "ui/pages/identify_page.hpp"
+#include "ui/workflow/workspace.hpp"
+
+using motorlab::app::RunOutcome;
+using motorlab::ui::ExperimentPage;
+using motorlab::ui::IdentifyPage;
+using motorlab::ui::LinkManager;
+using motorlab::ui::Workspace;
+
+namespace {
+template <typename W>
+W* find(QWidget& root, const char* name) {
+  W* w = root.findChild<W*>(QString::fromLatin1(name));
+  if (!w) qWarning("no widget %s", name);
+  return w;
+}
+
+bool connectSim(LinkManager& links, double scale) {
+  if (!links.connectSimulated(scale)) return false;
+  return QTest::qWaitFor([&] { return links.link()->hasDeviceInfo(); }, 3000);
+}
+
+QString readAll(const QString& path) {
+  QFile f(path);
+  return f.open(QIODevice::ReadOnly) ? QString::fromUtf8(f.readAll()) : QString();
+}
+}  // namespace
+
+class TestIdentifyPage : public QObject {
+  Q_OBJECT
+
+ private:
+  QTemporaryDir m_dir;
+  QString m_session;
+  QString m_estimation, m_validation;
+
+  bool openSession(Workspace& ws) {
+    QString error;
+    if (ws.openSession(m_session, error)) return true;
+    qWarning("%s", qPrintable(error));
+    return false;
+  }
+
+ private slots:
+  // Two experiments with the Experiment page's defaults, as an operator records them.
+  void initTestCase() {
+    m_session = m_dir.filePath(QStringLiteral("session"));
+    LinkManager links;
+    Workspace ws;
+    QString error;
+    QVERIFY2(ws.createSession(m_session, QStringLiteral("identify"), error), qPrintable(error));
+    ExperimentPage page(links, ws);
+    QVERIFY(connectSim(links, 20.0));
+    QSignalSpy done(&page, &ExperimentPage::experimentFinished);
+    for (int seed : {1, 2}) {
+      find<QSpinBox>(page, "seedSpin")->setValue(seed);
+      QVERIFY2(page.startExperiment(&error), qPrintable(error));
+      QVERIFY(done.wait(30000));
+      const auto outcome = done.takeFirst().at(0).value<RunOutcome>();
+      QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+      QCOMPARE(outcome.rows, 3000);
+      (seed == 1 ? m_estimation : m_validation) = outcome.path;
+    }
+    QCOMPARE(ws.experiments(), (QStringList{m_estimation, m_validation}));
+  }
+
+  void orderFourFitValidatesOnTheOtherRunAndIsAccepted() {
+    Workspace ws;
+    QVERIFY(openSession(ws));
+    IdentifyPage page(ws);
+    // The session's experiments are offered, the first to fit on and the second to validate.
+    QCOMPARE(find<QComboBox>(page, "estimationCombo")->currentData().toString(), m_estimation);
+    QCOMPARE(find<QComboBox>(page, "validationCombo")->currentData().toString(), m_validation);
+    QCOMPARE(find<QSpinBox>(page, "orderSpin")->value(), 4);
+    QVERIFY(page.validationFit().isEmpty());
+
+    // A live link while fitting: the GUI thread must keep serving it.
+    LinkManager links;
+    QVERIFY(connectSim(links, 5.0));
+    int telemetryDuringFit = 0;
+    bool lostDuringFit = false;
+    connect(links.link(), &motorlab::app::DeviceLink::telemetryReceived, this, [&] {
+      if (page.isFitting()) ++telemetryDuringFit;
+    });
+    connect(links.link(), &motorlab::app::DeviceLink::stateChanged, this,
+            [&](motorlab::app::DeviceLink::State s) {
+              if (s != motorlab::app::DeviceLink::State::Connected) lostDuringFit = true;
+            });
+
+    QSignalSpy progress(&page, &IdentifyPage::fitProgress);
+    QSignalSpy finished(&page, &IdentifyPage::fitFinished);
+    QTest::mouseClick(find<QPushButton>(page, "fitButton"), Qt::LeftButton);
+    QVERIFY(page.isFitting());
+    QVERIFY(find<QPushButton>(page, "cancelButton")->isEnabled());
+    QVERIFY(!find<QPushButton>(page, "fitButton")->isEnabled());
+    QVERIFY(finished.wait(60000));
+    QCOMPARE(finished.at(0).at(0).toBool(), true);
+    QVERIFY(!page.isFitting());
+    QVERIFY(progress.size() >= 3);
+    QCOMPARE(progress.last().at(0).toDouble(), 1.0);
+    qInfo("telemetry frames handled by the GUI thread during the fit: %d", telemetryDuringFit);
+    QVERIFY(telemetryDuringFit > 0);
+    QVERIFY(!lostDuringFit);
+
+    const QVector<double> v = page.validationFit();
+    const QVector<double> e = page.estimationFit();
+    QCOMPARE(v.size(), 2);
+    QCOMPARE(e.size(), 2);
+    qInfo("fit [%%]: estimation %.2f position, %.2f speed; validation %.2f position, %.2f speed",
+          e[0], e[1], v[0], v[1]);
+    QVERIFY2(v[0] >= 95.0, qPrintable(QString::number(v[0])));
+    QVERIFY2(v[1] >= 85.0, qPrintable(QString::number(v[1])));
+    QVERIFY2(page.statusText().startsWith(QStringLiteral("Fitted order 4")),
+             qPrintable(page.statusText()));
+
+    // What the page shows agrees with the figures.
+    auto* table = find<QTableWidget>(page, "fitTable");
+    QCOMPARE(table->item(0, 1)->text(), QString::number(v[0], 'f', 2));
+    QCOMPARE(table->item(1, 1)->text(), QString::number(v[1], 'f', 2));
+    QCOMPARE(table->item(0, 0)->text(), QString::number(e[0], 'f', 2));
+    const QString matrices = find<QPlainTextEdit>(page, "matricesText")->toPlainText();
+    QVERIFY(matrices.contains(QStringLiteral("A =")) && matrices.contains(QStringLiteral("D =")));
+    QVERIFY(matrices.contains(QStringLiteral("Poles, s-plane")));
+    QCOMPARE(find<QCustomPlot>(page, "positionPlot")->graph(1)->dataCount(), 3000);
+    QCOMPARE(find<QCustomPlot>(page, "speedResidualPlot")->graph(0)->dataCount(), 3000);
+    QCPGraph* sv = find<QCustomPlot>(page, "singularValuePlot")->graph(0);
+    QVERIFY(sv->dataCount() >= 8);
+    for (int i = 1; i < sv->dataCount(); ++i)
+      QVERIFY(sv->data()->at(i)->value <= sv->data()->at(i - 1)->value);
+    QVERIFY(page.model() != nullptr);
+    QCOMPARE(page.model()->continuous.nx(), 4);
+    QCOMPARE(page.model()->ts, 0.02);
+
+    // Not the session's model until accepted.
+    QVERIFY(ws.model() == nullptr);
+    QTest::mouseClick(find<QPushButton>(page, "acceptButton"), Qt::LeftButton);
+    QVERIFY(ws.model() != nullptr);
+    const QString path = ws.modelPath();
+    QVERIFY2(path.startsWith(m_session + QStringLiteral("/models/")), qPrintable(path));
+    const auto loaded = motorlab::ident::readModelJson(path.toStdString());
+    QVERIFY2(loaded.ok(), loaded.ok() ? "" : loaded.error().message.c_str());
+    QCOMPARE(loaded.value().continuous.nx(), 4);
+    QCOMPARE(loaded.value().ts, 0.02);
+    QCOMPARE(loaded.value().fit_validation.size(), 2);
+    QVERIFY(std::abs(loaded.value().fit_validation[0] - v[0]) < 1e-9);
+    QVERIFY((loaded.value().continuous.A - page.model()->continuous.A).norm() < 1e-12);
+    bool registered = false;
+    for (const auto& entry : ws.session().entries())
+      registered = registered || (entry.kind == QLatin1String("model") &&
+                                  m_session + QLatin1Char('/') + entry.path == path);
+    QVERIFY(registered);
+
+    // Exports.
+    QString error;
+    const QString octave = m_dir.filePath(QStringLiteral("model.m"));
+    const QString header = m_dir.filePath(QStringLiteral("model.h"));
+    QVERIFY2(page.exportModel(octave, &error), qPrintable(error));
+    QVERIFY2(page.exportModel(header, &error), qPrintable(error));
+    QVERIFY(readAll(octave).contains(QStringLiteral("Ac = [")));
+    QVERIFY(readAll(header).contains(QStringLiteral("motorlab_model")));
+    QVERIFY(!page.exportModel(m_dir.filePath(QStringLiteral("model.txt")), &error));
+    QVERIFY2(error.contains(QStringLiteral("'.txt'")), qPrintable(error));
+  }
+
+  void cancelDuringAFitLeavesThePreviousModel() {
+    Workspace ws;
+    QVERIFY(openSession(ws));
+    IdentifyPage page(ws);
+    QString error;
+    QVERIFY2(page.loadPaperModel(&error), qPrintable(error));
+    const QString previousPath = ws.modelPath();
+    QCOMPARE(ws.model()->continuous.A(0, 0), -1.333);
+    const QString matricesBefore = find<QPlainTextEdit>(page, "matricesText")->toPlainText();
+    const QVector<double> fitBefore = page.validationFit();
+    QCOMPARE(fitBefore.size(), 2);
+    qInfo("the paper's model on this rig's validation run: %.1f %% position, %.1f %% speed",
+          fitBefore[0], fitBefore[1]);
+
+    find<QSpinBox>(page, "iterationsSpin")->setValue(500);  // a long fit to cut
+    QSignalSpy progress(&page, &IdentifyPage::fitProgress);
+    QSignalSpy finished(&page, &IdentifyPage::fitFinished);
+    QVERIFY(page.startFit(&error));
+    QTRY_VERIFY_WITH_TIMEOUT(!progress.isEmpty() && progress.last().at(1).toString().startsWith(
+                                                        QStringLiteral("PEM iteration")),
+                             30000);
+    QElapsedTimer clock;
+    clock.start();
+    QTest::mouseClick(find<QPushButton>(page, "cancelButton"), Qt::LeftButton);
+    QVERIFY(finished.wait(5000));
+    qInfo("cancelled at '%s'; the fit stopped %lld ms after Cancel",
+          qPrintable(progress.last().at(1).toString()), clock.elapsed());
+    QCOMPARE(finished.at(0).at(0).toBool(), false);
+    QVERIFY(!page.isFitting());
+    QVERIFY2(page.statusText().startsWith(QStringLiteral("Fit cancelled")),
+             qPrintable(page.statusText()));
+    QVERIFY(progress.last().at(0).toDouble() < 1.0);
+
+    // Everything as it was.
+    QCOMPARE(ws.modelPath(), previousPath);
+    QCOMPARE(ws.model()->continuous.A(0, 0), -1.333);
+    QCOMPARE(page.model()->continuous.A(0, 0), -1.333);
+    QCOMPARE(find<QPlainTextEdit>(page, "matricesText")->toPlainText(), matricesBefore);
+    QCOMPARE(page.validationFit(), fitBefore);
+    QVERIFY(find<QPushButton>(page, "fitButton")->isEnabled());
+  }
+
+  void malformedCsvIsRefusedNamingTheLine() {
+    const QString bad = m_dir.filePath(QStringLiteral("bad.csv"));
+    {
+      QFile f(bad);
+      QVERIFY(f.open(QIODevice::WriteOnly | QIODevice::Text));
+      f.write(
+          "# Ts: 0.02\n"
+          "time,duty,position,speed\n"
+          "0,10,0,0\n"
+          "0.02,10,0.001,0.05\n"
+          "0.04,ten,0.002,0.05\n"
+          "0.06,10,0.003,0.05\n");
+    }
+    Workspace ws;  // no session: a file chosen by hand
+    IdentifyPage page(ws);
+    QString error;
+    QVERIFY(!page.setEstimationData(bad, &error));
+    QVERIFY2(error.contains(QStringLiteral("line 5")), qPrintable(error));
+    QVERIFY2(error.contains(bad), qPrintable(error));
+    QCOMPARE(page.statusText(), error);
+    QVERIFY(!find<QPushButton>(page, "fitButton")->isEnabled());
+    QVERIFY(!page.startFit(&error));
+    QCOMPARE(error, QStringLiteral("Choose the estimation data first."));
+    QVERIFY(!page.setValidationData(bad, &error));
+    QVERIFY2(error.startsWith(QStringLiteral("Validation data refused")), qPrintable(error));
+    QVERIFY(!page.loadModel(m_dir.filePath(QStringLiteral("missing.json")), &error));
+    QVERIFY2(error.contains(QStringLiteral("missing.json")), qPrintable(error));
+  }
+
+  void oneRunSplitAndDecimatedFitsAndValidatesOnItsTail() {
+    Workspace ws;
+    QVERIFY(openSession(ws));
+    IdentifyPage page(ws);
+    QVERIFY(page.setEstimationData(m_estimation));
+    page.setSplitFraction(0.7);
+    // Fitted at 25 Hz without the input's mean; kept and judged at the recorded 50 Hz.
+    find<QSpinBox>(page, "decimateSpin")->setValue(2);
+    auto* offsets = find<QComboBox>(page, "offsetCombo");
+    offsets->setCurrentIndex(offsets->findText(QStringLiteral("remove the input mean")));
+    QVERIFY(!find<QComboBox>(page, "validationCombo")->isEnabled());
+    QSignalSpy finished(&page, &IdentifyPage::fitFinished);
+    QString error;
+    QVERIFY2(page.startFit(&error), qPrintable(error));
+    QVERIFY(finished.wait(60000));
+    QCOMPARE(finished.at(0).at(0).toBool(), true);
+    QCOMPARE(page.model()->ts, 0.02);
+    QVERIFY(
+        QString::fromStdString(page.model()->method).contains(QStringLiteral("decimated by 2")));
+    // Validated on the last 30 % of the run only.
+    QCOMPARE(find<QCustomPlot>(page, "positionPlot")->graph(0)->dataCount(), 900);
+    const QVector<double> v = page.validationFit();
+    QCOMPARE(v.size(), 2);
+    qInfo("split 70/30 of one run, decimated by 2: validation fit %.2f %% position, %.2f %% speed",
+          v[0], v[1]);
+    QVERIFY2(v[0] >= 95.0 && v[1] >= 85.0, qPrintable(QStringLiteral("%1 %2").arg(v[0]).arg(v[1])));
+  }
+};
+
+QTEST_MAIN(TestIdentifyPage)
+#include "test_identify_page.moc"

@@ -1,0 +1,335 @@
+// The Track page (with the Control page for the controller) offscreen on the simulated device,
+// faster than real time, with a model identified in the test from a random-PWM experiment:
+// a 2 m step lands within 0.1 m of the encoder and its run is in the session; a link cut
+// mid-run is shown within 1 s and the rows already received load back; live tuning while
+// tracking reaches the device without a duty step beyond the Δu limit, and revert restores
+// the previous controller; a custom CSV reference is streamed and followed.
+#include <QDoubleSpinBox>
+#include <QElapsedTimer>
+#include <QFile>
+#include <QLabel>
+#include <QProgressBar>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QStandardPaths>
+#include <QTemporaryDir>
+#include <QTest>
+#include <QTextStream>
+#include <cmath>
+#include <memory>
+
+#include "app/link/sim_link.hpp"
+#include "app/workflow/workflow.hpp"
+#include "core/ident/dataset.hpp"
+#include "core/ident/model_file.hpp"
+#include "firmware/boards/host/host_board.hpp"
+#include "ui/connect/link_manager.hpp"
+#include "ui/pages/control_page.hpp"
+#include "ui/pages/track_page.hpp"
+#include "ui/scope/scope_widget.hpp"
+#include "ui/workflow/workspace.hpp"
+
+using motorlab::app::RunOutcome;
+using motorlab::ui::ControlPage;
+using motorlab::ui::LinkManager;
+using motorlab::ui::TrackPage;
+using motorlab::ui::Workspace;
+namespace proto = motorlab::protocol;
+namespace wf = motorlab::app::workflow;
+
+namespace {
+template <typename W>
+W* find(QWidget& root, const char* name) {
+  W* w = root.findChild<W*>(QString::fromLatin1(name));
+  if (!w) qWarning("no widget %s", name);
+  return w;
+}
+
+bool connectSim(LinkManager& links, double scale) {
+  if (!links.connectSimulated(scale)) return false;
+  QSignalSpy hello(links.link(), &motorlab::app::DeviceLink::helloReceived);
+  return links.link()->hasDeviceInfo() || hello.wait(3000);
+}
+}  // namespace
+
+class TestTrackPage : public QObject {
+  Q_OBJECT
+
+  QTemporaryDir m_dir;
+  std::unique_ptr<motorlab::ident::ModelFile> m_model;
+
+  // Workspace with the identified model, a link at `scale`, and the controller the Control page
+  // uploaded (Table 1 unless changed by `tune`).
+  struct Rig {
+    std::unique_ptr<Workspace> ws = std::make_unique<Workspace>();
+    std::unique_ptr<LinkManager> links = std::make_unique<LinkManager>();
+    std::unique_ptr<ControlPage> control;
+    std::unique_ptr<TrackPage> track;
+  };
+  template <typename Tune>
+  bool makeRig(Rig& rig, const char* name, double scale, Tune tune) {
+    QString error;
+    if (!rig.ws->createSession(m_dir.filePath(QString::fromLatin1(name)), QString::fromLatin1(name),
+                               error))
+      return false;
+    rig.ws->setModel(*m_model, QString());
+    rig.control = std::make_unique<ControlPage>(*rig.links, *rig.ws);
+    rig.track = std::make_unique<TrackPage>(*rig.links, *rig.ws);
+    if (!connectSim(*rig.links, scale)) return false;
+    tune(*rig.control);
+    QSignalSpy answered(rig.control.get(), &ControlPage::deviceAnswered);
+    if (!rig.control->upload(&error)) {
+      qWarning("upload: %s", qPrintable(error));
+      return false;
+    }
+    return answered.wait(5000) && answered.at(0).at(0).toBool();
+  }
+  bool makeRig(Rig& rig, const char* name, double scale) {
+    return makeRig(rig, name, scale, [](ControlPage&) {});
+  }
+
+ private slots:
+  void initTestCase() {
+    QStandardPaths::setTestModeEnabled(true);
+    QVERIFY(m_dir.isValid());
+    std::unique_ptr<motorlab::app::DeviceLink> link;
+    QVERIFY(wf::connectDevice(QStringLiteral("sim:50"), link).ok());
+    const QString csv = m_dir.filePath(QStringLiteral("estimation.csv"));
+    proto::StartExcitation ex;
+    ex.duration = 30.0f;  // half the paper's: enough for these checks, and PEM's cost halves
+    const wf::Step ran = wf::runExperiment(*link, ex, csv, {});
+    QVERIFY2(ran.ok(), qPrintable(ran.message));
+    link->close();
+    m_model = std::make_unique<motorlab::ident::ModelFile>();
+    const wf::Step fit = wf::identifyModel(csv, {}, *m_model, {});
+    QVERIFY2(fit.ok(), qPrintable(fit.message));
+  }
+
+  void settingsPersistAndStartIsRefusedWithoutAController() {
+    Workspace ws;
+    LinkManager links;
+    QSettings settings(m_dir.filePath(QStringLiteral("track.ini")), QSettings::IniFormat);
+    {
+      TrackPage page(links, ws);
+      page.setReference(TrackPage::Reference::kSquare);
+      page.setAmplitude(1.5);
+      page.setDuration(22.0);
+      page.saveSettings(settings);
+    }
+    TrackPage page(links, ws);
+    page.restoreSettings(settings);
+    QCOMPARE(page.reference(), TrackPage::Reference::kSquare);
+    QCOMPARE(find<QDoubleSpinBox>(page, "amplitudeSpin")->value(), 1.5);
+    QCOMPARE(find<QDoubleSpinBox>(page, "durationSpin")->value(), 22.0);
+    QString error;
+    QVERIFY(!page.startTracking(&error));
+    QCOMPARE(error, QStringLiteral("no device connected (Connect page)"));
+    QVERIFY(connectSim(links, 10.0));
+    QVERIFY(!page.startTracking(&error));
+    QCOMPARE(error, QStringLiteral("no model: identify or load one first"));
+    ws.setModel(*m_model, QString());
+    QVERIFY(!page.startTracking(&error));
+    QCOMPARE(error, QStringLiteral("no controller: design one on the Control page and upload it"));
+    QVERIFY(find<QLabel>(page, "trackStatus")->text().contains(error));
+    QCOMPARE(links.simLink()->device()->device().mode(), proto::Mode::kIdle);
+  }
+
+  void stepLandsAndTheRunIsInTheSession() {
+    Rig rig;
+    QVERIFY(makeRig(rig, "step", 25.0));
+    TrackPage& page = *rig.track;
+    QCOMPARE(page.reference(), TrackPage::Reference::kStep);
+    QCOMPARE(find<QDoubleSpinBox>(page, "amplitudeSpin")->value(), 2.0);
+    page.setDuration(15.0);
+    QSignalSpy finished(&page, &TrackPage::trackingFinished);
+    QString error;
+    QVERIFY2(page.startTracking(&error), qPrintable(error));
+    QVERIFY(!page.startTracking(&error));  // one run at a time
+    QVERIFY(finished.wait(20000));
+    const auto outcome = finished.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+    QCOMPARE(outcome.rows, 750);
+    QCOMPARE(find<QProgressBar>(page, "trackProgress")->value(), 1000);
+    const double finalError = std::abs(page.samples().back().measuredPosition - 2.0);
+    qInfo(
+        "step: final error vs encoder %.4f m, overshoot %.1f %%, rise %.2f s, estimate drift %.4f "
+        "m",
+        finalError, page.metrics()["overshoot_percent"].toDouble(),
+        page.metrics()["rise_time_s"].toDouble(), page.metrics()["estimate_drift_m"].toDouble());
+    QVERIFY2(finalError <= 0.1, qPrintable(QString::number(finalError)));
+    QCOMPARE(page.metrics()["final_error_m"].toDouble(), finalError);
+    QVERIFY(page.metrics()["rise_time_s"].toDouble() > 0);
+    QVERIFY(find<QLabel>(page, "metricsLabel")->text().contains(QStringLiteral("final error")));
+    // The live scopes saw the whole run.
+    QCOMPARE(find<motorlab::ui::ScopeWidget>(page, "trackPositionScope")->buffer(2).size(),
+             std::size_t{750});
+    QCOMPARE(find<motorlab::ui::ScopeWidget>(page, "trackDutyScope")->buffer(0).size(),
+             std::size_t{750});
+
+    // In the session's runs/, registered, and a dataset ident::readCsv loads.
+    QCOMPARE(outcome.path, page.lastRunPath());
+    QVERIFY(outcome.path.startsWith(rig.ws->session().root() + QStringLiteral("/runs/track-step")));
+    bool registered = false;
+    for (const auto& e : rig.ws->session().entries()) {
+      registered = registered || (e.kind == QLatin1String("run") && outcome.path.endsWith(e.path));
+    }
+    QVERIFY(registered);
+    const auto data = motorlab::ident::readCsv(outcome.path.toStdString());
+    QVERIFY2(data.ok(), data.ok() ? "" : data.error().message.c_str());
+    QCOMPARE(data.value().size(), 750);
+    QCOMPARE(data.value().y(0, 749), static_cast<double>(page.samples().back().measuredPosition));
+    QTRY_COMPARE_WITH_TIMEOUT(rig.links->simLink()->device()->device().mode(), proto::Mode::kIdle,
+                              2000);
+  }
+
+  void linkCutMidRunIsShownWithinASecondAndTheRowsLoadBack() {
+    Rig rig;
+    // 2x real time: the link declares loss after 500 ms of wall time, and a sanitizer build's
+    // stalls stay well below that.
+    QVERIFY(makeRig(rig, "cut", 2.0));
+    TrackPage& page = *rig.track;
+    page.setDuration(60.0);
+    QSignalSpy finished(&page, &TrackPage::trackingFinished);
+    QVERIFY(page.startTracking());
+    QTRY_VERIFY_WITH_TIMEOUT(page.samples().size() > 100, 10000);
+    QVERIFY(page.isRunning());
+    auto* status = find<QLabel>(page, "trackStatus");
+    QElapsedTimer shown;
+    shown.start();
+    rig.links->simLink()->setCommLost(true);
+    QTRY_VERIFY2_WITH_TIMEOUT(
+        status->text().contains(QStringLiteral("link lost"), Qt::CaseInsensitive),
+        qPrintable(status->text()), 1000);
+    qInfo("link loss shown after %lld ms: %s", static_cast<long long>(shown.elapsed()),
+          qPrintable(status->text()));
+    QVERIFY(shown.elapsed() <= 1000);
+    QCOMPARE(finished.size(), 1);
+    const auto outcome = finished.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
+    QCOMPARE(outcome.rows, static_cast<qint64>(page.samples().size()));
+    QVERIFY(outcome.rows > 100 && outcome.rows < 3000);
+    const auto data = motorlab::ident::readCsv(outcome.path.toStdString());
+    QVERIFY2(data.ok(), data.ok() ? "" : data.error().message.c_str());
+    QCOMPARE(static_cast<qint64>(data.value().size()), outcome.rows);
+    // Registered as a run that ended early, and the device stopped the motor by itself.
+    bool registered = false;
+    for (const auto& e : rig.ws->session().entries()) {
+      registered = registered || (e.kind == QLatin1String("run") &&
+                                  e.summary.contains(QStringLiteral("link lost")));
+    }
+    QVERIFY(registered);
+    QTRY_COMPARE_WITH_TIMEOUT(rig.links->simLink()->device()->board().duty(), 0.0f, 2000);
+  }
+
+  void liveTuningReachesTheDeviceWithinTheDuLimitAndRevertRestores() {
+    // [%/sample] tight enough to bind on this sine (without it the duty moves ~2.4 %/sample)
+    constexpr double kDuLimit = 1.5;
+    Rig rig;
+    QVERIFY(makeRig(rig, "live", 5.0, [&](ControlPage& c) {
+      find<QDoubleSpinBox>(c, "duMinSpin")->setValue(-kDuLimit);
+      find<QDoubleSpinBox>(c, "duMaxSpin")->setValue(kDuLimit);
+    }));
+    ControlPage& control = *rig.control;
+    TrackPage& track = *rig.track;
+    auto* device = &rig.links->simLink()->device()->device();
+    QCOMPARE(device->controller().config().duMax[0], static_cast<float>(kDuLimit));
+    track.setReference(TrackPage::Reference::kSine);
+    track.setDuration(30.0);
+    QSignalSpy finished(&track, &TrackPage::trackingFinished);
+    QSignalSpy answered(&control, &ControlPage::deviceAnswered);
+    QVERIFY(track.startTracking());
+    QTRY_VERIFY_WITH_TIMEOUT(track.samples().size() > 150, 5000);  // 3 s into the sine
+
+    // New weights while running: sent once, 300 ms after the last edit, as SET_MPC.
+    find<QDoubleSpinBox>(control, "positionWeightSpin")->setValue(4.0);
+    find<QDoubleSpinBox>(control, "speedWeightSpin")->setValue(0.5);
+    QVERIFY(answered.wait(3000));
+    QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));
+    const std::size_t switchedAt = track.samples().size();
+    QCOMPARE(device->mode(), proto::Mode::kClosedLoop);  // retuned, not restarted
+    QCOMPARE(device->controller().config().outputWeight[0], 4.0f);
+    QCOMPARE(device->controller().config().outputWeight[1], 0.5f);
+    QCOMPARE(control.acceptedCount(), 2);
+    QCOMPARE(rig.ws->controller().outputWeight[0], 4.0f);
+    QTRY_VERIFY_WITH_TIMEOUT(control.deviceCheck()["matches"].toBool(), 2000);
+
+    QTRY_VERIFY_WITH_TIMEOUT(track.samples().size() > switchedAt + 100, 5000);
+    control.revert();
+    answered.clear();
+    QVERIFY(answered.wait(3000));
+    QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));
+    QCOMPARE(device->mode(), proto::Mode::kClosedLoop);
+    QCOMPARE(device->controller().config().outputWeight[0], 1.0f);
+    QCOMPARE(device->controller().config().outputWeight[1], 0.0f);
+    QCOMPARE(control.acceptedCount(), 1);
+    QCOMPARE(find<QDoubleSpinBox>(control, "positionWeightSpin")->value(), 1.0);
+    QCOMPARE(rig.ws->controller(), control.acceptedMpc());
+
+    track.stop();  // ends the run at once
+    QCOMPARE(finished.size(), 1);
+    QCOMPARE(finished.at(0).at(0).value<RunOutcome>().status, RunOutcome::Status::kAborted);
+    // No duty step beyond the Δu limit anywhere in the run, the two switches included.
+    const auto& s = track.samples();
+    double largest = 0, atSwitch = 0;
+    for (std::size_t k = 1; k < s.size(); ++k) {
+      QCOMPARE(s[k].sampleIndex, s[k - 1].sampleIndex + 1);  // no sample lost: every step seen
+      const double du = std::abs(s[k].u - s[k - 1].u);
+      largest = std::max(largest, du);
+      if (k + 50 > switchedAt && k < switchedAt + 10) atSwitch = std::max(atSwitch, du);
+    }
+    qInfo("largest duty step %.3f %%/sample over %zu samples (%.3f around the retune), limit %.1f",
+          largest, s.size(), atSwitch, kDuLimit);
+    QVERIFY2(largest <= kDuLimit + 1e-3, qPrintable(QString::number(largest)));
+    QVERIFY2(largest >= kDuLimit - 0.05, qPrintable(QString::number(largest)));  // it did bind
+    QVERIFY(atSwitch > 0);  // the duty was moving at the switch
+  }
+
+  void customCsvReferenceIsStreamedAndFollowed() {
+    // A fast 2 m move at 1 s, held to 20 s: longer than the device's 256-sample buffer.
+    const QString csv = m_dir.filePath(QStringLiteral("reference.csv"));
+    {
+      QFile f(csv);
+      QVERIFY(f.open(QIODevice::WriteOnly | QIODevice::Text));
+      QTextStream out(&f);
+      out << "# a custom reference\ntime_s,position_m\n0,0\n1,0\n1.2,2\n20,2\n";
+    }
+    std::vector<float> ref;
+    QString error;
+    QVERIFY2(TrackPage::readReferenceCsv(csv, 0.02, ref, error), qPrintable(error));
+    QCOMPARE(ref.size(), std::size_t{1001});
+    QCOMPARE(ref[55], 1.0f);  // 1.1 s: half way up
+    QFile bad(m_dir.filePath(QStringLiteral("bad.csv")));
+    QVERIFY(bad.open(QIODevice::WriteOnly | QIODevice::Text));
+    bad.write("t,x\n0,0\n1,oops\n");
+    bad.close();
+    QVERIFY(!TrackPage::readReferenceCsv(bad.fileName(), 0.02, ref, error));
+    QVERIFY2(error.endsWith(QStringLiteral(":3: not a number: '1,oops'")), qPrintable(error));
+
+    Rig rig;
+    QVERIFY(makeRig(rig, "csv", 25.0));
+    TrackPage& page = *rig.track;
+    page.setReference(TrackPage::Reference::kCsv);
+    page.setCsvPath(csv);
+    page.setDuration(20.0);
+    QSignalSpy finished(&page, &TrackPage::trackingFinished);
+    QVERIFY2(page.startTracking(&error), qPrintable(error));
+    QVERIFY(finished.wait(20000));
+    QCOMPARE(finished.at(0).at(0).value<RunOutcome>().status, RunOutcome::Status::kCompleted);
+    const auto& s = page.samples();
+    QCOMPARE(s.size(), std::size_t{1000});
+    // The device ran the streamed samples: its reference is the CSV's, beyond its buffer too.
+    QCOMPARE(s[55].reference, 1.0f);
+    QCOMPARE(s[900].reference, 2.0f);
+    QCOMPARE(rig.links->simLink()->device()->device().counters().underruns, 0u);
+    const double finalError = std::abs(s.back().measuredPosition - 2.0);
+    qInfo(
+        "streamed reference: final error vs encoder %.4f m, RMS %.4f m, final estimate %.4f "
+        "encoder %.4f",
+        finalError, page.metrics()["rms_error_m"].toDouble(), s.back().estimatedPosition,
+        s.back().measuredPosition);
+    QVERIFY2(finalError <= 0.1, qPrintable(QString::number(finalError)));
+  }
+};
+
+QTEST_MAIN(TestTrackPage)
+#include "test_track_page.moc"

@@ -1,0 +1,211 @@
+// The operator's whole day in the real main window, offscreen, on the simulated device at 50x
+// real time, driven through the pages: connect; two 60 s random-PWM experiments (estimation
+// and validation); an order-4 fit in the Identify page's worker thread that validates at
+// >= 95 % position and >= 85 % speed; the Table 1 MPC designed and uploaded, with the device's
+// reported gains matching the design; a 2 m step tracked to within 0.1 m of the encoder; and
+// every file in the session folder loads back. Then E-STOP from each of the seven pages stops
+// a turning motor.
+#include <QDir>
+#include <QFileInfo>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QSpinBox>
+#include <QStandardPaths>
+#include <QTemporaryDir>
+#include <QTest>
+
+#include "app/link/sim_link.hpp"
+#include "core/ident/dataset.hpp"
+#include "core/ident/model_file.hpp"
+#include "firmware/boards/host/host_board.hpp"
+#include "ui/connect/link_manager.hpp"
+#include "ui/main_window.hpp"
+#include "ui/pages/connect_page.hpp"
+#include "ui/pages/control_page.hpp"
+#include "ui/pages/experiment_page.hpp"
+#include "ui/pages/identify_page.hpp"
+#include "ui/pages/track_page.hpp"
+#include "ui/workflow/workspace.hpp"
+
+using motorlab::app::RunOutcome;
+using motorlab::ui::MainWindow;
+namespace proto = motorlab::protocol;
+
+namespace {
+constexpr double kSpeed = 50.0;  // simulated device time per wall-clock time
+
+bool waitForHello(MainWindow& w) {
+  return QTest::qWaitFor([&] { return w.links().link() && w.links().link()->hasDeviceInfo(); }, 5000);
+}
+
+// Runs one experiment from the Experiment page and returns its recording.
+QString runExperiment(MainWindow& w, std::uint32_t seed) {
+  auto* page = w.experimentPage();
+  proto::StartExcitation ex = page->excitation();  // the page's defaults (random PWM, 60 s)
+  ex.seed = seed;
+  page->setExcitation(ex);
+  QSignalSpy done(page, &motorlab::ui::ExperimentPage::experimentFinished);
+  QString error;
+  if (!page->startExperiment(&error)) {
+    qWarning("experiment refused: %s", qPrintable(error));
+    return {};
+  }
+  if (!done.wait(60000)) return {};
+  const auto outcome = done.takeFirst().at(0).value<RunOutcome>();
+  if (outcome.status != RunOutcome::Status::kCompleted) {
+    qWarning("experiment ended: %s", qPrintable(outcome.message));
+    return {};
+  }
+  return outcome.path;
+}
+}  // namespace
+
+class TestWorkflow : public QObject {
+  Q_OBJECT
+
+  QTemporaryDir sessions_;
+
+ private slots:
+  void initTestCase() {
+    QStandardPaths::setTestModeEnabled(true);
+    QSettings().clear();
+    QVERIFY(sessions_.isValid());
+    qputenv("MOTORLAB_SESSION_ROOT", sessions_.path().toUtf8());
+  }
+
+  void connectExperimentFitDesignTrackAndEverythingIsSaved() {
+    MainWindow w;
+    w.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&w));
+    const QString folder = QDir(sessions_.path()).filePath(QStringLiteral("day"));
+    QVERIFY(w.newSession(folder));
+    QCOMPARE(w.workspace().session().root(), QDir(folder).absolutePath());
+
+    // Connect.
+    w.showPage(0);
+    QVERIFY(w.connectPage()->selectChoice(QStringLiteral("sim")));
+    QVERIFY(w.links().connectSimulated(kSpeed));
+    QVERIFY(waitForHello(w));
+
+    // Two 60 s random-PWM experiments (the paper's excitation).
+    w.showPage(2);
+    QCOMPARE(w.experimentPage()->excitation().kind, proto::ExcitationKind::kRandomPwm);
+    QCOMPARE(w.experimentPage()->excitation().duration, 60.0f);
+    const QString estimation = runExperiment(w, 11);
+    QVERIFY(!estimation.isEmpty());
+    const QString validation = runExperiment(w, 12);
+    QVERIFY(!validation.isEmpty());
+    QCOMPARE(w.workspace().experiments(), (QStringList{estimation, validation}));
+
+    // Fit order 4 in the worker thread; validation on the second run.
+    w.showPage(3);
+    auto* identify = w.identifyPage();
+    QVERIFY(identify->setEstimationData(estimation));
+    QVERIFY(identify->setValidationData(validation));
+    auto* order = identify->findChild<QSpinBox*>(QStringLiteral("orderSpin"));
+    QVERIFY(order);
+    QCOMPARE(order->value(), 4);  // the default
+    QSignalSpy fitted(identify, &motorlab::ui::IdentifyPage::fitFinished);
+    QVERIFY(identify->startFit());
+    QVERIFY(fitted.wait(120000));
+    QVERIFY(fitted.takeFirst().at(0).toBool());
+    const QVector<double> fit = identify->validationFit();
+    QCOMPARE(fit.size(), 2);
+    qInfo("validation fit: position %.2f %%, speed %.2f %%", fit[0], fit[1]);
+    QVERIFY2(fit[0] >= 95.0, qPrintable(QString::number(fit[0])));
+    QVERIFY2(fit[1] >= 85.0, qPrintable(QString::number(fit[1])));
+    QVERIFY(!identify->acceptModel().isEmpty());
+    QVERIFY(w.workspace().model() != nullptr);
+    QCOMPARE(w.workspace().model()->continuous.nx(), 4);
+
+    // Design with Table 1 and upload; the device's gains match the design.
+    w.showPage(4);
+    auto* control = w.controlPage();
+    const proto::SetMpc table1 = control->mpcSettings();
+    QCOMPARE(table1.np, 30);
+    QCOMPARE(table1.nc, 4);
+    QCOMPARE(table1.rWeight, 0.1f);
+    QString error;
+    QVERIFY2(control->design(&error), qPrintable(error));
+    QSignalSpy answered(control, &motorlab::ui::ControlPage::deviceAnswered);
+    QVERIFY2(control->upload(&error), qPrintable(error));
+    QVERIFY(answered.wait(10000));
+    QVERIFY2(answered.first().at(0).toBool(), qPrintable(answered.first().at(1).toString()));
+    QVERIFY(QTest::qWaitFor([&] { return !control->deviceCheck().isEmpty(); }, 5000));
+    QVERIFY(control->deviceCheck().value("matches").toBool());
+    QVERIFY(w.workspace().hasController());
+
+    // Track a 2 m step.
+    w.showPage(5);
+    auto* track = w.trackPage();
+    track->setReference(motorlab::ui::TrackPage::Reference::kStep);
+    track->setAmplitude(2.0);
+    track->setDuration(10.0);
+    QSignalSpy tracked(track, &motorlab::ui::TrackPage::trackingFinished);
+    QVERIFY2(track->startTracking(&error), qPrintable(error));
+    QVERIFY(tracked.wait(60000));
+    QCOMPARE(tracked.first().at(0).value<RunOutcome>().status, RunOutcome::Status::kCompleted);
+    const double finalError = track->metrics().value("final_error_m").toDouble(1e9);
+    qInfo("step: final error %.4f m, overshoot %.1f %%", finalError,
+          track->metrics().value("overshoot_percent").toDouble());
+    QVERIFY2(std::abs(finalError) <= 0.10, qPrintable(QString::number(finalError)));
+
+    // The session folder: manifest entries for each file, each file loads back.
+    QString saveError;
+    QVERIFY(w.saveSession());
+    motorlab::app::Session reopened;
+    QVERIFY2(reopened.open(folder, saveError), qPrintable(saveError));
+    QStringList kinds;
+    for (const auto& e : reopened.entries()) {
+      kinds << e.kind;
+      const QString path = QDir(folder).filePath(e.path);
+      QVERIFY2(QFileInfo::exists(path), qPrintable(path));
+      if (e.kind == QLatin1String("experiment") || e.kind == QLatin1String("run")) {
+        const auto data = motorlab::ident::readCsv(path.toStdString());
+        QVERIFY2(data.ok(), qPrintable(path));
+        QVERIFY(data.value().u.size() >= 400);
+      } else if (e.kind == QLatin1String("model")) {
+        QVERIFY(motorlab::ident::readModelJson(path.toStdString()).ok());
+      } else if (e.kind == QLatin1String("controller")) {
+        QFile f(path);
+        QVERIFY(f.open(QIODevice::ReadOnly));
+        QCOMPARE(QJsonDocument::fromJson(f.readAll()).object().value("Np").toInt(), 30);
+      }
+    }
+    QCOMPARE(kinds.count(QStringLiteral("experiment")), 2);
+    QVERIFY(kinds.count(QStringLiteral("model")) >= 1);
+    QVERIFY(kinds.count(QStringLiteral("controller")) >= 1);
+    QCOMPARE(kinds.count(QStringLiteral("run")), 1);
+    // A second window opening the session finds the model and the controller again.
+    MainWindow second;
+    QVERIFY(second.openSession(folder));
+    QVERIFY(second.workspace().model() != nullptr);
+    QVERIFY(second.workspace().hasController());
+  }
+
+  void estopFromEveryPageStopsTheMotor() {
+    MainWindow w;
+    w.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&w));
+    QVERIFY(w.links().connectSimulated(10.0));
+    QVERIFY(waitForHello(w));
+    auto* sim = w.links().simLink()->device();
+    for (int page = 0; page < w.pageNames().size(); ++page) {
+      w.showPage(page);
+      w.links().link()->send(proto::SetMode{proto::Mode::kOpenLoop, 40.0f});
+      QVERIFY(QTest::qWaitFor([&] { return sim->board().duty() == 40.0f; }, 3000));
+      QTest::keyClick(&w, Qt::Key_Escape);
+      QVERIFY2(QTest::qWaitFor(
+                   [&] {
+                     return sim->device().mode() == proto::Mode::kIdle && sim->board().duty() == 0.0f;
+                   },
+                   2000),
+               qPrintable(w.pageNames().at(page)));
+    }
+  }
+};
+
+QTEST_MAIN(TestWorkflow)
+#include "test_workflow.moc"

@@ -1,0 +1,115 @@
+#include "ui/workflow/guided_demo.hpp"
+
+#include "app/link/device_link.hpp"
+#include "ui/connect/link_manager.hpp"
+#include "ui/main_window.hpp"
+#include "ui/pages/control_page.hpp"
+#include "ui/pages/experiment_page.hpp"
+#include "ui/pages/identify_page.hpp"
+#include "ui/pages/track_page.hpp"
+
+namespace motorlab::ui {
+
+namespace {
+constexpr unsigned kEstimationSeed = 11;
+constexpr unsigned kValidationSeed = 12;
+constexpr int kExperimentPage = 2, kIdentifyPage = 3, kControlPage = 4, kTrackPage = 5;
+}  // namespace
+
+GuidedDemo::GuidedDemo(MainWindow& window, QObject* parent) : QObject(parent), m_window(window) {}
+
+void GuidedDemo::start(double experimentSeconds) {
+  m_seconds = experimentSeconds;
+  app::DeviceLink* link = m_window.links().link();
+  if (link == nullptr) return fail(tr("no device connected"));
+  if (link->hasDeviceInfo()) return runExperiment(kEstimationSeed);
+  connect(link, &app::DeviceLink::helloReceived, this, [this] { runExperiment(kEstimationSeed); },
+          Qt::SingleShotConnection);
+}
+
+void GuidedDemo::runExperiment(unsigned seed) {
+  m_window.showPage(kExperimentPage);
+  ExperimentPage* page = m_window.experimentPage();
+  protocol::StartExcitation ex = page->excitation();
+  ex.seed = seed;
+  ex.duration = static_cast<float>(m_seconds);
+  page->setExcitation(ex);
+  m_window.log(tr("demo: experiment, seed %1").arg(seed));
+  connect(page, &ExperimentPage::experimentFinished, this,
+          [this, seed](const app::RunOutcome& o) {
+            onExperimentDone(seed, o.status == app::RunOutcome::Status::kCompleted, o.message, o.path);
+          },
+          Qt::SingleShotConnection);
+  QString error;
+  if (!page->startExperiment(&error)) fail(tr("experiment: %1").arg(error));
+}
+
+void GuidedDemo::onExperimentDone(unsigned seed, bool ok, const QString& message,
+                                  const QString& path) {
+  if (!ok) return fail(tr("experiment: %1").arg(message));
+  if (seed == kEstimationSeed) {
+    m_estimation = path;
+    return runExperiment(kValidationSeed);
+  }
+  m_validation = path;
+  fit();
+}
+
+void GuidedDemo::fit() {
+  m_window.showPage(kIdentifyPage);
+  IdentifyPage* page = m_window.identifyPage();
+  QString error;
+  if (!page->setEstimationData(m_estimation, &error) ||
+      !page->setValidationData(m_validation, &error)) {
+    return fail(tr("identify: %1").arg(error));
+  }
+  m_window.log(tr("demo: fitting the model"));
+  connect(page, &IdentifyPage::fitFinished, this,
+          [this, page](bool ok) {
+            QString why;
+            if (!ok) return fail(tr("identify: %1").arg(page->statusText()));
+            if (page->acceptModel(&why).isEmpty()) return fail(tr("identify: %1").arg(why));
+            design();
+          },
+          Qt::SingleShotConnection);
+  if (!page->startFit(&error)) fail(tr("identify: %1").arg(error));
+}
+
+void GuidedDemo::design() {
+  m_window.showPage(kControlPage);
+  ControlPage* page = m_window.controlPage();
+  m_window.log(tr("demo: designing and uploading the Table 1 MPC"));
+  connect(page, &ControlPage::deviceAnswered, this,
+          [this](bool accepted, const QString& message) {
+            if (!accepted) return fail(tr("control: %1").arg(message));
+            track();
+          },
+          Qt::SingleShotConnection);
+  QString error;
+  if (!page->upload(&error)) fail(tr("control: %1").arg(error));
+}
+
+void GuidedDemo::track() {
+  m_window.showPage(kTrackPage);
+  TrackPage* page = m_window.trackPage();
+  page->setReference(TrackPage::Reference::kStep);
+  page->setAmplitude(2.0);
+  page->setDuration(10.0);
+  m_window.log(tr("demo: tracking a 2 m step"));
+  connect(page, &TrackPage::trackingFinished, this,
+          [this](const app::RunOutcome& o) {
+            if (o.status != app::RunOutcome::Status::kCompleted) return fail(tr("track: %1").arg(o.message));
+            m_window.log(tr("demo: done"));
+            emit finished(true, QString());
+          },
+          Qt::SingleShotConnection);
+  QString error;
+  if (!page->startTracking(&error)) fail(tr("track: %1").arg(error));
+}
+
+void GuidedDemo::fail(const QString& message) {
+  m_window.log(tr("demo stopped: %1").arg(message));
+  emit finished(false, message);
+}
+
+}  // namespace motorlab::ui

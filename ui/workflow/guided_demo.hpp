@@ -1,0 +1,40 @@
+// GuidedDemo: the operator's workflow played through the real pages on the connected device,
+// one step after the other: two random-PWM experiments (estimation, validation), an order-4
+// fit accepted as the model, the Table 1 MPC designed and uploaded, and a 2 m step tracked.
+// `motorlab --demo` runs it (and --screenshot grabs the pages when it is done), so a new user
+// sees every page with real content; each step is logged, and the first failure ends it.
+#pragma once
+
+#include <QObject>
+#include <QString>
+
+namespace motorlab::ui {
+
+class MainWindow;
+
+class GuidedDemo : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit GuidedDemo(MainWindow& window, QObject* parent = nullptr);
+
+  // Starts once the current link has its HELLO_ACK. Experiments of `seconds` each.
+  void start(double experimentSeconds = 60.0);
+
+ signals:
+  void finished(bool ok, const QString& message);
+
+ private:
+  void runExperiment(unsigned seed);
+  void onExperimentDone(unsigned seed, bool ok, const QString& message, const QString& path);
+  void fit();
+  void design();
+  void track();
+  void fail(const QString& message);
+
+  MainWindow& m_window;
+  double m_seconds = 60.0;
+  QString m_estimation, m_validation;
+};
+
+}  // namespace motorlab::ui
