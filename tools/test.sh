@@ -23,10 +23,11 @@ MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
   ctest --preset host-release -j "$jobs"
 
 echo "== host debug with AddressSanitizer + UndefinedBehaviorSanitizer: build and test"
+echo "   (every test but the real-time QEMU replication, label realtime, which ran above)"
 cmake --preset host-debug
 cmake --build --preset host-debug -j "$jobs"
 MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --preset host-debug -j "$jobs"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --preset host-debug -j "$jobs" -LE realtime
 
 if [ -x tools/fuzz.sh ]; then
   echo "== protocol decoder fuzzing (bounded)"

@@ -42,6 +42,8 @@ if(TARGET motorlab-cli)
     MOTORLAB_QEMU_IMAGE_DEFAULT="${PROJECT_SOURCE_DIR}/build/firmware/firmware/motorlab-fw-qemu.elf")
   add_test(NAME test_app_replicate_qemu
            COMMAND test_app_replicate replicateOnQemuAgreesWithTheSimulatedDevice)
-  set_tests_properties(test_app_replicate_qemu PROPERTIES TIMEOUT 360 RUN_SERIAL ON ENVIRONMENT
-                       "QT_QPA_PLATFORM=offscreen;MOTORLAB_REPLICATE_QEMU=1")
+  # LABELS realtime: ~140 s of QEMU's real time; tools/test.sh runs it in the release build only
+  # (its host side is the workflow code every other test runs under the sanitizers).
+  set_tests_properties(test_app_replicate_qemu PROPERTIES TIMEOUT 360 RUN_SERIAL ON LABELS realtime
+                       ENVIRONMENT "QT_QPA_PLATFORM=offscreen;MOTORLAB_REPLICATE_QEMU=1")
 endif()
