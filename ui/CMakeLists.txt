@@ -8,6 +8,7 @@ set(CMAKE_AUTORCC ON)
 add_library(motorlab_ui STATIC
   scope/ring_buffer.hpp
   scope/decimate.cpp scope/decimate.hpp
+  scope/plot_palette.cpp scope/plot_palette.hpp
   scope/scope_widget.cpp scope/scope_widget.hpp
   connect/link_manager.cpp connect/link_manager.hpp
   pages/connect_page.cpp pages/connect_page.hpp

@@ -176,7 +176,7 @@ void MainWindow::buildLogDock() {
   m_logView->setToolTip(tr("Link errors, NACKs, FAULTs and the device's LOG messages"));
   m_logDock->setWidget(m_logView);
   addDockWidget(Qt::BottomDockWidgetArea, m_logDock);
-  resizeDocks({m_logDock}, {140}, Qt::Vertical);
+  resizeDocks({m_logDock}, {100}, Qt::Vertical);
 }
 
 void MainWindow::buildMenus() {

@@ -30,6 +30,7 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
+#include "ui/scope/plot_palette.hpp"
 #include "ui/workflow/workspace.hpp"
 
 namespace motorlab::ui {
@@ -341,11 +342,12 @@ void ControlPage::buildUi() {
   right->addWidget(m_previewMetrics);
   right->addWidget(m_solveTime);
   const auto makePlot = [this](const char* name, const QString& title) {
-    auto* p = new QCustomPlot(this);
+    auto* p = new PalettePlot(this);
     p->setObjectName(QString::fromLatin1(name));
     p->setMinimumHeight(180);
     p->plotLayout()->insertRow(0);
     p->plotLayout()->addElement(0, 0, new QCPTextElement(p, title));
+    applyPlotPalette(*p, palette());  // the title, too
     p->xAxis->setLabel(tr("time [s]"));
     p->yAxis->setLabel(tr("position [m]"));
     p->legend->setVisible(true);

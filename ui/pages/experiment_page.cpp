@@ -20,6 +20,7 @@
 #include "core/signal/excitation.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
+#include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/workflow/workspace.hpp"
 
@@ -93,21 +94,6 @@ QSpinBox* intSpin(QWidget* parent, const char* name, int lo, int hi, const QStri
   s->setToolTip(tip);
   s->setKeyboardTracking(false);
   return s;
-}
-
-void stylePlot(QCustomPlot* plot, const QPalette& pal) {
-  const QColor bg = pal.color(QPalette::Base), fg = pal.color(QPalette::Text);
-  QColor grid = fg;
-  grid.setAlpha(50);
-  plot->setBackground(bg);
-  for (QCPAxis* axis : {plot->xAxis, plot->yAxis}) {
-    axis->setBasePen(QPen(fg));
-    axis->setTickPen(QPen(fg));
-    axis->setSubTickPen(QPen(fg));
-    axis->setTickLabelColor(fg);
-    axis->setLabelColor(fg);
-    axis->grid()->setPen(QPen(grid, 0, Qt::DotLine));
-  }
 }
 
 }  // namespace
@@ -243,7 +229,7 @@ void ExperimentPage::buildUi() {
   m_previewLabel->setObjectName(QStringLiteral("previewLabel"));
   m_previewLabel->setWordWrap(true);
   right->addWidget(m_previewLabel);
-  m_previewPlot = new QCustomPlot(this);
+  m_previewPlot = new PalettePlot(this);
   m_previewPlot->setObjectName(QStringLiteral("previewPlot"));
   m_previewPlot->setMinimumHeight(140);
   m_previewPlot->setToolTip(tr("The duty [%] the device will play, sample for sample"));
@@ -253,7 +239,6 @@ void ExperimentPage::buildUi() {
   m_previewPlot->xAxis->setLabel(tr("time [s]"));
   m_previewPlot->yAxis->setLabel(tr("duty [%]"));
   m_previewPlot->setInteractions(QCP::iRangeDrag | QCP::iRangeZoom);
-  stylePlot(m_previewPlot, palette());
   right->addWidget(m_previewPlot, 2);
 
   m_dutyScope = new ScopeWidget(tr("Duty"), tr("duty [%]"), this);

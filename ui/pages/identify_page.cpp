@@ -32,6 +32,7 @@
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"
+#include "ui/scope/plot_palette.hpp"
 #include "ui/workflow/identify_worker.hpp"
 #include "ui/workflow/workspace.hpp"
 
@@ -48,7 +49,7 @@ QString text(const std::string& s) {
 
 QCustomPlot* makePlot(QWidget* parent, const char* name, const QString& title,
                       const QString& xLabel, const QString& yLabel, const QString& tip) {
-  auto* plot = new QCustomPlot(parent);
+  auto* plot = new PalettePlot(parent);
   plot->setObjectName(QString::fromLatin1(name));
   plot->setToolTip(tip);
   plot->setMinimumHeight(160);
@@ -59,26 +60,7 @@ QCustomPlot* makePlot(QWidget* parent, const char* name, const QString& title,
   plot->legend->setVisible(true);
   plot->axisRect()->insetLayout()->setInsetAlignment(0, Qt::AlignTop | Qt::AlignLeft);
   plot->setInteractions(QCP::iRangeDrag | QCP::iRangeZoom);
-  const QPalette pal = parent->palette();
-  const QColor bg = pal.color(QPalette::Base), fg = pal.color(QPalette::Text);
-  QColor grid = fg;
-  grid.setAlpha(50);
-  plot->setBackground(bg);
-  QColor legendBg = bg;
-  legendBg.setAlpha(200);
-  plot->legend->setBrush(QBrush(legendBg));
-  plot->legend->setTextColor(fg);
-  plot->legend->setBorderPen(QPen(grid));
-  if (auto* t = qobject_cast<QCPTextElement*>(plot->plotLayout()->element(0, 0)))
-    t->setTextColor(fg);
-  for (QCPAxis* axis : {plot->xAxis, plot->yAxis, plot->yAxis2}) {
-    axis->setBasePen(QPen(fg));
-    axis->setTickPen(QPen(fg));
-    axis->setSubTickPen(QPen(fg));
-    axis->setTickLabelColor(fg);
-    axis->setLabelColor(fg);
-    axis->grid()->setPen(QPen(grid, 0, Qt::DotLine));
-  }
+  applyPlotPalette(*plot, parent->palette());  // again, now that the title exists
   return plot;
 }
 

@@ -13,6 +13,8 @@
 #include <cmath>
 #include <limits>
 
+#include "ui/scope/plot_palette.hpp"
+
 namespace motorlab::ui {
 
 namespace {
@@ -422,24 +424,7 @@ void ScopeWidget::changeEvent(QEvent* event) {
 
 void ScopeWidget::applyPalette() {
   const QPalette pal = palette();
-  const QColor bg = pal.color(QPalette::Base);
-  const QColor fg = pal.color(QPalette::Text);
-  QColor grid = fg;
-  grid.setAlpha(50);
-  m_plot->setBackground(bg);
-  QColor legendBg = bg;
-  legendBg.setAlpha(200);  // the curves stay visible under the legend
-  m_plot->legend->setBrush(QBrush(legendBg));
-  m_plot->legend->setTextColor(fg);
-  m_plot->legend->setBorderPen(QPen(grid));
-  for (QCPAxis* axis : {m_plot->xAxis, m_plot->yAxis}) {
-    axis->setBasePen(QPen(fg));
-    axis->setTickPen(QPen(fg));
-    axis->setSubTickPen(QPen(fg));
-    axis->setTickLabelColor(fg);
-    axis->setLabelColor(fg);
-    axis->grid()->setPen(QPen(grid, 0));  // solid: dashed lines are slow to raster
-  }
+  applyPlotPalette(*m_plot, pal, Qt::SolidLine);
   QColor cursor = pal.color(QPalette::Highlight);
   m_cursor->setPen(QPen(cursor, 1, Qt::DashLine));
   m_dirty = true;
