@@ -17,6 +17,7 @@
 #include "core/ident/validate.hpp"
 #include "core/model/analysis.hpp"
 #include "core/mpc/closed_loop.hpp"
+#include "core/protocol/core_config.hpp"
 #include "core/signal/metrics.hpp"
 
 namespace motorlab::app::workflow {
@@ -195,21 +196,6 @@ Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorX
 }
 
 namespace {
-// The host MPC's configuration for the settings a SET_MPC carries.
-mpc::HostMpc::Config hostConfig(const protocol::SetMpc& m, int ny) {
-  mpc::HostMpc::Config c;
-  c.np = m.np;
-  c.nc = m.nc;
-  c.outputWeight.resize(ny);
-  for (int i = 0; i < ny; ++i) c.outputWeight[i] = m.outputWeight[static_cast<std::size_t>(i)];
-  c.inputWeight = m.rWeight;
-  c.uMin.setConstant(1, m.uMin);
-  c.uMax.setConstant(1, m.uMax);
-  c.duMin.setConstant(1, m.duMin);
-  c.duMax.setConstant(1, m.duMax);
-  return c;
-}
-
 bool fitsHostMpc(const model::StateSpaceXd& d) {
   return d.nx() <= mpc::HostMpc::kMaxNx && d.nu() <= mpc::HostMpc::kMaxNu && d.ny() <= mpc::HostMpc::kMaxNy;
 }
@@ -220,7 +206,7 @@ Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& sett
   auto c = std::make_unique<mpc::HostMpc>();
   mpc::HostMpc::Model m;
   m.A = d.A; m.B = d.B; m.C = d.C; m.D = d.D; m.ts = d.ts;
-  if (const Status s = c->setup(m, hostConfig(settings, d.ny())); !s.ok()) return Step::fail(kUsage, QString::fromLatin1(s.message));
+  if (const Status s = c->setup(m, protocol::mpcConfigFrom<mpc::HostMpc::Config>(settings, d.ny())); !s.ok()) return Step::fail(kUsage, QString::fromLatin1(s.message));
   QJsonArray ky, kmpc;
   for (Eigen::Index i = 0; i < c->Ky().cols(); ++i) ky.append(c->Ky()(0, i));
   for (Eigen::Index i = 0; i < c->Kmpc().cols(); ++i) kmpc.append(c->Kmpc()(0, i));
@@ -243,7 +229,7 @@ Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& setti
   opt.duration = duration;
   opt.preview = (settings.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
   mpc::ClosedLoopTrace trace;
-  if (const Status s = mpc::simulateClosedLoop(d, hostConfig(settings, d.ny()), r, opt, trace); !s.ok()) {
+  if (const Status s = mpc::simulateClosedLoop(d, protocol::mpcConfigFrom<mpc::HostMpc::Config>(settings, d.ny()), r, opt, trace); !s.ok()) {
     return Step::fail(kUsage, QString::fromLatin1(s.message));
   }
   std::vector<protocol::Telemetry> samples(trace.t.size());

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "core/protocol/core_config.hpp"
+
 namespace motorlab::firmware {
 
 namespace {
@@ -16,16 +18,6 @@ constexpr float kPi = 3.14159265f;
 Error rejected(const Status& s, std::uint8_t& detail) {
   detail = static_cast<std::uint8_t>(s.code);
   return Error::kRejected;
-}
-
-signal::ExcitationKind toSignalKind(protocol::ExcitationKind k) {
-  switch (k) {
-    case protocol::ExcitationKind::kPrbs: return signal::ExcitationKind::kPrbs;
-    case protocol::ExcitationKind::kChirp: return signal::ExcitationKind::kChirp;
-    case protocol::ExcitationKind::kMultisine: return signal::ExcitationKind::kMultisine;
-    case protocol::ExcitationKind::kSteps: return signal::ExcitationKind::kSteps;
-    default: return signal::ExcitationKind::kRandomPwm;
-  }
 }
 
 }  // namespace
@@ -213,27 +205,7 @@ Error Device::apply(const protocol::SetModel& m) {
 }
 
 Status Device::configureMpc(const Model& model, const protocol::SetMpc& m) {
-  Mpc::Config c;
-  c.np = m.np;
-  c.nc = m.nc;
-  c.outputWeight.resize(model.ny());
-  for (int i = 0; i < model.ny(); ++i) c.outputWeight[i] = m.outputWeight[static_cast<std::size_t>(i)];
-  c.inputWeight = m.rWeight;
-  c.uMin.setConstant(1, m.uMin);
-  c.uMax.setConstant(1, m.uMax);
-  c.duMin.setConstant(1, m.duMin);
-  c.duMax.setConstant(1, m.duMax);
-  if ((m.flags & protocol::SetMpc::kFlagOutputBounds) != 0) {
-    c.yMin.resize(model.ny());
-    c.yMax.resize(model.ny());
-    for (int i = 0; i < model.ny(); ++i) {
-      c.yMin[i] = m.yMin[static_cast<std::size_t>(i)];
-      c.yMax[i] = m.yMax[static_cast<std::size_t>(i)];
-    }
-    c.outputConstraintSteps = m.np < Mpc::kMaxOutputSteps ? m.np : Mpc::kMaxOutputSteps;
-  }
-  c.maxIterations = m.maxIterations;
-  c.tolerance = m.tolerance;
+  const auto c = protocol::mpcConfigFrom<Mpc::Config>(m, model.ny(), Mpc::kMaxOutputSteps);
   // setup() validates before it changes anything, and keeps the applied input: bumpless.
   return mpc_.setup(model, c);
 }
@@ -276,21 +248,7 @@ Error Device::apply(const protocol::SetEstimator& m) {
 
 Error Device::apply(const protocol::StartExcitation& m) {
   if (mode_ == Mode::kClosedLoop) return Error::kWrongMode;
-  signal::ExcitationSpec<float> s;
-  s.kind = toSignalKind(m.kind);
-  s.ts = kControlPeriodS;
-  s.amplitude = m.amplitude;
-  s.minAmplitude = m.minAmplitude;
-  s.offset = m.offset;
-  s.holdMin = m.holdMin;
-  s.holdMax = m.holdMax;
-  s.prbsOrder = m.prbsOrder;
-  s.f0 = m.f0;
-  s.f1 = m.f1;
-  s.period = m.period;
-  s.steps = m.steps;
-  s.duration = m.duration;
-  s.seed = m.seed;
+  const auto s = protocol::excitationSpecFrom(m, kControlPeriodS);
   const Status st = excitation_.reset(s);
   if (!st.ok()) return rejected(st, lastRejectDetail_);
   positionLimit_ = m.positionLimit;

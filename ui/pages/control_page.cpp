@@ -25,6 +25,7 @@
 #include "app/workflow/workflow.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/mpc/closed_loop.hpp"
+#include "core/protocol/core_config.hpp"
 #include "core/protocol/model_frame.hpp"
 #include "core/protocol/stream_decoder.hpp"
 #include "firmware/boards/host/host_board.hpp"
@@ -54,30 +55,6 @@ protocol::SetReference previewReference(protocol::ReferenceKind kind) {
   r.amplitude = 2.0f;
   r.period = 10.0f;
   return r;
-}
-
-// The host MPC's configuration for a SET_MPC (as app::workflow builds it).
-mpc::HostMpc::Config hostConfig(const protocol::SetMpc& m, int ny) {
-  mpc::HostMpc::Config c;
-  c.np = m.np;
-  c.nc = m.nc;
-  c.outputWeight.resize(ny);
-  for (int i = 0; i < ny; ++i) c.outputWeight[i] = m.outputWeight[static_cast<std::size_t>(i)];
-  c.inputWeight = m.rWeight;
-  c.uMin.setConstant(1, m.uMin);
-  c.uMax.setConstant(1, m.uMax);
-  c.duMin.setConstant(1, m.duMin);
-  c.duMax.setConstant(1, m.duMax);
-  if ((m.flags & protocol::SetMpc::kFlagOutputBounds) != 0) {
-    c.yMin.resize(ny);
-    c.yMax.resize(ny);
-    for (int i = 0; i < ny; ++i) {
-      c.yMin[i] = m.yMin[static_cast<std::size_t>(i)];
-      c.yMax[i] = m.yMax[static_cast<std::size_t>(i)];
-    }
-    c.outputConstraintSteps = std::min<int>(m.np, mpc::DeviceMpc::kMaxOutputSteps);
-  }
-  return c;
 }
 
 // The real device logic on the nonlinear plant, offline in virtual time (no link, no wall
@@ -599,7 +576,7 @@ bool ControlPage::design(QString* errorOut) {
     opt.duration = r.duration;
     opt.preview = (m.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
     mpc::ClosedLoopTrace trace;
-    if (const Status s = mpc::simulateClosedLoop(d, hostConfig(m, d.ny()), spec, opt, trace);
+    if (const Status s = mpc::simulateClosedLoop(d, protocol::mpcConfigFrom<mpc::HostMpc::Config>(m, d.ny()), spec, opt, trace);
         !s.ok()) {
       return fail(tr("model preview: %1").arg(QString::fromLatin1(s.message)));
     }

@@ -17,6 +17,7 @@
 #include <climits>
 #include <cmath>
 
+#include "core/protocol/core_config.hpp"
 #include "core/signal/excitation.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
@@ -48,28 +49,6 @@ constexpr KindInfo kKinds[] = {
     {protocol::ExcitationKind::kSteps, QT_TRANSLATE_NOOP("ExperimentPage", "Steps"), "steps"},
 };
 static_assert(std::size(kKinds) == static_cast<std::size_t>(protocol::ExcitationKind::kCount));
-static_assert(static_cast<int>(protocol::ExcitationKind::kCount) ==
-              static_cast<int>(signal::ExcitationKind::kCount));
-
-// The generator the device builds from the message (firmware/app/device.cpp, apply()).
-signal::ExcitationSpec<float> toSpec(const protocol::StartExcitation& m) {
-  signal::ExcitationSpec<float> s;
-  s.kind = static_cast<signal::ExcitationKind>(m.kind);
-  s.ts = kTs;
-  s.amplitude = m.amplitude;
-  s.minAmplitude = m.minAmplitude;
-  s.offset = m.offset;
-  s.holdMin = m.holdMin;
-  s.holdMax = m.holdMax;
-  s.prbsOrder = m.prbsOrder;
-  s.f0 = m.f0;
-  s.f1 = m.f1;
-  s.period = m.period;
-  s.steps = m.steps;
-  s.duration = m.duration;
-  s.seed = m.seed;
-  return s;
-}
 
 QDoubleSpinBox* doubleSpin(QWidget* parent, const char* name, double lo, double hi, int decimals,
                            const QString& suffix, double value, const QString& tip) {
@@ -363,7 +342,7 @@ bool ExperimentPage::validateSettings(QString* error) const {
   if (const protocol::Error e = protocol::validate(m); e != protocol::Error::kOk)
     return fail(tr("Excitation: the device would refuse it (%1)")
                     .arg(QString::fromLatin1(protocol::errorName(e))));
-  if (const Status s = signal::validate(toSpec(m)); !s.ok())
+  if (const Status s = signal::validate(protocol::excitationSpecFrom(m, kTs)); !s.ok())
     return fail(tr("Excitation: %1").arg(QString::fromLatin1(s.message)));
   return true;
 }
@@ -392,7 +371,7 @@ void ExperimentPage::updatePreview() {
     return;
   }
   signal::Excitation<float> gen;
-  if (const Status s = gen.reset(toSpec(excitation())); !s.ok()) {
+  if (const Status s = gen.reset(protocol::excitationSpecFrom(excitation(), kTs)); !s.ok()) {
     m_previewLabel->setText(tr("Preview unavailable — %1").arg(QString::fromLatin1(s.message)));
     return;
   }

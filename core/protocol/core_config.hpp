@@ -1,0 +1,72 @@
+// What the device builds from its commands, in one place: SET_MPC -> mpc::MpcConfig and
+// START_EXCITATION -> signal::ExcitationSpec. The firmware, the host's designs and previews,
+// and the GUI's excitation preview all call these, so the host computes exactly what the
+// device will run.
+#pragma once
+
+#include <cstddef>
+
+#include "core/mpc/mpc.hpp"
+#include "core/protocol/messages.hpp"
+#include "core/signal/excitation.hpp"
+
+namespace motorlab::protocol {
+
+// The controller's configuration for a SET_MPC on a model with ny outputs. Output bounds, when
+// flagged, are imposed at min(Np, maxOutputSteps) horizon steps (the device's maximum by
+// default, so host and device impose the same rows).
+template <typename Config>
+Config mpcConfigFrom(const SetMpc& m, int ny, int maxOutputSteps = mpc::DeviceMpc::kMaxOutputSteps) {
+  using S = typename Config::OutputVector::Scalar;
+  Config c;
+  c.np = m.np;
+  c.nc = m.nc;
+  c.outputWeight.resize(ny);
+  for (int i = 0; i < ny; ++i) c.outputWeight[i] = static_cast<S>(m.outputWeight[static_cast<std::size_t>(i)]);
+  c.inputWeight = static_cast<S>(m.rWeight);
+  c.uMin.setConstant(1, static_cast<S>(m.uMin));
+  c.uMax.setConstant(1, static_cast<S>(m.uMax));
+  c.duMin.setConstant(1, static_cast<S>(m.duMin));
+  c.duMax.setConstant(1, static_cast<S>(m.duMax));
+  if ((m.flags & SetMpc::kFlagOutputBounds) != 0) {
+    c.yMin.resize(ny);
+    c.yMax.resize(ny);
+    for (int i = 0; i < ny; ++i) {
+      c.yMin[i] = static_cast<S>(m.yMin[static_cast<std::size_t>(i)]);
+      c.yMax[i] = static_cast<S>(m.yMax[static_cast<std::size_t>(i)]);
+    }
+    c.outputConstraintSteps = m.np < maxOutputSteps ? m.np : maxOutputSteps;
+  }
+  c.maxIterations = m.maxIterations;
+  c.tolerance = static_cast<S>(m.tolerance);
+  return c;
+}
+
+// The excitation generator's specification for a START_EXCITATION at sample time ts.
+template <typename S>
+signal::ExcitationSpec<S> excitationSpecFrom(const StartExcitation& m, S ts) {
+  signal::ExcitationSpec<S> s;
+  switch (m.kind) {
+    case ExcitationKind::kPrbs: s.kind = signal::ExcitationKind::kPrbs; break;
+    case ExcitationKind::kChirp: s.kind = signal::ExcitationKind::kChirp; break;
+    case ExcitationKind::kMultisine: s.kind = signal::ExcitationKind::kMultisine; break;
+    case ExcitationKind::kSteps: s.kind = signal::ExcitationKind::kSteps; break;
+    default: s.kind = signal::ExcitationKind::kRandomPwm; break;
+  }
+  s.ts = ts;
+  s.amplitude = static_cast<S>(m.amplitude);
+  s.minAmplitude = static_cast<S>(m.minAmplitude);
+  s.offset = static_cast<S>(m.offset);
+  s.holdMin = m.holdMin;
+  s.holdMax = m.holdMax;
+  s.prbsOrder = m.prbsOrder;
+  s.f0 = static_cast<S>(m.f0);
+  s.f1 = static_cast<S>(m.f1);
+  s.period = static_cast<S>(m.period);
+  s.steps = m.steps;
+  s.duration = static_cast<S>(m.duration);
+  s.seed = m.seed;
+  return s;
+}
+
+}  // namespace motorlab::protocol
