@@ -310,6 +310,15 @@ void MainWindow::showPage(int index) {
   if (index >= 0 && index < m_stack->count()) m_pageList->setCurrentRow(index);
 }
 
+void MainWindow::showPage(QWidget* page) {
+  for (int i = 0; i < m_stack->count(); ++i) {
+    if (auto* scroll = qobject_cast<QScrollArea*>(m_stack->widget(i)); scroll && scroll->widget() == page) {
+      showPage(i);
+      return;
+    }
+  }
+}
+
 int MainWindow::currentPage() const {
   return m_stack->currentIndex();
 }
@@ -426,6 +435,8 @@ void MainWindow::saveSettings() const {
   settings.setValue(QStringLiteral("window/theme"), themeToString(m_theme));
   settings.setValue(QStringLiteral("session/recent"), m_recent);
   m_connectPage->saveSettings(settings);
+  m_controlPage->saveSettings(settings);
+  m_trackPage->saveSettings(settings);
 }
 
 void MainWindow::restoreSettings() {
@@ -439,6 +450,8 @@ void MainWindow::restoreSettings() {
   m_recent = settings.value(QStringLiteral("session/recent")).toStringList();
   rebuildRecentMenu();
   m_connectPage->restoreSettings(settings);
+  m_controlPage->restoreSettings(settings);
+  m_trackPage->restoreSettings(settings);
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {

@@ -73,6 +73,7 @@ class MainWindow : public QMainWindow {
   // Page names as shown in the sidebar, in order.
   QStringList pageNames() const;
   void showPage(int index);
+  void showPage(QWidget* page);  // one of the pages above
   int currentPage() const;
 
   void setTheme(Theme theme);

@@ -96,6 +96,7 @@ void DeviceLink::bytesArrived(const QByteArray& bytes) {
 void DeviceLink::onFrame(const protocol::Frame& f) {
   ++stats_.framesIn;
   sinceValidFrame_.restart();
+  validFrameArrived();
   if (state_ == State::Lost) setState(State::Connected);
   struct Handler {
     DeviceLink& link;

@@ -110,6 +110,8 @@ class DeviceLink : public QObject {
   // How long the link has been silent, against the loss timeout: wall time since the last
   // valid frame. A link to a device that runs on another clock can count that clock instead.
   virtual qint64 silenceMs() const { return sinceValidFrame_.elapsed(); }
+  // Called for every frame that passed the CRC, before it is handled.
+  virtual void validFrameArrived() {}
   // Subclasses call this with every chunk of bytes from the device.
   void bytesArrived(const QByteArray& bytes);
   // Subclasses call this when the transport itself failed (port unplugged).

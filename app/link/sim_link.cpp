@@ -30,7 +30,7 @@ void SimLink::setTimeScale(double scale) {
 
 qint64 SimLink::silenceMs() const {
   const double deviceWallMs =
-      static_cast<double>(periodsRun_ - periodsAtArrival_) * 20.0 / timeScale_;
+      static_cast<double>(periodsRun_ - periodsAtValidFrame_) * 20.0 / timeScale_;
   return std::min(DeviceLink::silenceMs(), static_cast<qint64>(deviceWallMs));
 }
 
@@ -43,7 +43,7 @@ bool SimLink::openTransport(QString& error) {
   sim_ = std::move(sim);
   delayed_.clear();
   periodsDone_ = 0;
-  periodsRun_ = periodsAtArrival_ = 0;
+  periodsRun_ = periodsAtValidFrame_ = 0;
   wall_.start();
   // Often enough that kMaxPeriodsPerTurn keeps up with the time scale.
   pace_.start(std::clamp(static_cast<int>(100.0 / timeScale_ / 2.0), 1, 5));
@@ -116,10 +116,7 @@ void SimLink::advance() {
   while (!delayed_.empty() && delayed_.front().first <= now) {
     const QByteArray bytes = std::move(delayed_.front().second);
     delayed_.pop_front();
-    if (!bytes.isEmpty()) {
-      periodsAtArrival_ = periodsRun_;
-      bytesArrived(bytes);
-    }
+    if (!bytes.isEmpty()) bytesArrived(bytes);
   }
 }
 

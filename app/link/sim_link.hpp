@@ -62,6 +62,7 @@ class SimLink final : public DeviceLink {
   // Silence counts device time, not wall time: while the host's event loop stalls (a replot, a
   // window grab) the device does not run either, so it sends nothing and is not lost.
   qint64 silenceMs() const override;
+  void validFrameArrived() override { periodsAtValidFrame_ = periodsRun_; }
 
  private:
   void advance();
@@ -74,7 +75,7 @@ class SimLink final : public DeviceLink {
   double timeScale_ = 1.0;
   double periodsDone_ = 0;
   std::uint64_t periodsRun_ = 0;       // control periods the device really ran
-  std::uint64_t periodsAtArrival_ = 0;  // periodsRun_ when bytes last reached the host
+  std::uint64_t periodsAtValidFrame_ = 0;  // periodsRun_ at the last valid frame
   double corruptRate_ = 0, dropRate_ = 0;
   int delayMs_ = 0;
   bool commLost_ = false;

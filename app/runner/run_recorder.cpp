@@ -45,6 +45,7 @@ bool CommandSequence::start(QString& error) {
     pendingSeq_ = -1;
     answerTimeout_.stop();
     emit commandAcked(pendingName_);
+    if (!running_) return;  // a slot cancelled the sequence: no signal follows
     QString sendError;
     if (!sendNext(sendError)) fail(sendError);
   });
@@ -218,10 +219,16 @@ bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
       sequence_->add(c);
     }
     setpointsSent_ = static_cast<std::uint32_t>(prefill);
-    // A chunk refused later in the run (one lost on the way) is sent again from its start.
+    // Chunks in flight are kept until ACKed. A chunk lost on the way is never answered, and
+    // the next one is refused (it leaves a gap): streaming resumes from the earliest chunk
+    // not ACKed, and the refusals of the chunks after it are then ignored.
+    connections_ << connect(link_, &DeviceLink::ackReceived, this, [this](quint8 seq, quint8 type) {
+      if (type == static_cast<quint8>(protocol::MessageType::kSetpointChunk)) chunkStarts_.remove(seq);
+    });
     connections_ << connect(link_, &DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
-      const auto it = chunkStarts_.find(n.seq);
-      if (it != chunkStarts_.end()) setpointsSent_ = std::min(setpointsSent_, it.value());
+      if (!chunkStarts_.contains(n.seq)) return;
+      for (const std::uint32_t start : std::as_const(chunkStarts_)) setpointsSent_ = std::min(setpointsSent_, start);
+      chunkStarts_.clear();
     });
   } else {
     sequence_->add(plan.reference);

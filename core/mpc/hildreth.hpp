@@ -81,7 +81,6 @@ bool polishActiveSet(const PMatrix& p, const Vector& d, Vector& lambda,
       l(na, na) = std::sqrt(diag);
       idx[na++] = i;
     }
-    if (na == 0) return false;
     const auto factor = l.topLeftCorner(na, na);
     auto sol = la.head(na);
     for (Eigen::Index a = 0; a < na; ++a) sol[a] = -d[idx[a]];
@@ -96,14 +95,18 @@ bool polishActiveSet(const PMatrix& p, const Vector& d, Vector& lambda,
       inSet[idx[leave]] = false;
       continue;
     }
-    // Every row must be primal feasible: w_i = d_i + (P l)_i >= 0 (= 0 on the set). The most
-    // violated one joins the set.
+    // Every row must be primal feasible: w_i = d_i + (P l)_i >= 0, and = 0 on the set (a
+    // solve that misses that is ill-conditioned: the sweeps decide). The most violated row
+    // joins the set.
     Eigen::Index enter = -1;
     S worst = -feasTol;
     for (Eigen::Index i = 0; i < m; ++i) {
-      if (inSet[i]) continue;
       S w = d[i];
       for (Eigen::Index a = 0; a < na; ++a) w += p(i, idx[a]) * sol[a];
+      if (inSet[i]) {
+        if (std::abs(w) > feasTol) return false;
+        continue;
+      }
       if (w < worst) {
         worst = w;
         enter = i;
@@ -111,8 +114,10 @@ bool polishActiveSet(const PMatrix& p, const Vector& d, Vector& lambda,
     }
     if (enter >= 0) {
       // If the entering row is a combination sum(alpha_a row_a) of the set's rows, one of them
-      // must make room (the dual ratio test of Goldfarb and Idnani): the first multiplier that
-      // l - t alpha drives to zero. No alpha_a > 0 means the row cannot be met: infeasible.
+      // must make room: the one with the smallest l_a / alpha_a over alpha_a > 0, the first
+      // that l - t alpha drives to zero (the ratio test of Goldfarb and Idnani's dual method).
+      // No alpha_a > 0 means the row cannot be met with the set: infeasible. The rounds are
+      // capped; a set that keeps changing is left to the sweeps.
       auto alpha = dep.head(na);
       for (Eigen::Index a = 0; a < na; ++a) alpha[a] = p(idx[a], enter);
       model::choleskySolveInPlace(factor, alpha);

@@ -13,6 +13,7 @@
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
+#include <cmath>
 #include <csignal>
 
 #include "app/link/qemu_link.hpp"
@@ -55,11 +56,17 @@ class TestQemuLink : public QObject {
     QTRY_VERIFY_WITH_TIMEOUT(link.hasDeviceInfo(), 5000);
     QCOMPARE(link.deviceInfo().board, proto::Board::kQemuNetduinoplus2);
     QCOMPARE(link.deviceInfo().controlPeriodUs, 20000u);
-    // Idle telemetry at the 50 Hz control rate: 1 s of wall time gives ~50 samples.
+    // Idle telemetry at the 50 Hz control rate: the device clock (QEMU's SysTick) advances
+    // 20 ms per control period, whatever the host's load does to the wall-clock rate.
     samples.clear();
-    QTest::qWait(1000);
-    QVERIFY2(samples.size() >= 35 && samples.size() <= 65,
-             qPrintable(QString::number(samples.size())));
+    QTRY_VERIFY_WITH_TIMEOUT(samples.size() >= 20, 5000);
+    const double periods =
+        static_cast<double>(samples.back().sampleIndex - samples.front().sampleIndex);
+    const double deviceSeconds =
+        static_cast<double>(samples.back().timeUs - samples.front().timeUs) * 1e-6;
+    QVERIFY(periods >= 19);
+    QVERIFY2(std::abs(deviceSeconds - 0.02 * periods) < 1e-3,
+             qPrintable(QString::number(deviceSeconds)));
     QCOMPARE(samples.back().mode, proto::Mode::kIdle);
     QCOMPARE(link.state(), DeviceLink::State::Connected);
 

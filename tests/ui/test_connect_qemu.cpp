@@ -23,19 +23,14 @@
 #include "app/link/qemu_link.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/connect_page.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::app::QemuLink;
 using motorlab::ui::ConnectPage;
 using motorlab::ui::LinkManager;
+using motorlab::test::find;
 
 namespace {
-
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
 
 bool rowEnabled(QComboBox* combo, int row) {
   return combo->model()->flags(combo->model()->index(row, 0)).testFlag(Qt::ItemIsEnabled);

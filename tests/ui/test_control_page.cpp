@@ -22,27 +22,16 @@
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/control_page.hpp"
 #include "ui/workflow/workspace.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::ui::ControlPage;
 using motorlab::ui::LinkManager;
 using motorlab::ui::Workspace;
 namespace proto = motorlab::protocol;
 namespace wf = motorlab::app::workflow;
+using motorlab::test::find;
+using motorlab::test::connectSim;
 
-namespace {
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
-
-bool connectSim(LinkManager& links, double scale) {
-  if (!links.connectSimulated(scale)) return false;
-  QSignalSpy hello(links.link(), &motorlab::app::DeviceLink::helloReceived);
-  return links.link()->hasDeviceInfo() || hello.wait(3000);
-}
-}  // namespace
 
 class TestControlPage : public QObject {
   Q_OBJECT

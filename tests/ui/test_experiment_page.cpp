@@ -22,6 +22,7 @@
 #include "ui/pages/experiment_page.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/workflow/workspace.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::app::RunOutcome;
 using motorlab::ui::ExperimentPage;
@@ -30,15 +31,10 @@ using motorlab::ui::ScopeWidget;
 using motorlab::ui::Workspace;
 namespace proto = motorlab::protocol;
 namespace sig = motorlab::signal;
+using motorlab::test::find;
+using motorlab::test::connectSim;
 
 namespace {
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
-
 // The random PWM the page's defaults describe, built here from the signal library alone.
 std::vector<float> expectedRandomPwm(std::uint32_t seed, float duration) {
   sig::ExcitationSpec<float> s;
@@ -56,10 +52,6 @@ std::vector<float> expectedRandomPwm(std::uint32_t seed, float duration) {
   return out;
 }
 
-bool connectSim(LinkManager& links, double scale) {
-  if (!links.connectSimulated(scale)) return false;
-  return QTest::qWaitFor([&] { return links.link()->hasDeviceInfo(); }, 3000);
-}
 }  // namespace
 
 class TestExperimentPage : public QObject {

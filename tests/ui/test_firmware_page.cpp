@@ -27,11 +27,13 @@
 
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/firmware_page.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::app::DeviceLink;
 using motorlab::app::FlashTool;
 using motorlab::ui::FirmwarePage;
 using motorlab::ui::LinkManager;
+using motorlab::test::find;
 
 namespace {
 
@@ -141,13 +143,6 @@ else
   if [ "$FAKE_MODE" = verifyfail ]; then printf '\377' | dd of="$file" bs=1 seek=100 conv=notrunc 2>/dev/null; fi
 fi
 )SH";
-
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
 
 bool itemEnabled(QComboBox* combo, int row) {
   return combo->model()->flags(combo->model()->index(row, 0)).testFlag(Qt::ItemIsEnabled);

@@ -22,26 +22,17 @@
 #include "ui/pages/experiment_page.hpp"
 #include "ui/pages/identify_page.hpp"
 #include "ui/workflow/workspace.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::app::RunOutcome;
 using motorlab::ui::ExperimentPage;
 using motorlab::ui::IdentifyPage;
 using motorlab::ui::LinkManager;
 using motorlab::ui::Workspace;
+using motorlab::test::find;
+using motorlab::test::connectSim;
 
 namespace {
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
-
-bool connectSim(LinkManager& links, double scale) {
-  if (!links.connectSimulated(scale)) return false;
-  return QTest::qWaitFor([&] { return links.link()->hasDeviceInfo(); }, 3000);
-}
-
 QString readAll(const QString& path) {
   QFile f(path);
   return f.open(QIODevice::ReadOnly) ? QString::fromUtf8(f.readAll()) : QString();

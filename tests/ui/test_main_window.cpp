@@ -20,20 +20,14 @@
 #include "ui/main_window.hpp"
 #include "ui/pages/monitor_panel.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::app::DeviceLink;
 using motorlab::ui::MainWindow;
 using motorlab::ui::ScopeWidget;
 namespace proto = motorlab::protocol;
+using motorlab::test::find;
 
-namespace {
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
-}  // namespace
 
 class TestMainWindow : public QObject {
   Q_OBJECT

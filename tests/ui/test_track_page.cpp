@@ -28,6 +28,7 @@
 #include "ui/pages/track_page.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/workflow/workspace.hpp"
+#include "ui_test_util.hpp"
 
 using motorlab::app::RunOutcome;
 using motorlab::ui::ControlPage;
@@ -36,21 +37,9 @@ using motorlab::ui::TrackPage;
 using motorlab::ui::Workspace;
 namespace proto = motorlab::protocol;
 namespace wf = motorlab::app::workflow;
+using motorlab::test::find;
+using motorlab::test::connectSim;
 
-namespace {
-template <typename W>
-W* find(QWidget& root, const char* name) {
-  W* w = root.findChild<W*>(QString::fromLatin1(name));
-  if (!w) qWarning("no widget %s", name);
-  return w;
-}
-
-bool connectSim(LinkManager& links, double scale) {
-  if (!links.connectSimulated(scale)) return false;
-  QSignalSpy hello(links.link(), &motorlab::app::DeviceLink::helloReceived);
-  return links.link()->hasDeviceInfo() || hello.wait(3000);
-}
-}  // namespace
 
 class TestTrackPage : public QObject {
   Q_OBJECT
@@ -119,8 +108,8 @@ class TestTrackPage : public QObject {
     TrackPage page(links, ws);
     page.restoreSettings(settings);
     QCOMPARE(page.reference(), TrackPage::Reference::kSquare);
-    QCOMPARE(find<QDoubleSpinBox>(page, "amplitudeSpin")->value(), 1.5);
-    QCOMPARE(find<QDoubleSpinBox>(page, "durationSpin")->value(), 22.0);
+    QCOMPARE(find<QDoubleSpinBox>(page, "trackAmplitudeSpin")->value(), 1.5);
+    QCOMPARE(find<QDoubleSpinBox>(page, "trackDurationSpin")->value(), 22.0);
     QString error;
     QVERIFY(!page.startTracking(&error));
     QCOMPARE(error, QStringLiteral("no device connected (Connect page)"));
@@ -139,7 +128,7 @@ class TestTrackPage : public QObject {
     QVERIFY(makeRig(rig, "step", 25.0));
     TrackPage& page = *rig.track;
     QCOMPARE(page.reference(), TrackPage::Reference::kStep);
-    QCOMPARE(find<QDoubleSpinBox>(page, "amplitudeSpin")->value(), 2.0);
+    QCOMPARE(find<QDoubleSpinBox>(page, "trackAmplitudeSpin")->value(), 2.0);
     page.setDuration(15.0);
     QSignalSpy finished(&page, &TrackPage::trackingFinished);
     QString error;

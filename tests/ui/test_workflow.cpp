@@ -2,7 +2,7 @@
 // real time, driven through the pages: connect; two 60 s random-PWM experiments (estimation
 // and validation); an order-4 fit in the Identify page's worker thread that validates at
 // >= 95 % position and >= 85 % speed; the Table 1 MPC designed and uploaded, with the device's
-// reported gains matching the design; a 2 m step tracked to within 0.1 m of the encoder; and
+// reported gains matching the design; a 2 m step whose encoder ends within 0.1 m of it; and
 // every file in the session folder loads back. Then E-STOP from each of the seven pages stops
 // a turning motor.
 #include <QDir>

@@ -114,6 +114,10 @@ bool previewOnDevice(const model::StateSpaceXd& d, const protocol::SetMpc& mpc,
   }
   const auto samples = static_cast<std::size_t>(std::lround(duration / d.ts));
   for (std::size_t k = 0; out.size() < samples; ++k) {
+    if (k > 4 * samples + 100) {
+      error = QStringLiteral("the device logic sent no closed-loop telemetry");
+      return false;
+    }
     if (k % 5 == 0 && !send(protocol::Heartbeat{})) return false;  // well inside its 300 ms
     if (k % 5 != 0) {
       sim.step(1);
@@ -459,11 +463,13 @@ bool ControlPage::undo() {
 }
 
 void ControlPage::onLinkChanged(app::DeviceLink* link) {
+  const bool wasSending = m_sequence != nullptr;
   if (m_sequence != nullptr) {
     m_sequence->cancel();
     m_sequence->deleteLater();
     m_sequence = nullptr;
   }
+  if (wasSending) emit deviceAnswered(false, tr("the link changed before the device answered"));
   m_link = link;
   m_deviceMode = protocol::Mode::kIdle;
   m_accepted.clear();  // a new device holds no controller of ours
@@ -737,6 +743,10 @@ bool ControlPage::sendToDevice(Send what, const Accepted& design, QString& error
     error = tr("no device connected");
     return false;
   }
+  if (m_workspace.model() == nullptr) {
+    error = tr("no model: fit or load one on the Identify page");
+    return false;
+  }
   ident::ModelFile file = *m_workspace.model();
   file.ts = deviceTs();
   const auto discrete = file.discrete();
@@ -755,6 +765,7 @@ bool ControlPage::sendToDevice(Send what, const Accepted& design, QString& error
   sent.kmpc.clear();
   for (const QJsonValue& v : gains["Ky"].toArray()) sent.ky.push_back(v.toDouble());
   for (const QJsonValue& v : gains["Kmpc"].toArray()) sent.kmpc.push_back(v.toDouble());
+  sent.design = gains;
   auto* seq = new app::CommandSequence(m_link, this);
   const bool mpcOnly = what == Send::kRetune || (what == Send::kRevert && deviceInClosedLoop());
   if (!mpcOnly) seq->add(protocol::setModelFrom(discrete.value()));
@@ -763,9 +774,9 @@ bool ControlPage::sendToDevice(Send what, const Accepted& design, QString& error
   connect(seq, &app::CommandSequence::completed, this, [this] { onSequenceDone(true, QString()); });
   connect(seq, &app::CommandSequence::failed, this,
           [this](const QString& m) { onSequenceDone(false, m); });
+  // CONTROLLER_INFO follows the ACK of SET_MPC at once; a later ACK means it was lost.
   connect(seq, &app::CommandSequence::commandAcked, this, [this](const QString& name) {
-    if (name == messageName(static_cast<std::uint8_t>(protocol::MessageType::kSetMpc)))
-      m_expectInfo = true;
+    m_expectInfo = name == messageName(static_cast<std::uint8_t>(protocol::MessageType::kSetMpc));
   });
   m_sequence = seq;
   m_sending = what;
@@ -821,13 +832,10 @@ void ControlPage::onSequenceDone(bool ok, const QString& message) {
 }
 
 void ControlPage::saveController(const Accepted& design, const QString& summary) {
-  // The designController fields for exactly this design, so the file and the device agree.
-  QJsonObject o;
-  ident::ModelFile file = *m_workspace.model();
-  file.ts = deviceTs();
-  const auto discrete = file.discrete();
-  if (!discrete.ok() || !app::workflow::designController(discrete.value(), design.mpc, o).ok())
-    return;
+  // The designController fields of what was sent, so the file and the device agree even if
+  // the Workspace's model changed while the device answered.
+  QJsonObject o = design.design;
+  if (o.isEmpty()) return;
   o["estimator"] =
       design.estimator.kind == protocol::EstimatorKind::kKalman ? "kalman" : "sensorless";
   o["reference_preview"] = (design.mpc.flags & protocol::SetMpc::kFlagReferencePreview) != 0;

@@ -107,6 +107,7 @@ class ControlPage : public QWidget {
     protocol::SetMpc mpc;
     protocol::SetEstimator estimator;
     std::vector<double> ky, kmpc;  // the design's gains (filled when sent)
+    QJsonObject design;            // app::workflow::designController's fields (filled when sent)
   };
   enum class Send { kUpload, kRetune, kRevert };
 
@@ -114,7 +115,7 @@ class ControlPage : public QWidget {
   void onLinkChanged(app::DeviceLink* link);
   void onSettingEdited(QObject* source);
   void applyToWidgets(const protocol::SetMpc& mpc, const protocol::SetEstimator& estimator);
-  Accepted currentSettings() const { return {mpcSettings(), estimatorSettings(), {}, {}}; }
+  Accepted currentSettings() const { return {mpcSettings(), estimatorSettings(), {}, {}, {}}; }
   bool deviceInClosedLoop() const;
   double deviceTs() const;
   bool validate(const protocol::SetMpc& m, QString& error) const;

@@ -516,7 +516,7 @@ void ExperimentPage::onFinished(const app::RunOutcome& o) {
       if (o.message == QLatin1String("link lost")) {
         m_lostDuringRun = true;
         text = tr("LINK LOST after %1 s of the run: the run has ended and %2 rows are kept in "
-                  "%3. The device stops the motor by itself after 1 s without frames; check "
+                  "%3. The device stops the motor by itself after 300 ms without heartbeats; check "
                   "the cable before running again.")
                    .arg(seconds)
                    .arg(o.rows)
@@ -579,7 +579,7 @@ void ExperimentPage::onWatchdog() {
   if (!m_link || m_link->state() == app::DeviceLink::State::Disconnected) {
     motor = tr("Motor: no device connected.");
   } else if (m_link->state() == app::DeviceLink::State::Lost) {
-    motor = tr("Motor: unknown, link lost. The device stops the motor after 1 s without frames.");
+    motor = tr("Motor: unknown, link lost. The device stops the motor after 300 ms without heartbeats.");
   } else if (!m_haveTelemetry) {
     motor = tr("Motor: waiting for telemetry.");
   } else if (m_lastTelemetry.mode == protocol::Mode::kIdle) {

@@ -87,10 +87,10 @@ void TrackPage::buildUi() {
   m_kind->addItem(tr("Ramp"), static_cast<int>(Reference::kRamp));
   m_kind->addItem(tr("Custom CSV (streamed)"), static_cast<int>(Reference::kCsv));
   m_kind->setToolTip(tr("The position reference, generated on the device or streamed from a CSV."));
-  m_amplitude = makeSpin("amplitudeSpin", -100, 100, 2.0, 2, tr(" m"),
+  m_amplitude = makeSpin("trackAmplitudeSpin", -100, 100, 2.0, 2, tr(" m"),
                          tr("Step height or sine/square amplitude [m]."));
-  m_period = makeSpin("periodSpin", 0.1, 1000, 10.0, 2, tr(" s"), tr("Sine/square period [s]."));
-  m_slope = makeSpin("slopeSpin", -20, 20, 0.5, 2, tr(" m/s"), tr("Ramp slope [m/s]."));
+  m_period = makeSpin("trackPeriodSpin", 0.1, 1000, 10.0, 2, tr(" s"), tr("Sine/square period [s]."));
+  m_slope = makeSpin("trackSlopeSpin", -20, 20, 0.5, 2, tr(" m/s"), tr("Ramp slope [m/s]."));
   m_csvPath = new QLineEdit;
   m_csvPath->setObjectName(QStringLiteral("csvPathEdit"));
   m_csvPath->setToolTip(
@@ -105,7 +105,7 @@ void TrackPage::buildUi() {
   m_preview->setObjectName(QStringLiteral("trackPreviewCheck"));
   m_preview->setToolTip(
       tr("The MPC sees the future reference r(k+1..k+Np) (sets the SET_MPC flag for this run)."));
-  m_duration = makeSpin("durationSpin", 0.1, 3600, 15.0, 1, tr(" s"),
+  m_duration = makeSpin("trackDurationSpin", 0.1, 3600, 15.0, 1, tr(" s"),
                         tr("Closed-loop time to run and record [s]."));
   form->addRow(tr("Kind"), m_kind);
   form->addRow(tr("Amplitude"), m_amplitude);
@@ -335,13 +335,22 @@ bool TrackPage::readReferenceCsv(const QString& path, double ts, std::vector<flo
     return false;
   }
   out.clear();
+  // One hour at the control period, the longest run the page offers.
+  const auto maxSamples = static_cast<std::size_t>(std::lround(3600.0 / ts)) + 1;
+  const double span = columns == 2 ? time.back() - time.front() : static_cast<double>(value.size()) * ts;
+  if (span / ts + 1 > static_cast<double>(maxSamples)) {
+    error = QStringLiteral("%1: the reference spans %2 s, more than the 3600 s a run may last")
+                .arg(path)
+                .arg(span, 0, 'f', 1);
+    return false;
+  }
   if (columns == 1) {
     out.assign(value.begin(), value.end());
     return true;
   }
   // Resampled at the control period from the first time on, the ends held.
   std::size_t j = 0;
-  const auto n = static_cast<std::size_t>(std::floor((time.back() - time.front()) / ts + 1e-9)) + 1;
+  const auto n = static_cast<std::size_t>(std::floor(span / ts + 1e-9)) + 1;
   for (std::size_t i = 0; i < n; ++i) {
     const double t = time.front() + static_cast<double>(i) * ts;
     while (j + 1 < time.size() && time[j + 1] <= t) ++j;

@@ -13,8 +13,8 @@
 //   error for a step; RMS and max error for the others; all against the encoder; the estimate's
 //   drift from the encoder; QP iterations and solve time).
 //
-// objectNames: referenceCombo, amplitudeSpin, periodSpin, slopeSpin, csvPathEdit,
-// csvBrowseButton, trackPreviewCheck, durationSpin, startButton, stopButton, trackProgress,
+// objectNames: referenceCombo, trackAmplitudeSpin, trackPeriodSpin, trackSlopeSpin, csvPathEdit,
+// csvBrowseButton, trackPreviewCheck, trackDurationSpin, startButton, stopButton, trackProgress,
 // trackStatus, metricsLabel, trackPositionScope, trackSpeedScope, trackDutyScope, trackSolverScope.
 #pragma once
 

@@ -1,5 +1,7 @@
 #include "ui/workflow/guided_demo.hpp"
 
+#include <QTimer>
+
 #include "app/link/device_link.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
@@ -13,29 +15,32 @@ namespace motorlab::ui {
 namespace {
 constexpr unsigned kEstimationSeed = 11;
 constexpr unsigned kValidationSeed = 12;
-constexpr int kExperimentPage = 2, kIdentifyPage = 3, kControlPage = 4, kTrackPage = 5;
+constexpr int kTimeoutMs = 10 * 60 * 1000;
 }  // namespace
 
 GuidedDemo::GuidedDemo(MainWindow& window, QObject* parent) : QObject(parent), m_window(window) {}
 
 void GuidedDemo::start(double experimentSeconds) {
   m_seconds = experimentSeconds;
+  // Two experiments at any simulation speed, a fit and a 10 s run: far below this, unless a
+  // device stopped answering.
+  QTimer::singleShot(kTimeoutMs, this, [this] { fail(tr("no progress for %1 min").arg(kTimeoutMs / 60000)); });
   app::DeviceLink* link = m_window.links().link();
   if (link == nullptr) return fail(tr("no device connected"));
   if (link->hasDeviceInfo()) return runExperiment(kEstimationSeed);
-  connect(link, &app::DeviceLink::helloReceived, this, [this] { runExperiment(kEstimationSeed); },
-          Qt::SingleShotConnection);
+  m_pending = connect(link, &app::DeviceLink::helloReceived, this,
+                      [this] { runExperiment(kEstimationSeed); }, Qt::SingleShotConnection);
 }
 
 void GuidedDemo::runExperiment(unsigned seed) {
-  m_window.showPage(kExperimentPage);
+  m_window.showPage(m_window.experimentPage());
   ExperimentPage* page = m_window.experimentPage();
   protocol::StartExcitation ex = page->excitation();
   ex.seed = seed;
   ex.duration = static_cast<float>(m_seconds);
   page->setExcitation(ex);
   m_window.log(tr("demo: experiment, seed %1").arg(seed));
-  connect(page, &ExperimentPage::experimentFinished, this,
+  m_pending = connect(page, &ExperimentPage::experimentFinished, this,
           [this, seed](const app::RunOutcome& o) {
             onExperimentDone(seed, o.status == app::RunOutcome::Status::kCompleted, o.message, o.path);
           },
@@ -56,7 +61,7 @@ void GuidedDemo::onExperimentDone(unsigned seed, bool ok, const QString& message
 }
 
 void GuidedDemo::fit() {
-  m_window.showPage(kIdentifyPage);
+  m_window.showPage(m_window.identifyPage());
   IdentifyPage* page = m_window.identifyPage();
   QString error;
   if (!page->setEstimationData(m_estimation, &error) ||
@@ -64,7 +69,7 @@ void GuidedDemo::fit() {
     return fail(tr("identify: %1").arg(error));
   }
   m_window.log(tr("demo: fitting the model"));
-  connect(page, &IdentifyPage::fitFinished, this,
+  m_pending = connect(page, &IdentifyPage::fitFinished, this,
           [this, page](bool ok) {
             QString why;
             if (!ok) return fail(tr("identify: %1").arg(page->statusText()));
@@ -76,10 +81,10 @@ void GuidedDemo::fit() {
 }
 
 void GuidedDemo::design() {
-  m_window.showPage(kControlPage);
+  m_window.showPage(m_window.controlPage());
   ControlPage* page = m_window.controlPage();
   m_window.log(tr("demo: designing and uploading the Table 1 MPC"));
-  connect(page, &ControlPage::deviceAnswered, this,
+  m_pending = connect(page, &ControlPage::deviceAnswered, this,
           [this](bool accepted, const QString& message) {
             if (!accepted) return fail(tr("control: %1").arg(message));
             track();
@@ -90,16 +95,17 @@ void GuidedDemo::design() {
 }
 
 void GuidedDemo::track() {
-  m_window.showPage(kTrackPage);
+  m_window.showPage(m_window.trackPage());
   TrackPage* page = m_window.trackPage();
   page->setReference(TrackPage::Reference::kStep);
   page->setAmplitude(2.0);
   page->setDuration(10.0);
   m_window.log(tr("demo: tracking a 2 m step"));
-  connect(page, &TrackPage::trackingFinished, this,
+  m_pending = connect(page, &TrackPage::trackingFinished, this,
           [this](const app::RunOutcome& o) {
             if (o.status != app::RunOutcome::Status::kCompleted) return fail(tr("track: %1").arg(o.message));
             m_window.log(tr("demo: done"));
+            m_done = true;
             emit finished(true, QString());
           },
           Qt::SingleShotConnection);
@@ -108,6 +114,10 @@ void GuidedDemo::track() {
 }
 
 void GuidedDemo::fail(const QString& message) {
+  // A step that failed at once leaves its wait connected: it must not resume the demo later.
+  disconnect(m_pending);
+  if (m_done) return;
+  m_done = true;
   m_window.log(tr("demo stopped: %1").arg(message));
   emit finished(false, message);
 }

@@ -2,7 +2,8 @@
 // one step after the other: two random-PWM experiments (estimation, validation), an order-4
 // fit accepted as the model, the Table 1 MPC designed and uploaded, and a 2 m step tracked.
 // `motorlab --demo` runs it (and --screenshot grabs the pages when it is done), so a new user
-// sees every page with real content; each step is logged, and the first failure ends it.
+// sees every page with real content; each step is logged, and the first failure (or 10 minutes
+// without an end) ends it, with finished() emitted once.
 #pragma once
 
 #include <QObject>
@@ -33,6 +34,8 @@ class GuidedDemo : public QObject {
   void fail(const QString& message);
 
   MainWindow& m_window;
+  QMetaObject::Connection m_pending;  // the wait for the current step's end
+  bool m_done = false;
   double m_seconds = 60.0;
   QString m_estimation, m_validation;
 };

@@ -72,7 +72,8 @@ bool Workspace::createSession(const QString& folder, const QString& name, QStrin
   app::Session s;
   if (!s.create(folder, name, error)) return false;
   m_session = s;
-  reloadLatest();
+  // The model and the controller in use stay: the new session is where they are saved next
+  // (a model loaded before any session existed must survive the session made for it).
   emit sessionChanged();
   return true;
 }

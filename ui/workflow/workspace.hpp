@@ -28,8 +28,9 @@ class Workspace : public QObject {
   explicit Workspace(QObject* parent = nullptr);
   ~Workspace() override;
 
-  // Session folder. create/open replace the current one (model and controller are cleared and
-  // reloaded from the session's latest files when it has them).
+  // Session folder. open replaces the current one and reloads the model and controller from
+  // its latest files; create starts an empty session and keeps the model and controller in use
+  // (saveModel() writes the model into it).
   bool createSession(const QString& folder, const QString& name, QString& error);
   bool openSession(const QString& folder, QString& error);
   // Opens a new session in defaultSessionRoot() when none is open.

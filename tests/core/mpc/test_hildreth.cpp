@@ -69,6 +69,25 @@ TEST(Hildreth, DegenerateDutyAndRateBoundsEndInTwoSweeps) {
     EXPECT_LE((mm * x - g).maxCoeff(), 1e-9) << "problem " << k;
   }
   RecordProperty("worst_sweeps", worstSweeps);
+
+  // The same problems in float with the device's tolerance (DeviceMpc: hildreth<Nc> on
+  // bounded float matrices): still exact to float precision within two sweeps.
+  using MatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, 0, 24, 24>;
+  using VecF = Eigen::Matrix<float, Eigen::Dynamic, 1, 0, 24, 1>;
+  const MatF pf = p.cast<float>();
+  for (int k = 0; k < golden::kDegCount; ++k) {
+    const Eigen::VectorXd f = Eigen::Map<const Eigen::VectorXd>(golden::kDegf + n * k, n);
+    const Eigen::VectorXd g = Eigen::Map<const Eigen::VectorXd>(golden::kDegg + m * k, m);
+    const Eigen::VectorXd expected = Eigen::Map<const Eigen::VectorXd>(golden::kDegx + n * k, n);
+    const VecF d = (g + mm * eInv * f).cast<float>();
+    VecF lambda = VecF::Zero(m);
+    const auto out = motorlab::mpc::hildreth<4>(pf, d, lambda, 100, 1e-4f);
+    const Eigen::VectorXd x = -eInv * (f + mm.transpose() * lambda.cast<double>());
+    EXPECT_TRUE(out.converged) << "float problem " << k;
+    EXPECT_LE(out.iterations, 2) << "float problem " << k;
+    EXPECT_LT((x - expected).cwiseAbs().maxCoeff(), 1e-3 * (1.0 + expected.cwiseAbs().maxCoeff()))
+        << "float problem " << k;
+  }
 }
 
 TEST(Hildreth, ConflictingConstraintsGiveACompromiseNotACrash) {
