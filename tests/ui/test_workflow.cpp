@@ -19,6 +19,7 @@
 #include "app/link/sim_link.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
+#include "core/model/paper_model.hpp"
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
@@ -183,6 +184,28 @@ class TestWorkflow : public QObject {
     QVERIFY(second.openSession(folder));
     QVERIFY(second.workspace().model() != nullptr);
     QVERIFY(second.workspace().hasController());
+  }
+
+  // A model in use before any session exists (loaded from a file) survives the session that
+  // Save (or the first recording) creates for it, and lands in it.
+  void aModelInUseSurvivesTheSessionMadeForIt() {
+    MainWindow w;
+    QVERIFY(!w.workspace().hasSession());
+    motorlab::ident::ModelFile m;
+    m.continuous = motorlab::model::paperModel<motorlab::model::StateSpaceXd>();
+    m.ts = 0.02;
+    m.inputs = {{"duty", "%"}};
+    m.outputs = {{"position", "m"}, {"speed", "m/s"}};
+    m.method = "the paper's Eq. 1";
+    w.workspace().setModel(m, QString());
+    QVERIFY(w.saveSession());
+    QVERIFY(w.workspace().hasSession());
+    QVERIFY(w.workspace().model() != nullptr);
+    const QString path = w.workspace().modelPath();
+    QVERIFY2(path.startsWith(w.workspace().session().root()), qPrintable(path));
+    const auto back = motorlab::ident::readModelJson(path.toStdString());
+    QVERIFY(back.ok());
+    QVERIFY(back.value().continuous.A.isApprox(m.continuous.A));
   }
 
   void estopFromEveryPageStopsTheMotor() {
