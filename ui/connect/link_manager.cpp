@@ -1,5 +1,8 @@
 #include "ui/connect/link_manager.hpp"
 
+#include <QCursor>
+#include <QGuiApplication>
+
 #include "app/link/link_factory.hpp"
 #include "app/link/qemu_link.hpp"
 #include "app/link/sim_link.hpp"
@@ -29,7 +32,12 @@ bool LinkManager::connectSerial(const QString& port, qint32 baud, bool autoRecon
 bool LinkManager::connectQemu(const QString& imagePath) {
   auto qemu = std::make_unique<app::QemuLink>();
   qemu->setImagePath(imagePath);
-  return adopt(std::move(qemu), Kind::Qemu);
+  // Opening waits for QEMU to start and print its pty (usually well under a second, at most
+  // 10 s) on this thread: say so with the cursor.
+  QGuiApplication::setOverrideCursor(QCursor(Qt::WaitCursor));
+  const bool ok = adopt(std::move(qemu), Kind::Qemu);
+  QGuiApplication::restoreOverrideCursor();
+  return ok;
 }
 
 bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, Kind kind) {

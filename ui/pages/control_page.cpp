@@ -39,7 +39,7 @@ namespace motorlab::ui {
 namespace {
 
 // Okabe–Ito colours, as on the Monitor panel.
-const QColor kBlue(0, 114, 178), kOrange(230, 159, 0), kGreen(0, 158, 115), kPurple(204, 121, 167);
+using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 constexpr double kStepPreviewS = 15.0;
 constexpr double kSinePreviewS = 20.0;  // two periods; the metrics score the second

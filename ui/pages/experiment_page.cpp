@@ -32,7 +32,7 @@ namespace {
 constexpr float kTs = 0.02f;         // the device's control period [s]
 constexpr double kNyquistHz = 25.0;  // 0.5 / kTs
 // Okabe–Ito colours, as on the Monitor panel.
-const QColor kBlue(0, 114, 178), kGreen(0, 158, 115), kOrange(230, 159, 0);
+using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 struct KindInfo {
   protocol::ExcitationKind kind;

@@ -41,7 +41,7 @@ namespace motorlab::ui {
 namespace {
 
 // Okabe–Ito colours, as on the other pages.
-const QColor kBlue(0, 114, 178), kGreen(0, 158, 115), kOrange(230, 159, 0), kVermillion(213, 94, 0);
+using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 QString text(const std::string& s) {
   return QString::fromStdString(s);

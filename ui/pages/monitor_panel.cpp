@@ -3,15 +3,12 @@
 #include <QGridLayout>
 
 #include "ui/connect/link_manager.hpp"
+#include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
 
 namespace motorlab::ui {
 
-namespace {
-// Okabe–Ito colours: distinguishable for colour-blind readers, on light and dark backgrounds.
-const QColor kBlue(0, 114, 178), kOrange(230, 159, 0), kGreen(0, 158, 115), kVermillion(213, 94, 0),
-    kSky(86, 180, 233), kPurple(204, 121, 167);
-}  // namespace
+using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 MonitorPanel::MonitorPanel(LinkManager& links, QWidget* parent) : QWidget(parent) {
   auto* grid = new QGridLayout(this);

@@ -22,6 +22,7 @@
 #include "app/workflow/workflow.hpp"
 #include "core/ident/model_file.hpp"
 #include "ui/connect/link_manager.hpp"
+#include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/workflow/workspace.hpp"
 
@@ -29,8 +30,7 @@ namespace motorlab::ui {
 
 namespace {
 
-const QColor kBlue(0, 114, 178), kOrange(230, 159, 0), kGreen(0, 158, 115), kVermillion(213, 94, 0),
-    kPurple(204, 121, 167);
+using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 constexpr double kTs = 0.02;  // the device's control period [s] (RunRecorder records at it)
 

@@ -7,6 +7,17 @@
 
 namespace motorlab::ui {
 
+// Okabe–Ito colours for data series: distinguishable for colour-blind readers, on light and dark
+// backgrounds. Every plot of the GUI draws its series in these.
+namespace series {
+inline const QColor kBlue{0, 114, 178};
+inline const QColor kOrange{230, 159, 0};
+inline const QColor kGreen{0, 158, 115};
+inline const QColor kVermillion{213, 94, 0};
+inline const QColor kSky{86, 180, 233};
+inline const QColor kPurple{204, 121, 167};
+}  // namespace series
+
 // gridStyle: the real-time scopes keep solid grid lines (dashed ones are slow to raster).
 void applyPlotPalette(QCustomPlot& plot, const QPalette& palette,
                       Qt::PenStyle gridStyle = Qt::DotLine);
