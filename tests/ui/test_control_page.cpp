@@ -22,6 +22,7 @@
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/control_page.hpp"
 #include "ui/workflow/workspace.hpp"
+#include "identified_model.hpp"
 #include "ui_test_util.hpp"
 
 using motorlab::ui::ControlPage;
@@ -55,18 +56,9 @@ class TestControlPage : public QObject {
   void initTestCase() {
     QStandardPaths::setTestModeEnabled(true);
     QVERIFY(m_dir.isValid());
-    // The model as the Identify page would make it: random PWM, order 4, subspace + PEM.
-    std::unique_ptr<motorlab::app::DeviceLink> link;
-    QVERIFY(wf::connectDevice(QStringLiteral("sim:50"), link).ok());
-    const QString csv = m_dir.filePath(QStringLiteral("estimation.csv"));
-    proto::StartExcitation ex;
-    ex.duration = 30.0f;  // half the paper's: enough for these checks, and PEM's cost halves
-    const wf::Step ran = wf::runExperiment(*link, ex, csv, {});
-    QVERIFY2(ran.ok(), qPrintable(ran.message));
-    link->close();
     m_model = std::make_unique<motorlab::ident::ModelFile>();
-    const wf::Step fit = wf::identifyModel(csv, {}, *m_model, {});
-    QVERIFY2(fit.ok(), qPrintable(fit.message));
+    QString error;
+    QVERIFY2(motorlab::test::identifyRigModel(m_dir.path(), *m_model, error), qPrintable(error));
   }
 
   void table1DesignGivesTheWorkflowGainsAndPreviewsThatLand() {

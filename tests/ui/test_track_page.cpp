@@ -28,6 +28,7 @@
 #include "ui/pages/track_page.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/workflow/workspace.hpp"
+#include "identified_model.hpp"
 #include "ui_test_util.hpp"
 
 using motorlab::app::RunOutcome;
@@ -36,7 +37,6 @@ using motorlab::ui::LinkManager;
 using motorlab::ui::TrackPage;
 using motorlab::ui::Workspace;
 namespace proto = motorlab::protocol;
-namespace wf = motorlab::app::workflow;
 using motorlab::test::find;
 using motorlab::test::connectSim;
 
@@ -81,17 +81,9 @@ class TestTrackPage : public QObject {
   void initTestCase() {
     QStandardPaths::setTestModeEnabled(true);
     QVERIFY(m_dir.isValid());
-    std::unique_ptr<motorlab::app::DeviceLink> link;
-    QVERIFY(wf::connectDevice(QStringLiteral("sim:50"), link).ok());
-    const QString csv = m_dir.filePath(QStringLiteral("estimation.csv"));
-    proto::StartExcitation ex;
-    ex.duration = 30.0f;  // half the paper's: enough for these checks, and PEM's cost halves
-    const wf::Step ran = wf::runExperiment(*link, ex, csv, {});
-    QVERIFY2(ran.ok(), qPrintable(ran.message));
-    link->close();
     m_model = std::make_unique<motorlab::ident::ModelFile>();
-    const wf::Step fit = wf::identifyModel(csv, {}, *m_model, {});
-    QVERIFY2(fit.ok(), qPrintable(fit.message));
+    QString error;
+    QVERIFY2(motorlab::test::identifyRigModel(m_dir.path(), *m_model, error), qPrintable(error));
   }
 
   void settingsPersistAndStartIsRefusedWithoutAController() {
