@@ -65,7 +65,8 @@ class TestQemuLink : public QObject {
     const double deviceSeconds =
         static_cast<double>(samples.back().timeUs - samples.front().timeUs) * 1e-6;
     QVERIFY(periods >= 19);
-    QVERIFY2(std::abs(deviceSeconds - 0.02 * periods) < 1e-3,
+    // QEMU's timers follow the host clock without -icount, so allow a tenth of jitter.
+    QVERIFY2(std::abs(deviceSeconds - 0.02 * periods) < 0.1 * 0.02 * periods,
              qPrintable(QString::number(deviceSeconds)));
     QCOMPARE(samples.back().mode, proto::Mode::kIdle);
     QCOMPARE(link.state(), DeviceLink::State::Connected);
