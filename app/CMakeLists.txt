@@ -23,27 +23,29 @@ target_sources(motorlab_app PRIVATE link/qemu_link.cpp link/qemu_link.hpp)
 set_source_files_properties(link/qemu_link.cpp PROPERTIES COMPILE_DEFINITIONS
   "MOTORLAB_QEMU_IMAGE_BUILD=\"${PROJECT_SOURCE_DIR}/build/firmware/firmware/motorlab-fw-qemu.elf\"")
 
+# Command-line options from one table per command (motorlab-cli, motorlab-sim).
+add_library(motorlab_command_options STATIC command_line/command_options.cpp
+                                            command_line/command_options.hpp)
+target_include_directories(motorlab_command_options PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(motorlab_command_options PUBLIC Qt6::Core PRIVATE motorlab_warnings)
+
 # The simulated device on a pseudo-terminal, in real time.
 add_executable(motorlab-sim sim/main.cpp)
 target_link_libraries(motorlab-sim PRIVATE motorlab_host_board motorlab_plant_preset
-                                           motorlab_warnings)
+                                           motorlab_command_options motorlab_warnings)
 
 # Headless closed-loop demonstration of the paper's model under the Table 1 MPC.
 add_executable(motorlab-demo demo/main.cpp)
 target_link_libraries(motorlab-demo PRIVATE motorlab_core_host motorlab_warnings)
 
-# The workflow steps (they need the identification library), and every step as a command.
+# The workflow steps (they need the identification library) that the GUI and motorlab-cli
+# (cli/) share.
 if(TARGET motorlab_ident)
   add_library(motorlab_workflow STATIC workflow/workflow.cpp workflow/workflow.hpp)
   target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident
                                           PRIVATE motorlab_warnings)
-  add_executable(motorlab-cli cli/main.cpp)
-  target_link_libraries(motorlab-cli PRIVATE motorlab_workflow motorlab_flash motorlab_warnings)
 endif()
 
 # cmake --install: the command-line tools beside the GUI.
 include(GNUInstallDirs)
 install(TARGETS motorlab-sim RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
-if(TARGET motorlab-cli)
-  install(TARGETS motorlab-cli RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
-endif()

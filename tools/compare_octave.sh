@@ -30,7 +30,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT INT TERM
 if [ -z "$rep" ]; then
   rep="$tmp/replication"
-  "$build/app/motorlab-cli" replicate --device sim --out "$rep" >/dev/null 2>"$tmp/replicate.log" ||
+  "$build/cli/motorlab-cli" replicate --device sim --out "$rep" >/dev/null 2>"$tmp/replicate.log" ||
     { cat "$tmp/replicate.log" >&2; exit 1; }
 fi
 [ -f "$rep/models/model.json" ] || { echo "compare_octave: $rep is not a replication folder" >&2; exit 1; }

@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/host-release}
 image=${2:-build/firmware/firmware/motorlab-fw-qemu.elf}
-cli="$build/app/motorlab-cli"
+cli="$build/cli/motorlab-cli"
 for f in "$cli" "$image"; do [ -f "$f" ] || { echo "qemu-step-cost: $f not found" >&2; exit 1; }; done
 work=$(mktemp -d)
 trap 'kill "${qpid:-0}" 2>/dev/null || true; rm -rf "$work"' EXIT

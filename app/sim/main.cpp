@@ -2,7 +2,7 @@
 // motor) on a pseudo-terminal in real time, so any serial program can connect to it: the GUI,
 // motorlab-cli, minicom. Prints the terminal's path as its first line of output.
 //
-//   motorlab-sim [--plant PRESET.json] [--time-scale X]
+//   motorlab-sim [--plant PRESET.json] [--time-scale X]   (motorlab-sim --help: the options)
 //
 // Ends on SIGINT/SIGTERM, or when stdin closes if --until-stdin-closes is given (tests use it
 // so that a crashed test cannot leave a simulator behind).
@@ -18,6 +18,10 @@
 #include <cstring>
 #include <string>
 
+#include <QString>
+#include <QStringList>
+
+#include "app/command_line/command_options.hpp"
 #include "core/plant/preset_json.hpp"
 #include "firmware/boards/host/host_board.hpp"
 
@@ -26,38 +30,46 @@ namespace {
 volatile sig_atomic_t gStop = 0;
 void onSignal(int) { gStop = 1; }
 
-int usage(const char* why) {
-  std::fprintf(stderr,
-               "motorlab-sim: %s\n"
-               "usage: motorlab-sim [--plant PRESET.json] [--time-scale X] [--until-stdin-closes]\n",
-               why);
+using motorlab::app::cli::OptionSpec;
+
+const motorlab::app::cli::CommandSpec kOptions{
+    {},
+    {},
+    "Serves the simulated device (the firmware's own logic on the host board, with the "
+    "nonlinear rig as its motor) on a pseudo-terminal and prints the terminal's path as the "
+    "first line of output. Any serial program can connect to it.",
+    {OptionSpec::text("plant", "FILE", "a plant preset (resources/plants/*.json)"),
+     OptionSpec::number("time-scale", "X", "", "1", 0, 100,
+                        "device time per wall-clock time (1 = real time)")
+         .above(),
+     OptionSpec::flag("until-stdin-closes", "end when standard input closes (tests use it)")}};
+
+int usage(const QString& why) {
+  std::fprintf(stderr, "motorlab-sim: %s\nsee motorlab-sim --help\n", qPrintable(why));
   return 64;  // EX_USAGE
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string presetPath;
-  double timeScale = 1.0;
-  bool watchStdin = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--plant" && i + 1 < argc) {
-      presetPath = argv[++i];
-    } else if (a == "--time-scale" && i + 1 < argc) {
-      char* end = nullptr;
-      timeScale = std::strtod(argv[++i], &end);
-      if (end == argv[i] || *end != '\0' || !(timeScale > 0.0) || timeScale > 100.0) {
-        return usage("--time-scale needs a number in (0, 100]");
-      }
-    } else if (a == "--until-stdin-closes") {
-      watchStdin = true;
-    } else if (a == "--help" || a == "-h") {
-      return usage("serves the simulated device on a pseudo-terminal");
-    } else {
-      return usage(("unknown argument '" + a + "'").c_str());
-    }
+  QStringList args;
+  for (int i = 1; i < argc; ++i) args << QString::fromLocal8Bit(argv[i]);
+  const auto parsed = motorlab::app::cli::parseCommand(kOptions, args);
+  switch (parsed.status) {
+    case motorlab::app::cli::ParseResult::Status::kHelp:
+      std::fputs(qPrintable(motorlab::app::cli::helpText("motorlab-sim", kOptions)), stdout);
+      return 0;
+    case motorlab::app::cli::ParseResult::Status::kError:
+      return usage(parsed.error);
+    case motorlab::app::cli::ParseResult::Status::kInternal:
+      std::fprintf(stderr, "motorlab-sim: internal error: %s\n", qPrintable(parsed.error));
+      return 70;  // EX_SOFTWARE
+    case motorlab::app::cli::ParseResult::Status::kOk:
+      break;
   }
+  const std::string presetPath = parsed.options.text("plant").toStdString();
+  const double timeScale = parsed.options.number("time-scale");
+  const bool watchStdin = parsed.options.flag("until-stdin-closes");
 
   motorlab::firmware::SimulatedDevice sim("sim");
   if (!presetPath.empty()) {

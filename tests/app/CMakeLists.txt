@@ -16,8 +16,11 @@ motorlab_add_qt_test(test_app_flasher motorlab_flash test_flasher.cpp)
 
 if(TARGET motorlab-cli)
   motorlab_add_qt_test(test_app_cli motorlab_app test_cli.cpp)
-  add_dependencies(test_app_cli motorlab-cli)
-  target_compile_definitions(test_app_cli PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
+  add_dependencies(test_app_cli motorlab-cli motorlab-sim golden_core)
+  target_include_directories(test_app_cli PRIVATE "${PROJECT_BINARY_DIR}/tests/core")
+  target_compile_definitions(test_app_cli PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
+                             MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>"
+                             MOTORLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   motorlab_add_qt_test(test_app_replicate motorlab_app test_replicate.cpp)
   add_dependencies(test_app_replicate motorlab-cli)
   target_compile_definitions(test_app_replicate PRIVATE

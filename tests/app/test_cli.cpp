@@ -1,4 +1,5 @@
-// motorlab-cli: each command's success path and its errors, with exit codes and messages.
+// motorlab-cli: each command's success path and its errors, with exit codes and messages; its
+// option parsing and help, and motorlab-sim's.
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QJsonArray>
@@ -9,22 +10,30 @@
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
+#include <cmath>
+
+#include "golden_core.hpp"  // Table 1's gains on the paper's model, from numpy (tests/core/golden)
 
 namespace {
+
+const QString kCommands[] = {"info", "experiment", "identify", "validate", "design",
+                             "simulate", "track", "replicate", "flash"};
+const QString kPaperModel = QStringLiteral(MOTORLAB_SOURCE_DIR "/resources/models/paper-eq1.json");
 
 struct Run {
   int code = -1;
   QString out, err;
 };
 
-Run cli(const QStringList& args, int timeoutMs = 60000, const QString& pathPrefix = {}) {
+Run run(const QString& program, const QStringList& args, int timeoutMs = 60000,
+        const QString& pathPrefix = {}) {
   QProcess p;
   if (!pathPrefix.isEmpty()) {
     QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
     env.insert("PATH", pathPrefix + ":" + env.value("PATH"));
     p.setProcessEnvironment(env);
   }
-  p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
+  p.start(program, args);
   Run r;
   if (!p.waitForFinished(timeoutMs)) {
     p.kill();
@@ -38,6 +47,21 @@ Run cli(const QStringList& args, int timeoutMs = 60000, const QString& pathPrefi
   return r;
 }
 
+Run cli(const QStringList& args, int timeoutMs = 60000, const QString& pathPrefix = {}) {
+  return run(QStringLiteral(MOTORLAB_CLI_EXE), args, timeoutMs, pathPrefix);
+}
+
+// The largest difference between a JSON array and golden values, relative to the largest value.
+double relativeError(const QJsonArray& got, const double* golden, int n) {
+  if (got.size() != n) return INFINITY;
+  double diff = 0, largest = 0;
+  for (int i = 0; i < n; ++i) {
+    diff = std::max(diff, std::abs(got[i].toDouble() - golden[i]));
+    largest = std::max(largest, std::abs(golden[i]));
+  }
+  return diff / largest;
+}
+
 }  // namespace
 
 class TestCli : public QObject {
@@ -47,6 +71,100 @@ class TestCli : public QObject {
   QString path(const QString& name) const { return dir_.filePath(name); }
 
  private slots:
+  void helpPrintsUsageWithUnitsAndDefaults() {
+    Run r = cli({"--help"});
+    QCOMPARE(r.code, 0);
+    for (const QString& c : kCommands) QVERIFY2(r.out.contains("  " + c + " "), qPrintable(c));
+    QVERIFY(r.out.contains("70 internal error"));
+    r = cli({"design", "--help"});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.startsWith("usage: motorlab-cli design --model FILE [options]"), qPrintable(r.out));
+    // Matched with the wrapping undone (simplified: one space between words).
+    const QString help = r.out.simplified();
+    QVERIFY2(help.contains(QRegularExpression(
+                 R"(--np N +prediction horizon Np \(an integer in \[1, 60\] samples; default 30\))")),
+             qPrintable(r.out));
+    QVERIFY(help.contains(QRegularExpression(R"(--r R +weight R on the input moves .* \(a number in \(0, 1e\+09\]; default 0\.1\))")));
+    QVERIFY(help.contains(QRegularExpression(R"(--umin PCT +lowest duty \(a number in \[-100, 100\] %; default -100\))")));
+    QVERIFY(r.err.isEmpty());
+    // Every command has its help, with --order's word among identify's.
+    for (const QString& c : kCommands) {
+      r = cli({c, "--help"});
+      QVERIFY2(r.code == 0 && r.out.startsWith("usage: motorlab-cli " + c), qPrintable(c + ": " + r.out + r.err));
+    }
+    QVERIFY(cli({"identify", "--help"}).out.simplified().contains("an integer in [1, 8] or auto"));
+  }
+
+  void optionsAreParsedByTypeAndRange() {
+    // --opt=value and --opt value alike; integers as integers, numbers as finite numbers.
+    Run r = cli({"--json", "design", "--model=" + kPaperModel, "--np=20", "--nc", "3"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["Np"].toInt(), 20);
+    QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["Nc"].toInt(), 3);
+    // --json after the command works too.
+    QCOMPARE(QJsonDocument::fromJson(cli({"design", "--model", kPaperModel, "--json"}).out.toUtf8()).object()["Np"].toInt(), 30);
+    const struct {
+      QStringList args;
+      QString message;
+    } refused[] = {
+        {{"--np", "30.5"}, "--np must be an integer in [1, 60], got '30.5'"},
+        {{"--np=1e1"}, "--np must be an integer in [1, 60], got '1e1'"},
+        {{"--np", "61"}, "--np must be an integer in [1, 60], got '61'"},
+        {{"--nc", ""}, "--nc must be an integer in [1, 10], got ''"},
+        {{"--r", "0"}, "--r must be a number in (0, 1e+09], got '0'"},
+        {{"--r", "nan"}, "--r must be a number in (0, 1e+09], got 'nan'"},
+        {{"--du", "inf"}, "--du must be a number in (0, 200], got 'inf'"},
+        {{"--umax", "abc"}, "--umax must be a number in [-100, 100], got 'abc'"},
+        {{"--np"}, "Missing value after '--np'"},
+        {{"--preview"}, "design does not take --preview"},
+        {{"extra"}, "unexpected argument 'extra'"},
+    };
+    for (const auto& c : refused) {
+      r = cli(QStringList{"design", "--model", kPaperModel} + c.args);
+      QVERIFY2(r.code == 64 && r.err.contains(c.message), qPrintable(c.args.join(' ') + ": " + r.err));
+      QVERIFY(r.out.isEmpty());
+    }
+    r = cli({"identify", "--data", "d.csv", "--out", "m.json", "--order", "four"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("--order must be an integer in [1, 8] or auto, got 'four'"), qPrintable(r.err));
+    r = cli({"--np", "3", "design"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("unknown option '--np' before the command"), qPrintable(r.err));
+  }
+
+  void designOnThePaperModelPrintsTable1Gains() {
+    // The paper's own model file, as shipped, under the defaults (Table 1).
+    Run r = cli({"--json", "design", "--model", kPaperModel});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const QJsonObject g = QJsonDocument::fromJson(r.out.toUtf8()).object();
+    QCOMPARE(g["Np"].toInt(), 30);
+    QCOMPARE(g["Nc"].toInt(), 4);
+    QCOMPARE(g["Ts_s"].toDouble(), 0.02);
+    // SET_MPC carries R in single precision: 0.1f moves the gains by ~1e-8 of their size.
+    QVERIFY(relativeError(g["Ky"].toArray(), golden::kKy, 2) < 1e-6);
+    QVERIFY(relativeError(g["Kmpc"].toArray(), golden::kKmpc, 6) < 1e-6);
+    // The text form shows them too (5 significant digits).
+    r = cli({"design", "--model", kPaperModel});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.contains(QStringLiteral("Ky   = [%1, 0]").arg(golden::kKy[0], 0, 'g', 5)), qPrintable(r.out));
+    QVERIFY2(r.out.contains(QStringLiteral("Kmpc = [%1, %2").arg(golden::kKmpc[0], 0, 'g', 5).arg(golden::kKmpc[1], 0, 'g', 5)), qPrintable(r.out));
+  }
+
+  void simHelpAndOptions() {
+    Run r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--help"});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.simplified().contains(QRegularExpression(R"(--time-scale X +device time per wall-clock time .*\(a number in \(0, 100\]; default 1\))")),
+             qPrintable(r.out));
+    r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--time-scale=0"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("--time-scale must be a number in (0, 100], got '0'"), qPrintable(r.err));
+    r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--plant"});
+    QCOMPARE(r.code, 64);
+    r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--speed", "3"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("unknown option --speed"), qPrintable(r.err));
+  }
+
   void usageErrorsExitWith64AndSayWhy() {
     Run r = cli({});
     QCOMPARE(r.code, 64);
@@ -97,7 +215,7 @@ class TestCli : public QObject {
     QVERIFY2(r.err.contains("qemu:IMAGE needs an image path"), qPrintable(r.err));
     r = cli({"replicate", "--out", path("rep"), "--schedule", "weekly"});
     QCOMPARE(r.code, 64);
-    QVERIFY2(r.err.contains("--schedule must be auto, paper or short, got 'weekly'"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("--schedule must be one of auto, paper, short, got 'weekly'"), qPrintable(r.err));
   }
 
   void infoFromTheFirmwareInQemu() {
@@ -173,6 +291,11 @@ class TestCli : public QObject {
     r = cli({"--json", "identify", "--data", est, "--out", model});
     QCOMPARE(r.code, 0);
     QVERIFY(r.err.contains("PEM iteration"));
+    // --order auto: the library picks the order from the singular values.
+    r = cli({"--json", "identify", "--data", est, "--out", path("auto.json"), "--order", "auto"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const int chosen = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
+    QVERIFY2(chosen >= 1 && chosen <= 8, qPrintable(r.out));
     r = cli({"--json", "validate", "--model", model, "--data", val, "--min-fit", "80"});
     QCOMPARE(r.code, 0);
     const QJsonObject v = QJsonDocument::fromJson(r.out.toUtf8()).object();

@@ -1,5 +1,5 @@
 # ui/report: the replication report's figures, drawn with QCustomPlot offscreen. motorlab-cli
-# (defined in app/) links it for `replicate`; the data comes from app/workflow.
+# (cli/) links it for `replicate`; the data comes from app/workflow.
 if(NOT TARGET motorlab_workflow)
   return()
 endif()
@@ -8,6 +8,3 @@ target_include_directories(motorlab_figures PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(motorlab_figures PUBLIC motorlab_workflow Qt6::Widgets Qt6::PrintSupport
                                               QCustomPlotQt6::QCustomPlotQt6
                                        PRIVATE motorlab_warnings)
-if(TARGET motorlab-cli)
-  target_link_libraries(motorlab-cli PRIVATE motorlab_figures)
-endif()

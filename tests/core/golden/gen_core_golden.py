@@ -25,8 +25,8 @@ Q_OUT = np.array([1.0, 0.0])
 
 def paper_model():
     with open(os.path.join(ROOT, "resources", "models", "paper-eq1.json")) as f:
-        j = json.load(f)
-    return np.array(j["A"], float), np.array(j["B"], float), np.array(j["C"], float)
+        ct = json.load(f)["continuous"]
+    return np.array(ct["A"], float), np.array(ct["B"], float), np.array(ct["C"], float)
 
 
 def zoh(a, b, ts):

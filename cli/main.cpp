@@ -1,0 +1,494 @@
+// motorlab-cli: every step of the workflow as a command, over the same app/ code as the GUI.
+// `motorlab-cli --help` lists the commands, `motorlab-cli COMMAND --help` their options with
+// units, ranges and defaults; both come from the tables below (README.md has the overview).
+//
+// It lives in cli/, beside app/ and ui/ rather than in either: it links app/ for the workflow
+// and ui/report for the figures (QCustomPlot), which app/ must not include. The renderer
+// reaches app/workflow through ReplicateOptions::renderFigure.
+//
+// Progress goes to stderr; results to stdout (JSON with --json). Exit codes: 0 ok, 1 a check
+// failed, 64 usage, 65 bad data or file, 69 device error, 70 internal error.
+#include <QCoreApplication>
+#include <QEventLoop>
+#include <QFile>
+#include <QFileInfo>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QStringList>
+#include <algorithm>
+#include <cstdio>
+#include <vector>
+
+#include "app/command_line/command_options.hpp"
+#include "app/flash/flasher.hpp"
+#include "app/workflow/workflow.hpp"
+#include "ui/report/figures.hpp"
+
+using namespace motorlab::app;
+using namespace motorlab::app::workflow;
+using motorlab::app::cli::CommandSpec;
+using motorlab::app::cli::OptionSpec;
+using motorlab::app::cli::ParsedOptions;
+using motorlab::app::cli::ParseResult;
+namespace proto = motorlab::protocol;
+
+namespace {
+
+constexpr const char* kProgram = "motorlab-cli";
+
+// --- the option tables -------------------------------------------------------------------
+
+const OptionSpec kJson = OptionSpec::flag("json", "print the result as one JSON object on stdout");
+
+OptionSpec deviceOption(const QString& defaultValue = {}) {
+  OptionSpec o = OptionSpec::text("device", "DEV",
+                                  "sim (the simulated device at 50x real time), sim:SCALE, qemu "
+                                  "(the firmware image in QEMU, real time), qemu:IMAGE, or a "
+                                  "serial port path");
+  o.defaultValue = defaultValue;
+  return o;
+}
+
+// The MPC settings of design, simulate and track: the paper's Table 1 by default.
+std::vector<OptionSpec> mpcOptions() {
+  return {
+      OptionSpec::integer("np", "N", "samples", "30", 1, 60, "prediction horizon Np"),
+      OptionSpec::integer("nc", "N", "samples", "4", 1, 10, "control horizon Nc (at most Np)"),
+      OptionSpec::number("r", "R", "", "0.1", 0, 1e9, "weight R on the input moves ΔU").above(),
+      OptionSpec::number("weight-position", "W", "", "1", 0, 1e9, "output weight on position"),
+      OptionSpec::number("weight-speed", "W", "", "0", 0, 1e9, "output weight on speed"),
+      OptionSpec::number("umin", "PCT", "%", "-100", -100, 100, "lowest duty"),
+      OptionSpec::number("umax", "PCT", "%", "100", -100, 100, "highest duty"),
+      OptionSpec::number("du", "PCT", "% per sample", "100", 0, 200, "largest duty move |Δu|")
+          .above(),
+  };
+}
+
+// The reference of simulate and track.
+std::vector<OptionSpec> referenceOptions() {
+  return {
+      OptionSpec::choice("reference", {"step", "sine"}, "step", "position reference"),
+      OptionSpec::number("amplitude", "M", "m", "2", -100, 100, "step height or sine amplitude"),
+      OptionSpec::number("period", "S", "s", "10", 0.1, 3600, "sine period"),
+      OptionSpec::number("duration", "S", "s", "15", 0.02, 3600, "length of the closed-loop run"),
+      OptionSpec::flag("preview", "let the MPC see the reference's future (reference preview)"),
+  };
+}
+
+std::vector<OptionSpec> join(std::vector<std::vector<OptionSpec>> groups) {
+  std::vector<OptionSpec> all;
+  for (auto& g : groups) all.insert(all.end(), g.begin(), g.end());
+  all.push_back(kJson);
+  return all;
+}
+
+struct Command {
+  CommandSpec spec;
+  int (*run)(const ParsedOptions&);
+  bool draws = false;  // needs a QApplication (QCustomPlot) rather than a QCoreApplication
+};
+
+int cmdInfo(const ParsedOptions& o);
+int cmdExperiment(const ParsedOptions& o);
+int cmdIdentify(const ParsedOptions& o);
+int cmdValidate(const ParsedOptions& o);
+int cmdDesign(const ParsedOptions& o);
+int cmdSimulate(const ParsedOptions& o);
+int cmdTrack(const ParsedOptions& o);
+int cmdReplicate(const ParsedOptions& o);
+int cmdFlash(const ParsedOptions& o);
+
+const std::vector<Command>& commands() {
+  static const std::vector<Command> all{
+      {{"info", "the device's HELLO_ACK: firmware, board, limits, control period",
+        "Connects to the device and prints what it says about itself.",
+        join({{deviceOption().needed()}})},
+       cmdInfo},
+      {{"experiment", "record a random-PWM excitation on the device",
+        "Plays the paper's random PWM (random levels held for random times) on the device and "
+        "streams the recording into a CSV file with its units and provenance.",
+        join({{deviceOption().needed(),
+               OptionSpec::text("out", "FILE", "the CSV recording to write (never overwritten)")
+                   .needed(),
+               OptionSpec::integer("seed", "N", "", "1", 0, 4294967295.0,
+                                   "seed of the random sequence (the same on host and device)"),
+               OptionSpec::number("duration", "S", "s", "60", 0.02, 3600, "length"),
+               OptionSpec::number("amplitude", "PCT", "%", "60", 1, 100, "largest duty level"),
+               OptionSpec::number("min-amplitude", "PCT", "%", "15", 0, 100,
+                                  "smallest duty level (at most --amplitude)")}})},
+       cmdExperiment},
+      {{"identify", "fit a state-space model to a recording (subspace + PEM)",
+        "Identifies a continuous-time state-space model from an excitation recording and writes "
+        "it as a model file (.json) with its fit on the estimation data.",
+        join({{OptionSpec::text("data", "FILE", "the estimation recording (.csv)").needed(),
+               OptionSpec::text("out", "FILE", "the model file to write (.json)").needed(),
+               OptionSpec::integer("order", "N", "", "4", 1, 8,
+                                   "model order; auto: the order the singular values select")
+                   .orWord("auto", 0),
+               OptionSpec::number("smooth", "HZ", "Hz", "8", 0, 1000,
+                                  "zero-phase low-pass on input and outputs alike; 0 = none")}})},
+       cmdIdentify},
+      {{"validate", "a model's simulation fit on another recording",
+        "Simulates the model on a recording from an estimated initial state and prints the fit "
+        "per output, 100 (1 - |y - ŷ| / |y - mean y|). Exits 1 when a fit is below --min-fit.",
+        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
+               OptionSpec::text("data", "FILE", "the validation recording (.csv)").needed(),
+               OptionSpec::number("min-fit", "PCT", "%", "", -1e9, 100,
+                                  "the lowest fit that passes; no check when absent")}})},
+       cmdValidate},
+      {{"design", "the MPC's gains on a model",
+        "Designs Wang's embedded-integrator MPC on the model discretised at its Ts and prints the "
+        "unconstrained gains Ky and Kmpc (Δu = Ky r - Kmpc x).",
+        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
+               OptionSpec::text("out", "FILE", "also write the design as a controller file")},
+              mpcOptions()})},
+       cmdDesign},
+      {{"simulate", "the MPC in closed loop on the linear model itself",
+        "Closes the loop around the model (a design preview: no friction, no noise) and prints "
+        "the tracking metrics.",
+        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed()},
+              referenceOptions(),
+              mpcOptions()})},
+       cmdSimulate},
+      {{"track", "the MPC in closed loop on the device",
+        "Uploads the model and the MPC, runs the reference on the device, records the run and "
+        "prints the tracking metrics against the encoder.",
+        join({{deviceOption().needed(),
+               OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
+               OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
+               OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
+                                  "state estimate: the model alone, or corrected by the encoder")},
+              referenceOptions(),
+              mpcOptions()})},
+       cmdTrack},
+      {{"replicate", "the paper end to end, with report.md",
+        "Two random-PWM experiments, order-4 identification and validation, the Table 1 MPC "
+        "sensorless and with encoder feedback on a 2 m step and a 2 m sine; writes the data, the "
+        "paper's figures (PNG and CSV), metrics.json and report.md into --out.",
+        join({{OptionSpec::text("out", "DIR", "the folder to write into").needed(),
+               deviceOption("sim"),
+               OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
+                                  "run lengths: the paper's (4 min of device time), short (2 min, "
+                                  "for real-time devices), auto (short on QEMU)")}})},
+       cmdReplicate, true},
+      {{"flash", "write a firmware image to the board",
+        "Flashes the image with st-flash, openocd or dfu-util and verifies it.",
+        join({{OptionSpec::text("image", "FILE", "the firmware image (.bin or .elf)").needed(),
+               OptionSpec::choice("tool", {"st-flash", "openocd", "dfu-util"}, "st-flash",
+                                  "the flashing program"),
+               OptionSpec::flag("no-verify", "skip reading the flash back")}})},
+       cmdFlash},
+  };
+  return all;
+}
+
+QString programHelp() {
+  QString text = QStringLiteral(
+      "usage: motorlab-cli [--json] COMMAND [options]\n\n"
+      "Every step of the MotorLab workflow without the GUI. `motorlab-cli COMMAND --help` lists "
+      "a command's options with their units, ranges and defaults.\n\ncommands:\n");
+  for (const Command& c : commands()) {
+    text += QStringLiteral("  %1%2\n").arg(c.spec.name, -12).arg(c.spec.summary);
+  }
+  text += QStringLiteral(
+      "\nexit codes: 0 ok, 1 a requested check failed, 64 usage, 65 bad data or file, 69 device "
+      "error, 70 internal error\n");
+  return text;
+}
+
+// --- output --------------------------------------------------------------------------------
+
+bool gJson = false;
+
+void print(const QString& s) { std::fprintf(stdout, "%s\n", qPrintable(s)); }
+void progressLine(const QString& s) { std::fprintf(stderr, "%s\n", qPrintable(s)); }
+
+int usage(const QString& why, const QString& command = {}) {
+  std::fprintf(stderr, "%s: %s\n", kProgram, qPrintable(why));
+  std::fprintf(stderr, "see %s %s--help\n", kProgram,
+               command.isEmpty() ? "" : qPrintable(command + QLatin1Char(' ')));
+  return kUsage;
+}
+
+int fail(const Step& s) {
+  std::fprintf(stderr, "%s: %s\n", kProgram, qPrintable(s.message));
+  return s.exit;
+}
+
+void emitResult(const QJsonObject& result, const QString& text) {
+  print(gJson ? QString::fromUtf8(QJsonDocument(result).toJson(QJsonDocument::Compact)) : text);
+}
+
+QJsonArray toJson(const Eigen::VectorXd& v) {
+  QJsonArray arr;
+  for (Eigen::Index i = 0; i < v.size(); ++i) arr.append(v[i]);
+  return arr;
+}
+
+// --- option groups to protocol settings ----------------------------------------------------
+
+bool mpcSettings(const ParsedOptions& o, proto::SetMpc& m, QString& error) {
+  if (o.integer("nc") > o.integer("np")) {
+    error = QStringLiteral("--nc (%1) must not exceed --np (%2)").arg(o.integer("nc")).arg(o.integer("np"));
+    return false;
+  }
+  if (o.number("umin") >= o.number("umax")) {
+    error = QStringLiteral("--umin (%1) must be below --umax (%2)").arg(o.number("umin")).arg(o.number("umax"));
+    return false;
+  }
+  if (o.number("weight-position") == 0 && o.number("weight-speed") == 0) {
+    error = QStringLiteral("at least one of --weight-position and --weight-speed must be > 0");
+    return false;
+  }
+  m.np = static_cast<std::uint8_t>(o.integer("np"));
+  m.nc = static_cast<std::uint8_t>(o.integer("nc"));
+  m.rWeight = static_cast<float>(o.number("r"));
+  m.outputWeight = {static_cast<float>(o.number("weight-position")),
+                    static_cast<float>(o.number("weight-speed"))};
+  m.uMin = static_cast<float>(o.number("umin"));
+  m.uMax = static_cast<float>(o.number("umax"));
+  m.duMin = static_cast<float>(-o.number("du"));
+  m.duMax = static_cast<float>(o.number("du"));
+  if (o.flag("preview")) m.flags |= proto::SetMpc::kFlagReferencePreview;
+  return true;
+}
+
+void referenceSettings(const ParsedOptions& o, proto::SetReference& ref, double& duration) {
+  ref.kind = o.text("reference") == "sine" ? proto::ReferenceKind::kSine : proto::ReferenceKind::kStep;
+  ref.amplitude = static_cast<float>(o.number("amplitude"));
+  ref.period = static_cast<float>(o.number("period"));
+  duration = o.number("duration");
+}
+
+Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d) {
+  const auto model = motorlab::ident::readModelJson(path.toStdString());
+  if (!model.ok()) return Step::fail(kDataError, QString::fromStdString(model.error().message));
+  const auto discrete = model.value().discrete();
+  if (!discrete.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(path, QString::fromStdString(discrete.error().message)));
+  d = discrete.value();
+  return {};
+}
+
+// --- the commands --------------------------------------------------------------------------
+
+int cmdDesign(const ParsedOptions& o) {
+  QString error;
+  proto::SetMpc m;
+  if (!mpcSettings(o, m, error)) return usage(error, "design");
+  motorlab::model::StateSpaceXd d;
+  if (Step s = loadDiscreteModel(o.text("model"), d); !s.ok()) return fail(s);
+  QJsonObject gains;
+  if (Step s = designController(d, m, gains); !s.ok()) return fail(s);
+  if (o.isSet("out")) {
+    QFile f(o.text("out"));
+    if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate)) return fail(Step::fail(kDataError, QStringLiteral("cannot write %1").arg(o.text("out"))));
+    f.write(QJsonDocument(gains).toJson());
+  }
+  QStringList ky, kmpc;
+  for (const auto& v : gains["Ky"].toArray()) ky << QString::number(v.toDouble(), 'g', 5);
+  for (const auto& v : gains["Kmpc"].toArray()) kmpc << QString::number(v.toDouble(), 'g', 5);
+  emitResult(gains, QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]").arg(m.np).arg(m.nc).arg(m.rWeight).arg(ky.join(", "), kmpc.join(", ")));
+  return kOk;
+}
+
+int cmdSimulate(const ParsedOptions& o) {
+  QString error;
+  proto::SetMpc m;
+  proto::SetReference ref;
+  double duration = 0;
+  if (!mpcSettings(o, m, error)) return usage(error, "simulate");
+  referenceSettings(o, ref, duration);
+  motorlab::model::StateSpaceXd d;
+  if (Step s = loadDiscreteModel(o.text("model"), d); !s.ok()) return fail(s);
+  QJsonObject metrics;
+  if (Step s = simulateOnModel(d, m, ref, duration, metrics); !s.ok()) return fail(s);
+  QStringList text;
+  for (auto it = metrics.begin(); it != metrics.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
+  emitResult(metrics, text.join("\n"));
+  return kOk;
+}
+
+int cmdInfo(const ParsedOptions& o) {
+  std::unique_ptr<DeviceLink> link;
+  if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  const proto::HelloAck& h = link->deviceInfo();
+  const QString hash = QString::fromLatin1(h.gitHash.data(), static_cast<qsizetype>(qstrnlen(h.gitHash.data(), h.gitHash.size())));
+  QJsonObject r{{"protocol", h.protocolVersion},
+                {"firmware", QStringLiteral("%1.%2.%3").arg(h.fwMajor).arg(h.fwMinor).arg(h.fwPatch)},
+                {"git", hash},
+                {"board", static_cast<int>(h.board)},
+                {"max_nx", h.maxNx},
+                {"max_np", h.maxNp},
+                {"max_nc", h.maxNc},
+                {"control_period_us", static_cast<double>(h.controlPeriodUs)}};
+  emitResult(r, QStringLiteral("device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us")
+                    .arg(link->description(), r["firmware"].toString(), hash).arg(h.protocolVersion)
+                    .arg(h.maxNx).arg(h.maxNp).arg(h.maxNc).arg(h.controlPeriodUs));
+  return kOk;
+}
+
+int cmdExperiment(const ParsedOptions& o) {
+  if (o.number("min-amplitude") > o.number("amplitude")) return usage("--min-amplitude must not exceed --amplitude", "experiment");
+  proto::StartExcitation ex;
+  ex.seed = static_cast<std::uint32_t>(o.integer("seed"));
+  ex.duration = static_cast<float>(o.number("duration"));
+  ex.amplitude = static_cast<float>(o.number("amplitude"));
+  ex.minAmplitude = static_cast<float>(o.number("min-amplitude"));
+  const QString out = o.text("out");
+  if (QFileInfo::exists(out)) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
+  std::unique_ptr<DeviceLink> link;
+  if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  if (Step s = runExperiment(*link, ex, out, progressLine); !s.ok()) return fail(s);
+  emitResult(QJsonObject{{"recording", out}, {"seed", static_cast<double>(ex.seed)}, {"duration_s", o.number("duration")}},
+             QStringLiteral("recorded %1 s of random PWM (seed %2) to %3").arg(o.number("duration")).arg(ex.seed).arg(out));
+  return kOk;
+}
+
+int cmdIdentify(const ParsedOptions& o) {
+  IdentifySettings s;
+  s.order = static_cast<int>(o.integer("order"));  // 0: the library selects it
+  s.smoothHz = o.number("smooth");
+  motorlab::ident::ModelFile model;
+  if (Step st = identifyModel(o.text("data"), s, model, progressLine); !st.ok()) return fail(st);
+  if (const auto e = motorlab::ident::writeModelJson(model, o.text("out").toStdString()); e.code != motorlab::ErrorCode::kOk) {
+    return fail(Step::fail(kDataError, QString::fromStdString(e.message)));
+  }
+  const auto order = static_cast<int>(model.continuous.nx());
+  emitResult(QJsonObject{{"model", o.text("out")}, {"order", order}, {"fit_estimation_percent", toJson(model.fit_estimation)}},
+             QStringLiteral("order-%1 model written to %2; fit on the estimation data: %3 %")
+                 .arg(order).arg(o.text("out")).arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
+  return kOk;
+}
+
+int cmdValidate(const ParsedOptions& o) {
+  const auto model = motorlab::ident::readModelJson(o.text("model").toStdString());
+  if (!model.ok()) return fail(Step::fail(kDataError, QString::fromStdString(model.error().message)));
+  Eigen::VectorXd fit;
+  bool diverged = false;
+  if (Step s = validateModel(model.value(), o.text("data"), fit, diverged); !s.ok()) return fail(s);
+  QStringList parts;
+  bool pass = !diverged;
+  for (Eigen::Index i = 0; i < fit.size(); ++i) {
+    const QString name = i < static_cast<Eigen::Index>(model.value().outputs.size()) ? QString::fromStdString(model.value().outputs[static_cast<std::size_t>(i)].name) : QString::number(i);
+    parts << QStringLiteral("%1 %2 %").arg(name).arg(fit[i], 0, 'f', 2);
+    if (o.isSet("min-fit")) pass = pass && fit[i] >= o.number("min-fit");
+  }
+  emitResult(QJsonObject{{"fit_percent", toJson(fit)}, {"diverged", diverged}, {"pass", pass}},
+             QStringLiteral("simulation fit: %1%2").arg(parts.join(", "), diverged ? " (the simulation diverged)" : ""));
+  return pass ? kOk : kCheckFailed;
+}
+
+int cmdTrack(const ParsedOptions& o) {
+  QString error;
+  TrackPlan plan;
+  if (!mpcSettings(o, plan.mpc, error)) return usage(error, "track");
+  referenceSettings(o, plan.reference, plan.duration);
+  if (Step s = loadDiscreteModel(o.text("model"), plan.model); !s.ok()) return fail(s);
+  const QString out = o.text("out");
+  if (QFileInfo::exists(out)) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
+  plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman : proto::EstimatorKind::kSensorless;
+  std::unique_ptr<DeviceLink> link;
+  if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  std::vector<proto::Telemetry> samples;
+  if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);
+  const QJsonObject m = trackingMetrics(samples, plan.reference);
+  QStringList text;
+  for (auto it = m.begin(); it != m.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
+  emitResult(m, text.join("\n"));
+  return kOk;
+}
+
+int cmdFlash(const ParsedOptions& o) {
+  const QString toolName = o.text("tool");
+  FlashRequest request;
+  request.tool = toolName == "openocd"    ? FlashTool::kOpenOcd
+                 : toolName == "dfu-util" ? FlashTool::kDfuUtil
+                                          : FlashTool::kStFlash;
+  request.image = o.text("image");
+  request.verify = !o.flag("no-verify");
+  Flasher flasher;
+  int lastPercent = -1;
+  QObject::connect(&flasher, &Flasher::progress, &flasher, [&](int percent, const QString& stage) {
+    if (percent / 10 != lastPercent / 10) progressLine(QStringLiteral("flash: %1 % %2").arg(percent).arg(stage));
+    lastPercent = percent;
+  });
+  bool ok = false;
+  QString message;
+  QEventLoop loop;
+  QObject::connect(&flasher, &Flasher::finished, &loop, [&](bool success, const QString& m) {
+    ok = success;
+    message = m;
+    loop.quit();
+  });
+  if (!flasher.start(request)) {
+    ok = false;
+    message = flasher.errorString();
+  } else {
+    loop.exec();
+  }
+  const FlashError e = flasher.error();
+  if (!ok) {
+    // A file the user named is a data error; everything the tool or the board says is a device one.
+    return fail(Step::fail(e == FlashError::kImageMissing ? kDataError : kDeviceError, message));
+  }
+  emitResult(QJsonObject{{"image", request.image}, {"tool", toolName}, {"message", message}}, message);
+  return kOk;
+}
+
+int cmdReplicate(const ParsedOptions& o) {
+  ReplicateOptions options;
+  const QString schedule = o.text("schedule");
+  options.schedule = schedule == "paper"   ? ReplicateOptions::Schedule::kPaper
+                     : schedule == "short" ? ReplicateOptions::Schedule::kShort
+                                           : ReplicateOptions::Schedule::kAuto;
+  options.renderFigure = &motorlab::report::savePng;
+  QJsonObject metrics;
+  if (Step s = replicate(o.text("device"), o.text("out"), options, progressLine, metrics); !s.ok()) return fail(s);
+  emitResult(metrics, QString::fromUtf8(QJsonDocument(metrics).toJson(QJsonDocument::Indented)).trimmed());
+  return kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  QStringList args;
+  for (int i = 1; i < argc; ++i) args << QString::fromLocal8Bit(argv[i]);
+
+  // Options before the command word are the program's own: --json and --help.
+  qsizetype at = 0;
+  for (; at < args.size() && args[at].startsWith(QLatin1Char('-')); ++at) {
+    if (args[at] == "--json") {
+      gJson = true;
+    } else if (args[at] == "--help" || args[at] == "-h") {
+      std::fputs(qPrintable(programHelp()), stdout);
+      return kOk;
+    } else {
+      return usage(QStringLiteral("unknown option '%1' before the command").arg(args[at]));
+    }
+  }
+  if (at == args.size()) return usage(QStringLiteral("no command given"));
+  const QString name = args[at];
+  const auto command = std::find_if(commands().begin(), commands().end(),
+                                    [&](const Command& c) { return c.spec.name == name; });
+  if (command == commands().end()) return usage(QStringLiteral("unknown command '%1'").arg(name));
+
+  const ParseResult parsed = motorlab::app::cli::parseCommand(command->spec, args.mid(at + 1));
+  switch (parsed.status) {
+    case ParseResult::Status::kHelp:
+      std::fputs(qPrintable(motorlab::app::cli::helpText(kProgram, command->spec)), stdout);
+      return kOk;
+    case ParseResult::Status::kError:
+      return usage(parsed.error, name);
+    case ParseResult::Status::kInternal:
+      std::fprintf(stderr, "%s: internal error: %s\n", kProgram, qPrintable(parsed.error));
+      return kInternal;
+    case ParseResult::Status::kOk:
+      break;
+  }
+  gJson = gJson || parsed.options.flag("json");
+  // Only replicate draws (QCustomPlot needs a QApplication); the rest stay console-only.
+  const auto app = command->draws ? motorlab::report::makeApplication(argc, argv)
+                                  : std::make_unique<QCoreApplication>(argc, argv);
+  return command->run(parsed.options);
+}
