@@ -4,19 +4,21 @@
 #include <cmath>
 #include <memory>
 
+#include "app/sim/host_board_client.hpp"
 #include "core/mpc/mpc_impl.hpp"
 #include "core/signal/excitation.hpp"
-#include "device_client.hpp"
+#include "rig_model.hpp"
 
 namespace fw = motorlab::firmware;
 namespace proto = motorlab::protocol;
-using motorlab::test::DeviceClient;
+using DeviceClient = motorlab::app::HostBoardClient;
 
 namespace {
 
 struct DeviceTest : ::testing::Test {
   std::unique_ptr<fw::SimulatedDevice> sim = std::make_unique<fw::SimulatedDevice>();
   DeviceClient host{*sim};
+  void TearDown() override { EXPECT_EQ(host.protocolErrors, 0); }
 
   void loadController(float r = 0.1f) {
     ASSERT_TRUE(host.command(motorlab::test::toSetModel(motorlab::test::rigLinearModel())));

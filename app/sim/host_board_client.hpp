@@ -1,19 +1,17 @@
-// A minimal host end for device tests: encodes commands into the simulated device's serial
-// queue and decodes everything it sends back.
+// A host end for the simulated device in virtual time (no link, no wall clock): encodes
+// commands into its serial queue and decodes everything it sends back. The Control page's rig
+// preview (app/sim/rig_preview) and the device tests share it.
 #pragma once
-
-#include <gtest/gtest.h>
 
 #include <vector>
 
 #include "core/protocol/messages.hpp"
 #include "core/protocol/stream_decoder.hpp"
 #include "firmware/boards/host/host_board.hpp"
-#include "rig_model.hpp"
 
-namespace motorlab::test {
+namespace motorlab::app {
 
-struct DeviceClient {
+struct HostBoardClient {
   firmware::SimulatedDevice& sim;
   protocol::StreamDecoder decoder;
   std::uint8_t seq = 0;
@@ -23,15 +21,20 @@ struct DeviceClient {
   std::vector<protocol::Fault> faults;
   std::vector<protocol::HelloAck> hellos;
   std::vector<protocol::ControllerInfo> controllerInfos;
+  // Commands that could not be encoded, reports that did not decode, commands left unanswered.
+  int protocolErrors = 0;
 
-  explicit DeviceClient(firmware::SimulatedDevice& s) : sim(s) {}
+  explicit HostBoardClient(firmware::SimulatedDevice& s) : sim(s) {}
 
   template <typename M>
   std::uint8_t send(const M& m) {
     std::uint8_t frame[protocol::kMaxEncodedFrameSize];
     std::size_t n = 0;
-    EXPECT_EQ(protocol::encodeMessage(m, seq, frame, sizeof frame, n), protocol::Error::kOk);
-    sim.board().hostWrite(frame, n);
+    if (protocol::encodeMessage(m, seq, frame, sizeof frame, n) == protocol::Error::kOk) {
+      sim.board().hostWrite(frame, n);
+    } else {
+      ++protocolErrors;
+    }
     return seq++;
   }
 
@@ -43,7 +46,7 @@ struct DeviceClient {
       if (n == 0) break;
       decoder.feedAll(buf, n, [this](const protocol::Frame& f) {
         const protocol::Error e = protocol::dispatchReport(f, [this](const auto& m) { keep(m); });
-        EXPECT_EQ(e, protocol::Error::kOk);
+        if (e != protocol::Error::kOk) ++protocolErrors;
       });
     }
   }
@@ -70,7 +73,7 @@ struct DeviceClient {
     for (std::size_t i = nacksBefore; i < nacks.size(); ++i) {
       if (nacks[i].seq == s) return false;
     }
-    ADD_FAILURE() << "no ACK or NACK for " << protocol::messageTypeName(static_cast<std::uint8_t>(M::kType));
+    ++protocolErrors;  // neither ACK nor NACK
     return false;
   }
 
@@ -84,4 +87,4 @@ struct DeviceClient {
   void keep(const protocol::ControllerInfo& m) { controllerInfos.push_back(m); }
 };
 
-}  // namespace motorlab::test
+}  // namespace motorlab::app
