@@ -13,6 +13,8 @@ add_library(motorlab_app STATIC
   runner/run_recorder.cpp runner/run_recorder.hpp
   session/recording.cpp session/recording.hpp
   session/session.cpp session/session.hpp
+  sim/host_board_client.hpp
+  sim/rig_preview.cpp sim/rig_preview.hpp
 )
 target_include_directories(motorlab_app PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(motorlab_app PUBLIC Qt6::Core Qt6::SerialPort motorlab_host_board

@@ -35,6 +35,9 @@ function(motorlab_golden out script)
     COMMENT "golden values: ${script}")
 endfunction()
 
+# The layer rule (tools/check-layers.sh) holds, and the check catches each kind of back door.
+add_test(NAME test_check_layers COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/tools/test_check_layers.sh")
+
 add_subdirectory(core)
 add_subdirectory(firmware)
 add_subdirectory(app)

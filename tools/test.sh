@@ -10,6 +10,9 @@ jobs=$(nproc)
 
 bash tools/setup.sh
 
+echo "== layers: every #include points down (DESIGN.md)"
+bash tools/check-layers.sh
+
 # First, so that the host tests find the QEMU image (tests/e2e runs it under qemu-system-arm).
 echo "== Cortex-M4F cross build: core/ and the firmware images (size and budget checked at link)"
 cmake --preset firmware

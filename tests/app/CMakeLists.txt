@@ -1,6 +1,8 @@
 find_package(Qt6 REQUIRED COMPONENTS Test)
 motorlab_add_qt_test(test_app_sim_link motorlab_app test_sim_link.cpp)
 
+motorlab_add_qt_test(test_app_rig_preview motorlab_app test_rig_preview.cpp)
+
 motorlab_add_qt_test(test_app_serial_pty motorlab_app test_serial_pty.cpp)
 add_dependencies(test_app_serial_pty motorlab-sim)
 target_compile_definitions(test_app_serial_pty PRIVATE

@@ -19,16 +19,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <type_traits>
 
 #include "app/runner/run_recorder.hpp"
+#include "app/sim/rig_preview.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/mpc/closed_loop.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/protocol/model_frame.hpp"
-#include "core/protocol/stream_decoder.hpp"
-#include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
 #include "ui/scope/plot_palette.hpp"
@@ -55,81 +53,6 @@ protocol::SetReference previewReference(protocol::ReferenceKind kind) {
   r.amplitude = 2.0f;
   r.period = 10.0f;
   return r;
-}
-
-// The real device logic on the nonlinear plant, offline in virtual time (no link, no wall
-// clock): the commands as an upload sends them, then `duration` of closed loop. Fails with the
-// device's own reason when it refuses a command or stops the run.
-bool previewOnDevice(const model::StateSpaceXd& d, const protocol::SetMpc& mpc,
-                     const protocol::SetEstimator& estimator,
-                     const protocol::SetReference& reference, double duration,
-                     std::vector<protocol::Telemetry>& out, QString& error) {
-  firmware::SimulatedDevice sim("preview");
-  protocol::StreamDecoder decoder;
-  std::uint8_t seq = 0;
-  int nackedSeq = -1;
-  QString reason;
-  out.clear();
-  const auto drain = [&] {
-    std::uint8_t rx[1024];
-    for (std::size_t n; (n = sim.board().hostRead(rx, sizeof rx)) > 0;) {
-      decoder.feedAll(rx, n, [&](const protocol::Frame& f) {
-        (void)protocol::dispatchReport(f, [&](const auto& m) {
-          using M = std::decay_t<decltype(m)>;
-          if constexpr (std::is_same_v<M, protocol::Nack>) {
-            nackedSeq = m.seq;
-            reason = app::CommandSequence::nackReason(m);
-          } else if constexpr (std::is_same_v<M, protocol::Telemetry>) {
-            if (m.mode == protocol::Mode::kClosedLoop) out.push_back(m);
-          } else if constexpr (std::is_same_v<M, protocol::Fault>) {
-            reason = faultName(m.code);
-          }
-        });
-      });
-    }
-  };
-  const auto send = [&](const auto& m) {
-    std::uint8_t frame[protocol::kMaxEncodedFrameSize];
-    std::size_t size = 0;
-    using M = std::decay_t<decltype(m)>;
-    const QString name = messageName(static_cast<std::uint8_t>(M::kType));
-    if (protocol::encodeMessage(m, seq, frame, sizeof frame, size) != protocol::Error::kOk) {
-      error = QStringLiteral("%1 cannot be encoded").arg(name);
-      return false;
-    }
-    sim.board().hostWrite(frame, size);
-    sim.step(1);
-    drain();
-    if (nackedSeq == seq++) {
-      error = QStringLiteral("the device logic refused %1: %2").arg(name, reason);
-      return false;
-    }
-    return true;
-  };
-  protocol::SetMode closed;
-  closed.mode = protocol::Mode::kClosedLoop;
-  if (!send(protocol::Hello{}) || !send(protocol::setModelFrom(d)) || !send(mpc) ||
-      !send(estimator) || !send(reference) || !send(closed)) {
-    return false;
-  }
-  const auto samples = static_cast<std::size_t>(std::lround(duration / d.ts));
-  for (std::size_t k = 0; out.size() < samples; ++k) {
-    if (k > 4 * samples + 100) {
-      error = QStringLiteral("the device logic sent no closed-loop telemetry");
-      return false;
-    }
-    if (k % 5 == 0 && !send(protocol::Heartbeat{})) return false;  // well inside its 300 ms
-    if (k % 5 != 0) {
-      sim.step(1);
-      drain();
-    }
-    if (sim.device().mode() != protocol::Mode::kClosedLoop) {
-      error = QStringLiteral("the device logic stopped the preview run: %1").arg(reason);
-      return false;
-    }
-  }
-  out.resize(samples);
-  return true;
 }
 
 QString vectorText(const QJsonArray& a) {
@@ -597,11 +520,13 @@ bool ControlPage::design(QString* errorOut) {
     const QJsonObject modelMetrics = app::workflow::trackingMetrics(modelRun, ref);
     // The connected device decides in the end (its firmware may differ from the logic built
     // here), so a refusal in the rig preview is a warning, not a refusal of the design.
-    std::vector<protocol::Telemetry> rig;
-    if (!previewOnDevice(d, m, est, ref, r.duration, rig, error)) {
-      rigError = error;
-      rig.clear();
+    app::RigPreview rigRun = app::previewOnRig(d, m, est, ref, r.duration);
+    if (!rigRun.ok()) {
+      rigError = rigRun.fault ? tr("%1: %2").arg(rigRun.error, faultName(*rigRun.fault))
+                              : rigRun.error;
+      rigRun.samples.clear();
     }
+    const std::vector<protocol::Telemetry>& rig = rigRun.samples;
     const QJsonObject rigMetrics = app::workflow::trackingMetrics(rig, ref);
     preview[QStringLiteral("model_%1").arg(QLatin1String(r.name))] = modelMetrics;
     if (!rig.empty()) preview[QStringLiteral("device_%1").arg(QLatin1String(r.name))] = rigMetrics;
