@@ -6,6 +6,8 @@ set(CMAKE_AUTOMOC ON)
 add_subdirectory(flash)
 
 add_library(motorlab_app STATIC
+  files/controller_file.cpp files/controller_file.hpp
+  files/metrics_file.cpp files/metrics_file.hpp
   link/device_link.cpp link/device_link.hpp
   link/link_factory.cpp link/link_factory.hpp
   link/serial_link.cpp link/serial_link.hpp
@@ -18,7 +20,7 @@ add_library(motorlab_app STATIC
 )
 target_include_directories(motorlab_app PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(motorlab_app PUBLIC Qt6::Core Qt6::SerialPort motorlab_host_board
-                                           motorlab_core_host motorlab_json
+                                           motorlab_core_host motorlab_json_file
                                     PRIVATE motorlab_warnings)
 # The QEMU image as a device: the firmware preset's output is the default image.
 target_sources(motorlab_app PRIVATE link/qemu_link.cpp link/qemu_link.hpp)

@@ -278,17 +278,20 @@ int cmdDesign(const ParsedOptions& o) {
   if (!mpcSettings(o, m, error)) return usage(error, "design");
   motorlab::model::StateSpaceXd d;
   if (Step s = loadDiscreteModel(o.text("model"), d); !s.ok()) return fail(s);
-  QJsonObject gains;
-  if (Step s = designController(d, m, gains); !s.ok()) return fail(s);
-  if (o.isSet("out")) {
-    QFile f(o.text("out"));
-    if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate)) return fail(Step::fail(kDataError, QStringLiteral("cannot write %1").arg(o.text("out"))));
-    f.write(QJsonDocument(gains).toJson());
+  ControllerFile design;
+  if (Step s = designController(d, m, design); !s.ok()) return fail(s);
+  design.model = o.text("model");
+  if (o.isSet("out") && !writeControllerFile(design, o.text("out"), error)) {
+    return fail(Step::fail(kDataError, error));
+  }
+  if (gJson) {
+    std::fputs(controllerToJson(design).c_str(), stdout);  // the controller file's document
+    return kOk;
   }
   QStringList ky, kmpc;
-  for (const auto& v : gains["Ky"].toArray()) ky << QString::number(v.toDouble(), 'g', 5);
-  for (const auto& v : gains["Kmpc"].toArray()) kmpc << QString::number(v.toDouble(), 'g', 5);
-  emitResult(gains, QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]").arg(m.np).arg(m.nc).arg(m.rWeight).arg(ky.join(", "), kmpc.join(", ")));
+  for (double v : design.ky) ky << QString::number(v, 'g', 5);
+  for (double v : design.kmpc) kmpc << QString::number(v, 'g', 5);
+  print(QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]").arg(m.np).arg(m.nc).arg(m.rWeight).arg(ky.join(", "), kmpc.join(", ")));
   return kOk;
 }
 

@@ -25,6 +25,11 @@ if(NOT CMAKE_CROSSCOMPILING)
   # Host-only: dynamic sizes, double. The GUI, the CLI and the tests link it.
   add_library(motorlab_core_host STATIC model/analysis.cpp mpc/closed_loop.cpp signal/metrics.cpp)
   target_link_libraries(motorlab_core_host PUBLIC motorlab_core PRIVATE motorlab_warnings)
-  add_subdirectory(common/json)
+  # Strict reading of the JSON file formats over nlohmann-json (Debian nlohmann-json3-dev).
+  find_package(nlohmann_json 3.10 REQUIRED)
+  add_library(motorlab_json_file STATIC common/json_file.cpp common/json_file.hpp
+                                        common/expected.hpp)
+  target_link_libraries(motorlab_json_file PUBLIC motorlab_core nlohmann_json::nlohmann_json
+                                           PRIVATE motorlab_warnings)
   add_subdirectory(ident)
 endif()

@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   # host build
   cmake ninja-build ccache g++ pkg-config clang libclang-rt-14-dev clang-format clang-tidy
-  libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev nlohmann-json3-dev
   # Qt6 desktop
   qt6-base-dev qt6-serialport-dev libqcustomplot-dev libgl-dev
   # firmware

@@ -261,6 +261,7 @@ bool MainWindow::openSession(const QString& folder) {
   log(tr("opened session %1 (%2 files)")
           .arg(m_workspace->session().name())
           .arg(m_workspace->session().entries().size()));
+  for (const QString& refused : m_workspace->refusedFiles()) log(tr("not loaded: %1").arg(refused));
   return true;
 }
 

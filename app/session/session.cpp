@@ -2,16 +2,26 @@
 
 #include <QDir>
 #include <QFileInfo>
-#include <QSaveFile>
 
-#include "core/common/json/json.hpp"
+#include "core/common/json_file.hpp"
 
 namespace motorlab::app {
 
 namespace {
 constexpr const char* kManifest = "session.json";
 constexpr const char* kFormat = "motorlab-session";
+constexpr int kVersion = 1;
 const QStringList kKinds{"experiment", "model", "controller", "run"};
+
+QString text(const std::string& s) { return QString::fromStdString(s); }
+
+// An ISO 8601 time; an empty or malformed one is the problem of its node.
+QDateTime readTime(const json_file::Node& n) {
+  const std::string s = n.string();
+  const QDateTime t = QDateTime::fromString(text(s), Qt::ISODate);
+  if (!s.empty() && !t.isValid()) n.fail("'" + s + "' is not an ISO 8601 date and time");
+  return t;
+}
 }  // namespace
 
 QString Session::folderOf(const QString& kind) { return kind + QLatin1Char('s'); }
@@ -41,46 +51,41 @@ bool Session::create(const QString& folder, const QString& name, QString& error)
 
 bool Session::open(const QString& folder, QString& error) {
   const QString path = QDir(folder).filePath(kManifest);
-  const auto doc = json::parseFile(path.toStdString());
+  const auto doc = json_file::readFile(path.toStdString());
   if (!doc.ok()) {
-    error = QString::fromStdString(doc.error().toString());
+    error = QStringLiteral("%1: %2").arg(path, text(doc.error().message));
     return false;
   }
-  const json::Value& v = doc.value();
-  const json::Value* format = v.find("format");
-  if (format == nullptr || !format->isString() || format->asString() != kFormat) {
-    error = QStringLiteral("%1: not a MotorLab session (format must be \"%2\")").arg(path, kFormat);
-    return false;
-  }
+  json_file::Problem problem;
+  const json_file::Node root(doc.value(), problem);
+  json_file::formatVersion(root, kFormat, kVersion);
+  root.onlyKeys({"format", "version", "name", "created", "entries"});
+  const QString name = text(root.get("name").string());
+  const QDateTime created = readTime(root.get("created"));
   QList<SessionEntry> entries;
-  if (const json::Value* list = v.find("entries"); list != nullptr) {
-    if (!list->isArray()) {
-      error = QStringLiteral("%1: entries must be an array").arg(path);
-      return false;
+  const json_file::Node list = root.get("entries");
+  for (std::size_t i = 0; i < list.size() && problem.ok(); ++i) {
+    const json_file::Node e = list.at(i);
+    e.onlyKeys({"kind", "path", "summary", "created"});
+    SessionEntry entry;
+    entry.kind = text(e.get("kind").choice({"experiment", "model", "controller", "run"}));
+    const json_file::Node file = e.get("path");
+    entry.path = text(file.string());
+    // Inside the session folder: relative, and not climbing out of it.
+    if (problem.ok() && (QDir::isAbsolutePath(entry.path) || QDir::cleanPath(entry.path).startsWith(".."))) {
+      file.fail("'" + entry.path.toStdString() + "' is outside the session folder");
     }
-    int i = 0;
-    for (const json::Value& e : list->asArray()) {
-      const json::Value* kind = e.find("kind");
-      const json::Value* file = e.find("path");
-      if (kind == nullptr || file == nullptr || !kind->isString() || !file->isString() ||
-          !kKinds.contains(QString::fromStdString(kind->asString()))) {
-        error = QStringLiteral("%1: entries[%2] needs a kind (%3) and a path").arg(path).arg(i).arg(kKinds.join('|'));
-        return false;
-      }
-      SessionEntry entry;
-      entry.kind = QString::fromStdString(kind->asString());
-      entry.path = QString::fromStdString(file->asString());
-      if (const json::Value* s = e.find("summary"); s != nullptr && s->isString()) entry.summary = QString::fromStdString(s->asString());
-      if (const json::Value* c = e.find("created"); c != nullptr && c->isString()) entry.created = QDateTime::fromString(QString::fromStdString(c->asString()), Qt::ISODate);
-      entries.append(entry);
-      ++i;
-    }
+    entry.summary = text(e.get("summary").string());
+    entry.created = readTime(e.get("created"));
+    entries.append(entry);
+  }
+  if (!problem.ok()) {
+    error = QStringLiteral("%1: %2").arg(path, text(problem.message));
+    return false;
   }
   root_ = QFileInfo(path).absolutePath();
-  const json::Value* n = v.find("name");
-  name_ = n != nullptr && n->isString() ? QString::fromStdString(n->asString()) : QDir(root_).dirName();
-  const json::Value* c = v.find("created");
-  created_ = c != nullptr && c->isString() ? QDateTime::fromString(QString::fromStdString(c->asString()), Qt::ISODate) : QDateTime();
+  name_ = name.isEmpty() ? QDir(root_).dirName() : name;
+  created_ = created;
   entries_ = entries;
   return true;
 }
@@ -112,34 +117,22 @@ bool Session::add(const QString& kind, const QString& absolutePath, const QStrin
 }
 
 bool Session::save(QString& error) const {
-  json::Value doc = json::Value::object();
-  doc.set("format", kFormat);
-  doc.set("version", 1);
-  doc.set("name", name_.toStdString());
-  doc.set("created", created_.toString(Qt::ISODate).toStdString());
-  json::Value list = json::Value::array();
+  using json_file::Json;
+  Json list = Json::array();
   for (const SessionEntry& e : entries_) {
-    json::Value item = json::Value::object();
-    item.set("kind", e.kind.toStdString());
-    item.set("path", e.path.toStdString());
-    item.set("summary", e.summary.toStdString());
-    item.set("created", e.created.toString(Qt::ISODate).toStdString());
-    list.push(std::move(item));
+    list.push_back(Json{{"kind", e.kind.toStdString()},
+                        {"path", e.path.toStdString()},
+                        {"summary", e.summary.toStdString()},
+                        {"created", e.created.toString(Qt::ISODate).toStdString()}});
   }
-  doc.set("entries", std::move(list));
-  const auto text = json::write(doc);
-  if (!text.ok()) {
-    error = QString::fromStdString(text.error().toString());
-    return false;
-  }
-  QSaveFile file(QDir(root_).filePath(kManifest));
-  if (!file.open(QIODevice::WriteOnly | QIODevice::Text)) {
-    error = QStringLiteral("cannot write %1: %2").arg(file.fileName(), file.errorString());
-    return false;
-  }
-  file.write(QByteArray::fromStdString(text.value()));
-  if (!file.commit()) {
-    error = QStringLiteral("cannot write %1: %2").arg(file.fileName(), file.errorString());
+  const Json doc{{"format", kFormat},
+                 {"version", kVersion},
+                 {"name", name_.toStdString()},
+                 {"created", created_.toString(Qt::ISODate).toStdString()},
+                 {"entries", std::move(list)}};
+  const QString path = QDir(root_).filePath(kManifest);
+  if (const Error e = json_file::writeFile(path.toStdString(), doc); e.code != ErrorCode::kOk) {
+    error = QStringLiteral("cannot write %1: %2").arg(path, text(e.message));
     return false;
   }
   return true;

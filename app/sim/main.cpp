@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   if (!presetPath.empty()) {
     const auto preset = motorlab::plant::loadPreset(presetPath);
     if (!preset.ok()) {
-      std::fprintf(stderr, "motorlab-sim: %s\n", preset.error().toString().c_str());
+      std::fprintf(stderr, "motorlab-sim: %s\n", preset.error().message.c_str());
       return 65;  // EX_DATAERR
     }
     for (const auto& w : preset->warnings) std::fprintf(stderr, "motorlab-sim: %s\n", w.c_str());

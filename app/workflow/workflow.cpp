@@ -4,11 +4,11 @@
 #include <QEventLoop>
 #include <QFile>
 #include <QJsonArray>
-#include <QJsonDocument>
 #include <QTimer>
 #include <cmath>
 #include <map>
 
+#include "app/files/metrics_file.hpp"
 #include "app/link/qemu_link.hpp"
 #include "app/link/serial_link.hpp"
 #include "app/link/sim_link.hpp"
@@ -201,20 +201,18 @@ bool fitsHostMpc(const model::StateSpaceXd& d) {
 }
 }  // namespace
 
-Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& settings, QJsonObject& out) {
+Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& settings, ControllerFile& out) {
   if (!fitsHostMpc(d)) return Step::fail(kDataError, QStringLiteral("the model (nx %1, ny %2) exceeds the MPC's maxima").arg(d.nx()).arg(d.ny()));
   auto c = std::make_unique<mpc::HostMpc>();
   mpc::HostMpc::Model m;
   m.A = d.A; m.B = d.B; m.C = d.C; m.D = d.D; m.ts = d.ts;
   if (const Status s = c->setup(m, protocol::mpcConfigFrom<mpc::HostMpc::Config>(settings, d.ny())); !s.ok()) return Step::fail(kUsage, QString::fromLatin1(s.message));
-  QJsonArray ky, kmpc;
-  for (Eigen::Index i = 0; i < c->Ky().cols(); ++i) ky.append(c->Ky()(0, i));
-  for (Eigen::Index i = 0; i < c->Kmpc().cols(); ++i) kmpc.append(c->Kmpc()(0, i));
-  out = QJsonObject{{"format", "motorlab-controller"}, {"Np", settings.np}, {"Nc", settings.nc},
-                    {"R", settings.rWeight}, {"output_weights", QJsonArray{settings.outputWeight[0], settings.outputWeight[1]}},
-                    {"u_limits_percent", QJsonArray{settings.uMin, settings.uMax}},
-                    {"du_limits_percent", QJsonArray{settings.duMin, settings.duMax}},
-                    {"Ts_s", d.ts}, {"constraints", c->constraintCount()}, {"Ky", ky}, {"Kmpc", kmpc}};
+  out = ControllerFile{};
+  out.mpc = settings;
+  out.ts = d.ts;
+  out.constraints = c->constraintCount();
+  for (Eigen::Index i = 0; i < c->Ky().cols(); ++i) out.ky.push_back(c->Ky()(0, i));
+  for (Eigen::Index i = 0; i < c->Kmpc().cols(); ++i) out.kmpc.push_back(c->Kmpc()(0, i));
   return {};
 }
 
@@ -645,9 +643,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   }
   metrics["figures"] = figureList;
 
-  QFile out(root.filePath("metrics.json"));
-  if (!out.open(QIODevice::WriteOnly | QIODevice::Truncate)) return Step::fail(kDataError, QStringLiteral("cannot write %1").arg(out.fileName()));
-  out.write(QJsonDocument(metrics).toJson());
+  if (QString error; !writeMetricsFile(metrics, root.filePath("metrics.json"), error)) return Step::fail(kDataError, error);
   return writeReport(root.filePath("report.md"), metrics);
 }
 

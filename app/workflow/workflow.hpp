@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "app/files/controller_file.hpp"
 #include "app/link/device_link.hpp"
 #include "app/runner/run_recorder.hpp"
 #include "core/ident/model_file.hpp"
@@ -55,10 +56,11 @@ Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFi
 Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit,
                    bool& diverged);
 
-// The MPC of the given settings on a discrete model: the gains and the design matrices' sizes,
-// or the controller's own error naming the parameter.
+// The MPC of the given settings on a discrete model: the gains and the constraint count (the
+// controller file's content; estimator and model are the caller's), or the controller's own
+// error naming the parameter.
 Step designController(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
-                      QJsonObject& out);
+                      ControllerFile& out);
 // Closed loop of that MPC on the linear model itself (a design preview), with its metrics.
 Step simulateOnModel(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
                      const protocol::SetReference& reference, double duration, QJsonObject& metrics);

@@ -8,4 +8,4 @@ add_library(motorlab_ident STATIC
   validate.cpp
   model_file.cpp
 )
-target_link_libraries(motorlab_ident PUBLIC motorlab_core_host PRIVATE motorlab_json motorlab_warnings)
+target_link_libraries(motorlab_ident PUBLIC motorlab_core_host PRIVATE motorlab_json_file motorlab_warnings)

@@ -1,111 +1,81 @@
 #include "core/ident/model_file.hpp"
 
 #include <cctype>
-#include <fstream>
-#include <sstream>
+#include <charconv>
 
-#include "core/common/json/json.hpp"
+#include "core/common/json_file.hpp"
 
 namespace motorlab::ident {
 namespace {
 
-json::Value matrixJson(const Eigen::MatrixXd& m) {
-  json::Value rows = json::Value::array();
+using json_file::Json;
+
+constexpr const char* kFormat = "motorlab-model";
+constexpr int kVersion = 1;
+
+// Shortest text that reads back as the same double (the exports are meant to round-trip).
+std::string formatNumber(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+Json matrixJson(const Eigen::MatrixXd& m) {
+  Json rows = Json::array();
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    std::vector<double> row(static_cast<size_t>(m.cols()));
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row[static_cast<size_t>(c)] = m(r, c);
-    rows.push(json::Value::numbers(row));
+    Json row = Json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(std::move(row));
   }
   return rows;
 }
 
-json::Value vectorJson(const Eigen::VectorXd& v) {
-  return json::Value::numbers(std::vector<double>(v.data(), v.data() + v.size()));
-}
-
-json::Value channelsJson(const std::vector<Channel>& cs) {
-  json::Value a = json::Value::array();
-  for (const auto& c : cs) {
-    json::Value o = json::Value::object();
-    o.set("name", c.name);
-    o.set("unit", c.unit);
-    a.push(std::move(o));
-  }
+Json vectorJson(const Eigen::VectorXd& v) {
+  Json a = Json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
   return a;
 }
 
-Error jsonError(const json::Error& e) {
-  return makeError(ErrorCode::kParse, "model file: " + e.toString());
+Json channelsJson(const std::vector<Channel>& cs) {
+  Json a = Json::array();
+  for (const auto& c : cs) a.push_back(Json{{"name", c.name}, {"unit", c.unit}});
+  return a;
 }
 
-// Matrix at `path`; rows x cols checked (cols < 0: any). An empty matrix is [] (0 rows).
-Error readMatrix(const json::Node& root, const char* path, Eigen::Index rows, Eigen::Index cols,
-                 Eigen::MatrixXd& out) {
-  Expected<json::Node> n = [&]() -> Expected<json::Node> {
-    auto r = root.get(path);
-    if (!r.ok()) return jsonError(r.error());
-    return r.value();
-  }();
-  if (!n.ok()) return n.error();
-  if (n->value().isArray() && n->value().size() == 0) {
-    out.resize(0, cols < 0 ? 0 : cols);
-    if (rows > 0)
-      return makeError(ErrorCode::kDimensionMismatch,
-                       std::string("model file: ") + path + " is empty");
-    return {};
-  }
-  auto m = n->matrix();
-  if (!m.ok()) return jsonError(m.error());
-  const auto& v = m.value();
-  out.resize(static_cast<Eigen::Index>(v.size()),
-             v.empty() ? 0 : static_cast<Eigen::Index>(v[0].size()));
-  for (size_t r = 0; r < v.size(); ++r) {
-    for (size_t c = 0; c < v[r].size(); ++c)
+// A matrix of rows x cols (negative: any); [] is an empty matrix.
+Eigen::MatrixXd readMatrix(const json_file::Node& n, int rows, int cols) {
+  const auto v = n.matrix(rows, cols);
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(v.size()),
+                      v.empty() ? std::max(cols, 0) : static_cast<Eigen::Index>(v[0].size()));
+  for (std::size_t r = 0; r < v.size(); ++r) {
+    for (std::size_t c = 0; c < v[r].size(); ++c) {
       out(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = v[r][c];
+    }
   }
-  if ((rows >= 0 && out.rows() != rows) || (cols >= 0 && out.cols() != cols)) {
-    return makeError(ErrorCode::kDimensionMismatch,
-                     std::string("model file: ") + path + " must be " + std::to_string(rows) +
-                         " x " + std::to_string(cols) + ", is " + std::to_string(out.rows()) +
-                         " x " + std::to_string(out.cols()));
-  }
-  return {};
+  return out;
 }
 
-Error readVector(const json::Node& root, const char* path, Eigen::VectorXd& out) {
-  if (!root.has(path)) {
-    out.resize(0);
-    return {};
-  }
-  auto n = root.get(path);
-  if (!n.ok()) return jsonError(n.error());
-  auto v = n->numbers();
-  if (!v.ok()) return jsonError(v.error());
-  out = Eigen::Map<const Eigen::VectorXd>(v->data(), static_cast<Eigen::Index>(v->size()));
-  return {};
+Eigen::VectorXd readVector(const json_file::Node& n, const json_file::Range& range = {}) {
+  if (n.absent()) return {};
+  const std::vector<double> v = n.numbers(range);
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }
 
-Error readChannels(const json::Node& root, const char* path, std::vector<Channel>& out) {
-  out.clear();
-  if (!root.has(path)) return {};
-  auto n = root.get(path);
-  if (!n.ok()) return jsonError(n.error());
-  for (size_t i = 0; i < n->value().size(); ++i) {
-    auto c = n->at(i);
-    if (!c.ok()) return jsonError(c.error());
-    auto name = c->string("name");
-    auto unit = c->string("unit");
-    if (!name.ok()) return jsonError(name.error());
-    if (!unit.ok()) return jsonError(unit.error());
-    out.push_back({name.value(), unit.value()});
+std::vector<Channel> readChannels(const json_file::Node& n) {
+  std::vector<Channel> out;
+  if (n.absent()) return out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const json_file::Node c = n.at(i);
+    c.onlyKeys({"name", "unit"});
+    out.push_back({c.get("name").string(), c.get("unit").string()});
   }
-  return {};
+  return out;
 }
 
 std::string octMatrix(const Eigen::MatrixXd& m) {
   std::string s = "[";
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    for (Eigen::Index c = 0; c < m.cols(); ++c) s += (c ? ", " : "") + json::formatNumber(m(r, c));
+    for (Eigen::Index c = 0; c < m.cols(); ++c) s += (c ? ", " : "") + formatNumber(m(r, c));
     if (r + 1 < m.rows()) s += "; ";
   }
   return s + "]";
@@ -126,7 +96,7 @@ std::string cArray(const std::string& name, const Eigen::MatrixXd& m) {
   if (m.size() == 0) s += "0";
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     s += "\n   ";
-    for (Eigen::Index c = 0; c < m.cols(); ++c) s += " " + json::formatNumber(m(r, c)) + ",";
+    for (Eigen::Index c = 0; c < m.cols(); ++c) s += " " + formatNumber(m(r, c)) + ",";
   }
   return s + "\n};\n";
 }
@@ -140,122 +110,118 @@ Expected<model::StateSpaceXd> ModelFile::discrete() const {
   return d;
 }
 
-Expected<std::string> modelToJson(const ModelFile& m) {
+namespace {
+
+Expected<Json> modelToDocument(const ModelFile& m) {
   if (Status s = model::validate(m.continuous); !s.ok())
     return makeError(s.code, std::string("model file: ") + s.message);
   Expected<model::StateSpaceXd> d = m.discrete();
   if (!d.ok()) return d.error();
-  json::Value root = json::Value::object();
-  root.set("format", "motorlab-model");
-  root.set("version", 1);
-  root.set("method", m.method);
-  root.set("inputs", channelsJson(m.inputs));
-  root.set("outputs", channelsJson(m.outputs));
-  json::Value ct = json::Value::object();
-  ct.set("A", matrixJson(m.continuous.A));
-  ct.set("B", matrixJson(m.continuous.B));
-  ct.set("C", matrixJson(m.continuous.C));
-  ct.set("D", matrixJson(m.continuous.D));
-  root.set("continuous", std::move(ct));
-  root.set("Ts_s", m.ts);
-  json::Value dt = json::Value::object();
-  dt.set("A", matrixJson(d->A));
-  dt.set("B", matrixJson(d->B));
-  dt.set("C", matrixJson(d->C));
-  dt.set("D", matrixJson(d->D));
-  dt.set("K", matrixJson(m.K));
-  dt.set("x0", vectorJson(m.x0));
-  root.set("discrete", std::move(dt));
-  json::Value fit = json::Value::object();
-  fit.set("estimation", vectorJson(m.fit_estimation));
-  fit.set("validation", vectorJson(m.fit_validation));
-  root.set("fit_percent", std::move(fit));
-  json::Value prov = json::Value::object();
-  for (const auto& kv : m.dataset) prov.set(kv.first, kv.second);
-  root.set("dataset", std::move(prov));
-  auto text = json::write(root);
-  if (!text.ok()) return jsonError(text.error());
-  return text.value();
+  Json root{{"format", kFormat}, {"version", kVersion}, {"method", m.method}};
+  root["inputs"] = channelsJson(m.inputs);
+  root["outputs"] = channelsJson(m.outputs);
+  root["continuous"] = Json{{"A", matrixJson(m.continuous.A)},
+                            {"B", matrixJson(m.continuous.B)},
+                            {"C", matrixJson(m.continuous.C)},
+                            {"D", matrixJson(m.continuous.D)}};
+  root["Ts_s"] = m.ts;
+  root["discrete"] = Json{{"A", matrixJson(d->A)}, {"B", matrixJson(d->B)},
+                          {"C", matrixJson(d->C)}, {"D", matrixJson(d->D)},
+                          {"K", matrixJson(m.K)},  {"x0", vectorJson(m.x0)}};
+  root["fit_percent"] =
+      Json{{"estimation", vectorJson(m.fit_estimation)}, {"validation", vectorJson(m.fit_validation)}};
+  Json provenance = Json::object();
+  for (const auto& kv : m.dataset) provenance[kv.first] = kv.second;
+  root["dataset"] = std::move(provenance);
+  if (!m.notes.empty()) root["notes"] = m.notes;
+  for (const auto* v : {&m.K, &m.continuous.A, &m.continuous.B, &m.continuous.C, &m.continuous.D}) {
+    if (!v->allFinite()) return makeError(ErrorCode::kNotFinite, "model file: a matrix is not finite");
+  }
+  if (!m.x0.allFinite() || !m.fit_estimation.allFinite() || !m.fit_validation.allFinite() ||
+      !std::isfinite(m.ts)) {
+    return makeError(ErrorCode::kNotFinite, "model file: x0, Ts or a fit is not finite");
+  }
+  return root;
 }
 
-Expected<ModelFile> modelFromJson(const std::string& text) {
-  auto doc = json::parse(text);
-  if (!doc.ok()) return jsonError(doc.error());
-  const json::Node root(doc.value());
-  auto fmt = root.string("format");
-  if (!fmt.ok()) return jsonError(fmt.error());
-  if (fmt.value() != "motorlab-model")
-    return makeError(ErrorCode::kParse,
-                     "model file: format is '" + fmt.value() + "', expected 'motorlab-model'");
+Expected<ModelFile> modelFromDocument(const Json& doc) {
+  json_file::Problem problem;
+  const json_file::Node root(doc, problem);
+  json_file::formatVersion(root, kFormat, kVersion);
+  root.onlyKeys({"format", "version", "method", "inputs", "outputs", "continuous", "Ts_s",
+                 "discrete", "fit_percent", "dataset", "notes"});
   ModelFile m;
-  auto ts = root.number("Ts_s");
-  if (!ts.ok()) return jsonError(ts.error());
-  m.ts = ts.value();
-  if (!(m.ts > 0)) return makeError(ErrorCode::kInvalidArgument, "model file: Ts_s must be > 0");
-  Eigen::MatrixXd a, b, c, dd;
-  if (Error e = readMatrix(root, "continuous.A", -1, -1, a); e.code != ErrorCode::kOk) return e;
-  const Eigen::Index n = a.rows();
-  if (n < 1 || a.cols() != n)
-    return makeError(ErrorCode::kDimensionMismatch,
-                     "model file: continuous.A must be square and non-empty");
-  if (Error e = readMatrix(root, "continuous.B", n, -1, b); e.code != ErrorCode::kOk) return e;
-  if (Error e = readMatrix(root, "continuous.C", -1, n, c); e.code != ErrorCode::kOk) return e;
-  if (Error e = readMatrix(root, "continuous.D", c.rows(), b.cols(), dd); e.code != ErrorCode::kOk)
-    return e;
+  m.ts = root.get("Ts_s").number(json_file::Range{0, 3600, true});
+  const json_file::Node ct = root.get("continuous");
+  ct.onlyKeys({"A", "B", "C", "D"});
+  const Eigen::MatrixXd a = readMatrix(ct.get("A"), -1, -1);
+  const auto n = static_cast<int>(a.rows());
+  if (problem.ok() && (n < 1 || a.cols() != n)) ct.get("A").fail("must be square and non-empty");
   m.continuous.A = a;
-  m.continuous.B = b;
-  m.continuous.C = c;
-  m.continuous.D = dd;
+  m.continuous.B = readMatrix(ct.get("B"), n, -1);
+  m.continuous.C = readMatrix(ct.get("C"), -1, n);
+  m.continuous.D = readMatrix(ct.get("D"), static_cast<int>(m.continuous.C.rows()),
+                              static_cast<int>(m.continuous.B.cols()));
   m.continuous.ts = 0;
-  if (root.has("discrete.K")) {
-    Eigen::MatrixXd k;
-    if (Error e = readMatrix(root, "discrete.K", -1, -1, k); e.code != ErrorCode::kOk) return e;
-    if (k.size() > 0 && (k.rows() != n || k.cols() != c.rows()))
-      return makeError(ErrorCode::kDimensionMismatch, "model file: discrete.K must be nx x ny");
-    m.K = k;
+  const auto ny = static_cast<int>(m.continuous.C.rows());
+  if (const json_file::Node dt = root.find("discrete"); !dt.absent()) {
+    dt.onlyKeys({"A", "B", "C", "D", "K", "x0"});  // A..D follow from continuous and Ts
+    if (const json_file::Node k = dt.find("K"); !k.absent()) {
+      m.K = readMatrix(k, -1, -1);
+      if (problem.ok() && m.K.size() > 0 && (m.K.rows() != n || m.K.cols() != ny)) {
+        k.fail("must be nx x ny (" + std::to_string(n) + " x " + std::to_string(ny) + ")");
+      }
+    }
+    m.x0 = readVector(dt.find("x0"));
+    if (problem.ok() && m.x0.size() != 0 && m.x0.size() != n) {
+      dt.get("x0").fail("must have nx = " + std::to_string(n) + " entries");
+    }
   }
-  if (Error e = readVector(root, "discrete.x0", m.x0); e.code != ErrorCode::kOk) return e;
-  if (m.x0.size() != 0 && m.x0.size() != n)
-    return makeError(ErrorCode::kDimensionMismatch, "model file: discrete.x0 must have nx entries");
-  if (Error e = readVector(root, "fit_percent.estimation", m.fit_estimation);
-      e.code != ErrorCode::kOk)
-    return e;
-  if (Error e = readVector(root, "fit_percent.validation", m.fit_validation);
-      e.code != ErrorCode::kOk)
-    return e;
-  if (Error e = readChannels(root, "inputs", m.inputs); e.code != ErrorCode::kOk) return e;
-  if (Error e = readChannels(root, "outputs", m.outputs); e.code != ErrorCode::kOk) return e;
-  if (root.has("method")) {
-    auto s = root.string("method");
-    if (!s.ok()) return jsonError(s.error());
-    m.method = s.value();
+  if (const json_file::Node fit = root.find("fit_percent"); !fit.absent()) {
+    fit.onlyKeys({"estimation", "validation"});
+    m.fit_estimation = readVector(fit.find("estimation"), json_file::Range::atMost(100));
+    m.fit_validation = readVector(fit.find("validation"), json_file::Range::atMost(100));
   }
-  if (const json::Value* prov = doc.value().find("dataset"); prov != nullptr && prov->isObject()) {
-    for (const auto& mem : prov->asObject())
-      m.dataset.emplace_back(mem.key, mem.value.isString() ? mem.value.asString() : std::string());
+  m.inputs = readChannels(root.find("inputs"));
+  m.outputs = readChannels(root.find("outputs"));
+  m.method = root.find("method").string();
+  if (const json_file::Node prov = root.find("dataset"); !prov.absent()) {
+    for (const std::string& key : prov.keys()) m.dataset.emplace_back(key, prov.get(key).string());
   }
-  if (Status s = model::validate(m.continuous); !s.ok())
-    return makeError(s.code, std::string("model file: ") + s.message);
+  if (const json_file::Node notes = root.find("notes"); !notes.absent()) {
+    for (std::size_t i = 0; i < notes.size(); ++i) m.notes.push_back(notes.at(i).string());
+  }
+  if (!problem.ok()) return makeError(ErrorCode::kParse, problem.message);
+  if (Status s = model::validate(m.continuous); !s.ok()) return makeError(s.code, s.message);
   return m;
 }
 
+}  // namespace
+
+Expected<std::string> modelToJson(const ModelFile& m) {
+  const auto doc = modelToDocument(m);
+  if (!doc.ok()) return doc.error();
+  return json_file::dump(doc.value());
+}
+
+Expected<ModelFile> modelFromJson(const std::string& text) {
+  const auto doc = json_file::parse(text);
+  if (!doc.ok()) return doc.error();
+  return modelFromDocument(doc.value());
+}
+
 Error writeModelJson(const ModelFile& m, const std::string& path) {
-  Expected<std::string> text = modelToJson(m);
-  if (!text.ok()) return text.error();
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return makeError(ErrorCode::kIo, "cannot open '" + path + "' for writing");
-  out << text.value();
-  out.flush();
-  if (!out) return makeError(ErrorCode::kIo, "write to '" + path + "' failed");
+  const auto doc = modelToDocument(m);
+  if (!doc.ok()) return doc.error();
+  if (Error e = json_file::writeFile(path, doc.value()); e.code != ErrorCode::kOk) {
+    return makeError(e.code, path + ": " + e.message);
+  }
   return {};
 }
 
 Expected<ModelFile> readModelJson(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return makeError(ErrorCode::kIo, "cannot open '" + path + "' for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  Expected<ModelFile> m = modelFromJson(ss.str());
+  const auto doc = json_file::readFile(path);
+  Expected<ModelFile> m = doc.ok() ? modelFromDocument(doc.value()) : Expected<ModelFile>(doc.error());
   if (!m.ok()) return makeError(m.error().code, path + ": " + m.error().message);
   return m;
 }
@@ -271,7 +237,7 @@ Expected<std::string> exportOctave(const ModelFile& m) {
   s += "Bc = " + octMatrix(m.continuous.B) + ";\n";
   s += "Cc = " + octMatrix(m.continuous.C) + ";\n";
   s += "Dc = " + octMatrix(m.continuous.D) + ";\n";
-  s += "Ts = " + json::formatNumber(m.ts) + ";\n";
+  s += "Ts = " + formatNumber(m.ts) + ";\n";
   s += "K = " +
        octMatrix(m.K.size() ? m.K : Eigen::MatrixXd::Zero(m.continuous.nx(), m.continuous.ny())) +
        ";  % discrete predictor gain\n";
@@ -321,7 +287,7 @@ Expected<std::string> exportCHeader(const ModelFile& m, const std::string& prefi
        up + "_H\n\n";
   s += "#define " + up + "_NX " + std::to_string(d->nx()) + "\n#define " + up + "_NU " +
        std::to_string(d->nu()) + "\n#define " + up + "_NY " + std::to_string(d->ny()) + "\n";
-  s += "static const double " + prefix + "_ts = " + json::formatNumber(m.ts) + "; /* [s] */\n";
+  s += "static const double " + prefix + "_ts = " + formatNumber(m.ts) + "; /* [s] */\n";
   s += cArray(prefix + "_A", d->A) + cArray(prefix + "_B", d->B) + cArray(prefix + "_C", d->C) +
        cArray(prefix + "_D", d->D);
   s += cArray(prefix + "_K", m.K.size() ? m.K : Eigen::MatrixXd::Zero(d->nx(), d->ny()));

@@ -25,11 +25,15 @@ struct ModelFile {
   Eigen::VectorXd fit_validation;  // [%] per output (may be empty)
   std::string method;              // e.g. "MOESP i=15 + PEM (simulation focus)"
   std::vector<std::pair<std::string, std::string>> dataset;  // provenance of the estimation data
+  std::vector<std::string> notes;  // free text kept with the model (the paper's file has some)
 
   // ZOH discretisation at ts (C, D unchanged).
   Expected<model::StateSpaceXd> discrete() const;
 };
 
+// The model file format "motorlab-model", version 1 (the only one so far): every key checked,
+// a missing one, a wrong type, a value out of range or an unknown key is an error naming it.
+// readModelJson's messages start with the path, once.
 Expected<std::string> modelToJson(const ModelFile& m);
 Expected<ModelFile> modelFromJson(const std::string& text);
 Error writeModelJson(const ModelFile& m, const std::string& path);

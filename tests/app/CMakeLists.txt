@@ -3,6 +3,13 @@ motorlab_add_qt_test(test_app_sim_link motorlab_app test_sim_link.cpp)
 
 motorlab_add_qt_test(test_app_rig_preview motorlab_app test_rig_preview.cpp)
 
+# Each JSON file format's reader against its old version's fixture and bad files.
+if(TARGET motorlab_ident)
+  motorlab_add_qt_test(test_app_file_formats motorlab_app test_file_formats.cpp)
+  target_link_libraries(test_app_file_formats PRIVATE motorlab_ident motorlab_plant_preset)
+  target_compile_definitions(test_app_file_formats PRIVATE MOTORLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
 motorlab_add_qt_test(test_app_serial_pty motorlab_app test_serial_pty.cpp)
 add_dependencies(test_app_serial_pty motorlab-sim)
 target_compile_definitions(test_app_serial_pty PRIVATE

@@ -20,6 +20,8 @@
 #include <QImage>
 #include <QJsonArray>
 #include <QJsonDocument>
+
+#include "app/files/metrics_file.hpp"
 #include <QJsonObject>
 #include <QProcess>
 #include <QStandardPaths>
@@ -46,12 +48,10 @@ QJsonObject replicate(const QString& dir, const QStringList& extra, int timeoutM
                 .arg(QString::fromUtf8(p.readAllStandardError()));
     return {};
   }
-  QFile f(QDir(dir).filePath("metrics.json"));
-  if (!f.open(QIODevice::ReadOnly)) {
-    error = QStringLiteral("no metrics.json in %1").arg(dir);
-    return {};
-  }
-  return QJsonDocument::fromJson(f.readAll()).object();
+  // Through the format's own strict reader: what replicate writes must read back.
+  QJsonObject metrics;
+  if (!motorlab::app::readMetricsFile(QDir(dir).filePath("metrics.json"), metrics, error)) return {};
+  return metrics;
 }
 
 double metric(const QJsonObject& m, const char* run, const char* key) {

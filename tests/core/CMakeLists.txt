@@ -4,7 +4,6 @@ motorlab_golden(golden_core.hpp golden/gen_core_golden.py
 add_custom_target(golden_core DEPENDS "${CMAKE_CURRENT_BINARY_DIR}/golden_core.hpp")
 set(MOTORLAB_GOLDEN_CORE_DIR "${CMAKE_CURRENT_BINARY_DIR}")
 
-add_subdirectory(json)
 add_subdirectory(model)
 add_subdirectory(mpc)
 add_subdirectory(estimate)

@@ -1,4 +1,4 @@
-# libFuzzer targets (clang only): fuzz_decoder (protocol), fuzz_json (the JSON parser). Two ways in:
+# libFuzzer target (clang only): fuzz_decoder (protocol). Two ways in:
 #   - from the main tree: if(MOTORLAB_FUZZ) add_subdirectory(fuzz) endif() in tests/CMakeLists.txt
 #   - standalone, as tools/fuzz.sh does: cmake -S tests/fuzz -B build/fuzz -DCMAKE_CXX_COMPILER=clang++
 cmake_minimum_required(VERSION 3.25)
@@ -26,12 +26,6 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
                          -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   target_link_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
 
-  add_executable(fuzz_json fuzz_json.cpp "${MOTORLAB_ROOT}/core/common/json/json.cpp")
-  target_include_directories(fuzz_json PRIVATE "${MOTORLAB_ROOT}")
-  target_compile_options(fuzz_json PRIVATE -fsanitize=fuzzer,address,undefined
-                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
-  target_link_options(fuzz_json PRIVATE -fsanitize=fuzzer,address,undefined)
-
   # Seed corpus: one file per message type and a few streams, written by a script.
   set(MOTORLAB_FUZZ_CORPUS "${CMAKE_CURRENT_BINARY_DIR}/corpus-seed")
   add_custom_command(
@@ -43,7 +37,6 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     COMMENT "fuzz seed corpus")
   add_custom_target(fuzz_corpus DEPENDS "${MOTORLAB_FUZZ_CORPUS}/.stamp")
   add_dependencies(fuzz_decoder fuzz_corpus)
-  add_dependencies(fuzz_json fuzz_corpus)
 elseif(MOTORLAB_FUZZ)
   message(STATUS "MOTORLAB_FUZZ: skipped, libFuzzer needs clang (compiler is ${CMAKE_CXX_COMPILER_ID})")
 endif()

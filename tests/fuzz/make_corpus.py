@@ -71,17 +71,6 @@ payloads = {
 
 out_dir = sys.argv[1]
 os.makedirs(out_dir, exist_ok=True)
-json_dir = os.path.join(out_dir, "json")
-os.makedirs(json_dir, exist_ok=True)
-json_seeds = {
-    "preset": '{"name": "default", "plant": {"R": 0.6, "L": 1.5e-3, "countsPerRev": 2000}}',
-    "model": '{"Ts": 0.02, "A": [[1, 0.02], [0, 0.9]], "B": [[0.001], [0.05]], "ok": true}',
-    "strings": '["a\\n\\u00e9\\ud83d\\ude00", "\u00e9", null, -0.0, 1e-300]',
-    "bad": '{"a": [1, 2,], "b" 3}',
-}
-for name, text in json_seeds.items():
-    with open(os.path.join(json_dir, name + ".json"), "w", encoding="utf-8") as fh:
-        fh.write(text)
 stream = bytearray()
 for seq, (name, (t, payload)) in enumerate(payloads.items()):
     wire = frame(t, seq, payload)

@@ -77,19 +77,17 @@ class TestControlPage : public QObject {
 
     const auto d = m_model->discrete();
     QVERIFY(d.ok());
-    QJsonObject expected;
+    motorlab::app::ControllerFile expected;
     QVERIFY(wf::designController(d.value(), proto::SetMpc{}, expected).ok());
-    const QJsonObject got = page.designResult();
-    QCOMPARE(got["Ky"].toArray(), expected["Ky"].toArray());
-    QCOMPARE(got["Kmpc"].toArray(), expected["Kmpc"].toArray());
-    QCOMPARE(got["Kmpc"].toArray().size(), 6);  // [Δx (4); y (2)]
-    QVERIFY(find<QLabel>(page, "gainsLabel")
-                ->text()
-                .contains(QString::number(expected["Ky"].toArray()[0].toDouble(), 'g', 4)));
+    const motorlab::app::ControllerFile& got = page.designResult();
+    QVERIFY(got.ky == expected.ky);
+    QVERIFY(got.kmpc == expected.kmpc);
+    QCOMPARE(got.kmpc.size(), std::size_t{6});  // [Δx (4); y (2)]
+    QVERIFY(find<QLabel>(page, "gainsLabel")->text().contains(QString::number(expected.ky[0], 'g', 4)));
 
     // Previews: the model tracks itself tightly; the rig (sensorless, nonlinear) lands within
     // the paper's 0.1 m.
-    const QJsonObject p = got["preview"].toObject();
+    const QJsonObject p = page.previewResult();
     const double modelStep = p["model_step"].toObject()["final_error_m"].toDouble();
     const double rigStep = p["device_step"].toObject()["final_error_m"].toDouble();
     const double rigSine = p["device_sine"].toObject()["rms_error_m"].toDouble();

@@ -4,13 +4,10 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
-#include <QFile>
 #include <QFormLayout>
 #include <QGridLayout>
 #include <QGroupBox>
 #include <QHBoxLayout>
-#include <QJsonArray>
-#include <QJsonDocument>
 #include <QLabel>
 #include <QPushButton>
 #include <QSettings>
@@ -55,9 +52,9 @@ protocol::SetReference previewReference(protocol::ReferenceKind kind) {
   return r;
 }
 
-QString vectorText(const QJsonArray& a) {
+QString vectorText(const std::vector<double>& a) {
   QStringList parts;
-  for (const QJsonValue& v : a) parts << QString::number(v.toDouble(), 'g', 4);
+  for (double v : a) parts << QString::number(v, 'g', 4);
   return QStringLiteral("[%1]").arg(parts.join(QStringLiteral(", ")));
 }
 
@@ -95,6 +92,7 @@ ControlPage::ControlPage(LinkManager& links, Workspace& workspace, QWidget* pare
   });
   connect(&workspace, &Workspace::modelChanged, this, [this] {
     m_design = {};
+    m_previewMetricsByRun = {};
     m_gains->setText(tr("No design yet."));
     updateButtons();
   });
@@ -480,7 +478,7 @@ bool ControlPage::design(QString* errorOut) {
     return fail(tr("the model cannot be discretised: %1")
                     .arg(QString::fromStdString(discrete.error().message)));
   const model::StateSpaceXd& d = discrete.value();
-  QJsonObject out;
+  app::ControllerFile out;
   if (const auto s = app::workflow::designController(d, m, out); !s.ok()) return fail(s.message);
 
   // Previews: the linear model (the design's own view) and the rig (what the device will do).
@@ -548,12 +546,12 @@ bool ControlPage::design(QString* errorOut) {
     r.plot->replot();
   }
   if (!rigError.isEmpty()) preview["device_error"] = rigError;
-  out["preview"] = preview;
   m_design = out;
+  m_previewMetricsByRun = preview;
 
   m_gains->setText(tr("Ky = %1\nKmpc = %2\n%3 constraints, Ts %4 s")
-                       .arg(vectorText(out["Ky"].toArray()), vectorText(out["Kmpc"].toArray()))
-                       .arg(out["constraints"].toInt())
+                       .arg(vectorText(out.ky), vectorText(out.kmpc))
+                       .arg(out.constraints)
                        .arg(d.ts));
   const auto line = [&](const char* key, const QString& label) {
     const QJsonObject p = preview[QLatin1String(key)].toObject();
@@ -578,7 +576,7 @@ bool ControlPage::design(QString* errorOut) {
   // Multiply-adds of one step: predictions F·xa, the free response projected on Φ, and the
   // worst Hildreth sweep count over all constraint rows.
   const int nAug = d.nx() + d.ny();
-  const int rows = out["constraints"].toInt();
+  const int rows = out.constraints;
   const double macs = static_cast<double>(m.np) * d.ny() * nAug +
                       static_cast<double>(m.nc) * m.np * d.ny() + itMax * rows * rows +
                       static_cast<double>(rows) * (m.nc + nAug);
@@ -679,18 +677,12 @@ bool ControlPage::sendToDevice(Send what, const Accepted& design, QString& error
     error = QString::fromStdString(discrete.error().message);
     return false;
   }
-  QJsonObject gains;
-  if (const auto s = app::workflow::designController(discrete.value(), design.mpc, gains);
+  Accepted sent = design;
+  if (const auto s = app::workflow::designController(discrete.value(), design.mpc, sent.design);
       !s.ok()) {
     error = s.message;
     return false;
   }
-  Accepted sent = design;
-  sent.ky.clear();
-  sent.kmpc.clear();
-  for (const QJsonValue& v : gains["Ky"].toArray()) sent.ky.push_back(v.toDouble());
-  for (const QJsonValue& v : gains["Kmpc"].toArray()) sent.kmpc.push_back(v.toDouble());
-  sent.design = gains;
   auto* seq = new app::CommandSequence(m_link, this);
   const bool mpcOnly = what == Send::kRetune || (what == Send::kRevert && deviceInClosedLoop());
   if (!mpcOnly) seq->add(protocol::setModelFrom(discrete.value()));
@@ -757,28 +749,19 @@ void ControlPage::onSequenceDone(bool ok, const QString& message) {
 }
 
 void ControlPage::saveController(const Accepted& design, const QString& summary) {
-  // The designController fields of what was sent, so the file and the device agree even if
-  // the Workspace's model changed while the device answered.
-  QJsonObject o = design.design;
-  if (o.isEmpty()) return;
-  o["estimator"] =
-      design.estimator.kind == protocol::EstimatorKind::kKalman ? "kalman" : "sensorless";
-  o["reference_preview"] = (design.mpc.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
-  if ((design.mpc.flags & protocol::SetMpc::kFlagOutputBounds) != 0) {
-    o["y_min"] = QJsonArray{design.mpc.yMin[0], design.mpc.yMin[1]};
-    o["y_max"] = QJsonArray{design.mpc.yMax[0], design.mpc.yMax[1]};
-  }
-  o["model"] = m_workspace.modelPath();
+  // The design of what was sent, so the file and the device agree even if the Workspace's
+  // model changed while the device answered.
+  if (design.design.ky.empty()) return;
+  app::ControllerFile file = design.design;
+  file.estimator = design.estimator;
+  file.model = m_workspace.modelPath();
   const QString path = m_workspace.newPath(QStringLiteral("controller"), QStringLiteral("mpc"),
                                            QStringLiteral("json"));
-  QFile f(path);
   QString error;
-  if (path.isEmpty() || !f.open(QIODevice::WriteOnly | QIODevice::NewOnly)) {
-    setStatus(tr("The controller could not be saved in the session (%1).").arg(path), true);
+  if (path.isEmpty() || !app::writeControllerFile(file, path, error)) {
+    setStatus(tr("The controller could not be saved in the session (%1).").arg(error.isEmpty() ? path : error), true);
     return;
   }
-  f.write(QJsonDocument(o).toJson());
-  f.close();
   m_applying = true;  // the session reload this may cause is our own controller
   if (!m_workspace.addFile(QStringLiteral("controller"), path, summary, error)) {
     setStatus(tr("The controller could not be registered in the session: %1").arg(error), true);
@@ -806,18 +789,18 @@ void ControlPage::onControllerInfo(const protocol::ControllerInfo& info) {
   if (!m_expectInfo) return;  // e.g. after SET_MODEL, still with the previous MPC
   m_expectInfo = false;
   const Accepted& d = m_inFlight;  // the SET_MPC the device just accepted
-  const bool sizes = info.nx + info.ny == static_cast<int>(d.kmpc.size()) &&
-                     info.ny == static_cast<int>(d.ky.size());
+  const bool sizes = info.nx + info.ny == static_cast<int>(d.design.kmpc.size()) &&
+                     info.ny == static_cast<int>(d.design.ky.size());
   const bool horizons = info.np == d.mpc.np && info.nc == d.mpc.nc;
   double largest = 0, diff = 0;
   if (sizes) {
-    for (std::size_t i = 0; i < d.ky.size(); ++i) {
-      largest = std::max(largest, std::abs(d.ky[i]));
-      diff = std::max(diff, std::abs(d.ky[i] - info.ky[i]));
+    for (std::size_t i = 0; i < d.design.ky.size(); ++i) {
+      largest = std::max(largest, std::abs(d.design.ky[i]));
+      diff = std::max(diff, std::abs(d.design.ky[i] - info.ky[i]));
     }
-    for (std::size_t i = 0; i < d.kmpc.size(); ++i) {
-      largest = std::max(largest, std::abs(d.kmpc[i]));
-      diff = std::max(diff, std::abs(d.kmpc[i] - info.kmpc[i]));
+    for (std::size_t i = 0; i < d.design.kmpc.size(); ++i) {
+      largest = std::max(largest, std::abs(d.design.kmpc[i]));
+      diff = std::max(diff, std::abs(d.design.kmpc[i] - info.kmpc[i]));
     }
   }
   const double relative = largest > 0 ? diff / largest : diff;
@@ -841,7 +824,7 @@ void ControlPage::onControllerInfo(const protocol::ControllerInfo& info) {
                     "gains.")
                      .arg(info.nx)
                      .arg(info.ny)
-                     .arg(d.kmpc.size())
+                     .arg(d.design.kmpc.size())
         : !horizons
             ? tr("MISMATCH: the device runs Np %1, Nc %2; the design has Np %3, Nc %4.")
                   .arg(info.np)

@@ -29,6 +29,8 @@
 #pragma once
 
 #include <QJsonObject>
+
+#include "app/files/controller_file.hpp"
 #include <QPointer>
 #include <QTimer>
 #include <QWidget>
@@ -85,10 +87,11 @@ class ControlPage : public QWidget {
   // Puts the settings before the last edit back; false when there is nothing to undo.
   bool undo();
 
-  // The design of the last successful design(): the fields of designController ("Ky",
-  // "Kmpc", "Np", ...) and "preview": {model_step, model_sine, device_step, device_sine}, each
+  // The design of the last successful design() (app::workflow::designController's), and its
+  // previews: {model_step, model_sine, device_step, device_sine}, each
   // app::workflow::trackingMetrics of that closed loop.
-  QJsonObject designResult() const { return m_design; }
+  const app::ControllerFile& designResult() const { return m_design; }
+  QJsonObject previewResult() const { return m_previewMetricsByRun; }
   // The controllers the device accepted, oldest first; the last is on the device.
   int acceptedCount() const { return static_cast<int>(m_accepted.size()); }
   protocol::SetMpc acceptedMpc() const;
@@ -106,8 +109,7 @@ class ControlPage : public QWidget {
   struct Accepted {
     protocol::SetMpc mpc;
     protocol::SetEstimator estimator;
-    std::vector<double> ky, kmpc;  // the design's gains (filled when sent)
-    QJsonObject design;            // app::workflow::designController's fields (filled when sent)
+    app::ControllerFile design;  // app::workflow::designController's (filled when sent)
   };
   enum class Send { kUpload, kRetune, kRevert };
 
@@ -115,7 +117,7 @@ class ControlPage : public QWidget {
   void onLinkChanged(app::DeviceLink* link);
   void onSettingEdited(QObject* source);
   void applyToWidgets(const protocol::SetMpc& mpc, const protocol::SetEstimator& estimator);
-  Accepted currentSettings() const { return {mpcSettings(), estimatorSettings(), {}, {}, {}}; }
+  Accepted currentSettings() const { return {mpcSettings(), estimatorSettings(), {}}; }
   bool deviceInClosedLoop() const;
   double deviceTs() const;
   bool validate(const protocol::SetMpc& m, QString& error) const;
@@ -161,7 +163,8 @@ class ControlPage : public QWidget {
   QCustomPlot* m_stepPlot = nullptr;
   QCustomPlot* m_sinePlot = nullptr;
 
-  QJsonObject m_design;
+  app::ControllerFile m_design;
+  QJsonObject m_previewMetricsByRun;
   std::vector<Accepted> m_accepted;
   app::CommandSequence* m_sequence = nullptr;
   Send m_sending = Send::kUpload;

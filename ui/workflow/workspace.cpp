@@ -3,60 +3,12 @@
 #include <QDateTime>
 #include <QDir>
 #include <QFileInfo>
-#include <QFile>
-#include <QJsonArray>
-#include <QJsonDocument>
-#include <QJsonObject>
 #include <QStandardPaths>
 
+#include "app/files/controller_file.hpp"
 #include "core/ident/model_file.hpp"
 
 namespace motorlab::ui {
-
-namespace {
-
-// Reads back the SET_MPC fields of a controller file the Control page wrote (the format of
-// app::cli::designController plus "estimator"). False if it is not one.
-bool readController(const QString& path, protocol::SetMpc& mpc, protocol::SetEstimator& est) {
-  QFile f(path);
-  if (!f.open(QIODevice::ReadOnly)) return false;
-  const QJsonObject o = QJsonDocument::fromJson(f.readAll()).object();
-  if (o.value("format").toString() != QLatin1String("motorlab-controller")) return false;
-  protocol::SetMpc m;
-  m.np = static_cast<std::uint8_t>(o.value("Np").toInt(m.np));
-  m.nc = static_cast<std::uint8_t>(o.value("Nc").toInt(m.nc));
-  m.rWeight = static_cast<float>(o.value("R").toDouble(m.rWeight));
-  const QJsonArray w = o.value("output_weights").toArray();
-  for (int i = 0; i < w.size() && i < protocol::kMaxNy; ++i)
-    m.outputWeight[static_cast<std::size_t>(i)] = static_cast<float>(w[i].toDouble());
-  const QJsonArray u = o.value("u_limits_percent").toArray();
-  if (u.size() == 2) {
-    m.uMin = static_cast<float>(u[0].toDouble());
-    m.uMax = static_cast<float>(u[1].toDouble());
-  }
-  const QJsonArray du = o.value("du_limits_percent").toArray();
-  if (du.size() == 2) {
-    m.duMin = static_cast<float>(du[0].toDouble());
-    m.duMax = static_cast<float>(du[1].toDouble());
-  }
-  if (o.value("reference_preview").toBool()) m.flags |= protocol::SetMpc::kFlagReferencePreview;
-  const QJsonArray ylo = o.value("y_min").toArray();
-  const QJsonArray yhi = o.value("y_max").toArray();
-  if (ylo.size() == protocol::kMaxNy && yhi.size() == protocol::kMaxNy) {
-    m.flags |= protocol::SetMpc::kFlagOutputBounds;
-    for (int i = 0; i < protocol::kMaxNy; ++i) {
-      m.yMin[static_cast<std::size_t>(i)] = static_cast<float>(ylo[i].toDouble());
-      m.yMax[static_cast<std::size_t>(i)] = static_cast<float>(yhi[i].toDouble());
-    }
-  }
-  protocol::SetEstimator e;
-  if (o.value("estimator").toString() == QLatin1String("kalman")) e.kind = protocol::EstimatorKind::kKalman;
-  mpc = m;
-  est = e;
-  return true;
-}
-
-}  // namespace
 
 Workspace::Workspace(QObject* parent) : QObject(parent) {}
 Workspace::~Workspace() = default;
@@ -156,6 +108,7 @@ void Workspace::reloadLatest() {
   m_model.reset();
   m_modelPath.clear();
   m_hasController = false;
+  m_refused.clear();
   const QDir root(m_session.root());
   for (const app::SessionEntry& e : m_session.entries()) {
     const QString path = root.filePath(e.path);
@@ -164,9 +117,19 @@ void Workspace::reloadLatest() {
       if (m.ok()) {
         m_model = std::make_unique<ident::ModelFile>(m.value());
         m_modelPath = path;
+      } else {
+        m_refused << QString::fromStdString(m.error().message);
       }
     } else if (e.kind == QLatin1String("controller")) {
-      m_hasController = readController(path, m_mpc, m_estimator) || m_hasController;
+      app::ControllerFile c;
+      QString error;
+      if (app::readControllerFile(path, c, error)) {
+        m_mpc = c.mpc;
+        m_estimator = c.estimator;
+        m_hasController = true;
+      } else {
+        m_refused << error;
+      }
     }
   }
   emit modelChanged();

@@ -33,6 +33,9 @@ class Workspace : public QObject {
   // (saveModel() writes the model into it).
   bool createSession(const QString& folder, const QString& name, QString& error);
   bool openSession(const QString& folder, QString& error);
+  // The model and controller files the last openSession() could not load, each message naming
+  // the file, the key and what is allowed (the latest good ones of each kind are in use).
+  const QStringList& refusedFiles() const { return m_refused; }
   // Opens a new session in defaultSessionRoot() when none is open.
   bool ensureSession(QString& error);
   bool hasSession() const { return m_session.isOpen(); }
@@ -79,6 +82,7 @@ class Workspace : public QObject {
   bool m_hasController = false;
   protocol::SetMpc m_mpc;
   protocol::SetEstimator m_estimator;
+  QStringList m_refused;
 };
 
 }  // namespace motorlab::ui

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <random>
 
-#include "core/common/json/json.hpp"
+#include <charconv>
 #include "core/ident/model_file.hpp"
 #include "core/ident/pem.hpp"
 #include "core/ident/subspace.hpp"
@@ -202,7 +202,7 @@ TEST(IdentModelFile, JsonRoundTripIsExact) {
 
 TEST(IdentModelFile, BadFilesNameTheProblem) {
   Expected<ModelFile> a = modelFromJson(
-      "{\"format\": \"motorlab-model\", \"Ts_s\": 0.02,\n \"continuous\": {\"A\": [[1, 2], [3]]}}");
+      "{\"format\": \"motorlab-model\", \"version\": 1, \"Ts_s\": 0.02,\n \"continuous\": {\"A\": [[1, 2], [3]]}}");
   ASSERT_FALSE(a.ok());
   EXPECT_TRUE(contains(a.error().message, "continuous.A")) << a.error().message;
   Expected<ModelFile> b = modelFromJson("{\"format\": \"other\"}");
@@ -210,13 +210,13 @@ TEST(IdentModelFile, BadFilesNameTheProblem) {
   EXPECT_TRUE(contains(b.error().message, "expected 'motorlab-model'")) << b.error().message;
   Expected<ModelFile> c = modelFromJson("{\"format\": \"motorlab-model\",}");
   ASSERT_FALSE(c.ok());
-  EXPECT_TRUE(contains(c.error().message, "1:"))
-      << c.error().message;  // line:column of the parse error
+  EXPECT_TRUE(contains(c.error().message, "line 1, column "))
+      << c.error().message;  // where the parse error is
   Expected<ModelFile> d = modelFromJson(
-      "{\"format\": \"motorlab-model\", \"Ts_s\": 0.02, \"continuous\": {\"A\": [[1]], \"B\": "
+      "{\"format\": \"motorlab-model\", \"version\": 1, \"Ts_s\": 0.02, \"continuous\": {\"A\": [[1]], \"B\": "
       "[[1], [2]], \"C\": [[1]], \"D\": [[0]]}}");
   ASSERT_FALSE(d.ok());
-  EXPECT_TRUE(contains(d.error().message, "continuous.B must be 1 x")) << d.error().message;
+  EXPECT_TRUE(contains(d.error().message, "continuous.B: must be 1 x")) << d.error().message;
 }
 
 TEST(IdentModelFile, OctaveAndCExports) {
@@ -234,7 +234,9 @@ TEST(IdentModelFile, OctaveAndCExports) {
   EXPECT_TRUE(contains(h.value(), "static const double paper_model_ts = 0.02;"));
   Expected<model::StateSpaceXd> d = m.discrete();
   ASSERT_TRUE(d.ok());
-  EXPECT_TRUE(contains(h.value(), json::formatNumber(d->A(0, 0))));
+  char shortest[32];  // the exports write each number in its shortest round-trip form
+  const auto end = std::to_chars(shortest, shortest + sizeof shortest, d->A(0, 0)).ptr;
+  EXPECT_TRUE(contains(h.value(), std::string(shortest, end)));
   Expected<std::string> bad = exportCHeader(m, "9lives");
   ASSERT_FALSE(bad.ok());
   EXPECT_TRUE(contains(bad.error().message, "not a C identifier"));

@@ -5,12 +5,10 @@
 #include <cstdio>
 #include <string>
 
-#include "core/common/json/json.hpp"
 #include "core/plant/plant.hpp"
 #include "core/plant/preset_json.hpp"
 
 namespace pl = motorlab::plant;
-namespace json = motorlab::json;
 
 namespace {
 
@@ -296,7 +294,7 @@ TEST(Plant, ValidationNamesTheParameter) {
 
 TEST(PlantPreset, DefaultFileHoldsTheDefaults) {
   auto preset = pl::loadPreset(MOTORLAB_RESOURCES_DIR "/plants/default.json");
-  ASSERT_TRUE(preset.ok()) << preset.error().toString();
+  ASSERT_TRUE(preset.ok()) << preset.error().message;
   EXPECT_EQ(preset->name, "default");
   EXPECT_TRUE(preset->warnings.empty()) << preset->warnings.front();
   const pl::PlantParams<double> d;
@@ -316,7 +314,7 @@ TEST(PlantPreset, DefaultFileHoldsTheDefaults) {
 
 TEST(PlantPreset, HeavyLoadIsSlower) {
   auto preset = pl::loadPreset(MOTORLAB_RESOURCES_DIR "/plants/heavy_load.json");
-  ASSERT_TRUE(preset.ok()) << preset.error().toString();
+  ASSERT_TRUE(preset.ok()) << preset.error().message;
   EXPECT_TRUE(preset->warnings.empty());
   EXPECT_EQ(preset->params.J, 0.08);
   EXPECT_EQ(preset->params.seed, 7u);
@@ -329,10 +327,9 @@ TEST(PlantPreset, HeavyLoadIsSlower) {
 }
 
 TEST(PlantPreset, MissingFieldsKeepDefaultsAndAreListed) {
-  const auto doc = json::parse(R"({"name": "x", "plant": {"R": 0.7, "tauc": 0.4}})");
-  ASSERT_TRUE(doc.ok());
-  auto preset = pl::presetFromJson(doc.value());
-  ASSERT_TRUE(preset.ok()) << preset.error().toString();
+  // A version 0 preset (no "format"): every key optional, unknown keys ignored, both listed.
+  auto preset = pl::presetFromJson(R"({"name": "x", "plant": {"R": 0.7, "tauc": 0.4}})");
+  ASSERT_TRUE(preset.ok()) << preset.error().message;
   EXPECT_EQ(preset->params.R, 0.7);
   EXPECT_EQ(preset->params.tauC, 0.5);  // the misspelt key did not set it
   const auto& w = preset->warnings;
@@ -345,23 +342,22 @@ TEST(PlantPreset, MissingFieldsKeepDefaultsAndAreListed) {
 
 TEST(PlantPreset, BadFieldsAreErrorsNamingThem) {
   auto errorOf = [](const char* text) {
-    const auto doc = json::parse(text);
-    EXPECT_TRUE(doc.ok()) << text;
-    auto preset = pl::presetFromJson(doc.value());
+    auto preset = pl::presetFromJson(text);
     EXPECT_FALSE(preset.ok()) << text;
-    return preset.ok() ? std::string() : preset.error().toString();
+    return preset.ok() ? std::string() : preset.error().message;
   };
   EXPECT_EQ(errorOf(R"({"plant": {"R": "0.6"}})"), "plant.R: expected a number, got a string");
   EXPECT_EQ(errorOf(R"({"plant": {"J": 0}})"), "plant.J: must be positive");
   EXPECT_EQ(errorOf(R"({"plant": {"deadBand": 75}})"), "plant.deadBand: must be in [0, 50] %");
   EXPECT_EQ(errorOf(R"({"plant": {"countsPerRev": 2000.5}})"),
-            "plant.countsPerRev: expected an integer");
+            "plant.countsPerRev: 2000.5 is not an integer, allowed an integer in [1, 2147483647]");
   EXPECT_EQ(errorOf(R"({"plant": {"countsPerRev": -4}})"),
-            "plant.countsPerRev: must be a positive 32-bit integer");
-  EXPECT_EQ(errorOf(R"({"plant": {"seed": -1}})"), "plant.seed: must be an integer in [0, 2^32)");
+            "plant.countsPerRev: -4 is out of range, allowed an integer in [1, 2147483647]");
+  EXPECT_EQ(errorOf(R"({"plant": {"seed": -1}})"),
+            "plant.seed: -1 is out of range, allowed an integer in [0, 4294967295]");
   EXPECT_EQ(errorOf(R"({"name": 3, "plant": {}})"), "name: expected a string, got a number");
   EXPECT_EQ(errorOf(R"({"motor": {}})"), "plant: missing");
-  EXPECT_EQ(errorOf(R"({"plant": [1]})"), "plant: expected an object, got array");
+  EXPECT_EQ(errorOf(R"({"plant": [1]})"), "plant: expected an object, got an array");
   EXPECT_EQ(errorOf("[]"), "a plant preset must be a JSON object");
 }
 
@@ -375,9 +371,8 @@ TEST(PlantPreset, FileErrorsNameFileLineAndColumn) {
   }
   auto preset = pl::loadPreset(path);
   ASSERT_FALSE(preset.ok());
-  EXPECT_EQ(preset.error().line, 4);
-  EXPECT_EQ(preset.error().column, 10);
-  EXPECT_EQ(preset.error().source, path);
+  EXPECT_EQ(preset.error().message.rfind(path + ": line 4, column 10: syntax error", 0), 0u)
+      << preset.error().message;
 
   // A semantic error in a file keeps the file name too.
   {
@@ -388,7 +383,7 @@ TEST(PlantPreset, FileErrorsNameFileLineAndColumn) {
   }
   preset = pl::loadPreset(path);
   ASSERT_FALSE(preset.ok());
-  EXPECT_EQ(preset.error().toString(), path + ": plant.R: must be positive");
+  EXPECT_EQ(preset.error().message, path + ": plant.R: must be positive");
   std::remove(path.c_str());
 }
 
@@ -398,12 +393,8 @@ TEST(PlantPreset, WriteThenLoadRoundTrips) {
   preset.params.J = 0.0625;
   preset.params.loadTorque = 0.125;
   preset.params.seed = 4000000000u;
-  auto text = json::write(pl::presetToJson(preset));
-  ASSERT_TRUE(text.ok());
-  const auto doc = json::parse(text.value());
-  ASSERT_TRUE(doc.ok());
-  auto back = pl::presetFromJson(doc.value());
-  ASSERT_TRUE(back.ok()) << back.error().toString();
+  auto back = pl::presetFromJson(pl::presetToJson(preset));
+  ASSERT_TRUE(back.ok()) << back.error().message;
   EXPECT_TRUE(back->warnings.empty());
   EXPECT_EQ(back->name, "custom");
   EXPECT_EQ(back->params.J, 0.0625);
