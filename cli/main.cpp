@@ -395,7 +395,7 @@ int cmdTrack(const ParsedOptions& o) {
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);
-  const QJsonObject m = trackingMetrics(samples, plan.reference);
+  const QJsonObject m = trackingMetrics(samples, plan.reference, plan.model.ts);
   QStringList text;
   for (auto it = m.begin(); it != m.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
   emitResult(m, text.join("\n"));

@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "app/link/control_period.hpp"
 #include "core/protocol/model_frame.hpp"
 
 namespace motorlab::app {
 
 namespace {
-constexpr double kTs = 0.02;  // the device's control period [s]
 
 }  // namespace
 
@@ -114,6 +114,11 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
     error = QStringLiteral("the device is not connected");
     return false;
   }
+  ts_ = reportedControlPeriodS(link_);
+  if (ts_ <= 0) {
+    error = QStringLiteral("the device has not reported its control period (no HELLO_ACK yet)");
+    return false;
+  }
   QList<QPair<QString, QString>> meta = metadata;
   if (link_->hasDeviceInfo()) {
     const auto& info = link_->deviceInfo();
@@ -121,7 +126,7 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
                                  .arg(QString::fromLatin1(info.gitHash.data(), static_cast<qsizetype>(qstrnlen(info.gitHash.data(), info.gitHash.size()))))});
   }
   meta.append(qMakePair(QStringLiteral("link"), link_->description()));
-  if (!writer_.open(path, telemetryColumns(), kTs, meta, error)) return false;
+  if (!writer_.open(path, telemetryColumns(), ts_, meta, error)) return false;
   samples_.clear();
   haveFirst_ = false;
   running_ = true;
@@ -161,15 +166,16 @@ bool RunRecorder::startExperiment(const protocol::StartExcitation& excitation, c
   meta.append(qMakePair(QStringLiteral("seed"), QString::number(excitation.seed)));
   if (!begin(path, meta, error)) return false;
   runMode_ = protocol::Mode::kExcitation;
-  plannedSamples_ = static_cast<std::uint32_t>(std::lround(excitation.duration / kTs));
+  plannedSamples_ = static_cast<std::uint32_t>(std::lround(excitation.duration / ts_));
   sequence_->add(excitation);
   return startSequence(error);
 }
 
 bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
                                 const QList<QPair<QString, QString>>& metadata, QString& error) {
-  if (plan.model.nx() < 1 || !plan.model.isDiscrete() || std::abs(plan.model.ts - kTs) > 1e-9) {
-    error = QStringLiteral("the model must be discrete at Ts = %1 s").arg(kTs);
+  const double deviceTs = reportedControlPeriodS(link_);
+  if (plan.model.nx() < 1 || !plan.model.isDiscrete() || std::abs(plan.model.ts - deviceTs) > 1e-9) {
+    error = QStringLiteral("the model must be discrete at the device's Ts = %1 s").arg(deviceTs);
     return false;
   }
   if (!(plan.duration > 0) || !std::isfinite(plan.duration)) {
@@ -193,7 +199,7 @@ bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
   meta.append(qMakePair(QStringLiteral("source"), QStringLiteral("closed loop")));
   if (!begin(path, meta, error)) return false;
   runMode_ = protocol::Mode::kClosedLoop;
-  plannedSamples_ = static_cast<std::uint32_t>(std::lround(plan.duration / kTs));
+  plannedSamples_ = static_cast<std::uint32_t>(std::lround(plan.duration / ts_));
   setpoints_ = plan.setpoints;
   setpointsSent_ = 0;
   setpointBuffer_ = streamed ? link_->deviceInfo().setpointBuffer : 0;
@@ -275,7 +281,7 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
   // The device is at or past this sample, so its buffer has room up to here + its size.
   if (!setpoints_.empty()) sendSetpoints(t.sampleIndex - firstSample_ + setpointBuffer_);
   QString error;
-  if (!writer_.append(telemetryRow(t, firstSample_, kTs), error)) {
+  if (!writer_.append(telemetryRow(t, firstSample_, ts_), error)) {
     finish(RunOutcome::Status::kFailed, error);
     return;
   }

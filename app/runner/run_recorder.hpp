@@ -131,6 +131,7 @@ class RunRecorder : public QObject {
   std::vector<protocol::Telemetry> samples_;
   CommandSequence* sequence_ = nullptr;  // the current run's configuration
   std::vector<float> setpoints_;         // streamed reference of the current run
+  double ts_ = 0.0;                      // [s] the device's control period (HELLO_ACK)
   std::uint32_t setpointsSent_ = 0;
   std::uint32_t setpointBuffer_ = 0;     // the device's buffer [samples]
   QHash<quint8, std::uint32_t> chunkStarts_;  // seq of a chunk sent during the run -> its start

@@ -24,8 +24,6 @@ namespace motorlab::app::workflow {
 
 namespace {
 
-constexpr double kTs = 0.02;
-
 // Waits for a RunRecorder to finish, at most timeoutMs of wall time.
 Step waitForRun(RunRecorder& run, int timeoutMs, RunOutcome& outcome) {
   QEventLoop loop;
@@ -237,7 +235,7 @@ Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& setti
     samples[k].reference = static_cast<float>(trace.reference[k]);
     samples[k].qpIterations = static_cast<std::uint16_t>(trace.solveIterations[k]);
   }
-  metrics = trackingMetrics(samples, reference);
+  metrics = trackingMetrics(samples, reference, d.ts);
   double peak = 0;
   for (double u : trace.u) peak = std::max(peak, std::abs(u));
   metrics["peak_duty_percent"] = peak;
@@ -258,7 +256,7 @@ Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
 }
 
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
-                            const protocol::SetReference& reference) {
+                            const protocol::SetReference& reference, double ts) {
   QJsonObject m;
   const std::size_t n = samples.size();
   if (n == 0) return m;
@@ -276,14 +274,14 @@ QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
   m["samples"] = static_cast<double>(n);
   if (reference.kind == protocol::ReferenceKind::kStep) {
     const double target = reference.offset + reference.amplitude;
-    const auto s = signal::stepMetrics(meas.data(), n, kTs, 0.0, target);
+    const auto s = signal::stepMetrics(meas.data(), n, ts, 0.0, target);
     m["rise_time_s"] = s.riseTime;
     m["overshoot_percent"] = s.overshoot;
     m["settling_time_s"] = s.settlingTime;
     m["final_error_m"] = std::abs(s.finalError);
   } else {
     // After the first period, so the start-up transient is not scored.
-    const auto skip = std::min<std::size_t>(n - 1, static_cast<std::size_t>(reference.period / kTs));
+    const auto skip = std::min<std::size_t>(n - 1, static_cast<std::size_t>(reference.period / ts));
     m["rms_error_m"] = signal::rmsError(meas.data(), ref.data(), n, skip);
     m["max_error_m"] = signal::maxAbsError(meas.data(), ref.data(), n, skip);
   }
@@ -349,9 +347,9 @@ std::vector<double> column(const std::vector<protocol::Telemetry>& s, float prot
   return out;
 }
 
-std::vector<double> timeAxis(std::size_t n) {
+std::vector<double> timeAxis(std::size_t n, double ts) {
   std::vector<double> t(n);
-  for (std::size_t k = 0; k < n; ++k) t[k] = static_cast<double>(k) * kTs;
+  for (std::size_t k = 0; k < n; ++k) t[k] = static_cast<double>(k) * ts;
   return t;
 }
 
@@ -383,11 +381,11 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
 
   FigureData f2{"fig2_excitation", "Fig. 2 - random PWM excitation (estimation run)",
                 "The duty the device applied during the estimation experiment (the paper's Fig. 2).",
-                QStringLiteral("time [s]"), timeAxis(static_cast<std::size_t>(e.u.cols())), {}};
+                QStringLiteral("time [s]"), timeAxis(static_cast<std::size_t>(e.u.cols()), discrete.ts), {}};
   f2.panels.push_back({"duty [%]", {{"u", row(e.u, 0), false}}});
   figures.push_back(f2);
 
-  const auto tv = timeAxis(static_cast<std::size_t>(v.y.cols()));
+  const auto tv = timeAxis(static_cast<std::size_t>(v.y.cols()), discrete.ts);
   FigureData f3{"fig3_position_validation", "Fig. 3 - position validation",
                 QStringLiteral("Measured position of the validation run against the model's simulation from an "
                                "estimated initial state; fit %1 % (the paper's Fig. 3).").arg(fitText(0)),
@@ -411,7 +409,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     FigureData f{"fig6_step_tracking", "Fig. 6 - 2 m step, sensorless",
                  "Sensorless MPC (the model is the position sensor) on a 2 m step: the reference, the "
                  "model's estimate the MPC controls, and the encoder that judges it (the paper's Fig. 6).",
-                 QStringLiteral("time [s]"), timeAxis(s.size()), {}};
+                 QStringLiteral("time [s]"), timeAxis(s.size(), discrete.ts), {}};
     f.panels.push_back({"position [m]", {{"reference", column(s, &T::reference), true},
                                          {"estimate", column(s, &T::estimatedPosition), false},
                                          {"encoder", column(s, &T::measuredPosition), false}}});
@@ -423,7 +421,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     FigureData f{"fig7_sine_tracking", "Fig. 7 - 2 m sine (10 s period), sensorless, with and without preview",
                  "Sensorless MPC on a 2 m, 10 s sine: the encoder without and with reference preview, and "
                  "the estimate with preview (the paper's Fig. 7).",
-                 QStringLiteral("time [s]"), timeAxis(std::max(plain.size(), preview.size())), {}};
+                 QStringLiteral("time [s]"), timeAxis(std::max(plain.size(), preview.size()), discrete.ts), {}};
     f.panels.push_back({"position [m]", {{"reference", column(preview, &T::reference), true},
                                          {"encoder, no preview", column(plain, &T::measuredPosition), false},
                                          {"encoder, preview", column(preview, &T::measuredPosition), false},
@@ -432,7 +430,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     FigureData f8{"fig8_sine_speed", "Fig. 8 - speed during the sine tracking (preview)",
                   "Speed during the sensorless sine tracking with preview: the encoder's and the model's "
                   "(the paper's Fig. 8).",
-                  QStringLiteral("time [s]"), timeAxis(preview.size()), {}};
+                  QStringLiteral("time [s]"), timeAxis(preview.size(), discrete.ts), {}};
     f8.panels.push_back({"speed [m/s]", {{"encoder", column(preview, &T::measuredSpeed), false},
                                          {"estimate", column(preview, &T::estimatedSpeed), true}}});
     figures.push_back(f8);
@@ -445,7 +443,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     FigureData f{"fig9_encoder_feedback", "Encoder feedback against sensorless (no figure in the paper)",
                  "The same MPC with the encoder fed back through a Kalman filter against the sensorless "
                  "runs: the encoder's position on the step (top) and the sine with preview (bottom).",
-                 QStringLiteral("time [s]"), timeAxis(std::max({sl.size(), en.size(), ss.size(), se.size()})), {}};
+                 QStringLiteral("time [s]"), timeAxis(std::max({sl.size(), en.size(), ss.size(), se.size()}), discrete.ts), {}};
     f.panels.push_back({"step position [m]", {{"reference", column(en, &T::reference), true},
                                               {"sensorless", column(sl, &T::measuredPosition), false},
                                               {"encoder feedback", column(en, &T::measuredPosition), false}}});
@@ -558,7 +556,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   if (const auto val = ident::readCsv(validation.toStdString()); val.ok()) {
     QJsonArray byLength;
     for (const double seconds : {10.0, 20.0, 30.0, 60.0}) {
-      const auto n = static_cast<Eigen::Index>(std::lround(seconds / kTs));
+      const auto n = static_cast<Eigen::Index>(std::lround(seconds / discrete.value().ts));
       if (n > val.value().u.cols()) break;
       const auto c = ident::compare(discrete.value(), val.value().u.leftCols(n), val.value().y.leftCols(n));
       if (!c.ok()) break;
@@ -604,7 +602,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       samples.clear();
       if (Step again = runTracking(*link, plan, path, progress, samples); !again.ok()) return again;
     }
-    tracking[r.name] = trackingMetrics(samples, plan.reference);
+    tracking[r.name] = trackingMetrics(samples, plan.reference, plan.model.ts);
     runs[r.name] = std::move(samples);
   }
   link->close();
@@ -614,7 +612,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   QJsonObject settings;
   settings["Np"] = 30;
   settings["Nc"] = 4;
-  settings["Ts_s"] = kTs;
+  settings["Ts_s"] = discrete.value().ts;  // the device's period: the recordings are at it
   settings["R"] = 0.1;
   settings["output_weights"] = QJsonArray{1.0, 0.0};
   settings["duty_limits_percent"] = QJsonArray{-100.0, 100.0};
@@ -668,7 +666,8 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
                        "holds every number below.\n\n")
             .arg(metrics["device"].toString(), metrics["schedule"].toString());
   md += "## Settings (the paper's Table 1)\n\n| parameter | paper | here |\n| --- | --- | --- |\n";
-  md += "| prediction horizon Np | 30 | 30 |\n| control horizon Nc | 4 | 4 |\n| sampling time Ts | 0.02 s | 0.02 s |\n";
+  md += QStringLiteral("| prediction horizon Np | 30 | 30 |\n| control horizon Nc | 4 | 4 |\n| sampling time Ts | 0.02 s | %1 s |\n")
+            .arg(metrics["mpc"].toObject()["Ts_s"].toDouble());
   md += "| R (on ΔU) | 0.1 | 0.1 |\n| Q | I(4×4) | output weights position 1, speed 0 |\n";
   md += "| duty limits | — | −100…100 % |\n\n";
   md += "## Identification (order 4, random PWM, inputs and outputs low-passed alike)\n\n";

@@ -69,9 +69,9 @@ Step simulateOnModel(const model::StateSpaceXd& discrete, const protocol::SetMpc
 Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
                  const Progress& progress, std::vector<protocol::Telemetry>& samples);
 
-// Tracking metrics of a run against the encoder (the truth).
+// Tracking metrics of a run against the encoder (the truth), sampled every ts seconds.
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
-                            const protocol::SetReference& reference);
+                            const protocol::SetReference& reference, double ts);
 
 // report.md: the settings beside the paper's Table 1, every metric as tables, and the figures
 // listed in metrics["figures"] beside them.

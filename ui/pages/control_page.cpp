@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "app/link/control_period.hpp"
 #include "app/runner/run_recorder.hpp"
 #include "app/sim/rig_preview.hpp"
 #include "app/workflow/workflow.hpp"
@@ -418,10 +419,9 @@ bool ControlPage::deviceInClosedLoop() const {
 }
 
 double ControlPage::deviceTs() const {
-  if (m_link != nullptr && m_link->hasDeviceInfo())
-    return m_link->deviceInfo().controlPeriodUs * 1e-6;
+  if (const double reported = app::reportedControlPeriodS(m_link); reported > 0) return reported;
   if (m_workspace.model() != nullptr && m_workspace.model()->ts > 0) return m_workspace.model()->ts;
-  return 0.02;
+  return app::firmwareControlPeriodS();
 }
 
 bool ControlPage::validate(const protocol::SetMpc& m, QString& error) const {
@@ -515,7 +515,7 @@ bool ControlPage::design(QString* errorOut) {
       modelRun[k].reference = static_cast<float>(trace.reference[k]);
       modelRun[k].qpIterations = static_cast<std::uint16_t>(trace.solveIterations[k]);
     }
-    const QJsonObject modelMetrics = app::workflow::trackingMetrics(modelRun, ref);
+    const QJsonObject modelMetrics = app::workflow::trackingMetrics(modelRun, ref, d.ts);
     // The connected device decides in the end (its firmware may differ from the logic built
     // here), so a refusal in the rig preview is a warning, not a refusal of the design.
     app::RigPreview rigRun = app::previewOnRig(d, m, est, ref, r.duration);
@@ -525,7 +525,7 @@ bool ControlPage::design(QString* errorOut) {
       rigRun.samples.clear();
     }
     const std::vector<protocol::Telemetry>& rig = rigRun.samples;
-    const QJsonObject rigMetrics = app::workflow::trackingMetrics(rig, ref);
+    const QJsonObject rigMetrics = app::workflow::trackingMetrics(rig, ref, d.ts);
     preview[QStringLiteral("model_%1").arg(QLatin1String(r.name))] = modelMetrics;
     if (!rig.empty()) preview[QStringLiteral("device_%1").arg(QLatin1String(r.name))] = rigMetrics;
     itMax = std::max(itMax, rigMetrics["qp_iterations_max"].toDouble());

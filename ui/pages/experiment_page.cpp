@@ -17,6 +17,7 @@
 #include <climits>
 #include <cmath>
 
+#include "app/link/control_period.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/signal/excitation.hpp"
 #include "ui/connect/link_manager.hpp"
@@ -29,8 +30,6 @@ namespace motorlab::ui {
 
 namespace {
 
-constexpr float kTs = 0.02f;         // the device's control period [s]
-constexpr double kNyquistHz = 25.0;  // 0.5 / kTs
 // Okabe–Ito colours, as on the Monitor panel.
 using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
@@ -98,6 +97,8 @@ ExperimentPage::~ExperimentPage() {
 }
 
 void ExperimentPage::buildUi() {
+  // The frequency spins reach the firmware's Nyquist frequency; the checks use the device's.
+  const double firmwareNyquistHz = 0.5 / app::firmwareControlPeriodS();
   auto* outer = new QHBoxLayout(this);
 
   // --- Left column: design, limits, run ----------------------------------------------------
@@ -136,10 +137,10 @@ void ExperimentPage::buildUi() {
                         protocol::StartExcitation::kMaxPrbsOrder, QString(), 9,
                         tr("PRBS register length n: the sequence repeats after 2ⁿ − 1 clocks"));
   form->addRow(tr("PRBS order:"), m_prbsOrder);
-  m_f0 = doubleSpin(design, "f0Spin", 0, kNyquistHz, 2, QStringLiteral(" Hz"), 0.1,
+  m_f0 = doubleSpin(design, "f0Spin", 0, firmwareNyquistHz, 2, QStringLiteral(" Hz"), 0.1,
                     tr("Chirp start frequency [Hz], below the 25 Hz Nyquist frequency"));
   form->addRow(tr("Chirp f0:"), m_f0);
-  m_f1 = doubleSpin(design, "f1Spin", 0, kNyquistHz, 2, QStringLiteral(" Hz"), 5,
+  m_f1 = doubleSpin(design, "f1Spin", 0, firmwareNyquistHz, 2, QStringLiteral(" Hz"), 5,
                     tr("Chirp end frequency; multisine highest harmonic [Hz], below 25 Hz"));
   form->addRow(tr("f1:"), m_f1);
   m_period = doubleSpin(design, "periodSpin", 0.1, 600, 2, QStringLiteral(" s"), 10,
@@ -295,6 +296,9 @@ double ExperimentPage::dutyCap() const {
 }
 
 bool ExperimentPage::validateSettings(QString* error) const {
+  // The connected device's period (HELLO_ACK), the firmware's before one has answered.
+  const float ts = static_cast<float>(app::controlPeriodS(m_link));
+  const double nyquistHz = 0.5 / ts;
   const auto fail = [error](const QString& message) {
     if (error) *error = message;
     return false;
@@ -324,17 +328,17 @@ bool ExperimentPage::validateSettings(QString* error) const {
   }
   if (kind == protocol::ExcitationKind::kChirp) {
     if (!(m.f1 > 0)) return fail(tr("f1: the chirp's end frequency must be above 0 Hz"));
-    if (m.f0 >= kNyquistHz || m.f1 >= kNyquistHz)
+    if (m.f0 >= nyquistHz || m.f1 >= nyquistHz)
       return fail(
-          tr("Chirp f0: f0 and f1 must stay below the Nyquist frequency (%1 Hz)").arg(kNyquistHz));
+          tr("Chirp f0: f0 and f1 must stay below the Nyquist frequency (%1 Hz)").arg(nyquistHz));
   }
   if (kind == protocol::ExcitationKind::kMultisine) {
-    if (!(m.period > 4 * kTs))
-      return fail(tr("Period: the multisine period must exceed 4 samples (%1 s)").arg(4 * kTs));
-    if (m.f1 < 1.0f / m.period || m.f1 >= kNyquistHz)
+    if (!(m.period > 4 * ts))
+      return fail(tr("Period: the multisine period must exceed 4 samples (%1 s)").arg(4 * ts));
+    if (m.f1 < 1.0f / m.period || m.f1 >= nyquistHz)
       return fail(tr("f1: the highest harmonic must be within 1/period (%1 Hz) and %2 Hz")
                       .arg(1.0 / m.period, 0, 'g', 3)
-                      .arg(kNyquistHz));
+                      .arg(nyquistHz));
     if (m.f1 * m.period > 200)
       return fail(tr("f1: f1 × period = %1 harmonics; at most 200").arg(m.f1 * m.period));
   }
@@ -342,7 +346,7 @@ bool ExperimentPage::validateSettings(QString* error) const {
   if (const protocol::Error e = protocol::validate(m); e != protocol::Error::kOk)
     return fail(tr("Excitation: the device would refuse it (%1)")
                     .arg(QString::fromLatin1(protocol::errorName(e))));
-  if (const Status s = signal::validate(protocol::excitationSpecFrom(m, kTs)); !s.ok())
+  if (const Status s = signal::validate(protocol::excitationSpecFrom(m, ts)); !s.ok())
     return fail(tr("Excitation: %1").arg(QString::fromLatin1(s.message)));
   return true;
 }
@@ -362,6 +366,8 @@ void ExperimentPage::updateFieldStates() {
 }
 
 void ExperimentPage::updatePreview() {
+  // The connected device's period (HELLO_ACK), the firmware's before one has answered.
+  const float ts = static_cast<float>(app::controlPeriodS(m_link));
   m_preview.clear();
   QString error;
   if (!validateSettings(&error)) {
@@ -371,7 +377,7 @@ void ExperimentPage::updatePreview() {
     return;
   }
   signal::Excitation<float> gen;
-  if (const Status s = gen.reset(protocol::excitationSpecFrom(excitation(), kTs)); !s.ok()) {
+  if (const Status s = gen.reset(protocol::excitationSpecFrom(excitation(), ts)); !s.ok()) {
     m_previewLabel->setText(tr("Preview unavailable — %1").arg(QString::fromLatin1(s.message)));
     return;
   }
@@ -381,7 +387,7 @@ void ExperimentPage::updatePreview() {
   u.reserve(gen.totalSamples());
   float lo = 0, hi = 0;
   while (!gen.finished()) {
-    const double time = gen.index() * static_cast<double>(kTs);
+    const double time = gen.index() * static_cast<double>(ts);
     const float v = gen.next();
     m_preview.push_back(v);
     t.append(time);
@@ -471,11 +477,13 @@ void ExperimentPage::abort() {
 }
 
 void ExperimentPage::onSample(const protocol::Telemetry& t) {
+  // The connected device's period (HELLO_ACK), the firmware's before one has answered.
+  const float ts = static_cast<float>(app::controlPeriodS(m_link));
   if (!m_haveFirstSample) {
     m_haveFirstSample = true;
     m_firstSample = t.sampleIndex;
   }
-  const double time = static_cast<double>(t.sampleIndex - m_firstSample) * kTs;
+  const double time = static_cast<double>(t.sampleIndex - m_firstSample) * ts;
   m_dutyScope->append(0, time, t.u);
   m_positionScope->append(0, time, t.measuredPosition);
   m_speedScope->append(0, time, t.measuredSpeed);
@@ -487,8 +495,10 @@ void ExperimentPage::onSample(const protocol::Telemetry& t) {
 }
 
 void ExperimentPage::onFinished(const app::RunOutcome& o) {
+  // The connected device's period (HELLO_ACK), the firmware's before one has answered.
+  const float ts = static_cast<float>(app::controlPeriodS(m_link));
   const QString rel = QDir(m_workspace.session().root()).relativeFilePath(o.path);
-  const double seconds = static_cast<double>(o.rows) * kTs;
+  const double seconds = static_cast<double>(o.rows) * ts;
   QString registerError;
   bool registered = false;
   if (o.rows > 0) {

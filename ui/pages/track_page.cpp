@@ -19,6 +19,7 @@
 #include <QVBoxLayout>
 #include <cmath>
 
+#include "app/link/control_period.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/ident/model_file.hpp"
 #include "ui/connect/link_manager.hpp"
@@ -31,8 +32,6 @@ namespace motorlab::ui {
 namespace {
 
 using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
-
-constexpr double kTs = 0.02;  // the device's control period [s] (RunRecorder records at it)
 
 QDoubleSpinBox* makeSpin(const char* name, double lo, double hi, double value, int decimals,
                          const QString& suffix, const QString& tip) {
@@ -260,7 +259,8 @@ protocol::SetReference TrackPage::referenceMessage() const {
       break;
     case Reference::kCsv:
       r.kind = protocol::ReferenceKind::kStreamed;
-      r.period = static_cast<float>(kTs);  // the metrics score a custom reference from its start
+      // The metrics score a custom reference from its start: one period to skip.
+      r.period = static_cast<float>(app::controlPeriodS(m_link));
       break;
     default:
       r.kind = protocol::ReferenceKind::kStep;
@@ -410,6 +410,7 @@ bool TrackPage::startTracking(QString* errorOut) {
   connect(m_run, &app::RunRecorder::progress, this,
           [this](double f) { m_progress->setValue(static_cast<int>(f * 1000)); });
   m_runReference = plan.reference;
+  m_runTs = app::controlPeriodS(m_link);
   m_haveFirst = false;
   for (ScopeWidget* s : {m_position, m_speed, m_duty, m_solver}) s->clear();
   m_metrics = {};
@@ -442,7 +443,7 @@ void TrackPage::onSample(const protocol::Telemetry& t) {
     m_haveFirst = true;
     m_firstSample = t.sampleIndex;
   }
-  const double time = static_cast<double>(t.sampleIndex - m_firstSample) * kTs;
+  const double time = static_cast<double>(t.sampleIndex - m_firstSample) * m_runTs;
   m_position->appendAll(time, {t.reference, t.estimatedPosition, t.measuredPosition});
   m_speed->appendAll(time, {t.estimatedSpeed, t.measuredSpeed});
   m_duty->append(0, time, t.u);
@@ -460,7 +461,7 @@ void TrackPage::onFinished(const app::RunOutcome& outcome) {
     setStatus(tr("The run could not be registered in the session: %1").arg(error), true);
   }
   if (!m_run->samples().empty())
-    m_metrics = app::workflow::trackingMetrics(m_run->samples(), m_runReference);
+    m_metrics = app::workflow::trackingMetrics(m_run->samples(), m_runReference, m_runTs);
   QStringList lines;
   if (m_metrics.contains("final_error_m")) {
     lines << tr("Rise time %1 s, overshoot %2 %, settling %3 s, final error %4 m")

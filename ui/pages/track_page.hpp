@@ -100,6 +100,7 @@ class TrackPage : public QWidget {
   QPointer<app::DeviceLink> m_link;
   app::RunRecorder* m_run = nullptr;
   protocol::SetReference m_runReference;  // what the current run's metrics score against
+  double m_runTs = 0.0;                   // [s] the device's control period during the run
   std::uint32_t m_firstSample = 0;
   bool m_haveFirst = false;
   QJsonObject m_metrics;
