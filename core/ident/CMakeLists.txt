@@ -5,6 +5,7 @@ add_library(motorlab_ident STATIC
   preprocess.cpp
   subspace.cpp
   pem.cpp
+  identify.cpp
   validate.cpp
   model_file.cpp
 )

@@ -73,33 +73,4 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const Eigen::M
                               const Eigen::MatrixXd& y, double ts, const PemOptions& options = {},
                               const Eigen::MatrixXd& initial_k = {});
 
-// The whole ssest-like pipeline: subspace candidates (horizons x weightings, order fixed or
-// selected on the first), the one with the best simulation fit on the estimation data, then
-// prediction-error refinement (optionally a prediction-focus stage first).
-struct IdentifyOptions {
-  std::vector<int> horizons{15, 10, 20};  // the first also selects the order
-  std::vector<Weighting> weightings{Weighting::kMoesp, Weighting::kCva, Weighting::kN4sid};
-  int order = 0;  // 0: select (options of the first candidate)
-  int max_order = 10;
-  OrderSelection selection = OrderSelection::kBic;  // AIC over-fits noisy data
-  Factorisation factorisation = Factorisation::kCorrelation;
-  bool refine = true;
-  bool prediction_stage = false;  // prediction focus first, then simulation focus
-  PemOptions pem;
-};
-
-struct IdentifyResult {
-  SubspaceResult subspace;  // the chosen candidate
-  Weighting weighting = Weighting::kMoesp;
-  int horizon = 0;
-  Eigen::VectorXd subspace_fit;  // simulation fit on the estimation data [%]
-  PemResult pem;                 // valid when refine
-  Eigen::VectorXd fit;           // simulation fit of the final model on the estimation data [%]
-  model::StateSpaceXd discrete() const {
-    return pem.discrete.nx() > 0 ? pem.discrete : subspace.model;
-  }
-};
-
-Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& options = {});
-
 }  // namespace motorlab::ident

@@ -1,6 +1,7 @@
 #include "core/ident/subspace.hpp"
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <cmath>
 #include <limits>
@@ -101,6 +102,44 @@ bool shiftInvariance(const MatrixXd& gamma, int l, int n, MatrixXd& a, MatrixXd&
 }
 
 }  // namespace
+
+Stabilisation stabiliseDiscrete(MatrixXd& a, double integrator_tol) {
+  Stabilisation st;
+  const Index n = a.rows();
+  if (n == 0 || !a.allFinite()) return st;
+  Eigen::RealSchur<MatrixXd> schur(a);
+  if (schur.info() != Eigen::Success) return st;
+  MatrixXd t = schur.matrixT();
+  constexpr double kMinMagnitude = 1e-3;
+  for (Index k = 0; k < n;) {
+    const bool pair = k + 1 < n && t(k + 1, k) != 0.0;
+    if (pair) {
+      // 2 x 2 block of a complex pair: scaling the block scales both eigenvalues.
+      const double det = t(k, k) * t(k + 1, k + 1) - t(k, k + 1) * t(k + 1, k);  // |z|^2
+      if (det > 1.0) {
+        t.block(k, k, 2, 2) /= det;
+        st.reflected += 2;
+      }
+      k += 2;
+      continue;
+    }
+    double& z = t(k, k);
+    if (z >= 1.0 && z <= 1.0 + integrator_tol) {
+      if (z != 1.0) ++st.integrators;
+      z = 1.0;
+    } else if (std::abs(z) > 1.0) {
+      z = 1.0 / z;
+      ++st.reflected;
+    }
+    if (z < kMinMagnitude) {
+      z = std::max(std::abs(z), kMinMagnitude);
+      ++st.mirrored;
+    }
+    ++k;
+  }
+  if (st.changed()) a = schur.matrixU() * t * schur.matrixU().transpose();
+  return st;
+}
 
 const char* weightingName(Weighting w) {
   switch (w) {
@@ -296,13 +335,17 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
         ErrorCode::kSingular,
         "subspace: the outputs do not respond to the inputs (all singular values zero)");
 
-  auto modelOfOrder = [&](int n, model::StateSpaceXd& mdl, VectorXd& x0, double* rss) -> Error {
+  auto modelOfOrder = [&](int n, model::StateSpaceXd& mdl, VectorXd& x0, double* rss,
+                          Stabilisation* stab) -> Error {
     MatrixXd gamma = uu.leftCols(n) * sv.head(n).cwiseSqrt().asDiagonal();
     MatrixXd a, c;
     if (!shiftInvariance(gamma, l, n, a, c))
       return makeError(
           ErrorCode::kSingular,
           "subspace: the observability matrix is rank deficient at order " + std::to_string(n));
+    Stabilisation st;
+    if (opt.stabilise) st = stabiliseDiscrete(a, 3.0 / static_cast<double>(N));
+    if (stab != nullptr) *stab = st;
     mdl.A = a;
     mdl.C = c;
     mdl.ts = ts;
@@ -313,6 +356,24 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
   int order = opt.order;
   if (order <= 0) {
     const int top = std::min<int>(max_order, static_cast<int>(sv.size()) - 1);
+    res.aic = VectorXd::Constant(top, std::numeric_limits<double>::infinity());
+    res.fit_by_order = VectorXd::Constant(top, std::numeric_limits<double>::quiet_NaN());
+    const double nl = static_cast<double>(N) * l;
+    // Residuals below 1e-10 of the output energy are rounding: exact data would otherwise
+    // reward every extra state.
+    const MatrixXd yc = z.bottomRows(l).colwise() - z.bottomRows(l).rowwise().mean();
+    const double energy = yc.squaredNorm();
+    const double rss_floor = 1e-10 * z.bottomRows(l).squaredNorm();
+    const double penalty = opt.selection == OrderSelection::kAic ? 2.0 : std::log(nl);
+    for (int n = 1; n <= top; ++n) {
+      model::StateSpaceXd mdl;
+      VectorXd x0;
+      double rss = 0;
+      if (modelOfOrder(n, mdl, x0, &rss, nullptr).code != ErrorCode::kOk) continue;
+      const double params = n * (m + l) + (opt.estimate_d ? l * m : 0) + (opt.estimate_x0 ? n : 0);
+      res.aic[n - 1] = nl * std::log(std::max(rss, rss_floor) / nl) + penalty * params;
+      if (energy > 0) res.fit_by_order[n - 1] = 100.0 * (1.0 - std::sqrt(rss / energy));
+    }
     if (opt.selection == OrderSelection::kGap) {
       double best = -1;
       // Singular values below 1e-7 of the largest are rounding (exact data): clamp them so
@@ -326,21 +387,8 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
         }
       }
     } else {
-      res.aic = VectorXd::Constant(top, std::numeric_limits<double>::infinity());
       double best = std::numeric_limits<double>::infinity();
-      const double nl = static_cast<double>(N) * l;
-      // Residuals below 1e-10 of the output energy are rounding: exact data would otherwise
-      // reward every extra state.
-      const double rss_floor = 1e-10 * z.bottomRows(l).squaredNorm();
       for (int n = 1; n <= top; ++n) {
-        model::StateSpaceXd mdl;
-        VectorXd x0;
-        double rss = 0;
-        if (modelOfOrder(n, mdl, x0, &rss).code != ErrorCode::kOk) continue;
-        const double params =
-            n * (m + l) + (opt.estimate_d ? l * m : 0) + (opt.estimate_x0 ? n : 0);
-        const double penalty = opt.selection == OrderSelection::kBic ? std::log(nl) : 2.0;
-        res.aic[n - 1] = nl * std::log(std::max(rss, rss_floor) / nl) + penalty * params;
         if (res.aic[n - 1] < best) {
           best = res.aic[n - 1];
           order = n;
@@ -350,7 +398,9 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
     }
   }
   res.order = order;
-  if (Error e = modelOfOrder(order, res.model, res.x0, nullptr); e.code != ErrorCode::kOk) return e;
+  if (Error e = modelOfOrder(order, res.model, res.x0, nullptr, &res.stabilisation);
+      e.code != ErrorCode::kOk)
+    return e;
   // Undo the channel scaling.
   res.model.B = res.model.B * su.cwiseInverse().asDiagonal();
   res.model.C = sy.asDiagonal() * res.model.C;

@@ -46,13 +46,39 @@ struct SubspaceOptions {
   bool estimate_x0 = true;
   Factorisation factorisation = Factorisation::kCorrelation;
   Eigen::Index block_size = 2048;  // samples per accumulation block
+  // Move the poles that have no stable continuous-time equivalent (stabiliseDiscrete) before
+  // B, D and x0 are estimated, so that every candidate simulates and converts for PEM.
+  bool stabilise = true;
 };
+
+// What stabiliseDiscrete changed, pole by pole.
+struct Stabilisation {
+  int integrators = 0;  // real poles on or just outside z = 1 set to exactly 1
+  int reflected = 0;    // poles outside the unit circle reflected inside (z -> 1 / conj(z))
+  int mirrored = 0;     // real poles at or left of 0 (no ZOH equivalent) moved to |z|
+  bool changed() const { return integrators + reflected + mirrored > 0; }
+};
+
+// Stabilises a discrete A in place, on its real Schur form (so a defective A, e.g. a double
+// integrator, is handled), leaving every other pole exactly where it is:
+// - a real pole in [1, 1 + integrator_tol] becomes exactly 1: the data cannot tell it from an
+//   integrator (1 + integrator_tol grows by e^3 over the run for integrator_tol = 3 / N);
+// - any other pole outside the unit circle is reflected inside, z -> 1 / conj(z), which keeps
+//   its frequency and the magnitude of the frequency response (MATLAB's ssest does the same);
+// - a real pole at or left of 0 (no continuous equivalent under ZOH) becomes |z| (at least
+//   1e-3): the same decay per sample, without the alternating sign.
+Stabilisation stabiliseDiscrete(Eigen::MatrixXd& a, double integrator_tol);
 
 struct SubspaceResult {
   model::StateSpaceXd model;        // discrete, ts = sample time of the data, in the data's units
   Eigen::VectorXd x0;               // initial state of the estimation data (zero if not estimated)
   Eigen::VectorXd singular_values;  // of the weighted projection, largest first
   Eigen::VectorXd aic;              // criterion for order n at [n - 1] (kAic / kBic)
+  // Simulation fit [%] of the model of order n at [n - 1] on the estimation data, all outputs
+  // together (scaled channels, least-squares x0); NaN where no model came out. Filled when the
+  // order was selected.
+  Eigen::VectorXd fit_by_order;
+  Stabilisation stabilisation;  // what was moved in the chosen model
   int order = 0;
 };
 

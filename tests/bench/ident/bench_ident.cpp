@@ -5,7 +5,7 @@
 
 #include <random>
 
-#include "core/ident/pem.hpp"
+#include "core/ident/identify.hpp"
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"

@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <string>
 
-#include "core/ident/pem.hpp"
+#include "core/ident/identify.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
 

@@ -2,7 +2,7 @@
 // the validation run from an estimated initial state, as the benchmark prescribes.
 #include <gtest/gtest.h>
 
-#include "core/ident/pem.hpp"
+#include "core/ident/identify.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
 #include "ident_test_util.hpp"

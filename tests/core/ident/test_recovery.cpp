@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <complex>
 
-#include "core/ident/pem.hpp"
+#include "core/ident/identify.hpp"
 #include "core/ident/subspace.hpp"
 #include "core/ident/validate.hpp"
 #include "ident_test_util.hpp"

@@ -6,7 +6,7 @@
 
 #include "core/common/json/json.hpp"
 #include "core/ident/model_file.hpp"
-#include "core/ident/pem.hpp"
+#include "core/ident/identify.hpp"
 #include "core/ident/subspace.hpp"
 #include "core/ident/validate.hpp"
 #include "ident_test_util.hpp"

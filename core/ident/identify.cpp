@@ -1,0 +1,228 @@
+#include "core/ident/identify.hpp"
+
+#include <cmath>
+#include <complex>
+#include <limits>
+
+#include "core/ident/preprocess.hpp"
+#include "core/ident/validate.hpp"
+#include "core/model/analysis.hpp"
+
+namespace motorlab::ident {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string num(double v, int precision = 4) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.*g", precision, v);
+  return buf;
+}
+
+std::string stabilisationNote(const Stabilisation& s) {
+  std::string out;
+  const auto add = [&](int count, const char* what) {
+    if (count == 0) return;
+    out += (out.empty() ? "stabilised: " : ", ") + std::to_string(count) + " " + what;
+  };
+  add(s.integrators, "pole(s) set to z = 1 (integrator)");
+  add(s.reflected, "pole(s) reflected into the unit circle");
+  add(s.mirrored, "real pole(s) at or left of z = 0 moved to |z|");
+  return out;
+}
+
+std::string candidateName(int h, Weighting w) {
+  return std::string(weightingName(w)) + " i=" + std::to_string(h);
+}
+
+}  // namespace
+
+int decimationFor(const Eigen::VectorXcd& z, Eigen::Index samples, int parameters) {
+  double fastest = 0;  // rad per sample
+  for (Eigen::Index i = 0; i < z.size(); ++i) {
+    const double mag = std::abs(z[i]);
+    if (!(mag > 0)) return 1;  // a pole at 0 is as fast as the sampling: keep the rate
+    fastest = std::max(fastest, std::abs(std::log(std::complex<double>(z[i]))));
+  }
+  if (!(fastest > 0)) return 1;
+  int q = static_cast<int>(std::floor(0.5 / fastest));
+  const Eigen::Index keep = std::max<Eigen::Index>(2000, Eigen::Index(30) * parameters);
+  q = static_cast<int>(std::min<Eigen::Index>(q, samples / keep));
+  return std::clamp(q, 1, 50);
+}
+
+Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) {
+  if (Error e = validateDataset(d); e.code != ErrorCode::kOk) return e;
+  if (opt.horizons.empty() || opt.weightings.empty())
+    return makeError(ErrorCode::kInvalidArgument,
+                     "identify: give at least one horizon and one weighting");
+  if (opt.decimation < 0)
+    return makeError(ErrorCode::kInvalidArgument,
+                     "identify: decimation must be 0 (automatic), 1 (none) or a factor >= 2");
+  for (int c = 0; c < d.nu(); ++c) {
+    const double mean = d.u.row(c).mean();
+    if ((d.u.row(c).array() - mean).abs().maxCoeff() <= 1e-12 * std::max(1.0, std::abs(mean))) {
+      return makeError(ErrorCode::kInvalidArgument,
+                       "identify: input '" + d.inputs[static_cast<size_t>(c)].name +
+                           "' is constant: not persistently exciting, nothing to identify");
+    }
+  }
+  IdentifyResult best;
+
+  // --- Decimation: from a first fit at the data's rate, unless given ------------------------
+  int q = opt.decimation == 0 ? 1 : opt.decimation;
+  if (opt.decimation == 0) {
+    SubspaceOptions so;
+    so.horizon = opt.horizons.front();
+    so.order = opt.order;
+    so.max_order = opt.max_order;
+    so.selection = opt.selection;
+    so.factorisation = opt.factorisation;
+    Expected<SubspaceResult> first = subspaceIdentify(d, so);
+    if (first.ok()) {
+      const int n = first->order;
+      q = decimationFor(model::poles(first->model), d.size(), n * (d.nu() + d.ny()));
+      best.decimation_reason =
+          q > 1 ? "the first fit's fastest pole needs " + num(d.ts * q, 3) + " s sampling"
+                : "the first fit's poles need the data's rate";
+    } else {
+      best.decimation_reason = "no decimation: the first fit failed (" + first.error().message + ")";
+    }
+  } else if (q > 1) {
+    best.decimation_reason = "decimation by " + std::to_string(q) + " as requested";
+  }
+  Dataset decimated;
+  if (q > 1) {
+    Expected<Dataset> dd = decimateDataset(d, q);
+    if (!dd.ok()) return dd.error();
+    decimated = std::move(dd.value());
+  }
+  const Dataset& data = q > 1 ? decimated : d;
+  best.decimation = q;
+
+  // --- Subspace candidates -----------------------------------------------------------------
+  int order = opt.order;
+  double best_score = -kInf;
+  best.order_criterion = opt.order > 0                                  ? "fixed"
+                         : opt.selection == OrderSelection::kBic ? "BIC"
+                         : opt.selection == OrderSelection::kAic ? "AIC"
+                                                                 : "singular-value gap";
+  for (int h : opt.horizons) {
+    for (Weighting wgt : opt.weightings) {
+      CandidateReport rep;
+      rep.horizon = h;
+      rep.weighting = wgt;
+      SubspaceOptions so;
+      so.horizon = h;
+      so.weighting = wgt;
+      so.order = order;
+      so.max_order = opt.max_order;
+      so.selection = opt.selection;
+      so.factorisation = opt.factorisation;
+      so.estimate_d = opt.pem.estimate_d;
+      Expected<SubspaceResult> s = subspaceIdentify(data, so);
+      if (!s.ok()) {
+        rep.note = s.error().message;
+        best.candidates.push_back(rep);
+        continue;
+      }
+      rep.order = s->order;
+      if (order <= 0) {
+        order = s->order;
+        for (Eigen::Index n = 0; n < s->aic.size(); ++n) {
+          OrderReport o;
+          o.order = static_cast<int>(n + 1);
+          o.criterion = s->aic[n];
+          o.singular_value = s->singular_values[n];
+          o.fit = s->fit_by_order[n];
+          best.orders.push_back(o);
+        }
+      }
+      Expected<Comparison> c = compare(s->model, data.u, data.y);
+      if (!c.ok() || c->diverged) {
+        rep.note = !c.ok() ? c.error().message : "its simulation diverges on the data";
+        best.candidates.push_back(rep);
+        continue;
+      }
+      rep.usable = true;
+      rep.fit = c->fit.mean();
+      rep.note = stabilisationNote(s->stabilisation);
+      best.candidates.push_back(rep);
+      if (rep.fit > best_score) {
+        best_score = rep.fit;
+        best.subspace = s.value();
+        best.weighting = wgt;
+        best.horizon = h;
+        best.subspace_fit = c->fit;
+      }
+    }
+  }
+  if (!(best_score > -kInf)) {
+    // One reason for all (the data are too short, not exciting): say it once.
+    bool same = true;
+    for (const CandidateReport& r : best.candidates) same = same && r.note == best.candidates[0].note;
+    std::string why = "identify: no subspace candidate gave a model";
+    if (same) {
+      why += " (all " + std::to_string(best.candidates.size()) + "): " + best.candidates[0].note;
+    } else {
+      why += ":";
+      for (const CandidateReport& r : best.candidates)
+        why += " " + candidateName(r.horizon, r.weighting) + ": " + r.note + ";";
+      why.pop_back();
+    }
+    return makeError(ErrorCode::kInvalidArgument, why);
+  }
+  for (CandidateReport& r : best.candidates) {
+    if (r.horizon == best.horizon && r.weighting == best.weighting)
+      r.note = "chosen" + (r.note.empty() ? std::string() : "; " + r.note);
+    else if (r.usable)
+      r.note = "fit " + num(r.fit) + " % below the chosen " + num(best_score) + " %" +
+               (r.note.empty() ? std::string() : "; " + r.note);
+  }
+
+  // --- Refinement from the best candidate --------------------------------------------------
+  model::StateSpaceXd continuous;
+  if (Status st = model::d2cZoh(best.subspace.model, continuous); !st.ok())
+    return makeError(st.code, std::string("identify: the chosen subspace model: ") + st.message);
+  if (opt.refine) {
+    PemOptions po = opt.pem;
+    if (opt.auto_integrators && po.integrators == 0 && best.subspace.stabilisation.integrators > 0 &&
+        po.structure == Structure::kFree) {
+      po.integrators = 1;
+      best.notes.push_back("PEM keeps the integrator the subspace start shows (pinned at s = 0)");
+    }
+    model::StateSpaceXd start = continuous;
+    bool ok = true;
+    if (opt.prediction_stage) {
+      PemOptions pp = po;
+      pp.focus = Focus::kPrediction;
+      Expected<PemResult> pr = pemRefine(start, data.u, data.y, data.ts, pp);
+      if (!pr.ok() && pr.error().code == ErrorCode::kCancelled) return pr.error();
+      if (pr.ok()) {
+        start = pr->continuous;
+      } else {
+        best.notes.push_back("the prediction-focus stage failed (" + pr.error().message + ")");
+      }
+    }
+    po.focus = Focus::kSimulation;
+    Expected<PemResult> pr = pemRefine(start, data.u, data.y, data.ts, po);
+    if (!pr.ok()) {
+      if (pr.error().code == ErrorCode::kCancelled) return pr.error();
+      best.notes.push_back("PEM failed (" + pr.error().message + "); the subspace model is kept");
+      ok = false;
+    }
+    if (ok) {
+      best.pem = pr.value();
+      continuous = best.pem.continuous;
+    }
+  }
+  best.continuous = continuous;
+  if (Status st = model::c2dZoh(continuous, d.ts, best.discrete_model); !st.ok())
+    return makeError(st.code, std::string("identify: ") + st.message);
+  Expected<Comparison> c = compare(best.discrete_model, d.u, d.y);
+  if (!c.ok()) return c.error();
+  best.fit = c->fit;
+  return best;
+}
+
+}  // namespace motorlab::ident
