@@ -38,17 +38,21 @@ std::string candidateName(int h, Weighting w) {
 }  // namespace
 
 int decimationFor(const Eigen::VectorXcd& z, Eigen::Index samples, int parameters) {
-  double fastest = 0;  // rad per sample
+  // Allowed turn per sample of each pole after decimation: 0.5 rad for a well-damped pole, less
+  // for a resonance (0.5 * 2 zeta), whose peak magnifies the error of treating the decimated,
+  // band-limited input as held constant over the longer sample (ZOH).
+  double q_max = 50;
   for (Eigen::Index i = 0; i < z.size(); ++i) {
-    const double mag = std::abs(z[i]);
-    if (!(mag > 0)) return 1;  // a pole at 0 is as fast as the sampling: keep the rate
-    fastest = std::max(fastest, std::abs(std::log(std::complex<double>(z[i]))));
+    if (!(std::abs(z[i]) > 0)) return 1;  // a pole at 0 is as fast as the sampling: keep the rate
+    const std::complex<double> s = std::log(std::complex<double>(z[i]));  // s Ts
+    const double w = std::abs(s);
+    if (!(w > 0)) continue;  // an integrator sets no rate
+    const double zeta = std::clamp(-s.real() / w, 0.0, 1.0);
+    q_max = std::min(q_max, 0.5 * std::min(1.0, 2.0 * zeta) / w);
   }
-  if (!(fastest > 0)) return 1;
-  int q = static_cast<int>(std::floor(0.5 / fastest));
   const Eigen::Index keep = std::max<Eigen::Index>(2000, Eigen::Index(30) * parameters);
-  q = static_cast<int>(std::min<Eigen::Index>(q, samples / keep));
-  return std::clamp(q, 1, 50);
+  const auto q = static_cast<Eigen::Index>(std::floor(q_max));
+  return static_cast<int>(std::clamp<Eigen::Index>(std::min(q, samples / keep), 1, 50));
 }
 
 Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) {
@@ -222,6 +226,66 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   Expected<Comparison> c = compare(best.discrete_model, d.u, d.y);
   if (!c.ok()) return c.error();
   best.fit = c->fit;
+
+  // --- The selected order against the singular-value gap's, both refined ------------------
+  // The criterion on subspace models can favour extra states that make up for a subspace bias
+  // (closed-loop data, oversampling) which PEM removes at the lower order; so when the gap in
+  // the singular values points elsewhere, both orders are refined and BIC decides on the
+  // refined models' simulation residuals.
+  if (opt.order == 0 && !best.orders.empty()) {
+    const Eigen::VectorXd& sv = best.subspace.singular_values;
+    int gap_order = 1;
+    double widest = -1;
+    const double floor = 1e-7 * sv[0];
+    for (int n = 1; n <= static_cast<int>(best.orders.size()) && n < sv.size(); ++n) {
+      const double gap = std::log(std::max(sv[n - 1], floor) / std::max(sv[n], floor));
+      if (gap > widest) {
+        widest = gap;
+        gap_order = n;
+      }
+    }
+    const int chosen = best.continuous.nx();
+    if (gap_order != chosen) {
+      IdentifyOptions other = opt;
+      other.order = gap_order;
+      other.decimation = best.decimation;
+      Expected<IdentifyResult> alt = identify(d, other);
+      if (!alt.ok() && alt.error().code == ErrorCode::kCancelled) return alt.error();
+      const double nl = static_cast<double>(d.size() * d.ny());
+      const auto bic = [&](const IdentifyResult& r) {
+        Expected<Comparison> cmp = compare(r.discrete_model, d.u, d.y);
+        if (!cmp.ok() || cmp->diverged) return kInf;
+        double rss = 0;
+        for (int o = 0; o < d.ny(); ++o) {
+          const double var = (d.y.row(o).array() - d.y.row(o).mean()).square().sum();
+          rss += (d.y.row(o) - cmp->yhat.row(o)).squaredNorm() / std::max(var, 1e-300);
+        }
+        const int n = r.continuous.nx();
+        return nl * std::log(std::max(rss, 1e-300) / nl) +
+               std::log(nl) * n * (d.nu() + d.ny() + 1);
+      };
+      const double bic_chosen = bic(best);
+      const double bic_gap = alt.ok() ? bic(alt.value()) : kInf;
+      best.order_criterion = "BIC of the refined models of orders " + std::to_string(chosen) +
+                             " (BIC on the subspace models) and " + std::to_string(gap_order) +
+                             " (singular-value gap): " + num(bic_chosen, 7) + " and " +
+                             num(bic_gap, 7);
+      if (bic_gap < bic_chosen) {
+        std::vector<OrderReport> orders = std::move(best.orders);
+        std::string criterion = std::move(best.order_criterion);
+        std::vector<CandidateReport> tried = std::move(best.candidates);
+        best = std::move(alt.value());
+        best.orders = std::move(orders);
+        best.order_criterion = std::move(criterion);
+        for (CandidateReport& r : tried) {
+          r.usable = false;
+          r.note = "order " + std::to_string(r.order) + " lost to order " +
+                   std::to_string(gap_order) + " on BIC after refinement";
+          best.candidates.push_back(r);
+        }
+      }
+    }
+  }
   return best;
 }
 

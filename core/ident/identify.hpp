@@ -71,9 +71,9 @@ struct IdentifyResult {
 };
 
 // The decimation factor for data whose first-fit model has discrete poles z at the data's
-// rate: the fastest pole should turn at most 0.5 rad per sample after decimation (about 12
-// samples per time constant), at least 2000 samples and 30 per model parameter must remain,
-// and q <= 50. 1 when the data are not oversampled.
+// rate: after decimation every pole turns at most 0.5 rad per sample (about 12 samples per
+// time constant), a resonance of damping zeta < 0.5 at most 0.5 * 2 zeta; at least 2000
+// samples and 30 per model parameter remain, and q <= 50. 1 when the data are not oversampled.
 int decimationFor(const Eigen::VectorXcd& z, Eigen::Index samples, int parameters);
 
 Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& options = {});

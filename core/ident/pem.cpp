@@ -1,6 +1,7 @@
 #include "core/ident/pem.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -101,8 +102,10 @@ class Problem {
     const Index stride = l * (nf + 1);
     buf_.resize(N * stride);
     std::vector<double> x(static_cast<size_t>(n), 0.0), xn(static_cast<size_t>(n));
-    std::vector<double> pm(static_cast<size_t>(n * n), 0.0), pn(static_cast<size_t>(n * n));
-    for (Index i = 0; i < n; ++i) pm[static_cast<size_t>(i * n + i)] = 1.0;  // column-major A^k
+    // The free response's regressors C A^k (l x n, column-major), propagated as rows: l n^2
+    // per sample instead of the n^3 of A^k itself.
+    std::vector<double> phi(static_cast<size_t>(l * n)), phn(static_cast<size_t>(l * n));
+    std::copy(p.c.data(), p.c.data() + l * n, phi.begin());
     const double* A = abar.data();
     const double* B = bbar.data();
     const double* C = p.c.data();
@@ -118,11 +121,7 @@ class Problem {
         for (Index i = 0; i < n; ++i) s += C[o + i * l] * x[static_cast<size_t>(i)];
         for (Index j = 0; j < m; ++j) s += D[o + j * l] * ut[j];
         out[o] = s;
-        for (Index c = 0; c < nf; ++c) {
-          double v = 0;
-          for (Index i = 0; i < n; ++i) v += C[o + i * l] * pm[static_cast<size_t>(i + c * n)];
-          out[l + c * l + o] = v;
-        }
+        for (Index c = 0; c < nf; ++c) out[l + c * l + o] = phi[static_cast<size_t>(o + c * l)];
       }
       for (Index i = 0; i < n; ++i) {
         double s = 0;
@@ -134,18 +133,17 @@ class Problem {
       x.swap(xn);
       if (nf > 0) {
         for (Index c = 0; c < n; ++c) {
-          for (Index i = 0; i < n; ++i) {
+          for (Index o = 0; o < l; ++o) {
             double s = 0;
-            for (Index q = 0; q < n; ++q) s += A[i + q * n] * pm[static_cast<size_t>(q + c * n)];
-            pn[static_cast<size_t>(i + c * n)] = s;
+            for (Index q = 0; q < n; ++q) s += phi[static_cast<size_t>(o + q * l)] * A[q + c * n];
+            phn[static_cast<size_t>(o + c * l)] = s;
           }
         }
-        pm.swap(pn);
+        phi.swap(phn);
       }
       if ((t & 63) == 0) {
         for (Index i = 0; i < n; ++i) big = std::max(big, std::abs(x[static_cast<size_t>(i)]));
-        if (nf > 0)
-          big = std::max(big, std::abs(pm[0]) + std::abs(pm[static_cast<size_t>(n * n - 1)]));
+        if (nf > 0) big = std::max(big, std::abs(phi[0]) + std::abs(phi.back()));
         if (!(big < 1e100)) {
           r.setConstant(kInf);
           return true;

@@ -395,6 +395,17 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
         }
       }
       if (order <= 0) return makeError(ErrorCode::kSingular, "subspace: no order gave a model");
+      // Parsimony: subspace models of successive orders are not nested least-squares fits, so
+      // on N ~ 10^4 samples the criterion can still favour a few extra states for a residual
+      // a fraction of a percent smaller. The smallest order whose residual is within 2.5 % of
+      // the criterion's choice is taken instead.
+      const double limit = 1.025 * (100.0 - res.fit_by_order[order - 1]);
+      for (int n = 1; n < order; ++n) {
+        if (100.0 - res.fit_by_order[n - 1] <= limit) {
+          order = n;
+          break;
+        }
+      }
     }
   }
   res.order = order;

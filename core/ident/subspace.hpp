@@ -27,7 +27,9 @@ enum class Weighting { kMoesp, kN4sid, kCva };
 // kGap: largest log ratio of consecutive singular values. kAic: Akaike's criterion
 // N ny ln(RSS / (N ny)) + 2 d on the output-error residuals of the model of each order
 // (d = n (nu + ny) + ny nu [D] + n [x0]). kBic: the same with d ln(N ny) (Schwarz), which
-// over-fits less on noisy data.
+// over-fits less on noisy data. With kAic and kBic the smallest order whose simulation residual
+// is within 2.5 % of the criterion's choice is taken (parsimony: subspace models of successive
+// orders are not nested fits, and a few extra states buy a fraction of a percent).
 enum class OrderSelection { kGap, kAic, kBic };
 enum class Factorisation {
   kCorrelation,  // H H^T by a lag recursion, then Cholesky: O(N i) time; fast
