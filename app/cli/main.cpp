@@ -3,8 +3,10 @@
 //   motorlab-cli [--json] info       --device DEV
 //   motorlab-cli [--json] experiment --device DEV --out FILE.csv [--seed N] [--duration S]
 //                                    [--amplitude PCT] [--min-amplitude PCT]
-//   motorlab-cli [--json] identify   --data FILE.csv --out MODEL.json [--order N] [--smooth HZ]
-//   motorlab-cli [--json] validate   --model MODEL.json --data FILE.csv [--min-fit PCT]
+//   motorlab-cli [--json] identify   --data FILE.csv --out MODEL.json [--order auto|N] [--smooth HZ]
+//                                    [--verbose]   (order auto and no smoothing by default)
+//   motorlab-cli [--json] validate   --model MODEL.json --data FILE.csv [--min-fit PCT] [--strict]
+//                                    (data that cannot judge the model: a warning, exit 1 with --strict)
 //   motorlab-cli [--json] design     --model MODEL.json [--out CTRL.json] [MPC]
 //   motorlab-cli [--json] simulate   --model MODEL.json [REF] [MPC]   closed loop on the model
 //   motorlab-cli [--json] track      --device DEV --model MODEL.json --out FILE.csv [REF] [MPC]
@@ -29,6 +31,7 @@
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QStringList>
+#include <cmath>
 #include <cstdio>
 
 #include "app/flash/flasher.hpp"
@@ -50,12 +53,12 @@ struct Args {
   QString value(const QString& key, const QString& fallback = {}) const { return options.value(key, fallback); }
 };
 
-const QSet<QString> kFlags{"json", "preview", "help", "no-verify"};
+const QSet<QString> kFlags{"json", "preview", "help", "no-verify", "verbose", "strict"};
 const QHash<QString, QStringList> kCommandOptions{
     {"info", {"device"}},
     {"experiment", {"device", "out", "seed", "duration", "amplitude", "min-amplitude"}},
-    {"identify", {"data", "out", "order", "smooth"}},
-    {"validate", {"model", "data", "min-fit"}},
+    {"identify", {"data", "out", "order", "smooth", "verbose"}},
+    {"validate", {"model", "data", "min-fit", "strict"}},
     {"design", {"model", "out", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"simulate", {"model", "reference", "amplitude", "period", "duration", "preview", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
@@ -307,19 +310,28 @@ int cmdExperiment(const Args& a) {
 int cmdIdentify(const Args& a) {
   QString error;
   if (!required(a, {"data", "out"}, error)) return usage(error);
-  double order = 4, smooth = 8;
-  if (!number(a, "order", 4, 1, 8, order, error) || !number(a, "smooth", 8, 0, 1000, smooth, error)) return usage(error);
-  IdentifySettings s;
-  s.order = static_cast<int>(order);
-  s.smoothHz = smooth;
+  IdentifySettings s;  // app/workflow's defaults: order selected, no smoothing, decimation chosen
+  if (a.value("order") != "auto") {
+    double order = 0;
+    if (!number(a, "order", 0, 1, 10, order, error) || order != std::floor(order))
+      return usage(QStringLiteral("--order must be auto or an integer in [1, 10], got '%1'").arg(a.value("order")));
+    s.order = static_cast<int>(order);
+  }
+  if (!number(a, "smooth", 0, 0, 1e6, s.smoothHz, error)) return usage(error);
   motorlab::ident::ModelFile model;
-  if (Step st = identifyModel(a.value("data"), s, model, progressLine); !st.ok()) return fail(st);
+  IdentifyOutcome outcome;
+  if (Step st = identifyModel(a.value("data"), s, model, progressLine, &outcome); !st.ok()) return fail(st);
+  if (a.flags.contains("verbose")) {
+    for (const QString& line : describeIdentification(outcome)) progressLine(QStringLiteral("identify: %1").arg(line));
+  }
   if (const auto e = motorlab::ident::writeModelJson(model, a.value("out").toStdString()); e.code != motorlab::ErrorCode::kOk) {
     return fail(Step::fail(kDataError, QString::fromStdString(e.message)));
   }
-  emitResult(a, QJsonObject{{"model", a.value("out")}, {"order", s.order}, {"fit_estimation_percent", toJson(model.fit_estimation)}},
+  const int order = model.continuous.nx();
+  emitResult(a, QJsonObject{{"model", a.value("out")}, {"order", order}, {"order_criterion", QString::fromStdString(outcome.fit.order_criterion)},
+                            {"decimation", outcome.fit.decimation}, {"fit_estimation_percent", toJson(model.fit_estimation)}},
              QStringLiteral("order-%1 model written to %2; fit on the estimation data: %3 %")
-                 .arg(s.order).arg(a.value("out")).arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
+                 .arg(order).arg(a.value("out")).arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
   return kOk;
 }
 
@@ -332,15 +344,17 @@ int cmdValidate(const Args& a) {
   if (!model.ok()) return fail(Step::fail(kDataError, QStringLiteral("%1: %2").arg(a.value("model"), QString::fromStdString(model.error().message))));
   Eigen::VectorXd fit;
   bool diverged = false;
-  if (Step s = validateModel(model.value(), a.value("data"), fit, diverged); !s.ok()) return fail(s);
+  QStringList warnings;
+  if (Step s = validateModel(model.value(), a.value("data"), fit, diverged, &warnings); !s.ok()) return fail(s);
+  for (const QString& w : warnings) std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));
   QStringList parts;
-  bool pass = !diverged;
+  bool pass = !diverged && !(a.flags.contains("strict") && !warnings.isEmpty());
   for (Eigen::Index i = 0; i < fit.size(); ++i) {
     const QString name = i < static_cast<Eigen::Index>(model.value().outputs.size()) ? QString::fromStdString(model.value().outputs[static_cast<std::size_t>(i)].name) : QString::number(i);
     parts << QStringLiteral("%1 %2 %").arg(name).arg(fit[i], 0, 'f', 2);
     pass = pass && fit[i] >= minFit;
   }
-  emitResult(a, QJsonObject{{"fit_percent", toJson(fit)}, {"diverged", diverged}, {"pass", pass}},
+  emitResult(a, QJsonObject{{"fit_percent", toJson(fit)}, {"diverged", diverged}, {"pass", pass}, {"warnings", QJsonArray::fromStringList(warnings)}},
              QStringLiteral("simulation fit: %1%2").arg(parts.join(", "), diverged ? " (the simulation diverged)" : ""));
   return pass ? kOk : kCheckFailed;
 }

@@ -1,6 +1,7 @@
 #include "app/workflow/workflow.hpp"
 
 #include <QDir>
+#include <QElapsedTimer>
 #include <QEventLoop>
 #include <QFile>
 #include <QJsonArray>
@@ -12,7 +13,6 @@
 #include "app/link/qemu_link.hpp"
 #include "app/link/serial_link.hpp"
 #include "app/link/sim_link.hpp"
-#include "core/ident/pem.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
 #include "core/model/analysis.hpp"
@@ -141,57 +141,241 @@ Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const 
   return waitForRun(run, timeoutMs, outcome);
 }
 
-Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFile& out,
-                   const Progress& progress) {
-  auto data = ident::readCsv(csv.toStdString());
-  if (!data.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, QString::fromStdString(data.error().message)));
-  ident::Dataset d = data.value();
-  if (s.smoothHz > 0) {
-    if (const ident::Error e = ident::lowpassDataset(d, 2, s.smoothHz); e.code != ErrorCode::kOk) {
-      return Step::fail(kDataError, QString::fromStdString(e.message));
+void removeOffsets(IdentifySettings::Offsets offsets, ident::Dataset* estimation,
+                   ident::Dataset* validation) {
+  if (offsets == IdentifySettings::Offsets::kInputMean && estimation != nullptr &&
+      estimation->size() > 0) {
+    const Eigen::VectorXd mean = estimation->u.rowwise().mean();
+    estimation->u.colwise() -= mean;
+    if (validation != nullptr && validation->nu() == mean.size()) validation->u.colwise() -= mean;
+  } else if (offsets == IdentifySettings::Offsets::kInitialOutputs) {
+    for (ident::Dataset* ds : {estimation, validation}) {
+      if (ds == nullptr || ds->size() == 0) continue;
+      const Eigen::VectorXd first = ds->y.col(0);
+      ds->y.colwise() -= first;
     }
   }
+}
+
+ident::Expected<ident::Comparison> compareModel(const ident::ModelFile& model,
+                                                const ident::Dataset& data) {
+  if (data.nu() != model.continuous.nu() || data.ny() != model.continuous.ny()) {
+    return ident::Error{ErrorCode::kDimensionMismatch,
+                        "the data has " + std::to_string(data.nu()) + " input(s) and " +
+                            std::to_string(data.ny()) + " output(s), the model " +
+                            std::to_string(model.continuous.nu()) + " and " +
+                            std::to_string(model.continuous.ny())};
+  }
+  if (std::abs(data.ts - model.ts) > 1e-9 * model.ts) {
+    return ident::Error{ErrorCode::kInvalidArgument, "the data's Ts " + std::to_string(data.ts) +
+                                                         " s differs from the model's " +
+                                                         std::to_string(model.ts) + " s"};
+  }
+  const auto discrete = model.discrete();
+  if (!discrete.ok()) return discrete.error();
+  if (model.input_offset.size() == data.nu())
+    return ident::compare(discrete.value(), data.u.colwise() - model.input_offset, data.y);
+  return ident::compare(discrete.value(), data.u, data.y);
+}
+
+namespace {
+QString text(const std::string& s) { return QString::fromStdString(s); }
+}  // namespace
+
+Step identify(const ident::Dataset& estimation, const ident::Dataset& validation,
+              const IdentifySettings& s, IdentifyOutcome& out, const FitProgress& progress,
+              const std::atomic<bool>* cancel) {
+  QElapsedTimer clock;
+  clock.start();
+  const auto report = [&](double f, const QString& t) {
+    if (progress) progress(f, t);
+  };
+  const auto cancelled = [&] { return cancel != nullptr && cancel->load(); };
+  const auto fail = [](const QString& message) { return Step::fail(kDataError, message); };
+  const auto usage = [](const QString& message) { return Step::fail(kUsage, message); };
+  if (const ident::Error e = ident::validateDataset(estimation); e.code != ErrorCode::kOk)
+    return fail(QStringLiteral("estimation data: %1").arg(text(e.message)));
+  const bool haveValidation = validation.size() > 0;
+  if (haveValidation) {
+    if (const ident::Error e = ident::validateDataset(validation); e.code != ErrorCode::kOk)
+      return fail(QStringLiteral("validation data: %1").arg(text(e.message)));
+    if (validation.nu() != estimation.nu() || validation.ny() != estimation.ny())
+      return fail(QStringLiteral("validation data: %1 input(s) and %2 output(s), the estimation "
+                                 "data %3 and %4")
+                      .arg(validation.nu()).arg(validation.ny()).arg(estimation.nu()).arg(estimation.ny()));
+    if (std::abs(validation.ts - estimation.ts) > 1e-9 * estimation.ts)
+      return fail(QStringLiteral("validation data: Ts %1 s differs from the estimation data's %2 s")
+                      .arg(validation.ts).arg(estimation.ts));
+  }
+  if (s.order < 0 || s.order > 10)
+    return usage(QStringLiteral("order: must be 1..10, or 0 (selected), got %1").arg(s.order));
+  if (s.decimation < 0)
+    return usage(QStringLiteral("decimation: must be 0 (automatic), 1 (none) or a factor >= 2, got %1").arg(s.decimation));
+  const double nyquist = 0.5 / estimation.ts;
+  if (s.smoothHz < 0 || s.smoothHz >= nyquist)
+    return usage(QStringLiteral("smoothing: %1 Hz must be within 0 (off) and the data's Nyquist "
+                                "frequency %2 Hz").arg(s.smoothHz).arg(nyquist));
+
+  // --- Preprocessing: offsets from both runs alike, smoothing of the fitted data only ---------
+  report(0.02, QStringLiteral("preprocessing"));
+  ident::Dataset est = estimation;
+  ident::Dataset val = validation;
+  removeOffsets(s.offsets, &est, haveValidation ? &val : nullptr);
+  ident::Dataset fitData = est;
+  if (s.smoothHz > 0) {
+    if (const ident::Error e = ident::lowpassDataset(fitData, 2, s.smoothHz); e.code != ErrorCode::kOk)
+      return fail(QStringLiteral("smoothing: %1").arg(text(e.message)));
+  }
+  if (cancelled()) return Step::fail(kInternal, QStringLiteral("cancelled"));
+
+  // --- Decimation, subspace candidates and prediction-error refinement ---------------------
   ident::IdentifyOptions opt;
   opt.order = s.order;
+  opt.decimation = s.decimation;
+  if (s.horizon > 0) opt.horizons = {s.horizon};
+  if (s.weighting >= 0) opt.weightings = {static_cast<ident::Weighting>(s.weighting)};
   opt.refine = s.refine;
+  opt.pem.max_iterations = std::max(1, s.maxIterations);
+  opt.pem.integrators = s.pinIntegrator ? 1 : 0;
+  opt.pem.cancel = cancel;
   opt.pem.progress = [&](const ident::PemProgress& p) {
-    if (progress) progress(QStringLiteral("identify: PEM iteration %1, cost %2").arg(p.iteration).arg(p.cost, 0, 'g', 4));
-    return true;
+    const double f = std::min(1.0, static_cast<double>(p.iteration) / opt.pem.max_iterations);
+    report(0.15 + 0.8 * f, QStringLiteral("PEM iteration %1 of at most %2, cost %3")
+                               .arg(p.iteration).arg(opt.pem.max_iterations).arg(p.cost, 0, 'g', 4));
+    return !cancelled();
   };
-  if (progress) progress(QStringLiteral("identify: subspace start, order %1").arg(s.order));
-  const auto fit = ident::identify(d, opt);
-  if (!fit.ok()) return Step::fail(kDataError, QStringLiteral("identification failed: %1").arg(QString::fromStdString(fit.error().message)));
-  const ident::IdentifyResult& r = fit.value();
-  out = ident::ModelFile{};
-  if (r.pem.continuous.nx() > 0) {
-    out.continuous = r.pem.continuous;
-    out.K = r.pem.K;
-    out.x0 = r.pem.x0;
-  } else {
-    model::StateSpaceXd c;
-    if (const Status st = model::d2cZoh(r.subspace.model, c); !st.ok()) return Step::fail(kDataError, QString::fromLatin1(st.message));
-    out.continuous = c;
+  report(0.05, s.order > 0 ? QStringLiteral("subspace candidates, order %1").arg(s.order)
+                           : QStringLiteral("subspace candidates, order selected"));
+  const auto fit = ident::identify(fitData, opt);
+  if (cancelled() || (!fit.ok() && fit.error().code == ErrorCode::kCancelled))
+    return Step::fail(kInternal, QStringLiteral("cancelled"));
+  if (!fit.ok()) {
+    QString why = QStringLiteral("identification failed: %1").arg(text(fit.error().message));
+    if (s.smoothHz > 0)
+      why += QStringLiteral(" (after the zero-phase low-pass at %1 Hz, %2 % of the Nyquist "
+                            "frequency: try without --smooth)")
+                 .arg(s.smoothHz).arg(100.0 * s.smoothHz / nyquist, 0, 'g', 3);
+    return fail(why);
   }
-  out.ts = d.ts;
-  out.inputs = d.inputs;
-  out.outputs = d.outputs;
-  out.fit_estimation = r.fit;
-  out.method = QStringLiteral("subspace (horizon %1) + PEM, order %2, inputs and outputs low-passed at %3 Hz")
-                   .arg(r.horizon).arg(s.order).arg(s.smoothHz).toStdString();
-  out.dataset = d.metadata;
+  out.fit = fit.value();
+  const ident::IdentifyResult& res = out.fit;
+
+  ident::ModelFile& m = out.model;
+  m = ident::ModelFile{};
+  m.continuous = res.continuous;
+  if (res.pem.continuous.nx() > 0) {
+    m.x0 = res.pem.x0;
+    // A predictor gain belongs to the Ts it was fitted at.
+    if (res.decimation == 1) m.K = res.pem.K;
+  } else {
+    m.x0 = res.subspace.x0;
+  }
+  m.ts = estimation.ts;
+  if (s.offsets == IdentifySettings::Offsets::kInputMean) m.input_offset = estimation.u.rowwise().mean();
+  m.inputs = estimation.inputs;
+  m.outputs = estimation.outputs;
+  QString method = QStringLiteral("subspace (%1, horizon %2)")
+                       .arg(QString::fromLatin1(ident::weightingName(res.weighting))).arg(res.horizon);
+  if (res.pem.continuous.nx() > 0)
+    method += QStringLiteral(" + PEM (simulation focus%1)")
+                  .arg(s.pinIntegrator ? QStringLiteral(", integrator pinned") : QString());
+  method += QStringLiteral(", order %1 (%2)").arg(res.continuous.nx()).arg(s.order > 0 ? QStringLiteral("fixed") : text(res.order_criterion));
+  if (s.smoothHz > 0) method += QStringLiteral(", inputs and outputs low-passed at %1 Hz").arg(s.smoothHz);
+  if (res.decimation > 1)
+    method += QStringLiteral(", decimated by %1 (fitted at Ts %2 s)").arg(res.decimation).arg(estimation.ts * res.decimation);
+  if (s.offsets == IdentifySettings::Offsets::kInputMean) method += QStringLiteral(", input mean removed");
+  if (s.offsets == IdentifySettings::Offsets::kInitialOutputs) method += QStringLiteral(", outputs started at 0");
+  m.method = method.toStdString();
+  m.dataset = estimation.metadata;
+
+  // --- Judged on the unfiltered data at the recorded rate -------------------------------------
+  report(0.96, QStringLiteral("validating"));
+  // The model subtracts its input offset itself: judge it on the data with only the output
+  // offsets removed, as validate and the device see them.
+  if (m.input_offset.size() > 0) {
+    est.u = estimation.u;
+    if (haveValidation) val.u = validation.u;
+  }
+  auto ce = compareModel(m, est);
+  if (!ce.ok())
+    return fail(QStringLiteral("simulating the model on the estimation data: %1").arg(text(ce.error().message)));
+  out.estimation = ce.value();
+  m.fit_estimation = out.estimation.fit;
+  if (haveValidation) {
+    auto cv = compareModel(m, val);
+    if (!cv.ok())
+      return fail(QStringLiteral("simulating the model on the validation data: %1").arg(text(cv.error().message)));
+    out.validation = cv.value();
+    m.fit_validation = out.validation.fit;
+  } else {
+    out.validation = ident::Comparison{};
+  }
+  out.estimationData = std::move(est);
+  out.validationData = haveValidation ? std::move(val) : ident::Dataset{};
+  out.seconds = static_cast<double>(clock.nsecsElapsed()) * 1e-9;
+  report(1.0, QStringLiteral("done"));
   return {};
 }
 
-Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit, bool& diverged) {
+Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFile& out,
+                   const Progress& progress, IdentifyOutcome* outcome) {
+  auto data = ident::readCsv(csv.toStdString());
+  if (!data.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, text(data.error().message)));
+  IdentifyOutcome o;
+  int lastIteration = -1;
+  const Step st = identify(data.value(), ident::Dataset{}, s, o, [&](double, const QString& t) {
+    // One line per stage and per PEM iteration.
+    if (!progress) return;
+    if (t.startsWith(QStringLiteral("PEM iteration"))) {
+      const int it = t.section(' ', 2, 2).toInt();
+      if (it == lastIteration) return;
+      lastIteration = it;
+    }
+    progress(QStringLiteral("identify: %1").arg(t));
+  });
+  if (!st.ok()) return st;
+  out = o.model;
+  if (outcome != nullptr) *outcome = std::move(o);
+  return {};
+}
+
+QStringList describeIdentification(const IdentifyOutcome& o) {
+  const ident::IdentifyResult& r = o.fit;
+  QStringList lines;
+  const int n = r.continuous.nx();
+  lines << QStringLiteral("order %1 by %2").arg(n).arg(text(r.order_criterion));
+  for (const ident::OrderReport& q : r.orders) {
+    if (std::abs(q.order - n) > 1) continue;  // the chosen order and its neighbours
+    lines << QStringLiteral("  order %1%2: BIC %3, singular value %4, subspace simulation fit %5 %")
+                 .arg(q.order).arg(q.order == n ? QStringLiteral(" (chosen)") : QString())
+                 .arg(q.criterion, 0, 'f', 1).arg(q.singular_value, 0, 'g', 4).arg(q.fit, 0, 'f', 2);
+  }
+  lines << QStringLiteral("decimation %1: %2").arg(r.decimation).arg(text(r.decimation_reason.empty() ? std::string("as requested") : r.decimation_reason));
+  for (const ident::CandidateReport& c : r.candidates) {
+    lines << QStringLiteral("candidate %1 horizon %2 order %3: %4")
+                 .arg(QString::fromLatin1(ident::weightingName(c.weighting))).arg(c.horizon).arg(c.order)
+                 .arg(c.note.empty() ? QStringLiteral("usable, fit %1 %").arg(c.fit, 0, 'f', 2) : text(c.note));
+  }
+  for (const std::string& note : r.notes) lines << text(note);
+  return lines;
+}
+
+Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit, bool& diverged,
+                   QStringList* warnings) {
   const auto data = ident::readCsv(csv.toStdString());
-  if (!data.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, QString::fromStdString(data.error().message)));
+  if (!data.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, text(data.error().message)));
   const auto d = m.discrete();
-  if (!d.ok()) return Step::fail(kDataError, QString::fromStdString(d.error().message));
+  if (!d.ok()) return Step::fail(kDataError, text(d.error().message));
   if (std::abs(data.value().ts - m.ts) > 1e-9) return Step::fail(kDataError, QStringLiteral("%1: Ts %2 s differs from the model's %3 s").arg(csv).arg(data.value().ts).arg(m.ts));
-  const auto c = ident::compare(d.value(), data.value().u, data.value().y);
-  if (!c.ok()) return Step::fail(kDataError, QString::fromStdString(c.error().message));
+  const auto c = compareModel(m, data.value());
+  if (!c.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, text(c.error().message)));
   fit = c.value().fit;
   diverged = c.value().diverged;
+  if (warnings != nullptr) {
+    warnings->clear();
+    for (const std::string& w : ident::validationDataProblems(d.value(), data.value()))
+      warnings->append(QStringLiteral("%1: %2").arg(csv, text(w)));
+  }
   return {};
 }
 
@@ -536,8 +720,13 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   if (Step s = runExperiment(*link, ex, validation, progress); !s.ok()) return s;
   link->close();  // identification blocks this thread; the device must not see a silent link
 
-  // 2. Order-4 model, smoothed like the paper's speed, validated on the other run.
-  const IdentifySettings identifySettings;
+  // 2. Order-4 model, smoothed like the paper's speed (8 Hz at the device's 50 Hz), fitted at
+  // the recorded rate, validated on the other run.
+  IdentifySettings identifySettings;
+  identifySettings.order = 4;
+  identifySettings.smoothHz = 8.0;
+  identifySettings.decimation = 1;
+  identifySettings.offsets = IdentifySettings::Offsets::kNone;
   ident::ModelFile model;
   if (Step s = identifyModel(estimation, identifySettings, model, progress); !s.ok()) return s;
   Eigen::VectorXd fit;

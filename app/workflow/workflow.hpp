@@ -5,13 +5,17 @@
 
 #include <QJsonObject>
 #include <QString>
+#include <QStringList>
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <vector>
 
 #include "app/link/device_link.hpp"
 #include "app/runner/run_recorder.hpp"
+#include "core/ident/identify.hpp"
 #include "core/ident/model_file.hpp"
+#include "core/ident/validate.hpp"
 
 namespace motorlab::app::workflow {
 
@@ -43,17 +47,68 @@ Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int t
 Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const QString& path,
                    const Progress& progress);
 
+// Identification settings, one set for the CLI and the GUI (the Identify page is a view of
+// these). The defaults are what `motorlab-cli identify` does with no options.
 struct IdentifySettings {
-  int order = 4;
-  double smoothHz = 8.0;  // zero-phase low-pass on input and outputs alike; 0 = none
-  bool refine = true;
+  int order = 0;  // 0: selected (BIC, checked against the singular-value gap after refinement)
+  // Zero-phase 2nd-order Butterworth low-pass [Hz] on the inputs and outputs alike before the
+  // fit; 0 = off. It must lie below the data's Nyquist frequency.
+  double smoothHz = 0.0;
+  // The model has no constant term. kInputMean (default): the estimation run's mean input (a
+  // friction or gravity offset) is subtracted from both runs and kept in the model
+  // (ModelFile::input_offset, which validate subtracts too); kInitialOutputs: each run's outputs
+  // start at 0.
+  enum class Offsets { kNone, kInputMean, kInitialOutputs } offsets = Offsets::kInputMean;
+  int decimation = 0;  // anti-alias decimation: 0 = chosen from a first fit, 1 = none, q >= 2
+  int horizon = 0;     // subspace block rows; 0 = try 15, 10, 20 and keep the best
+  int weighting = -1;  // an ident::Weighting; -1 = try MOESP, CVA, N4SID and keep the best
+  bool refine = true;  // prediction-error refinement after the subspace start
+  bool pinIntegrator = false;  // keep the pole nearest s = 0 an exact integrator
+  int maxIterations = 40;
 };
-// Estimation data -> model file (fits on the estimation data; validation filled by validate).
+
+// One identification: the model and everything that was decided on the way. The fits are
+// computed on the data with offsets removed but unfiltered, at the recorded rate, and the model
+// is continuous with the recorded Ts: a model fitted on decimated data runs at any control
+// period (ModelFile::discrete, or c2d at the device's Ts).
+struct IdentifyOutcome {
+  ident::ModelFile model;       // fits filled in
+  ident::IdentifyResult fit;    // candidates, orders, decimation, notes
+  ident::Dataset estimationData;  // offsets removed, unfiltered
+  ident::Comparison estimation;
+  ident::Dataset validationData;  // size() == 0: none
+  ident::Comparison validation;
+  double seconds = 0;  // wall time of the fit
+};
+
+// (fraction 0..1, what is being done); called from the fitting thread.
+using FitProgress = std::function<void(double, const QString&)>;
+
+// Removes the offsets of IdentifySettings::Offsets from the estimation data and, alike, from the
+// validation data (either may be null; the input mean needs the estimation data).
+void removeOffsets(IdentifySettings::Offsets offsets, ident::Dataset* estimation,
+                   ident::Dataset* validation);
+// Simulation of a model on data from its best initial state: the comparison, or the reason.
+ident::Expected<ident::Comparison> compareModel(const ident::ModelFile& model,
+                                                const ident::Dataset& data);
+
+// The identification on data in memory (validation.size() == 0: none). cancel may be null;
+// a cancel returns kInternal with the message "cancelled".
+Step identify(const ident::Dataset& estimation, const ident::Dataset& validation,
+              const IdentifySettings& s, IdentifyOutcome& out, const FitProgress& progress,
+              const std::atomic<bool>* cancel = nullptr);
+// Estimation data file -> model (fits on the estimation data; validation filled by validate).
 Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFile& out,
-                   const Progress& progress);
-// Simulation fit [%] per output on a data set from an estimated initial state.
+                   const Progress& progress, IdentifyOutcome* outcome = nullptr);
+// What was decided, one line each: the order and its criterion with the neighbouring orders,
+// the decimation, every candidate and what became of it, the notes (motorlab-cli --verbose).
+QStringList describeIdentification(const IdentifyOutcome& o);
+
+// Simulation fit [%] per output on a data set from an estimated initial state. warnings: why
+// these data cannot judge the model (too short, a constant input, no excitation in its band;
+// ident::validationDataProblems); the fit is still computed.
 Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit,
-                   bool& diverged);
+                   bool& diverged, QStringList* warnings = nullptr);
 
 // The MPC of the given settings on a discrete model: the gains and the design matrices' sizes,
 // or the controller's own error naming the parameter.

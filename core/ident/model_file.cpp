@@ -158,6 +158,7 @@ Expected<std::string> modelToJson(const ModelFile& m) {
   ct.set("D", matrixJson(m.continuous.D));
   root.set("continuous", std::move(ct));
   root.set("Ts_s", m.ts);
+  if (m.input_offset.size() > 0) root.set("input_offset", vectorJson(m.input_offset));
   json::Value dt = json::Value::object();
   dt.set("A", matrixJson(d->A));
   dt.set("B", matrixJson(d->B));
@@ -217,6 +218,9 @@ Expected<ModelFile> modelFromJson(const std::string& text) {
   if (Error e = readVector(root, "discrete.x0", m.x0); e.code != ErrorCode::kOk) return e;
   if (m.x0.size() != 0 && m.x0.size() != n)
     return makeError(ErrorCode::kDimensionMismatch, "model file: discrete.x0 must have nx entries");
+  if (Error e = readVector(root, "input_offset", m.input_offset); e.code != ErrorCode::kOk) return e;
+  if (m.input_offset.size() != 0 && m.input_offset.size() != b.cols())
+    return makeError(ErrorCode::kDimensionMismatch, "model file: input_offset must have nu entries");
   if (Error e = readVector(root, "fit_percent.estimation", m.fit_estimation);
       e.code != ErrorCode::kOk)
     return e;

@@ -19,6 +19,9 @@ struct ModelFile {
   double ts = 0.0;                 // sample time of the discrete form [s]
   Eigen::MatrixXd K;               // discrete predictor gain nx x ny (empty: none)
   Eigen::VectorXd x0;              // initial state of the estimation data (may be empty)
+  // The model acts on u - input_offset (the estimation run's mean input when it was removed:
+  // a friction or gravity force); empty = 0. JSON key "input_offset", optional.
+  Eigen::VectorXd input_offset;
   std::vector<Channel> inputs;
   std::vector<Channel> outputs;
   Eigen::VectorXd fit_estimation;  // [%] per output (may be empty)

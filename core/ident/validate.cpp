@@ -2,6 +2,10 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <complex>
+
+#include "core/ident/preprocess.hpp"
+#include "core/model/analysis.hpp"
 
 namespace motorlab::ident {
 
@@ -144,6 +148,51 @@ Expected<Comparison> compare(const model::StateSpaceXd& m, const MatrixXd& u, co
   c.fit = fitPercent(y, c.yhat);
   c.rmse = rmse(y, c.yhat);
   return c;
+}
+
+std::vector<std::string> validationDataProblems(const model::StateSpaceXd& m, const Dataset& d) {
+  std::vector<std::string> out;
+  const Index n = d.size();
+  const Index need = std::max<Index>(50, Index(10) * m.nx());
+  char buf[256];
+  if (n < need) {
+    std::snprintf(buf, sizeof(buf),
+                  "too short to judge the model: %ld samples, at least %ld needed for an order-%d "
+                  "model (the initial state is fitted too)",
+                  static_cast<long>(n), static_cast<long>(need), m.nx());
+    out.emplace_back(buf);
+  }
+  // The model's band: up to twice its fastest pole's frequency (integrators set none).
+  double fastest = 0;  // rad/s
+  const Eigen::VectorXcd z = model::poles(m);
+  for (Index i = 0; i < z.size(); ++i) {
+    if (std::abs(z[i]) > 0) fastest = std::max(fastest, std::abs(std::log(z[i])) / d.ts);
+  }
+  const double band_hz = 2.0 * fastest / (2.0 * 3.141592653589793);
+  const double wn = std::min(0.9, band_hz * 2.0 * d.ts);
+  for (int c = 0; c < d.nu(); ++c) {
+    const std::string& name = d.inputs[static_cast<size_t>(c)].name;
+    const Eigen::VectorXd u = d.u.row(c).transpose().array() - d.u.row(c).mean();
+    const double var = u.squaredNorm();
+    if (!(var > 1e-24 * std::max(1.0, d.u.row(c).squaredNorm()))) {
+      out.push_back("input '" + name + "' is constant: it excites nothing to judge the model on");
+      continue;
+    }
+    if (!(wn > 0) || wn >= 0.9 || n < need) continue;
+    Expected<Sos> sos = butterworthSos(2, wn);
+    if (!sos.ok()) continue;
+    Expected<Eigen::VectorXd> low = sosfiltfilt(sos.value(), u);
+    if (!low.ok()) continue;
+    const double share = low->squaredNorm() / var;
+    if (share < 0.01) {
+      std::snprintf(buf, sizeof(buf),
+                    "input '%s' has %.2g %% of its variance below %.3g Hz, the model's band: "
+                    "no excitation where the model acts",
+                    name.c_str(), 100.0 * share, band_hz);
+      out.emplace_back(buf);
+    }
+  }
+  return out;
 }
 
 Expected<ResidualAnalysis> analyseResiduals(const MatrixXd& e, const MatrixXd& u, int lags) {

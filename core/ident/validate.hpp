@@ -5,6 +5,10 @@
 
 #include <Eigen/Core>
 
+#include <string>
+#include <vector>
+
+#include "core/ident/dataset.hpp"
 #include "core/ident/expected.hpp"
 #include "core/model/state_space.hpp"
 
@@ -34,6 +38,14 @@ struct Comparison {
 // x(t+1|t) = A x + B u + K (y - C x - D u), then k - 1 open-loop steps.
 Expected<Comparison> compare(const model::StateSpaceXd& discrete, const Eigen::MatrixXd& u,
                              const Eigen::MatrixXd& y, int k = 0, const Eigen::MatrixXd& K = {});
+
+// Why a data set cannot judge a discrete model (empty: it can), one sentence each naming the
+// channel: too short (fewer than max(50, 10 nx) samples: the least-squares initial state
+// absorbs the error), a constant input, or an input with less than 1 % of its variance below
+// twice the model's fastest pole frequency (no excitation in the model's band). A fit on such
+// data says little either way; motorlab-cli validate warns, and fails with --strict.
+std::vector<std::string> validationDataProblems(const model::StateSpaceXd& discrete,
+                                                const Dataset& data);
 
 struct ResidualAnalysis {
   Eigen::MatrixXd autocorrelation;   // ny x (lags + 1), normalised, lag 0..lags

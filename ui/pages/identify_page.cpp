@@ -29,6 +29,7 @@
 
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
+#include "core/ident/preprocess.hpp"
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"
@@ -205,15 +206,20 @@ void IdentifyPage::buildUi() {
   auto* prepForm = new QFormLayout(prep);
   m_smooth = new QDoubleSpinBox(prep);
   m_smooth->setObjectName(QStringLiteral("smoothSpin"));
-  m_smooth->setRange(0, 24.9);
+  m_smooth->setRange(0, 24.9);  // below the data's Nyquist frequency (updateDataLabel)
   m_smooth->setDecimals(1);
   m_smooth->setSuffix(QStringLiteral(" Hz"));
   m_smooth->setSpecialValueText(tr("off"));
-  m_smooth->setValue(8.0);
+  m_smooth->setValue(0.0);
   m_smooth->setToolTip(
-      tr("Zero-phase low-pass cut-off [Hz] on the duty and both outputs alike (the paper "
-         "smooths the encoder speed); the fits are still judged on the raw data"));
+      tr("Zero-phase low-pass cut-off [Hz] on the duty and both outputs alike before the fit "
+         "(the paper smooths at 8 Hz of its 25 Hz Nyquist frequency); the fits are still judged "
+         "on the raw data"));
   prepForm->addRow(tr("Smoothing:"), m_smooth);
+  m_smoothLabel = new QLabel(prep);
+  m_smoothLabel->setObjectName(QStringLiteral("smoothLabel"));
+  m_smoothLabel->setWordWrap(true);
+  prepForm->addRow(m_smoothLabel);
   m_offsets = new QComboBox(prep);
   m_offsets->setObjectName(QStringLiteral("offsetCombo"));
   m_offsets->addItem(tr("keep"), static_cast<int>(IdentifySettings::Offsets::kNone));
@@ -225,14 +231,18 @@ void IdentifyPage::buildUi() {
       tr("The model has no constant term. Input mean: the estimation run's mean duty [%] (a "
          "friction or load offset) is taken off both runs; outputs at 0: each run's position "
          "[m] and speed [m/s] start at zero"));
+  m_offsets->setCurrentIndex(m_offsets->findData(static_cast<int>(IdentifySettings{}.offsets)));
   prepForm->addRow(tr("Offsets:"), m_offsets);
   m_decimate = new QSpinBox(prep);
   m_decimate->setObjectName(QStringLiteral("decimateSpin"));
-  m_decimate->setRange(1, 10);
+  m_decimate->setRange(0, 50);
   m_decimate->setPrefix(QStringLiteral("÷ "));
+  m_decimate->setSpecialValueText(tr("auto"));
+  m_decimate->setValue(0);
   m_decimate->setToolTip(
-      tr("Fit on every n-th sample after an anti-alias filter; the model "
-         "keeps the recorded 20 ms sample time"));
+      tr("Fit on every n-th sample after an anti-alias filter; auto chooses n from a first fit "
+         "when the data are oversampled for the dynamics. The model keeps the recorded sample "
+         "time, so it runs at the device's control period"));
   prepForm->addRow(tr("Decimate:"), m_decimate);
   left->addWidget(prep);
 
@@ -240,10 +250,17 @@ void IdentifyPage::buildUi() {
   auto* methodForm = new QFormLayout(method);
   m_order = new QSpinBox(method);
   m_order->setObjectName(QStringLiteral("orderSpin"));
-  m_order->setRange(1, 12);
+  m_order->setRange(0, 10);
+  m_order->setSpecialValueText(tr("Auto"));
   m_order->setValue(4);
-  m_order->setToolTip(tr("Number of states (the paper's model has 4); see the singular values"));
+  m_order->setToolTip(tr("Number of states (the paper's model has 4); Auto selects it by BIC, "
+                         "checked against the singular-value gap (see the singular values)"));
   methodForm->addRow(tr("Order:"), m_order);
+  m_orderInfo = new QLabel(method);
+  m_orderInfo->setObjectName(QStringLiteral("orderInfoLabel"));
+  m_orderInfo->setWordWrap(true);
+  m_orderInfo->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  methodForm->addRow(m_orderInfo);
   m_horizon = new QSpinBox(method);
   m_horizon->setObjectName(QStringLiteral("horizonSpin"));
   m_horizon->setRange(0, 50);
@@ -435,6 +452,8 @@ void IdentifyPage::buildUi() {
     updateDataLabel();
     if (d->model && m_split->isChecked()) showModel(*d->model, d->modelSource, nullptr);
   });
+  connect(m_smooth, qOverload<double>(&QDoubleSpinBox::valueChanged), this,
+          [this] { updateSmoothingLabel(); });
   connect(m_fitButton, &QPushButton::clicked, this, [this] { startFit(); });
   connect(m_cancelButton, &QPushButton::clicked, this, &IdentifyPage::cancelFit);
   connect(m_acceptButton, &QPushButton::clicked, this, [this] { acceptModel(); });
@@ -568,6 +587,27 @@ void IdentifyPage::updateDataLabel() {
     t += tr(" Validation — %1.").arg(describe(d->validation, d->validationPath));
   }
   m_dataLabel->setText(t);
+  updateSmoothingLabel();
+}
+
+void IdentifyPage::updateSmoothingLabel() {
+  // The cut-off is absolute [Hz]; what it does depends on the data's rate, so say it.
+  if (!d->estimation) {
+    m_smoothLabel->setText(tr("Off by default; a cut-off is shown against the data's Nyquist "
+                              "frequency once data are chosen."));
+    return;
+  }
+  const double nyquist = 0.5 / d->estimation->ts;
+  m_smooth->setMaximum(std::floor(10.0 * nyquist * 0.95) / 10.0);
+  if (m_smooth->value() <= 0) {
+    m_smoothLabel->setText(tr("No smoothing: the fit sees the recorded data (Nyquist %1 Hz).")
+                               .arg(nyquist, 0, 'g', 4));
+  } else {
+    m_smoothLabel->setText(tr("Inputs and outputs low-passed alike at %1 % of the Nyquist "
+                              "frequency (%2 Hz) before the fit.")
+                               .arg(100.0 * m_smooth->value() / nyquist, 0, 'f', 0)
+                               .arg(nyquist, 0, 'g', 4));
+  }
 }
 
 // --- Fitting ---------------------------------------------------------------------------------
@@ -600,7 +640,7 @@ bool IdentifyPage::startFit(QString* error) {
   s.order = m_order->value();
   s.smoothHz = m_smooth->value();
   s.offsets = static_cast<IdentifySettings::Offsets>(m_offsets->currentData().toInt());
-  s.decimate = m_decimate->value();
+  s.decimation = m_decimate->value();
   s.horizon = m_horizon->value();
   s.weighting = m_weighting->currentData().toInt();
   s.refine = m_pem->isChecked();
@@ -608,7 +648,8 @@ bool IdentifyPage::startFit(QString* error) {
   s.maxIterations = m_iterations->value();
   if (!m_worker->start(std::move(r))) return fail(tr("A fit is already running."));
   m_progress->setValue(0);
-  setStatus(tr("Fitting order %1…").arg(s.order), false);
+  setStatus(s.order > 0 ? tr("Fitting order %1…").arg(s.order) : tr("Fitting, order selected…"),
+            false);
   updateButtons();
   return true;
 }
@@ -635,8 +676,18 @@ void IdentifyPage::onFitFinished(bool ok) {
     return;
   }
   const IdentifyResult& r = m_worker->result();
-  d->singularValues = r.singularValues;
-  d->singularNote = tr("horizon %1, %2").arg(r.horizon).arg(r.weighting);
+  d->singularValues = r.fit.subspace.singular_values;
+  d->singularNote = tr("horizon %1, %2")
+                        .arg(r.fit.horizon)
+                        .arg(QString::fromLatin1(ident::weightingName(r.fit.weighting)));
+  // The order decision with its neighbours, and the decimation (what describeIdentification
+  // prints first for motorlab-cli --verbose).
+  QStringList decided;
+  for (const QString& line : app::workflow::describeIdentification(r)) {
+    if (line.startsWith(QStringLiteral("candidate"))) break;
+    decided << line.trimmed();
+  }
+  m_orderInfo->setText(decided.join(QLatin1Char('\n')));
   showModel(r.model, tr("fit, not accepted yet"), &r);
   QString figures;
   const QVector<double> v = validationFit();
@@ -650,7 +701,7 @@ void IdentifyPage::onFitFinished(bool ok) {
                 .arg(r.model.continuous.nx())
                 .arg(r.seconds, 0, 'f', 2)
                 .arg(d->singularNote)
-                .arg(r.pemIterations)
+                .arg(r.fit.pem.iterations)
                 .arg(figures),
             false);
   emit fitFinished(true);
@@ -688,10 +739,14 @@ void IdentifyPage::showModel(const ident::ModelFile& model, const QString& sourc
       if (head.ok()) est = std::move(head.value());
       if (tail.ok()) val = std::move(tail.value());
     }
-    removeOffsets(static_cast<IdentifySettings::Offsets>(m_offsets->currentData().toInt()),
+    // A model that carries its input offset subtracts it itself (compareModel).
+    auto offsets = static_cast<IdentifySettings::Offsets>(m_offsets->currentData().toInt());
+    if (offsets == IdentifySettings::Offsets::kInputMean && d->model->input_offset.size() > 0)
+      offsets = IdentifySettings::Offsets::kNone;
+    app::workflow::removeOffsets(offsets,
                   est ? &*est : nullptr, val ? &*val : nullptr);
     if (est) {
-      auto c = compareModel(*d->model, *est);
+      auto c = app::workflow::compareModel(*d->model, *est);
       if (c.ok()) {
         d->estData = std::move(est);
         d->estCmp = std::move(c.value());
@@ -700,7 +755,7 @@ void IdentifyPage::showModel(const ident::ModelFile& model, const QString& sourc
       }
     }
     if (val) {
-      auto c = compareModel(*d->model, *val);
+      auto c = app::workflow::compareModel(*d->model, *val);
       if (c.ok()) {
         d->valData = std::move(val);
         d->valCmp = std::move(c.value());

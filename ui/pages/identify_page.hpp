@@ -5,10 +5,12 @@
 //   data, the next the validation data) or from any CSV file; or one run split at a fraction
 //   (estimation first, validation the rest). A file that does not parse is refused with the
 //   reader's message, which names the line and column.
-// - Preprocessing (offsets removed from both sets; zero-phase smoothing [Hz] and decimation
-//   shape the estimation data only), order (default 4) with the singular values of the chosen
-//   subspace candidate, method options (horizon, weighting, PEM refinement, integrator pin,
-//   iterations).
+// - Preprocessing (offsets removed from both sets; zero-phase smoothing [Hz], off by default and
+//   shown as a share of the data's Nyquist frequency, and decimation, auto by default, shape the
+//   estimation data only), order (default 4, or Auto with the criterion and the neighbouring
+//   orders shown after the fit) with the singular values of the chosen subspace candidate,
+//   method options (horizon, weighting, PEM refinement, integrator pin, iterations). These are
+//   app::workflow::IdentifySettings, the same settings and pipeline as motorlab-cli identify.
 // - Fit in a worker thread (IdentifyWorker) with a progress bar and Cancel; a cancelled or
 //   failed fit leaves the model shown and the session's model as they were.
 // - Results: A, B, C, D, poles (s and z plane), the simulation fit [%] per output on the
@@ -19,8 +21,8 @@
 //   (.h); Load reads a model JSON; "Paper model (Eq. 1)" loads the paper's identified model.
 //
 // Widgets by objectName: estimationCombo, estimationBrowseButton, validationCombo,
-// validationBrowseButton, splitCheck, splitFractionSpin, dataLabel, smoothSpin, offsetCombo,
-// decimateSpin, orderSpin, horizonSpin, weightingCombo, pemCheck, integratorCheck,
+// validationBrowseButton, splitCheck, splitFractionSpin, dataLabel, smoothSpin, smoothLabel,
+// offsetCombo, decimateSpin, orderSpin, orderInfoLabel, horizonSpin, weightingCombo, pemCheck, integratorCheck,
 // iterationsSpin, fitButton, cancelButton, fitProgress, fitStatus, fitTable, modelLabel,
 // acceptButton, exportButton, loadButton, paperButton, resultTabs, positionPlot, speedPlot,
 // positionResidualPlot, speedResidualPlot, singularValuePlot, matricesText.
@@ -45,12 +47,15 @@ class QTabWidget;
 namespace motorlab::ident {
 struct ModelFile;
 }
+namespace motorlab::app::workflow {
+struct IdentifyOutcome;
+}
 
 namespace motorlab::ui {
 
 class IdentifyWorker;
 class Workspace;
-struct IdentifyResult;
+using IdentifyResult = app::workflow::IdentifyOutcome;
 
 class IdentifyPage : public QWidget {
   Q_OBJECT
@@ -112,6 +117,7 @@ class IdentifyPage : public QWidget {
   void showComparisons();
   void showSingularValues();
   void updateDataLabel();
+  void updateSmoothingLabel();
   void updateButtons();
   void setStatus(const QString& text, bool warning);
   void setWorkspaceModel(const QString& path);
@@ -128,9 +134,11 @@ class IdentifyPage : public QWidget {
   QDoubleSpinBox* m_splitFraction = nullptr;
   QLabel* m_dataLabel = nullptr;
   QDoubleSpinBox* m_smooth = nullptr;
+  QLabel* m_smoothLabel = nullptr;
   QComboBox* m_offsets = nullptr;
   QSpinBox* m_decimate = nullptr;
   QSpinBox* m_order = nullptr;
+  QLabel* m_orderInfo = nullptr;
   QSpinBox* m_horizon = nullptr;
   QComboBox* m_weighting = nullptr;
   QCheckBox* m_pem = nullptr;
