@@ -120,7 +120,12 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       so.horizon = h;
       so.weighting = wgt;
       so.order = order;
-      so.max_order = opt.max_order;
+      // A selected order stays within what this horizon and the data support.
+      const Eigen::Index supported =
+          data.size() - minSamplesFor(data.nu(), data.ny(), 0, h);
+      so.max_order = static_cast<int>(std::clamp<Eigen::Index>(
+          std::min<Eigen::Index>(opt.max_order, Eigen::Index(h) * data.ny() - 1), 1,
+          std::max<Eigen::Index>(supported, 1)));
       so.selection = opt.selection;
       so.factorisation = opt.factorisation;
       so.estimate_d = opt.pem.estimate_d;

@@ -18,6 +18,11 @@ if(TARGET motorlab-cli)
   motorlab_add_qt_test(test_app_cli motorlab_app test_cli.cpp)
   add_dependencies(test_app_cli motorlab-cli)
   target_compile_definitions(test_app_cli PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
+  # identify and validate on EMPS with the defaults, and their refusals and warnings.
+  motorlab_add_qt_test(test_app_cli_identify motorlab_workflow test_cli_identify.cpp)
+  add_dependencies(test_app_cli_identify motorlab-cli)
+  target_compile_definitions(test_app_cli_identify PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
+                             MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
   motorlab_add_qt_test(test_app_replicate motorlab_app test_replicate.cpp)
   add_dependencies(test_app_replicate motorlab-cli)
   target_compile_definitions(test_app_replicate PRIVATE

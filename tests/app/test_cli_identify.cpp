@@ -1,0 +1,197 @@
+// motorlab-cli identify and validate with their defaults on real data (EMPS at 1 kHz and at
+// 50 Hz), and every way they refuse or warn about data, each with its exit code and message.
+#include <QDir>
+#include <QFile>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
+#include <QTemporaryDir>
+#include <QTest>
+
+#include "core/ident/dataset.hpp"
+#include "core/ident/preprocess.hpp"
+
+namespace {
+
+struct Run {
+  int code = -1;
+  QString out, err;
+};
+
+Run cli(const QStringList& args, int timeoutMs = 120000) {
+  QProcess p;
+  p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
+  Run r;
+  if (!p.waitForFinished(timeoutMs)) {
+    p.kill();
+    p.waitForFinished();
+    r.err = "timed out";
+    return r;
+  }
+  r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
+  r.out = QString::fromUtf8(p.readAllStandardOutput());
+  r.err = QString::fromUtf8(p.readAllStandardError());
+  return r;
+}
+
+// An EMPS run with the force as input and the position as output (the file has more columns),
+// at its 1 kHz or decimated by q with the anti-alias filter (scipy's decimate, as BENCHMARKS.md).
+bool empsCsv(const char* file, int q, const QString& out) {
+  namespace ident = motorlab::ident;
+  ident::CsvOptions o;
+  o.time_column = "time_s";
+  o.input_columns = {"force_in_N"};
+  o.output_columns = {"position_m"};
+  auto d = ident::readCsv(std::string(MOTORLAB_EMPS_DIR) + "/" + file, o);
+  if (!d.ok()) return false;
+  ident::Dataset data = d.value();
+  if (q > 1) {
+    auto dd = ident::decimateDataset(data, q);
+    if (!dd.ok()) return false;
+    data = dd.value();
+  }
+  return ident::writeCsv(data, out.toStdString()).code == motorlab::ErrorCode::kOk;
+}
+
+void writeText(const QString& path, const QByteArray& text) {
+  QFile f(path);
+  QVERIFY(f.open(QIODevice::WriteOnly | QIODevice::Truncate));
+  f.write(text);
+}
+
+// A random-PWM-like input through a first-order lag, N rows at 50 Hz (for the bad-input cases).
+QByteArray lagData(int n, bool constantInput, double holdSeconds = 0.3) {
+  QByteArray s = "# Ts: 0.02\n# roles: time, input, output\ntime,u,y\n";
+  double y = 0;
+  for (int k = 0; k < n; ++k) {
+    const double t = 0.02 * k;
+    const int level = static_cast<int>(t / holdSeconds);
+    const double u = constantInput ? 1.0 : ((level * 7919) % 13) / 6.0 - 1.0;
+    s += QByteArray::number(t, 'g', 10) + "," + QByteArray::number(u, 'g', 10) + "," +
+         QByteArray::number(y, 'g', 10) + "\n";
+    y += 0.02 * (-2.0 * y + 3.0 * u);
+  }
+  return s;
+}
+
+}  // namespace
+
+class TestCliIdentify : public QObject {
+  Q_OBJECT
+
+  QTemporaryDir dir_;
+  QString path(const QString& name) const { return dir_.filePath(name); }
+
+  double empsFit(int q, int& order) {
+    const QString tag = QString::number(q);
+    if (!empsCsv("emps_estimation.csv", q, path("emps_est" + tag + ".csv")) ||
+        !empsCsv("emps_validation.csv", q, path("emps_val" + tag + ".csv")))
+      return -1e9;
+    Run r = cli({"--json", "identify", "--data", path("emps_est" + tag + ".csv"), "--out",
+                 path("emps" + tag + ".json")});
+    if (r.code != 0) {
+      qWarning("%s", qPrintable(r.err));
+      return -1e9;
+    }
+    order = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
+    r = cli({"--json", "validate", "--model", path("emps" + tag + ".json"), "--data",
+             path("emps_val" + tag + ".csv"), "--strict"});
+    if (r.code != 0) {
+      qWarning("%s", qPrintable(r.err));
+      return -1e9;
+    }
+    return QJsonDocument::fromJson(r.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble();
+  }
+
+ private slots:
+  // BENCHMARKS.md's figures before issue 13 (order 2, force offset removed by hand, the
+  // integrator pinned by hand): 94.20 % at 1 kHz and 94.19 % at 50 Hz. With the defaults alone
+  // the CLI must do at least as well (issue 13: >= 94.2 %).
+  void empsWithTheDefaultsAt1kHzAnd50Hz() {
+    int order = 0;
+    const double fast = empsFit(1, order);
+    qInfo("EMPS 1 kHz, defaults: order %d, validation fit %.3f %%", order, fast);
+    QVERIFY2(fast >= 94.2, qPrintable(QString::number(fast)));
+    const double slow = empsFit(20, order);
+    qInfo("EMPS 50 Hz, defaults: order %d, validation fit %.3f %%", order, slow);
+    QVERIFY2(slow >= 94.2, qPrintable(QString::number(slow)));
+  }
+
+  void identifyRefusesBadDataWithExitCodesAndMessages() {
+    // Too short for any subspace candidate: 65, and it says why once.
+    writeText(path("short.csv"), lagData(20, false));
+    Run r = cli({"identify", "--data", path("short.csv"), "--out", path("m.json")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("too few samples: N = 20"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("no subspace candidate gave a model"), qPrintable(r.err));
+    // A constant input: 65, naming the input.
+    writeText(path("const.csv"), lagData(600, true));
+    r = cli({"identify", "--data", path("const.csv"), "--out", path("m.json")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("input 'u' is constant: not persistently exciting"), qPrintable(r.err));
+    // Options: an order that is neither auto nor an integer in range, smoothing above Nyquist.
+    writeText(path("ok.csv"), lagData(600, false));
+    r = cli({"identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order", "2.5"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("--order must be auto or an integer in [1, 10], got '2.5'"), qPrintable(r.err));
+    r = cli({"identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order", "11"});
+    QCOMPARE(r.code, 64);
+    r = cli({"identify", "--data", path("ok.csv"), "--out", path("m.json"), "--smooth", "30"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("smoothing: 30 Hz must be within 0 (off) and the data's Nyquist frequency 25 Hz"),
+             qPrintable(r.err));
+    // The same data identify: order auto, the decision printed with --verbose.
+    r = cli({"--json", "identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order", "auto", "--verbose"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    const int order = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
+    QVERIFY(order >= 1 && order <= 2);  // a first-order lag (order 2 carries a cancelling pair)
+    QVERIFY2(r.err.contains(QStringLiteral("identify: order %1 by ").arg(order)), qPrintable(r.err));
+    QVERIFY2(r.err.contains(QStringLiteral("identify: candidate MOESP horizon 15 order ")), qPrintable(r.err));
+    QVERIFY2(r.err.contains("(chosen)"), qPrintable(r.err));  // the chosen order among its neighbours
+  }
+
+  void validateWarnsOnDataThatCannotJudgeAndFailsWithStrict() {
+    writeText(path("est.csv"), lagData(1500, false));
+    QCOMPARE(cli({"identify", "--data", path("est.csv"), "--out", path("lag.json")}).code, 0);
+    // Good data: no warning, exit 0 even with --strict.
+    writeText(path("val.csv"), lagData(1500, false, 0.5));
+    Run r = cli({"--json", "validate", "--model", path("lag.json"), "--data", path("val.csv"), "--strict"});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(!r.err.contains("warning"), qPrintable(r.err));
+    QVERIFY(QJsonDocument::fromJson(r.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble() > 99.0);
+    // Ten rows: a warning by default (exit 0), exit 1 with --strict.
+    writeText(path("ten.csv"), lagData(10, false, 0.05));
+    r = cli({"--json", "validate", "--model", path("lag.json"), "--data", path("ten.csv")});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.err.contains("warning: ") && r.err.contains("too short to judge the model: 10 samples, at least 50"),
+             qPrintable(r.err));
+    QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["warnings"].toArray().size(), 1);
+    r = cli({"validate", "--model", path("lag.json"), "--data", path("ten.csv"), "--strict"});
+    QCOMPARE(r.code, 1);
+    // A constant input.
+    writeText(path("flat.csv"), lagData(600, true));
+    r = cli({"validate", "--model", path("lag.json"), "--data", path("flat.csv"), "--strict"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("input 'u' is constant: it excites nothing to judge the model on"), qPrintable(r.err));
+    // An input that moves only far above the model's band (a 2 s lag, a 12.5 Hz square wave).
+    QByteArray fast = "# Ts: 0.02\n# roles: time, input, output\ntime,u,y\n";
+    for (int k = 0; k < 1000; ++k)
+      fast += QByteArray::number(0.02 * k, 'g', 10) + "," + ((k / 2) % 2 ? "1" : "-1") + ",0\n";
+    writeText(path("fast.csv"), fast);
+    r = cli({"validate", "--model", path("lag.json"), "--data", path("fast.csv"), "--strict"});
+    QCOMPARE(r.code, 1);
+    QVERIFY2(r.err.contains("no excitation where the model acts"), qPrintable(r.err));
+    // A file that is not data at all, and a model that does not exist: 65.
+    writeText(path("junk.csv"), "time,u,y\n0,1,x\n");
+    r = cli({"validate", "--model", path("lag.json"), "--data", path("junk.csv")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("junk.csv") && r.err.contains("line 2"), qPrintable(r.err));
+    r = cli({"validate", "--model", path("none.json"), "--data", path("val.csv")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("none.json"), qPrintable(r.err));
+  }
+};
+
+QTEST_GUILESS_MAIN(TestCliIdentify)
+#include "test_cli_identify.moc"
