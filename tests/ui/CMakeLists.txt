@@ -32,3 +32,13 @@ motorlab_add_qt_test(test_ui_identify_page motorlab_ui test_identify_page.cpp)
 # design, upload, tracking, the session folder) and E-STOP from every page.
 motorlab_add_qt_test(test_ui_workflow motorlab_ui test_workflow.cpp)
 set_tests_properties(test_ui_workflow PROPERTIES TIMEOUT 600)
+
+# The GUI's worker and motorlab-cli on the same data and settings report the same fit (one
+# identification pipeline, app/workflow).
+if(TARGET motorlab-cli)
+  motorlab_add_qt_test(test_ui_identify_same_fit motorlab_ui test_identify_same_fit.cpp)
+  add_dependencies(test_ui_identify_same_fit motorlab-cli)
+  target_compile_definitions(test_ui_identify_same_fit PRIVATE
+    MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
+    MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
+endif()
