@@ -4,7 +4,9 @@
 #   1. order-4 identification on the replication's experiments: the workflow's identifyModel
 #      against Octave's n4sid on the same low-passed data, both scored on the validation run;
 #   2. the same on the EMPS data (tests/data/emps) via tools/compare_octave_n4sid.sh;
-#   3. every QP of the replication controller closing a 2 m step, with Table 1's limits and
+#   3. the identification suite (tests/core/ident/gen_ident_suite.py): ours (the default
+#      pipeline, ident_suite) beside Octave's n4sid at the true order, fit and time per case;
+#   4. every QP of the replication controller closing a 2 m step, with Table 1's limits and
 #      constrained (duty +-30 %, rate +-3 %/sample): the controller's moves and core/mpc's
 #      Hildreth against Octave's qp on the same H, f, A, b.
 #   tools/compare_octave.sh [BUILD_DIR [REPLICATION_DIR]]
@@ -25,7 +27,7 @@ if ! octave-cli -q --eval "pkg load control" >/dev/null 2>&1; then
   echo "compare_octave: the Octave control package is not installed (octave-control); skipping"
   exit 0
 fi
-ninja -C "$build" octave_compare_dump ident_compare motorlab-cli >/dev/null
+ninja -C "$build" octave_compare_dump ident_compare ident_suite motorlab-cli >/dev/null
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT INT TERM
 if [ -z "$rep" ]; then
@@ -45,3 +47,27 @@ mkdir -p "$tmp/dump"
 octave-cli -q "$here/compare_octave.m" "$tmp/dump" 2>&1 | grep -v 'execution_exception'
 echo "EMPS (tests/data/emps):"
 "$here/compare_octave_n4sid.sh" "$build" | grep -v '^machine:\|^octave: GNU'
+echo "identification suite (ours: default pipeline, order selected; Octave: n4sid at the true order):"
+suite="$build/tests/core/ident/suite"
+"$build/tests/bench/ident/ident_suite" "$suite" --csv > "$tmp/ours.csv" || true
+octave-cli -q "$here/compare_octave_suite.m" "$suite" 2>&1 | grep -v 'execution_exception' > "$tmp/octave.csv"
+python3 - "$suite/manifest.csv" "$tmp/ours.csv" "$tmp/octave.csv" <<'PY'
+import csv, sys
+man = {r["name"]: r for r in csv.DictReader(open(sys.argv[1]))}
+ours = {r[0]: r for r in csv.reader(open(sys.argv[2])) if r}
+octv = {r[0]: r for r in csv.reader(open(sys.argv[3])) if r and r[0] in man}
+print("| case | N | true fit | ours: order, fit | ours: time | n4sid: fit (max abs z) | n4sid: time | ratio |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+tot_ours = tot_oct = 0.0
+for name, m in man.items():
+    o, v = ours.get(name), octv.get(name)
+    if not o or not v:
+        print("| %s | missing |" % name); continue
+    to, tv = float(o[3]) * 1e3, float(v[1])
+    tot_ours += to; tot_oct += tv
+    print("| %s | %s | %s | %s: %s | %.1f ms | %s (%s) | %.1f ms | %.2f |" % (
+        name, m["n"], " / ".join("%.2f" % float(x) for x in m["true_fit"].split(";")),
+        o[1], " / ".join("%.2f" % float(x) for x in o[4:]), to,
+        " / ".join("%.2f" % float(x) for x in v[3:]), v[2], tv, to / tv))
+print("total: ours %.2f s, n4sid %.2f s" % (tot_ours / 1e3, tot_oct / 1e3))
+PY

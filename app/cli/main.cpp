@@ -4,7 +4,7 @@
 //   motorlab-cli [--json] experiment --device DEV --out FILE.csv [--seed N] [--duration S]
 //                                    [--amplitude PCT] [--min-amplitude PCT]
 //   motorlab-cli [--json] identify   --data FILE.csv --out MODEL.json [--order auto|N] [--smooth HZ]
-//                                    [--verbose]   (order auto and no smoothing by default)
+//                                    [--verbose]   (order 4, no smoothing by default)
 //   motorlab-cli [--json] validate   --model MODEL.json --data FILE.csv [--min-fit PCT] [--strict]
 //                                    (data that cannot judge the model: a warning, exit 1 with --strict)
 //   motorlab-cli [--json] design     --model MODEL.json [--out CTRL.json] [MPC]
@@ -310,10 +310,12 @@ int cmdExperiment(const Args& a) {
 int cmdIdentify(const Args& a) {
   QString error;
   if (!required(a, {"data", "out"}, error)) return usage(error);
-  IdentifySettings s;  // app/workflow's defaults: order selected, no smoothing, decimation chosen
-  if (a.value("order") != "auto") {
-    double order = 0;
-    if (!number(a, "order", 0, 1, 10, order, error) || order != std::floor(order))
+  IdentifySettings s;  // app/workflow's defaults: order 4, no smoothing, decimation chosen
+  if (a.value("order") == "auto") {
+    s.order = 0;
+  } else {
+    double order = s.order;
+    if (!number(a, "order", s.order, 1, 10, order, error) || order != std::floor(order))
       return usage(QStringLiteral("--order must be auto or an integer in [1, 10], got '%1'").arg(a.value("order")));
     s.order = static_cast<int>(order);
   }

@@ -237,6 +237,7 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
   opt.refine = s.refine;
   opt.pem.max_iterations = std::max(1, s.maxIterations);
   opt.pem.integrators = s.pinIntegrator ? 1 : 0;
+  opt.auto_integrators = s.autoIntegrator;
   opt.pem.cancel = cancel;
   opt.pem.progress = [&](const ident::PemProgress& p) {
     const double f = std::min(1.0, static_cast<double>(p.iteration) / opt.pem.max_iterations);
@@ -727,6 +728,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   identifySettings.smoothHz = 8.0;
   identifySettings.decimation = 1;
   identifySettings.offsets = IdentifySettings::Offsets::kNone;
+  identifySettings.autoIntegrator = false;  // as the replication was measured (BENCHMARKS.md)
   ident::ModelFile model;
   if (Step s = identifyModel(estimation, identifySettings, model, progress); !s.ok()) return s;
   Eigen::VectorXd fit;

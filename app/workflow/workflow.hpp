@@ -50,7 +50,7 @@ Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const 
 // Identification settings, one set for the CLI and the GUI (the Identify page is a view of
 // these). The defaults are what `motorlab-cli identify` does with no options.
 struct IdentifySettings {
-  int order = 0;  // 0: selected (BIC, checked against the singular-value gap after refinement)
+  int order = 4;  // the paper's; 0: selected (BIC, checked against the singular-value gap after refinement)
   // Zero-phase 2nd-order Butterworth low-pass [Hz] on the inputs and outputs alike before the
   // fit; 0 = off. It must lie below the data's Nyquist frequency.
   double smoothHz = 0.0;
@@ -64,6 +64,8 @@ struct IdentifySettings {
   int weighting = -1;  // an ident::Weighting; -1 = try MOESP, CVA, N4SID and keep the best
   bool refine = true;  // prediction-error refinement after the subspace start
   bool pinIntegrator = false;  // keep the pole nearest s = 0 an exact integrator
+  // Pin an integrator when the subspace start shows one (a pole it cannot tell from z = 1).
+  bool autoIntegrator = true;
   int maxIterations = 40;
 };
 

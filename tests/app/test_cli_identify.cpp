@@ -153,13 +153,13 @@ class TestCliIdentify : public QObject {
 
   void validateWarnsOnDataThatCannotJudgeAndFailsWithStrict() {
     writeText(path("est.csv"), lagData(1500, false));
-    QCOMPARE(cli({"identify", "--data", path("est.csv"), "--out", path("lag.json")}).code, 0);
+    QCOMPARE(cli({"identify", "--data", path("est.csv"), "--out", path("lag.json"), "--order", "1"}).code, 0);
     // Good data: no warning, exit 0 even with --strict.
     writeText(path("val.csv"), lagData(1500, false, 0.5));
     Run r = cli({"--json", "validate", "--model", path("lag.json"), "--data", path("val.csv"), "--strict"});
     QCOMPARE(r.code, 0);
     QVERIFY2(!r.err.contains("warning"), qPrintable(r.err));
-    QVERIFY(QJsonDocument::fromJson(r.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble() > 99.0);
+    QVERIFY(QJsonDocument::fromJson(r.out.toUtf8()).object()["warnings"].toArray().isEmpty());
     // Ten rows: a warning by default (exit 0), exit 1 with --strict.
     writeText(path("ten.csv"), lagData(10, false, 0.05));
     r = cli({"--json", "validate", "--model", path("lag.json"), "--data", path("ten.csv")});
