@@ -123,11 +123,16 @@ const std::vector<Command>& commands() {
         "it as a model file (.json) with its fit on the estimation data.",
         join({{OptionSpec::text("data", "FILE", "the estimation recording (.csv)").needed(),
                OptionSpec::text("out", "FILE", "the model file to write (.json)").needed(),
-               OptionSpec::integer("order", "N", "", "4", 1, 8,
-                                   "model order; auto: the order the singular values select")
+               OptionSpec::integer("order", "N", "", "4", 1, 10,
+                                   "model order; auto: selected by BIC, checked against the "
+                                   "singular-value gap after refinement")
                    .orWord("auto", 0),
-               OptionSpec::number("smooth", "HZ", "Hz", "8", 0, 1000,
-                                  "zero-phase low-pass on input and outputs alike; 0 = none")}})},
+               OptionSpec::number("smooth", "HZ", "Hz", "0", 0, 1e6,
+                                  "zero-phase low-pass on input and outputs alike, below the "
+                                  "data's Nyquist frequency; 0 = none"),
+               OptionSpec::flag("verbose",
+                                "print the order decision with its neighbouring orders and what "
+                                "became of every subspace candidate")}})},
        cmdIdentify},
       {{"validate", "a model's simulation fit on another recording",
         "Simulates the model on a recording from an estimated initial state and prints the fit "
@@ -135,7 +140,11 @@ const std::vector<Command>& commands() {
         join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
                OptionSpec::text("data", "FILE", "the validation recording (.csv)").needed(),
                OptionSpec::number("min-fit", "PCT", "%", "", -1e9, 100,
-                                  "the lowest fit that passes; no check when absent")}})},
+                                  "the lowest fit that passes; no check when absent"),
+               OptionSpec::flag("strict",
+                                "exit 1 when the data cannot judge the model (too short, a "
+                                "constant input, no excitation in the model's band); without "
+                                "it that is a warning")}})},
        cmdValidate},
       {{"design", "the MPC's gains on a model",
         "Designs Wang's embedded-integrator MPC on the model discretised at its Ts and prints the "
@@ -353,12 +362,19 @@ int cmdIdentify(const ParsedOptions& o) {
   s.order = static_cast<int>(o.integer("order"));  // 0: the library selects it
   s.smoothHz = o.number("smooth");
   motorlab::ident::ModelFile model;
-  if (Step st = identifyModel(o.text("data"), s, model, progressLine); !st.ok()) return fail(st);
+  IdentifyOutcome outcome;
+  if (Step st = identifyModel(o.text("data"), s, model, progressLine, &outcome); !st.ok()) return fail(st);
+  if (o.flag("verbose")) {
+    for (const QString& line : describeIdentification(outcome)) progressLine(QStringLiteral("identify: %1").arg(line));
+  }
   if (const auto e = motorlab::ident::writeModelJson(model, o.text("out").toStdString()); e.code != motorlab::ErrorCode::kOk) {
     return fail(Step::fail(kDataError, QString::fromStdString(e.message)));
   }
   const auto order = static_cast<int>(model.continuous.nx());
-  emitResult(QJsonObject{{"model", o.text("out")}, {"order", order}, {"fit_estimation_percent", toJson(model.fit_estimation)}},
+  emitResult(QJsonObject{{"model", o.text("out")}, {"order", order},
+                         {"order_criterion", QString::fromStdString(outcome.fit.order_criterion)},
+                         {"decimation", outcome.fit.decimation},
+                         {"fit_estimation_percent", toJson(model.fit_estimation)}},
              QStringLiteral("order-%1 model written to %2; fit on the estimation data: %3 %")
                  .arg(order).arg(o.text("out")).arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
   return kOk;
@@ -369,15 +385,18 @@ int cmdValidate(const ParsedOptions& o) {
   if (!model.ok()) return fail(Step::fail(kDataError, QString::fromStdString(model.error().message)));
   Eigen::VectorXd fit;
   bool diverged = false;
-  if (Step s = validateModel(model.value(), o.text("data"), fit, diverged); !s.ok()) return fail(s);
+  QStringList warnings;
+  if (Step s = validateModel(model.value(), o.text("data"), fit, diverged, &warnings); !s.ok()) return fail(s);
+  for (const QString& w : warnings) std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));
   QStringList parts;
-  bool pass = !diverged;
+  bool pass = !diverged && !(o.flag("strict") && !warnings.isEmpty());
   for (Eigen::Index i = 0; i < fit.size(); ++i) {
     const QString name = i < static_cast<Eigen::Index>(model.value().outputs.size()) ? QString::fromStdString(model.value().outputs[static_cast<std::size_t>(i)].name) : QString::number(i);
     parts << QStringLiteral("%1 %2 %").arg(name).arg(fit[i], 0, 'f', 2);
     if (o.isSet("min-fit")) pass = pass && fit[i] >= o.number("min-fit");
   }
-  emitResult(QJsonObject{{"fit_percent", toJson(fit)}, {"diverged", diverged}, {"pass", pass}},
+  emitResult(QJsonObject{{"fit_percent", toJson(fit)}, {"diverged", diverged}, {"pass", pass},
+                         {"warnings", QJsonArray::fromStringList(warnings)}},
              QStringLiteral("simulation fit: %1%2").arg(parts.join(", "), diverged ? " (the simulation diverged)" : ""));
   return pass ? kOk : kCheckFailed;
 }

@@ -125,6 +125,7 @@ Expected<Json> modelToDocument(const ModelFile& m) {
                             {"C", matrixJson(m.continuous.C)},
                             {"D", matrixJson(m.continuous.D)}};
   root["Ts_s"] = m.ts;
+  if (m.input_offset.size() > 0) root["input_offset"] = vectorJson(m.input_offset);
   root["discrete"] = Json{{"A", matrixJson(d->A)}, {"B", matrixJson(d->B)},
                           {"C", matrixJson(d->C)}, {"D", matrixJson(d->D)},
                           {"K", matrixJson(m.K)},  {"x0", vectorJson(m.x0)}};
@@ -137,7 +138,8 @@ Expected<Json> modelToDocument(const ModelFile& m) {
   for (const auto* v : {&m.K, &m.continuous.A, &m.continuous.B, &m.continuous.C, &m.continuous.D}) {
     if (!v->allFinite()) return makeError(ErrorCode::kNotFinite, "model file: a matrix is not finite");
   }
-  if (!m.x0.allFinite() || !m.fit_estimation.allFinite() || !m.fit_validation.allFinite() ||
+  if (!m.x0.allFinite() || !m.input_offset.allFinite() || !m.fit_estimation.allFinite() ||
+      !m.fit_validation.allFinite() ||
       !std::isfinite(m.ts)) {
     return makeError(ErrorCode::kNotFinite, "model file: x0, Ts or a fit is not finite");
   }
@@ -149,7 +151,7 @@ Expected<ModelFile> modelFromDocument(const Json& doc) {
   const json_file::Node root(doc, problem);
   json_file::formatVersion(root, kFormat, kVersion);
   root.onlyKeys({"format", "version", "method", "inputs", "outputs", "continuous", "Ts_s",
-                 "discrete", "fit_percent", "dataset", "notes"});
+                 "discrete", "fit_percent", "dataset", "notes", "input_offset"});
   ModelFile m;
   m.ts = root.get("Ts_s").number(json_file::Range{0, 3600, true});
   const json_file::Node ct = root.get("continuous");
@@ -176,6 +178,10 @@ Expected<ModelFile> modelFromDocument(const Json& doc) {
     if (problem.ok() && m.x0.size() != 0 && m.x0.size() != n) {
       dt.get("x0").fail("must have nx = " + std::to_string(n) + " entries");
     }
+  }
+  m.input_offset = readVector(root.find("input_offset"));
+  if (problem.ok() && m.input_offset.size() != 0 && m.input_offset.size() != m.continuous.B.cols()) {
+    root.get("input_offset").fail("must have nu = " + std::to_string(m.continuous.B.cols()) + " entries");
   }
   if (const json_file::Node fit = root.find("fit_percent"); !fit.absent()) {
     fit.onlyKeys({"estimation", "validation"});

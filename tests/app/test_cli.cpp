@@ -92,7 +92,7 @@ class TestCli : public QObject {
       r = cli({c, "--help"});
       QVERIFY2(r.code == 0 && r.out.startsWith("usage: motorlab-cli " + c), qPrintable(c + ": " + r.out + r.err));
     }
-    QVERIFY(cli({"identify", "--help"}).out.simplified().contains("an integer in [1, 8] or auto"));
+    QVERIFY(cli({"identify", "--help"}).out.simplified().contains("an integer in [1, 10] or auto"));
   }
 
   void optionsAreParsedByTypeAndRange() {
@@ -126,7 +126,7 @@ class TestCli : public QObject {
     }
     r = cli({"identify", "--data", "d.csv", "--out", "m.json", "--order", "four"});
     QCOMPARE(r.code, 64);
-    QVERIFY2(r.err.contains("--order must be an integer in [1, 8] or auto, got 'four'"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("--order must be an integer in [1, 10] or auto, got 'four'"), qPrintable(r.err));
     r = cli({"--np", "3", "design"});
     QCOMPARE(r.code, 64);
     QVERIFY2(r.err.contains("unknown option '--np' before the command"), qPrintable(r.err));
