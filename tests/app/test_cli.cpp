@@ -12,6 +12,7 @@
 #include <QTest>
 #include <cmath>
 
+#include "fakes/flash_tools.hpp"
 #include "golden_core.hpp"  // Table 1's gains on the paper's model, from numpy (tests/core/golden)
 
 namespace {
@@ -240,19 +241,11 @@ class TestCli : public QObject {
   }
 
   void flashReportsToolOutcomesWithExitCodes() {
-    // A fake st-flash on PATH that prints what stlink-tools 1.7 prints (see test_flasher.cpp for
-    // the full set of tools and outcomes).
+    // The fake st-flash (tests/fakes/flash_tools.hpp; test_flasher covers every tool and
+    // outcome) first on PATH.
     QDir bin(path("bin"));
     QVERIFY(bin.mkpath("."));
-    QFile tool(bin.filePath("st-flash"));
-    QVERIFY(tool.open(QIODevice::WriteOnly));
-    tool.write("#!/bin/sh\necho \"st-flash 1.7.0\"\n"
-               "if [ -n \"$FAKE_NOPROBE\" ]; then echo \"WARN usb.c: Couldn't find any ST-Link devices\" >&2; exit 255; fi\n"
-               "echo \"INFO common.c: F4xx: 192 KiB SRAM, 1024 KiB flash in at least 16 KiB pages.\" >&2\n"
-               "echo \"INFO common.c: Starting verification of write complete\" >&2\n"
-               "echo \"INFO common.c: Flash written and verified! jolly good!\" >&2\n");
-    tool.close();
-    tool.setPermissions(QFile::ReadOwner | QFile::WriteOwner | QFile::ExeOwner);
+    QVERIFY(motorlab::test::writeFakeFlashTool(bin.path(), "st-flash"));
     QFile image(path("fw.bin"));
     QVERIFY(image.open(QIODevice::WriteOnly));
     image.write(QByteArray(1024, '\x5a'));
@@ -261,9 +254,9 @@ class TestCli : public QObject {
     Run r = cli({"flash", "--image", path("fw.bin")}, 30000, bin.path());
     QCOMPARE(r.code, 0);
     QVERIFY2(r.out.contains("verified", Qt::CaseInsensitive), qPrintable(r.out + r.err));
-    qputenv("FAKE_NOPROBE", "1");
+    qputenv("FAKE_MODE", "noprobe");
     r = cli({"flash", "--image", path("fw.bin")}, 30000, bin.path());
-    qunsetenv("FAKE_NOPROBE");
+    qunsetenv("FAKE_MODE");
     QCOMPARE(r.code, 69);
     QVERIFY2(r.err.contains("ST-LINK", Qt::CaseInsensitive), qPrintable(r.err));
     r = cli({"flash", "--image", path("missing.bin")}, 30000, bin.path());

@@ -1,8 +1,7 @@
-// The Firmware page offscreen against fake st-flash, openocd and dfu-util: shell scripts this
-// test writes into a temporary directory that is all of PATH (with the few coreutils they call
-// linked beside them, so a real tool installed on the machine cannot answer instead). They
-// print what the real tools print (stlink-tools 1.7.0, OpenOCD 0.12.0, dfu-util 0.11) for
-// --version and for FAKE_MODE = success, noprobe, wrongtarget, verifyfail or slow.
+// The Firmware page offscreen against the fake st-flash, openocd and dfu-util
+// (tests/fakes/flash_tools.hpp) in a temporary directory that is all of PATH (with the few
+// coreutils they call linked beside them, so a real tool installed on the machine cannot answer
+// instead), for --version and FAKE_MODE = success, noprobe, wrongtarget, verifyfail or slow.
 // GIVEN the page over a LinkManager
 // WHEN  the tools are detected and Flash is clicked
 // THEN  the tool list says what is on PATH with versions; the progress bar reaches 100 % on
@@ -25,6 +24,7 @@
 #include <QTest>
 #include <memory>
 
+#include "fakes/flash_tools.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/firmware_page.hpp"
 #include "ui_test_util.hpp"
@@ -36,113 +36,6 @@ using motorlab::ui::LinkManager;
 using motorlab::test::find;
 
 namespace {
-
-const char* kStFlash = R"SH(#!/bin/sh
-if [ "$1" = "--version" ]; then echo "v1.7.0"; exit 0; fi
-echo "st-flash 1.7.0"
-case "$FAKE_MODE" in
-noprobe)
-  echo "2026-01-01T10:00:00 WARN usb.c: Couldn't find any ST-Link devices" >&2
-  exit 255 ;;
-wrongtarget)
-  echo "2026-01-01T10:00:00 INFO common.c: F1xx Medium-density: 20 KiB SRAM, 64 KiB flash in at least 1 KiB pages." >&2
-  echo "2026-01-01T10:00:00 ERROR common.c: addr overruns flash" >&2
-  exit 255 ;;
-esac
-echo "2026-01-01T10:00:00 INFO common.c: F4xx: 192 KiB SRAM, 1024 KiB flash in at least 16 KiB pages." >&2
-echo "2026-01-01T10:00:00 INFO common.c: Attempting to write 43420 (0xa99c) bytes to stm32 address: 134217728 (0x8000000)" >&2
-printf "EraseFlash - Sector:0x0 Size:0x4000 " ; echo "2026-01-01T10:00:00 INFO common.c: Flash page at addr: 0x08000000 erased" >&2
-printf "EraseFlash - Sector:0x1 Size:0x4000 " ; echo "2026-01-01T10:00:00 INFO common.c: Flash page at addr: 0x08004000 erased" >&2
-printf "EraseFlash - Sector:0x2 Size:0x4000 " ; echo "2026-01-01T10:00:01 INFO common.c: Flash page at addr: 0x08008000 erased" >&2
-if [ "$FAKE_MODE" = slow ]; then echo "fake pid $$"; exec sleep 30; fi
-echo "2026-01-01T10:00:01 INFO common.c: Starting Flash write for F2/F4/F7/L4" >&2
-printf "\r  1/ 3 pages written"; printf "\r  2/ 3 pages written"; printf "\r  3/ 3 pages written"; echo
-echo "2026-01-01T10:00:02 INFO common.c: Starting verification of write complete" >&2
-if [ "$FAKE_MODE" = verifyfail ]; then
-  echo "2026-01-01T10:00:02 ERROR common.c: Verification of flash failed at offset: 16384" >&2
-  exit 255
-fi
-echo "2026-01-01T10:00:02 INFO common.c: Flash written and verified! jolly good!" >&2
-)SH";
-
-const char* kOpenOcd = R"SH(#!/bin/sh
-cat >&2 <<'EOT'
-Open On-Chip Debugger 0.12.0
-Licensed under GNU GPL v2
-For bug reports, read
-	http://openocd.org/doc/doxygen/bugs.html
-EOT
-if [ "$1" = "--version" ]; then exit 0; fi
-echo 'Info : auto-selecting first available session transport "hla_swd". To override use '"'"'transport select <transport>'"'"'.' >&2
-case "$FAKE_MODE" in
-noprobe)
-  echo "Error: open failed" >&2
-  exit 1 ;;
-wrongtarget)
-  echo "Info : STLINK V2J39M27 (API v2) VID:PID 0483:3748" >&2
-  echo "Warn : UNEXPECTED idcode: 0x1ba01477" >&2
-  echo "Error: expected 1 of 1: 0x4ba00477" >&2
-  exit 1 ;;
-esac
-cat >&2 <<'EOT'
-Info : STLINK V2J39M27 (API v2) VID:PID 0483:3748
-Info : Target voltage: 2.885092
-Info : [stm32f4x.cpu] Cortex-M4 r0p1 processor detected
-** Programming Started **
-Info : flash size = 1024 KiB
-** Programming Finished **
-** Verify Started **
-EOT
-if [ "$FAKE_MODE" = verifyfail ]; then
-  echo "Error: checksum mismatch - attempting binary compare" >&2
-  echo "** Verify Failed **" >&2
-  exit 1
-fi
-echo "** Verified OK **" >&2
-echo "** Resetting Target **" >&2
-echo "shutdown command invoked" >&2
-)SH";
-
-// -D stores the image in the fake's "flash" (a file next to it), -U reads it back (with one
-// byte flipped for verifyfail).
-const char* kDfuUtil = R"SH(#!/bin/sh
-here=$(dirname "$0")
-echo "dfu-util 0.11"
-echo
-echo "Copyright 2005-2009 Weston Schmidt, Harald Welte and OpenMoko Inc."
-echo "Copyright 2010-2021 Tormod Volden and Stefan Schmidt"
-if [ "$1" = "--version" ]; then exit 0; fi
-if [ "$FAKE_MODE" = noprobe ]; then
-  echo "dfu-util: No DFU capable USB device available" >&2
-  exit 74
-fi
-echo "Opening DFU capable USB device..."
-echo "Device ID 0483:df11"
-while [ $# -gt 0 ]; do
-  case "$1" in
-  -D) file=$2; mode=download; shift ;;
-  -U) file=$2; mode=upload; shift ;;
-  esac
-  shift
-done
-if [ "$mode" = download ]; then
-  if [ "$FAKE_MODE" = wrongtarget ]; then
-    echo "dfu-util: Last page at 0x0800a99b is not writeable" >&2
-    exit 74
-  fi
-  size=$(wc -c < "$file")
-  printf "Erase   \t[=========                ]  36%%        16384 bytes\r"
-  printf "Erase   \t[=========================] 100%%        $size bytes\n"
-  printf "Download\t[============             ]  48%%        20480 bytes\r"
-  printf "Download\t[=========================] 100%%        $size bytes\n"
-  echo "File downloaded successfully"
-  cp "$file" "$here/flash.bin"
-else
-  printf "Upload  \t[=========================] 100%%        43420 bytes\n"
-  cp "$here/flash.bin" "$file"
-  if [ "$FAKE_MODE" = verifyfail ]; then printf '\377' | dd of="$file" bs=1 seek=100 conv=notrunc 2>/dev/null; fi
-fi
-)SH";
 
 bool itemEnabled(QComboBox* combo, int row) {
   return combo->model()->flags(combo->model()->index(row, 0)).testFlag(Qt::ItemIsEnabled);
@@ -159,17 +52,11 @@ class TestFirmwarePage : public QObject {
   QString bin_, elf_;
   QByteArray oldPath_;
 
-  void writeTool(const QString& name, const char* script) {
-    QFile f(QDir(tools_).filePath(name));
-    QVERIFY(f.open(QIODevice::WriteOnly));
-    f.write(script);
-    f.close();
-    QVERIFY(f.setPermissions(QFile::ReadOwner | QFile::WriteOwner | QFile::ExeOwner));
-  }
+  void writeTool(const QString& name) { QVERIFY(motorlab::test::writeFakeFlashTool(tools_, name)); }
   void installAllTools() {
-    writeTool("st-flash", kStFlash);
-    writeTool("openocd", kOpenOcd);
-    writeTool("dfu-util", kDfuUtil);
+    writeTool("st-flash");
+    writeTool("openocd");
+    writeTool("dfu-util");
   }
   static void waitDetected(FirmwarePage& page) {
     QTRY_VERIFY_WITH_TIMEOUT(!page.isDetecting(), 5000);
@@ -258,8 +145,8 @@ class TestFirmwarePage : public QObject {
   }
 
   void detectionListsWhatIsOnPathWithVersions() {
-    writeTool("st-flash", kStFlash);
-    writeTool("dfu-util", kDfuUtil);
+    writeTool("st-flash");
+    writeTool("dfu-util");
     LinkManager links;
     FirmwarePage page(links);
     waitDetected(page);
@@ -279,7 +166,7 @@ class TestFirmwarePage : public QObject {
     QVERIFY(!page.selectTool(FlashTool::kOpenOcd));
 
     // openocd installed later: Detect finds it.
-    writeTool("openocd", kOpenOcd);
+    writeTool("openocd");
     QSignalSpy detected(&page, &FirmwarePage::toolsDetected);
     QTest::mouseClick(find<QPushButton>(page, "detectToolsButton"), Qt::LeftButton);
     waitDetected(page);
@@ -427,7 +314,7 @@ class TestFirmwarePage : public QObject {
     QVERIFY(!page.startFlash(&error));
     QCOMPARE(error,
              QStringLiteral("st-flash not found on PATH (Debian: apt install stlink-tools)"));
-    writeTool("st-flash", kStFlash);
+    writeTool("st-flash");
     page.setImagePath(dir_.filePath("missing.bin"));
     QVERIFY(find<QLabel>(page, "imageInfo")->text().contains("not there"));
     QVERIFY(!page.startFlash(&error));
