@@ -130,16 +130,8 @@ Error checkSamplesFor(const Dataset& d, int order, int horizon) {
   return {};
 }
 
-Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options) {
-  Dataset d;
-  std::vector<std::string> units;
-  std::vector<std::string> roles;
-  std::vector<std::string> header;
-  size_t header_line = 0;
-  std::optional<double> header_ts;
-  std::vector<std::vector<double>> cols;
-  std::vector<size_t> row_line;  // source line of each data row, for time errors
-
+Expected<CsvTable> parseCsvTable(const std::string& text) {
+  CsvTable t;
   size_t line_no = 0;
   size_t pos = 0;
   while (pos <= text.size()) {
@@ -151,45 +143,39 @@ Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options) {
     const std::string line = trim(raw);
     if (line.empty()) continue;
     if (line[0] == '#') {
-      if (!header.empty()) continue;  // comments after the header row are ignored
+      if (!t.columns.empty()) continue;  // comments after the header row are ignored
       const std::string body = trim(std::string_view(line).substr(1));
       const size_t colon = body.find(':');
       if (colon == std::string::npos) continue;  // a free comment
-      const std::string key = trim(std::string_view(body).substr(0, colon));
-      const std::string value = trim(std::string_view(body).substr(colon + 1));
-      if (key == "Ts" || key == "ts" || key == "Ts_s") {
-        double v = 0;
-        const auto r = std::from_chars(value.data(), value.data() + value.size(), v);
-        if (r.ec != std::errc() || r.ptr != value.data() + value.size() || !(v > 0) ||
-            !std::isfinite(v)) {
-          return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ": Ts '" + value +
-                                                  "' is not a positive number");
-        }
-        header_ts = v;
-      } else if (key == "units") {
-        units = splitComma(value);
-      } else if (key == "roles") {
-        roles = splitComma(value);
-      } else {
-        d.metadata.emplace_back(key, value);
-      }
+      t.keys.push_back({trim(std::string_view(body).substr(0, colon)),
+                        trim(std::string_view(body).substr(colon + 1)), line_no});
       continue;
     }
-    if (header.empty()) {
-      header = splitComma(line);
-      header_line = line_no;
-      for (size_t c = 0; c < header.size(); ++c) {
-        if (header[c].empty())
+    if (t.columns.empty()) {
+      t.columns = splitComma(line);
+      t.headerLine = line_no;
+      bool allNumbers = true;
+      for (size_t c = 0; c < t.columns.size(); ++c) {
+        const std::string& name = t.columns[c];
+        if (name.empty())
           return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ", column " +
                                                   std::to_string(c + 1) + ": empty column name");
+        double v = 0;
+        const auto r = std::from_chars(name.data(), name.data() + name.size(), v);
+        allNumbers = allNumbers && r.ec == std::errc() && r.ptr == name.data() + name.size();
       }
-      cols.assign(header.size(), {});
+      if (allNumbers) {
+        return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) +
+                                                ": numbers where the column-name row belongs "
+                                                "(name the columns, e.g. time_s,position_m)");
+      }
+      t.values.assign(t.columns.size(), {});
       continue;
     }
     const std::vector<std::string> cells = splitComma(line);
-    if (cells.size() != header.size()) {
+    if (cells.size() != t.columns.size()) {
       return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ": expected " +
-                                              std::to_string(header.size()) + " columns, found " +
+                                              std::to_string(t.columns.size()) + " columns, found " +
                                               std::to_string(cells.size()));
     }
     for (size_t c = 0; c < cells.size(); ++c) {
@@ -199,20 +185,63 @@ Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options) {
       if (cell.empty() || r.ec != std::errc() || r.ptr != cell.data() + cell.size()) {
         if (r.ec == std::errc::result_out_of_range) {
           return makeError(ErrorCode::kNotFinite,
-                           at(line_no, c + 1, header[c]) + ": '" + cell + "' is out of range");
+                           at(line_no, c + 1, t.columns[c]) + ": '" + cell + "' is out of range");
         }
         return makeError(ErrorCode::kParse,
-                         at(line_no, c + 1, header[c]) + ": '" + cell + "' is not a number");
+                         at(line_no, c + 1, t.columns[c]) + ": '" + cell + "' is not a number");
       }
       if (!std::isfinite(v)) {
-        return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header[c]) + ": NaN or inf ('" +
-                                                    cell + "') is not allowed");
+        return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, t.columns[c]) +
+                                                    ": NaN or inf ('" + cell + "') is not allowed");
       }
-      cols[c].push_back(v);
+      t.values[c].push_back(v);
     }
-    row_line.push_back(line_no);
+    t.rowLines.push_back(line_no);
   }
-  if (header.empty()) return makeError(ErrorCode::kParse, "no column-name row found");
+  if (t.columns.empty()) return makeError(ErrorCode::kParse, "no column-name row found");
+  return t;
+}
+
+Expected<CsvTable> readCsvTable(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return makeError(ErrorCode::kIo, "cannot open '" + path + "' for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  Expected<CsvTable> r = parseCsvTable(ss.str());
+  if (!r.ok()) return makeError(r.error().code, path + ": " + r.error().message);
+  return r;
+}
+
+Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options) {
+  Expected<CsvTable> table = parseCsvTable(text);
+  if (!table.ok()) return table.error();
+  Dataset d;
+  std::vector<std::string> units;
+  std::vector<std::string> roles;
+  std::optional<double> header_ts;
+  for (const CsvTable::Key& k : table->keys) {
+    if (k.key == "Ts" || k.key == "ts" || k.key == "Ts_s") {
+      double v = 0;
+      const std::string& value = k.value;
+      const auto r = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (r.ec != std::errc() || r.ptr != value.data() + value.size() || !(v > 0) ||
+          !std::isfinite(v)) {
+        return makeError(ErrorCode::kParse, "line " + std::to_string(k.line) + ": Ts '" + value +
+                                                "' is not a positive number");
+      }
+      header_ts = v;
+    } else if (k.key == "units") {
+      units = splitComma(k.value);
+    } else if (k.key == "roles") {
+      roles = splitComma(k.value);
+    } else {
+      d.metadata.emplace_back(k.key, k.value);
+    }
+  }
+  const std::vector<std::string>& header = table->columns;
+  const size_t header_line = table->headerLine;
+  const std::vector<std::vector<double>>& cols = table->values;
+  const std::vector<size_t>& row_line = table->rowLines;  // source line of each data row
   if (!units.empty() && units.size() != header.size()) {
     return makeError(ErrorCode::kParse, "'# units:' lists " + std::to_string(units.size()) +
                                             " units for " + std::to_string(header.size()) +

@@ -53,6 +53,24 @@ struct CsvOptions {
   double time_tolerance = 1e-3;
 };
 
+// A CSV file's numbers: the '# key: value' header block, the column-name row, and rows of
+// finite numbers all as wide as it. The layer under parseCsv, and the reader of every other
+// CSV MotorLab takes (the Track page's reference). Errors give the line and column.
+struct CsvTable {
+  struct Key {
+    std::string key, value;
+    std::size_t line = 0;
+  };
+  std::vector<Key> keys;                    // the header block, in file order
+  std::vector<std::string> columns;         // the column names
+  std::vector<std::vector<double>> values;  // one vector per column
+  std::vector<std::size_t> rowLines;        // the source line of each row
+  std::size_t headerLine = 0;
+};
+Expected<CsvTable> parseCsvTable(const std::string& text);
+// Its errors start with the path.
+Expected<CsvTable> readCsvTable(const std::string& path);
+
 // Parses CSV text. Header lines '# key: value' before the column-name row; recognised keys:
 // 'Ts' [s], 'units' (comma list, one per column), 'roles' (time|input|output|ignore per
 // column); other keys become metadata. Errors give the line (1-based) and column.

@@ -284,7 +284,8 @@ class TestTrackPage : public QObject {
     bad.write("t,x\n0,0\n1,oops\n");
     bad.close();
     QVERIFY(!TrackPage::readReferenceCsv(bad.fileName(), 0.02, ref, error));
-    QVERIFY2(error.endsWith(QStringLiteral(":3: not a number: '1,oops'")), qPrintable(error));
+    QVERIFY2(error == bad.fileName() + QStringLiteral(": line 3, column 2 ('x'): 'oops' is not a number"),
+             qPrintable(error));
 
     Rig rig;
     QVERIFY(makeRig(rig, "csv", 25.0));

@@ -3,7 +3,6 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
-#include <QFile>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QFormLayout>
@@ -15,12 +14,12 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSettings>
-#include <QTextStream>
 #include <QVBoxLayout>
 #include <cmath>
 
 #include "app/link/control_period.hpp"
 #include "app/workflow/workflow.hpp"
+#include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/scope/plot_palette.hpp"
@@ -93,8 +92,8 @@ void TrackPage::buildUi() {
   m_csvPath = new QLineEdit;
   m_csvPath->setObjectName(QStringLiteral("csvPathEdit"));
   m_csvPath->setToolTip(
-      tr("CSV: one column of positions [m] every control period (20 ms), or "
-         "two columns time [s], position [m]."));
+      tr("CSV with a column-name row: positions [m] every control period, or "
+         "time [s] and position [m]."));
   m_csvBrowse = new QPushButton(tr("Browse…"));
   m_csvBrowse->setObjectName(QStringLiteral("csvBrowseButton"));
   auto* csvRow = new QHBoxLayout;
@@ -286,49 +285,29 @@ QString TrackPage::referenceName() const {
 
 bool TrackPage::readReferenceCsv(const QString& path, double ts, std::vector<float>& out,
                                  QString& error) {
-  QFile f(path);
-  if (!f.open(QIODevice::ReadOnly | QIODevice::Text)) {
-    error = QStringLiteral("%1: cannot open (%2)").arg(path, f.errorString());
+  // The one CSV reader (core/ident's table layer): header block, column names, numbers.
+  const auto table = ident::readCsvTable(path.toStdString());
+  if (!table.ok()) {
+    error = QString::fromStdString(table.error().message);
     return false;
   }
-  std::vector<double> time, value;
-  QTextStream in(&f);
-  int columns = 0;
-  for (int line = 1; !in.atEnd(); ++line) {
-    const QString text = in.readLine().trimmed();
-    if (text.isEmpty() || text.startsWith(QLatin1Char('#'))) continue;
-    const QStringList cells = text.split(QLatin1Char(','));
-    std::vector<double> row;
-    bool numeric = true;
-    for (const QString& c : cells) {
-      bool ok = false;
-      row.push_back(c.trimmed().toDouble(&ok));
-      numeric = numeric && ok && std::isfinite(row.back());
-    }
-    if (!numeric) {
-      if (time.empty() && value.empty() && columns == 0) continue;  // the header row
-      error = QStringLiteral("%1:%2: not a number: '%3'").arg(path).arg(line).arg(text);
+  const std::size_t columns = table->columns.size();
+  if (columns > 2) {
+    error = QStringLiteral("%1: expected 1 column (position) or 2 (time, position), found %2")
+                .arg(path)
+                .arg(columns);
+    return false;
+  }
+  const std::vector<double>& value = table->values.back();
+  const std::vector<double> time = columns == 2 ? table->values.front() : std::vector<double>{};
+  for (std::size_t k = 1; k < time.size(); ++k) {
+    if (!(time[k] > time[k - 1])) {
+      error = QStringLiteral("%1: line %2: time %3 s does not increase")
+                  .arg(path)
+                  .arg(table->rowLines[k])
+                  .arg(time[k]);
       return false;
     }
-    if (columns == 0) columns = static_cast<int>(row.size());
-    if (static_cast<int>(row.size()) != columns || columns > 2) {
-      error =
-          QStringLiteral("%1:%2: expected %3 column(s) (position, or time and position), got %4")
-              .arg(path)
-              .arg(line)
-              .arg(columns > 2 ? 2 : columns)
-              .arg(row.size());
-      return false;
-    }
-    if (columns == 2) {
-      if (!time.empty() && !(row[0] > time.back())) {
-        error =
-            QStringLiteral("%1:%2: time %3 s does not increase").arg(path).arg(line).arg(row[0]);
-        return false;
-      }
-      time.push_back(row[0]);
-    }
-    value.push_back(row.back());
   }
   if (value.empty()) {
     error = QStringLiteral("%1: no reference samples").arg(path);
