@@ -7,6 +7,8 @@
 #include <QRegularExpression>
 #include <QStandardPaths>
 
+#include "app/link/serial_link.hpp"
+
 #ifdef Q_OS_LINUX
 #include <sys/prctl.h>
 
@@ -40,7 +42,7 @@ QemuLink::QemuLink(QObject* parent) : DeviceLink(parent) {
     // is reported with QEMU's own words (onQemuFinished) rather than the pty's.
     if (qemu_.state() != QProcess::NotRunning) qemu_.waitForFinished(500);
     if (qemu_.state() == QProcess::NotRunning) return;
-    if (e == QSerialPort::ResourceError) {
+    if (SerialLink::isPortGone(e)) {
       if (port_.isOpen()) port_.close();
       transportFailed(message);
     } else {
@@ -134,18 +136,12 @@ bool QemuLink::openTransport(QString& error) {
     stopQemu();
     return false;
   }
-  port_.setPortName(pty_);
-  port_.setBaudRate(115200);  // a pty ignores it; SerialLink's settings otherwise
-  port_.setDataBits(QSerialPort::Data8);
-  port_.setParity(QSerialPort::NoParity);
-  port_.setStopBits(QSerialPort::OneStop);
-  port_.setFlowControl(QSerialPort::NoFlowControl);
-  if (!port_.open(QIODevice::ReadWrite)) {
-    error = QStringLiteral("cannot open QEMU's serial port %1: %2").arg(pty_, port_.errorString());
+  // A pty ignores the baud rate; the rest is every serial link's.
+  if (QString why; !SerialLink::openPort(port_, pty_, SerialLink::kDefaultBaud, why)) {
+    error = QStringLiteral("QEMU's serial port: %1").arg(why);
     stopQemu();
     return false;
   }
-  port_.clear();
   if (qemu_.state() != QProcess::Running) {  // it died while the port opened
     error = QStringLiteral("QEMU exited (code %1) right after start: %2")
                 .arg(qemu_.exitCode())

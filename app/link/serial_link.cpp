@@ -33,24 +33,33 @@ QString SerialLink::description() const {
   return QStringLiteral("%1 at %2 baud").arg(portName_).arg(baud_);
 }
 
+bool SerialLink::openPort(QSerialPort& port, const QString& name, qint32 baud, QString& error) {
+  port.setPortName(name);
+  port.setBaudRate(baud);
+  port.setDataBits(QSerialPort::Data8);
+  port.setParity(QSerialPort::NoParity);
+  port.setStopBits(QSerialPort::OneStop);
+  port.setFlowControl(QSerialPort::NoFlowControl);
+  if (!port.open(QIODevice::ReadWrite)) {
+    error = QStringLiteral("cannot open %1: %2").arg(name, port.errorString());
+    return false;
+  }
+  port.clear();
+  return true;
+}
+
+bool SerialLink::isPortGone(QSerialPort::SerialPortError e) {
+  return e == QSerialPort::ResourceError || e == QSerialPort::PermissionError ||
+         e == QSerialPort::DeviceNotFoundError;
+}
+
 bool SerialLink::openTransport(QString& error) {
   if (portName_.isEmpty()) {
     error = QStringLiteral("no serial port chosen");
     return false;
   }
   closing_ = false;
-  port_.setPortName(portName_);
-  port_.setBaudRate(baud_);
-  port_.setDataBits(QSerialPort::Data8);
-  port_.setParity(QSerialPort::NoParity);
-  port_.setStopBits(QSerialPort::OneStop);
-  port_.setFlowControl(QSerialPort::NoFlowControl);
-  if (!port_.open(QIODevice::ReadWrite)) {
-    error = QStringLiteral("cannot open %1: %2").arg(portName_, port_.errorString());
-    return false;
-  }
-  port_.clear();
-  return true;
+  return openPort(port_, portName_, baud_, error);
 }
 
 void SerialLink::closeTransport() {
@@ -66,9 +75,7 @@ bool SerialLink::writeTransport(const QByteArray& bytes) {
 
 void SerialLink::onError(QSerialPort::SerialPortError e) {
   if (e == QSerialPort::NoError || closing_) return;
-  // ResourceError: the device went away (unplugged, the simulator or QEMU ended).
-  if (e == QSerialPort::ResourceError || e == QSerialPort::PermissionError ||
-      e == QSerialPort::DeviceNotFoundError) {
+  if (isPortGone(e)) {
     const QString message = QStringLiteral("%1: %2").arg(portName_, port_.errorString());
     if (port_.isOpen()) port_.close();
     transportFailed(message);

@@ -12,7 +12,6 @@
 
 namespace motorlab::app {
 
-
 class SerialLink final : public DeviceLink {
   Q_OBJECT
 
@@ -21,6 +20,14 @@ class SerialLink final : public DeviceLink {
   ~SerialLink() override;
 
   static QList<SerialPortEntry> availablePorts();
+  static constexpr qint32 kDefaultBaud = 115200;  // the firmware's USART
+
+  // The port handling every serial link shares (QemuLink opens QEMU's pty with it): 8N1, no
+  // flow control, opened read-write and emptied; false with "cannot open NAME: why".
+  static bool openPort(QSerialPort& port, const QString& name, qint32 baud, QString& error);
+  // Errors after which the port is gone (unplugged, or the simulator or QEMU behind it ended),
+  // as opposed to a failed read or write on a port that is still there.
+  static bool isPortGone(QSerialPort::SerialPortError e);
 
   void setPortName(const QString& nameOrPath) { portName_ = nameOrPath; }
   QString portName() const { return portName_; }
@@ -43,7 +50,7 @@ class SerialLink final : public DeviceLink {
 
   QSerialPort port_;
   QString portName_;
-  qint32 baud_ = 115200;
+  qint32 baud_ = kDefaultBaud;
   bool autoReconnect_ = true;
   bool closing_ = false;
   QTimer reconnect_;
