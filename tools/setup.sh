@@ -12,6 +12,9 @@ packages=(
   # firmware
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib binutils-arm-none-eabi
   qemu-system-arm
+  # flashing the Discovery board (the Firmware page and motorlab-cli flash find them on PATH;
+  # their udev rules give a logged-in user the ST-LINK and the DFU bootloader)
+  stlink-tools openocd dfu-util
   # golden values, offscreen GUI checks
   python3 python3-numpy python3-scipy xvfb xauth imagemagick
 )
