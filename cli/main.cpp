@@ -9,6 +9,7 @@
 // Progress goes to stderr; results to stdout (JSON with --json). Exit codes: 0 ok, 1 a check
 // failed, 64 usage, 65 bad data or file, 69 device error, 70 internal error.
 #include <QCoreApplication>
+#include <QDir>
 #include <QEventLoop>
 #include <QFile>
 #include <QFileInfo>
@@ -439,6 +440,38 @@ int cmdFlash(const ParsedOptions& o) {
   return kOk;
 }
 
+// replicate's text result: the numbers of report.md that answer the paper, as a table.
+QString replicationSummary(const QJsonObject& metrics, const QString& report) {
+  const QJsonObject id = metrics["identification"].toObject();
+  const QJsonArray fe = id["fit_estimation_percent"].toArray(), fv = id["fit_validation_percent"].toArray();
+  const auto cell = [](const QJsonObject& run, const char* key, const char* unit, int decimals) {
+    return run.contains(key) ? QStringLiteral("%1 %2").arg(run[key].toDouble(), 0, 'f', decimals).arg(unit)
+                             : QStringLiteral("-");
+  };
+  QString text = QStringLiteral("paper replication on %1 (%2 schedule)\n\n")
+                     .arg(metrics["device"].toString(), metrics["schedule"].toString());
+  text += QStringLiteral("identification, order %1: fit position %2 % / %3 %, speed %4 % / %5 % "
+                         "(estimation / validation run)\n\n")
+              .arg(id["order"].toInt())
+              .arg(fe[0].toDouble(), 0, 'f', 2).arg(fv[0].toDouble(), 0, 'f', 2)
+              .arg(fe[1].toDouble(), 0, 'f', 2).arg(fv[1].toDouble(), 0, 'f', 2);
+  text += QStringLiteral("%1 %2 %3 %4 %5 %6\n")
+              .arg("run", -24).arg("final error", -12).arg("overshoot", -10).arg("settling", -9)
+              .arg("RMS error", -10).arg("estimate drift");
+  const QJsonObject tracking = metrics["tracking"].toObject();
+  for (auto it = tracking.begin(); it != tracking.end(); ++it) {
+    const QJsonObject r = it.value().toObject();
+    text += QStringLiteral("%1 %2 %3 %4 %5 %6\n")
+                .arg(it.key(), -24)
+                .arg(cell(r, "final_error_m", "m", 3), -12)
+                .arg(cell(r, "overshoot_percent", "%", 1), -10)
+                .arg(cell(r, "settling_time_s", "s", 2), -9)
+                .arg(cell(r, "rms_error_m", "m", 3), -10)
+                .arg(cell(r, "estimate_drift_m", "m", 3));
+  }
+  return text + QStringLiteral("\nreport: %1").arg(report);
+}
+
 int cmdReplicate(const ParsedOptions& o) {
   ReplicateOptions options;
   const QString schedule = o.text("schedule");
@@ -448,7 +481,7 @@ int cmdReplicate(const ParsedOptions& o) {
   options.renderFigure = &motorlab::report::savePng;
   QJsonObject metrics;
   if (Step s = replicate(o.text("device"), o.text("out"), options, progressLine, metrics); !s.ok()) return fail(s);
-  emitResult(metrics, QString::fromUtf8(QJsonDocument(metrics).toJson(QJsonDocument::Indented)).trimmed());
+  emitResult(metrics, replicationSummary(metrics, QFileInfo(QDir(o.text("out")).filePath("report.md")).absoluteFilePath()));
   return kOk;
 }
 

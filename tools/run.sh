@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main command: installs what is missing, builds, and starts the ground station (motorlab)
-# on the simulated device. Without a display it runs the headless closed-loop demonstration
-# (the paper's model under the paper's MPC) instead and says so.
+# on the simulated device. Without a display it runs the project's job headless instead: the
+# paper replication on the simulated device (motorlab-cli replicate, ~10 s), which prints its
+# summary table and the path of report.md (into MOTORLAB_RUN_DIR, default build/replication).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
@@ -10,7 +11,8 @@ if [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ]; then
   cmake --build --preset host-release --target motorlab -j "$(nproc)"
   exec ./build/host-release/ui/motorlab --connect sim "$@"
 fi
-echo "run: no display (DISPLAY/WAYLAND_DISPLAY unset): running the headless demonstration;" \
-     "start build/host-release/ui/motorlab on a desktop for the GUI" >&2
-cmake --build --preset host-release --target motorlab-demo -j "$(nproc)"
-exec ./build/host-release/app/motorlab-demo "$@"
+out="${MOTORLAB_RUN_DIR:-build/replication}"
+echo "run: no display (DISPLAY/WAYLAND_DISPLAY unset): replicating the paper on the simulated" \
+     "device into $out; start build/host-release/ui/motorlab on a desktop for the GUI" >&2
+cmake --build --preset host-release --target motorlab-cli -j "$(nproc)" >/dev/null
+exec ./build/host-release/cli/motorlab-cli replicate --device sim --out "$out" "$@"

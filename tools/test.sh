@@ -25,6 +25,17 @@ cmake --build --preset host-release -j "$jobs"
 MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
   ctest --preset host-release -j "$jobs"
 
+echo "== the main command without a display (tools/run.sh): the replication on the simulated device"
+run_dir=$(mktemp -d)
+env -u DISPLAY -u WAYLAND_DISPLAY MOTORLAB_RUN_DIR="$run_dir/replication" bash tools/run.sh \
+  >"$run_dir/stdout"
+cat "$run_dir/stdout"
+# It ends with the summary table and the path of a report that exists.
+grep -q "^step_sensorless " "$run_dir/stdout"
+[ "$(tail -n 1 "$run_dir/stdout")" = "report: $run_dir/replication/report.md" ]
+[ -s "$run_dir/replication/report.md" ]
+rm -rf "$run_dir"
+
 echo "== host debug with AddressSanitizer + UndefinedBehaviorSanitizer: build and test"
 echo "   (every test but the real-time QEMU replication, label realtime, which ran above)"
 cmake --preset host-debug

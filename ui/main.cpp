@@ -84,11 +84,13 @@ int main(int argc, char** argv) {
                                     QStringLiteral("ms"), QStringLiteral("3000"));
   const QCommandLineOption exciteOpt(
       QStringLiteral("excite"), QStringLiteral("After connecting, start the default random-PWM "
-                                               "excitation (for demonstrations and screenshots)."));
+                                               "excitation (for demonstrations and screenshots); "
+                                               "the simulated device unless --connect says."));
   const QCommandLineOption demoOpt(
       QStringLiteral("demo"),
       QStringLiteral("After connecting, play the whole workflow: two experiments, a fit, the "
-                     "Table 1 MPC, a 2 m step."));
+                     "Table 1 MPC, a 2 m step. Connects to the simulated device unless "
+                     "--connect names another."));
   parser.addOptions(
       {connectOpt, speedOpt, themeOpt, pageOpt, sizeOpt, shotOpt, delayOpt, exciteOpt, demoOpt});
   parser.process(app);
@@ -110,8 +112,11 @@ int main(int argc, char** argv) {
   }
   window.show();
 
-  if (parser.isSet(connectOpt)) {
-    const QString choice = parser.value(connectOpt);
+  // --demo and --excite need a device: the simulated one unless --connect names another.
+  const QString choice = parser.isSet(connectOpt) ? parser.value(connectOpt)
+                         : parser.isSet(demoOpt) || parser.isSet(exciteOpt) ? QStringLiteral("sim")
+                                                                            : QString();
+  if (!choice.isEmpty()) {
     auto* page = window.connectPage();
     const bool known = page->selectChoice(choice);
     bool ok = false;
