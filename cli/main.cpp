@@ -172,7 +172,8 @@ const std::vector<Command>& commands() {
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
                                   "run lengths: the paper's (4 min of device time), short (2 min, "
                                   "for real-time devices), auto (short on QEMU)")}})},
-       cmdReplicate, true},
+       cmdReplicate,
+       true},
       {{"flash", "write a firmware image to the board",
         "Flashes the image with st-flash, openocd or dfu-util and verifies it.",
         join({{OptionSpec::text("image", "FILE", "the firmware image (.bin or .elf)").needed(),
@@ -202,8 +203,12 @@ QString programHelp() {
 
 bool gJson = false;
 
-void print(const QString& s) { std::fprintf(stdout, "%s\n", qPrintable(s)); }
-void progressLine(const QString& s) { std::fprintf(stderr, "%s\n", qPrintable(s)); }
+void print(const QString& s) {
+  std::fprintf(stdout, "%s\n", qPrintable(s));
+}
+void progressLine(const QString& s) {
+  std::fprintf(stderr, "%s\n", qPrintable(s));
+}
 
 int usage(const QString& why, const QString& command = {}) {
   std::fprintf(stderr, "%s: %s\n", kProgram, qPrintable(why));
@@ -231,11 +236,15 @@ QJsonArray toJson(const Eigen::VectorXd& v) {
 
 bool mpcSettings(const ParsedOptions& o, proto::SetMpc& m, QString& error) {
   if (o.integer("nc") > o.integer("np")) {
-    error = QStringLiteral("--nc (%1) must not exceed --np (%2)").arg(o.integer("nc")).arg(o.integer("np"));
+    error = QStringLiteral("--nc (%1) must not exceed --np (%2)")
+                .arg(o.integer("nc"))
+                .arg(o.integer("np"));
     return false;
   }
   if (o.number("umin") >= o.number("umax")) {
-    error = QStringLiteral("--umin (%1) must be below --umax (%2)").arg(o.number("umin")).arg(o.number("umax"));
+    error = QStringLiteral("--umin (%1) must be below --umax (%2)")
+                .arg(o.number("umin"))
+                .arg(o.number("umax"));
     return false;
   }
   if (o.number("weight-position") == 0 && o.number("weight-speed") == 0) {
@@ -256,7 +265,8 @@ bool mpcSettings(const ParsedOptions& o, proto::SetMpc& m, QString& error) {
 }
 
 void referenceSettings(const ParsedOptions& o, proto::SetReference& ref, double& duration) {
-  ref.kind = o.text("reference") == "sine" ? proto::ReferenceKind::kSine : proto::ReferenceKind::kStep;
+  ref.kind =
+      o.text("reference") == "sine" ? proto::ReferenceKind::kSine : proto::ReferenceKind::kStep;
   ref.amplitude = static_cast<float>(o.number("amplitude"));
   ref.period = static_cast<float>(o.number("period"));
   duration = o.number("duration");
@@ -266,7 +276,9 @@ Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d) {
   const auto model = motorlab::ident::readModelJson(path.toStdString());
   if (!model.ok()) return Step::fail(kDataError, QString::fromStdString(model.error().message));
   const auto discrete = model.value().discrete();
-  if (!discrete.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(path, QString::fromStdString(discrete.error().message)));
+  if (!discrete.ok())
+    return Step::fail(kDataError, QStringLiteral("%1: %2").arg(
+                                      path, QString::fromStdString(discrete.error().message)));
   d = discrete.value();
   return {};
 }
@@ -292,7 +304,11 @@ int cmdDesign(const ParsedOptions& o) {
   QStringList ky, kmpc;
   for (double v : design.ky) ky << QString::number(v, 'g', 5);
   for (double v : design.kmpc) kmpc << QString::number(v, 'g', 5);
-  print(QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]").arg(m.np).arg(m.nc).arg(m.rWeight).arg(ky.join(", "), kmpc.join(", ")));
+  print(QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]")
+            .arg(m.np)
+            .arg(m.nc)
+            .arg(m.rWeight)
+            .arg(ky.join(", "), kmpc.join(", ")));
   return kOk;
 }
 
@@ -308,7 +324,8 @@ int cmdSimulate(const ParsedOptions& o) {
   QJsonObject metrics;
   if (Step s = simulateOnModel(d, m, ref, duration, metrics); !s.ok()) return fail(s);
   QStringList text;
-  for (auto it = metrics.begin(); it != metrics.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
+  for (auto it = metrics.begin(); it != metrics.end(); ++it)
+    text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
   emitResult(metrics, text.join("\n"));
   return kOk;
 }
@@ -317,35 +334,51 @@ int cmdInfo(const ParsedOptions& o) {
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
   const proto::HelloAck& h = link->deviceInfo();
-  const QString hash = QString::fromLatin1(h.gitHash.data(), static_cast<qsizetype>(qstrnlen(h.gitHash.data(), h.gitHash.size())));
-  QJsonObject r{{"protocol", h.protocolVersion},
-                {"firmware", QStringLiteral("%1.%2.%3").arg(h.fwMajor).arg(h.fwMinor).arg(h.fwPatch)},
-                {"git", hash},
-                {"board", static_cast<int>(h.board)},
-                {"max_nx", h.maxNx},
-                {"max_np", h.maxNp},
-                {"max_nc", h.maxNc},
-                {"control_period_us", static_cast<double>(h.controlPeriodUs)}};
-  emitResult(r, QStringLiteral("device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us")
-                    .arg(link->description(), r["firmware"].toString(), hash).arg(h.protocolVersion)
-                    .arg(h.maxNx).arg(h.maxNp).arg(h.maxNc).arg(h.controlPeriodUs));
+  const QString hash = QString::fromLatin1(
+      h.gitHash.data(), static_cast<qsizetype>(qstrnlen(h.gitHash.data(), h.gitHash.size())));
+  QJsonObject r{
+      {"protocol", h.protocolVersion},
+      {"firmware", QStringLiteral("%1.%2.%3").arg(h.fwMajor).arg(h.fwMinor).arg(h.fwPatch)},
+      {"git", hash},
+      {"board", static_cast<int>(h.board)},
+      {"max_nx", h.maxNx},
+      {"max_np", h.maxNp},
+      {"max_nc", h.maxNc},
+      {"control_period_us", static_cast<double>(h.controlPeriodUs)}};
+  emitResult(r,
+             QStringLiteral(
+                 "device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us")
+                 .arg(link->description(), r["firmware"].toString(), hash)
+                 .arg(h.protocolVersion)
+                 .arg(h.maxNx)
+                 .arg(h.maxNp)
+                 .arg(h.maxNc)
+                 .arg(h.controlPeriodUs));
   return kOk;
 }
 
 int cmdExperiment(const ParsedOptions& o) {
-  if (o.number("min-amplitude") > o.number("amplitude")) return usage("--min-amplitude must not exceed --amplitude", "experiment");
+  if (o.number("min-amplitude") > o.number("amplitude"))
+    return usage("--min-amplitude must not exceed --amplitude", "experiment");
   proto::StartExcitation ex;
   ex.seed = static_cast<std::uint32_t>(o.integer("seed"));
   ex.duration = static_cast<float>(o.number("duration"));
   ex.amplitude = static_cast<float>(o.number("amplitude"));
   ex.minAmplitude = static_cast<float>(o.number("min-amplitude"));
   const QString out = o.text("out");
-  if (QFileInfo::exists(out)) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
+  if (QFileInfo::exists(out))
+    return fail(Step::fail(kDataError,
+                           QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
   if (Step s = runExperiment(*link, ex, out, progressLine); !s.ok()) return fail(s);
-  emitResult(QJsonObject{{"recording", out}, {"seed", static_cast<double>(ex.seed)}, {"duration_s", o.number("duration")}},
-             QStringLiteral("recorded %1 s of random PWM (seed %2) to %3").arg(o.number("duration")).arg(ex.seed).arg(out));
+  emitResult(QJsonObject{{"recording", out},
+                         {"seed", static_cast<double>(ex.seed)},
+                         {"duration_s", o.number("duration")}},
+             QStringLiteral("recorded %1 s of random PWM (seed %2) to %3")
+                 .arg(o.number("duration"))
+                 .arg(ex.seed)
+                 .arg(out));
   return kOk;
 }
 
@@ -355,31 +388,41 @@ int cmdIdentify(const ParsedOptions& o) {
   s.smoothHz = o.number("smooth");
   motorlab::ident::ModelFile model;
   if (Step st = identifyModel(o.text("data"), s, model, progressLine); !st.ok()) return fail(st);
-  if (const auto e = motorlab::ident::writeModelJson(model, o.text("out").toStdString()); e.code != motorlab::ErrorCode::kOk) {
+  if (const auto e = motorlab::ident::writeModelJson(model, o.text("out").toStdString());
+      e.code != motorlab::ErrorCode::kOk) {
     return fail(Step::fail(kDataError, QString::fromStdString(e.message)));
   }
   const auto order = static_cast<int>(model.continuous.nx());
-  emitResult(QJsonObject{{"model", o.text("out")}, {"order", order}, {"fit_estimation_percent", toJson(model.fit_estimation)}},
+  emitResult(QJsonObject{{"model", o.text("out")},
+                         {"order", order},
+                         {"fit_estimation_percent", toJson(model.fit_estimation)}},
              QStringLiteral("order-%1 model written to %2; fit on the estimation data: %3 %")
-                 .arg(order).arg(o.text("out")).arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
+                 .arg(order)
+                 .arg(o.text("out"))
+                 .arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
   return kOk;
 }
 
 int cmdValidate(const ParsedOptions& o) {
   const auto model = motorlab::ident::readModelJson(o.text("model").toStdString());
-  if (!model.ok()) return fail(Step::fail(kDataError, QString::fromStdString(model.error().message)));
+  if (!model.ok())
+    return fail(Step::fail(kDataError, QString::fromStdString(model.error().message)));
   Eigen::VectorXd fit;
   bool diverged = false;
   if (Step s = validateModel(model.value(), o.text("data"), fit, diverged); !s.ok()) return fail(s);
   QStringList parts;
   bool pass = !diverged;
   for (Eigen::Index i = 0; i < fit.size(); ++i) {
-    const QString name = i < static_cast<Eigen::Index>(model.value().outputs.size()) ? QString::fromStdString(model.value().outputs[static_cast<std::size_t>(i)].name) : QString::number(i);
+    const QString name =
+        i < static_cast<Eigen::Index>(model.value().outputs.size())
+            ? QString::fromStdString(model.value().outputs[static_cast<std::size_t>(i)].name)
+            : QString::number(i);
     parts << QStringLiteral("%1 %2 %").arg(name).arg(fit[i], 0, 'f', 2);
     if (o.isSet("min-fit")) pass = pass && fit[i] >= o.number("min-fit");
   }
   emitResult(QJsonObject{{"fit_percent", toJson(fit)}, {"diverged", diverged}, {"pass", pass}},
-             QStringLiteral("simulation fit: %1%2").arg(parts.join(", "), diverged ? " (the simulation diverged)" : ""));
+             QStringLiteral("simulation fit: %1%2")
+                 .arg(parts.join(", "), diverged ? " (the simulation diverged)" : ""));
   return pass ? kOk : kCheckFailed;
 }
 
@@ -390,15 +433,19 @@ int cmdTrack(const ParsedOptions& o) {
   referenceSettings(o, plan.reference, plan.duration);
   if (Step s = loadDiscreteModel(o.text("model"), plan.model); !s.ok()) return fail(s);
   const QString out = o.text("out");
-  if (QFileInfo::exists(out)) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
-  plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman : proto::EstimatorKind::kSensorless;
+  if (QFileInfo::exists(out))
+    return fail(Step::fail(kDataError,
+                           QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
+  plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
+                                                        : proto::EstimatorKind::kSensorless;
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);
   const QJsonObject m = trackingMetrics(samples, plan.reference, plan.model.ts);
   QStringList text;
-  for (auto it = m.begin(); it != m.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
+  for (auto it = m.begin(); it != m.end(); ++it)
+    text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
   emitResult(m, text.join("\n"));
   return kOk;
 }
@@ -414,7 +461,8 @@ int cmdFlash(const ParsedOptions& o) {
   Flasher flasher;
   int lastPercent = -1;
   QObject::connect(&flasher, &Flasher::progress, &flasher, [&](int percent, const QString& stage) {
-    if (percent / 10 != lastPercent / 10) progressLine(QStringLiteral("flash: %1 % %2").arg(percent).arg(stage));
+    if (percent / 10 != lastPercent / 10)
+      progressLine(QStringLiteral("flash: %1 % %2").arg(percent).arg(stage));
     lastPercent = percent;
   });
   bool ok = false;
@@ -436,28 +484,38 @@ int cmdFlash(const ParsedOptions& o) {
     // A file the user named is a data error; everything the tool or the board says is a device one.
     return fail(Step::fail(e == FlashError::kImageMissing ? kDataError : kDeviceError, message));
   }
-  emitResult(QJsonObject{{"image", request.image}, {"tool", toolName}, {"message", message}}, message);
+  emitResult(QJsonObject{{"image", request.image}, {"tool", toolName}, {"message", message}},
+             message);
   return kOk;
 }
 
 // replicate's text result: the numbers of report.md that answer the paper, as a table.
 QString replicationSummary(const QJsonObject& metrics, const QString& report) {
   const QJsonObject id = metrics["identification"].toObject();
-  const QJsonArray fe = id["fit_estimation_percent"].toArray(), fv = id["fit_validation_percent"].toArray();
+  const QJsonArray fe = id["fit_estimation_percent"].toArray(),
+                   fv = id["fit_validation_percent"].toArray();
   const auto cell = [](const QJsonObject& run, const char* key, const char* unit, int decimals) {
-    return run.contains(key) ? QStringLiteral("%1 %2").arg(run[key].toDouble(), 0, 'f', decimals).arg(unit)
-                             : QStringLiteral("-");
+    return run.contains(key)
+               ? QStringLiteral("%1 %2").arg(run[key].toDouble(), 0, 'f', decimals).arg(unit)
+               : QStringLiteral("-");
   };
   QString text = QStringLiteral("paper replication on %1 (%2 schedule)\n\n")
                      .arg(metrics["device"].toString(), metrics["schedule"].toString());
-  text += QStringLiteral("identification, order %1: fit position %2 % / %3 %, speed %4 % / %5 % "
-                         "(estimation / validation run)\n\n")
+  text += QStringLiteral(
+              "identification, order %1: fit position %2 % / %3 %, speed %4 % / %5 % "
+              "(estimation / validation run)\n\n")
               .arg(id["order"].toInt())
-              .arg(fe[0].toDouble(), 0, 'f', 2).arg(fv[0].toDouble(), 0, 'f', 2)
-              .arg(fe[1].toDouble(), 0, 'f', 2).arg(fv[1].toDouble(), 0, 'f', 2);
+              .arg(fe[0].toDouble(), 0, 'f', 2)
+              .arg(fv[0].toDouble(), 0, 'f', 2)
+              .arg(fe[1].toDouble(), 0, 'f', 2)
+              .arg(fv[1].toDouble(), 0, 'f', 2);
   text += QStringLiteral("%1 %2 %3 %4 %5 %6\n")
-              .arg("run", -24).arg("final error", -12).arg("overshoot", -10).arg("settling", -9)
-              .arg("RMS error", -10).arg("estimate drift");
+              .arg("run", -24)
+              .arg("final error", -12)
+              .arg("overshoot", -10)
+              .arg("settling", -9)
+              .arg("RMS error", -10)
+              .arg("estimate drift");
   const QJsonObject tracking = metrics["tracking"].toObject();
   for (auto it = tracking.begin(); it != tracking.end(); ++it) {
     const QJsonObject r = it.value().toObject();
@@ -480,8 +538,11 @@ int cmdReplicate(const ParsedOptions& o) {
                                            : ReplicateOptions::Schedule::kAuto;
   options.renderFigure = &motorlab::report::savePng;
   QJsonObject metrics;
-  if (Step s = replicate(o.text("device"), o.text("out"), options, progressLine, metrics); !s.ok()) return fail(s);
-  emitResult(metrics, replicationSummary(metrics, QFileInfo(QDir(o.text("out")).filePath("report.md")).absoluteFilePath()));
+  if (Step s = replicate(o.text("device"), o.text("out"), options, progressLine, metrics); !s.ok())
+    return fail(s);
+  emitResult(metrics,
+             replicationSummary(
+                 metrics, QFileInfo(QDir(o.text("out")).filePath("report.md")).absoluteFilePath()));
   return kOk;
 }
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Bounded libFuzzer run of the protocol decoders.
+# Bounded libFuzzer run of the protocol decoders (or of the JSON file layer).
 #   tools/fuzz.sh [SECONDS=60] [extra libFuzzer flags...]
+#   FUZZ_TARGET=fuzz_json_file tools/fuzz.sh 30
 # Configures a clang build of tests/fuzz in build/fuzz, builds the target and its seed corpus,
 # fuzzes for SECONDS, and exits non-zero on a crash, leak, sanitizer report or property
 # violation (crash inputs land in build/fuzz/artifacts/).
@@ -13,7 +14,8 @@ build="${root}/build/fuzz"
 target="${FUZZ_TARGET:-fuzz_decoder}"
 case "${target}" in
   fuzz_decoder) seeds="${build}/corpus-seed" ;;
-  *) echo "fuzz.sh: unknown FUZZ_TARGET ${target} (fuzz_decoder)" >&2; exit 2 ;;
+  fuzz_json_file) seeds="${root}/tests/data/formats" ;;
+  *) echo "fuzz.sh: unknown FUZZ_TARGET ${target} (fuzz_decoder, fuzz_json_file)" >&2; exit 2 ;;
 esac
 
 cmake -S "${root}/tests/fuzz" -B "${build}" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -13,8 +13,8 @@ OptionSpec OptionSpec::flag(QString name, QString help) {
   return o;
 }
 
-OptionSpec OptionSpec::integer(QString name, QString valueName, QString unit,
-                               QString defaultValue, double min, double max, QString help) {
+OptionSpec OptionSpec::integer(QString name, QString valueName, QString unit, QString defaultValue,
+                               double min, double max, QString help) {
   OptionSpec o = number(std::move(name), std::move(valueName), std::move(unit),
                         std::move(defaultValue), min, max, std::move(help));
   o.type = Type::kInteger;
@@ -275,10 +275,12 @@ QString helpText(const QString& program, const CommandSpec& spec) {
   }
   usage += QStringLiteral(" [options]\n");
   QString text = usage;
-  if (!spec.description.isEmpty()) text += QLatin1Char('\n') + wrap(spec.description, 0, kWidth) + '\n';
+  if (!spec.description.isEmpty())
+    text += QLatin1Char('\n') + wrap(spec.description, 0, kWidth) + '\n';
   text += QStringLiteral("\noptions:\n");
   int column = 0;
-  for (const OptionSpec& o : spec.options) column = std::max(column, static_cast<int>(synopsisOf(o).size()));
+  for (const OptionSpec& o : spec.options)
+    column = std::max(column, static_cast<int>(synopsisOf(o).size()));
   column = std::min(column, 28) + 4;
   const auto line = [&](const QString& synopsis, const QString& description) {
     QString l = QStringLiteral("  ") + synopsis;

@@ -25,7 +25,7 @@ namespace motorlab::app::cli {
 struct OptionSpec {
   enum class Type { kFlag, kInteger, kNumber, kText, kChoice };
 
-  QString name;          // "np" is given as --np
+  QString name;  // "np" is given as --np
   Type type = Type::kFlag;
   QString valueName;     // in the help: "--np N"
   QString unit;          // "samples", "%", "s"; empty when the value has none
@@ -33,8 +33,8 @@ struct OptionSpec {
   bool required = false;
   double min = -std::numeric_limits<double>::infinity();  // integer and number ranges
   double max = std::numeric_limits<double>::infinity();
-  bool minExclusive = false;  // (min, max] instead of [min, max]
-  QStringList choices;        // kChoice: the allowed words
+  bool minExclusive = false;                      // (min, max] instead of [min, max]
+  QStringList choices;                            // kChoice: the allowed words
   std::vector<std::pair<QString, qint64>> words;  // kInteger: words that stand for a value
   QString help;
 

@@ -12,7 +12,9 @@ using json_file::Range;
 constexpr const char* kFormat = "motorlab-controller";
 constexpr int kVersion = 2;
 
-Json pair(float a, float b) { return Json::array({a, b}); }
+Json pair(float a, float b) {
+  return Json::array({a, b});
+}
 
 // [lo, hi] with both in `range` and lo < hi.
 void readLimits(const json_file::Node& n, const Range& range, float& lo, float& hi) {
@@ -54,11 +56,13 @@ bool fromDocument(const Json& doc, ControllerFile& out, QString& error) {
   const auto optional = [&](std::string_view key) {
     return version >= 2 ? root.get(key) : root.find(key);
   };
-  if (optional("reference_preview").boolean(false)) m.flags |= protocol::SetMpc::kFlagReferencePreview;
+  if (optional("reference_preview").boolean(false))
+    m.flags |= protocol::SetMpc::kFlagReferencePreview;
   if (root.has("y_min") || root.has("y_max")) {
     const std::vector<double> lo = root.get("y_min").numbers(), hi = root.get("y_max").numbers();
     if (problem.ok() && (lo.size() != protocol::kMaxNy || hi.size() != protocol::kMaxNy)) {
-      root.get("y_min").fail("y_min and y_max need " + std::to_string(protocol::kMaxNy) + " bounds each");
+      root.get("y_min").fail("y_min and y_max need " + std::to_string(protocol::kMaxNy) +
+                             " bounds each");
     }
     for (std::size_t i = 0; problem.ok() && i < protocol::kMaxNy; ++i) {
       if (!(lo[i] < hi[i])) root.get("y_min").fail("each bound must be below its y_max");
@@ -67,9 +71,10 @@ bool fromDocument(const Json& doc, ControllerFile& out, QString& error) {
     }
     m.flags |= protocol::SetMpc::kFlagOutputBounds;
   }
-  c.estimator.kind = optional("estimator").choice({"sensorless", "kalman"}, "sensorless") == "kalman"
-                         ? protocol::EstimatorKind::kKalman
-                         : protocol::EstimatorKind::kSensorless;
+  c.estimator.kind =
+      optional("estimator").choice({"sensorless", "kalman"}, "sensorless") == "kalman"
+          ? protocol::EstimatorKind::kKalman
+          : protocol::EstimatorKind::kSensorless;
   c.ts = root.get("Ts_s").number(Range{0, 3600, true});
   c.constraints = static_cast<int>(root.get("constraints").integer(0, 100000));
   c.ky = root.get("Ky").numbers();
@@ -113,7 +118,9 @@ Json toDocument(const ControllerFile& c) {
 
 }  // namespace
 
-std::string controllerToJson(const ControllerFile& c) { return json_file::dump(toDocument(c)); }
+std::string controllerToJson(const ControllerFile& c) {
+  return json_file::dump(toDocument(c));
+}
 
 bool controllerFromJson(const std::string& text, ControllerFile& out, QString& error) {
   const auto doc = json_file::parse(text);

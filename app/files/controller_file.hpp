@@ -23,10 +23,10 @@ namespace motorlab::app {
 struct ControllerFile {
   protocol::SetMpc mpc;  // Np, Nc, R, weights, limits, preview and output-bound flags
   protocol::SetEstimator estimator;
-  double ts = 0.0;                // [s] the control period it was designed for
-  int constraints = 0;            // rows of M ΔU <= γ
-  std::vector<double> ky, kmpc;   // the unconstrained gains, Δu = Ky r - Kmpc x
-  QString model;                  // the model file it was designed on (may be empty)
+  double ts = 0.0;               // [s] the control period it was designed for
+  int constraints = 0;           // rows of M ΔU <= γ
+  std::vector<double> ky, kmpc;  // the unconstrained gains, Δu = Ky r - Kmpc x
+  QString model;                 // the model file it was designed on (may be empty)
 };
 
 std::string controllerToJson(const ControllerFile& c);

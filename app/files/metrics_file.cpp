@@ -36,7 +36,8 @@ Json toFile(const QJsonValue& v) {
     case QJsonValue::Object: {
       Json o = Json::object();
       const QJsonObject obj = v.toObject();
-      for (auto it = obj.begin(); it != obj.end(); ++it) o[it.key().toStdString()] = toFile(it.value());
+      for (auto it = obj.begin(); it != obj.end(); ++it)
+        o[it.key().toStdString()] = toFile(it.value());
       return o;
     }
     default:

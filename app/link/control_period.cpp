@@ -4,6 +4,8 @@
 
 namespace motorlab::app {
 
-double firmwareControlPeriodS() { return firmware::kControlPeriodUs * 1e-6; }
+double firmwareControlPeriodS() {
+  return firmware::kControlPeriodUs * 1e-6;
+}
 
 }  // namespace motorlab::app

@@ -13,7 +13,8 @@ double firmwareControlPeriodS();
 
 // The period [s] the connected device reported; 0 when there is no link or no HELLO_ACK yet.
 inline double reportedControlPeriodS(const DeviceLink* link) {
-  if (link == nullptr || !link->hasDeviceInfo() || link->deviceInfo().controlPeriodUs == 0) return 0.0;
+  if (link == nullptr || !link->hasDeviceInfo() || link->deviceInfo().controlPeriodUs == 0)
+    return 0.0;
   return link->deviceInfo().controlPeriodUs * 1e-6;
 }
 

@@ -13,18 +13,24 @@ constexpr const char* kFormat = "motorlab-session";
 constexpr int kVersion = 1;
 const QStringList kKinds{"experiment", "model", "controller", "run"};
 
-QString text(const std::string& s) { return QString::fromStdString(s); }
+QString text(const std::string& s) {
+  return QString::fromStdString(s);
+}
 
 // An ISO 8601 time; an empty or malformed one is the problem of its node.
 QDateTime readTime(const json_file::Node& n) {
   const std::string s = n.string();
   const QDateTime t = QDateTime::fromString(text(s), Qt::ISODate);
-  if (!s.empty() && !t.isValid()) n.fail("'" + s + "' is not an ISO 8601 date and time");
+  if (!s.empty() && !t.isValid()) {
+    n.fail(QStringLiteral("'%1' is not an ISO 8601 date and time").arg(text(s)).toStdString());
+  }
   return t;
 }
 }  // namespace
 
-QString Session::folderOf(const QString& kind) { return kind + QLatin1Char('s'); }
+QString Session::folderOf(const QString& kind) {
+  return kind + QLatin1Char('s');
+}
 
 bool Session::create(const QString& folder, const QString& name, QString& error) {
   QDir dir(folder);
@@ -72,8 +78,9 @@ bool Session::open(const QString& folder, QString& error) {
     const json_file::Node file = e.get("path");
     entry.path = text(file.string());
     // Inside the session folder: relative, and not climbing out of it.
-    if (problem.ok() && (QDir::isAbsolutePath(entry.path) || QDir::cleanPath(entry.path).startsWith(".."))) {
-      file.fail("'" + entry.path.toStdString() + "' is outside the session folder");
+    const QString clean = QDir::cleanPath(entry.path);
+    if (problem.ok() && (QDir::isAbsolutePath(clean) || clean == ".." || clean.startsWith("../"))) {
+      file.fail(QStringLiteral("'%1' is outside the session folder").arg(entry.path).toStdString());
     }
     entry.summary = text(e.get("summary").string());
     entry.created = readTime(e.get("created"));
@@ -93,12 +100,14 @@ bool Session::open(const QString& folder, QString& error) {
 QString Session::newPath(const QString& kind, const QString& stem, const QString& extension) const {
   const QDir dir(QDir(root_).filePath(folderOf(kind)));
   for (int i = 1;; ++i) {
-    const QString candidate = dir.filePath(QStringLiteral("%1-%2.%3").arg(stem).arg(i, 3, 10, QLatin1Char('0')).arg(extension));
+    const QString candidate = dir.filePath(
+        QStringLiteral("%1-%2.%3").arg(stem).arg(i, 3, 10, QLatin1Char('0')).arg(extension));
     if (!QFileInfo::exists(candidate)) return candidate;
   }
 }
 
-bool Session::add(const QString& kind, const QString& absolutePath, const QString& summary, QString& error) {
+bool Session::add(const QString& kind, const QString& absolutePath, const QString& summary,
+                  QString& error) {
   if (!isOpen()) {
     error = QStringLiteral("no session is open");
     return false;

@@ -17,12 +17,14 @@ RigPreview previewOnRig(const model::StateSpaceXd& discrete, const protocol::Set
   // Sends one command of the upload and lets the device answer it.
   const auto accepted = [&](const auto& m) {
     using M = std::decay_t<decltype(m)>;
-    const QString name = QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType)));
+    const QString name =
+        QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType)));
     std::uint8_t frame[protocol::kMaxEncodedFrameSize];
     std::size_t size = 0;
     if (const protocol::Error e = protocol::encodeMessage(m, 0, frame, sizeof frame, size);
         e != protocol::Error::kOk) {
-      out.error = QStringLiteral("%1 cannot be sent: %2").arg(name, QString::fromLatin1(protocol::errorName(e)));
+      out.error = QStringLiteral("%1 cannot be sent: %2")
+                      .arg(name, QString::fromLatin1(protocol::errorName(e)));
       return false;
     }
     const std::size_t nacks = host.nacks.size();

@@ -14,7 +14,7 @@ namespace {
 // syntax error kept with its position.
 class StrictDom : public nlohmann::detail::json_sax_dom_parser<Json> {
  public:
-  explicit StrictDom(Json& root) : json_sax_dom_parser(root, false) {}
+  explicit StrictDom(Json& result) : json_sax_dom_parser(result, false) {}
 
   bool start_object(std::size_t n) {
     keys_.emplace_back();
@@ -215,7 +215,7 @@ std::int64_t Node::integer(std::int64_t min, std::int64_t max, std::int64_t fall
     fail(numberText(v) + " is out of range, " + allowed);
     return fallback;
   }
-  return value_->is_number_unsigned() ? static_cast<std::int64_t>(value_->get<std::uint64_t>())
+  return value_->is_number_unsigned()  ? static_cast<std::int64_t>(value_->get<std::uint64_t>())
          : value_->is_number_integer() ? value_->get<std::int64_t>()
                                        : static_cast<std::int64_t>(v);
 }

@@ -96,7 +96,11 @@ std::string cArray(const std::string& name, const Eigen::MatrixXd& m) {
   if (m.size() == 0) s += "0";
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     s += "\n   ";
-    for (Eigen::Index c = 0; c < m.cols(); ++c) s += " " + formatNumber(m(r, c)) + ",";
+    for (Eigen::Index c = 0; c < m.cols(); ++c) {
+      s += ' ';
+      s += formatNumber(m(r, c));
+      s += ',';
+    }
   }
   return s + "\n};\n";
 }

@@ -40,9 +40,22 @@ constexpr RealField kRealFields[] = {
 };
 constexpr std::string_view kCountsKey = "countsPerRev";
 constexpr std::string_view kSeedKey = "seed";
-const std::vector<std::string_view> kPlantKeys = {
-    "R", "L", "Ke", "J", "b", "tauC", "wheelRadius", "vSupply", "deadBand", "supplyResistance",
-    "loadTorque", "encoderNoiseCounts", "speedNoise", "maxSubstep", "countsPerRev", "seed"};
+const std::vector<std::string_view> kPlantKeys = {"R",
+                                                  "L",
+                                                  "Ke",
+                                                  "J",
+                                                  "b",
+                                                  "tauC",
+                                                  "wheelRadius",
+                                                  "vSupply",
+                                                  "deadBand",
+                                                  "supplyResistance",
+                                                  "loadTorque",
+                                                  "encoderNoiseCounts",
+                                                  "speedNoise",
+                                                  "maxSubstep",
+                                                  "countsPerRev",
+                                                  "seed"};
 
 std::string numberText(double v) {
   char buf[32];
@@ -62,7 +75,8 @@ Expected<Preset> presetFromDocument(const Json& doc, const PlantParams<double>& 
   Preset preset;
   preset.params = defaults;
   const auto optional = [&](const json_file::Node& n, const std::string& fallback) {
-    if (n.absent()) preset.warnings.push_back(n.path() + ": missing, default " + fallback + " kept");
+    if (n.absent())
+      preset.warnings.push_back(n.path() + ": missing, default " + fallback + " kept");
   };
   if (version >= 1) {
     root.onlyKeys({"format", "version", "name", "description", "plant"});
@@ -74,7 +88,8 @@ Expected<Preset> presetFromDocument(const Json& doc, const PlantParams<double>& 
   preset.name = root.find("name").string();
   preset.description = root.find("description").string();
   const json_file::Node section = root.get("plant");
-  if (problem.ok() && !section.json()->is_object()) section.fail("expected an object, got " + json_file::typeName(*section.json()));
+  if (problem.ok() && !section.json()->is_object())
+    section.fail("expected an object, got " + json_file::typeName(*section.json()));
   if (version >= 1) {
     section.onlyKeys(kPlantKeys);
   } else {
@@ -95,12 +110,15 @@ Expected<Preset> presetFromDocument(const Json& doc, const PlantParams<double>& 
       counts.integer(1, std::numeric_limits<std::int32_t>::max(), p.countsPerRev));
   const json_file::Node seed = section.find(kSeedKey);
   if (version == 0) optional(seed, std::to_string(p.seed));
-  p.seed = static_cast<std::uint32_t>(seed.integer(0, std::numeric_limits<std::uint32_t>::max(), p.seed));
+  p.seed = static_cast<std::uint32_t>(
+      seed.integer(0, std::numeric_limits<std::uint32_t>::max(), p.seed));
   if (!problem.ok()) return makeError(ErrorCode::kParse, problem.message);
 
   // Range checks; the Status message already names the field ("plant.J: must be positive").
   if (const Status s = validate(p); !s.ok()) return makeError(s.code, s.message);
-  if (version == 0) preset.warnings.push_back("version 0 preset (no \"format\"): save it again to bring it up to version 1");
+  if (version == 0)
+    preset.warnings.push_back(
+        "version 0 preset (no \"format\"): save it again to bring it up to version 1");
   return preset;
 }
 
@@ -114,8 +132,8 @@ Expected<Preset> presetFromJson(const std::string& text, const PlantParams<doubl
 
 Expected<Preset> loadPreset(const std::string& path, const PlantParams<double>& defaults) {
   const auto doc = json_file::readFile(path);
-  Expected<Preset> preset = doc.ok() ? presetFromDocument(doc.value(), defaults)
-                                     : Expected<Preset>(doc.error());
+  Expected<Preset> preset =
+      doc.ok() ? presetFromDocument(doc.value(), defaults) : Expected<Preset>(doc.error());
   if (!preset.ok()) return makeError(preset.error().code, path + ": " + preset.error().message);
   return preset;
 }

@@ -28,7 +28,8 @@ struct Preset {
   std::string name;
   std::string description;
   PlantParams<double> params;
-  std::vector<std::string> warnings;  // version 0: "plant.J: missing, default 0.05 kept", unknown keys
+  std::vector<std::string>
+      warnings;  // version 0: "plant.J: missing, default 0.05 kept", unknown keys
 };
 
 // The preset in a JSON text; fields a version 0 file leaves out keep the values of `defaults`.

@@ -2,6 +2,7 @@ find_package(Qt6 REQUIRED COMPONENTS Test)
 motorlab_add_qt_test(test_app_sim_link motorlab_app test_sim_link.cpp)
 
 motorlab_add_qt_test(test_app_rig_preview motorlab_app test_rig_preview.cpp)
+motorlab_add_qt_test(test_app_command_options motorlab_command_options test_command_options.cpp)
 
 # Each JSON file format's reader against its old version's fixture and bad files.
 if(TARGET motorlab_ident)

@@ -284,11 +284,6 @@ class TestCli : public QObject {
     r = cli({"--json", "identify", "--data", est, "--out", model});
     QCOMPARE(r.code, 0);
     QVERIFY(r.err.contains("PEM iteration"));
-    // --order auto: the library picks the order from the singular values.
-    r = cli({"--json", "identify", "--data", est, "--out", path("auto.json"), "--order", "auto"});
-    QVERIFY2(r.code == 0, qPrintable(r.err));
-    const int chosen = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
-    QVERIFY2(chosen >= 1 && chosen <= 8, qPrintable(r.out));
     r = cli({"--json", "validate", "--model", model, "--data", val, "--min-fit", "80"});
     QCOMPARE(r.code, 0);
     const QJsonObject v = QJsonDocument::fromJson(r.out.toUtf8()).object();

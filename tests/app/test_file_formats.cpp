@@ -66,7 +66,8 @@ class TestFileFormats : public QObject {
 
   QString write(const Json& doc, const QString& name) {
     const QString path = dir_.filePath(name);
-    if (json_file::writeFile(path.toStdString(), doc).code != ErrorCode::kOk) qFatal("cannot write");
+    if (json_file::writeFile(path.toStdString(), doc).code != ErrorCode::kOk)
+      qFatal("cannot write");
     return path;
   }
   // The reader's message for `doc` changed by `edit`, which must be exactly PATH: `expected`.
@@ -75,14 +76,16 @@ class TestFileFormats : public QObject {
     edit(doc);
     const QString path = write(doc, name);
     const QString got = read(path);
-    QVERIFY2(got == path + QStringLiteral(": ") + expected,
-             qPrintable(QStringLiteral("\n  got      %1\n  expected %2: %3").arg(got, path, expected)));
+    QVERIFY2(
+        got == path + QStringLiteral(": ") + expected,
+        qPrintable(QStringLiteral("\n  got      %1\n  expected %2: %3").arg(got, path, expected)));
   }
 
  private slots:
   void modelFiles() {
     // The paper's own file, as shipped, and the version 1 fixture load.
-    QVERIFY(kModel(QStringLiteral(MOTORLAB_SOURCE_DIR "/resources/models/paper-eq1.json")).isEmpty());
+    QVERIFY(
+        kModel(QStringLiteral(MOTORLAB_SOURCE_DIR "/resources/models/paper-eq1.json")).isEmpty());
     const auto old = ident::readModelJson((kFixtures + "model-v1.json").toStdString());
     QVERIFY2(old.ok(), old.ok() ? "" : old.error().message.c_str());
     QCOMPARE(old->ts, 0.02);
@@ -91,21 +94,31 @@ class TestFileFormats : public QObject {
     QCOMPARE(old->fit_estimation[1], 91.25);
     QCOMPARE(old->dataset[1].second, std::string("11"));
     const Json doc = fixture("model-v1.json");
-    refuses(kModel, doc, [](Json& j) { j["continuous"].erase("B"); }, "m1.json", "continuous.B: missing");
-    refuses(kModel, doc, [](Json& j) { j["Ts_s"] = "0.02"; }, "m2.json", "Ts_s: expected a number, got a string");
-    refuses(kModel, doc, [](Json& j) { j["Ts_s"] = 0; }, "m3.json", "Ts_s: 0 is out of range, allowed in (0, 3600]");
-    refuses(kModel, doc, [](Json& j) { j["fit_percent"]["estimation"][0] = 120; }, "m4.json",
-            "fit_percent.estimation[0]: 120 is out of range, allowed <= 100");
-    refuses(kModel, doc, [](Json& j) { j["version"] = 2; }, "m5.json",
-            "version: 2 is newer than this MotorLab reads (1): update MotorLab");
-    refuses(kModel, doc, [](Json& j) { j.erase("format"); }, "m6.json", "format: missing");
+    refuses(
+        kModel, doc, [](Json& j) { j["continuous"].erase("B"); }, "m1.json",
+        "continuous.B: missing");
+    refuses(
+        kModel, doc, [](Json& j) { j["Ts_s"] = "0.02"; }, "m2.json",
+        "Ts_s: expected a number, got a string");
+    refuses(
+        kModel, doc, [](Json& j) { j["Ts_s"] = 0; }, "m3.json",
+        "Ts_s: 0 is out of range, allowed in (0, 3600]");
+    refuses(
+        kModel, doc, [](Json& j) { j["fit_percent"]["estimation"][0] = 120; }, "m4.json",
+        "fit_percent.estimation[0]: 120 is out of range, allowed <= 100");
+    refuses(
+        kModel, doc, [](Json& j) { j["version"] = 2; }, "m5.json",
+        "version: 2 is newer than this MotorLab reads (1): update MotorLab");
+    refuses(
+        kModel, doc, [](Json& j) { j.erase("format"); }, "m6.json", "format: missing");
     // A syntax error names its line and column.
     QFile bad(dir_.filePath("m7.json"));
     QVERIFY(bad.open(QIODevice::WriteOnly));
     bad.write("{\n  \"format\": \"motorlab-model\",\n  \"version\": 1,,\n}\n");
     bad.close();
-    QVERIFY2(kModel(bad.fileName()).startsWith(bad.fileName() + ": line 3, column 16: syntax error"),
-             qPrintable(kModel(bad.fileName())));
+    QVERIFY2(
+        kModel(bad.fileName()).startsWith(bad.fileName() + ": line 3, column 16: syntax error"),
+        qPrintable(kModel(bad.fileName())));
   }
 
   void presetFiles() {
@@ -120,25 +133,33 @@ class TestFileFormats : public QObject {
     // Version 1, the shipped presets: strict.
     const Json doc = fixture(QStringLiteral(MOTORLAB_SOURCE_DIR "/resources/plants/default.json"));
     QVERIFY(kPreset(write(doc, "p0.json")).isEmpty());
-    refuses(kPreset, doc, [](Json& j) { j["plant"].erase("J"); }, "p1.json", "plant.J: missing");
-    refuses(kPreset, doc, [](Json& j) { j["plant"]["countsPerRev"] = "2000"; }, "p2.json",
-            "plant.countsPerRev: expected an integer, got a string");
-    refuses(kPreset, doc, [](Json& j) { j["plant"]["countsPerRev"] = 0; }, "p3.json",
-            "plant.countsPerRev: 0 is out of range, allowed an integer in [1, 2147483647]");
-    refuses(kPreset, doc, [](Json& j) { j["plant"]["deadBand"] = 75; }, "p4.json",
-            "plant.deadBand: must be in [0, 50] %");
-    refuses(kPreset, doc, [](Json& j) { j["plant"]["tauc"] = 0.4; }, "p5.json",
-            "plant.tauc: unknown key (known: R, L, Ke, J, b, tauC, wheelRadius, vSupply, deadBand, "
-            "supplyResistance, loadTorque, encoderNoiseCounts, speedNoise, maxSubstep, countsPerRev, seed)");
-    refuses(kPreset, doc, [](Json& j) { j["version"] = 2; }, "p6.json",
-            "version: 2 is newer than this MotorLab reads (1): update MotorLab");
+    refuses(
+        kPreset, doc, [](Json& j) { j["plant"].erase("J"); }, "p1.json", "plant.J: missing");
+    refuses(
+        kPreset, doc, [](Json& j) { j["plant"]["countsPerRev"] = "2000"; }, "p2.json",
+        "plant.countsPerRev: expected an integer, got a string");
+    refuses(
+        kPreset, doc, [](Json& j) { j["plant"]["countsPerRev"] = 0; }, "p3.json",
+        "plant.countsPerRev: 0 is out of range, allowed an integer in [1, 2147483647]");
+    refuses(
+        kPreset, doc, [](Json& j) { j["plant"]["deadBand"] = 75; }, "p4.json",
+        "plant.deadBand: must be in [0, 50] %");
+    refuses(
+        kPreset, doc, [](Json& j) { j["plant"]["tauc"] = 0.4; }, "p5.json",
+        "plant.tauc: unknown key (known: R, L, Ke, J, b, tauC, wheelRadius, vSupply, deadBand, "
+        "supplyResistance, loadTorque, encoderNoiseCounts, speedNoise, maxSubstep, countsPerRev, "
+        "seed)");
+    refuses(
+        kPreset, doc, [](Json& j) { j["version"] = 2; }, "p6.json",
+        "version: 2 is newer than this MotorLab reads (1): update MotorLab");
   }
 
   void controllerFiles() {
     // Version 1 (format, no version; written by the Control page before this one).
     app::ControllerFile old;
     QString error;
-    QVERIFY2(app::readControllerFile(kFixtures + "controller-v1.json", old, error), qPrintable(error));
+    QVERIFY2(app::readControllerFile(kFixtures + "controller-v1.json", old, error),
+             qPrintable(error));
     QCOMPARE(old.mpc.np, std::uint8_t{30});
     QCOMPARE(old.mpc.nc, std::uint8_t{4});
     QCOMPARE(old.mpc.rWeight, 0.1f);
@@ -159,17 +180,27 @@ class TestFileFormats : public QObject {
     QCOMPARE(back.model, c.model);
     const Json doc = fixture(path);
     QCOMPARE(doc["version"].get<int>(), 2);
-    refuses(kController, doc, [](Json& j) { j.erase("estimator"); }, "c1.json", "estimator: missing");
-    refuses(kController, doc, [](Json& j) { j["Np"] = "30"; }, "c2.json", "Np: expected an integer, got a string");
+    refuses(
+        kController, doc, [](Json& j) { j.erase("estimator"); }, "c1.json", "estimator: missing");
+    refuses(
+        kController, doc, [](Json& j) { j["Np"] = "30"; }, "c2.json",
+        "Np: expected an integer, got a string");
     // The file that became Np 44 on the device: now an error with the range.
-    refuses(kController, doc, [](Json& j) { j["Np"] = 300; }, "c3.json",
-            "Np: 300 is out of range, allowed an integer in [1, 60]");
-    refuses(kController, doc, [](Json& j) { j["Nc"] = 40; }, "c4.json",
-            "Nc: 40 is out of range, allowed an integer in [1, 10]");
-    refuses(kController, doc, [](Json& j) { j["u_limits_percent"] = Json::array({50, -50}); }, "c5.json",
-            "u_limits_percent: the low limit must be below the high one");
-    refuses(kController, doc, [](Json& j) { j["version"] = 3; }, "c6.json",
-            "version: 3 is newer than this MotorLab reads (2): update MotorLab");
+    refuses(
+        kController, doc, [](Json& j) { j["Np"] = 300; }, "c3.json",
+        "Np: 300 is out of range, allowed an integer in [1, 60]");
+    refuses(
+        kController, doc, [](Json& j) { j["Nc"] = 40; }, "c4.json",
+        "Nc: 40 is out of range, allowed an integer in [1, 10]");
+    refuses(
+        kController, doc,
+        [](Json& j) {
+          j["u_limits_percent"] = Json::array({50, -50});
+        },
+        "c5.json", "u_limits_percent: the low limit must be below the high one");
+    refuses(
+        kController, doc, [](Json& j) { j["version"] = 3; }, "c6.json",
+        "version: 3 is newer than this MotorLab reads (2): update MotorLab");
   }
 
   void sessionFiles() {
@@ -177,7 +208,8 @@ class TestFileFormats : public QObject {
     const Json doc = fixture("session-v1.json");
     app::Session s;
     QString error;
-    QVERIFY2(s.open(QFileInfo(write(doc, "s0/session.json")).absolutePath(), error), qPrintable(error));
+    QVERIFY2(s.open(QFileInfo(write(doc, "s0/session.json")).absolutePath(), error),
+             qPrintable(error));
     QCOMPARE(s.name(), QStringLiteral("bench day"));
     QCOMPARE(s.entries().size(), 2);
     QCOMPARE(s.entries()[1].kind, QStringLiteral("model"));
@@ -189,13 +221,16 @@ class TestFileFormats : public QObject {
       refuses(kSession, doc, edit, folder + "/session.json", expected);
     };
     session([](Json& j) { j["entries"][0].erase("summary"); }, "entries[0].summary: missing");
-    session([](Json& j) { j["entries"] = Json::object(); }, "entries: expected an array, got an object");
+    session([](Json& j) { j["entries"] = Json::object(); },
+            "entries: expected an array, got an object");
     session([](Json& j) { j["entries"][1]["kind"] = "recipe"; },
             "entries[1].kind: 'recipe' is not one of experiment, model, controller, run");
     session([](Json& j) { j["entries"][1]["path"] = "../elsewhere/model.json"; },
             "entries[1].path: '../elsewhere/model.json' is outside the session folder");
-    session([](Json& j) { j["created"] = "yesterday"; }, "created: 'yesterday' is not an ISO 8601 date and time");
-    session([](Json& j) { j["version"] = 2; }, "version: 2 is newer than this MotorLab reads (1): update MotorLab");
+    session([](Json& j) { j["created"] = "yesterday"; },
+            "created: 'yesterday' is not an ISO 8601 date and time");
+    session([](Json& j) { j["version"] = 2; },
+            "version: 2 is newer than this MotorLab reads (1): update MotorLab");
   }
 
   void metricsFiles() {
@@ -203,7 +238,8 @@ class TestFileFormats : public QObject {
     QJsonObject old;
     QString error;
     QVERIFY2(app::readMetricsFile(kFixtures + "metrics-v0.json", old, error), qPrintable(error));
-    QCOMPARE(old["tracking"].toObject()["step_sensorless"].toObject()["final_error_m"].toDouble(), 0.031);
+    QCOMPARE(old["tracking"].toObject()["step_sensorless"].toObject()["final_error_m"].toDouble(),
+             0.031);
     QCOMPARE(old["mpc"].toObject()["Np"].toInt(), 30);
     // Version 1 round-trips, integers staying integers.
     const QString path = dir_.filePath("x0.json");
@@ -214,15 +250,20 @@ class TestFileFormats : public QObject {
     const Json doc = fixture(path);
     QCOMPARE(doc["format"].get<std::string>(), std::string("motorlab-metrics"));
     QVERIFY(doc["mpc"]["Np"].is_number_integer());
-    refuses(kMetrics, doc, [](Json& j) { j["mpc"].erase("Np"); }, "x1.json", "mpc.Np: missing");
-    refuses(kMetrics, doc, [](Json& j) { j["identification"]["validation_diverged"] = "no"; }, "x2.json",
-            "identification.validation_diverged: expected true or false, got a string");
-    refuses(kMetrics, doc, [](Json& j) { j["identification"]["fit_validation_percent"][0] = 120; }, "x3.json",
-            "identification.fit_validation_percent[0]: 120 is out of range, allowed <= 100");
-    refuses(kMetrics, doc, [](Json& j) { j["tracking"]["step_sensorless"]["samples"] = "many"; }, "x4.json",
-            "tracking.step_sensorless.samples: expected a number, got a string");
-    refuses(kMetrics, doc, [](Json& j) { j["version"] = 2; }, "x5.json",
-            "version: 2 is newer than this MotorLab reads (1): update MotorLab");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["mpc"].erase("Np"); }, "x1.json", "mpc.Np: missing");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["identification"]["validation_diverged"] = "no"; },
+        "x2.json", "identification.validation_diverged: expected true or false, got a string");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["identification"]["fit_validation_percent"][0] = 120; },
+        "x3.json", "identification.fit_validation_percent[0]: 120 is out of range, allowed <= 100");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["tracking"]["step_sensorless"]["samples"] = "many"; },
+        "x4.json", "tracking.step_sensorless.samples: expected a number, got a string");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["version"] = 2; }, "x5.json",
+        "version: 2 is newer than this MotorLab reads (1): update MotorLab");
   }
 
   void duplicateKeysAreRefused() {

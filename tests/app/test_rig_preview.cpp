@@ -24,8 +24,8 @@ class TestRigPreview : public QObject {
     // GIVEN the rig's linear model (no friction, no dead band), the Table 1 MPC and the
     // sensorless estimator, as the Control page previews a design
     // WHEN the preview runs a 2 m step for 10 s
-    const RigPreview p = previewOnRig(motorlab::test::rigLinearModel(), proto::SetMpc{}, {},
-                                      step(2.0f), 10.0);
+    const RigPreview p =
+        previewOnRig(motorlab::test::rigLinearModel(), proto::SetMpc{}, {}, step(2.0f), 10.0);
     // THEN it gives one closed-loop sample per period and the wheel, judged by its encoder, ends
     // within issue 7's sensorless step target (final error <= 0.10 m)
     QVERIFY2(p.ok(), qPrintable(p.error));
@@ -39,7 +39,8 @@ class TestRigPreview : public QObject {
   void aRefusedCommandIsNamedWithTheDevicesReason() {
     proto::SetMpc noMoveWeight;
     noMoveWeight.rWeight = 0.0f;  // the MPC's setup refuses R = 0
-    RigPreview p = previewOnRig(motorlab::test::rigLinearModel(), noMoveWeight, {}, step(2.0f), 5.0);
+    RigPreview p =
+        previewOnRig(motorlab::test::rigLinearModel(), noMoveWeight, {}, step(2.0f), 5.0);
     QVERIFY(!p.ok());
     QVERIFY(p.samples.empty());
     QVERIFY2(p.error.startsWith("the device logic refused SET_MPC: "), qPrintable(p.error));

@@ -162,8 +162,8 @@ fi
 
 // Writes the fake `name` (st-flash, openocd or dfu-util) into dir as an executable.
 inline bool writeFakeFlashTool(const QString& dir, const QString& name) {
-  const char* script = name == QLatin1String("st-flash") ? kFakeStFlash
-                       : name == QLatin1String("openocd") ? kFakeOpenOcd
+  const char* script = name == QLatin1String("st-flash")   ? kFakeStFlash
+                       : name == QLatin1String("openocd")  ? kFakeOpenOcd
                        : name == QLatin1String("dfu-util") ? kFakeDfuUtil
                                                            : nullptr;
   QFile f(QDir(dir).filePath(name));

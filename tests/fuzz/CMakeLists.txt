@@ -1,4 +1,5 @@
-# libFuzzer target (clang only): fuzz_decoder (protocol). Two ways in:
+# libFuzzer targets (clang only): fuzz_decoder (protocol), fuzz_json_file (the JSON layer of the
+# file formats, and the plant preset on it). Two ways in:
 #   - from the main tree: if(MOTORLAB_FUZZ) add_subdirectory(fuzz) endif() in tests/CMakeLists.txt
 #   - standalone, as tools/fuzz.sh does: cmake -S tests/fuzz -B build/fuzz -DCMAKE_CXX_COMPILER=clang++
 cmake_minimum_required(VERSION 3.25)
@@ -25,6 +26,15 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   target_compile_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,address,undefined
                          -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   target_link_options(fuzz_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
+
+  add_executable(fuzz_json_file fuzz_json_file.cpp
+    "${MOTORLAB_ROOT}/core/common/json_file.cpp"
+    "${MOTORLAB_ROOT}/core/plant/preset_json.cpp"
+    "${MOTORLAB_ROOT}/core/common/status.cpp")
+  target_include_directories(fuzz_json_file PRIVATE "${MOTORLAB_ROOT}")
+  target_compile_options(fuzz_json_file PRIVATE -fsanitize=fuzzer,address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  target_link_options(fuzz_json_file PRIVATE -fsanitize=fuzzer,address,undefined)
 
   # Seed corpus: one file per message type and a few streams, written by a script.
   set(MOTORLAB_FUZZ_CORPUS "${CMAKE_CURRENT_BINARY_DIR}/corpus-seed")
