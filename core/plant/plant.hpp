@@ -11,6 +11,12 @@
 //   wheel       x = r θ
 //   encoder     countsPerRev counts/rev (500 P/R quadrature = 2000) on the output shaft;
 //               measured speed = count difference over the control period
+//   sensing     what a current-sensing bridge gives the board's ADC: the armature current
+//               through a bidirectional sense output, v = offset + gain·(i + noise), and the
+//               bridge supply through a divider, v = ratio·(Vsupply − Rs·|i|) + noise; each
+//               conversion clipped to [0, Vref] and rounded to the ADC's code, and
+//               adcSamplesPerPeriod conversions spread evenly over each period (the last at its
+//               end) averaged, as a timer-triggered ADC with DMA delivers them
 //
 // Integration, per sub-step h (period/ceil(period/maxSubstep), default ≤ 100 µs): the current
 // by the exact exponential solution for V and ω held over h, unconditionally stable whatever
@@ -48,19 +54,47 @@ struct PlantParams {
   T speedNoise = static_cast<T>(0.0);          // [m/s] std dev added to the measured speed, >= 0
   std::uint32_t seed = 1;                      // noise PRNG seed
   T maxSubstep = static_cast<T>(1e-4);         // [s] longest integration sub-step, in (0, 1e-3]
+
+  // Current and supply sensing. The defaults: a ratiometric bidirectional Hall sensor
+  // (ACS711-like: 45 mV/A, zero at half of its 3 V supply, ±33 A before the ADC clips) and a
+  // 90 k / 10 k supply divider (30 V full scale). A VNH5019's CS or a BTS7960's IS pin reads
+  // the high-side switch's current only, so it reads nothing while the bridge brakes: a
+  // back-EMF estimate needs the current's sign through braking too.
+  T currentSenseGain = static_cast<T>(0.045);  // [V/A] at the ADC pin, > 0
+  T currentSenseOffset = static_cast<T>(1.5);  // [V] at zero current, in [0, adcReference]
+  T currentSenseNoise = static_cast<T>(0.0);   // [A] std dev per conversion, >= 0
+  T supplySenseRatio = static_cast<T>(0.1);    // [-] divider ratio, in (0, 1]
+  T supplySenseNoise = static_cast<T>(0.0);    // [V] std dev per conversion at the pin, >= 0
+  // The board's ADC (STM32F4: 12 bits, VREF+ = VDD = 3 V on the Discovery board).
+  T adcReference = static_cast<T>(3.0);   // [V], > 0
+  std::int32_t adcBits = 12;              // in [6, 16]
+  std::int32_t adcSamplesPerPeriod = 20;  // conversions averaged per period, in [1, 1000]
 };
 
 // Checks every parameter; the message names it, e.g. "plant.R: must be positive".
 template <typename T>
 [[nodiscard]] Status validate(const PlantParams<T>& p) {
   const auto bad = [](const char* what) { return Status::fail(ErrorCode::kInvalidArgument, what); };
-  const T all[] = {p.R,           p.L,
-                   p.Ke,          p.J,
-                   p.b,           p.tauC,
-                   p.wheelRadius, p.vSupply,
-                   p.deadBand,    p.supplyResistance,
-                   p.loadTorque,  p.encoderNoiseCounts,
-                   p.speedNoise,  p.maxSubstep};
+  const T all[] = {p.R,
+                   p.L,
+                   p.Ke,
+                   p.J,
+                   p.b,
+                   p.tauC,
+                   p.wheelRadius,
+                   p.vSupply,
+                   p.deadBand,
+                   p.supplyResistance,
+                   p.loadTorque,
+                   p.encoderNoiseCounts,
+                   p.speedNoise,
+                   p.maxSubstep,
+                   p.currentSenseGain,
+                   p.currentSenseOffset,
+                   p.currentSenseNoise,
+                   p.supplySenseRatio,
+                   p.supplySenseNoise,
+                   p.adcReference};
   for (T x : all) {
     if (!std::isfinite(x))
       return Status::fail(ErrorCode::kNotFinite, "plant: a parameter is not finite");
@@ -83,6 +117,20 @@ template <typename T>
   if (p.speedNoise < zero) return bad("plant.speedNoise: must not be negative");
   if (!(p.maxSubstep > zero) || p.maxSubstep > static_cast<T>(1e-3)) {
     return bad("plant.maxSubstep: must be in (0, 1e-3] s");
+  }
+  if (!(p.adcReference > zero)) return bad("plant.adcReference: must be positive");
+  if (!(p.currentSenseGain > zero)) return bad("plant.currentSenseGain: must be positive");
+  if (p.currentSenseOffset < zero || p.currentSenseOffset > p.adcReference) {
+    return bad("plant.currentSenseOffset: must be in [0, adcReference] V");
+  }
+  if (p.currentSenseNoise < zero) return bad("plant.currentSenseNoise: must not be negative");
+  if (!(p.supplySenseRatio > zero) || p.supplySenseRatio > static_cast<T>(1)) {
+    return bad("plant.supplySenseRatio: must be in (0, 1]");
+  }
+  if (p.supplySenseNoise < zero) return bad("plant.supplySenseNoise: must not be negative");
+  if (p.adcBits < 6 || p.adcBits > 16) return bad("plant.adcBits: must be in [6, 16]");
+  if (p.adcSamplesPerPeriod < 1 || p.adcSamplesPerPeriod > 1000) {
+    return bad("plant.adcSamplesPerPeriod: must be in [1, 1000]");
   }
   return Status::success();
 }
@@ -116,6 +164,10 @@ class Plant {
     lastReadCounts_ = 0;
     time_ = static_cast<T>(0);
     rng_.reseed(params_.seed);
+    // A stream of its own, so sensing leaves the encoder's noise sequence as it was.
+    senseRng_.reseed(params_.seed ^ 0x5E115E11u);
+    supply_ = params_.vSupply;
+    currentCode_ = supplyCode_ = sampledCurrent_ = sampledSupply_ = static_cast<T>(0);
   }
 
   // Advances by dt [s] (one control period) with the duty u [%] held, clipped to ±100 %.
@@ -125,7 +177,23 @@ class Plant {
     prepare(dt);
     const T u = clamp(duty, static_cast<T>(-100), static_cast<T>(100));
     const bool driven = std::fabs(u) >= params_.deadBand;
-    for (int k = 0; k < substeps_; ++k) substep(u, driven);
+    // The ADC's conversions spread evenly over the period (Bresenham): the last at its end.
+    const int conversions = params_.adcSamplesPerPeriod;
+    int phase = 0;
+    senseSums_ = SenseSums{};
+    for (int k = 0; k < substeps_; ++k) {
+      substep(u, driven);
+      phase += conversions;
+      while (phase >= substeps_) {
+        phase -= substeps_;
+        convert();
+      }
+    }
+    const T count = static_cast<T>(senseSums_.conversions);
+    currentCode_ = static_cast<T>(senseSums_.currentCodes) / count;
+    supplyCode_ = static_cast<T>(senseSums_.supplyCodes) / count;
+    sampledCurrent_ = senseSums_.current / count;
+    sampledSupply_ = senseSums_.supply / count;
     time_ += dt;
 
     // Encoder: the count read at the end of the period, with optional read noise.
@@ -145,6 +213,9 @@ class Plant {
   std::int64_t encoderCounts64() const { return measuredCounts_; }
   T measuredPosition() const { return static_cast<T>(measuredCounts_) * metresPerCount(); }  // [m]
   T measuredSpeed() const { return measuredSpeed_; }  // [m/s] over the last period
+  // The ADC's codes over the last period, averaged: the current sense and the supply divider.
+  T currentSenseCode() const { return currentCode_; }  // [counts]
+  T supplySenseCode() const { return supplyCode_; }    // [counts]
 
   // ---- Ground truth ----
   T position() const {  // [m]
@@ -154,10 +225,13 @@ class Plant {
   T omega() const { return omega_; }                        // [rad/s] output shaft
   T angle() const { return (static_cast<T>(counts_) + frac_) * radiansPerCount(); }  // [rad]
   T current() const { return current_; }                                             // [A]
-  T voltage() const { return voltage_; }      // [V] at the armature in the last sub-step
-  bool stuck() const { return stuck_; }       // held by static friction
-  T time() const { return time_; }            // [s] simulated
-  int substeps() const { return substeps_; }  // per period of the last step()
+  T voltage() const { return voltage_; }  // [V] at the armature in the last sub-step
+  // The true current and bridge supply averaged over the last period's conversion instants.
+  T sampledCurrent() const { return sampledCurrent_; }  // [A]
+  T sampledSupply() const { return sampledSupply_; }    // [V]
+  bool stuck() const { return stuck_; }                 // held by static friction
+  T time() const { return time_; }                      // [s] simulated
+  int substeps() const { return substeps_; }            // per period of the last step()
 
   void setLoadTorque(T tau) { params_.loadTorque = tau; }  // [N·m], a disturbance at run time
   const Params& params() const { return params_; }
@@ -188,6 +262,7 @@ class Plant {
     const T zero = static_cast<T>(0);
     // Driver: supply droop from the previous current; brake (short) inside the dead band.
     const T supply = std::fmax(p.vSupply - p.supplyResistance * std::fabs(current_), zero);
+    supply_ = supply;
     voltage_ = driven ? supply * u / static_cast<T>(100) : zero;
 
     // Armature: exact for V and ω held over h.
@@ -224,6 +299,31 @@ class Plant {
     }
   }
 
+  // One conversion of each sensed channel at the end of a sub-step.
+  void convert() {
+    const Params& p = params_;
+    T vCurrent = p.currentSenseOffset + p.currentSenseGain * current_;
+    T vSupply = p.supplySenseRatio * supply_;
+    if (p.currentSenseNoise > static_cast<T>(0) || p.supplySenseNoise > static_cast<T>(0)) {
+      T g1, g2;
+      gaussianPair(senseRng_, g1, g2);
+      vCurrent += p.currentSenseGain * p.currentSenseNoise * g1;
+      vSupply += p.supplySenseNoise * g2;
+    }
+    senseSums_.currentCodes += adcCode(vCurrent);
+    senseSums_.supplyCodes += adcCode(vSupply);
+    senseSums_.current += current_;
+    senseSums_.supply += supply_;
+    ++senseSums_.conversions;
+  }
+
+  // The code of an ideal ADC: v / (Vref / 2^bits) rounded, clipped to [0, 2^bits − 1].
+  std::uint32_t adcCode(T volts) const {
+    const T full = static_cast<T>(1u << params_.adcBits);
+    const T code = std::floor(volts / params_.adcReference * full + static_cast<T>(0.5));
+    return static_cast<std::uint32_t>(clamp(code, static_cast<T>(0), full - static_cast<T>(1)));
+  }
+
   // Standard normal by Box–Muller from the shared PRNG (same sequence on host and device).
   T gaussian() {
     const T tiny = static_cast<T>(1.0 / 16777216.0);
@@ -232,9 +332,27 @@ class Plant {
     return std::sqrt(static_cast<T>(-2) * std::log(u1)) *
            std::cos(static_cast<T>(2.0 * 3.14159265358979323846) * u2);
   }
+  // Two independent standard normals from one Box–Muller draw.
+  static void gaussianPair(signal::Xoshiro128pp& rng, T& a, T& b) {
+    const T tiny = static_cast<T>(1.0 / 16777216.0);
+    const T u1 = rng.template uniform<T>() + tiny;  // (0, 1]
+    const T angle = static_cast<T>(2.0 * 3.14159265358979323846) * rng.template uniform<T>();
+    const T radius = std::sqrt(static_cast<T>(-2) * std::log(u1));
+    a = radius * std::cos(angle);
+    b = radius * std::sin(angle);
+  }
+
+  struct SenseSums {
+    std::uint32_t currentCodes = 0;
+    std::uint32_t supplyCodes = 0;
+    T current{};
+    T supply{};
+    int conversions = 0;
+  };
 
   Params params_{};
   signal::Xoshiro128pp rng_{1};
+  signal::Xoshiro128pp senseRng_{1};
   T current_{};
   T omega_{};
   T voltage_{};
@@ -249,6 +367,12 @@ class Plant {
   int substeps_ = 1;
   T h_{};
   T decay_{};
+  T supply_{};  // [V] at the bridge in the last sub-step
+  SenseSums senseSums_{};
+  T currentCode_{};
+  T supplyCode_{};
+  T sampledCurrent_{};
+  T sampledSupply_{};
 };
 
 }  // namespace motorlab::plant

@@ -28,6 +28,11 @@ constexpr RealField kRealFields[] = {
     {"encoderNoiseCounts", &PlantParams<double>::encoderNoiseCounts},
     {"speedNoise", &PlantParams<double>::speedNoise},
     {"maxSubstep", &PlantParams<double>::maxSubstep},
+    {"currentSenseGain", &PlantParams<double>::currentSenseGain},
+    {"currentSenseOffset", &PlantParams<double>::currentSenseOffset},
+    {"currentSenseNoise", &PlantParams<double>::currentSenseNoise},
+    {"supplySenseRatio", &PlantParams<double>::supplySenseRatio},
+    {"supplySenseNoise", &PlantParams<double>::supplySenseNoise},
 };
 constexpr std::string_view kCountsKey = "countsPerRev";
 constexpr std::string_view kSeedKey = "seed";
