@@ -2,6 +2,7 @@
 # (double, design previews) and the Cortex-M4F firmware (float) both build.
 add_library(motorlab_core STATIC
   common/status.cpp
+  estimate/instantiate.cpp
   mpc/instantiate.cpp
   signal/prng.cpp
   signal/excitation.cpp

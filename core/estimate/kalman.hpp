@@ -1,8 +1,9 @@
 // Encoder-corrected steady-state Kalman filter, for comparison with the sensorless estimator.
 // The first nm outputs of the model are measured (position first: the encoder). Process noise is
 // an input disturbance plus a small state term: Qn = var_u B B' + var_x I; measurement noise
-// Rn = diag(var_y). The gain comes from the discrete Riccati equation solved by fixed-point
-// iteration of the a-priori covariance in setup(); step work is two matrix-vector products.
+// Rn = diag(var_y). The gain comes from the discrete Riccati equation for the a-priori
+// covariance, solved by structure-preserving doubling in setup(); step work is two
+// matrix-vector products.
 //
 // Per control period k:  correct(y_meas(k)) -> delta()/output() -> MPC u(k) -> propagate(u(k)).
 #pragma once
@@ -54,38 +55,58 @@ class KalmanEstimator {
     if (!rn.allFinite() || !(rn.array() > Scalar(0)).all()) return Status::fail(ErrorCode::kInvalidArgument, "kalman: measurementNoiseVariance entries must be finite and > 0");
     if (x0.size() != 0 && x0.size() != n) return Status::fail(ErrorCode::kDimensionMismatch, "kalman: x0 must have nx entries");
 
-    const auto& a = discrete.A;
     const auto cm = discrete.C.topRows(nm);
     Covariance qn(n, n);
     qn.noalias() = discrete.B.lazyProduct(discrete.B.transpose());
     qn *= config.inputNoiseVariance;
     qn.diagonal().array() += config.stateNoiseVariance;
-    Covariance p = qn;
-    Covariance next(n, n);
-    Gain k(n, nm);
+    // The a-priori covariance P solves P = A P (I + G P)^-1 A' + Qn with G = Cm' Rn^-1 Cm (the
+    // filter DARE). Structure-preserving doubling (E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A
+    // structure-preserving doubling algorithm for continuous-time algebraic Riccati equations",
+    // and its discrete form, Lin Alg Appl 396, 2005): with Ak = A', Gk = G, Hk = Qn,
+    //   W = I + Gk Hk,  Ak+1 = Ak W^-1 Ak,  Gk+1 = Gk + Ak W^-1 Gk Ak',  Hk+1 = Hk + Ak' Hk W^-1 Ak,
+    // Hk converges to P quadratically where plain fixed-point iteration crawls (a model with
+    // poles near z = 1 and little process noise takes 10^5 iterations).
+    Covariance ak = discrete.A.transpose();
+    Covariance gk(n, n);
+    {
+      model::BoundedMatrix<Scalar, MaxNx, MaxNy> ct = cm.transpose();
+      for (int j = 0; j < nm; ++j) ct.col(j) /= rn[j];
+      gk.noalias() = ct.lazyProduct(cm);
+    }
+    Covariance hk = qn;
+    Covariance w(n, n), s1(n, n), s2(n, n), tmp(n, n);
     bool converged = false;
     for (int it = 0; it < config.maxIterations && !converged; ++it) {
-      // Innovation covariance S = Cm P Cm' + Rn and filter gain K = P Cm' S^-1.
-      const model::BoundedMatrix<Scalar, MaxNx, MaxNy> pct = p.lazyProduct(cm.transpose());
-      model::BoundedMatrix<Scalar, MaxNy, MaxNy> s = cm.lazyProduct(pct);
-      s.diagonal() += rn;
-      // K' = S^-1 (P Cm')' by Cholesky: S is SPD, and this never allocates.
-      if (!model::choleskyInPlace(s)) return Status::fail(ErrorCode::kSingular, "kalman: the innovation covariance is not positive definite");
-      model::BoundedMatrix<Scalar, MaxNy, MaxNx> kt = pct.transpose();
-      model::choleskySolveInPlace(s, kt);
-      k = kt.transpose();
-      // P+ = A (P - K Cm P) A' + Qn
-      Covariance post = p;
-      post.noalias() -= k.lazyProduct(pct.transpose());
-      next.noalias() = a.lazyProduct(post).lazyProduct(a.transpose());
-      next += qn;
-      next = (next + next.transpose()).eval() * Scalar(0.5);
-      if (!next.allFinite()) return Status::fail(ErrorCode::kNoConvergence, "kalman: the Riccati iteration diverged (is the measured output observable?)");
-      const Scalar change = (next - p).cwiseAbs().maxCoeff();
-      converged = change <= config.tolerance * std::max(Scalar(1e-30), next.cwiseAbs().maxCoeff());
-      p = next;
+      w.setIdentity();
+      w.noalias() += gk.lazyProduct(hk);
+      s1 = ak;  // W^-1 Ak
+      tmp.noalias() = gk.lazyProduct(ak.transpose());
+      s2 = tmp;  // W^-1 Gk Ak'
+      if (!luSolveInPlace(w, s1, s2)) return Status::fail(ErrorCode::kSingular, "kalman: the Riccati doubling met a singular step (is the measured output detectable?)");
+      Covariance nextH = hk;
+      tmp.noalias() = hk.lazyProduct(s1);
+      nextH.noalias() += ak.transpose().lazyProduct(tmp);
+      nextH = (nextH + nextH.transpose()).eval() * Scalar(0.5);
+      gk.noalias() += ak.lazyProduct(s2);
+      gk = (gk + gk.transpose()).eval() * Scalar(0.5);
+      tmp.noalias() = ak.lazyProduct(s1);
+      ak = tmp;
+      if (!nextH.allFinite() || !gk.allFinite() || !ak.allFinite()) return Status::fail(ErrorCode::kNoConvergence, "kalman: the Riccati doubling diverged (is the measured output observable?)");
+      const Scalar change = (nextH - hk).cwiseAbs().maxCoeff();
+      converged = change <= config.tolerance * std::max(Scalar(1e-30), nextH.cwiseAbs().maxCoeff());
+      hk = nextH;
     }
-    if (!converged) return Status::fail(ErrorCode::kNoConvergence, "kalman: the Riccati iteration did not converge within maxIterations");
+    Covariance p = hk;
+    // Innovation covariance S = Cm P Cm' + Rn and filter gain K = P Cm' S^-1 (Cholesky: S is SPD).
+    const model::BoundedMatrix<Scalar, MaxNx, MaxNy> pct = p.lazyProduct(cm.transpose());
+    model::BoundedMatrix<Scalar, MaxNy, MaxNy> sInn = cm.lazyProduct(pct);
+    sInn.diagonal() += rn;
+    if (!model::choleskyInPlace(sInn)) return Status::fail(ErrorCode::kSingular, "kalman: the innovation covariance is not positive definite");
+    model::BoundedMatrix<Scalar, MaxNy, MaxNx> kt = pct.transpose();
+    model::choleskySolveInPlace(sInn, kt);
+    Gain k = kt.transpose();
+    if (!converged) return Status::fail(ErrorCode::kNoConvergence, "kalman: the Riccati doubling did not converge within maxIterations");
 
     model_ = discrete;
     config_ = config;
@@ -101,6 +122,18 @@ class KalmanEstimator {
     y_.noalias() = model_.C.lazyProduct(x_);
     ready_ = true;
     return Status::success();
+  }
+
+  // Restarts from x0 (zero when empty) with the gain kept, e.g. at the start of a run.
+  void reset(const StateVector& x0 = StateVector()) {
+    if (!ready_) return;
+    const int n = model_.nx();
+    xPrior_ = x0.size() == n ? x0 : StateVector(StateVector::Zero(n));
+    x_ = xPrior_;
+    xPrevPost_ = x_;
+    dx_.setZero(n);
+    innovation_.setZero(config_.measuredOutputs);
+    y_.noalias() = model_.C.lazyProduct(x_);
   }
 
   // Measurement update with the measured outputs (nm values, e.g. encoder position [m]).
@@ -140,6 +173,40 @@ class KalmanEstimator {
 
  private:
   using Covariance = model::BoundedMatrix<Scalar, MaxNx, MaxNx>;
+
+  // Solves W X = B1 and W X = B2 in place by Gaussian elimination with partial pivoting (W is
+  // overwritten; no heap). False if W is numerically singular.
+  static bool luSolveInPlace(Covariance& w, Covariance& b1, Covariance& b2) {
+    const Eigen::Index n = w.rows();
+    for (Eigen::Index c = 0; c < n; ++c) {
+      Eigen::Index pivot = c;
+      for (Eigen::Index r = c + 1; r < n; ++r) {
+        if (std::fabs(w(r, c)) > std::fabs(w(pivot, c))) pivot = r;
+      }
+      if (!(std::fabs(w(pivot, c)) > Scalar(0)) || !std::isfinite(w(pivot, c))) return false;
+      if (pivot != c) {
+        w.row(c).swap(w.row(pivot));
+        b1.row(c).swap(b1.row(pivot));
+        b2.row(c).swap(b2.row(pivot));
+      }
+      for (Eigen::Index r = c + 1; r < n; ++r) {
+        const Scalar f = w(r, c) / w(c, c);
+        if (f == Scalar(0)) continue;
+        w.row(r).tail(n - c) -= f * w.row(c).tail(n - c);
+        b1.row(r) -= f * b1.row(c);
+        b2.row(r) -= f * b2.row(c);
+      }
+    }
+    for (Eigen::Index r = n; r-- > 0;) {
+      for (Eigen::Index j = r + 1; j < n; ++j) {
+        b1.row(r) -= w(r, j) * b1.row(j);
+        b2.row(r) -= w(r, j) * b2.row(j);
+      }
+      b1.row(r) /= w(r, r);
+      b2.row(r) /= w(r, r);
+    }
+    return true;
+  }
   Model model_{};
   Config config_{};
   Gain gain_;

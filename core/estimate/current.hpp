@@ -1,0 +1,279 @@
+// Sensorless estimation from the motor current: back-EMF speed fused with the identified model.
+//
+// Over one control period the armature circuit V = R i + L di/dt + Ke v averages exactly to
+//   v̄ = (V̄ − R ī − L (i_end − i_start)/T) / Ke,
+// with V̄ = supply · dz(u)/100 from the duty the bridge applied (0 inside its dead band, where it
+// brakes), ī and the supply averaged over the period by the ADC, and Ke referred to the model's
+// speed unit (V per m/s at the wheel). The current's change is taken between consecutive period
+// means, which sums to the same total, so the position, the sum of v̄ T, keeps no error from it.
+// That odometer and v̄ are the two measurements of a steady-state Kalman filter on the
+// identified model (KalmanEstimator with both outputs measured), which supplies the MPC's
+// augmented state.
+//
+// A stuck wheel reads as stuck (Karnopp's stick-slip, with the friction of the friction-aware
+// fit): at rest the wheel stays at rest while the drive lies inside the hold band
+// [holdDutyNegative, holdDutyPositive] (at rest i = V/R, so the hold condition Kt i ≤ τc is one
+// on the duty, whatever R); it breaks away when the drive leaves the band. Moving, it stops when
+// the drive is inside the band (so friction decelerates it) and the back-EMF speed has fallen to
+// what noise and a small resistance error explain. At rest the speed is 0 and the odometer
+// stands still.
+//
+// The winding resistance is the constant that drifts in use (copper: +0.4 %/K), and a wrong R
+// turns every ampere into a speed error of ΔR i/Ke. It is measured wherever the wheel is known
+// to rest with a drive inside the hold band, R = (V̄ − L Δī/T)/ī: in a calibration at rest before
+// a run (calibrationDuty(), observeCalibration()) and whenever the wheel sticks during a run,
+// by least squares with exponential forgetting. The current sensor's offset is calibrated at
+// rest with the bridge off (observeOffset()).
+//
+// Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) -> propagate(u(k)),
+// where ī(k) and supply(k) are the means over the period that u(k-1) drove.
+#pragma once
+
+#include <cmath>
+
+#include "core/common/status.hpp"
+#include "core/estimate/kalman.hpp"
+#include "core/model/state_space.hpp"
+
+namespace motorlab::estimate {
+
+// The armature circuit and the friction band, referred to the model's units.
+template <typename Scalar>
+struct MotorConstants {
+  Scalar resistance = Scalar(0.6);     // R [Ω] > 0
+  Scalar inductance = Scalar(1.5e-3);  // L [H] >= 0
+  Scalar backEmf = Scalar(3.877);      // Ke [V per unit of the speed output, V·s/m] > 0
+  Scalar deadBand = Scalar(2);         // [duty %] >= 0: the bridge brakes below it
+  // [duty %] the band of drives friction holds at rest (FrictionModel's levels).
+  Scalar holdDutyPositive = Scalar(2.5);
+  Scalar holdDutyNegative = Scalar(-2.5);
+};
+
+template <typename Scalar, int MaxNy>
+struct CurrentEstimatorConfig {
+  MotorConstants<Scalar> motor;
+  Scalar currentNoise = Scalar(0.02);  // [A] std dev of a period's mean current, > 0
+  // The Kalman filter on the model: process noise as in KalmanConfig, and how far the odometer
+  // may be from the truth per sample [position unit²].
+  Scalar inputNoiseVariance = Scalar(1);  // [duty %²]
+  Scalar stateNoiseVariance = Scalar(1e-8);
+  Scalar positionNoiseVariance = Scalar(1e-8);
+  // The relative error of R that the stop test allows for, in [0, 1).
+  Scalar resistanceTolerance = Scalar(0.05);
+  // The hold band is narrowed by this fraction of its width for the stop test, in [0, 0.5):
+  // near the band's edges friction hardly decelerates the wheel.
+  Scalar holdMargin = Scalar(0.1);
+  // At rest, a drive beyond the hold band breaks away once the current reaches this fraction of
+  // the band's edge in current (a drive inside the dead band draws none), in (0, 1].
+  Scalar breakawayCurrentFraction = Scalar(0.5);
+  bool adaptResistance = true;
+  Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
+  Scalar resistancePriorWeight = Scalar(0.25);  // [A²] weight of the identified R, > 0
+  Scalar minAdaptCurrent = Scalar(0.2);        // [A] smaller rest currents do not adapt R
+  int maxIterations = 20000;                   // Riccati iteration (setup only)
+  Scalar tolerance = Scalar(1e-9);
+};
+
+template <typename Scalar, int MaxNx, int MaxNu, int MaxNy>
+class CurrentEstimator {
+ public:
+  using Model = model::StateSpace<Scalar, MaxNx, MaxNu, MaxNy>;
+  using Config = CurrentEstimatorConfig<Scalar, MaxNy>;
+  using Filter = KalmanEstimator<Scalar, MaxNx, MaxNu, MaxNy>;
+  using StateVector = typename Model::StateVector;
+  using InputVector = typename Model::InputVector;
+  using OutputVector = typename Model::OutputVector;
+
+  // Takes the discrete model (one input, the duty; output 0 the position, output 1 the speed)
+  // and the constants, and solves the filter's gain. Starts at rest at position 0 with R as
+  // identified and the sensor's offset cleared. On failure nothing changes.
+  Status setup(const Model& discrete, const Config& config) {
+    const MotorConstants<Scalar>& m = config.motor;
+    if (discrete.nu() != 1 || discrete.ny() < 2) return Status::fail(ErrorCode::kDimensionMismatch, "current estimator: the model needs one input (duty) and outputs position and speed");
+    const Scalar all[] = {m.resistance, m.inductance, m.backEmf, m.deadBand, m.holdDutyPositive, m.holdDutyNegative, config.currentNoise, config.positionNoiseVariance, config.resistanceTolerance, config.holdMargin, config.breakawayCurrentFraction, config.resistanceMemory, config.resistancePriorWeight, config.minAdaptCurrent};
+    for (Scalar v : all) {
+      if (!std::isfinite(v)) return Status::fail(ErrorCode::kNotFinite, "current estimator: a constant is NaN or inf");
+    }
+    if (!(m.resistance > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.resistance must be > 0");
+    if (m.inductance < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.inductance must be >= 0");
+    if (!(m.backEmf > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.backEmf must be > 0");
+    if (m.deadBand < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.deadBand must be >= 0");
+    if (m.holdDutyNegative > m.holdDutyPositive) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.holdDutyNegative must not exceed holdDutyPositive");
+    if (!(config.currentNoise > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: currentNoise must be > 0");
+    if (!(config.positionNoiseVariance > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: positionNoiseVariance must be > 0");
+    if (config.resistanceTolerance < Scalar(0) || config.resistanceTolerance >= Scalar(1)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: resistanceTolerance must be within [0, 1)");
+    if (config.holdMargin < Scalar(0) || config.holdMargin >= Scalar(0.5)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: holdMargin must be within [0, 0.5)");
+    if (!(config.breakawayCurrentFraction > Scalar(0)) || config.breakawayCurrentFraction > Scalar(1)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: breakawayCurrentFraction must be within (0, 1]");
+    if (!(config.resistanceMemory >= Scalar(1))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: resistanceMemory must be >= 1 sample");
+    if (!(config.resistancePriorWeight > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: resistancePriorWeight must be > 0");
+    if (config.minAdaptCurrent < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: minAdaptCurrent must be >= 0");
+
+    KalmanConfig<Scalar, MaxNy> kc;
+    kc.measuredOutputs = 2;
+    kc.inputNoiseVariance = config.inputNoiseVariance;
+    kc.stateNoiseVariance = config.stateNoiseVariance;
+    const Scalar speedSigma = m.resistance * config.currentNoise / m.backEmf;
+    kc.measurementNoiseVariance.resize(2);
+    kc.measurementNoiseVariance << config.positionNoiseVariance, speedSigma * speedSigma;
+    kc.maxIterations = config.maxIterations;
+    kc.tolerance = config.tolerance;
+    if (const Status s = filter_.setup(discrete, kc); !s.ok()) return s;
+    config_ = config;
+    ts_ = discrete.ts;
+    const Scalar width = m.holdDutyPositive - m.holdDutyNegative;
+    stopLow_ = m.holdDutyNegative + config.holdMargin * width;
+    stopHigh_ = m.holdDutyPositive - config.holdMargin * width;
+    speedSigma_ = speedSigma;
+    forget_ = Scalar(1) - Scalar(1) / config.resistanceMemory;
+    resistance_ = m.resistance;
+    rSum_ = m.resistance * config.resistancePriorWeight;
+    iSum_ = config.resistancePriorWeight;
+    offsetSamples_ = 0;
+    offsetSum_ = offset_ = Scalar(0);
+    ready_ = true;
+    restart();
+    return Status::success();
+  }
+
+  // Back to rest at position 0 (the start of a run); the tracked resistance and the sensor's
+  // offset are kept, and the next observeOffset() starts a new mean.
+  void restart() {
+    offsetSamples_ = 0;
+    filter_.reset();
+    measured_.setZero(2);
+    odometer_ = speed_ = Scalar(0);
+    lastDrive_ = previousDrive_ = lastCurrent_ = Scalar(0);
+    haveCurrent_ = false;
+    stuck_ = true;
+    restPeriods_ = 1;  // a run starts at rest
+    direction_ = 0;
+  }
+
+  // One reading of the current sensor [A, as read] while the bridge is off and the wheel at
+  // rest: the readings' mean becomes the sensor's offset.
+  void observeOffset(Scalar current) {
+    if (!std::isfinite(current)) return;
+    if (offsetSamples_ == 0) offsetSum_ = Scalar(0);
+    ++offsetSamples_;
+    offsetSum_ += current;
+    offset_ = offsetSum_ / static_cast<Scalar>(offsetSamples_);
+  }
+
+  // The duty [%] that measures R at rest: halfway between the dead band and the hold band's
+  // edge on the side with room, so the wheel stays put; 0 when the band leaves no room.
+  Scalar calibrationDuty() const {
+    const MotorConstants<Scalar>& m = config_.motor;
+    const Scalar up = m.holdDutyPositive - m.deadBand;
+    const Scalar down = -m.holdDutyNegative - m.deadBand;
+    if (!(up > Scalar(0)) && !(down > Scalar(0))) return Scalar(0);
+    return up >= down ? m.deadBand + Scalar(0.5) * up : -(m.deadBand + Scalar(0.5) * down);
+  }
+
+  // A period at rest with `duty` applied since the period before (steady current): measures R.
+  Status observeCalibration(Scalar current, Scalar supply, Scalar duty) {
+    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "current estimator: observeCalibration() before setup()");
+    if (!std::isfinite(current) || !std::isfinite(supply) || !std::isfinite(duty)) return Status::fail(ErrorCode::kNotFinite, "current estimator: current, supply or duty is NaN or inf");
+    const Scalar d = std::fabs(duty) < config_.motor.deadBand ? Scalar(0) : duty;
+    if (d < config_.motor.holdDutyNegative || d > config_.motor.holdDutyPositive) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: the calibration duty is outside the hold band");
+    learnResistance(supply * d / Scalar(100), current - offset_);
+    return Status::success();
+  }
+
+  // Measurement update with the period's mean current [A, as read] and supply [V].
+  Status correct(Scalar current, Scalar supply) {
+    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "current estimator: correct() before setup()");
+    if (!std::isfinite(current) || !std::isfinite(supply)) return Status::fail(ErrorCode::kNotFinite, "current estimator: current or supply is NaN or inf");
+    const MotorConstants<Scalar>& m = config_.motor;
+    const Scalar i = current - offset_;
+    const Scalar d = lastDrive_;
+    const Scalar di = haveCurrent_ ? i - lastCurrent_ : Scalar(0);
+    lastCurrent_ = i;
+    haveCurrent_ = true;
+    const Scalar emf = supply * d / Scalar(100) - m.inductance * di / ts_;
+    const Scalar v = (emf - resistance_ * i) / m.backEmf;
+    // What noise and the allowed resistance error explain of a back-EMF speed at rest.
+    const Scalar still = Scalar(3) * speedSigma_ + config_.resistanceTolerance * std::fabs(emf) / m.backEmf;
+    if (stuck_) {
+      // Breaks away when the drive leaves the hold band and the current shows it: at rest
+      // i = V/R, and the band's edge in current is level·supply/(100 R) with the R the levels
+      // were identified with. A drive the bridge did not apply (the dead band's edge) draws no
+      // current; and a back-EMF speed alone never counts, since from rest inertia forbids a
+      // jump to speed.
+      const bool beyond = d > m.holdDutyPositive || d < m.holdDutyNegative;
+      const Scalar edge = (d > Scalar(0) ? m.holdDutyPositive : m.holdDutyNegative) * supply / (Scalar(100) * m.resistance);
+      if (beyond && std::fabs(i) >= config_.breakawayCurrentFraction * std::fabs(edge) && i * d > Scalar(0)) {
+        stuck_ = false;
+        direction_ = d > Scalar(0) ? 1 : -1;
+      }
+    } else if (d >= stopLow_ && d <= stopHigh_ && Scalar(direction_) * v <= still) {
+      stuck_ = true;
+      restPeriods_ = 0;
+      direction_ = 0;
+    } else if (Scalar(direction_) * v < -still) {
+      direction_ = -direction_;  // driven through zero speed without sticking
+    }
+    if (stuck_) {
+      // R is learned from periods at rest after the one that stopped (it still held motion)
+      // whose drive continued one from the period before: at a step from the dead band the
+      // electrical rise inside the period is not what L Δī/T describes.
+      if (restPeriods_ >= 1 && previousDrive_ != Scalar(0)) learnResistance(emf, i);
+      ++restPeriods_;
+      speed_ = Scalar(0);
+    } else {
+      speed_ = v;
+    }
+    odometer_ += speed_ * ts_;
+    measured_[0] = odometer_;
+    measured_[1] = speed_;
+    return filter_.correct(measured_);
+  }
+
+  // Time update with the applied duty u(k) [%].
+  Status propagate(const InputVector& u) {
+    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "current estimator: propagate() before setup()");
+    if (const Status s = filter_.propagate(u); !s.ok()) return s;
+    previousDrive_ = lastDrive_;
+    lastDrive_ = std::fabs(u[0]) < config_.motor.deadBand ? Scalar(0) : u[0];
+    return Status::success();
+  }
+
+  const StateVector& state() const { return filter_.state(); }
+  const StateVector& delta() const { return filter_.delta(); }
+  const OutputVector& output() const { return filter_.output(); }
+  Scalar odometer() const { return odometer_; }      // integrated back-EMF speed [position unit]
+  Scalar backEmfSpeed() const { return speed_; }     // of the last period, 0 at rest
+  Scalar resistance() const { return resistance_; }  // the winding's, as tracked [Ω]
+  Scalar currentOffset() const { return offset_; }   // [A]
+  bool stuck() const { return stuck_; }
+  bool isSetUp() const { return ready_; }
+
+ private:
+  // One period at rest: (V − L di/dt) = R i, by least squares with exponential forgetting.
+  void learnResistance(Scalar volts, Scalar current) {
+    if (!config_.adaptResistance || !(std::fabs(current) >= config_.minAdaptCurrent) || volts == Scalar(0)) return;
+    rSum_ = forget_ * rSum_ + volts * current;
+    iSum_ = forget_ * iSum_ + current * current;
+    resistance_ = rSum_ / iSum_;
+  }
+
+  Filter filter_;
+  Config config_{};
+  OutputVector measured_;
+  Scalar ts_ = Scalar(0.02);
+  Scalar stopLow_ = Scalar(0), stopHigh_ = Scalar(0);
+  Scalar speedSigma_ = Scalar(0);
+  Scalar resistance_ = Scalar(0);
+  Scalar forget_ = Scalar(1);
+  Scalar rSum_ = Scalar(0), iSum_ = Scalar(0);
+  Scalar odometer_ = Scalar(0), speed_ = Scalar(0);
+  Scalar lastDrive_ = Scalar(0), previousDrive_ = Scalar(0), lastCurrent_ = Scalar(0);
+  bool haveCurrent_ = false;
+  Scalar offsetSum_ = Scalar(0), offset_ = Scalar(0);
+  int offsetSamples_ = 0;
+  bool stuck_ = true;
+  int restPeriods_ = 0;
+  int direction_ = 0;
+  bool ready_ = false;
+};
+
+}  // namespace motorlab::estimate
