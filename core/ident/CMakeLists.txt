@@ -7,5 +7,7 @@ add_library(motorlab_ident STATIC
   pem.cpp
   validate.cpp
   model_file.cpp
+  friction.cpp
+  motor.cpp
 )
 target_link_libraries(motorlab_ident PUBLIC motorlab_core_host PRIVATE motorlab_json motorlab_warnings)

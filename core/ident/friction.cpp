@@ -1,0 +1,339 @@
+#include "core/ident/friction.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "core/ident/preprocess.hpp"
+#include "core/model/analysis.hpp"
+
+namespace motorlab::ident {
+
+namespace {
+
+using estimate::FrictionEstimator;
+using Simulator = FrictionEstimator<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
+
+// Mean speed over the period each sample's input drives: the next speed sample (a speed output
+// is a count difference over the period before it), or the position's change to the next one.
+Eigen::VectorXd periodSpeed(const Eigen::MatrixXd& y, double ts) {
+  const Eigen::Index n = y.cols();
+  Eigen::VectorXd v(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Index next = std::min(k + 1, n - 1);
+    v[k] = y.rows() > 1 ? y(1, next) : (k + 1 < n ? (y(0, k + 1) - y(0, k)) / ts : 0.0);
+  }
+  return v;
+}
+
+Eigen::VectorXd periodSpeed(const Dataset& d) { return periodSpeed(d.y, d.ts); }
+
+double restSpeed(const Eigen::VectorXd& v, const FrictionFitOptions& options) {
+  if (options.rest_speed > 0) return options.rest_speed;
+  return 0.01 * std::sqrt(v.squaredNorm() / std::max<double>(1, static_cast<double>(v.size())));
+}
+
+Error lowpass(Eigen::MatrixXd& rows, const Sos& sos) {
+  for (Eigen::Index r = 0; r < rows.rows(); ++r) {
+    auto f = sosfiltfilt(sos, rows.row(r).transpose());
+    if (!f.ok()) return f.error();
+    rows.row(r) = f.value().transpose();
+  }
+  return {};
+}
+
+// Output of a discrete model from x0 = 0 on one input sequence (ny x N).
+Eigen::MatrixXd response(const model::StateSpaceXd& m, const Eigen::RowVectorXd& u) {
+  Eigen::MatrixXd y;
+  if (!model::simulate(m, u, Eigen::VectorXd::Zero(m.nx()), y).ok()) return {};
+  return y;
+}
+
+struct Levels {
+  double gain = 1, positive = 0, negative = 0;
+};
+
+// With the model's dynamics fixed, the output is linear in its input gain g, the two levels
+// and the initial state: y = g G[d m] − g levelPositive G[s+] − g levelNegative G[s−] + O x0
+// (all on the filtered signals). The gain is free because a linear fit without friction has
+// absorbed it as a smaller gain: fixing it would keep the levels near 0.
+Levels fitLevels(const model::StateSpaceXd& g, const Eigen::MatrixXd& y, const Eigen::RowVectorXd& driven,
+                 const Eigen::RowVectorXd& forward, const Eigen::RowVectorXd& backward) {
+  const Eigen::Index n = y.cols();
+  const int ny = static_cast<int>(y.rows());
+  const int nx = g.nx();
+  const Eigen::MatrixXd yd = response(g, driven);
+  const Eigen::MatrixXd yp = response(g, forward);
+  const Eigen::MatrixXd yn = response(g, backward);
+  if (yd.size() == 0 || yp.size() == 0 || yn.size() == 0) return {};
+  // Free responses C A^k e_j.
+  std::vector<Eigen::MatrixXd> free(static_cast<std::size_t>(nx));
+  const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(1, n);
+  for (int j = 0; j < nx; ++j) {
+    if (!model::simulate(g, zero, Eigen::VectorXd::Unit(nx, j), free[static_cast<std::size_t>(j)]).ok()) return {};
+  }
+  Eigen::MatrixXd a(n * ny, 3 + nx);
+  Eigen::VectorXd b(n * ny);
+  for (int o = 0; o < ny; ++o) {
+    const double sd = std::sqrt((y.row(o).array() - y.row(o).mean()).square().mean());
+    const double w = sd > 0 ? 1.0 / sd : 1.0;
+    const auto rows = Eigen::seqN(o * n, n);
+    a(rows, 0) = w * yd.row(o).transpose();
+    a(rows, 1) = -w * yp.row(o).transpose();
+    a(rows, 2) = -w * yn.row(o).transpose();
+    for (int j = 0; j < nx; ++j) a(rows, 3 + j) = w * free[static_cast<std::size_t>(j)].row(o).transpose();
+    b(rows) = w * y.row(o).transpose();
+  }
+  const Eigen::VectorXd theta = a.colPivHouseholderQr().solve(b);
+  if (!theta.allFinite() || !(theta[0] > 0)) return {};
+  return {theta[0], theta[1] / theta[0], theta[2] / theta[0]};
+}
+
+// The steady-state friction map: at every hold of the input long enough for the speed to
+// settle, u = a v + levelPositive [v > 0] + levelNegative [v < 0] (the steady state of the
+// input-side model), by least squares over the holds. A hold counts when it lasts at least 30
+// samples and the speeds over the two quarters of its second half agree within 1 % (plus a
+// tenth of the rest speed); its speed is the position's change over that second half (a count
+// difference over many periods: the encoder's quantisation shrinks with the length). False when
+// the data hold too few levels in either direction.
+bool steadyStateLevels(const Dataset& d, double rest, const FrictionModel& f, Levels& levels,
+                       int* points) {
+  std::vector<double> duty, v;
+  const Eigen::Index n = d.size();
+  const auto speedOver = [&](Eigen::Index from, Eigen::Index to) {  // positions at from, to
+    return (d.y(0, to) - d.y(0, from)) / (static_cast<double>(to - from) * d.ts);
+  };
+  Eigen::Index start = 0;
+  for (Eigen::Index k = 1; k <= n; ++k) {
+    if (k < n && d.u(0, k) == d.u(0, start)) continue;
+    // Periods start .. k - 1 hold the input; positions start .. k bound them.
+    const Eigen::Index end = std::min(k, n - 1);
+    const Eigen::Index half = (end - start) / 2;
+    if (end - start >= 30) {
+      const Eigen::Index from = end - half, mid = end - half / 2;
+      const double settled = speedOver(from, end);
+      const double early = speedOver(from, mid), late = speedOver(mid, end);
+      if (std::fabs(late - early) <= 0.01 * std::fabs(settled) + 0.1 * rest && std::fabs(settled) > rest) {
+        duty.push_back(f.drive(d.u(0, start)));
+        v.push_back(settled);
+      }
+    }
+    start = k;
+  }
+  const auto m = static_cast<Eigen::Index>(duty.size());
+  Eigen::MatrixXd a(m, 3);
+  Eigen::VectorXd b(m);
+  int forward = 0, backward = 0;
+  for (Eigen::Index r = 0; r < m; ++r) {
+    const double vr = v[static_cast<std::size_t>(r)];
+    a(r, 0) = vr;
+    a(r, 1) = vr > 0 ? 1.0 : 0.0;
+    a(r, 2) = vr < 0 ? 1.0 : 0.0;
+    b[r] = duty[static_cast<std::size_t>(r)];
+    (vr > 0 ? forward : backward) += 1;
+  }
+  if (points != nullptr) *points = static_cast<int>(m);
+  if (forward < 2 || backward < 2 || m < 5) return false;
+  const Eigen::VectorXd theta = a.colPivHouseholderQr().solve(b);
+  if (!theta.allFinite() || !(theta[0] > 0)) return false;
+  levels = {1.0, theta[1], theta[2]};
+  return true;
+}
+
+Eigen::VectorXd effectiveInput(const Eigen::MatrixXd& u, const Eigen::VectorXd& v, double rest,
+                               const FrictionModel& f, Eigen::VectorXd* moving_sign) {
+  Eigen::VectorXd ueff(u.cols());
+  if (moving_sign != nullptr) moving_sign->resize(u.cols());
+  for (Eigen::Index k = 0; k < u.cols(); ++k) {
+    const int s = v[k] > rest ? 1 : (v[k] < -rest ? -1 : 0);
+    ueff[k] = s == 0 ? 0.0 : f.drive(u(0, k)) - f.level(s);
+    if (moving_sign != nullptr) (*moving_sign)[k] = s;
+  }
+  return ueff;
+}
+
+// The friction-aware model simulated from x0 with its own stick logic (yhat ny x N); false if it
+// diverged.
+bool simulateFrom(Simulator& sim, const Eigen::VectorXd& x0, const Eigen::MatrixXd& u, double range,
+                  Eigen::MatrixXd& yhat) {
+  if (!sim.start(x0).ok()) return false;
+  yhat.resize(sim.model().ny(), u.cols());
+  Simulator::InputVector uk(1);
+  for (Eigen::Index k = 0; k < u.cols(); ++k) {
+    yhat.col(k) = sim.output();
+    if (!yhat.col(k).allFinite() || yhat.col(k).cwiseAbs().maxCoeff() > 1e6 * range) return false;
+    uk[0] = u(0, k);
+    if (!sim.propagate(uk).ok()) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
+                               const FrictionFitOptions& options, Eigen::VectorXd* moving_sign) {
+  const Eigen::VectorXd v = periodSpeed(d);
+  return effectiveInput(d.u, v, restSpeed(v, options), f, moving_sign);
+}
+
+Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFitOptions& options) {
+  if (const Error e = validateDataset(data); e.code != ErrorCode::kOk) return e;
+  if (data.nu() != 1) return makeError(ErrorCode::kDimensionMismatch, "friction fit: the data need exactly one input (the duty), got " + std::to_string(data.nu()));
+  if (!(options.dead_band >= 0) || !std::isfinite(options.dead_band)) return makeError(ErrorCode::kInvalidArgument, "friction fit: dead_band must be finite and >= 0");
+  if (options.iterations < 0 || options.iterations > 50) return makeError(ErrorCode::kInvalidArgument, "friction fit: iterations must be within 0..50");
+  if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz)) return makeError(ErrorCode::kInvalidArgument, "friction fit: lowpass_hz must be finite and >= 0");
+
+  Sos sos;
+  const bool smooth = options.lowpass_hz > 0;
+  if (smooth) {
+    const double wn = options.lowpass_hz / (0.5 / data.ts);
+    auto s = butterworthSos(options.lowpass_order, wn);
+    if (!s.ok()) return makeError(ErrorCode::kInvalidArgument, "friction fit: lowpass_hz: " + s.error().message);
+    sos = s.value();
+  }
+
+  FrictionModel friction;
+  friction.deadBand = options.dead_band;
+  const Eigen::VectorXd speed = periodSpeed(data);
+  const double rest = restSpeed(speed, options);
+  Levels start;
+  FrictionFit out;
+  out.steady_state = steadyStateLevels(data, rest, friction, start, &out.steady_points);
+  if (out.steady_state) {
+    friction.levelPositive = start.positive;
+    friction.levelNegative = std::min(start.negative, start.positive);
+  }
+  Eigen::VectorXd sign;
+  Dataset work = data;
+  work.u.row(0) = effectiveInput(data, friction, options, &sign).transpose();
+  if (smooth) {
+    if (Error e = lowpass(work.u, sos); e.code != ErrorCode::kOk) return e;
+    if (Error e = lowpass(work.y, sos); e.code != ErrorCode::kOk) return e;
+  }
+  // The regressors of the levels, filtered as the data are.
+  Eigen::MatrixXd regressors(3, data.size());
+  for (Eigen::Index k = 0; k < data.size(); ++k) {
+    regressors(0, k) = sign[k] != 0 ? friction.drive(data.u(0, k)) : 0.0;
+    regressors(1, k) = sign[k] > 0 ? 1.0 : 0.0;
+    regressors(2, k) = sign[k] < 0 ? 1.0 : 0.0;
+  }
+  if (smooth) {
+    if (Error e = lowpass(regressors, sos); e.code != ErrorCode::kOk) return e;
+  }
+
+  auto first = identify(work, options.identify);
+  if (!first.ok()) return makeError(first.error().code, "friction fit, first linear fit: " + first.error().message);
+  out.first = first.value();
+  out.discrete = out.first.discrete();
+  if (out.first.pem.continuous.nx() > 0) {
+    out.continuous = out.first.pem.continuous;
+  } else if (const Status s = model::d2cZoh(out.discrete, out.continuous); !s.ok()) {
+    return makeError(s.code, std::string("friction fit: ") + s.message);
+  }
+
+  for (int it = 0; it < options.iterations; ++it) {
+    const Levels levels = fitLevels(out.discrete, work.y, regressors.row(0), regressors.row(1), regressors.row(2));
+    friction.levelPositive = levels.positive;
+    friction.levelNegative = levels.negative;
+    if (friction.levelNegative > friction.levelPositive) {
+      // Not a friction the data support: one level for both directions.
+      friction.levelPositive = friction.levelNegative = 0.5 * (levels.positive + levels.negative);
+    }
+    work.u = (regressors.row(0) - friction.levelPositive * regressors.row(1) - friction.levelNegative * regressors.row(2));
+    // The gain found with the levels, as the refinement's start.
+    out.continuous.B *= levels.gain;
+    PemOptions pem = options.identify.pem;
+    auto refined = pemRefine(out.continuous, work.u, work.y, data.ts, pem);
+    if (!refined.ok()) return makeError(refined.error().code, "friction fit, refinement: " + refined.error().message);
+    out.continuous = refined.value().continuous;
+    out.discrete = refined.value().discrete;
+    out.iterations = it + 1;
+  }
+  out.friction = friction;
+  auto c = simulateWithFriction(out.discrete, friction, data.u, data.y, false);
+  if (!c.ok()) return makeError(c.error().code, "friction fit: " + c.error().message);
+  out.fit = c.value().fit;
+  return out;
+}
+
+Expected<Comparison> simulateWithFriction(const model::StateSpaceXd& discrete,
+                                          const FrictionModel& friction, const Eigen::MatrixXd& u,
+                                          const Eigen::MatrixXd& y, bool estimate_x0) {
+  if (u.rows() != 1 || y.cols() != u.cols() || y.rows() != discrete.ny() || u.cols() < 2) {
+    return makeError(ErrorCode::kDimensionMismatch, "friction simulation: u must be 1 x N and y ny x N, N >= 2");
+  }
+  Simulator sim;
+  if (const Status s = sim.setup(discrete, friction); !s.ok()) return makeError(s.code, s.message);
+  const double range = std::max(1.0, y.cwiseAbs().maxCoeff());
+  Comparison c;
+  Eigen::VectorXd x0 = sim.restDirection() * y(0, 0);
+  if (estimate_x0) {
+    // Start: the linear part's least-squares x0 for the input the measured motion implies.
+    const Eigen::VectorXd v = periodSpeed(y, discrete.ts);
+    FrictionFitOptions defaults;
+    const Eigen::VectorXd ueff = effectiveInput(u, v, restSpeed(v, defaults), friction, nullptr);
+    if (auto guess = estimateInitialState(discrete, ueff.transpose(), y); guess.ok()) x0 = guess.value();
+    // Then Gauss-Newton with Levenberg damping on the simulation error itself.
+    Eigen::MatrixXd yhat;
+    const auto cost = [&](const Eigen::VectorXd& x) {
+      return simulateFrom(sim, x, u, range, yhat) ? (y - yhat).squaredNorm() : std::numeric_limits<double>::infinity();
+    };
+    double best = cost(x0);
+    if (!std::isfinite(best)) {
+      x0 = sim.restDirection() * y(0, 0);
+      best = cost(x0);
+    }
+    const int n = discrete.nx();
+    double lambda = 1e-3;
+    bool settled = !std::isfinite(best);
+    for (int it = 0; it < 20 && !settled; ++it) {
+      Eigen::MatrixXd base;
+      simulateFrom(sim, x0, u, range, base);
+      const Eigen::MatrixXd residual = y - base;
+      const Eigen::VectorXd r = Eigen::Map<const Eigen::VectorXd>(residual.data(), residual.size());
+      Eigen::MatrixXd jac(y.size(), n);
+      for (int j = 0; j < n; ++j) {
+        Eigen::VectorXd x = x0;
+        const double h = 1e-6 * std::max(1.0, std::fabs(x0[j]));
+        x[j] += h;
+        if (!simulateFrom(sim, x, u, range, yhat)) return makeError(ErrorCode::kNoConvergence, "friction simulation: the model diverged near the initial state");
+        const Eigen::MatrixXd change = (yhat - base) / h;
+        jac.col(j) = Eigen::Map<const Eigen::VectorXd>(change.data(), change.size());
+      }
+      const Eigen::MatrixXd jtj = jac.transpose() * jac;
+      const Eigen::VectorXd jtr = jac.transpose() * r;
+      bool improved = false;
+      for (int tries = 0; tries < 8 && !improved; ++tries) {
+        Eigen::MatrixXd damped = jtj;
+        damped.diagonal() *= 1.0 + lambda;
+        const Eigen::VectorXd candidate = x0 + damped.ldlt().solve(jtr);
+        const double value = cost(candidate);
+        if (value < best) {
+          settled = (best - value) <= 1e-9 * best;
+          x0 = candidate;
+          best = value;
+          lambda = std::max(1e-9, lambda * 0.3);
+          improved = true;
+        } else {
+          lambda *= 10;
+        }
+      }
+      settled = settled || !improved;
+    }
+  }
+  c.x0 = x0;
+  if (!simulateFrom(sim, x0, u, range, c.yhat)) {
+    c.diverged = true;
+    c.fit = Eigen::VectorXd::Constant(y.rows(), -std::numeric_limits<double>::infinity());
+    c.rmse = Eigen::VectorXd::Constant(y.rows(), std::numeric_limits<double>::infinity());
+    return c;
+  }
+  c.fit = fitPercent(y, c.yhat);
+  c.rmse = rmse(y, c.yhat);
+  return c;
+}
+
+}  // namespace motorlab::ident

@@ -1,0 +1,78 @@
+// Friction-aware identification: the linear model of identify() with a friction and dead-band
+// term on its input side (the physics and the estimator that replays it are in
+// core/estimate/friction.hpp):
+//   u_eff = dz(u) − levelPositive   while the axis moves forward
+//   u_eff = dz(u) − levelNegative   while it moves backward
+//   u_eff = 0                       while it rests (friction balances the drive)
+// A Hammerstein-like grey box whose nonlinearity depends on the direction of motion. It is
+// fitted from the same experiments as the linear model, where the measured motion (the speed
+// output, or the position's change) tells the direction of every sample:
+//   1. levels from the steady-state friction map, where the data hold the input long enough
+//      for the speed to settle (a slow staircase, the classic constant-velocity friction test):
+//      u = a v + levelPositive [v > 0] + levelNegative [v < 0]; else levels 0;
+//   2. the linear model on u_eff (identify());
+//   3. optionally (iterations > 0), with the model's dynamics fixed the output is linear in its
+//      gain, the two levels and the initial state: y = g G[dz(u) m] − g levelPositive G[s+]
+//      − g levelNegative G[s−] + O x0 (m: moving, s±: moving forward/backward), by linear least
+//      squares; then the model refined by prediction error (pemRefine) on the new u_eff; 3
+//      repeated. Data with no settled holds (closed-loop records) need these iterations.
+// The dead band is the driver's (a firmware or datasheet value): the experiments of the
+// paper's kind (|u| of 40..60 %) never enter it, so the data cannot tell it.
+//
+// A low-pass on the data (the paper smooths its speed) is applied here, after u_eff is formed
+// from the raw samples, to u_eff and y alike.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "core/estimate/friction.hpp"
+#include "core/ident/dataset.hpp"
+#include "core/ident/expected.hpp"
+#include "core/ident/pem.hpp"
+#include "core/ident/validate.hpp"
+
+namespace motorlab::ident {
+
+using FrictionModel = estimate::FrictionModel<double>;
+
+// Outputs as the estimator reads them: output 0 the position; output 1, if there is one, the
+// speed (else the direction comes from the position's change per sample).
+struct FrictionFitOptions {
+  IdentifyOptions identify;  // the linear part's fit (order, PEM settings)
+  double dead_band = 0;      // [input unit] the driver's, >= 0
+  // |speed| at or below which a sample counts as at rest [output unit/s]; 0: 1 % of the RMS.
+  double rest_speed = 0;
+  int iterations = 0;       // least squares of the levels + PEM, after the first fit
+  double lowpass_hz = 0;    // zero-phase Butterworth on u_eff and y; 0 = none
+  int lowpass_order = 2;
+};
+
+struct FrictionFit {
+  model::StateSpaceXd discrete;  // the linear part, identified on u_eff
+  model::StateSpaceXd continuous;
+  FrictionModel friction;
+  IdentifyResult first;          // the first linear fit (levels from the steady map, or 0)
+  bool steady_state = false;     // the levels started from the steady-state map
+  int steady_points = 0;         // settled holds found for it
+  Eigen::VectorXd fit;           // [%] per output: simulateWithFriction on the estimation data
+  int iterations = 0;
+};
+
+// The effective input of measured data: direction from the measured motion. Columns of u;
+// `moving_sign` (optional) gets +1 / -1 / 0 per sample.
+Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
+                               const FrictionFitOptions& options,
+                               Eigen::VectorXd* moving_sign = nullptr);
+
+Expected<FrictionFit> identifyWithFriction(const Dataset& d, const FrictionFitOptions& options = {});
+
+// The friction-aware model simulated on u (1 x N) with its own stick logic; fit and RMSE against
+// y as compare() gives them. The initial state: with estimate_x0, the one whose simulation is
+// closest to y (Gauss-Newton on the simulation error from the linear part's least-squares x0
+// for the input the measured motion implies), as compare() estimates a linear model's; else at
+// rest at the first measured position.
+Expected<Comparison> simulateWithFriction(const model::StateSpaceXd& discrete,
+                                          const FrictionModel& friction, const Eigen::MatrixXd& u,
+                                          const Eigen::MatrixXd& y, bool estimate_x0 = true);
+
+}  // namespace motorlab::ident
