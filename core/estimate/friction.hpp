@@ -190,12 +190,11 @@ class FrictionEstimator {
     if (!model::choleskyInPlace(normal)) return Status::fail(ErrorCode::kSingular, "friction estimator: the model's rest state is not unique (is the position observable?)");
     model::choleskySolveInPlace(normal, rhs);
     w = rhs;
-    StateVector residual(n);
-    residual.noalias() = m.A.lazyProduct(w);
-    residual -= w;
+    // |(A − I) w| by coefficients, lazily (no temporary).
+    const Scalar residual = shifted.lazyProduct(w).cwiseAbs().maxCoeff();
     const Scalar scale = w.cwiseAbs().maxCoeff();
     const Scalar p = m.C.row(0).dot(w);
-    if (!w.allFinite() || !(std::fabs(p - Scalar(1)) < Scalar(1e-2)) || !(residual.cwiseAbs().maxCoeff() <= Scalar(1e-3) * scale)) {
+    if (!w.allFinite() || !(std::fabs(p - Scalar(1)) < Scalar(1e-2)) || !(residual <= Scalar(1e-3) * scale)) {
       return Status::fail(ErrorCode::kInvalidArgument, "friction estimator: the model has no position integrator (no eigenvalue at z = 1)");
     }
     return Status::success();

@@ -134,10 +134,15 @@ TEST(FrictionEstimator, RejectsWhatItCannotRun) {
   stable.A *= 0.9;  // no eigenvalue at z = 1: no rest state
   s = e.setup(stable, rigFriction());
   EXPECT_NE(std::strstr(s.message, "integrator"), nullptr) << s.message;
-  Model twoInputs = rigModel();
+  // Two inputs (only a host model with dynamic sizes can hold them).
+  est::FrictionEstimator<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic> host;
+  model::StateSpaceXd twoInputs;
+  twoInputs.A = rigModel().A;
   twoInputs.B = Eigen::MatrixXd::Ones(3, 2);
+  twoInputs.C = rigModel().C;
   twoInputs.D = Eigen::MatrixXd::Zero(2, 2);
-  EXPECT_EQ(e.setup(twoInputs, rigFriction()).code, ErrorCode::kDimensionMismatch);
+  twoInputs.ts = 0.02;
+  EXPECT_EQ(host.setup(twoInputs, rigFriction()).code, ErrorCode::kDimensionMismatch);
   ASSERT_TRUE(e.setup(rigModel(), rigFriction()).ok());
   EXPECT_EQ(e.propagate(duty(NAN)).code, ErrorCode::kNotFinite);
 }
