@@ -1,0 +1,447 @@
+#include "core/sim/rig.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "core/estimate/kalman.hpp"
+#include "core/estimate/sensorless.hpp"
+#include "core/ident/friction.hpp"
+#include "core/ident/pem.hpp"
+#include "core/ident/preprocess.hpp"
+#include "core/mpc/mpc.hpp"
+#include "core/signal/metrics.hpp"
+
+namespace motorlab::sim {
+
+namespace {
+
+using Mpc = mpc::DeviceMpc;
+using DeviceModel = Mpc::Model;
+constexpr int kNx = Mpc::kMaxNx, kNu = Mpc::kMaxNu, kNy = Mpc::kMaxNy;
+constexpr float kTsF = 0.02f;
+
+ident::Error fail(const Status& s, const char* where) {
+  return ident::makeError(s.code, std::string(where) + ": " + s.message);
+}
+
+// SET_MODEL carries floats: the device's model.
+DeviceModel toDevice(const model::StateSpaceXd& d) {
+  DeviceModel m;
+  m.A = d.A.cast<float>();
+  m.B = d.B.cast<float>();
+  m.C = d.C.cast<float>();
+  m.D = Eigen::MatrixXf::Zero(d.ny(), d.nu());
+  m.ts = static_cast<float>(d.ts);
+  return m;
+}
+
+// The device's encoder reading: relative to the run's start, wrap-safe, in float.
+struct Encoder {
+  std::int32_t start = 0, last = 0;
+  float metresPerCount = 0;
+  float position = 0, speed = 0;
+  void begin(const Rig& rig) {
+    start = last = rig.encoderCounts();
+    metresPerCount = static_cast<float>(rig.metresPerCount());
+    position = speed = 0;
+  }
+  void read(const Rig& rig) {
+    const std::int32_t counts = rig.encoderCounts();
+    const auto delta = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(last));
+    const auto since = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(start));
+    last = counts;
+    position = static_cast<float>(since) * metresPerCount;
+    speed = static_cast<float>(delta) * metresPerCount / kTsF;
+  }
+};
+
+// The bridge off for `seconds`: the mean current read meanwhile is the sensor's offset [A].
+double restAndCalibrate(Rig& rig, const SenseScale& scale, double seconds,
+                        estimate::CurrentEstimator<float, kNx, kNu, kNy>* estimator) {
+  const auto n = static_cast<int>(std::lround(seconds / kTs));
+  double sum = 0;
+  for (int k = 0; k < n; ++k) {
+    rig.step(0.0, kTs);
+    const double amps = scale.amps(rig.currentSenseCode());
+    sum += amps;
+    if (estimator != nullptr) estimator->observeOffset(static_cast<float>(amps));
+  }
+  return n > 0 ? sum / n : 0.0;
+}
+
+// The current estimator's R at rest: its calibration duty for `periods`, the first one (the
+// current's rise) not used, then the bridge off for a period.
+Status calibrateResistance(Rig& rig, const SenseScale& scale, int periods,
+                           estimate::CurrentEstimator<float, kNx, kNu, kNy>& estimator) {
+  const float duty = estimator.calibrationDuty();
+  if (duty == 0.0f || periods < 2) return Status::success();
+  for (int k = 0; k < periods; ++k) {
+    rig.step(static_cast<double>(duty), kTs);
+    if (k == 0) continue;
+    const auto amps = static_cast<float>(scale.amps(rig.currentSenseCode()));
+    const auto volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
+    if (const Status s = estimator.observeCalibration(amps, volts, duty); !s.ok()) return s;
+  }
+  rig.step(0.0, kTs);
+  return Status::success();
+}
+
+}  // namespace
+
+SenseScale SenseScale::nominal(const plant::PlantParams<double>& p) {
+  SenseScale s;
+  s.currentGain = p.currentSenseGain;
+  s.currentOffset = p.currentSenseOffset;
+  s.supplyRatio = p.supplySenseRatio;
+  s.adcReference = p.adcReference;
+  s.adcBits = p.adcBits;
+  return s;
+}
+
+double SenseScale::amps(double code) const {
+  return (code * adcReference / static_cast<double>(1u << adcBits) - currentOffset) / currentGain;
+}
+
+double SenseScale::currentRange() const {
+  return std::min(currentOffset, adcReference - currentOffset) / currentGain;
+}
+
+double SenseScale::volts(double code) const {
+  return code * adcReference / static_cast<double>(1u << adcBits) / supplyRatio;
+}
+
+const char* estimatorName(Estimator e) {
+  switch (e) {
+    case Estimator::kSensorless: return "sensorless";
+    case Estimator::kFriction: return "friction";
+    case Estimator::kCurrent: return "current";
+    case Estimator::kKalman: return "kalman";
+  }
+  return "unknown";
+}
+
+std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_t seed) {
+  signal::ExcitationSpec<float> pwm;  // app/workflow replicate's estimation experiment
+  pwm.minAmplitude = 40.0f;
+  pwm.amplitude = 60.0f;
+  pwm.seed = seed;
+  pwm.duration = 60.0f;
+  signal::ExcitationSpec<float> friction;
+  friction.kind = signal::ExcitationKind::kSteps;
+  friction.amplitude = 25.0f;
+  friction.steps = 10;
+  friction.holdMin = 50;
+  friction.duration = 4.0f * 10.0f * 50.0f * kTsF;  // 0 -> +25 -> -25 -> 0
+  signal::ExcitationSpec<float> deadBand = friction;
+  deadBand.amplitude = 6.0f;
+  deadBand.steps = 60;
+  deadBand.holdMin = 4;
+  deadBand.duration = 4.0f * 60.0f * 4.0f * kTsF;
+  return {pwm, friction, deadBand};
+}
+
+ident::Expected<Recording> recordExperiment(Rig& rig,
+                                            const std::vector<signal::ExcitationSpec<float>>& segments,
+                                            const SenseScale& scale, double restSeconds) {
+  if (segments.empty()) return ident::makeError(ErrorCode::kInvalidArgument, "experiment: no excitation segment");
+  std::vector<signal::Excitation<float>> excitations(segments.size());
+  Eigen::Index n = 0;
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    if (const Status s = excitations[i].reset(segments[i]); !s.ok()) return fail(s, "experiment");
+    n += excitations[i].totalSamples();
+  }
+  if (!(restSeconds >= 0)) return ident::makeError(ErrorCode::kInvalidArgument, "experiment: restSeconds must be >= 0");
+  const double offset = restAndCalibrate(rig, scale, restSeconds, nullptr);
+  Recording rec;
+  ident::Dataset& d = rec.motion;
+  d.ts = kTs;
+  d.time.resize(n);
+  d.u.resize(1, n);
+  d.y.resize(2, n);
+  d.inputs = {{"duty", "%"}};
+  d.outputs = {{"position", "m"}, {"speed", "m/s"}};
+  d.setMeta("source", "excitation (core/sim)");
+  d.setMeta("seed", std::to_string(segments.front().seed));
+  rec.currentRange = scale.currentRange();
+  rec.current.resize(n);
+  rec.supply.resize(n);
+  Encoder encoder;
+  encoder.begin(rig);
+  std::size_t segment = 0;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    encoder.read(rig);
+    while (excitations[segment].finished()) ++segment;
+    if (excitations[segment].index() == 0) rec.segmentStarts.push_back(k);
+    float u = excitations[segment].next();
+    if (!std::isfinite(u)) u = 0.0f;
+    u = std::clamp(u, -100.0f, 100.0f);
+    d.time[k] = static_cast<double>(k) * kTs;
+    d.u(0, k) = u;
+    d.y(0, k) = encoder.position;
+    d.y(1, k) = encoder.speed;
+    rec.current[k] = scale.amps(rig.currentSenseCode()) - offset;
+    rec.supply[k] = scale.volts(rig.supplySenseCode());
+    rig.step(static_cast<double>(u), kTs);
+  }
+  return rec;
+}
+
+ident::Expected<RigModels> identifyRig(const Recording& estimation, const RigIdentifyOptions& options) {
+  RigModels out;
+  // The replication's linear model (app/workflow identifyModel) on the first segment.
+  ident::Dataset smoothed = estimation.motion;
+  if (estimation.segmentStarts.size() > 1) {
+    auto first = ident::trim(estimation.motion, 0, estimation.segmentStarts[1]);
+    if (!first.ok()) return first.error();
+    smoothed = first.value();
+  }
+  if (options.smoothHz > 0) {
+    if (const ident::Error e = ident::lowpassDataset(smoothed, 2, options.smoothHz); e.code != ErrorCode::kOk) return e;
+  }
+  ident::IdentifyOptions io;
+  io.order = options.order;
+  if (!options.linearHorizons.empty()) {
+    io.horizons = options.linearHorizons;
+    io.weightings = {ident::Weighting::kMoesp};
+  }
+  if (options.linearPemIterations > 0) io.pem.max_iterations = options.linearPemIterations;
+  auto linear = ident::identify(smoothed, io);
+  if (!linear.ok()) return ident::makeError(linear.error().code, "linear fit: " + linear.error().message);
+  out.linear = linear.value().discrete();
+
+  ident::MotorFitOptions mo;
+  mo.ts = estimation.motion.ts;
+  mo.estimate_dead_band = options.deadBand < 0;
+  mo.dead_band = std::max(0.0, options.deadBand);
+  mo.current_range = estimation.currentRange;
+  auto motor = ident::fitMotor(estimation.motion.u.row(0).transpose(), estimation.supply,
+                               estimation.current, estimation.motion.y.row(1).transpose(), mo);
+  if (!motor.ok()) return motor.error();
+  out.motor = motor.value();
+
+  ident::FrictionFitOptions fo;
+  fo.identify.order = options.order;
+  fo.dead_band = out.motor.dead_band;
+  fo.lowpass_hz = options.smoothHz;
+  fo.iterations = options.frictionIterations;
+  if (!options.frictionHorizons.empty()) {
+    fo.identify.horizons = options.frictionHorizons;
+    fo.identify.weightings = {ident::Weighting::kMoesp};
+  }
+  if (options.frictionPemIterations > 0) fo.identify.pem.max_iterations = options.frictionPemIterations;
+  auto friction = ident::identifyWithFriction(estimation.motion, fo);
+  if (!friction.ok()) return friction.error();
+  out.frictionLinear = friction.value().discrete;
+  out.friction = friction.value().friction;
+  return out;
+}
+
+struct DeviceLoop::Parts {
+  Mpc mpc;
+  Mpc::Config config;
+  DeviceModel model;
+  estimate::SensorlessEstimator<float, kNx, kNu, kNy> sensorless;
+  estimate::KalmanEstimator<float, kNx, kNu, kNy> kalman;
+  estimate::FrictionEstimator<float, kNx, kNu, kNy> friction;
+  estimate::CurrentEstimator<float, kNx, kNu, kNy> current;
+};
+
+DeviceLoop::DeviceLoop() : parts_(std::make_unique<Parts>()) {}
+DeviceLoop::~DeviceLoop() = default;
+
+ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator) {
+  configured_ = false;
+  Parts& p = *parts_;
+  p.model = toDevice(estimator == Estimator::kFriction ? models.frictionLinear : models.linear);
+  Mpc::Config& c = p.config;
+  c = Mpc::Config{};
+  c.np = 30;
+  c.nc = 4;
+  c.outputWeight = Mpc::OutputVector::Zero(p.model.ny());
+  c.outputWeight[0] = 1.0f;
+  c.inputWeight = 0.1f;
+  c.uMin = Mpc::InputVector::Constant(1, -100.0f);
+  c.uMax = Mpc::InputVector::Constant(1, 100.0f);
+  c.duMin = Mpc::InputVector::Constant(1, -100.0f);
+  c.duMax = Mpc::InputVector::Constant(1, 100.0f);
+  c.maxIterations = 100;
+  c.tolerance = 1e-4f;
+  if (const Status s = p.mpc.setup(p.model, c); !s.ok()) return fail(s, "mpc");
+  switch (estimator) {
+    case Estimator::kSensorless:
+      if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "sensorless");
+      break;
+    case Estimator::kKalman: {
+      // The device's SET_ESTIMATOR defaults (firmware/app configureEstimator).
+      estimate::KalmanConfig<float, kNy> kc;
+      kc.measuredOutputs = 1;
+      kc.inputNoiseVariance = 1e-4f;
+      kc.stateNoiseVariance = 1e-8f;
+      kc.measurementNoiseVariance.setConstant(1, 1e-6f);
+      kc.maxIterations = 5000;
+      kc.tolerance = 1e-6f;
+      if (const Status s = p.kalman.setup(p.model, kc); !s.ok()) return fail(s, "kalman");
+      break;
+    }
+    case Estimator::kFriction: {
+      estimate::FrictionModel<float> f;
+      f.deadBand = static_cast<float>(models.friction.deadBand);
+      f.levelPositive = static_cast<float>(models.friction.levelPositive);
+      f.levelNegative = static_cast<float>(models.friction.levelNegative);
+      if (const Status s = p.friction.setup(p.model, f); !s.ok()) return fail(s, "friction");
+      break;
+    }
+    case Estimator::kCurrent: {
+      estimate::CurrentEstimatorConfig<float, kNy> cc;
+      cc.motor.resistance = static_cast<float>(models.motor.resistance);
+      cc.motor.inductance = static_cast<float>(models.motor.inductance);
+      cc.motor.backEmf = static_cast<float>(models.motor.back_emf);
+      cc.motor.deadBand = static_cast<float>(models.motor.dead_band);
+      cc.motor.holdDutyPositive = static_cast<float>(models.friction.levelPositive);
+      cc.motor.holdDutyNegative = static_cast<float>(models.friction.levelNegative);
+      cc.tolerance = 1e-6f;
+      if (const Status s = p.current.setup(p.model, cc); !s.ok()) return fail(s, "current");
+      break;
+    }
+  }
+  estimator_ = estimator;
+  configured_ = true;
+  return {};
+}
+
+ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const SenseScale& scale) {
+  if (!configured_) return ident::makeError(ErrorCode::kNotSetUp, "run: the loop is not configured");
+  if (const Status s = signal::validate(o.reference); !s.ok()) return fail(s, "run");
+  if (!(o.duration > 0) || !std::isfinite(o.duration)) return ident::makeError(ErrorCode::kInvalidArgument, "run: duration must be finite and > 0");
+  if (!(o.restSeconds >= 0)) return ident::makeError(ErrorCode::kInvalidArgument, "run: restSeconds must be >= 0");
+  Parts& p = *parts_;
+  const Estimator e = estimator_;
+  // The start of a run (firmware/app beginRun): the estimate from rest at x = 0.
+  switch (e) {
+    case Estimator::kSensorless:
+      if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "run: sensorless");
+      break;
+    case Estimator::kKalman: p.kalman.reset(); break;
+    case Estimator::kFriction: p.friction.reset(); break;
+    case Estimator::kCurrent: p.current.restart(); break;
+  }
+  restAndCalibrate(rig, scale, o.restSeconds, e == Estimator::kCurrent ? &p.current : nullptr);
+  if (e == Estimator::kCurrent) {
+    if (const Status s = calibrateResistance(rig, scale, o.calibrationPeriods, p.current); !s.ok()) return fail(s, "run: calibration");
+  }
+  Encoder encoder;
+  encoder.begin(rig);
+  p.mpc.reset();
+  p.mpc.setLastInput(Mpc::InputVector::Constant(1, 0.0f));
+
+  const auto steps = static_cast<std::size_t>(std::lround(o.duration / kTs));
+  const int ny = p.model.ny();
+  RunTrace trace;
+  for (auto* v : {&trace.t, &trace.reference, &trace.encoder, &trace.estimate, &trace.duty, &trace.current}) v->reserve(steps);
+  Mpc::OutputVector meas(1);
+  Mpc::OutputVector r = Mpc::OutputVector::Zero(ny);
+  Mpc::PredVector trajectory;
+  Mpc::Result result;
+  Mpc::InputVector uv(1);
+  for (std::size_t k = 0; k < steps; ++k) {
+    encoder.read(rig);
+    const double amps = scale.amps(rig.currentSenseCode());
+    if (e == Estimator::kKalman) {
+      meas[0] = encoder.position;
+      if (const Status s = p.kalman.correct(meas); !s.ok()) return fail(s, "run: kalman");
+    } else if (e == Estimator::kCurrent) {
+      const auto volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
+      if (const Status s = p.current.correct(static_cast<float>(amps), volts); !s.ok()) return fail(s, "run: current");
+    }
+    const Mpc::StateVector* dx = nullptr;
+    const Mpc::OutputVector* y = nullptr;
+    switch (e) {
+      case Estimator::kSensorless: dx = &p.sensorless.delta(); y = &p.sensorless.output(); break;
+      case Estimator::kKalman: dx = &p.kalman.delta(); y = &p.kalman.output(); break;
+      case Estimator::kFriction: dx = &p.friction.delta(); y = &p.friction.output(); break;
+      case Estimator::kCurrent: dx = &p.current.delta(); y = &p.current.output(); break;
+    }
+    if (!dx->allFinite() || !y->allFinite()) return ident::makeError(ErrorCode::kNotFinite, std::string("run: the ") + estimatorName(e) + " estimate diverged");
+    const auto index = static_cast<std::uint32_t>(k);
+    const float reference = signal::referenceAt(o.reference, static_cast<float>(index) * kTsF);
+    Status s;
+    if (o.preview) {
+      trajectory.setZero(p.mpc.np() * ny);
+      for (int i = 0; i < p.mpc.np(); ++i) {
+        trajectory[i * ny] = signal::referenceAt(o.reference, static_cast<float>(index + 1u + static_cast<std::uint32_t>(i)) * kTsF);
+      }
+      s = p.mpc.stepPreview(*dx, *y, trajectory, result);
+    } else {
+      r[0] = reference;
+      s = p.mpc.step(*dx, *y, r, result);
+    }
+    if (!s.ok()) return fail(s, "run: mpc step");
+    float u = result.u[0];
+    if (!std::isfinite(u)) u = 0.0f;
+    u = std::clamp(u, p.config.uMin[0], p.config.uMax[0]);
+    p.mpc.setLastInput(Mpc::InputVector::Constant(1, u));
+
+    trace.t.push_back(static_cast<double>(k) * kTs);
+    trace.reference.push_back(reference);
+    trace.encoder.push_back(encoder.position);
+    trace.estimate.push_back((*y)[0]);
+    trace.duty.push_back(u);
+    trace.current.push_back(amps);
+    if (e == Estimator::kCurrent) {
+      trace.resistance.push_back(p.current.resistance());
+      trace.emfSpeed.push_back(p.current.backEmfSpeed());
+    }
+
+    uv[0] = u;
+    switch (e) {
+      case Estimator::kSensorless: s = p.sensorless.propagate(uv); break;
+      case Estimator::kKalman: s = p.kalman.propagate(uv); break;
+      case Estimator::kFriction: s = p.friction.propagate(uv); break;
+      case Estimator::kCurrent: s = p.current.propagate(uv); break;
+    }
+    if (!s.ok()) return fail(s, "run: propagate");
+    rig.step(static_cast<double>(u), kTs);
+  }
+  return trace;
+}
+
+ident::Expected<RunTrace> runClosedLoop(Rig& rig, const RigModels& models, Estimator estimator,
+                                        const RunOptions& options, const SenseScale& scale) {
+  DeviceLoop loop;
+  if (ident::Error e = loop.configure(models, estimator); e.code != ErrorCode::kOk) return e;
+  return loop.run(rig, options, scale);
+}
+
+double stepFinalError(const RunTrace& trace, double target) {
+  const auto m = signal::stepMetrics(trace.encoder.data(), trace.encoder.size(), kTs, 0.0, target);
+  return m.finalError;
+}
+
+double trackingRms(const RunTrace& trace, double skipSeconds) {
+  const auto n = trace.encoder.size();
+  const auto skip = std::min<std::size_t>(n, static_cast<std::size_t>(std::lround(skipSeconds / kTs)));
+  return signal::rmsError(trace.encoder.data(), trace.reference.data(), n, skip);
+}
+
+double estimateRms(const RunTrace& trace) {
+  return signal::rmsError(trace.estimate.data(), trace.encoder.data(), trace.estimate.size());
+}
+
+double driftPerMinute(const RunTrace& trace, double period) {
+  const auto n = trace.encoder.size();
+  const auto m = static_cast<std::size_t>(std::lround(period / kTs));
+  if (m == 0 || n < 2 * m) return 0.0;
+  const auto meanError = [&](std::size_t from) {
+    double sum = 0;
+    for (std::size_t k = from; k < from + m; ++k) sum += trace.estimate[k] - trace.encoder[k];
+    return sum / static_cast<double>(m);
+  };
+  const std::size_t lastStart = (n / m - 1) * m;
+  const double minutes = static_cast<double>(lastStart) * kTs / 60.0;
+  return std::fabs(meanError(lastStart) - meanError(0)) / minutes;
+}
+
+}  // namespace motorlab::sim

@@ -1,0 +1,101 @@
+// The rigs of issue 14's "Must show", identified once per process, and the runs it scores: the
+// device's control period (core/sim) with the Table 1 MPC, judged by the encoder. Shared by the
+// test (test_core_sim) and the full report with 10-minute drifts (bench_estimators).
+#pragma once
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "core/plant/preset_json.hpp"
+#include "core/sim/rig.hpp"
+
+namespace motorlab::sim::test {
+
+// The mismatch of the Must show: the rig's R 20 % above the identified value and a 50 mA offset
+// on the current sensor (calibrated away at rest before each run).
+inline constexpr double kMismatchR = 1.2;
+inline constexpr double kMismatchOffsetA = 0.05;
+
+struct IdentifiedRig {
+  plant::PlantParams<double> params;  // as the preset states
+  SenseScale scale;                   // the sensors' nominal constants
+  RigModels models;
+};
+
+// The preset (resources/plants/NAME.json), its identification experiment run on it and the
+// models fitted to it; `quick` fits the linear models with one subspace candidate and 3 PEM
+// iterations (debug builds: the replication's full search takes minutes under ASan).
+inline const IdentifiedRig& identified(const std::string& preset, bool quick) {
+  static std::map<std::string, std::unique_ptr<IdentifiedRig>> cache;
+  const std::string key = preset + (quick ? ":quick" : "");
+  if (auto it = cache.find(key); it != cache.end()) return *it->second;
+  auto p = plant::loadPreset(std::string(MOTORLAB_RESOURCES_DIR) + "/plants/" + preset + ".json");
+  if (!p.ok()) throw std::runtime_error(p.error().toString());
+  auto rig = std::make_unique<IdentifiedRig>();
+  rig->params = p.value().params;
+  rig->scale = SenseScale::nominal(rig->params);
+  Rig plant;
+  if (!plant.configure(rig->params).ok()) throw std::runtime_error(preset + ": bad plant");
+  auto rec = recordExperiment(plant, identificationExperiment(), rig->scale);
+  if (!rec.ok()) throw std::runtime_error(rec.error().message);
+  RigIdentifyOptions o;
+  if (quick) {
+    o.linearHorizons = {15};
+    o.linearPemIterations = 3;
+    o.frictionPemIterations = 3;
+  }
+  auto models = identifyRig(rec.value(), o);
+  if (!models.ok()) throw std::runtime_error(preset + ": " + models.error().message);
+  rig->models = models.value();
+  return *cache.emplace(key, std::move(rig)).first->second;
+}
+
+inline plant::PlantParams<double> mismatched(const plant::PlantParams<double>& p) {
+  plant::PlantParams<double> m = p;
+  m.R *= kMismatchR;
+  m.currentSenseOffset += kMismatchOffsetA * m.currentSenseGain;
+  return m;
+}
+
+// One run from rest on a fresh rig with the given parameters, the loop configured afresh (so an
+// adapted R never carries over from another run).
+inline RunTrace run(const IdentifiedRig& rig, const plant::PlantParams<double>& params,
+                    Estimator estimator, const RunOptions& options) {
+  DeviceLoop loop;
+  if (ident::Error e = loop.configure(rig.models, estimator); e.code != ErrorCode::kOk) {
+    throw std::runtime_error(e.message);
+  }
+  Rig plant;
+  if (!plant.configure(params).ok()) throw std::runtime_error("bad plant");
+  auto trace = loop.run(plant, options, rig.scale);
+  if (!trace.ok()) throw std::runtime_error(trace.error().message);
+  return trace.value();
+}
+
+// A step of `metres`, 15 s (the replication's): its final error, encoder − target [m].
+inline double stepError(const IdentifiedRig& rig, const plant::PlantParams<double>& params,
+                        Estimator estimator, double metres) {
+  RunOptions o;
+  o.reference.amplitude = static_cast<float>(metres);
+  o.duration = 15.0;
+  return stepFinalError(run(rig, params, estimator, o), metres);
+}
+
+// The 2 m, 10 s sine with preview over `seconds` (the replication's is 30 s).
+inline RunTrace sine(const IdentifiedRig& rig, const plant::PlantParams<double>& params,
+                     Estimator estimator, double seconds) {
+  RunOptions o;
+  o.reference.kind = signal::ReferenceKind::kSine;
+  o.reference.amplitude = 2.0f;
+  o.reference.period = 10.0f;
+  o.preview = true;
+  o.duration = seconds;
+  return run(rig, params, estimator, o);
+}
+
+inline constexpr double kStepSizes[] = {0.2, 0.5, 1.0, 2.0, 5.0};
+
+}  // namespace motorlab::sim::test
