@@ -1,1 +1,8 @@
-motorlab_add_bench(bench_core SOURCES bench_core.cpp LIBS motorlab_core_host)
+motorlab_add_bench(bench_core SOURCES bench_core.cpp bench_estimator_steps.cpp LIBS motorlab_core_host)
+
+# Issue 14's Must show in full (10-minute drifts on every rig): a report, not a benchmark timer.
+add_executable(estimators_report estimators_report.cpp)
+target_link_libraries(estimators_report PRIVATE motorlab_sim motorlab_plant_preset motorlab_warnings)
+target_include_directories(estimators_report PRIVATE "${PROJECT_SOURCE_DIR}/tests/core/sim")
+target_compile_definitions(estimators_report PRIVATE
+                           MOTORLAB_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
