@@ -1,4 +1,5 @@
-motorlab_add_bench(bench_core SOURCES bench_core.cpp bench_estimator_steps.cpp LIBS motorlab_core_host)
+motorlab_add_bench(bench_core SOURCES bench_core.cpp bench_estimator_steps.cpp bench_plant_sensing.cpp
+                   LIBS motorlab_core_host)
 
 # Issue 14's Must show in full (10-minute drifts on every rig): a report, not a benchmark timer.
 add_executable(estimators_report estimators_report.cpp)
