@@ -213,7 +213,7 @@ TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
 
 // Issue 14, Must show 6. NOT MET, so disabled (run with --gtest_also_run_disabled_tests): in
 // open-loop simulation of closed-loop data the stick-slip model's fit swings by tens of points
-// for level changes of 0.05 (measured 2026-12-14: linear 94.19 %, friction-aware 93.59 %).
+// for level changes of 0.05 (measured 2026-12-15: linear 94.19 %, friction-aware 93.59 %; BENCHMARKS.md).
 TEST(FrictionFitEmps, DISABLED_BeatsTheLinearFitOnTheValidationRun) {
   const EmpsFits f = empsValidation();
   EXPECT_GT(f.friction, f.linear);
