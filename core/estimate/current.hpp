@@ -25,8 +25,8 @@
 // by least squares with exponential forgetting. The current sensor's offset is calibrated at
 // rest with the bridge off (observeOffset()).
 //
-// Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) -> propagate(u(k)),
-// where ī(k) and supply(k) are the means over the period that u(k-1) drove.
+// Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) ->
+// propagate(u(k)), where ī(k) and supply(k) are the means over the period that u(k-1) drove.
 #pragma once
 
 #include <cmath>
@@ -69,8 +69,8 @@ struct CurrentEstimatorConfig {
   bool adaptResistance = true;
   Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
   Scalar resistancePriorWeight = Scalar(0.25);  // [A²] weight of the identified R, > 0
-  Scalar minAdaptCurrent = Scalar(0.2);        // [A] smaller rest currents do not adapt R
-  int maxIterations = 20000;                   // Riccati iteration (setup only)
+  Scalar minAdaptCurrent = Scalar(0.2);         // [A] smaller rest currents do not adapt R
+  int maxIterations = 20000;                    // Riccati iteration (setup only)
   Scalar tolerance = Scalar(1e-9);
 };
 
@@ -89,24 +89,69 @@ class CurrentEstimator {
   // identified and the sensor's offset cleared. On failure nothing changes.
   Status setup(const Model& discrete, const Config& config) {
     const MotorConstants<Scalar>& m = config.motor;
-    if (discrete.nu() != 1 || discrete.ny() < 2) return Status::fail(ErrorCode::kDimensionMismatch, "current estimator: the model needs one input (duty) and outputs position and speed");
-    const Scalar all[] = {m.resistance, m.inductance, m.backEmf, m.deadBand, m.holdDutyPositive, m.holdDutyNegative, config.currentNoise, config.positionNoiseVariance, config.resistanceTolerance, config.holdMargin, config.breakawayCurrentFraction, config.resistanceMemory, config.resistancePriorWeight, config.minAdaptCurrent};
+    if (discrete.nu() != 1 || discrete.ny() < 2)
+      return Status::fail(
+          ErrorCode::kDimensionMismatch,
+          "current estimator: the model needs one input (duty) and outputs position and speed");
+    const Scalar all[] = {m.resistance,
+                          m.inductance,
+                          m.backEmf,
+                          m.deadBand,
+                          m.holdDutyPositive,
+                          m.holdDutyNegative,
+                          config.currentNoise,
+                          config.positionNoiseVariance,
+                          config.resistanceTolerance,
+                          config.holdMargin,
+                          config.breakawayCurrentFraction,
+                          config.resistanceMemory,
+                          config.resistancePriorWeight,
+                          config.minAdaptCurrent};
     for (Scalar v : all) {
-      if (!std::isfinite(v)) return Status::fail(ErrorCode::kNotFinite, "current estimator: a constant is NaN or inf");
+      if (!std::isfinite(v))
+        return Status::fail(ErrorCode::kNotFinite, "current estimator: a constant is NaN or inf");
     }
-    if (!(m.resistance > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.resistance must be > 0");
-    if (m.inductance < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.inductance must be >= 0");
-    if (!(m.backEmf > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.backEmf must be > 0");
-    if (m.deadBand < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.deadBand must be >= 0");
-    if (m.holdDutyNegative > m.holdDutyPositive) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: motor.holdDutyNegative must not exceed holdDutyPositive");
-    if (!(config.currentNoise > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: currentNoise must be > 0");
-    if (!(config.positionNoiseVariance > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: positionNoiseVariance must be > 0");
-    if (config.resistanceTolerance < Scalar(0) || config.resistanceTolerance >= Scalar(1)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: resistanceTolerance must be within [0, 1)");
-    if (config.holdMargin < Scalar(0) || config.holdMargin >= Scalar(0.5)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: holdMargin must be within [0, 0.5)");
-    if (!(config.breakawayCurrentFraction > Scalar(0)) || config.breakawayCurrentFraction > Scalar(1)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: breakawayCurrentFraction must be within (0, 1]");
-    if (!(config.resistanceMemory >= Scalar(1))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: resistanceMemory must be >= 1 sample");
-    if (!(config.resistancePriorWeight > Scalar(0))) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: resistancePriorWeight must be > 0");
-    if (config.minAdaptCurrent < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: minAdaptCurrent must be >= 0");
+    if (!(m.resistance > Scalar(0)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: motor.resistance must be > 0");
+    if (m.inductance < Scalar(0))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: motor.inductance must be >= 0");
+    if (!(m.backEmf > Scalar(0)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: motor.backEmf must be > 0");
+    if (m.deadBand < Scalar(0))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: motor.deadBand must be >= 0");
+    if (m.holdDutyNegative > m.holdDutyPositive)
+      return Status::fail(
+          ErrorCode::kInvalidArgument,
+          "current estimator: motor.holdDutyNegative must not exceed holdDutyPositive");
+    if (!(config.currentNoise > Scalar(0)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: currentNoise must be > 0");
+    if (!(config.positionNoiseVariance > Scalar(0)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: positionNoiseVariance must be > 0");
+    if (config.resistanceTolerance < Scalar(0) || config.resistanceTolerance >= Scalar(1))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: resistanceTolerance must be within [0, 1)");
+    if (config.holdMargin < Scalar(0) || config.holdMargin >= Scalar(0.5))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: holdMargin must be within [0, 0.5)");
+    if (!(config.breakawayCurrentFraction > Scalar(0)) ||
+        config.breakawayCurrentFraction > Scalar(1))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: breakawayCurrentFraction must be within (0, 1]");
+    if (!(config.resistanceMemory >= Scalar(1)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: resistanceMemory must be >= 1 sample");
+    if (!(config.resistancePriorWeight > Scalar(0)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: resistancePriorWeight must be > 0");
+    if (config.minAdaptCurrent < Scalar(0))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: minAdaptCurrent must be >= 0");
 
     KalmanConfig<Scalar, MaxNy> kc;
     kc.measuredOutputs = 2;
@@ -171,18 +216,27 @@ class CurrentEstimator {
 
   // A period at rest with `duty` applied since the period before (steady current): measures R.
   Status observeCalibration(Scalar current, Scalar supply, Scalar duty) {
-    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "current estimator: observeCalibration() before setup()");
-    if (!std::isfinite(current) || !std::isfinite(supply) || !std::isfinite(duty)) return Status::fail(ErrorCode::kNotFinite, "current estimator: current, supply or duty is NaN or inf");
+    if (!ready_)
+      return Status::fail(ErrorCode::kNotSetUp,
+                          "current estimator: observeCalibration() before setup()");
+    if (!std::isfinite(current) || !std::isfinite(supply) || !std::isfinite(duty))
+      return Status::fail(ErrorCode::kNotFinite,
+                          "current estimator: current, supply or duty is NaN or inf");
     const Scalar d = std::fabs(duty) < config_.motor.deadBand ? Scalar(0) : duty;
-    if (d < config_.motor.holdDutyNegative || d > config_.motor.holdDutyPositive) return Status::fail(ErrorCode::kInvalidArgument, "current estimator: the calibration duty is outside the hold band");
+    if (d < config_.motor.holdDutyNegative || d > config_.motor.holdDutyPositive)
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: the calibration duty is outside the hold band");
     learnResistance(supply * d / Scalar(100), current - offset_);
     return Status::success();
   }
 
   // Measurement update with the period's mean current [A, as read] and supply [V].
   Status correct(Scalar current, Scalar supply) {
-    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "current estimator: correct() before setup()");
-    if (!std::isfinite(current) || !std::isfinite(supply)) return Status::fail(ErrorCode::kNotFinite, "current estimator: current or supply is NaN or inf");
+    if (!ready_)
+      return Status::fail(ErrorCode::kNotSetUp, "current estimator: correct() before setup()");
+    if (!std::isfinite(current) || !std::isfinite(supply))
+      return Status::fail(ErrorCode::kNotFinite,
+                          "current estimator: current or supply is NaN or inf");
     const MotorConstants<Scalar>& m = config_.motor;
     const Scalar i = current - offset_;
     const Scalar d = lastDrive_;
@@ -192,7 +246,8 @@ class CurrentEstimator {
     const Scalar emf = supply * d / Scalar(100) - m.inductance * di / ts_;
     const Scalar v = (emf - resistance_ * i) / m.backEmf;
     // What noise and the allowed resistance error explain of a back-EMF speed at rest.
-    const Scalar still = Scalar(3) * speedSigma_ + config_.resistanceTolerance * std::fabs(emf) / m.backEmf;
+    const Scalar still =
+        Scalar(3) * speedSigma_ + config_.resistanceTolerance * std::fabs(emf) / m.backEmf;
     if (stuck_) {
       // Breaks away when the drive leaves the hold band and the current shows it: at rest
       // i = V/R, and the band's edge in current is level·supply/(100 R) with the R the levels
@@ -200,8 +255,10 @@ class CurrentEstimator {
       // current; and a back-EMF speed alone never counts, since from rest inertia forbids a
       // jump to speed.
       const bool beyond = d > m.holdDutyPositive || d < m.holdDutyNegative;
-      const Scalar edge = (d > Scalar(0) ? m.holdDutyPositive : m.holdDutyNegative) * supply / (Scalar(100) * m.resistance);
-      if (beyond && std::fabs(i) >= config_.breakawayCurrentFraction * std::fabs(edge) && i * d > Scalar(0)) {
+      const Scalar edge = (d > Scalar(0) ? m.holdDutyPositive : m.holdDutyNegative) * supply /
+                          (Scalar(100) * m.resistance);
+      if (beyond && std::fabs(i) >= config_.breakawayCurrentFraction * std::fabs(edge) &&
+          i * d > Scalar(0)) {
         stuck_ = false;
         direction_ = d > Scalar(0) ? 1 : -1;
       }
@@ -213,10 +270,11 @@ class CurrentEstimator {
       direction_ = -direction_;  // driven through zero speed without sticking
     }
     if (stuck_) {
-      // R is learned from periods at rest after the one that stopped (it still held motion)
-      // whose drive continued one from the period before: at a step from the dead band the
-      // electrical rise inside the period is not what L Δī/T describes.
-      if (restPeriods_ >= 1 && previousDrive_ != Scalar(0)) learnResistance(emf, i);
+      // R is learned from periods at rest after the one that stopped (it still held motion),
+      // driven and continuing a drive from the period before: across a step into or out of the
+      // dead band the electrical transient inside the period is not what L Δī/T describes.
+      if (restPeriods_ >= 1 && d != Scalar(0) && previousDrive_ != Scalar(0))
+        learnResistance(emf, i);
       ++restPeriods_;
       speed_ = Scalar(0);
     } else {
@@ -230,7 +288,8 @@ class CurrentEstimator {
 
   // Time update with the applied duty u(k) [%].
   Status propagate(const InputVector& u) {
-    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "current estimator: propagate() before setup()");
+    if (!ready_)
+      return Status::fail(ErrorCode::kNotSetUp, "current estimator: propagate() before setup()");
     if (const Status s = filter_.propagate(u); !s.ok()) return s;
     previousDrive_ = lastDrive_;
     lastDrive_ = std::fabs(u[0]) < config_.motor.deadBand ? Scalar(0) : u[0];
@@ -248,12 +307,19 @@ class CurrentEstimator {
   bool isSetUp() const { return ready_; }
 
  private:
-  // One period at rest: (V − L di/dt) = R i, by least squares with exponential forgetting.
+  // One period at rest: (V − L di/dt) = R i, by least squares with exponential forgetting. The
+  // estimate stays within [R/2, 2 R] of the identified R (copper's +0.4 %/K: 2 R is 250 K hotter)
+  // whatever a wrong sample claims.
   void learnResistance(Scalar volts, Scalar current) {
-    if (!config_.adaptResistance || !(std::fabs(current) >= config_.minAdaptCurrent) || volts == Scalar(0)) return;
+    if (!config_.adaptResistance || !(std::fabs(current) >= config_.minAdaptCurrent) ||
+        volts == Scalar(0))
+      return;
     rSum_ = forget_ * rSum_ + volts * current;
     iSum_ = forget_ * iSum_ + current * current;
-    resistance_ = rSum_ / iSum_;
+    const Scalar r0 = config_.motor.resistance;
+    const Scalar r = rSum_ / iSum_;
+    resistance_ =
+        r < Scalar(0.5) * r0 ? Scalar(0.5) * r0 : (r > Scalar(2) * r0 ? Scalar(2) * r0 : r);
   }
 
   Filter filter_;

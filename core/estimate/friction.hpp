@@ -44,9 +44,15 @@ struct FrictionModel {
 
 template <typename Scalar>
 [[nodiscard]] Status validate(const FrictionModel<Scalar>& f) {
-  if (!std::isfinite(f.deadBand) || !std::isfinite(f.levelPositive) || !std::isfinite(f.levelNegative)) return Status::fail(ErrorCode::kNotFinite, "friction: deadBand, levelPositive and levelNegative must be finite");
-  if (f.deadBand < Scalar(0)) return Status::fail(ErrorCode::kInvalidArgument, "friction: deadBand must be >= 0");
-  if (f.levelNegative > f.levelPositive) return Status::fail(ErrorCode::kInvalidArgument, "friction: levelNegative must not exceed levelPositive");
+  if (!std::isfinite(f.deadBand) || !std::isfinite(f.levelPositive) ||
+      !std::isfinite(f.levelNegative))
+    return Status::fail(ErrorCode::kNotFinite,
+                        "friction: deadBand, levelPositive and levelNegative must be finite");
+  if (f.deadBand < Scalar(0))
+    return Status::fail(ErrorCode::kInvalidArgument, "friction: deadBand must be >= 0");
+  if (f.levelNegative > f.levelPositive)
+    return Status::fail(ErrorCode::kInvalidArgument,
+                        "friction: levelNegative must not exceed levelPositive");
   return Status::success();
 }
 
@@ -65,8 +71,12 @@ class FrictionEstimator {
   // nothing changes.
   Status setup(const Model& discrete, const Friction& friction) {
     if (const Status s = model::validate(discrete); !s.ok()) return s;
-    if (!discrete.isDiscrete()) return Status::fail(ErrorCode::kInvalidArgument, "friction estimator: the model must be discrete (Ts > 0)");
-    if (discrete.nu() != 1) return Status::fail(ErrorCode::kDimensionMismatch, "friction estimator: the model must have one input (the duty)");
+    if (!discrete.isDiscrete())
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "friction estimator: the model must be discrete (Ts > 0)");
+    if (discrete.nu() != 1)
+      return Status::fail(ErrorCode::kDimensionMismatch,
+                          "friction estimator: the model must have one input (the duty)");
     if (const Status s = validate(friction); !s.ok()) return s;
     StateVector rest;
     if (const Status s = restDirection(discrete, rest); !s.ok()) return s;
@@ -95,8 +105,11 @@ class FrictionEstimator {
   // Restarts from a state x0 (a model state: moving if its speed is not zero). For simulations
   // from an estimated initial state; a run starts from reset().
   Status start(const StateVector& x0) {
-    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "friction estimator: start() before setup()");
-    if (x0.size() != model_.nx() || !x0.allFinite()) return Status::fail(ErrorCode::kDimensionMismatch, "friction estimator: x0 must have nx finite entries");
+    if (!ready_)
+      return Status::fail(ErrorCode::kNotSetUp, "friction estimator: start() before setup()");
+    if (x0.size() != model_.nx() || !x0.allFinite())
+      return Status::fail(ErrorCode::kDimensionMismatch,
+                          "friction estimator: x0 must have nx finite entries");
     x_ = x0;
     xPrev_ = x_;
     dx_.setZero(model_.nx());
@@ -111,13 +124,18 @@ class FrictionEstimator {
 
   // Advances one sample with the applied input u(k).
   Status propagate(const InputVector& u) {
-    if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "friction estimator: propagate() before setup()");
-    if (u.size() != 1) return Status::fail(ErrorCode::kDimensionMismatch, "friction estimator: u must have one entry");
-    if (!u.allFinite()) return Status::fail(ErrorCode::kNotFinite, "friction estimator: u has a NaN or inf entry");
+    if (!ready_)
+      return Status::fail(ErrorCode::kNotSetUp, "friction estimator: propagate() before setup()");
+    if (u.size() != 1)
+      return Status::fail(ErrorCode::kDimensionMismatch,
+                          "friction estimator: u must have one entry");
+    if (!u.allFinite())
+      return Status::fail(ErrorCode::kNotFinite, "friction estimator: u has a NaN or inf entry");
     const Scalar d = friction_.drive(u[0]);
     xPrev_ = x_;
     if (stuck_) {
-      const int breakaway = d > friction_.levelPositive ? 1 : (d < friction_.levelNegative ? -1 : 0);
+      const int breakaway =
+          d > friction_.levelPositive ? 1 : (d < friction_.levelNegative ? -1 : 0);
       if (breakaway == 0) {
         effectiveInput_ = Scalar(0);  // static friction balances the drive: nothing moves
       } else {
@@ -157,8 +175,8 @@ class FrictionEstimator {
   const Model& model() const { return model_; }
   const Friction& friction() const { return friction_; }
   bool stuck() const { return stuck_; }
-  int direction() const { return direction_; }  // +1 forward, -1 backward, 0 at rest
-  Scalar effectiveInput() const { return effectiveInput_; }  // u_eff of the last sample
+  int direction() const { return direction_; }                // +1 forward, -1 backward, 0 at rest
+  Scalar effectiveInput() const { return effectiveInput_; }   // u_eff of the last sample
   const StateVector& restDirection() const { return rest_; }  // w: the rest state at p = 1
   bool isSetUp() const { return ready_; }
 
@@ -187,15 +205,21 @@ class FrictionEstimator {
     normal.noalias() = shifted.transpose().lazyProduct(shifted);
     normal.noalias() += m.C.row(0).transpose().lazyProduct(m.C.row(0));
     model::BoundedMatrix<Scalar, MaxNx, 1> rhs = m.C.row(0).transpose();
-    if (!model::choleskyInPlace(normal)) return Status::fail(ErrorCode::kSingular, "friction estimator: the model's rest state is not unique (is the position observable?)");
+    if (!model::choleskyInPlace(normal))
+      return Status::fail(
+          ErrorCode::kSingular,
+          "friction estimator: the model's rest state is not unique (is the position observable?)");
     model::choleskySolveInPlace(normal, rhs);
     w = rhs;
     // |(A − I) w| by coefficients, lazily (no temporary).
     const Scalar residual = shifted.lazyProduct(w).cwiseAbs().maxCoeff();
     const Scalar scale = w.cwiseAbs().maxCoeff();
     const Scalar p = m.C.row(0).dot(w);
-    if (!w.allFinite() || !(std::fabs(p - Scalar(1)) < Scalar(1e-2)) || !(residual <= Scalar(1e-3) * scale)) {
-      return Status::fail(ErrorCode::kInvalidArgument, "friction estimator: the model has no position integrator (no eigenvalue at z = 1)");
+    if (!w.allFinite() || !(std::fabs(p - Scalar(1)) < Scalar(1e-2)) ||
+        !(residual <= Scalar(1e-3) * scale)) {
+      return Status::fail(
+          ErrorCode::kInvalidArgument,
+          "friction estimator: the model has no position integrator (no eigenvalue at z = 1)");
     }
     return Status::success();
   }

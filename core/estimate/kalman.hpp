@@ -64,7 +64,8 @@ class KalmanEstimator {
     // filter DARE). Structure-preserving doubling (E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A
     // structure-preserving doubling algorithm for continuous-time algebraic Riccati equations",
     // and its discrete form, Lin Alg Appl 396, 2005): with Ak = A', Gk = G, Hk = Qn,
-    //   W = I + Gk Hk,  Ak+1 = Ak W^-1 Ak,  Gk+1 = Gk + Ak W^-1 Gk Ak',  Hk+1 = Hk + Ak' Hk W^-1 Ak,
+    //   W = I + Gk Hk,   Ak+1 = Ak W^-1 Ak,
+    //   Gk+1 = Gk + Ak W^-1 Gk Ak',   Hk+1 = Hk + Ak' Hk W^-1 Ak,
     // Hk converges to P quadratically where plain fixed-point iteration crawls (a model with
     // poles near z = 1 and little process noise takes 10^5 iterations).
     Covariance ak = discrete.A.transpose();
@@ -83,7 +84,10 @@ class KalmanEstimator {
       s1 = ak;  // W^-1 Ak
       tmp.noalias() = gk.lazyProduct(ak.transpose());
       s2 = tmp;  // W^-1 Gk Ak'
-      if (!luSolveInPlace(w, s1, s2)) return Status::fail(ErrorCode::kSingular, "kalman: the Riccati doubling met a singular step (is the measured output detectable?)");
+      if (!luSolveInPlace(w, s1, s2))
+        return Status::fail(ErrorCode::kSingular,
+                            "kalman: the Riccati doubling met a singular step (is the measured "
+                            "output detectable?)");
       Covariance nextH = hk;
       tmp.noalias() = hk.lazyProduct(s1);
       nextH.noalias() += ak.transpose().lazyProduct(tmp);
@@ -92,7 +96,10 @@ class KalmanEstimator {
       gk = (gk + gk.transpose()).eval() * Scalar(0.5);
       tmp.noalias() = ak.lazyProduct(s1);
       ak = tmp;
-      if (!nextH.allFinite() || !gk.allFinite() || !ak.allFinite()) return Status::fail(ErrorCode::kNoConvergence, "kalman: the Riccati doubling diverged (is the measured output observable?)");
+      if (!nextH.allFinite() || !gk.allFinite() || !ak.allFinite())
+        return Status::fail(
+            ErrorCode::kNoConvergence,
+            "kalman: the Riccati doubling diverged (is the measured output observable?)");
       const Scalar change = (nextH - hk).cwiseAbs().maxCoeff();
       converged = change <= config.tolerance * std::max(Scalar(1e-30), nextH.cwiseAbs().maxCoeff());
       hk = nextH;
@@ -102,11 +109,15 @@ class KalmanEstimator {
     const model::BoundedMatrix<Scalar, MaxNx, MaxNy> pct = p.lazyProduct(cm.transpose());
     model::BoundedMatrix<Scalar, MaxNy, MaxNy> sInn = cm.lazyProduct(pct);
     sInn.diagonal() += rn;
-    if (!model::choleskyInPlace(sInn)) return Status::fail(ErrorCode::kSingular, "kalman: the innovation covariance is not positive definite");
+    if (!model::choleskyInPlace(sInn))
+      return Status::fail(ErrorCode::kSingular,
+                          "kalman: the innovation covariance is not positive definite");
     model::BoundedMatrix<Scalar, MaxNy, MaxNx> kt = pct.transpose();
     model::choleskySolveInPlace(sInn, kt);
     Gain k = kt.transpose();
-    if (!converged) return Status::fail(ErrorCode::kNoConvergence, "kalman: the Riccati doubling did not converge within maxIterations");
+    if (!converged)
+      return Status::fail(ErrorCode::kNoConvergence,
+                          "kalman: the Riccati doubling did not converge within maxIterations");
 
     model_ = discrete;
     config_ = config;

@@ -29,7 +29,9 @@ Eigen::VectorXd periodSpeed(const Eigen::MatrixXd& y, double ts) {
   return v;
 }
 
-Eigen::VectorXd periodSpeed(const Dataset& d) { return periodSpeed(d.y, d.ts); }
+Eigen::VectorXd periodSpeed(const Dataset& d) {
+  return periodSpeed(d.y, d.ts);
+}
 
 double restSpeed(const Eigen::VectorXd& v, const FrictionFitOptions& options) {
   if (options.rest_speed > 0) return options.rest_speed;
@@ -60,8 +62,9 @@ struct Levels {
 // and the initial state: y = g G[d m] − g levelPositive G[s+] − g levelNegative G[s−] + O x0
 // (all on the filtered signals). The gain is free because a linear fit without friction has
 // absorbed it as a smaller gain: fixing it would keep the levels near 0.
-Levels fitLevels(const model::StateSpaceXd& g, const Eigen::MatrixXd& y, const Eigen::RowVectorXd& driven,
-                 const Eigen::RowVectorXd& forward, const Eigen::RowVectorXd& backward) {
+Levels fitLevels(const model::StateSpaceXd& g, const Eigen::MatrixXd& y,
+                 const Eigen::RowVectorXd& driven, const Eigen::RowVectorXd& forward,
+                 const Eigen::RowVectorXd& backward) {
   const Eigen::Index n = y.cols();
   const int ny = static_cast<int>(y.rows());
   const int nx = g.nx();
@@ -73,7 +76,9 @@ Levels fitLevels(const model::StateSpaceXd& g, const Eigen::MatrixXd& y, const E
   std::vector<Eigen::MatrixXd> free(static_cast<std::size_t>(nx));
   const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(1, n);
   for (int j = 0; j < nx; ++j) {
-    if (!model::simulate(g, zero, Eigen::VectorXd::Unit(nx, j), free[static_cast<std::size_t>(j)]).ok()) return {};
+    if (!model::simulate(g, zero, Eigen::VectorXd::Unit(nx, j), free[static_cast<std::size_t>(j)])
+             .ok())
+      return {};
   }
   Eigen::MatrixXd a(n * ny, 3 + nx);
   Eigen::VectorXd b(n * ny);
@@ -84,7 +89,8 @@ Levels fitLevels(const model::StateSpaceXd& g, const Eigen::MatrixXd& y, const E
     a(rows, 0) = w * yd.row(o).transpose();
     a(rows, 1) = -w * yp.row(o).transpose();
     a(rows, 2) = -w * yn.row(o).transpose();
-    for (int j = 0; j < nx; ++j) a(rows, 3 + j) = w * free[static_cast<std::size_t>(j)].row(o).transpose();
+    for (int j = 0; j < nx; ++j)
+      a(rows, 3 + j) = w * free[static_cast<std::size_t>(j)].row(o).transpose();
     b(rows) = w * y.row(o).transpose();
   }
   const Eigen::VectorXd theta = a.colPivHouseholderQr().solve(b);
@@ -116,7 +122,8 @@ bool steadyStateLevels(const Dataset& d, double rest, const FrictionModel& f, Le
       const Eigen::Index from = end - half, mid = end - half / 2;
       const double settled = speedOver(from, end);
       const double early = speedOver(from, mid), late = speedOver(mid, end);
-      if (std::fabs(late - early) <= 0.01 * std::fabs(settled) + 0.1 * rest && std::fabs(settled) > rest) {
+      if (std::fabs(late - early) <= 0.01 * std::fabs(settled) + 0.1 * rest &&
+          std::fabs(settled) > rest) {
         duty.push_back(f.drive(d.u(0, start)));
         v.push_back(settled);
       }
@@ -181,17 +188,27 @@ Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
 
 Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFitOptions& options) {
   if (const Error e = validateDataset(data); e.code != ErrorCode::kOk) return e;
-  if (data.nu() != 1) return makeError(ErrorCode::kDimensionMismatch, "friction fit: the data need exactly one input (the duty), got " + std::to_string(data.nu()));
-  if (!(options.dead_band >= 0) || !std::isfinite(options.dead_band)) return makeError(ErrorCode::kInvalidArgument, "friction fit: dead_band must be finite and >= 0");
-  if (options.iterations < 0 || options.iterations > 50) return makeError(ErrorCode::kInvalidArgument, "friction fit: iterations must be within 0..50");
-  if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz)) return makeError(ErrorCode::kInvalidArgument, "friction fit: lowpass_hz must be finite and >= 0");
+  if (data.nu() != 1)
+    return makeError(ErrorCode::kDimensionMismatch,
+                     "friction fit: the data need exactly one input (the duty), got " +
+                         std::to_string(data.nu()));
+  if (!(options.dead_band >= 0) || !std::isfinite(options.dead_band))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "friction fit: dead_band must be finite and >= 0");
+  if (options.iterations < 0 || options.iterations > 50)
+    return makeError(ErrorCode::kInvalidArgument, "friction fit: iterations must be within 0..50");
+  if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "friction fit: lowpass_hz must be finite and >= 0");
 
   Sos sos;
   const bool smooth = options.lowpass_hz > 0;
   if (smooth) {
     const double wn = options.lowpass_hz / (0.5 / data.ts);
     auto s = butterworthSos(options.lowpass_order, wn);
-    if (!s.ok()) return makeError(ErrorCode::kInvalidArgument, "friction fit: lowpass_hz: " + s.error().message);
+    if (!s.ok())
+      return makeError(ErrorCode::kInvalidArgument,
+                       "friction fit: lowpass_hz: " + s.error().message);
     sos = s.value();
   }
 
@@ -225,7 +242,9 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
   }
 
   auto first = identify(work, options.identify);
-  if (!first.ok()) return makeError(first.error().code, "friction fit, first linear fit: " + first.error().message);
+  if (!first.ok())
+    return makeError(first.error().code,
+                     "friction fit, first linear fit: " + first.error().message);
   out.first = first.value();
   out.discrete = out.first.discrete();
   if (out.first.pem.continuous.nx() > 0) {
@@ -235,19 +254,23 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
   }
 
   for (int it = 0; it < options.iterations; ++it) {
-    const Levels levels = fitLevels(out.discrete, work.y, regressors.row(0), regressors.row(1), regressors.row(2));
+    const Levels levels =
+        fitLevels(out.discrete, work.y, regressors.row(0), regressors.row(1), regressors.row(2));
     friction.levelPositive = levels.positive;
     friction.levelNegative = levels.negative;
     if (friction.levelNegative > friction.levelPositive) {
       // Not a friction the data support: one level for both directions.
       friction.levelPositive = friction.levelNegative = 0.5 * (levels.positive + levels.negative);
     }
-    work.u = (regressors.row(0) - friction.levelPositive * regressors.row(1) - friction.levelNegative * regressors.row(2));
+    work.u = (regressors.row(0) - friction.levelPositive * regressors.row(1) -
+              friction.levelNegative * regressors.row(2));
     // The gain found with the levels, as the refinement's start.
     out.continuous.B *= levels.gain;
     PemOptions pem = options.identify.pem;
     auto refined = pemRefine(out.continuous, work.u, work.y, data.ts, pem);
-    if (!refined.ok()) return makeError(refined.error().code, "friction fit, refinement: " + refined.error().message);
+    if (!refined.ok())
+      return makeError(refined.error().code,
+                       "friction fit, refinement: " + refined.error().message);
     out.continuous = refined.value().continuous;
     out.discrete = refined.value().discrete;
     out.iterations = it + 1;
@@ -263,7 +286,8 @@ Expected<Comparison> simulateWithFriction(const model::StateSpaceXd& discrete,
                                           const FrictionModel& friction, const Eigen::MatrixXd& u,
                                           const Eigen::MatrixXd& y, bool estimate_x0) {
   if (u.rows() != 1 || y.cols() != u.cols() || y.rows() != discrete.ny() || u.cols() < 2) {
-    return makeError(ErrorCode::kDimensionMismatch, "friction simulation: u must be 1 x N and y ny x N, N >= 2");
+    return makeError(ErrorCode::kDimensionMismatch,
+                     "friction simulation: u must be 1 x N and y ny x N, N >= 2");
   }
   Simulator sim;
   if (const Status s = sim.setup(discrete, friction); !s.ok()) return makeError(s.code, s.message);
@@ -275,11 +299,13 @@ Expected<Comparison> simulateWithFriction(const model::StateSpaceXd& discrete,
     const Eigen::VectorXd v = periodSpeed(y, discrete.ts);
     FrictionFitOptions defaults;
     const Eigen::VectorXd ueff = effectiveInput(u, v, restSpeed(v, defaults), friction, nullptr);
-    if (auto guess = estimateInitialState(discrete, ueff.transpose(), y); guess.ok()) x0 = guess.value();
+    if (auto guess = estimateInitialState(discrete, ueff.transpose(), y); guess.ok())
+      x0 = guess.value();
     // Then Gauss-Newton with Levenberg damping on the simulation error itself.
     Eigen::MatrixXd yhat;
     const auto cost = [&](const Eigen::VectorXd& x) {
-      return simulateFrom(sim, x, u, range, yhat) ? (y - yhat).squaredNorm() : std::numeric_limits<double>::infinity();
+      return simulateFrom(sim, x, u, range, yhat) ? (y - yhat).squaredNorm()
+                                                  : std::numeric_limits<double>::infinity();
     };
     double best = cost(x0);
     if (!std::isfinite(best)) {
@@ -299,7 +325,9 @@ Expected<Comparison> simulateWithFriction(const model::StateSpaceXd& discrete,
         Eigen::VectorXd x = x0;
         const double h = 1e-6 * std::max(1.0, std::fabs(x0[j]));
         x[j] += h;
-        if (!simulateFrom(sim, x, u, range, yhat)) return makeError(ErrorCode::kNoConvergence, "friction simulation: the model diverged near the initial state");
+        if (!simulateFrom(sim, x, u, range, yhat))
+          return makeError(ErrorCode::kNoConvergence,
+                           "friction simulation: the model diverged near the initial state");
         const Eigen::MatrixXd change = (yhat - base) / h;
         jac.col(j) = Eigen::Map<const Eigen::VectorXd>(change.data(), change.size());
       }

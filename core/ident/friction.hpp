@@ -42,8 +42,8 @@ struct FrictionFitOptions {
   double dead_band = 0;      // [input unit] the driver's, >= 0
   // |speed| at or below which a sample counts as at rest [output unit/s]; 0: 1 % of the RMS.
   double rest_speed = 0;
-  int iterations = 0;       // least squares of the levels + PEM, after the first fit
-  double lowpass_hz = 0;    // zero-phase Butterworth on u_eff and y; 0 = none
+  int iterations = 0;     // least squares of the levels + PEM, after the first fit
+  double lowpass_hz = 0;  // zero-phase Butterworth on u_eff and y; 0 = none
   int lowpass_order = 2;
 };
 
@@ -51,10 +51,10 @@ struct FrictionFit {
   model::StateSpaceXd discrete;  // the linear part, identified on u_eff
   model::StateSpaceXd continuous;
   FrictionModel friction;
-  IdentifyResult first;          // the first linear fit (levels from the steady map, or 0)
-  bool steady_state = false;     // the levels started from the steady-state map
-  int steady_points = 0;         // settled holds found for it
-  Eigen::VectorXd fit;           // [%] per output: simulateWithFriction on the estimation data
+  IdentifyResult first;       // the first linear fit (levels from the steady map, or 0)
+  bool steady_state = false;  // the levels started from the steady-state map
+  int steady_points = 0;      // settled holds found for it
+  Eigen::VectorXd fit;        // [%] per output: simulateWithFriction on the estimation data
   int iterations = 0;
 };
 
@@ -64,7 +64,8 @@ Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
                                const FrictionFitOptions& options,
                                Eigen::VectorXd* moving_sign = nullptr);
 
-Expected<FrictionFit> identifyWithFriction(const Dataset& d, const FrictionFitOptions& options = {});
+Expected<FrictionFit> identifyWithFriction(const Dataset& d,
+                                           const FrictionFitOptions& options = {});
 
 // The friction-aware model simulated on u (1 x N) with its own stick logic; fit and RMSE against
 // y as compare() gives them. The initial state: with estimate_x0, the one whose simulation is

@@ -31,11 +31,11 @@
 namespace motorlab::ident {
 
 struct MotorFitOptions {
-  double ts = 0.02;         // [s] control period, > 0
-  double dead_band = 0;     // [duty %] the driver's, >= 0 (the start when estimated)
+  double ts = 0.02;      // [s] control period, > 0
+  double dead_band = 0;  // [duty %] the driver's, >= 0 (the start when estimated)
   bool estimate_dead_band = false;
   double dead_band_search_max = 10;  // [duty %] the largest dead band considered
-  bool fit_inductance = true;  // false: L = 0
+  bool fit_inductance = true;        // false: L = 0
   // [A] the current sensor's range: periods whose mean comes within 5 % of it may hold clipped
   // conversions and are left out with their neighbours; 0: no limit.
   double current_range = 0;

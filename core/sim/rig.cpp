@@ -50,8 +50,10 @@ struct Encoder {
   }
   void read(const Rig& rig) {
     const std::int32_t counts = rig.encoderCounts();
-    const auto delta = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(last));
-    const auto since = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(start));
+    const auto delta = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) -
+                                                 static_cast<std::uint32_t>(last));
+    const auto since = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) -
+                                                 static_cast<std::uint32_t>(start));
     last = counts;
     position = static_cast<float>(since) * metresPerCount;
     speed = static_cast<float>(delta) * metresPerCount / kTsF;
@@ -115,10 +117,14 @@ double SenseScale::volts(double code) const {
 
 const char* estimatorName(Estimator e) {
   switch (e) {
-    case Estimator::kSensorless: return "sensorless";
-    case Estimator::kFriction: return "friction";
-    case Estimator::kCurrent: return "current";
-    case Estimator::kKalman: return "kalman";
+    case Estimator::kSensorless:
+      return "sensorless";
+    case Estimator::kFriction:
+      return "friction";
+    case Estimator::kCurrent:
+      return "current";
+    case Estimator::kKalman:
+      return "kalman";
   }
   return "unknown";
 }
@@ -143,17 +149,19 @@ std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_
   return {pwm, friction, deadBand};
 }
 
-ident::Expected<Recording> recordExperiment(Rig& rig,
-                                            const std::vector<signal::ExcitationSpec<float>>& segments,
-                                            const SenseScale& scale, double restSeconds) {
-  if (segments.empty()) return ident::makeError(ErrorCode::kInvalidArgument, "experiment: no excitation segment");
+ident::Expected<Recording> recordExperiment(
+    Rig& rig, const std::vector<signal::ExcitationSpec<float>>& segments, const SenseScale& scale,
+    double restSeconds) {
+  if (segments.empty())
+    return ident::makeError(ErrorCode::kInvalidArgument, "experiment: no excitation segment");
   std::vector<signal::Excitation<float>> excitations(segments.size());
   Eigen::Index n = 0;
   for (std::size_t i = 0; i < segments.size(); ++i) {
     if (const Status s = excitations[i].reset(segments[i]); !s.ok()) return fail(s, "experiment");
     n += excitations[i].totalSamples();
   }
-  if (!(restSeconds >= 0)) return ident::makeError(ErrorCode::kInvalidArgument, "experiment: restSeconds must be >= 0");
+  if (!(restSeconds >= 0))
+    return ident::makeError(ErrorCode::kInvalidArgument, "experiment: restSeconds must be >= 0");
   const double offset = restAndCalibrate(rig, scale, restSeconds, nullptr);
   Recording rec;
   ident::Dataset& d = rec.motion;
@@ -189,7 +197,8 @@ ident::Expected<Recording> recordExperiment(Rig& rig,
   return rec;
 }
 
-ident::Expected<RigModels> identifyRig(const Recording& estimation, const RigIdentifyOptions& options) {
+ident::Expected<RigModels> identifyRig(const Recording& estimation,
+                                       const RigIdentifyOptions& options) {
   RigModels out;
   // The replication's linear model (app/workflow identifyModel) on the first segment.
   ident::Dataset smoothed = estimation.motion;
@@ -199,7 +208,9 @@ ident::Expected<RigModels> identifyRig(const Recording& estimation, const RigIde
     smoothed = first.value();
   }
   if (options.smoothHz > 0) {
-    if (const ident::Error e = ident::lowpassDataset(smoothed, 2, options.smoothHz); e.code != ErrorCode::kOk) return e;
+    if (const ident::Error e = ident::lowpassDataset(smoothed, 2, options.smoothHz);
+        e.code != ErrorCode::kOk)
+      return e;
   }
   ident::IdentifyOptions io;
   io.order = options.order;
@@ -209,7 +220,8 @@ ident::Expected<RigModels> identifyRig(const Recording& estimation, const RigIde
   }
   if (options.linearPemIterations > 0) io.pem.max_iterations = options.linearPemIterations;
   auto linear = ident::identify(smoothed, io);
-  if (!linear.ok()) return ident::makeError(linear.error().code, "linear fit: " + linear.error().message);
+  if (!linear.ok())
+    return ident::makeError(linear.error().code, "linear fit: " + linear.error().message);
   out.linear = linear.value().discrete();
 
   ident::MotorFitOptions mo;
@@ -231,7 +243,8 @@ ident::Expected<RigModels> identifyRig(const Recording& estimation, const RigIde
     fo.identify.horizons = options.frictionHorizons;
     fo.identify.weightings = {ident::Weighting::kMoesp};
   }
-  if (options.frictionPemIterations > 0) fo.identify.pem.max_iterations = options.frictionPemIterations;
+  if (options.frictionPemIterations > 0)
+    fo.identify.pem.max_iterations = options.frictionPemIterations;
   auto friction = ident::identifyWithFriction(estimation.motion, fo);
   if (!friction.ok()) return friction.error();
   out.frictionLinear = friction.value().discrete;
@@ -313,10 +326,13 @@ ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator)
 }
 
 ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const SenseScale& scale) {
-  if (!configured_) return ident::makeError(ErrorCode::kNotSetUp, "run: the loop is not configured");
+  if (!configured_)
+    return ident::makeError(ErrorCode::kNotSetUp, "run: the loop is not configured");
   if (const Status s = signal::validate(o.reference); !s.ok()) return fail(s, "run");
-  if (!(o.duration > 0) || !std::isfinite(o.duration)) return ident::makeError(ErrorCode::kInvalidArgument, "run: duration must be finite and > 0");
-  if (!(o.restSeconds >= 0)) return ident::makeError(ErrorCode::kInvalidArgument, "run: restSeconds must be >= 0");
+  if (!(o.duration > 0) || !std::isfinite(o.duration))
+    return ident::makeError(ErrorCode::kInvalidArgument, "run: duration must be finite and > 0");
+  if (!(o.restSeconds >= 0))
+    return ident::makeError(ErrorCode::kInvalidArgument, "run: restSeconds must be >= 0");
   Parts& p = *parts_;
   const Estimator e = estimator_;
   // The start of a run (firmware/app beginRun): the estimate from rest at x = 0.
@@ -324,13 +340,20 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
     case Estimator::kSensorless:
       if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "run: sensorless");
       break;
-    case Estimator::kKalman: p.kalman.reset(); break;
-    case Estimator::kFriction: p.friction.reset(); break;
-    case Estimator::kCurrent: p.current.restart(); break;
+    case Estimator::kKalman:
+      p.kalman.reset();
+      break;
+    case Estimator::kFriction:
+      p.friction.reset();
+      break;
+    case Estimator::kCurrent:
+      p.current.restart();
+      break;
   }
   restAndCalibrate(rig, scale, o.restSeconds, e == Estimator::kCurrent ? &p.current : nullptr);
   if (e == Estimator::kCurrent) {
-    if (const Status s = calibrateResistance(rig, scale, o.calibrationPeriods, p.current); !s.ok()) return fail(s, "run: calibration");
+    if (const Status s = calibrateResistance(rig, scale, o.calibrationPeriods, p.current); !s.ok())
+      return fail(s, "run: calibration");
   }
   Encoder encoder;
   encoder.begin(rig);
@@ -340,7 +363,9 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
   const auto steps = static_cast<std::size_t>(std::lround(o.duration / kTs));
   const int ny = p.model.ny();
   RunTrace trace;
-  for (auto* v : {&trace.t, &trace.reference, &trace.encoder, &trace.estimate, &trace.duty, &trace.current}) v->reserve(steps);
+  for (auto* v :
+       {&trace.t, &trace.reference, &trace.encoder, &trace.estimate, &trace.duty, &trace.current})
+    v->reserve(steps);
   Mpc::OutputVector meas(1);
   Mpc::OutputVector r = Mpc::OutputVector::Zero(ny);
   Mpc::PredVector trajectory;
@@ -354,24 +379,40 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
       if (const Status s = p.kalman.correct(meas); !s.ok()) return fail(s, "run: kalman");
     } else if (e == Estimator::kCurrent) {
       const auto volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
-      if (const Status s = p.current.correct(static_cast<float>(amps), volts); !s.ok()) return fail(s, "run: current");
+      if (const Status s = p.current.correct(static_cast<float>(amps), volts); !s.ok())
+        return fail(s, "run: current");
     }
     const Mpc::StateVector* dx = nullptr;
     const Mpc::OutputVector* y = nullptr;
     switch (e) {
-      case Estimator::kSensorless: dx = &p.sensorless.delta(); y = &p.sensorless.output(); break;
-      case Estimator::kKalman: dx = &p.kalman.delta(); y = &p.kalman.output(); break;
-      case Estimator::kFriction: dx = &p.friction.delta(); y = &p.friction.output(); break;
-      case Estimator::kCurrent: dx = &p.current.delta(); y = &p.current.output(); break;
+      case Estimator::kSensorless:
+        dx = &p.sensorless.delta();
+        y = &p.sensorless.output();
+        break;
+      case Estimator::kKalman:
+        dx = &p.kalman.delta();
+        y = &p.kalman.output();
+        break;
+      case Estimator::kFriction:
+        dx = &p.friction.delta();
+        y = &p.friction.output();
+        break;
+      case Estimator::kCurrent:
+        dx = &p.current.delta();
+        y = &p.current.output();
+        break;
     }
-    if (!dx->allFinite() || !y->allFinite()) return ident::makeError(ErrorCode::kNotFinite, std::string("run: the ") + estimatorName(e) + " estimate diverged");
+    if (!dx->allFinite() || !y->allFinite())
+      return ident::makeError(ErrorCode::kNotFinite,
+                              std::string("run: the ") + estimatorName(e) + " estimate diverged");
     const auto index = static_cast<std::uint32_t>(k);
     const float reference = signal::referenceAt(o.reference, static_cast<float>(index) * kTsF);
     Status s;
     if (o.preview) {
       trajectory.setZero(p.mpc.np() * ny);
       for (int i = 0; i < p.mpc.np(); ++i) {
-        trajectory[i * ny] = signal::referenceAt(o.reference, static_cast<float>(index + 1u + static_cast<std::uint32_t>(i)) * kTsF);
+        trajectory[i * ny] = signal::referenceAt(
+            o.reference, static_cast<float>(index + 1u + static_cast<std::uint32_t>(i)) * kTsF);
       }
       s = p.mpc.stepPreview(*dx, *y, trajectory, result);
     } else {
@@ -397,10 +438,18 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
 
     uv[0] = u;
     switch (e) {
-      case Estimator::kSensorless: s = p.sensorless.propagate(uv); break;
-      case Estimator::kKalman: s = p.kalman.propagate(uv); break;
-      case Estimator::kFriction: s = p.friction.propagate(uv); break;
-      case Estimator::kCurrent: s = p.current.propagate(uv); break;
+      case Estimator::kSensorless:
+        s = p.sensorless.propagate(uv);
+        break;
+      case Estimator::kKalman:
+        s = p.kalman.propagate(uv);
+        break;
+      case Estimator::kFriction:
+        s = p.friction.propagate(uv);
+        break;
+      case Estimator::kCurrent:
+        s = p.current.propagate(uv);
+        break;
     }
     if (!s.ok()) return fail(s, "run: propagate");
     rig.step(static_cast<double>(u), kTs);
@@ -422,7 +471,8 @@ double stepFinalError(const RunTrace& trace, double target) {
 
 double trackingRms(const RunTrace& trace, double skipSeconds) {
   const auto n = trace.encoder.size();
-  const auto skip = std::min<std::size_t>(n, static_cast<std::size_t>(std::lround(skipSeconds / kTs)));
+  const auto skip =
+      std::min<std::size_t>(n, static_cast<std::size_t>(std::lround(skipSeconds / kTs)));
   return signal::rmsError(trace.encoder.data(), trace.reference.data(), n, skip);
 }
 

@@ -38,10 +38,10 @@ using Rig = plant::Plant<double>;
 // What the firmware knows of its sensors: the nominal constants that turn ADC codes into amperes
 // and volts (a rig's real sensor may differ: an offset is calibrated at rest).
 struct SenseScale {
-  double currentGain = 0.045;   // [V/A]
-  double currentOffset = 1.5;   // [V] at zero current
-  double supplyRatio = 0.1;     // [-]
-  double adcReference = 3.0;    // [V]
+  double currentGain = 0.045;  // [V/A]
+  double currentOffset = 1.5;  // [V] at zero current
+  double supplyRatio = 0.1;    // [-]
+  double adcReference = 3.0;   // [V]
   int adcBits = 12;
 
   // The constants a rig's preset states (its sensors' datasheet values).
@@ -71,9 +71,9 @@ std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_
 
 // Runs excitations back to back as one record on the rig (from wherever it rests), after
 // restSeconds at rest with the bridge off, which calibrate the current sensor's offset.
-ident::Expected<Recording> recordExperiment(Rig& rig,
-                                            const std::vector<signal::ExcitationSpec<float>>& segments,
-                                            const SenseScale& scale, double restSeconds = 0.5);
+ident::Expected<Recording> recordExperiment(
+    Rig& rig, const std::vector<signal::ExcitationSpec<float>>& segments, const SenseScale& scale,
+    double restSeconds = 0.5);
 
 struct RigIdentifyOptions {
   int order = 4;
@@ -100,7 +100,7 @@ struct RigModels {
   model::StateSpaceXd linear;          // discrete: the paper's linear model
   model::StateSpaceXd frictionLinear;  // discrete: the linear part of the friction-aware fit
   estimate::FrictionModel<double> friction;
-  ident::MotorFit motor;   // R, L, Ke and the dead band
+  ident::MotorFit motor;  // R, L, Ke and the dead band
 };
 
 ident::Expected<RigModels> identifyRig(const Recording& estimation,
@@ -120,14 +120,14 @@ struct RunOptions {
 };
 
 struct RunTrace {
-  std::vector<double> t;          // [s] from the run's start
-  std::vector<double> reference;  // [m]
-  std::vector<double> encoder;    // [m] the device's measured position: the judge
-  std::vector<double> estimate;   // [m] the estimator's position, before this sample's input
-  std::vector<double> duty;       // [%] applied
-  std::vector<double> current;    // [A] the bridge's mean current over the period before, as read
-  std::vector<double> resistance; // [Ω] the current estimator's tracked R (empty otherwise)
-  std::vector<double> emfSpeed;   // [m/s] its back-EMF speed, 0 while it holds the wheel stuck
+  std::vector<double> t;           // [s] from the run's start
+  std::vector<double> reference;   // [m]
+  std::vector<double> encoder;     // [m] the device's measured position: the judge
+  std::vector<double> estimate;    // [m] the estimator's position, before this sample's input
+  std::vector<double> duty;        // [%] applied
+  std::vector<double> current;     // [A] the bridge's mean current over the period before, as read
+  std::vector<double> resistance;  // [Ω] the current estimator's tracked R (empty otherwise)
+  std::vector<double> emfSpeed;    // [m/s] its back-EMF speed, 0 while it holds the wheel stuck
 };
 
 // The device's control loop: configured once (the MPC's and the estimator's setup, the slow work

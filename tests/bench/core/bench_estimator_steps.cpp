@@ -34,7 +34,9 @@ DeviceModel devicePaper() {
 }
 
 // Duties that break away, run, stop and hold: 8 % for 20 samples, then 1 % (inside the band).
-float dutyAt(long k) { return (k / 20) % 2 == 0 ? 8.0f : 1.0f; }
+float dutyAt(long k) {
+  return (k / 20) % 2 == 0 ? 8.0f : 1.0f;
+}
 
 void BM_SensorlessEstimatorStepFloat(benchmark::State& state) {
   est::SensorlessEstimator<float, 6, 1, 2> e;

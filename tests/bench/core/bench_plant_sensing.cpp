@@ -23,9 +23,15 @@ void run(benchmark::State& state, bool noisy) {
   }
 }
 
-void BM_PlantPeriodQuietSensors(benchmark::State& state) { run<double>(state, false); }
-void BM_PlantPeriodNoisySensors(benchmark::State& state) { run<double>(state, true); }
-void BM_PlantPeriodNoisySensorsFloat(benchmark::State& state) { run<float>(state, true); }
+void BM_PlantPeriodQuietSensors(benchmark::State& state) {
+  run<double>(state, false);
+}
+void BM_PlantPeriodNoisySensors(benchmark::State& state) {
+  run<double>(state, true);
+}
+void BM_PlantPeriodNoisySensorsFloat(benchmark::State& state) {
+  run<float>(state, true);
+}
 
 }  // namespace
 

@@ -45,7 +45,9 @@ Current::Config rigConfig(double resistance = 0.6) {
   return c;
 }
 
-Current::InputVector duty(double u) { return Current::InputVector::Constant(1, u); }
+Current::InputVector duty(double u) {
+  return Current::InputVector::Constant(1, u);
+}
 
 }  // namespace
 
@@ -137,12 +139,16 @@ TEST(CurrentEstimator, RejectsBadConfigurationByName) {
     change(c);
     return std::string(e.setup(rigModel(), c).message);
   };
-  EXPECT_NE(message([](auto& c) { c.motor.resistance = 0; }).find("motor.resistance"), std::string::npos);
-  EXPECT_NE(message([](auto& c) { c.motor.backEmf = -1; }).find("motor.backEmf"), std::string::npos);
-  EXPECT_NE(message([](auto& c) { c.motor.holdDutyNegative = 5; }).find("holdDutyNegative"), std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.motor.resistance = 0; }).find("motor.resistance"),
+            std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.motor.backEmf = -1; }).find("motor.backEmf"),
+            std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.motor.holdDutyNegative = 5; }).find("holdDutyNegative"),
+            std::string::npos);
   EXPECT_NE(message([](auto& c) { c.currentNoise = 0; }).find("currentNoise"), std::string::npos);
   EXPECT_NE(message([](auto& c) { c.holdMargin = 0.7; }).find("holdMargin"), std::string::npos);
-  EXPECT_NE(message([](auto& c) { c.resistanceMemory = 0; }).find("resistanceMemory"), std::string::npos);
+  EXPECT_NE(message([](auto& c) { c.resistanceMemory = 0; }).find("resistanceMemory"),
+            std::string::npos);
   EXPECT_NE(message([](auto& c) { c.motor.inductance = NAN; }).find("NaN"), std::string::npos);
   Model speedless = rigModel();
   speedless.C = speedless.C.topRows(1).eval();

@@ -40,7 +40,9 @@ est::FrictionModel<double> rigFriction() {
   return f;
 }
 
-Friction::InputVector duty(double u) { return Friction::InputVector::Constant(1, u); }
+Friction::InputVector duty(double u) {
+  return Friction::InputVector::Constant(1, u);
+}
 
 }  // namespace
 

@@ -58,11 +58,20 @@ void runBothUnderTheBlocker() {
 
 }  // namespace
 
-TEST(NoMalloc, FrictionAndCurrentEstimatorsAllocateNothingInFloat) { runBothUnderTheBlocker<float>(); }
-TEST(NoMalloc, FrictionAndCurrentEstimatorsAllocateNothingInDouble) { runBothUnderTheBlocker<double>(); }
+TEST(NoMalloc, FrictionAndCurrentEstimatorsAllocateNothingInFloat) {
+  runBothUnderTheBlocker<float>();
+}
+TEST(NoMalloc, FrictionAndCurrentEstimatorsAllocateNothingInDouble) {
+  runBothUnderTheBlocker<double>();
+}
 
 TEST(NoMalloc, TheBlockerIsActive) {
   Eigen::internal::set_is_malloc_allowed(false);
-  EXPECT_DEATH({ Eigen::MatrixXd big(50, 50); big.setZero(); }, "");
+  EXPECT_DEATH(
+      {
+        Eigen::MatrixXd big(50, 50);
+        big.setZero();
+      },
+      "");
   Eigen::internal::set_is_malloc_allowed(true);
 }

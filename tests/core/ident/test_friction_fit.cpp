@@ -107,7 +107,7 @@ TEST(FrictionFit, TheEffectiveInputIsTheDriveLessTheLevelOfTheMotionsDirection) 
   d.ts = kTs;
   d.u = (Eigen::RowVectorXd(5) << 10, 10, -10, 1.5, 1.5).finished();
   // Speeds read at the start of each sample: the next one is the period's.
-  d.y = (Eigen::MatrixXd(2, 5) << 0, 0, 0, 0, 0,  0, 1, 1, -1, 0).finished();
+  d.y = (Eigen::MatrixXd(2, 5) << 0, 0, 0, 0, 0, 0, 1, 1, -1, 0).finished();
   d.time = Eigen::VectorXd::LinSpaced(5, 0, 0.08);
   FrictionModel f;
   f.deadBand = 2;
@@ -127,7 +127,8 @@ TEST(MotorFit, RecoversTheArmaturesConstantsAndTheDeadBand) {
   MotorFitOptions o;
   o.estimate_dead_band = true;
   // WHEN R, Ke, L and the dead band are fitted,
-  auto fit = fitMotor(r.data.u.row(0).transpose(), r.supply, r.current, r.data.y.row(1).transpose(), o);
+  auto fit =
+      fitMotor(r.data.u.row(0).transpose(), r.supply, r.current, r.data.y.row(1).transpose(), o);
   ASSERT_TRUE(fit.ok()) << fit.error().message;
   // THEN R = 0.6 ohm, Ke = 0.504 / 0.13 V per m/s, L = the mean's effective 1.5 mH - R T / 40,
   // and the dead band 2 % to the staircase's step.
@@ -140,7 +141,9 @@ TEST(MotorFit, RecoversTheArmaturesConstantsAndTheDeadBand) {
 
 TEST(MotorFit, NamesWhatIsWrong) {
   const Eigen::VectorXd four = Eigen::VectorXd::Ones(4);
-  EXPECT_NE(fitMotor(four, four, four, Eigen::VectorXd::Ones(3)).error().message.find("same length"), std::string::npos);
+  EXPECT_NE(
+      fitMotor(four, four, four, Eigen::VectorXd::Ones(3)).error().message.find("same length"),
+      std::string::npos);
   MotorFitOptions o;
   o.ts = 0;
   EXPECT_NE(fitMotor(four, four, four, four, o).error().message.find("ts"), std::string::npos);
@@ -213,7 +216,8 @@ TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
 
 // Issue 14, Must show 6. NOT MET, so disabled (run with --gtest_also_run_disabled_tests): in
 // open-loop simulation of closed-loop data the stick-slip model's fit swings by tens of points
-// for level changes of 0.05 (measured 2026-12-15: linear 94.19 %, friction-aware 93.59 %; BENCHMARKS.md).
+// for level changes of 0.05 (measured 2026-12-15: linear 94.19 %, friction-aware 93.59 %;
+// BENCHMARKS.md).
 TEST(FrictionFitEmps, DISABLED_BeatsTheLinearFitOnTheValidationRun) {
   const EmpsFits f = empsValidation();
   EXPECT_GT(f.friction, f.linear);

@@ -75,9 +75,10 @@ TEST(Sensing, NoiseAveragesOverTheConversionsAndDithersTheQuantisation) {
     plant.step(2.3, kTs);
     amps.push_back((plant.currentSenseCode() * 3.0 / 4096.0 - 1.5) / 0.045);
   }
+  const auto n = static_cast<double>(amps.size());
   double mean = 0, var = 0;
-  for (double a : amps) mean += a / amps.size();
-  for (double a : amps) var += (a - mean) * (a - mean) / (amps.size() - 1);
+  for (double a : amps) mean += a / n;
+  for (double a : amps) var += (a - mean) * (a - mean) / (n - 1);
   // THEN the period means are unbiased to a fraction of an LSB, and their spread is the
   // conversions' noise over sqrt(20) (plus the quantisation's LSB^2 / 12, over 20).
   const double lsb = 3.0 / 4096.0 / 0.045;
@@ -138,14 +139,20 @@ TEST(Sensing, ValidationNamesTheSensorParameter) {
     change(p);
     return std::string(pl::validate(p).message);
   };
-  EXPECT_EQ(message([](auto& p) { p.currentSenseGain = 0; }), "plant.currentSenseGain: must be positive");
-  EXPECT_EQ(message([](auto& p) { p.currentSenseOffset = 3.5; }), "plant.currentSenseOffset: must be in [0, adcReference] V");
-  EXPECT_EQ(message([](auto& p) { p.currentSenseNoise = -1; }), "plant.currentSenseNoise: must not be negative");
-  EXPECT_EQ(message([](auto& p) { p.supplySenseRatio = 1.5; }), "plant.supplySenseRatio: must be in (0, 1]");
-  EXPECT_EQ(message([](auto& p) { p.supplySenseNoise = -1; }), "plant.supplySenseNoise: must not be negative");
+  EXPECT_EQ(message([](auto& p) { p.currentSenseGain = 0; }),
+            "plant.currentSenseGain: must be positive");
+  EXPECT_EQ(message([](auto& p) { p.currentSenseOffset = 3.5; }),
+            "plant.currentSenseOffset: must be in [0, adcReference] V");
+  EXPECT_EQ(message([](auto& p) { p.currentSenseNoise = -1; }),
+            "plant.currentSenseNoise: must not be negative");
+  EXPECT_EQ(message([](auto& p) { p.supplySenseRatio = 1.5; }),
+            "plant.supplySenseRatio: must be in (0, 1]");
+  EXPECT_EQ(message([](auto& p) { p.supplySenseNoise = -1; }),
+            "plant.supplySenseNoise: must not be negative");
   EXPECT_EQ(message([](auto& p) { p.adcReference = 0; }), "plant.adcReference: must be positive");
   EXPECT_EQ(message([](auto& p) { p.adcBits = 20; }), "plant.adcBits: must be in [6, 16]");
-  EXPECT_EQ(message([](auto& p) { p.adcSamplesPerPeriod = 0; }), "plant.adcSamplesPerPeriod: must be in [1, 1000]");
+  EXPECT_EQ(message([](auto& p) { p.adcSamplesPerPeriod = 0; }),
+            "plant.adcSamplesPerPeriod: must be in [1, 1000]");
   EXPECT_EQ(message([](auto& p) { p.currentSenseGain = NAN; }), "plant: a parameter is not finite");
 }
 

@@ -21,14 +21,17 @@ constexpr bool kOptimised = false;
 
 constexpr double kDriftSeconds = 120.0;
 
-const IdentifiedRig& rig(const char* preset) { return identified(preset, !kOptimised); }
+const IdentifiedRig& rig(const char* preset) {
+  return identified(preset, !kOptimised);
+}
 
 // Every step size's final error within `bound` [m].
 void expectSteps(const IdentifiedRig& r, const plant::PlantParams<double>& params, Estimator e,
                  double bound) {
   for (double metres : kStepSizes) {
     const double error = stepError(r, params, e, metres);
-    EXPECT_LE(std::fabs(error), bound) << estimatorName(e) << ", " << metres << " m step: " << error;
+    EXPECT_LE(std::fabs(error), bound)
+        << estimatorName(e) << ", " << metres << " m step: " << error;
   }
 }
 
@@ -39,7 +42,8 @@ void expectSine(const IdentifiedRig& r, const plant::PlantParams<double>& params
   const RunTrace trace = sine(r, params, e, 30.0);
   const double kalman = trackingRms(sine(r, params, Estimator::kKalman, 30.0), 10.0);
   EXPECT_LE(estimateRms(trace), estimateBound) << estimatorName(e);
-  EXPECT_LE(trackingRms(trace, 10.0), kalman + againstKalman) << estimatorName(e) << " against kalman's " << kalman;
+  EXPECT_LE(trackingRms(trace, 10.0), kalman + againstKalman)
+      << estimatorName(e) << " against kalman's " << kalman;
 }
 
 void expectDrift(const IdentifiedRig& r, const plant::PlantParams<double>& params, Estimator e,
@@ -67,7 +71,9 @@ TEST(RigSensorless, ReproducesTheReplicationsFigures) {
   }
   EXPECT_NEAR(trackingRms(sine(r, r.params, Estimator::kSensorless, 30.0), 10.0), 0.119, 0.0015);
   const IdentifiedRig& heavy = rig("heavy_load");
-  EXPECT_NEAR(driftPerMinute(sine(heavy, heavy.params, Estimator::kSensorless, kDriftSeconds), 10.0), 4.9, 0.1);
+  EXPECT_NEAR(
+      driftPerMinute(sine(heavy, heavy.params, Estimator::kSensorless, kDriftSeconds), 10.0), 4.9,
+      0.1);
 }
 
 // 1. friction: every step <= 0.02 m; sine estimate RMS <= 0.03 m, tracking within 0.02 m of
