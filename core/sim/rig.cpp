@@ -457,13 +457,6 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
   return trace;
 }
 
-ident::Expected<RunTrace> runClosedLoop(Rig& rig, const RigModels& models, Estimator estimator,
-                                        const RunOptions& options, const SenseScale& scale) {
-  DeviceLoop loop;
-  if (ident::Error e = loop.configure(models, estimator); e.code != ErrorCode::kOk) return e;
-  return loop.run(rig, options, scale);
-}
-
 double stepFinalError(const RunTrace& trace, double target) {
   const auto m = signal::stepMetrics(trace.encoder.data(), trace.encoder.size(), kTs, 0.0, target);
   return m.finalError;

@@ -8,10 +8,13 @@
 // with the applied duty, and the rig (core/plant, double, 100 µs sub-steps) run for 20 ms.
 // Experiments run the same way with the device's excitation generator (float).
 //
-// The models come from core/ident on a random-PWM experiment on the same rig, as the
-// replication identifies it (zero-phase 8 Hz low-pass on every channel, order 4, subspace +
-// PEM), and, for the new estimators, the friction-aware fit and the motor's constants from the
-// same experiment. Host only: dynamic sizes and the identification pipeline.
+// The models come from core/ident on an experiment on the same rig: the paper's linear model
+// from its random-PWM segment exactly as the replication identifies it (zero-phase 8 Hz
+// low-pass on every channel, order 4, subspace + PEM), and, for the new estimators, the
+// friction-aware fit and the armature's constants from the whole experiment (two staircases
+// follow the random PWM). Before each run the device rests (the current sensor's offset) and,
+// for `current`, holds a small duty at rest (the winding's R). Host only: dynamic sizes and the
+// identification pipeline.
 #pragma once
 
 #include <Eigen/Core>
@@ -153,10 +156,6 @@ class DeviceLoop {
   Estimator estimator_ = Estimator::kSensorless;
   bool configured_ = false;
 };
-
-// configure() and one run().
-ident::Expected<RunTrace> runClosedLoop(Rig& rig, const RigModels& models, Estimator estimator,
-                                        const RunOptions& options, const SenseScale& scale);
 
 // ---- Scores (the replication's definitions) ----
 // Mean of encoder − target over the last second [m] (signed).

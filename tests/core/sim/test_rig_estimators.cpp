@@ -96,6 +96,16 @@ TEST(RigFriction, HeavyLoadDrift) {
 TEST(RigCurrent, DefaultRig) {
   const IdentifiedRig& r = rig("default");
   expectSteps(r, r.params, Estimator::kCurrent, 0.01);
+  // A stuck wheel reads as stuck: over the last second of a 0.2 m step the wheel rests (the
+  // encoder holds), the back-EMF speed is held at 0 and the estimate stands still.
+  RunOptions o;
+  o.reference.amplitude = 0.2f;
+  const RunTrace step = run(r, r.params, Estimator::kCurrent, o);
+  for (std::size_t k = step.t.size() - 50; k < step.t.size(); ++k) {
+    ASSERT_EQ(step.encoder[k], step.encoder.back()) << step.t[k];
+    EXPECT_EQ(step.emfSpeed[k], 0.0) << step.t[k];
+    EXPECT_NEAR(step.estimate[k], step.estimate.back(), 1e-4) << step.t[k];
+  }
   expectSine(r, r.params, Estimator::kCurrent, 0.01, 0.005);
   expectDrift(r, r.params, Estimator::kCurrent, 0.05);
 }
@@ -104,7 +114,12 @@ TEST(RigCurrent, DefaultRigUnderTheMismatch) {
   const IdentifiedRig& r = rig("default");
   const plant::PlantParams<double> hot = mismatched(r.params);
   expectSteps(r, hot, Estimator::kCurrent, 0.03);
-  EXPECT_LE(estimateRms(sine(r, hot, Estimator::kCurrent, 30.0)), 0.03);
+  const RunTrace trace = sine(r, hot, Estimator::kCurrent, 30.0);
+  EXPECT_LE(estimateRms(trace), 0.03);
+  // The estimator found the hot winding: its R went from the identified 0.6 ohm to within 3 %
+  // of the rig's 0.72 (at rest before the run and at the sine's reversals).
+  EXPECT_NEAR(r.models.motor.resistance, 0.6, 0.01 * 0.6);
+  EXPECT_NEAR(trace.resistance.back(), hot.R, 0.03 * hot.R);
   expectDrift(r, hot, Estimator::kCurrent, 0.2);
 }
 
