@@ -13,10 +13,10 @@
 // A stuck wheel reads as stuck (Karnopp's stick-slip, with the friction of the friction-aware
 // fit): at rest the wheel stays at rest while the drive lies inside the hold band
 // [holdDutyNegative, holdDutyPositive] (at rest i = V/R, so the hold condition Kt i ≤ τc is one
-// on the duty, whatever R); it breaks away when the drive leaves the band. Moving, it stops when
-// the drive is inside the band (so friction decelerates it) and the back-EMF speed has fallen to
-// what noise and a small resistance error explain. At rest the speed is 0 and the odometer
-// stands still.
+// on the duty, whatever R); it breaks away when the drive leaves the band and the current shows
+// the drive (inside the dead band the bridge applies none). Moving, it stops when the drive is
+// inside the band (so friction decelerates it) and the back-EMF speed has fallen to what noise
+// and a small resistance error explain. At rest the speed is 0 and the odometer stands still.
 //
 // The winding resistance is the constant that drifts in use (copper: +0.4 %/K), and a wrong R
 // turns every ampere into a speed error of ΔR i/Ke. It is measured wherever the wheel is known
@@ -70,7 +70,7 @@ struct CurrentEstimatorConfig {
   Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
   Scalar resistancePriorWeight = Scalar(0.25);  // [A²] weight of the identified R, > 0
   Scalar minAdaptCurrent = Scalar(0.2);         // [A] smaller rest currents do not adapt R
-  int maxIterations = 20000;                    // Riccati iteration (setup only)
+  int maxIterations = 100;                      // Riccati doubling steps (setup only)
   Scalar tolerance = Scalar(1e-9);
 };
 

@@ -23,7 +23,7 @@ struct KalmanConfig {
   Scalar stateNoiseVariance = Scalar(1e-8);
   // Per measured output [unit^2]. Empty: an encoder's quantisation, (2 pi 0.13 / 2000)^2 / 12.
   model::BoundedVector<Scalar, MaxNy> measurementNoiseVariance;
-  int maxIterations = 20000;
+  int maxIterations = 20000;  // Riccati doubling steps (each doubles the horizon: ~10 do)
   Scalar tolerance = Scalar(1e-9);
 };
 
