@@ -2,6 +2,7 @@
 # (double, design previews) and the Cortex-M4F firmware (float) both build.
 add_library(motorlab_core STATIC
   common/status.cpp
+  estimate/instantiate.cpp
   mpc/instantiate.cpp
   signal/prng.cpp
   signal/excitation.cpp
@@ -32,4 +33,5 @@ if(NOT CMAKE_CROSSCOMPILING)
   target_link_libraries(motorlab_json_file PUBLIC motorlab_core nlohmann_json::nlohmann_json
                                            PRIVATE motorlab_warnings)
   add_subdirectory(ident)
+  add_subdirectory(sim)
 endif()

@@ -8,5 +8,7 @@ add_library(motorlab_ident STATIC
   identify.cpp
   validate.cpp
   model_file.cpp
+  friction.cpp
+  motor.cpp
 )
 target_link_libraries(motorlab_ident PUBLIC motorlab_core_host PRIVATE motorlab_json_file motorlab_warnings)

@@ -37,25 +37,22 @@ constexpr RealField kRealFields[] = {
     {"encoderNoiseCounts", &PlantParams<double>::encoderNoiseCounts, false},
     {"speedNoise", &PlantParams<double>::speedNoise, false},
     {"maxSubstep", &PlantParams<double>::maxSubstep, false},
+    {"currentSenseGain", &PlantParams<double>::currentSenseGain, false},
+    {"currentSenseOffset", &PlantParams<double>::currentSenseOffset, false},
+    {"currentSenseNoise", &PlantParams<double>::currentSenseNoise, false},
+    {"supplySenseRatio", &PlantParams<double>::supplySenseRatio, false},
+    {"supplySenseNoise", &PlantParams<double>::supplySenseNoise, false},
 };
 constexpr std::string_view kCountsKey = "countsPerRev";
 constexpr std::string_view kSeedKey = "seed";
-const std::vector<std::string_view> kPlantKeys = {"R",
-                                                  "L",
-                                                  "Ke",
-                                                  "J",
-                                                  "b",
-                                                  "tauC",
-                                                  "wheelRadius",
-                                                  "vSupply",
-                                                  "deadBand",
-                                                  "supplyResistance",
-                                                  "loadTorque",
-                                                  "encoderNoiseCounts",
-                                                  "speedNoise",
-                                                  "maxSubstep",
-                                                  "countsPerRev",
-                                                  "seed"};
+// Every key a version-1 "plant" object may hold: the real fields, then the two integers.
+const std::vector<std::string_view> kPlantKeys = [] {
+  std::vector<std::string_view> keys;
+  for (const RealField& f : kRealFields) keys.push_back(f.key);
+  keys.push_back(kCountsKey);
+  keys.push_back(kSeedKey);
+  return keys;
+}();
 
 std::string numberText(double v) {
   char buf[32];
