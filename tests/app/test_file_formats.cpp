@@ -147,8 +147,9 @@ class TestFileFormats : public QObject {
     refuses(
         kPreset, doc, [](Json& j) { j["plant"]["tauc"] = 0.4; }, "p5.json",
         "plant.tauc: unknown key (known: R, L, Ke, J, b, tauC, wheelRadius, vSupply, deadBand, "
-        "supplyResistance, loadTorque, encoderNoiseCounts, speedNoise, maxSubstep, countsPerRev, "
-        "seed)");
+        "supplyResistance, loadTorque, encoderNoiseCounts, speedNoise, maxSubstep, "
+        "currentSenseGain, currentSenseOffset, currentSenseNoise, supplySenseRatio, "
+        "supplySenseNoise, countsPerRev, seed)");
     refuses(
         kPreset, doc, [](Json& j) { j["version"] = 2; }, "p6.json",
         "version: 2 is newer than this MotorLab reads (1): update MotorLab");
