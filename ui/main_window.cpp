@@ -8,7 +8,9 @@
 #include <QDockWidget>
 #include <QFileDialog>
 #include <QFileInfo>
+#include <QFrame>
 #include <QHBoxLayout>
+#include <QKeyEvent>
 #include <QLabel>
 #include <QListWidget>
 #include <QMenuBar>
@@ -56,17 +58,43 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   restoreSettings();
   updateLinkStatus();
   onSessionChanged();
+  // Esc and Ctrl+Space reach the E-STOP before any widget, popups and dialogs included.
+  qApp->installEventFilter(this);
 }
 
 MainWindow::~MainWindow() {
+  qApp->removeEventFilter(this);
   // Close the link while every page that listens to it is still whole.
   m_links->disconnectLink();
 }
 
 void MainWindow::buildPages() {
   auto* central = new QWidget(this);
-  auto* row = new QHBoxLayout(central);
-  row->setContentsMargins(4, 4, 4, 4);
+  auto* column = new QVBoxLayout(central);
+  column->setContentsMargins(4, 4, 4, 4);
+  // The latch, above everything: why the device stopped and the way back.
+  m_stoppedBanner = new QFrame(central);
+  m_stoppedBanner->setObjectName(QStringLiteral("stoppedBanner"));
+  m_stoppedBanner->setStyleSheet(QStringLiteral(
+      "QFrame#stoppedBanner { background: #fdecea; border: 2px solid #c62828; border-radius: 4px; }"
+      "QFrame#stoppedBanner QLabel { color: #8e0000; font-weight: bold; }"));
+  auto* bannerRow = new QHBoxLayout(m_stoppedBanner);
+  m_stoppedText = new QLabel(m_stoppedBanner);
+  m_stoppedText->setObjectName(QStringLiteral("stoppedText"));
+  m_stoppedText->setWordWrap(true);
+  m_clearButton = new QPushButton(tr("Clear  (Ctrl+Shift+R)"), m_stoppedBanner);
+  m_clearButton->setObjectName(QStringLiteral("clearFaultButton"));
+  m_clearButton->setToolTip(tr("Re-arm the device (CLEAR_FAULT) once the cause has gone: the "
+                               "wheel at rest, the link back"));
+  connect(m_clearButton, &QPushButton::clicked, this, [this] { clearFault(); });
+  bannerRow->addWidget(m_stoppedText, 1);
+  bannerRow->addWidget(m_clearButton);
+  m_stoppedBanner->hide();
+  auto* clearKey = new QShortcut(QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_R), this);
+  connect(clearKey, &QShortcut::activated, this, [this] { clearFault(); });
+  column->addWidget(m_stoppedBanner);
+  auto* row = new QHBoxLayout;
+  column->addLayout(row, 1);
   m_pageList = new QListWidget(central);
   m_pageList->setObjectName(QStringLiteral("pageList"));
   m_pageList->setToolTip(tr("Pages (Ctrl+1 … Ctrl+7)"));
@@ -129,8 +157,9 @@ void MainWindow::buildSafetyBar() {
   m_estop = new QPushButton(tr("E-STOP  (Esc)"), bar);
   m_estop->setObjectName(QStringLiteral("estopButton"));
   m_estop->setToolTip(
-      tr("Emergency stop: sends STOP; the device sets duty 0 % and goes idle.\n"
-         "Shortcuts: Esc or Ctrl+Space, anywhere in the window."));
+      tr("Emergency stop: sends STOP; the device sets duty 0 %, turns the bridge off and latches "
+         "until Clear.\nCtrl+Space anywhere; Esc too (while nothing moves, Esc first closes an "
+         "open drop-down or dialog)."));
   m_estop->setMinimumHeight(36);
   m_estop->setStyleSheet(QStringLiteral(
       "QPushButton#estopButton { background: #c62828; color: white; font-weight: bold;"
@@ -139,12 +168,6 @@ void MainWindow::buildSafetyBar() {
   m_estop->setFocusPolicy(Qt::NoFocus);
   connect(m_estop, &QPushButton::clicked, this, [this] { emergencyStop(); });
   bar->addWidget(m_estop);
-  for (const QKeySequence& key :
-       {QKeySequence(Qt::Key_Escape), QKeySequence(Qt::CTRL | Qt::Key_Space)}) {
-    auto* sc = new QShortcut(key, this);
-    sc->setContext(Qt::ApplicationShortcut);
-    connect(sc, &QShortcut::activated, this, [this] { emergencyStop(); });
-  }
   addToolBar(Qt::TopToolBarArea, bar);
 }
 
@@ -160,7 +183,8 @@ void MainWindow::buildStatusBar() {
   m_statusMode = make("statusMode", tr("Device mode from the latest telemetry"));
   m_statusFirmware = make("statusFirmware", tr("Firmware version (git hash) from HELLO_ACK"));
   m_statusRate = make("statusRate", tr("Valid frames received per second [1/s]"));
-  m_statusErrors = make("statusErrors", tr("CRC / framing errors and lost frames"));
+  m_statusErrors = make("statusErrors", tr("CRC / framing errors and lost frames, here and as "
+                                            "the device counts them (LINK_COUNTERS)"));
   m_statusRtt = make("statusRtt", tr("Heartbeat round-trip time [ms]"));
   m_statusSession = make("statusSession", tr("The session folder recordings, models, "
                                              "controllers and runs are written to"));
@@ -225,7 +249,9 @@ void MainWindow::buildMenus() {
   QMenu* help = menuBar()->addMenu(tr("&Help"));
   help->addAction(tr("&Keyboard shortcuts"), this, [this] {
     QMessageBox::information(this, tr("Keyboard shortcuts"),
-                             tr("E-STOP: Esc or Ctrl+Space\nPages: Ctrl+1 … Ctrl+7\nQuit: Ctrl+Q\n"
+                             tr("E-STOP: Ctrl+Space, or Esc (while nothing moves Esc first closes "
+                                "an open drop-down or dialog)\nClear a stop: Ctrl+Shift+R\n"
+                                "Pages: Ctrl+1 … Ctrl+7\nQuit: Ctrl+Q\n"
                                 "Scopes: mouse wheel zooms time, drag pans; Follow returns to "
                                 "the latest samples"));
   });
@@ -345,6 +371,58 @@ bool MainWindow::emergencyStop() {
   return false;
 }
 
+bool MainWindow::clearFault() {
+  if (!m_link || m_link->deviceLatch() == protocol::FaultCode::kNone) return false;
+  m_clearSeq = m_link->send(protocol::ClearFault{});
+  if (m_clearSeq < 0) {
+    m_stoppedText->setText(tr("Stopped: %1. Clear failed: %2")
+                               .arg(faultDescription(m_link->deviceLatch()), m_link->errorString()));
+    return false;
+  }
+  log(tr("CLEAR_FAULT sent"));
+  return true;
+}
+
+bool MainWindow::motorDriven() const {
+  return m_link != nullptr && m_link->state() != app::DeviceLink::State::Disconnected &&
+         m_lastMode > static_cast<int>(protocol::Mode::kIdle);
+}
+
+void MainWindow::onLatchChanged(protocol::FaultCode cause) {
+  if (cause == protocol::FaultCode::kNone) {
+    if (m_stoppedBanner->isVisible()) log(tr("device re-armed"));
+    m_stoppedBanner->hide();
+    return;
+  }
+  m_stoppedText->setText(tr("Stopped: %1. Clear to continue.").arg(faultDescription(cause)));
+  m_stoppedBanner->show();
+}
+
+bool MainWindow::belongsHere(QObject* watched) const {
+  // This window, or a drop-down or dialog that opened from it (they are windows of their own).
+  for (auto* w = qobject_cast<QWidget*>(watched); w != nullptr; w = w->parentWidget()) {
+    if (w == this) return true;
+  }
+  return false;
+}
+
+bool MainWindow::eventFilter(QObject* watched, QEvent* event) {
+  if (event->type() != QEvent::KeyPress || !belongsHere(watched)) return false;
+  const auto* key = static_cast<QKeyEvent*>(event);
+  const Qt::KeyboardModifiers mods = key->modifiers() & ~Qt::KeypadModifier;
+  if (key->key() == Qt::Key_Space && mods == Qt::ControlModifier) {
+    emergencyStop();
+    return true;
+  }
+  if (key->key() != Qt::Key_Escape || mods != Qt::NoModifier) return false;
+  // Nothing moves and a drop-down or dialog is open: Esc is theirs (it closes them).
+  const bool overlay =
+      QApplication::activePopupWidget() != nullptr || QApplication::activeModalWidget() != nullptr;
+  if (!motorDriven() && overlay) return false;
+  emergencyStop();
+  return true;
+}
+
 void MainWindow::onLinkChanged(app::DeviceLink* link) {
   m_link = link;
   m_lastMode = -1;
@@ -358,15 +436,15 @@ void MainWindow::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::errorOccurred, this,
             [this](const QString& m) { log(tr("link error: %1").arg(m)); });
     connect(link, &app::DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
-      log(tr("NACK for %1 (seq %2): %3, detail %4")
-              .arg(messageName(n.type))
-              .arg(n.seq)
-              .arg(protocolErrorName(n.code))
-              .arg(n.detail));
+      log(tr("NACK for %1 (seq %2): %3").arg(messageName(n.type)).arg(n.seq).arg(app::nackReason(n)));
+      if (static_cast<int>(n.seq) != m_clearSeq) return;
+      m_clearSeq = -1;
+      m_stoppedText->setText(tr("Stopped: %1. Not cleared: %2. Clear again when it has.")
+                                 .arg(faultDescription(m_link->deviceLatch()), app::nackReason(n)));
     });
     connect(link, &app::DeviceLink::faultReceived, this, [this](const protocol::Fault& f) {
       log(tr("FAULT: %1 in %2 at t = %3 s (value %4)")
-              .arg(faultName(f.code), modeName(f.modeBefore))
+              .arg(faultDescription(f.code), modeName(f.modeBefore))
               .arg(static_cast<double>(f.timeUs) * 1e-6, 0, 'f', 3)
               .arg(f.value));
     });
@@ -378,11 +456,18 @@ void MainWindow::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::helloReceived, this, [this](const protocol::HelloAck& h) {
       m_statusFirmware->setText(tr("firmware %1").arg(firmwareVersion(h)));
     });
+    connect(link, &app::DeviceLink::latchChanged, this, &MainWindow::onLatchChanged);
+    connect(link, &app::DeviceLink::deviceCountersReceived, this, &MainWindow::updateStatistics);
+    connect(link, &app::DeviceLink::ackReceived, this, [this](quint8 seq, quint8) {
+      if (static_cast<int>(seq) == m_clearSeq) m_clearSeq = -1;
+    });
     connect(link, &app::DeviceLink::telemetryReceived, this, &MainWindow::onTelemetry);
     connect(link, &app::DeviceLink::statisticsChanged, this, &MainWindow::updateStatistics);
   } else {
     log(tr("disconnected"));
   }
+  m_clearSeq = -1;
+  m_stoppedBanner->hide();  // a new link tells its latch in HELLO_ACK
   updateLinkStatus();
 }
 
@@ -422,8 +507,17 @@ void MainWindow::updateStatistics() {
   }
   const app::LinkStatistics& s = m_link->statistics();
   m_statusRate->setText(tr("%1 frames/s").arg(s.framesPerSecond, 0, 'f', 0));
-  m_statusErrors->setText(
-      tr("CRC %1, framing %2, lost %3").arg(s.crcErrors).arg(s.framingErrors).arg(s.lostFrames));
+  QString errors =
+      tr("CRC %1, framing %2, lost %3").arg(s.crcErrors).arg(s.framingErrors).arg(s.lostFrames);
+  if (m_link->hasDeviceCounters()) {
+    const protocol::LinkCountersReport& d = m_link->deviceCounters();
+    errors += tr(" | device: CRC %1, framing %2, dropped %3, repeats %4")
+                  .arg(d.crcErrors)
+                  .arg(d.framingErrors)
+                  .arg(d.droppedBytes)
+                  .arg(d.duplicates);
+  }
+  m_statusErrors->setText(errors);
   m_statusRtt->setText(s.rttMs < 0 ? tr("RTT: —") : tr("RTT %1 ms").arg(s.rttMs, 0, 'f', 1));
 }
 

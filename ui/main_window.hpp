@@ -2,9 +2,17 @@
 // Control, Track, Firmware), a status bar (link state, mode, firmware version, frames/s,
 // errors, RTT), a log dock (link errors, NACKs, FAULTs, device LOG lines), and the E-STOP.
 //
-// E-STOP: the red button in the top tool bar, which cannot be hidden or moved, and the
-// shortcuts Esc and Ctrl+Space, active in the whole application. It sends protocol::Stop{}
-// on the current link (the device sets u = 0 and goes idle, always honoured).
+// E-STOP: the red button in the top tool bar, which cannot be hidden or moved, and the keys
+// Esc and Ctrl+Space, seen by an application-wide event filter before any widget. It sends
+// protocol::Stop{} on the current link (every command sequence queued on it is cancelled
+// first; the device sets u = 0, turns the bridge off and latches). Ctrl+Space and the button
+// always stop. Esc stops while the motor is driven, even with a drop-down or a dialog open;
+// while nothing moves, Esc closes the open drop-down or dialog and nothing else (without one
+// open, it stops).
+//
+// Latched: the "Stopped: <cause>. Clear to continue" banner above the pages, with its Clear
+// button (Ctrl+Shift+R), which sends CLEAR_FAULT; the device re-arms once the cause has gone
+// (the wheel at rest), else the banner says why not.
 //
 // Session menu: New (a folder for a new session), Open (a folder with a session.json), Save
 // (writes the current model into the session if it has no file there yet; recordings, runs and
@@ -15,8 +23,9 @@
 // current page, the theme, the recent sessions, and the last connection choice (device, baud,
 // auto-reconnect, simulation speed). Restored by the constructor, saved on close.
 //
-// objectNames: pageList, pageStack, estopButton, logDock, logView, statusLink, statusMode,
-// statusFirmware, statusRate, statusErrors, statusRtt, statusSession; pages: connectPage,
+// objectNames: pageList, pageStack, estopButton, stoppedBanner, stoppedText, clearFaultButton,
+// logDock, logView, statusLink, statusMode, statusFirmware, statusRate, statusErrors
+// (the host's counters and the device's), statusRtt, statusSession; pages: connectPage,
 // monitorPage, experimentPage, identifyPage, controlPage, trackPage, firmwarePage; menus:
 // sessionMenu, recentMenu.
 #pragma once
@@ -82,14 +91,19 @@ class MainWindow : public QMainWindow {
   // Appends a line to the log dock (with the wall-clock time).
   void log(const QString& text);
 
-  // What the E-STOP button and shortcuts do. False if no link is open.
+  // What the E-STOP button and keys do. False if no link is open.
   bool emergencyStop();
+  // What Clear does: CLEAR_FAULT to a latched device. False if there is nothing to clear.
+  bool clearFault();
+  // The last telemetry said the motor is driven (open loop, excitation, closed loop).
+  bool motorDriven() const;
 
   void saveSettings() const;
   void restoreSettings();
 
  protected:
   void closeEvent(QCloseEvent* event) override;
+  bool eventFilter(QObject* watched, QEvent* event) override;
 
  private:
   void buildPages();
@@ -99,6 +113,8 @@ class MainWindow : public QMainWindow {
   void buildMenus();
   void onLinkChanged(app::DeviceLink* link);
   void onTelemetry(const protocol::Telemetry& t);
+  void onLatchChanged(protocol::FaultCode cause);
+  bool belongsHere(QObject* watched) const;
   void updateLinkStatus();
   void updateStatistics();
   void onSessionChanged();
@@ -120,6 +136,10 @@ class MainWindow : public QMainWindow {
   QListWidget* m_pageList = nullptr;
   QStackedWidget* m_stack = nullptr;
   QPushButton* m_estop = nullptr;
+  QWidget* m_stoppedBanner = nullptr;
+  QLabel* m_stoppedText = nullptr;
+  QPushButton* m_clearButton = nullptr;
+  int m_clearSeq = -1;  // the CLEAR_FAULT waiting for its answer
   QDockWidget* m_logDock = nullptr;
   QPlainTextEdit* m_logView = nullptr;
   QLabel* m_statusLink = nullptr;

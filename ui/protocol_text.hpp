@@ -36,20 +36,26 @@ inline QString boardName(protocol::Board b) {
   }
 }
 
-inline QString faultName(protocol::FaultCode c) {
+inline QString faultDescription(protocol::FaultCode c) {
   switch (c) {
     case protocol::FaultCode::kLinkLost:
       return QStringLiteral("link lost (no valid frame for 300 ms)");
     case protocol::FaultCode::kEstop:
-      return QStringLiteral("e-stop");
-    case protocol::FaultCode::kPositionLimit:
-      return QStringLiteral("position limit");
+      return QStringLiteral("E-STOP");
+    case protocol::FaultCode::kPositionWindow:
+      return QStringLiteral("the wheel left the position window");
     case protocol::FaultCode::kSetpointUnderrun:
       return QStringLiteral("setpoint underrun");
-    case protocol::FaultCode::kWatchdog:
-      return QStringLiteral("watchdog (control step overran)");
-    case protocol::FaultCode::kEstimatorDiverged:
-      return QStringLiteral("estimator diverged");
+    case protocol::FaultCode::kOverrun:
+      return QStringLiteral("control period overrun");
+    case protocol::FaultCode::kEstimateNotFinite:
+      return QStringLiteral("the estimate is not finite");
+    case protocol::FaultCode::kEstimateDivergence:
+      return QStringLiteral("the estimate diverged from the encoder");
+    case protocol::FaultCode::kSolverFailure:
+      return QStringLiteral("the MPC step failed");
+    case protocol::FaultCode::kNonFiniteCommand:
+      return QStringLiteral("a non-finite duty");
     default:
       return QStringLiteral("fault %1").arg(static_cast<int>(c));
   }

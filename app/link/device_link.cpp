@@ -1,6 +1,41 @@
 #include "app/link/device_link.hpp"
 
+#include "core/common/status.hpp"
+
 namespace motorlab::app {
+
+QString fieldErrorText(const protocol::FieldError& e) {
+  const auto number = [](float v) { return QString::number(static_cast<double>(v), 'g', 6); };
+  QString text = QStringLiteral("%1 = %2: %3")
+                     .arg(QString::fromLatin1(protocol::fieldName(e.field)), number(e.value),
+                          QString::fromLatin1(e.rule));
+  if (e.min != 0.0f || e.max != 0.0f) {
+    text += e.min == e.max ? QStringLiteral(", here %1").arg(number(e.min))
+                           : QStringLiteral(", here %1 .. %2").arg(number(e.min), number(e.max));
+  }
+  return text;
+}
+
+QString nackReason(const protocol::Nack& n) {
+  QString why = QString::fromLatin1(protocol::errorName(n.code));
+  if (n.detail == 0) return why;
+  switch (n.code) {
+    case protocol::Error::kRejected:
+      return why + QStringLiteral(" (%1)").arg(QString::fromLatin1(errorCodeName(static_cast<ErrorCode>(n.detail))));
+    case protocol::Error::kOutOfRange:
+    case protocol::Error::kNotFinite:
+    case protocol::Error::kExceedsCapacity:
+      return why + QStringLiteral(" (field %1)").arg(QString::fromLatin1(protocol::fieldName(static_cast<protocol::Field>(n.detail))));
+    case protocol::Error::kLatched:
+      return QStringLiteral("the device is latched after %1: clear it first (CLEAR_FAULT)")
+          .arg(QString::fromLatin1(protocol::faultName(static_cast<protocol::FaultCode>(n.detail))));
+    case protocol::Error::kFaultActive:
+      return QStringLiteral("the cause of the latch (%1) has not gone: the wheel still turns")
+          .arg(QString::fromLatin1(protocol::faultName(static_cast<protocol::FaultCode>(n.detail))));
+    default:
+      return why;
+  }
+}
 
 DeviceLink::DeviceLink(QObject* parent) : QObject(parent) {
   qRegisterMetaType<motorlab::protocol::HelloAck>();
@@ -8,6 +43,8 @@ DeviceLink::DeviceLink(QObject* parent) : QObject(parent) {
   qRegisterMetaType<motorlab::protocol::Nack>();
   qRegisterMetaType<motorlab::protocol::Fault>();
   qRegisterMetaType<motorlab::protocol::ControllerInfo>();
+  qRegisterMetaType<motorlab::protocol::LinkCountersReport>();
+  qRegisterMetaType<motorlab::protocol::FaultCode>();
   heartbeat_.setTimerType(Qt::PreciseTimer);
   connect(&heartbeat_, &QTimer::timeout, this, &DeviceLink::tick);
   clock_.start();
@@ -31,6 +68,8 @@ bool DeviceLink::open() {
   decoder_.reset();
   decoder_.resetSequence();
   haveInfo_ = false;
+  haveDeviceCounters_ = false;
+  latch_ = protocol::FaultCode::kNone;
   heartbeatSentAt_.clear();
   sinceValidFrame_.start();
   setState(State::Connected);
@@ -93,6 +132,12 @@ void DeviceLink::bytesArrived(const QByteArray& bytes) {
   stats_.lostFrames = c.lostFrames;
 }
 
+void DeviceLink::setLatch(protocol::FaultCode cause) {
+  if (cause == latch_) return;
+  latch_ = cause;
+  emit latchChanged(cause);
+}
+
 void DeviceLink::onFrame(const protocol::Frame& f) {
   ++stats_.framesIn;
   sinceValidFrame_.restart();
@@ -101,11 +146,25 @@ void DeviceLink::onFrame(const protocol::Frame& f) {
   struct Handler {
     DeviceLink& link;
     void operator()(const protocol::HelloAck& m) {
+      if (m.protocolVersion != protocol::kProtocolVersion) {
+        link.setError(QStringLiteral("the device speaks protocol version %1, this host %2")
+                          .arg(m.protocolVersion)
+                          .arg(protocol::kProtocolVersion));
+      }
       link.info_ = m;
       link.haveInfo_ = true;
+      link.setLatch(m.latch);
       emit link.helloReceived(m);
     }
-    void operator()(const protocol::Telemetry& m) { emit link.telemetryReceived(m); }
+    void operator()(const protocol::Telemetry& m) {
+      link.setLatch(m.latch);
+      emit link.telemetryReceived(m);
+    }
+    void operator()(const protocol::LinkCountersReport& m) {
+      link.deviceCounters_ = m;
+      link.haveDeviceCounters_ = true;
+      emit link.deviceCountersReceived(m);
+    }
     void operator()(const protocol::Ack& m) {
       const auto it = link.heartbeatSentAt_.find(m.seq);
       if (it != link.heartbeatSentAt_.end() &&
@@ -129,7 +188,18 @@ void DeviceLink::onFrame(const protocol::Frame& f) {
     }
   };
   Handler handler{*this};
-  if (protocol::dispatchReport(f, handler) != protocol::Error::kOk) ++stats_.decodeErrors;
+  if (protocol::dispatchReport(f, handler) == protocol::Error::kOk) return;
+  ++stats_.decodeErrors;
+  // Another protocol version's HELLO_ACK may not decode, but its first field is the version.
+  if (f.type == static_cast<std::uint8_t>(protocol::MessageType::kHelloAck) && f.size >= 2) {
+    protocol::Reader r(f.payload, f.size);
+    const std::uint16_t version = r.u16();
+    if (version != protocol::kProtocolVersion) {
+      setError(QStringLiteral("the device speaks protocol version %1, this host %2: update one of them")
+                   .arg(version)
+                   .arg(protocol::kProtocolVersion));
+    }
+  }
 }
 
 void DeviceLink::tick() {

@@ -7,6 +7,12 @@
 // The round-trip time is measured on the heartbeats' ACKs. HELLO is repeated every second until
 // the device answers it.
 //
+// Safety: sending STOP first emits stopRequested(), synchronously, so every CommandSequence on
+// the link cancels what it had queued before the STOP leaves (a queued start never overrides a
+// stop). A configuration message is checked against the limits the device reported in
+// HELLO_ACK before it is sent (protocol::check), and refused with the field and its range. The
+// device's latch (TELEMETRY, HELLO_ACK) and its own link counters (LINK_COUNTERS) are kept.
+//
 // Threading: a DeviceLink lives in one thread (the GUI's, usually); all signals are emitted
 // from it. Nothing here blocks.
 #pragma once
@@ -17,6 +23,7 @@
 #include <QString>
 #include <QTimer>
 #include <array>
+#include <type_traits>
 
 #include "core/protocol/messages.hpp"
 #include "core/protocol/stream_decoder.hpp"
@@ -39,6 +46,12 @@ struct LinkStatistics {
   double rttMeanMs = -1;
 };
 
+// "Nc = 8: 1 <= Nc <= min(Np, maxNc), here 1 .. 6": a refused field in words.
+QString fieldErrorText(const protocol::FieldError& e);
+// A NACK's reason as operators read it: the code, and its detail (the field, the device's
+// ErrorCode, or the cause of a latch).
+QString nackReason(const protocol::Nack& n);
+
 class DeviceLink : public QObject {
   Q_OBJECT
 
@@ -60,15 +73,24 @@ class DeviceLink : public QObject {
   int send(const M& message) {
     std::array<std::uint8_t, protocol::kMaxEncodedFrameSize> frame{};
     std::size_t size = 0;
+    const QString name = QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType)));
     if (state_ == State::Disconnected) {
-      setError(QStringLiteral("not connected"));
+      setError(QStringLiteral("cannot send %1: not connected").arg(name));
       return -1;
     }
+    if constexpr (requires { protocol::check(message, protocol::kWireLimits); }) {
+      // What this device takes, not only what the wire carries.
+      const protocol::FieldError fe =
+          protocol::check(message, haveInfo_ ? protocol::limitsOf(info_) : protocol::kWireLimits);
+      if (!fe.ok()) {
+        setError(QStringLiteral("cannot send %1: %2").arg(name, fieldErrorText(fe)));
+        return -1;
+      }
+    }
+    if constexpr (std::is_same_v<M, protocol::Stop>) emit stopRequested();
     const protocol::Error e = protocol::encodeMessage(message, txSeq_, frame.data(), frame.size(), size);
     if (e != protocol::Error::kOk) {
-      setError(QStringLiteral("cannot send %1: %2")
-                   .arg(QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType))),
-                        QString::fromLatin1(protocol::errorName(e))));
+      setError(QStringLiteral("cannot send %1: %2").arg(name, QString::fromLatin1(protocol::errorName(e))));
       return -1;
     }
     return writeFrame(frame.data(), size, static_cast<std::uint8_t>(M::kType));
@@ -80,6 +102,11 @@ class DeviceLink : public QObject {
   // The device's answer to the last HELLO (valid once helloReceived fired).
   const protocol::HelloAck& deviceInfo() const { return info_; }
   bool hasDeviceInfo() const { return haveInfo_; }
+  // Why the device is latched, from its last TELEMETRY or HELLO_ACK; kNone while armed.
+  protocol::FaultCode deviceLatch() const { return latch_; }
+  // The device's own link counters, once a second (valid once deviceCountersReceived fired).
+  const protocol::LinkCountersReport& deviceCounters() const { return deviceCounters_; }
+  bool hasDeviceCounters() const { return haveDeviceCounters_; }
 
   // Heartbeat period and loss timeout [ms]; defaults 100 and 1000. SimLink shortens them when
   // the simulated device runs faster than real time.
@@ -100,6 +127,11 @@ class DeviceLink : public QObject {
   void logReceived(int level, const QString& text);
   // The gains the device built after an accepted SET_MPC (or SET_MODEL with an MPC loaded).
   void controllerInfoReceived(const motorlab::protocol::ControllerInfo& info);
+  void deviceCountersReceived(const motorlab::protocol::LinkCountersReport& counters);
+  // The device latched (cause != kNone) or was re-armed (kNone).
+  void latchChanged(motorlab::protocol::FaultCode cause);
+  // A STOP is about to be sent: cancel whatever was queued (emitted synchronously).
+  void stopRequested();
   void statisticsChanged();
 
  protected:
@@ -121,6 +153,7 @@ class DeviceLink : public QObject {
  private:
   int writeFrame(const std::uint8_t* frame, std::size_t size, std::uint8_t type);
   void onFrame(const protocol::Frame& frame);
+  void setLatch(protocol::FaultCode cause);
   void tick();
   void setState(State s);
 
@@ -131,6 +164,9 @@ class DeviceLink : public QObject {
   LinkStatistics stats_;
   protocol::HelloAck info_{};
   bool haveInfo_ = false;
+  protocol::FaultCode latch_ = protocol::FaultCode::kNone;
+  protocol::LinkCountersReport deviceCounters_{};
+  bool haveDeviceCounters_ = false;
   QTimer heartbeat_;
   QElapsedTimer sinceValidFrame_;
   QElapsedTimer clock_;
@@ -151,3 +187,5 @@ Q_DECLARE_METATYPE(motorlab::protocol::Telemetry)
 Q_DECLARE_METATYPE(motorlab::protocol::Nack)
 Q_DECLARE_METATYPE(motorlab::protocol::Fault)
 Q_DECLARE_METATYPE(motorlab::protocol::ControllerInfo)
+Q_DECLARE_METATYPE(motorlab::protocol::LinkCountersReport)
+Q_DECLARE_METATYPE(motorlab::protocol::FaultCode)

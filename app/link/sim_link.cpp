@@ -8,10 +8,12 @@
 namespace motorlab::app {
 
 namespace {
-// The device may run at most this many control periods (100 ms of device time, a third of its
-// link timeout) per turn of the event loop, so the host's heartbeats, sent from the same loop,
-// always reach it in time. Time lost to a stalled loop is not repaid.
-constexpr int kMaxPeriodsPerTurn = 5;
+// The device may run at most this much of its time (100 ms, a third of its link timeout) per
+// turn of the event loop, so the host's heartbeats, sent from the same loop, always reach it in
+// time. Time lost to a stalled loop is not repaid.
+constexpr std::uint64_t kMaxUsPerTurn = 100000;
+// The smallest run: one poll slice of the simulated device.
+constexpr std::uint64_t kMinUsPerTurn = firmware::SimulatedDevice::kPollSliceUs;
 }
 
 SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
@@ -29,8 +31,7 @@ void SimLink::setTimeScale(double scale) {
 }
 
 qint64 SimLink::silenceMs() const {
-  const double deviceWallMs =
-      static_cast<double>(periodsRun_ - periodsAtValidFrame_) * 20.0 / timeScale_;
+  const double deviceWallMs = static_cast<double>(usRun_ - usAtValidFrame_) * 1e-3 / timeScale_;
   return std::min(DeviceLink::silenceMs(), static_cast<qint64>(deviceWallMs));
 }
 
@@ -42,10 +43,10 @@ bool SimLink::openTransport(QString& error) {
   }
   sim_ = std::move(sim);
   delayed_.clear();
-  periodsDone_ = 0;
-  periodsRun_ = periodsAtValidFrame_ = 0;
+  usDone_ = 0;
+  usRun_ = usAtValidFrame_ = 0;
   wall_.start();
-  // Often enough that kMaxPeriodsPerTurn keeps up with the time scale.
+  // Often enough that kMaxUsPerTurn keeps up with the time scale.
   pace_.start(std::clamp(static_cast<int>(100.0 / timeScale_ / 2.0), 1, 5));
   return true;
 }
@@ -90,13 +91,16 @@ bool SimLink::writeTransport(const QByteArray& bytes) {
 
 void SimLink::advance() {
   if (!sim_) return;
-  // Whole control periods owed by the wall clock at this time scale.
-  const double due = static_cast<double>(wall_.elapsed()) * timeScale_ / 20.0;
-  const int owed = static_cast<int>(due - periodsDone_);
-  const int periods = std::min(owed, kMaxPeriodsPerTurn);
-  for (int i = 0; i < periods; ++i) sim_->step();
-  periodsRun_ += static_cast<std::uint64_t>(std::max(periods, 0));
-  periodsDone_ = owed > kMaxPeriodsPerTurn ? due : periodsDone_ + periods;
+  // Device time owed by the wall clock at this time scale, in whole poll slices.
+  const double due = static_cast<double>(wall_.nsecsElapsed()) * 1e-3 * timeScale_;
+  const double owed = due - usDone_;
+  if (owed >= static_cast<double>(kMinUsPerTurn)) {
+    const auto slices = static_cast<std::uint64_t>(owed) / kMinUsPerTurn;
+    const std::uint64_t run = std::min(slices * kMinUsPerTurn, kMaxUsPerTurn);
+    sim_->runFor(run);
+    usRun_ += run;
+    usDone_ = owed > static_cast<double>(kMaxUsPerTurn) ? due : usDone_ + static_cast<double>(run);
+  }
 
   std::uint8_t buffer[4096];
   QByteArray fromDevice;

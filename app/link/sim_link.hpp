@@ -1,7 +1,9 @@
 // SimLink: the simulated device in-process (firmware/app on the host board, core/plant as the
 // motor), behind a DeviceLink. The device's virtual clock is paced by a timer at timeScale
 // times real time (1 = real time; tests run faster, and the heartbeat and loss timeout shrink
-// by the same factor so liveness means the same in device time).
+// by the same factor so liveness means the same in device time). Each turn runs the device as
+// far as the wall clock says, to the millisecond of device time, so what the host writes is
+// stamped close to when it wrote it.
 //
 // Fault knobs for tests, as QGroundControl's MockLink has: byte corruption and loss rates in
 // both directions, a delay on the device's bytes, and comm-lost (nothing passes either way).
@@ -62,7 +64,7 @@ class SimLink final : public DeviceLink {
   // Silence counts device time, not wall time: while the host's event loop stalls (a replot, a
   // window grab) the device does not run either, so it sends nothing and is not lost.
   qint64 silenceMs() const override;
-  void validFrameArrived() override { periodsAtValidFrame_ = periodsRun_; }
+  void validFrameArrived() override { usAtValidFrame_ = usRun_; }
 
  private:
   void advance();
@@ -73,9 +75,9 @@ class SimLink final : public DeviceLink {
   QTimer pace_;
   QElapsedTimer wall_;
   double timeScale_ = 1.0;
-  double periodsDone_ = 0;
-  std::uint64_t periodsRun_ = 0;       // control periods the device really ran
-  std::uint64_t periodsAtValidFrame_ = 0;  // periodsRun_ at the last valid frame
+  double usDone_ = 0;               // device time the wall clock has paid for [µs]
+  std::uint64_t usRun_ = 0;         // device time the device really ran [µs]
+  std::uint64_t usAtValidFrame_ = 0;  // usRun_ at the last valid frame
   double corruptRate_ = 0, dropRate_ = 0;
   int delayMs_ = 0;
   bool commLost_ = false;

@@ -9,6 +9,10 @@ namespace motorlab::app {
 
 namespace {
 constexpr double kTs = 0.02;  // the device's control period [s]
+// The wheel is at rest after a stop: u = 0 and below 1 mm/s.
+constexpr float kRestSpeed = 1e-3f;
+// How long a run that got a FAULT waits for the wheel to be reported at rest [s, device time].
+constexpr double kCoastDownS = 5.0;
 
 }  // namespace
 
@@ -19,14 +23,6 @@ CommandSequence::CommandSequence(DeviceLink* link, QObject* parent) : QObject(pa
   connect(&answerTimeout_, &QTimer::timeout, this, [this] {
     fail(QStringLiteral("the device did not answer %1").arg(pendingName_));
   });
-}
-
-QString CommandSequence::nackReason(const protocol::Nack& n) {
-  QString why = QString::fromLatin1(protocol::errorName(n.code));
-  if (n.code == protocol::Error::kRejected && n.detail != 0) {
-    why += QStringLiteral(" (%1)").arg(QString::fromLatin1(errorCodeName(static_cast<ErrorCode>(n.detail))));
-  }
-  return why;
 }
 
 bool CommandSequence::start(QString& error) {
@@ -56,6 +52,9 @@ bool CommandSequence::start(QString& error) {
   connections_ << connect(link_, &DeviceLink::stateChanged, this, [this](DeviceLink::State s) {
     if (s != DeviceLink::State::Connected) fail(QStringLiteral("link lost"));
   });
+  // A STOP is leaving: nothing queued may follow it, not even on an ACK already in flight.
+  connections_ << connect(link_, &DeviceLink::stopRequested, this,
+                          [this] { fail(QStringLiteral("stopped (E-STOP)")); });
   if (sendNext(error)) return true;
   stopListening();
   return false;
@@ -72,7 +71,7 @@ bool CommandSequence::sendNext(QString& error) {
   queue_.erase(queue_.begin());
   names_.erase(names_.begin());
   if (seq < 0) {
-    error = QStringLiteral("cannot send %1: %2").arg(pendingName_, link_->errorString());
+    error = link_->errorString();  // "cannot send SET_MPC: ..." names the command
     return false;
   }
   pendingSeq_ = seq;
@@ -103,6 +102,10 @@ void CommandSequence::stopListening() {
 
 RunRecorder::RunRecorder(DeviceLink* link, QObject* parent) : QObject(parent), link_(link) {
   qRegisterMetaType<motorlab::app::RunOutcome>();
+  restTimeout_.setSingleShot(true);
+  connect(&restTimeout_, &QTimer::timeout, this, [this] {
+    finish(RunOutcome::Status::kFailed, faultMessage_ + QStringLiteral(" (the wheel was not seen at rest)"));
+  });
 }
 
 bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>>& metadata, QString& error) {
@@ -124,24 +127,40 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
   if (!writer_.open(path, telemetryColumns(), kTs, meta, error)) return false;
   samples_.clear();
   haveFirst_ = false;
+  stopping_ = false;
+  faultMessage_.clear();
   running_ = true;
   if (sequence_ != nullptr) sequence_->deleteLater();
   sequence_ = new CommandSequence(link_, this);
   connect(sequence_, &CommandSequence::failed, this, [this](const QString& message) {
+    if (stopping_) return;  // an E-STOP cancelled it: the coast-down is being recorded
     if (link_ != nullptr) link_->send(protocol::SetMode{});  // whatever was accepted, the motor stays off
     finish(RunOutcome::Status::kFailed, message);
   });
+  // Connected before the sequence starts, so this runs before the sequence's own cancel.
+  connections_ << connect(link_, &DeviceLink::stopRequested, this,
+                          [this] { beginStopping(QStringLiteral("stopped: E-STOP")); });
   connections_ << connect(link_, &DeviceLink::telemetryReceived, this, &RunRecorder::onTelemetry);
   connections_ << connect(link_, &DeviceLink::stateChanged, this, [this](DeviceLink::State s) {
     if (s != DeviceLink::State::Connected) finish(RunOutcome::Status::kFailed, QStringLiteral("link lost"));
   });
-  connections_ << connect(link_, &DeviceLink::faultReceived, this, [this](const protocol::Fault& f) {
-    const char* names[] = {"none", "link lost", "e-stop", "position limit", "setpoint underrun", "watchdog", "estimator diverged"};
-    const auto i = static_cast<std::size_t>(f.code);
-    if (f.code == protocol::FaultCode::kSetpointUnderrun) return;  // reported, not fatal
-    finish(RunOutcome::Status::kFailed, QStringLiteral("device fault: %1").arg(QString::fromLatin1(i < std::size(names) ? names[i] : "unknown")));
-  });
+  connections_ << connect(link_, &DeviceLink::faultReceived, this, &RunRecorder::onFault);
   return true;
+}
+
+void RunRecorder::onFault(const protocol::Fault& f) {
+  if (f.code == protocol::FaultCode::kSetpointUnderrun) return;  // reported, not fatal
+  beginStopping(QStringLiteral("device fault: %1").arg(QString::fromLatin1(protocol::faultName(f.code))));
+}
+
+void RunRecorder::beginStopping(const QString& message) {
+  if (!running_ || stopping_) return;
+  // The motor is being stopped; record the coast-down until the wheel is at rest.
+  stopping_ = true;
+  faultMessage_ = message;
+  if (sequence_ != nullptr) sequence_->cancel();
+  const double scale = link_ != nullptr ? static_cast<double>(link_->heartbeatMs()) / 100.0 : 1.0;
+  restTimeout_.start(static_cast<int>(kCoastDownS * 1000.0 * scale));
 }
 
 bool RunRecorder::startSequence(QString& error) {
@@ -255,12 +274,29 @@ void RunRecorder::sendSetpoints(std::uint32_t until) {
 
 void RunRecorder::abort() {
   if (!running_) return;
+  if (sequence_ != nullptr) sequence_->cancel();  // nothing queued follows the idle
   if (link_ != nullptr) link_->send(protocol::SetMode{});
   finish(RunOutcome::Status::kAborted, QStringLiteral("aborted"));
 }
 
 void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
   if (!running_) return;
+  if (stopping_) {
+    // After a FAULT every sample is kept, whatever the mode, until the wheel is at rest.
+    QString error;
+    if (haveFirst_ && !writer_.append(telemetryRow(t, firstSample_, kTs), error)) {
+      finish(RunOutcome::Status::kFailed, error);
+      return;
+    }
+    if (haveFirst_) {
+      samples_.push_back(t);
+      emit sampleRecorded(t);
+    }
+    if (t.mode == protocol::Mode::kIdle && t.u == 0.0f && std::abs(t.measuredSpeed) < kRestSpeed) {
+      finish(RunOutcome::Status::kFailed, faultMessage_);
+    }
+    return;
+  }
   if (t.mode != runMode_) {
     // The excitation ends with the device back in idle and the done flag set.
     if (haveFirst_ && runMode_ == protocol::Mode::kExcitation && (t.statusFlags & protocol::flags::kExcitationDone) != 0) {
@@ -291,6 +327,7 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
 void RunRecorder::finish(RunOutcome::Status status, const QString& message) {
   if (!running_) return;
   running_ = false;
+  restTimeout_.stop();
   if (sequence_ != nullptr) sequence_->cancel();
   for (const auto& c : connections_) disconnect(c);
   connections_.clear();

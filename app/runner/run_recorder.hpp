@@ -4,10 +4,12 @@
 // A run sends its configuration, watches the ACKs (a NACK fails the run with the device's
 // reason), records every telemetry sample of the run's mode, and ends when the device reports
 // the excitation done, when the requested duration has been recorded, on abort (the motor is
-// stopped), or on link loss / a device FAULT (the rows received so far stay on disk).
+// stopped), on link loss, or after a device FAULT (an e-stop included) once the wheel is seen at
+// rest: the coast-down after a fault is recorded too. The rows received stay on disk.
 //
 // CommandSequence is the configuration part on its own (the Control page's upload uses it):
-// commands go one at a time, each only after the device ACKed the one before.
+// commands go one at a time, each only after the device ACKed the one before. Every sequence on
+// a link is cancelled before a STOP leaves on it (DeviceLink::stopRequested).
 #pragma once
 
 #include <functional>
@@ -65,8 +67,6 @@ class CommandSequence : public QObject {
   // Stops waiting; nothing more is sent and no signal follows.
   void cancel();
   bool isRunning() const { return running_; }
-  // The device's reason for a NACK, as operators read it.
-  static QString nackReason(const protocol::Nack& n);
 
  signals:
   void completed();
@@ -117,6 +117,8 @@ class RunRecorder : public QObject {
   // motor is started on an old setup.
   bool startSequence(QString& error);
   void onTelemetry(const protocol::Telemetry& t);
+  void onFault(const protocol::Fault& f);
+  void beginStopping(const QString& message);
   // Streamed reference: chunks up to `until` (exclusive), never past the device's buffer.
   void sendSetpoints(std::uint32_t until);
   void finish(RunOutcome::Status status, const QString& message);
@@ -126,6 +128,10 @@ class RunRecorder : public QObject {
   bool running_ = false;
   protocol::Mode runMode_ = protocol::Mode::kIdle;
   std::uint32_t plannedSamples_ = 0;
+  // After a FAULT: the run fails with this message once the wheel is seen at rest.
+  bool stopping_ = false;
+  QString faultMessage_;
+  QTimer restTimeout_;  // ... or when the device never reports rest
   bool haveFirst_ = false;
   std::uint32_t firstSample_ = 0;
   std::vector<protocol::Telemetry> samples_;

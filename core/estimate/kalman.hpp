@@ -103,6 +103,18 @@ class KalmanEstimator {
     return Status::success();
   }
 
+  // Starts again from rest (x = 0) with the gain of the last setup(): no Riccati iteration, so
+  // it is cheap enough for the start of every run on the device.
+  void restart() {
+    if (!ready_) return;
+    xPrior_.setZero(model_.nx());
+    x_ = xPrior_;
+    xPrevPost_ = x_;
+    dx_.setZero(model_.nx());
+    innovation_.setZero(config_.measuredOutputs);
+    y_.noalias() = model_.C.lazyProduct(x_);
+  }
+
   // Measurement update with the measured outputs (nm values, e.g. encoder position [m]).
   Status correct(const OutputVector& measured) {
     if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "kalman: correct() before setup()");

@@ -1,5 +1,5 @@
-// What the device builds from its commands, in one place: SET_MPC -> mpc::MpcConfig and
-// START_EXCITATION -> signal::ExcitationSpec. The firmware, the host's designs and previews,
+// What the device builds from its commands, in one place: its limits, SET_MPC -> mpc::MpcConfig
+// and START_EXCITATION -> signal::ExcitationSpec. The firmware, the host's designs and previews,
 // and the GUI's excitation preview all call these, so the host computes exactly what the
 // device will run.
 #pragma once
@@ -11,6 +11,22 @@
 #include "core/signal/excitation.hpp"
 
 namespace motorlab::protocol {
+
+// ---- The device's limits ------------------------------------------------------------------------
+// firmware/app reports these in HELLO_ACK and checks every configuration against them; the host
+// checks a design against them before any device has answered (offline design, the CLI).
+
+inline constexpr std::uint32_t kDeviceControlPeriodUs = 20000;  // 50 Hz, the paper's Ts
+
+// The largest SET_MPC.maxIterations the device takes: the worst control step at this cap still
+// ends well inside the control period (docs/safety.md "The control period", BENCHMARKS.md
+// "Firmware"): derived from the per-iteration cost measured on the Cortex-M4 code.
+inline constexpr std::uint16_t kDeviceMaxIterations = 100;
+
+inline constexpr DeviceLimits kDeviceLimits{
+    static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNx), static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNy),
+    static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNp), static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNc),
+    kDeviceMaxIterations, kDeviceControlPeriodUs};
 
 // The controller's configuration for a SET_MPC on a model with ny outputs. Output bounds, when
 // flagged, are imposed at min(Np, maxOutputSteps) horizon steps (the device's maximum by

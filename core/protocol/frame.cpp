@@ -29,7 +29,7 @@ constexpr const char* kErrorNames[] = {
     "ok",         "unknown type",     "bad length",       "out of range",
     "not finite", "exceeds capacity", "buffer too small", "payload too large",
     "crc",        "framing",          "oversize",         "rejected",
-    "wrong mode",
+    "wrong mode", "latched",          "fault still active",
 };
 static_assert(sizeof(kErrorNames) / sizeof(kErrorNames[0]) == static_cast<int>(Error::kCount),
               "every protocol Error needs a name");

@@ -11,8 +11,9 @@
 
 namespace motorlab::protocol {
 
-// Bumped on any incompatible change of framing or of a message layout.
-inline constexpr std::uint16_t kProtocolVersion = 1;
+// Bumped on any incompatible change of framing or of a message layout. 2: CLEAR_FAULT,
+// SET_LIMITS, LINK_COUNTERS; the latch in TELEMETRY and HELLO_ACK; the new fault codes.
+inline constexpr std::uint16_t kProtocolVersion = 2;
 
 inline constexpr std::size_t kHeaderSize = 2;  // type, seq
 inline constexpr std::size_t kCrcSize = 2;
@@ -39,6 +40,8 @@ enum class Error : std::uint8_t {
   kOversize,         // no delimiter within kMaxEncodedFrameSize bytes
   kRejected,         // well-formed but refused by the device (NACK detail says why)
   kWrongMode,        // command not valid in the device's current mode
+  kLatched,          // motion refused: the device is latched (NACK detail: the FaultCode)
+  kFaultActive,      // CLEAR_FAULT refused: the cause has not gone (detail: the FaultCode)
   kCount
 };
 

@@ -1,6 +1,7 @@
 #include "core/protocol/messages.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace motorlab::protocol {
 
@@ -50,6 +51,10 @@ const char* messageTypeName(std::uint8_t type) {
       return "SET_TELEMETRY";
     case MessageType::kGetInfo:
       return "GET_INFO";
+    case MessageType::kClearFault:
+      return "CLEAR_FAULT";
+    case MessageType::kSetLimits:
+      return "SET_LIMITS";
     case MessageType::kHelloAck:
       return "HELLO_ACK";
     case MessageType::kAck:
@@ -64,9 +69,82 @@ const char* messageTypeName(std::uint8_t type) {
       return "LOG";
     case MessageType::kControllerInfo:
       return "CONTROLLER_INFO";
+    case MessageType::kLinkCounters:
+      return "LINK_COUNTERS";
   }
   return "UNKNOWN";
 }
+
+const char* faultName(FaultCode code) {
+  constexpr const char* kNames[] = {
+      "none",           "link lost",          "e-stop",           "position window",
+      "setpoint underrun", "overrun",          "estimate not finite", "estimate diverged from the encoder",
+      "solver failure", "non-finite command",
+  };
+  static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(FaultCode::kCount),
+                "every FaultCode needs a name");
+  const auto i = static_cast<unsigned>(code);
+  return i < static_cast<unsigned>(FaultCode::kCount) ? kNames[i] : "unknown";
+}
+
+const char* fieldName(Field f) {
+  constexpr const char* kNames[] = {
+      "none",     "nx",         "nu",           "ny",           "ts",          "A",
+      "B",        "C",          "Np",           "Nc",           "outputWeight", "rWeight",
+      "uMin",     "uMax",       "duMin",        "duMax",        "flags",       "yMin",
+      "yMax",     "maxIterations", "tolerance", "kind",         "processNoise", "positionNoise",
+      "speedNoise", "positionWindow", "maxDivergence",
+  };
+  static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
+                "every Field needs a name");
+  const auto i = static_cast<unsigned>(f);
+  return i < static_cast<unsigned>(Field::kCount) ? kNames[i] : "unknown";
+}
+
+DeviceLimits limitsOf(const HelloAck& info) {
+  DeviceLimits l;
+  l.maxNx = info.maxNx;
+  l.maxNy = info.maxNy;
+  l.maxNp = info.maxNp;
+  l.maxNc = info.maxNc;
+  l.maxIterations = info.maxIterations;
+  l.controlPeriodUs = info.controlPeriodUs;
+  return l;
+}
+
+namespace {
+
+FieldError fieldError(Error code, Field field, const char* rule, float value, float min = 0.0f,
+                      float max = 0.0f) {
+  FieldError e;
+  e.code = code;
+  e.field = field;
+  e.rule = rule;
+  e.value = value;
+  e.min = min;
+  e.max = max;
+  return e;
+}
+
+// An integer size in [1, limit]; above the wire maximum or the device's is "exceeds capacity".
+FieldError checkCount(unsigned value, unsigned limit, Field field, const char* rule) {
+  if (value >= 1 && value <= limit) return {};
+  return fieldError(value == 0 ? Error::kOutOfRange : Error::kExceedsCapacity, field, rule,
+                    static_cast<float>(value), 1.0f, static_cast<float>(limit));
+}
+
+FieldError checkFinite(float value, Field field) {
+  if (finite(value)) return {};
+  return fieldError(Error::kNotFinite, field, "finite", value);
+}
+
+FieldError checkNonNegative(float value, Field field, const char* rule) {
+  if (!finite(value)) return fieldError(Error::kNotFinite, field, rule, value);
+  if (value < 0.0f) return fieldError(Error::kOutOfRange, field, rule, value);
+  return {};
+}
+
+}  // namespace
 
 // ---- Messages without payload ------------------------------------------------------------------
 
@@ -78,6 +156,7 @@ const char* messageTypeName(std::uint8_t type) {
 MOTORLAB_EMPTY_MESSAGE(Heartbeat)
 MOTORLAB_EMPTY_MESSAGE(Stop)
 MOTORLAB_EMPTY_MESSAGE(GetInfo)
+MOTORLAB_EMPTY_MESSAGE(ClearFault)
 
 #undef MOTORLAB_EMPTY_MESSAGE
 
@@ -87,7 +166,7 @@ Error validate(const Hello&) { return Error::kOk; }  // any version: the device 
 void write(Writer& w, const Hello& m) { w.u16(m.protocolVersion); }
 Error read(Reader& r, Hello& m) {
   m.protocolVersion = r.u16();
-  return validate(m);
+  return Error::kOk;
 }
 
 // ---- SET_MODE ----------------------------------------------------------------------------------
@@ -105,35 +184,49 @@ void write(Writer& w, const SetMode& m) {
 Error read(Reader& r, SetMode& m) {
   m.mode = static_cast<Mode>(r.u8());
   m.duty = r.f32();
-  return validate(m);
+  return Error::kOk;
 }
 
 // ---- SET_MODEL ---------------------------------------------------------------------------------
 
 namespace {
-Error checkModelDims(std::uint8_t nx, std::uint8_t nu, std::uint8_t ny) {
-  if (nx == 0 || ny == 0 || nu != kNu) return Error::kOutOfRange;
-  if (nx > kMaxNx || ny > kMaxNy) return Error::kExceedsCapacity;
-  return Error::kOk;
+// The sizes alone, before they index the arrays.
+FieldError checkModelDims(const SetModel& m, const DeviceLimits& limits) {
+  if (FieldError e = checkCount(m.nx, limits.maxNx, Field::kNx, "1 <= nx <= maxNx"); !e.ok()) {
+    return e;
+  }
+  if (m.nu != kNu) {
+    return fieldError(Error::kOutOfRange, Field::kInputs, "nu = 1 (the duty)", m.nu, 1.0f, 1.0f);
+  }
+  return checkCount(m.ny, limits.maxNy, Field::kNy, "1 <= ny <= maxNy");
 }
 }  // namespace
 
-Error validate(const SetModel& m) {
-  if (const Error e = checkModelDims(m.nx, m.nu, m.ny); e != Error::kOk) return e;
-  if (!finite(m.ts)) return Error::kNotFinite;
-  if (m.ts <= 0.0f) return Error::kOutOfRange;
+FieldError check(const SetModel& m, const DeviceLimits& limits) {
+  if (FieldError e = checkModelDims(m, limits); !e.ok()) return e;
+  if (!finite(m.ts)) return fieldError(Error::kNotFinite, Field::kTs, "ts > 0, finite", m.ts);
+  if (!(m.ts > 0.0f)) return fieldError(Error::kOutOfRange, Field::kTs, "ts > 0", m.ts);
+  if (limits.controlPeriodUs != 0) {
+    // The device runs the model once per control period: it must be sampled at that period.
+    const float period = static_cast<float>(limits.controlPeriodUs) * 1e-6f;
+    if (std::fabs(m.ts - period) > 1e-6f) {
+      return fieldError(Error::kOutOfRange, Field::kTs, "ts = the device's control period",
+                        m.ts, period, period);
+    }
+  }
   const std::size_t nx = m.nx;
   for (std::size_t i = 0; i < nx * nx; ++i) {
-    if (!finite(m.a[i])) return Error::kNotFinite;
+    if (FieldError e = checkFinite(m.a[i], Field::kA); !e.ok()) return e;
   }
   for (std::size_t i = 0; i < nx * kNu; ++i) {
-    if (!finite(m.b[i])) return Error::kNotFinite;
+    if (FieldError e = checkFinite(m.b[i], Field::kB); !e.ok()) return e;
   }
   for (std::size_t i = 0; i < m.ny * nx; ++i) {
-    if (!finite(m.c[i])) return Error::kNotFinite;
+    if (FieldError e = checkFinite(m.c[i], Field::kC); !e.ok()) return e;
   }
-  return Error::kOk;
+  return {};
 }
+Error validate(const SetModel& m) { return check(m, kWireLimits).code; }
 void write(Writer& w, const SetModel& m) {
   w.u8(m.nx);
   w.u8(m.nu);
@@ -151,40 +244,83 @@ Error read(Reader& r, SetModel& m) {
   m.ny = r.u8();
   if (!r.ok()) return Error::kBadLength;
   // Check the sizes before they index the arrays.
-  if (const Error e = checkModelDims(m.nx, m.nu, m.ny); e != Error::kOk) return e;
+  if (const FieldError e = checkModelDims(m, kWireLimits); !e.ok()) return e.code;
   m.ts = r.f32();
   const std::size_t nx = m.nx;
   for (std::size_t i = 0; i < nx * nx; ++i) m.a[i] = r.f32();
   for (std::size_t i = 0; i < nx * kNu; ++i) m.b[i] = r.f32();
   for (std::size_t i = 0; i < m.ny * nx; ++i) m.c[i] = r.f32();
-  if (!r.ok()) return Error::kBadLength;
-  return validate(m);
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- SET_MPC -----------------------------------------------------------------------------------
 
-Error validate(const SetMpc& m) {
-  if (m.np == 0 || m.nc == 0 || m.nc > m.np) return Error::kOutOfRange;
-  if (m.np > kMaxNp || m.nc > kMaxNc) return Error::kExceedsCapacity;
-  const float all[] = {m.outputWeight[0], m.outputWeight[1], m.rWeight, m.uMin,    m.uMax,
-                       m.duMin,           m.duMax,           m.yMin[0], m.yMin[1], m.yMax[0],
-                       m.yMax[1],         m.tolerance};
-  for (float x : all) {
-    if (!finite(x)) return Error::kNotFinite;
+FieldError check(const SetMpc& m, const DeviceLimits& limits) {
+  if (FieldError e = checkCount(m.np, limits.maxNp, Field::kNp, "1 <= Np <= maxNp"); !e.ok()) {
+    return e;
   }
-  if (m.outputWeight[0] < 0.0f || m.outputWeight[1] < 0.0f || m.rWeight < 0.0f) {
-    return Error::kOutOfRange;
+  const unsigned ncLimit = m.np < limits.maxNc ? m.np : limits.maxNc;
+  if (m.nc == 0 || m.nc > ncLimit) {
+    // Nc above the device's maximum is a capacity error; Nc above Np a range error.
+    const Error code = m.nc > limits.maxNc ? Error::kExceedsCapacity : Error::kOutOfRange;
+    return fieldError(code, Field::kNc, "1 <= Nc <= min(Np, maxNc)", m.nc, 1.0f,
+                      static_cast<float>(ncLimit));
   }
-  if (m.uMin < -kMaxDuty || m.uMax > kMaxDuty || !(m.uMin < m.uMax)) return Error::kOutOfRange;
-  if (!(m.duMin < 0.0f) || !(m.duMax > 0.0f)) return Error::kOutOfRange;
-  if ((m.flags & ~SetMpc::kKnownFlags) != 0) return Error::kOutOfRange;
-  if ((m.flags & SetMpc::kFlagOutputBounds) != 0 &&
-      (m.yMin[0] > m.yMax[0] || m.yMin[1] > m.yMax[1])) {
-    return Error::kOutOfRange;
+  for (float w : m.outputWeight) {
+    if (FieldError e = checkNonNegative(w, Field::kOutputWeight, "each >= 0, one > 0"); !e.ok()) {
+      return e;
+    }
   }
-  if (m.maxIterations == 0 || !(m.tolerance > 0.0f)) return Error::kOutOfRange;
-  return Error::kOk;
+  if (!(m.outputWeight[0] > 0.0f) && !(m.outputWeight[1] > 0.0f)) {
+    return fieldError(Error::kOutOfRange, Field::kOutputWeight, "each >= 0, one > 0", 0.0f);
+  }
+  if (!finite(m.rWeight)) return fieldError(Error::kNotFinite, Field::kRWeight, "R > 0", m.rWeight);
+  if (!(m.rWeight > 0.0f)) return fieldError(Error::kOutOfRange, Field::kRWeight, "R > 0", m.rWeight);
+  const float bounds[] = {m.uMin, m.uMax, m.duMin, m.duMax};
+  const Field boundFields[] = {Field::kUMin, Field::kUMax, Field::kDuMin, Field::kDuMax};
+  for (int i = 0; i < 4; ++i) {
+    if (FieldError e = checkFinite(bounds[i], boundFields[i]); !e.ok()) return e;
+  }
+  if (m.uMin < -kMaxDuty || !(m.uMin < m.uMax)) {
+    return fieldError(Error::kOutOfRange, Field::kUMin, "-100 <= uMin < uMax [%]", m.uMin,
+                      -kMaxDuty, m.uMax);
+  }
+  if (m.uMax > kMaxDuty) {
+    return fieldError(Error::kOutOfRange, Field::kUMax, "uMin < uMax <= 100 [%]", m.uMax, m.uMin,
+                      kMaxDuty);
+  }
+  if (!(m.duMin < 0.0f)) {
+    return fieldError(Error::kOutOfRange, Field::kDuMin, "duMin < 0 [%/sample]", m.duMin);
+  }
+  if (!(m.duMax > 0.0f)) {
+    return fieldError(Error::kOutOfRange, Field::kDuMax, "duMax > 0 [%/sample]", m.duMax);
+  }
+  if ((m.flags & ~SetMpc::kKnownFlags) != 0) {
+    return fieldError(Error::kOutOfRange, Field::kFlags, "output bounds | reference preview",
+                      m.flags);
+  }
+  for (std::size_t i = 0; i < kMaxNy; ++i) {
+    if (FieldError e = checkFinite(m.yMin[i], Field::kYMin); !e.ok()) return e;
+    if (FieldError e = checkFinite(m.yMax[i], Field::kYMax); !e.ok()) return e;
+    if ((m.flags & SetMpc::kFlagOutputBounds) != 0 && m.yMin[i] > m.yMax[i]) {
+      return fieldError(Error::kOutOfRange, Field::kYMin, "yMin <= yMax", m.yMin[i], -std::numeric_limits<float>::infinity(),
+                        m.yMax[i]);
+    }
+  }
+  if (m.maxIterations == 0 || m.maxIterations > limits.maxIterations) {
+    return fieldError(m.maxIterations == 0 ? Error::kOutOfRange : Error::kExceedsCapacity,
+                      Field::kMaxIterations, "1 <= maxIterations <= the device's cap",
+                      m.maxIterations, 1.0f, static_cast<float>(limits.maxIterations));
+  }
+  if (!finite(m.tolerance)) {
+    return fieldError(Error::kNotFinite, Field::kTolerance, "tolerance > 0", m.tolerance);
+  }
+  if (!(m.tolerance > 0.0f)) {
+    return fieldError(Error::kOutOfRange, Field::kTolerance, "tolerance > 0", m.tolerance);
+  }
+  return {};
 }
+Error validate(const SetMpc& m) { return check(m, kWireLimits).code; }
 void write(Writer& w, const SetMpc& m) {
   w.u8(m.np);
   w.u8(m.nc);
@@ -220,20 +356,30 @@ Error read(Reader& r, SetMpc& m) {
   m.yMax[1] = r.f32();
   m.maxIterations = r.u16();
   m.tolerance = r.f32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- SET_ESTIMATOR -----------------------------------------------------------------------------
 
-Error validate(const SetEstimator& m) {
-  if (!enumInRange(m.kind)) return Error::kOutOfRange;
-  const float all[] = {m.processNoise, m.positionNoise, m.speedNoise};
-  for (float x : all) {
-    if (!finite(x)) return Error::kNotFinite;
-    if (x < 0.0f) return Error::kOutOfRange;
+FieldError check(const SetEstimator& m, const DeviceLimits&) {
+  if (!enumInRange(m.kind)) {
+    return fieldError(Error::kOutOfRange, Field::kEstimatorKind, "sensorless or kalman",
+                      static_cast<float>(m.kind));
   }
-  return Error::kOk;
+  if (FieldError e = checkNonNegative(m.processNoise, Field::kProcessNoise, ">= 0"); !e.ok()) {
+    return e;
+  }
+  if (FieldError e = checkNonNegative(m.positionNoise, Field::kPositionNoise, ">= 0, > 0 for kalman");
+      !e.ok()) {
+    return e;
+  }
+  if (m.kind == EstimatorKind::kKalman && !(m.positionNoise > 0.0f)) {
+    return fieldError(Error::kOutOfRange, Field::kPositionNoise, ">= 0, > 0 for kalman",
+                      m.positionNoise);
+  }
+  return checkNonNegative(m.speedNoise, Field::kSpeedNoise, ">= 0");
 }
+Error validate(const SetEstimator& m) { return check(m, kWireLimits).code; }
 void write(Writer& w, const SetEstimator& m) {
   w.u8(static_cast<std::uint8_t>(m.kind));
   w.f32(m.processNoise);
@@ -245,7 +391,7 @@ Error read(Reader& r, SetEstimator& m) {
   m.processNoise = r.f32();
   m.positionNoise = r.f32();
   m.speedNoise = r.f32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- START_EXCITATION --------------------------------------------------------------------------
@@ -302,7 +448,7 @@ Error read(Reader& r, StartExcitation& m) {
   m.period = r.f32();
   m.steps = r.u8();
   m.positionLimit = r.f32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- SET_REFERENCE -----------------------------------------------------------------------------
@@ -348,7 +494,7 @@ Error read(Reader& r, SetReference& m) {
   m.rampTime = r.f32();
   m.holdTime = r.f32();
   m.totalSamples = r.u32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- SETPOINT_CHUNK ----------------------------------------------------------------------------
@@ -372,7 +518,7 @@ Error read(Reader& r, SetpointChunk& m) {
   if (!r.ok()) return Error::kBadLength;
   if (m.count == 0 || m.count > kMaxChunkSamples) return Error::kOutOfRange;
   for (std::size_t i = 0; i < m.count; ++i) m.samples[i] = r.f32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- SET_TELEMETRY -----------------------------------------------------------------------------
@@ -387,7 +533,27 @@ void write(Writer& w, const SetTelemetry& m) {
 Error read(Reader& r, SetTelemetry& m) {
   m.rateHz = r.u16();
   m.decimation = r.u16();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
+}
+
+// ---- SET_LIMITS --------------------------------------------------------------------------------
+
+FieldError check(const SetLimits& m, const DeviceLimits&) {
+  if (FieldError e = checkNonNegative(m.positionWindow, Field::kPositionWindow, ">= 0 [m], 0 = off");
+      !e.ok()) {
+    return e;
+  }
+  return checkNonNegative(m.maxDivergence, Field::kMaxDivergence, ">= 0 [m], 0 = off");
+}
+Error validate(const SetLimits& m) { return check(m, kWireLimits).code; }
+void write(Writer& w, const SetLimits& m) {
+  w.f32(m.positionWindow);
+  w.f32(m.maxDivergence);
+}
+Error read(Reader& r, SetLimits& m) {
+  m.positionWindow = r.f32();
+  m.maxDivergence = r.f32();
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- HELLO_ACK ---------------------------------------------------------------------------------
@@ -400,7 +566,8 @@ Error validate(const HelloAck& m) {
   if (m.maxNp == 0 || m.maxNp > kMaxNp || m.maxNc == 0 || m.maxNc > kMaxNc) {
     return Error::kOutOfRange;
   }
-  if (m.controlPeriodUs == 0) return Error::kOutOfRange;
+  if (m.controlPeriodUs == 0 || m.maxIterations == 0) return Error::kOutOfRange;
+  if (!enumInRange(m.latch)) return Error::kOutOfRange;
   return Error::kOk;
 }
 void write(Writer& w, const HelloAck& m) {
@@ -417,6 +584,8 @@ void write(Writer& w, const HelloAck& m) {
   w.u16(m.setpointBuffer);
   w.u32(m.controlPeriodUs);
   w.u16(m.maxTelemetryRateHz);
+  w.u16(m.maxIterations);
+  w.u8(static_cast<std::uint8_t>(m.latch));
 }
 Error read(Reader& r, HelloAck& m) {
   m.protocolVersion = r.u16();
@@ -432,7 +601,9 @@ Error read(Reader& r, HelloAck& m) {
   m.setpointBuffer = r.u16();
   m.controlPeriodUs = r.u32();
   m.maxTelemetryRateHz = r.u16();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  m.maxIterations = r.u16();
+  m.latch = static_cast<FaultCode>(r.u8());
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- ACK / NACK --------------------------------------------------------------------------------
@@ -462,13 +633,13 @@ Error read(Reader& r, Nack& m) {
   m.type = r.u8();
   m.code = static_cast<Error>(r.u8());
   m.detail = r.u8();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- TELEMETRY ---------------------------------------------------------------------------------
 
 Error validate(const Telemetry& m) {
-  if (!enumInRange(m.mode)) return Error::kOutOfRange;
+  if (!enumInRange(m.mode) || !enumInRange(m.latch)) return Error::kOutOfRange;
   if (!finite(m.u)) return Error::kNotFinite;
   if (!dutyInRange(m.u)) return Error::kOutOfRange;
   return Error::kOk;
@@ -487,7 +658,7 @@ void write(Writer& w, const Telemetry& m) {
   w.u16(m.qpIterations);
   w.u16(m.solveTimeUs);
   w.u16(m.statusFlags);
-  w.u32(m.reserved);
+  w.u8(static_cast<std::uint8_t>(m.latch));
 }
 Error read(Reader& r, Telemetry& m) {
   m.timeUs = r.u64();
@@ -503,8 +674,8 @@ Error read(Reader& r, Telemetry& m) {
   m.qpIterations = r.u16();
   m.solveTimeUs = r.u16();
   m.statusFlags = r.u16();
-  m.reserved = r.u32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  m.latch = static_cast<FaultCode>(r.u8());
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- FAULT -------------------------------------------------------------------------------------
@@ -525,7 +696,7 @@ Error read(Reader& r, Fault& m) {
   m.modeBefore = static_cast<Mode>(r.u8());
   m.timeUs = r.u64();
   m.value = r.f32();
-  return r.ok() ? validate(m) : Error::kBadLength;
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 // ---- LOG ---------------------------------------------------------------------------------------
@@ -584,8 +755,30 @@ Error read(Reader& r, ControllerInfo& m) {
   if (m.nx > kMaxNx || m.ny > kMaxNy) return Error::kExceedsCapacity;
   for (std::size_t i = 0; i < m.ny; ++i) m.ky[i] = r.f32();
   for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) m.kmpc[i] = r.f32();
-  if (!r.ok()) return Error::kBadLength;
-  return validate(m);
+  return r.ok() ? Error::kOk : Error::kBadLength;
+}
+
+// ---- LINK_COUNTERS -----------------------------------------------------------------------------
+
+Error validate(const LinkCountersReport&) { return Error::kOk; }
+void write(Writer& w, const LinkCountersReport& m) {
+  w.u32(m.frames);
+  w.u32(m.crcErrors);
+  w.u32(m.framingErrors);
+  w.u32(m.droppedBytes);
+  w.u32(m.duplicates);
+  w.u32(m.lostFrames);
+  w.u32(m.txDropped);
+}
+Error read(Reader& r, LinkCountersReport& m) {
+  m.frames = r.u32();
+  m.crcErrors = r.u32();
+  m.framingErrors = r.u32();
+  m.droppedBytes = r.u32();
+  m.duplicates = r.u32();
+  m.lostFrames = r.u32();
+  m.txDropped = r.u32();
+  return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
 }  // namespace motorlab::protocol

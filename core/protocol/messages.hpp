@@ -5,6 +5,11 @@
 // always passes the other end's checks.
 //
 // Layout changes bump kProtocolVersion (frame.hpp). Portable: no heap, no exceptions, no double.
+//
+// Configuration messages (SET_MODEL, SET_MPC, SET_ESTIMATOR, SET_LIMITS) have one validator,
+// check(), parameterised by a device's limits: the decoders run it with the wire format's own
+// maxima (kWireLimits), the device with its compile-time limits, the host with the limits the
+// device reported in HELLO_ACK. It names the field and the allowed range.
 #pragma once
 
 #include <array>
@@ -21,8 +26,8 @@ namespace motorlab::protocol {
 inline constexpr std::uint8_t kMaxNx = 6;            // model states
 inline constexpr std::uint8_t kNu = 1;               // model inputs (the duty)
 inline constexpr std::uint8_t kMaxNy = 2;            // model outputs (position, speed)
-inline constexpr std::uint8_t kMaxNp = 60;           // prediction horizon (core/mpc maximum)
-inline constexpr std::uint8_t kMaxNc = 10;           // control horizon (core/mpc maximum)
+inline constexpr std::uint8_t kMaxNp = 60;           // prediction horizon (the host's core/mpc)
+inline constexpr std::uint8_t kMaxNc = 10;           // control horizon (the host's core/mpc)
 inline constexpr std::size_t kMaxChunkSamples = 50;  // setpoints per SETPOINT_CHUNK
 inline constexpr std::size_t kMaxLogText = 200;      // bytes of LOG text
 inline constexpr std::size_t kGitHashSize = 8;       // short hash, ASCII, zero padded
@@ -44,6 +49,8 @@ enum class MessageType : std::uint8_t {
   kSetpointChunk = 0x0A,
   kSetTelemetry = 0x0B,
   kGetInfo = 0x0C,
+  kClearFault = 0x0D,
+  kSetLimits = 0x0E,
 
   kHelloAck = 0x81,
   kAck = 0x82,
@@ -52,6 +59,7 @@ enum class MessageType : std::uint8_t {
   kFault = 0x85,
   kLog = 0x86,
   kControllerInfo = 0x87,
+  kLinkCounters = 0x88,
 };
 
 inline constexpr bool isHostToDevice(std::uint8_t type) { return type < 0x80; }
@@ -84,28 +92,34 @@ enum class ReferenceKind : std::uint8_t {
   kStreamed,
   kCount
 };
+// Why the device stopped. Every code but kSetpointUnderrun latches the device (docs/safety.md):
+// u = 0, the bridge off, motion refused until CLEAR_FAULT once the cause has gone.
 enum class FaultCode : std::uint8_t {
   kNone = 0,
-  kLinkLost,           // no valid frame for 300 ms: u = 0, idle
-  kEstop,              // STOP received
-  kPositionLimit,      // soft position limit reached
-  kSetpointUnderrun,   // streamed reference ran dry (holds the last sample)
-  kWatchdog,           // control step overran its period
-  kEstimatorDiverged,  // non-finite or implausible estimate
+  kLinkLost,            // no valid frame within 300 ms while driving (value: ms silent)
+  kEstop,               // STOP received
+  kPositionWindow,      // the encoder left the position window (value: position [m])
+  kSetpointUnderrun,    // a streamed sample had not arrived (the last one is held); no latch
+  kOverrun,             // a control period was missed (value: periods missed)
+  kEstimateNotFinite,   // the estimate became NaN or inf
+  kEstimateDivergence,  // |encoder - estimate| beyond SET_LIMITS.maxDivergence (value: [m])
+  kSolverFailure,       // the MPC step failed (value: motorlab::ErrorCode)
+  kNonFiniteCommand,    // the mode computed a NaN or inf duty
   kCount
 };
+// Stable name ("position window"), or "unknown".
+const char* faultName(FaultCode code);
 enum class LogLevel : std::uint8_t { kDebug = 0, kInfo, kWarning, kError, kCount };
 
-// TELEMETRY status flag bits.
+// TELEMETRY status flag bits (bit 4 is unassigned since protocol 2).
 namespace flags {
 inline constexpr std::uint16_t kQpIterationCap = 1u << 0;    // Hildreth stopped at its cap
 inline constexpr std::uint16_t kConstraintActive = 1u << 1;  // some constraint binds
 inline constexpr std::uint16_t kSetpointUnderrun = 1u << 2;
-inline constexpr std::uint16_t kLinkLost = 1u << 3;
-inline constexpr std::uint16_t kEstop = 1u << 4;
-inline constexpr std::uint16_t kDutyLimited = 1u << 5;  // u clipped by a duty limit
-inline constexpr std::uint16_t kPositionLimit = 1u << 6;
-inline constexpr std::uint16_t kFault = 1u << 7;  // a FAULT is latched
+inline constexpr std::uint16_t kLinkLost = 1u << 3;      // no valid frame for 300 ms
+inline constexpr std::uint16_t kDutyLimited = 1u << 5;   // u clipped by a duty limit
+inline constexpr std::uint16_t kPositionWindow = 1u << 6;  // the encoder is outside the window
+inline constexpr std::uint16_t kLatched = 1u << 7;  // stopped, TELEMETRY.latch says why
 inline constexpr std::uint16_t kExcitationDone = 1u << 8;
 inline constexpr std::uint16_t kModelLoaded = 1u << 9;
 inline constexpr std::uint16_t kMpcLoaded = 1u << 10;
@@ -113,7 +127,8 @@ inline constexpr std::uint16_t kMpcLoaded = 1u << 10;
 
 // ---- Host -> device ---------------------------------------------------------------------------
 
-// The host opens a session; the device answers HELLO_ACK.        payload: 2 bytes
+// The host opens a session; the device answers HELLO_ACK with its own version, whatever the
+// host's (the host decides whether it can talk to it).                 payload: 2 bytes
 struct Hello {
   static constexpr MessageType kType = MessageType::kHello;
   std::uint16_t protocolVersion = kProtocolVersion;  // u16: the host's kProtocolVersion
@@ -126,7 +141,8 @@ struct Heartbeat {
   friend bool operator==(const Heartbeat&, const Heartbeat&) = default;
 };
 
-// E-stop: u = 0, idle, always honoured whatever the state.        payload: 0
+// E-stop: u = 0, bridge off, the device latches. Always honoured: the device acts on the frame
+// type alone, before any length check (a STOP with a stray payload still stops). payload: 0
 struct Stop {
   static constexpr MessageType kType = MessageType::kStop;
   friend bool operator==(const Stop&, const Stop&) = default;
@@ -157,16 +173,16 @@ struct SetModel {
   friend bool operator==(const SetModel&, const SetModel&) = default;
 };
 
-// MPC tuning (Wang's formulation, DESIGN.md core/mpc).                payload: 53 bytes
+// MPC tuning (Wang's formulation, DESIGN.md core/mpc). Ranges: check(SetMpc, limits). 53 bytes
 struct SetMpc {
   static constexpr std::uint8_t kFlagOutputBounds = 1u << 0;      // yMin/yMax are active
   static constexpr std::uint8_t kFlagReferencePreview = 1u << 1;  // use future references
   static constexpr std::uint8_t kKnownFlags = kFlagOutputBounds | kFlagReferencePreview;
   static constexpr MessageType kType = MessageType::kSetMpc;
-  std::uint8_t np = 30;                                // u8 in [1, kMaxNp]
-  std::uint8_t nc = 4;                                 // u8 in [1, min(np, kMaxNc)]
-  std::array<float, kMaxNy> outputWeight{1.0f, 0.0f};  // f32 x2, >= 0: position, speed
-  float rWeight = 0.1f;                                // f32 >= 0, weight on ΔU
+  std::uint8_t np = 30;                                // u8 in [1, maxNp]
+  std::uint8_t nc = 4;                                 // u8 in [1, min(np, maxNc)]
+  std::array<float, kMaxNy> outputWeight{1.0f, 0.0f};  // f32 x2, >= 0, one > 0: position, speed
+  float rWeight = 0.1f;                                // f32 > 0, weight on ΔU
   float uMin = -100.0f;                                // f32 [%], -100 <= uMin < uMax <= 100
   float uMax = 100.0f;
   float duMin = -100.0f;  // f32 [%/sample], duMin < 0 < duMax
@@ -174,7 +190,7 @@ struct SetMpc {
   std::uint8_t flags = 0;             // u8, only kKnownFlags bits
   std::array<float, kMaxNy> yMin{};   // f32 x2 [m, m/s], yMin <= yMax; on the wire always
   std::array<float, kMaxNy> yMax{};   // f32 x2
-  std::uint16_t maxIterations = 100;  // u16 >= 1, Hildreth's iteration cap
+  std::uint16_t maxIterations = 100;  // u16 in [1, maxIterations], Hildreth's iteration cap
   float tolerance = 1e-4f;            // f32 > 0, Hildreth's convergence tolerance
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
@@ -184,7 +200,7 @@ struct SetEstimator {
   static constexpr MessageType kType = MessageType::kSetEstimator;
   EstimatorKind kind = EstimatorKind::kSensorless;  // u8 < kCount
   float processNoise = 1e-4f;   // f32 >= 0, Kalman Q (scaled identity); unused if sensorless
-  float positionNoise = 1e-6f;  // f32 >= 0 [m²], Kalman R for the position output
+  float positionNoise = 1e-6f;  // f32 >= 0 [m²], Kalman R for the position output; > 0 for Kalman
   float speedNoise = 1e-2f;     // f32 >= 0 [(m/s)²], Kalman R for the speed output
   friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
 };
@@ -210,7 +226,8 @@ struct StartExcitation {
   float f1 = 5.0f;             // f32 [Hz] >= 0, chirp end; multisine highest harmonic
   float period = 10.0f;        // f32 [s] > 0, multisine period
   std::uint8_t steps = 5;      // u8 >= 1, staircase levels on each side of zero
-  float positionLimit = 0.0f;  // f32 [m] >= 0, soft |x| limit of the experiment; 0 = none
+  float positionLimit = 0.0f;  // f32 [m] >= 0, |x| limit of this experiment on top of SET_LIMITS'
+                               // position window; 0 = none. Raises FAULT(position window).
   friend bool operator==(const StartExcitation&, const StartExcitation&) = default;
 };
 
@@ -231,7 +248,9 @@ struct SetReference {
   friend bool operator==(const SetReference&, const SetReference&) = default;
 };
 
-// Streamed reference samples.                              payload: 5 + 4·count bytes (<= 205)
+// Streamed reference samples. startIndex counts from the stream's first sample, which is the
+// run's first sample, or the run's current one when SET_REFERENCE(streamed) arrives during
+// closed loop.                                             payload: 5 + 4·count bytes (<= 205)
 struct SetpointChunk {
   static constexpr MessageType kType = MessageType::kSetpointChunk;
   std::uint32_t startIndex = 0;                   // u32, sample index of samples[0]
@@ -254,9 +273,27 @@ struct GetInfo {
   friend bool operator==(const GetInfo&, const GetInfo&) = default;
 };
 
+// Re-arms a latched device once the cause has gone (the link is back, the wheel at rest):
+// ACKed, or NACKed kFaultActive with the cause as detail. ACKed when nothing is latched.
+// payload: 0
+struct ClearFault {
+  static constexpr MessageType kType = MessageType::kClearFault;
+  friend bool operator==(const ClearFault&, const ClearFault&) = default;
+};
+
+// Limits that hold in every mode that drives the motor, kept across runs (and across
+// CLEAR_FAULT) until the next SET_LIMITS; both off after reset. Positions are the encoder's,
+// relative to the run's start. Refused while the motor is driven.      payload: 8 bytes
+struct SetLimits {
+  static constexpr MessageType kType = MessageType::kSetLimits;
+  float positionWindow = 0.0f;  // f32 [m] >= 0: |encoder| <= window, else FAULT; 0 = off
+  float maxDivergence = 0.0f;   // f32 [m] >= 0: |encoder - estimate| bound (needs a model); 0 = off
+  friend bool operator==(const SetLimits&, const SetLimits&) = default;
+};
+
 // ---- Device -> host ---------------------------------------------------------------------------
 
-// payload: 26 bytes
+// The device's identity, limits and safety state.                   payload: 29 bytes
 struct HelloAck {
   static constexpr MessageType kType = MessageType::kHelloAck;
   std::uint16_t protocolVersion = kProtocolVersion;  // u16
@@ -272,6 +309,8 @@ struct HelloAck {
   std::uint16_t setpointBuffer = 0;          // u16 [samples], streamed-reference buffer
   std::uint32_t controlPeriodUs = 20000;     // u32 [µs] >= 1
   std::uint16_t maxTelemetryRateHz = 50;     // u16 [Hz]
+  std::uint16_t maxIterations = 1;           // u16 >= 1, largest SET_MPC.maxIterations
+  FaultCode latch = FaultCode::kNone;        // u8 < kCount, why it is latched; kNone = armed
   friend bool operator==(const HelloAck&, const HelloAck&) = default;
 };
 
@@ -289,11 +328,14 @@ struct Nack {
   std::uint8_t seq = 0;     // u8, seq of the refused frame
   std::uint8_t type = 0;    // u8, its type (may be an unknown one)
   Error code = Error::kOk;  // u8 in [1, Error::kCount)
-  std::uint8_t detail = 0;  // u8, motorlab::ErrorCode of a failed validation (kRejected), else 0
+  // u8: kRejected: the motorlab::ErrorCode; kOutOfRange / kNotFinite / kExceedsCapacity: the
+  // Field a configuration check named (0 when none); kLatched / kFaultActive: the FaultCode
+  // of the latch; else 0.
+  std::uint8_t detail = 0;
   friend bool operator==(const Nack&, const Nack&) = default;
 };
 
-// One control sample.                                                    payload: 51 bytes
+// One control sample.                                                    payload: 48 bytes
 struct Telemetry {
   static constexpr MessageType kType = MessageType::kTelemetry;
   std::uint64_t timeUs = 0;        // u64 [µs] device time
@@ -309,7 +351,7 @@ struct Telemetry {
   std::uint16_t qpIterations = 0;  // u16
   std::uint16_t solveTimeUs = 0;   // u16 [µs], saturates at 65535
   std::uint16_t statusFlags = 0;   // u16, flags::k*
-  std::uint32_t reserved = 0;      // u32, 0 (room for a counter)
+  FaultCode latch = FaultCode::kNone;  // u8 < kCount, why the device is latched; kNone = armed
   friend bool operator==(const Telemetry&, const Telemetry&) = default;
 };
 
@@ -347,8 +389,70 @@ struct ControllerInfo {
   friend bool operator==(const ControllerInfo&, const ControllerInfo&) = default;
 };
 
+// The device's own link counters since reset, once a second, so the host shows both ends.
+// payload: 28 bytes
+struct LinkCountersReport {
+  static constexpr MessageType kType = MessageType::kLinkCounters;
+  std::uint32_t frames = 0;         // u32, valid frames received
+  std::uint32_t crcErrors = 0;      // u32, frames with a bad CRC
+  std::uint32_t framingErrors = 0;  // u32, bad COBS, too short, or oversize
+  std::uint32_t droppedBytes = 0;   // u32, bytes the UART or its buffer lost before decoding
+  std::uint32_t duplicates = 0;     // u32, repeated frames answered again, not executed again
+  std::uint32_t lostFrames = 0;     // u32, frames missing by sequence number
+  std::uint32_t txDropped = 0;      // u32, frames the device could not queue for sending
+  friend bool operator==(const LinkCountersReport&, const LinkCountersReport&) = default;
+};
+
+// ---- Configuration checks ---------------------------------------------------------------------
+
+// What a device can take: the wire format's own maxima (kWireLimits, what the decoders accept)
+// or a device's, from its HELLO_ACK (limitsOf).
+struct DeviceLimits {
+  std::uint8_t maxNx = kMaxNx;
+  std::uint8_t maxNy = kMaxNy;
+  std::uint8_t maxNp = kMaxNp;
+  std::uint8_t maxNc = kMaxNc;
+  std::uint16_t maxIterations = 65535;  // largest Hildreth iteration cap
+  std::uint32_t controlPeriodUs = 0;    // SET_MODEL.ts must equal it; 0 = any ts > 0
+};
+inline constexpr DeviceLimits kWireLimits{};
+DeviceLimits limitsOf(const HelloAck& info);
+
+// The fields a configuration check can name (NACK detail carries the value).
+enum class Field : std::uint8_t {
+  kNone = 0,
+  kNx, kInputs, kNy, kTs, kA, kB, kC,
+  kNp, kNc, kOutputWeight, kRWeight, kUMin, kUMax, kDuMin, kDuMax, kFlags, kYMin, kYMax,
+  kMaxIterations, kTolerance,
+  kEstimatorKind, kProcessNoise, kPositionNoise, kSpeedNoise,
+  kPositionWindow, kMaxDivergence,
+  kCount
+};
+// The field's name as its struct spells it ("Np", "rWeight"), or "unknown".
+const char* fieldName(Field f);
+
+// The outcome of a check: kOk, or the first offending field, the rule it broke in words and,
+// where the rule is a range, its ends for these limits (so the host can say "Nc = 8: 1 <= Nc
+// <= min(Np, maxNc), here 1..6"). Static strings only: it runs on the device.
+struct FieldError {
+  Error code = Error::kOk;
+  Field field = Field::kNone;
+  const char* rule = "";
+  float min = 0.0f;  // the allowed range; min == max == 0 when the rule is not a range
+  float max = 0.0f;
+  float value = 0.0f;  // the value given
+  bool ok() const { return code == Error::kOk; }
+};
+
+[[nodiscard]] FieldError check(const SetModel& m, const DeviceLimits& limits);
+[[nodiscard]] FieldError check(const SetMpc& m, const DeviceLimits& limits);
+[[nodiscard]] FieldError check(const SetEstimator& m, const DeviceLimits& limits);
+[[nodiscard]] FieldError check(const SetLimits& m, const DeviceLimits& limits);
+
 // ---- Per-message layout (defined in messages.cpp) ----------------------------------------------
 
+// validate: every range (for the configuration messages, check() with kWireLimits); write /
+// read: the layout (read checks only what it needs to: the sizes that index arrays).
 #define MOTORLAB_PROTOCOL_MESSAGE(M)        \
   [[nodiscard]] Error validate(const M& m); \
   void write(Writer& w, const M& m);        \
@@ -366,6 +470,8 @@ MOTORLAB_PROTOCOL_MESSAGE(SetReference)
 MOTORLAB_PROTOCOL_MESSAGE(SetpointChunk)
 MOTORLAB_PROTOCOL_MESSAGE(SetTelemetry)
 MOTORLAB_PROTOCOL_MESSAGE(GetInfo)
+MOTORLAB_PROTOCOL_MESSAGE(ClearFault)
+MOTORLAB_PROTOCOL_MESSAGE(SetLimits)
 MOTORLAB_PROTOCOL_MESSAGE(HelloAck)
 MOTORLAB_PROTOCOL_MESSAGE(Ack)
 MOTORLAB_PROTOCOL_MESSAGE(Nack)
@@ -373,6 +479,7 @@ MOTORLAB_PROTOCOL_MESSAGE(Telemetry)
 MOTORLAB_PROTOCOL_MESSAGE(Fault)
 MOTORLAB_PROTOCOL_MESSAGE(Log)
 MOTORLAB_PROTOCOL_MESSAGE(ControllerInfo)
+MOTORLAB_PROTOCOL_MESSAGE(LinkCountersReport)
 
 #undef MOTORLAB_PROTOCOL_MESSAGE
 
@@ -403,13 +510,40 @@ template <typename M>
   return written == 0 ? Error::kBufferTooSmall : Error::kOk;
 }
 
-// Parses a payload: exact length, every range. On error `m` is unspecified.
+namespace detail {
+// Messages without named fields report their validate() code alone.
 template <typename M>
-[[nodiscard]] Error decodePayload(const std::uint8_t* payload, std::size_t size, M& m) {
+FieldError checkWire(const M& m) {
+  if constexpr (requires { check(m, kWireLimits); }) {
+    return check(m, kWireLimits);
+  } else {
+    FieldError e;
+    e.code = validate(m);
+    return e;
+  }
+}
+}  // namespace detail
+
+// Parses a payload: exact length, every range; `why` names the offending field of a
+// configuration message. On error `m` is unspecified.
+template <typename M>
+[[nodiscard]] Error decodePayload(const std::uint8_t* payload, std::size_t size, M& m,
+                                  FieldError& why) {
+  why = FieldError{};
   Reader r(payload, size);
   const Error e = read(r, m);
-  if (!r.ok() || (e == Error::kOk && r.remaining() != 0)) return Error::kBadLength;
-  return e;
+  if (e == Error::kBadLength || !r.ok() || (e == Error::kOk && r.remaining() != 0)) {
+    return why.code = Error::kBadLength;
+  }
+  // Also when read() refused a size before it indexed an array: the check names that field.
+  why = detail::checkWire(m);
+  if (why.ok()) why.code = e;
+  return why.code;
+}
+template <typename M>
+[[nodiscard]] Error decodePayload(const std::uint8_t* payload, std::size_t size, M& m) {
+  FieldError why;
+  return decodePayload(payload, size, m, why);
 }
 
 // Decodes a frame as M; kUnknownType when the frame is of another type.
@@ -421,66 +555,80 @@ template <typename M>
 
 namespace detail {
 template <typename M, typename Handler>
-Error decodeAndCall(const Frame& f, Handler& handler) {
+Error decodeAndCall(const Frame& f, Handler& handler, FieldError& why) {
   M m;
-  const Error e = decodePayload(f.payload, f.size, m);
+  const Error e = decodePayload(f.payload, f.size, m, why);
   if (e == Error::kOk) handler(static_cast<const M&>(m));
   return e;
 }
 }  // namespace detail
 
 // Decodes a host -> device frame and calls handler(const M&) with the message. Returns
-// kUnknownType for any other type (the device NACKs it), or the decode error (NACK code).
+// kUnknownType for any other type (the device NACKs it), or the decode error (NACK code; `why`
+// names the field of a configuration message).
 template <typename Handler>
-[[nodiscard]] Error dispatchCommand(const Frame& f, Handler&& handler) {
+[[nodiscard]] Error dispatchCommand(const Frame& f, Handler&& handler, FieldError& why) {
+  why = FieldError{};
   switch (static_cast<MessageType>(f.type)) {
     case MessageType::kHello:
-      return detail::decodeAndCall<Hello>(f, handler);
+      return detail::decodeAndCall<Hello>(f, handler, why);
     case MessageType::kHeartbeat:
-      return detail::decodeAndCall<Heartbeat>(f, handler);
+      return detail::decodeAndCall<Heartbeat>(f, handler, why);
     case MessageType::kStop:
-      return detail::decodeAndCall<Stop>(f, handler);
+      return detail::decodeAndCall<Stop>(f, handler, why);
     case MessageType::kSetMode:
-      return detail::decodeAndCall<SetMode>(f, handler);
+      return detail::decodeAndCall<SetMode>(f, handler, why);
     case MessageType::kSetModel:
-      return detail::decodeAndCall<SetModel>(f, handler);
+      return detail::decodeAndCall<SetModel>(f, handler, why);
     case MessageType::kSetMpc:
-      return detail::decodeAndCall<SetMpc>(f, handler);
+      return detail::decodeAndCall<SetMpc>(f, handler, why);
     case MessageType::kSetEstimator:
-      return detail::decodeAndCall<SetEstimator>(f, handler);
+      return detail::decodeAndCall<SetEstimator>(f, handler, why);
     case MessageType::kStartExcitation:
-      return detail::decodeAndCall<StartExcitation>(f, handler);
+      return detail::decodeAndCall<StartExcitation>(f, handler, why);
     case MessageType::kSetReference:
-      return detail::decodeAndCall<SetReference>(f, handler);
+      return detail::decodeAndCall<SetReference>(f, handler, why);
     case MessageType::kSetpointChunk:
-      return detail::decodeAndCall<SetpointChunk>(f, handler);
+      return detail::decodeAndCall<SetpointChunk>(f, handler, why);
     case MessageType::kSetTelemetry:
-      return detail::decodeAndCall<SetTelemetry>(f, handler);
+      return detail::decodeAndCall<SetTelemetry>(f, handler, why);
     case MessageType::kGetInfo:
-      return detail::decodeAndCall<GetInfo>(f, handler);
+      return detail::decodeAndCall<GetInfo>(f, handler, why);
+    case MessageType::kClearFault:
+      return detail::decodeAndCall<ClearFault>(f, handler, why);
+    case MessageType::kSetLimits:
+      return detail::decodeAndCall<SetLimits>(f, handler, why);
     default:
       return Error::kUnknownType;
   }
+}
+template <typename Handler>
+[[nodiscard]] Error dispatchCommand(const Frame& f, Handler&& handler) {
+  FieldError why;
+  return dispatchCommand(f, handler, why);
 }
 
 // Decodes a device -> host frame and calls handler(const M&); kUnknownType for other types.
 template <typename Handler>
 [[nodiscard]] Error dispatchReport(const Frame& f, Handler&& handler) {
+  FieldError why;
   switch (static_cast<MessageType>(f.type)) {
     case MessageType::kHelloAck:
-      return detail::decodeAndCall<HelloAck>(f, handler);
+      return detail::decodeAndCall<HelloAck>(f, handler, why);
     case MessageType::kAck:
-      return detail::decodeAndCall<Ack>(f, handler);
+      return detail::decodeAndCall<Ack>(f, handler, why);
     case MessageType::kNack:
-      return detail::decodeAndCall<Nack>(f, handler);
+      return detail::decodeAndCall<Nack>(f, handler, why);
     case MessageType::kTelemetry:
-      return detail::decodeAndCall<Telemetry>(f, handler);
+      return detail::decodeAndCall<Telemetry>(f, handler, why);
     case MessageType::kFault:
-      return detail::decodeAndCall<Fault>(f, handler);
+      return detail::decodeAndCall<Fault>(f, handler, why);
     case MessageType::kLog:
-      return detail::decodeAndCall<Log>(f, handler);
+      return detail::decodeAndCall<Log>(f, handler, why);
     case MessageType::kControllerInfo:
-      return detail::decodeAndCall<ControllerInfo>(f, handler);
+      return detail::decodeAndCall<ControllerInfo>(f, handler, why);
+    case MessageType::kLinkCounters:
+      return detail::decodeAndCall<LinkCountersReport>(f, handler, why);
     default:
       return Error::kUnknownType;
   }

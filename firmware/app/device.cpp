@@ -3,8 +3,6 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/protocol/core_config.hpp"
-
 namespace motorlab::firmware {
 
 namespace {
@@ -12,20 +10,27 @@ namespace {
 using protocol::Error;
 using protocol::FaultCode;
 using protocol::Mode;
+using protocol::MessageType;
 
 constexpr float kPi = 3.14159265f;
+constexpr std::uint32_t kLinkReportEvery = 1000000u / kControlPeriodUs;  // LINK_COUNTERS: 1 s
 
-Error rejected(const Status& s, std::uint8_t& detail) {
-  detail = static_cast<std::uint8_t>(s.code);
-  return Error::kRejected;
+// The CRC of a frame's type, seq and payload: what makes a repeat a repeat.
+std::uint16_t frameCrc(const protocol::Frame& f) {
+  std::uint16_t crc = protocol::crc16(&f.type, 1);
+  crc = protocol::crc16(&f.seq, 1, crc);
+  return protocol::crc16(f.payload, f.size, crc);
 }
+
+// A NACK's detail for a configuration check: the field it named.
+std::uint8_t fieldDetail(const protocol::FieldError& e) { return static_cast<std::uint8_t>(e.field); }
 
 }  // namespace
 
 // Routes each decoded command to Device::apply; the result becomes an ACK or a NACK.
 struct Device::Dispatch {
   Device& device;
-  Error result = Error::kOk;
+  Answer result;
   template <typename M>
   void operator()(const M& m) {
     result = device.apply(m);
@@ -35,6 +40,7 @@ struct Device::Dispatch {
 Device::Device(hal::Board& board, const DeviceIdentity& identity)
     : board_(board), identity_(identity) {
   board_.setDuty(0.0f);
+  board_.setBridgeEnabled(false);
   lastCounts_ = board_.encoderCounts();
   lastRxUs_ = board_.timeUs();
 }
@@ -44,9 +50,11 @@ Device::Device(hal::Board& board, const DeviceIdentity& identity)
 void Device::poll() {
   std::uint8_t buffer[64];
   for (;;) {
-    const std::size_t n = board_.serialRead(buffer, sizeof buffer);
+    std::uint64_t arrivedUs = 0;
+    const std::size_t n = board_.serialRead(buffer, sizeof buffer, arrivedUs);
     if (n == 0) break;
-    decoder_.feedAll(buffer, n, [this](const protocol::Frame& f) { handleFrame(f); });
+    // Every frame that ends in this chunk arrived no earlier than its first byte.
+    decoder_.feedAll(buffer, n, [&](const protocol::Frame& f) { handleFrame(f, arrivedUs); });
   }
 }
 
@@ -60,39 +68,62 @@ void Device::send(const M& message) {
   if (board_.serialWrite(frame, size) != size) ++counters_.txDropped;
 }
 
-void Device::nack(const protocol::Frame& f, Error code, std::uint8_t detail) {
-  ++counters_.nacks;
-  protocol::Nack n;
-  n.seq = f.seq;
-  n.type = f.type;
-  n.code = code;
-  n.detail = detail;
-  send(n);
-}
-
-void Device::handleFrame(const protocol::Frame& f) {
-  lastRxUs_ = board_.timeUs();
-  linkLostReported_ = false;
-  ++counters_.commands;
-  Dispatch dispatch{*this};
-  lastRejectDetail_ = 0;
-  const Error decoded = protocol::dispatchCommand(f, dispatch);
-  const Error result = decoded != Error::kOk ? decoded : dispatch.result;
-  if (result != Error::kOk) {
-    nack(f, result, lastRejectDetail_);
+void Device::answer(const protocol::Frame& f, const Answer& a) {
+  if (a.code == Error::kOk) {
+    send(protocol::Ack{f.seq, f.type});
     return;
   }
-  // HELLO and GET_INFO are answered with HELLO_ACK instead.
-  const auto type = static_cast<protocol::MessageType>(f.type);
-  if (type == protocol::MessageType::kHello || type == protocol::MessageType::kGetInfo) return;
-  protocol::Ack ack;
-  ack.seq = f.seq;
-  ack.type = f.type;
-  send(ack);
+  ++counters_.nacks;
+  send(protocol::Nack{f.seq, f.type, a.code, a.detail});
+}
+
+void Device::handleFrame(const protocol::Frame& f, std::uint64_t arrivedUs) {
+  if (arrivedUs > lastRxUs_) lastRxUs_ = arrivedUs;
+  ++counters_.commands;
+  const auto type = static_cast<MessageType>(f.type);
+  // STOP acts on its type alone: before its length, its payload or a repeat is looked at.
+  if (type == MessageType::kStop) {
+    answer(f, apply(protocol::Stop{}));
+    return;
+  }
+  const bool infoRequest = type == MessageType::kHello || type == MessageType::kGetInfo;
+  const std::uint16_t crc = frameCrc(f);
+  if (const RecentFrame* repeat = findRecent(f.seq, crc); repeat != nullptr) {
+    // The host sent the same frame again (it missed our answer): answer, do not execute.
+    ++counters_.duplicates;
+    if (infoRequest && repeat->answer.code == Error::kOk) {
+      sendHelloAck();
+    } else {
+      answer(f, repeat->answer);
+    }
+    return;
+  }
+  if (type == MessageType::kHello) recentCount_ = 0;  // a new session numbers afresh
+  Dispatch dispatch{*this, {}};
+  protocol::FieldError why;
+  const Error decoded = protocol::dispatchCommand(f, dispatch, why);
+  const Answer a = decoded != Error::kOk ? Answer{decoded, fieldDetail(why)} : dispatch.result;
+  if (type != MessageType::kHeartbeat) remember(f.seq, crc, a);  // heartbeats fill no slot
+  if (a.code == Error::kOk && infoRequest) return;  // answered with HELLO_ACK
+  answer(f, a);
   // The host checks the gains the device built against its own design.
-  if (type == protocol::MessageType::kSetMpc || (type == protocol::MessageType::kSetModel && mpcLoaded_)) {
+  if (a.code == Error::kOk &&
+      (type == MessageType::kSetMpc || (type == MessageType::kSetModel && mpcLoaded_))) {
     sendControllerInfo();
   }
+}
+
+const Device::RecentFrame* Device::findRecent(std::uint8_t seq, std::uint16_t crc) const {
+  for (std::size_t i = 0; i < recentCount_; ++i) {
+    if (recent_[i].seq == seq && recent_[i].crc == crc) return &recent_[i];
+  }
+  return nullptr;
+}
+
+void Device::remember(std::uint8_t seq, std::uint16_t crc, const Answer& a) {
+  recent_[recentNext_] = RecentFrame{crc, seq, a};
+  recentNext_ = (recentNext_ + 1) % kRecentFrames;
+  if (recentCount_ < kRecentFrames) ++recentCount_;
 }
 
 void Device::sendControllerInfo() {
@@ -109,15 +140,8 @@ void Device::sendControllerInfo() {
   send(info);
 }
 
-// ---- Commands ------------------------------------------------------------------------------
-
-Error Device::apply(const protocol::Hello& m) {
-  if (m.protocolVersion != protocol::kProtocolVersion) return Error::kRejected;
-  decoder_.resetSequence();
-  return apply(protocol::GetInfo{});
-}
-
-Error Device::apply(const protocol::GetInfo&) {
+void Device::sendHelloAck() {
+  const protocol::DeviceLimits& l = protocol::kDeviceLimits;
   protocol::HelloAck a;
   a.fwMajor = kFirmwareMajor;
   a.fwMinor = kFirmwareMinor;
@@ -125,52 +149,89 @@ Error Device::apply(const protocol::GetInfo&) {
   const std::size_t len = std::strlen(identity_.gitHash);
   for (std::size_t i = 0; i < a.gitHash.size() && i < len; ++i) a.gitHash[i] = identity_.gitHash[i];
   a.board = identity_.board;
-  a.maxNx = static_cast<std::uint8_t>(Mpc::kMaxNx);
-  a.maxNy = static_cast<std::uint8_t>(Mpc::kMaxNy);
-  a.maxNp = static_cast<std::uint8_t>(Mpc::kMaxNp);
-  a.maxNc = static_cast<std::uint8_t>(Mpc::kMaxNc);
+  a.maxNx = l.maxNx;
+  a.maxNy = l.maxNy;
+  a.maxNp = l.maxNp;
+  a.maxNc = l.maxNc;
   a.setpointBuffer = static_cast<std::uint16_t>(kSetpointBuffer);
-  a.controlPeriodUs = kControlPeriodUs;
+  a.controlPeriodUs = l.controlPeriodUs;
   a.maxTelemetryRateHz = static_cast<std::uint16_t>(1000000u / kControlPeriodUs);
+  a.maxIterations = l.maxIterations;
+  a.latch = latch_;
   send(a);
-  return Error::kOk;
 }
 
-Error Device::apply(const protocol::Heartbeat&) { return Error::kOk; }
-
-Error Device::apply(const protocol::Stop&) {
-  const Mode before = mode_;
-  stopMotor(Mode::kIdle);
-  lastFault_ = FaultCode::kEstop;
-  protocol::Fault f;
-  f.code = FaultCode::kEstop;
-  f.modeBefore = before;
-  f.timeUs = board_.timeUs();
-  send(f);
-  return Error::kOk;
+void Device::sendLinkCounters() {
+  const protocol::LinkCounters& c = decoder_.counters();
+  protocol::LinkCountersReport r;
+  r.frames = c.frames;
+  r.crcErrors = c.crcErrors;
+  r.framingErrors = c.framingErrors + c.oversizeErrors;
+  r.droppedBytes = board_.serialRxDropped();
+  r.duplicates = counters_.duplicates;
+  r.lostFrames = c.lostFrames;
+  r.txDropped = counters_.txDropped;
+  send(r);
 }
 
-Error Device::apply(const protocol::SetMode& m) {
+// ---- Commands ------------------------------------------------------------------------------
+
+Device::Answer Device::motionAllowed() const {
+  if (latch_ != FaultCode::kNone) return {Error::kLatched, static_cast<std::uint8_t>(latch_)};
+  return {};
+}
+
+Device::Answer Device::apply(const protocol::Hello&) {
+  // Whatever version the host speaks, it gets ours and decides.
+  decoder_.resetSequence();
+  sendHelloAck();
+  return {};
+}
+
+Device::Answer Device::apply(const protocol::GetInfo&) {
+  sendHelloAck();
+  return {};
+}
+
+Device::Answer Device::apply(const protocol::Heartbeat&) { return {}; }
+
+Device::Answer Device::apply(const protocol::Stop&) {
+  estop();
+  return {};
+}
+
+Device::Answer Device::apply(const protocol::ClearFault&) {
+  if (latch_ == FaultCode::kNone) return {};
+  // The link is back (this frame came over it); what may remain is the wheel still turning.
+  if (!atRest()) return {Error::kFaultActive, static_cast<std::uint8_t>(latch_)};
+  latch_ = FaultCode::kNone;
+  board_.setLed(hal::Led::kFault, false);
+  return {};
+}
+
+Device::Answer Device::apply(const protocol::SetMode& m) {
   switch (m.mode) {
     case Mode::kIdle:
-      stopMotor(Mode::kIdle);
-      return Error::kOk;
+      if (driving()) stopMotor();
+      return {};
     case Mode::kOpenLoop:
+      if (const Answer a = motionAllowed(); a.code != Error::kOk) return a;
       openLoopDuty_ = m.duty;
       if (mode_ != Mode::kOpenLoop) beginRun(Mode::kOpenLoop);
-      return Error::kOk;
+      return {};
     case Mode::kClosedLoop:
-      if (!modelLoaded_ || !mpcLoaded_) return Error::kWrongMode;  // needs SET_MODEL + SET_MPC
+      if (const Answer a = motionAllowed(); a.code != Error::kOk) return a;
+      if (!modelLoaded_ || !mpcLoaded_) return {Error::kWrongMode};  // SET_MODEL + SET_MPC first
       if (mode_ != Mode::kClosedLoop) beginRun(Mode::kClosedLoop);
-      return Error::kOk;
+      return {};
     default:
-      return Error::kWrongMode;  // an excitation starts with START_EXCITATION
+      return {Error::kWrongMode};  // an excitation starts with START_EXCITATION
   }
 }
 
-Error Device::apply(const protocol::SetModel& m) {
-  if (mode_ == Mode::kClosedLoop) return Error::kWrongMode;  // stop before replacing the model
-  Model model;
+namespace {
+Device::Model modelFrom(const protocol::SetModel& m) {
+  Device::Model model;
   model.A.resize(m.nx, m.nx);
   model.B.resize(m.nx, m.nu);
   model.C.resize(m.ny, m.nx);
@@ -183,25 +244,32 @@ Error Device::apply(const protocol::SetModel& m) {
     for (int j = 0; j < m.nx; ++j) model.C(i, j) = m.c[static_cast<std::size_t>(i * m.nx + j)];
   }
   model.ts = m.ts;
-  if (std::fabs(m.ts - kControlPeriodS) > 1e-6f) {
-    lastRejectDetail_ = static_cast<std::uint8_t>(ErrorCode::kInvalidArgument);
-    return Error::kRejected;  // the model must be sampled at the control period
+  return model;
+}
+}  // namespace
+
+Device::Answer Device::apply(const protocol::SetModel& m) {
+  if (driving()) return {Error::kWrongMode};  // stop before replacing the model
+  if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) {
+    return {e.code, fieldDetail(e)};
   }
+  const Model model = modelFrom(m);
+  const auto rejected = [](const Status& s) {
+    return Answer{Error::kRejected, static_cast<std::uint8_t>(s.code)};
+  };
   // Validate everything against the new model before touching the running configuration.
-  if (const Status s = model::validate(model); !s.ok()) return rejected(s, lastRejectDetail_);
+  if (const Status s = model::validate(model); !s.ok()) return rejected(s);
   if (mpcLoaded_) {
-    if (const Status s = configureMpc(model, mpcMessage_); !s.ok()) {
-      return rejected(s, lastRejectDetail_);
-    }
+    if (const Status s = configureMpc(model, mpcMessage_); !s.ok()) return rejected(s);
   }
   if (const Status s = configureEstimator(model, estimatorMessage_); !s.ok()) {
     // Put the MPC back on the model that still runs; it was accepted before, so it succeeds.
     if (mpcLoaded_) configureMpc(model_, mpcMessage_).ok();
-    return rejected(s, lastRejectDetail_);
+    return rejected(s);
   }
   model_ = model;
   modelLoaded_ = true;
-  return Error::kOk;
+  return {};
 }
 
 Status Device::configureMpc(const Model& model, const protocol::SetMpc& m) {
@@ -219,50 +287,63 @@ Status Device::configureEstimator(const Model& model, const protocol::SetEstimat
     kc.measurementNoiseVariance.setConstant(1, m.positionNoise);
     kc.maxIterations = 5000;
     kc.tolerance = 1e-6f;
+    // The slow part: the Riccati iteration. Only here, when the command arrives.
+    ++counters_.kalmanDesigns;
     if (const Status s = kalman_.setup(model, kc); !s.ok()) return s;
   }
   // The sensorless estimator is always kept ready: it is the paper's method and the fallback.
   return sensorless_.setup(model);
 }
 
-Error Device::apply(const protocol::SetMpc& m) {
-  if (!modelLoaded_) return Error::kWrongMode;  // SET_MODEL first: the MPC is built on it
-  if (const Status s = configureMpc(model_, m); !s.ok()) return rejected(s, lastRejectDetail_);
+Device::Answer Device::apply(const protocol::SetMpc& m) {
+  if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) {
+    return {e.code, fieldDetail(e)};
+  }
+  if (!modelLoaded_) return {Error::kWrongMode};  // SET_MODEL first: the MPC is built on it
+  if (const Status s = configureMpc(model_, m); !s.ok()) {
+    return {Error::kRejected, static_cast<std::uint8_t>(s.code)};
+  }
   mpcMessage_ = m;
   mpcLoaded_ = true;
   preview_ = (m.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
-  return Error::kOk;
+  return {};
 }
 
-Error Device::apply(const protocol::SetEstimator& m) {
-  if (mode_ == Mode::kClosedLoop) return Error::kWrongMode;
-  if (!modelLoaded_) return Error::kWrongMode;
+Device::Answer Device::apply(const protocol::SetEstimator& m) {
+  if (driving()) return {Error::kWrongMode};
+  if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) {
+    return {e.code, fieldDetail(e)};
+  }
+  if (!modelLoaded_) return {Error::kWrongMode};
+  // A failed Kalman setup changes nothing: the old choice stays in force.
   if (const Status s = configureEstimator(model_, m); !s.ok()) {
-    // The sensorless estimator is untouched by a failed Kalman setup; keep the old choice.
-    configureEstimator(model_, estimatorMessage_).ok();
-    return rejected(s, lastRejectDetail_);
+    return {Error::kRejected, static_cast<std::uint8_t>(s.code)};
   }
   estimatorMessage_ = m;
-  return Error::kOk;
+  return {};
 }
 
-Error Device::apply(const protocol::StartExcitation& m) {
-  if (mode_ == Mode::kClosedLoop) return Error::kWrongMode;
-  const auto s = protocol::excitationSpecFrom(m, kControlPeriodS);
-  const Status st = excitation_.reset(s);
-  if (!st.ok()) return rejected(st, lastRejectDetail_);
-  positionLimit_ = m.positionLimit;
+Device::Answer Device::apply(const protocol::StartExcitation& m) {
+  if (const Answer a = motionAllowed(); a.code != Error::kOk) return a;
+  if (mode_ == Mode::kClosedLoop) return {Error::kWrongMode};
+  const Status st = excitation_.reset(protocol::excitationSpecFrom(m, kControlPeriodS));
+  if (!st.ok()) return {Error::kRejected, static_cast<std::uint8_t>(st.code)};
   beginRun(Mode::kExcitation);
-  return Error::kOk;
+  excitationLimit_ = m.positionLimit;
+  return {};
 }
 
-Error Device::apply(const protocol::SetReference& m) {
+Device::Answer Device::apply(const protocol::SetReference& m) {
+  const bool running = mode_ == Mode::kClosedLoop;
   if (m.kind == protocol::ReferenceKind::kStreamed) {
+    // Mid-run the stream starts at the run's next sample and, until its first sample arrives,
+    // holds the reference in force now instead of dropping to 0.
+    streamHold_ = running ? referenceAt(runSample()) : 0.0f;
     streamed_ = true;
+    streamStart_ = running ? runSample() : 0u;
     streamTotal_ = m.totalSamples;
     streamedUntil_ = 0;
-    lastSetpoint_ = 0.0f;
-    return Error::kOk;
+    return {};
   }
   signal::ReferenceSpec<float> r;
   switch (m.kind) {
@@ -279,41 +360,56 @@ Error Device::apply(const protocol::SetReference& m) {
   r.slope = m.slope;
   r.rampTime = m.rampTime;
   r.holdTime = m.holdTime;
-  if (const Status s = signal::validate(r); !s.ok()) return rejected(s, lastRejectDetail_);
+  if (const Status s = signal::validate(r); !s.ok()) {
+    return {Error::kRejected, static_cast<std::uint8_t>(s.code)};
+  }
   reference_ = r;
   streamed_ = false;
-  return Error::kOk;
+  return {};
 }
 
-Error Device::apply(const protocol::SetpointChunk& m) {
-  if (!streamed_) return Error::kWrongMode;
-  const std::uint32_t readIndex = mode_ == Mode::kClosedLoop ? sampleIndex_ - runStart_ : 0u;
+Device::Answer Device::apply(const protocol::SetpointChunk& m) {
+  if (!streamed_) return {Error::kWrongMode};
+  // The stream sample the next control step reads; nothing before it matters any more.
+  const std::uint32_t k = runSample();
+  const std::uint32_t readIndex =
+      mode_ == Mode::kClosedLoop && k > streamStart_ ? k - streamStart_ : 0u;
   // Contiguous (a resend may overlap), and never overwriting a sample not yet used.
-  if (m.startIndex > streamedUntil_) return Error::kOutOfRange;
+  if (m.startIndex > streamedUntil_) return {Error::kOutOfRange};
   const std::uint32_t end = m.startIndex + m.count;
-  if (end > readIndex + kSetpointBuffer) return Error::kExceedsCapacity;
-  if (m.startIndex + m.count <= readIndex) return Error::kOk;  // all of it already past
+  if (end > readIndex + kSetpointBuffer) return {Error::kExceedsCapacity};
+  if (end <= readIndex) return {};  // all of it already past
   for (std::uint32_t i = 0; i < m.count; ++i) {
     const std::uint32_t index = m.startIndex + i;
     if (index >= readIndex) setpoints_[index % kSetpointBuffer] = m.samples[i];
   }
   if (end > streamedUntil_) streamedUntil_ = end;
-  return Error::kOk;
+  return {};
 }
 
-Error Device::apply(const protocol::SetTelemetry& m) {
+Device::Answer Device::apply(const protocol::SetTelemetry& m) {
   const std::uint32_t maxRate = 1000000u / kControlPeriodUs;
   if (m.rateHz == 0) {
     telemetryEvery_ = 0;
   } else {
+    // At most (50 / 1) * 65535 steps: no overflow in 32 bits.
     const std::uint32_t rate = m.rateHz > maxRate ? maxRate : m.rateHz;
-    telemetryEvery_ = static_cast<std::uint16_t>((maxRate / rate) * m.decimation);
+    telemetryEvery_ = (maxRate / rate) * m.decimation;
   }
   telemetryCountdown_ = telemetryEvery_;
-  return Error::kOk;
+  return {};
 }
 
-// ---- Runs ------------------------------------------------------------------------------------
+Device::Answer Device::apply(const protocol::SetLimits& m) {
+  if (driving()) return {Error::kWrongMode};  // limits change at rest
+  if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) {
+    return {e.code, fieldDetail(e)};
+  }
+  limits_ = m;
+  return {};
+}
+
+// ---- Runs and stops ----------------------------------------------------------------------------
 
 void Device::beginRun(Mode mode) {
   mode_ = mode;
@@ -323,27 +419,40 @@ void Device::beginRun(Mode mode) {
   measuredPosition_ = 0.0f;
   measuredSpeed_ = 0.0f;
   runFlags_ = 0;
-  lastFault_ = FaultCode::kNone;
-  if (mode != Mode::kExcitation) positionLimit_ = 0.0f;
+  excitationLimit_ = 0.0f;
   if (modelLoaded_) {
-    // The motor is at rest at the start of a run: the estimate starts from rest at x = 0.
+    // The motor is at rest at the start of a run: the estimate starts from rest at x = 0. The
+    // Kalman gain is kept: its Riccati iteration ran when SET_ESTIMATOR or SET_MODEL arrived.
     sensorless_.setup(model_).ok();
-    if (estimatorMessage_.kind == protocol::EstimatorKind::kKalman) {
-      configureEstimator(model_, estimatorMessage_).ok();
-    }
+    kalman_.restart();
   }
   if (mpcLoaded_) {
     mpc_.reset();
     mpc_.setLastInput(Mpc::InputVector::Constant(1, duty_));
   }
+  board_.setBridgeEnabled(true);
   board_.setLed(hal::Led::kActive, true);
 }
 
-void Device::stopMotor(Mode next) {
+void Device::stopMotor() {
   duty_ = 0.0f;
   board_.setDuty(0.0f);
-  mode_ = next;
+  board_.setBridgeEnabled(false);
+  mode_ = Mode::kIdle;
   board_.setLed(hal::Led::kActive, false);
+}
+
+void Device::estop() {
+  const Mode before = mode_;
+  stopMotor();
+  // The first cause is kept: a STOP on a device already latched by a fault does not hide it.
+  if (latch_ == FaultCode::kNone) latch_ = FaultCode::kEstop;
+  board_.setLed(hal::Led::kFault, true);
+  protocol::Fault f;
+  f.code = FaultCode::kEstop;
+  f.modeBefore = before;
+  f.timeUs = board_.timeUs();
+  send(f);
 }
 
 void Device::fault(FaultCode code, float value) {
@@ -352,19 +461,28 @@ void Device::fault(FaultCode code, float value) {
   f.modeBefore = mode_;
   f.timeUs = board_.timeUs();
   f.value = value;
-  lastFault_ = code;
-  stopMotor(Mode::kIdle);
+  stopMotor();
+  if (latch_ == FaultCode::kNone) latch_ = code;
   board_.setLed(hal::Led::kFault, true);
   send(f);
 }
 
-float Device::referenceAt(std::uint32_t index) {
-  if (!streamed_) return signal::referenceAt(reference_, static_cast<float>(index) * kControlPeriodS);
-  if (streamTotal_ != 0 && index >= streamTotal_) index = streamTotal_ - 1;  // hold the end
-  if (index < streamedUntil_ && index + kSetpointBuffer >= streamedUntil_) {
-    return setpoints_[index % kSetpointBuffer];
+// ---- The control step ----------------------------------------------------------------------------
+
+float Device::referenceAt(std::uint32_t k) {
+  if (!streamed_) return signal::referenceAt(reference_, static_cast<float>(k) * kControlPeriodS);
+  if (k < streamStart_) return streamHold_;
+  std::uint32_t i = k - streamStart_;
+  if (streamTotal_ != 0 && i >= streamTotal_) i = streamTotal_ - 1;  // hold the end
+  if (i < streamedUntil_ && i + kSetpointBuffer >= streamedUntil_) {
+    return setpoints_[i % kSetpointBuffer];
   }
-  return streamedUntil_ > 0 ? setpoints_[(streamedUntil_ - 1) % kSetpointBuffer] : 0.0f;
+  return streamedUntil_ > 0 ? setpoints_[(streamedUntil_ - 1) % kSetpointBuffer] : streamHold_;
+}
+
+const Device::Mpc::OutputVector& Device::estimate() const {
+  return estimatorMessage_.kind == protocol::EstimatorKind::kKalman ? kalman_.output()
+                                                                      : sensorless_.output();
 }
 
 void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags) {
@@ -375,23 +493,27 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
     kalman_.correct(meas).ok();
   }
   const Mpc::StateVector& dx = kalman ? kalman_.delta() : sensorless_.delta();
-  const Mpc::OutputVector& y = kalman ? kalman_.output() : sensorless_.output();
+  const Mpc::OutputVector& y = estimate();
   if (!dx.allFinite() || !y.allFinite()) {
-    fault(FaultCode::kEstimatorDiverged, 0.0f);
-    u = 0.0f;
+    fault(FaultCode::kEstimateNotFinite, 0.0f);
     return;
   }
-  const std::uint32_t k = sampleIndex_ - runStart_;
-  if (streamed_ && k >= streamedUntil_ && (streamTotal_ == 0 || k < streamTotal_)) {
-    flags |= protocol::flags::kSetpointUnderrun;
-    ++counters_.underruns;
+  const std::uint32_t k = runSample();
+  if (streamed_ && k >= streamStart_) {
+    const std::uint32_t i = k - streamStart_;
+    if (i >= streamedUntil_ && (streamTotal_ == 0 || i < streamTotal_)) {
+      flags |= protocol::flags::kSetpointUnderrun;
+      ++counters_.underruns;
+    }
   }
   Mpc::Result result;
   Status s;
   if (preview_) {
     const int ny = mpc_.ny();
     trajectory_.setZero(mpc_.np() * ny);
-    for (int i = 0; i < mpc_.np(); ++i) trajectory_[i * ny] = referenceAt(k + 1u + static_cast<std::uint32_t>(i));
+    for (int i = 0; i < mpc_.np(); ++i) {
+      trajectory_[i * ny] = referenceAt(k + 1u + static_cast<std::uint32_t>(i));
+    }
     s = mpc_.stepPreview(dx, y, trajectory_, result);
   } else {
     Mpc::OutputVector r = Mpc::OutputVector::Zero(mpc_.ny());
@@ -399,8 +521,7 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
     s = mpc_.step(dx, y, r, result);
   }
   if (!s.ok()) {
-    fault(FaultCode::kEstimatorDiverged, 0.0f);
-    u = 0.0f;
+    fault(FaultCode::kSolverFailure, static_cast<float>(s.code));
     return;
   }
   u = result.u[0];
@@ -409,11 +530,43 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
   if (result.activeConstraints > 0) flags |= protocol::flags::kConstraintActive;
 }
 
-void Device::controlStep() {
+void Device::checkLimits(std::uint16_t& flags) {
+  // The position window: SET_LIMITS', tightened during an excitation by its own limit.
+  float window = limits_.positionWindow;
+  if (mode_ == Mode::kExcitation && excitationLimit_ > 0.0f &&
+      (window == 0.0f || excitationLimit_ < window)) {
+    window = excitationLimit_;
+  }
+  if (window > 0.0f && std::fabs(measuredPosition_) > window) {
+    flags |= protocol::flags::kPositionWindow;
+    if (driving()) fault(FaultCode::kPositionWindow, measuredPosition_);
+    return;
+  }
+  // The estimate for this sample against the encoder, in every mode that drives the motor.
+  if (!driving() || !modelLoaded_ || !(limits_.maxDivergence > 0.0f)) return;
+  const Mpc::OutputVector& y = estimate();
+  if (!y.allFinite()) {
+    fault(FaultCode::kEstimateNotFinite, 0.0f);
+    return;
+  }
+  const float divergence = measuredPosition_ - y[0];
+  if (std::fabs(divergence) > limits_.maxDivergence) {
+    fault(FaultCode::kEstimateDivergence, divergence);
+  }
+}
+
+void Device::controlStep(std::uint32_t periods) {
   ++counters_.controlSteps;
-  board_.kickWatchdog();
   const std::uint64_t now = board_.timeUs();
+  stepStartUs_ = now;
   const std::uint32_t startCycles = board_.cycleCount();
+  if (periods == 0) periods = 1;  // called without a tick: count it as one
+
+  // The period is counted, not assumed: ticks that passed without a step were missed.
+  if (periods > 1) {
+    counters_.missedPeriods += periods - 1;
+    if (driving()) fault(FaultCode::kOverrun, static_cast<float>(periods - 1));
+  }
 
   // Encoder: relative to the run start; wrap-safe through unsigned differences.
   const std::int32_t counts = board_.encoderCounts();
@@ -422,21 +575,21 @@ void Device::controlStep() {
   const auto sinceStart = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(countsAtStart_));
   lastCounts_ = counts;
   measuredPosition_ = static_cast<float>(sinceStart) * metresPerCount;
-  measuredSpeed_ = static_cast<float>(delta) * metresPerCount / kControlPeriodS;
+  measuredSpeed_ = static_cast<float>(delta) * metresPerCount /
+                   (static_cast<float>(periods) * kControlPeriodS);
+  const bool still = (delta < 0 ? -delta : delta) <= static_cast<std::int32_t>(periods);
+  stillPeriods_ = still ? (stillPeriods_ < kRestPeriods ? stillPeriods_ + 1 : kRestPeriods) : 0;
 
   std::uint16_t flags = runFlags_;
-  // Liveness: the motor never runs on a silent link.
-  const bool silent = now - lastRxUs_ > kLinkTimeoutUs;
-  if (silent) flags |= protocol::flags::kLinkLost;
-  if (silent && mode_ != Mode::kIdle && !linkLostReported_) {
-    linkLostReported_ = true;
+  // Liveness: the motor never runs on a silent link. Stop at the last tick that still precedes
+  // the deadline (last valid frame + 300 ms), not at the first one after it.
+  const std::uint64_t silence = now > lastRxUs_ ? now - lastRxUs_ : 0u;
+  if (silence > kLinkTimeoutUs) flags |= protocol::flags::kLinkLost;
+  if (driving() && silence + kControlPeriodUs > kLinkTimeoutUs) {
     ++counters_.linkLossStops;
-    fault(FaultCode::kLinkLost, static_cast<float>(now - lastRxUs_) * 1e-3f);
+    fault(FaultCode::kLinkLost, static_cast<float>(silence) * 1e-3f);
   }
-  if (positionLimit_ > 0.0f && mode_ != Mode::kIdle && std::fabs(measuredPosition_) > positionLimit_) {
-    flags |= protocol::flags::kPositionLimit;
-    fault(FaultCode::kPositionLimit, measuredPosition_);
-  }
+  checkLimits(flags);
 
   float u = 0.0f;
   float reference = 0.0f;
@@ -449,31 +602,34 @@ void Device::controlStep() {
       if (excitation_.finished()) {
         runFlags_ |= protocol::flags::kExcitationDone;
         flags |= protocol::flags::kExcitationDone;
-        stopMotor(Mode::kIdle);
+        stopMotor();
       } else {
         u = excitation_.next();
       }
       break;
     case Mode::kClosedLoop:
-      reference = referenceAt(sampleIndex_ - runStart_);
+      reference = referenceAt(runSample());
       runClosedLoop(u, iterations, flags);
       break;
     default:
       break;
   }
+  if (!std::isfinite(u)) {
+    if (driving()) fault(FaultCode::kNonFiniteCommand, 0.0f);
+    u = 0.0f;
+  }
 
-  // Duty limits: the bridge's +-100 % and, in closed loop, the MPC's own bounds.
+  // Duty limits: the bridge's +-100 % and the MPC's own bounds.
   float lo = -protocol::kMaxDuty, hi = protocol::kMaxDuty;
   if (mpcLoaded_) {
     lo = mpcMessage_.uMin > lo ? mpcMessage_.uMin : lo;
     hi = mpcMessage_.uMax < hi ? mpcMessage_.uMax : hi;
   }
-  if (!std::isfinite(u)) u = 0.0f;
   if (u > hi || u < lo) {
     u = u > hi ? hi : lo;
     flags |= protocol::flags::kDutyLimited;
   }
-  if (mode_ == Mode::kIdle) u = 0.0f;
+  if (!driving()) u = 0.0f;
   duty_ = u;
   board_.setDuty(u);
   if (mode_ == Mode::kClosedLoop) mpc_.setLastInput(Mpc::InputVector::Constant(1, u));
@@ -481,21 +637,25 @@ void Device::controlStep() {
   // The estimate for this sample, reported before this step's input moves it on.
   float estimatedPosition = 0.0f, estimatedSpeed = 0.0f;
   if (modelLoaded_) {
-    const bool kalman = estimatorMessage_.kind == protocol::EstimatorKind::kKalman;
-    const Mpc::OutputVector& y = kalman ? kalman_.output() : sensorless_.output();
+    const Mpc::OutputVector& y = estimate();
     estimatedPosition = y[0];
     estimatedSpeed = y.size() > 1 ? y[1] : 0.0f;
-  }
-  // The estimate follows the input actually applied (the paper's sensorless estimator).
-  if (modelLoaded_) {
+    // The estimate follows the input actually applied (the paper's sensorless estimator).
     const Mpc::InputVector uv = Mpc::InputVector::Constant(1, u);
     sensorless_.propagate(uv).ok();
     if (estimatorMessage_.kind == protocol::EstimatorKind::kKalman) kalman_.propagate(uv).ok();
   }
+
+  // The step must end before the next period begins (the watchdog is kicked when it has).
+  board_.kickWatchdog();
+  const std::uint64_t stepUs = board_.timeUs() - stepStartUs_;
+  if (stepUs >= kControlPeriodUs && driving()) {
+    fault(FaultCode::kOverrun, static_cast<float>(stepUs) / static_cast<float>(kControlPeriodUs));
+  }
+
   if (modelLoaded_) flags |= protocol::flags::kModelLoaded;
   if (mpcLoaded_) flags |= protocol::flags::kMpcLoaded;
-  if (lastFault_ != FaultCode::kNone) flags |= protocol::flags::kFault;
-  if (lastFault_ == FaultCode::kEstop) flags |= protocol::flags::kEstop;
+  if (latch_ != FaultCode::kNone) flags |= protocol::flags::kLatched;
 
   const std::uint32_t cycles = board_.cycleCount() - startCycles;
   const std::uint32_t us = cycles / board_.cyclesPerUs();
@@ -510,9 +670,10 @@ void Device::controlStep() {
     t.statusFlags = flags;
     sendTelemetry(t);
   }
+  if (counters_.controlSteps % kLinkReportEvery == 0) sendLinkCounters();
   board_.setLed(hal::Led::kHeartbeat, (sampleIndex_ / 25u) % 2u == 0u);
-  board_.setLed(hal::Led::kLink, !silent);
-  ++sampleIndex_;
+  board_.setLed(hal::Led::kLink, !(silence > kLinkTimeoutUs));
+  sampleIndex_ += periods;
 }
 
 void Device::sendTelemetry(protocol::Telemetry& t) {
@@ -523,6 +684,7 @@ void Device::sendTelemetry(protocol::Telemetry& t) {
   t.encoderCounts = lastCounts_;
   t.measuredPosition = measuredPosition_;
   t.measuredSpeed = measuredSpeed_;
+  t.latch = latch_;
   send(t);
 }
 

@@ -5,18 +5,30 @@
 // the motor safe.
 //
 // Call pattern, from the board's main loop (never from an interrupt):
-//   device.poll();                      as often as possible: bytes in, commands applied
-//   if (tick) device.controlStep();     once per control period (20 ms)
-// Commands are applied in poll(), between control steps, so a retune never lands mid-step.
+//   device.poll();                              as often as possible: bytes in, commands applied
+//   if (n = board.takeTick()) device.controlStep(n);   n = ticks since the last step (1 normally)
+// Commands are applied in poll(), between control steps, so a retune never lands mid-step. The
+// slow work a command brings (the Kalman gain's Riccati iteration, the MPC's setup) happens
+// there, when it arrives, before its ACK; never at the start of a run nor in the control step.
 //
-// Safety rules (each has a test in tests/firmware/):
-// - STOP is honoured in every state: u = 0, idle, FAULT(estop).
-// - No valid frame for 300 ms while the motor is driven: u = 0, idle, FAULT(link lost).
-// - The duty is clamped to the MPC's u limits (or +-100 %); the soft position limit stops the run.
-// - A SET_MODEL / SET_MPC / SET_ESTIMATOR that fails validation is NACKed with a code and the
-//   previous configuration stays in force; a retune keeps the applied input (bumpless).
-// - Positions are relative to the start of each run: at START_EXCITATION and at entering closed
-//   loop the encoder offset is taken and the estimator restarts from rest.
+// Safety (docs/safety.md has the state table; each rule has a test in tests/firmware/):
+// - Three states: idle (armed), driving (open loop, excitation, closed loop), latched. Any STOP
+//   and any fault latch the device: u = 0, bridge off, the cause kept; SET_MODE other than idle
+//   and START_EXCITATION are NACKed kLatched until CLEAR_FAULT arrives with the cause gone (the
+//   wheel at rest; the link is back by then, since CLEAR_FAULT came over it).
+// - STOP acts on the frame type alone, before any length, payload or repeat check.
+// - No valid frame for 300 ms while driving: stopped at the last control tick that precedes
+//   the deadline (the frame's arrival stamped by the board + 300 ms), FAULT(link lost).
+// - In every driving mode: the encoder position window and the encoder-minus-estimate bound
+//   (SET_LIMITS), a finite estimate and a finite duty; an MPC step that fails; a missed or
+//   overrun control period. Each has its own FaultCode.
+// - Configuration is checked by protocol::check() against this device's limits: a refused
+//   SET_MODEL / SET_MPC / SET_ESTIMATOR is NACKed with the field as detail and the previous
+//   configuration stays in force; a retune keeps the applied input (bumpless).
+// - A frame that repeats one of the last few (same seq, same bytes: the host missed the answer
+//   and sent it again) is answered again, not executed again.
+// - Positions are relative to the start of each run: at a run's start the encoder offset is
+//   taken and the estimator restarts from rest.
 #pragma once
 
 #include <cstddef>
@@ -25,6 +37,7 @@
 #include "core/estimate/kalman.hpp"
 #include "core/estimate/sensorless.hpp"
 #include "core/mpc/mpc.hpp"
+#include "core/protocol/core_config.hpp"
 #include "core/protocol/messages.hpp"
 #include "core/protocol/stream_decoder.hpp"
 #include "core/signal/excitation.hpp"
@@ -33,13 +46,20 @@
 
 namespace motorlab::firmware {
 
-inline constexpr std::uint32_t kControlPeriodUs = 20000;  // 50 Hz, the paper's Ts
+inline constexpr std::uint32_t kControlPeriodUs = protocol::kDeviceControlPeriodUs;
 inline constexpr float kControlPeriodS = 0.02f;
-inline constexpr std::uint64_t kLinkTimeoutUs = 300000;   // device side: stop after 300 ms
-inline constexpr std::size_t kSetpointBuffer = 256;       // streamed reference samples
+static_assert(kControlPeriodUs == 20000, "kControlPeriodS must match kControlPeriodUs");
+inline constexpr std::uint64_t kLinkTimeoutUs = 300000;  // device side: stopped within 300 ms
+inline constexpr std::size_t kSetpointBuffer = 256;      // streamed reference samples
 inline constexpr float kWheelRadiusM = 0.13f;
+// The wheel is at rest (CLEAR_FAULT may re-arm) when the encoder moved by at most one count in
+// each of the last kRestPeriods control periods (100 ms).
+inline constexpr std::uint32_t kRestPeriods = 5;
+// Commands remembered to recognise a repeat (a host resends after a timeout; heartbeats, which
+// come between, are not remembered).
+inline constexpr std::size_t kRecentFrames = 4;
 inline constexpr std::uint8_t kFirmwareMajor = 0;
-inline constexpr std::uint8_t kFirmwareMinor = 1;
+inline constexpr std::uint8_t kFirmwareMinor = 2;
 inline constexpr std::uint8_t kFirmwarePatch = 0;
 
 struct DeviceIdentity {
@@ -49,12 +69,15 @@ struct DeviceIdentity {
 
 // Counters a test or the host can read.
 struct DeviceCounters {
-  std::uint32_t commands = 0;      // frames handled
-  std::uint32_t nacks = 0;         // commands refused
-  std::uint32_t txDropped = 0;     // frames that did not fit the serial queue
+  std::uint32_t commands = 0;       // frames handled
+  std::uint32_t nacks = 0;          // commands refused
+  std::uint32_t duplicates = 0;     // repeated frames answered again, not executed
+  std::uint32_t txDropped = 0;      // frames that did not fit the serial queue
   std::uint32_t controlSteps = 0;
+  std::uint32_t missedPeriods = 0;  // ticks that passed without a control step
   std::uint32_t linkLossStops = 0;
-  std::uint32_t underruns = 0;     // streamed reference samples that had not arrived
+  std::uint32_t underruns = 0;      // streamed reference samples that had not arrived
+  std::uint32_t kalmanDesigns = 0;  // Riccati iterations run (one per accepted Kalman setup)
 };
 
 class Device {
@@ -65,69 +88,101 @@ class Device {
   Device(hal::Board& board, const DeviceIdentity& identity);
 
   void poll();
-  void controlStep();
+  // One control step; periods = control ticks since the last step (more than one: a period
+  // was missed).
+  void controlStep(std::uint32_t periods = 1);
 
   protocol::Mode mode() const { return mode_; }
+  // Why the device is latched; kNone while armed.
+  protocol::FaultCode latch() const { return latch_; }
   float duty() const { return duty_; }
   const DeviceCounters& counters() const { return counters_; }
   const protocol::LinkCounters& linkCounters() const { return decoder_.counters(); }
   bool hasModel() const { return modelLoaded_; }
   bool hasMpc() const { return mpcLoaded_; }
   const Mpc& controller() const { return mpc_; }
-  protocol::FaultCode lastFault() const { return lastFault_; }
+  const protocol::SetLimits& limits() const { return limits_; }
 
  private:
-  // Command handlers (protocol::dispatchCommand calls operator() with the decoded message).
+  // The answer to a command: kOk (ACK), or a NACK code and its detail.
+  struct Answer {
+    protocol::Error code = protocol::Error::kOk;
+    std::uint8_t detail = 0;
+  };
   struct Dispatch;
-  void handleFrame(const protocol::Frame& frame);
-  protocol::Error apply(const protocol::Hello& m);
-  protocol::Error apply(const protocol::Heartbeat& m);
-  protocol::Error apply(const protocol::Stop& m);
-  protocol::Error apply(const protocol::SetMode& m);
-  protocol::Error apply(const protocol::SetModel& m);
-  protocol::Error apply(const protocol::SetMpc& m);
-  protocol::Error apply(const protocol::SetEstimator& m);
-  protocol::Error apply(const protocol::StartExcitation& m);
-  protocol::Error apply(const protocol::SetReference& m);
-  protocol::Error apply(const protocol::SetpointChunk& m);
-  protocol::Error apply(const protocol::SetTelemetry& m);
-  protocol::Error apply(const protocol::GetInfo& m);
+  void handleFrame(const protocol::Frame& frame, std::uint64_t arrivedUs);
+  void answer(const protocol::Frame& frame, const Answer& a);
+  Answer apply(const protocol::Hello& m);
+  Answer apply(const protocol::Heartbeat& m);
+  Answer apply(const protocol::Stop& m);
+  Answer apply(const protocol::SetMode& m);
+  Answer apply(const protocol::SetModel& m);
+  Answer apply(const protocol::SetMpc& m);
+  Answer apply(const protocol::SetEstimator& m);
+  Answer apply(const protocol::StartExcitation& m);
+  Answer apply(const protocol::SetReference& m);
+  Answer apply(const protocol::SetpointChunk& m);
+  Answer apply(const protocol::SetTelemetry& m);
+  Answer apply(const protocol::GetInfo& m);
+  Answer apply(const protocol::ClearFault& m);
+  Answer apply(const protocol::SetLimits& m);
 
+  bool driving() const { return mode_ != protocol::Mode::kIdle; }
+  bool atRest() const { return stillPeriods_ >= kRestPeriods; }
+  // kLatched while latched, else kOk: motion commands ask first.
+  Answer motionAllowed() const;
   Status configureMpc(const Model& model, const protocol::SetMpc& m);
   Status configureEstimator(const Model& model, const protocol::SetEstimator& m);
   void beginRun(protocol::Mode mode);
-  void stopMotor(protocol::Mode next);
+  void stopMotor();
+  void estop();
   void fault(protocol::FaultCode code, float value);
+  std::uint32_t runSample() const { return sampleIndex_ - runStart_; }  // of the next step
   float referenceAt(std::uint32_t index);
+  const Mpc::OutputVector& estimate() const;
   void runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags);
+  void checkLimits(std::uint16_t& flags);
   void sendTelemetry(protocol::Telemetry& t);  // fills the fields the device state knows
+  void sendHelloAck();
+  void sendLinkCounters();
 
   template <typename M>
   void send(const M& message);
-  void nack(const protocol::Frame& f, protocol::Error code, std::uint8_t detail);
   void sendControllerInfo();  // CONTROLLER_INFO of the running MPC
 
   hal::Board& board_;
   DeviceIdentity identity_;
   protocol::StreamDecoder decoder_;
   std::uint8_t txSeq_ = 0;
-  std::uint64_t lastRxUs_ = 0;
-  bool linkLostReported_ = false;
+  std::uint64_t lastRxUs_ = 0;  // arrival of the last valid frame (the board's stamp)
   DeviceCounters counters_;
-  std::uint8_t lastRejectDetail_ = 0;
+  // The last frames and their answers, to answer a repeat again without executing it.
+  struct RecentFrame {
+    std::uint16_t crc = 0;
+    std::uint8_t seq = 0;
+    Answer answer;
+  };
+  RecentFrame recent_[kRecentFrames]{};
+  std::size_t recentCount_ = 0;  // entries in use (HELLO starts a new session: none)
+  std::size_t recentNext_ = 0;
+  const RecentFrame* findRecent(std::uint8_t seq, std::uint16_t crc) const;
+  void remember(std::uint8_t seq, std::uint16_t crc, const Answer& a);
 
   protocol::Mode mode_ = protocol::Mode::kIdle;
+  protocol::FaultCode latch_ = protocol::FaultCode::kNone;
   float duty_ = 0.0f;
   float openLoopDuty_ = 0.0f;
-  protocol::FaultCode lastFault_ = protocol::FaultCode::kNone;
   std::uint32_t sampleIndex_ = 0;  // control periods since start
   std::uint32_t runStart_ = 0;     // sampleIndex_ at the start of the current run
   std::int32_t countsAtStart_ = 0;
   std::int32_t lastCounts_ = 0;
+  std::uint32_t stillPeriods_ = 0;  // consecutive periods the encoder (almost) did not move
   float measuredPosition_ = 0.0f;
   float measuredSpeed_ = 0.0f;
-  float positionLimit_ = 0.0f;  // [m], 0 = none
-  std::uint16_t runFlags_ = 0;  // latched flags of the current run (excitation done, ...)
+  protocol::SetLimits limits_{};      // kept across runs
+  float excitationLimit_ = 0.0f;      // [m] the current excitation's own |x| limit, 0 = none
+  std::uint16_t runFlags_ = 0;        // latched flags of the current run (excitation done, ...)
+  std::uint64_t stepStartUs_ = 0;
 
   // Configuration.
   Model model_{};
@@ -142,15 +197,17 @@ class Device {
 
   signal::Excitation<float> excitation_;
   signal::ReferenceSpec<float> reference_{};
+  // Streamed reference: sample i of the stream is run sample streamStart_ + i.
   bool streamed_ = false;
+  std::uint32_t streamStart_ = 0;
   std::uint32_t streamTotal_ = 0;
   float setpoints_[kSetpointBuffer]{};
-  std::uint32_t streamedUntil_ = 0;  // samples [0, streamedUntil_) have arrived
-  float lastSetpoint_ = 0.0f;
+  std::uint32_t streamedUntil_ = 0;  // stream samples [0, streamedUntil_) have arrived
+  float streamHold_ = 0.0f;          // the reference before the first sample arrived
   Mpc::PredVector trajectory_;
 
-  std::uint16_t telemetryEvery_ = 1;  // control steps per telemetry frame; 0 = off
-  std::uint16_t telemetryCountdown_ = 1;
+  std::uint32_t telemetryEvery_ = 1;  // control steps per telemetry frame; 0 = off
+  std::uint32_t telemetryCountdown_ = 1;
 };
 
 }  // namespace motorlab::firmware

@@ -5,6 +5,10 @@
 //
 // Threading: firmware/app calls these from its main loop only. Boards that receive serial bytes
 // in an interrupt buffer them internally (ring buffers), so read/write never block.
+//
+// The control tick is the board's too, but the main loop reads it (each board's takeTick()
+// returns the ticks since the last call, so a missed period is counted, not lost) and hands the
+// count to Device::controlStep().
 #pragma once
 
 #include <cstddef>
@@ -27,14 +31,22 @@ class Board {
 
   // H-bridge command [%], -100..100, sign = direction; 0 stops driving.
   virtual void setDuty(float percent) = 0;
+  // The bridge's enable: off leaves the motor unpowered whatever the duty (the device turns it
+  // on only while a run drives the motor).
+  virtual void setBridgeEnabled(bool on) = 0;
   // Quadrature counter on the output shaft (2000 counts/rev); wraps like a 32-bit timer.
   virtual std::int32_t encoderCounts() = 0;
   virtual std::int32_t countsPerRev() = 0;
 
-  // Serial link to the host: non-blocking. read returns the bytes available (up to capacity);
-  // write queues what fits and returns how many bytes it took.
-  virtual std::size_t serialRead(std::uint8_t* data, std::size_t capacity) = 0;
+  // Serial link to the host: non-blocking. read returns the bytes available (up to capacity)
+  // and in arrivedUs a device time no later than the arrival of the first of them (the board
+  // stamps bytes as they come in, so a frame's age does not depend on when the main loop got
+  // to it); write queues what fits and returns how many bytes it took.
+  virtual std::size_t serialRead(std::uint8_t* data, std::size_t capacity,
+                                 std::uint64_t& arrivedUs) = 0;
   virtual std::size_t serialWrite(const std::uint8_t* data, std::size_t size) = 0;
+  // Bytes lost before serialRead could return them (UART overrun, receive buffer full).
+  virtual std::uint32_t serialRxDropped() = 0;
 
   virtual void kickWatchdog() = 0;
   virtual void setLed(Led led, bool on) = 0;

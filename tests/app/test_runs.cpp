@@ -115,14 +115,26 @@ class TestRuns : public QObject {
     QVERIFY(std::abs(run.samples().back().measuredPosition - 2.0f) < 0.15f);
     QTRY_COMPARE_WITH_TIMEOUT(link.device()->device().mode(), proto::Mode::kIdle, 2000);
 
-    plan.mpc.rWeight = 0.0f;  // the device's MPC refuses R = 0
+    // A model so unstable that the device's float MPC cannot predict it over Np: every field
+    // passes the host's check, the device refuses it (its MPC, loaded by the first run, is
+    // rebuilt on the new model as it arrives).
+    plan.model.A *= 5.0;
     done.clear();
     QVERIFY(run.startTracking(plan, dir.filePath("bad.csv"), {}, error));
     QVERIFY(done.wait(5000));
     outcome = done.at(0).at(0).value<RunOutcome>();
     QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
-    QVERIFY2(outcome.message.contains("SET_MPC") && outcome.message.contains("invalid argument"), qPrintable(outcome.message));
+    QVERIFY2(outcome.message.contains("the device refused SET_MODEL") && outcome.message.contains("not finite"),
+             qPrintable(outcome.message));
     QCOMPARE(link.device()->board().duty(), 0.0f);
+    // R = 0 is refused before it is sent, with the field and the rule.
+    plan.model = motorlab::test::rigLinearModel();
+    plan.mpc.rWeight = 0.0f;
+    done.clear();
+    QVERIFY(run.startTracking(plan, dir.filePath("bad2.csv"), {}, error));
+    QVERIFY(done.wait(5000));
+    outcome = done.at(0).at(0).value<RunOutcome>();
+    QVERIFY2(outcome.message == QStringLiteral("cannot send SET_MPC: rWeight = 0: R > 0"), qPrintable(outcome.message));
   }
 
   void streamedReferenceIsKeptAheadOfTheDeviceBeyondItsBuffer() {

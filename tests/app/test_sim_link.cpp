@@ -88,7 +88,7 @@ class TestSimLink : public QObject {
     QVERIFY(t.elapsed() < 1000);
     // The device stopped the motor on its own.
     QTRY_COMPARE_WITH_TIMEOUT(link.device()->board().duty(), 0.0f, 2000);
-    QCOMPARE(link.device()->device().lastFault(), proto::FaultCode::kLinkLost);
+    QCOMPARE(link.device()->device().latch(), proto::FaultCode::kLinkLost);
     // The cable comes back: the link recovers.
     link.setCommLost(false);
     QTRY_COMPARE_WITH_TIMEOUT(link.state(), DeviceLink::State::Connected, 2000);

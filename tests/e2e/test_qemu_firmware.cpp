@@ -197,7 +197,8 @@ class TestQemuFirmware : public QObject {
     QCOMPARE(last.mode, proto::Mode::kIdle);
     QCOMPARE(last.u, 0.0f);
     QVERIFY((last.statusFlags & proto::flags::kLinkLost) != 0);
-    QVERIFY((last.statusFlags & proto::flags::kFault) != 0);
+    QVERIFY((last.statusFlags & proto::flags::kLatched) != 0);
+    QCOMPARE(last.latch, proto::FaultCode::kLinkLost);
   }
 };
 

@@ -1,4 +1,6 @@
 motorlab_add_test(test_firmware_device SOURCES test_device.cpp LIBS motorlab_host_board)
+# The safety state machine, the limits, the guarded period and the link-loss stop (docs/safety.md).
+motorlab_add_test(test_firmware_device_safety SOURCES test_device_safety.cpp LIBS motorlab_host_board)
 
 # The Discovery board's and the images' pure logic, built for the host.
 motorlab_add_test(test_firmware_disco_logic SOURCES test_disco_logic.cpp)

@@ -23,6 +23,8 @@ struct DeviceClient {
   std::vector<protocol::Fault> faults;
   std::vector<protocol::HelloAck> hellos;
   std::vector<protocol::ControllerInfo> controllerInfos;
+  std::vector<protocol::LinkCountersReport> linkReports;
+  std::vector<std::uint8_t> lastFrame;  // the bytes of the last frame sent, for resend()
 
   explicit DeviceClient(firmware::SimulatedDevice& s) : sim(s) {}
 
@@ -31,9 +33,26 @@ struct DeviceClient {
     std::uint8_t frame[protocol::kMaxEncodedFrameSize];
     std::size_t n = 0;
     EXPECT_EQ(protocol::encodeMessage(m, seq, frame, sizeof frame, n), protocol::Error::kOk);
-    sim.board().hostWrite(frame, n);
-    return seq++;
+    return transmit(frame, n);
   }
+  // A frame of any type and payload, as a foreign or faulty client might send it (no checks).
+  std::uint8_t sendRaw(protocol::MessageType type, const std::uint8_t* payload, std::size_t size) {
+    std::uint8_t frame[protocol::kMaxEncodedFrameSize];
+    const std::size_t n = protocol::encodeFrame(static_cast<std::uint8_t>(type), seq, payload, size,
+                                                frame, sizeof frame);
+    EXPECT_NE(n, 0u);
+    return transmit(frame, n);
+  }
+  // A message's layout without the encoder's checks (a value the device must refuse itself).
+  template <typename M>
+  std::uint8_t sendUnchecked(const M& m) {
+    std::uint8_t payload[protocol::kMaxPayloadSize];
+    protocol::Writer w(payload, sizeof payload);
+    protocol::write(w, m);
+    return sendRaw(M::kType, payload, w.size());
+  }
+  // The last frame again, byte for byte (same seq): what a host does when an answer is lost.
+  void resend() { sim.board().hostWrite(lastFrame.data(), lastFrame.size()); }
 
   // Reads what the device sent so far.
   void drain() {
@@ -60,8 +79,25 @@ struct DeviceClient {
   // Sends a command, steps once so the device handles it, and tells whether it was ACKed.
   template <typename M>
   bool command(const M& m) {
+    return answered(send(m), static_cast<std::uint8_t>(M::kType));
+  }
+  // The same for a command sent without the encoder's checks.
+  template <typename M>
+  bool commandUnchecked(const M& m) {
+    return answered(sendUnchecked(m), static_cast<std::uint8_t>(M::kType));
+  }
+  // The NACK of the last refused command.
+  const protocol::Nack& lastNack() const { return nacks.back(); }
+
+ private:
+  std::uint8_t transmit(const std::uint8_t* frame, std::size_t n) {
+    lastFrame.assign(frame, frame + n);
+    sim.board().hostWrite(frame, n);
+    return seq++;
+  }
+
+  bool answered(std::uint8_t s, std::uint8_t type) {
     const std::size_t acksBefore = acks.size(), nacksBefore = nacks.size();
-    const std::uint8_t s = send(m);
     sim.step();
     drain();
     for (std::size_t i = acksBefore; i < acks.size(); ++i) {
@@ -70,11 +106,10 @@ struct DeviceClient {
     for (std::size_t i = nacksBefore; i < nacks.size(); ++i) {
       if (nacks[i].seq == s) return false;
     }
-    ADD_FAILURE() << "no ACK or NACK for " << protocol::messageTypeName(static_cast<std::uint8_t>(M::kType));
+    ADD_FAILURE() << "no ACK or NACK for " << protocol::messageTypeName(type);
     return false;
   }
 
- private:
   void keep(const protocol::Telemetry& m) { telemetry.push_back(m); }
   void keep(const protocol::Ack& m) { acks.push_back(m); }
   void keep(const protocol::Nack& m) { nacks.push_back(m); }
@@ -82,6 +117,7 @@ struct DeviceClient {
   void keep(const protocol::HelloAck& m) { hellos.push_back(m); }
   void keep(const protocol::Log&) {}
   void keep(const protocol::ControllerInfo& m) { controllerInfos.push_back(m); }
+  void keep(const protocol::LinkCountersReport& m) { linkReports.push_back(m); }
 };
 
 }  // namespace motorlab::test

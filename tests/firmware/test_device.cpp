@@ -50,6 +50,8 @@ TEST_F(DeviceTest, HelloIsAnsweredWithVersionBoardAndLimits) {
   EXPECT_EQ(a.maxNp, 50);
   EXPECT_EQ(a.maxNc, 6);
   EXPECT_EQ(a.controlPeriodUs, 20000u);
+  EXPECT_EQ(a.maxIterations, motorlab::protocol::kDeviceMaxIterations);
+  EXPECT_EQ(a.latch, proto::FaultCode::kNone);
   EXPECT_EQ(std::string(a.gitHash.data(), 4), "host");
 }
 
@@ -111,27 +113,6 @@ TEST_F(DeviceTest, ExcitationIsCoreSignalForTheSameSeed) {
   EXPECT_EQ(sim->board().duty(), 0.0f);
 }
 
-TEST_F(DeviceTest, LinkLossStopsTheMotorWithin300msOfDeviceTime) {
-  proto::SetMode open;
-  open.mode = proto::Mode::kOpenLoop;
-  open.duty = 40.0f;
-  ASSERT_TRUE(host.command(open));
-  host.run(20);
-  ASSERT_EQ(sim->board().duty(), 40.0f);
-  const std::uint64_t silentFrom = sim->timeUs();
-  std::uint64_t stoppedAt = 0;
-  for (int i = 0; i < 50 && stoppedAt == 0; ++i) {
-    host.run(1, /*heartbeats=*/false);
-    if (sim->board().duty() == 0.0f) stoppedAt = sim->timeUs();
-  }
-  ASSERT_NE(stoppedAt, 0u);
-  EXPECT_LE(stoppedAt - silentFrom, 300000u + 20000u + 20000u);  // 300 ms + one period + the last frame's
-  ASSERT_FALSE(host.faults.empty());
-  EXPECT_EQ(host.faults.back().code, proto::FaultCode::kLinkLost);
-  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
-  EXPECT_EQ(sim->device().counters().linkLossStops, 1u);
-}
-
 TEST_F(DeviceTest, EstopIsHonouredInEveryMode) {
   loadController();
   proto::SetMode open;
@@ -159,6 +140,7 @@ TEST_F(DeviceTest, EstopIsHonouredInEveryMode) {
     EXPECT_EQ(host.faults.back().code, proto::FaultCode::kEstop);
     host.run(50);
     EXPECT_LT(std::abs(sim->board().plant().speed()), 1e-9) << "the wheel has stopped";
+    EXPECT_TRUE(host.command(proto::ClearFault{}));  // re-armed for the next mode
   }
 }
 
@@ -185,14 +167,15 @@ TEST_F(DeviceTest, InvalidConfigurationIsNackedAndTheOldOneKeepsRunning) {
   const double kyBefore = sim->device().controller().Ky()(0, 0);
   proto::SetMpc bad;
   bad.np = 10;
-  bad.nc = 8;  // Nc beyond the device's maximum of 6
+  bad.nc = 8;  // Nc within the wire's 10, beyond the device's maximum of 6
   EXPECT_FALSE(host.command(bad));
-  EXPECT_NE(host.nacks.back().code, proto::Error::kOk);
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kExceedsCapacity);
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kNc));
   proto::SetMpc zeroR;
-  zeroR.rWeight = 0.0f;  // the wire allows >= 0, the MPC needs > 0
-  EXPECT_FALSE(host.command(zeroR));
-  EXPECT_EQ(host.nacks.back().code, proto::Error::kRejected);
-  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(motorlab::ErrorCode::kInvalidArgument));
+  zeroR.rWeight = 0.0f;  // the MPC needs R > 0: the host's encoder refuses it, so does the device
+  EXPECT_FALSE(host.commandUnchecked(zeroR));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kOutOfRange);
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kRWeight));
   EXPECT_EQ(sim->device().controller().Ky()(0, 0), kyBefore);
   EXPECT_EQ(sim->device().mode(), proto::Mode::kClosedLoop);
   host.run(350);

@@ -36,11 +36,15 @@ TEST(DiscoClocks, BusAndTimerClocks) {
   EXPECT_EQ(pll.sysclkHz, 168000000u);
   EXPECT_EQ(pll.apb1Hz, 42000000u);         // APB1 maximum
   EXPECT_EQ(pll.apb2Hz, 84000000u);         // APB2 maximum
-  EXPECT_EQ(pll.apb1TimerHz(), 84000000u);  // x2 when the APB prescaler is not 1
-  EXPECT_EQ(pll.apb2TimerHz(), 168000000u);
+  EXPECT_EQ(pll.apb1TimerHz, 84000000u);  // x2 when the APB prescaler is not 1
+  EXPECT_EQ(pll.apb2TimerHz, 168000000u);
   const disco::ClockTree hsi = disco::clockTree(disco::ClockSource::kHsi);
   EXPECT_EQ(hsi.sysclkHz, 16000000u);
-  EXPECT_EQ(hsi.apb1TimerHz(), 16000000u);            // prescaler 1: not doubled
+  EXPECT_EQ(hsi.apb1TimerHz, 16000000u);              // prescaler 1: not doubled
+  // QEMU 7.2's netduinoplus2: no RCC, the core at 168 MHz, TIM2-5 at 1 GHz.
+  const disco::ClockTree qemu = disco::clockTree(disco::ClockSource::kNoRcc);
+  EXPECT_EQ(qemu.sysclkHz, 168000000u);
+  EXPECT_EQ(qemu.apb1TimerHz, 1000000000u);
   EXPECT_EQ(disco::flashWaitStates(168000000u), 5u);  // RM0090 Table 10, 2.7-3.6 V
   EXPECT_EQ(disco::flashWaitStates(30000000u), 0u);
   EXPECT_EQ(disco::flashWaitStates(30000001u), 1u);
@@ -83,9 +87,25 @@ TEST(DiscoPwm, DutyToCompareAndDirection) {
   EXPECT_FALSE(nan.reverse);
 }
 
-TEST(DiscoTick, MicrosecondPrescaler) {
-  EXPECT_EQ(disco::microsecondPrescaler(84000000u), 83u);
-  EXPECT_EQ(disco::microsecondPrescaler(16000000u), 15u);
+TEST(DiscoTick, ReloadGivesFiftyHertzOnEveryClock) {
+  // An update every ARR + 1 counts of the prescaler-1 timer clock.
+  EXPECT_EQ(disco::tickReload(84000000u, 50u), 1679999u);   // PLL: 84 MHz APB1 timers
+  EXPECT_EQ(disco::tickReload(16000000u, 50u), 319999u);    // bare HSI
+  EXPECT_EQ(disco::tickReload(1000000000u, 50u), 19999999u);  // QEMU's 1 GHz model
+}
+
+TEST(DiscoTick, MicrosecondClockExtendsTheCounterAcrossItsWrap) {
+  disco::MicrosecondClock c(84, 0xFFFFFF00u);  // 84 counts per us, near the 32-bit wrap
+  EXPECT_EQ(c.update(0xFFFFFF00u), 0u);
+  EXPECT_EQ(c.update(0x00000054u), 4u);  // 0x100 + 0x54 = 340 counts = 4.05 us, wrapped
+  std::uint32_t raw = 0x54u;
+  for (int i = 0; i < 200; ++i) {  // 200 periods of 20 ms: 336 M counts, past the next wrap
+    raw += 1680000u;
+    c.update(raw);
+  }
+  EXPECT_EQ(c.update(raw), (340u + 200u * 1680000u) / 84u);
+  disco::MicrosecondClock qemu(1000, 0);
+  EXPECT_EQ(qemu.update(20000000u), 20000u);  // 20 ms at 1 GHz
 }
 
 TEST(DiscoEncoder, UnwrapsThe16BitCounterBothWays) {

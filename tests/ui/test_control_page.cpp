@@ -123,26 +123,26 @@ class TestControlPage : public QObject {
     auto* status = find<QLabel>(page, "controlStatus");
     QString error;
 
-    nc->setValue(31);  // Np is 30
+    // The page's check is the device's (protocol::check with the limits from its HELLO_ACK):
+    // the field, the rule and the device's range.
+    nc->setValue(31);  // Np is 30, the device's Nc maximum 6
     QVERIFY(!page.upload(&error));
-    QVERIFY2(error.startsWith(QStringLiteral("Nc must be")) &&
-                 error.contains(QStringLiteral("Nc 31 with Np 30")),
-             qPrintable(error));
+    QCOMPARE(error, QStringLiteral("Nc = 31: 1 <= Nc <= min(Np, maxNc), here 1 .. 6"));
     QVERIFY(status->text().contains(error));
     nc->setValue(4);
 
     r->setValue(-0.1);
     QVERIFY(!page.upload(&error));
-    QCOMPARE(error, QStringLiteral("R must be > 0 (got -0.1)"));
+    QCOMPARE(error, QStringLiteral("rWeight = -0.1: R > 0"));
     r->setValue(0.1);
 
     uMin->setValue(50);
     uMax->setValue(20);
     QVERIFY(!page.upload(&error));
-    QCOMPARE(error, QStringLiteral("duty min (50 %) must be below duty max (20 %)"));
+    QCOMPARE(error, QStringLiteral("uMin = 50: -100 <= uMin < uMax [%], here -100 .. 20"));
     uMin->setValue(20);
     QVERIFY(!page.upload(&error));  // equal is refused too
-    QVERIFY(error.startsWith(QStringLiteral("duty min")));
+    QVERIFY(error.startsWith(QStringLiteral("uMin")));
 
     // Nothing was sent: the device has no model and no MPC, and the workspace no controller.
     QTest::qWait(200);
@@ -182,20 +182,15 @@ class TestControlPage : public QObject {
       controllers += e.kind == QLatin1String("controller");
     QCOMPARE(controllers, 1);
 
-    // Np 55 is within the protocol's and the host's limits but beyond the device's (50): the
-    // device refuses SET_MPC, and the Table 1 controller stays on it and in the workspace.
+    // Np 55 is within the protocol's and the host's limits but beyond the device's (50, from its
+    // HELLO_ACK): the page's check is the device's, so it refuses before sending, naming the
+    // field and the device's range, and the Table 1 controller stays on it and in the workspace.
     find<QSpinBox>(page, "npSpin")->setValue(55);
     answered.clear();
-    QVERIFY2(page.upload(&error), qPrintable(error));
-    QVERIFY(answered.wait(5000));
-    QVERIFY(!answered.at(0).at(0).toBool());
-    const QString why = answered.at(0).at(1).toString();
-    QVERIFY2(why.contains(QStringLiteral("refused SET_MPC")) &&
-                 why.contains(QStringLiteral("exceeds capacity")),
-             qPrintable(why));
-    QVERIFY(find<QLabel>(page, "controlStatus")
-                ->text()
-                .contains(QStringLiteral("previous controller stays")));
+    QVERIFY(!page.upload(&error));
+    QVERIFY2(error.contains(QStringLiteral("Np = 55")) && error.contains(QStringLiteral("1 .. 50")),
+             qPrintable(error));
+    QCOMPARE(answered.size(), 0);
     QCOMPARE(device->device().controller().config().np, 30);
     QCOMPARE(ws->controller().np, std::uint8_t{30});
     QCOMPARE(page.acceptedCount(), 1);

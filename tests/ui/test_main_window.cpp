@@ -1,6 +1,8 @@
 // The main window offscreen on the simulated device, driven through its widgets (found by
 // objectName): connect on the Connect page, telemetry reaches the four scopes, E-STOP stops
-// the motor, link loss is in the status bar within 1 s, the connection choice persists.
+// the motor and latches it until Clear, Esc on an open drop-down stops only while the motor is
+// driven, link loss is in the status bar within 1 s, the connection choice persists.
+#include <QApplication>
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
@@ -18,6 +20,7 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
+#include "ui/pages/experiment_page.hpp"
 #include "ui/pages/monitor_panel.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui_test_util.hpp"
@@ -43,6 +46,22 @@ class TestMainWindow : public QObject {
     spin->setValue(speed);
     QTest::mouseClick(button, Qt::LeftButton);
     return w.links().simLink() != nullptr;
+  }
+
+  // Waits for the wheel to stop, then Clear: true once the device is armed again.
+  static bool clearWhenAtRest(MainWindow& w) {
+    auto* sim = w.links().simLink();
+    if (!QTest::qWaitFor([&] { return std::abs(sim->device()->board().plant().speed()) < 1e-6; },
+                         5000)) {
+      return false;
+    }
+    return QTest::qWaitFor(
+        [&] {
+          if (w.links().link()->deviceLatch() == proto::FaultCode::kNone) return true;
+          w.clearFault();
+          return false;
+        },
+        3000);
   }
 
  private slots:
@@ -125,14 +144,89 @@ class TestMainWindow : public QObject {
     QTRY_COMPARE_WITH_TIMEOUT(sim->device()->board().duty(), 0.0f, 1000);
     QVERIFY(
         find<QPlainTextEdit>(w, "logView")->toPlainText().contains(QStringLiteral("E-STOP sent")));
-    // Again from another page, with the keyboard shortcut.
-    QVERIFY(sim->send(open) >= 0);
-    QTRY_COMPARE_WITH_TIMEOUT(sim->device()->board().duty(), 40.0f, 2000);
-    w.showPage(4);
+    QVERIFY(clearWhenAtRest(w));
+    // Again from another page, with each key.
+    for (const auto& key : {std::pair{Qt::Key_Escape, Qt::KeyboardModifiers{}},
+                            std::pair{Qt::Key_Space, Qt::KeyboardModifiers{Qt::ControlModifier}}}) {
+      QVERIFY(sim->send(open) >= 0);
+      QTRY_COMPARE_WITH_TIMEOUT(sim->device()->board().duty(), 40.0f, 2000);
+      w.showPage(4);
+      w.activateWindow();
+      QVERIFY(QTest::qWaitForWindowActive(&w));
+      QTest::keyClick(&w, key.first, key.second);
+      QTRY_COMPARE_WITH_TIMEOUT(sim->device()->board().duty(), 0.0f, 1000);
+      QVERIFY(clearWhenAtRest(w));
+    }
+  }
+
+  void clearAfterEstopReArmsOnlyOnceTheWheelIsAtRest() {
+    MainWindow w;
+    w.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&w));
+    QVERIFY(connectSim(w, 5.0));
+    auto* sim = w.links().simLink();
+    QSignalSpy hello(sim, &DeviceLink::helloReceived);
+    QVERIFY(sim->hasDeviceInfo() || hello.wait(2000));
+    auto* banner = find<QWidget>(w, "stoppedBanner");
+    auto* text = find<QLabel>(w, "stoppedText");
+    auto* clear = find<QPushButton>(w, "clearFaultButton");
+    QVERIFY(!banner->isVisible());
+    QVERIFY(sim->send(proto::SetMode{proto::Mode::kOpenLoop, 60.0f}) >= 0);
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->board().plant().speed() > 1.0, 3000);
+    QTest::mouseClick(find<QPushButton>(w, "estopButton"), Qt::LeftButton);
+    QTRY_VERIFY_WITH_TIMEOUT(banner->isVisible(), 1000);
+    QCOMPARE(text->text(), QStringLiteral("Stopped: E-STOP. Clear to continue."));
+    // Latched: the device refuses motion until cleared.
+    QSignalSpy nacks(sim, &DeviceLink::nackReceived);
+    QVERIFY(sim->send(proto::SetMode{proto::Mode::kOpenLoop, 60.0f}) >= 0);
+    QVERIFY(nacks.wait(1000));
+    QCOMPARE(nacks.last().at(0).value<proto::Nack>().code, proto::Error::kLatched);
+    QCOMPARE(sim->device()->board().duty(), 0.0f);
+    // Clear while the wheel still coasts: refused, and the banner says why.
+    QVERIFY(std::abs(sim->device()->board().plant().speed()) > 0.05);
+    QTest::mouseClick(clear, Qt::LeftButton);
+    QTRY_VERIFY_WITH_TIMEOUT(text->text().contains(QStringLiteral("still turns")), 1000);
+    QVERIFY(banner->isVisible());
+    // At rest, Clear (its key) re-arms: the banner goes and the motor can run again.
+    QTRY_VERIFY_WITH_TIMEOUT(std::abs(sim->device()->board().plant().speed()) < 1e-6, 5000);
+    QTest::qWait(60);  // the device's 100 ms of stillness, at 5x
     w.activateWindow();
     QVERIFY(QTest::qWaitForWindowActive(&w));
-    QTest::keyClick(&w, Qt::Key_Escape);
+    QTest::keyClick(&w, Qt::Key_R, Qt::ControlModifier | Qt::ShiftModifier);
+    QTRY_VERIFY_WITH_TIMEOUT(!banner->isVisible(), 2000);
+    QCOMPARE(sim->device()->device().latch(), proto::FaultCode::kNone);
+    QVERIFY(sim->send(proto::SetMode{proto::Mode::kOpenLoop, 30.0f}) >= 0);
+    QTRY_COMPARE_WITH_TIMEOUT(sim->device()->board().duty(), 30.0f, 2000);
+  }
+
+  void escOnAnOpenDropDownStopsOnlyWhileTheMotorIsDriven() {
+    MainWindow w;
+    w.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&w));
+    QVERIFY(connectSim(w, 5.0));
+    auto* sim = w.links().simLink();
+    QSignalSpy hello(sim, &DeviceLink::helloReceived);
+    QVERIFY(sim->hasDeviceInfo() || hello.wait(2000));
+    w.showPage(w.experimentPage());
+    auto* combo = find<QComboBox>(*w.experimentPage(), "kindCombo");
+    QTRY_VERIFY_WITH_TIMEOUT(!w.motorDriven() && combo->isVisible(), 2000);
+    // Idle: Esc closes the drop-down, and nothing is stopped (the device is not latched).
+    combo->showPopup();
+    QTRY_VERIFY_WITH_TIMEOUT(QApplication::activePopupWidget() != nullptr, 1000);
+    QTest::keyClick(QApplication::activePopupWidget(), Qt::Key_Escape);
+    QTRY_VERIFY_WITH_TIMEOUT(QApplication::activePopupWidget() == nullptr, 1000);
+    QTest::qWait(100);
+    QCOMPARE(sim->device()->device().latch(), proto::FaultCode::kNone);
+    QVERIFY(!find<QPlainTextEdit>(w, "logView")->toPlainText().contains(QStringLiteral("E-STOP")));
+    // Driven: the same Esc on the open drop-down stops the motor.
+    QVERIFY(sim->send(proto::SetMode{proto::Mode::kOpenLoop, 40.0f}) >= 0);
+    QTRY_VERIFY_WITH_TIMEOUT(w.motorDriven(), 2000);
+    combo->showPopup();
+    QTRY_VERIFY_WITH_TIMEOUT(QApplication::activePopupWidget() != nullptr, 1000);
+    QTest::keyClick(QApplication::activePopupWidget(), Qt::Key_Escape);
     QTRY_COMPARE_WITH_TIMEOUT(sim->device()->board().duty(), 0.0f, 1000);
+    QCOMPARE(sim->device()->device().latch(), proto::FaultCode::kEstop);
+    if (QApplication::activePopupWidget() != nullptr) combo->hidePopup();
   }
 
   void linkLossShowsInTheStatusBarWithinOneSecond() {

@@ -226,6 +226,15 @@ class TestWorkflow : public QObject {
                    },
                    2000),
                qPrintable(w.pageNames().at(page)));
+      // Latched until cleared, once the wheel is at rest.
+      QCOMPARE(sim->device().latch(), proto::FaultCode::kEstop);
+      QVERIFY(QTest::qWaitFor(
+          [&] {
+            if (sim->device().latch() == proto::FaultCode::kNone) return true;
+            w.clearFault();
+            return false;
+          },
+          5000));
     }
   }
 };

@@ -78,11 +78,11 @@ bool previewOnDevice(const model::StateSpaceXd& d, const protocol::SetMpc& mpc,
           using M = std::decay_t<decltype(m)>;
           if constexpr (std::is_same_v<M, protocol::Nack>) {
             nackedSeq = m.seq;
-            reason = app::CommandSequence::nackReason(m);
+            reason = app::nackReason(m);
           } else if constexpr (std::is_same_v<M, protocol::Telemetry>) {
             if (m.mode == protocol::Mode::kClosedLoop) out.push_back(m);
           } else if constexpr (std::is_same_v<M, protocol::Fault>) {
-            reason = faultName(m.code);
+            reason = faultDescription(m.code);
           }
         });
       });
@@ -504,34 +504,12 @@ double ControlPage::deviceTs() const {
 }
 
 bool ControlPage::validate(const protocol::SetMpc& m, QString& error) const {
-  const auto n = [](double v) { return QString::number(v, 'g', 6); };
-  if (m_np->value() < 1 || m_np->value() > protocol::kMaxNp) {
-    error = tr("Np must be 1..%1 samples (got %2)").arg(protocol::kMaxNp).arg(m_np->value());
-  } else if (m_nc->value() < 1 || m_nc->value() > m_np->value() ||
-             m_nc->value() > protocol::kMaxNc) {
-    error = tr("Nc must be 1..min(Np, %1) samples (got Nc %2 with Np %3)")
-                .arg(protocol::kMaxNc)
-                .arg(m_nc->value())
-                .arg(m_np->value());
-  } else if (!(m.rWeight > 0)) {
-    error = tr("R must be > 0 (got %1)").arg(n(m.rWeight));
-  } else if (m.outputWeight[0] < 0) {
-    error = tr("the position weight must be >= 0 (got %1)").arg(n(m.outputWeight[0]));
-  } else if (m.outputWeight[1] < 0) {
-    error = tr("the speed weight must be >= 0 (got %1)").arg(n(m.outputWeight[1]));
-  } else if (!(m.outputWeight[0] > 0) && !(m.outputWeight[1] > 0)) {
-    error = tr("at least one output weight (position, speed) must be > 0");
-  } else if (m.uMin < -protocol::kMaxDuty || m.uMax > protocol::kMaxDuty) {
-    error = tr("duty limits must be within ±100 % (got %1 .. %2 %)").arg(n(m.uMin), n(m.uMax));
-  } else if (!(m.uMin < m.uMax)) {
-    error = tr("duty min (%1 %) must be below duty max (%2 %)").arg(n(m.uMin), n(m.uMax));
-  } else if (!(m.duMin < 0)) {
-    error = tr("Δu min must be < 0 %/sample (got %1)").arg(n(m.duMin));
-  } else if (!(m.duMax > 0)) {
-    error = tr("Δu max must be > 0 %/sample (got %1)").arg(n(m.duMax));
-  } else if ((m.flags & protocol::SetMpc::kFlagOutputBounds) != 0 && !(m.yMin[0] < m.yMax[0])) {
-    error =
-        tr("position min (%1 m) must be below position max (%2 m)").arg(n(m.yMin[0]), n(m.yMax[0]));
+  // The device's own check, with its limits (the Discovery board's before any device answered).
+  const protocol::DeviceLimits limits = m_link != nullptr && m_link->hasDeviceInfo()
+                                            ? protocol::limitsOf(m_link->deviceInfo())
+                                            : protocol::kDeviceLimits;
+  if (const protocol::FieldError e = protocol::check(m, limits); !e.ok()) {
+    error = app::fieldErrorText(e);
   } else if (m_workspace.model() == nullptr) {
     error = tr("no model: identify one on the Identify page (or load one) first");
   } else {

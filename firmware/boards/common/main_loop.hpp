@@ -1,5 +1,5 @@
 // The images' main loop: poll the link whenever an interrupt brought work, one control step per
-// tick, sleep (WFI) in between. Interrupts are masked around the idle check so that one
+// tick (or per batch of ticks, counted), sleep (WFI) in between. Interrupts are masked around the idle check so that one
 // arriving after it still wakes the WFI.
 #pragma once
 
@@ -8,12 +8,13 @@
 
 namespace motorlab::firmware {
 
-// Board needs takeTick() (true once per control period) and idle() (no pending work).
+// Board needs takeTick() (the ticks since the last call: more than one means a control period
+// was missed, which the device counts and, while driving, stops on) and idle() (no pending work).
 template <typename Board>
 [[noreturn]] void runMainLoop(Board& board, Device& device) {
   for (;;) {
     device.poll();
-    if (board.takeTick()) device.controlStep();
+    if (const std::uint32_t ticks = board.takeTick(); ticks != 0) device.controlStep(ticks);
     cm4::disableIrq();
     if (board.idle()) cm4::waitForInterrupt();
     cm4::enableIrq();

@@ -48,7 +48,7 @@ MOTORLAB_WEAK_HANDLER(DebugMon_Handler);
 MOTORLAB_WEAK_HANDLER(PendSV_Handler);
 MOTORLAB_WEAK_HANDLER(SysTick_Handler);
 MOTORLAB_WEAK_HANDLER(USART2_IRQHandler);
-MOTORLAB_WEAK_HANDLER(TIM6_DAC_IRQHandler);
+MOTORLAB_WEAK_HANDLER(TIM2_IRQHandler);
 #undef MOTORLAB_WEAK_HANDLER
 
 void Reset_Handler() {
@@ -111,8 +111,8 @@ constexpr VectorTable makeTable() {
                  DebugMon_Handler, nullptr, PendSV_Handler, SysTick_Handler},
                 {}};
   for (auto& h : t.irq) h = Default_Handler;
-  t.irq[38] = USART2_IRQHandler;    // USART2 global interrupt
-  t.irq[54] = TIM6_DAC_IRQHandler;  // TIM6 global interrupt, DAC1/2 underrun
+  t.irq[28] = TIM2_IRQHandler;    // TIM2 global interrupt
+  t.irq[38] = USART2_IRQHandler;  // USART2 global interrupt
   return t;
 }
 

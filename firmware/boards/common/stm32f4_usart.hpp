@@ -1,7 +1,8 @@
 // USART2 with interrupt-driven ring buffers, shared by the Discovery image (PA2/PA3, the
 // ST-LINK virtual COM port) and the QEMU image (QEMU's second serial port). RX: the RXNE
-// interrupt moves each byte into rx_; TX: write() queues a whole frame into tx_ and the TXE
-// interrupt feeds DR until tx_ is empty. The main loop never waits on a flag.
+// interrupt moves each byte into rx_ and stamps when the buffer stops being empty; TX: write()
+// queues a whole frame into tx_ and the TXE interrupt feeds DR until tx_ is empty. The main
+// loop never waits on a flag.
 //
 // Registers: RM0090 §30.6 (USART_SR, USART_DR, USART_BRR, USART_CR1); base address §2.3 Table 1.
 #pragma once
@@ -42,7 +43,16 @@ class Usart {
     cm4::nvicEnable(kUsart2Irq, irqPriority);
   }
 
-  std::size_t read(std::uint8_t* data, std::size_t capacity) { return rx_.popSome(data, capacity); }
+  // Up to capacity bytes, and in arrivedUs the time the buffer last stopped being empty: no
+  // later than the arrival of the first byte returned (bytes a short read leaves behind keep
+  // the older stamp, so a frame is never taken for younger than it is).
+  std::size_t read(std::uint8_t* data, std::size_t capacity, std::uint64_t& arrivedUs) {
+    cm4::disableIrq();  // the 64-bit stamp and the ring, consistent with the ISR
+    arrivedUs = rxSinceUs_;
+    const std::size_t n = rx_.popSome(data, capacity);
+    cm4::enableIrq();
+    return n;
+  }
   // All or nothing (hal::Board: a frame is never sent in part). Then primes the transmitter:
   // bytes go straight to DR while TXE is set, and the TXE interrupt sends the rest. On the
   // chip TXE drops after the first byte, so that is the interrupt path; QEMU 7.2 transmits each
@@ -59,14 +69,18 @@ class Usart {
     return size;
   }
   bool rxEmpty() const { return rx_.empty(); }
+  // Bytes lost: overrun in the USART (ORE) or a full receive buffer.
   std::uint32_t rxOverruns() const { return rxOverruns_; }
 
-  // From USART2_IRQHandler.
-  void onInterrupt() {
+  // From USART2_IRQHandler; nowUs() reads the board's clock (called only when a byte arrives
+  // into an empty buffer).
+  template <typename Clock>
+  void onInterrupt(Clock&& nowUs) {
     const std::uint32_t sr = reg(kUsartSr);
     if ((sr & (kSrRxne | kSrOre)) != 0) {
       // Reading DR after SR clears RXNE and ORE (§30.6.1).
       const auto byte = static_cast<std::uint8_t>(reg(kUsartDr));
+      if (rx_.empty()) rxSinceUs_ = nowUs();
       if ((sr & kSrOre) != 0 || !rx_.push(byte)) rxOverruns_ = rxOverruns_ + 1u;
     }
     if ((sr & kSrTxe) != 0 && (reg(kUsartCr1) & kCr1TxeIe) != 0) {
@@ -87,6 +101,7 @@ class Usart {
 
   common::RingBuffer<RxSize> rx_;
   common::RingBuffer<TxSize> tx_;
+  std::uint64_t rxSinceUs_ = 0;  // written by the ISR, read with interrupts off
   volatile std::uint32_t rxOverruns_ = 0;
 };
 

@@ -1,5 +1,7 @@
 #include "firmware/boards/host/host_board.hpp"
 
+#include <algorithm>
+
 namespace motorlab::firmware {
 
 HostBoard::HostBoard() { plant_.reset(); }
@@ -10,11 +12,13 @@ std::uint32_t HostBoard::cycleCount() {
   return static_cast<std::uint32_t>(ns.count());  // wraps like a cycle counter
 }
 
-std::size_t HostBoard::serialRead(std::uint8_t* data, std::size_t capacity) {
+std::size_t HostBoard::serialRead(std::uint8_t* data, std::size_t capacity,
+                                  std::uint64_t& arrivedUs) {
   const std::lock_guard<std::mutex> lock(mutex_);
   std::size_t n = 0;
+  if (!toDevice_.empty()) arrivedUs = toDevice_.front().arrivedUs;
   while (n < capacity && !toDevice_.empty()) {
-    data[n++] = toDevice_.front();
+    data[n++] = toDevice_.front().byte;
     toDevice_.pop_front();
   }
   return n;
@@ -27,9 +31,26 @@ std::size_t HostBoard::serialWrite(const std::uint8_t* data, std::size_t size) {
   return size;
 }
 
+void HostBoard::kickWatchdog() {
+  ++watchdogKicks_;
+  if (stallUs_ != 0) {
+    const std::uint64_t stall = stallUs_;
+    stallUs_ = 0;
+    advance(stall);
+  }
+}
+
+std::uint32_t HostBoard::takeTick() {
+  const std::uint64_t ticks = timeUs() / kControlPeriodUs + 1;  // the tick at t = 0 counts
+  const auto n = static_cast<std::uint32_t>(ticks - ticksTaken_);
+  ticksTaken_ = ticks;
+  return n;
+}
+
 void HostBoard::hostWrite(const std::uint8_t* data, std::size_t size) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  toDevice_.insert(toDevice_.end(), data, data + size);
+  const std::uint64_t now = timeUs();
+  for (std::size_t i = 0; i < size; ++i) toDevice_.push_back(RxByte{data[i], now});
 }
 
 std::size_t HostBoard::hostRead(std::uint8_t* data, std::size_t capacity) {
@@ -43,8 +64,8 @@ std::size_t HostBoard::hostRead(std::uint8_t* data, std::size_t capacity) {
 }
 
 void HostBoard::advance(std::uint64_t dtUs) {
-  plant_.step(static_cast<double>(duty_), static_cast<double>(dtUs) * 1e-6);
-  nowUs_ += dtUs;
+  plant_.step(static_cast<double>(bridge_ ? duty_ : 0.0f), static_cast<double>(dtUs) * 1e-6);
+  nowUs_.fetch_add(dtUs, std::memory_order_relaxed);
 }
 
 SimulatedDevice::SimulatedDevice(const char* gitHash)
@@ -55,16 +76,20 @@ Status SimulatedDevice::configurePlant(const plant::PlantParams<double>& params)
 }
 
 void SimulatedDevice::step(int periods) {
-  for (int i = 0; i < periods; ++i) {
-    device_.poll();
-    device_.controlStep();
-    board_.advance(kControlPeriodUs);
-  }
+  runFor(static_cast<std::uint64_t>(periods) * kControlPeriodUs);
 }
 
 void SimulatedDevice::runFor(std::uint64_t dtUs) {
+  // The device's time in [start, end): a tick at `end` belongs to the next call.
   const std::uint64_t end = board_.timeUs() + dtUs;
-  while (board_.timeUs() < end) step();
+  while (board_.timeUs() < end) {
+    device_.poll();
+    if (const std::uint32_t ticks = board_.takeTick(); ticks != 0) device_.controlStep(ticks);
+    const std::uint64_t now = board_.timeUs();  // a stalled step may have run past `end`
+    if (now >= end) break;
+    const std::uint64_t nextTick = (now / kControlPeriodUs + 1) * kControlPeriodUs;
+    board_.advance(std::min({end, nextTick, now + kPollSliceUs}) - now);
+  }
 }
 
 }  // namespace motorlab::firmware

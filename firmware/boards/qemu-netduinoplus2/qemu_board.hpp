@@ -36,25 +36,37 @@ class QemuBoard final : public hal::Board {
   std::uint32_t cycleCount() override;
   std::uint32_t cyclesPerUs() override { return kCoreClockHz / 1000000u; }
   void setDuty(float percent) override { duty_.store(percent, std::memory_order_relaxed); }
+  void setBridgeEnabled(bool on) override { bridge_.store(on, std::memory_order_relaxed); }
   std::int32_t encoderCounts() override { return counts_.load(std::memory_order_relaxed); }
   std::int32_t countsPerRev() override { return plant_.params().countsPerRev; }
-  std::size_t serialRead(std::uint8_t* data, std::size_t capacity) override {
-    return usart_.read(data, capacity);
+  std::size_t serialRead(std::uint8_t* data, std::size_t capacity,
+                         std::uint64_t& arrivedUs) override {
+    return usart_.read(data, capacity, arrivedUs);
   }
   std::size_t serialWrite(const std::uint8_t* data, std::size_t size) override {
     return usart_.write(data, size);
   }
+  std::uint32_t serialRxDropped() override { return usart_.rxOverruns(); }
   void kickWatchdog() override {}          // QEMU emulates no independent watchdog
   void setLed(hal::Led, bool) override {}  // nor GPIO: the LEDs have nowhere to go
 
-  // Main loop: true once per tick since the last call.
-  bool takeTick() { return tickPending_.exchange(false, std::memory_order_acquire); }
+  // Main loop: the ticks since the last call.
+  std::uint32_t takeTick() {
+    const std::uint32_t ticks = ticks_.load(std::memory_order_acquire);
+    const std::uint32_t n = ticks - ticksTaken_;
+    ticksTaken_ = ticks;
+    return n;
+  }
   // Main loop: true when there is nothing to do until the next interrupt.
-  bool idle() const { return !tickPending_.load(std::memory_order_relaxed) && usart_.rxEmpty(); }
+  bool idle() const {
+    return ticks_.load(std::memory_order_relaxed) == ticksTaken_ && usart_.rxEmpty();
+  }
 
   // Interrupt handlers.
   void onSysTick();
-  void onUsart() { usart_.onInterrupt(); }
+  void onUsart() {
+    usart_.onInterrupt([this] { return timeUs(); });
+  }
 
  private:
   // The tick count and the cycles elapsed in the current tick, consistent with each other.
@@ -62,9 +74,10 @@ class QemuBoard final : public hal::Board {
 
   plant::Plant<float> plant_;
   std::atomic<float> duty_{0.0f};
+  std::atomic<bool> bridge_{false};
   std::atomic<std::int32_t> counts_{0};
   std::atomic<std::uint32_t> ticks_{0};
-  std::atomic<bool> tickPending_{false};
+  std::uint32_t ticksTaken_ = 0;  // main loop only
   stm32f4::Usart<512, 1024> usart_;
 };
 

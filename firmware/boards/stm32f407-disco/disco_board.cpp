@@ -17,10 +17,11 @@ constexpr std::uint32_t kGpioB = 0x40020400;
 constexpr std::uint32_t kGpioD = 0x40020C00;
 constexpr std::uint32_t kGpioE = 0x40021000;
 constexpr std::uint32_t kTim1 = 0x40010000;
+constexpr std::uint32_t kTim2 = 0x40000000;
 constexpr std::uint32_t kTim3 = 0x40000400;
-constexpr std::uint32_t kTim6 = 0x40001000;
+constexpr std::uint32_t kTim5 = 0x40000C00;
 constexpr std::uint32_t kIwdg = 0x40003000;
-constexpr unsigned kTim6Irq = 54;  // TIM6_DAC, §12.2 Table 61
+constexpr unsigned kTim2Irq = 28;  // TIM2 global interrupt, §12.2 Table 61
 
 // RCC, §7.3.
 constexpr std::uint32_t kRccCr = kRcc + 0x00;
@@ -29,6 +30,7 @@ constexpr std::uint32_t kRccCfgr = kRcc + 0x08;
 constexpr std::uint32_t kRccAhb1Enr = kRcc + 0x30;
 constexpr std::uint32_t kRccApb1Enr = kRcc + 0x40;
 constexpr std::uint32_t kRccApb2Enr = kRcc + 0x44;
+constexpr std::uint32_t kCrHsiRdy = 1u << 1;
 constexpr std::uint32_t kCrHseOn = 1u << 16, kCrHseRdy = 1u << 17;
 constexpr std::uint32_t kCrPllOn = 1u << 24, kCrPllRdy = 1u << 25;
 constexpr std::uint32_t kPllCfgrReserved = 0xF0BC8000;  // bits 15, 18-21, 23, 28-31: keep
@@ -39,7 +41,8 @@ constexpr std::uint32_t kCfgrPpre1Mask = 7u << 10, kCfgrPpre1Div4 = 5u << 10;  /
 constexpr std::uint32_t kCfgrPpre2Mask = 7u << 13, kCfgrPpre2Div2 = 4u << 13;  // APB2 /2
 constexpr std::uint32_t kAhb1GpioA = 1u << 0, kAhb1GpioB = 1u << 1, kAhb1GpioD = 1u << 3,
                         kAhb1GpioE = 1u << 4;
-constexpr std::uint32_t kApb1Tim3 = 1u << 1, kApb1Tim6 = 1u << 4, kApb1Usart2 = 1u << 17;
+constexpr std::uint32_t kApb1Tim2 = 1u << 0, kApb1Tim3 = 1u << 1, kApb1Tim5 = 1u << 3,
+                        kApb1Usart2 = 1u << 17;
 constexpr std::uint32_t kApb2Tim1 = 1u << 0;
 // Polls of a ready flag before giving up. HSE start-up is ~2 ms typical; at the 16 MHz HSI a
 // poll takes a few cycles, so this is some 50-100 ms: long enough for any crystal, short enough
@@ -58,12 +61,13 @@ enum class PinMode : std::uint32_t { kInput = 0, kOutput = 1, kAlternate = 2 };
 enum class Pull : std::uint32_t { kNone = 0, kUp = 1 };
 constexpr std::uint32_t kSpeedHigh = 2;
 
-// Timers: TIM1 §17.4, TIM3 §18.4, TIM6 §20.4 (same offsets where the registers exist).
+// Timers: TIM1 §17.4, TIM2-5 §18.4 (same offsets where the registers exist).
 constexpr std::uint32_t kTimCr1 = 0x00, kTimSmcr = 0x08, kTimDier = 0x0C, kTimSr = 0x10,
                         kTimEgr = 0x14, kTimCcmr1 = 0x18, kTimCcer = 0x20, kTimCnt = 0x24,
                         kTimPsc = 0x28, kTimArr = 0x2C, kTimCcr1 = 0x34, kTimBdtr = 0x44;
 constexpr std::uint32_t kCr1Cen = 1u << 0, kCr1Arpe = 1u << 7;
-constexpr std::uint32_t kDierUie = 1u << 0, kSrUif = 1u << 0, kEgrUg = 1u << 0;
+constexpr std::uint32_t kDierUie = 1u << 0, kEgrUg = 1u << 0;
+constexpr std::uint32_t kTimFreeRunning = 0xFFFFFFFFu;  // TIM2/TIM5 ARR: the 32-bit range
 constexpr std::uint32_t kSmcrEncoderMode3 = 3u << 0;  // SMS = 011: count on TI1 and TI2 edges
 // CCMR1 input: CC1S = 01 (IC1 on TI1), CC2S = 01 (IC2 on TI2), IC1F = IC2F = 0011 (f_CK_INT,
 // N = 8: 95 ns at 84 MHz, far below the 34 us between edges at the rig's top speed).
@@ -118,8 +122,11 @@ bool waitFor(std::uint32_t address, std::uint32_t mask, std::uint32_t value) {
 }  // namespace
 
 disco::ClockSource DiscoBoard::startClocks() {
-  // After reset the core runs on the 16 MHz HSI. Try the 8 MHz HSE; fall back to the HSI as PLL
-  // input if it does not start, and stay on the bare HSI if the PLL does not lock.
+  // After reset the core runs on the 16 MHz HSI, so HSIRDY reads 1 on every chip; 0 means no
+  // RCC is there at all (QEMU): its clocks are fixed, nothing to start.
+  if ((reg(kRccCr) & kCrHsiRdy) == 0) return disco::ClockSource::kNoRcc;
+  // Try the 8 MHz HSE; fall back to the HSI as PLL input if it does not start, and stay on the
+  // bare HSI if the PLL does not lock.
   setBits(kRccCr, kCrHseOn);
   const bool hse = waitFor(kRccCr, kCrHseRdy, kCrHseRdy);
   if (!hse) clearBits(kRccCr, kCrHseOn);
@@ -151,7 +158,7 @@ void DiscoBoard::start() {
   clocks_ = disco::clockTree(startClocks());
 
   setBits(kRccAhb1Enr, kAhb1GpioA | kAhb1GpioB | kAhb1GpioD | kAhb1GpioE);
-  setBits(kRccApb1Enr, kApb1Tim3 | kApb1Tim6 | kApb1Usart2);
+  setBits(kRccApb1Enr, kApb1Tim2 | kApb1Tim3 | kApb1Tim5 | kApb1Usart2);
   setBits(kRccApb2Enr, kApb2Tim1);
   cm4::dataSyncBarrier();  // the enables take effect before the first peripheral write
 
@@ -166,7 +173,7 @@ void DiscoBoard::start() {
   pinMode(kGpioE, kPinEnable, PinMode::kOutput);
 
   // PWM: TIM1 CH1, edge-aligned PWM mode 1, 0 % until the device logic sets a duty.
-  const disco::PwmTiming pwm = disco::pwmTiming(clocks_.apb2TimerHz(), kPwmHz);
+  const disco::PwmTiming pwm = disco::pwmTiming(clocks_.apb2TimerHz, kPwmHz);
   pwmReload_ = pwm.reload;
   reg(kTim1 + kTimPsc) = pwm.prescaler;
   reg(kTim1 + kTimArr) = pwm.reload;
@@ -176,8 +183,7 @@ void DiscoBoard::start() {
   reg(kTim1 + kTimEgr) = kEgrUg;  // load PSC/ARR/CCR1 now
   reg(kTim1 + kTimBdtr) = kBdtrMoe;
   reg(kTim1 + kTimCr1) = kCr1Arpe | kCr1Cen;
-  pinAlternate(kGpioE, kPinPwm, kAfTim1);
-  pinWrite(kGpioE, kPinEnable, true);
+  pinAlternate(kGpioE, kPinPwm, kAfTim1);  // the bridge stays disabled until a run
 
   // Encoder: TIM3 in encoder mode 3 over the full 16-bit range; pull-ups for open-collector
   // encoder outputs.
@@ -194,19 +200,26 @@ void DiscoBoard::start() {
   pinAlternate(kGpioA, kPinUsartRx, kAfUsart2, Pull::kUp);
   usart_.start(disco::usartBrr(clocks_.apb1Hz, kBaud), kUsartPriority);
 
-  // DWT cycle counter for the control step's solve time.
+  // The microsecond clock: TIM5 free-running over 32 bits at the APB1 timer clock (PSC 0).
+  reg(kTim5 + kTimArr) = kTimFreeRunning;
+  reg(kTim5 + kTimCr1) = kCr1Cen;
+  clock_ = disco::MicrosecondClock(clocks_.apb1TimerHz / 1000000u, reg(kTim5 + kTimCnt));
+
+  // DWT cycle counter for the control step's solve time, where it runs.
   setBits(cm4::kDemcr, cm4::kDemcrTrcEna);
   reg(cm4::kDwtCycCnt) = 0;
   setBits(cm4::kDwtCtrl, cm4::kDwtCtrlCycCntEna);
+  const std::uint32_t before = reg(cm4::kDwtCycCnt);
+  cm4::dataSyncBarrier();
+  cycleCounter_ = reg(cm4::kDwtCycCnt) != before;
 
-  // 50 Hz tick: TIM6 counting microseconds, an update every 20 000.
-  reg(kTim6 + kTimPsc) = disco::microsecondPrescaler(clocks_.apb1TimerHz());
-  reg(kTim6 + kTimArr) = kTickUs - 1u;
-  reg(kTim6 + kTimEgr) = kEgrUg;
-  reg(kTim6 + kTimSr) = 0;  // the forced update set UIF
-  reg(kTim6 + kTimDier) = kDierUie;
-  cm4::nvicEnable(kTim6Irq, kTickPriority);
-  reg(kTim6 + kTimCr1) = kCr1Cen;
+  // 50 Hz tick: TIM2's update every ARR + 1 counts (PSC 0). The ARR write comes last: it arms
+  // QEMU's model, which needs the interrupt and the counter enabled by then.
+  reg(kTim2 + kTimSr) = 0;
+  reg(kTim2 + kTimDier) = kDierUie;
+  cm4::nvicEnable(kTim2Irq, kTickPriority);
+  reg(kTim2 + kTimCr1) = kCr1Cen;
+  reg(kTim2 + kTimArr) = disco::tickReload(clocks_.apb1TimerHz, kTickHz);
 
   // Watchdog last: from here a control step must run at least every ~100 ms.
   reg(kIwdgKr) = kKeyUnlock;
@@ -222,26 +235,28 @@ void DiscoBoard::faultStop() {
 }
 
 void DiscoBoard::onTick() {
-  reg(kTim6 + kTimSr) = 0;  // clear UIF (rc_w0)
-  ticks_.fetch_add(1, std::memory_order_relaxed);
-  tickPending_.store(true, std::memory_order_release);
+  reg(kTim2 + kTimSr) = 0;  // clear UIF (rc_w0)
+  ticks_.fetch_add(1, std::memory_order_release);
 }
 
 std::uint64_t DiscoBoard::timeUs() {
-  // Consistent (ticks, counter): a pending update not yet serviced belongs to the next tick.
+  // From the main loop and the USART interrupt alike: one reader at a time.
   cm4::disableIrq();
-  std::uint32_t ticks = ticks_.load(std::memory_order_relaxed);
-  std::uint32_t counter = reg(kTim6 + kTimCnt);
-  if ((reg(kTim6 + kTimSr) & kSrUif) != 0) {
-    counter = reg(kTim6 + kTimCnt);
-    ++ticks;
-  }
+  const std::uint64_t us = clock_.update(reg(kTim5 + kTimCnt));
   cm4::enableIrq();
-  return static_cast<std::uint64_t>(ticks) * kTickUs + counter;
+  return us;
 }
 
 std::uint32_t DiscoBoard::cycleCount() {
-  return reg(cm4::kDwtCycCnt);
+  return cycleCounter_ ? reg(cm4::kDwtCycCnt) : reg(kTim5 + kTimCnt);
+}
+
+std::uint32_t DiscoBoard::cyclesPerUs() {
+  return (cycleCounter_ ? clocks_.sysclkHz : clocks_.apb1TimerHz) / 1000000u;
+}
+
+void DiscoBoard::setBridgeEnabled(bool on) {
+  pinWrite(kGpioE, kPinEnable, on);
 }
 
 void DiscoBoard::setDuty(float percent) {
@@ -251,6 +266,8 @@ void DiscoBoard::setDuty(float percent) {
 }
 
 std::int32_t DiscoBoard::encoderCounts() {
+  // QEMU has no encoder interface (its TIM3 counts time): the wheel reads as at rest.
+  if (clocks_.source == disco::ClockSource::kNoRcc) return 0;
   return encoder_.update(static_cast<std::uint16_t>(reg(kTim3 + kTimCnt)));
 }
 

@@ -7,9 +7,20 @@
 //   PE11        H-bridge direction (high = reverse)
 //   PE13        H-bridge enable (high = driving; low = outputs off, also on any fault)
 //   PD12..PD15  LEDs green (heartbeat), orange (run active), red (fault), blue (link)
-// Timers: TIM6 gives the 50 Hz control tick and, counting at 1 MHz, the microsecond clock;
-// the DWT cycle counter times the control step. The independent watchdog (~100 ms) is kicked
-// by every control step.
+// Timers: TIM2's update event is the 50 Hz control tick; TIM5 runs free as the microsecond
+// clock (the device's time and the stamps of received bytes); the DWT cycle counter times the
+// control step. The independent watchdog (~100 ms) is kicked by every control step. The bridge
+// is enabled only while the device drives the motor.
+//
+// The same image runs in QEMU 7.2 (-M netduinoplus2, USART2 on the second -serial). QEMU models
+// TIM2-5 but not TIM6, and neither the RCC, GPIO, TIM1/3 functions nor the DWT, so the board
+// recognises a missing RCC (disco::ClockSource::kNoRcc) and then takes QEMU's fixed clocks,
+// reads no encoder (the counts stay 0: the wheel at rest) and times the step with TIM5. Two
+// quirks of QEMU 7.2's timer model shape the set-up on every board: it re-arms the update after
+// ARR plus the counter offset of the last PSC, CNT or EGR.UG write, and its CNT does not wrap
+// at ARR. So the image leaves PSC at its reset value 0, writes none of them, arms TIM2 with its
+// ARR write last, and reads time from TIM5 counting freely over 32 bits; on silicon that is the
+// plain RM0090 set-up (an update every ARR + 1 counts).
 #pragma once
 
 #include <atomic>
@@ -25,7 +36,6 @@ class DiscoBoard final : public hal::Board {
  public:
   static constexpr std::uint32_t kPwmHz = 20000;
   static constexpr std::uint32_t kTickHz = 50;
-  static constexpr std::uint32_t kTickUs = 1000000u / kTickHz;
   static constexpr std::uint32_t kBaud = 115200;
   static constexpr std::int32_t kCountsPerRev = 2000;  // 500 P/R, both edges of A and B
 
@@ -36,24 +46,37 @@ class DiscoBoard final : public hal::Board {
   // hal::Board
   std::uint64_t timeUs() override;
   std::uint32_t cycleCount() override;
-  std::uint32_t cyclesPerUs() override { return clocks_.sysclkHz / 1000000u; }
+  std::uint32_t cyclesPerUs() override;
   void setDuty(float percent) override;
   std::int32_t encoderCounts() override;
   std::int32_t countsPerRev() override { return kCountsPerRev; }
-  std::size_t serialRead(std::uint8_t* data, std::size_t capacity) override {
-    return usart_.read(data, capacity);
+  void setBridgeEnabled(bool on) override;
+  std::size_t serialRead(std::uint8_t* data, std::size_t capacity,
+                         std::uint64_t& arrivedUs) override {
+    return usart_.read(data, capacity, arrivedUs);
   }
   std::size_t serialWrite(const std::uint8_t* data, std::size_t size) override {
     return usart_.write(data, size);
   }
+  std::uint32_t serialRxDropped() override { return usart_.rxOverruns(); }
   void kickWatchdog() override;
   void setLed(hal::Led led, bool on) override;
 
-  bool takeTick() { return tickPending_.exchange(false, std::memory_order_acquire); }
-  bool idle() const { return !tickPending_.load(std::memory_order_relaxed) && usart_.rxEmpty(); }
+  // Main loop: the ticks since the last call; true in idle() when none is pending.
+  std::uint32_t takeTick() {
+    const std::uint32_t ticks = ticks_.load(std::memory_order_acquire);
+    const std::uint32_t n = ticks - ticksTaken_;
+    ticksTaken_ = ticks;
+    return n;
+  }
+  bool idle() const {
+    return ticks_.load(std::memory_order_relaxed) == ticksTaken_ && usart_.rxEmpty();
+  }
 
   void onTick();
-  void onUsart() { usart_.onInterrupt(); }
+  void onUsart() {
+    usart_.onInterrupt([this] { return timeUs(); });
+  }
   // Bridge off (enable low, 0 % PWM, TIM1 outputs disabled): callable from any context, also
   // before start().
   static void faultStop();
@@ -64,8 +87,10 @@ class DiscoBoard final : public hal::Board {
   disco::ClockTree clocks_{};
   std::uint32_t pwmReload_ = 0;
   disco::EncoderUnwrapper encoder_;
+  disco::MicrosecondClock clock_;  // TIM5, read with interrupts off
+  bool cycleCounter_ = false;      // DWT CYCCNT runs (not in QEMU: TIM5 counts instead)
   std::atomic<std::uint32_t> ticks_{0};
-  std::atomic<bool> tickPending_{false};
+  std::uint32_t ticksTaken_ = 0;  // main loop only
   stm32f4::Usart<512, 1024> usart_;
 };
 

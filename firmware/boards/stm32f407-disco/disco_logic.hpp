@@ -32,20 +32,33 @@ constexpr std::uint32_t pllcfgrFields(const PllConfig& c, bool fromHse) {
 }
 
 // The bus clocks the firmware runs on, from the clock set-up's outcome.
-enum class ClockSource : std::uint8_t { kHsePll, kHsiPll, kHsi };
+//   kHsePll, kHsiPll  the PLL at 168 MHz from the 8 MHz crystal or the 16 MHz HSI
+//   kHsi              the bare 16 MHz HSI (the PLL did not lock)
+//   kNoRcc            no RCC answers: RCC_CR reads 0, which silicon never does (HSION and HSIRDY
+//                     are set out of reset, RM0090 §7.3.1). QEMU 7.2's netduinoplus2 maps the
+//                     RCC as unimplemented; its core runs at a fixed 168 MHz and its TIM2-5 count
+//                     at 1 GHz (hw/arm/stm32f405_soc.c, the timers' "clock-frequency").
+enum class ClockSource : std::uint8_t { kHsePll, kHsiPll, kHsi, kNoRcc };
 struct ClockTree {
   ClockSource source = ClockSource::kHsi;
-  std::uint32_t sysclkHz = 16000000;  // = HCLK (AHB prescaler 1)
-  std::uint32_t apb1Hz = 16000000;    // <= 42 MHz
-  std::uint32_t apb2Hz = 16000000;    // <= 84 MHz
+  std::uint32_t sysclkHz = 16000000;     // = HCLK (AHB prescaler 1)
+  std::uint32_t apb1Hz = 16000000;       // <= 42 MHz
+  std::uint32_t apb2Hz = 16000000;       // <= 84 MHz
   // Timer clocks: twice the APB clock when its prescaler is not 1 (RM0090 §7.2).
-  std::uint32_t apb1TimerHz() const { return apb1Hz == sysclkHz ? apb1Hz : 2u * apb1Hz; }
-  std::uint32_t apb2TimerHz() const { return apb2Hz == sysclkHz ? apb2Hz : 2u * apb2Hz; }
+  std::uint32_t apb1TimerHz = 16000000;  // TIM2-7, TIM12-14
+  std::uint32_t apb2TimerHz = 16000000;  // TIM1, TIM8-11
 };
 // With the PLL at 168 MHz: APB1 = HCLK/4 = 42 MHz, APB2 = HCLK/2 = 84 MHz (their maxima).
 constexpr ClockTree clockTree(ClockSource source) {
-  if (source == ClockSource::kHsi) return ClockTree{};
-  return ClockTree{source, 168000000, 42000000, 84000000};
+  switch (source) {
+    case ClockSource::kHsePll:
+    case ClockSource::kHsiPll:
+      return ClockTree{source, 168000000, 42000000, 84000000, 84000000, 168000000};
+    case ClockSource::kNoRcc:
+      return ClockTree{source, 168000000, 42000000, 84000000, 1000000000, 1000000000};
+    default:
+      return ClockTree{};
+  }
 }
 
 // Flash wait states for HCLK at 2.7-3.6 V (RM0090 §3.5.1 Table 10): one per 30 MHz.
@@ -88,11 +101,31 @@ constexpr BridgeCommand bridgeCommand(float dutyPercent, std::uint32_t reload) {
   return BridgeCommand{static_cast<std::uint32_t>(counts + 0.5f), reverse};
 }
 
-// ---- Timer tick (RM0090 §20, the basic timers) ------------------------------------------------
-// Prescaler to count at 1 MHz, so the counter doubles as the microsecond clock within a tick.
-constexpr std::uint32_t microsecondPrescaler(std::uint32_t timerHz) {
-  return timerHz / 1000000u - 1u;
+// ---- Control tick (RM0090 §18, TIM2-5) ---------------------------------------------------------
+// The tick is TIM2's update event with the prescaler left at 1 (PSC = 0, its reset value) and
+// the 32-bit auto-reload at one control period's counts: an update every (ARR + 1) counts.
+constexpr std::uint32_t tickReload(std::uint32_t timerHz, std::uint32_t tickHz) {
+  return timerHz / tickHz - 1u;
 }
+
+// A free-running 32-bit counter (TIM5) extended to 64 bits and read in microseconds: each
+// reading adds the counts since the previous one, right as long as readings come less than
+// 2^32 counts apart (51 s at 84 MHz, 4.3 s at QEMU's 1 GHz; the control step reads it at 50 Hz).
+class MicrosecondClock {
+ public:
+  explicit MicrosecondClock(std::uint32_t countsPerUs = 1, std::uint32_t first = 0)
+      : countsPerUs_(countsPerUs), last_(first) {}
+  std::uint64_t update(std::uint32_t raw) {
+    counts_ += static_cast<std::uint32_t>(raw - last_);
+    last_ = raw;
+    return counts_ / countsPerUs_;
+  }
+
+ private:
+  std::uint32_t countsPerUs_;
+  std::uint32_t last_;
+  std::uint64_t counts_ = 0;
+};
 
 // ---- Encoder (RM0090 §18.3.12, encoder mode 3: x4, 500 P/R -> 2000 counts/rev) ---------------
 // The timer's 16-bit counter extended to 32 bits: each reading adds the signed 16-bit

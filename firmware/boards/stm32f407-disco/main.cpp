@@ -1,5 +1,5 @@
 // The STM32F407 Discovery image: the device logic on the real board. Same main loop as the QEMU
-// image: poll the link whenever an interrupt brought work, one control step per TIM6 tick,
+// image: poll the link whenever an interrupt brought work, one control step per TIM2 tick,
 // sleep (WFI) in between.
 #include "firmware/app/device.hpp"
 #include "firmware/boards/stm32f407-disco/disco_board.hpp"
@@ -9,7 +9,7 @@ namespace {
 motorlab::firmware::DiscoBoard* g_board = nullptr;
 }
 
-extern "C" void TIM6_DAC_IRQHandler() {
+extern "C" void TIM2_IRQHandler() {
   g_board->onTick();
 }
 extern "C" void USART2_IRQHandler() {

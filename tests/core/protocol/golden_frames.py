@@ -60,8 +60,8 @@ assert cobs_encode(bytes(range(1, 255))) == b"\xff" + bytes(range(1, 255))
 assert cobs_encode(bytes(range(1, 256))) == b"\xff" + bytes(range(1, 255)) + b"\x02\xff"
 
 frames = {}
-# HELLO seq 0: protocol version 1.
-frames["Hello"] = (0x01, 0, struct.pack("<H", 1))
+# HELLO seq 0: protocol version 2.
+frames["Hello"] = (0x01, 0, struct.pack("<H", 2))
 # HEARTBEAT seq 1: no payload.
 frames["Heartbeat"] = (0x02, 1, b"")
 # SET_MODE seq 7: closed loop (3), duty 12.5 %.
@@ -73,11 +73,24 @@ frames["SetModel"] = (0x05, 8, bytes([2, 1, 2]) + f32(0.02) + f32(1.0, 0.02, 0.0
 frames["SetpointChunk"] = (0x0A, 200, struct.pack("<IB", 1000, 3) + f32(0.0, 0.5, -2.0))
 # NACK seq 9: refused seq 42 of type SET_MODEL, code exceeds capacity (5), detail 4.
 frames["Nack"] = (0x83, 9, bytes([42, 0x05, 5, 4]))
-# TELEMETRY seq 255.
+# TELEMETRY seq 255: closed loop (3), ..., flags 0x0282 (model loaded, latched, constraint
+# active: bits 9, 7, 1), latch cause 5 (overrun).
 frames["Telemetry"] = (0x84, 255,
                        struct.pack("<QIB", 123456789012, 4242, 3) + f32(-37.5) +
                        struct.pack("<i", -2000) + f32(-0.8168, 1.25, -0.8, 1.2, -1.0) +
-                       struct.pack("<HHHI", 7, 35, 0x0202, 0))
+                       struct.pack("<HHHB", 7, 35, 0x0282, 5))
+# CLEAR_FAULT seq 3: no payload.
+frames["ClearFault"] = (0x0D, 3, b"")
+# SET_LIMITS seq 4: position window 1.5 m, divergence bound 0.25 m.
+frames["SetLimits"] = (0x0E, 4, f32(1.5, 0.25))
+# HELLO_ACK seq 0: protocol 2, firmware 0.2.0, git "abcd1234", board 1 (Discovery), nx 6,
+# ny 2, Np 50, Nc 6, setpoint buffer 256, 20000 us, 50 Hz, max iterations 60, latch 2 (e-stop).
+frames["HelloAck"] = (0x81, 0, struct.pack("<HBBB", 2, 0, 2, 0) + b"abcd1234" +
+                      struct.pack("<BBBBBHIHHB", 1, 6, 2, 50, 6, 256, 20000, 50, 60, 2))
+# NACK seq 11: refused seq 7 of type SET_MODE, code latched (13), detail 1 (link lost).
+frames["NackLatched"] = (0x83, 11, bytes([7, 0x04, 13, 1]))
+# LINK_COUNTERS seq 12: frames, CRC, framing, dropped bytes, duplicates, lost, tx dropped.
+frames["LinkCounters"] = (0x88, 12, struct.pack("<7I", 100000, 3, 2, 17, 1, 4, 0))
 # CONTROLLER_INFO seq 10: nx 2, ny 2, Np 30, Nc 4, 16 constraint rows, Ky (2), Kmpc (nx + ny).
 frames["ControllerInfo"] = (0x87, 10, bytes([2, 2, 30, 4]) + struct.pack("<H", 16) +
                             f32(0.75, 0.0) + f32(12.5, -3.25, 0.75, 0.0))

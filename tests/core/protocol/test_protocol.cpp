@@ -263,9 +263,35 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   t.reference = -1.0f;
   t.qpIterations = 7;
   t.solveTimeUs = 35;
-  t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded;
+  t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded | p::flags::kLatched;
+  t.latch = p::FaultCode::kOverrun;
   EXPECT_EQ(wire(t, golden::kTelemetrySeq),
             Bytes(std::begin(golden::kTelemetryWire), std::end(golden::kTelemetryWire)));
+
+  EXPECT_EQ(wire(p::ClearFault{}, golden::kClearFaultSeq),
+            Bytes(std::begin(golden::kClearFaultWire), std::end(golden::kClearFaultWire)));
+  EXPECT_EQ(wire(p::SetLimits{1.5f, 0.25f}, golden::kSetLimitsSeq),
+            Bytes(std::begin(golden::kSetLimitsWire), std::end(golden::kSetLimitsWire)));
+  p::HelloAck hello;
+  hello.protocolVersion = 2;
+  hello.fwMinor = 2;
+  std::memcpy(hello.gitHash.data(), "abcd1234", 8);
+  hello.board = p::Board::kStm32f407Disco;
+  hello.maxNx = 6;
+  hello.maxNy = 2;
+  hello.maxNp = 50;
+  hello.maxNc = 6;
+  hello.setpointBuffer = 256;
+  hello.controlPeriodUs = 20000;
+  hello.maxTelemetryRateHz = 50;
+  hello.maxIterations = 60;
+  hello.latch = p::FaultCode::kEstop;
+  EXPECT_EQ(wire(hello, golden::kHelloAckSeq),
+            Bytes(std::begin(golden::kHelloAckWire), std::end(golden::kHelloAckWire)));
+  EXPECT_EQ(wire(p::Nack{7, 0x04, p::Error::kLatched, 1}, golden::kNackLatchedSeq),
+            Bytes(std::begin(golden::kNackLatchedWire), std::end(golden::kNackLatchedWire)));
+  EXPECT_EQ(wire(p::LinkCountersReport{100000, 3, 2, 17, 1, 4, 0}, golden::kLinkCountersSeq),
+            Bytes(std::begin(golden::kLinkCountersWire), std::end(golden::kLinkCountersWire)));
 
   p::ControllerInfo info;
   info.nx = 2;
@@ -300,9 +326,10 @@ TEST(Golden, StreamDecoderAcceptsEveryGoldenFrame) {
   add(golden::kNackWire);
   add(golden::kTelemetryWire);
   add(golden::kLongWire);
+  add(golden::kHelloAckWire);
   p::StreamDecoder d;
   const auto frames = decodeAll(d, stream);
-  ASSERT_EQ(frames.size(), 8u);
+  ASSERT_EQ(frames.size(), 9u);
   EXPECT_EQ(frames[2].type, golden::kSetModeType);
   EXPECT_EQ(frames[2].payload, Bytes(golden::kSetModePayload, golden::kSetModePayload + 5));
   EXPECT_EQ(frames[7].payload.size(), 252u);
@@ -314,6 +341,14 @@ TEST(Golden, StreamDecoderAcceptsEveryGoldenFrame) {
   EXPECT_EQ(chunk.startIndex, 1000u);
   EXPECT_EQ(chunk.count, 3);
   EXPECT_EQ(chunk.samples[2], -2.0f);
+
+  p::HelloAck hello;
+  p::Frame h{frames[8].type, frames[8].seq, frames[8].payload.data(), frames[8].payload.size()};
+  ASSERT_EQ(p::decodeMessage(h, hello), p::Error::kOk);
+  EXPECT_EQ(hello.maxIterations, 60);
+  EXPECT_EQ(hello.latch, p::FaultCode::kEstop);
+  EXPECT_EQ(p::limitsOf(hello).maxNp, 50);
+  EXPECT_EQ(p::limitsOf(hello).controlPeriodUs, 20000u);
 }
 
 // ---- Every message round-trips ------------------------------------------------------------------
@@ -335,6 +370,11 @@ TEST(Messages, EveryTypeRoundTrips) {
   full.b.fill(0.25f);
   full.c.fill(-1.0f);
   EXPECT_EQ(roundTrip(full, 6, 223), full);
+
+  EXPECT_EQ(roundTrip(p::ClearFault{}, 21, 0), p::ClearFault{});
+  EXPECT_EQ(roundTrip(p::SetLimits{2.5f, 0.3f}, 22, 8), (p::SetLimits{2.5f, 0.3f}));
+  EXPECT_EQ(roundTrip(p::LinkCountersReport{1, 2, 3, 4, 5, 6, 7}, 23, 28),
+            (p::LinkCountersReport{1, 2, 3, 4, 5, 6, 7}));
 
   p::SetMpc mpc;
   mpc.np = 60;
@@ -399,7 +439,9 @@ TEST(Messages, EveryTypeRoundTrips) {
   ack.setpointBuffer = 512;
   ack.controlPeriodUs = 20000;
   ack.maxTelemetryRateHz = 1000;
-  EXPECT_EQ(roundTrip(ack, 14, 26), ack);
+  ack.maxIterations = 500;
+  ack.latch = p::FaultCode::kNonFiniteCommand;
+  EXPECT_EQ(roundTrip(ack, 14, 29), ack);
 
   EXPECT_EQ(roundTrip(p::Ack{200, 0x05}, 15, 2), (p::Ack{200, 0x05}));
   const p::Nack nack{17, 0x44, p::Error::kUnknownType, 0};
@@ -419,7 +461,8 @@ TEST(Messages, EveryTypeRoundTrips) {
   t.qpIterations = 65535;
   t.solveTimeUs = 12;
   t.statusFlags = 0xFFFF;
-  EXPECT_EQ(roundTrip(t, 17, 51), t);
+  t.latch = p::FaultCode::kEstimateDivergence;
+  EXPECT_EQ(roundTrip(t, 17, 48), t);
 
   const p::Fault fault{p::FaultCode::kLinkLost, p::Mode::kClosedLoop, 987654321ull, 300.0f};
   EXPECT_EQ(roundTrip(fault, 18, 14), fault);
@@ -517,8 +560,11 @@ TEST(Messages, OutOfRangeAndNonFiniteFieldsAreRefused) {
 
   p::SetMpc mpc;
   EXPECT_EQ(p::validate(mpc), p::Error::kOk);  // defaults are the paper's tuning
-  mpc.nc = 31;
+  mpc.np = 8;
+  mpc.nc = 9;
   EXPECT_EQ(p::validate(mpc), p::Error::kOutOfRange);  // Nc > Np
+  mpc.nc = 11;
+  EXPECT_EQ(p::validate(mpc), p::Error::kExceedsCapacity);  // and > the wire's maximum
   mpc = {};
   mpc.np = 61;
   EXPECT_EQ(p::validate(mpc), p::Error::kExceedsCapacity);
@@ -604,6 +650,116 @@ TEST(Messages, OutOfRangeAndNonFiniteFieldsAreRefused) {
   EXPECT_EQ(p::encodeMessage(p::SetTelemetry{50, 0}, 0, out, sizeof out, n), p::Error::kOutOfRange);
   EXPECT_EQ(n, 0u);
   EXPECT_EQ(p::encodeMessage(p::SetTelemetry{50, 1}, 0, out, 5, n), p::Error::kBufferTooSmall);
+}
+
+// ---- One configuration check, parameterised by the device's limits --------------------------
+
+TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
+  p::DeviceLimits disco;  // what a Discovery board reports in HELLO_ACK
+  disco.maxNx = 6;
+  disco.maxNy = 2;
+  disco.maxNp = 50;
+  disco.maxNc = 6;
+  disco.maxIterations = 150;
+  disco.controlPeriodUs = 20000;
+
+  p::SetMpc mpc;  // Table 1: fine for the device and the wire
+  EXPECT_TRUE(p::check(mpc, disco).ok());
+  mpc.np = 55;  // fits the wire (60), not the device (50)
+  EXPECT_TRUE(p::check(mpc, p::kWireLimits).ok());
+  p::FieldError e = p::check(mpc, disco);
+  EXPECT_EQ(e.code, p::Error::kExceedsCapacity);
+  EXPECT_EQ(e.field, p::Field::kNp);
+  EXPECT_STREQ(p::fieldName(e.field), "Np");
+  EXPECT_EQ(e.min, 1.0f);
+  EXPECT_EQ(e.max, 50.0f);
+  EXPECT_EQ(e.value, 55.0f);
+
+  mpc = {};
+  mpc.nc = 8;  // > the device's 6
+  e = p::check(mpc, disco);
+  EXPECT_EQ(e.code, p::Error::kExceedsCapacity);
+  EXPECT_EQ(e.field, p::Field::kNc);
+  EXPECT_EQ(e.max, 6.0f);
+  mpc.np = 5;
+  mpc.nc = 6;  // <= maxNc but > Np: a range error, the range is min(Np, maxNc)
+  e = p::check(mpc, disco);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.max, 5.0f);
+
+  mpc = {};
+  mpc.rWeight = 0.0f;  // the MPC needs R > 0
+  e = p::check(mpc, disco);
+  EXPECT_EQ(e.field, p::Field::kRWeight);
+  EXPECT_STREQ(e.rule, "R > 0");
+  mpc = {};
+  mpc.outputWeight = {0.0f, 0.0f};
+  EXPECT_EQ(p::check(mpc, disco).field, p::Field::kOutputWeight);
+  mpc = {};
+  mpc.maxIterations = 151;  // above the device's cap
+  e = p::check(mpc, disco);
+  EXPECT_EQ(e.code, p::Error::kExceedsCapacity);
+  EXPECT_EQ(e.field, p::Field::kMaxIterations);
+  EXPECT_EQ(e.max, 150.0f);
+  mpc = {};
+  mpc.uMin = -120.0f;
+  e = p::check(mpc, disco);
+  EXPECT_EQ(e.field, p::Field::kUMin);
+  EXPECT_EQ(e.min, -100.0f);
+  EXPECT_EQ(e.max, 100.0f);  // below uMax
+  mpc = {};
+  mpc.duMin = std::nanf("");
+  e = p::check(mpc, disco);
+  EXPECT_EQ(e.code, p::Error::kNotFinite);
+  EXPECT_EQ(e.field, p::Field::kDuMin);
+
+  p::SetModel model = sampleModel();  // Ts 0.02 s: the device's period
+  EXPECT_TRUE(p::check(model, disco).ok());
+  model.ts = 0.01f;  // any Ts > 0 on the wire, only the control period on the device
+  EXPECT_TRUE(p::check(model, p::kWireLimits).ok());
+  e = p::check(model, disco);
+  EXPECT_EQ(e.field, p::Field::kTs);
+  EXPECT_FLOAT_EQ(e.min, 0.02f);
+  disco.maxNx = 3;  // a smaller device
+  e = p::check(sampleModel(), disco);
+  EXPECT_EQ(e.code, p::Error::kExceedsCapacity);
+  EXPECT_EQ(e.field, p::Field::kNx);
+  EXPECT_EQ(e.max, 3.0f);
+
+  p::SetEstimator est{p::EstimatorKind::kKalman, 1e-3f, 0.0f, 0.0f};  // Kalman needs R > 0
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kPositionNoise);
+  est.kind = p::EstimatorKind::kSensorless;  // unused there
+  EXPECT_TRUE(p::check(est, disco).ok());
+
+  EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
+  EXPECT_EQ(p::check(p::SetLimits{1.0f, std::nanf("")}, disco).code, p::Error::kNotFinite);
+  EXPECT_TRUE(p::check(p::SetLimits{0.0f, 0.0f}, disco).ok());  // both off
+}
+
+TEST(Check, TheDecoderNamesTheFieldItRefused) {
+  p::SetMpc mpc;
+  mpc.np = 61;  // beyond what the wire format takes
+  std::uint8_t payload[p::kMaxPayloadSize];
+  p::Writer w(payload, sizeof payload);
+  write(w, mpc);  // the raw layout, as a foreign client would send it
+  const p::Frame f{static_cast<std::uint8_t>(p::MessageType::kSetMpc), 1, payload, w.size()};
+  p::FieldError why;
+  int handled = 0;
+  EXPECT_EQ(p::dispatchCommand(f, [&](const auto&) { ++handled; }, why),
+            p::Error::kExceedsCapacity);
+  EXPECT_EQ(handled, 0);
+  EXPECT_EQ(why.field, p::Field::kNp);
+  EXPECT_EQ(why.max, 60.0f);
+
+  // A SET_MODEL whose nx is refused before its arrays are read still names nx.
+  const std::uint8_t model[] = {9, 1, 2};
+  const p::Frame m{static_cast<std::uint8_t>(p::MessageType::kSetModel), 2, model, 3};
+  EXPECT_EQ(p::dispatchCommand(m, [&](const auto&) { ++handled; }, why),
+            p::Error::kExceedsCapacity);
+  EXPECT_EQ(why.field, p::Field::kNx);
+  EXPECT_STREQ(p::faultName(p::FaultCode::kPositionWindow), "position window");
+  EXPECT_STREQ(p::errorName(p::Error::kLatched), "latched");
 }
 
 TEST(Messages, DispatchReportsUnknownTypesForNack) {
@@ -846,7 +1002,7 @@ TEST(StreamDecoder, LongRunWithByteCorruptionCountsEveryBadFrame) {
   EXPECT_GE(c.badFrames(), c.sequenceErrors);
   EXPECT_GT(c.crcErrors, 0u);
   EXPECT_GT(c.framingErrors, 0u);
-  EXPECT_EQ(expectedPayloadSizeProbe.size(), 51u);
+  EXPECT_EQ(expectedPayloadSizeProbe.size(), 48u);
 }
 
 TEST(StreamDecoder, DecodingAllocatesNothing) {
