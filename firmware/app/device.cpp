@@ -582,10 +582,10 @@ void Device::controlStep(std::uint32_t periods) {
 
   std::uint16_t flags = runFlags_;
   // Liveness: the motor never runs on a silent link. Stop at the last tick that still precedes
-  // the deadline (last valid frame + 300 ms), not at the first one after it.
+  // the deadline (last valid frame + 300 ms, less the guard), not at the first one after it.
   const std::uint64_t silence = now > lastRxUs_ ? now - lastRxUs_ : 0u;
   if (silence > kLinkTimeoutUs) flags |= protocol::flags::kLinkLost;
-  if (driving() && silence + kControlPeriodUs > kLinkTimeoutUs) {
+  if (driving() && silence + kControlPeriodUs + kLinkGuardUs > kLinkTimeoutUs) {
     ++counters_.linkLossStops;
     fault(FaultCode::kLinkLost, static_cast<float>(silence) * 1e-3f);
   }

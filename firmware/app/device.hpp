@@ -18,7 +18,8 @@
 //   wheel at rest; the link is back by then, since CLEAR_FAULT came over it).
 // - STOP acts on the frame type alone, before any length, payload or repeat check.
 // - No valid frame for 300 ms while driving: stopped at the last control tick that precedes
-//   the deadline (the frame's arrival stamped by the board + 300 ms), FAULT(link lost).
+//   the deadline (the frame's arrival stamped by the board + 300 ms) by a guard of one period
+//   for the line's latency, FAULT(link lost).
 // - In every driving mode: the encoder position window and the encoder-minus-estimate bound
 //   (SET_LIMITS), a finite estimate and a finite duty; an MPC step that fails; a missed or
 //   overrun control period. Each has its own FaultCode.
@@ -50,6 +51,10 @@ inline constexpr std::uint32_t kControlPeriodUs = protocol::kDeviceControlPeriod
 inline constexpr float kControlPeriodS = 0.02f;
 static_assert(kControlPeriodUs == 20000, "kControlPeriodS must match kControlPeriodUs");
 inline constexpr std::uint64_t kLinkTimeoutUs = 300000;  // device side: stopped within 300 ms
+// The link-loss stop comes at the last tick that precedes the deadline by at least this much, so
+// the host's last frame is stopped on within 300 ms of its sending, the serial line's latency
+// (a USB-serial bridge: up to ~16 ms) and a late tick included: 260..280 ms after its arrival.
+inline constexpr std::uint64_t kLinkGuardUs = kControlPeriodUs;
 inline constexpr std::size_t kSetpointBuffer = 256;      // streamed reference samples
 inline constexpr float kWheelRadiusM = 0.13f;
 // The wheel is at rest (CLEAR_FAULT may re-arm) when the encoder moved by at most one count in

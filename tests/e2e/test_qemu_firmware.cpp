@@ -4,26 +4,22 @@
 // GIVEN the booted image
 // WHEN  the host says HELLO, runs a short excitation, a closed-loop step, then goes silent
 // THEN  HELLO_ACK names the QEMU board; telemetry u equals core/signal's excitation for the
-//       seed; the step converges on the rig's simulated motor; silence stops the motor.
+//       seed; the step converges on the rig's simulated motor; silence stops the motor within
+//       300 ms of the last frame and latches the device.
 // QEMU runs in real time (SysTick at 50 Hz), so this test takes ~15 s.
 //
 // The image comes from the firmware preset (build/firmware/firmware/motorlab-fw-qemu.elf, or
 // MOTORLAB_QEMU_IMAGE in the environment). The test skips, saying why, only when
 // qemu-system-arm or the image is missing.
-#include <QFileInfo>
-#include <QProcess>
-#include <QRegularExpression>
-#include <QSerialPort>
 #include <QSignalSpy>
-#include <QStandardPaths>
 #include <QTest>
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
 #include "app/link/serial_link.hpp"
-#include "core/protocol/stream_decoder.hpp"
 #include "core/signal/excitation.hpp"
+#include "e2e/qemu_session.hpp"
 #include "firmware/rig_model.hpp"
 
 using motorlab::app::DeviceLink;
@@ -33,49 +29,21 @@ namespace proto = motorlab::protocol;
 class TestQemuFirmware : public QObject {
   Q_OBJECT
 
-  QProcess qemu_;
+  motorlab::test::QemuSession qemu_;
   QString pty_;
 
  private slots:
   void init() {
-    const QString qemu = QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm"));
-    if (qemu.isEmpty()) QSKIP("qemu-system-arm not found on PATH (Debian: qemu-system-arm)");
     QString image = qEnvironmentVariable("MOTORLAB_QEMU_IMAGE");
     if (image.isEmpty()) image = QStringLiteral(MOTORLAB_QEMU_IMAGE_DEFAULT);
-    if (!QFileInfo::exists(image)) {
-      QSKIP(qPrintable(QStringLiteral("QEMU image %1 not built (cmake --preset firmware && "
-                                      "cmake --build --preset firmware)")
-                           .arg(image)));
+    if (const QString why = motorlab::test::QemuSession::unavailable(image); !why.isEmpty()) {
+      QSKIP(qPrintable(why));
     }
-    // netduinoplus2 wires -serial N to USART(N+1): the first is USART1 (unused), the second
-    // USART2, the firmware's link.
-    qemu_.setProgram(qemu);
-    QStringList args{"-M",  "netduinoplus2", "-nographic", "-monitor", "none", "-kernel",
-                     image, "-serial",       "null",       "-serial",  "pty"};
-    // E.g. "-icount shift=0" to measure the control step in instructions (BENCHMARKS.md).
-    args += QProcess::splitCommand(qEnvironmentVariable("MOTORLAB_QEMU_ARGS"));
-    qemu_.setArguments(args);
-    qemu_.setProcessChannelMode(QProcess::MergedChannels);
-    qemu_.start();
-    QVERIFY2(qemu_.waitForStarted(5000), qPrintable(qemu_.errorString()));
-    const QRegularExpression redirected(
-        QStringLiteral("char device redirected to (/dev/pts/\\d+)"));
-    QString output;
-    QElapsedTimer waited;
-    waited.start();
-    while (pty_.isEmpty() && waited.elapsed() < 10000) {
-      if (!qemu_.waitForReadyRead(1000) && qemu_.state() != QProcess::Running) break;
-      output += QString::fromLocal8Bit(qemu_.readAll());
-      if (const auto m = redirected.match(output); m.hasMatch()) pty_ = m.captured(1);
-    }
-    QVERIFY2(!pty_.isEmpty(), qPrintable("no pty from QEMU: " + output));
+    pty_ = qemu_.boot(image);
+    QVERIFY2(!pty_.isEmpty(), qPrintable("no pty from QEMU: " + qemu_.output()));
   }
   void cleanup() {
-    if (qemu_.state() != QProcess::NotRunning) {
-      qemu_.terminate();
-      if (!qemu_.waitForFinished(3000)) qemu_.kill();
-      qemu_.waitForFinished(1000);
-    }
+    qemu_.stop();
     pty_.clear();
   }
 
@@ -88,14 +56,7 @@ class TestQemuFirmware : public QObject {
     connect(&link, &DeviceLink::telemetryReceived, this,
             [&](const proto::Telemetry& t) { samples.push_back(t); });
     QVERIFY2(link.open(), qPrintable(link.errorString()));
-    // QEMU's pty backend notices a newly opened slave by polling (about once a second) and drops
-    // guest output until then, so the HELLO_ACK to the HELLO sent at open may be lost. Telemetry
-    // arriving proves the path is up; then GET_INFO asks for the HELLO_ACK again.
-    QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() || hello.count() > 0, 5000);
-    if (hello.count() == 0) {
-      QVERIFY(link.send(proto::GetInfo{}) >= 0);
-      QVERIFY(hello.wait(2000));
-    }
+    QVERIFY(motorlab::test::waitForHello(link, samples));
     QCOMPARE(link.deviceInfo().board, proto::Board::kQemuNetduinoplus2);
     QCOMPARE(link.deviceInfo().controlPeriodUs, 20000u);
 
@@ -172,32 +133,19 @@ class TestQemuFirmware : public QObject {
         static_cast<double>(samples.back().measuredPosition), cost[cost.size() / 2], cost.back(),
         cost.size(), constrained, maxIterations);
 
-    // Heartbeats stop (the link closes); the device must stop the motor within 300 ms on its
-    // own. A plain port then listens without sending, so the device stays unheard.
-    link.close();
-    QTest::qWait(1000);
-    QSerialPort raw;
-    raw.setPortName(pty_);
-    QVERIFY2(raw.open(QIODevice::ReadOnly), qPrintable(raw.errorString()));
-    QByteArray bytes;
-    QElapsedTimer listened;
-    listened.start();
-    while (listened.elapsed() < 1000) {
-      if (raw.waitForReadyRead(100)) bytes += raw.readAll();
-    }
-    motorlab::protocol::StreamDecoder decoder;
-    std::vector<proto::Telemetry> silent;
-    decoder.feedAll(reinterpret_cast<const std::uint8_t*>(bytes.constData()),
-                    static_cast<std::size_t>(bytes.size()), [&](const proto::Frame& f) {
-                      proto::Telemetry t;
-                      if (proto::decodeMessage(f, t) == proto::Error::kOk) silent.push_back(t);
-                    });
-    QVERIFY2(silent.size() >= 10, qPrintable(QString::number(silent.size())));
-    const proto::Telemetry& last = silent.back();
+    // Heartbeats stop; the device must stop the motor within 300 ms of the last frame on its
+    // own, and latch.
+    proto::Fault fault;
+    const qint64 stopMs = motorlab::test::linkLossStopMs(link, fault);
+    qInfo("link-loss stop: u = 0 seen %lld ms after the last frame (device: %.1f ms silent)",
+          static_cast<long long>(stopMs), static_cast<double>(fault.value));
+    QVERIFY2(stopMs >= 0 && stopMs <= 300, qPrintable(QString::number(stopMs)));
+    QCOMPARE(fault.code, proto::FaultCode::kLinkLost);
+    QVERIFY(fault.value <= 300.0f);
+    QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() && (samples.back().statusFlags & proto::flags::kLatched) != 0, 1000);
+    const proto::Telemetry last = samples.back();
     QCOMPARE(last.mode, proto::Mode::kIdle);
     QCOMPARE(last.u, 0.0f);
-    QVERIFY((last.statusFlags & proto::flags::kLinkLost) != 0);
-    QVERIFY((last.statusFlags & proto::flags::kLatched) != 0);
     QCOMPARE(last.latch, proto::FaultCode::kLinkLost);
   }
 };

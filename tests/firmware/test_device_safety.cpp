@@ -407,7 +407,8 @@ TEST_F(SafetyTest, LinkLossStopsTheMotorWithin300msOfTheLastFrame) {
     EXPECT_EQ(sim->board().duty(), 0.0f);
     const std::uint64_t took = stoppedUs - lastFrameUs;
     EXPECT_LE(took, 300000u) << "trial " << trial;
-    EXPECT_GT(took, 280000u) << "not a period earlier than needed";
+    // At the last tick one guard period before the deadline: not earlier than that.
+    EXPECT_GT(took, 300000u - fw::kControlPeriodUs - fw::kLinkGuardUs) << "trial " << trial;
     host.drain();
     EXPECT_EQ(host.faults.back().code, proto::FaultCode::kLinkLost);
     EXPECT_LE(host.faults.back().value, 300.0f);  // [ms] silent when it stopped

@@ -219,7 +219,8 @@ void DiscoBoard::start() {
   reg(kTim2 + kTimDier) = kDierUie;
   cm4::nvicEnable(kTim2Irq, kTickPriority);
   reg(kTim2 + kTimCr1) = kCr1Cen;
-  reg(kTim2 + kTimArr) = disco::tickReload(clocks_.apb1TimerHz, kTickHz);
+  tickReload_ = disco::tickReload(clocks_.apb1TimerHz, kTickHz);
+  reg(kTim2 + kTimArr) = tickReload_;
 
   // Watchdog last: from here a control step must run at least every ~100 ms.
   reg(kIwdgKr) = kKeyUnlock;
@@ -236,7 +237,25 @@ void DiscoBoard::faultStop() {
 
 void DiscoBoard::onTick() {
   reg(kTim2 + kTimSr) = 0;  // clear UIF (rc_w0)
-  ticks_.fetch_add(1, std::memory_order_release);
+  const auto now = static_cast<std::uint32_t>(reg(kTim5 + kTimCnt));
+  const std::uint32_t tick = ticks_.fetch_add(1, std::memory_order_release) + 1;
+  // Keep the tick in phase with the microsecond clock. TIM2 and TIM5 count the same APB1 timer
+  // clock, so on silicon the phase stays within the interrupt latency and ARR is never written.
+  // QEMU 7.2 re-arms TIM2 from the moment its timer callback ran, plus its counter offset, so
+  // each of its periods comes out long by a varying amount: the reload is shortened by the
+  // phase error, which keeps the rate at 50 Hz with bounded jitter instead of drifting slow.
+  const std::uint32_t period = tickReload_ + 1u;
+  if (tick == 1) {
+    tickEpoch_ = now - period;
+    return;
+  }
+  const auto phase = static_cast<std::int32_t>(now - (tickEpoch_ + tick * period));
+  const auto tolerance = static_cast<std::int32_t>(period / 1000u);  // 0.1 %: 20 us
+  const auto limit = static_cast<std::int32_t>(period / 4u);         // ARR stays above CNT
+  if (phase > tolerance || phase < -tolerance) {
+    const std::int32_t correction = phase > limit ? limit : (phase < -limit ? -limit : phase);
+    reg(kTim2 + kTimArr) = static_cast<std::uint32_t>(static_cast<std::int32_t>(tickReload_) - correction);
+  }
 }
 
 std::uint64_t DiscoBoard::timeUs() {

@@ -17,10 +17,11 @@
 // recognises a missing RCC (disco::ClockSource::kNoRcc) and then takes QEMU's fixed clocks,
 // reads no encoder (the counts stay 0: the wheel at rest) and times the step with TIM5. Two
 // quirks of QEMU 7.2's timer model shape the set-up on every board: it re-arms the update after
-// ARR plus the counter offset of the last PSC, CNT or EGR.UG write, and its CNT does not wrap
-// at ARR. So the image leaves PSC at its reset value 0, writes none of them, arms TIM2 with its
-// ARR write last, and reads time from TIM5 counting freely over 32 bits; on silicon that is the
-// plain RM0090 set-up (an update every ARR + 1 counts).
+// ARR plus its counter offset (from its reset, or from the last PSC, CNT or EGR.UG write), and
+// its CNT does not wrap at ARR. So the image leaves PSC at its reset value 0, writes none of
+// them, arms TIM2 with its ARR write last, reads time from TIM5 counting freely over 32 bits,
+// and keeps TIM2 in phase with TIM5 (onTick()). On silicon that is the plain RM0090 set-up, an
+// update every ARR + 1 counts, and the phase never needs correcting.
 #pragma once
 
 #include <atomic>
@@ -89,6 +90,8 @@ class DiscoBoard final : public hal::Board {
   disco::EncoderUnwrapper encoder_;
   disco::MicrosecondClock clock_;  // TIM5, read with interrupts off
   bool cycleCounter_ = false;      // DWT CYCCNT runs (not in QEMU: TIM5 counts instead)
+  std::uint32_t tickReload_ = 0;   // TIM2 ARR for one control period
+  std::uint32_t tickEpoch_ = 0;    // TIM5 count of tick 0 (the tick interrupt only)
   std::atomic<std::uint32_t> ticks_{0};
   std::uint32_t ticksTaken_ = 0;  // main loop only
   stm32f4::Usart<512, 1024> usart_;
