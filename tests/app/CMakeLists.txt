@@ -11,6 +11,9 @@ if(TARGET motorlab_ident)
   target_link_libraries(test_app_runs PRIVATE motorlab_ident)
 endif()
 
+# E-STOP injected after every command of a run's configuration, 120 interleavings on SimLink.
+motorlab_add_qt_test(test_app_estop_race motorlab_app test_estop_race.cpp)
+
 # The flasher against fake st-flash / openocd / dfu-util scripts (no hardware, no real tools).
 motorlab_add_qt_test(test_app_flasher motorlab_flash test_flasher.cpp)
 
