@@ -229,6 +229,27 @@ class TestMainWindow : public QObject {
     if (QApplication::activePopupWidget() != nullptr) combo->hidePopup();
   }
 
+  void safetyLimitsReachTheDeviceAndItsCountersShow() {
+    MainWindow w;
+    w.show();
+    QVERIFY(connectSim(w, 10.0));
+    auto* sim = w.links().simLink();
+    // On by default, sent as the device answers HELLO.
+    const proto::SetLimits defaults = motorlab::ui::LinkManager::defaultSafetyLimits();
+    QVERIFY(defaults.positionWindow > 0.0f && defaults.maxDivergence > 0.0f);
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == defaults, 2000);
+    QTRY_COMPARE_WITH_TIMEOUT(find<QLabel>(w, "limitsStatus")->text(), QStringLiteral("in force"),
+                              1000);
+    // A change goes to the device at once while it is idle.
+    find<QDoubleSpinBox>(w, "positionWindowSpin")->setValue(2.5);
+    QTRY_COMPARE_WITH_TIMEOUT(sim->device()->device().limits().positionWindow, 2.5f, 1000);
+    // The device's own counters, once a second, beside the host's.
+    QTRY_VERIFY_WITH_TIMEOUT(
+        find<QLabel>(w, "healthDevice")->text().startsWith(QStringLiteral("CRC 0, framing 0")), 3000);
+    QVERIFY(find<QLabel>(w, "statusErrors")->text().contains(QStringLiteral("device: CRC 0")));
+    QSettings().clear();
+  }
+
   void linkLossShowsInTheStatusBarWithinOneSecond() {
     MainWindow w;
     w.show();

@@ -49,14 +49,54 @@ bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, Kind kind) {
   }
   m_link = std::move(link);
   m_kind = kind;
-  emit linkChanged(m_link.get());
+  m_limitsInForce = false;
+  app::DeviceLink* l = m_link.get();
+  connect(l, &app::DeviceLink::helloReceived, this, [this] { sendSafetyLimits(); });
+  connect(l, &app::DeviceLink::ackReceived, this, [this](quint8 seq, quint8) {
+    if (static_cast<int>(seq) != m_limitsSeq) return;
+    m_limitsSeq = -1;
+    m_limitsInForce = true;
+    emit safetyLimitsChanged(true, QString());
+  });
+  connect(l, &app::DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
+    if (static_cast<int>(n.seq) != m_limitsSeq) return;
+    m_limitsSeq = -1;
+    m_limitsRetry = n.code == protocol::Error::kWrongMode;  // driving: again when idle
+    emit safetyLimitsChanged(false, m_limitsRetry ? tr("sent when the motor is idle")
+                                                  : app::nackReason(n));
+  });
+  connect(l, &app::DeviceLink::telemetryReceived, this, [this](const protocol::Telemetry& t) {
+    if (!m_limitsRetry || t.mode != protocol::Mode::kIdle) return;
+    m_limitsRetry = false;
+    sendSafetyLimits();
+  });
+  emit linkChanged(l);
   return true;
+}
+
+void LinkManager::setSafetyLimits(const protocol::SetLimits& limits) {
+  if (limits == m_limits && m_limitsInForce) return;
+  m_limits = limits;
+  m_limitsInForce = false;
+  sendSafetyLimits();
+}
+
+void LinkManager::sendSafetyLimits() {
+  if (!m_link || !m_link->hasDeviceInfo()) {
+    emit safetyLimitsChanged(false, tr("no device connected"));
+    return;
+  }
+  m_limitsSeq = m_link->send(m_limits);
+  if (m_limitsSeq < 0) emit safetyLimitsChanged(false, m_link->errorString());
 }
 
 void LinkManager::disconnectLink() {
   if (!m_link) return;
   std::unique_ptr<app::DeviceLink> old = std::move(m_link);
   m_kind = Kind::None;
+  m_limitsInForce = false;
+  m_limitsRetry = false;
+  m_limitsSeq = -1;
   old->close();
   emit linkChanged(nullptr);
   // Not deleted now: this may run inside one of its own signals (a Disconnect clicked while

@@ -3,6 +3,11 @@
 // signals carry everything else. The e-stop goes through here so it always reaches whatever
 // link is current.
 //
+// The GUI's safety limits (SET_LIMITS: the position window and the encoder-minus-estimate
+// bound, both on by default) are kept here and sent to every device that answers HELLO, and
+// again whenever they change; a device that is driving refuses them until it is idle, when
+// they are sent again.
+//
 // Threading: GUI thread only, like the links it owns.
 #pragma once
 
@@ -48,17 +53,32 @@ class LinkManager : public QObject {
   // Sends protocol::Stop{} on the current link. False if there is no open link.
   bool emergencyStop();
 
+  // The GUI's defaults: the wheel within 10 m of where each run started (a random-PWM
+  // excitation's drift is bounded well inside that), the estimate within 0.5 m of the encoder.
+  static protocol::SetLimits defaultSafetyLimits() { return protocol::SetLimits{10.0f, 0.5f}; }
+  void setSafetyLimits(const protocol::SetLimits& limits);
+  const protocol::SetLimits& safetyLimits() const { return m_limits; }
+  // The device has acknowledged the current limits.
+  bool safetyLimitsInForce() const { return m_limitsInForce; }
+
  signals:
   // After a link was created and opened (link != null) or closed and destroyed (null).
   void linkChanged(motorlab::app::DeviceLink* link);
   void errorOccurred(const QString& message);
+  // The device took the safety limits (inForce), or has not yet (why: not connected, driving).
+  void safetyLimitsChanged(bool inForce, const QString& why);
 
  private:
   bool adopt(std::unique_ptr<app::DeviceLink> link, Kind kind);
+  void sendSafetyLimits();
 
   std::unique_ptr<app::DeviceLink> m_link;
   std::unique_ptr<app::DeviceLink> m_retired;  // the last closed link, kept one round
   Kind m_kind = Kind::None;
+  protocol::SetLimits m_limits = defaultSafetyLimits();
+  bool m_limitsInForce = false;
+  int m_limitsSeq = -1;  // the SET_LIMITS waiting for its answer
+  bool m_limitsRetry = false;  // refused while driving: sent again at the next idle sample
 };
 
 }  // namespace motorlab::ui

@@ -158,9 +158,58 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   healthForm->addRow(tr("CRC errors:"), m_healthCrc);
   healthForm->addRow(tr("Framing errors:"), m_healthFraming);
   healthForm->addRow(tr("Lost frames:"), m_healthLost);
+  m_healthDevice = valueLabel(QStringLiteral("healthDevice"),
+                              tr("What the device counted on its side (LINK_COUNTERS, once a "
+                                 "second): CRC and framing errors, bytes its UART dropped, "
+                                 "repeated frames it answered without executing again, lost "
+                                 "frames, frames it could not send"),
+                              health);
   healthForm->addRow(tr("NACKs:"), m_healthNacks);
   healthForm->addRow(tr("Round trip:"), m_healthRtt);
+  healthForm->addRow(tr("Device counts:"), m_healthDevice);
   columns->addWidget(health, 1);
+
+  // --- Safety limits -----------------------------------------------------------------------
+  auto* safety = new QGroupBox(tr("Safety limits (every mode that drives the motor)"), this);
+  auto* safetyForm = new QFormLayout(safety);
+  const protocol::SetLimits defaults = LinkManager::defaultSafetyLimits();
+  m_positionWindow = new QDoubleSpinBox(safety);
+  m_positionWindow->setObjectName(QStringLiteral("positionWindowSpin"));
+  m_positionWindow->setRange(0.0, 1000.0);
+  m_positionWindow->setDecimals(2);
+  m_positionWindow->setSingleStep(0.5);
+  m_positionWindow->setSuffix(QStringLiteral(" m"));
+  m_positionWindow->setSpecialValueText(tr("off"));
+  m_positionWindow->setValue(defaults.positionWindow);
+  m_positionWindow->setToolTip(
+      tr("The device stops and latches when the encoder leaves ± this distance from where the "
+         "run started (FAULT: position window); 0 = off"));
+  m_divergence = new QDoubleSpinBox(safety);
+  m_divergence->setObjectName(QStringLiteral("divergenceSpin"));
+  m_divergence->setRange(0.0, 100.0);
+  m_divergence->setDecimals(3);
+  m_divergence->setSingleStep(0.1);
+  m_divergence->setSuffix(QStringLiteral(" m"));
+  m_divergence->setSpecialValueText(tr("off"));
+  m_divergence->setValue(defaults.maxDivergence);
+  m_divergence->setToolTip(
+      tr("With a model loaded, the device stops and latches when encoder and estimate differ by "
+         "more than this (FAULT: estimate diverged); 0 = off. A sensorless estimate drifts by "
+         "design: set it to what your runs allow"));
+  m_limitsStatus = valueLabel(QStringLiteral("limitsStatus"),
+                              tr("Whether the device has taken these limits"), safety);
+  safetyForm->addRow(tr("Position window:"), m_positionWindow);
+  safetyForm->addRow(tr("Encoder − estimate:"), m_divergence);
+  safetyForm->addRow(tr("On the device:"), m_limitsStatus);
+  for (QDoubleSpinBox* spin : {m_positionWindow, m_divergence}) {
+    spin->setKeyboardTracking(false);
+    connect(spin, &QDoubleSpinBox::valueChanged, this, &ConnectPage::applySafetyLimits);
+  }
+  connect(&m_links, &LinkManager::safetyLimitsChanged, this,
+          [this](bool inForce, const QString& why) {
+            m_limitsStatus->setText(inForce ? tr("in force") : tr("not yet: %1").arg(why));
+          });
+  columns->addWidget(safety, 1);
   outer->addLayout(columns);
   outer->addStretch(1);
 
@@ -302,8 +351,14 @@ void ConnectPage::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::helloReceived, this, &ConnectPage::onHello);
     connect(link, &app::DeviceLink::statisticsChanged, this, &ConnectPage::updateHealth);
     connect(link, &app::DeviceLink::stateChanged, this, &ConnectPage::updateHealth);
+    connect(link, &app::DeviceLink::deviceCountersReceived, this, &ConnectPage::updateHealth);
   }
   updateHealth();
+}
+
+void ConnectPage::applySafetyLimits() {
+  m_links.setSafetyLimits(protocol::SetLimits{static_cast<float>(m_positionWindow->value()),
+                                              static_cast<float>(m_divergence->value())});
 }
 
 void ConnectPage::onHello(const protocol::HelloAck& h) {
@@ -322,9 +377,23 @@ void ConnectPage::updateHealth() {
   if (!m_link) {
     m_healthState->setText(tr("disconnected"));
     for (QLabel* l : {m_healthRate, m_healthBytes, m_healthCrc, m_healthFraming, m_healthLost,
-                      m_healthNacks, m_healthRtt})
+                      m_healthNacks, m_healthRtt, m_healthDevice})
       l->setText(QStringLiteral("—"));
     return;
+  }
+  if (m_link->hasDeviceCounters()) {
+    const protocol::LinkCountersReport& d = m_link->deviceCounters();
+    m_healthDevice->setText(tr("CRC %1, framing %2, dropped bytes %3, repeats %4, lost %5, not "
+                               "sent %6 (of %7 frames)")
+                                .arg(d.crcErrors)
+                                .arg(d.framingErrors)
+                                .arg(d.droppedBytes)
+                                .arg(d.duplicates)
+                                .arg(d.lostFrames)
+                                .arg(d.txDropped)
+                                .arg(d.frames));
+  } else {
+    m_healthDevice->setText(QStringLiteral("—"));
   }
   const app::LinkStatistics& s = m_link->statistics();
   switch (m_link->state()) {
@@ -356,6 +425,8 @@ void ConnectPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("connect/autoReconnect"), m_autoReconnect->isChecked());
   settings.setValue(QStringLiteral("connect/simSpeed"), m_simSpeed->value());
   settings.setValue(QStringLiteral("connect/qemuImage"), qemuImage());
+  settings.setValue(QStringLiteral("safety/positionWindow"), m_positionWindow->value());
+  settings.setValue(QStringLiteral("safety/maxDivergence"), m_divergence->value());
 }
 
 void ConnectPage::restoreSettings(const QSettings& settings) {
@@ -368,6 +439,12 @@ void ConnectPage::restoreSettings(const QSettings& settings) {
   m_autoReconnect->setChecked(
       settings.value(QStringLiteral("connect/autoReconnect"), true).toBool());
   m_simSpeed->setValue(settings.value(QStringLiteral("connect/simSpeed"), 1.0).toDouble());
+  const protocol::SetLimits defaults = LinkManager::defaultSafetyLimits();
+  m_positionWindow->setValue(
+      settings.value(QStringLiteral("safety/positionWindow"), defaults.positionWindow).toDouble());
+  m_divergence->setValue(
+      settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
+  applySafetyLimits();
   updateControls();
 }
 

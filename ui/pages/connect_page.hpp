@@ -9,7 +9,12 @@
 // Widgets by objectName (tests find them so): deviceCombo, simSpeedSpin, qemuImageEdit,
 // qemuImageBrowse, baudCombo, autoReconnectCheck, refreshPortsButton, connectButton,
 // infoFirmware, infoBoard, infoProtocol, infoLimits, infoTiming, healthState, healthRate,
-// healthBytes, healthCrc, healthFraming, healthLost, healthNacks, healthRtt.
+// healthBytes, healthCrc, healthFraming, healthLost, healthNacks, healthRtt, healthDevice (the
+// device's own counters, LINK_COUNTERS), positionWindowSpin, divergenceSpin, limitsStatus.
+//
+// Safety limits: the position window and the encoder-minus-estimate bound the device enforces
+// in every driving mode (SET_LIMITS), on by default (LinkManager::defaultSafetyLimits), 0 = off;
+// kept in the settings and sent to every device that connects.
 #pragma once
 
 #include <QTimer>
@@ -60,6 +65,7 @@ class ConnectPage : public QWidget {
   void updateControls();
   void updateQemuEntry();
   bool qemuAvailable() const;
+  void applySafetyLimits();
 
   LinkManager& m_links;
   app::DeviceLink* m_link = nullptr;
@@ -78,6 +84,10 @@ class ConnectPage : public QWidget {
   QLabel* m_infoTiming = nullptr;
   QLabel* m_healthState = nullptr;
   QLabel* m_healthRate = nullptr;
+  QLabel* m_healthDevice = nullptr;
+  QDoubleSpinBox* m_positionWindow = nullptr;
+  QDoubleSpinBox* m_divergence = nullptr;
+  QLabel* m_limitsStatus = nullptr;
   QLabel* m_healthBytes = nullptr;
   QLabel* m_healthCrc = nullptr;
   QLabel* m_healthFraming = nullptr;
