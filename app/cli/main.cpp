@@ -18,7 +18,8 @@
 //
 // DEV is sim (the simulated device, 50x real time), sim:SCALE, qemu (the firmware image in
 // QEMU, real time; the image from MOTORLAB_QEMU_IMAGE or the build), qemu:IMAGE, or a serial
-// port path.
+// port path. A device latched by an earlier stop or fault refuses to move: info, experiment,
+// track and replicate say so and fail (69) unless --clear-fault asks them to clear it.
 // Progress goes to stderr; results to stdout (JSON with --json). Exit codes: 0 ok, 1 a check
 // failed, 64 usage, 65 bad data or file, 69 device error, 70 internal error.
 #include <QCoreApplication>
@@ -33,6 +34,7 @@
 
 #include "app/flash/flasher.hpp"
 #include "app/workflow/workflow.hpp"
+#include "core/protocol/core_config.hpp"
 #include "ui/report/figures.hpp"
 
 using namespace motorlab::app;
@@ -50,16 +52,16 @@ struct Args {
   QString value(const QString& key, const QString& fallback = {}) const { return options.value(key, fallback); }
 };
 
-const QSet<QString> kFlags{"json", "preview", "help", "no-verify"};
+const QSet<QString> kFlags{"json", "preview", "help", "no-verify", "clear-fault"};
 const QHash<QString, QStringList> kCommandOptions{
-    {"info", {"device"}},
-    {"experiment", {"device", "out", "seed", "duration", "amplitude", "min-amplitude"}},
+    {"info", {"device", "clear-fault"}},
+    {"experiment", {"device", "out", "seed", "duration", "amplitude", "min-amplitude", "clear-fault"}},
     {"identify", {"data", "out", "order", "smooth"}},
     {"validate", {"model", "data", "min-fit"}},
     {"design", {"model", "out", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
     {"simulate", {"model", "reference", "amplitude", "period", "duration", "preview", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
-    {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du"}},
-    {"replicate", {"out", "device", "schedule"}},
+    {"track", {"device", "model", "out", "reference", "amplitude", "period", "duration", "preview", "estimator", "np", "nc", "r", "weight-position", "weight-speed", "umin", "umax", "du", "clear-fault"}},
+    {"replicate", {"out", "device", "schedule", "clear-fault"}},
     {"flash", {"image", "tool", "no-verify"}},
 };
 
@@ -165,25 +167,14 @@ QJsonArray toJson(const Eigen::VectorXd& v) {
   return arr;
 }
 
-// The MPC settings of design, simulate and track; Table 1 by default.
+// The MPC settings of design, simulate and track; Table 1 by default. The ranges are the
+// device's own check (protocol::check with its limits), reported under the option's name.
 bool mpcOptions(const Args& a, proto::SetMpc& m, QString& error) {
   double np = 30, nc = 4, r = 0.1, wp = 1, ws = 0, umin = -100, umax = 100, du = 100;
-  if (!number(a, "np", 30, 1, 60, np, error) || !number(a, "nc", 4, 1, 10, nc, error) ||
-      !number(a, "r", 0.1, 1e-9, 1e9, r, error) || !number(a, "weight-position", 1, 0, 1e9, wp, error) ||
-      !number(a, "weight-speed", 0, 0, 1e9, ws, error) || !number(a, "umin", -100, -100, 100, umin, error) ||
-      !number(a, "umax", 100, -100, 100, umax, error) || !number(a, "du", 100, 1e-6, 200, du, error)) {
-    return false;
-  }
-  if (nc > np) {
-    error = QStringLiteral("--nc (%1) must not exceed --np (%2)").arg(nc).arg(np);
-    return false;
-  }
-  if (umin >= umax) {
-    error = QStringLiteral("--umin (%1) must be below --umax (%2)").arg(umin).arg(umax);
-    return false;
-  }
-  if (wp == 0 && ws == 0) {
-    error = QStringLiteral("at least one of --weight-position and --weight-speed must be > 0");
+  if (!number(a, "np", 30, 0, 255, np, error) || !number(a, "nc", 4, 0, 255, nc, error) ||
+      !number(a, "r", 0.1, -1e30, 1e30, r, error) || !number(a, "weight-position", 1, -1e30, 1e30, wp, error) ||
+      !number(a, "weight-speed", 0, -1e30, 1e30, ws, error) || !number(a, "umin", -100, -1e30, 1e30, umin, error) ||
+      !number(a, "umax", 100, -1e30, 1e30, umax, error) || !number(a, "du", 100, -1e30, 1e30, du, error)) {
     return false;
   }
   m.np = static_cast<std::uint8_t>(np);
@@ -195,6 +186,15 @@ bool mpcOptions(const Args& a, proto::SetMpc& m, QString& error) {
   m.duMin = static_cast<float>(-du);
   m.duMax = static_cast<float>(du);
   if (a.flags.contains("preview")) m.flags |= proto::SetMpc::kFlagReferencePreview;
+  if (const proto::FieldError e = proto::check(m, proto::kDeviceLimits); !e.ok()) {
+    const QHash<proto::Field, QString> option{
+        {proto::Field::kNp, "--np"},       {proto::Field::kNc, "--nc"},
+        {proto::Field::kRWeight, "--r"},   {proto::Field::kOutputWeight, "--weight-position/--weight-speed"},
+        {proto::Field::kUMin, "--umin"},   {proto::Field::kUMax, "--umax"},
+        {proto::Field::kDuMin, "--du"},    {proto::Field::kDuMax, "--du"}};
+    error = QStringLiteral("%1: %2").arg(option.value(e.field, QStringLiteral("MPC")), fieldErrorText(e));
+    return false;
+  }
   return true;
 }
 
@@ -265,6 +265,12 @@ int cmdInfo(const Args& a) {
   if (!required(a, {"device"}, error)) return usage(error);
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(a.value("device"), link); !s.ok()) return fail(s);
+  const proto::FaultCode latch = link->deviceLatch();
+  if (latch != proto::FaultCode::kNone && a.flags.contains("clear-fault")) {
+    if (Step s = armDevice(*link, true, progressLine); !s.ok()) return fail(s);
+  } else if (latch != proto::FaultCode::kNone) {
+    progressLine(armDevice(*link, false, progressLine).message);  // says so; info still answers
+  }
   const proto::HelloAck& h = link->deviceInfo();
   const QString hash = QString::fromLatin1(h.gitHash.data(), static_cast<qsizetype>(qstrnlen(h.gitHash.data(), h.gitHash.size())));
   QJsonObject r{{"protocol", h.protocolVersion},
@@ -274,7 +280,9 @@ int cmdInfo(const Args& a) {
                 {"max_nx", h.maxNx},
                 {"max_np", h.maxNp},
                 {"max_nc", h.maxNc},
-                {"control_period_us", static_cast<double>(h.controlPeriodUs)}};
+                {"control_period_us", static_cast<double>(h.controlPeriodUs)},
+                {"latched", latch == proto::FaultCode::kNone || a.flags.contains("clear-fault")
+                                ? QJsonValue() : QJsonValue(QString::fromLatin1(proto::faultName(latch)))}};
   emitResult(a, r, QStringLiteral("device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us")
                        .arg(link->description(), r["firmware"].toString(), hash).arg(h.protocolVersion)
                        .arg(h.maxNx).arg(h.maxNp).arg(h.maxNc).arg(h.controlPeriodUs));
@@ -298,6 +306,7 @@ int cmdExperiment(const Args& a) {
   if (QFileInfo::exists(a.value("out"))) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(a.value("out"))));
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(a.value("device"), link); !s.ok()) return fail(s);
+  if (Step s = armDevice(*link, a.flags.contains("clear-fault"), progressLine); !s.ok()) return fail(s);
   if (Step s = runExperiment(*link, ex, a.value("out"), progressLine); !s.ok()) return fail(s);
   emitResult(a, QJsonObject{{"recording", a.value("out")}, {"seed", seed}, {"duration_s", duration}},
              QStringLiteral("recorded %1 s of random PWM (seed %2) to %3").arg(duration).arg(seed).arg(a.value("out")));
@@ -357,6 +366,7 @@ int cmdTrack(const Args& a) {
   plan.estimator.kind = estimator == "kalman" ? proto::EstimatorKind::kKalman : proto::EstimatorKind::kSensorless;
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(a.value("device"), link); !s.ok()) return fail(s);
+  if (Step s = armDevice(*link, a.flags.contains("clear-fault"), progressLine); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, a.value("out"), progressLine, samples); !s.ok()) return fail(s);
   const QJsonObject m = trackingMetrics(samples, plan.reference);
@@ -424,6 +434,7 @@ int cmdReplicate(const Args& a) {
     return usage(QStringLiteral("--schedule must be auto, paper or short, got '%1'").arg(schedule));
   }
   options.renderFigure = &motorlab::report::savePng;
+  options.clearFault = a.flags.contains("clear-fault");
   QJsonObject metrics;
   if (Step s = replicate(a.value("device", "sim"), a.value("out"), options, progressLine, metrics); !s.ok()) return fail(s);
   emitResult(a, metrics, QString::fromUtf8(QJsonDocument(metrics).toJson(QJsonDocument::Indented)).trimmed());

@@ -1,6 +1,7 @@
 #include "app/workflow/workflow.hpp"
 
 #include <QDir>
+#include <QElapsedTimer>
 #include <QEventLoop>
 #include <QFile>
 #include <QJsonArray>
@@ -123,6 +124,53 @@ Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int t
     return Step::fail(kDeviceError, QStringLiteral("%1 did not answer HELLO within %2 ms%3").arg(what).arg(timeoutMs).arg(why));
   }
   return {};
+}
+
+Step armDevice(DeviceLink& link, bool clearFault, const Progress& progress) {
+  const protocol::FaultCode latch = link.deviceLatch();
+  if (latch == protocol::FaultCode::kNone) return {};
+  const QString cause = QString::fromLatin1(protocol::faultName(latch));
+  if (!clearFault) {
+    return Step::fail(kDeviceError,
+                      QStringLiteral("the device is latched after %1 (an earlier stop or fault): it "
+                                     "refuses to move until cleared; run again with --clear-fault "
+                                     "once the cause has gone")
+                          .arg(cause));
+  }
+  // The wheel may still coast: CLEAR_FAULT is refused until it is at rest, so it is repeated.
+  QElapsedTimer clock;
+  clock.start();
+  QString refused;
+  while (clock.elapsed() < 5000) {
+    const int seq = link.send(protocol::ClearFault{});
+    if (seq < 0) return Step::fail(kDeviceError, link.errorString());
+    bool answered = false, acked = false;
+    QEventLoop loop;
+    const auto ack = QObject::connect(&link, &DeviceLink::ackReceived, &loop, [&](quint8 s, quint8) {
+      if (static_cast<int>(s) != seq) return;
+      answered = acked = true;
+      loop.quit();
+    });
+    const auto nack = QObject::connect(&link, &DeviceLink::nackReceived, &loop, [&](const protocol::Nack& n) {
+      if (static_cast<int>(n.seq) != seq) return;
+      answered = true;
+      refused = nackReason(n);
+      loop.quit();
+    });
+    QTimer::singleShot(2000, &loop, &QEventLoop::quit);
+    loop.exec();
+    QObject::disconnect(ack);
+    QObject::disconnect(nack);
+    if (acked) {
+      if (progress) progress(QStringLiteral("cleared the device's latch (%1)").arg(cause));
+      return {};
+    }
+    if (!answered) return Step::fail(kDeviceError, QStringLiteral("the device did not answer CLEAR_FAULT"));
+    QEventLoop pause;
+    QTimer::singleShot(200, &pause, &QEventLoop::quit);
+    pause.exec();
+  }
+  return Step::fail(kDeviceError, QStringLiteral("the device stays latched after %1: %2").arg(cause, refused));
 }
 
 Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const QString& path,
@@ -518,6 +566,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   // 1. Two random-PWM experiments: one to estimate on, one to validate on.
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(deviceSpec, link); !s.ok()) return s;
+  if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
   metrics["device"] = link->description();
   // Random PWM held 5..25 samples, levels 40..60 % (the Experiment page's default): the rig's
   // Coulomb friction costs ~2.5 % of duty at any level, which levels close to one another turn
@@ -572,6 +621,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
 
   // 3. Table 1 MPC, sensorless and with encoder feedback, on a 2 m step and a 2 m sine.
   if (Step s = connectDevice(deviceSpec, link); !s.ok()) return s;
+  if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
   QJsonObject tracking;
   QJsonArray retried;
   Runs runs;
@@ -603,6 +653,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
         if (Step c = connectDevice(deviceSpec, link); !c.ok()) return c;
       }
       waitForRest(*link, 5.0);
+      // The stop latched the device: only --clear-fault re-arms it for the repeat.
+      if (Step c = armDevice(*link, options.clearFault, progress); !c.ok()) return c;
       samples.clear();
       if (Step again = runTracking(*link, plan, path, progress, samples); !again.ok()) return again;
     }

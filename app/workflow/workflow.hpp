@@ -39,6 +39,12 @@ using Progress = std::function<void(const QString&)>;
 // the image as QemuLink finds it), "qemu:IMAGE", or a serial port path. Waits for HELLO_ACK.
 Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs = 3000);
 
+// A device latched by an earlier STOP or fault refuses to move until CLEAR_FAULT. Ok when it is
+// armed. Latched: with clearFault, sends CLEAR_FAULT (again while the wheel still turns, for a
+// few seconds) and is ok once the device has re-armed; without, fails with kDeviceError saying
+// why it is latched and that --clear-fault clears it. Nothing is ever cleared unasked.
+Step armDevice(DeviceLink& link, bool clearFault, const Progress& progress);
+
 // Runs an excitation and records it; blocks in a local event loop.
 Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const QString& path,
                    const Progress& progress);
@@ -106,6 +112,8 @@ struct ReplicateOptions {
   enum class Schedule { kAuto, kPaper, kShort };
   Schedule schedule = Schedule::kAuto;
   FigureRenderer renderFigure;  // empty: the figures' CSVs only
+  // Clear a latched device (armDevice) at each connection and before a run is repeated.
+  bool clearFault = false;
 };
 
 // The whole paper replication into dir (experiments, model, runs, figures, metrics.json,

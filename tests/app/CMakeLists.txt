@@ -21,6 +21,11 @@ if(TARGET motorlab-cli)
   motorlab_add_qt_test(test_app_cli motorlab_app test_cli.cpp)
   add_dependencies(test_app_cli motorlab-cli)
   target_compile_definitions(test_app_cli PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
+  # A device latched across CLI runs (motorlab-sim on a pty): cleared only with --clear-fault.
+  motorlab_add_qt_test(test_app_cli_latch motorlab_app test_cli_latch.cpp)
+  add_dependencies(test_app_cli_latch motorlab-cli motorlab-sim)
+  target_compile_definitions(test_app_cli_latch PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
+                             MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
   motorlab_add_qt_test(test_app_replicate motorlab_app test_replicate.cpp)
   add_dependencies(test_app_replicate motorlab-cli)
   target_compile_definitions(test_app_replicate PRIVATE
