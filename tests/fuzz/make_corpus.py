@@ -45,7 +45,7 @@ def f32(*xs):
 
 
 payloads = {
-    "hello": (0x01, struct.pack("<H", 1)),
+    "hello": (0x01, struct.pack("<H", 2)),
     "heartbeat": (0x02, b""),
     "stop": (0x03, b""),
     "set_mode": (0x04, bytes([1]) + f32(25.0)),
@@ -59,14 +59,19 @@ payloads = {
     "setpoint_chunk": (0x0A, struct.pack("<IB", 0, 4) + f32(0, 0.5, 1.0, 1.5)),
     "set_telemetry": (0x0B, struct.pack("<HH", 50, 1)),
     "get_info": (0x0C, b""),
-    "hello_ack": (0x81, struct.pack("<HBBB", 1, 0, 1, 0) + b"abcdef12" + bytes([3, 6, 2, 60, 10]) +
-                  struct.pack("<HIH", 512, 20000, 50)),
+    "clear_fault": (0x0D, b""),
+    "set_limits": (0x0E, f32(2.5, 0.3)),
+    "hello_ack": (0x81, struct.pack("<HBBB", 2, 0, 2, 0) + b"abcdef12" + bytes([3, 6, 2, 50, 6]) +
+                  struct.pack("<HIHHB", 256, 20000, 50, 100, 2)),
     "ack": (0x82, bytes([5, 0x04])),
     "nack": (0x83, bytes([5, 0x42, 1, 0])),
+    "nack_latched": (0x83, bytes([6, 0x04, 13, 2])),
     "telemetry": (0x84, struct.pack("<QIB", 1000, 1, 3) + f32(12.5) + struct.pack("<i", 100) +
-                  f32(0.04, 0.5, 0.04, 0.5, 0.05) + struct.pack("<HHHI", 3, 20, 0, 0)),
+                  f32(0.04, 0.5, 0.04, 0.5, 0.05) + struct.pack("<HHHB", 3, 20, 0x80, 5)),
     "fault": (0x85, bytes([1, 3]) + struct.pack("<Q", 300000) + f32(300)),
     "log": (0x86, bytes([1]) + b"hello from the device"),
+    "controller_info": (0x87, bytes([2, 2, 30, 4]) + struct.pack("<H", 16) + f32(0.7, 0, 12, -3, 0.7, 0)),
+    "link_counters": (0x88, struct.pack("<7I", 1000, 1, 2, 3, 4, 5, 6)),
 }
 
 out_dir = sys.argv[1]
