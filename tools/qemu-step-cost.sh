@@ -3,7 +3,9 @@
 # -icount shift=7 (the virtual clock advances 128 ns per guest instruction, so the firmware's
 # solveTimeUs x 1000 / 128 = instructions per control step), identifies a model on the
 # simulated device, then runs a 2 m step on the QEMU firmware unconstrained and with
-# u in +-20 %, du in +-2 %/sample, and prints both runs' solve-time figures.
+# u in +-20 %, du in +-2 %/sample, and prints both runs' solve-time figures. Then the QP's cost
+# per Hildreth iteration at the device's largest problem (tests/bench/firmware/qemu_qp_cost.cpp,
+# under -icount shift=0): the figures behind the device's iteration cap.
 #   tools/qemu-step-cost.sh [BUILD_DIR=build/host-release] [IMAGE]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -44,3 +46,4 @@ PY
 }
 run unconstrained
 run constrained --umin -20 --umax 20 --du 2
+"$build/tests/bench/firmware/qemu_qp_cost" "$image" 5 20 40 80

@@ -18,10 +18,16 @@ namespace motorlab::protocol {
 
 inline constexpr std::uint32_t kDeviceControlPeriodUs = 20000;  // 50 Hz, the paper's Ts
 
-// The largest SET_MPC.maxIterations the device takes: the worst control step at this cap still
-// ends well inside the control period (docs/safety.md "The control period", BENCHMARKS.md
-// "Firmware"): derived from the per-iteration cost measured on the Cortex-M4 code.
-inline constexpr std::uint16_t kDeviceMaxIterations = 100;
+// The largest SET_MPC.maxIterations the device takes, so that the worst control step ends in
+// half the 20 ms period. Measured on the Cortex-M4 code in QEMU (tests/bench/firmware/
+// qemu_qp_cost.cpp, BENCHMARKS.md "Firmware"): at the device's largest problem (nx 6, Np 50,
+// Nc 6, 40 constraint rows) and a QP that never converges, a step costs 27.6 k instructions +
+// 9.3 k per Hildreth iteration. Half the period at 168 MHz and a pessimistic 2 cycles per
+// instruction is 840 k instructions: (840 k - 27.6 k) / 9.3 k = 87, less 10 % for what the
+// measurement leaves out (the telemetry frame, a Kalman correction): 80. The other half of the
+// period stays for the interrupts and a live retune's setup. A step that still runs past the
+// period stops the motor: FAULT(overrun).
+inline constexpr std::uint16_t kDeviceMaxIterations = 80;
 
 inline constexpr DeviceLimits kDeviceLimits{
     static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNx), static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNy),

@@ -190,7 +190,7 @@ struct SetMpc {
   std::uint8_t flags = 0;             // u8, only kKnownFlags bits
   std::array<float, kMaxNy> yMin{};   // f32 x2 [m, m/s], yMin <= yMax; on the wire always
   std::array<float, kMaxNy> yMax{};   // f32 x2
-  std::uint16_t maxIterations = 100;  // u16 in [1, maxIterations], Hildreth's iteration cap
+  std::uint16_t maxIterations = 50;   // u16 in [1, the device's cap], Hildreth's iteration cap
   float tolerance = 1e-4f;            // f32 > 0, Hildreth's convergence tolerance
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
