@@ -84,8 +84,9 @@ void MainWindow::buildPages() {
   m_stoppedText->setWordWrap(true);
   m_clearButton = new QPushButton(tr("Clear  (Ctrl+Shift+R)"), m_stoppedBanner);
   m_clearButton->setObjectName(QStringLiteral("clearFaultButton"));
-  m_clearButton->setToolTip(tr("Re-arm the device (CLEAR_FAULT) once the cause has gone: the "
-                               "wheel at rest, the link back"));
+  m_clearButton->setToolTip(
+      tr("Re-arm the device (CLEAR_FAULT) once the cause has gone: the "
+         "wheel at rest, the link back"));
   connect(m_clearButton, &QPushButton::clicked, this, [this] { clearFault(); });
   bannerRow->addWidget(m_stoppedText, 1);
   bannerRow->addWidget(m_clearButton);
@@ -184,7 +185,7 @@ void MainWindow::buildStatusBar() {
   m_statusFirmware = make("statusFirmware", tr("Firmware version (git hash) from HELLO_ACK"));
   m_statusRate = make("statusRate", tr("Valid frames received per second [1/s]"));
   m_statusErrors = make("statusErrors", tr("CRC / framing errors and lost frames, here and as "
-                                            "the device counts them (LINK_COUNTERS)"));
+                                           "the device counts them (LINK_COUNTERS)"));
   m_statusRtt = make("statusRtt", tr("Heartbeat round-trip time [ms]"));
   m_statusSession = make("statusSession", tr("The session folder recordings, models, "
                                              "controllers and runs are written to"));
@@ -375,8 +376,9 @@ bool MainWindow::clearFault() {
   if (!m_link || m_link->deviceLatch() == protocol::FaultCode::kNone) return false;
   m_clearSeq = m_link->send(protocol::ClearFault{});
   if (m_clearSeq < 0) {
-    m_stoppedText->setText(tr("Stopped: %1. Clear failed: %2")
-                               .arg(faultDescription(m_link->deviceLatch()), m_link->errorString()));
+    m_stoppedText->setText(
+        tr("Stopped: %1. Clear failed: %2")
+            .arg(faultDescription(m_link->deviceLatch()), m_link->errorString()));
     return false;
   }
   log(tr("CLEAR_FAULT sent"));
@@ -436,7 +438,10 @@ void MainWindow::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::errorOccurred, this,
             [this](const QString& m) { log(tr("link error: %1").arg(m)); });
     connect(link, &app::DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
-      log(tr("NACK for %1 (seq %2): %3").arg(messageName(n.type)).arg(n.seq).arg(app::nackReason(n)));
+      log(tr("NACK for %1 (seq %2): %3")
+              .arg(messageName(n.type))
+              .arg(n.seq)
+              .arg(app::nackReason(n)));
       if (static_cast<int>(n.seq) != m_clearSeq) return;
       m_clearSeq = -1;
       m_stoppedText->setText(tr("Stopped: %1. Not cleared: %2. Clear again when it has.")

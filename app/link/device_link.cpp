@@ -21,17 +21,22 @@ QString nackReason(const protocol::Nack& n) {
   if (n.detail == 0) return why;
   switch (n.code) {
     case protocol::Error::kRejected:
-      return why + QStringLiteral(" (%1)").arg(QString::fromLatin1(errorCodeName(static_cast<ErrorCode>(n.detail))));
+      return why + QStringLiteral(" (%1)").arg(
+                       QString::fromLatin1(errorCodeName(static_cast<ErrorCode>(n.detail))));
     case protocol::Error::kOutOfRange:
     case protocol::Error::kNotFinite:
     case protocol::Error::kExceedsCapacity:
-      return why + QStringLiteral(" (field %1)").arg(QString::fromLatin1(protocol::fieldName(static_cast<protocol::Field>(n.detail))));
+      return why + QStringLiteral(" (field %1)")
+                       .arg(QString::fromLatin1(
+                           protocol::fieldName(static_cast<protocol::Field>(n.detail))));
     case protocol::Error::kLatched:
       return QStringLiteral("the device is latched after %1: clear it first (CLEAR_FAULT)")
-          .arg(QString::fromLatin1(protocol::faultName(static_cast<protocol::FaultCode>(n.detail))));
+          .arg(
+              QString::fromLatin1(protocol::faultName(static_cast<protocol::FaultCode>(n.detail))));
     case protocol::Error::kFaultActive:
       return QStringLiteral("the cause of the latch (%1) has not gone: the wheel still turns")
-          .arg(QString::fromLatin1(protocol::faultName(static_cast<protocol::FaultCode>(n.detail))));
+          .arg(
+              QString::fromLatin1(protocol::faultName(static_cast<protocol::FaultCode>(n.detail))));
     default:
       return why;
   }
@@ -195,9 +200,10 @@ void DeviceLink::onFrame(const protocol::Frame& f) {
     protocol::Reader r(f.payload, f.size);
     const std::uint16_t version = r.u16();
     if (version != protocol::kProtocolVersion) {
-      setError(QStringLiteral("the device speaks protocol version %1, this host %2: update one of them")
-                   .arg(version)
-                   .arg(protocol::kProtocolVersion));
+      setError(
+          QStringLiteral("the device speaks protocol version %1, this host %2: update one of them")
+              .arg(version)
+              .arg(protocol::kProtocolVersion));
     }
   }
 }

@@ -73,7 +73,8 @@ class DeviceLink : public QObject {
   int send(const M& message) {
     std::array<std::uint8_t, protocol::kMaxEncodedFrameSize> frame{};
     std::size_t size = 0;
-    const QString name = QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType)));
+    const QString name =
+        QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType)));
     if (state_ == State::Disconnected) {
       setError(QStringLiteral("cannot send %1: not connected").arg(name));
       return -1;
@@ -90,7 +91,8 @@ class DeviceLink : public QObject {
     if constexpr (std::is_same_v<M, protocol::Stop>) emit stopRequested();
     const protocol::Error e = protocol::encodeMessage(message, txSeq_, frame.data(), frame.size(), size);
     if (e != protocol::Error::kOk) {
-      setError(QStringLiteral("cannot send %1: %2").arg(name, QString::fromLatin1(protocol::errorName(e))));
+      setError(QStringLiteral("cannot send %1: %2")
+                   .arg(name, QString::fromLatin1(protocol::errorName(e))));
       return -1;
     }
     return writeFrame(frame.data(), size, static_cast<std::uint8_t>(M::kType));

@@ -75,8 +75,8 @@ class SimLink final : public DeviceLink {
   QTimer pace_;
   QElapsedTimer wall_;
   double timeScale_ = 1.0;
-  double usDone_ = 0;               // device time the wall clock has paid for [µs]
-  std::uint64_t usRun_ = 0;         // device time the device really ran [µs]
+  double usDone_ = 0;                 // device time the wall clock has paid for [µs]
+  std::uint64_t usRun_ = 0;           // device time the device really ran [µs]
   std::uint64_t usAtValidFrame_ = 0;  // usRun_ at the last valid frame
   double corruptRate_ = 0, dropRate_ = 0;
   int delayMs_ = 0;

@@ -104,7 +104,8 @@ RunRecorder::RunRecorder(DeviceLink* link, QObject* parent) : QObject(parent), l
   qRegisterMetaType<motorlab::app::RunOutcome>();
   restTimeout_.setSingleShot(true);
   connect(&restTimeout_, &QTimer::timeout, this, [this] {
-    finish(RunOutcome::Status::kFailed, faultMessage_ + QStringLiteral(" (the wheel was not seen at rest)"));
+    finish(RunOutcome::Status::kFailed,
+           faultMessage_ + QStringLiteral(" (the wheel was not seen at rest)"));
   });
 }
 
@@ -134,7 +135,8 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
   sequence_ = new CommandSequence(link_, this);
   connect(sequence_, &CommandSequence::failed, this, [this](const QString& message) {
     if (stopping_) return;  // an E-STOP cancelled it: the coast-down is being recorded
-    if (link_ != nullptr) link_->send(protocol::SetMode{});  // whatever was accepted, the motor stays off
+    if (link_ != nullptr)
+      link_->send(protocol::SetMode{});  // whatever was accepted, the motor stays off
     finish(RunOutcome::Status::kFailed, message);
   });
   // Connected before the sequence starts, so this runs before the sequence's own cancel.
@@ -150,7 +152,8 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
 
 void RunRecorder::onFault(const protocol::Fault& f) {
   if (f.code == protocol::FaultCode::kSetpointUnderrun) return;  // reported, not fatal
-  beginStopping(QStringLiteral("device fault: %1").arg(QString::fromLatin1(protocol::faultName(f.code))));
+  beginStopping(
+      QStringLiteral("device fault: %1").arg(QString::fromLatin1(protocol::faultName(f.code))));
 }
 
 void RunRecorder::beginStopping(const QString& message) {

@@ -131,11 +131,12 @@ Step armDevice(DeviceLink& link, bool clearFault, const Progress& progress) {
   if (latch == protocol::FaultCode::kNone) return {};
   const QString cause = QString::fromLatin1(protocol::faultName(latch));
   if (!clearFault) {
-    return Step::fail(kDeviceError,
-                      QStringLiteral("the device is latched after %1 (an earlier stop or fault): it "
-                                     "refuses to move until cleared; run again with --clear-fault "
-                                     "once the cause has gone")
-                          .arg(cause));
+    return Step::fail(
+        kDeviceError,
+        QStringLiteral("the device is latched after %1 (an earlier stop or fault): it "
+                       "refuses to move until cleared; run again with --clear-fault "
+                       "once the cause has gone")
+            .arg(cause));
   }
   // The wheel may still coast: CLEAR_FAULT is refused until it is at rest, so it is repeated.
   QElapsedTimer clock;
@@ -146,17 +147,19 @@ Step armDevice(DeviceLink& link, bool clearFault, const Progress& progress) {
     if (seq < 0) return Step::fail(kDeviceError, link.errorString());
     bool answered = false, acked = false;
     QEventLoop loop;
-    const auto ack = QObject::connect(&link, &DeviceLink::ackReceived, &loop, [&](quint8 s, quint8) {
-      if (static_cast<int>(s) != seq) return;
-      answered = acked = true;
-      loop.quit();
-    });
-    const auto nack = QObject::connect(&link, &DeviceLink::nackReceived, &loop, [&](const protocol::Nack& n) {
-      if (static_cast<int>(n.seq) != seq) return;
-      answered = true;
-      refused = nackReason(n);
-      loop.quit();
-    });
+    const auto ack =
+        QObject::connect(&link, &DeviceLink::ackReceived, &loop, [&](quint8 s, quint8) {
+          if (static_cast<int>(s) != seq) return;
+          answered = acked = true;
+          loop.quit();
+        });
+    const auto nack =
+        QObject::connect(&link, &DeviceLink::nackReceived, &loop, [&](const protocol::Nack& n) {
+          if (static_cast<int>(n.seq) != seq) return;
+          answered = true;
+          refused = nackReason(n);
+          loop.quit();
+        });
     QTimer::singleShot(2000, &loop, &QEventLoop::quit);
     loop.exec();
     QObject::disconnect(ack);
@@ -165,12 +168,14 @@ Step armDevice(DeviceLink& link, bool clearFault, const Progress& progress) {
       if (progress) progress(QStringLiteral("cleared the device's latch (%1)").arg(cause));
       return {};
     }
-    if (!answered) return Step::fail(kDeviceError, QStringLiteral("the device did not answer CLEAR_FAULT"));
+    if (!answered)
+      return Step::fail(kDeviceError, QStringLiteral("the device did not answer CLEAR_FAULT"));
     QEventLoop pause;
     QTimer::singleShot(200, &pause, &QEventLoop::quit);
     pause.exec();
   }
-  return Step::fail(kDeviceError, QStringLiteral("the device stays latched after %1: %2").arg(cause, refused));
+  return Step::fail(kDeviceError,
+                    QStringLiteral("the device stays latched after %1: %2").arg(cause, refused));
 }
 
 Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const QString& path,

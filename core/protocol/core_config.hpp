@@ -29,10 +29,12 @@ inline constexpr std::uint32_t kDeviceControlPeriodUs = 20000;  // 50 Hz, the pa
 // period stops the motor: FAULT(overrun).
 inline constexpr std::uint16_t kDeviceMaxIterations = 80;
 
-inline constexpr DeviceLimits kDeviceLimits{
-    static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNx), static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNy),
-    static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNp), static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNc),
-    kDeviceMaxIterations, kDeviceControlPeriodUs};
+inline constexpr DeviceLimits kDeviceLimits{static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNx),
+                                            static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNy),
+                                            static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNp),
+                                            static_cast<std::uint8_t>(mpc::DeviceMpc::kMaxNc),
+                                            kDeviceMaxIterations,
+                                            kDeviceControlPeriodUs};
 
 // The controller's configuration for a SET_MPC on a model with ny outputs. Output bounds, when
 // flagged, are imposed at min(Np, maxOutputSteps) horizon steps (the device's maximum by

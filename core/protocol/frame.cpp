@@ -26,9 +26,9 @@ constexpr std::array<std::uint16_t, 256> makeCrcTable() {
 constexpr std::array<std::uint16_t, 256> kCrcTable = makeCrcTable();
 
 constexpr const char* kErrorNames[] = {
-    "ok",         "unknown type",     "bad length",       "out of range",
-    "not finite", "exceeds capacity", "buffer too small", "payload too large",
-    "crc",        "framing",          "oversize",         "rejected",
+    "ok",         "unknown type",     "bad length",         "out of range",
+    "not finite", "exceeds capacity", "buffer too small",   "payload too large",
+    "crc",        "framing",          "oversize",           "rejected",
     "wrong mode", "latched",          "fault still active",
 };
 static_assert(sizeof(kErrorNames) / sizeof(kErrorNames[0]) == static_cast<int>(Error::kCount),

@@ -77,9 +77,16 @@ const char* messageTypeName(std::uint8_t type) {
 
 const char* faultName(FaultCode code) {
   constexpr const char* kNames[] = {
-      "none",           "link lost",          "e-stop",           "position window",
-      "setpoint underrun", "overrun",          "estimate not finite", "estimate diverged from the encoder",
-      "solver failure", "non-finite command",
+      "none",
+      "link lost",
+      "e-stop",
+      "position window",
+      "setpoint underrun",
+      "overrun",
+      "estimate not finite",
+      "estimate diverged from the encoder",
+      "solver failure",
+      "non-finite command",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(FaultCode::kCount),
                 "every FaultCode needs a name");
@@ -89,11 +96,33 @@ const char* faultName(FaultCode code) {
 
 const char* fieldName(Field f) {
   constexpr const char* kNames[] = {
-      "none",     "nx",         "nu",           "ny",           "ts",          "A",
-      "B",        "C",          "Np",           "Nc",           "outputWeight", "rWeight",
-      "uMin",     "uMax",       "duMin",        "duMax",        "flags",       "yMin",
-      "yMax",     "maxIterations", "tolerance", "kind",         "processNoise", "positionNoise",
-      "speedNoise", "positionWindow", "maxDivergence",
+      "none",
+      "nx",
+      "nu",
+      "ny",
+      "ts",
+      "A",
+      "B",
+      "C",
+      "Np",
+      "Nc",
+      "outputWeight",
+      "rWeight",
+      "uMin",
+      "uMax",
+      "duMin",
+      "duMax",
+      "flags",
+      "yMin",
+      "yMax",
+      "maxIterations",
+      "tolerance",
+      "kind",
+      "processNoise",
+      "positionNoise",
+      "speedNoise",
+      "positionWindow",
+      "maxDivergence",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -210,8 +239,8 @@ FieldError check(const SetModel& m, const DeviceLimits& limits) {
     // The device runs the model once per control period: it must be sampled at that period.
     const float period = static_cast<float>(limits.controlPeriodUs) * 1e-6f;
     if (std::fabs(m.ts - period) > 1e-6f) {
-      return fieldError(Error::kOutOfRange, Field::kTs, "ts = the device's control period",
-                        m.ts, period, period);
+      return fieldError(Error::kOutOfRange, Field::kTs, "ts = the device's control period", m.ts,
+                        period, period);
     }
   }
   const std::size_t nx = m.nx;
@@ -226,7 +255,9 @@ FieldError check(const SetModel& m, const DeviceLimits& limits) {
   }
   return {};
 }
-Error validate(const SetModel& m) { return check(m, kWireLimits).code; }
+Error validate(const SetModel& m) {
+  return check(m, kWireLimits).code;
+}
 void write(Writer& w, const SetModel& m) {
   w.u8(m.nx);
   w.u8(m.nu);
@@ -275,7 +306,8 @@ FieldError check(const SetMpc& m, const DeviceLimits& limits) {
     return fieldError(Error::kOutOfRange, Field::kOutputWeight, "each >= 0, one > 0", 0.0f);
   }
   if (!finite(m.rWeight)) return fieldError(Error::kNotFinite, Field::kRWeight, "R > 0", m.rWeight);
-  if (!(m.rWeight > 0.0f)) return fieldError(Error::kOutOfRange, Field::kRWeight, "R > 0", m.rWeight);
+  if (!(m.rWeight > 0.0f))
+    return fieldError(Error::kOutOfRange, Field::kRWeight, "R > 0", m.rWeight);
   const float bounds[] = {m.uMin, m.uMax, m.duMin, m.duMax};
   const Field boundFields[] = {Field::kUMin, Field::kUMax, Field::kDuMin, Field::kDuMax};
   for (int i = 0; i < 4; ++i) {
@@ -303,8 +335,8 @@ FieldError check(const SetMpc& m, const DeviceLimits& limits) {
     if (FieldError e = checkFinite(m.yMin[i], Field::kYMin); !e.ok()) return e;
     if (FieldError e = checkFinite(m.yMax[i], Field::kYMax); !e.ok()) return e;
     if ((m.flags & SetMpc::kFlagOutputBounds) != 0 && m.yMin[i] > m.yMax[i]) {
-      return fieldError(Error::kOutOfRange, Field::kYMin, "yMin <= yMax", m.yMin[i], -std::numeric_limits<float>::infinity(),
-                        m.yMax[i]);
+      return fieldError(Error::kOutOfRange, Field::kYMin, "yMin <= yMax", m.yMin[i],
+                        -std::numeric_limits<float>::infinity(), m.yMax[i]);
     }
   }
   if (m.maxIterations == 0 || m.maxIterations > limits.maxIterations) {
@@ -320,7 +352,9 @@ FieldError check(const SetMpc& m, const DeviceLimits& limits) {
   }
   return {};
 }
-Error validate(const SetMpc& m) { return check(m, kWireLimits).code; }
+Error validate(const SetMpc& m) {
+  return check(m, kWireLimits).code;
+}
 void write(Writer& w, const SetMpc& m) {
   w.u8(m.np);
   w.u8(m.nc);
@@ -369,7 +403,8 @@ FieldError check(const SetEstimator& m, const DeviceLimits&) {
   if (FieldError e = checkNonNegative(m.processNoise, Field::kProcessNoise, ">= 0"); !e.ok()) {
     return e;
   }
-  if (FieldError e = checkNonNegative(m.positionNoise, Field::kPositionNoise, ">= 0, > 0 for kalman");
+  if (FieldError e =
+          checkNonNegative(m.positionNoise, Field::kPositionNoise, ">= 0, > 0 for kalman");
       !e.ok()) {
     return e;
   }
@@ -379,7 +414,9 @@ FieldError check(const SetEstimator& m, const DeviceLimits&) {
   }
   return checkNonNegative(m.speedNoise, Field::kSpeedNoise, ">= 0");
 }
-Error validate(const SetEstimator& m) { return check(m, kWireLimits).code; }
+Error validate(const SetEstimator& m) {
+  return check(m, kWireLimits).code;
+}
 void write(Writer& w, const SetEstimator& m) {
   w.u8(static_cast<std::uint8_t>(m.kind));
   w.f32(m.processNoise);
@@ -539,13 +576,16 @@ Error read(Reader& r, SetTelemetry& m) {
 // ---- SET_LIMITS --------------------------------------------------------------------------------
 
 FieldError check(const SetLimits& m, const DeviceLimits&) {
-  if (FieldError e = checkNonNegative(m.positionWindow, Field::kPositionWindow, ">= 0 [m], 0 = off");
+  if (FieldError e =
+          checkNonNegative(m.positionWindow, Field::kPositionWindow, ">= 0 [m], 0 = off");
       !e.ok()) {
     return e;
   }
   return checkNonNegative(m.maxDivergence, Field::kMaxDivergence, ">= 0 [m], 0 = off");
 }
-Error validate(const SetLimits& m) { return check(m, kWireLimits).code; }
+Error validate(const SetLimits& m) {
+  return check(m, kWireLimits).code;
+}
 void write(Writer& w, const SetLimits& m) {
   w.f32(m.positionWindow);
   w.f32(m.maxDivergence);
@@ -760,7 +800,9 @@ Error read(Reader& r, ControllerInfo& m) {
 
 // ---- LINK_COUNTERS -----------------------------------------------------------------------------
 
-Error validate(const LinkCountersReport&) { return Error::kOk; }
+Error validate(const LinkCountersReport&) {
+  return Error::kOk;
+}
 void write(Writer& w, const LinkCountersReport& m) {
   w.u32(m.frames);
   w.u32(m.crcErrors);

@@ -116,10 +116,10 @@ namespace flags {
 inline constexpr std::uint16_t kQpIterationCap = 1u << 0;    // Hildreth stopped at its cap
 inline constexpr std::uint16_t kConstraintActive = 1u << 1;  // some constraint binds
 inline constexpr std::uint16_t kSetpointUnderrun = 1u << 2;
-inline constexpr std::uint16_t kLinkLost = 1u << 3;      // no valid frame for 300 ms
-inline constexpr std::uint16_t kDutyLimited = 1u << 5;   // u clipped by a duty limit
+inline constexpr std::uint16_t kLinkLost = 1u << 3;        // no valid frame for 300 ms
+inline constexpr std::uint16_t kDutyLimited = 1u << 5;     // u clipped by a duty limit
 inline constexpr std::uint16_t kPositionWindow = 1u << 6;  // the encoder is outside the window
-inline constexpr std::uint16_t kLatched = 1u << 7;  // stopped, TELEMETRY.latch says why
+inline constexpr std::uint16_t kLatched = 1u << 7;         // stopped, TELEMETRY.latch says why
 inline constexpr std::uint16_t kExcitationDone = 1u << 8;
 inline constexpr std::uint16_t kModelLoaded = 1u << 9;
 inline constexpr std::uint16_t kMpcLoaded = 1u << 10;
@@ -421,11 +421,32 @@ DeviceLimits limitsOf(const HelloAck& info);
 // The fields a configuration check can name (NACK detail carries the value).
 enum class Field : std::uint8_t {
   kNone = 0,
-  kNx, kInputs, kNy, kTs, kA, kB, kC,
-  kNp, kNc, kOutputWeight, kRWeight, kUMin, kUMax, kDuMin, kDuMax, kFlags, kYMin, kYMax,
-  kMaxIterations, kTolerance,
-  kEstimatorKind, kProcessNoise, kPositionNoise, kSpeedNoise,
-  kPositionWindow, kMaxDivergence,
+  kNx,
+  kInputs,
+  kNy,
+  kTs,
+  kA,
+  kB,
+  kC,
+  kNp,
+  kNc,
+  kOutputWeight,
+  kRWeight,
+  kUMin,
+  kUMax,
+  kDuMin,
+  kDuMax,
+  kFlags,
+  kYMin,
+  kYMax,
+  kMaxIterations,
+  kTolerance,
+  kEstimatorKind,
+  kProcessNoise,
+  kPositionNoise,
+  kSpeedNoise,
+  kPositionWindow,
+  kMaxDivergence,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".

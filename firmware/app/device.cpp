@@ -9,8 +9,8 @@ namespace {
 
 using protocol::Error;
 using protocol::FaultCode;
-using protocol::Mode;
 using protocol::MessageType;
+using protocol::Mode;
 
 constexpr float kPi = 3.14159265f;
 constexpr std::uint32_t kLinkReportEvery = 1000000u / kControlPeriodUs;  // LINK_COUNTERS: 1 s
@@ -23,7 +23,9 @@ std::uint16_t frameCrc(const protocol::Frame& f) {
 }
 
 // A NACK's detail for a configuration check: the field it named.
-std::uint8_t fieldDetail(const protocol::FieldError& e) { return static_cast<std::uint8_t>(e.field); }
+std::uint8_t fieldDetail(const protocol::FieldError& e) {
+  return static_cast<std::uint8_t>(e.field);
+}
 
 }  // namespace
 
@@ -104,7 +106,7 @@ void Device::handleFrame(const protocol::Frame& f, std::uint64_t arrivedUs) {
   const Error decoded = protocol::dispatchCommand(f, dispatch, why);
   const Answer a = decoded != Error::kOk ? Answer{decoded, fieldDetail(why)} : dispatch.result;
   if (type != MessageType::kHeartbeat) remember(f.seq, crc, a);  // heartbeats fill no slot
-  if (a.code == Error::kOk && infoRequest) return;  // answered with HELLO_ACK
+  if (a.code == Error::kOk && infoRequest) return;               // answered with HELLO_ACK
   answer(f, a);
   // The host checks the gains the device built against its own design.
   if (a.code == Error::kOk &&
@@ -193,7 +195,9 @@ Device::Answer Device::apply(const protocol::GetInfo&) {
   return {};
 }
 
-Device::Answer Device::apply(const protocol::Heartbeat&) { return {}; }
+Device::Answer Device::apply(const protocol::Heartbeat&) {
+  return {};
+}
 
 Device::Answer Device::apply(const protocol::Stop&) {
   estop();
@@ -467,7 +471,8 @@ void Device::fault(FaultCode code, float value) {
   send(f);
 }
 
-// ---- The control step ----------------------------------------------------------------------------
+// ---- The control step
+// ----------------------------------------------------------------------------
 
 float Device::referenceAt(std::uint32_t k) {
   if (!streamed_) return signal::referenceAt(reference_, static_cast<float>(k) * kControlPeriodS);
@@ -482,7 +487,7 @@ float Device::referenceAt(std::uint32_t k) {
 
 const Device::Mpc::OutputVector& Device::estimate() const {
   return estimatorMessage_.kind == protocol::EstimatorKind::kKalman ? kalman_.output()
-                                                                      : sensorless_.output();
+                                                                    : sensorless_.output();
 }
 
 void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags) {
@@ -575,8 +580,8 @@ void Device::controlStep(std::uint32_t periods) {
   const auto sinceStart = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(countsAtStart_));
   lastCounts_ = counts;
   measuredPosition_ = static_cast<float>(sinceStart) * metresPerCount;
-  measuredSpeed_ = static_cast<float>(delta) * metresPerCount /
-                   (static_cast<float>(periods) * kControlPeriodS);
+  measuredSpeed_ =
+      static_cast<float>(delta) * metresPerCount / (static_cast<float>(periods) * kControlPeriodS);
   const bool still = (delta < 0 ? -delta : delta) <= static_cast<std::int32_t>(periods);
   stillPeriods_ = still ? (stillPeriods_ < kRestPeriods ? stillPeriods_ + 1 : kRestPeriods) : 0;
 

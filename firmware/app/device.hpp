@@ -18,7 +18,7 @@
 //   wheel at rest; the link is back by then, since CLEAR_FAULT came over it).
 // - STOP acts on the frame type alone, before any length, payload or repeat check.
 // - No valid frame for 300 ms while driving: stopped at the last control tick that precedes
-//   the deadline (the frame's arrival stamped by the board + 300 ms) by a guard of one period
+//   the deadline (the frame's arrival stamped by the board + 300 ms) by a guard of two periods
 //   for the line's latency, FAULT(link lost).
 // - In every driving mode: the encoder position window and the encoder-minus-estimate bound
 //   (SET_LIMITS), a finite estimate and a finite duty; an MPC step that fails; a missed or
@@ -52,10 +52,12 @@ inline constexpr float kControlPeriodS = 0.02f;
 static_assert(kControlPeriodUs == 20000, "kControlPeriodS must match kControlPeriodUs");
 inline constexpr std::uint64_t kLinkTimeoutUs = 300000;  // device side: stopped within 300 ms
 // The link-loss stop comes at the last tick that precedes the deadline by at least this much, so
-// the host's last frame is stopped on within 300 ms of its sending, the serial line's latency
-// (a USB-serial bridge: up to ~16 ms) and a late tick included: 260..280 ms after its arrival.
-inline constexpr std::uint64_t kLinkGuardUs = kControlPeriodUs;
-inline constexpr std::size_t kSetpointBuffer = 256;      // streamed reference samples
+// that the host's last frame is stopped on within 300 ms of its sending: the serial line's
+// latency (a USB-serial bridge: up to ~16 ms) and a late tick (an emulator on a loaded host)
+// fit in the guard. Stops come 240..260 ms after the last frame's arrival; heartbeats come
+// every 100 ms.
+inline constexpr std::uint64_t kLinkGuardUs = 2 * kControlPeriodUs;
+inline constexpr std::size_t kSetpointBuffer = 256;  // streamed reference samples
 inline constexpr float kWheelRadiusM = 0.13f;
 // The wheel is at rest (CLEAR_FAULT may re-arm) when the encoder moved by at most one count in
 // each of the last kRestPeriods control periods (100 ms).
@@ -74,10 +76,10 @@ struct DeviceIdentity {
 
 // Counters a test or the host can read.
 struct DeviceCounters {
-  std::uint32_t commands = 0;       // frames handled
-  std::uint32_t nacks = 0;          // commands refused
-  std::uint32_t duplicates = 0;     // repeated frames answered again, not executed
-  std::uint32_t txDropped = 0;      // frames that did not fit the serial queue
+  std::uint32_t commands = 0;    // frames handled
+  std::uint32_t nacks = 0;       // commands refused
+  std::uint32_t duplicates = 0;  // repeated frames answered again, not executed
+  std::uint32_t txDropped = 0;   // frames that did not fit the serial queue
   std::uint32_t controlSteps = 0;
   std::uint32_t missedPeriods = 0;  // ticks that passed without a control step
   std::uint32_t linkLossStops = 0;
@@ -184,9 +186,9 @@ class Device {
   std::uint32_t stillPeriods_ = 0;  // consecutive periods the encoder (almost) did not move
   float measuredPosition_ = 0.0f;
   float measuredSpeed_ = 0.0f;
-  protocol::SetLimits limits_{};      // kept across runs
-  float excitationLimit_ = 0.0f;      // [m] the current excitation's own |x| limit, 0 = none
-  std::uint16_t runFlags_ = 0;        // latched flags of the current run (excitation done, ...)
+  protocol::SetLimits limits_{};  // kept across runs
+  float excitationLimit_ = 0.0f;  // [m] the current excitation's own |x| limit, 0 = none
+  std::uint16_t runFlags_ = 0;    // latched flags of the current run (excitation done, ...)
   std::uint64_t stepStartUs_ = 0;
 
   // Configuration.

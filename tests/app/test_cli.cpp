@@ -190,7 +190,8 @@ class TestCli : public QObject {
     QVERIFY(QFile::exists(path("ctrl.json")));
     r = cli({"design", "--model", model, "--np", "5", "--nc", "6"});
     QCOMPARE(r.code, 64);
-    QVERIFY2(r.err.contains("--nc: Nc = 6: 1 <= Nc <= min(Np, maxNc), here 1 .. 5"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("--nc: Nc = 6: 1 <= Nc <= min(Np, maxNc), here 1 .. 5"),
+             qPrintable(r.err));
     r = cli({"--json", "simulate", "--model", model, "--reference", "sine", "--duration", "30"});
     QCOMPARE(r.code, 0);
     const double plain = QJsonDocument::fromJson(r.out.toUtf8()).object()["rms_error_m"].toDouble();

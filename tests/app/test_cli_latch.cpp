@@ -82,14 +82,17 @@ class TestCliLatch : public QObject {
     }
     Run r = cli({"--json", "info", "--device", pty_});
     QVERIFY2(r.code == 0, qPrintable(QStringLiteral("%1: %2").arg(r.code).arg(r.err)));
-    QVERIFY2(r.err.contains("latched after e-stop") && r.err.contains("--clear-fault"), qPrintable(r.err));
-    QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["latched"].toString(), QStringLiteral("e-stop"));
+    QVERIFY2(r.err.contains("latched after e-stop") && r.err.contains("--clear-fault"),
+             qPrintable(r.err));
+    QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["latched"].toString(),
+             QStringLiteral("e-stop"));
 
     const QString out = dir_.filePath("x.csv");
     r = cli({"experiment", "--device", pty_, "--out", out, "--duration", "1"});
     QCOMPARE(r.code, 69);
-    QVERIFY2(r.err.contains("the device is latched after e-stop") && r.err.contains("--clear-fault"),
-             qPrintable(r.err));
+    QVERIFY2(
+        r.err.contains("the device is latched after e-stop") && r.err.contains("--clear-fault"),
+        qPrintable(r.err));
     QVERIFY(!QFileInfo::exists(out));  // nothing was started, nothing recorded
 
     r = cli({"experiment", "--device", pty_, "--out", out, "--duration", "1", "--clear-fault"});

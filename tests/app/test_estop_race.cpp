@@ -10,10 +10,10 @@
 //        bridge off, and stays so; no command that would move the motor left the host after
 //        the STOP (the device never had to refuse one as latched); the run ends recording.
 // 120 interleavings, at 100x real time: a few seconds.
-#include <QSignalSpy>
-#include <QTemporaryDir>
 #include <QElapsedTimer>
 #include <QEventLoop>
+#include <QSignalSpy>
+#include <QTemporaryDir>
 #include <QTest>
 #include <QTimer>
 #include <random>

@@ -124,7 +124,8 @@ class TestRuns : public QObject {
     QVERIFY(done.wait(5000));
     outcome = done.at(0).at(0).value<RunOutcome>();
     QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
-    QVERIFY2(outcome.message.contains("the device refused SET_MODEL") && outcome.message.contains("not finite"),
+    QVERIFY2(outcome.message.contains("the device refused SET_MODEL") &&
+                 outcome.message.contains("not finite"),
              qPrintable(outcome.message));
     QCOMPARE(link.device()->board().duty(), 0.0f);
     // R = 0 is refused before it is sent, with the field and the rule.
@@ -134,7 +135,8 @@ class TestRuns : public QObject {
     QVERIFY(run.startTracking(plan, dir.filePath("bad2.csv"), {}, error));
     QVERIFY(done.wait(5000));
     outcome = done.at(0).at(0).value<RunOutcome>();
-    QVERIFY2(outcome.message == QStringLiteral("cannot send SET_MPC: rWeight = 0: R > 0"), qPrintable(outcome.message));
+    QVERIFY2(outcome.message == QStringLiteral("cannot send SET_MPC: rWeight = 0: R > 0"),
+             qPrintable(outcome.message));
   }
 
   void streamedReferenceIsKeptAheadOfTheDeviceBeyondItsBuffer() {

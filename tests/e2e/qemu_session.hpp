@@ -11,6 +11,8 @@
 #include <QStandardPaths>
 #include <QString>
 #include <QTest>
+#include <algorithm>
+#include <limits>
 #include <vector>
 
 #include "app/link/serial_link.hpp"
@@ -27,8 +29,9 @@ class QemuSession {
       return QStringLiteral("qemu-system-arm not found on PATH (Debian: qemu-system-arm)");
     }
     if (!QFileInfo::exists(image)) {
-      return QStringLiteral("image %1 not built (cmake --preset firmware && cmake --build --preset "
-                            "firmware)")
+      return QStringLiteral(
+                 "image %1 not built (cmake --preset firmware && cmake --build --preset "
+                 "firmware)")
           .arg(image);
     }
     return {};
@@ -50,7 +53,8 @@ class QemuSession {
       output_ = qemu_.errorString();
       return {};
     }
-    const QRegularExpression redirected(QStringLiteral("char device redirected to (/dev/pts/\\d+)"));
+    const QRegularExpression redirected(
+        QStringLiteral("char device redirected to (/dev/pts/\\d+)"));
     QElapsedTimer waited;
     waited.start();
     while (waited.elapsed() < 10000) {
@@ -85,33 +89,54 @@ inline bool waitForHello(app::SerialLink& link, const std::vector<protocol::Tele
   return QTest::qWaitFor([&] { return link.hasDeviceInfo(); }, 3000);
 }
 
-// The link-loss stop as the host sees it: the heartbeats stop (the port stays open), one last
-// frame leaves, and the wall time until the first telemetry with u = 0 arrives is returned
-// (-1 if none within 2 s). The time includes the pty's latency both ways, so it is an upper
-// bound of the device's own. The device's FAULT lands in `fault`.
-inline qint64 linkLossStopMs(app::SerialLink& link, protocol::Fault& fault) {
-  link.setTiming(3600000, 7200000);  // no more heartbeats, and the host never calls it lost
-  qint64 stoppedMs = -1;
-  bool faulted = false;
+struct LinkLossStop {
+  qint64 stopMs = -1;      // last frame written -> u = 0 on the device (on the host's clock)
+  qint64 receivedMs = -1;  // last frame written -> the u = 0 sample received here
+  protocol::Fault fault;   // the device's FAULT
+};
+
+// The link-loss stop: the heartbeats stop (the port stays open) and one last frame leaves. The
+// device's clock is mapped onto the host's from the telemetry of the second before (each
+// sample's arrival minus its device time, the smallest of them: the mapping carries the
+// shortest delivery, so it errs late, never early), which puts the device's own time of its
+// first u = 0 sample on the host's clock: stopMs counts the line's latency towards the device
+// but not the report's way back, which receivedMs adds. -1: no stop within 2 s.
+inline LinkLossStop linkLossStop(app::SerialLink& link) {
+  LinkLossStop out;
   QElapsedTimer clock;
-  const auto onTelemetry = QObject::connect(&link, &app::DeviceLink::telemetryReceived, &link,
-                                            [&](const protocol::Telemetry& t) {
-                                              if (stoppedMs < 0 && t.mode == protocol::Mode::kIdle && t.u == 0.0f) {
-                                                stoppedMs = clock.elapsed();
-                                              }
-                                            });
+  clock.start();
+  qint64 offsetUs = std::numeric_limits<qint64>::max();  // host µs - device µs
+  qint64 stopDeviceUs = -1;
+  bool faulted = false;
+  const auto onTelemetry = QObject::connect(
+      &link, &app::DeviceLink::telemetryReceived, &link, [&](const protocol::Telemetry& t) {
+        const qint64 deviceUs = static_cast<qint64>(t.timeUs);
+        if (stopDeviceUs >= 0) return;
+        if (out.receivedMs == -2 && t.mode == protocol::Mode::kIdle && t.u == 0.0f) {
+          stopDeviceUs = deviceUs;
+          out.receivedMs = clock.elapsed();
+          return;
+        }
+        offsetUs = std::min(offsetUs, clock.nsecsElapsed() / 1000 - deviceUs);
+      });
   const auto onFault = QObject::connect(&link, &app::DeviceLink::faultReceived, &link,
                                         [&](const protocol::Fault& f) {
-                                          fault = f;
+                                          out.fault = f;
                                           faulted = true;
                                         });
-  if (link.send(protocol::Heartbeat{}) < 0) return -1;
-  clock.start();
-  const bool stopped = QTest::qWaitFor([&] { return stoppedMs >= 0 && faulted; }, 2000);
+  QTest::qWait(1000);  // the mapping, from the telemetry of this second
+  link.setTiming(3600000, 7200000);  // no more heartbeats, and the host never calls it lost
+  out.receivedMs = -2;               // from here the first u = 0 sample is the stop
+  const qint64 sentUs = clock.nsecsElapsed() / 1000;
+  const bool stopped = link.send(protocol::Heartbeat{}) >= 0 &&
+                       QTest::qWaitFor([&] { return stopDeviceUs >= 0 && faulted; }, 2000);
   QObject::disconnect(onTelemetry);
   QObject::disconnect(onFault);
   link.setTiming(100, 1000);
-  return stopped ? stoppedMs : -1;
+  if (!stopped) return LinkLossStop{};
+  out.receivedMs -= sentUs / 1000;
+  out.stopMs = (stopDeviceUs + offsetUs - sentUs) / 1000;
+  return out;
 }
 
 }  // namespace motorlab::test

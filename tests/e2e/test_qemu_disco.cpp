@@ -84,13 +84,15 @@ class TestQemuDisco : public QObject {
     const double deviceHz = static_cast<double>(n - 1) / deviceS;
     const double wallHz = static_cast<double>(n - 1) * 1000.0 /
                           static_cast<double>(arrivedMs.back() - arrivedMs[first]);
-    qInfo("telemetry: %zu samples, %.2f Hz in device time, %.2f Hz in wall time", n, deviceHz, wallHz);
+    qInfo("telemetry: %zu samples, %.2f Hz in device time, %.2f Hz in wall time", n, deviceHz,
+          wallHz);
     QVERIFY2(std::abs(deviceHz - 50.0) < 0.5, qPrintable(QString::number(deviceHz)));
     QVERIFY2(std::abs(wallHz - 50.0) < 2.5, qPrintable(QString::number(wallHz)));
 
     // The latch: open loop runs; STOP latches; motion is refused until CLEAR_FAULT.
     QVERIFY(link.send(proto::SetMode{proto::Mode::kOpenLoop, 30.0f}) >= 0);
-    QTRY_VERIFY_WITH_TIMEOUT(samples.back().mode == proto::Mode::kOpenLoop && samples.back().u == 30.0f, 2000);
+    QTRY_VERIFY_WITH_TIMEOUT(
+        samples.back().mode == proto::Mode::kOpenLoop && samples.back().u == 30.0f, 2000);
     QVERIFY(link.send(proto::Stop{}) >= 0);
     QTRY_VERIFY_WITH_TIMEOUT(faults.count() == 1, 1000);
     QCOMPARE(faults.at(0).at(0).value<proto::Fault>().code, proto::FaultCode::kEstop);
@@ -119,13 +121,14 @@ class TestQemuDisco : public QObject {
     QTRY_VERIFY_WITH_TIMEOUT(samples.back().mode == proto::Mode::kOpenLoop, 1000);
 
     // Silence: the motor stops within 300 ms of the last frame, and the device latches.
-    proto::Fault fault;
-    const qint64 stopMs = motorlab::test::linkLossStopMs(link, fault);
-    qInfo("link-loss stop: u = 0 seen %lld ms after the last frame (device: %.1f ms silent)",
-          static_cast<long long>(stopMs), static_cast<double>(fault.value));
-    QVERIFY2(stopMs >= 0 && stopMs <= 300, qPrintable(QString::number(stopMs)));
-    QCOMPARE(fault.code, proto::FaultCode::kLinkLost);
-    QVERIFY(fault.value <= 300.0f);
+    const motorlab::test::LinkLossStop stop = motorlab::test::linkLossStop(link);
+    qInfo("link-loss stop: u = 0 on the device %lld ms after the last frame was written (the "
+          "sample received after %lld ms; the device counted %.1f ms of silence)",
+          static_cast<long long>(stop.stopMs), static_cast<long long>(stop.receivedMs),
+          static_cast<double>(stop.fault.value));
+    QVERIFY2(stop.stopMs >= 0 && stop.stopMs <= 300, qPrintable(QString::number(stop.stopMs)));
+    QCOMPARE(stop.fault.code, proto::FaultCode::kLinkLost);
+    QVERIFY(stop.fault.value <= 300.0f);
     QTRY_VERIFY_WITH_TIMEOUT(samples.back().latch == proto::FaultCode::kLinkLost, 1000);
   }
 };

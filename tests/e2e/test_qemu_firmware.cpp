@@ -135,14 +135,16 @@ class TestQemuFirmware : public QObject {
 
     // Heartbeats stop; the device must stop the motor within 300 ms of the last frame on its
     // own, and latch.
-    proto::Fault fault;
-    const qint64 stopMs = motorlab::test::linkLossStopMs(link, fault);
-    qInfo("link-loss stop: u = 0 seen %lld ms after the last frame (device: %.1f ms silent)",
-          static_cast<long long>(stopMs), static_cast<double>(fault.value));
-    QVERIFY2(stopMs >= 0 && stopMs <= 300, qPrintable(QString::number(stopMs)));
-    QCOMPARE(fault.code, proto::FaultCode::kLinkLost);
-    QVERIFY(fault.value <= 300.0f);
-    QTRY_VERIFY_WITH_TIMEOUT(!samples.empty() && (samples.back().statusFlags & proto::flags::kLatched) != 0, 1000);
+    const motorlab::test::LinkLossStop stop = motorlab::test::linkLossStop(link);
+    qInfo("link-loss stop: u = 0 on the device %lld ms after the last frame was written (the "
+          "sample received after %lld ms; the device counted %.1f ms of silence)",
+          static_cast<long long>(stop.stopMs), static_cast<long long>(stop.receivedMs),
+          static_cast<double>(stop.fault.value));
+    QVERIFY2(stop.stopMs >= 0 && stop.stopMs <= 300, qPrintable(QString::number(stop.stopMs)));
+    QCOMPARE(stop.fault.code, proto::FaultCode::kLinkLost);
+    QVERIFY(stop.fault.value <= 300.0f);
+    QTRY_VERIFY_WITH_TIMEOUT(
+        !samples.empty() && (samples.back().statusFlags & proto::flags::kLatched) != 0, 1000);
     const proto::Telemetry last = samples.back();
     QCOMPARE(last.mode, proto::Mode::kIdle);
     QCOMPARE(last.u, 0.0f);

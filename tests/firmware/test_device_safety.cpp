@@ -466,7 +466,8 @@ TEST_F(SafetyTest, AStreamedReferenceStartsMidRunFromTheCurrentSample) {
     proto::SetpointChunk c;
     c.startIndex = start;
     c.count = 50;
-    for (std::uint32_t i = 0; i < 50; ++i) c.samples[i] = 1.0f + 0.001f * static_cast<float>(start + i);
+    for (std::uint32_t i = 0; i < 50; ++i)
+      c.samples[i] = 1.0f + 0.001f * static_cast<float>(start + i);
     ASSERT_TRUE(host.command(c)) << start;
   }
   host.telemetry.clear();
@@ -493,7 +494,8 @@ TEST_F(SafetyTest, TheDeviceReportsItsLinkCountersOnceASecond) {
   // A corrupted frame is counted there.
   std::uint8_t frame[proto::kMaxEncodedFrameSize];
   std::size_t n = 0;
-  ASSERT_EQ(proto::encodeMessage(proto::Heartbeat{}, 99, frame, sizeof frame, n), proto::Error::kOk);
+  ASSERT_EQ(proto::encodeMessage(proto::Heartbeat{}, 99, frame, sizeof frame, n),
+            proto::Error::kOk);
   frame[1] ^= 0x40;
   sim->board().hostWrite(frame, n);
   host.run(60);

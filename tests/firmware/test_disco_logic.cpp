@@ -36,11 +36,11 @@ TEST(DiscoClocks, BusAndTimerClocks) {
   EXPECT_EQ(pll.sysclkHz, 168000000u);
   EXPECT_EQ(pll.apb1Hz, 42000000u);         // APB1 maximum
   EXPECT_EQ(pll.apb2Hz, 84000000u);         // APB2 maximum
-  EXPECT_EQ(pll.apb1TimerHz, 84000000u);  // x2 when the APB prescaler is not 1
+  EXPECT_EQ(pll.apb1TimerHz, 84000000u);    // x2 when the APB prescaler is not 1
   EXPECT_EQ(pll.apb2TimerHz, 168000000u);
   const disco::ClockTree hsi = disco::clockTree(disco::ClockSource::kHsi);
   EXPECT_EQ(hsi.sysclkHz, 16000000u);
-  EXPECT_EQ(hsi.apb1TimerHz, 16000000u);              // prescaler 1: not doubled
+  EXPECT_EQ(hsi.apb1TimerHz, 16000000u);  // prescaler 1: not doubled
   // QEMU 7.2's netduinoplus2: no RCC, the core at 168 MHz, TIM2-5 at 1 GHz.
   const disco::ClockTree qemu = disco::clockTree(disco::ClockSource::kNoRcc);
   EXPECT_EQ(qemu.sysclkHz, 168000000u);
@@ -89,8 +89,8 @@ TEST(DiscoPwm, DutyToCompareAndDirection) {
 
 TEST(DiscoTick, ReloadGivesFiftyHertzOnEveryClock) {
   // An update every ARR + 1 counts of the prescaler-1 timer clock.
-  EXPECT_EQ(disco::tickReload(84000000u, 50u), 1679999u);   // PLL: 84 MHz APB1 timers
-  EXPECT_EQ(disco::tickReload(16000000u, 50u), 319999u);    // bare HSI
+  EXPECT_EQ(disco::tickReload(84000000u, 50u), 1679999u);     // PLL: 84 MHz APB1 timers
+  EXPECT_EQ(disco::tickReload(16000000u, 50u), 319999u);      // bare HSI
   EXPECT_EQ(disco::tickReload(1000000000u, 50u), 19999999u);  // QEMU's 1 GHz model
 }
 

@@ -245,7 +245,8 @@ class TestMainWindow : public QObject {
     QTRY_COMPARE_WITH_TIMEOUT(sim->device()->device().limits().positionWindow, 2.5f, 1000);
     // The device's own counters, once a second, beside the host's.
     QTRY_VERIFY_WITH_TIMEOUT(
-        find<QLabel>(w, "healthDevice")->text().startsWith(QStringLiteral("CRC 0, framing 0")), 3000);
+        find<QLabel>(w, "healthDevice")->text().startsWith(QStringLiteral("CRC 0, framing 0")),
+        3000);
     QVERIFY(find<QLabel>(w, "statusErrors")->text().contains(QStringLiteral("device: CRC 0")));
     QSettings().clear();
   }

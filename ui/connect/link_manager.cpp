@@ -62,8 +62,8 @@ bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, Kind kind) {
     if (static_cast<int>(n.seq) != m_limitsSeq) return;
     m_limitsSeq = -1;
     m_limitsRetry = n.code == protocol::Error::kWrongMode;  // driving: again when idle
-    emit safetyLimitsChanged(false, m_limitsRetry ? tr("sent when the motor is idle")
-                                                  : app::nackReason(n));
+    emit safetyLimitsChanged(
+        false, m_limitsRetry ? tr("sent when the motor is idle") : app::nackReason(n));
   });
   connect(l, &app::DeviceLink::telemetryReceived, this, [this](const protocol::Telemetry& t) {
     if (!m_limitsRetry || t.mode != protocol::Mode::kIdle) return;

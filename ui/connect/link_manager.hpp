@@ -77,7 +77,7 @@ class LinkManager : public QObject {
   Kind m_kind = Kind::None;
   protocol::SetLimits m_limits = defaultSafetyLimits();
   bool m_limitsInForce = false;
-  int m_limitsSeq = -1;  // the SET_LIMITS waiting for its answer
+  int m_limitsSeq = -1;        // the SET_LIMITS waiting for its answer
   bool m_limitsRetry = false;  // refused while driving: sent again at the next idle sample
 };
 

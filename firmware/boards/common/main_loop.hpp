@@ -1,6 +1,6 @@
 // The images' main loop: poll the link whenever an interrupt brought work, one control step per
-// tick (or per batch of ticks, counted), sleep (WFI) in between. Interrupts are masked around the idle check so that one
-// arriving after it still wakes the WFI.
+// tick (or per batch of ticks, counted), sleep (WFI) in between. Interrupts are masked around the
+// idle check so that one arriving after it still wakes the WFI.
 #pragma once
 
 #include "firmware/app/device.hpp"

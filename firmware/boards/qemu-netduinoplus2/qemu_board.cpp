@@ -26,7 +26,8 @@ void QemuBoard::start() {
 void QemuBoard::onSysTick() {
   // The motor runs the last period on the duty that was applied during it (none with the bridge
   // off).
-  const float duty = bridge_.load(std::memory_order_relaxed) ? duty_.load(std::memory_order_relaxed) : 0.0f;
+  const float duty =
+      bridge_.load(std::memory_order_relaxed) ? duty_.load(std::memory_order_relaxed) : 0.0f;
   plant_.step(duty, kTickSeconds);
   counts_.store(plant_.encoderCounts(), std::memory_order_relaxed);
   ticks_.fetch_add(1, std::memory_order_release);

@@ -254,7 +254,8 @@ void DiscoBoard::onTick() {
   const auto limit = static_cast<std::int32_t>(period / 4u);         // ARR stays above CNT
   if (phase > tolerance || phase < -tolerance) {
     const std::int32_t correction = phase > limit ? limit : (phase < -limit ? -limit : phase);
-    reg(kTim2 + kTimArr) = static_cast<std::uint32_t>(static_cast<std::int32_t>(tickReload_) - correction);
+    reg(kTim2 + kTimArr) =
+        static_cast<std::uint32_t>(static_cast<std::int32_t>(tickReload_) - correction);
   }
 }
 

@@ -41,9 +41,9 @@ constexpr std::uint32_t pllcfgrFields(const PllConfig& c, bool fromHse) {
 enum class ClockSource : std::uint8_t { kHsePll, kHsiPll, kHsi, kNoRcc };
 struct ClockTree {
   ClockSource source = ClockSource::kHsi;
-  std::uint32_t sysclkHz = 16000000;     // = HCLK (AHB prescaler 1)
-  std::uint32_t apb1Hz = 16000000;       // <= 42 MHz
-  std::uint32_t apb2Hz = 16000000;       // <= 84 MHz
+  std::uint32_t sysclkHz = 16000000;  // = HCLK (AHB prescaler 1)
+  std::uint32_t apb1Hz = 16000000;    // <= 42 MHz
+  std::uint32_t apb2Hz = 16000000;    // <= 84 MHz
   // Timer clocks: twice the APB clock when its prescaler is not 1 (RM0090 §7.2).
   std::uint32_t apb1TimerHz = 16000000;  // TIM2-7, TIM12-14
   std::uint32_t apb2TimerHz = 16000000;  // TIM1, TIM8-11

@@ -7,10 +7,10 @@
 // For each cap, boots IMAGE under qemu-system-arm -M netduinoplus2 -icount shift=0 (the virtual
 // clock advances 1 ns per guest instruction, so the firmware's solveTimeUs x 1000 is the control
 // step's instruction count to +-1000; shift=7, 128 ns, would stretch these steps past the 20 ms
-// period and the device would stop on its overrun guard), loads a 6-state model (the rig's 3 states and 3 more) and
-// the largest MPC the device takes (Np 50, Nc 6, duty, rate and output bounds at 4 horizon
-// steps: 40 constraint rows) whose output bounds cannot be met, so Hildreth runs to the cap at
-// every step, and runs a 2 m step for 2 s. Prints the worst step per cap and the line through
+// period and the device would stop on its overrun guard), loads a 6-state model (the rig's 3 states
+// and 3 more) and the largest MPC the device takes (Np 50, Nc 6, duty, rate and output bounds at 4
+// horizon steps: 40 constraint rows) whose output bounds cannot be met, so Hildreth runs to the cap
+// at every step, and runs a 2 m step for 2 s. Prints the worst step per cap and the line through
 // them: instructions = base + perIteration x iterations.
 #include <QCoreApplication>
 #include <QElapsedTimer>
@@ -58,8 +58,8 @@ proto::SetModel sixStateModel() {
 
 struct Measured {
   int cap = 0;
-  int steps = 0;        // steps at the cap
-  double worstUs = 0;   // solveTimeUs of the worst of them
+  int steps = 0;       // steps at the cap
+  double worstUs = 0;  // solveTimeUs of the worst of them
 };
 
 bool measure(const QString& image, int cap, Measured& out) {
@@ -107,15 +107,19 @@ bool measure(const QString& image, int cap, Measured& out) {
   mpc.yMax = {2.05f, 0.01f};
   mpc.maxIterations = static_cast<std::uint16_t>(cap);
   mpc.tolerance = 1e-30f;
-  if (link.send(sixStateModel()) < 0 || link.send(mpc) < 0 || link.send(proto::SetReference{}) < 0 ||
+  if (link.send(sixStateModel()) < 0 || link.send(mpc) < 0 ||
+      link.send(proto::SetReference{}) < 0 ||
       link.send(proto::SetMode{proto::Mode::kClosedLoop, 0.0f}) < 0) {
     std::fprintf(stderr, "qemu_qp_cost: %s\n", qPrintable(link.errorString()));
     return false;
   }
-  waitFor([&] { return std::count_if(samples.begin(), samples.end(), [](const auto& t) {
-                         return t.mode == proto::Mode::kClosedLoop;
-                       }) >= 100; },
-          60000);
+  waitFor(
+      [&] {
+        return std::count_if(samples.begin(), samples.end(), [](const auto& t) {
+                 return t.mode == proto::Mode::kClosedLoop;
+               }) >= 100;
+      },
+      60000);
   out.cap = cap;
   for (const auto& t : samples) {
     if (t.mode != proto::Mode::kClosedLoop || t.qpIterations != cap) continue;

@@ -746,7 +746,8 @@ TEST(Check, TheDecoderNamesTheFieldItRefused) {
   const p::Frame f{static_cast<std::uint8_t>(p::MessageType::kSetMpc), 1, payload, w.size()};
   p::FieldError why;
   int handled = 0;
-  EXPECT_EQ(p::dispatchCommand(f, [&](const auto&) { ++handled; }, why),
+  EXPECT_EQ(p::dispatchCommand(
+                f, [&](const auto&) { ++handled; }, why),
             p::Error::kExceedsCapacity);
   EXPECT_EQ(handled, 0);
   EXPECT_EQ(why.field, p::Field::kNp);
@@ -755,7 +756,8 @@ TEST(Check, TheDecoderNamesTheFieldItRefused) {
   // A SET_MODEL whose nx is refused before its arrays are read still names nx.
   const std::uint8_t model[] = {9, 1, 2};
   const p::Frame m{static_cast<std::uint8_t>(p::MessageType::kSetModel), 2, model, 3};
-  EXPECT_EQ(p::dispatchCommand(m, [&](const auto&) { ++handled; }, why),
+  EXPECT_EQ(p::dispatchCommand(
+                m, [&](const auto&) { ++handled; }, why),
             p::Error::kExceedsCapacity);
   EXPECT_EQ(why.field, p::Field::kNx);
   EXPECT_STREQ(p::faultName(p::FaultCode::kPositionWindow), "position window");
