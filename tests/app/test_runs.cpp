@@ -139,6 +139,43 @@ class TestRuns : public QObject {
              qPrintable(outcome.message));
   }
 
+  void aRunThatGetsAFaultRecordsTheCoastDownUntilTheWheelIsAtRest() {
+    QTemporaryDir dir;
+    SimLink link;
+    QVERIFY(openSim(link, 25.0));
+    QSignalSpy acks(&link, &DeviceLink::ackReceived);
+    QVERIFY(link.send(proto::SetLimits{0.5f, 0.0f}) >= 0);  // a 2 m step leaves a 0.5 m window
+    QVERIFY(acks.wait(2000));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    TrackPlan plan;
+    plan.model = motorlab::test::rigLinearModel();
+    plan.duration = 10.0;
+    QString error;
+    QVERIFY2(run.startTracking(plan, dir.filePath("window.csv"), {}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
+    QCOMPARE(outcome.message, QStringLiteral("device fault: position window"));
+    // The rows go on after the fault (the device idle, u = 0) until the wheel is at rest.
+    const auto& samples = run.samples();
+    QCOMPARE(outcome.rows, static_cast<qint64>(samples.size()));
+    const auto firstIdle = std::find_if(samples.begin(), samples.end(), [](const proto::Telemetry& t) {
+      return t.mode == proto::Mode::kIdle;
+    });
+    QVERIFY(firstIdle != samples.begin() && firstIdle != samples.end());
+    QVERIFY(std::abs(firstIdle->measuredSpeed) > 0.1f);  // still turning when it stopped
+    QVERIFY(std::distance(firstIdle, samples.end()) >= 5);
+    for (auto it = firstIdle; it != samples.end(); ++it) {
+      QCOMPARE(it->u, 0.0f);
+      QCOMPARE(it->latch, proto::FaultCode::kPositionWindow);
+    }
+    QVERIFY(std::abs(samples.back().measuredSpeed) < 1e-3f);
+    const auto data = motorlab::ident::readCsv(outcome.path.toStdString());
+    QVERIFY2(data.ok(), data.ok() ? "" : data.error().message.c_str());
+    QCOMPARE(static_cast<qint64>(data.value().size()), outcome.rows);
+  }
+
   void streamedReferenceIsKeptAheadOfTheDeviceBeyondItsBuffer() {
     QTemporaryDir dir;
     SimLink link;
