@@ -5,6 +5,7 @@
 
 #include <cstdint>
 
+#include "firmware/boards/common/microsecond_clock.hpp"
 #include "firmware/boards/stm32f407-disco/disco_logic.hpp"
 
 namespace disco = motorlab::firmware::disco;
@@ -95,7 +96,7 @@ TEST(DiscoTick, ReloadGivesFiftyHertzOnEveryClock) {
 }
 
 TEST(DiscoTick, MicrosecondClockExtendsTheCounterAcrossItsWrap) {
-  disco::MicrosecondClock c(84, 0xFFFFFF00u);  // 84 counts per us, near the 32-bit wrap
+  motorlab::firmware::common::MicrosecondClock c(84, 0xFFFFFF00u);  // 84 counts per us, near the 32-bit wrap
   EXPECT_EQ(c.update(0xFFFFFF00u), 0u);
   EXPECT_EQ(c.update(0x00000054u), 4u);  // 0x100 + 0x54 = 340 counts = 4.05 us, wrapped
   std::uint32_t raw = 0x54u;
@@ -104,7 +105,7 @@ TEST(DiscoTick, MicrosecondClockExtendsTheCounterAcrossItsWrap) {
     c.update(raw);
   }
   EXPECT_EQ(c.update(raw), (340u + 200u * 1680000u) / 84u);
-  disco::MicrosecondClock qemu(1000, 0);
+  motorlab::firmware::common::MicrosecondClock qemu(1000, 0);
   EXPECT_EQ(qemu.update(20000000u), 20000u);  // 20 ms at 1 GHz
 }
 

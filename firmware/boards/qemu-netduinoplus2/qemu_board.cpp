@@ -8,6 +8,12 @@ namespace {
 constexpr std::uint8_t kUsartPriority = 1;
 constexpr std::uint8_t kSysTickPriority = 2;
 constexpr float kTickSeconds = 1.0f / static_cast<float>(QemuBoard::kTickHz);
+// TIM5 (RM0090 §2.3 Table 1, registers §18.4), which QEMU 7.2 clocks at 1 GHz
+// (hw/arm/stm32f405_soc.c) and which needs no RCC enable there.
+constexpr std::uint32_t kTim5 = 0x40000C00;
+constexpr std::uint32_t kTimCr1 = 0x00, kTimCnt = 0x24, kTimArr = 0x2C;
+constexpr std::uint32_t kCr1Cen = 1u << 0;
+constexpr std::uint32_t kTim5CountsPerUs = 1000;
 }  // namespace
 
 void QemuBoard::start() {
@@ -20,6 +26,9 @@ void QemuBoard::start() {
   cm4::reg(cm4::kSysTickVal) = 0;
   cm4::reg(cm4::kSysTickCtrl) =
       cm4::kSysTickEnable | cm4::kSysTickTickInt | cm4::kSysTickClkSourceCpu;
+  cm4::reg(kTim5 + kTimArr) = 0xFFFFFFFFu;  // free-running over 32 bits
+  cm4::reg(kTim5 + kTimCr1) = kCr1Cen;
+  clock_ = common::MicrosecondClock(kTim5CountsPerUs, cm4::reg(kTim5 + kTimCnt));
   usart_.start(0, kUsartPriority);
 }
 
@@ -54,9 +63,11 @@ std::uint32_t QemuBoard::cycleCount() {
 }
 
 std::uint64_t QemuBoard::timeUs() {
-  std::uint32_t ticks = 0, elapsed = 0;
-  snapshot(ticks, elapsed);
-  return static_cast<std::uint64_t>(ticks) * (1000000u / kTickHz) + elapsed / cyclesPerUs();
+  // From the main loop and the USART interrupt alike: one reader at a time.
+  cm4::disableIrq();
+  const std::uint64_t us = clock_.update(cm4::reg(kTim5 + kTimCnt));
+  cm4::enableIrq();
+  return us;
 }
 
 }  // namespace motorlab::firmware

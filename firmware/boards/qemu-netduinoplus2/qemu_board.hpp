@@ -8,7 +8,10 @@
 //   duty the device logic last set, so the motor runs in (emulated) real time like the rig;
 // - counts cycles with SysTick (QEMU 7.2 has no DWT or DEMCR: "-d unimp" reports the PPB at
 //   0xE0001000 unassigned and it reads 0); SysTick in plain QEMU follows the host's wall clock
-//   and under -icount the instruction count.
+//   and under -icount the instruction count;
+// - tells time from TIM5 running free at QEMU's 1 GHz timer clock, not from counted SysTick
+//   periods: when the host stalls QEMU, its SysTick drops the periods it missed, and a clock
+//   made of them would lag (the link-loss deadline would come late in real time).
 // firmware/app and core are the same code as on the Discovery board.
 #pragma once
 
@@ -16,6 +19,7 @@
 #include <cstdint>
 
 #include "core/plant/plant.hpp"
+#include "firmware/boards/common/microsecond_clock.hpp"
 #include "firmware/boards/common/stm32f4_usart.hpp"
 #include "firmware/hal/board.hpp"
 
@@ -77,7 +81,8 @@ class QemuBoard final : public hal::Board {
   std::atomic<bool> bridge_{false};
   std::atomic<std::int32_t> counts_{0};
   std::atomic<std::uint32_t> ticks_{0};
-  std::uint32_t ticksTaken_ = 0;  // main loop only
+  std::uint32_t ticksTaken_ = 0;    // main loop only
+  common::MicrosecondClock clock_;  // TIM5, read with interrupts off
   stm32f4::Usart<512, 1024> usart_;
 };
 

@@ -203,7 +203,7 @@ void DiscoBoard::start() {
   // The microsecond clock: TIM5 free-running over 32 bits at the APB1 timer clock (PSC 0).
   reg(kTim5 + kTimArr) = kTimFreeRunning;
   reg(kTim5 + kTimCr1) = kCr1Cen;
-  clock_ = disco::MicrosecondClock(clocks_.apb1TimerHz / 1000000u, reg(kTim5 + kTimCnt));
+  clock_ = common::MicrosecondClock(clocks_.apb1TimerHz / 1000000u, reg(kTim5 + kTimCnt));
 
   // DWT cycle counter for the control step's solve time, where it runs.
   setBits(cm4::kDemcr, cm4::kDemcrTrcEna);

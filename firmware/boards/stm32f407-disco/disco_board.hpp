@@ -27,6 +27,7 @@
 #include <atomic>
 #include <cstdint>
 
+#include "firmware/boards/common/microsecond_clock.hpp"
 #include "firmware/boards/common/stm32f4_usart.hpp"
 #include "firmware/boards/stm32f407-disco/disco_logic.hpp"
 #include "firmware/hal/board.hpp"
@@ -88,7 +89,7 @@ class DiscoBoard final : public hal::Board {
   disco::ClockTree clocks_{};
   std::uint32_t pwmReload_ = 0;
   disco::EncoderUnwrapper encoder_;
-  disco::MicrosecondClock clock_;  // TIM5, read with interrupts off
+  common::MicrosecondClock clock_;  // TIM5, read with interrupts off
   bool cycleCounter_ = false;      // DWT CYCCNT runs (not in QEMU: TIM5 counts instead)
   std::uint32_t tickReload_ = 0;   // TIM2 ARR for one control period
   std::uint32_t tickEpoch_ = 0;    // TIM5 count of tick 0 (the tick interrupt only)

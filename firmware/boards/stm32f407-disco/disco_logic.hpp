@@ -108,25 +108,6 @@ constexpr std::uint32_t tickReload(std::uint32_t timerHz, std::uint32_t tickHz) 
   return timerHz / tickHz - 1u;
 }
 
-// A free-running 32-bit counter (TIM5) extended to 64 bits and read in microseconds: each
-// reading adds the counts since the previous one, right as long as readings come less than
-// 2^32 counts apart (51 s at 84 MHz, 4.3 s at QEMU's 1 GHz; the control step reads it at 50 Hz).
-class MicrosecondClock {
- public:
-  explicit MicrosecondClock(std::uint32_t countsPerUs = 1, std::uint32_t first = 0)
-      : countsPerUs_(countsPerUs), last_(first) {}
-  std::uint64_t update(std::uint32_t raw) {
-    counts_ += static_cast<std::uint32_t>(raw - last_);
-    last_ = raw;
-    return counts_ / countsPerUs_;
-  }
-
- private:
-  std::uint32_t countsPerUs_;
-  std::uint32_t last_;
-  std::uint64_t counts_ = 0;
-};
-
 // ---- Encoder (RM0090 §18.3.12, encoder mode 3: x4, 500 P/R -> 2000 counts/rev) ---------------
 // The timer's 16-bit counter extended to 32 bits: each reading adds the signed 16-bit
 // difference since the previous one, which is right as long as the shaft moves less than 32767
