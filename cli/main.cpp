@@ -24,6 +24,7 @@
 #include "app/command_line/command_options.hpp"
 #include "app/flash/flasher.hpp"
 #include "app/workflow/workflow.hpp"
+#include "core/protocol/core_config.hpp"
 #include "ui/report/figures.hpp"
 
 using namespace motorlab::app;
@@ -51,7 +52,13 @@ OptionSpec deviceOption(const QString& defaultValue = {}) {
   return o;
 }
 
-// The MPC settings of design, simulate and track: the paper's Table 1 by default.
+const OptionSpec kClearFault = OptionSpec::flag(
+    "clear-fault",
+    "clear a device that an earlier stop or fault left latched (once the wheel is at rest) "
+    "before anything moves; without it a latched device is named and the command fails");
+
+// The MPC settings of design, simulate and track: the paper's Table 1 by default. The table
+// holds the wire format's ranges; mpcSettings applies the device's own check.
 std::vector<OptionSpec> mpcOptions() {
   return {
       OptionSpec::integer("np", "N", "samples", "30", 1, 60, "prediction horizon Np"),
@@ -104,7 +111,7 @@ const std::vector<Command>& commands() {
   static const std::vector<Command> all{
       {{"info", "the device's HELLO_ACK: firmware, board, limits, control period",
         "Connects to the device and prints what it says about itself.",
-        join({{deviceOption().needed()}})},
+        join({{deviceOption().needed(), kClearFault}})},
        cmdInfo},
       {{"experiment", "record a random-PWM excitation on the device",
         "Plays the paper's random PWM (random levels held for random times) on the device and "
@@ -117,7 +124,8 @@ const std::vector<Command>& commands() {
                OptionSpec::number("duration", "S", "s", "60", 0.02, 3600, "length"),
                OptionSpec::number("amplitude", "PCT", "%", "60", 1, 100, "largest duty level"),
                OptionSpec::number("min-amplitude", "PCT", "%", "15", 0, 100,
-                                  "smallest duty level (at most --amplitude)")}})},
+                                  "smallest duty level (at most --amplitude)"),
+               kClearFault}})},
        cmdExperiment},
       {{"identify", "fit a state-space model to a recording (subspace + PEM)",
         "Identifies a continuous-time state-space model from an excitation recording and writes "
@@ -168,7 +176,8 @@ const std::vector<Command>& commands() {
                OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
                OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
                OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
-                                  "state estimate: the model alone, or corrected by the encoder")},
+                                  "state estimate: the model alone, or corrected by the encoder"),
+               kClearFault},
               referenceOptions(),
               mpcOptions()})},
        cmdTrack},
@@ -180,7 +189,8 @@ const std::vector<Command>& commands() {
                deviceOption("sim"),
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
                                   "run lengths: the paper's (4 min of device time), short (2 min, "
-                                  "for real-time devices), auto (short on QEMU)")}})},
+                                  "for real-time devices), auto (short on QEMU)"),
+               kClearFault}})},
        cmdReplicate,
        true},
       {{"flash", "write a firmware image to the board",
@@ -244,22 +254,6 @@ QJsonArray toJson(const Eigen::VectorXd& v) {
 // --- option groups to protocol settings ----------------------------------------------------
 
 bool mpcSettings(const ParsedOptions& o, proto::SetMpc& m, QString& error) {
-  if (o.integer("nc") > o.integer("np")) {
-    error = QStringLiteral("--nc (%1) must not exceed --np (%2)")
-                .arg(o.integer("nc"))
-                .arg(o.integer("np"));
-    return false;
-  }
-  if (o.number("umin") >= o.number("umax")) {
-    error = QStringLiteral("--umin (%1) must be below --umax (%2)")
-                .arg(o.number("umin"))
-                .arg(o.number("umax"));
-    return false;
-  }
-  if (o.number("weight-position") == 0 && o.number("weight-speed") == 0) {
-    error = QStringLiteral("at least one of --weight-position and --weight-speed must be > 0");
-    return false;
-  }
   m.np = static_cast<std::uint8_t>(o.integer("np"));
   m.nc = static_cast<std::uint8_t>(o.integer("nc"));
   m.rWeight = static_cast<float>(o.number("r"));
@@ -270,6 +264,21 @@ bool mpcSettings(const ParsedOptions& o, proto::SetMpc& m, QString& error) {
   m.duMin = static_cast<float>(-o.number("du"));
   m.duMax = static_cast<float>(o.number("du"));
   if (o.flag("preview")) m.flags |= proto::SetMpc::kFlagReferencePreview;
+  // The device's own check (protocol::check with its limits), reported under the option's name.
+  if (const proto::FieldError e = proto::check(m, proto::kDeviceLimits); !e.ok()) {
+    const QHash<proto::Field, QString> option{
+        {proto::Field::kNp, "--np"},
+        {proto::Field::kNc, "--nc"},
+        {proto::Field::kRWeight, "--r"},
+        {proto::Field::kOutputWeight, "--weight-position/--weight-speed"},
+        {proto::Field::kUMin, "--umin"},
+        {proto::Field::kUMax, "--umax"},
+        {proto::Field::kDuMin, "--du"},
+        {proto::Field::kDuMax, "--du"}};
+    error = QStringLiteral("%1: %2").arg(option.value(e.field, QStringLiteral("MPC")),
+                                         fieldErrorText(e));
+    return false;
+  }
   return true;
 }
 
@@ -342,6 +351,12 @@ int cmdSimulate(const ParsedOptions& o) {
 int cmdInfo(const ParsedOptions& o) {
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  const proto::FaultCode latch = link->deviceLatch();
+  if (latch != proto::FaultCode::kNone && o.flag("clear-fault")) {
+    if (Step s = armDevice(*link, true, progressLine); !s.ok()) return fail(s);
+  } else if (latch != proto::FaultCode::kNone) {
+    progressLine(armDevice(*link, false, progressLine).message);  // says so; info still answers
+  }
   const proto::HelloAck& h = link->deviceInfo();
   const QString hash = QString::fromLatin1(
       h.gitHash.data(), static_cast<qsizetype>(qstrnlen(h.gitHash.data(), h.gitHash.size())));
@@ -353,7 +368,10 @@ int cmdInfo(const ParsedOptions& o) {
       {"max_nx", h.maxNx},
       {"max_np", h.maxNp},
       {"max_nc", h.maxNc},
-      {"control_period_us", static_cast<double>(h.controlPeriodUs)}};
+      {"control_period_us", static_cast<double>(h.controlPeriodUs)},
+      {"latched", latch == proto::FaultCode::kNone || o.flag("clear-fault")
+                      ? QJsonValue()
+                      : QJsonValue(QString::fromLatin1(proto::faultName(latch)))}};
   emitResult(r,
              QStringLiteral(
                  "device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us")
@@ -380,6 +398,7 @@ int cmdExperiment(const ParsedOptions& o) {
                            QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
   if (Step s = runExperiment(*link, ex, out, progressLine); !s.ok()) return fail(s);
   emitResult(QJsonObject{{"recording", out},
                          {"seed", static_cast<double>(ex.seed)},
@@ -464,6 +483,7 @@ int cmdTrack(const ParsedOptions& o) {
                                                         : proto::EstimatorKind::kSensorless;
   std::unique_ptr<DeviceLink> link;
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);
   const QJsonObject m = trackingMetrics(samples, plan.reference, plan.model.ts);
@@ -561,6 +581,7 @@ int cmdReplicate(const ParsedOptions& o) {
                      : schedule == "short" ? ReplicateOptions::Schedule::kShort
                                            : ReplicateOptions::Schedule::kAuto;
   options.renderFigure = &motorlab::report::savePng;
+  options.clearFault = o.flag("clear-fault");
   QJsonObject metrics;
   if (Step s = replicate(o.text("device"), o.text("out"), options, progressLine, metrics); !s.ok())
     return fail(s);

@@ -19,6 +19,13 @@ RigPreview previewOnRig(const model::StateSpaceXd& discrete, const protocol::Set
     using M = std::decay_t<decltype(m)>;
     const QString name =
         QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType)));
+    if constexpr (requires { protocol::check(m, protocol::kWireLimits); }) {
+      // What the wire cannot carry is named by its field; the device's own limits it checks.
+      if (const protocol::FieldError fe = protocol::check(m, protocol::kWireLimits); !fe.ok()) {
+        out.error = QStringLiteral("%1 cannot be sent: %2").arg(name, fieldErrorText(fe));
+        return false;
+      }
+    }
     std::uint8_t frame[protocol::kMaxEncodedFrameSize];
     std::size_t size = 0;
     if (const protocol::Error e = protocol::encodeMessage(m, 0, frame, sizeof frame, size);
@@ -31,7 +38,7 @@ RigPreview previewOnRig(const model::StateSpaceXd& discrete, const protocol::Set
     if (host.command(m)) return true;
     out.error = host.nacks.size() > nacks
                     ? QStringLiteral("the device logic refused %1: %2")
-                          .arg(name, CommandSequence::nackReason(host.nacks.back()))
+                          .arg(name, nackReason(host.nacks.back()))
                     : QStringLiteral("the device logic did not answer %1").arg(name);
     return false;
   };

@@ -135,7 +135,8 @@ class KalmanEstimator {
     return Status::success();
   }
 
-  // Restarts from x0 (zero when empty) with the gain kept, e.g. at the start of a run.
+  // Restarts from x0 (zero when empty) with the gain of the last setup(): no Riccati solve, so
+  // it is cheap enough for the start of every run on the device.
   void reset(const StateVector& x0 = StateVector()) {
     if (!ready_) return;
     const int n = model_.nx();

@@ -26,10 +26,10 @@ constexpr std::array<std::uint16_t, 256> makeCrcTable() {
 constexpr std::array<std::uint16_t, 256> kCrcTable = makeCrcTable();
 
 constexpr const char* kErrorNames[] = {
-    "ok",         "unknown type",     "bad length",       "out of range",
-    "not finite", "exceeds capacity", "buffer too small", "payload too large",
-    "crc",        "framing",          "oversize",         "rejected",
-    "wrong mode",
+    "ok",         "unknown type",     "bad length",         "out of range",
+    "not finite", "exceeds capacity", "buffer too small",   "payload too large",
+    "crc",        "framing",          "oversize",           "rejected",
+    "wrong mode", "latched",          "fault still active",
 };
 static_assert(sizeof(kErrorNames) / sizeof(kErrorNames[0]) == static_cast<int>(Error::kCount),
               "every protocol Error needs a name");

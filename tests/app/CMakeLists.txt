@@ -21,6 +21,9 @@ if(TARGET motorlab_ident)
   target_link_libraries(test_app_runs PRIVATE motorlab_ident)
 endif()
 
+# E-STOP injected after every command of a run's configuration, 120 interleavings on SimLink.
+motorlab_add_qt_test(test_app_estop_race motorlab_app test_estop_race.cpp)
+
 # The flasher against fake st-flash / openocd / dfu-util scripts (no hardware, no real tools).
 motorlab_add_qt_test(test_app_flasher motorlab_flash test_flasher.cpp)
 
@@ -36,6 +39,11 @@ if(TARGET motorlab-cli)
   add_dependencies(test_app_cli_identify motorlab-cli)
   target_compile_definitions(test_app_cli_identify PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
                              MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
+  # A device latched across CLI runs (motorlab-sim on a pty): cleared only with --clear-fault.
+  motorlab_add_qt_test(test_app_cli_latch motorlab_app test_cli_latch.cpp)
+  add_dependencies(test_app_cli_latch motorlab-cli motorlab-sim)
+  target_compile_definitions(test_app_cli_latch PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
+                             MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
   motorlab_add_qt_test(test_app_replicate motorlab_app test_replicate.cpp)
   add_dependencies(test_app_replicate motorlab-cli)
   target_compile_definitions(test_app_replicate PRIVATE

@@ -37,19 +37,20 @@ class TestRigPreview : public QObject {
   }
 
   void aRefusedCommandIsNamedWithTheDevicesReason() {
-    proto::SetMpc noMoveWeight;
-    noMoveWeight.rWeight = 0.0f;  // the MPC's setup refuses R = 0
+    proto::SetMpc beyondTheDevice;
+    beyondTheDevice.np = 55;  // the wire carries Np <= 60, the device takes Np <= 50
     RigPreview p =
-        previewOnRig(motorlab::test::rigLinearModel(), noMoveWeight, {}, step(2.0f), 5.0);
+        previewOnRig(motorlab::test::rigLinearModel(), beyondTheDevice, {}, step(2.0f), 5.0);
     QVERIFY(!p.ok());
     QVERIFY(p.samples.empty());
     QVERIFY2(p.error.startsWith("the device logic refused SET_MPC: "), qPrintable(p.error));
+    QVERIFY2(p.error.contains("Np"), qPrintable(p.error));
     QVERIFY(!p.fault.has_value());
-    // One the protocol cannot carry is named without reaching the device.
+    // One the protocol cannot carry is named by its field without reaching the device.
     proto::SetMpc tooLong;
     tooLong.np = 200;
     p = previewOnRig(motorlab::test::rigLinearModel(), tooLong, {}, step(2.0f), 5.0);
-    QVERIFY2(p.error.startsWith("SET_MPC cannot be sent: "), qPrintable(p.error));
+    QVERIFY2(p.error.startsWith("SET_MPC cannot be sent: Np = 200"), qPrintable(p.error));
   }
 };
 

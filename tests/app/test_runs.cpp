@@ -115,14 +115,65 @@ class TestRuns : public QObject {
     QVERIFY(std::abs(run.samples().back().measuredPosition - 2.0f) < 0.15f);
     QTRY_COMPARE_WITH_TIMEOUT(link.device()->device().mode(), proto::Mode::kIdle, 2000);
 
-    plan.mpc.rWeight = 0.0f;  // the device's MPC refuses R = 0
+    // A model so unstable that the device's float MPC cannot predict it over Np: every field
+    // passes the host's check, the device refuses it (its MPC, loaded by the first run, is
+    // rebuilt on the new model as it arrives).
+    plan.model.A *= 5.0;
     done.clear();
     QVERIFY(run.startTracking(plan, dir.filePath("bad.csv"), {}, error));
     QVERIFY(done.wait(5000));
     outcome = done.at(0).at(0).value<RunOutcome>();
     QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
-    QVERIFY2(outcome.message.contains("SET_MPC") && outcome.message.contains("invalid argument"), qPrintable(outcome.message));
+    QVERIFY2(outcome.message.contains("the device refused SET_MODEL") &&
+                 outcome.message.contains("not finite"),
+             qPrintable(outcome.message));
     QCOMPARE(link.device()->board().duty(), 0.0f);
+    // R = 0 is refused before it is sent, with the field and the rule.
+    plan.model = motorlab::test::rigLinearModel();
+    plan.mpc.rWeight = 0.0f;
+    done.clear();
+    QVERIFY(run.startTracking(plan, dir.filePath("bad2.csv"), {}, error));
+    QVERIFY(done.wait(5000));
+    outcome = done.at(0).at(0).value<RunOutcome>();
+    QVERIFY2(outcome.message == QStringLiteral("cannot send SET_MPC: rWeight = 0: R > 0"),
+             qPrintable(outcome.message));
+  }
+
+  void aRunThatGetsAFaultRecordsTheCoastDownUntilTheWheelIsAtRest() {
+    QTemporaryDir dir;
+    SimLink link;
+    QVERIFY(openSim(link, 25.0));
+    QSignalSpy acks(&link, &DeviceLink::ackReceived);
+    QVERIFY(link.send(proto::SetLimits{0.5f, 0.0f}) >= 0);  // a 2 m step leaves a 0.5 m window
+    QVERIFY(acks.wait(2000));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    TrackPlan plan;
+    plan.model = motorlab::test::rigLinearModel();
+    plan.duration = 10.0;
+    QString error;
+    QVERIFY2(run.startTracking(plan, dir.filePath("window.csv"), {}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
+    QCOMPARE(outcome.message, QStringLiteral("device fault: position window"));
+    // The rows go on after the fault (the device idle, u = 0) until the wheel is at rest.
+    const auto& samples = run.samples();
+    QCOMPARE(outcome.rows, static_cast<qint64>(samples.size()));
+    const auto firstIdle = std::find_if(samples.begin(), samples.end(), [](const proto::Telemetry& t) {
+      return t.mode == proto::Mode::kIdle;
+    });
+    QVERIFY(firstIdle != samples.begin() && firstIdle != samples.end());
+    QVERIFY(std::abs(firstIdle->measuredSpeed) > 0.1f);  // still turning when it stopped
+    QVERIFY(std::distance(firstIdle, samples.end()) >= 5);
+    for (auto it = firstIdle; it != samples.end(); ++it) {
+      QCOMPARE(it->u, 0.0f);
+      QCOMPARE(it->latch, proto::FaultCode::kPositionWindow);
+    }
+    QVERIFY(std::abs(samples.back().measuredSpeed) < 1e-3f);
+    const auto data = motorlab::ident::readCsv(outcome.path.toStdString());
+    QVERIFY2(data.ok(), data.ok() ? "" : data.error().message.c_str());
+    QCOMPARE(static_cast<qint64>(data.value().size()), outcome.rows);
   }
 
   void streamedReferenceIsKeptAheadOfTheDeviceBeyondItsBuffer() {
