@@ -14,6 +14,11 @@ namespace {
 constexpr std::uint64_t kMaxUsPerTurn = 100000;
 // The smallest run: one poll slice of the simulated device.
 constexpr std::uint64_t kMinUsPerTurn = firmware::SimulatedDevice::kPollSliceUs;
+// Nor may it run more than this past the host's last write (1.5 heartbeat periods of device
+// time): the device and the host share one thread, so a host that is late (a loaded machine, a
+// replot) is a slow host, not a silent one, and the device waits for it instead of stopping on
+// link loss. Only the simulated cable (comm lost, drops, corruption) silences the link.
+constexpr std::uint64_t kMaxLeadOverHostUs = 150000;
 }
 
 SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
@@ -44,7 +49,7 @@ bool SimLink::openTransport(QString& error) {
   sim_ = std::move(sim);
   delayed_.clear();
   usDone_ = 0;
-  usRun_ = usAtValidFrame_ = 0;
+  usRun_ = usAtValidFrame_ = usAtHostWrite_ = 0;
   wall_.start();
   // Often enough that kMaxUsPerTurn keeps up with the time scale.
   pace_.start(std::clamp(static_cast<int>(100.0 / timeScale_ / 2.0), 1, 5));
@@ -79,6 +84,7 @@ QByteArray SimLink::applyFaults(const QByteArray& bytes) {
 
 bool SimLink::writeTransport(const QByteArray& bytes) {
   if (!sim_) return false;
+  usAtHostWrite_ = usRun_;  // the host is alive, whatever the cable does with its bytes
   if (commLost_) {
     faults_.bytesHeldByCommLost += static_cast<quint64>(bytes.size());
     return true;  // the cable is "cut": the write succeeds, nothing arrives
@@ -96,10 +102,14 @@ void SimLink::advance() {
   const double owed = due - usDone_;
   if (owed >= static_cast<double>(kMinUsPerTurn)) {
     const auto slices = static_cast<std::uint64_t>(owed) / kMinUsPerTurn;
-    const std::uint64_t run = std::min(slices * kMinUsPerTurn, kMaxUsPerTurn);
-    sim_->runFor(run);
+    const std::uint64_t hostLead = usAtHostWrite_ + kMaxLeadOverHostUs;
+    const std::uint64_t allowed = hostLead > usRun_ ? hostLead - usRun_ : 0;
+    const std::uint64_t run =
+        std::min({slices * kMinUsPerTurn, kMaxUsPerTurn, allowed / kMinUsPerTurn * kMinUsPerTurn});
+    if (run > 0) sim_->runFor(run);
     usRun_ += run;
-    usDone_ = owed > static_cast<double>(kMaxUsPerTurn) ? due : usDone_ + static_cast<double>(run);
+    // Time the device could not run (a stalled loop, a late host) is not repaid.
+    usDone_ = run < slices * kMinUsPerTurn ? due : usDone_ + static_cast<double>(run);
   }
 
   std::uint8_t buffer[4096];

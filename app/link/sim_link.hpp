@@ -3,7 +3,9 @@
 // times real time (1 = real time; tests run faster, and the heartbeat and loss timeout shrink
 // by the same factor so liveness means the same in device time). Each turn runs the device as
 // far as the wall clock says, to the millisecond of device time, so what the host writes is
-// stamped close to when it wrote it.
+// stamped close to when it wrote it, but never more than 150 ms of device time past the host's
+// last write: host and device share a thread, so a late host (a loaded machine) slows the
+// device down instead of looking like a lost link. Only the fault knobs silence the link.
 //
 // Fault knobs for tests, as QGroundControl's MockLink has: byte corruption and loss rates in
 // both directions, a delay on the device's bytes, and comm-lost (nothing passes either way).
@@ -78,6 +80,7 @@ class SimLink final : public DeviceLink {
   double usDone_ = 0;                 // device time the wall clock has paid for [µs]
   std::uint64_t usRun_ = 0;           // device time the device really ran [µs]
   std::uint64_t usAtValidFrame_ = 0;  // usRun_ at the last valid frame
+  std::uint64_t usAtHostWrite_ = 0;   // usRun_ at the host's last write
   double corruptRate_ = 0, dropRate_ = 0;
   int delayMs_ = 0;
   bool commLost_ = false;

@@ -102,7 +102,7 @@ class TestExperimentPage : public QObject {
     QVERIFY(find<QPushButton>(page, "abortButton")->isEnabled());
     QVERIFY(done.wait(30000));
     const auto outcome = done.at(0).at(0).value<RunOutcome>();
-    QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+    QVERIFY2(outcome.status == RunOutcome::Status::kCompleted, qPrintable(outcome.message));
     QCOMPARE(outcome.rows, 3000);
     QCOMPARE(ws.experiments(), QStringList{outcome.path});
     QVERIFY(outcome.path.startsWith(ws.session().root()));
