@@ -94,6 +94,40 @@ frames["LinkCounters"] = (0x88, 12, struct.pack("<7I", 100000, 3, 2, 17, 1, 4, 0
 # CONTROLLER_INFO seq 10: nx 2, ny 2, Np 30, Nc 4, 16 constraint rows, Ky (2), Kmpc (nx + ny).
 frames["ControllerInfo"] = (0x87, 10, bytes([2, 2, 30, 4]) + struct.pack("<H", 16) +
                             f32(0.75, 0.0) + f32(12.5, -3.25, 0.75, 0.0))
+# STOP seq 2: no payload.
+frames["Stop"] = (0x03, 2, b"")
+# SET_MODEL seq 13: nx 3, nu 1, ny 1 (nx != ny, so the array sizes nx*nx, nx*nu, ny*nx differ).
+frames["SetModelNx3Ny1"] = (0x05, 13, bytes([3, 1, 1]) + f32(0.02) +
+                            f32(1.0, 0.02, 0.0, 0.0, 0.95, 0.01, 0.0, -0.1, 0.8) +
+                            f32(0.0, 0.001, 0.05) + f32(1.0, 0.0, 0.5))
+# SET_MPC seq 14: Np 30, Nc 4, weights 1 and 0.05, R 0.1, u in [-80, 90] %, du in [-20, 25] %,
+# flags 3 (output bounds, preview), yMin (-3, -6), yMax (3, 6), 60 iterations, tolerance 1e-5.
+frames["SetMpc"] = (0x06, 14, bytes([30, 4]) + f32(1.0, 0.05, 0.1, -80.0, 90.0, -20.0, 25.0) +
+                    bytes([3]) + f32(-3.0, -6.0, 3.0, 6.0) + struct.pack("<H", 60) + f32(1e-5))
+# SET_ESTIMATOR seq 15: Kalman (1), Q 1e-3, R position 2e-6, R speed 0.05.
+frames["SetEstimator"] = (0x07, 15, bytes([1]) + f32(1e-3, 2e-6, 0.05))
+# START_EXCITATION seq 16: chirp (2), seed 0xDEADBEEF, 60 s, amplitude 60 %, min 20 %,
+# offset -10 %, hold 2..25, PRBS order 11, f0 0.1 Hz, f1 10 Hz, period 5 s, 4 steps, limit 1.5 m.
+frames["StartExcitation"] = (0x08, 16, bytes([2]) + struct.pack("<I", 0xDEADBEEF) +
+                             f32(60.0, 60.0, 20.0, -10.0) + struct.pack("<HHB", 2, 25, 11) +
+                             f32(0.1, 10.0, 5.0) + bytes([4]) + f32(1.5))
+# SET_REFERENCE seq 17: trapezoid (4), amplitude 2, offset -0.5, start 1, period 8, slope 0.75,
+# ramp 2.5, hold 1.5, 1200 samples.
+frames["SetReference"] = (0x09, 17, bytes([4]) + f32(2.0, -0.5, 1.0, 8.0, 0.75, 2.5, 1.5) +
+                          struct.pack("<I", 1200))
+# SET_TELEMETRY seq 18: 50 Hz, decimation 4.
+frames["SetTelemetry"] = (0x0B, 18, struct.pack("<HH", 50, 4))
+# GET_INFO seq 19: no payload.
+frames["GetInfo"] = (0x0C, 19, b"")
+# ACK seq 20: acknowledged seq 200 of type SET_MODEL.
+frames["Ack"] = (0x82, 20, bytes([200, 0x05]))
+# FAULT seq 21: link lost (1) in closed loop (3) at 987654321 us, 300 ms silent.
+frames["Fault"] = (0x85, 21, bytes([1, 3]) + struct.pack("<Q", 987654321) + f32(300.0))
+# LOG seq 22: warning (2), "model rejected: nx > 6".
+frames["Log"] = (0x86, 22, bytes([2]) + b"model rejected: nx > 6")
+# CONTROLLER_INFO seq 23: nx 3, ny 1, Np 30, Nc 4, 8 constraint rows, Ky (1), Kmpc (nx + ny).
+frames["ControllerInfoNx3Ny1"] = (0x87, 23, bytes([3, 1, 30, 4]) + struct.pack("<H", 8) +
+                                  f32(0.5) + f32(10.0, -2.0, 0.25, 0.5))
 # A raw frame with a 252-byte payload and no zero: the 0xFF COBS code, then a longer tail.
 frames["Long"] = (0x7E, 0x11, bytes((i % 255) + 1 for i in range(252)))
 

@@ -220,13 +220,32 @@ TEST(Frame, RefusesOversizedPayloadAndSmallBuffers) {
 
 // ---- Golden frames from the independent generator ----------------------------------------------
 
-TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
-  EXPECT_EQ(wire(p::Hello{}, golden::kHelloSeq),
-            Bytes(std::begin(golden::kHelloWire), std::end(golden::kHelloWire)));
-  EXPECT_EQ(wire(p::Heartbeat{}, golden::kHeartbeatSeq),
-            Bytes(std::begin(golden::kHeartbeatWire), std::end(golden::kHeartbeatWire)));
-  EXPECT_EQ(wire(p::SetMode{p::Mode::kClosedLoop, 12.5f}, golden::kSetModeSeq),
-            Bytes(std::begin(golden::kSetModeWire), std::end(golden::kSetModeWire)));
+namespace {
+
+// A message encodes to the generator's bytes, and those bytes decode back to the message.
+template <typename M, std::size_t N>
+void expectGolden(const M& m, std::uint8_t seq, const std::uint8_t (&golden)[N]) {
+  const Bytes expected(std::begin(golden), std::end(golden));
+  EXPECT_EQ(wire(m, seq), expected) << p::messageTypeName(static_cast<std::uint8_t>(M::kType));
+  p::StreamDecoder d;
+  const auto frames = decodeAll(d, expected);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].seq, seq);
+  const p::Frame f{frames[0].type, frames[0].seq, frames[0].payload.data(),
+                   frames[0].payload.size()};
+  M back{};
+  ASSERT_EQ(p::decodeMessage(f, back), p::Error::kOk)
+      << p::messageTypeName(static_cast<std::uint8_t>(M::kType));
+  EXPECT_TRUE(back == m) << p::messageTypeName(static_cast<std::uint8_t>(M::kType));
+}
+
+}  // namespace
+
+TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
+  expectGolden(p::Hello{}, golden::kHelloSeq, golden::kHelloWire);
+  expectGolden(p::Heartbeat{}, golden::kHeartbeatSeq, golden::kHeartbeatWire);
+  expectGolden(p::Stop{}, golden::kStopSeq, golden::kStopWire);
+  expectGolden(p::SetMode{p::Mode::kClosedLoop, 12.5f}, golden::kSetModeSeq, golden::kSetModeWire);
 
   p::SetModel model;
   model.nx = 2;
@@ -235,8 +254,55 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   model.a = {1.0f, 0.02f, 0.0f, 0.9f};
   model.b = {0.001f, 0.05f};
   model.c = {1.0f, 0.0f, 0.0f, 1.0f};
-  EXPECT_EQ(wire(model, golden::kSetModelSeq),
-            Bytes(std::begin(golden::kSetModelWire), std::end(golden::kSetModelWire)));
+  expectGolden(model, golden::kSetModelSeq, golden::kSetModelWire);
+  p::SetModel model31;
+  model31.nx = 3;
+  model31.ny = 1;
+  model31.ts = 0.02f;
+  model31.a = {1.0f, 0.02f, 0.0f, 0.0f, 0.95f, 0.01f, 0.0f, -0.1f, 0.8f};
+  model31.b = {0.0f, 0.001f, 0.05f};
+  model31.c = {1.0f, 0.0f, 0.5f};
+  expectGolden(model31, golden::kSetModelNx3Ny1Seq, golden::kSetModelNx3Ny1Wire);
+
+  p::SetMpc mpc;
+  mpc.np = 30;
+  mpc.nc = 4;
+  mpc.outputWeight = {1.0f, 0.05f};
+  mpc.rWeight = 0.1f;
+  mpc.uMin = -80.0f;
+  mpc.uMax = 90.0f;
+  mpc.duMin = -20.0f;
+  mpc.duMax = 25.0f;
+  mpc.flags = p::SetMpc::kFlagOutputBounds | p::SetMpc::kFlagReferencePreview;
+  mpc.yMin = {-3.0f, -6.0f};
+  mpc.yMax = {3.0f, 6.0f};
+  mpc.maxIterations = 60;
+  mpc.tolerance = 1e-5f;
+  expectGolden(mpc, golden::kSetMpcSeq, golden::kSetMpcWire);
+
+  expectGolden(p::SetEstimator{p::EstimatorKind::kKalman, 1e-3f, 2e-6f, 0.05f},
+               golden::kSetEstimatorSeq, golden::kSetEstimatorWire);
+
+  p::StartExcitation ex;
+  ex.kind = p::ExcitationKind::kChirp;
+  ex.seed = 0xDEADBEEF;
+  ex.duration = 60.0f;
+  ex.amplitude = 60.0f;
+  ex.minAmplitude = 20.0f;
+  ex.offset = -10.0f;
+  ex.holdMin = 2;
+  ex.holdMax = 25;
+  ex.prbsOrder = 11;
+  ex.f0 = 0.1f;
+  ex.f1 = 10.0f;
+  ex.period = 5.0f;
+  ex.steps = 4;
+  ex.positionLimit = 1.5f;
+  expectGolden(ex, golden::kStartExcitationSeq, golden::kStartExcitationWire);
+
+  expectGolden(p::SetReference{p::ReferenceKind::kTrapezoid, 2.0f, -0.5f, 1.0f, 8.0f, 0.75f, 2.5f,
+                               1.5f, 1200},
+               golden::kSetReferenceSeq, golden::kSetReferenceWire);
 
   p::SetpointChunk chunk;
   chunk.startIndex = 1000;
@@ -244,11 +310,34 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   chunk.samples[0] = 0.0f;
   chunk.samples[1] = 0.5f;
   chunk.samples[2] = -2.0f;
-  EXPECT_EQ(wire(chunk, golden::kSetpointChunkSeq),
-            Bytes(std::begin(golden::kSetpointChunkWire), std::end(golden::kSetpointChunkWire)));
+  expectGolden(chunk, golden::kSetpointChunkSeq, golden::kSetpointChunkWire);
 
-  EXPECT_EQ(wire(p::Nack{42, 0x05, p::Error::kExceedsCapacity, 4}, golden::kNackSeq),
-            Bytes(std::begin(golden::kNackWire), std::end(golden::kNackWire)));
+  expectGolden(p::SetTelemetry{50, 4}, golden::kSetTelemetrySeq, golden::kSetTelemetryWire);
+  expectGolden(p::GetInfo{}, golden::kGetInfoSeq, golden::kGetInfoWire);
+  expectGolden(p::ClearFault{}, golden::kClearFaultSeq, golden::kClearFaultWire);
+  expectGolden(p::SetLimits{1.5f, 0.25f}, golden::kSetLimitsSeq, golden::kSetLimitsWire);
+
+  p::HelloAck hello;
+  hello.protocolVersion = 2;
+  hello.fwMinor = 2;
+  std::memcpy(hello.gitHash.data(), "abcd1234", 8);
+  hello.board = p::Board::kStm32f407Disco;
+  hello.maxNx = 6;
+  hello.maxNy = 2;
+  hello.maxNp = 50;
+  hello.maxNc = 6;
+  hello.setpointBuffer = 256;
+  hello.controlPeriodUs = 20000;
+  hello.maxTelemetryRateHz = 50;
+  hello.maxIterations = 60;
+  hello.latch = p::FaultCode::kEstop;
+  expectGolden(hello, golden::kHelloAckSeq, golden::kHelloAckWire);
+
+  expectGolden(p::Ack{200, 0x05}, golden::kAckSeq, golden::kAckWire);
+  expectGolden(p::Nack{42, 0x05, p::Error::kExceedsCapacity, 4}, golden::kNackSeq,
+               golden::kNackWire);
+  expectGolden(p::Nack{7, 0x04, p::Error::kLatched, 1}, golden::kNackLatchedSeq,
+               golden::kNackLatchedWire);
 
   p::Telemetry t;
   t.timeUs = 123456789012ull;
@@ -265,33 +354,17 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   t.solveTimeUs = 35;
   t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded | p::flags::kLatched;
   t.latch = p::FaultCode::kOverrun;
-  EXPECT_EQ(wire(t, golden::kTelemetrySeq),
-            Bytes(std::begin(golden::kTelemetryWire), std::end(golden::kTelemetryWire)));
+  expectGolden(t, golden::kTelemetrySeq, golden::kTelemetryWire);
 
-  EXPECT_EQ(wire(p::ClearFault{}, golden::kClearFaultSeq),
-            Bytes(std::begin(golden::kClearFaultWire), std::end(golden::kClearFaultWire)));
-  EXPECT_EQ(wire(p::SetLimits{1.5f, 0.25f}, golden::kSetLimitsSeq),
-            Bytes(std::begin(golden::kSetLimitsWire), std::end(golden::kSetLimitsWire)));
-  p::HelloAck hello;
-  hello.protocolVersion = 2;
-  hello.fwMinor = 2;
-  std::memcpy(hello.gitHash.data(), "abcd1234", 8);
-  hello.board = p::Board::kStm32f407Disco;
-  hello.maxNx = 6;
-  hello.maxNy = 2;
-  hello.maxNp = 50;
-  hello.maxNc = 6;
-  hello.setpointBuffer = 256;
-  hello.controlPeriodUs = 20000;
-  hello.maxTelemetryRateHz = 50;
-  hello.maxIterations = 60;
-  hello.latch = p::FaultCode::kEstop;
-  EXPECT_EQ(wire(hello, golden::kHelloAckSeq),
-            Bytes(std::begin(golden::kHelloAckWire), std::end(golden::kHelloAckWire)));
-  EXPECT_EQ(wire(p::Nack{7, 0x04, p::Error::kLatched, 1}, golden::kNackLatchedSeq),
-            Bytes(std::begin(golden::kNackLatchedWire), std::end(golden::kNackLatchedWire)));
-  EXPECT_EQ(wire(p::LinkCountersReport{100000, 3, 2, 17, 1, 4, 0}, golden::kLinkCountersSeq),
-            Bytes(std::begin(golden::kLinkCountersWire), std::end(golden::kLinkCountersWire)));
+  expectGolden(p::Fault{p::FaultCode::kLinkLost, p::Mode::kClosedLoop, 987654321ull, 300.0f},
+               golden::kFaultSeq, golden::kFaultWire);
+
+  p::Log log;
+  log.level = p::LogLevel::kWarning;
+  const char* text = "model rejected: nx > 6";
+  log.length = static_cast<std::uint8_t>(std::strlen(text));
+  std::memcpy(log.text.data(), text, log.length);
+  expectGolden(log, golden::kLogSeq, golden::kLogWire);
 
   p::ControllerInfo info;
   info.nx = 2;
@@ -303,8 +376,22 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   info.kmpc[0] = 12.5f;
   info.kmpc[1] = -3.25f;
   info.kmpc[2] = 0.75f;
-  EXPECT_EQ(wire(info, golden::kControllerInfoSeq),
-            Bytes(std::begin(golden::kControllerInfoWire), std::end(golden::kControllerInfoWire)));
+  expectGolden(info, golden::kControllerInfoSeq, golden::kControllerInfoWire);
+  p::ControllerInfo info31;
+  info31.nx = 3;
+  info31.ny = 1;
+  info31.np = 30;
+  info31.nc = 4;
+  info31.constraints = 8;
+  info31.ky[0] = 0.5f;
+  info31.kmpc[0] = 10.0f;
+  info31.kmpc[1] = -2.0f;
+  info31.kmpc[2] = 0.25f;
+  info31.kmpc[3] = 0.5f;
+  expectGolden(info31, golden::kControllerInfoNx3Ny1Seq, golden::kControllerInfoNx3Ny1Wire);
+
+  expectGolden(p::LinkCountersReport{100000, 3, 2, 17, 1, 4, 0}, golden::kLinkCountersSeq,
+               golden::kLinkCountersWire);
 }
 
 TEST(Golden, LongFrameUsesTheFullCobsBlock) {
