@@ -1,29 +1,13 @@
 #include "core/protocol/messages.hpp"
 
 #include <cmath>
+#include <cstddef>
 #include <limits>
+#include <type_traits>
+
+#include "core/protocol/layout.hpp"
 
 namespace motorlab::protocol {
-
-namespace {
-
-bool finite(float x) { return std::isfinite(x); }
-
-template <typename E>
-bool enumInRange(E e) {
-  return static_cast<std::uint8_t>(e) < static_cast<std::uint8_t>(E::kCount);
-}
-
-bool dutyInRange(float d) { return finite(d) && d >= -kMaxDuty && d <= kMaxDuty; }
-
-// Reads an enum byte and range-checks it.
-template <typename E>
-bool readEnum(Reader& r, E& e) {
-  e = static_cast<E>(r.u8());
-  return enumInRange(e);
-}
-
-}  // namespace
 
 const char* messageTypeName(std::uint8_t type) {
   switch (static_cast<MessageType>(type)) {
@@ -123,6 +107,40 @@ const char* fieldName(Field f) {
       "speedNoise",
       "positionWindow",
       "maxDivergence",
+      "mode",
+      "duty",
+      "duration",
+      "amplitude",
+      "minAmplitude",
+      "offset",
+      "holdMin",
+      "holdMax",
+      "prbsOrder",
+      "f0",
+      "f1",
+      "period",
+      "steps",
+      "positionLimit",
+      "start",
+      "slope",
+      "rampTime",
+      "holdTime",
+      "count",
+      "samples",
+      "decimation",
+      "board",
+      "maxNx",
+      "maxNy",
+      "maxNp",
+      "maxNc",
+      "controlPeriodUs",
+      "latch",
+      "code",
+      "modeBefore",
+      "u",
+      "level",
+      "ky",
+      "kmpc",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -141,686 +159,455 @@ DeviceLimits limitsOf(const HelloAck& info) {
   return l;
 }
 
+// ---- The payloads -------------------------------------------------------------------------------
+//
+// Each message's fields in wire order, described once (layout.hpp); the rules that relate two
+// fields follow its table as code. MOTORLAB_DEFINE_MESSAGE derives check, validate, write and
+// read from them and asserts the payload size the README's table gives (at most, for the
+// variable ones).
+
 namespace {
 
-FieldError fieldError(Error code, Field field, const char* rule, float value, float min = 0.0f,
-                      float max = 0.0f) {
+using layout::capacity;
+using layout::countOf;
+using layout::duty;
+using layout::FieldSpec;
+using layout::finite;
+using layout::flagsIn;
+using layout::known;
+using layout::Limit;
+using layout::negative;
+using layout::none;
+using layout::nonNegative;
+using layout::nonZero;
+using layout::percent;
+using layout::positive;
+using layout::productOf;
+using layout::range;
+using layout::restOfPayload;
+using layout::sumOf;
+
+constexpr layout::Fields kNoFields{};
+
+FieldError refuse(Error code, Field field, const char* rule, float value, float min = 0.0f,
+                  float max = 0.0f) {
   FieldError e;
   e.code = code;
   e.field = field;
-  e.rule = rule;
+  e.rule = layout::ruleText(rule);
   e.value = value;
   e.min = min;
   e.max = max;
   return e;
 }
 
-// An integer size in [1, limit]; above the wire maximum or the device's is "exceeds capacity".
-FieldError checkCount(unsigned value, unsigned limit, Field field, const char* rule) {
-  if (value >= 1 && value <= limit) return {};
-  return fieldError(value == 0 ? Error::kOutOfRange : Error::kExceedsCapacity, field, rule,
-                    static_cast<float>(value), 1.0f, static_cast<float>(limit));
-}
-
-FieldError checkFinite(float value, Field field) {
-  if (finite(value)) return {};
-  return fieldError(Error::kNotFinite, field, "finite", value);
-}
-
-FieldError checkNonNegative(float value, Field field, const char* rule) {
-  if (!finite(value)) return fieldError(Error::kNotFinite, field, rule, value);
-  if (value < 0.0f) return fieldError(Error::kOutOfRange, field, rule, value);
+// Messages whose fields are independent of each other.
+template <typename M>
+FieldError related(const M&, const DeviceLimits&) {
   return {};
 }
 
 }  // namespace
 
+#define MOTORLAB_DEFINE_MESSAGE(M, FIELDS, PAYLOAD_BYTES)                                 \
+  static_assert(std::is_trivially_copyable_v<M> && std::is_standard_layout_v<M>);         \
+  static_assert(layout::sizeAtCapacity(FIELDS) == (PAYLOAD_BYTES), #M "'s payload size"); \
+  static_assert(layout::sizeAtCapacity(FIELDS) <= kMaxPayloadSize);                       \
+  FieldError check(const M& m, const DeviceLimits& limits) {                              \
+    const FieldError e = layout::check(FIELDS, &m, limits);                               \
+    return e.ok() ? related(m, limits) : e;                                               \
+  }                                                                                       \
+  Error validate(const M& m) {                                                            \
+    return check(m, kWireLimits).code;                                                    \
+  }                                                                                       \
+  void write(Writer& w, const M& m) {                                                     \
+    layout::write(w, FIELDS, &m);                                                         \
+  }                                                                                       \
+  FieldError read(const std::uint8_t* payload, std::size_t size, M& m) {                  \
+    m = M{};                                                                              \
+    const FieldError e = layout::read(payload, size, FIELDS, &m);                         \
+    return e.ok() ? related(m, kWireLimits) : e;                                          \
+  }
+
 // ---- Messages without payload ------------------------------------------------------------------
 
-#define MOTORLAB_EMPTY_MESSAGE(M)                 \
-  Error validate(const M&) { return Error::kOk; } \
-  void write(Writer&, const M&) {}                \
-  Error read(Reader&, M&) { return Error::kOk; }
-
-MOTORLAB_EMPTY_MESSAGE(Heartbeat)
-MOTORLAB_EMPTY_MESSAGE(Stop)
-MOTORLAB_EMPTY_MESSAGE(GetInfo)
-MOTORLAB_EMPTY_MESSAGE(ClearFault)
-
-#undef MOTORLAB_EMPTY_MESSAGE
+MOTORLAB_DEFINE_MESSAGE(Heartbeat, kNoFields, 0)
+MOTORLAB_DEFINE_MESSAGE(Stop, kNoFields, 0)
+MOTORLAB_DEFINE_MESSAGE(GetInfo, kNoFields, 0)
+MOTORLAB_DEFINE_MESSAGE(ClearFault, kNoFields, 0)
 
 // ---- HELLO -------------------------------------------------------------------------------------
 
-Error validate(const Hello&) { return Error::kOk; }  // any version: the device answers with its own
-void write(Writer& w, const Hello& m) { w.u16(m.protocolVersion); }
-Error read(Reader& r, Hello& m) {
-  m.protocolVersion = r.u16();
-  return Error::kOk;
-}
+namespace {
+// Any version: the device answers with its own and the host decides.
+constexpr FieldSpec kHello[] = {
+    MOTORLAB_FIELD(Hello, protocolVersion, Field::kNone, none()),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(Hello, kHello, 2)
 
 // ---- SET_MODE ----------------------------------------------------------------------------------
 
-Error validate(const SetMode& m) {
-  if (!enumInRange(m.mode)) return Error::kOutOfRange;
-  if (!finite(m.duty)) return Error::kNotFinite;
-  if (!dutyInRange(m.duty)) return Error::kOutOfRange;
-  return Error::kOk;
-}
-void write(Writer& w, const SetMode& m) {
-  w.u8(static_cast<std::uint8_t>(m.mode));
-  w.f32(m.duty);
-}
-Error read(Reader& r, SetMode& m) {
-  m.mode = static_cast<Mode>(r.u8());
-  m.duty = r.f32();
-  return Error::kOk;
-}
+namespace {
+constexpr FieldSpec kSetMode[] = {
+    MOTORLAB_FIELD(SetMode, mode, Field::kMode,
+                   known<Mode>("idle, open loop, excitation or closed loop")),
+    MOTORLAB_FIELD(SetMode, duty, Field::kDuty, duty("-100 <= duty <= 100 [%]")),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetMode, kSetMode, 5)
 
 // ---- SET_MODEL ---------------------------------------------------------------------------------
 
 namespace {
-// The sizes alone, before they index the arrays.
-FieldError checkModelDims(const SetModel& m, const DeviceLimits& limits) {
-  if (FieldError e = checkCount(m.nx, limits.maxNx, Field::kNx, "1 <= nx <= maxNx"); !e.ok()) {
-    return e;
-  }
-  if (m.nu != kNu) {
-    return fieldError(Error::kOutOfRange, Field::kInputs, "nu = 1 (the duty)", m.nu, 1.0f, 1.0f);
-  }
-  return checkCount(m.ny, limits.maxNy, Field::kNy, "1 <= ny <= maxNy");
-}
-}  // namespace
+constexpr std::uint8_t kModelNx = MOTORLAB_COUNT(SetModel, nx);
+constexpr std::uint8_t kModelNu = MOTORLAB_COUNT(SetModel, nu);
+constexpr std::uint8_t kModelNy = MOTORLAB_COUNT(SetModel, ny);
+constexpr FieldSpec kSetModel[] = {
+    MOTORLAB_FIELD(SetModel, nx, Field::kNx, capacity(Limit::kMaxNx, "1 <= nx <= maxNx")),
+    MOTORLAB_FIELD(SetModel, nu, Field::kInputs, range(kNu, kNu, "nu = 1 (the duty)")),
+    MOTORLAB_FIELD(SetModel, ny, Field::kNy, capacity(Limit::kMaxNy, "1 <= ny <= maxNy")),
+    MOTORLAB_FIELD(SetModel, ts, Field::kTs, positive("ts > 0 [s]")),
+    MOTORLAB_FIELD(SetModel, a, Field::kA, finite(), productOf(kModelNx, kModelNx)),
+    MOTORLAB_FIELD(SetModel, b, Field::kB, finite(), productOf(kModelNx, kModelNu)),
+    MOTORLAB_FIELD(SetModel, c, Field::kC, finite(), productOf(kModelNy, kModelNx)),
+};
 
-FieldError check(const SetModel& m, const DeviceLimits& limits) {
-  if (FieldError e = checkModelDims(m, limits); !e.ok()) return e;
-  if (!finite(m.ts)) return fieldError(Error::kNotFinite, Field::kTs, "ts > 0, finite", m.ts);
-  if (!(m.ts > 0.0f)) return fieldError(Error::kOutOfRange, Field::kTs, "ts > 0", m.ts);
-  if (limits.controlPeriodUs != 0) {
-    // The device runs the model once per control period: it must be sampled at that period.
-    const float period = static_cast<float>(limits.controlPeriodUs) * 1e-6f;
-    if (std::fabs(m.ts - period) > 1e-6f) {
-      return fieldError(Error::kOutOfRange, Field::kTs, "ts = the device's control period", m.ts,
-                        period, period);
-    }
-  }
-  const std::size_t nx = m.nx;
-  for (std::size_t i = 0; i < nx * nx; ++i) {
-    if (FieldError e = checkFinite(m.a[i], Field::kA); !e.ok()) return e;
-  }
-  for (std::size_t i = 0; i < nx * kNu; ++i) {
-    if (FieldError e = checkFinite(m.b[i], Field::kB); !e.ok()) return e;
-  }
-  for (std::size_t i = 0; i < m.ny * nx; ++i) {
-    if (FieldError e = checkFinite(m.c[i], Field::kC); !e.ok()) return e;
+FieldError related(const SetModel& m, const DeviceLimits& limits) {
+  if (limits.controlPeriodUs == 0) return {};
+  // The device runs the model once per control period: it must be sampled at that period.
+  const float period = static_cast<float>(limits.controlPeriodUs) * 1e-6f;
+  if (std::fabs(m.ts - period) > 1e-6f) {
+    return refuse(Error::kOutOfRange, Field::kTs, "ts = the device's control period", m.ts, period,
+                  period);
   }
   return {};
 }
-Error validate(const SetModel& m) {
-  return check(m, kWireLimits).code;
-}
-void write(Writer& w, const SetModel& m) {
-  w.u8(m.nx);
-  w.u8(m.nu);
-  w.u8(m.ny);
-  w.f32(m.ts);
-  const std::size_t nx = m.nx;
-  for (std::size_t i = 0; i < nx * nx; ++i) w.f32(m.a[i]);
-  for (std::size_t i = 0; i < nx * kNu; ++i) w.f32(m.b[i]);
-  for (std::size_t i = 0; i < m.ny * nx; ++i) w.f32(m.c[i]);
-}
-Error read(Reader& r, SetModel& m) {
-  m = SetModel{};
-  m.nx = r.u8();
-  m.nu = r.u8();
-  m.ny = r.u8();
-  if (!r.ok()) return Error::kBadLength;
-  // Check the sizes before they index the arrays.
-  if (const FieldError e = checkModelDims(m, kWireLimits); !e.ok()) return e.code;
-  m.ts = r.f32();
-  const std::size_t nx = m.nx;
-  for (std::size_t i = 0; i < nx * nx; ++i) m.a[i] = r.f32();
-  for (std::size_t i = 0; i < nx * kNu; ++i) m.b[i] = r.f32();
-  for (std::size_t i = 0; i < m.ny * nx; ++i) m.c[i] = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetModel, kSetModel,
+                        3 + 4 + 4 * (kMaxNx * kMaxNx + kMaxNx * kNu + kMaxNy * kMaxNx))
 
 // ---- SET_MPC -----------------------------------------------------------------------------------
 
-FieldError check(const SetMpc& m, const DeviceLimits& limits) {
-  if (FieldError e = checkCount(m.np, limits.maxNp, Field::kNp, "1 <= Np <= maxNp"); !e.ok()) {
-    return e;
-  }
-  const unsigned ncLimit = m.np < limits.maxNc ? m.np : limits.maxNc;
-  if (m.nc == 0 || m.nc > ncLimit) {
-    // Nc above the device's maximum is a capacity error; Nc above Np a range error.
-    const Error code = m.nc > limits.maxNc ? Error::kExceedsCapacity : Error::kOutOfRange;
-    return fieldError(code, Field::kNc, "1 <= Nc <= min(Np, maxNc)", m.nc, 1.0f,
-                      static_cast<float>(ncLimit));
-  }
-  for (float w : m.outputWeight) {
-    if (FieldError e = checkNonNegative(w, Field::kOutputWeight, "each >= 0, one > 0"); !e.ok()) {
-      return e;
-    }
+namespace {
+constexpr const char* kNcRule = "1 <= Nc <= min(Np, maxNc)";
+constexpr const char* kOutputWeightRule = "each >= 0, one > 0";
+constexpr const char* kUMinRule = "-100 <= uMin < uMax [%]";
+constexpr const char* kYBoundsRule = "yMin <= yMax";
+constexpr FieldSpec kSetMpc[] = {
+    MOTORLAB_FIELD(SetMpc, np, Field::kNp, capacity(Limit::kMaxNp, "1 <= Np <= maxNp")),
+    MOTORLAB_FIELD(SetMpc, nc, Field::kNc, capacity(Limit::kMaxNc, kNcRule)),
+    MOTORLAB_FIELD(SetMpc, outputWeight, Field::kOutputWeight, nonNegative(kOutputWeightRule)),
+    MOTORLAB_FIELD(SetMpc, rWeight, Field::kRWeight, positive("R > 0")),
+    MOTORLAB_FIELD(SetMpc, uMin, Field::kUMin, duty(kUMinRule)),
+    MOTORLAB_FIELD(SetMpc, uMax, Field::kUMax, duty("uMin < uMax <= 100 [%]")),
+    MOTORLAB_FIELD(SetMpc, duMin, Field::kDuMin, negative("duMin < 0 [%/sample]")),
+    MOTORLAB_FIELD(SetMpc, duMax, Field::kDuMax, positive("duMax > 0 [%/sample]")),
+    MOTORLAB_FIELD(SetMpc, flags, Field::kFlags,
+                   flagsIn(SetMpc::kKnownFlags, "output bounds | reference preview")),
+    MOTORLAB_FIELD(SetMpc, yMin, Field::kYMin, finite(kYBoundsRule)),
+    MOTORLAB_FIELD(SetMpc, yMax, Field::kYMax, finite(kYBoundsRule)),
+    MOTORLAB_FIELD(SetMpc, maxIterations, Field::kMaxIterations,
+                   capacity(Limit::kMaxIterations, "1 <= maxIterations <= the device's cap")),
+    MOTORLAB_FIELD(SetMpc, tolerance, Field::kTolerance, positive("tolerance > 0")),
+};
+
+FieldError related(const SetMpc& m, const DeviceLimits& limits) {
+  if (m.nc > m.np) {
+    const unsigned ncLimit = m.np < limits.maxNc ? m.np : limits.maxNc;
+    return refuse(Error::kOutOfRange, Field::kNc, kNcRule, m.nc, 1.0f, static_cast<float>(ncLimit));
   }
   if (!(m.outputWeight[0] > 0.0f) && !(m.outputWeight[1] > 0.0f)) {
-    return fieldError(Error::kOutOfRange, Field::kOutputWeight, "each >= 0, one > 0", 0.0f);
+    return refuse(Error::kOutOfRange, Field::kOutputWeight, kOutputWeightRule, 0.0f);
   }
-  if (!finite(m.rWeight)) return fieldError(Error::kNotFinite, Field::kRWeight, "R > 0", m.rWeight);
-  if (!(m.rWeight > 0.0f))
-    return fieldError(Error::kOutOfRange, Field::kRWeight, "R > 0", m.rWeight);
-  const float bounds[] = {m.uMin, m.uMax, m.duMin, m.duMax};
-  const Field boundFields[] = {Field::kUMin, Field::kUMax, Field::kDuMin, Field::kDuMax};
-  for (int i = 0; i < 4; ++i) {
-    if (FieldError e = checkFinite(bounds[i], boundFields[i]); !e.ok()) return e;
+  if (!(m.uMin < m.uMax)) {
+    return refuse(Error::kOutOfRange, Field::kUMin, kUMinRule, m.uMin, -kMaxDuty, m.uMax);
   }
-  if (m.uMin < -kMaxDuty || !(m.uMin < m.uMax)) {
-    return fieldError(Error::kOutOfRange, Field::kUMin, "-100 <= uMin < uMax [%]", m.uMin,
-                      -kMaxDuty, m.uMax);
-  }
-  if (m.uMax > kMaxDuty) {
-    return fieldError(Error::kOutOfRange, Field::kUMax, "uMin < uMax <= 100 [%]", m.uMax, m.uMin,
-                      kMaxDuty);
-  }
-  if (!(m.duMin < 0.0f)) {
-    return fieldError(Error::kOutOfRange, Field::kDuMin, "duMin < 0 [%/sample]", m.duMin);
-  }
-  if (!(m.duMax > 0.0f)) {
-    return fieldError(Error::kOutOfRange, Field::kDuMax, "duMax > 0 [%/sample]", m.duMax);
-  }
-  if ((m.flags & ~SetMpc::kKnownFlags) != 0) {
-    return fieldError(Error::kOutOfRange, Field::kFlags, "output bounds | reference preview",
-                      m.flags);
-  }
-  for (std::size_t i = 0; i < kMaxNy; ++i) {
-    if (FieldError e = checkFinite(m.yMin[i], Field::kYMin); !e.ok()) return e;
-    if (FieldError e = checkFinite(m.yMax[i], Field::kYMax); !e.ok()) return e;
-    if ((m.flags & SetMpc::kFlagOutputBounds) != 0 && m.yMin[i] > m.yMax[i]) {
-      return fieldError(Error::kOutOfRange, Field::kYMin, "yMin <= yMax", m.yMin[i],
-                        -std::numeric_limits<float>::infinity(), m.yMax[i]);
+  if ((m.flags & SetMpc::kFlagOutputBounds) != 0) {
+    for (std::size_t i = 0; i < kMaxNy; ++i) {
+      if (m.yMin[i] > m.yMax[i]) {
+        return refuse(Error::kOutOfRange, Field::kYMin, kYBoundsRule, m.yMin[i],
+                      -std::numeric_limits<float>::infinity(), m.yMax[i]);
+      }
     }
-  }
-  if (m.maxIterations == 0 || m.maxIterations > limits.maxIterations) {
-    return fieldError(m.maxIterations == 0 ? Error::kOutOfRange : Error::kExceedsCapacity,
-                      Field::kMaxIterations, "1 <= maxIterations <= the device's cap",
-                      m.maxIterations, 1.0f, static_cast<float>(limits.maxIterations));
-  }
-  if (!finite(m.tolerance)) {
-    return fieldError(Error::kNotFinite, Field::kTolerance, "tolerance > 0", m.tolerance);
-  }
-  if (!(m.tolerance > 0.0f)) {
-    return fieldError(Error::kOutOfRange, Field::kTolerance, "tolerance > 0", m.tolerance);
   }
   return {};
 }
-Error validate(const SetMpc& m) {
-  return check(m, kWireLimits).code;
-}
-void write(Writer& w, const SetMpc& m) {
-  w.u8(m.np);
-  w.u8(m.nc);
-  w.f32(m.outputWeight[0]);
-  w.f32(m.outputWeight[1]);
-  w.f32(m.rWeight);
-  w.f32(m.uMin);
-  w.f32(m.uMax);
-  w.f32(m.duMin);
-  w.f32(m.duMax);
-  w.u8(m.flags);
-  w.f32(m.yMin[0]);
-  w.f32(m.yMin[1]);
-  w.f32(m.yMax[0]);
-  w.f32(m.yMax[1]);
-  w.u16(m.maxIterations);
-  w.f32(m.tolerance);
-}
-Error read(Reader& r, SetMpc& m) {
-  m.np = r.u8();
-  m.nc = r.u8();
-  m.outputWeight[0] = r.f32();
-  m.outputWeight[1] = r.f32();
-  m.rWeight = r.f32();
-  m.uMin = r.f32();
-  m.uMax = r.f32();
-  m.duMin = r.f32();
-  m.duMax = r.f32();
-  m.flags = r.u8();
-  m.yMin[0] = r.f32();
-  m.yMin[1] = r.f32();
-  m.yMax[0] = r.f32();
-  m.yMax[1] = r.f32();
-  m.maxIterations = r.u16();
-  m.tolerance = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetMpc, kSetMpc, 53)
 
 // ---- SET_ESTIMATOR -----------------------------------------------------------------------------
 
-FieldError check(const SetEstimator& m, const DeviceLimits&) {
-  if (!enumInRange(m.kind)) {
-    return fieldError(Error::kOutOfRange, Field::kEstimatorKind, "sensorless or kalman",
-                      static_cast<float>(m.kind));
-  }
-  if (FieldError e = checkNonNegative(m.processNoise, Field::kProcessNoise, ">= 0"); !e.ok()) {
-    return e;
-  }
-  if (FieldError e =
-          checkNonNegative(m.positionNoise, Field::kPositionNoise, ">= 0, > 0 for kalman");
-      !e.ok()) {
-    return e;
-  }
+namespace {
+constexpr const char* kPositionNoiseRule = ">= 0, > 0 for kalman";
+constexpr FieldSpec kSetEstimator[] = {
+    MOTORLAB_FIELD(SetEstimator, kind, Field::kKind, known<EstimatorKind>("sensorless or kalman")),
+    MOTORLAB_FIELD(SetEstimator, processNoise, Field::kProcessNoise, nonNegative()),
+    MOTORLAB_FIELD(SetEstimator, positionNoise, Field::kPositionNoise,
+                   nonNegative(kPositionNoiseRule)),
+    MOTORLAB_FIELD(SetEstimator, speedNoise, Field::kSpeedNoise, nonNegative()),
+};
+
+FieldError related(const SetEstimator& m, const DeviceLimits&) {
   if (m.kind == EstimatorKind::kKalman && !(m.positionNoise > 0.0f)) {
-    return fieldError(Error::kOutOfRange, Field::kPositionNoise, ">= 0, > 0 for kalman",
-                      m.positionNoise);
+    return refuse(Error::kOutOfRange, Field::kPositionNoise, kPositionNoiseRule, m.positionNoise);
   }
-  return checkNonNegative(m.speedNoise, Field::kSpeedNoise, ">= 0");
+  return {};
 }
-Error validate(const SetEstimator& m) {
-  return check(m, kWireLimits).code;
-}
-void write(Writer& w, const SetEstimator& m) {
-  w.u8(static_cast<std::uint8_t>(m.kind));
-  w.f32(m.processNoise);
-  w.f32(m.positionNoise);
-  w.f32(m.speedNoise);
-}
-Error read(Reader& r, SetEstimator& m) {
-  m.kind = static_cast<EstimatorKind>(r.u8());
-  m.processNoise = r.f32();
-  m.positionNoise = r.f32();
-  m.speedNoise = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 13)
 
 // ---- START_EXCITATION --------------------------------------------------------------------------
 
-Error validate(const StartExcitation& m) {
-  if (!enumInRange(m.kind)) return Error::kOutOfRange;
-  const float all[] = {m.duration, m.amplitude, m.minAmplitude, m.offset,
-                       m.f0,       m.f1,        m.period,       m.positionLimit};
-  for (float x : all) {
-    if (!finite(x)) return Error::kNotFinite;
+namespace {
+constexpr const char* kMinAmplitudeRule = "0 <= minAmplitude <= amplitude [%]";
+constexpr const char* kOffsetRule = "|offset| + amplitude <= 100 [%]";
+constexpr const char* kHoldMaxRule = "holdMax >= holdMin [samples]";
+constexpr FieldSpec kStartExcitation[] = {
+    MOTORLAB_FIELD(StartExcitation, kind, Field::kKind,
+                   known<ExcitationKind>("random PWM, PRBS, chirp, multisine or steps")),
+    MOTORLAB_FIELD(StartExcitation, seed, Field::kNone, none()),
+    MOTORLAB_FIELD(StartExcitation, duration, Field::kDuration, positive("duration > 0 [s]")),
+    MOTORLAB_FIELD(StartExcitation, amplitude, Field::kAmplitude,
+                   percent("0 <= amplitude <= 100 [%]")),
+    MOTORLAB_FIELD(StartExcitation, minAmplitude, Field::kMinAmplitude,
+                   nonNegative(kMinAmplitudeRule)),
+    MOTORLAB_FIELD(StartExcitation, offset, Field::kOffset, finite(kOffsetRule)),
+    MOTORLAB_FIELD(StartExcitation, holdMin, Field::kHoldMin, nonZero("holdMin >= 1 [samples]")),
+    MOTORLAB_FIELD(StartExcitation, holdMax, Field::kHoldMax, nonZero(kHoldMaxRule)),
+    MOTORLAB_FIELD(StartExcitation, prbsOrder, Field::kPrbsOrder,
+                   range(StartExcitation::kMinPrbsOrder, StartExcitation::kMaxPrbsOrder,
+                         "3 <= prbsOrder <= 16")),
+    MOTORLAB_FIELD(StartExcitation, f0, Field::kF0, nonNegative("f0 >= 0 [Hz]")),
+    MOTORLAB_FIELD(StartExcitation, f1, Field::kF1, nonNegative("f1 >= 0 [Hz]")),
+    MOTORLAB_FIELD(StartExcitation, period, Field::kPeriod, positive("period > 0 [s]")),
+    MOTORLAB_FIELD(StartExcitation, steps, Field::kSteps, nonZero("steps >= 1")),
+    MOTORLAB_FIELD(StartExcitation, positionLimit, Field::kPositionLimit,
+                   nonNegative(">= 0 [m], 0 = none")),
+};
+
+FieldError related(const StartExcitation& m, const DeviceLimits&) {
+  if (m.minAmplitude > m.amplitude) {
+    return refuse(Error::kOutOfRange, Field::kMinAmplitude, kMinAmplitudeRule, m.minAmplitude, 0.0f,
+                  m.amplitude);
   }
-  if (!(m.duration > 0.0f)) return Error::kOutOfRange;
-  if (m.amplitude < 0.0f || std::fabs(m.offset) + m.amplitude > kMaxDuty) {
-    return Error::kOutOfRange;
+  const float offsetLimit = kMaxDuty - m.amplitude;
+  if (std::fabs(m.offset) > offsetLimit) {
+    return refuse(Error::kOutOfRange, Field::kOffset, kOffsetRule, m.offset, -offsetLimit,
+                  offsetLimit);
   }
-  if (m.minAmplitude < 0.0f || m.minAmplitude > m.amplitude) return Error::kOutOfRange;
-  if (m.holdMin == 0 || m.holdMax < m.holdMin) return Error::kOutOfRange;
-  if (m.prbsOrder < StartExcitation::kMinPrbsOrder ||
-      m.prbsOrder > StartExcitation::kMaxPrbsOrder) {
-    return Error::kOutOfRange;
+  if (m.holdMax < m.holdMin) {
+    return refuse(Error::kOutOfRange, Field::kHoldMax, kHoldMaxRule, m.holdMax, m.holdMin,
+                  std::numeric_limits<std::uint16_t>::max());
   }
-  if (m.f0 < 0.0f || m.f1 < 0.0f || !(m.period > 0.0f)) return Error::kOutOfRange;
-  if (m.steps == 0 || m.positionLimit < 0.0f) return Error::kOutOfRange;
-  return Error::kOk;
+  return {};
 }
-void write(Writer& w, const StartExcitation& m) {
-  w.u8(static_cast<std::uint8_t>(m.kind));
-  w.u32(m.seed);
-  w.f32(m.duration);
-  w.f32(m.amplitude);
-  w.f32(m.minAmplitude);
-  w.f32(m.offset);
-  w.u16(m.holdMin);
-  w.u16(m.holdMax);
-  w.u8(m.prbsOrder);
-  w.f32(m.f0);
-  w.f32(m.f1);
-  w.f32(m.period);
-  w.u8(m.steps);
-  w.f32(m.positionLimit);
-}
-Error read(Reader& r, StartExcitation& m) {
-  m.kind = static_cast<ExcitationKind>(r.u8());
-  m.seed = r.u32();
-  m.duration = r.f32();
-  m.amplitude = r.f32();
-  m.minAmplitude = r.f32();
-  m.offset = r.f32();
-  m.holdMin = r.u16();
-  m.holdMax = r.u16();
-  m.prbsOrder = r.u8();
-  m.f0 = r.f32();
-  m.f1 = r.f32();
-  m.period = r.f32();
-  m.steps = r.u8();
-  m.positionLimit = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(StartExcitation, kStartExcitation, 43)
 
 // ---- SET_REFERENCE -----------------------------------------------------------------------------
 
-Error validate(const SetReference& m) {
-  if (!enumInRange(m.kind)) return Error::kOutOfRange;
-  const float all[] = {m.amplitude, m.offset, m.start, m.period, m.slope, m.rampTime, m.holdTime};
-  for (float x : all) {
-    if (!finite(x)) return Error::kNotFinite;
-  }
+namespace {
+constexpr const char* kReferencePeriodRule = "period > 0 [s] for sine, square and trapezoid";
+constexpr const char* kRampTimeRule = "rampTime > 0 [s] for a trapezoid";
+constexpr const char* kHoldTimeRule = "holdTime >= 0 [s], 2 rampTime + holdTime <= period";
+constexpr FieldSpec kSetReference[] = {
+    MOTORLAB_FIELD(SetReference, kind, Field::kKind,
+                   known<ReferenceKind>("step, sine, square, ramp, trapezoid or streamed")),
+    MOTORLAB_FIELD(SetReference, amplitude, Field::kAmplitude, finite()),
+    MOTORLAB_FIELD(SetReference, offset, Field::kOffset, finite()),
+    MOTORLAB_FIELD(SetReference, start, Field::kStart, finite()),
+    MOTORLAB_FIELD(SetReference, period, Field::kPeriod, finite(kReferencePeriodRule)),
+    MOTORLAB_FIELD(SetReference, slope, Field::kSlope, finite()),
+    MOTORLAB_FIELD(SetReference, rampTime, Field::kRampTime, finite(kRampTimeRule)),
+    MOTORLAB_FIELD(SetReference, holdTime, Field::kHoldTime, finite(kHoldTimeRule)),
+    MOTORLAB_FIELD(SetReference, totalSamples, Field::kNone, none()),
+};
+
+FieldError related(const SetReference& m, const DeviceLimits&) {
   switch (m.kind) {
     case ReferenceKind::kSine:
     case ReferenceKind::kSquare:
-      if (!(m.period > 0.0f)) return Error::kOutOfRange;
+      if (!(m.period > 0.0f)) {
+        return refuse(Error::kOutOfRange, Field::kPeriod, kReferencePeriodRule, m.period);
+      }
       break;
     case ReferenceKind::kTrapezoid:
-      if (!(m.rampTime > 0.0f) || m.holdTime < 0.0f) return Error::kOutOfRange;
-      if (m.period < 2.0f * m.rampTime + m.holdTime) return Error::kOutOfRange;
+      if (!(m.rampTime > 0.0f)) {
+        return refuse(Error::kOutOfRange, Field::kRampTime, kRampTimeRule, m.rampTime);
+      }
+      if (m.holdTime < 0.0f) {
+        return refuse(Error::kOutOfRange, Field::kHoldTime, kHoldTimeRule, m.holdTime);
+      }
+      if (m.period < 2.0f * m.rampTime + m.holdTime) {
+        return refuse(Error::kOutOfRange, Field::kPeriod, kHoldTimeRule, m.period,
+                      2.0f * m.rampTime + m.holdTime, std::numeric_limits<float>::infinity());
+      }
       break;
     default:
       break;
   }
-  return Error::kOk;
+  return {};
 }
-void write(Writer& w, const SetReference& m) {
-  w.u8(static_cast<std::uint8_t>(m.kind));
-  w.f32(m.amplitude);
-  w.f32(m.offset);
-  w.f32(m.start);
-  w.f32(m.period);
-  w.f32(m.slope);
-  w.f32(m.rampTime);
-  w.f32(m.holdTime);
-  w.u32(m.totalSamples);
-}
-Error read(Reader& r, SetReference& m) {
-  m.kind = static_cast<ReferenceKind>(r.u8());
-  m.amplitude = r.f32();
-  m.offset = r.f32();
-  m.start = r.f32();
-  m.period = r.f32();
-  m.slope = r.f32();
-  m.rampTime = r.f32();
-  m.holdTime = r.f32();
-  m.totalSamples = r.u32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetReference, kSetReference, 33)
 
 // ---- SETPOINT_CHUNK ----------------------------------------------------------------------------
 
-Error validate(const SetpointChunk& m) {
-  if (m.count == 0 || m.count > kMaxChunkSamples) return Error::kOutOfRange;
-  for (std::size_t i = 0; i < m.count; ++i) {
-    if (!finite(m.samples[i])) return Error::kNotFinite;
-  }
-  return Error::kOk;
-}
-void write(Writer& w, const SetpointChunk& m) {
-  w.u32(m.startIndex);
-  w.u8(m.count);
-  for (std::size_t i = 0; i < m.count; ++i) w.f32(m.samples[i]);
-}
-Error read(Reader& r, SetpointChunk& m) {
-  m = SetpointChunk{};
-  m.startIndex = r.u32();
-  m.count = r.u8();
-  if (!r.ok()) return Error::kBadLength;
-  if (m.count == 0 || m.count > kMaxChunkSamples) return Error::kOutOfRange;
-  for (std::size_t i = 0; i < m.count; ++i) m.samples[i] = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kSetpointChunk[] = {
+    MOTORLAB_FIELD(SetpointChunk, startIndex, Field::kNone, none()),
+    MOTORLAB_FIELD(SetpointChunk, count, Field::kSampleCount,
+                   range(1, kMaxChunkSamples, "1 <= count <= 50")),
+    MOTORLAB_FIELD(SetpointChunk, samples, Field::kSamples, finite(),
+                   countOf(MOTORLAB_COUNT(SetpointChunk, count))),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetpointChunk, kSetpointChunk, 5 + 4 * kMaxChunkSamples)
 
 // ---- SET_TELEMETRY -----------------------------------------------------------------------------
 
-Error validate(const SetTelemetry& m) {
-  return m.decimation == 0 ? Error::kOutOfRange : Error::kOk;
-}
-void write(Writer& w, const SetTelemetry& m) {
-  w.u16(m.rateHz);
-  w.u16(m.decimation);
-}
-Error read(Reader& r, SetTelemetry& m) {
-  m.rateHz = r.u16();
-  m.decimation = r.u16();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kSetTelemetry[] = {
+    MOTORLAB_FIELD(SetTelemetry, rateHz, Field::kNone, none()),
+    MOTORLAB_FIELD(SetTelemetry, decimation, Field::kDecimation, nonZero("decimation >= 1")),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetTelemetry, kSetTelemetry, 4)
 
 // ---- SET_LIMITS --------------------------------------------------------------------------------
 
-FieldError check(const SetLimits& m, const DeviceLimits&) {
-  if (FieldError e =
-          checkNonNegative(m.positionWindow, Field::kPositionWindow, ">= 0 [m], 0 = off");
-      !e.ok()) {
-    return e;
-  }
-  return checkNonNegative(m.maxDivergence, Field::kMaxDivergence, ">= 0 [m], 0 = off");
-}
-Error validate(const SetLimits& m) {
-  return check(m, kWireLimits).code;
-}
-void write(Writer& w, const SetLimits& m) {
-  w.f32(m.positionWindow);
-  w.f32(m.maxDivergence);
-}
-Error read(Reader& r, SetLimits& m) {
-  m.positionWindow = r.f32();
-  m.maxDivergence = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr const char* kLimitRule = ">= 0 [m], 0 = off";
+constexpr FieldSpec kSetLimits[] = {
+    MOTORLAB_FIELD(SetLimits, positionWindow, Field::kPositionWindow, nonNegative(kLimitRule)),
+    MOTORLAB_FIELD(SetLimits, maxDivergence, Field::kMaxDivergence, nonNegative(kLimitRule)),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetLimits, kSetLimits, 8)
 
 // ---- HELLO_ACK ---------------------------------------------------------------------------------
 
-Error validate(const HelloAck& m) {
-  if (!enumInRange(m.board)) return Error::kOutOfRange;
-  if (m.maxNx == 0 || m.maxNx > kMaxNx || m.maxNy == 0 || m.maxNy > kMaxNy) {
-    return Error::kOutOfRange;
-  }
-  if (m.maxNp == 0 || m.maxNp > kMaxNp || m.maxNc == 0 || m.maxNc > kMaxNc) {
-    return Error::kOutOfRange;
-  }
-  if (m.controlPeriodUs == 0 || m.maxIterations == 0) return Error::kOutOfRange;
-  if (!enumInRange(m.latch)) return Error::kOutOfRange;
-  return Error::kOk;
-}
-void write(Writer& w, const HelloAck& m) {
-  w.u16(m.protocolVersion);
-  w.u8(m.fwMajor);
-  w.u8(m.fwMinor);
-  w.u8(m.fwPatch);
-  for (char c : m.gitHash) w.u8(static_cast<std::uint8_t>(c));
-  w.u8(static_cast<std::uint8_t>(m.board));
-  w.u8(m.maxNx);
-  w.u8(m.maxNy);
-  w.u8(m.maxNp);
-  w.u8(m.maxNc);
-  w.u16(m.setpointBuffer);
-  w.u32(m.controlPeriodUs);
-  w.u16(m.maxTelemetryRateHz);
-  w.u16(m.maxIterations);
-  w.u8(static_cast<std::uint8_t>(m.latch));
-}
-Error read(Reader& r, HelloAck& m) {
-  m.protocolVersion = r.u16();
-  m.fwMajor = r.u8();
-  m.fwMinor = r.u8();
-  m.fwPatch = r.u8();
-  for (char& c : m.gitHash) c = static_cast<char>(r.u8());
-  m.board = static_cast<Board>(r.u8());
-  m.maxNx = r.u8();
-  m.maxNy = r.u8();
-  m.maxNp = r.u8();
-  m.maxNc = r.u8();
-  m.setpointBuffer = r.u16();
-  m.controlPeriodUs = r.u32();
-  m.maxTelemetryRateHz = r.u16();
-  m.maxIterations = r.u16();
-  m.latch = static_cast<FaultCode>(r.u8());
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kHelloAck[] = {
+    MOTORLAB_FIELD(HelloAck, protocolVersion, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, fwMajor, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, fwMinor, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, fwPatch, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, gitHash, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, board, Field::kBoard, known<Board>("a known board")),
+    MOTORLAB_FIELD(HelloAck, maxNx, Field::kLimitNx, range(1, kMaxNx, "1 <= maxNx <= 6")),
+    MOTORLAB_FIELD(HelloAck, maxNy, Field::kLimitNy, range(1, kMaxNy, "1 <= maxNy <= 2")),
+    MOTORLAB_FIELD(HelloAck, maxNp, Field::kLimitNp, range(1, kMaxNp, "1 <= maxNp <= 60")),
+    MOTORLAB_FIELD(HelloAck, maxNc, Field::kLimitNc, range(1, kMaxNc, "1 <= maxNc <= 10")),
+    MOTORLAB_FIELD(HelloAck, setpointBuffer, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, controlPeriodUs, Field::kControlPeriod, nonZero(">= 1 [us]")),
+    MOTORLAB_FIELD(HelloAck, maxTelemetryRateHz, Field::kNone, none()),
+    MOTORLAB_FIELD(HelloAck, maxIterations, Field::kMaxIterations, nonZero()),
+    MOTORLAB_FIELD(HelloAck, latch, Field::kLatch, known<FaultCode>("a known fault or none")),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 29)
 
 // ---- ACK / NACK --------------------------------------------------------------------------------
 
-Error validate(const Ack&) { return Error::kOk; }
-void write(Writer& w, const Ack& m) {
-  w.u8(m.seq);
-  w.u8(m.type);
-}
-Error read(Reader& r, Ack& m) {
-  m.seq = r.u8();
-  m.type = r.u8();
-  return Error::kOk;
-}
-
-Error validate(const Nack& m) {
-  return (m.code == Error::kOk || !enumInRange(m.code)) ? Error::kOutOfRange : Error::kOk;
-}
-void write(Writer& w, const Nack& m) {
-  w.u8(m.seq);
-  w.u8(m.type);
-  w.u8(static_cast<std::uint8_t>(m.code));
-  w.u8(m.detail);
-}
-Error read(Reader& r, Nack& m) {
-  m.seq = r.u8();
-  m.type = r.u8();
-  m.code = static_cast<Error>(r.u8());
-  m.detail = r.u8();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kAck[] = {
+    MOTORLAB_FIELD(Ack, seq, Field::kNone, none()),
+    MOTORLAB_FIELD(Ack, type, Field::kNone, none()),
+};
+constexpr FieldSpec kNack[] = {
+    MOTORLAB_FIELD(Nack, seq, Field::kNone, none()),
+    MOTORLAB_FIELD(Nack, type, Field::kNone, none()),
+    MOTORLAB_FIELD(Nack, code, Field::kCode, known<Error>("a protocol error other than ok", 1)),
+    MOTORLAB_FIELD(Nack, detail, Field::kNone, none()),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(Ack, kAck, 2)
+MOTORLAB_DEFINE_MESSAGE(Nack, kNack, 4)
 
 // ---- TELEMETRY ---------------------------------------------------------------------------------
 
-Error validate(const Telemetry& m) {
-  if (!enumInRange(m.mode) || !enumInRange(m.latch)) return Error::kOutOfRange;
-  if (!finite(m.u)) return Error::kNotFinite;
-  if (!dutyInRange(m.u)) return Error::kOutOfRange;
-  return Error::kOk;
-}
-void write(Writer& w, const Telemetry& m) {
-  w.u64(m.timeUs);
-  w.u32(m.sampleIndex);
-  w.u8(static_cast<std::uint8_t>(m.mode));
-  w.f32(m.u);
-  w.i32(m.encoderCounts);
-  w.f32(m.measuredPosition);
-  w.f32(m.measuredSpeed);
-  w.f32(m.estimatedPosition);
-  w.f32(m.estimatedSpeed);
-  w.f32(m.reference);
-  w.u16(m.qpIterations);
-  w.u16(m.solveTimeUs);
-  w.u16(m.statusFlags);
-  w.u8(static_cast<std::uint8_t>(m.latch));
-}
-Error read(Reader& r, Telemetry& m) {
-  m.timeUs = r.u64();
-  m.sampleIndex = r.u32();
-  m.mode = static_cast<Mode>(r.u8());
-  m.u = r.f32();
-  m.encoderCounts = r.i32();
-  m.measuredPosition = r.f32();
-  m.measuredSpeed = r.f32();
-  m.estimatedPosition = r.f32();
-  m.estimatedSpeed = r.f32();
-  m.reference = r.f32();
-  m.qpIterations = r.u16();
-  m.solveTimeUs = r.u16();
-  m.statusFlags = r.u16();
-  m.latch = static_cast<FaultCode>(r.u8());
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kTelemetry[] = {
+    MOTORLAB_FIELD(Telemetry, timeUs, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, sampleIndex, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, mode, Field::kMode, known<Mode>("a known mode")),
+    MOTORLAB_FIELD(Telemetry, u, Field::kU, duty("-100 <= u <= 100 [%]")),
+    MOTORLAB_FIELD(Telemetry, encoderCounts, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, measuredPosition, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, measuredSpeed, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, estimatedPosition, Field::kNone, none()),  // NaN when diverged
+    MOTORLAB_FIELD(Telemetry, estimatedSpeed, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, reference, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, qpIterations, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, solveTimeUs, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, statusFlags, Field::kNone, none()),
+    MOTORLAB_FIELD(Telemetry, latch, Field::kLatch, known<FaultCode>("a known fault or none")),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(Telemetry, kTelemetry, 48)
 
 // ---- FAULT -------------------------------------------------------------------------------------
 
-Error validate(const Fault& m) {
-  if (m.code == FaultCode::kNone || !enumInRange(m.code)) return Error::kOutOfRange;
-  if (!enumInRange(m.modeBefore)) return Error::kOutOfRange;
-  return Error::kOk;
-}
-void write(Writer& w, const Fault& m) {
-  w.u8(static_cast<std::uint8_t>(m.code));
-  w.u8(static_cast<std::uint8_t>(m.modeBefore));
-  w.u64(m.timeUs);
-  w.f32(m.value);
-}
-Error read(Reader& r, Fault& m) {
-  m.code = static_cast<FaultCode>(r.u8());
-  m.modeBefore = static_cast<Mode>(r.u8());
-  m.timeUs = r.u64();
-  m.value = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kFault[] = {
+    MOTORLAB_FIELD(Fault, code, Field::kCode, known<FaultCode>("a known fault", 1)),
+    MOTORLAB_FIELD(Fault, modeBefore, Field::kModeBefore, known<Mode>("a known mode")),
+    MOTORLAB_FIELD(Fault, timeUs, Field::kNone, none()),
+    MOTORLAB_FIELD(Fault, value, Field::kNone, none()),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(Fault, kFault, 14)
 
 // ---- LOG ---------------------------------------------------------------------------------------
 
-Error validate(const Log& m) {
-  if (!enumInRange(m.level) || m.length > kMaxLogText) return Error::kOutOfRange;
-  return Error::kOk;
-}
-void write(Writer& w, const Log& m) {
-  w.u8(static_cast<std::uint8_t>(m.level));
-  for (std::size_t i = 0; i < m.length; ++i) w.u8(static_cast<std::uint8_t>(m.text[i]));
-}
-Error read(Reader& r, Log& m) {
-  m = Log{};
-  if (!readEnum(r, m.level)) return r.ok() ? Error::kOutOfRange : Error::kBadLength;
-  if (r.remaining() > kMaxLogText) return Error::kBadLength;
-  m.length = static_cast<std::uint8_t>(r.remaining());
-  for (std::size_t i = 0; i < m.length; ++i) m.text[i] = static_cast<char>(r.u8());
-  return Error::kOk;
-}
+namespace {
+constexpr FieldSpec kLog[] = {
+    MOTORLAB_FIELD(Log, level, Field::kLevel, known<LogLevel>("debug, info, warning or error")),
+    MOTORLAB_FIELD(Log, text, Field::kNone, none(), restOfPayload(MOTORLAB_COUNT(Log, length))),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(Log, kLog, 1 + kMaxLogText)
 
 // ---- CONTROLLER_INFO ---------------------------------------------------------------------------
 
-Error validate(const ControllerInfo& m) {
-  if (m.nx == 0 || m.ny == 0 || m.np == 0 || m.nc == 0 || m.nc > m.np) return Error::kOutOfRange;
-  if (m.nx > kMaxNx || m.ny > kMaxNy || m.np > kMaxNp || m.nc > kMaxNc) {
-    return Error::kExceedsCapacity;
+namespace {
+constexpr std::uint8_t kInfoNx = MOTORLAB_COUNT(ControllerInfo, nx);
+constexpr std::uint8_t kInfoNy = MOTORLAB_COUNT(ControllerInfo, ny);
+constexpr FieldSpec kControllerInfo[] = {
+    MOTORLAB_FIELD(ControllerInfo, nx, Field::kNx, capacity(kMaxNx, "1 <= nx <= 6")),
+    MOTORLAB_FIELD(ControllerInfo, ny, Field::kNy, capacity(kMaxNy, "1 <= ny <= 2")),
+    MOTORLAB_FIELD(ControllerInfo, np, Field::kNp, capacity(kMaxNp, "1 <= Np <= 60")),
+    MOTORLAB_FIELD(ControllerInfo, nc, Field::kNc, capacity(kMaxNc, "1 <= Nc <= min(Np, 10)")),
+    MOTORLAB_FIELD(ControllerInfo, constraints, Field::kNone, none()),
+    MOTORLAB_FIELD(ControllerInfo, ky, Field::kKy, finite(), countOf(kInfoNy)),
+    MOTORLAB_FIELD(ControllerInfo, kmpc, Field::kKmpc, finite(), sumOf(kInfoNx, kInfoNy)),
+};
+
+FieldError related(const ControllerInfo& m, const DeviceLimits&) {
+  if (m.nc > m.np) {
+    return refuse(Error::kOutOfRange, Field::kNc, "1 <= Nc <= min(Np, 10)", m.nc, 1.0f, m.np);
   }
-  for (std::size_t i = 0; i < m.ny; ++i) {
-    if (!finite(m.ky[i])) return Error::kNotFinite;
-  }
-  for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) {
-    if (!finite(m.kmpc[i])) return Error::kNotFinite;
-  }
-  return Error::kOk;
+  return {};
 }
-void write(Writer& w, const ControllerInfo& m) {
-  w.u8(m.nx);
-  w.u8(m.ny);
-  w.u8(m.np);
-  w.u8(m.nc);
-  w.u16(m.constraints);
-  for (std::size_t i = 0; i < m.ny; ++i) w.f32(m.ky[i]);
-  for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) w.f32(m.kmpc[i]);
-}
-Error read(Reader& r, ControllerInfo& m) {
-  m = ControllerInfo{};
-  m.nx = r.u8();
-  m.ny = r.u8();
-  m.np = r.u8();
-  m.nc = r.u8();
-  m.constraints = r.u16();
-  if (!r.ok()) return Error::kBadLength;
-  // Check the sizes before they index the arrays.
-  if (m.nx == 0 || m.ny == 0) return Error::kOutOfRange;
-  if (m.nx > kMaxNx || m.ny > kMaxNy) return Error::kExceedsCapacity;
-  for (std::size_t i = 0; i < m.ny; ++i) m.ky[i] = r.f32();
-  for (std::size_t i = 0; i < std::size_t{m.nx} + m.ny; ++i) m.kmpc[i] = r.f32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(ControllerInfo, kControllerInfo, 6 + 4 * (kMaxNy + kMaxNx + kMaxNy))
 
 // ---- LINK_COUNTERS -----------------------------------------------------------------------------
 
-Error validate(const LinkCountersReport&) {
-  return Error::kOk;
-}
-void write(Writer& w, const LinkCountersReport& m) {
-  w.u32(m.frames);
-  w.u32(m.crcErrors);
-  w.u32(m.framingErrors);
-  w.u32(m.droppedBytes);
-  w.u32(m.duplicates);
-  w.u32(m.lostFrames);
-  w.u32(m.txDropped);
-}
-Error read(Reader& r, LinkCountersReport& m) {
-  m.frames = r.u32();
-  m.crcErrors = r.u32();
-  m.framingErrors = r.u32();
-  m.droppedBytes = r.u32();
-  m.duplicates = r.u32();
-  m.lostFrames = r.u32();
-  m.txDropped = r.u32();
-  return r.ok() ? Error::kOk : Error::kBadLength;
-}
+namespace {
+constexpr FieldSpec kLinkCounters[] = {
+    MOTORLAB_FIELD(LinkCountersReport, frames, Field::kNone, none()),
+    MOTORLAB_FIELD(LinkCountersReport, crcErrors, Field::kNone, none()),
+    MOTORLAB_FIELD(LinkCountersReport, framingErrors, Field::kNone, none()),
+    MOTORLAB_FIELD(LinkCountersReport, droppedBytes, Field::kNone, none()),
+    MOTORLAB_FIELD(LinkCountersReport, duplicates, Field::kNone, none()),
+    MOTORLAB_FIELD(LinkCountersReport, lostFrames, Field::kNone, none()),
+    MOTORLAB_FIELD(LinkCountersReport, txDropped, Field::kNone, none()),
+};
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(LinkCountersReport, kLinkCounters, 28)
 
+#undef MOTORLAB_DEFINE_MESSAGE
 }  // namespace motorlab::protocol

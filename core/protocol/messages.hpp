@@ -6,10 +6,11 @@
 //
 // Layout changes bump kProtocolVersion (frame.hpp). Portable: no heap, no exceptions, no double.
 //
-// Configuration messages (SET_MODEL, SET_MPC, SET_ESTIMATOR, SET_LIMITS) have one validator,
-// check(), parameterised by a device's limits: the decoders run it with the wire format's own
-// maxima (kWireLimits), the device with its compile-time limits, the host with the limits the
-// device reported in HELLO_ACK. It names the field and the allowed range.
+// Each payload is described once, field by field (messages.cpp, over core/protocol/layout.hpp),
+// and that description drives the encoder, the decoder and the one validator, check(), which
+// is parameterised by a device's limits: the decoders run it with the wire format's own maxima
+// (kWireLimits), the device with its compile-time limits, the host with the limits the device
+// reported in HELLO_ACK. It names the field and the allowed range.
 #pragma once
 
 #include <array>
@@ -403,7 +404,7 @@ struct LinkCountersReport {
   friend bool operator==(const LinkCountersReport&, const LinkCountersReport&) = default;
 };
 
-// ---- Configuration checks ---------------------------------------------------------------------
+// ---- Checks -----------------------------------------------------------------------------------
 
 // What a device can take: the wire format's own maxima (kWireLimits, what the decoders accept)
 // or a device's, from its HELLO_ACK (limitsOf).
@@ -418,7 +419,8 @@ struct DeviceLimits {
 inline constexpr DeviceLimits kWireLimits{};
 DeviceLimits limitsOf(const HelloAck& info);
 
-// The fields a configuration check can name (NACK detail carries the value).
+// The fields a refusal can name (a NACK's detail carries the value). Values are on the wire:
+// new fields are appended.
 enum class Field : std::uint8_t {
   kNone = 0,
   kNx,
@@ -441,12 +443,46 @@ enum class Field : std::uint8_t {
   kYMax,
   kMaxIterations,
   kTolerance,
-  kEstimatorKind,
+  kKind,  // SET_ESTIMATOR's, START_EXCITATION's and SET_REFERENCE's kind
   kProcessNoise,
   kPositionNoise,
   kSpeedNoise,
   kPositionWindow,
   kMaxDivergence,
+  kMode,  // SET_MODE's and TELEMETRY's mode
+  kDuty,
+  kDuration,
+  kAmplitude,
+  kMinAmplitude,
+  kOffset,
+  kHoldMin,
+  kHoldMax,
+  kPrbsOrder,
+  kF0,
+  kF1,
+  kPeriod,
+  kSteps,
+  kPositionLimit,
+  kStart,
+  kSlope,
+  kRampTime,
+  kHoldTime,
+  kSampleCount,  // SETPOINT_CHUNK's count
+  kSamples,
+  kDecimation,
+  kBoard,
+  kLimitNx,  // HELLO_ACK's maxNx, maxNy, maxNp, maxNc
+  kLimitNy,
+  kLimitNp,
+  kLimitNc,
+  kControlPeriod,
+  kLatch,
+  kCode,  // NACK's and FAULT's code
+  kModeBefore,
+  kU,
+  kLevel,
+  kKy,
+  kKmpc,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".
@@ -465,19 +501,20 @@ struct FieldError {
   bool ok() const { return code == Error::kOk; }
 };
 
-[[nodiscard]] FieldError check(const SetModel& m, const DeviceLimits& limits);
-[[nodiscard]] FieldError check(const SetMpc& m, const DeviceLimits& limits);
-[[nodiscard]] FieldError check(const SetEstimator& m, const DeviceLimits& limits);
-[[nodiscard]] FieldError check(const SetLimits& m, const DeviceLimits& limits);
-
 // ---- Per-message layout (defined in messages.cpp) ----------------------------------------------
 
-// validate: every range (for the configuration messages, check() with kWireLimits); write /
-// read: the layout (read checks only what it needs to: the sizes that index arrays).
-#define MOTORLAB_PROTOCOL_MESSAGE(M)        \
-  [[nodiscard]] Error validate(const M& m); \
-  void write(Writer& w, const M& m);        \
-  [[nodiscard]] Error read(Reader& r, M& m);
+// One description of each payload drives all four (core/protocol/layout.hpp):
+//   check:    every range of every field, then the rules that relate fields, for these limits;
+//             the first offending field, named.
+//   validate: check() with the wire format's own limits (kWireLimits): what a decoder accepts.
+//   write:    the layout alone, unchecked (a test's way to send what a device must refuse).
+//   read:     parses a payload: kBadLength unless it is exactly the layout's length, else what
+//             validate() says, field named; sizes are checked before they index an array.
+#define MOTORLAB_PROTOCOL_MESSAGE(M)                                              \
+  [[nodiscard]] FieldError check(const M& m, const DeviceLimits& limits);         \
+  [[nodiscard]] Error validate(const M& m);                                       \
+  void write(Writer& w, const M& m);                                              \
+  [[nodiscard]] FieldError read(const std::uint8_t* payload, std::size_t size, M& m);
 
 MOTORLAB_PROTOCOL_MESSAGE(Hello)
 MOTORLAB_PROTOCOL_MESSAGE(Heartbeat)
@@ -531,34 +568,12 @@ template <typename M>
   return written == 0 ? Error::kBufferTooSmall : Error::kOk;
 }
 
-namespace detail {
-// Messages without named fields report their validate() code alone.
-template <typename M>
-FieldError checkWire(const M& m) {
-  if constexpr (requires { check(m, kWireLimits); }) {
-    return check(m, kWireLimits);
-  } else {
-    FieldError e;
-    e.code = validate(m);
-    return e;
-  }
-}
-}  // namespace detail
-
-// Parses a payload: exact length, every range; `why` names the offending field of a
-// configuration message. On error `m` is unspecified.
+// Parses a payload: exact length, every range; `why` names the offending field. On error `m` is
+// unspecified.
 template <typename M>
 [[nodiscard]] Error decodePayload(const std::uint8_t* payload, std::size_t size, M& m,
                                   FieldError& why) {
-  why = FieldError{};
-  Reader r(payload, size);
-  const Error e = read(r, m);
-  if (e == Error::kBadLength || !r.ok() || (e == Error::kOk && r.remaining() != 0)) {
-    return why.code = Error::kBadLength;
-  }
-  // Also when read() refused a size before it indexed an array: the check names that field.
-  why = detail::checkWire(m);
-  if (why.ok()) why.code = e;
+  why = read(payload, size, m);
   return why.code;
 }
 template <typename M>

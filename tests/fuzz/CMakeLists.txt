@@ -19,6 +19,7 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   add_executable(fuzz_decoder
     fuzz_decoder.cpp
     "${MOTORLAB_ROOT}/core/protocol/frame.cpp"
+    "${MOTORLAB_ROOT}/core/protocol/layout.cpp"
     "${MOTORLAB_ROOT}/core/protocol/messages.cpp"
     "${MOTORLAB_ROOT}/core/protocol/stream_decoder.cpp"
     "${MOTORLAB_ROOT}/core/common/status.cpp")

@@ -616,8 +616,12 @@ TEST(Messages, WrongLengthIsBadLength) {
   EXPECT_EQ(decodeBytes(Bytes(infoBytes.begin(), infoBytes.end() - 1), back), p::Error::kBadLength);
   EXPECT_EQ(decodeBytes(Bytes{7, 2, 30, 4, 0, 0}, back), p::Error::kExceedsCapacity);
   EXPECT_EQ(decodeBytes(Bytes{2, 0, 30, 4, 0, 0}, back), p::Error::kOutOfRange);
-  info.nc = 31;
+  info.nc = 11;  // above the wire's Nc
+  EXPECT_EQ(p::validate(info), p::Error::kExceedsCapacity);
+  info.np = 5;
+  info.nc = 6;  // within Nc's capacity, above Np
   EXPECT_EQ(p::validate(info), p::Error::kOutOfRange);
+  info.np = 30;
   info.nc = 4;
   info.kmpc[2] = std::nanf("");
   EXPECT_EQ(p::validate(info), p::Error::kNotFinite);
@@ -822,6 +826,66 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
   EXPECT_EQ(p::check(p::SetLimits{1.0f, std::nanf("")}, disco).code, p::Error::kNotFinite);
   EXPECT_TRUE(p::check(p::SetLimits{0.0f, 0.0f}, disco).ok());  // both off
+}
+
+// Every message's fields are described once; a refusal of any message names its field and
+// range, not only the configuration messages'.
+TEST(Check, EveryMessageNamesTheFieldItRefuses) {
+  p::SetMode mode{p::Mode::kOpenLoop, 120.0f};
+  p::FieldError e = p::check(mode, p::kWireLimits);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.field, p::Field::kDuty);
+  EXPECT_EQ(e.min, -100.0f);
+  EXPECT_EQ(e.max, 100.0f);
+  EXPECT_EQ(e.value, 120.0f);
+
+  p::StartExcitation ex;  // amplitude 60 %: the offset may be at most 40 % either way
+  ex.offset = -45.0f;
+  e = p::check(ex, p::kWireLimits);
+  EXPECT_EQ(e.field, p::Field::kOffset);
+  EXPECT_STREQ(p::fieldName(e.field), "offset");
+  EXPECT_EQ(e.min, -40.0f);
+  EXPECT_EQ(e.max, 40.0f);
+  ex = {};
+  ex.prbsOrder = 2;
+  e = p::check(ex, p::kWireLimits);
+  EXPECT_EQ(e.field, p::Field::kPrbsOrder);
+  EXPECT_EQ(e.min, 3.0f);
+  EXPECT_EQ(e.max, 16.0f);
+
+  p::SetReference ref;
+  ref.kind = p::ReferenceKind::kTrapezoid;
+  ref.period = 6.0f;  // < 2 * 2 + 3 s
+  e = p::check(ref, p::kWireLimits);
+  EXPECT_EQ(e.field, p::Field::kPeriod);
+  EXPECT_EQ(e.min, 7.0f);
+
+  // The decoders name it too: a SETPOINT_CHUNK's count before its samples are read, a sample.
+  p::SetpointChunk chunk;
+  const std::uint8_t tooMany[] = {0, 0, 0, 0, 51};
+  e = p::read(tooMany, sizeof tooMany, chunk);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.field, p::Field::kSampleCount);
+  EXPECT_STREQ(p::fieldName(e.field), "count");
+  EXPECT_EQ(e.max, 50.0f);
+  const std::uint8_t nanSample[] = {0, 0, 0, 0, 1, 0x00, 0x00, 0xC0, 0x7F};
+  e = p::read(nanSample, sizeof nanSample, chunk);
+  EXPECT_EQ(e.code, p::Error::kNotFinite);
+  EXPECT_EQ(e.field, p::Field::kSamples);
+
+  // Reports: a host learns which field of a device's frame it refused.
+  p::Telemetry t;
+  t.u = std::numeric_limits<float>::infinity();
+  e = p::check(t, p::kWireLimits);
+  EXPECT_EQ(e.code, p::Error::kNotFinite);
+  EXPECT_EQ(e.field, p::Field::kU);
+  p::Fault f;  // kNone is not a fault
+  EXPECT_EQ(p::check(f, p::kWireLimits).field, p::Field::kCode);
+  p::HelloAck hello;
+  hello.maxNc = 11;
+  e = p::check(hello, p::kWireLimits);
+  EXPECT_EQ(e.field, p::Field::kLimitNc);
+  EXPECT_EQ(e.max, 10.0f);
 }
 
 TEST(Check, TheDecoderNamesTheFieldItRefused) {
