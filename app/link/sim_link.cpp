@@ -10,18 +10,19 @@ namespace motorlab::app {
 namespace {
 // The device may run at most this much of its time (100 ms, a third of its link timeout) per
 // turn of the event loop, so the host's heartbeats, sent from the same loop, always reach it in
-// time. Time lost to a stalled loop is not repaid.
+// time.
 constexpr std::uint64_t kMaxUsPerTurn = 100000;
-// The smallest run: one poll slice of the simulated device.
-constexpr std::uint64_t kMinUsPerTurn = firmware::SimulatedDevice::kPollSliceUs;
-}
+}  // namespace
 
-SimLink::SimLink(QObject* parent) : DeviceLink(parent) {
+SimLink::SimLink(QObject* parent)
+    : DeviceLink(parent), pacer_(std::make_unique<firmware::DevicePacer>(kMaxUsPerTurn)) {
   pace_.setTimerType(Qt::PreciseTimer);
   connect(&pace_, &QTimer::timeout, this, &SimLink::advance);
 }
 
-SimLink::~SimLink() { close(); }
+SimLink::~SimLink() {
+  close();
+}
 
 void SimLink::setTimeScale(double scale) {
   timeScale_ = std::clamp(scale, 0.05, 200.0);
@@ -43,7 +44,7 @@ bool SimLink::openTransport(QString& error) {
   }
   sim_ = std::move(sim);
   delayed_.clear();
-  usDone_ = 0;
+  pacer_->restart();
   usRun_ = usAtValidFrame_ = 0;
   wall_.start();
   // Often enough that kMaxUsPerTurn keeps up with the time scale.
@@ -91,16 +92,7 @@ bool SimLink::writeTransport(const QByteArray& bytes) {
 
 void SimLink::advance() {
   if (!sim_) return;
-  // Device time owed by the wall clock at this time scale, in whole poll slices.
-  const double due = static_cast<double>(wall_.nsecsElapsed()) * 1e-3 * timeScale_;
-  const double owed = due - usDone_;
-  if (owed >= static_cast<double>(kMinUsPerTurn)) {
-    const auto slices = static_cast<std::uint64_t>(owed) / kMinUsPerTurn;
-    const std::uint64_t run = std::min(slices * kMinUsPerTurn, kMaxUsPerTurn);
-    sim_->runFor(run);
-    usRun_ += run;
-    usDone_ = owed > static_cast<double>(kMaxUsPerTurn) ? due : usDone_ + static_cast<double>(run);
-  }
+  usRun_ += pacer_->runUntil(*sim_, static_cast<double>(wall_.nsecsElapsed()) * 1e-3 * timeScale_);
 
   std::uint8_t buffer[4096];
   QByteArray fromDevice;

@@ -22,7 +22,8 @@
 
 namespace motorlab::firmware {
 class SimulatedDevice;
-}
+class DevicePacer;
+}  // namespace motorlab::firmware
 
 namespace motorlab::app {
 
@@ -75,7 +76,7 @@ class SimLink final : public DeviceLink {
   QTimer pace_;
   QElapsedTimer wall_;
   double timeScale_ = 1.0;
-  double usDone_ = 0;                 // device time the wall clock has paid for [µs]
+  std::unique_ptr<firmware::DevicePacer> pacer_;
   std::uint64_t usRun_ = 0;           // device time the device really ran [µs]
   std::uint64_t usAtValidFrame_ = 0;  // usRun_ at the last valid frame
   double corruptRate_ = 0, dropRate_ = 0;

@@ -4,6 +4,9 @@
 //
 //   motorlab-sim [--plant PRESET.json] [--time-scale X]   (motorlab-sim --help: the options)
 //
+// At a time scale X above 1 the device's link timeout stretches by X: its clients do not know
+// the scale and send their heartbeats by the wall clock.
+//
 // Ends on SIGINT/SIGTERM, or when stdin closes if --until-stdin-closes is given (tests use it
 // so that a crashed test cannot leave a simulator behind).
 #include <fcntl.h>
@@ -12,6 +15,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -28,7 +32,9 @@
 namespace {
 
 volatile sig_atomic_t gStop = 0;
-void onSignal(int) { gStop = 1; }
+void onSignal(int) {
+  gStop = 1;
+}
 
 using motorlab::app::cli::OptionSpec;
 
@@ -113,15 +119,23 @@ int main(int argc, char** argv) {
   signal(SIGTERM, onSignal);
   signal(SIGPIPE, SIG_IGN);
 
+  // The link's silence counts in wall time: a client's heartbeats keep wall-clock pace (100 ms)
+  // whatever the time scale, so faster than real time the device's 300 ms timeout, and the most
+  // device time one turn may run, stretch by the scale (slower, both keep their device time).
+  const double stretch = std::max(1.0, timeScale);
+  sim.device().setLinkTimeoutUs(static_cast<std::uint64_t>(
+      static_cast<double>(motorlab::firmware::kLinkTimeoutUs) * stretch));
+  // At most 100 ms of wall time per turn, a third of the link timeout (DevicePacer).
+  motorlab::firmware::DevicePacer pacer(static_cast<std::uint64_t>(100000.0 * stretch));
+
   using Clock = std::chrono::steady_clock;
-  const auto period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::microseconds(motorlab::firmware::kControlPeriodUs) / timeScale);
-  auto next = Clock::now() + period;
+  const auto start = Clock::now();
   std::uint8_t buffer[4096];
   while (gStop == 0) {
+    // A turn per millisecond, or sooner when bytes arrive: they are stamped with the device
+    // time at which they were read, and the device runs in 1 ms slices of its time.
     pollfd fds[2] = {{master, POLLIN, 0}, {STDIN_FILENO, POLLIN, 0}};
-    const auto waitMs = std::chrono::duration_cast<std::chrono::milliseconds>(next - Clock::now()).count();
-    poll(fds, watchStdin ? 2 : 1, static_cast<int>(std::max<long long>(0, std::min<long long>(waitMs, 5))));
+    poll(fds, watchStdin ? 2 : 1, 1);
     if (watchStdin && (fds[1].revents & (POLLIN | POLLHUP)) != 0) {
       if (read(STDIN_FILENO, buffer, sizeof buffer) <= 0) break;  // the parent went away
     }
@@ -130,16 +144,8 @@ int main(int argc, char** argv) {
       if (n <= 0) break;
       sim.board().hostWrite(buffer, static_cast<std::size_t>(n));
     }
-    // At most 5 periods (100 ms of device time) per turn: after a stall the device must not
-    // run ahead of the host's heartbeats, which only this loop reads. Lost time is not repaid.
-    for (int caughtUp = 0; Clock::now() >= next; ++caughtUp) {
-      if (caughtUp == 5) {
-        next = Clock::now() + period;
-        break;
-      }
-      sim.step();
-      next += period;
-    }
+    const double wallUs = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+    pacer.runUntil(sim, wallUs * timeScale);
     for (;;) {
       const std::size_t n = sim.board().hostRead(buffer, sizeof buffer);
       if (n == 0) break;

@@ -589,8 +589,8 @@ void Device::controlStep(std::uint32_t periods) {
   // Liveness: the motor never runs on a silent link. Stop at the last tick that still precedes
   // the deadline (last valid frame + 300 ms, less the guard), not at the first one after it.
   const std::uint64_t silence = now > lastRxUs_ ? now - lastRxUs_ : 0u;
-  if (silence > kLinkTimeoutUs) flags |= protocol::flags::kLinkLost;
-  if (driving() && silence + kControlPeriodUs + kLinkGuardUs > kLinkTimeoutUs) {
+  if (silence > linkTimeoutUs_) flags |= protocol::flags::kLinkLost;
+  if (driving() && silence + kControlPeriodUs + kLinkGuardUs > linkTimeoutUs_) {
     ++counters_.linkLossStops;
     fault(FaultCode::kLinkLost, static_cast<float>(silence) * 1e-3f);
   }
@@ -677,7 +677,7 @@ void Device::controlStep(std::uint32_t periods) {
   }
   if (counters_.controlSteps % kLinkReportEvery == 0) sendLinkCounters();
   board_.setLed(hal::Led::kHeartbeat, (sampleIndex_ / 25u) % 2u == 0u);
-  board_.setLed(hal::Led::kLink, !(silence > kLinkTimeoutUs));
+  board_.setLed(hal::Led::kLink, !(silence > linkTimeoutUs_));
   sampleIndex_ += periods;
 }
 

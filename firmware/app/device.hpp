@@ -110,6 +110,11 @@ class Device {
   const Mpc& controller() const { return mpc_; }
   const protocol::SetLimits& limits() const { return limits_; }
 
+  // The link's silence that stops the motor: kLinkTimeoutUs of the device's own time. A host
+  // that runs the simulated device faster than real time (motorlab-sim --time-scale) scales it
+  // by the time scale, so silence counts in wall time as its clients' heartbeats do.
+  void setLinkTimeoutUs(std::uint64_t us) { linkTimeoutUs_ = us; }
+
  private:
   // The answer to a command: kOk (ACK), or a NACK code and its detail.
   struct Answer {
@@ -162,6 +167,7 @@ class Device {
   protocol::StreamDecoder decoder_;
   std::uint8_t txSeq_ = 0;
   std::uint64_t lastRxUs_ = 0;  // arrival of the last valid frame (the board's stamp)
+  std::uint64_t linkTimeoutUs_ = kLinkTimeoutUs;
   DeviceCounters counters_;
   // The last frames and their answers, to answer a repeat again without executing it.
   struct RecentFrame {

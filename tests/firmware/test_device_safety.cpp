@@ -423,6 +423,34 @@ TEST_F(SafetyTest, LinkLossStopsTheMotorWithin300msOfTheLastFrame) {
   }
 }
 
+// motorlab-sim at 10x stretches the timeout to 3 s of device time (300 ms of wall time): the
+// same rule, stopped at the last tick a guard before that deadline.
+TEST_F(SafetyTest, AStretchedLinkTimeoutStopsAtItsOwnDeadline) {
+  constexpr std::uint64_t kTimeoutUs = 10 * fw::kLinkTimeoutUs;
+  sim->device().setLinkTimeoutUs(kTimeoutUs);
+  ASSERT_TRUE(host.command(openLoop(40.0f)));
+  host.send(proto::Heartbeat{});
+  const std::uint64_t lastFrameUs = sim->timeUs();
+  host.telemetry.clear();
+  host.run(100, /*heartbeats=*/false);  // 2 s of silence: still driving
+  EXPECT_EQ(sim->board().duty(), 40.0f);
+  EXPECT_TRUE(host.faults.empty());
+  host.run(60, /*heartbeats=*/false);
+  std::uint64_t stoppedUs = 0;
+  for (const auto& t : host.telemetry) {
+    if (t.u == 0.0f) {
+      stoppedUs = t.timeUs;
+      break;
+    }
+  }
+  ASSERT_NE(stoppedUs, 0u);
+  EXPECT_LE(stoppedUs - lastFrameUs, kTimeoutUs);
+  EXPECT_GT(stoppedUs - lastFrameUs, kTimeoutUs - fw::kControlPeriodUs - fw::kLinkGuardUs);
+  host.drain();
+  ASSERT_FALSE(host.faults.empty());
+  EXPECT_EQ(host.faults.back().code, proto::FaultCode::kLinkLost);
+}
+
 TEST_F(SafetyTest, ASilentLinkWhileIdleDoesNotLatch) {
   host.run(50, /*heartbeats=*/false);
   EXPECT_EQ(sim->device().latch(), proto::FaultCode::kNone);

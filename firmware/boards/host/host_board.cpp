@@ -92,4 +92,15 @@ void SimulatedDevice::runFor(std::uint64_t dtUs) {
   }
 }
 
+std::uint64_t DevicePacer::runUntil(SimulatedDevice& sim, double dueUs) {
+  constexpr auto kSlice = static_cast<double>(SimulatedDevice::kPollSliceUs);
+  const double owed = dueUs - doneUs_;
+  if (owed < kSlice) return 0;
+  const auto slices = static_cast<std::uint64_t>(owed / kSlice);
+  const std::uint64_t run = std::min(slices * SimulatedDevice::kPollSliceUs, maxUsPerTurn_);
+  sim.runFor(run);
+  doneUs_ = owed > static_cast<double>(maxUsPerTurn_) ? dueUs : doneUs_ + static_cast<double>(run);
+  return run;
+}
+
 }  // namespace motorlab::firmware

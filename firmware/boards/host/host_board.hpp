@@ -113,4 +113,22 @@ class SimulatedDevice {
   Device device_;
 };
 
+// Runs a simulated device as far as a clock says (the wall clock times a time scale, for
+// motorlab-sim and SimLink): in whole poll slices, so a host's bytes are stamped to the
+// millisecond of device time, but at most maxUsPerTurn per call: after a stall the device must
+// not run ahead of the host's heartbeats, which the caller's loop delivers. Time lost that way
+// is not repaid.
+class DevicePacer {
+ public:
+  explicit DevicePacer(std::uint64_t maxUsPerTurn) : maxUsPerTurn_(maxUsPerTurn) {}
+
+  // dueUs: device time the clock has paid for since the start. Returns the device time run.
+  std::uint64_t runUntil(SimulatedDevice& sim, double dueUs);
+  void restart() { doneUs_ = 0; }
+
+ private:
+  std::uint64_t maxUsPerTurn_;
+  double doneUs_ = 0;  // device time the clock has paid for and the device ran or lost [µs]
+};
+
 }  // namespace motorlab::firmware
