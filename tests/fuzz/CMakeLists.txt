@@ -45,6 +45,7 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
             "${MOTORLAB_FUZZ_CORPUS}"
     COMMAND "${CMAKE_COMMAND}" -E touch "${MOTORLAB_FUZZ_CORPUS}/.stamp"
     DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/make_corpus.py"
+            "${MOTORLAB_ROOT}/tests/core/protocol/wire_spec.py"
     COMMENT "fuzz seed corpus")
   add_custom_target(fuzz_corpus DEPENDS "${MOTORLAB_FUZZ_CORPUS}/.stamp")
   add_dependencies(fuzz_decoder fuzz_corpus)

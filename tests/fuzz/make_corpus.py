@@ -1,48 +1,17 @@
 #!/usr/bin/env python3
 """Seed corpus for fuzz_decoder: valid frames of every message type, both input modes.
 
-Usage: make_corpus.py OUTDIR. Frames are built here from the spec (COBS + CRC-16/CCITT-FALSE
-written in this script), like tests/core/protocol/golden_frames.py.
+Usage: make_corpus.py OUTDIR. Frames are built from the spec by tests/core/protocol/wire_spec.py
+(COBS + CRC-16/CCITT-FALSE), as the golden frames are.
 """
 import os
 import struct
 import sys
 
-
-def crc16(data: bytes) -> int:
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-            crc &= 0xFFFF
-    return crc
-
-
-def cobs(data: bytes) -> bytes:
-    out, block = bytearray(), bytearray()
-    for i, byte in enumerate(data):
-        if byte == 0:
-            out += bytes([len(block) + 1]) + block
-            block = bytearray()
-        else:
-            block.append(byte)
-            if len(block) == 254:
-                out += b"\xff" + block
-                block = bytearray()
-                if i == len(data) - 1:
-                    return bytes(out)
-    return bytes(out + bytes([len(block) + 1]) + block)
-
-
-def frame(t: int, seq: int, payload: bytes) -> bytes:
-    raw = bytes([t, seq]) + payload
-    return cobs(raw + struct.pack("<H", crc16(raw))) + b"\x00"
-
-
-def f32(*xs):
-    return b"".join(struct.pack("<f", x) for x in xs)
-
+# The framing is the golden frames' (tests/core/protocol/wire_spec.py).
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "core", "protocol"))
+from wire_spec import f32, frame  # noqa: E402
 
 payloads = {
     "hello": (0x01, struct.pack("<H", 2)),

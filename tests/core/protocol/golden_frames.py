@@ -1,63 +1,14 @@
 #!/usr/bin/env python3
 """Golden wire frames for test_core_protocol, written from the spec in DESIGN.md, not from our
-code: fields packed little-endian one by one, CRC-16/CCITT-FALSE and COBS implemented here.
+code: fields packed little-endian one by one, framed by wire_spec.py (CRC-16/CCITT-FALSE, COBS).
 
 Usage: golden_frames.py OUT.hpp
 """
 import struct
 import sys
 
-
-def crc16_ccitt_false(data: bytes) -> int:
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-            crc &= 0xFFFF
-    return crc
-
-
-def cobs_encode(data: bytes) -> bytes:
-    """Canonical COBS (Cheshire & Baker): blocks of at most 254 data bytes."""
-    out = bytearray()
-    block = bytearray()
-    for i, byte in enumerate(data):
-        if byte == 0:
-            out.append(len(block) + 1)
-            out += block
-            block = bytearray()
-        else:
-            block.append(byte)
-            if len(block) == 254:
-                out.append(0xFF)
-                out += block
-                block = bytearray()
-                if i == len(data) - 1:
-                    return bytes(out)  # a full last block needs no trailing code
-    out.append(len(block) + 1)
-    out += block
-    return bytes(out)
-
-
-def frame(msg_type: int, seq: int, payload: bytes) -> bytes:
-    raw = bytes([msg_type, seq]) + payload
-    crc = crc16_ccitt_false(raw)
-    raw += struct.pack("<H", crc)
-    assert len(raw) <= 256
-    return cobs_encode(raw) + b"\x00"
-
-
-def f32(*xs):
-    return b"".join(struct.pack("<f", x) for x in xs)
-
-
-# Self-checks of the generator against published values.
-assert crc16_ccitt_false(b"123456789") == 0x29B1
-assert cobs_encode(b"\x00") == b"\x01\x01"
-assert cobs_encode(b"\x11\x22\x00\x33") == b"\x03\x11\x22\x02\x33"
-assert cobs_encode(bytes(range(1, 255))) == b"\xff" + bytes(range(1, 255))
-assert cobs_encode(bytes(range(1, 256))) == b"\xff" + bytes(range(1, 255)) + b"\x02\xff"
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+from wire_spec import f32, frame  # noqa: E402
 
 frames = {}
 # HELLO seq 0: protocol version 2.
