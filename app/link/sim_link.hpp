@@ -24,7 +24,8 @@
 
 namespace motorlab::firmware {
 class SimulatedDevice;
-}
+class DevicePacer;
+}  // namespace motorlab::firmware
 
 namespace motorlab::app {
 
@@ -77,7 +78,7 @@ class SimLink final : public DeviceLink {
   QTimer pace_;
   QElapsedTimer wall_;
   double timeScale_ = 1.0;
-  double usDone_ = 0;                 // device time the wall clock has paid for [µs]
+  std::unique_ptr<firmware::DevicePacer> pacer_;
   std::uint64_t usRun_ = 0;           // device time the device really ran [µs]
   std::uint64_t usAtValidFrame_ = 0;  // usRun_ at the last valid frame
   std::uint64_t usAtHostWrite_ = 0;   // usRun_ at the host's last write

@@ -19,6 +19,7 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   add_executable(fuzz_decoder
     fuzz_decoder.cpp
     "${MOTORLAB_ROOT}/core/protocol/frame.cpp"
+    "${MOTORLAB_ROOT}/core/protocol/layout.cpp"
     "${MOTORLAB_ROOT}/core/protocol/messages.cpp"
     "${MOTORLAB_ROOT}/core/protocol/stream_decoder.cpp"
     "${MOTORLAB_ROOT}/core/common/status.cpp")
@@ -44,6 +45,7 @@ if(MOTORLAB_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
             "${MOTORLAB_FUZZ_CORPUS}"
     COMMAND "${CMAKE_COMMAND}" -E touch "${MOTORLAB_FUZZ_CORPUS}/.stamp"
     DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/make_corpus.py"
+            "${MOTORLAB_ROOT}/tests/core/protocol/wire_spec.py"
     COMMENT "fuzz seed corpus")
   add_custom_target(fuzz_corpus DEPENDS "${MOTORLAB_FUZZ_CORPUS}/.stamp")
   add_dependencies(fuzz_decoder fuzz_corpus)

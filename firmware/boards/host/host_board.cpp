@@ -92,4 +92,16 @@ void SimulatedDevice::runFor(std::uint64_t dtUs) {
   }
 }
 
+std::uint64_t DevicePacer::runUntil(SimulatedDevice& sim, double dueUs, std::uint64_t limitUs) {
+  constexpr std::uint64_t kSlice = SimulatedDevice::kPollSliceUs;
+  const double owed = dueUs - doneUs_;
+  if (owed < static_cast<double>(kSlice)) return 0;
+  const std::uint64_t owedWhole = static_cast<std::uint64_t>(owed) / kSlice * kSlice;
+  const std::uint64_t run = std::min({owedWhole, maxUsPerTurn_, limitUs / kSlice * kSlice});
+  if (run > 0) sim.runFor(run);
+  // Time the device could not run (a stalled loop, a late host) is not repaid.
+  doneUs_ = run < owedWhole ? dueUs : doneUs_ + static_cast<double>(run);
+  return run;
+}
+
 }  // namespace motorlab::firmware
