@@ -5,11 +5,17 @@ find_package(QCustomPlotQt6 REQUIRED)
 set(CMAKE_AUTOMOC ON)
 set(CMAKE_AUTORCC ON)
 
+# The plots' look (series pens, legends, palette), shared by the pages and the report figures.
+add_library(motorlab_plot_style STATIC scope/plot_palette.cpp scope/plot_palette.hpp)
+target_include_directories(motorlab_plot_style PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(motorlab_plot_style PUBLIC Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
+                                          PRIVATE motorlab_warnings)
+
 add_library(motorlab_ui STATIC
   scope/ring_buffer.hpp
   scope/decimate.cpp scope/decimate.hpp
-  scope/plot_palette.cpp scope/plot_palette.hpp
   scope/scope_widget.cpp scope/scope_widget.hpp
+  scope/telemetry_scopes.cpp scope/telemetry_scopes.hpp
   connect/link_manager.cpp connect/link_manager.hpp
   pages/connect_page.cpp pages/connect_page.hpp
   pages/monitor_panel.cpp pages/monitor_panel.hpp
@@ -27,7 +33,7 @@ add_library(motorlab_ui STATIC
   "${PROJECT_SOURCE_DIR}/resources/motorlab.qrc"
 )
 target_include_directories(motorlab_ui PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(motorlab_ui PUBLIC motorlab_app motorlab_workflow Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
+target_link_libraries(motorlab_ui PUBLIC motorlab_app motorlab_workflow motorlab_plot_style Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
                                   PRIVATE motorlab_warnings)
 target_compile_definitions(motorlab_ui PRIVATE
                            MOTORLAB_VERSION="${PROJECT_VERSION}")

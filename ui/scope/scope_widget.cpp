@@ -63,10 +63,10 @@ ScopeWidget::ScopeWidget(const QString& title, const QString& valueUnit, QWidget
   m_span = new QComboBox(this);
   m_span->setObjectName(QStringLiteral("scopeSpan"));
   m_span->setToolTip(tr("Time span shown while following the latest samples [s]"));
-  for (int seconds : {1, 5, 10, 30, 60, 120, 600})
+  for (double seconds : {1.0, 5.0, 10.0, 30.0, 60.0, 120.0, 600.0})
     m_span->addItem(seconds < 60 ? tr("%1 s").arg(seconds) : tr("%1 min").arg(seconds / 60),
                     seconds);
-  m_span->setCurrentIndex(m_span->findData(10));
+  m_span->setCurrentIndex(m_span->findData(10.0));
   connect(m_span, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int i) {
     setTimeWindow(m_span->itemData(i).toDouble());
     setFollow(true);
@@ -98,10 +98,9 @@ ScopeWidget::ScopeWidget(const QString& title, const QString& valueUnit, QWidget
   m_plot->axisRect()->setRangeZoom(Qt::Horizontal);
   m_plot->xAxis->setLabel(tr("time [s]"));
   m_plot->yAxis->setLabel(valueUnit);
-  m_plot->legend->setVisible(true);
   m_plot->legend->setFont(font());
   m_plot->legend->setRowSpacing(0);
-  m_plot->axisRect()->insetLayout()->setInsetAlignment(0, Qt::AlignTop | Qt::AlignLeft);
+  putLegendAbove(*m_plot);
   m_plot->xAxis->setRange(0, m_window);
   m_cursor = new QCPItemStraightLine(m_plot);
   m_cursor->setVisible(false);
@@ -123,21 +122,47 @@ ScopeWidget::ScopeWidget(const QString& title, const QString& valueUnit, QWidget
 
 ScopeWidget::~ScopeWidget() = default;
 
-int ScopeWidget::addChannel(const QString& name, const QString& unit, const QColor& color) {
+int ScopeWidget::addChannel(const QString& name, const QString& unit, const QPen& pen,
+                            Axis axis) {
   auto ch = std::make_unique<Channel>(
       Channel{name, unit, RingBuffer<ScopeSample>(m_capacity),
               RingBuffer<ScopeBlock>(m_capacity / kBlockSamples + 1), BlockBuilder{}});
-  ch->graph = m_plot->addGraph();
+  ch->axis = axis;
+  QCPAxis* valueAxis = axis == Axis::kRight ? m_plot->yAxis2 : m_plot->yAxis;
+  if (axis == Axis::kRight) {
+    m_plot->yAxis2->setVisible(true);
+    applyPalette();  // the new axis in the palette's colours
+  }
+  ch->graph = m_plot->addGraph(m_plot->xAxis, valueAxis);
   ch->graph->setName(unit.isEmpty() ? name : QStringLiteral("%1 [%2]").arg(name, unit));
-  ch->graph->setPen(QPen(color, 0));      // cosmetic 1 px: the raster engine's fast path
+  ch->graph->setPen(pen);
   ch->graph->setAdaptiveSampling(false);  // we decimate ourselves
   m_channels.push_back(std::move(ch));
   m_dirty = true;
   return static_cast<int>(m_channels.size()) - 1;
 }
 
+void ScopeWidget::setAxisLabel(Axis axis, const QString& label) {
+  QCPAxis* a = axis == Axis::kRight ? m_plot->yAxis2 : m_plot->yAxis;
+  a->setLabel(label);
+  if (axis == Axis::kRight) a->setVisible(true);
+  m_dirty = true;
+}
+
+void ScopeWidget::setValueRange(Axis axis, double lo, double hi) {
+  m_fixed[axis == Axis::kRight ? 1 : 0] = {lo, hi};
+  m_dirty = true;
+}
+
 QString ScopeWidget::channelName(int channel) const {
   return m_channels.at(static_cast<std::size_t>(channel))->name;
+}
+
+void ScopeWidget::setChannelName(int channel, const QString& name) {
+  Channel& ch = *m_channels.at(static_cast<std::size_t>(channel));
+  ch.name = name;
+  ch.graph->setName(ch.unit.isEmpty() ? name : QStringLiteral("%1 [%2]").arg(name, ch.unit));
+  m_dirty = true;
 }
 
 const RingBuffer<ScopeSample>& ScopeWidget::buffer(int channel) const {
@@ -177,12 +202,19 @@ double ScopeWidget::latestTime() const {
 
 void ScopeWidget::setTimeWindow(double seconds) {
   m_window = std::max(seconds, 1e-3);
-  const double whole = std::round(m_window);
-  const int i = m_span->findData(static_cast<int>(whole));
-  if (i >= 0 && m_window == whole) {
-    const QSignalBlocker block(m_span);
-    m_span->setCurrentIndex(i);
+  // The selector names the span shown: a span it does not offer yet joins it, in order.
+  const QSignalBlocker block(m_span);
+  int i = m_span->findData(m_window);
+  if (i < 0) {
+    int at = 0;
+    while (at < m_span->count() && m_span->itemData(at).toDouble() < m_window) ++at;
+    const QString label = m_window >= 60 && std::fmod(m_window, 60.0) == 0
+                              ? tr("%1 min").arg(m_window / 60)
+                              : tr("%1 s").arg(m_window);
+    m_span->insertItem(at, label, m_window);
+    i = at;
   }
+  m_span->setCurrentIndex(i);
   m_dirty = true;
 }
 
@@ -260,9 +292,11 @@ bool ScopeWidget::redrawNow() {
   const double t0 = visibleStart();
   const double tLimit = m_paused ? m_frozenAt : std::numeric_limits<double>::infinity();
   const auto columns = static_cast<std::size_t>(std::max(1, m_plot->axisRect()->width()));
-  double yMin = std::numeric_limits<double>::infinity();
-  double yMax = -yMin;
+  double yMin[2] = {std::numeric_limits<double>::infinity(),
+                    std::numeric_limits<double>::infinity()};
+  double yMax[2] = {-yMin[0], -yMin[0]};
   for (auto& ch : m_channels) {
+    const int side = ch->axis == Axis::kRight ? 1 : 0;
     const double end = std::min(t1, tLimit);
     const auto key = [](const ScopeSample& x) { return x.t; };
     const std::size_t inRange = ch->buffer.upperBound(end, key) - ch->buffer.lowerBound(t0, key);
@@ -279,18 +313,24 @@ bool ScopeWidget::redrawNow() {
     for (std::size_t i = 0; i < m_scratch.size(); ++i) {
       points[static_cast<qsizetype>(i)] = QCPGraphData(m_scratch[i].t, m_scratch[i].v);
       if (std::isfinite(m_scratch[i].v) && m_scratch[i].t >= t0 && m_scratch[i].t <= t1) {
-        yMin = std::min(yMin, m_scratch[i].v);
-        yMax = std::max(yMax, m_scratch[i].v);
+        yMin[side] = std::min(yMin[side], m_scratch[i].v);
+        yMax[side] = std::max(yMax[side], m_scratch[i].v);
       }
     }
     ch->graph->data()->set(points, true);
   }
   m_settingRange = true;
   if (m_follow) m_plot->xAxis->setRange(t0, t1);
-  if (std::isfinite(yMin)) {
-    const double span = yMax - yMin;
-    const double pad = span > 0 ? 0.05 * span : std::max(std::abs(yMax) * 0.05, 0.5);
-    m_plot->yAxis->setRange(yMin - pad, yMax + pad);
+  QCPAxis* axes[2] = {m_plot->yAxis, m_plot->yAxis2};
+  for (int side = 0; side < 2; ++side) {
+    if (m_fixed[side].on()) {
+      axes[side]->setRange(m_fixed[side].lo, m_fixed[side].hi);
+    } else if (std::isfinite(yMin[side])) {
+      const double span = yMax[side] - yMin[side];
+      const double pad =
+          span > 0 ? 0.05 * span : std::max(std::abs(yMax[side]) * 0.05, 0.5);
+      axes[side]->setRange(yMin[side] - pad, yMax[side] + pad);
+    }
   }
   m_settingRange = false;
   m_plot->replot();

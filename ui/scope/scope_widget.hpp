@@ -8,9 +8,13 @@
 //   same at any zoom and any sample rate.
 // - Pause freezes the display at the moment of pausing; capture goes on (zoom and pan still
 //   work on the data held up to that moment). Resume shows everything captured meanwhile.
-// - Follow latest: the time axis shows the last timeWindow() seconds. Mouse wheel (zoom) or
-//   drag (pan) on the time axis turns follow off; the Follow button or setFollow(true) turns it
-//   back on. The value axis fits the visible data.
+// - Follow latest: the time axis shows the last timeWindow() seconds (the span selector always
+//   names it). Mouse wheel (zoom) or drag (pan) on the time axis turns follow off; the Follow
+//   button or setFollow(true) turns it back on.
+// - Two value axes: channels on the left or the right axis (e.g. QP iterations and solve time,
+//   each with its own unit). Each axis fits the visible data, or keeps a fixed range
+//   (setValueRange) so that a spike does not rescale it; values beyond it are cut at its edge.
+// - The legend sits above the plot, outside the data.
 // - The cursor readout shows the time and every channel's value under the mouse.
 // - exportPng() / exportCsv() write the visible range (CSV: raw samples, not decimated).
 //
@@ -20,6 +24,7 @@
 #pragma once
 
 #include <QColor>
+#include <QPen>
 #include <QString>
 #include <QTimer>
 #include <QWidget>
@@ -48,10 +53,21 @@ class ScopeWidget : public QWidget {
                        std::size_t capacityPerChannel = kDefaultCapacity);
   ~ScopeWidget() override;
 
+  enum class Axis { kLeft, kRight };
+
   // Adds a channel; returns its index. Call before appending.
-  int addChannel(const QString& name, const QString& unit, const QColor& color);
+  int addChannel(const QString& name, const QString& unit, const QPen& pen,
+                 Axis axis = Axis::kLeft);
+  int addChannel(const QString& name, const QString& unit, const QColor& color) {
+    return addChannel(name, unit, QPen(color, 0));  // cosmetic 1 px: the raster fast path
+  }
+  // The axis' label (the left one's is the constructor's valueUnit), and a fixed range [lo, hi]
+  // instead of fitting the data (lo >= hi: fit again).
+  void setAxisLabel(Axis axis, const QString& label);
+  void setValueRange(Axis axis, double lo, double hi);
   int channelCount() const { return static_cast<int>(m_channels.size()); }
   QString channelName(int channel) const;
+  void setChannelName(int channel, const QString& name);
 
   // Stores one sample [t in s]; times must not decrease within a channel. Cheap, no drawing.
   void append(int channel, double t, double value);
@@ -109,6 +125,7 @@ class ScopeWidget : public QWidget {
     RingBuffer<ScopeBlock> blocks;  // summaries of kBlockSamples samples each
     BlockBuilder builder;
     QCPGraph* graph = nullptr;
+    Axis axis = Axis::kLeft;
     void push(const ScopeSample& s) {
       buffer.push(s);
       if (builder.add(s)) blocks.push(builder.block());
@@ -137,6 +154,11 @@ class ScopeWidget : public QWidget {
   QToolButton* m_followButton = nullptr;
   QTimer m_timer;
   int m_maxRate = 40;
+  struct FixedRange {
+    double lo = 0, hi = 0;
+    bool on() const { return lo < hi; }
+  };
+  FixedRange m_fixed[2];  // left, right
   double m_window = 10.0;
   bool m_follow = true;
   bool m_paused = false;
