@@ -61,6 +61,27 @@ inline QString faultDescription(protocol::FaultCode c) {
   }
 }
 
+// A FAULT for people: what happened, with its value where the code gives it one ("the wheel
+// left the position window at 10.03 m").
+inline QString faultText(const protocol::Fault& f) {
+  const QString what = faultDescription(f.code);
+  const double v = static_cast<double>(f.value);
+  switch (f.code) {
+    case protocol::FaultCode::kPositionWindow:
+      return QStringLiteral("%1 at %2 m").arg(what).arg(v, 0, 'f', 2);
+    case protocol::FaultCode::kEstimateDivergence:
+      return QStringLiteral("%1 by %2 m").arg(what).arg(v, 0, 'f', 3);
+    case protocol::FaultCode::kLinkLost:
+      return QStringLiteral("link lost: no valid frame for %1 ms").arg(v, 0, 'f', 0);
+    case protocol::FaultCode::kOverrun:
+      return QStringLiteral("%1 (%2 control periods)").arg(what).arg(v, 0, 'g', 3);
+    case protocol::FaultCode::kSolverFailure:
+      return QStringLiteral("%1 (solver status %2)").arg(what).arg(static_cast<int>(v));
+    default:
+      return what;  // E-STOP and the others carry no value
+  }
+}
+
 inline QString firmwareVersion(const protocol::HelloAck& h) {
   QString hash;
   for (char c : h.gitHash) {
