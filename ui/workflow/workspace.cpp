@@ -2,8 +2,10 @@
 
 #include <QDateTime>
 #include <QDir>
+#include <QFile>
 #include <QFileInfo>
 #include <QStandardPaths>
+#include <QTextStream>
 
 #include "app/files/controller_file.hpp"
 #include "core/ident/model_file.hpp"
@@ -26,6 +28,7 @@ bool Workspace::createSession(const QString& folder, const QString& name, QStrin
   m_session = s;
   // The model and the controller in use stay: the new session is where they are saved next
   // (a model loaded before any session existed must survive the session made for it).
+  writePendingLog();
   emit sessionChanged();
   return true;
 }
@@ -34,6 +37,8 @@ bool Workspace::openSession(const QString& folder, QString& error) {
   app::Session s;
   if (!s.open(folder, error)) return false;
   m_session = s;
+  // What this window logged so far belongs to the session it goes on in.
+  writePendingLog();
   reloadLatest();
   emit sessionChanged();
   return true;
@@ -102,6 +107,37 @@ void Workspace::setController(const protocol::SetMpc& mpc, const protocol::SetEs
   m_estimator = estimator;
   m_hasController = true;
   emit controllerChanged();
+}
+
+QString Workspace::logPath() const {
+  return m_session.isOpen() ? QDir(m_session.root()).filePath(QStringLiteral("log.txt")) : QString();
+}
+
+QString Workspace::relative(const QString& path) const {
+  if (!m_session.isOpen() || !path.startsWith(m_session.root() + QLatin1Char('/'))) return path;
+  return QDir(m_session.root()).relativeFilePath(path);
+}
+
+void Workspace::log(LogLevel level, const QString& text) {
+  static const char* const kLevels[] = {"info", "warning", "fault"};
+  const QString line =
+      QStringLiteral("%1 [%2] %3")
+          .arg(QDateTime::currentDateTime().toString(QStringLiteral("yyyy-MM-dd HH:mm:ss.zzz")),
+               QLatin1String(kLevels[static_cast<int>(level)]), text);
+  m_logLines << line;
+  writePendingLog();
+  emit logged(level, line);
+}
+
+void Workspace::writePendingLog() {
+  if (!m_session.isOpen()) return;
+  QFile f(logPath());
+  if (m_logWritten >= m_logLines.size() ||
+      !f.open(QIODevice::WriteOnly | QIODevice::Append | QIODevice::Text)) {
+    return;  // nothing new, or the folder is gone: the dock still shows the entries
+  }
+  QTextStream out(&f);
+  for (; m_logWritten < m_logLines.size(); ++m_logWritten) out << m_logLines[m_logWritten] << '\n';
 }
 
 void Workspace::reloadLatest() {

@@ -1,8 +1,13 @@
 // Workspace: what the pages of one operator session share. The open session folder (created on
 // first need under the user's data folder when the operator has not chosen one), the
-// experiment recordings in it, the current model (Identify -> Control) and the current
-// controller design (Control -> Track). Pages read and set these and listen to the signals;
-// no page talks to another page directly.
+// experiment recordings in it, the current model (Identify -> Control), the current
+// controller design (Control -> Track), and the session's log. Pages read and set these and
+// listen to the signals; no page talks to another page directly.
+//
+// The log tells the session's story: every workflow action and its result, with the file it
+// wrote (the pages and the main window write it; the log dock shows it). It is kept in the
+// session folder as log.txt, one line per entry ("2026-12-15 14:02:11.305 [warning] ...");
+// entries made before a session exists go into the first one that opens.
 //
 // The model is held behind a pointer so this header stays free of Eigen.
 #pragma once
@@ -20,6 +25,8 @@ struct ModelFile;
 }
 
 namespace motorlab::ui {
+
+enum class LogLevel { kInfo, kWarning, kFault };
 
 class Workspace : public QObject {
   Q_OBJECT
@@ -66,15 +73,27 @@ class Workspace : public QObject {
   const protocol::SetEstimator& estimator() const { return m_estimator; }
   void setController(const protocol::SetMpc& mpc, const protocol::SetEstimator& estimator);
 
+  // An entry of the session's log. A path inside the session is shown relative to it
+  // (relative()).
+  void log(LogLevel level, const QString& text);
+  void log(const QString& text) { log(LogLevel::kInfo, text); }
+  // Every entry so far, as written to log.txt.
+  const QStringList& logLines() const { return m_logLines; }
+  // A path relative to the session folder when it lies inside it, else as given.
+  QString relative(const QString& path) const;
+  QString logPath() const;  // the session's log.txt (empty without a session)
+
  signals:
   void sessionChanged();
   void experimentAdded(const QString& path);
   void runAdded(const QString& path);
   void modelChanged();
   void controllerChanged();
+  void logged(motorlab::ui::LogLevel level, const QString& line);
 
  private:
   void reloadLatest();
+  void writePendingLog();
 
   app::Session m_session;
   std::unique_ptr<ident::ModelFile> m_model;
@@ -83,6 +102,8 @@ class Workspace : public QObject {
   protocol::SetMpc m_mpc;
   protocol::SetEstimator m_estimator;
   QStringList m_refused;
+  QStringList m_logLines;
+  int m_logWritten = 0;  // how many of m_logLines are in the session's log.txt
 };
 
 }  // namespace motorlab::ui
