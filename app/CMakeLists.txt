@@ -46,7 +46,10 @@ target_link_libraries(motorlab-demo PRIVATE motorlab_core_host motorlab_warnings
 # The workflow steps (they need the identification library) that the GUI and motorlab-cli
 # (cli/) share.
 if(TARGET motorlab_ident)
-  add_library(motorlab_workflow STATIC workflow/workflow.cpp workflow/workflow.hpp)
+  add_library(motorlab_workflow STATIC workflow/workflow.cpp workflow/workflow.hpp
+                                       workflow/design_preview.cpp workflow/design_preview.hpp
+                                       workflow/tune_to_spec.cpp workflow/tune_to_spec.hpp
+                                       workflow/recordings.cpp workflow/recordings.hpp)
   target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident
                                           PRIVATE motorlab_warnings)
 endif()

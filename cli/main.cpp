@@ -23,6 +23,7 @@
 
 #include "app/command_line/command_options.hpp"
 #include "app/flash/flasher.hpp"
+#include "app/workflow/tune_to_spec.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/protocol/core_config.hpp"
 #include "ui/report/figures.hpp"
@@ -155,11 +156,25 @@ const std::vector<Command>& commands() {
                                 "constant input, no excitation in the model's band); without "
                                 "it that is a warning")}})},
        cmdValidate},
-      {{"design", "the MPC's gains on a model",
+      {{"design", "the MPC's gains on a model, or weights tuned to a spec",
         "Designs Wang's embedded-integrator MPC on the model discretised at its Ts and prints the "
-        "unconstrained gains Ky and Kmpc (Δu = Ky r - Kmpc x).",
+        "unconstrained gains Ky and Kmpc (Δu = Ky r - Kmpc x). With --spec it searches R and the "
+        "speed weight (and with --search-horizons Np and Nc) for a design that meets the limits "
+        "on the model and on the simulated rig (the device logic on the nonlinear plant, judged by "
+        "the encoder), prints the trade-off and designs the best; it exits 1 when none meets them.",
         join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
-               OptionSpec::text("out", "FILE", "also write the design as a controller file")},
+               OptionSpec::text("out", "FILE", "also write the design as a controller file"),
+               OptionSpec::text("spec", "LIMITS",
+                                "tune to these limits: overshoot=PCT,settling=S,rms=M,duty=PCT,"
+                                "du=PCT (any of them; a 2 m step and a 2 m, 10 s sine)"),
+               OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
+                                  "the estimator the rig runs with under --spec (as track's)"),
+               OptionSpec::flag("preview", "the design sees the reference's future (reference "
+                                           "preview), in the --spec runs too"),
+               OptionSpec::flag("search-horizons", "with --spec, search Np and Nc as well"),
+               OptionSpec::integer("rig-runs", "N", "", "16", 0, 10000,
+                                   "with --spec, how many of the best weight sets on the model are "
+                                   "run on the rig; 0 = all")},
               mpcOptions()})},
        cmdDesign},
       {{"simulate", "the MPC in closed loop on the linear model itself",
@@ -303,31 +318,96 @@ Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d) {
 
 // --- the commands --------------------------------------------------------------------------
 
+// design --spec: the search (progress on stderr); m becomes the best weight set.
+int tuneDesign(const ParsedOptions& o, const motorlab::model::StateSpaceXd& d, proto::SetMpc& m,
+               TuneResult& result) {
+  TuneSpec spec;
+  QString error;
+  if (!TuneSpec::parse(o.text("spec"), spec, error)) return usage("--spec: " + error, "design");
+  proto::SetEstimator estimator;
+  estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
+                                                   : proto::EstimatorKind::kSensorless;
+  TuneSpace space;
+  space.searchHorizons = o.flag("search-horizons");
+  space.rigBudget = static_cast<int>(o.integer("rig-runs"));
+  int lastTenth = -1;
+  const auto progress = [&](double f, const QString& what) {
+    if (static_cast<int>(f * 10) == lastTenth) return;
+    lastTenth = static_cast<int>(f * 10);
+    progressLine(QStringLiteral("tune: %1 % (%2)").arg(static_cast<int>(f * 100)).arg(what));
+  };
+  progressLine(QStringLiteral("tune: %1 weight sets against %2").arg(space.size()).arg(spec.describe()));
+  if (Step s = tuneToSpec(d, m, estimator, spec, space, result, progress); !s.ok()) return fail(s);
+  m = result.best()->mpc;
+  return kOk;
+}
+
+QString tradeOffTable(const TuneResult& r, int rows) {
+  QStringList lines{QStringLiteral("%1 %2 %3 %4 %5 %6 %7 %8  %9")
+                        .arg("Np", 3).arg("Nc", 3).arg("R", 8).arg("w_speed", 8)
+                        .arg("overshoot%", 10).arg("settling_s", 10).arg("sine_rms_m", 10)
+                        .arg("peak_duty%", 10).arg("verdict")};
+  int shown = 0;
+  for (const TuneCandidate& c : r.candidates) {
+    if (shown++ == rows) break;
+    const TuneMetrics& m = c.rig ? *c.rig : c.model;
+    lines << QStringLiteral("%1 %2 %3 %4 %5 %6 %7 %8  %9")
+                 .arg(c.mpc.np, 3).arg(c.mpc.nc, 3).arg(c.mpc.rWeight, 8, 'g', 3)
+                 .arg(c.mpc.outputWeight[1], 8, 'g', 3).arg(m.overshootPercent, 10, 'f', 1)
+                 .arg(m.settlingS < 0 ? QStringLiteral("never") : QString::number(m.settlingS, 'f', 2), 10)
+                 .arg(m.sineRmsM, 10, 'f', 3).arg(m.peakDutyPercent, 10, 'f', 0)
+                 .arg(!c.rig && c.rigError.isEmpty() ? QStringLiteral("model only")
+                      : c.meets                     ? QStringLiteral("meets (rig)")
+                                                    : QStringLiteral("misses (rig): ") + c.misses.join("; "));
+  }
+  return lines.join('\n');
+}
+
 int cmdDesign(const ParsedOptions& o) {
   QString error;
   proto::SetMpc m;
   if (!mpcSettings(o, m, error)) return usage(error, "design");
+  for (const char* tuneOnly : {"search-horizons", "rig-runs"})
+    if (o.isSet(tuneOnly) && !o.isSet("spec"))
+      return usage(QStringLiteral("--%1 needs --spec").arg(tuneOnly), "design");
   motorlab::model::StateSpaceXd d;
   if (Step s = loadDiscreteModel(o.text("model"), d); !s.ok()) return fail(s);
+  TuneResult tuned;
+  if (o.isSet("spec")) {
+    if (const int rc = tuneDesign(o, d, m, tuned); rc != kOk) return rc;
+  }
   ControllerFile design;
   if (Step s = designController(d, m, design); !s.ok()) return fail(s);
   design.model = o.text("model");
+  design.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
+                                                          : proto::EstimatorKind::kSensorless;
   if (o.isSet("out") && !writeControllerFile(design, o.text("out"), error)) {
     return fail(Step::fail(kDataError, error));
+  }
+  const int rc = o.isSet("spec") && !tuned.met ? kCheckFailed : kOk;
+  if (gJson && o.isSet("spec")) {
+    const auto doc = QJsonDocument::fromJson(QByteArray::fromStdString(controllerToJson(design)));
+    print(QString::fromUtf8(QJsonDocument(QJsonObject{{"controller", doc.object()},
+                                                      {"tune", tuned.toJson()}})
+                                .toJson(QJsonDocument::Compact)));
+    return rc;
   }
   if (gJson) {
     std::fputs(controllerToJson(design).c_str(), stdout);  // the controller file's document
     return kOk;
   }
+  if (o.isSet("spec")) print(tradeOffTable(tuned, 12) + QStringLiteral("\n\n") + tuned.summary + QStringLiteral("\n"));
   QStringList ky, kmpc;
   for (double v : design.ky) ky << QString::number(v, 'g', 5);
   for (double v : design.kmpc) kmpc << QString::number(v, 'g', 5);
-  print(QStringLiteral("Np %1 Nc %2 R %3\nKy   = [%4]\nKmpc = [%5]")
+  print(QStringLiteral("Np %1 Nc %2 R %3 weights %4 / %5\nKy   = [%6]\nKmpc = [%7]")
             .arg(m.np)
             .arg(m.nc)
             .arg(m.rWeight)
+            .arg(m.outputWeight[0])
+            .arg(m.outputWeight[1])
             .arg(ky.join(", "), kmpc.join(", ")));
-  return kOk;
+  return rc;
 }
 
 int cmdSimulate(const ParsedOptions& o) {

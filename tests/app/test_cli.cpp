@@ -117,7 +117,7 @@ class TestCli : public QObject {
         {{"--du", "inf"}, "--du must be a number in (0, 200], got 'inf'"},
         {{"--umax", "abc"}, "--umax must be a number in [-100, 100], got 'abc'"},
         {{"--np"}, "Missing value after '--np'"},
-        {{"--preview"}, "design does not take --preview"},
+        {{"--duration", "5"}, "design does not take --duration"},
         {{"extra"}, "unexpected argument 'extra'"},
     };
     for (const auto& c : refused) {
