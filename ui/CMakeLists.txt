@@ -28,6 +28,7 @@ add_library(motorlab_ui STATIC
   workflow/workspace.cpp workflow/workspace.hpp
   workflow/guided_demo.cpp workflow/guided_demo.hpp
   workflow/identify_worker.cpp workflow/identify_worker.hpp
+  workflow/design_worker.cpp workflow/design_worker.hpp
   workflow/progress_eta.cpp workflow/progress_eta.hpp
   widget_state.cpp widget_state.hpp
   theme.cpp theme.hpp

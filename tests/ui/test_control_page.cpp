@@ -10,6 +10,7 @@
 #include <QSettings>
 #include <QSignalSpy>
 #include <QSpinBox>
+#include <QTableWidget>
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
@@ -33,6 +34,20 @@ namespace wf = motorlab::app::workflow;
 using motorlab::test::find;
 using motorlab::test::connectSim;
 
+namespace {
+
+// design() and the wait for its preview (the worker thread) to be shown.
+bool designAndWait(ControlPage& page, QString* error) {
+  QSignalSpy ready(&page, &ControlPage::previewReady);
+  if (!page.design(error)) return false;
+  if (!QTest::qWaitFor([&] { return page.previewCurrent(); }, 30000)) {
+    if (error) *error = QStringLiteral("the preview did not arrive within 30 s");
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 class TestControlPage : public QObject {
   Q_OBJECT
@@ -73,7 +88,7 @@ class TestControlPage : public QObject {
     QCOMPARE(find<QDoubleSpinBox>(page, "speedWeightSpin")->value(), 0.0);
     QVERIFY(find<QLabel>(page, "tsLabel")->text().startsWith(QStringLiteral("0.02 s")));
     QString error;
-    QVERIFY2(page.design(&error), qPrintable(error));
+    QVERIFY2(designAndWait(page, &error), qPrintable(error));
 
     const auto d = m_model->discrete();
     QVERIFY(d.ok());
@@ -105,7 +120,11 @@ class TestControlPage : public QObject {
       QCOMPARE(p["model_step"].toObject()[QLatin1String(key)].toDouble(),
                cli[QLatin1String(key)].toDouble());
     }
-    QVERIFY(find<QLabel>(page, "solveTimeLabel")->text().contains(QStringLiteral("STM32F407")));
+    // The STM32's solve time of the design, in the table's rig column (a number of µs).
+    auto* table = find<QTableWidget>(page, "comparisonTable");
+    const QString solve = table->item(table->rowCount() - 1, 1)->text();
+    bool isNumber = false;
+    QVERIFY2(solve.toDouble(&isNumber) > 0 && isNumber, qPrintable(solve));
   }
 
   void invalidSettingsAreRefusedNamingTheFieldAndNothingIsSent() {
@@ -158,6 +177,7 @@ class TestControlPage : public QObject {
     auto* device = links.simLink()->device();
     QSignalSpy answered(&page, &ControlPage::deviceAnswered);
     QString error;
+    QTRY_VERIFY_WITH_TIMEOUT(page.previewCurrent(), 30000);
     QVERIFY2(page.upload(&error), qPrintable(error));
     QVERIFY(answered.wait(5000));
     QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));

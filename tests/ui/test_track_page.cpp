@@ -2,8 +2,10 @@
 // faster than real time, with a model identified in the test from a random-PWM experiment:
 // a 2 m step lands within 0.1 m of the encoder and its run is in the session; a link cut
 // mid-run is shown within 1 s and the rows already received load back; live tuning while
-// tracking reaches the device without a duty step beyond the Δu limit, and revert restores
-// the previous controller; a custom CSV reference is streamed and followed.
+// tracking: an edit shows the new design's gains and preview and sends nothing, Apply sends
+// exactly the previewed design without a duty step beyond the Δu limit, Revert restores the
+// device and the display, Undo brings the edit back unsent; a custom CSV reference is streamed
+// and followed.
 #include <QDoubleSpinBox>
 #include <QElapsedTimer>
 #include <QFile>
@@ -18,6 +20,8 @@
 #include <cmath>
 #include <memory>
 
+#include "app/files/controller_file.hpp"
+#include "app/link/control_period.hpp"
 #include "app/link/sim_link.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/ident/dataset.hpp"
@@ -66,6 +70,11 @@ class TestTrackPage : public QObject {
     rig.track = std::make_unique<TrackPage>(*rig.links, *rig.ws);
     if (!connectSim(*rig.links, scale)) return false;
     tune(*rig.control);
+    // Upload sends the previewed design: wait for the preview of these settings.
+    if (!QTest::qWaitFor([&] { return rig.control->previewCurrent(); }, 30000)) {
+      qWarning("no preview of the settings within 30 s");
+      return false;
+    }
     QSignalSpy answered(rig.control.get(), &ControlPage::deviceAnswered);
     if (!rig.control->upload(&error)) {
       qWarning("upload: %s", qPrintable(error));
@@ -221,9 +230,55 @@ class TestTrackPage : public QObject {
     QVERIFY(track.startTracking());
     QTRY_VERIFY_WITH_TIMEOUT(track.samples().size() > 150, 5000);  // 3 s into the sine
 
-    // New weights while running: sent once, 300 ms after the last edit, as SET_MPC.
+    const QString runningGains = find<QLabel>(control, "gainsLabel")->text();
+    const std::vector<double> runningKy = control.designResult().ky;
+
+    // New weights while running: the edit is designed and previewed, and nothing is sent.
+    QSignalSpy previewed(&control, &ControlPage::previewReady);
     find<QDoubleSpinBox>(control, "positionWeightSpin")->setValue(4.0);
     find<QDoubleSpinBox>(control, "speedWeightSpin")->setValue(0.5);
+    QVERIFY(!control.previewCurrent());
+    QString error;
+    QVERIFY(!control.applyLive(&error));  // not before the edit's preview is shown
+    QCOMPARE(error, QStringLiteral("the preview of the latest edit is still being computed"));
+    QTRY_VERIFY_WITH_TIMEOUT(control.previewCurrent(), 30000);
+    QVERIFY(previewed.size() >= 1 && previewed.last().at(0).toBool());
+    // The page shows the new design: the gains of the edited settings (the workflow's design
+    // on the model at the device's Ts), not the running ones.
+    proto::SetMpc edited = control.acceptedMpc();
+    edited.outputWeight[0] = 4.0f;
+    edited.outputWeight[1] = 0.5f;
+    motorlab::ident::ModelFile atDevice = *m_model;
+    atDevice.ts = motorlab::app::controlPeriodS(rig.links->link());
+    const auto discrete = atDevice.discrete();
+    QVERIFY(discrete.ok());
+    motorlab::app::ControllerFile expected;
+    QVERIFY(motorlab::app::workflow::designController(discrete.value(), edited, expected).ok());
+    QVERIFY(control.designResult().ky == expected.ky);
+    QVERIFY(control.designResult().kmpc == expected.kmpc);
+    QVERIFY(control.designResult().ky != runningKy);
+    QVERIFY(find<QLabel>(control, "gainsLabel")->text() != runningGains);
+    QVERIFY(find<QLabel>(control, "gainsLabel")->text().contains(
+        QString::number(expected.ky[0], 'g', 4)));
+    // Its rig preview stands beside the running design's.
+    QVERIFY(!control.previewResult()["device_step"].toObject().isEmpty());
+    QVERIFY(control.runningPreview() != nullptr);
+    QVERIFY(control.runningPreview()->design.ky == runningKy);
+    QVERIFY2(control.pendingChange().contains(QStringLiteral("position weight 1 → 4")),
+             qPrintable(control.pendingChange()));
+    // The status says which design the device runs and what Apply would send.
+    const QString running = find<QLabel>(control, "runningLabel")->text();
+    QVERIFY2(running.contains(QStringLiteral("The device runs controller #1")) &&
+                 running.contains(QStringLiteral("Apply will send SET_MPC: ")) &&
+                 running.contains(QStringLiteral("position weight 1 → 4")),
+             qPrintable(running));
+    QCOMPARE(answered.size(), 0);
+    QCOMPARE(device->controller().config().outputWeight[0], 1.0f);  // still the running design
+    QCOMPARE(device->controller().config().outputWeight[1], 0.0f);
+
+    // Apply sends exactly the previewed design, as SET_MPC, to the running motor.
+    const std::vector<double> previewedKy = control.designResult().ky;
+    QVERIFY2(control.applyLive(&error), qPrintable(error));
     QVERIFY(answered.wait(3000));
     QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));
     const std::size_t switchedAt = track.samples().size();
@@ -232,10 +287,18 @@ class TestTrackPage : public QObject {
     QCOMPARE(device->controller().config().outputWeight[1], 0.5f);
     QCOMPARE(control.acceptedCount(), 2);
     QCOMPARE(rig.ws->controller().outputWeight[0], 4.0f);
-    QTRY_VERIFY_WITH_TIMEOUT(control.deviceCheck()["matches"].toBool(), 2000);
+    QVERIFY(control.runningPreview()->design.ky == previewedKy);
+    // The gains the device built (CONTROLLER_INFO) are the previewed design's.
+    QTRY_VERIFY_WITH_TIMEOUT(!control.deviceCheck().isEmpty(), 2000);
+    QVERIFY(control.deviceCheck()["matches"].toBool());
+    QVERIFY(control.designResult().ky == previewedKy);
 
+    // Revert: the device and the display go back to the design before.
     QTRY_VERIFY_WITH_TIMEOUT(track.samples().size() > switchedAt + 100, 5000);
     control.revert();
+    QCOMPARE(find<QDoubleSpinBox>(control, "positionWeightSpin")->value(), 1.0);
+    QVERIFY(control.designResult().ky == runningKy);  // shown at once, before the device answers
+    QCOMPARE(find<QLabel>(control, "gainsLabel")->text(), runningGains);
     answered.clear();
     QVERIFY(answered.wait(3000));
     QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));
@@ -243,8 +306,19 @@ class TestTrackPage : public QObject {
     QCOMPARE(device->controller().config().outputWeight[0], 1.0f);
     QCOMPARE(device->controller().config().outputWeight[1], 0.0f);
     QCOMPARE(control.acceptedCount(), 1);
-    QCOMPARE(find<QDoubleSpinBox>(control, "positionWeightSpin")->value(), 1.0);
     QCOMPARE(rig.ws->controller(), control.acceptedMpc());
+    QVERIFY(control.previewCurrent());
+    QVERIFY(control.designResult().ky == runningKy);
+    QCOMPARE(find<QLabel>(control, "gainsLabel")->text(), runningGains);
+
+    // Undo puts the reverted edit back on the page, previewed again and not sent.
+    answered.clear();
+    QVERIFY(control.undo());
+    QCOMPARE(find<QDoubleSpinBox>(control, "positionWeightSpin")->value(), 4.0);
+    QTRY_VERIFY_WITH_TIMEOUT(control.previewCurrent(), 30000);
+    QVERIFY(control.designResult().ky == previewedKy);
+    QCOMPARE(answered.size(), 0);
+    QCOMPARE(device->controller().config().outputWeight[0], 1.0f);
 
     track.stop();  // ends the run at once
     QCOMPARE(finished.size(), 1);

@@ -130,6 +130,7 @@ class TestWorkflow : public QObject {
     QCOMPARE(table1.rWeight, 0.1f);
     QString error;
     QVERIFY2(control->design(&error), qPrintable(error));
+    QTRY_VERIFY_WITH_TIMEOUT(control->previewCurrent(), 30000);  // Upload sends the preview's
     QSignalSpy answered(control, &motorlab::ui::ControlPage::deviceAnswered);
     QVERIFY2(control->upload(&error), qPrintable(error));
     QVERIFY(answered.wait(10000));
