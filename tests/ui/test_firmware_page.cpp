@@ -377,7 +377,9 @@ class TestFirmwarePage : public QObject {
     QSignalSpy hello(links.link(), &DeviceLink::helloReceived);
     QVERIFY(hello.wait(3000));
     auto* notice = find<QLabel>(page, "linkNotice");
-    QVERIFY2(notice->text().contains(pty) && notice->text().contains("closes it first"),
+    QVERIFY2(notice->text().startsWith("Flashing needs no serial link") &&
+                 notice->text().contains(pty) &&
+                 notice->text().contains("closes the open serial link"),
              qPrintable(notice->text()));
 
     qputenv("FAKE_MODE", "success");
@@ -407,7 +409,8 @@ class TestFirmwarePage : public QObject {
     QVERIFY(done.wait(10000));
     QVERIFY(links.simLink() != nullptr);
     QCOMPARE(find<QLabel>(page, "linkNotice")->text(),
-             QStringLiteral("No serial link to the board is open."));
+             QStringLiteral("Flashing needs no serial link: the tool works over USB. The "
+                            "connected simulated device is not a board and is left alone."));
   }
 };
 

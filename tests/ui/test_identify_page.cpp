@@ -70,7 +70,7 @@ class TestIdentifyPage : public QObject {
       QVERIFY2(page.startExperiment(&error), qPrintable(error));
       QVERIFY(done.wait(30000));
       const auto outcome = done.takeFirst().at(0).value<RunOutcome>();
-      QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+      QVERIFY2(outcome.status == RunOutcome::Status::kCompleted, qPrintable(outcome.message));
       QCOMPARE(outcome.rows, 3000);
       (seed == 1 ? m_estimation : m_validation) = outcome.path;
     }

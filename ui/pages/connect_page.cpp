@@ -76,7 +76,7 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
 
   m_qemuImage = new QLineEdit(app::QemuLink::defaultImagePath(), choose);
   m_qemuImage->setObjectName(QStringLiteral("qemuImageEdit"));
-  m_qemuImage->setMinimumWidth(fontMetrics().averageCharWidth() * 48);
+  m_qemuImage->setMinimumWidth(fontMetrics().averageCharWidth() * 36);
   m_qemuImage->setToolTip(
       tr("The QEMU firmware image (motorlab-fw-qemu.elf, from the firmware build or the "
          "installation) that qemu-system-arm -M netduinoplus2 runs in real time"));
@@ -106,9 +106,10 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   m_connect->setObjectName(QStringLiteral("connectButton"));
   m_connect->setDefault(true);
   form->addRow(QString(), m_connect);
+  // The device and the limits it enforces side by side, what it said and the link's health
+  // below: everything in view at 1280 x 800.
   auto* top = new QHBoxLayout;
-  top->addWidget(choose);
-  top->addStretch(1);
+  top->addWidget(choose, 3);
   outer->addLayout(top);
 
   auto* columns = new QHBoxLayout;
@@ -209,7 +210,7 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
           [this](bool inForce, const QString& why) {
             m_limitsStatus->setText(inForce ? tr("in force") : tr("not yet: %1").arg(why));
           });
-  columns->addWidget(safety, 1);
+  top->addWidget(safety, 2);
   outer->addLayout(columns);
   outer->addStretch(1);
 

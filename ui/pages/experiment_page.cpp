@@ -7,6 +7,7 @@
 #include <QFile>
 #include <QFormLayout>
 #include <QGroupBox>
+#include <QGridLayout>
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QProgressBar>
@@ -24,14 +25,13 @@
 #include "ui/protocol_text.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui/widget_state.hpp"
+#include "ui/workflow/progress_eta.hpp"
 #include "ui/workflow/workspace.hpp"
 
 namespace motorlab::ui {
 
 namespace {
-
-// Okabe–Ito colours, as on the Monitor panel.
-using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 struct KindInfo {
   protocol::ExcitationKind kind;
@@ -105,6 +105,7 @@ void ExperimentPage::buildUi() {
   auto* left = new QVBoxLayout;
   auto* design = new QGroupBox(tr("Excitation"), this);
   auto* form = new QFormLayout(design);
+  m_form = form;
   m_kind = new QComboBox(design);
   m_kind->setObjectName(QStringLiteral("kindCombo"));
   for (const KindInfo& k : kKinds) m_kind->addItem(tr(k.label), static_cast<int>(k.kind));
@@ -169,68 +170,71 @@ void ExperimentPage::buildUi() {
   safetyForm->addRow(tr("Position limit:"), m_positionLimit);
   left->addWidget(safety);
 
-  auto* run = new QGroupBox(tr("Run"), this);
-  auto* runLayout = new QVBoxLayout(run);
-  auto* buttons = new QHBoxLayout;
-  m_runButton = new QPushButton(tr("Run"), run);
+  left->addStretch(1);
+  outer->addLayout(left, 0);
+
+  // --- Right column: the run (its actions and outcome first), preview and live scopes ------
+  auto* right = new QVBoxLayout;
+  auto* runRow = new QHBoxLayout;
+  m_runButton = new QPushButton(tr("Run"), this);
   m_runButton->setObjectName(QStringLiteral("runButton"));
   m_runButton->setToolTip(tr("Send the excitation and record it into the session (Ctrl+R)"));
   m_runButton->setShortcut(QKeySequence(Qt::CTRL | Qt::Key_R));
-  m_abortButton = new QPushButton(tr("Abort"), run);
+  m_abortButton = new QPushButton(tr("Abort"), this);
   m_abortButton->setObjectName(QStringLiteral("abortButton"));
   m_abortButton->setToolTip(tr("Stop the motor and end the run; the rows so far are kept"));
-  buttons->addWidget(m_runButton);
-  buttons->addWidget(m_abortButton);
-  runLayout->addLayout(buttons);
-  m_progress = new QProgressBar(run);
+  m_progress = new QProgressBar(this);
   m_progress->setObjectName(QStringLiteral("runProgress"));
   m_progress->setRange(0, 1000);
   m_progress->setValue(0);
   m_progress->setFormat(QStringLiteral("%p %"));
-  m_progress->setToolTip(tr("Samples recorded of the planned duration"));
-  runLayout->addWidget(m_progress);
-  m_status = new QLabel(tr("Ready."), run);
+  m_progress->setToolTip(tr("Samples recorded of the planned duration, and the time left"));
+  m_eta = std::make_unique<ProgressEta>(m_progress);
+  runRow->addWidget(m_runButton);
+  runRow->addWidget(m_abortButton);
+  runRow->addWidget(m_progress, 1);
+  right->addLayout(runRow);
+  m_status = new QLabel(tr("Ready."), this);
   m_status->setObjectName(QStringLiteral("statusLabel"));
   m_status->setWordWrap(true);
   m_status->setTextInteractionFlags(Qt::TextSelectableByMouse);
-  runLayout->addWidget(m_status);
-  m_motor = new QLabel(run);
+  right->addWidget(m_status);
+  m_motor = new QLabel(this);
   m_motor->setObjectName(QStringLiteral("motorLabel"));
   m_motor->setWordWrap(true);
   m_motor->setToolTip(tr("The device's mode and duty [%] from its telemetry"));
-  runLayout->addWidget(m_motor);
-  left->addWidget(run);
-  left->addStretch(1);
-  outer->addLayout(left, 0);
-
-  // --- Right column: preview and live scopes -------------------------------------------------
-  auto* right = new QVBoxLayout;
+  right->addWidget(m_motor);
   m_previewLabel = new QLabel(this);
   m_previewLabel->setObjectName(QStringLiteral("previewLabel"));
   m_previewLabel->setWordWrap(true);
   right->addWidget(m_previewLabel);
   m_previewPlot = new PalettePlot(this);
   m_previewPlot->setObjectName(QStringLiteral("previewPlot"));
-  m_previewPlot->setMinimumHeight(140);
+  m_previewPlot->setMinimumHeight(90);
   m_previewPlot->setToolTip(tr("The duty [%] the device will play, sample for sample"));
   m_previewPlot->addGraph();
-  m_previewPlot->graph(0)->setPen(QPen(kBlue, 0));
+  m_previewPlot->graph(0)->setPen(seriesPen(SeriesKind::kDuty));
   m_previewPlot->graph(0)->setLineStyle(QCPGraph::lsStepLeft);
   m_previewPlot->xAxis->setLabel(tr("time [s]"));
   m_previewPlot->yAxis->setLabel(tr("duty [%]"));
   m_previewPlot->setInteractions(QCP::iRangeDrag | QCP::iRangeZoom);
-  right->addWidget(m_previewPlot, 2);
 
   m_dutyScope = new ScopeWidget(tr("Duty"), tr("duty [%]"), this);
   m_dutyScope->setObjectName(QStringLiteral("experimentDutyScope"));
-  m_dutyScope->addChannel(tr("u"), QStringLiteral("%"), kBlue);
+  m_dutyScope->addChannel(tr("u"), QStringLiteral("%"), seriesPen(SeriesKind::kDuty));
   m_positionScope = new ScopeWidget(tr("Position"), tr("position [m]"), this);
   m_positionScope->setObjectName(QStringLiteral("experimentPositionScope"));
-  m_positionScope->addChannel(tr("encoder"), QStringLiteral("m"), kGreen);
+  m_positionScope->addChannel(tr("encoder"), QStringLiteral("m"), seriesPen(SeriesKind::kEncoder));
   m_speedScope = new ScopeWidget(tr("Speed"), tr("speed [m/s]"), this);
   m_speedScope->setObjectName(QStringLiteral("experimentSpeedScope"));
-  m_speedScope->addChannel(tr("encoder"), QStringLiteral("m/s"), kOrange);
-  for (ScopeWidget* s : {m_dutyScope, m_positionScope, m_speedScope}) right->addWidget(s, 3);
+  m_speedScope->addChannel(tr("encoder"), QStringLiteral("m/s"), seriesPen(SeriesKind::kEncoder));
+  // The plan beside what the device plays, the position and speed it makes below.
+  auto* plots = new QGridLayout;
+  plots->addWidget(m_previewPlot, 0, 0);
+  plots->addWidget(m_dutyScope, 0, 1);
+  plots->addWidget(m_positionScope, 1, 0);
+  plots->addWidget(m_speedScope, 1, 1);
+  right->addLayout(plots, 1);
   outer->addLayout(right, 1);
 
   // Every field change re-validates and re-draws the preview.
@@ -352,17 +356,22 @@ bool ExperimentPage::validateSettings(QString* error) const {
 }
 
 void ExperimentPage::updateFieldStates() {
+  // A field the chosen kind does not use is not shown (the form stays short).
   using K = protocol::ExcitationKind;
   const auto k = static_cast<K>(m_kind->currentData().toInt());
-  m_minAmplitude->setEnabled(k == K::kRandomPwm);
-  m_holdMin->setEnabled(k == K::kRandomPwm || k == K::kPrbs || k == K::kSteps);
-  m_holdMax->setEnabled(k == K::kRandomPwm);
-  m_prbsOrder->setEnabled(k == K::kPrbs);
-  m_f0->setEnabled(k == K::kChirp);
-  m_f1->setEnabled(k == K::kChirp || k == K::kMultisine);
-  m_period->setEnabled(k == K::kMultisine);
-  m_steps->setEnabled(k == K::kSteps);
-  m_seed->setEnabled(k == K::kRandomPwm || k == K::kPrbs);  // PRBS: the register's start
+  const auto show = [this](QWidget* field, bool used) {
+    m_form->setRowVisible(field, used);
+    field->setEnabled(used);
+  };
+  show(m_minAmplitude, k == K::kRandomPwm);
+  show(m_holdMin, k == K::kRandomPwm || k == K::kPrbs || k == K::kSteps);
+  show(m_holdMax, k == K::kRandomPwm);
+  show(m_prbsOrder, k == K::kPrbs);
+  show(m_f0, k == K::kChirp);
+  show(m_f1, k == K::kChirp || k == K::kMultisine);
+  show(m_period, k == K::kMultisine);
+  show(m_steps, k == K::kSteps);
+  show(m_seed, k == K::kRandomPwm || k == K::kPrbs);  // PRBS: the register's start
 }
 
 void ExperimentPage::updatePreview() {
@@ -370,6 +379,7 @@ void ExperimentPage::updatePreview() {
   const float ts = static_cast<float>(app::controlPeriodS(m_link));
   m_preview.clear();
   QString error;
+  updateButtons();  // Run waits for valid settings and says why
   if (!validateSettings(&error)) {
     m_previewLabel->setText(tr("Preview unavailable — %1").arg(error));
     m_previewPlot->graph(0)->data()->clear();
@@ -434,8 +444,7 @@ bool ExperimentPage::startExperiment(QString* error) {
   if (m_run) m_run->deleteLater();
   m_run = new app::RunRecorder(link, this);
   connect(m_run, &app::RunRecorder::sampleRecorded, this, &ExperimentPage::onSample);
-  connect(m_run, &app::RunRecorder::progress, this,
-          [this](double f) { m_progress->setValue(static_cast<int>(std::lround(f * 1000))); });
+  connect(m_run, &app::RunRecorder::progress, this, [this](double f) { m_eta->update(f); });
   connect(m_run, &app::RunRecorder::finished, this, &ExperimentPage::onFinished);
   const QList<QPair<QString, QString>> meta = {
       {QStringLiteral("plant"), link->description()},
@@ -458,16 +467,16 @@ bool ExperimentPage::startExperiment(QString* error) {
     s->setTimeWindow(std::max(1.0, static_cast<double>(ex.duration)));
     s->setFollow(true);
   }
-  m_progress->setValue(0);
+  m_eta->start();
   m_lastPath = path;
   if (!m_run->startExperiment(ex, path, meta, why)) {
     // RunRecorder reports a start failure both ways; finished() already cleaned up.
     return fail(tr("Could not start: %1").arg(why));
   }
   m_sinceSample.start();
-  setStatus(tr("Running: %1 → %2")
-                .arg(m_runSummary, QDir(m_workspace.session().root()).relativeFilePath(path)),
-            false);
+  setStatus(tr("Running: %1 → %2").arg(m_runSummary, m_workspace.relative(path)), false);
+  m_workspace.log(tr("Experiment started: %1, recording to %2")
+                      .arg(m_runSummary, m_workspace.relative(path)));
   updateButtons();
   return true;
 }
@@ -541,7 +550,20 @@ void ExperimentPage::onFinished(const app::RunOutcome& o) {
   }
   if (o.rows > 0 && !registered)
     text += tr(" The recording could not be added to the session: %1").arg(registerError);
+  if (o.status == app::RunOutcome::Status::kCompleted) {
+    const int count = static_cast<int>(m_workspace.experiments().size());
+    text += count >= 2 ? tr(" Next: fit the model on the Identify page.")
+                       : tr(" Next: one more run (another seed) to validate the model on.");
+  }
+  m_eta->finish(o.status == app::RunOutcome::Status::kCompleted ? tr("done")
+                : o.status == app::RunOutcome::Status::kAborted ? tr("aborted")
+                                                                : tr("ended early"),
+                o.status == app::RunOutcome::Status::kCompleted);
   setStatus(text, warning);
+  m_workspace.log(o.status == app::RunOutcome::Status::kCompleted ? LogLevel::kInfo
+                  : o.status == app::RunOutcome::Status::kAborted ? LogLevel::kWarning
+                                                                  : LogLevel::kFault,
+                  tr("Experiment: %1").arg(text));
   updateButtons();
   onWatchdog();
   emit experimentFinished(o);
@@ -606,8 +628,13 @@ void ExperimentPage::onWatchdog() {
 void ExperimentPage::updateButtons() {
   const bool connected = m_link && m_link->state() == app::DeviceLink::State::Connected;
   const bool running = isRunning();
-  m_runButton->setEnabled(connected && !running);
-  m_abortButton->setEnabled(running);
+  QString invalid;
+  validateSettings(&invalid);
+  enableFor(m_runButton, !connected ? tr("no device connected (Connect page)")
+                         : running  ? tr("an experiment is running")
+                         : !invalid.isEmpty() ? invalid
+                                              : QString());
+  enableFor(m_abortButton, running ? QString() : tr("no experiment is running"));
   for (QWidget* w : std::initializer_list<QWidget*>{m_kind, m_amplitude, m_offset, m_duration,
                                                     m_dutyCap, m_positionLimit})
     w->setEnabled(!running);

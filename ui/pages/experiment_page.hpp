@@ -26,6 +26,7 @@
 #include <QPointer>
 #include <QTimer>
 #include <QWidget>
+#include <memory>
 #include <vector>
 
 #include "app/runner/run_recorder.hpp"
@@ -33,6 +34,7 @@
 
 class QComboBox;
 class QCustomPlot;
+class QFormLayout;
 class QDoubleSpinBox;
 class QLabel;
 class QProgressBar;
@@ -42,6 +44,7 @@ class QSpinBox;
 namespace motorlab::ui {
 
 class LinkManager;
+class ProgressEta;
 class ScopeWidget;
 class Workspace;
 
@@ -99,6 +102,7 @@ class ExperimentPage : public QWidget {
   QPointer<app::DeviceLink> m_link;
   QPointer<app::RunRecorder> m_run;
 
+  QFormLayout* m_form = nullptr;
   QComboBox* m_kind = nullptr;
   QDoubleSpinBox* m_amplitude = nullptr;
   QDoubleSpinBox* m_minAmplitude = nullptr;
@@ -125,6 +129,7 @@ class ExperimentPage : public QWidget {
   ScopeWidget* m_positionScope = nullptr;
   ScopeWidget* m_speedScope = nullptr;
 
+  std::unique_ptr<ProgressEta> m_eta;
   std::vector<float> m_preview;
   QTimer m_watchdog;            // stall warning and motor label, 10 Hz
   QElapsedTimer m_sinceSample;  // wall time since the last telemetry sample

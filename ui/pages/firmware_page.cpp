@@ -23,6 +23,7 @@
 #include <QVBoxLayout>
 
 #include "ui/connect/link_manager.hpp"
+#include "ui/workflow/progress_eta.hpp"
 
 #ifndef MOTORLAB_FIRMWARE_BUILD_DIR
 #define MOTORLAB_FIRMWARE_BUILD_DIR ""
@@ -163,6 +164,12 @@ FirmwarePage::FirmwarePage(LinkManager& links, QWidget* parent) : QWidget(parent
   toolRow->addWidget(m_tool, 1);
   toolRow->addWidget(m_detect);
   toolForm->addRow(tr("Tool:"), toolRow);
+  m_detectStatus = new QLabel(toolBox);
+  m_detectStatus->setObjectName(QStringLiteral("detectStatus"));
+  m_detectStatus->setWordWrap(true);
+  m_detectStatus->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  m_detectStatus->setToolTip(tr("What the last Detect found on PATH"));
+  toolForm->addRow(QString(), m_detectStatus);
   m_toolInfo = new QLabel(toolBox);
   m_toolInfo->setObjectName(QStringLiteral("toolInfo"));
   m_toolInfo->setWordWrap(true);
@@ -191,7 +198,9 @@ FirmwarePage::FirmwarePage(LinkManager& links, QWidget* parent) : QWidget(parent
   m_linkNotice->setObjectName(QStringLiteral("linkNotice"));
   m_linkNotice->setWordWrap(true);
   m_linkNotice->setToolTip(
-      tr("The tool resets the board, so the serial link to it is closed first (STOP sent)"));
+      tr("Flashing goes over USB (the ST-LINK, or the ROM bootloader in DFU mode), not over the "
+         "serial link; the tool resets the board, so an open serial link to it is closed first "
+         "(STOP sent)"));
   flashLayout->addWidget(m_linkNotice);
   auto* flashRow = new QHBoxLayout;
   m_flash = new QPushButton(tr("Flash"), flashBox);
@@ -252,9 +261,9 @@ FirmwarePage::FirmwarePage(LinkManager& links, QWidget* parent) : QWidget(parent
   connect(m_detect, &QPushButton::clicked, this, &FirmwarePage::detectTools);
   connect(m_flash, &QPushButton::clicked, this, [this] { startFlash(); });
   connect(m_cancel, &QPushButton::clicked, this, &FirmwarePage::cancelFlash);
+  m_eta = std::make_unique<ProgressEta>(m_progress);
   connect(&m_flasher, &Flasher::progress, this, [this](int percent, const QString& stage) {
-    m_progress->setValue(percent);
-    m_progress->setFormat(QStringLiteral("%p % · ") + stage);
+    m_eta->update(percent / 100.0, stage);
   });
   connect(&m_flasher, &Flasher::logLine, m_log, &QPlainTextEdit::appendPlainText);
   connect(&m_flasher, &Flasher::finished, this, &FirmwarePage::onFlashFinished);
@@ -355,6 +364,8 @@ void FirmwarePage::updateImageInfo() {
 // ---- Tools -----------------------------------------------------------------------------
 
 void FirmwarePage::detectTools() {
+  m_detectStatus->setText(tr("Looking for st-flash, openocd and dfu-util on PATH…"));
+  m_detect->setText(tr("Detecting…"));
   for (FlashTool t : kTools) {
     const std::size_t k = slot(t);
     if (auto& old = m_probes[k]) {
@@ -385,8 +396,26 @@ void FirmwarePage::detectTools() {
   updateToolItems();
   if (!isDetecting()) {
     pickDefaultTool();
+    m_detect->setText(tr("Detect"));
+    m_detectStatus->setText(tr("Detected %1.").arg(toolSummary()));
     emit toolsDetected();
   }
+}
+
+QString FirmwarePage::toolSummary() const {
+  QStringList found, missing;
+  for (FlashTool t : kTools) {
+    const ToolStatus& s = m_tools[slot(t)];
+    if (s.path.isEmpty()) {
+      missing << Flasher::program(t);
+    } else {
+      found << (s.version.isEmpty() ? Flasher::program(t)
+                                    : QStringLiteral("%1 %2").arg(Flasher::program(t), s.version));
+    }
+  }
+  QString text = found.isEmpty() ? tr("no flashing tool") : found.join(QStringLiteral(", "));
+  if (!missing.isEmpty()) text += tr("; not installed: %1").arg(missing.join(QStringLiteral(", ")));
+  return text;
 }
 
 void FirmwarePage::onVersionOutput(FlashTool t, int /*exitCode*/) {
@@ -401,6 +430,8 @@ void FirmwarePage::onVersionOutput(FlashTool t, int /*exitCode*/) {
   updateToolItems();
   if (!isDetecting()) {
     pickDefaultTool();
+    m_detect->setText(tr("Detect"));
+    m_detectStatus->setText(tr("Detected %1.").arg(toolSummary()));
     updateControls();
     emit toolsDetected();
   }
@@ -514,8 +545,7 @@ bool FirmwarePage::startFlash(QString* error) {
   request.image = image;
   request.verify = m_verify->isChecked();
   request.reset = m_reset->isChecked();
-  m_progress->setValue(0);
-  m_progress->setFormat(QStringLiteral("%p %"));
+  m_eta->start();
   if (!m_flasher.start(request)) {
     updateLinkNotice();
     return refuse(m_flasher.errorString());
@@ -537,7 +567,7 @@ bool FirmwarePage::isFlashing() const {
 
 void FirmwarePage::onFlashFinished(bool ok, const QString& message) {
   // A failed dfu-util verify has read everything back (100 %): the bar must still say failed.
-  if (!ok) m_progress->setFormat(tr("%p % · failed"));
+  m_eta->finish(ok ? tr("done") : tr("failed"), ok);
   showStatus(ok, message);
   updateLinkNotice();
   updateControls();
@@ -554,15 +584,21 @@ void FirmwarePage::showStatus(bool ok, const QString& text) {
 void FirmwarePage::updateLinkNotice() {
   if (m_links.kind() == LinkManager::Kind::Serial && m_links.isOpen()) {
     m_linkNotice->setText(
-        tr("The serial link to the board (%1) is open: Flash stops the motor and closes it "
-           "first, since the tool resets the board.")
+        tr("Flashing needs no serial link (the tool works over USB), but it resets the board: "
+           "Flash stops the motor and closes the open serial link (%1) first; reconnect on the "
+           "Connect page afterwards.")
             .arg(m_links.link()->description()));
   } else if (m_closedLink) {
     m_linkNotice->setText(
         tr("The serial link to the board was closed for flashing: reconnect on the Connect "
            "page when the board runs again."));
+  } else if (m_links.isOpen()) {
+    m_linkNotice->setText(tr("Flashing needs no serial link: the tool works over USB. The "
+                             "connected %1 is not a board and is left alone.")
+                              .arg(m_links.link()->description()));
   } else {
-    m_linkNotice->setText(tr("No serial link to the board is open."));
+    m_linkNotice->setText(tr("Flashing needs no serial link: the tool talks to the board over "
+                             "USB (the ST-LINK, or the ROM bootloader in DFU mode)."));
   }
 }
 

@@ -3,10 +3,12 @@
 // which of st-flash, openocd and dfu-util are on PATH (with their versions) and picks one;
 // Flash shows the tool's progress and output and ends with the Flasher's message (no probe,
 // wrong target, verify failure, tool missing...). A serial link to the board is closed first
-// (STOP sent, then closed), and the page says so; the simulated device is left alone.
+// (STOP sent, then closed), and the page says so; the simulated device is left alone. The page
+// says that flashing needs no serial link (the tools talk to the ST-LINK or the ROM bootloader
+// over USB), and Detect says what it found.
 //
 // Widgets by objectName (tests find them so): imageCombo, browseImageButton, imageInfo,
-// toolCombo, detectToolsButton, toolInfo, verifyCheck, resetCheck, flashButton,
+// toolCombo, detectToolsButton, detectStatus, toolInfo, verifyCheck, resetCheck, flashButton,
 // cancelFlashButton, flashProgress, flashStatus, linkNotice, flashLogView.
 #pragma once
 
@@ -27,6 +29,8 @@ class QProgressBar;
 class QPushButton;
 
 namespace motorlab::ui {
+
+class ProgressEta;
 
 class LinkManager;
 
@@ -64,6 +68,8 @@ class FirmwarePage : public QWidget {
   void detectTools();
   bool isDetecting() const;
   ToolStatus toolStatus(app::FlashTool tool) const;
+  // What the last detection found: "st-flash 1.7.0, openocd 0.12.0; not installed: dfu-util".
+  QString toolSummary() const;
   // False when the tool is not installed (its entry is disabled).
   bool selectTool(app::FlashTool tool);
   app::FlashTool currentTool() const;
@@ -92,6 +98,7 @@ class FirmwarePage : public QWidget {
   std::array<ToolStatus, 3> m_tools;
   std::array<std::unique_ptr<QProcess>, 3> m_probes;  // the --version runs
   bool m_closedLink = false;  // this flash closed the serial link to the board
+  std::unique_ptr<ProgressEta> m_eta;
 
   QComboBox* m_image = nullptr;
   QPushButton* m_browse = nullptr;
@@ -99,6 +106,7 @@ class FirmwarePage : public QWidget {
   QComboBox* m_tool = nullptr;
   QPushButton* m_detect = nullptr;
   QLabel* m_toolInfo = nullptr;
+  QLabel* m_detectStatus = nullptr;
   QCheckBox* m_verify = nullptr;
   QCheckBox* m_reset = nullptr;
   QPushButton* m_flash = nullptr;

@@ -34,7 +34,9 @@
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"
 #include "ui/scope/plot_palette.hpp"
+#include "ui/widget_state.hpp"
 #include "ui/workflow/identify_worker.hpp"
+#include "ui/workflow/progress_eta.hpp"
 #include "ui/workflow/workspace.hpp"
 
 namespace motorlab::ui {
@@ -58,8 +60,7 @@ QCustomPlot* makePlot(QWidget* parent, const char* name, const QString& title,
   plot->plotLayout()->addElement(0, 0, new QCPTextElement(plot, title));
   plot->xAxis->setLabel(xLabel);
   plot->yAxis->setLabel(yLabel);
-  plot->legend->setVisible(true);
-  plot->axisRect()->insetLayout()->setInsetAlignment(0, Qt::AlignTop | Qt::AlignLeft);
+  putLegendAbove(*plot);
   plot->setInteractions(QCP::iRangeDrag | QCP::iRangeZoom);
   applyPlotPalette(*plot, parent->palette());  // again, now that the title exists
   return plot;
@@ -121,8 +122,9 @@ IdentifyPage::IdentifyPage(Workspace& workspace, QWidget* parent)
     : QWidget(parent), m_workspace(workspace), d(std::make_unique<Data>()) {
   m_worker = new IdentifyWorker(this);
   buildUi();
+  m_eta = std::make_unique<ProgressEta>(m_progress);
   connect(m_worker, &IdentifyWorker::progress, this, [this](double f, const QString& t) {
-    m_progress->setValue(static_cast<int>(std::lround(f * 1000)));
+    m_eta->update(f);
     setStatus(tr("Fitting: %1").arg(t), false);
     emit fitProgress(f, t);
   });
@@ -134,13 +136,27 @@ IdentifyPage::IdentifyPage(Workspace& workspace, QWidget* parent)
     if (const ident::ModelFile* m = m_workspace.model()) {
       d->singularValues.resize(0);
       showModel(*m, QFileInfo(m_workspace.modelPath()).fileName(), nullptr);
+      showSessionModelStatus();
     }
     updateButtons();
   });
   rebuildDataChoices();
-  if (const ident::ModelFile* m = m_workspace.model())
+  if (const ident::ModelFile* m = m_workspace.model()) {
     showModel(*m, QFileInfo(m_workspace.modelPath()).fileName(), nullptr);
+    showSessionModelStatus();
+  }
   updateButtons();
+}
+
+void IdentifyPage::showSessionModelStatus() {
+  const QVector<double> v = validationFit();
+  setStatus(tr("The session's model %1 is in use%2. Next: the Control page; or Fit again.")
+                .arg(m_workspace.relative(m_workspace.modelPath()),
+                     v.size() >= 2 ? tr(" (validation fit %1 % position, %2 % speed)")
+                                         .arg(v[0], 0, 'f', 1)
+                                         .arg(v[1], 0, 'f', 1)
+                                   : QString()),
+            false);
 }
 
 IdentifyPage::~IdentifyPage() = default;  // m_worker (a child) cancels and waits
@@ -382,13 +398,13 @@ void IdentifyPage::buildUi() {
   m_positionPlot =
       makePlot(validation, "positionPlot", tr("Position: measured vs model"), tr("time [s]"),
                tr("position [m]"), tr("Encoder position [m] and the model's simulated position"));
-  addGraph(m_positionPlot, tr("measured"), kGreen)->setPen(QPen(kGreen, 2.5));
-  addGraph(m_positionPlot, tr("model"), kVermillion);
+  addGraph(m_positionPlot, tr("measured"), kGreen)->setPen(seriesPen(SeriesKind::kEncoder));
+  addGraph(m_positionPlot, tr("model"), kVermillion)->setPen(seriesPen(SeriesKind::kModel));
   m_speedPlot =
       makePlot(validation, "speedPlot", tr("Speed: measured vs model"), tr("time [s]"),
                tr("speed [m/s]"), tr("Encoder speed [m/s] and the model's simulated speed"));
-  addGraph(m_speedPlot, tr("measured"), kGreen)->setPen(QPen(kGreen, 2.5));
-  addGraph(m_speedPlot, tr("model"), kVermillion);
+  addGraph(m_speedPlot, tr("measured"), kGreen)->setPen(seriesPen(SeriesKind::kEncoder));
+  addGraph(m_speedPlot, tr("model"), kVermillion)->setPen(seriesPen(SeriesKind::kModel));
   vLayout->addWidget(m_positionPlot);
   vLayout->addWidget(m_speedPlot);
   m_tabs->addTab(validation, tr("Measured vs model"));
@@ -398,11 +414,11 @@ void IdentifyPage::buildUi() {
   m_positionResidualPlot = makePlot(
       residuals, "positionResidualPlot", tr("Position residual: measured − model"), tr("time [s]"),
       tr("residual [m]"), tr("Encoder position minus simulated position [m]"));
-  addGraph(m_positionResidualPlot, tr("position"), kOrange);
+  addGraph(m_positionResidualPlot, tr("position"), kOrange)->setPen(seriesPen(SeriesKind::kResidual));
   m_speedResidualPlot = makePlot(
       residuals, "speedResidualPlot", tr("Speed residual: measured − model"), tr("time [s]"),
       tr("residual [m/s]"), tr("Encoder speed minus simulated speed [m/s]"));
-  addGraph(m_speedResidualPlot, tr("speed"), kVermillion);
+  addGraph(m_speedResidualPlot, tr("speed"), kVermillion)->setPen(seriesPen(SeriesKind::kResidual, 1));
   rLayout->addWidget(m_positionResidualPlot);
   rLayout->addWidget(m_speedResidualPlot);
   m_tabs->addTab(residuals, tr("Residuals"));
@@ -647,7 +663,14 @@ bool IdentifyPage::startFit(QString* error) {
   s.pinIntegrator = m_integrator->isChecked();
   s.maxIterations = m_iterations->value();
   if (!m_worker->start(std::move(r))) return fail(tr("A fit is already running."));
-  m_progress->setValue(0);
+  m_eta->start();
+  m_workspace.log(tr("Identify: fitting %1 on %2%3")
+                      .arg(s.order > 0 ? tr("order %1").arg(s.order) : tr("the selected order"),
+                           m_workspace.relative(d->estimationPath),
+                           m_split->isChecked() ? tr(" (split)")
+                           : d->validation
+                               ? tr(", validating on %1").arg(m_workspace.relative(d->validationPath))
+                               : QString()));
   setStatus(s.order > 0 ? tr("Fitting order %1…").arg(s.order) : tr("Fitting, order selected…"),
             false);
   updateButtons();
@@ -667,14 +690,18 @@ bool IdentifyPage::isFitting() const {
 void IdentifyPage::onFitFinished(bool ok) {
   updateButtons();
   if (!ok) {
-    m_progress->setValue(0);
-    if (m_worker->wasCancelled())
+    m_eta->finish(m_worker->wasCancelled() ? tr("cancelled") : tr("failed"), false);
+    if (m_worker->wasCancelled()) {
       setStatus(tr("Fit cancelled; the model shown and the session's model are unchanged."), false);
-    else
+      m_workspace.log(tr("Identify: fit cancelled"));
+    } else {
       setStatus(tr("Fit failed: %1").arg(m_worker->errorString()), true);
+      m_workspace.log(LogLevel::kWarning, tr("Identify: fit failed: %1").arg(m_worker->errorString()));
+    }
     emit fitFinished(false);
     return;
   }
+  m_eta->finish(tr("done"), true);
   const IdentifyResult& r = m_worker->result();
   d->singularValues = r.fit.subspace.singular_values;
   d->singularNote = tr("horizon %1, %2")
@@ -697,13 +724,18 @@ void IdentifyPage::onFitFinished(bool ok) {
   else
     figures = tr("no validation data; estimation fit %1 %")
                   .arg(r.estimation.fit.size() ? r.estimation.fit[0] : 0.0, 0, 'f', 2);
-  setStatus(tr("Fitted order %1 in %2 s (%3, %4 PEM iterations): %5. Accept to use it.")
+  setStatus(tr("Fitted order %1 in %2 s (%3, %4 PEM iterations): %5. Next: Accept to use it "
+               "on the Control page.")
                 .arg(r.model.continuous.nx())
                 .arg(r.seconds, 0, 'f', 2)
                 .arg(d->singularNote)
                 .arg(r.fit.pem.iterations)
                 .arg(figures),
             false);
+  m_workspace.log(tr("Identify: fitted order %1 in %2 s: %3 (not accepted yet)")
+                      .arg(r.model.continuous.nx())
+                      .arg(r.seconds, 0, 'f', 2)
+                      .arg(figures));
   emit fitFinished(true);
 }
 
@@ -928,7 +960,11 @@ QString IdentifyPage::acceptModel(QString* error) {
   const QString rel = QDir(m_workspace.session().root()).relativeFilePath(path);
   d->modelSource = rel;
   showModel(*d->model, rel, nullptr);
-  setStatus(tr("Accepted: %1 is the session's model.").arg(rel), false);
+  setStatus(tr("Accepted: %1 is the session's model. Next: design the controller on the Control "
+               "page.")
+                .arg(rel),
+            false);
+  m_workspace.log(tr("Identify: accepted the model (%1) → %2").arg(summary, rel));
   return path;
 }
 
@@ -958,6 +994,7 @@ bool IdentifyPage::exportModel(const QString& path, QString* error) {
                     .arg(suffix));
   }
   setStatus(tr("Exported the model to %1.").arg(path), false);
+  m_workspace.log(tr("Identify: exported the model to %1").arg(path));
   return true;
 }
 
@@ -973,7 +1010,8 @@ bool IdentifyPage::loadModel(const QString& path, QString* error) {
   d->singularValues.resize(0);
   setWorkspaceModel(path);
   showModel(*d->model, QFileInfo(path).fileName(), nullptr);
-  setStatus(tr("Loaded %1; it is the session's model.").arg(path), false);
+  setStatus(tr("Loaded %1; it is the session's model. Next: the Control page.").arg(path), false);
+  m_workspace.log(tr("Identify: loaded the model %1").arg(path));
   return true;
 }
 
@@ -1005,6 +1043,7 @@ bool IdentifyPage::loadPaperModel(QString* error) {
   showModel(*d->model, rel, nullptr);
   setStatus(tr("Loaded the paper's model (Eq. 1) as %1; it is the session's model.").arg(rel),
             false);
+  m_workspace.log(tr("Identify: the paper's model (Eq. 1) → %1").arg(rel));
   return true;
 }
 
@@ -1012,8 +1051,11 @@ bool IdentifyPage::loadPaperModel(QString* error) {
 
 void IdentifyPage::updateButtons() {
   const bool fitting = isFitting();
-  m_fitButton->setEnabled(!fitting && d->estimation.has_value());
-  m_cancelButton->setEnabled(fitting);
+  enableFor(m_fitButton, fitting ? tr("a fit is running")
+                         : !d->estimation.has_value()
+                             ? tr("no estimation data: record an experiment or choose a file")
+                             : QString());
+  enableFor(m_cancelButton, fitting ? QString() : tr("no fit is running"));
   const bool split = m_split->isChecked();
   m_validationCombo->setEnabled(!split && !fitting);
   m_validationBrowse->setEnabled(!split && !fitting);
@@ -1023,8 +1065,11 @@ void IdentifyPage::updateButtons() {
            m_horizon, m_weighting, m_pem, m_integrator, m_iterations, m_loadButton, m_paperButton})
     w->setEnabled(!fitting);
   m_integrator->setEnabled(!fitting && m_pem->isChecked());
-  m_acceptButton->setEnabled(!fitting && d->model != nullptr);
-  m_exportButton->setEnabled(d->model != nullptr);
+  enableFor(m_acceptButton, fitting           ? tr("a fit is running")
+                            : d->model == nullptr ? tr("no model shown: fit or load one first")
+                                                  : QString());
+  enableFor(m_exportButton, d->model == nullptr ? tr("no model shown: fit or load one first")
+                                                : QString());
 }
 
 void IdentifyPage::setStatus(const QString& t, bool warning) {

@@ -54,6 +54,7 @@ struct IdentifyOutcome;
 namespace motorlab::ui {
 
 class IdentifyWorker;
+class ProgressEta;
 class Workspace;
 using IdentifyResult = app::workflow::IdentifyOutcome;
 
@@ -121,10 +122,12 @@ class IdentifyPage : public QWidget {
   void updateButtons();
   void setStatus(const QString& text, bool warning);
   void setWorkspaceModel(const QString& path);
+  void showSessionModelStatus();  // the Workspace's model is shown: say so and what is next
 
   Workspace& m_workspace;
   std::unique_ptr<Data> d;
   IdentifyWorker* m_worker = nullptr;
+  std::unique_ptr<ProgressEta> m_eta;
 
   QComboBox* m_estimationCombo = nullptr;
   QPushButton* m_estimationBrowse = nullptr;

@@ -1,6 +1,7 @@
 #include "ui/pages/track_page.hpp"
 
 #include <QCheckBox>
+#include <QDir>
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QFileDialog>
@@ -18,19 +19,22 @@
 #include <cmath>
 
 #include "app/link/control_period.hpp"
+#include "app/workflow/design_preview.hpp"
+#include "app/workflow/recordings.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui/scope/telemetry_scopes.hpp"
+#include "ui/widget_state.hpp"
+#include "ui/workflow/progress_eta.hpp"
 #include "ui/workflow/workspace.hpp"
 
 namespace motorlab::ui {
 
 namespace {
-
-using namespace series;  // the plots' colours (ui/scope/plot_palette.hpp)
 
 QDoubleSpinBox* makeSpin(const char* name, double lo, double hi, double value, int decimals,
                          const QString& suffix, const QString& tip) {
@@ -63,6 +67,7 @@ TrackPage::TrackPage(LinkManager& links, Workspace& workspace, QWidget* parent)
     updateControls();
   });
   connect(&workspace, &Workspace::modelChanged, this, &TrackPage::updateControls);
+  connect(&workspace, &Workspace::sessionChanged, this, &TrackPage::showLastRun);
   onLinkChanged(links.link());
 }
 
@@ -129,8 +134,9 @@ void TrackPage::buildUi() {
   m_progress->setObjectName(QStringLiteral("trackProgress"));
   m_progress->setRange(0, 1000);
   m_progress->setValue(0);
-  m_progress->setTextVisible(false);
-  m_progress->setToolTip(tr("Closed-loop time recorded, of the duration."));
+  m_progress->setFormat(QStringLiteral("%p %"));
+  m_progress->setToolTip(tr("Closed-loop time recorded, of the duration, and the time left."));
+  m_eta = std::make_unique<ProgressEta>(m_progress);
   left->addWidget(m_progress);
   m_status = new QLabel;
   m_status->setObjectName(QStringLiteral("trackStatus"));
@@ -147,32 +153,19 @@ void TrackPage::buildUi() {
 
   auto* grid = new QGridLayout;
   root->addLayout(grid, 1);
-  m_position = new ScopeWidget(tr("Position"), tr("position [m]"), this);
-  m_position->setObjectName(QStringLiteral("trackPositionScope"));
-  m_position->addChannel(tr("reference"), QStringLiteral("m"), kOrange);
-  m_position->addChannel(tr("sensorless estimate"), QStringLiteral("m"), kBlue);
-  m_position->addChannel(tr("encoder"), QStringLiteral("m"), kGreen);
-  m_speed = new ScopeWidget(tr("Speed"), tr("speed [m/s]"), this);
-  m_speed->setObjectName(QStringLiteral("trackSpeedScope"));
-  m_speed->addChannel(tr("estimate"), QStringLiteral("m/s"), kBlue);
-  m_speed->addChannel(tr("encoder"), QStringLiteral("m/s"), kGreen);
-  m_duty = new ScopeWidget(tr("Duty"), tr("duty [%]"), this);
-  m_duty->setObjectName(QStringLiteral("trackDutyScope"));
-  m_duty->addChannel(tr("u"), QStringLiteral("%"), kVermillion);
-  m_solver = new ScopeWidget(tr("QP solver"), tr("iterations / µs"), this);
-  m_solver->setObjectName(QStringLiteral("trackSolverScope"));
-  m_solver->addChannel(tr("iterations"), QString(), kVermillion);
-  m_solver->addChannel(tr("solve time"), QStringLiteral("µs"), kPurple);
-  for (ScopeWidget* s : {m_position, m_speed, m_duty, m_solver}) s->setTimeWindow(20.0);
-  grid->addWidget(m_position, 0, 0, 1, 2);
-  grid->addWidget(m_speed, 1, 0);
-  grid->addWidget(m_duty, 1, 1);
-  grid->addWidget(m_solver, 2, 0, 1, 2);
+  m_scopes = std::make_unique<TelemetryScopes>(this, QStringLiteral("track"));
+  m_scopes->setEstimateName(tr("sensorless estimate"));
+  m_scopes->setTimeWindow(m_duration->value());
+  grid->addWidget(m_scopes->position(), 0, 0, 1, 2);
+  grid->addWidget(m_scopes->speed(), 1, 0);
+  grid->addWidget(m_scopes->duty(), 1, 1);
+  grid->addWidget(m_scopes->solver(), 2, 0, 1, 2);
   grid->setRowStretch(0, 2);
   grid->setRowStretch(1, 1);
   grid->setRowStretch(2, 1);
 
   connect(m_kind, &QComboBox::currentIndexChanged, this, &TrackPage::updateControls);
+  connect(m_csvPath, &QLineEdit::textChanged, this, &TrackPage::updateControls);
   connect(m_start, &QPushButton::clicked, this, [this] { startTracking(); });
   connect(m_stop, &QPushButton::clicked, this, &TrackPage::stop);
   connect(m_csvBrowse, &QPushButton::clicked, this, [this] {
@@ -386,28 +379,37 @@ bool TrackPage::startTracking(QString* errorOut) {
   m_run = new app::RunRecorder(m_link, this);
   connect(m_run, &app::RunRecorder::sampleRecorded, this, &TrackPage::onSample);
   connect(m_run, &app::RunRecorder::finished, this, &TrackPage::onFinished);
-  connect(m_run, &app::RunRecorder::progress, this,
-          [this](double f) { m_progress->setValue(static_cast<int>(f * 1000)); });
+  connect(m_run, &app::RunRecorder::progress, this, [this](double f) { m_eta->update(f); });
   m_runReference = plan.reference;
   m_runTs = app::controlPeriodS(m_link);
   m_haveFirst = false;
-  for (ScopeWidget* s : {m_position, m_speed, m_duty, m_solver}) s->clear();
+  m_scopes->clear();
+  m_scopes->setTimeWindow(plan.duration);
   m_metrics = {};
   m_metricsLabel->clear();
-  m_progress->setValue(0);
+  m_eta->start();
   const QString estimator =
       plan.estimator.kind == protocol::EstimatorKind::kKalman ? tr("Kalman") : tr("sensorless");
+  m_scopes->setEstimateName(tr("%1 estimate").arg(estimator));
   m_lastSummary = tr("tracking, %1, %2 s, %3 estimator%4")
                       .arg(referenceName())
                       .arg(plan.duration)
                       .arg(estimator)
                       .arg(m_preview->isChecked() ? tr(", reference preview") : QString());
   QString error;
-  const QList<QPair<QString, QString>> meta{{QStringLiteral("reference"), referenceName()},
-                                            {QStringLiteral("estimator"), estimator}};
+  // Enough to score the run again when the session is reopened.
+  const QList<QPair<QString, QString>> meta{
+      {QStringLiteral("reference"), referenceName()},
+      {QStringLiteral("amplitude"), QString::number(plan.reference.amplitude)},
+      {QStringLiteral("period"), QString::number(plan.reference.period)},
+      {QStringLiteral("slope"), QString::number(plan.reference.slope)},
+      {QStringLiteral("duration"), QString::number(plan.duration)},
+      {QStringLiteral("preview"), m_preview->isChecked() ? QStringLiteral("on") : QStringLiteral("off")},
+      {QStringLiteral("estimator"), estimator}};
   if (!m_run->startTracking(plan, path, meta, error)) return fail(error);
   m_lastPath = path;
   setStatus(tr("Running: %1 → %2").arg(m_lastSummary, QFileInfo(path).fileName()), false);
+  m_workspace.log(tr("Track: started %1, recording to %2").arg(m_lastSummary, m_workspace.relative(path)));
   updateControls();
   if (errorOut) errorOut->clear();
   return true;
@@ -422,12 +424,7 @@ void TrackPage::onSample(const protocol::Telemetry& t) {
     m_haveFirst = true;
     m_firstSample = t.sampleIndex;
   }
-  const double time = static_cast<double>(t.sampleIndex - m_firstSample) * m_runTs;
-  m_position->appendAll(time, {t.reference, t.estimatedPosition, t.measuredPosition});
-  m_speed->appendAll(time, {t.estimatedSpeed, t.measuredSpeed});
-  m_duty->append(0, time, t.u);
-  m_solver->appendAll(time,
-                      {static_cast<double>(t.qpIterations), static_cast<double>(t.solveTimeUs)});
+  m_scopes->append(static_cast<double>(t.sampleIndex - m_firstSample) * m_runTs, t);
 }
 
 void TrackPage::onFinished(const app::RunOutcome& outcome) {
@@ -441,12 +438,60 @@ void TrackPage::onFinished(const app::RunOutcome& outcome) {
   }
   if (!m_run->samples().empty())
     m_metrics = app::workflow::trackingMetrics(m_run->samples(), m_runReference, m_runTs);
+  showMetrics(static_cast<double>(m_run->samples().size()) * m_runTs);
+  const QString file = m_workspace.relative(outcome.path);
+  QString text;
+  switch (outcome.status) {
+    case app::RunOutcome::Status::kCompleted:
+      text = tr("Done: %1 rows in %2.").arg(outcome.rows).arg(QFileInfo(outcome.path).fileName());
+      text += m_runReference.kind == protocol::ReferenceKind::kStep
+                  ? tr(" Next: a sine (Kind: Sine), or new weights on the Control page.")
+                  : tr(" Next: new weights on the Control page (Apply while a run goes on).");
+      setStatus(text, false);
+      break;
+    case app::RunOutcome::Status::kAborted:
+      text = tr("Stopped: the motor is idle; %1 rows kept in %2.")
+                 .arg(outcome.rows)
+                 .arg(QFileInfo(outcome.path).fileName());
+      setStatus(text, false);
+      break;
+    case app::RunOutcome::Status::kFailed:
+      text = tr("Run ended: %1. %2 rows kept in %3.")
+                 .arg(outcome.message)
+                 .arg(outcome.rows)
+                 .arg(QFileInfo(outcome.path).fileName());
+      setStatus(text, true);
+      break;
+  }
+  m_eta->finish(outcome.status == app::RunOutcome::Status::kCompleted ? tr("done")
+                : outcome.status == app::RunOutcome::Status::kAborted ? tr("stopped")
+                                                                      : tr("ended early"),
+                outcome.status == app::RunOutcome::Status::kCompleted);
+  const QString metrics = m_metricsLabel->text().split(QLatin1Char('\n')).value(0);
+  m_workspace.log(outcome.status == app::RunOutcome::Status::kCompleted ? LogLevel::kInfo
+                  : outcome.status == app::RunOutcome::Status::kAborted ? LogLevel::kWarning
+                                                                        : LogLevel::kFault,
+                  tr("Track: %1 %2 (%3)%4")
+                      .arg(m_lastSummary,
+                           outcome.status == app::RunOutcome::Status::kCompleted ? tr("done")
+                           : outcome.status == app::RunOutcome::Status::kAborted
+                               ? tr("stopped by the operator")
+                               : tr("ended: %1").arg(outcome.message),
+                           tr("%1 rows in %2").arg(outcome.rows).arg(file),
+                           metrics.isEmpty() ? QString() : QStringLiteral(": ") + metrics));
+  updateControls();
+  emit trackingFinished(outcome);
+}
+
+void TrackPage::showMetrics(double seconds) {
   QStringList lines;
   if (m_metrics.contains("final_error_m")) {
-    lines << tr("Rise time %1 s, overshoot %2 %, settling %3 s, final error %4 m")
-                 .arg(number(m_metrics, "rise_time_s", 2),
+    lines << tr("Rise time %1, overshoot %2 %, settling %3, final error %4 m")
+                 .arg(m_metrics["rise_time_s"].toDouble() < 0
+                          ? tr("not reached")
+                          : tr("%1 s").arg(number(m_metrics, "rise_time_s", 2)),
                       number(m_metrics, "overshoot_percent", 1),
-                      number(m_metrics, "settling_time_s", 2),
+                      app::workflow::settlingText(m_metrics["settling_time_s"].toDouble(), seconds),
                       number(m_metrics, "final_error_m", 3));
   } else if (m_metrics.contains("rms_error_m")) {
     lines << tr("RMS error %1 m, max error %2 m (after the first period)")
@@ -463,28 +508,53 @@ void TrackPage::onFinished(const app::RunOutcome& outcome) {
                       number(m_metrics, "solve_time_us_max", 0));
   }
   m_metricsLabel->setText(lines.join(QLatin1Char('\n')));
-  const QString file = QFileInfo(outcome.path).fileName();
-  switch (outcome.status) {
-    case app::RunOutcome::Status::kCompleted:
-      setStatus(tr("Done: %1 rows in %2.").arg(outcome.rows).arg(file), false);
-      break;
-    case app::RunOutcome::Status::kAborted:
-      setStatus(tr("Stopped: the motor is idle; %1 rows kept in %2.").arg(outcome.rows).arg(file),
-                false);
-      break;
-    case app::RunOutcome::Status::kFailed:
-      setStatus(
-          tr("Run ended: %1. %2 rows kept in %3.").arg(outcome.message).arg(outcome.rows).arg(file),
-          true);
-      break;
+}
+
+void TrackPage::showLastRun() {
+  // A reopened session: its last run in the scopes, with its metrics, as when it ended.
+  if (isRunning() || !m_workspace.hasSession()) return;
+  QString last;
+  for (const app::SessionEntry& e : m_workspace.session().entries())
+    if (e.kind == QLatin1String("run")) last = QDir(m_workspace.session().root()).filePath(e.path);
+  if (last.isEmpty() || last == m_lastPath) return;
+  app::workflow::TelemetryRecording rec;
+  QString error;
+  if (!app::workflow::readTelemetryRecording(last, rec, error)) {
+    setStatus(tr("The session's last run cannot be shown: %1").arg(error), true);
+    return;
   }
-  updateControls();
-  emit trackingFinished(outcome);
+  const QString kind = rec.metadata.value(QStringLiteral("reference"), QStringLiteral("step"));
+  protocol::SetReference ref;
+  ref.kind = kind == QLatin1String("sine")     ? protocol::ReferenceKind::kSine
+             : kind == QLatin1String("square") ? protocol::ReferenceKind::kSquare
+             : kind == QLatin1String("ramp")   ? protocol::ReferenceKind::kRamp
+             : kind == QLatin1String("csv")    ? protocol::ReferenceKind::kStreamed
+                                               : protocol::ReferenceKind::kStep;
+  ref.amplitude = rec.metadata.value(QStringLiteral("amplitude"), QStringLiteral("2")).toFloat();
+  ref.period = rec.metadata.value(QStringLiteral("period"), QStringLiteral("10")).toFloat();
+  ref.slope = rec.metadata.value(QStringLiteral("slope"), QStringLiteral("0.5")).toFloat();
+  m_lastPath = last;
+  m_runTs = rec.ts;
+  m_scopes->clear();
+  const double seconds = static_cast<double>(rec.samples.size()) * rec.ts;
+  m_scopes->setTimeWindow(std::max(1.0, seconds));
+  const QString estimator = rec.metadata.value(QStringLiteral("estimator"));
+  if (!estimator.isEmpty()) m_scopes->setEstimateName(tr("%1 estimate").arg(estimator));
+  for (const protocol::Telemetry& t : rec.samples)
+    m_scopes->append(static_cast<double>(t.sampleIndex) * rec.ts, t);
+  m_metrics = app::workflow::trackingMetrics(rec.samples, ref, rec.ts);
+  showMetrics(seconds);
+  setStatus(tr("The session's last run: %1 (%2 rows).")
+                .arg(m_workspace.relative(last))
+                .arg(rec.samples.size()),
+            false);
 }
 
 void TrackPage::onLinkChanged(app::DeviceLink* link) {
   m_link = link;
   if (link != nullptr) {
+    connect(link, &app::DeviceLink::helloReceived, this,
+            [this](const protocol::HelloAck& h) { m_scopes->setIterationCap(h.maxIterations); });
     connect(link, &app::DeviceLink::stateChanged, this, [this](app::DeviceLink::State s) {
       // A run shows its own end; outside one the loss is still worth saying.
       const QString lost = tr("Link lost.");
@@ -508,9 +578,15 @@ void TrackPage::setStatus(const QString& text, bool error) {
 void TrackPage::updateControls() {
   const bool running = isRunning();
   const bool connected = m_link != nullptr && m_link->state() == app::DeviceLink::State::Connected;
-  m_start->setEnabled(!running && connected && m_workspace.model() != nullptr &&
-                      m_workspace.hasController());
-  m_stop->setEnabled(running);
+  enableFor(m_start, running ? tr("a run is in progress")
+                     : !connected ? tr("no device connected (Connect page)")
+                     : m_workspace.model() == nullptr ? tr("no model: identify or load one first")
+                     : !m_workspace.hasController()
+                         ? tr("no controller: design one on the Control page and upload it")
+                     : reference() == Reference::kCsv && m_csvPath->text().isEmpty()
+                         ? tr("choose the reference CSV")
+                         : QString());
+  enableFor(m_stop, running ? QString() : tr("no run is in progress"));
   const Reference k = reference();
   m_amplitude->setEnabled(k != Reference::kRamp && k != Reference::kCsv);
   m_period->setEnabled(k == Reference::kSine || k == Reference::kSquare);

@@ -9,6 +9,7 @@
 // - The run is recorded to the session (runs/track-<kind>-NNN.csv) row by row as telemetry
 //   arrives and registered when it ends; a lost link or a device fault ends it, is shown at
 //   once (the link declares loss after 1 s of device time), and the rows received stay on disk.
+// - A reopened session shows its last run again (scopes and metrics, from the recording).
 // - After a run: app::workflow::trackingMetrics (rise time, overshoot, settling time and final
 //   error for a step; RMS and max error for the others; all against the encoder; the estimate's
 //   drift from the encoder; QP iterations and solve time).
@@ -21,6 +22,7 @@
 #include <QJsonObject>
 #include <QPointer>
 #include <QWidget>
+#include <memory>
 #include <vector>
 
 #include "app/runner/run_recorder.hpp"
@@ -37,7 +39,8 @@ class QSettings;
 namespace motorlab::ui {
 
 class LinkManager;
-class ScopeWidget;
+class ProgressEta;
+class TelemetryScopes;
 class Workspace;
 
 class TrackPage : public QWidget {
@@ -94,6 +97,8 @@ class TrackPage : public QWidget {
   QString referenceName() const;
   void setStatus(const QString& text, bool error);
   void updateControls();
+  void showMetrics(double seconds);  // m_metrics on the page; seconds: the run's length
+  void showLastRun();
 
   LinkManager& m_links;
   Workspace& m_workspace;
@@ -120,10 +125,8 @@ class TrackPage : public QWidget {
   QProgressBar* m_progress = nullptr;
   QLabel* m_status = nullptr;
   QLabel* m_metricsLabel = nullptr;
-  ScopeWidget* m_position = nullptr;
-  ScopeWidget* m_speed = nullptr;
-  ScopeWidget* m_duty = nullptr;
-  ScopeWidget* m_solver = nullptr;
+  std::unique_ptr<TelemetryScopes> m_scopes;
+  std::unique_ptr<ProgressEta> m_eta;
 };
 
 }  // namespace motorlab::ui
