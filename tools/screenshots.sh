@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Screenshots of every page of motorlab under Xvfb at 1280x800 and 1920x1080, in the light and
 # the dark palette, after `motorlab --demo` has played the whole workflow on the simulated
-# device (experiments, fit, MPC design and upload, a 2 m step), so every page has content.
+# device (experiments, fit, MPC design and upload, a 2 m step and a 2 m sine), so every page has
+# content.
 #   tools/screenshots.sh [OUTDIR] [BUILD_DIR]     (defaults: build/screenshots, build/host-release)
 # The window grabs itself (QWidget::grab, motorlab --screenshot), so no window manager is needed.
 set -euo pipefail
@@ -21,7 +22,7 @@ trap 'rm -rf "$XDG_CONFIG_HOME" "$MOTORLAB_SESSION_ROOT"' EXIT
 for size in 1280x800 1920x1080; do
   for theme in light dark; do
     xvfb-run -a -s "-screen 0 ${size}x24" \
-      "$exe" --connect sim --sim-speed 20 --demo --size "$size" --theme "$theme" \
+      "$exe" --connect sim --sim-speed 20 --demo --demo-pause 200 --size "$size" --theme "$theme" \
              --screenshot "$out" --screenshot-delay 1000
   done
 done

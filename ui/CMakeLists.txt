@@ -30,6 +30,7 @@ add_library(motorlab_ui STATIC
   workflow/identify_worker.cpp workflow/identify_worker.hpp
   workflow/design_worker.cpp workflow/design_worker.hpp
   workflow/progress_eta.cpp workflow/progress_eta.hpp
+  workflow/workflow_bar.cpp workflow/workflow_bar.hpp
   widget_state.cpp widget_state.hpp
   theme.cpp theme.hpp
   main_window.cpp main_window.hpp

@@ -1,7 +1,7 @@
 // motorlab: the MotorLab ground station.
 //
 //   motorlab [--connect sim|serial:/dev/ttyACM0] [--sim-speed X] [--theme light|dark|system]
-//            [--excite | --demo] [--page NAME] [--size WxH]
+//            [--excite | --demo [--demo-pause MS]] [--page NAME] [--size WxH]
 //            [--screenshot DIR [--screenshot-delay MS]]
 //
 // --demo plays the whole workflow on the connected device (ui/workflow/guided_demo.hpp).
@@ -12,6 +12,7 @@
 #include <QCommandLineParser>
 #include <QDir>
 #include <QTimer>
+#include <algorithm>
 
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
@@ -89,10 +90,15 @@ int main(int argc, char** argv) {
   const QCommandLineOption demoOpt(
       QStringLiteral("demo"),
       QStringLiteral("After connecting, play the whole workflow: two experiments, a fit, the "
-                     "Table 1 MPC, a 2 m step. Connects to the simulated device unless "
-                     "--connect names another."));
-  parser.addOptions(
-      {connectOpt, speedOpt, themeOpt, pageOpt, sizeOpt, shotOpt, delayOpt, exciteOpt, demoOpt});
+                     "Table 1 MPC designed and uploaded, a 2 m step and a 2 m sine. Connects to "
+                     "the simulated device unless --connect names another."));
+  const QCommandLineOption demoPauseOpt(
+      QStringLiteral("demo-pause"),
+      QStringLiteral("How long the demo stays on each page before and after a step [ms], "
+                     "default 2500."),
+      QStringLiteral("ms"), QStringLiteral("2500"));
+  parser.addOptions({connectOpt, speedOpt, themeOpt, pageOpt, sizeOpt, shotOpt, delayOpt,
+                     exciteOpt, demoOpt, demoPauseOpt});
   parser.process(app);
 
   MainWindow window;
@@ -151,7 +157,7 @@ int main(int argc, char** argv) {
                        demoDone = true;
                        if (!ok) qWarning("motorlab: demo: %s", qPrintable(message));
                      });
-    demo.start();
+    demo.start(60.0, std::max(0, parser.value(demoPauseOpt).toInt()));
   }
 
   if (parser.isSet(shotOpt)) {

@@ -13,6 +13,7 @@
 #include <QKeyEvent>
 #include <QLabel>
 #include <QListWidget>
+#include <QMap>
 #include <QMenuBar>
 #include <QMessageBox>
 #include <QPlainTextEdit>
@@ -33,6 +34,7 @@
 #include "ui/pages/monitor_panel.hpp"
 #include "ui/pages/track_page.hpp"
 #include "ui/protocol_text.hpp"
+#include "ui/workflow/workflow_bar.hpp"
 #include "ui/workflow/workspace.hpp"
 
 namespace motorlab::ui {
@@ -50,10 +52,31 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   buildMenus();
   connect(m_links, &LinkManager::linkChanged, this, &MainWindow::onLinkChanged);
   connect(m_links, &LinkManager::errorOccurred, this, [this](const QString& m) {
-    log(m);
+    log(LogLevel::kWarning, m);
     statusBar()->showMessage(m, 10000);
   });
   connect(m_workspace, &Workspace::sessionChanged, this, &MainWindow::onSessionChanged);
+  connect(m_workspace, &Workspace::logged, this, &MainWindow::appendLogLine);
+  // The workflow bar follows the link and everything the pages put into the session.
+  connect(m_links, &LinkManager::linkChanged, this, &MainWindow::updateWorkflow);
+  for (auto signal : {&Workspace::sessionChanged, &Workspace::modelChanged,
+                      &Workspace::controllerChanged})
+    connect(m_workspace, signal, this, &MainWindow::updateWorkflow);
+  connect(m_workspace, &Workspace::experimentAdded, this, &MainWindow::updateWorkflow);
+  connect(m_workspace, &Workspace::runAdded, this, &MainWindow::updateWorkflow);
+  connect(m_controlPage, &ControlPage::deviceAnswered, this, &MainWindow::updateWorkflow);
+  connect(m_workflow, &WorkflowBar::goTo, this, [this](WorkflowBar::Step step) {
+    QWidget* pages[] = {m_connectPage, m_experimentPage, m_identifyPage, m_controlPage,
+                        m_trackPage};
+    showPage(pages[step]);
+  });
+  // The Firmware page's results are part of the story too.
+  connect(m_firmwarePage, &FirmwarePage::flashFinished, this, [this](bool ok, const QString& m) {
+    log(ok ? LogLevel::kInfo : LogLevel::kWarning,
+        ok ? tr("Flashed the board: %1").arg(m) : tr("Flashing failed: %1").arg(m));
+  });
+  connect(m_firmwarePage, &FirmwarePage::toolsDetected, this,
+          [this] { log(tr("Flashing tools: %1").arg(m_firmwarePage->toolSummary())); });
   resize(1280, 800);
   restoreSettings();
   updateLinkStatus();
@@ -94,6 +117,8 @@ void MainWindow::buildPages() {
   auto* clearKey = new QShortcut(QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_R), this);
   connect(clearKey, &QShortcut::activated, this, [this] { clearFault(); });
   column->addWidget(m_stoppedBanner);
+  m_workflow = new WorkflowBar(central);
+  column->addWidget(m_workflow);
   auto* row = new QHBoxLayout;
   column->addLayout(row, 1);
   m_pageList = new QListWidget(central);
@@ -189,6 +214,14 @@ void MainWindow::buildStatusBar() {
   m_statusRtt = make("statusRtt", tr("Heartbeat round-trip time [ms]"));
   m_statusSession = make("statusSession", tr("The session folder recordings, models, "
                                              "controllers and runs are written to"));
+  m_logToggle = new QPushButton(tr("Log"), this);
+  m_logToggle->setObjectName(QStringLiteral("logToggle"));
+  m_logToggle->setCheckable(true);
+  m_logToggle->setChecked(true);
+  m_logToggle->setFlat(true);
+  m_logToggle->setFocusPolicy(Qt::NoFocus);
+  m_logToggle->setToolTip(tr("Show or hide the log (View > Log)"));
+  statusBar()->addPermanentWidget(m_logToggle);
 }
 
 void MainWindow::buildLogDock() {
@@ -198,10 +231,19 @@ void MainWindow::buildLogDock() {
   m_logView->setObjectName(QStringLiteral("logView"));
   m_logView->setReadOnly(true);
   m_logView->setMaximumBlockCount(5000);
-  m_logView->setToolTip(tr("Link errors, NACKs, FAULTs and the device's LOG messages"));
+  m_logView->setToolTip(tr("The session's story: every workflow action and its result, the "
+                           "files written, the link's events, NACKs, FAULTs and the device's "
+                           "LOG messages (also in the session folder as log.txt)"));
+  m_logView->setLineWrapMode(QPlainTextEdit::NoWrap);
   m_logDock->setWidget(m_logView);
+  m_logDock->setFeatures(QDockWidget::DockWidgetClosable | QDockWidget::DockWidgetMovable);
   addDockWidget(Qt::BottomDockWidgetArea, m_logDock);
-  resizeDocks({m_logDock}, {100}, Qt::Vertical);
+  // About five lines: the latest steps in view without taking the pages' room.
+  resizeDocks({m_logDock}, {m_logView->fontMetrics().lineSpacing() * 5 + 16}, Qt::Vertical);
+  connect(m_logToggle, &QPushButton::toggled, m_logDock, &QDockWidget::setVisible);
+  connect(m_logDock, &QDockWidget::visibilityChanged, this, [this](bool visible) {
+    if (!isMinimized()) m_logToggle->setChecked(visible || m_logDock->isVisible());
+  });
 }
 
 void MainWindow::buildMenus() {
@@ -266,18 +308,18 @@ void MainWindow::buildMenus() {
 bool MainWindow::newSession(const QString& folder) {
   QString error;
   if (!m_workspace->createSession(folder, QString(), error)) {
-    log(tr("new session failed: %1").arg(error));
+    log(LogLevel::kWarning, tr("No new session: %1").arg(error));
     QMessageBox::warning(this, tr("New session"), error);
     return false;
   }
-  log(tr("new session in %1").arg(m_workspace->session().root()));
+  log(tr("New session folder %1").arg(m_workspace->session().root()));
   return true;
 }
 
 bool MainWindow::openSession(const QString& folder) {
   QString error;
   if (!m_workspace->openSession(folder, error)) {
-    log(tr("open session failed: %1").arg(error));
+    log(LogLevel::kWarning, tr("Could not open the session: %1").arg(error));
     QMessageBox::warning(this, tr("Open session"), error);
     if (!QFileInfo::exists(QDir(folder).filePath(QStringLiteral("session.json")))) {
       m_recent.removeAll(QDir(folder).absolutePath());  // gone: no longer offered
@@ -285,34 +327,43 @@ bool MainWindow::openSession(const QString& folder) {
     }
     return false;
   }
-  log(tr("opened session %1 (%2 files)")
-          .arg(m_workspace->session().name())
-          .arg(m_workspace->session().entries().size()));
-  for (const QString& refused : m_workspace->refusedFiles()) log(tr("not loaded: %1").arg(refused));
+  QMap<QString, int> kinds;
+  for (const app::SessionEntry& e : m_workspace->session().entries()) ++kinds[e.kind];
+  QStringList counts;
+  for (auto it = kinds.cbegin(); it != kinds.cend(); ++it)
+    counts << QStringLiteral("%1 %2%3").arg(it.value()).arg(it.key(), it.value() == 1 ? "" : "s");
+  log(tr("Opened the session folder %1 (%2)")
+          .arg(m_workspace->session().root(),
+               counts.isEmpty() ? tr("empty") : counts.join(QStringLiteral(", "))));
+  for (const QString& refused : m_workspace->refusedFiles())
+    log(LogLevel::kWarning, tr("Not loaded: %1").arg(refused));
   return true;
 }
 
 bool MainWindow::saveSession() {
   QString error;
   if (!m_workspace->ensureSession(error) || !m_workspace->saveModel(error)) {
-    log(tr("save session failed: %1").arg(error));
+    log(LogLevel::kWarning, tr("Could not save the session: %1").arg(error));
     QMessageBox::warning(this, tr("Save session"), error);
     return false;
   }
   statusBar()->showMessage(tr("Session saved in %1").arg(m_workspace->session().root()), 5000);
+  log(tr("Saved the session (%1)").arg(m_workspace->session().root()));
   return true;
 }
 
 void MainWindow::onSessionChanged() {
   if (!m_workspace->hasSession()) {
     setWindowTitle(tr("MotorLab"));
-    m_statusSession->setText(tr("session: none yet (one is created on the first recording)"));
+    m_statusSession->setText(tr("no session yet"));
+    m_statusSession->setToolTip(tr("A session folder is created with the first recording (or "
+                                   "Session > New)"));
     rebuildRecentMenu();
     return;
   }
   const app::Session& s = m_workspace->session();
   setWindowTitle(tr("%1 — MotorLab").arg(s.name()));
-  m_statusSession->setText(tr("session: %1").arg(s.name()));
+  m_statusSession->setText(s.name());
   m_statusSession->setToolTip(s.root());
   m_recent.removeAll(s.root());
   m_recent.prepend(s.root());
@@ -358,17 +409,67 @@ void MainWindow::setTheme(Theme theme) {
 }
 
 void MainWindow::log(const QString& text) {
-  m_logView->appendPlainText(QStringLiteral("%1  %2").arg(
-      QDateTime::currentDateTime().toString(QStringLiteral("HH:mm:ss.zzz")), text));
+  m_workspace->log(LogLevel::kInfo, text);
+}
+
+void MainWindow::log(LogLevel level, const QString& text) {
+  m_workspace->log(level, text);
+}
+
+void MainWindow::appendLogLine(LogLevel level, const QString& line) {
+  // The dock shows the time of day, and the level only where the colour says more than
+  // "info"; log.txt keeps the date and every level.
+  QString shown = line.mid(11);
+  shown.replace(QStringLiteral(" [info] "), QStringLiteral("  "));
+  shown = shown.toHtmlEscaped();
+  const bool dark = palette().color(QPalette::Base).lightness() < 128;
+  switch (level) {
+    case LogLevel::kInfo:
+      m_logView->appendHtml(shown);
+      break;
+    case LogLevel::kWarning:
+      m_logView->appendHtml(QStringLiteral("<span style=\"color:%1\">%2</span>")
+                                .arg(dark ? QStringLiteral("#ffb74d") : QStringLiteral("#b35900"), shown));
+      break;
+    case LogLevel::kFault:
+      m_logView->appendHtml(QStringLiteral("<span style=\"color:%1; font-weight:bold\">%2</span>")
+                                .arg(dark ? QStringLiteral("#ef5350") : QStringLiteral("#c62828"), shown));
+      break;
+  }
+}
+
+void MainWindow::updateWorkflow() {
+  const bool connected = m_link != nullptr && m_link->state() == app::DeviceLink::State::Connected &&
+                         m_link->hasDeviceInfo();
+  m_workflow->setStep(WorkflowBar::kConnect, connected,
+                      connected ? m_link->description() : tr("no device"));
+  const int experiments = static_cast<int>(m_workspace->experiments().size());
+  m_workflow->setStep(WorkflowBar::kExperiment, experiments >= 2,
+                      experiments == 0   ? tr("estimation and validation runs")
+                      : experiments == 1 ? tr("1 recording; one more to validate on")
+                                         : tr("%1 recordings").arg(experiments));
+  const ident::ModelFile* model = m_workspace->model();
+  m_workflow->setStep(WorkflowBar::kIdentify, model != nullptr,
+                      model != nullptr ? tr("order %1").arg(model->continuous.nx()) : QString());
+  const bool onDevice = connected && m_controlPage->acceptedCount() > 0;
+  m_workflow->setStep(WorkflowBar::kControl, onDevice,
+                      onDevice                        ? tr("on the device")
+                      : m_workspace->hasController() ? tr("saved; upload it")
+                                                     : QString());
+  int runs = 0;
+  for (const app::SessionEntry& e : m_workspace->session().entries())
+    runs += e.kind == QLatin1String("run");
+  m_workflow->setStep(WorkflowBar::kTrack, runs > 0,
+                      runs > 0 ? tr("%1 run%2").arg(runs).arg(runs == 1 ? "" : "s") : QString());
 }
 
 bool MainWindow::emergencyStop() {
   if (m_links->emergencyStop()) {
-    log(tr("E-STOP sent"));
+    log(LogLevel::kFault, tr("E-STOP sent"));
     statusBar()->showMessage(tr("E-STOP sent"), 5000);
     return true;
   }
-  log(tr("E-STOP: no device connected, nothing to stop"));
+  log(LogLevel::kWarning, tr("E-STOP: no device connected, nothing to stop"));
   statusBar()->showMessage(tr("E-STOP: no device connected"), 5000);
   return false;
 }
@@ -382,7 +483,7 @@ bool MainWindow::clearFault() {
             .arg(faultDescription(m_link->deviceLatch()), m_link->errorString()));
     return false;
   }
-  log(tr("CLEAR_FAULT sent"));
+  log(tr("Clear sent (CLEAR_FAULT)"));
   return true;
 }
 
@@ -393,7 +494,7 @@ bool MainWindow::motorDriven() const {
 
 void MainWindow::onLatchChanged(protocol::FaultCode cause) {
   if (cause == protocol::FaultCode::kNone) {
-    if (m_stoppedBanner->isVisible()) log(tr("device re-armed"));
+    if (m_stoppedBanner->isVisible()) log(tr("The device is re-armed"));
     m_stoppedBanner->hide();
     return;
   }
@@ -430,37 +531,38 @@ void MainWindow::onLinkChanged(app::DeviceLink* link) {
   m_link = link;
   m_lastMode = -1;
   if (link) {
-    log(tr("connected: %1").arg(link->description()));
+    log(tr("Connected to %1").arg(link->description()));
     connect(link, &app::DeviceLink::stateChanged, this, [this](app::DeviceLink::State s) {
-      if (s == app::DeviceLink::State::Lost) log(tr("link lost: no valid frame for 1 s"));
-      if (s == app::DeviceLink::State::Connected) log(tr("link back"));
+      if (s == app::DeviceLink::State::Lost)
+        log(LogLevel::kFault, tr("Link lost: no valid frame for 1 s"));
+      if (s == app::DeviceLink::State::Connected) log(tr("The link is back"));
       updateLinkStatus();
+      updateWorkflow();
     });
     connect(link, &app::DeviceLink::errorOccurred, this,
-            [this](const QString& m) { log(tr("link error: %1").arg(m)); });
+            [this](const QString& m) { log(LogLevel::kWarning, tr("Link error: %1").arg(m)); });
     connect(link, &app::DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
-      log(tr("NACK for %1 (seq %2): %3")
-              .arg(messageName(n.type))
-              .arg(n.seq)
-              .arg(app::nackReason(n)));
+      log(LogLevel::kWarning, tr("The device refused %1: %2")
+                                  .arg(messageName(n.type), app::nackReason(n)));
       if (static_cast<int>(n.seq) != m_clearSeq) return;
       m_clearSeq = -1;
       m_stoppedText->setText(tr("Stopped: %1. Not cleared: %2. Clear again when it has.")
                                  .arg(faultDescription(m_link->deviceLatch()), app::nackReason(n)));
     });
     connect(link, &app::DeviceLink::faultReceived, this, [this](const protocol::Fault& f) {
-      log(tr("FAULT: %1 in %2 at t = %3 s (value %4)")
-              .arg(faultDescription(f.code), modeName(f.modeBefore))
-              .arg(static_cast<double>(f.timeUs) * 1e-6, 0, 'f', 3)
-              .arg(f.value));
+      log(LogLevel::kFault, tr("FAULT: %1 — the device stopped the motor (in %2, at %3 s of "
+                               "device time); Clear to continue")
+                                .arg(faultText(f), modeName(f.modeBefore))
+                                .arg(static_cast<double>(f.timeUs) * 1e-6, 0, 'f', 2));
     });
     connect(link, &app::DeviceLink::logReceived, this, [this](int level, const QString& text) {
-      static const char* const kLevels[] = {"debug", "info", "warning", "error"};
-      log(tr("device %1: %2")
-              .arg(QString::fromLatin1(level >= 0 && level < 4 ? kLevels[level] : "?"), text));
+      // protocol::LogLevel: debug, info, warning, error.
+      log(level >= 3 ? LogLevel::kFault : level == 2 ? LogLevel::kWarning : LogLevel::kInfo,
+          tr("Device: %1").arg(text));
     });
     connect(link, &app::DeviceLink::helloReceived, this, [this](const protocol::HelloAck& h) {
       m_statusFirmware->setText(tr("firmware %1").arg(firmwareVersion(h)));
+      updateWorkflow();
     });
     connect(link, &app::DeviceLink::latchChanged, this, &MainWindow::onLatchChanged);
     connect(link, &app::DeviceLink::deviceCountersReceived, this, &MainWindow::updateStatistics);
@@ -470,7 +572,7 @@ void MainWindow::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::telemetryReceived, this, &MainWindow::onTelemetry);
     connect(link, &app::DeviceLink::statisticsChanged, this, &MainWindow::updateStatistics);
   } else {
-    log(tr("disconnected"));
+    log(tr("Disconnected"));
   }
   m_clearSeq = -1;
   m_stoppedBanner->hide();  // a new link tells its latch in HELLO_ACK
@@ -487,14 +589,14 @@ void MainWindow::updateLinkStatus() {
   QString text, color;
   const bool dark = palette().color(QPalette::Window).lightness() < 128;
   if (!m_link || m_link->state() == app::DeviceLink::State::Disconnected) {
-    text = tr("link: disconnected");
+    text = tr("disconnected");
     m_statusMode->setText(tr("mode: —"));
     m_statusFirmware->setText(tr("firmware: —"));
   } else if (m_link->state() == app::DeviceLink::State::Lost) {
-    text = tr("link: LOST");
+    text = tr("link LOST");
     color = dark ? QStringLiteral("#ef5350") : QStringLiteral("#c62828");
   } else {
-    text = tr("link: connected (%1)").arg(m_link->description());
+    text = tr("connected: %1").arg(m_link->description());
     color = dark ? QStringLiteral("#81c784") : QStringLiteral("#2e7d32");
   }
   m_statusLink->setText(text);
@@ -513,17 +615,23 @@ void MainWindow::updateStatistics() {
   }
   const app::LinkStatistics& s = m_link->statistics();
   m_statusRate->setText(tr("%1 frames/s").arg(s.framesPerSecond, 0, 'f', 0));
-  QString errors =
-      tr("CRC %1, framing %2, lost %3").arg(s.crcErrors).arg(s.framingErrors).arg(s.lostFrames);
+  // Short in the bar, whole in the tooltip (and on the Connect page).
+  QString errors = tr("CRC %1, lost %2").arg(s.crcErrors + s.framingErrors).arg(s.lostFrames);
+  QString detail = tr("Here: CRC %1, framing %2, lost %3")
+                       .arg(s.crcErrors)
+                       .arg(s.framingErrors)
+                       .arg(s.lostFrames);
   if (m_link->hasDeviceCounters()) {
     const protocol::LinkCountersReport& d = m_link->deviceCounters();
-    errors += tr(" | device: CRC %1, framing %2, dropped %3, repeats %4")
+    errors += tr(" | device: CRC %1, dropped %2").arg(d.crcErrors + d.framingErrors).arg(d.droppedBytes);
+    detail += tr("\nDevice: CRC %1, framing %2, dropped bytes %3, repeats %4")
                   .arg(d.crcErrors)
                   .arg(d.framingErrors)
                   .arg(d.droppedBytes)
                   .arg(d.duplicates);
   }
   m_statusErrors->setText(errors);
+  m_statusErrors->setToolTip(detail);
   m_statusRtt->setText(s.rttMs < 0 ? tr("RTT: —") : tr("RTT %1 ms").arg(s.rttMs, 0, 'f', 1));
 }
 

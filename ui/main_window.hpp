@@ -1,6 +1,13 @@
 // MainWindow: the pages of DESIGN.md in a sidebar (Connect, Monitor, Experiment, Identify,
-// Control, Track, Firmware), a status bar (link state, mode, firmware version, frames/s,
-// errors, RTT), a log dock (link errors, NACKs, FAULTs, device LOG lines), and the E-STOP.
+// Control, Track, Firmware), the workflow bar above them (Connect → Experiment → Identify →
+// Control → Track: what is done and what is next, ui/workflow/workflow_bar.hpp), a status bar
+// (link state, mode, firmware version, frames/s, errors, RTT, session, the log's toggle), the
+// log dock, and the E-STOP.
+//
+// The log dock shows the session's log (Workspace::log, kept as log.txt in the session): the
+// pages' workflow actions and their results with the files they wrote, the link's events,
+// NACKs, FAULTs and the device's LOG lines; warnings in orange, faults in red. It can be
+// collapsed (the status bar's Log button, View > Log) and starts a few lines high.
 //
 // E-STOP: the red button in the top tool bar, which cannot be hidden or moved, and the keys
 // Esc and Ctrl+Space, seen by an application-wide event filter before any widget. It sends
@@ -24,7 +31,7 @@
 // auto-reconnect, simulation speed). Restored by the constructor, saved on close.
 //
 // objectNames: pageList, pageStack, estopButton, stoppedBanner, stoppedText, clearFaultButton,
-// logDock, logView, statusLink, statusMode, statusFirmware, statusRate, statusErrors
+// workflowBar, logDock, logView, logToggle, statusLink, statusMode, statusFirmware, statusRate, statusErrors
 // (the host's counters and the device's), statusRtt, statusSession; pages: connectPage,
 // monitorPage, experimentPage, identifyPage, controlPage, trackPage, firmwarePage; menus:
 // sessionMenu, recentMenu.
@@ -35,6 +42,7 @@
 
 #include "app/link/device_link.hpp"
 #include "ui/theme.hpp"
+#include "ui/workflow/workspace.hpp"
 
 class QLabel;
 class QListWidget;
@@ -54,7 +62,7 @@ class IdentifyPage;
 class LinkManager;
 class MonitorPanel;
 class TrackPage;
-class Workspace;
+class WorkflowBar;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -71,6 +79,7 @@ class MainWindow : public QMainWindow {
   ControlPage* controlPage() const { return m_controlPage; }
   TrackPage* trackPage() const { return m_trackPage; }
   FirmwarePage* firmwarePage() const { return m_firmwarePage; }
+  WorkflowBar* workflowBar() const { return m_workflow; }
   Workspace& workspace() const { return *m_workspace; }
 
   // What the session menu does once a folder is chosen; false with the reason logged and shown.
@@ -88,8 +97,9 @@ class MainWindow : public QMainWindow {
   void setTheme(Theme theme);
   Theme theme() const { return m_theme; }
 
-  // Appends a line to the log dock (with the wall-clock time).
+  // An entry of the session's log (Workspace::log), shown in the log dock.
   void log(const QString& text);
+  void log(LogLevel level, const QString& text);
 
   // What the E-STOP button and keys do. False if no link is open.
   bool emergencyStop();
@@ -119,6 +129,8 @@ class MainWindow : public QMainWindow {
   void updateStatistics();
   void onSessionChanged();
   void rebuildRecentMenu();
+  void appendLogLine(LogLevel level, const QString& line);
+  void updateWorkflow();
 
   LinkManager* m_links = nullptr;
   Workspace* m_workspace = nullptr;
@@ -142,6 +154,8 @@ class MainWindow : public QMainWindow {
   int m_clearSeq = -1;  // the CLEAR_FAULT waiting for its answer
   QDockWidget* m_logDock = nullptr;
   QPlainTextEdit* m_logView = nullptr;
+  WorkflowBar* m_workflow = nullptr;
+  QPushButton* m_logToggle = nullptr;
   QLabel* m_statusLink = nullptr;
   QLabel* m_statusMode = nullptr;
   QLabel* m_statusFirmware = nullptr;

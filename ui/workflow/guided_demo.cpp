@@ -15,13 +15,14 @@ namespace motorlab::ui {
 namespace {
 constexpr unsigned kEstimationSeed = 11;
 constexpr unsigned kValidationSeed = 12;
-constexpr int kTimeoutMs = 10 * 60 * 1000;
+constexpr int kTimeoutMs = 15 * 60 * 1000;
 }  // namespace
 
 GuidedDemo::GuidedDemo(MainWindow& window, QObject* parent) : QObject(parent), m_window(window) {}
 
-void GuidedDemo::start(double experimentSeconds) {
+void GuidedDemo::start(double experimentSeconds, int pauseMs) {
   m_seconds = experimentSeconds;
+  m_pauseMs = pauseMs;
   // Two experiments at any simulation speed, a fit and a 10 s run: far below this, unless a
   // device stopped answering.
   QTimer::singleShot(kTimeoutMs, this, [this] { fail(tr("no progress for %1 min").arg(kTimeoutMs / 60000)); });
@@ -30,6 +31,12 @@ void GuidedDemo::start(double experimentSeconds) {
   if (link->hasDeviceInfo()) return runExperiment(kEstimationSeed);
   m_pending = connect(link, &app::DeviceLink::helloReceived, this,
                       [this] { runExperiment(kEstimationSeed); }, Qt::SingleShotConnection);
+}
+
+void GuidedDemo::after(void (GuidedDemo::*next)()) {
+  QTimer::singleShot(m_pauseMs, this, [this, next] {
+    if (!m_done) (this->*next)();
+  });
 }
 
 void GuidedDemo::runExperiment(unsigned seed) {
@@ -54,10 +61,13 @@ void GuidedDemo::onExperimentDone(unsigned seed, bool ok, const QString& message
   if (!ok) return fail(tr("experiment: %1").arg(message));
   if (seed == kEstimationSeed) {
     m_estimation = path;
-    return runExperiment(kValidationSeed);
+    QTimer::singleShot(m_pauseMs, this, [this] {
+      if (!m_done) runExperiment(kValidationSeed);
+    });
+    return;
   }
   m_validation = path;
-  fit();
+  after(&GuidedDemo::fit);
 }
 
 void GuidedDemo::fit() {
@@ -74,7 +84,7 @@ void GuidedDemo::fit() {
             QString why;
             if (!ok) return fail(tr("identify: %1").arg(page->statusText()));
             if (page->acceptModel(&why).isEmpty()) return fail(tr("identify: %1").arg(why));
-            design();
+            after(&GuidedDemo::design);
           },
           Qt::SingleShotConnection);
   if (!page->startFit(&error)) fail(tr("identify: %1").arg(error));
@@ -83,27 +93,51 @@ void GuidedDemo::fit() {
 void GuidedDemo::design() {
   m_window.showPage(m_window.controlPage());
   ControlPage* page = m_window.controlPage();
-  m_window.log(tr("demo: designing and uploading the Table 1 MPC"));
+  m_window.log(tr("demo: designing the Table 1 MPC and previewing it"));
+  const auto previewed = [this] { after(&GuidedDemo::upload); };
+  if (page->previewCurrent()) return previewed();
+  m_pending = connect(page, &ControlPage::previewReady, this,
+                      [this, previewed](bool ok) {
+                        if (!ok) return fail(tr("control: %1").arg(m_window.controlPage()->statusText()));
+                        previewed();
+                      },
+                      Qt::SingleShotConnection);
+  QString error;
+  if (!page->design(&error)) fail(tr("control: %1").arg(error));
+}
+
+void GuidedDemo::upload() {
+  ControlPage* page = m_window.controlPage();
+  m_window.log(tr("demo: uploading the design"));
   m_pending = connect(page, &ControlPage::deviceAnswered, this,
           [this](bool accepted, const QString& message) {
             if (!accepted) return fail(tr("control: %1").arg(message));
-            track();
+            QTimer::singleShot(m_pauseMs, this, [this] {
+              if (!m_done) track(false);
+            });
           },
           Qt::SingleShotConnection);
   QString error;
   if (!page->upload(&error)) fail(tr("control: %1").arg(error));
 }
 
-void GuidedDemo::track() {
+void GuidedDemo::track(bool sine) {
   m_window.showPage(m_window.trackPage());
   TrackPage* page = m_window.trackPage();
-  page->setReference(TrackPage::Reference::kStep);
+  page->setReference(sine ? TrackPage::Reference::kSine : TrackPage::Reference::kStep);
   page->setAmplitude(2.0);
-  page->setDuration(10.0);
-  m_window.log(tr("demo: tracking a 2 m step"));
+  page->setPeriod(10.0);
+  page->setDuration(sine ? 20.0 : 10.0);
+  m_window.log(sine ? tr("demo: tracking a 2 m, 10 s sine") : tr("demo: tracking a 2 m step"));
   m_pending = connect(page, &TrackPage::trackingFinished, this,
-          [this](const app::RunOutcome& o) {
+          [this, sine](const app::RunOutcome& o) {
             if (o.status != app::RunOutcome::Status::kCompleted) return fail(tr("track: %1").arg(o.message));
+            if (!sine) {
+              QTimer::singleShot(m_pauseMs, this, [this] {
+                if (!m_done) track(true);
+              });
+              return;
+            }
             m_window.log(tr("demo: done"));
             m_done = true;
             emit finished(true, QString());

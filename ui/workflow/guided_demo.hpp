@@ -1,9 +1,11 @@
 // GuidedDemo: the operator's workflow played through the real pages on the connected device,
 // one step after the other: two random-PWM experiments (estimation, validation), an order-4
-// fit accepted as the model, the Table 1 MPC designed and uploaded, and a 2 m step tracked.
-// `motorlab --demo` runs it (and --screenshot grabs the pages when it is done), so a new user
-// sees every page with real content; each step is logged, and the first failure (or 10 minutes
-// without an end) ends it, with finished() emitted once.
+// fit accepted as the model, the Table 1 MPC designed (its preview shown) and uploaded, a 2 m
+// step and a 2 m sine tracked. Each step waits `pauseMs` on its page before it starts and
+// after it ends, so that a viewer can follow. `motorlab --demo` runs it (and --screenshot grabs
+// the pages when it is done), so a new user sees every page with real content; each step is
+// logged, and the first failure (or 15 minutes without an end) ends it, with finished()
+// emitted once.
 #pragma once
 
 #include <QObject>
@@ -20,7 +22,7 @@ class GuidedDemo : public QObject {
   explicit GuidedDemo(MainWindow& window, QObject* parent = nullptr);
 
   // Starts once the current link has its HELLO_ACK. Experiments of `seconds` each.
-  void start(double experimentSeconds = 60.0);
+  void start(double experimentSeconds = 60.0, int pauseMs = 2500);
 
  signals:
   void finished(bool ok, const QString& message);
@@ -30,13 +32,17 @@ class GuidedDemo : public QObject {
   void onExperimentDone(unsigned seed, bool ok, const QString& message, const QString& path);
   void fit();
   void design();
-  void track();
+  void upload();
+  void track(bool sine);
+  // Runs next after the pause (unless the demo has ended meanwhile).
+  void after(void (GuidedDemo::*next)());
   void fail(const QString& message);
 
   MainWindow& m_window;
   QMetaObject::Connection m_pending;  // the wait for the current step's end
   bool m_done = false;
   double m_seconds = 60.0;
+  int m_pauseMs = 2500;
   QString m_estimation, m_validation;
 };
 
