@@ -42,3 +42,7 @@ if(TARGET motorlab-cli)
     MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
     MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
 endif()
+
+# The main window at 1280 x 800: each page's outcome and primary buttons in view after its main
+# action, nothing clipped.
+motorlab_add_qt_test(test_ui_layout motorlab_ui test_layout.cpp)
