@@ -2,13 +2,16 @@
 // real time, driven through the pages: connect; two 60 s random-PWM experiments (estimation
 // and validation); an order-4 fit in the Identify page's worker thread that validates at
 // >= 95 % position and >= 85 % speed; the Table 1 MPC designed and uploaded, with the device's
-// reported gains matching the design; a 2 m step whose encoder ends within 0.1 m of it; and
-// every file in the session folder loads back. Then E-STOP from each of the seven pages stops
+// reported gains matching the design; a 2 m step whose encoder ends within 0.1 m of it; every
+// file in the session folder loads back; the session's log.txt holds every step in order and
+// names every file; a second window reopening the session shows the model, the design and the
+// last run on their pages. Then E-STOP from each of the seven pages stops
 // a turning motor.
 #include <QDir>
 #include <QFileInfo>
 #include <QJsonDocument>
 #include <QJsonObject>
+#include <QLabel>
 #include <QSettings>
 #include <QSignalSpy>
 #include <QSpinBox>
@@ -23,6 +26,7 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
+#include "ui_test_util.hpp"
 #include "ui/pages/connect_page.hpp"
 #include "ui/pages/control_page.hpp"
 #include "ui/pages/experiment_page.hpp"
@@ -32,6 +36,7 @@
 
 using motorlab::app::RunOutcome;
 using motorlab::ui::MainWindow;
+using motorlab::test::find;
 namespace proto = motorlab::protocol;
 
 namespace {
@@ -180,11 +185,42 @@ class TestWorkflow : public QObject {
     QVERIFY(kinds.count(QStringLiteral("model")) >= 1);
     QVERIFY(kinds.count(QStringLiteral("controller")) >= 1);
     QCOMPARE(kinds.count(QStringLiteral("run")), 1);
-    // A second window opening the session finds the model and the controller again.
+    // The session's log.txt tells the story: every step in order, with each file it wrote.
+    QFile logFile(QDir(folder).filePath(QStringLiteral("log.txt")));
+    QVERIFY(logFile.open(QIODevice::ReadOnly | QIODevice::Text));
+    const QString log = QString::fromUtf8(logFile.readAll());
+    qsizetype at = 0;
+    for (const char* step :
+         {"Connected to", "Experiment started", "Experiment: ", "Experiment started",
+          "Experiment: ", "Identify: fitting", "Identify: fitted order",
+          "Identify: accepted the model", "Control: uploaded", "Track: started", "Track: ",
+          "Saved the session"}) {
+      const qsizetype found = log.indexOf(QLatin1String(step), at);
+      QVERIFY2(found >= 0, qPrintable(QStringLiteral("'%1' not in the log after offset %2:\n%3")
+                                          .arg(QLatin1String(step))
+                                          .arg(at)
+                                          .arg(log)));
+      at = found + 1;
+    }
+    for (const auto& e : reopened.entries())
+      QVERIFY2(log.contains(e.path), qPrintable(e.path + QStringLiteral(" is not named in the log")));
+
+    // A second window opening the session finds the model and the controller again, and each
+    // page shows them: Identify the model in use, Control the design (previewed), Track the
+    // last run and its metrics.
     MainWindow second;
     QVERIFY(second.openSession(folder));
     QVERIFY(second.workspace().model() != nullptr);
     QVERIFY(second.workspace().hasController());
+    QVERIFY2(find<QLabel>(second, "fitStatus")->text().contains(QStringLiteral("in use")),
+             qPrintable(find<QLabel>(second, "fitStatus")->text()));
+    QCOMPARE(second.controlPage()->mpcSettings(), w.workspace().controller());
+    QTRY_VERIFY_WITH_TIMEOUT(second.controlPage()->previewCurrent(), 30000);
+    QVERIFY(second.controlPage()->designResult().ky == control->designResult().ky);
+    QVERIFY(!find<QLabel>(second, "gainsLabel")->text().startsWith(QStringLiteral("No design")));
+    QVERIFY2(find<QLabel>(second, "trackStatus")->text().contains(QStringLiteral("last run")),
+             qPrintable(find<QLabel>(second, "trackStatus")->text()));
+    QVERIFY(!find<QLabel>(second, "metricsLabel")->text().isEmpty());
   }
 
   // A model in use before any session exists (loaded from a file) survives the session that
