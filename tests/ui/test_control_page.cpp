@@ -2,11 +2,13 @@
 // a random-PWM experiment (as the operator would get it from the Identify page): the Table 1
 // design gives app::workflow::designController's gains and previews that land; invalid settings
 // are refused naming the field and nothing reaches the device; an upload is ACKed and the device
-// builds the designed gains; a NACK keeps the previous controller; undo restores an edit.
+// builds the designed gains; a NACK keeps the previous controller; disabled buttons name their
+// reason; undo restores an edit.
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QJsonArray>
 #include <QLabel>
+#include <QPushButton>
 #include <QSettings>
 #include <QSignalSpy>
 #include <QSpinBox>
@@ -22,6 +24,7 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/control_page.hpp"
+#include "ui/widget_state.hpp"
 #include "ui/workflow/workspace.hpp"
 #include "identified_model.hpp"
 #include "ui_test_util.hpp"
@@ -213,6 +216,30 @@ class TestControlPage : public QObject {
     QCOMPARE(ws->controller().np, std::uint8_t{30});
     QCOMPARE(page.acceptedCount(), 1);
     QCOMPARE(page.acceptedMpc().np, std::uint8_t{30});
+  }
+
+  void disabledButtonsSayWhy() {
+    auto ws = workspace("disabled");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    const auto reason = [&](const char* name) {
+      return motorlab::ui::disabledReason(find<QPushButton>(page, name));
+    };
+    QCOMPARE(reason("uploadButton"), QStringLiteral("no device connected (Connect page)"));
+    QCOMPARE(reason("revertButton"), QStringLiteral("no device connected (Connect page)"));
+    QCOMPARE(reason("undoButton"), QStringLiteral("no edit to undo"));
+    QVERIFY(!reason("applyButton").isEmpty());
+    for (const char* name : {"uploadButton", "applyButton", "revertButton", "undoButton"}) {
+      auto* b = find<QPushButton>(page, name);
+      QVERIFY2(!b->isEnabled(), name);
+      QVERIFY2(b->toolTip().contains(QStringLiteral("Unavailable: ") + reason(name)),
+               qPrintable(b->toolTip()));
+    }
+    // An edit enables Undo and gives its own tooltip back.
+    find<QDoubleSpinBox>(page, "rSpin")->setValue(0.3);
+    QVERIFY(find<QPushButton>(page, "undoButton")->isEnabled());
+    QVERIFY(reason("undoButton").isEmpty());
+    QVERIFY(!find<QPushButton>(page, "undoButton")->toolTip().contains(QStringLiteral("Unavailable")));
   }
 
   void undoPutsTheLastEditBack() {

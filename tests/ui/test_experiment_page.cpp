@@ -21,6 +21,7 @@
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/experiment_page.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui/widget_state.hpp"
 #include "ui/workflow/workspace.hpp"
 #include "ui_test_util.hpp"
 
@@ -173,7 +174,20 @@ class TestExperimentPage : public QObject {
       QVERIFY2(preview->text().contains(QString::fromLatin1(c.field)), qPrintable(preview->text()));
       QVERIFY(page.previewSamples().empty());
       QVERIFY(!page.isRunning());
+      // Run is disabled while the settings are invalid, and says why (tooltip, status tip).
+      auto* run = find<QPushButton>(page, "runButton");
+      QVERIFY2(!run->isEnabled(), c.what);
+      QVERIFY2(motorlab::ui::disabledReason(run).startsWith(QString::fromLatin1(c.field)),
+               qPrintable(motorlab::ui::disabledReason(run)));
+      QVERIFY2(run->toolTip().contains(QStringLiteral("Unavailable: ") + QString::fromLatin1(c.field)),
+               qPrintable(run->toolTip()));
+      QVERIFY(run->statusTip().startsWith(QStringLiteral("Unavailable: ")));
     }
+    page.setExcitation(proto::StartExcitation{});
+    page.setDutyCap(80);
+    find<QDoubleSpinBox>(page, "minAmplitudeSpin")->setValue(40);
+    QVERIFY(find<QPushButton>(page, "runButton")->isEnabled());  // valid again: enabled
+    QVERIFY(motorlab::ui::disabledReason(find<QPushButton>(page, "runButton")).isEmpty());
     // Amplitude > 100 % cannot even be entered: the field holds at most 100.
     proto::StartExcitation big;
     big.amplitude = 120.0f;
