@@ -39,6 +39,11 @@ if(TARGET motorlab-cli)
   add_dependencies(test_app_cli_identify motorlab-cli)
   target_compile_definitions(test_app_cli_identify PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
                              MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
+  # design --spec on the rig's identified model: met with kalman and confirmed on the device,
+  # what sensorless reaches, malformed specs refused (about 10 s).
+  motorlab_add_qt_test(test_app_cli_tune motorlab_app test_cli_tune.cpp)
+  add_dependencies(test_app_cli_tune motorlab-cli)
+  target_compile_definitions(test_app_cli_tune PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>")
   # A device latched across CLI runs (motorlab-sim on a pty): cleared only with --clear-fault.
   motorlab_add_qt_test(test_app_cli_latch motorlab_app test_cli_latch.cpp)
   add_dependencies(test_app_cli_latch motorlab-cli motorlab-sim)
