@@ -140,7 +140,7 @@ class TestLayout : public QObject {
     QTRY_VERIFY_WITH_TIMEOUT(!control->deviceCheck().isEmpty(), 2000);
     checkPage(w, 4, {"uploadButton", "applyButton", "revertButton", "undoButton",
                      "controlStatus", "runningLabel", "deviceCheckLabel", "comparisonTable",
-                     "gainsLabel", "stepPlot"});
+                     "gainsLabel", "stepPlot", "positionLimitsCheck"});
     if (QTest::currentTestFailed()) return;
 
     // Track: a 3 s step to its end (whatever it lands at: the layout is what is tested).

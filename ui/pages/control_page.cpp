@@ -188,11 +188,11 @@ QWidget* ControlPage::buildDesignTab() {
                      tr("Largest duty decrease per sample [%/sample], < 0."));
   m_duMax = makeSpin("duMaxSpin", -200, 200, 100, 1, 1, QString(),
                      tr("Largest duty increase per sample [%/sample], > 0."));
-  m_posLimits = new QCheckBox(tr("Position [m]"));
+  m_posLimits = new QCheckBox(tr("Position"));
   m_posLimits->setObjectName(QStringLiteral("positionLimitsCheck"));
   m_posLimits->setToolTip(tr("Constrain the predicted position to [min, max] [m]."));
-  m_yMin = makeSpin("yMinSpin", -1000, 1000, -5, 2, 0.1, QString(), tr("Lowest position [m]."));
-  m_yMax = makeSpin("yMaxSpin", -1000, 1000, 5, 2, 0.1, QString(), tr("Highest position [m]."));
+  m_yMin = makeSpin("yMinSpin", -1000, 1000, -5, 2, 0.1, tr(" m"), tr("Lowest position [m]."));
+  m_yMax = makeSpin("yMaxSpin", -1000, 1000, 5, 2, 0.1, tr(" m"), tr("Highest position [m]."));
   const auto range = [](QWidget* lo, QWidget* hi) {
     auto* row = new QHBoxLayout;
     row->addWidget(lo, 1);
