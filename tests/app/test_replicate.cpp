@@ -72,12 +72,12 @@ double greyVariance(const QImage& image) {
   return sum2 / n - (sum / n) * (sum / n);
 }
 
-// Pixels near one of the series colours (ui/report's palette: #1f77b4, #d62728, #2ca02c,
-// #ff7f0e, #9467bd): data drawn, not only axes, grid and text, which are grey.
+// Pixels near one of the series colours (the pages' Okabe–Ito pens, ui/scope/plot_palette.hpp,
+// but grey, the reference's, which the axes and grid share): data drawn, not only axes, grid and
+// text.
 int seriesPixels(const QImage& image) {
-  const QColor palette[] = {QColor(0x1f, 0x77, 0xb4), QColor(0xd6, 0x27, 0x28),
-                            QColor(0x2c, 0xa0, 0x2c), QColor(0xff, 0x7f, 0x0e),
-                            QColor(0x94, 0x67, 0xbd)};
+  const QColor palette[] = {QColor(0, 114, 178),  QColor(230, 159, 0),  QColor(0, 158, 115),
+                            QColor(213, 94, 0),   QColor(86, 180, 233), QColor(204, 121, 167)};
   int count = 0;
   for (int y = 0; y < image.height(); ++y) {
     for (int x = 0; x < image.width(); ++x) {

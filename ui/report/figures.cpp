@@ -5,8 +5,10 @@
 #include <QApplication>
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "app/workflow/workflow.hpp"
+#include "ui/scope/plot_palette.hpp"
 
 namespace motorlab::report {
 
@@ -18,11 +20,6 @@ namespace {
 constexpr int kWidth = 1200;
 constexpr int kTitleHeight = 60;
 constexpr int kPanelHeight = 420;
-
-// Tableau-like colours that stay apart in print and for the common colour-vision deficiencies.
-const QColor kColours[] = {QColor(0x1f, 0x77, 0xb4), QColor(0xd6, 0x27, 0x28),
-                           QColor(0x2c, 0xa0, 0x2c), QColor(0xff, 0x7f, 0x0e),
-                           QColor(0x94, 0x67, 0xbd)};
 
 }  // namespace
 
@@ -70,13 +67,16 @@ Step savePng(const FigureData& figure, const QString& path) {
     legend->setLayer(QStringLiteral("legend"));
     legend->setBrush(QColor(255, 255, 255, 220));
     double lo = INFINITY, hi = -INFINITY;
-    int colour = 0;
+    std::map<ui::SeriesKind, int> drawn;  // series of each kind so far in this panel
     for (const auto& s : panel.series) {
       QCPGraph* g = plot.addGraph(rect->axis(QCPAxis::atBottom), rect->axis(QCPAxis::atLeft));
       const auto n = static_cast<qsizetype>(s.y.size());
       g->setData(t.first(n), QVector<double>(s.y.begin(), s.y.end()), true);
-      QPen pen(kColours[colour++ % std::size(kColours)]);
-      pen.setWidthF(s.dashed ? 2.0 : 1.6);
+      // The pages' pen for the series' kind (the same colour for the same series everywhere),
+      // wide enough for print; a further series of a kind in the panel a neighbouring colour.
+      const ui::SeriesKind kind = ui::seriesKindOf(s.name);
+      QPen pen = ui::seriesPen(kind, drawn[kind]++);
+      pen.setWidthF(std::max(pen.widthF(), 1.6));
       if (s.dashed) pen.setStyle(Qt::DashLine);
       g->setPen(pen);
       g->setName(s.name);
