@@ -22,7 +22,7 @@ trap 'rm -rf "$XDG_CONFIG_HOME" "$MOTORLAB_SESSION_ROOT"' EXIT
 for size in 1280x800 1920x1080; do
   for theme in light dark; do
     xvfb-run -a -s "-screen 0 ${size}x24" \
-      "$exe" --connect sim --sim-speed 20 --demo --demo-pause 200 --size "$size" --theme "$theme" \
+      "$exe" --connect sim --sim-speed 10 --demo --demo-pause 200 --size "$size" --theme "$theme" \
              --screenshot "$out" --screenshot-delay 1000
   done
 done
