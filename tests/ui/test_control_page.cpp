@@ -3,7 +3,9 @@
 // design gives app::workflow::designController's gains and previews that land; invalid settings
 // are refused naming the field and nothing reaches the device; an upload is ACKed and the device
 // builds the designed gains; a NACK keeps the previous controller; disabled buttons name their
-// reason; undo restores an edit.
+// reason; tune to spec (kalman) finds weights meeting the spec and Use selected previews
+// them unsent; undo restores an edit.
+#include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QJsonArray>
@@ -240,6 +242,52 @@ class TestControlPage : public QObject {
     QVERIFY(find<QPushButton>(page, "undoButton")->isEnabled());
     QVERIFY(reason("undoButton").isEmpty());
     QVERIFY(!find<QPushButton>(page, "undoButton")->toolTip().contains(QStringLiteral("Unavailable")));
+  }
+
+  void tuneToSpecFindsWeightsAndUseSelectedPreviewsThemUnsent() {
+    auto ws = workspace("tune");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    QVERIFY(connectSim(links, 10.0));
+    auto* device = links.simLink()->device();
+    find<QComboBox>(page, "estimatorCombo")
+        ->setCurrentIndex(find<QComboBox>(page, "estimatorCombo")
+                              ->findData(static_cast<int>(proto::EstimatorKind::kKalman)));
+    find<QCheckBox>(page, "controlPreviewCheck")->setChecked(true);
+    wf::TuneSpec spec;
+    QString error;
+    QVERIFY2(wf::TuneSpec::parse(QStringLiteral("overshoot=10,settling=3,rms=0.03"), spec, error),
+             qPrintable(error));
+    page.setTuneSpec(spec);
+    QCOMPARE(page.tuneSpec().text(), spec.text());
+    QSignalSpy tuned(&page, &ControlPage::tuneFinished);
+    QVERIFY2(page.startTune(&error), qPrintable(error));
+    QVERIFY(page.isTuning());
+    QVERIFY(!page.startTune(&error));  // one search at a time
+    QCOMPARE(error, QStringLiteral("a search is running"));
+    QVERIFY(tuned.wait(60000));
+    QVERIFY(tuned.first().at(0).toBool());
+    const wf::TuneResult* result = page.tuneResult();
+    QVERIFY(result != nullptr && !result->candidates.empty());
+    qInfo("%s", qPrintable(result->summary));
+    // The candidates and the trade-off are shown; the spec is met with the encoder estimator.
+    QCOMPARE(find<QTableWidget>(page, "candidateTable")->rowCount(),
+             static_cast<int>(result->candidates.size()));
+    QVERIFY(result->met);
+    QVERIFY(result->best()->rig.has_value());
+    QVERIFY(result->best()->rig->overshootPercent <= 10.0);
+    QVERIFY(result->best()->rig->settlingS >= 0 && result->best()->rig->settlingS <= 3.0);
+    QVERIFY(result->best()->rig->sineRmsM <= 0.03);
+
+    // Use selected: the best weights go into the settings and are previewed; nothing is sent.
+    QVERIFY(page.useCandidate(0));
+    QCOMPARE(page.mpcSettings().rWeight, result->best()->mpc.rWeight);
+    QCOMPARE(page.mpcSettings().outputWeight[1], result->best()->mpc.outputWeight[1]);
+    QTRY_VERIFY_WITH_TIMEOUT(page.previewCurrent(), 30000);
+    QCOMPARE(page.acceptedCount(), 0);
+    QVERIFY(!device->device().hasMpc());
+    QVERIFY(page.undo());  // an edit like any other
+    QCOMPARE(page.mpcSettings().rWeight, 0.1f);
   }
 
   void undoPutsTheLastEditBack() {
