@@ -17,12 +17,14 @@
 #include <QTemporaryDir>
 #include <QTest>
 #include <QTextStream>
+#include <qcustomplot.h>
 #include <cmath>
 #include <memory>
 
 #include "app/files/controller_file.hpp"
 #include "app/link/control_period.hpp"
 #include "app/link/sim_link.hpp"
+#include "app/workflow/design_preview.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
@@ -260,10 +262,41 @@ class TestTrackPage : public QObject {
     QVERIFY(find<QLabel>(control, "gainsLabel")->text() != runningGains);
     QVERIFY(find<QLabel>(control, "gainsLabel")->text().contains(
         QString::number(expected.ky[0], 'g', 4)));
-    // Its rig preview stands beside the running design's.
+    // Its rig preview stands beside the running design's, and the step plot draws it: the
+    // encoder line is the edited design's rig run, the grey one the running design's.
     QVERIFY(!control.previewResult()["device_step"].toObject().isEmpty());
     QVERIFY(control.runningPreview() != nullptr);
     QVERIFY(control.runningPreview()->design.ky == runningKy);
+    QVERIFY(control.previewResult()["device_step"].toObject()["overshoot_percent"].toDouble() !=
+            control.runningPreview()->step.rig["overshoot_percent"].toDouble());
+    {
+      auto* plot = find<QCustomPlot>(control, "stepPlot");
+      const auto graphNamed = [&](const QString& name) -> QCPGraph* {
+        for (int g = 0; g < plot->graphCount(); ++g)
+          if (plot->graph(g)->name() == name) return plot->graph(g);
+        return nullptr;
+      };
+      QCPGraph* encoder = graphNamed(QStringLiteral("rig: encoder"));
+      QCPGraph* running = graphNamed(QStringLiteral("on the device"));
+      QVERIFY(encoder != nullptr && running != nullptr);
+      QVERIFY(running->visible());
+      QVERIFY(encoder->dataCount() > 0 && running->dataCount() > 0);
+      // The encoder line is the edited design's rig run sample for sample (the workflow's
+      // preview of the edited settings, computed here on its own), and not the running one.
+      motorlab::app::workflow::DesignPreview own;
+      QVERIFY(motorlab::app::workflow::previewDesign(discrete.value(), edited,
+                                                     control.estimatorSettings(), {}, own)
+                  .ok());
+      QCOMPARE(encoder->dataCount(), static_cast<int>(own.step.encoder.size()));
+      int k = 0, differs = 0;
+      for (auto it = encoder->data()->constBegin(); it != encoder->data()->constEnd(); ++it, ++k)
+        QCOMPARE(it->value, own.step.encoder[static_cast<std::size_t>(k)]);
+      k = 0;
+      for (auto it = running->data()->constBegin();
+           it != running->data()->constEnd() && k < encoder->dataCount(); ++it, ++k)
+        differs += std::abs(it->value - own.step.encoder[static_cast<std::size_t>(k)]) > 1e-3;
+      QVERIFY(differs > 0);
+    }
     QVERIFY2(control.pendingChange().contains(QStringLiteral("position weight 1 → 4")),
              qPrintable(control.pendingChange()));
     // The status says which design the device runs and what Apply would send.
