@@ -95,7 +95,9 @@ class TestExperimentPage : public QObject {
     QCOMPARE(page.previewSamples().size(), expected.size());
     QVERIFY(page.previewSamples() == expected);
 
-    QVERIFY(connectSim(links, 20.0));
+    // 10x: at 20x the device declares the link lost after about 15 ms of wall time without a
+    // frame (its 300 ms of device time), which a loaded build machine reaches.
+    QVERIFY(connectSim(links, 10.0));
     QVERIFY(run->isEnabled());
     QSignalSpy done(&page, &ExperimentPage::experimentFinished);
     QTest::mouseClick(run, Qt::LeftButton);

@@ -63,7 +63,9 @@ class TestIdentifyPage : public QObject {
     QString error;
     QVERIFY2(ws.createSession(m_session, QStringLiteral("identify"), error), qPrintable(error));
     ExperimentPage page(links, ws);
-    QVERIFY(connectSim(links, 20.0));
+    // 10x: at 20x the device declares the link lost after about 15 ms of wall time without a
+    // frame (its 300 ms of device time), which a loaded build machine reaches.
+    QVERIFY(connectSim(links, 10.0));
     QSignalSpy done(&page, &ExperimentPage::experimentFinished);
     for (int seed : {1, 2}) {
       find<QSpinBox>(page, "seedSpin")->setValue(seed);
