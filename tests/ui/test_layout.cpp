@@ -103,8 +103,9 @@ class TestLayout : public QObject {
                                          QStringLiteral("layout"), error),
              qPrintable(error));
 
-    // Connect: the simulated device, 20 times real time.
-    QVERIFY(motorlab::test::connectSim(w.links(), 20.0));
+    // Connect: the simulated device, 10 times real time (slow enough that a loaded machine does
+    // not starve the link while the window paints).
+    QVERIFY(motorlab::test::connectSim(w.links(), 10.0));
     checkPage(w, 0, {"deviceCombo", "connectButton", "limitsStatus"});
     if (QTest::currentTestFailed()) return;
 
