@@ -5,11 +5,17 @@ find_package(QCustomPlotQt6 REQUIRED)
 set(CMAKE_AUTOMOC ON)
 set(CMAKE_AUTORCC ON)
 
+# The plots' look (series pens, legends, palette), shared by the pages and the report figures.
+add_library(motorlab_plot_style STATIC scope/plot_palette.cpp scope/plot_palette.hpp)
+target_include_directories(motorlab_plot_style PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(motorlab_plot_style PUBLIC Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
+                                          PRIVATE motorlab_warnings)
+
 add_library(motorlab_ui STATIC
   scope/ring_buffer.hpp
   scope/decimate.cpp scope/decimate.hpp
-  scope/plot_palette.cpp scope/plot_palette.hpp
   scope/scope_widget.cpp scope/scope_widget.hpp
+  scope/telemetry_scopes.cpp scope/telemetry_scopes.hpp
   connect/link_manager.cpp connect/link_manager.hpp
   pages/connect_page.cpp pages/connect_page.hpp
   pages/monitor_panel.cpp pages/monitor_panel.hpp
@@ -22,12 +28,16 @@ add_library(motorlab_ui STATIC
   workflow/workspace.cpp workflow/workspace.hpp
   workflow/guided_demo.cpp workflow/guided_demo.hpp
   workflow/identify_worker.cpp workflow/identify_worker.hpp
+  workflow/design_worker.cpp workflow/design_worker.hpp
+  workflow/progress_eta.cpp workflow/progress_eta.hpp
+  workflow/workflow_bar.cpp workflow/workflow_bar.hpp
+  widget_state.cpp widget_state.hpp
   theme.cpp theme.hpp
   main_window.cpp main_window.hpp
   "${PROJECT_SOURCE_DIR}/resources/motorlab.qrc"
 )
 target_include_directories(motorlab_ui PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(motorlab_ui PUBLIC motorlab_app motorlab_workflow Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
+target_link_libraries(motorlab_ui PUBLIC motorlab_app motorlab_workflow motorlab_plot_style Qt6::Widgets QCustomPlotQt6::QCustomPlotQt6
                                   PRIVATE motorlab_warnings)
 target_compile_definitions(motorlab_ui PRIVATE
                            MOTORLAB_VERSION="${PROJECT_VERSION}")

@@ -2,14 +2,19 @@
 // a random-PWM experiment (as the operator would get it from the Identify page): the Table 1
 // design gives app::workflow::designController's gains and previews that land; invalid settings
 // are refused naming the field and nothing reaches the device; an upload is ACKed and the device
-// builds the designed gains; a NACK keeps the previous controller; undo restores an edit.
+// builds the designed gains; a NACK keeps the previous controller; disabled buttons name their
+// reason; tune to spec (kalman) finds weights meeting the spec and Use selected previews
+// them unsent; undo restores an edit.
+#include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QJsonArray>
 #include <QLabel>
+#include <QPushButton>
 #include <QSettings>
 #include <QSignalSpy>
 #include <QSpinBox>
+#include <QTableWidget>
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
@@ -21,6 +26,7 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/control_page.hpp"
+#include "ui/widget_state.hpp"
 #include "ui/workflow/workspace.hpp"
 #include "identified_model.hpp"
 #include "ui_test_util.hpp"
@@ -33,6 +39,20 @@ namespace wf = motorlab::app::workflow;
 using motorlab::test::find;
 using motorlab::test::connectSim;
 
+namespace {
+
+// design() and the wait for its preview (the worker thread) to be shown.
+bool designAndWait(ControlPage& page, QString* error) {
+  QSignalSpy ready(&page, &ControlPage::previewReady);
+  if (!page.design(error)) return false;
+  if (!QTest::qWaitFor([&] { return page.previewCurrent(); }, 30000)) {
+    if (error) *error = QStringLiteral("the preview did not arrive within 30 s");
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 class TestControlPage : public QObject {
   Q_OBJECT
@@ -73,7 +93,7 @@ class TestControlPage : public QObject {
     QCOMPARE(find<QDoubleSpinBox>(page, "speedWeightSpin")->value(), 0.0);
     QVERIFY(find<QLabel>(page, "tsLabel")->text().startsWith(QStringLiteral("0.02 s")));
     QString error;
-    QVERIFY2(page.design(&error), qPrintable(error));
+    QVERIFY2(designAndWait(page, &error), qPrintable(error));
 
     const auto d = m_model->discrete();
     QVERIFY(d.ok());
@@ -105,7 +125,11 @@ class TestControlPage : public QObject {
       QCOMPARE(p["model_step"].toObject()[QLatin1String(key)].toDouble(),
                cli[QLatin1String(key)].toDouble());
     }
-    QVERIFY(find<QLabel>(page, "solveTimeLabel")->text().contains(QStringLiteral("STM32F407")));
+    // The STM32's solve time of the design, in the table's rig column (a number of µs).
+    auto* table = find<QTableWidget>(page, "comparisonTable");
+    const QString solve = table->item(table->rowCount() - 1, 1)->text();
+    bool isNumber = false;
+    QVERIFY2(solve.toDouble(&isNumber) > 0 && isNumber, qPrintable(solve));
   }
 
   void invalidSettingsAreRefusedNamingTheFieldAndNothingIsSent() {
@@ -158,6 +182,7 @@ class TestControlPage : public QObject {
     auto* device = links.simLink()->device();
     QSignalSpy answered(&page, &ControlPage::deviceAnswered);
     QString error;
+    QTRY_VERIFY_WITH_TIMEOUT(page.previewCurrent(), 30000);
     QVERIFY2(page.upload(&error), qPrintable(error));
     QVERIFY(answered.wait(5000));
     QVERIFY2(answered.at(0).at(0).toBool(), qPrintable(answered.at(0).at(1).toString()));
@@ -193,6 +218,76 @@ class TestControlPage : public QObject {
     QCOMPARE(ws->controller().np, std::uint8_t{30});
     QCOMPARE(page.acceptedCount(), 1);
     QCOMPARE(page.acceptedMpc().np, std::uint8_t{30});
+  }
+
+  void disabledButtonsSayWhy() {
+    auto ws = workspace("disabled");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    const auto reason = [&](const char* name) {
+      return motorlab::ui::disabledReason(find<QPushButton>(page, name));
+    };
+    QCOMPARE(reason("uploadButton"), QStringLiteral("no device connected (Connect page)"));
+    QCOMPARE(reason("revertButton"), QStringLiteral("no device connected (Connect page)"));
+    QCOMPARE(reason("undoButton"), QStringLiteral("no edit to undo"));
+    QVERIFY(!reason("applyButton").isEmpty());
+    for (const char* name : {"uploadButton", "applyButton", "revertButton", "undoButton"}) {
+      auto* b = find<QPushButton>(page, name);
+      QVERIFY2(!b->isEnabled(), name);
+      QVERIFY2(b->toolTip().contains(QStringLiteral("Unavailable: ") + reason(name)),
+               qPrintable(b->toolTip()));
+    }
+    // An edit enables Undo and gives its own tooltip back.
+    find<QDoubleSpinBox>(page, "rSpin")->setValue(0.3);
+    QVERIFY(find<QPushButton>(page, "undoButton")->isEnabled());
+    QVERIFY(reason("undoButton").isEmpty());
+    QVERIFY(!find<QPushButton>(page, "undoButton")->toolTip().contains(QStringLiteral("Unavailable")));
+  }
+
+  void tuneToSpecFindsWeightsAndUseSelectedPreviewsThemUnsent() {
+    auto ws = workspace("tune");
+    LinkManager links;
+    ControlPage page(links, *ws);
+    QVERIFY(connectSim(links, 10.0));
+    auto* device = links.simLink()->device();
+    find<QComboBox>(page, "estimatorCombo")
+        ->setCurrentIndex(find<QComboBox>(page, "estimatorCombo")
+                              ->findData(static_cast<int>(proto::EstimatorKind::kKalman)));
+    find<QCheckBox>(page, "controlPreviewCheck")->setChecked(true);
+    wf::TuneSpec spec;
+    QString error;
+    QVERIFY2(wf::TuneSpec::parse(QStringLiteral("overshoot=10,settling=3,rms=0.03"), spec, error),
+             qPrintable(error));
+    page.setTuneSpec(spec);
+    QCOMPARE(page.tuneSpec().text(), spec.text());
+    QSignalSpy tuned(&page, &ControlPage::tuneFinished);
+    QVERIFY2(page.startTune(&error), qPrintable(error));
+    QVERIFY(page.isTuning());
+    QVERIFY(!page.startTune(&error));  // one search at a time
+    QCOMPARE(error, QStringLiteral("a search is running"));
+    QVERIFY(tuned.wait(60000));
+    QVERIFY(tuned.first().at(0).toBool());
+    const wf::TuneResult* result = page.tuneResult();
+    QVERIFY(result != nullptr && !result->candidates.empty());
+    qInfo("%s", qPrintable(result->summary));
+    // The candidates and the trade-off are shown; the spec is met with the encoder estimator.
+    QCOMPARE(find<QTableWidget>(page, "candidateTable")->rowCount(),
+             static_cast<int>(result->candidates.size()));
+    QVERIFY(result->met);
+    QVERIFY(result->best()->rig.has_value());
+    QVERIFY(result->best()->rig->overshootPercent <= 10.0);
+    QVERIFY(result->best()->rig->settlingS >= 0 && result->best()->rig->settlingS <= 3.0);
+    QVERIFY(result->best()->rig->sineRmsM <= 0.03);
+
+    // Use selected: the best weights go into the settings and are previewed; nothing is sent.
+    QVERIFY(page.useCandidate(0));
+    QCOMPARE(page.mpcSettings().rWeight, result->best()->mpc.rWeight);
+    QCOMPARE(page.mpcSettings().outputWeight[1], result->best()->mpc.outputWeight[1]);
+    QTRY_VERIFY_WITH_TIMEOUT(page.previewCurrent(), 30000);
+    QCOMPARE(page.acceptedCount(), 0);
+    QVERIFY(!device->device().hasMpc());
+    QVERIFY(page.undo());  // an edit like any other
+    QCOMPARE(page.mpcSettings().rWeight, 0.1f);
   }
 
   void undoPutsTheLastEditBack() {
