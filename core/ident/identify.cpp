@@ -1,7 +1,9 @@
 #include "core/ident/identify.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <limits>
 
 #include "core/ident/preprocess.hpp"
@@ -31,16 +33,31 @@ std::string stabilisationNote(const Stabilisation& s) {
   return out;
 }
 
-std::string candidateName(int h, Weighting w) {
-  return std::string(weightingName(w)) + " i=" + std::to_string(h);
+std::string candidateName(const CandidateReport& r) {
+  return std::string(weightingName(r.weighting)) + " i=" + std::to_string(r.horizon) +
+         (r.decimation > 1 ? " /" + std::to_string(r.decimation) : "");
+}
+
+// The number of singular values clearly above the noise floor, the median of those beyond
+// `top` (the orders that are never fitted): at most top, at least 1.
+int significantOrder(const Eigen::VectorXd& sv, int top) {
+  const Eigen::Index tail = sv.size() - top;
+  if (tail < 1) return top;
+  std::vector<double> t(sv.data() + top, sv.data() + sv.size());
+  std::nth_element(t.begin(), t.begin() + static_cast<long>(t.size() / 2), t.end());
+  const double floor = t[t.size() / 2];
+  int n = 1;
+  while (n < top && sv[n] > 3.0 * floor) ++n;
+  return n;
 }
 
 }  // namespace
 
 int decimationFor(const Eigen::VectorXcd& z, Eigen::Index samples, int parameters) {
-  // Allowed turn per sample of each pole after decimation: 0.5 rad for a well-damped pole, less
-  // for a resonance (0.5 * 2 zeta), whose peak magnifies the error of treating the decimated,
-  // band-limited input as held constant over the longer sample (ZOH).
+  // Allowed turn per sample of each pole after decimation: 0.2 rad for a well-damped pole, less
+  // for a resonance (0.2 * 2 zeta), whose peak magnifies the error of treating the decimated,
+  // band-limited input as held constant over the longer sample (ZOH); at 0.5 rad that error
+  // already biases a subspace start by a few per cent.
   double q_max = 50;
   for (Eigen::Index i = 0; i < z.size(); ++i) {
     if (!(std::abs(z[i]) > 0)) return 1;  // a pole at 0 is as fast as the sampling: keep the rate
@@ -48,7 +65,7 @@ int decimationFor(const Eigen::VectorXcd& z, Eigen::Index samples, int parameter
     const double w = std::abs(s);
     if (!(w > 0)) continue;  // an integrator sets no rate
     const double zeta = std::clamp(-s.real() / w, 0.0, 1.0);
-    q_max = std::min(q_max, 0.5 * std::min(1.0, 2.0 * zeta) / w);
+    q_max = std::min(q_max, 0.2 * std::min(1.0, 2.0 * zeta) / w);
   }
   const Eigen::Index keep = std::max<Eigen::Index>(2000, Eigen::Index(30) * parameters);
   const auto q = static_cast<Eigen::Index>(std::floor(q_max));
@@ -57,12 +74,19 @@ int decimationFor(const Eigen::VectorXcd& z, Eigen::Index samples, int parameter
 
 Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) {
   if (Error e = validateDataset(d); e.code != ErrorCode::kOk) return e;
-  if (opt.horizons.empty() || opt.weightings.empty())
-    return makeError(ErrorCode::kInvalidArgument,
-                     "identify: give at least one horizon and one weighting");
+  if (opt.weightings.empty())
+    return makeError(ErrorCode::kInvalidArgument, "identify: give at least one weighting");
   if (opt.decimation < 0)
     return makeError(ErrorCode::kInvalidArgument,
                      "identify: decimation must be 0 (automatic), 1 (none) or a factor >= 2");
+  if (opt.order < 0 || opt.max_order < 1 || (opt.order == 0 && opt.max_order > 20))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "identify: order must be >= 1 or 0 (selected up to max_order 1..20)");
+  if (!(opt.parsimony >= 0))
+    return makeError(ErrorCode::kInvalidArgument, "identify: parsimony must be >= 0");
+  for (int h : opt.horizons) {
+    if (h < 1) return makeError(ErrorCode::kInvalidArgument, "identify: horizons must be >= 1");
+  }
   for (int c = 0; c < d.nu(); ++c) {
     const double mean = d.u.row(c).mean();
     if ((d.u.row(c).array() - mean).abs().maxCoeff() <= 1e-12 * std::max(1.0, std::abs(mean))) {
@@ -71,103 +95,250 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
                            "' is constant: not persistently exciting, nothing to identify");
     }
   }
+  const int m = d.nu(), l = d.ny();
+  const int top_order = opt.order > 0 ? opt.order : opt.max_order;
+  // Horizons: each at least order / ny + 1, within what a 2 i (nu + ny) correlation of at most
+  // 160 rows and the data support.
+  const int min_h = top_order / l + 1;
+  std::vector<int> wanted = opt.horizons;
+  if (wanted.empty()) {
+    const int cap = std::max(min_h, 80 / (m + l));
+    for (int h : {10, 20, 40}) wanted.push_back(std::clamp(h, min_h, cap));
+  }
+  const auto supported = [&](Eigen::Index n, int h) {
+    return n >= minSamplesFor(m, l, opt.order > 0 ? opt.order : 1, h);
+  };
   IdentifyResult best;
 
-  // --- Decimation: from a first fit at the data's rate, unless given ------------------------
+  // --- Decimation of the start: from a first fit at the data's rate, unless given -----------
+  Expected<SubspaceProblem> first = makeError(ErrorCode::kInvalidArgument, "too few samples");
+  int first_h = 0;
   int q = opt.decimation == 0 ? 1 : opt.decimation;
   if (opt.decimation == 0) {
-    SubspaceOptions so;
-    so.horizon = opt.horizons.front();
-    so.order = opt.order;
-    so.max_order = opt.max_order;
-    so.selection = opt.selection;
-    so.factorisation = opt.factorisation;
-    Expected<SubspaceResult> first = subspaceIdentify(d, so);
-    if (first.ok()) {
-      const int n = first->order;
-      q = decimationFor(model::poles(first->model), d.size(), n * (d.nu() + d.ny()));
-      best.decimation_reason =
-          q > 1 ? "the first fit's fastest pole needs " + num(d.ts * q, 3) + " s sampling"
-                : "the first fit's poles need the data's rate";
-    } else {
-      best.decimation_reason = "no decimation: the first fit failed (" + first.error().message + ")";
+    for (int w : wanted) {
+      if (supported(d.size(), w)) first_h = std::max(first_h, w);
     }
-  } else if (q > 1) {
-    best.decimation_reason = "decimation by " + std::to_string(q) + " as requested";
+    if (first_h > 0) first = SubspaceProblem::create(d.u, d.y, d.ts, first_h, opt.factorisation);
+    Expected<SubspaceProblem::Projection> fp =
+        first.ok() ? first->project(first_h, Weighting::kMoesp)
+                   : Expected<SubspaceProblem::Projection>(first.error());
+    Expected<Eigen::VectorXcd> z = makeError(ErrorCode::kInvalidArgument, "");
+    int n1 = 0;
+    if (fp.ok()) {
+      // Every pole the data show, so that none is decimated away: the fixed order, or the
+      // singular values above the noise floor.
+      n1 = opt.order > 0 ? opt.order
+                         : significantOrder(fp->singular_values, std::min(opt.max_order, first_h * l - 1));
+      z = first->poles(fp.value(), n1);
+    }
+    if (z.ok()) {
+      q = decimationFor(z.value(), d.size(), n1 * (m + l));
+      best.decimation_reason = q > 1 ? "the first fit's fastest pole needs " + num(d.ts * q, 3) +
+                                           " s sampling: the start is fitted on the data "
+                                           "decimated by " + std::to_string(q)
+                                     : "the first fit's poles need the data's rate";
+    } else {
+      best.decimation_reason = "no decimation: the first fit failed (" +
+                               (fp.ok() ? z.error().message : fp.error().message) + ")";
+    }
+  } else {
+    best.decimation_reason = q > 1 ? "the start is fitted on the data decimated by " +
+                                         std::to_string(q) + " as requested"
+                                   : "no decimation, as requested";
   }
-  Dataset decimated;
-  if (q > 1) {
-    Expected<Dataset> dd = decimateDataset(d, q);
-    if (!dd.ok()) return dd.error();
-    decimated = std::move(dd.value());
-  }
-  const Dataset& data = q > 1 ? decimated : d;
-  best.decimation = q;
 
-  // --- Subspace candidates -----------------------------------------------------------------
-  int order = opt.order;
-  double best_score = -kInf;
-  best.order_criterion = opt.order > 0                                  ? "fixed"
-                         : opt.selection == OrderSelection::kBic ? "BIC"
-                         : opt.selection == OrderSelection::kAic ? "AIC"
-                                                                 : "singular-value gap";
-  for (int h : opt.horizons) {
-    for (Weighting wgt : opt.weightings) {
-      CandidateReport rep;
-      rep.horizon = h;
-      rep.weighting = wgt;
-      SubspaceOptions so;
-      so.horizon = h;
-      so.weighting = wgt;
-      so.order = order;
-      // A selected order stays within what this horizon and the data support.
-      const Eigen::Index supported =
-          data.size() - minSamplesFor(data.nu(), data.ny(), 0, h);
-      so.max_order = static_cast<int>(std::clamp<Eigen::Index>(
-          std::min<Eigen::Index>(opt.max_order, Eigen::Index(h) * data.ny() - 1), 1,
-          std::max<Eigen::Index>(supported, 1)));
-      so.selection = opt.selection;
-      so.factorisation = opt.factorisation;
-      so.estimate_d = opt.pem.estimate_d;
-      Expected<SubspaceResult> s = subspaceIdentify(data, so);
-      if (!s.ok()) {
-        rep.note = s.error().message;
-        best.candidates.push_back(rep);
-        continue;
+  // --- Subspace candidates at that rate and, when the data are long enough, at 4 and 16 times
+  // it: a coarser rate sees the slow modes a short horizon at the fast rate cannot (time
+  // constants decades apart). Every start is refined at the recorded rate.
+  struct Slot {
+    int horizon;
+    Weighting weighting;
+    Expected<SubspaceProblem::Projection> projection;
+  };
+  struct Level {
+    int q = 1;
+    Dataset data;  // empty at q = 1 (d itself)
+    Expected<SubspaceProblem> prob = makeError(ErrorCode::kInvalidArgument, "");
+    std::vector<Slot> slots;
+    const Dataset& of(const Dataset& full) const { return q > 1 ? data : full; }
+  };
+  std::vector<Level> levels;
+  const Eigen::Index keep = std::max<Eigen::Index>(2000, Eigen::Index(30) * top_order * (m + l));
+  for (int f = 1; f <= 16; f *= 4) {
+    Level lv;
+    lv.q = q * f;
+    if (f > 1 && (opt.decimation != 0 || d.size() / lv.q < keep || lv.q > 400)) break;
+    if (lv.q > 1) {
+      Expected<Dataset> dd = levels.empty() ? decimateDataset(d, lv.q)
+                                            : decimateDataset(levels.back().of(d), lv.q / levels.back().q);
+      if (!dd.ok()) return dd.error();
+      lv.data = std::move(dd.value());
+    }
+    const Dataset& data = lv.of(d);
+    std::vector<int> horizons;
+    for (int h : wanted) {
+      if (supported(data.size(), h) && std::find(horizons.begin(), horizons.end(), h) == horizons.end())
+        horizons.push_back(h);
+    }
+    if (horizons.empty()) horizons.push_back(*std::min_element(wanted.begin(), wanted.end()));
+    std::sort(horizons.begin(), horizons.end());
+    if (lv.q == 1 && first.ok() && first->maxHorizon() >= horizons.back())
+      lv.prob = std::move(first);  // the first fit's correlation serves again
+    else
+      lv.prob = SubspaceProblem::create(data.u, data.y, data.ts, horizons.back(), opt.factorisation);
+    for (int h : horizons) {
+      for (Weighting w : opt.weightings) {
+        lv.slots.push_back({h, w, lv.prob.ok() ? lv.prob->project(h, w)
+                                               : Expected<SubspaceProblem::Projection>(lv.prob.error())});
       }
-      rep.order = s->order;
-      if (order <= 0) {
-        order = s->order;
-        for (Eigen::Index n = 0; n < s->aic.size(); ++n) {
-          OrderReport o;
-          o.order = static_cast<int>(n + 1);
-          o.criterion = s->aic[n];
-          o.singular_value = s->singular_values[n];
-          o.fit = s->fit_by_order[n];
-          best.orders.push_back(o);
+    }
+    levels.push_back(std::move(lv));
+  }
+  if (levels.size() > 1) {
+    best.decimation_reason += "; also at " + std::to_string(levels[1].q) +
+                              (levels.size() > 2 ? " and " + std::to_string(levels[2].q) : "") +
+                              " for slow modes; the refinement runs at the recorded rate";
+  } else if (q > 1) {
+    best.decimation_reason += "; the refinement runs at the recorded rate";
+  }
+  SubspaceProblem::ModelOptions mo;
+  mo.estimate_d = opt.pem.estimate_d;
+  mo.estimate_input_offset = opt.estimate_input_offset;
+
+  // The best start of order n: the best candidate of each rate by its own fit, and of those the
+  // best simulation fit at the recorded rate; what became of each candidate.
+  struct Start {
+    bool ok = false;
+    SubspaceResult model;
+    Weighting weighting = Weighting::kMoesp;
+    int horizon = 0;
+    int decimation = 1;
+    std::vector<CandidateReport> reports;
+  };
+  const auto startAt = [&](int n) {
+    Start st;
+    double best_score = -kInf;
+    for (const Level& lv : levels) {
+      const Dataset& data = lv.of(d);
+      double best_fit = -kInf;
+      Start ls;
+      for (const Slot& s : lv.slots) {
+        CandidateReport rep;
+        rep.horizon = s.horizon;
+        rep.weighting = s.weighting;
+        rep.decimation = lv.q;
+        rep.order = n;
+        if (!s.projection.ok()) {
+          rep.note = s.projection.error().message;
+        } else if (data.size() < minSamplesFor(m, l, n, s.horizon)) {
+          rep.note = "too few samples: N = " + std::to_string(data.size()) + ", order " +
+                     std::to_string(n) + " with horizon " + std::to_string(s.horizon) +
+                     " needs at least " + std::to_string(minSamplesFor(m, l, n, s.horizon));
+        } else if (Expected<SubspaceResult> r = lv.prob->model(s.projection.value(), n, mo); !r.ok()) {
+          rep.note = r.error().message;
+        } else {
+          rep.usable = true;
+          rep.fit = r->fit;
+          rep.note = stabilisationNote(r->stabilisation);
+          if (rep.fit > best_fit) {
+            best_fit = rep.fit;
+            ls.ok = true;
+            ls.model = std::move(r.value());
+            ls.weighting = s.weighting;
+            ls.horizon = s.horizon;
+            ls.decimation = lv.q;
+          }
+        }
+        st.reports.push_back(rep);
+      }
+      if (!ls.ok) continue;
+      double score = best_fit;
+      if (levels.size() > 1) {
+        // Rates compete on the recorded data.
+        model::StateSpaceXd ct, dm;
+        score = -kInf;
+        if (model::d2cZoh(ls.model.model, ct).ok() && model::c2dZoh(ct, d.ts, dm).ok()) {
+          Expected<Comparison> c = compare(dm, d.u.colwise() - ls.model.input_offset, d.y);
+          if (c.ok() && !c->diverged) score = c->fit.mean();
         }
       }
-      Expected<Comparison> c = compare(s->model, data.u, data.y);
-      if (!c.ok() || c->diverged) {
-        rep.note = !c.ok() ? c.error().message : "its simulation diverges on the data";
-        best.candidates.push_back(rep);
-        continue;
-      }
-      rep.usable = true;
-      rep.fit = c->fit.mean();
-      rep.note = stabilisationNote(s->stabilisation);
-      best.candidates.push_back(rep);
-      if (rep.fit > best_score) {
-        best_score = rep.fit;
-        best.subspace = s.value();
-        best.weighting = wgt;
-        best.horizon = h;
-        best.subspace_fit = c->fit;
+      if (score > best_score) {
+        best_score = score;
+        st.ok = true;
+        st.model = std::move(ls.model);
+        st.weighting = ls.weighting;
+        st.horizon = ls.horizon;
+        st.decimation = ls.decimation;
       }
     }
+    double chosen_fit = -kInf;
+    for (const CandidateReport& r : st.reports) {
+      if (st.ok && r.horizon == st.horizon && r.weighting == st.weighting && r.decimation == st.decimation)
+        chosen_fit = r.fit;
+    }
+    for (CandidateReport& r : st.reports) {
+      if (st.ok && r.horizon == st.horizon && r.weighting == st.weighting && r.decimation == st.decimation)
+        r.note = "chosen" + (r.note.empty() ? std::string() : "; " + r.note);
+      else if (r.usable && r.decimation == st.decimation)
+        r.note = "fit " + num(r.fit) + " % below the chosen " + num(chosen_fit) + " %" +
+                 (r.note.empty() ? std::string() : "; " + r.note);
+      else if (r.usable)
+        r.note = "fit " + num(r.fit) + " % at its rate; the rate's best lost on the recorded data" +
+                 (r.note.empty() ? std::string() : "; " + r.note);
+    }
+    return st;
+  };
+
+  // The subspace order table (first weighting, every horizon), and the order it points at: the
+  // smallest n that no higher order k beats by more than the parsimony margin per added state,
+  // fit(k) - fit(n) > parsimony (k - n).
+  int order = opt.order;
+  const double margin = opt.parsimony;
+  if (order == 0) {
+    std::vector<double> fit_of(static_cast<size_t>(opt.max_order + 1), -kInf);
+    std::vector<int> from(static_cast<size_t>(opt.max_order + 1), 0);
+    const SubspaceProblem::Projection* longest = nullptr;
+    for (const Level& lv : levels) {
+      for (const Slot& s : lv.slots) {
+        if (s.weighting != opt.weightings.front() || !s.projection.ok()) continue;
+        if (lv.q == levels.front().q) longest = &s.projection.value();
+        const int top = std::min(opt.max_order, s.horizon * l - 1);
+        for (int n = 1; n <= top; ++n) {
+          if (lv.of(d).size() < minSamplesFor(m, l, n, s.horizon)) break;
+          Expected<SubspaceResult> r = lv.prob->model(s.projection.value(), n, mo);
+          if (r.ok() && r->fit > fit_of[static_cast<size_t>(n)]) {
+            fit_of[static_cast<size_t>(n)] = r->fit;
+            from[static_cast<size_t>(n)] = s.horizon;
+          }
+        }
+      }
+    }
+    for (int n = 1; n <= opt.max_order; ++n) {
+      if (fit_of[static_cast<size_t>(n)] == -kInf) continue;
+      OrderReport o;
+      o.order = n;
+      o.fit = fit_of[static_cast<size_t>(n)];
+      o.horizon = from[static_cast<size_t>(n)];
+      if (longest != nullptr && n <= longest->singular_values.size())
+        o.singular_value = longest->singular_values[n - 1];
+      best.orders.push_back(o);
+    }
+    for (const OrderReport& o : best.orders) {
+      bool beaten = false;
+      for (const OrderReport& k : best.orders) {
+        if (k.order > o.order && k.fit - o.fit > margin * (k.order - o.order)) beaten = true;
+      }
+      if (!beaten) {
+        order = o.order;
+        break;
+      }
+    }
+    if (order == 0) order = best.orders.empty() ? 1 : best.orders.back().order;
   }
-  if (!(best_score > -kInf)) {
+  Start start = startAt(order);
+  if (!start.ok) {
     // One reason for all (the data are too short, not exciting): say it once.
+    best.candidates = start.reports;
     bool same = true;
     for (const CandidateReport& r : best.candidates) same = same && r.note == best.candidates[0].note;
     std::string why = "identify: no subspace candidate gave a model";
@@ -176,121 +347,160 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     } else {
       why += ":";
       for (const CandidateReport& r : best.candidates)
-        why += " " + candidateName(r.horizon, r.weighting) + ": " + r.note + ";";
+        why += " " + candidateName(r) + ": " + r.note + ";";
       why.pop_back();
     }
     return makeError(ErrorCode::kInvalidArgument, why);
   }
-  for (CandidateReport& r : best.candidates) {
-    if (r.horizon == best.horizon && r.weighting == best.weighting)
-      r.note = "chosen" + (r.note.empty() ? std::string() : "; " + r.note);
-    else if (r.usable)
-      r.note = "fit " + num(r.fit) + " % below the chosen " + num(best_score) + " %" +
-               (r.note.empty() ? std::string() : "; " + r.note);
-  }
 
-  // --- Refinement from the best candidate --------------------------------------------------
-  model::StateSpaceXd continuous;
-  if (Status st = model::d2cZoh(best.subspace.model, continuous); !st.ok())
-    return makeError(st.code, std::string("identify: the chosen subspace model: ") + st.message);
-  if (opt.refine) {
-    PemOptions po = opt.pem;
-    if (opt.auto_integrators && po.integrators == 0 && best.subspace.stabilisation.integrators > 0 &&
-        po.structure == Structure::kFree) {
-      po.integrators = 1;
-      best.notes.push_back("PEM keeps the integrator the subspace start shows (pinned at s = 0)");
-    }
-    model::StateSpaceXd start = continuous;
-    bool ok = true;
-    if (opt.prediction_stage) {
-      PemOptions pp = po;
-      pp.focus = Focus::kPrediction;
-      Expected<PemResult> pr = pemRefine(start, data.u, data.y, data.ts, pp);
-      if (!pr.ok() && pr.error().code == ErrorCode::kCancelled) return pr.error();
-      if (pr.ok()) {
-        start = pr->continuous;
-      } else {
-        best.notes.push_back("the prediction-focus stage failed (" + pr.error().message + ")");
+  // The input offset, kept only when the data show one: it must raise the start's simulation
+  // fit by at least half a point (the simulated rig's symmetric friction gains 0.2 from it, a
+  // real axis with a gravity or friction force tens of points).
+  bool offset = opt.estimate_input_offset;
+  if (offset) {
+    SubspaceProblem::ModelOptions none = mo;
+    none.estimate_input_offset = false;
+    const Slot* chosen = nullptr;
+    const Level* at = nullptr;
+    for (const Level& lv : levels) {
+      for (const Slot& s : lv.slots) {
+        if (lv.q == start.decimation && s.horizon == start.horizon && s.weighting == start.weighting) {
+          chosen = &s;
+          at = &lv;
+        }
       }
     }
-    po.focus = Focus::kSimulation;
-    Expected<PemResult> pr = pemRefine(start, data.u, data.y, data.ts, po);
-    if (!pr.ok()) {
-      if (pr.error().code == ErrorCode::kCancelled) return pr.error();
-      best.notes.push_back("PEM failed (" + pr.error().message + "); the subspace model is kept");
-      ok = false;
-    }
-    if (ok) {
-      best.pem = pr.value();
-      continuous = best.pem.continuous;
+    Expected<SubspaceResult> plain = at->prob->model(chosen->projection.value(), order, none);
+    const double gain = plain.ok() ? start.model.fit - plain->fit : kInf;
+    std::string values;
+    for (Eigen::Index j = 0; j < m; ++j) values += (j ? ", " : "") + num(start.model.input_offset[j], 3);
+    if (gain < 0.5) {
+      offset = false;
+      mo.estimate_input_offset = false;
+      best.notes.push_back("no input offset: estimated with the start (" + values +
+                           "), it raises its fit by " + num(gain, 2) + " points only (< 0.5)");
+      start = startAt(order);
+    } else {
+      best.notes.push_back("input offset estimated with the dynamics: it raises the start's fit by " +
+                           num(gain, 3) + " points");
     }
   }
-  best.continuous = continuous;
-  if (Status st = model::c2dZoh(continuous, d.ts, best.discrete_model); !st.ok())
+
+  // --- Refinement at the data's own rate ----------------------------------------------------
+  struct Refined {
+    Start start;
+    model::StateSpaceXd continuous;
+    PemResult pem;
+    Eigen::VectorXd input_offset;
+    std::vector<std::string> notes;
+    Eigen::VectorXd fit;  // simulation fit per output on d [%]
+  };
+  const double run = static_cast<double>(d.size()) * d.ts;
+  const auto refine = [&](Start st) -> Expected<Refined> {
+    Refined out;
+    if (Status e = model::d2cZoh(st.model.model, out.continuous); !e.ok())
+      return makeError(e.code, std::string("identify: the chosen subspace model: ") + e.message);
+    out.input_offset = offset ? st.model.input_offset : Eigen::VectorXd::Zero(m);
+    if (opt.refine) {
+      PemOptions po = opt.pem;
+      po.estimate_input_offset = offset;
+      if (opt.auto_integrators && po.integrators == 0) {
+        // A real pole that moves the response by less than 10 % over the whole run (|s| T < 0.1,
+        // either side of 0): the data cannot tell it from an integrator.
+        const Eigen::VectorXcd p = model::poles(out.continuous);
+        for (Eigen::Index i = 0; i < p.size(); ++i) {
+          if (std::abs(p[i].imag()) < 1e-12 && std::abs(p[i]) * run < 0.1) {
+            po.integrators = 1;
+            out.notes.push_back("PEM keeps the integrator the subspace start shows (a pole at s = " +
+                                num(p[i].real(), 3) + " 1/s, |s| T < 0.1 over the " + num(run, 3) +
+                                " s run, pinned at s = 0)");
+            break;
+          }
+        }
+      }
+      model::StateSpaceXd from = st.model.model;
+      if (opt.prediction_stage) {
+        PemOptions pp = po;
+        pp.focus = Focus::kPrediction;
+        Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, pp);
+        if (!pr.ok() && pr.error().code == ErrorCode::kCancelled) return pr.error();
+        if (pr.ok()) {
+          from = pr->continuous;
+        } else {
+          out.notes.push_back("the prediction-focus stage failed (" + pr.error().message + ")");
+        }
+      }
+      po.focus = Focus::kSimulation;
+      Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
+      if (pr.ok()) {
+        out.pem = std::move(pr.value());
+        out.continuous = out.pem.continuous;
+        out.input_offset = out.pem.input_offset;
+      } else {
+        if (pr.error().code == ErrorCode::kCancelled) return pr.error();
+        out.notes.push_back("PEM failed (" + pr.error().message + "); the subspace model is kept");
+      }
+    }
+    model::StateSpaceXd dm;
+    if (Status e = model::c2dZoh(out.continuous, d.ts, dm); !e.ok())
+      return makeError(e.code, std::string("identify: ") + e.message);
+    Expected<Comparison> c = compare(dm, d.u.colwise() - out.input_offset, d.y);
+    out.fit = c.ok() && !c->diverged ? c->fit : Eigen::VectorXd::Constant(l, -kInf);
+    out.start = std::move(st);
+    return out;
+  };
+  Expected<Refined> chosen = refine(std::move(start));
+  if (!chosen.ok()) return chosen.error();
+  if (opt.order == 0) {
+    // Up from the subspace table's order while a refined model of one more state raises some
+    // output's fit by more than the margin (a subspace start can miss what PEM then finds, e.g.
+    // time constants three decades apart).
+    const auto mean = [](const Eigen::VectorXd& f) { return f.mean(); };
+    const auto report = [&](int n, const Eigen::VectorXd& fit) {
+      for (OrderReport& o : best.orders) {
+        if (o.order == n) o.refined_fit = mean(fit);
+      }
+    };
+    report(order, chosen->fit);
+    std::string tried = std::to_string(order) + ": " + num(mean(chosen->fit), 5) + " %";
+    for (int n = order + 1; n <= opt.max_order; ++n) {
+      Start next = startAt(n);
+      if (!next.ok) break;
+      Expected<Refined> r = refine(std::move(next));
+      if (!r.ok()) {
+        if (r.error().code == ErrorCode::kCancelled) return r.error();
+        break;
+      }
+      report(n, r->fit);
+      tried += ", " + std::to_string(n) + ": " + num(mean(r->fit), 5) + " %";
+      if (!((r->fit - chosen->fit).maxCoeff() > margin)) break;
+      chosen = std::move(r);
+      order = n;
+    }
+    best.order_criterion =
+        "the smallest order no higher order beats by more than " + num(margin, 3) +
+        " fit points per added state on some output: " + std::to_string(order) +
+        " (subspace table, then refined, mean fit over the outputs, " + tried + ")";
+  } else {
+    best.order_criterion = "fixed";
+  }
+
+  Refined& fin = chosen.value();
+  best.subspace = std::move(fin.start.model);
+  best.weighting = fin.start.weighting;
+  best.horizon = fin.start.horizon;
+  best.decimation = fin.start.decimation;
+  best.subspace_fit = best.subspace.fit;
+  best.candidates = std::move(fin.start.reports);
+  best.pem = std::move(fin.pem);
+  best.continuous = fin.continuous;
+  best.input_offset = fin.input_offset;
+  for (std::string& n : fin.notes) best.notes.push_back(std::move(n));
+  if (Status st = model::c2dZoh(best.continuous, d.ts, best.discrete_model); !st.ok())
     return makeError(st.code, std::string("identify: ") + st.message);
-  Expected<Comparison> c = compare(best.discrete_model, d.u, d.y);
+  Expected<Comparison> c = compare(best.discrete_model, d.u.colwise() - best.input_offset, d.y);
   if (!c.ok()) return c.error();
   best.fit = c->fit;
-
-  // --- The selected order against the singular-value gap's, both refined ------------------
-  // The criterion on subspace models can favour extra states that make up for a subspace bias
-  // (closed-loop data, oversampling) which PEM removes at the lower order; so when the gap in
-  // the singular values points elsewhere, both orders are refined and BIC decides on the
-  // refined models' simulation residuals.
-  if (opt.order == 0 && !best.orders.empty()) {
-    const Eigen::VectorXd& sv = best.subspace.singular_values;
-    int gap_order = 1;
-    double widest = -1;
-    const double floor = 1e-7 * sv[0];
-    for (int n = 1; n <= static_cast<int>(best.orders.size()) && n < sv.size(); ++n) {
-      const double gap = std::log(std::max(sv[n - 1], floor) / std::max(sv[n], floor));
-      if (gap > widest) {
-        widest = gap;
-        gap_order = n;
-      }
-    }
-    const int chosen = best.continuous.nx();
-    if (gap_order != chosen) {
-      IdentifyOptions other = opt;
-      other.order = gap_order;
-      other.decimation = best.decimation;
-      Expected<IdentifyResult> alt = identify(d, other);
-      if (!alt.ok() && alt.error().code == ErrorCode::kCancelled) return alt.error();
-      const double nl = static_cast<double>(d.size() * d.ny());
-      const auto bic = [&](const IdentifyResult& r) {
-        Expected<Comparison> cmp = compare(r.discrete_model, d.u, d.y);
-        if (!cmp.ok() || cmp->diverged) return kInf;
-        double rss = 0;
-        for (int o = 0; o < d.ny(); ++o) {
-          const double var = (d.y.row(o).array() - d.y.row(o).mean()).square().sum();
-          rss += (d.y.row(o) - cmp->yhat.row(o)).squaredNorm() / std::max(var, 1e-300);
-        }
-        const int n = r.continuous.nx();
-        return nl * std::log(std::max(rss, 1e-300) / nl) +
-               std::log(nl) * n * (d.nu() + d.ny() + 1);
-      };
-      const double bic_chosen = bic(best);
-      const double bic_gap = alt.ok() ? bic(alt.value()) : kInf;
-      best.order_criterion = "BIC of the refined models of orders " + std::to_string(chosen) +
-                             " (BIC on the subspace models) and " + std::to_string(gap_order) +
-                             " (singular-value gap): " + num(bic_chosen, 7) + " and " +
-                             num(bic_gap, 7);
-      if (bic_gap < bic_chosen) {
-        std::vector<OrderReport> orders = std::move(best.orders);
-        std::string criterion = std::move(best.order_criterion);
-        std::vector<CandidateReport> tried = std::move(best.candidates);
-        best = std::move(alt.value());
-        best.orders = std::move(orders);
-        best.order_criterion = std::move(criterion);
-        for (CandidateReport& r : tried) {
-          r.usable = false;
-          r.note = "order " + std::to_string(r.order) + " lost to order " +
-                   std::to_string(gap_order) + " on BIC after refinement";
-          best.candidates.push_back(r);
-        }
-      }
-    }
-  }
   return best;
 }
 

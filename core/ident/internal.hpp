@@ -2,8 +2,27 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
 
 namespace motorlab::ident::internal {
+
+// Small dense kernels for the per-sample recursions (n <= ~10): plain loops over column-major
+// storage, which beat Eigen's dynamic-size dispatch at these sizes.
+// y = A x (add: y += A x); A is rows x cols, column-major.
+inline void gemv(Eigen::Index rows, Eigen::Index cols, const double* a, const double* x, double* y,
+                 bool add = false) {
+  if (!add) std::fill(y, y + rows, 0.0);
+  for (Eigen::Index c = 0; c < cols; ++c) {
+    const double xc = x[c];
+    const double* ac = a + c * rows;
+    for (Eigen::Index r = 0; r < rows; ++r) y[r] += ac[r] * xc;
+  }
+}
+// C = A B (add: C += A B); A rows x inner, B inner x cols, C rows x cols, all column-major.
+inline void gemm(Eigen::Index rows, Eigen::Index inner, Eigen::Index cols, const double* a,
+                 const double* b, double* c, bool add = false) {
+  for (Eigen::Index j = 0; j < cols; ++j) gemv(rows, inner, a, b + j * inner, c + j * rows, add);
+}
 
 // The triangular factor R of a tall matrix given row block by row block: memory stays
 // (cols + block) x cols however many rows are added (Golub & Van Loan, sec. 5.2 updating).

@@ -4,10 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
-#include "core/ident/validate.hpp"
+#include "core/ident/internal.hpp"
 #include "core/model/analysis.hpp"
-#include "core/model/expm.hpp"
 
 namespace motorlab::ident {
 namespace {
@@ -18,177 +18,301 @@ using Eigen::VectorXd;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Model in the search coordinates: scaled channels, a = A ts, b = B ts (dimensionless).
-struct Params {
-  MatrixXd a, b, c, d, k;
+// The model in the search coordinates: discrete, scaled channels (u / su, y / sy).
+struct Model {
+  MatrixXd a, b, c, d, k;  // n x n, n x m, l x n, l x m, n x l
 };
 
-enum class Slot : std::uint8_t { kA, kB, kC, kD, kK };
-struct Entry {
-  Slot slot;
-  Index r, c;
+// The cost of a model with its initial state and input offset at their least-squares optimum.
+struct Evaluation {
+  double cost = kInf;  // weighted mean square residual
+  VectorXd x0, u0;
 };
+
+// Where each matrix lives in the parameter vector: vec(a) | vec(b) | vec(c) [| vec(d)] [| vec(k)],
+// column-major.
+struct Layout {
+  Index n, m, l;
+  bool has_d, has_k;
+  Index ob() const { return n * n; }
+  Index oc() const { return ob() + n * m; }
+  Index od() const { return oc() + l * n; }
+  Index ok() const { return od() + (has_d ? l * m : 0); }
+  Index size() const { return ok() + (has_k ? n * l : 0); }
+
+  VectorXd pack(const Model& p) const {
+    VectorXd t(size());
+    t.head(n * n) = p.a.reshaped();
+    t.segment(ob(), n * m) = p.b.reshaped();
+    t.segment(oc(), l * n) = p.c.reshaped();
+    if (has_d) t.segment(od(), l * m) = p.d.reshaped();
+    if (has_k) t.segment(ok(), n * l) = p.k.reshaped();
+    return t;
+  }
+  Model unpack(const VectorXd& t) const {
+    Model p;
+    p.a = t.head(n * n).reshaped(n, n);
+    p.b = t.segment(ob(), n * m).reshaped(n, m);
+    p.c = t.segment(oc(), l * n).reshaped(l, n);
+    p.d = has_d ? MatrixXd(t.segment(od(), l * m).reshaped(l, m)) : MatrixXd::Zero(l, m);
+    p.k = has_k ? MatrixXd(t.segment(ok(), n * l).reshaped(n, l)) : MatrixXd::Zero(n, l);
+    return p;
+  }
+};
+
+// A state transform x = T z applied to the model: (T^-1 a T, T^-1 b, c T, d, T^-1 k).
+void transform(Model& p, const MatrixXd& t) {
+  const MatrixXd ti = t.inverse();
+  p.a = ti * p.a * t;
+  p.b = ti * p.b;
+  p.c = p.c * t;
+  p.k = ti * p.k;
+}
+
+// No z-pole on the negative real axis (or at 0): the model has a continuous ZOH equivalent.
+bool convertible(const MatrixXd& a) {
+  const Eigen::VectorXcd z = Eigen::EigenSolver<MatrixXd>(a, false).eigenvalues();
+  for (Index i = 0; i < z.size(); ++i) {
+    if (!std::isfinite(z[i].real()) || !std::isfinite(z[i].imag())) return false;
+    if (std::abs(z[i].imag()) <= 1e-12 * std::max(1.0, std::abs(z[i])) && z[i].real() <= 0.0)
+      return false;
+  }
+  return true;
+}
 
 class Problem {
  public:
-  Problem(const MatrixXd& u, const MatrixXd& y, const VectorXd& w, bool est_x0,
-          const std::atomic<bool>* cancel)
-      : u_(u), y_(y), sqrt_w_(w.cwiseSqrt()), w_(w), est_x0_(est_x0), cancel_(cancel) {}
+  Problem(const MatrixXd& u, const MatrixXd& y, const VectorXd& w, const Layout& lay,
+          const PemOptions& opt)
+      : u_(u), y_(y), w_(w), sw_(w.cwiseSqrt()), lay_(lay), est_x0_(opt.estimate_x0),
+        est_u0_(opt.estimate_input_offset), cancel_(opt.cancel) {}
 
-  std::vector<Entry> free;
-  Params base;
-  // Kinematic structure: C.row(speed) = kappa * a.row(0).
-  int kin_speed = -1;
-  double kin_kappa = 0;
+  std::vector<bool> fixed;  // per parameter (Layout order): held at its value
   int evaluations = 0;
 
-  Params unpack(const VectorXd& theta) const {
-    Params p = base;
-    for (size_t q = 0; q < free.size(); ++q) {
-      const Entry& e = free[q];
-      MatrixXd& m = e.slot == Slot::kA   ? p.a
-                    : e.slot == Slot::kB ? p.b
-                    : e.slot == Slot::kC ? p.c
-                    : e.slot == Slot::kD ? p.d
-                                         : p.k;
-      m(e.r, e.c) = theta[static_cast<Index>(q)];
-    }
-    if (kin_speed >= 0) p.c.row(kin_speed) = kin_kappa * p.a.row(0);
-    return p;
-  }
+  Index linearCount() const { return (est_x0_ ? lay_.n : 0) + (est_u0_ ? lay_.m : 0); }
 
-  VectorXd pack(const Params& p) const {
-    VectorXd theta(static_cast<Index>(free.size()));
-    for (size_t q = 0; q < free.size(); ++q) {
-      const Entry& e = free[q];
-      const MatrixXd& m = e.slot == Slot::kA   ? p.a
-                          : e.slot == Slot::kB ? p.b
-                          : e.slot == Slot::kC ? p.c
-                          : e.slot == Slot::kD ? p.d
-                                               : p.k;
-      theta[static_cast<Index>(q)] = m(e.r, e.c);
-    }
-    return theta;
-  }
-
-  static bool discretise(const Params& p, MatrixXd& ad, MatrixXd& bd) {
-    const Index n = p.a.rows(), m = p.b.cols();
-    MatrixXd blk = MatrixXd::Zero(n + m, n + m);
-    blk.topLeftCorner(n, n) = p.a;
-    blk.topRightCorner(n, m) = p.b;
-    MatrixXd e;
-    if (!model::expm(blk, e).ok()) return false;
-    ad = e.topLeftCorner(n, n);
-    bd = e.topRightCorner(n, m);
-    return true;
-  }
-
-  // Weighted residuals (N * ny) with x0 eliminated; returns false when the cancel flag is set.
-  // A model that overflows gets an infinite cost.
-  bool residuals(const VectorXd& theta, VectorXd& r, VectorXd* x0_out = nullptr) {
+  // The cost with x0 and u0 at their least-squares optimum, in one pass: the residual of the
+  // free response e = y - yhat(x0 = 0, u0 = 0) and the regressors of x0 (C P^k) and u0 (the
+  // negated step response) accumulate into normal equations. False when cancelled.
+  bool evaluate(const Model& p, Evaluation& ev) {
     ++evaluations;
-    if (cancel_ != nullptr && cancel_->load(std::memory_order_relaxed)) return false;
-    const Params p = unpack(theta);
-    const Index n = p.a.rows(), m = u_.rows(), l = y_.rows(), N = u_.cols();
-    r.resize(N * l);
-    MatrixXd ad, bd;
-    if (!discretise(p, ad, bd)) {
-      r.setConstant(kInf);
-      return true;
-    }
-    const MatrixXd abar = ad - p.k * p.c;
-    const MatrixXd bbar = bd - p.k * p.d;
-    const Index nf = est_x0_ ? n : 0;
-    const Index stride = l * (nf + 1);
-    buf_.resize(N * stride);
-    std::vector<double> x(static_cast<size_t>(n), 0.0), xn(static_cast<size_t>(n));
-    // The free response's regressors C A^k (l x n, column-major), propagated as rows: l n^2
-    // per sample instead of the n^3 of A^k itself.
-    std::vector<double> phi(static_cast<size_t>(l * n)), phn(static_cast<size_t>(l * n));
-    std::copy(p.c.data(), p.c.data() + l * n, phi.begin());
-    const double* A = abar.data();
-    const double* B = bbar.data();
-    const double* C = p.c.data();
-    const double* D = p.d.data();
-    const double* K = p.k.data();
+    const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
+    const Index nl = linearCount();
+    const MatrixXd pa = p.a - p.k * p.c;
+    const MatrixXd qb = p.b - p.k * p.d;
+    const MatrixXd phi0 = p.c;
+    VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
+    MatrixXd phi = p.c, phin(l, n);               // C P^k
+    MatrixXd s = MatrixXd::Zero(n, m), sn(n, m);  // state response to a step u0 = -1
+    MatrixXd cs(l, m);
+    // [sqrt(w) regressors | sqrt(w) e] of a block of samples as columns, then one rank update.
+    constexpr Index kBlock = 64;
+    MatrixXd rows(nl + 1, kBlock * l), gram = MatrixXd::Zero(nl + 1, nl + 1);
+    Index filled = 0;
     double big = 0;
     for (Index t = 0; t < N; ++t) {
       const double* ut = u_.data() + t * m;
       const double* yt = y_.data() + t * l;
-      double* out = buf_.data() + t * stride;
+      internal::gemv(l, n, p.c.data(), x.data(), yh.data());
+      internal::gemv(l, m, p.d.data(), ut, yh.data(), true);
+      if (est_u0_) {
+        internal::gemm(l, n, m, p.c.data(), s.data(), cs.data());
+        cs -= p.d;
+      }
       for (Index o = 0; o < l; ++o) {
-        double s = 0;
-        for (Index i = 0; i < n; ++i) s += C[o + i * l] * x[static_cast<size_t>(i)];
-        for (Index j = 0; j < m; ++j) s += D[o + j * l] * ut[j];
-        out[o] = s;
-        for (Index c = 0; c < nf; ++c) out[l + c * l + o] = phi[static_cast<size_t>(o + c * l)];
-      }
-      for (Index i = 0; i < n; ++i) {
-        double s = 0;
-        for (Index q = 0; q < n; ++q) s += A[i + q * n] * x[static_cast<size_t>(q)];
-        for (Index j = 0; j < m; ++j) s += B[i + j * n] * ut[j];
-        for (Index o = 0; o < l; ++o) s += K[i + o * n] * yt[o];
-        xn[static_cast<size_t>(i)] = s;
-      }
-      x.swap(xn);
-      if (nf > 0) {
-        for (Index c = 0; c < n; ++c) {
-          for (Index o = 0; o < l; ++o) {
-            double s = 0;
-            for (Index q = 0; q < n; ++q) s += phi[static_cast<size_t>(o + q * l)] * A[q + c * n];
-            phn[static_cast<size_t>(o + c * l)] = s;
-          }
+        double* row = rows.data() + (filled * l + o) * (nl + 1);
+        const double sw = sw_[o];
+        Index col = 0;
+        if (est_x0_) {
+          for (Index i = 0; i < n; ++i) row[col++] = sw * phi(o, i);
         }
-        phi.swap(phn);
+        if (est_u0_) {
+          for (Index j = 0; j < m; ++j) row[col++] = sw * cs(o, j);
+        }
+        row[nl] = sw * (yt[o] - yh[o]);
       }
-      if ((t & 63) == 0) {
-        for (Index i = 0; i < n; ++i) big = std::max(big, std::abs(x[static_cast<size_t>(i)]));
-        if (nf > 0) big = std::max(big, std::abs(phi[0]) + std::abs(phi.back()));
+      if (++filled == kBlock || t + 1 == N) {
+        gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+        filled = 0;
+      }
+      internal::gemv(n, n, pa.data(), x.data(), xn.data());
+      internal::gemv(n, m, qb.data(), ut, xn.data(), true);
+      internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
+      x.swap(xn);
+      if (est_x0_) {
+        internal::gemm(l, n, n, phi.data(), pa.data(), phin.data());
+        phi.swap(phin);
+      }
+      if (est_u0_) {
+        internal::gemm(n, n, m, pa.data(), s.data(), sn.data());
+        sn -= qb;
+        s.swap(sn);
+      }
+      if ((t & 255) == 255) {
+        if (cancelled()) return false;
+        big = std::max(big, x.cwiseAbs().maxCoeff());
+        if (est_x0_) big = std::max(big, phi.cwiseAbs().maxCoeff());
         if (!(big < 1e100)) {
-          r.setConstant(kInf);
+          ev.cost = kInf;
           return true;
         }
       }
     }
-    VectorXd x0 = VectorXd::Zero(n);
-    if (nf > 0) {
-      MatrixXd g = MatrixXd::Zero(n, n);
-      VectorXd h = VectorXd::Zero(n);
-      for (Index t = 0; t < N; ++t) {
-        const double* out = buf_.data() + t * stride;
-        for (Index o = 0; o < l; ++o) {
-          const Eigen::Map<const VectorXd, 0, Eigen::InnerStride<>> psi(out + l + o, n,
-                                                                        Eigen::InnerStride<>(l));
-          const double e = y_(o, t) - out[o];
-          g.noalias() += w_[o] * psi * psi.transpose();
-          h.noalias() += (w_[o] * e) * psi;
-        }
-      }
-      g.diagonal().array() += 1e-12 * std::max(g.diagonal().maxCoeff(), 1e-300);
-      x0 = g.ldlt().solve(h);
-      if (!x0.allFinite()) x0.setZero();
+    const MatrixXd g = gram.topLeftCorner(nl, nl).selfadjointView<Eigen::Lower>();
+    const VectorXd h = gram.row(nl).head(nl).transpose();  // the lower triangle is filled
+    const double see = gram(nl, nl);
+    VectorXd theta = VectorXd::Zero(nl);
+    if (nl > 0) {
+      MatrixXd gr = g;
+      gr.diagonal().array() += 1e-12 * std::max(gr.diagonal().maxCoeff(), 1e-300);
+      theta = gr.ldlt().solve(h);
+      if (!theta.allFinite()) theta.setZero();
     }
-    for (Index t = 0; t < N; ++t) {
-      const double* out = buf_.data() + t * stride;
-      for (Index o = 0; o < l; ++o) {
-        double yh = out[o];
-        for (Index c = 0; c < nf; ++c) yh += out[l + c * l + o] * x0[c];
-        r[t * l + o] = sqrt_w_[o] * (y_(o, t) - yh);
-      }
-    }
-    if (!r.allFinite()) r.setConstant(kInf);
-    if (x0_out != nullptr) *x0_out = x0;
+    ev.cost = std::max(0.0, see - theta.dot(2.0 * h - g * theta)) / static_cast<double>(N * l);
+    if (!std::isfinite(ev.cost)) ev.cost = kInf;
+    ev.x0 = est_x0_ ? VectorXd(theta.head(n)) : VectorXd::Zero(n);
+    ev.u0 = est_u0_ ? VectorXd(theta.tail(m)) : VectorXd::Zero(m);
     return true;
   }
 
+  // Normal equations of the residual r = sqrt(w) (y - yhat) in the search directions (columns
+  // of `dirs`, parameter space) followed by x0 and u0: hess = J^T J, grad = J^T r, at x0 and u0
+  // from `ev`. One pass; the sensitivity of the state along each direction is propagated
+  // beside the state itself.
+  bool normalEquations(const Model& p, const Evaluation& ev, const MatrixXd& dirs, MatrixXd& hess,
+                       VectorXd& grad) {
+    ++evaluations;
+    const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
+    const Index nd = dirs.cols(), nl = linearCount(), np = nd + nl;
+    const MatrixXd pa = p.a - p.k * p.c;
+    const MatrixXd qb = p.b - p.k * p.d;
+    // Per direction: the state sensitivity is driven by [dP dQ dK] [x; u - u0; y] and the
+    // output's by [dC dD] [x; u - u0].
+    const Index nv = n + m + l;
+    MatrixXd drive(n * nd, nv), out(l * nd, n + m);
+    for (Index q = 0; q < nd; ++q) {
+      const Model dq = lay_.unpack(dirs.col(q));
+      drive.block(q * n, 0, n, n) = dq.a - dq.k * p.c - p.k * dq.c;
+      drive.block(q * n, n, n, m) = dq.b - dq.k * p.d - p.k * dq.d;
+      drive.block(q * n, n + m, n, l) = dq.k;
+      out.block(q * l, 0, l, n) = dq.c;
+      out.block(q * l, n, l, m) = dq.d;
+    }
+    VectorXd v(nv), r(l), dv(n * nd), ov(l * nd), xn(n);
+    MatrixXd sens = MatrixXd::Zero(n, nd), sensn(n, nd), csens(l, nd);
+    MatrixXd phi = p.c, phin(l, n);
+    MatrixXd s = MatrixXd::Zero(n, m), sn(n, m), cs(l, m);
+    v.head(n) = ev.x0;
+    // [J | r] rows of a block of samples as columns, then one rank update gives J^T J and J^T r.
+    constexpr Index kBlock = 64;
+    MatrixXd rows(np + 1, kBlock * l);
+    MatrixXd gram = MatrixXd::Zero(np + 1, np + 1);
+    Index filled = 0;
+    for (Index t = 0; t < N; ++t) {
+      const double* ut = u_.data() + t * m;
+      const double* yt = y_.data() + t * l;
+      for (Index j = 0; j < m; ++j) v[n + j] = ut[j] - ev.u0[j];
+      for (Index o = 0; o < l; ++o) v[n + m + o] = yt[o];
+      internal::gemv(l, n, p.c.data(), v.data(), r.data());
+      internal::gemv(l, m, p.d.data(), v.data() + n, r.data(), true);
+      internal::gemv(l * nd, n + m, out.data(), v.data(), ov.data());
+      internal::gemm(l, n, nd, p.c.data(), sens.data(), csens.data());
+      if (est_u0_) {
+        internal::gemm(l, n, m, p.c.data(), s.data(), cs.data());
+        cs -= p.d;
+      }
+      for (Index o = 0; o < l; ++o) {
+        double* row = rows.data() + (filled * l + o) * (np + 1);
+        const double sw = sw_[o];
+        for (Index q = 0; q < nd; ++q) row[q] = -sw * (ov[q * l + o] + csens(o, q));
+        Index col = nd;
+        if (est_x0_) {
+          for (Index i = 0; i < n; ++i) row[col++] = -sw * phi(o, i);
+        }
+        if (est_u0_) {
+          for (Index j = 0; j < m; ++j) row[col++] = -sw * cs(o, j);
+        }
+        row[np] = sw * (yt[o] - r[o]);
+      }
+      if (++filled == kBlock || t + 1 == N) {
+        gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+        filled = 0;
+      }
+      internal::gemv(n * nd, nv, drive.data(), v.data(), dv.data());
+      internal::gemm(n, n, nd, pa.data(), sens.data(), sensn.data());
+      sensn += dv.reshaped(n, nd);
+      sens.swap(sensn);
+      internal::gemv(n, n, pa.data(), v.data(), xn.data());
+      internal::gemv(n, m, qb.data(), v.data() + n, xn.data(), true);
+      internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
+      v.head(n) = xn;
+      if (est_x0_) {
+        internal::gemm(l, n, n, phi.data(), pa.data(), phin.data());
+        phi.swap(phin);
+      }
+      if (est_u0_) {
+        internal::gemm(n, n, m, pa.data(), s.data(), sn.data());
+        sn -= qb;
+        s.swap(sn);
+      }
+      if ((t & 255) == 255 && cancelled()) return false;
+    }
+    hess = gram.topLeftCorner(np, np).selfadjointView<Eigen::Lower>();
+    grad = gram.row(np).head(np).transpose();
+    return true;
+  }
+
+  // Data-driven local coordinates at p: an orthonormal basis of the free parameters'
+  // directions that no state transform produces. A transform x = (I + X) z moves the model
+  // along (aX - Xa, -Xb, cX, 0, -Xk); only the X that keep the fixed parameters fixed count.
+  MatrixXd localDirections(const Model& p) const {
+    const Index n = lay_.n, np = lay_.size();
+    MatrixXd tangent = MatrixXd::Zero(np, n * n);
+    for (Index rr = 0; rr < n; ++rr) {
+      for (Index ss = 0; ss < n; ++ss) {
+        Model t;
+        t.a = MatrixXd::Zero(n, n);
+        t.a.col(ss) += p.a.col(rr);
+        t.a.row(rr) -= p.a.row(ss);
+        t.b = MatrixXd::Zero(n, lay_.m);
+        t.b.row(rr) = -p.b.row(ss);
+        t.c = MatrixXd::Zero(lay_.l, n);
+        t.c.col(ss) = p.c.col(rr);
+        t.d = MatrixXd::Zero(lay_.l, lay_.m);
+        t.k = MatrixXd::Zero(n, lay_.l);
+        t.k.row(rr) = -p.k.row(ss);
+        tangent.col(rr * n + ss) = lay_.pack(t);
+      }
+    }
+    std::vector<Index> free_rows, fixed_rows;
+    for (Index i = 0; i < np; ++i) (fixed[static_cast<size_t>(i)] ? fixed_rows : free_rows).push_back(i);
+    MatrixXd allowed = tangent(free_rows, Eigen::all);
+    if (!fixed_rows.empty()) {
+      const MatrixXd tf = tangent(fixed_rows, Eigen::all);
+      Eigen::FullPivLU<MatrixXd> lu(tf);
+      lu.setThreshold(1e-10);
+      allowed = allowed * lu.kernel();
+    }
+    const Index nf = static_cast<Index>(free_rows.size());
+    Eigen::ColPivHouseholderQR<MatrixXd> qr(allowed);
+    qr.setThreshold(1e-9);
+    const Index rank = qr.rank();
+    const MatrixXd q = qr.householderQ() * MatrixXd::Identity(nf, nf);
+    MatrixXd dirs = MatrixXd::Zero(np, nf - rank);
+    for (Index i = 0; i < nf; ++i) dirs.row(free_rows[static_cast<size_t>(i)]) = q.row(i).tail(nf - rank);
+    return dirs;
+  }
+
  private:
+  bool cancelled() const { return cancel_ != nullptr && cancel_->load(std::memory_order_relaxed); }
+
   const MatrixXd& u_;
   const MatrixXd& y_;
-  VectorXd sqrt_w_;
-  VectorXd w_;
-  bool est_x0_;
+  VectorXd w_, sw_;
+  Layout lay_;
+  bool est_x0_, est_u0_;
   const std::atomic<bool>* cancel_;
-  std::vector<double> buf_;
 };
 
 Error cancelled(int it) {
@@ -217,26 +341,31 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
     return makeError(ErrorCode::kInvalidArgument,
                      "pem: output_weights needs ny non-negative entries, not all zero");
   }
-  const bool kin = opt.structure == Structure::kKinematic;
-  if (kin && (l < 2 || opt.position_output == opt.speed_output || opt.position_output < 0 ||
-              opt.speed_output < 0 || opt.position_output >= l || opt.speed_output >= l)) {
-    return makeError(ErrorCode::kInvalidArgument,
-                     "pem: the kinematic structure needs distinct position and speed outputs");
-  }
-  const Index p_est = n * n + n * m + n * l + (opt.estimate_d ? l * m : 0) +
-                      (opt.focus == Focus::kPrediction ? n * l : 0);
+  const bool prediction = opt.focus == Focus::kPrediction;
+  const Index p_est = n * (m + l) + (opt.estimate_d ? l * m : 0) + (prediction ? n * l : 0) +
+                      (opt.estimate_x0 ? n : 0) + (opt.estimate_input_offset ? m : 0);
   if (N * l < 2 * p_est)
     return makeError(ErrorCode::kInvalidArgument, "too few samples: N = " + std::to_string(N) +
                                                       " for " + std::to_string(p_est) +
                                                       " parameters");
 
-  // Continuous initial model.
-  model::StateSpaceXd ct = initial;
-  if (initial.isDiscrete()) {
-    if (Status s = model::d2cZoh(initial, ct); !s.ok())
-      return makeError(s.code, std::string("pem: initial model: ") + s.message);
+  // The ZOH-discrete initial model at ts.
+  model::StateSpaceXd dm = initial;
+  if (!initial.isDiscrete() || std::abs(initial.ts - ts) > 1e-12 * ts) {
+    model::StateSpaceXd ct = initial;
+    if (initial.isDiscrete()) {
+      if (Status s = model::d2cZoh(initial, ct); !s.ok())
+        return makeError(s.code, std::string("pem: initial model: ") + s.message);
+    }
+    if (Status s = model::c2dZoh(ct, ts, dm); !s.ok() || !dm.A.allFinite() || !dm.B.allFinite())
+      return makeError(ErrorCode::kNotFinite, "pem: the initial model will not discretise at Ts");
+  } else if (!convertible(initial.A)) {
+    model::StateSpaceXd ct;
+    const Status s = model::d2cZoh(initial, ct);
+    return makeError(s.ok() ? ErrorCode::kUnsupported : s.code,
+                     std::string("pem: initial model: ") + s.message);
   }
-  // Channel scaling.
+  // Channel scaling (no centring: an offset is the model's, through u0).
   VectorXd su(m), sy(l);
   MatrixXd us(m, N), ys(l, N);
   for (Index c = 0; c < m; ++c) {
@@ -252,208 +381,159 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   VectorXd w = VectorXd::Ones(l);
   if (opt.output_weights.size() == l) w = opt.output_weights.cwiseProduct(sy.cwiseAbs2());
 
-  Params p0;
-  p0.a = ct.A * ts;
-  p0.b = ct.B * su.asDiagonal() * ts;
-  p0.c = sy.cwiseInverse().asDiagonal() * ct.C;
-  p0.d = opt.estimate_d ? MatrixXd(sy.cwiseInverse().asDiagonal() * ct.D * su.asDiagonal())
+  Model p0;
+  p0.a = dm.A;
+  p0.b = dm.B * su.asDiagonal();
+  p0.c = sy.cwiseInverse().asDiagonal() * dm.C;
+  p0.d = opt.estimate_d ? MatrixXd(sy.cwiseInverse().asDiagonal() * dm.D * su.asDiagonal())
                         : MatrixXd::Zero(l, m);
   p0.k = MatrixXd::Zero(n, l);
-  if (initial_k.size() == n * l) p0.k = initial_k * sy.asDiagonal();
+  if (prediction && initial_k.rows() == n && initial_k.cols() == l)
+    p0.k = initial_k * sy.asDiagonal();
 
-  auto transform = [&](const MatrixXd& t) {
-    const MatrixXd ti = t.inverse();
-    p0.a = ti * p0.a * t;
-    p0.b = ti * p0.b;
-    p0.c = p0.c * t;
-    p0.k = ti * p0.k;
-  };
+  const Layout lay{n, m, l, opt.estimate_d, prediction};
+  Problem prob(us, ys, w, lay, opt);
+  prob.fixed.assign(static_cast<size_t>(lay.size()), false);
+  Evaluation ev;
+  if (!prob.evaluate(p0, ev)) return cancelled(0);
+  if (!std::isfinite(ev.cost))
+    return makeError(ErrorCode::kNotFinite,
+                     "pem: the initial model's response overflowed (unstable initial model)");
+
   // Whiten the states of the initial model on these data, for a well-scaled search.
   {
-    model::StateSpaceXd dm;
-    MatrixXd ad, bd;
-    if (!Problem::discretise(p0, ad, bd))
-      return makeError(ErrorCode::kNotFinite, "pem: the initial model will not discretise");
-    Expected<VectorXd> x0 = [&]() -> Expected<VectorXd> {
-      dm.A = ad;
-      dm.B = bd;
-      dm.C = p0.c;
-      dm.D = p0.d;
-      dm.ts = ts;
-      return estimateInitialState(dm, us, ys);
-    }();
-    if (x0.ok()) {
-      MatrixXd cov = MatrixXd::Zero(n, n);
-      VectorXd x = x0.value(), xn(n);
-      for (Index t = 0; t < N && x.allFinite(); ++t) {
-        cov.noalias() += x * x.transpose();
-        xn.noalias() = ad * x + bd * us.col(t);
-        x.swap(xn);
-      }
-      cov /= static_cast<double>(N);
-      cov.diagonal().array() += 1e-9 * cov.diagonal().maxCoeff() + 1e-300;
-      Eigen::LLT<MatrixXd> llt(cov);
-      if (llt.info() == Eigen::Success && cov.allFinite()) transform(llt.matrixL());
+    MatrixXd cov = MatrixXd::Zero(n, n);
+    VectorXd x = ev.x0, xn(n);
+    const MatrixXd pa = p0.a - p0.k * p0.c, qb = p0.b - p0.k * p0.d;
+    for (Index t = 0; t < N && x.allFinite(); ++t) {
+      cov.noalias() += x * x.transpose();
+      xn.noalias() = pa * x + qb * (us.col(t) - ev.u0) + p0.k * ys.col(t);
+      x.swap(xn);
     }
+    cov /= static_cast<double>(N);
+    cov.diagonal().array() += 1e-9 * cov.diagonal().maxCoeff() + 1e-300;
+    Eigen::LLT<MatrixXd> llt(cov);
+    if (llt.info() == Eigen::Success && cov.allFinite()) transform(p0, llt.matrixL());
   }
-
-  Problem prob(us, ys, w, opt.estimate_x0, opt.cancel);
-  bool pin_col0 = false;
-  if (!kin && opt.integrators == 1) {
+  // Pin an integrator: the real pole nearest z = 1 becomes exactly 1, in a basis where it is
+  // the first state (the first column of a is e1, and stays so).
+  if (opt.integrators == 1) {
     Eigen::EigenSolver<MatrixXd> es(p0.a);
     Index best = 0;
     for (Index i = 1; i < n; ++i) {
-      if (std::abs(es.eigenvalues()[i]) < std::abs(es.eigenvalues()[best])) best = i;
+      if (std::abs(es.eigenvalues()[i] - 1.0) < std::abs(es.eigenvalues()[best] - 1.0)) best = i;
     }
     if (std::abs(es.eigenvalues()[best].imag()) > 1e-9)
       return makeError(ErrorCode::kInvalidArgument,
                        "pem: the pole nearest s = 0 is complex; cannot pin an integrator");
     VectorXd v = es.eigenvectors().col(best).real();
     v.normalize();
-    MatrixXd q = Eigen::HouseholderQR<MatrixXd>(v).householderQ();
-    transform(q);
+    const MatrixXd q = Eigen::HouseholderQR<MatrixXd>(v).householderQ();
+    transform(p0, q);
     p0.a.col(0).setZero();
-    pin_col0 = true;
+    p0.a(0, 0) = 1.0;
+    for (Index r = 0; r < n; ++r) prob.fixed[static_cast<size_t>(r)] = true;
   }
-  const double kappa = kin ? sy[opt.position_output] / (sy[opt.speed_output] * ts) : 0.0;
-  if (kin) {
-    const VectorXd cp = p0.c.row(opt.position_output).transpose();
-    if (!(cp.norm() > 0))
-      return makeError(ErrorCode::kSingular,
-                       "pem: the initial model does not see the position output");
-    MatrixXd q = Eigen::HouseholderQR<MatrixXd>(cp).householderQ();
-    MatrixXd t(n, n);
-    t.col(0) = cp / cp.squaredNorm();
-    t.rightCols(n - 1) = q.rightCols(n - 1);
-    transform(t);
-    p0.c.row(opt.position_output).setZero();
-    p0.c(opt.position_output, 0) = 1.0;
-    p0.b.row(0).setZero();
-    p0.d.row(opt.position_output).setZero();
-    p0.d.row(opt.speed_output).setZero();
-    if (opt.integrators == 1) {
-      p0.a.col(0).setZero();
-      pin_col0 = true;
-    }
-    prob.kin_speed = opt.speed_output;
-    prob.kin_kappa = kappa;
-  }
-  prob.base = p0;
-  for (Index c = 0; c < n; ++c) {
-    for (Index r = 0; r < n; ++r) {
-      if (!(pin_col0 && c == 0)) prob.free.push_back({Slot::kA, r, c});
-    }
-  }
-  for (Index c = 0; c < m; ++c) {
-    for (Index r = kin ? 1 : 0; r < n; ++r) prob.free.push_back({Slot::kB, r, c});
-  }
-  for (Index c = 0; c < n; ++c) {
-    for (Index r = 0; r < l; ++r) {
-      if (!kin || (r != opt.position_output && r != opt.speed_output))
-        prob.free.push_back({Slot::kC, r, c});
-    }
-  }
-  if (opt.estimate_d) {
-    for (Index c = 0; c < m; ++c) {
-      for (Index r = 0; r < l; ++r) {
-        if (!kin || (r != opt.position_output && r != opt.speed_output))
-          prob.free.push_back({Slot::kD, r, c});
-      }
-    }
-  }
-  if (opt.focus == Focus::kPrediction) {
-    for (Index c = 0; c < l; ++c) {
-      for (Index r = 0; r < n; ++r) prob.free.push_back({Slot::kK, r, c});
-    }
-  }
-  const Index np = static_cast<Index>(prob.free.size());
-  VectorXd theta = prob.pack(p0);
-  VectorXd r;
-  if (!prob.residuals(theta, r)) return cancelled(0);
-  const double norm_n = static_cast<double>(N * l);
-  double cost = r.squaredNorm() / norm_n;
-  if (!std::isfinite(cost))
+
+  VectorXd theta = lay.pack(p0);
+  if (!prob.evaluate(p0, ev)) return cancelled(0);
+  if (!std::isfinite(ev.cost))
     return makeError(ErrorCode::kNotFinite,
                      "pem: the initial model's response overflowed (unstable initial model)");
   PemResult res;
-  res.initial_cost = cost;
+  res.initial_cost = ev.cost;
 
-  MatrixXd jac(N * l, np);
-  VectorXd rp;
+  const Index nl = prob.linearCount();
   double lambda = 1e-3;
-  int small_steps = 0;
   int it = 0;
   for (; it < opt.max_iterations; ++it) {
-    if (opt.progress && !opt.progress(PemProgress{it, cost, lambda})) return cancelled(it);
-    for (Index q = 0; q < np; ++q) {
-      const double h = 1e-7 * std::max(std::abs(theta[q]), 1e-2);
-      VectorXd tp = theta;
-      tp[q] += h;
-      if (!prob.residuals(tp, rp)) return cancelled(it);
-      if (!rp.allFinite()) {
-        tp[q] = theta[q] - h;
-        if (!prob.residuals(tp, rp)) return cancelled(it);
-        jac.col(q) = (r - rp) / h;
-      } else {
-        jac.col(q) = (rp - r) / h;
+    if (opt.progress && !opt.progress(PemProgress{it, ev.cost, lambda})) return cancelled(it);
+    const Model p = lay.unpack(theta);
+    const MatrixXd dirs = prob.localDirections(p);
+    const Index nd = dirs.cols();
+    res.directions = static_cast<int>(nd);
+    if (nd == 0) break;
+    MatrixXd hess;
+    VectorXd grad;
+    if (!prob.normalEquations(p, ev, dirs, hess, grad)) return cancelled(it);
+    if (!hess.allFinite() || !grad.allFinite())
+      return makeError(ErrorCode::kNotFinite, "pem: the Jacobian is not finite");
+    // Eliminate x0 and u0 (their block is at its optimum): the reduced Gauss-Newton system.
+    MatrixXd hr = hess.topLeftCorner(nd, nd);
+    VectorXd gr = grad.head(nd);
+    if (nl > 0) {
+      MatrixXd hll = hess.bottomRightCorner(nl, nl);
+      hll.diagonal().array() += 1e-12 * std::max(hll.diagonal().maxCoeff(), 1e-300);
+      const Eigen::LDLT<MatrixXd> ldl(hll);
+      const MatrixXd hlt = hess.bottomLeftCorner(nl, nd);
+      hr -= hlt.transpose() * ldl.solve(hlt);
+      gr -= hlt.transpose() * ldl.solve(grad.tail(nl));
+    }
+    const VectorXd diag = hr.diagonal().cwiseMax(1e-12 * std::max(hr.diagonal().maxCoeff(), 1e-300));
+    // Converged when the Gauss-Newton step would improve the cost by less than the tolerance:
+    // the decrease of r^T r is g^T H^-1 g.
+    {
+      MatrixXd hg = hr;
+      hg.diagonal() += 1e-10 * diag;
+      const double expected = gr.dot(hg.ldlt().solve(gr));
+      if (std::isfinite(expected) &&
+          expected < opt.tolerance * ev.cost * static_cast<double>(N * l)) {
+        res.converged = true;
+        break;
       }
     }
-    if (!jac.allFinite())
-      return makeError(ErrorCode::kNotFinite, "pem: the Jacobian is not finite");
-    MatrixXd hess(np, np);
-    hess.setZero();
-    hess.selfadjointView<Eigen::Lower>().rankUpdate(jac.transpose());
-    hess = hess.selfadjointView<Eigen::Lower>();
-    const VectorXd grad = jac.transpose() * r;
-    const VectorXd diag =
-        hess.diagonal().cwiseMax(1e-12 * std::max(hess.diagonal().maxCoeff(), 1e-300));
-    bool accepted = false;
+    bool accepted = false, small = false;
     for (int tries = 0; tries < 12; ++tries) {
-      MatrixXd aug = hess;
+      MatrixXd aug = hr;
       aug.diagonal() += lambda * diag;
-      const VectorXd step = aug.ldlt().solve(-grad);
+      const VectorXd step = aug.ldlt().solve(-gr);
       if (!step.allFinite()) {
         lambda *= 10;
         continue;
       }
-      const VectorXd tn = theta + step;
-      if (!prob.residuals(tn, rp)) return cancelled(it);
-      const double cn = rp.squaredNorm() / norm_n;
-      if (std::isfinite(cn) && cn < cost) {
-        const double rel = (cost - cn) / cost;
+      const VectorXd tn = theta + dirs * step;
+      const Model pn = lay.unpack(tn);
+      Evaluation en;
+      if (!convertible(pn.a)) {
+        lambda *= 8;
+        continue;
+      }
+      if (!prob.evaluate(pn, en)) return cancelled(it);
+      if (std::isfinite(en.cost) && en.cost < ev.cost) {
+        const double rel = (ev.cost - en.cost) / ev.cost;
         theta = tn;
-        r.swap(rp);
-        cost = cn;
+        ev = en;
         lambda = std::max(lambda / 5, 1e-9);
         accepted = true;
-        small_steps = rel < opt.tolerance ? small_steps + 1 : 0;
+        small = rel < opt.tolerance;
         break;
       }
       lambda *= 8;
     }
-    if (!accepted || small_steps >= 2) {
+    if (!accepted || small) {
       res.converged = true;
       ++it;
       break;
     }
   }
   res.iterations = it;
-  VectorXd x0s;
-  if (!prob.residuals(theta, r, &x0s)) return cancelled(it);
-  res.cost = r.squaredNorm() / norm_n;
+  res.cost = ev.cost;
   res.evaluations = prob.evaluations;
 
-  // Back to the data's units.
-  const Params p = prob.unpack(theta);
-  const double state_scale =
-      kin ? sy[opt.position_output] : 1.0;  // kinematic: x[0] in position units
-  res.continuous.A = p.a / ts;
-  res.continuous.B = state_scale * p.b * su.cwiseInverse().asDiagonal() / ts;
-  res.continuous.C = sy.asDiagonal() * p.c / state_scale;
-  res.continuous.D = sy.asDiagonal() * p.d * su.cwiseInverse().asDiagonal();
-  res.continuous.ts = 0.0;
-  res.K = state_scale * p.k * sy.cwiseInverse().asDiagonal();
-  res.x0 = state_scale * x0s;
+  // Back to the data's units and to continuous time.
+  const Model p = lay.unpack(theta);
+  model::StateSpaceXd disc;
+  disc.A = p.a;
+  disc.B = p.b * su.cwiseInverse().asDiagonal();
+  disc.C = sy.asDiagonal() * p.c;
+  disc.D = sy.asDiagonal() * p.d * su.cwiseInverse().asDiagonal();
+  disc.ts = ts;
+  if (Status s = model::d2cZoh(disc, res.continuous); !s.ok())
+    return makeError(s.code, std::string("pem: ") + s.message);
+  if (opt.integrators == 1) res.continuous.A.col(0).setZero();
+  res.K = p.k * sy.cwiseInverse().asDiagonal();
+  res.x0 = ev.x0;
+  res.input_offset = ev.u0.cwiseProduct(su);
   if (Status s = model::c2dZoh(res.continuous, ts, res.discrete); !s.ok())
     return makeError(s.code, std::string("pem: ") + s.message);
   return res;

@@ -25,9 +25,9 @@ struct Layout {
   Index size() const { return Index(2) * i * (m + l); }
 };
 
-// Lower-triangular L with L L^T = H H^T / j, H the 2i-block Hankel matrix of z = [u; y].
-Expected<MatrixXd> correlationFactor(const MatrixXd& z, const Layout& lay, Index j,
-                                     MatrixXd* phi_out) {
+// H H^T / j for the 2i-block Hankel matrix H of z = [u; y], j = N - 2i + 1 columns, by a lag
+// recursion over the 2i block lags.
+MatrixXd correlation(const MatrixXd& z, const Layout& lay, Index j) {
   const int w = lay.m + lay.l;
   const int blocks = 2 * lay.i;
   MatrixXd phi(lay.size(), lay.size());
@@ -51,9 +51,13 @@ Expected<MatrixXd> correlationFactor(const MatrixXd& z, const Layout& lay, Index
       }
     }
   }
-  if (phi_out != nullptr) *phi_out = phi;
-  // Noise-free data make phi singular (rank 2im + n): a relative jitter near the rounding level
-  // of the correlation keeps Cholesky defined and perturbs singular values by ~1e-7 only.
+  return phi;
+}
+
+// Lower-triangular L with L L^T = phi. Noise-free data make phi singular (rank 2im + n): a
+// relative jitter near the rounding level of the correlation keeps Cholesky defined and
+// perturbs singular values by ~1e-7 only.
+Expected<MatrixXd> choleskyFactor(const MatrixXd& phi) {
   const double scale = phi.diagonal().mean();
   for (double jitter = 1e-14; jitter < 1e-6; jitter *= 100) {
     MatrixXd reg = phi;
@@ -65,7 +69,7 @@ Expected<MatrixXd> correlationFactor(const MatrixXd& z, const Layout& lay, Index
                    "subspace: the data correlation matrix is not positive definite");
 }
 
-Expected<MatrixXd> qrFactor(const MatrixXd& z, const Layout& lay, Index j, Index block) {
+MatrixXd qrFactor(const MatrixXd& z, const Layout& lay, Index j, Index block) {
   const int w = lay.m + lay.l;
   const int blocks = 2 * lay.i;
   internal::IncrementalQr qr(lay.size());
@@ -87,9 +91,7 @@ Expected<MatrixXd> qrFactor(const MatrixXd& z, const Layout& lay, Index j, Index
 
 // Rows of x projected onto the orthogonal complement of the row space of `basis` (both with
 // the same number of columns); q1 is an orthonormal basis of that row space.
-MatrixXd perp(const MatrixXd& x, const MatrixXd& q1) {
-  return x - (x * q1) * q1.transpose();
-}
+MatrixXd perp(const MatrixXd& x, const MatrixXd& q1) { return x - (x * q1) * q1.transpose(); }
 
 // A and C from the extended observability matrix by shift invariance.
 bool shiftInvariance(const MatrixXd& gamma, int l, int n, MatrixXd& a, MatrixXd& c) {
@@ -99,6 +101,13 @@ bool shiftInvariance(const MatrixXd& gamma, int l, int n, MatrixXd& a, MatrixXd&
   if (cod.rank() < n) return false;
   a = cod.solve(gamma.bottomRows(rows).leftCols(n));
   return a.allFinite();
+}
+
+Error tooFewSamples(Index n, int order, int horizon, Index need) {
+  return makeError(ErrorCode::kInvalidArgument,
+                   "too few samples: N = " + std::to_string(n) + ", order " +
+                       std::to_string(order) + " with horizon " + std::to_string(horizon) +
+                       " needs at least " + std::to_string(need));
 }
 
 }  // namespace
@@ -153,116 +162,154 @@ const char* weightingName(Weighting w) {
   return "?";
 }
 
-Error estimateBDx0(model::StateSpaceXd& mdl, const Eigen::Ref<const MatrixXd>& u,
-                   const Eigen::Ref<const MatrixXd>& y, bool estimate_d, bool estimate_x0,
-                   VectorXd& x0, double* rss, Index block_size) {
-  const int n = mdl.nx();
-  const int m = static_cast<int>(u.rows());
-  const int l = static_cast<int>(y.rows());
-  const Index N = u.cols();
-  const Index nx0 = estimate_x0 ? n : 0;
-  const Index nd = estimate_d ? Index(l) * m : 0;
-  const Index p = nx0 + Index(n) * m + nd;
-  internal::IncrementalQr qr(p + 1);
-  MatrixXd pow_a = MatrixXd::Identity(n, n);  // A^k
-  std::vector<MatrixXd> xs(static_cast<size_t>(m),
-                           MatrixXd::Zero(n, n));  // regressor states per input
-  MatrixXd rows(std::min(block_size, N) * l, p + 1);
-  MatrixXd tmp(n, n);
+Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
+                                        const Eigen::Ref<const MatrixXd>& u,
+                                        const Eigen::Ref<const MatrixXd>& y,
+                                        const LinearPartOptions& opt) {
+  const Index n = mdl.nx(), m = u.rows(), l = y.rows(), N = u.cols();
+  const bool x0s = opt.estimate_x0, ds = opt.estimate_d, off = opt.estimate_input_offset;
+  // Parameters: x0 | B (column by column) | D (column by column) | b0 | d0, then the target.
+  const Index ox = 0, ob = ox + (x0s ? n : 0), od = ob + n * m, o_b0 = od + (ds ? l * m : 0);
+  const Index o_d0 = o_b0 + (off ? n : 0), p = o_d0 + (off && ds ? l : 0);
+  // Per output o, the regressors of its row are states of x+ = A^T x + C_o^T v driven by
+  // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): one n x kz block per output.
+  const Index kz = (x0s ? 1 : 0) + m + (off ? 1 : 0);
+  const Index zc = l * kz;
+  MatrixXd z = MatrixXd::Zero(n, zc), zn(n, zc);
+  for (Index o = 0; o < l; ++o) {
+    if (x0s) z.col(o * kz) = mdl.C.row(o).transpose();
+  }
+  const MatrixXd ct = mdl.C.transpose();  // column o = C_o^T
+  // Rows of the regression for a block of samples, stored as columns (one per sample and
+  // output), then one rank update of the normal equations [Phi y]^T [Phi y].
+  constexpr Index kBlock = 128;
+  MatrixXd rows = MatrixXd::Zero(p + 1, kBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
+  const double* A = mdl.A.data();
   Index filled = 0;
-  for (Index k = 0; k < N; ++k) {
-    for (int o = 0; o < l; ++o) {
-      auto row = rows.row(filled * l + o);
-      row.setZero();
-      if (estimate_x0) row.head(n).noalias() = mdl.C.row(o) * pow_a;
-      for (int jj = 0; jj < m; ++jj)
-        row.segment(nx0 + Index(jj) * n, n).noalias() = mdl.C.row(o) * xs[static_cast<size_t>(jj)];
-      if (estimate_d) {
-        for (int jj = 0; jj < m; ++jj) row(nx0 + Index(n) * m + Index(jj) * l + o) = u(jj, k);
+  for (Index t = 0; t < N; ++t) {
+    const double* ut = u.data() + t * u.outerStride();
+    for (Index o = 0; o < l; ++o) {
+      double* row = rows.data() + (filled * l + o) * (p + 1);
+      const double* zo = z.data() + o * kz * n;
+      Index col = 0;
+      if (x0s) std::copy(zo, zo + n, row + ox), ++col;
+      std::copy(zo + col * n, zo + (col + m) * n, row + ob);
+      col += m;
+      if (ds) {
+        std::fill(row + od, row + od + l * m, 0.0);
+        for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
       }
-      row(p) = y(o, k);
+      if (off) {
+        std::copy(zo + col * n, zo + (col + 1) * n, row + o_b0);
+        if (ds) {
+          std::fill(row + o_d0, row + o_d0 + l, 0.0);
+          row[o_d0 + o] = 1.0;
+        }
+      }
+      row[p] = y(o, t);
     }
-    for (int jj = 0; jj < m; ++jj) {
-      MatrixXd& x = xs[static_cast<size_t>(jj)];
-      tmp.noalias() = mdl.A * x;
-      tmp.diagonal().array() += u(jj, k);
-      x.swap(tmp);
-    }
-    if (estimate_x0) {
-      tmp.noalias() = mdl.A * pow_a;
-      pow_a.swap(tmp);
-    }
-    if (++filled * l == rows.rows() || k + 1 == N) {
-      if (!rows.topRows(filled * l).allFinite()) {
+    if (++filled == kBlock || t + 1 == N) {
+      const auto rb = rows.leftCols(filled * l);
+      if (!rb.allFinite()) {
         return makeError(
             ErrorCode::kNotFinite,
             "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
       }
-      qr.add(rows.topRows(filled * l));
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rb);
       filled = 0;
     }
+    // z <- A^T z + C_o^T v: column c of A is row c of A^T.
+    for (Index c = 0; c < zc; ++c) {
+      const double* zcol = z.data() + c * n;
+      double* out = zn.data() + c * n;
+      for (Index i = 0; i < n; ++i) {
+        const double* ai = A + i * n;
+        double acc = 0;
+        for (Index k = 0; k < n; ++k) acc += ai[k] * zcol[k];
+        out[i] = acc;
+      }
+    }
+    for (Index o = 0; o < l; ++o) {
+      const double* co = ct.data() + o * n;
+      Index col = o * kz + (x0s ? 1 : 0);
+      for (Index j = 0; j < m; ++j, ++col) {
+        double* out = zn.data() + col * n;
+        for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
+      }
+      if (off) {
+        double* out = zn.data() + col * n;
+        for (Index i = 0; i < n; ++i) out[i] += co[i];
+      }
+    }
+    z.swap(zn);
   }
-  const VectorXd theta = internal::solveAccumulated(qr.r(), rss);
+  gram = gram.selfadjointView<Eigen::Lower>();
+  // Minimum-norm solution of the equilibrated normal equations (rank-deficient columns, such as
+  // the x0 of a state the data never see, get 0).
+  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
+  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+  const MatrixXd gs = scale.asDiagonal() * gram.topLeftCorner(p, p) * scale.asDiagonal();
+  const VectorXd hs = scale.asDiagonal() * gram.col(p).head(p);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> es(gs);
+  if (es.info() != Eigen::Success)
+    return makeError(ErrorCode::kSingular,
+                     "subspace: the least-squares problem for B, D, x0 is singular");
+  const VectorXd ev = es.eigenvalues();
+  const double floor = 1e-12 * std::max(ev.maxCoeff(), 1e-300);
+  VectorXd coef = es.eigenvectors().transpose() * hs;
+  for (Index i = 0; i < p; ++i) coef[i] = ev[i] > floor ? coef[i] / ev[i] : 0.0;
+  const VectorXd theta = scale.asDiagonal() * (es.eigenvectors() * coef);
   if (!theta.allFinite())
     return makeError(ErrorCode::kSingular,
                      "subspace: the least-squares problem for B, D, x0 is singular");
-  x0 = estimate_x0 ? VectorXd(theta.head(n)) : VectorXd::Zero(n);
-  mdl.B.resize(n, m);
-  for (int jj = 0; jj < m; ++jj) mdl.B.col(jj) = theta.segment(nx0 + Index(jj) * n, n);
-  mdl.D = MatrixXd::Zero(l, m);
-  if (estimate_d) {
-    for (int jj = 0; jj < m; ++jj)
-      mdl.D.col(jj) = theta.segment(nx0 + Index(n) * m + Index(jj) * l, l);
-  }
-  return {};
-}
-
-Expected<SubspaceResult> subspaceIdentify(const Dataset& d, const SubspaceOptions& options) {
-  if (Error e = validateDataset(d); e.code != ErrorCode::kOk) return e;
-  for (int c = 0; c < d.nu(); ++c) {
-    const double mean = d.u.row(c).mean();
-    if ((d.u.row(c).array() - mean).abs().maxCoeff() <= 1e-12 * std::max(1.0, std::abs(mean))) {
-      return makeError(ErrorCode::kInvalidArgument, "subspace: input '" +
-                                                        d.inputs[static_cast<size_t>(c)].name +
-                                                        "' is constant: not persistently exciting");
+  LinearPart out;
+  out.rss = std::max(0.0, gram(p, p) - theta.dot(gram.col(p).head(p)));
+  out.x0 = x0s ? VectorXd(theta.segment(ox, n)) : VectorXd::Zero(n);
+  mdl.B = theta.segment(ob, n * m).reshaped(n, m);
+  mdl.D = ds ? MatrixXd(theta.segment(od, l * m).reshaped(l, m)) : MatrixXd::Zero(l, m);
+  out.input_offset = VectorXd::Zero(m);
+  if (off) {
+    MatrixXd bd(n + (ds ? l : 0), m);
+    VectorXd c(bd.rows());
+    bd.topRows(n) = mdl.B;
+    c.head(n) = -theta.segment(o_b0, n);
+    if (ds) {
+      bd.bottomRows(l) = mdl.D;
+      c.tail(l) = -theta.segment(o_d0, l);
     }
+    out.input_offset = Eigen::CompleteOrthogonalDecomposition<MatrixXd>(bd).solve(c);
+    if (!out.input_offset.allFinite()) out.input_offset.setZero();
   }
-  return subspaceIdentify(d.u, d.y, d.ts, options);
+  return out;
 }
 
-Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, double ts,
-                                          const SubspaceOptions& opt) {
+Expected<SubspaceProblem> SubspaceProblem::create(const MatrixXd& u, const MatrixXd& y, double ts,
+                                                  int max_horizon, Factorisation factorisation,
+                                                  Index block_size) {
   const int m = static_cast<int>(u.rows());
   const int l = static_cast<int>(y.rows());
   const Index N = u.cols();
-  const int i = opt.horizon;
   if (m < 1 || l < 1 || y.cols() != N)
     return makeError(ErrorCode::kDimensionMismatch,
                      "subspace: u (nu x N) and y (ny x N) must have the same N");
   if (!u.allFinite() || !y.allFinite())
     return makeError(ErrorCode::kNotFinite, "subspace: the data have a NaN or inf sample");
   if (!(ts > 0.0)) return makeError(ErrorCode::kInvalidArgument, "subspace: Ts must be > 0");
-  if (i < 1) return makeError(ErrorCode::kInvalidArgument, "subspace: horizon must be >= 1");
-  const int max_order = opt.order > 0 ? opt.order : opt.max_order;
-  if (max_order < 1 || max_order >= i * l + (opt.order > 0 ? 1 : 0)) {
-    return makeError(ErrorCode::kInvalidArgument, "subspace: order " + std::to_string(max_order) +
-                                                      " needs horizon * ny > order (horizon " +
-                                                      std::to_string(i) + ", ny " +
-                                                      std::to_string(l) + ")");
-  }
-  const Layout lay{m, l, i};
-  const Index need = static_cast<Index>(2 * i * (m + l) + max_order + 2 * i - 1);
-  if (N < need) {
-    return makeError(ErrorCode::kInvalidArgument, "too few samples: N = " + std::to_string(N) +
-                                                      ", order " + std::to_string(max_order) +
-                                                      " with horizon " + std::to_string(i) +
-                                                      " needs at least " + std::to_string(need));
-  }
-  const Index j = N - 2 * i + 1;
-
-  // Unit-variance scaling of every channel.
-  VectorXd su(m), sy(l);
-  MatrixXd z(m + l, N);
+  if (max_horizon < 1)
+    return makeError(ErrorCode::kInvalidArgument, "subspace: horizon must be >= 1");
+  const Index need = minSamplesFor(m, l, 1, max_horizon);
+  if (N < need) return tooFewSamples(N, 1, max_horizon, need);
+  SubspaceProblem p;
+  p.m_ = m;
+  p.l_ = l;
+  p.ts_ = ts;
+  p.max_horizon_ = max_horizon;
+  p.factorisation_ = factorisation;
+  p.block_size_ = std::max<Index>(block_size, 1);
+  p.su_.resize(m);
+  p.sy_.resize(l);
+  p.z_.resize(m + l, N);
+  // Unit-variance scaling of every channel (no centring: an offset is the model's).
   for (int c = 0; c < m + l; ++c) {
     const auto row = c < m ? u.row(c) : y.row(c - m);
     const double mean = row.mean();
@@ -272,25 +319,75 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
                                                         " is constant: not persistently exciting");
     }
     if (!(s > 0.0)) s = std::max(std::abs(mean), 1.0);
-    (c < m ? su[c] : sy[c - m]) = s;
-    z.row(c) = row / s;
+    (c < m ? p.su_[c] : p.sy_[c - m]) = s;
+    p.z_.row(c) = row / s;
   }
+  if (factorisation == Factorisation::kCorrelation)
+    p.phi_ = correlation(p.z_, Layout{m, l, max_horizon}, N - 2 * max_horizon + 1);
+  return p;
+}
 
-  MatrixXd phi;
-  Expected<MatrixXd> fac = opt.factorisation == Factorisation::kQr
-                               ? qrFactor(z, lay, j, opt.block_size)
-                               : correlationFactor(z, lay, j, &phi);
-  if (!fac.ok()) return fac.error();
-  const MatrixXd& L = fac.value();
+int SubspaceProblem::arxHorizon() const {
+  if (factorisation_ != Factorisation::kCorrelation) return max_horizon_;
+  const int m = m_, l = l_, w = m + l;
+  const Layout big{m, l, max_horizon_};
+  // Time order, inputs before outputs within a sample: the Cholesky block of y(t) is the
+  // residual of y(t) given everything before it and u(t).
+  const int blocks = std::min(2 * max_horizon_, max_horizon_ + 1);
+  std::vector<Index> idx;
+  for (int a = 0; a < blocks; ++a)
+    for (int c = 0; c < w; ++c) idx.push_back(big.row(a, c));
+  Expected<MatrixXd> f = choleskyFactor(phi_(idx, idx));
+  if (!f.ok()) return max_horizon_;
+  const double j = static_cast<double>(samples() - 2 * max_horizon_ + 1);
+  int best = 1;
+  double best_aic = std::numeric_limits<double>::infinity();
+  for (int p = 1; p < blocks; ++p) {
+    const auto ly = f->block(Index(p) * w + m, Index(p) * w + m, l, l);
+    double logdet = 0;
+    for (int o = 0; o < l; ++o) logdet += 2.0 * std::log(std::max(std::abs(ly(o, o)), 1e-300));
+    const double aic = j * logdet + 2.0 * p * w * l;
+    if (aic < best_aic) {
+      best_aic = aic;
+      best = p;
+    }
+  }
+  return best;
+}
+
+Expected<SubspaceProblem::Projection> SubspaceProblem::project(int i, Weighting weighting) const {
+  const int m = m_, l = l_;
+  if (i < 1 || i > max_horizon_)
+    return makeError(ErrorCode::kInvalidArgument,
+                     "subspace: horizon " + std::to_string(i) + " must be in 1.." +
+                         std::to_string(max_horizon_));
+  const Layout lay{m, l, i};
+  MatrixXd L;
+  if (factorisation_ == Factorisation::kQr) {
+    L = qrFactor(z_, lay, z_.cols() - 2 * i + 1, block_size_);
+  } else {
+    // The horizon-i correlation is the block of the longest horizon's for lags below 2i.
+    const Layout big{m, l, max_horizon_};
+    std::vector<Index> idx;
+    idx.reserve(static_cast<size_t>(lay.size()));
+    for (int a = 0; a < 2 * i; ++a)
+      for (int c = 0; c < m; ++c) idx.push_back(big.row(a, c));
+    for (int a = 0; a < 2 * i; ++a)
+      for (int c = m; c < m + l; ++c) idx.push_back(big.row(a, c));
+    Expected<MatrixXd> f = choleskyFactor(phi_(idx, idx));
+    if (!f.ok()) return f.error();
+    L = std::move(f.value());
+  }
   const Index mi = Index(m) * i, li = Index(l) * i, mi2 = 2 * mi, r = lay.size();
 
   // Persistency of excitation: the 2i-block input Hankel matrix must have full row rank.
+  // Its singular values are the square roots of the eigenvalues of L_uu L_uu^T.
   {
     const MatrixXd luu = L.topLeftCorner(mi2, mi2);
-    Eigen::JacobiSVD<MatrixXd> svd(luu);
-    const VectorXd s = svd.singularValues();
+    Eigen::SelfAdjointEigenSolver<MatrixXd> es(luu * luu.transpose(), Eigen::EigenvaluesOnly);
+    const VectorXd s = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
     Index rank = 0;
-    for (Index k = 0; k < s.size(); ++k) rank += s[k] > 1e-6 * s[0];
+    for (Index k = 0; k < s.size(); ++k) rank += s[k] > 1e-6 * s.maxCoeff();
     if (rank < mi2) {
       return makeError(ErrorCode::kInvalidArgument,
                        "subspace: the input is not persistently exciting of order " +
@@ -314,9 +411,9 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
   cod.setThreshold(1e-10);
   const MatrixXd ob = cod.solve(rfp.transpose()).transpose() * rp;
   MatrixXd wow = ob;
-  if (opt.weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(ob.leftCols(mi2), q1);
+  if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(ob.leftCols(mi2), q1);
   MatrixXd w1i;
-  if (opt.weighting == Weighting::kCva) {
+  if (weighting == Weighting::kCva) {
     MatrixXd wc = rfp * rfp.transpose();
     wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
     w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
@@ -325,55 +422,121 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
   Eigen::BDCSVD<MatrixXd> svd(wow, Eigen::ComputeThinU);
   if (!svd.singularValues().allFinite())
     return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
-  SubspaceResult res;
-  res.singular_values = svd.singularValues();
-  MatrixXd uu = svd.matrixU();
-  if (opt.weighting == Weighting::kCva) uu = w1i * uu;
-  const VectorXd& sv = res.singular_values;
-  if (!(sv[0] > 0.0))
+  Projection out;
+  out.horizon = i;
+  out.weighting = weighting;
+  out.singular_values = svd.singularValues();
+  out.basis = svd.matrixU();
+  if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
+  if (!(out.singular_values[0] > 0.0))
     return makeError(
         ErrorCode::kSingular,
         "subspace: the outputs do not respond to the inputs (all singular values zero)");
+  return out;
+}
 
-  auto modelOfOrder = [&](int n, model::StateSpaceXd& mdl, VectorXd& x0, double* rss,
-                          Stabilisation* stab) -> Error {
-    MatrixXd gamma = uu.leftCols(n) * sv.head(n).cwiseSqrt().asDiagonal();
-    MatrixXd a, c;
-    if (!shiftInvariance(gamma, l, n, a, c))
-      return makeError(
-          ErrorCode::kSingular,
-          "subspace: the observability matrix is rank deficient at order " + std::to_string(n));
-    Stabilisation st;
-    if (opt.stabilise) st = stabiliseDiscrete(a, 3.0 / static_cast<double>(N));
-    if (stab != nullptr) *stab = st;
-    mdl.A = a;
-    mdl.C = c;
-    mdl.ts = ts;
-    return estimateBDx0(mdl, z.topRows(m), z.bottomRows(l), opt.estimate_d, opt.estimate_x0, x0,
-                        rss, opt.block_size);
-  };
+Expected<Eigen::VectorXcd> SubspaceProblem::poles(const Projection& pr, int n) const {
+  if (n < 1 || n >= pr.horizon * l_ || n > pr.singular_values.size())
+    return makeError(ErrorCode::kInvalidArgument,
+                     "subspace: order " + std::to_string(n) + " needs horizon * ny > order (horizon " +
+                         std::to_string(pr.horizon) + ", ny " + std::to_string(l_) + ")");
+  const MatrixXd gamma = pr.basis.leftCols(n) * pr.singular_values.head(n).cwiseSqrt().asDiagonal();
+  MatrixXd a, c;
+  if (!shiftInvariance(gamma, l_, n, a, c))
+    return makeError(ErrorCode::kSingular, "subspace: the observability matrix is rank deficient at order " +
+                                               std::to_string(n));
+  stabiliseDiscrete(a, 3.0 / static_cast<double>(samples()));
+  return Eigen::VectorXcd(Eigen::EigenSolver<MatrixXd>(a, false).eigenvalues());
+}
+
+Expected<SubspaceResult> SubspaceProblem::model(const Projection& pr, int n,
+                                                const ModelOptions& opt) const {
+  const int m = m_, l = l_;
+  if (n < 1 || n >= pr.horizon * l || n > pr.singular_values.size())
+    return makeError(ErrorCode::kInvalidArgument,
+                     "subspace: order " + std::to_string(n) + " needs horizon * ny > order (horizon " +
+                         std::to_string(pr.horizon) + ", ny " + std::to_string(l) + ")");
+  const VectorXd& sv = pr.singular_values;
+  const MatrixXd gamma = pr.basis.leftCols(n) * sv.head(n).cwiseSqrt().asDiagonal();
+  SubspaceResult res;
+  MatrixXd a, c;
+  if (!shiftInvariance(gamma, l, n, a, c))
+    return makeError(ErrorCode::kSingular, "subspace: the observability matrix is rank deficient at order " +
+                                               std::to_string(n));
+  if (opt.stabilise) res.stabilisation = stabiliseDiscrete(a, 3.0 / static_cast<double>(samples()));
+  res.model.A = a;
+  res.model.C = c;
+  res.model.ts = ts_;
+  LinearPartOptions lo;
+  lo.estimate_d = opt.estimate_d;
+  lo.estimate_x0 = opt.estimate_x0;
+  lo.estimate_input_offset = opt.estimate_input_offset;
+  Expected<LinearPart> lp = estimateLinearPart(res.model, z_.topRows(m), z_.bottomRows(l), lo);
+  if (!lp.ok()) return lp.error();
+  const MatrixXd ys = z_.bottomRows(l);
+  const double energy = (ys.colwise() - ys.rowwise().mean()).squaredNorm();
+  res.fit = energy > 0 ? 100.0 * (1.0 - std::sqrt(lp->rss / energy)) : 0.0;
+  res.x0 = lp->x0;
+  res.input_offset = lp->input_offset.cwiseProduct(su_);
+  res.singular_values = sv;
+  res.order = n;
+  // Undo the channel scaling.
+  res.model.B = res.model.B * su_.cwiseInverse().asDiagonal();
+  res.model.C = sy_.asDiagonal() * res.model.C;
+  res.model.D = sy_.asDiagonal() * res.model.D * su_.cwiseInverse().asDiagonal();
+  if (!res.model.A.allFinite() || !res.model.B.allFinite() || !res.model.C.allFinite()) {
+    return makeError(ErrorCode::kSingular,
+                     "subspace: the estimate is not finite (singular problem)");
+  }
+  return res;
+}
+
+Expected<SubspaceResult> subspaceIdentify(const Dataset& d, const SubspaceOptions& options) {
+  if (Error e = validateDataset(d); e.code != ErrorCode::kOk) return e;
+  for (int c = 0; c < d.nu(); ++c) {
+    const double mean = d.u.row(c).mean();
+    if ((d.u.row(c).array() - mean).abs().maxCoeff() <= 1e-12 * std::max(1.0, std::abs(mean))) {
+      return makeError(ErrorCode::kInvalidArgument, "subspace: input '" +
+                                                        d.inputs[static_cast<size_t>(c)].name +
+                                                        "' is constant: not persistently exciting");
+    }
+  }
+  return subspaceIdentify(d.u, d.y, d.ts, options);
+}
+
+Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, double ts,
+                                          const SubspaceOptions& opt) {
+  const int m = static_cast<int>(u.rows());
+  const int l = static_cast<int>(y.rows());
+  const int i = opt.horizon;
+  if (i < 1) return makeError(ErrorCode::kInvalidArgument, "subspace: horizon must be >= 1");
+  const int max_order = opt.order > 0 ? opt.order : opt.max_order;
+  if (max_order < 1 || max_order >= i * l + (opt.order > 0 ? 1 : 0)) {
+    return makeError(ErrorCode::kInvalidArgument, "subspace: order " + std::to_string(max_order) +
+                                                      " needs horizon * ny > order (horizon " +
+                                                      std::to_string(i) + ", ny " +
+                                                      std::to_string(l) + ")");
+  }
+  if (m >= 1 && l >= 1 && u.cols() == y.cols()) {
+    const Index need = minSamplesFor(m, l, max_order, i);
+    if (u.cols() < need) return tooFewSamples(u.cols(), max_order, i, need);
+  }
+  Expected<SubspaceProblem> prob =
+      SubspaceProblem::create(u, y, ts, i, opt.factorisation, opt.block_size);
+  if (!prob.ok()) return prob.error();
+  Expected<SubspaceProblem::Projection> pr = prob->project(i, opt.weighting);
+  if (!pr.ok()) return pr.error();
+  const VectorXd& sv = pr->singular_values;
+  SubspaceProblem::ModelOptions mo;
+  mo.estimate_d = opt.estimate_d;
+  mo.estimate_x0 = opt.estimate_x0;
+  mo.estimate_input_offset = opt.estimate_input_offset;
+  mo.stabilise = opt.stabilise;
 
   int order = opt.order;
+  VectorXd aic, fit_by_order;
   if (order <= 0) {
     const int top = std::min<int>(max_order, static_cast<int>(sv.size()) - 1);
-    res.aic = VectorXd::Constant(top, std::numeric_limits<double>::infinity());
-    res.fit_by_order = VectorXd::Constant(top, std::numeric_limits<double>::quiet_NaN());
-    const double nl = static_cast<double>(N) * l;
-    // Residuals below 1e-10 of the output energy are rounding: exact data would otherwise
-    // reward every extra state.
-    const MatrixXd yc = z.bottomRows(l).colwise() - z.bottomRows(l).rowwise().mean();
-    const double energy = yc.squaredNorm();
-    const double rss_floor = 1e-10 * z.bottomRows(l).squaredNorm();
-    const double penalty = opt.selection == OrderSelection::kAic ? 2.0 : std::log(nl);
-    for (int n = 1; n <= top; ++n) {
-      model::StateSpaceXd mdl;
-      VectorXd x0;
-      double rss = 0;
-      if (modelOfOrder(n, mdl, x0, &rss, nullptr).code != ErrorCode::kOk) continue;
-      const double params = n * (m + l) + (opt.estimate_d ? l * m : 0) + (opt.estimate_x0 ? n : 0);
-      res.aic[n - 1] = nl * std::log(std::max(rss, rss_floor) / nl) + penalty * params;
-      if (energy > 0) res.fit_by_order[n - 1] = 100.0 * (1.0 - std::sqrt(rss / energy));
-    }
     if (opt.selection == OrderSelection::kGap) {
       double best = -1;
       // Singular values below 1e-7 of the largest are rounding (exact data): clamp them so
@@ -387,10 +550,24 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
         }
       }
     } else {
+      aic = VectorXd::Constant(top, std::numeric_limits<double>::infinity());
+      fit_by_order = VectorXd::Constant(top, std::numeric_limits<double>::quiet_NaN());
+      const double nl = static_cast<double>(u.cols()) * l;
+      const double penalty = opt.selection == OrderSelection::kAic ? 2.0 : std::log(nl);
+      for (int n = 1; n <= top; ++n) {
+        Expected<SubspaceResult> r = prob->model(pr.value(), n, mo);
+        if (!r.ok()) continue;
+        // Residuals below 1e-10 of the output energy are rounding: exact data would otherwise
+        // reward every extra state.
+        const double rel = std::max(std::pow(1.0 - r->fit / 100.0, 2), 1e-10);
+        const double params = n * (m + l) + (opt.estimate_d ? l * m : 0) + (opt.estimate_x0 ? n : 0);
+        aic[n - 1] = nl * std::log(rel) + penalty * params;
+        fit_by_order[n - 1] = r->fit;
+      }
       double best = std::numeric_limits<double>::infinity();
       for (int n = 1; n <= top; ++n) {
-        if (res.aic[n - 1] < best) {
-          best = res.aic[n - 1];
+        if (aic[n - 1] < best) {
+          best = aic[n - 1];
           order = n;
         }
       }
@@ -399,27 +576,19 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
       // on N ~ 10^4 samples the criterion can still favour a few extra states for a residual
       // a fraction of a percent smaller. The smallest order whose residual is within 2.5 % of
       // the criterion's choice is taken instead.
-      const double limit = 1.025 * (100.0 - res.fit_by_order[order - 1]);
+      const double limit = 1.025 * (100.0 - fit_by_order[order - 1]);
       for (int n = 1; n < order; ++n) {
-        if (100.0 - res.fit_by_order[n - 1] <= limit) {
+        if (100.0 - fit_by_order[n - 1] <= limit) {
           order = n;
           break;
         }
       }
     }
   }
-  res.order = order;
-  if (Error e = modelOfOrder(order, res.model, res.x0, nullptr, &res.stabilisation);
-      e.code != ErrorCode::kOk)
-    return e;
-  // Undo the channel scaling.
-  res.model.B = res.model.B * su.cwiseInverse().asDiagonal();
-  res.model.C = sy.asDiagonal() * res.model.C;
-  res.model.D = sy.asDiagonal() * res.model.D * su.cwiseInverse().asDiagonal();
-  if (!res.model.A.allFinite() || !res.model.B.allFinite() || !res.model.C.allFinite()) {
-    return makeError(ErrorCode::kSingular,
-                     "subspace: the estimate is not finite (singular problem)");
-  }
+  Expected<SubspaceResult> res = prob->model(pr.value(), order, mo);
+  if (!res.ok()) return res.error();
+  res->aic = aic;
+  res->fit_by_order = fit_by_order;
   return res;
 }
 

@@ -6,16 +6,20 @@
 // Systems", Kluwer 1996 (ch. 4; W1/W2 weightings: N4SID, MOESP as in M. Verhaegen, "Identification
 // of the deterministic part of MIMO state space models given in innovations form from
 // input-output data", Automatica 30(1), 1994, and Larimore's CVA). A and C come from the shift
-// invariance of the extended observability matrix; B, D and x0 by linear least squares on
-// simulated regressors.
+// invariance of the extended observability matrix; B, D, x0 (and a constant input offset) by
+// linear least squares on simulated regressors.
 //
 // Memory grows with N only: the LQ factor is accumulated either from the correlation matrix of
 // the Hankel data, computed by a lag recursion without forming the Hankel matrix (Cho, Xu and
 // Kailath, "Fast recursive identification of state space models via exploitation of displacement
-// structure", Automatica 30(1), 1994), or by block-wise Householder QR updates.
+// structure", Automatica 30(1), 1994), or by block-wise Householder QR updates. The correlation
+// of the longest horizon holds every shorter one, so a SubspaceProblem computes it once for all
+// the horizons, weightings and orders it is asked for.
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
+#include <vector>
 
 #include "core/ident/dataset.hpp"
 #include "core/ident/expected.hpp"
@@ -46,8 +50,10 @@ struct SubspaceOptions {
   OrderSelection selection = OrderSelection::kGap;
   bool estimate_d = false;
   bool estimate_x0 = true;
+  // A constant input offset u0 (the model acts on u - u0) estimated with B, D and x0.
+  bool estimate_input_offset = false;
   Factorisation factorisation = Factorisation::kCorrelation;
-  Eigen::Index block_size = 2048;  // samples per accumulation block
+  Eigen::Index block_size = 2048;  // samples per accumulation block (kQr)
   // Move the poles that have no stable continuous-time equivalent (stabiliseDiscrete) before
   // B, D and x0 are estimated, so that every candidate simulates and converts for PEM.
   bool stabilise = true;
@@ -74,27 +80,99 @@ Stabilisation stabiliseDiscrete(Eigen::MatrixXd& a, double integrator_tol);
 struct SubspaceResult {
   model::StateSpaceXd model;        // discrete, ts = sample time of the data, in the data's units
   Eigen::VectorXd x0;               // initial state of the estimation data (zero if not estimated)
+  Eigen::VectorXd input_offset;     // u0 [input units] (zero if not estimated)
   Eigen::VectorXd singular_values;  // of the weighted projection, largest first
   Eigen::VectorXd aic;              // criterion for order n at [n - 1] (kAic / kBic)
   // Simulation fit [%] of the model of order n at [n - 1] on the estimation data, all outputs
   // together (scaled channels, least-squares x0); NaN where no model came out. Filled when the
-  // order was selected.
+  // order was selected by kAic or kBic.
   Eigen::VectorXd fit_by_order;
   Stabilisation stabilisation;  // what was moved in the chosen model
+  double fit = 0;  // simulation fit [%] of the chosen model, all outputs together
   int order = 0;
 };
 
+// One data set prepared for subspace fits: the channels scaled to unit variance and the
+// correlation of the block Hankel data of the longest horizon, from which every shorter
+// horizon is taken. Then, per horizon and weighting, the singular values of the weighted
+// projection; per order, a model.
+class SubspaceProblem {
+ public:
+  // u is nu x N, y is ny x N (samples are columns), ts [s]. Errors: a NaN, a constant input,
+  // too few samples for max_horizon, a singular correlation.
+  static Expected<SubspaceProblem> create(const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
+                                          double ts, int max_horizon,
+                                          Factorisation factorisation = Factorisation::kCorrelation,
+                                          Eigen::Index block_size = 2048);
+
+  struct Projection {
+    int horizon = 0;
+    Weighting weighting = Weighting::kMoesp;
+    Eigen::MatrixXd basis;            // left singular vectors (CVA: unweighted), l i x l i
+    Eigen::VectorXd singular_values;  // largest first
+  };
+  // Errors: an input not persistently exciting of order 2 horizon, outputs that do not respond.
+  Expected<Projection> project(int horizon, Weighting weighting) const;
+
+  struct ModelOptions {
+    bool estimate_d = false;
+    bool estimate_x0 = true;
+    bool estimate_input_offset = false;
+    bool stabilise = true;
+  };
+  // The model of order n (1 <= n < horizon * ny) from a projection, in the data's units; fit and
+  // stabilisation filled. Errors: a rank-deficient observability matrix, an overflow.
+  Expected<SubspaceResult> model(const Projection& p, int n, const ModelOptions& options) const;
+  // Only the discrete poles of that model (A by shift invariance, stabilised): no pass over the
+  // data.
+  Expected<Eigen::VectorXcd> poles(const Projection& p, int n) const;
+
+  // The past horizon the data support: the order p of the ARX model y(t) = sum_{k=1..p} (A_k
+  // y(t-k) + B_k u(t-k)) + B_0 u(t) + e that minimises Akaike's criterion j ln det(Sigma_p) +
+  // 2 p (nu + ny) ny, p <= max_horizon (MATLAB's N4Horizon does the same). All orders come from
+  // one Cholesky factor of the correlation, in time order (kCorrelation; kQr returns
+  // max_horizon).
+  int arxHorizon() const;
+
+  Eigen::Index samples() const { return z_.cols(); }
+  int maxHorizon() const { return max_horizon_; }
+
+ private:
+  Eigen::MatrixXd z_;  // [u / su; y / sy]
+  Eigen::VectorXd su_, sy_;
+  double ts_ = 0;
+  int m_ = 0, l_ = 0, max_horizon_ = 0;
+  Factorisation factorisation_ = Factorisation::kCorrelation;
+  Eigen::Index block_size_ = 2048;
+  Eigen::MatrixXd phi_;  // correlation of the max_horizon Hankel data (kCorrelation)
+};
+
 // u is nu x N, y is ny x N (samples are columns), ts [s]. Channels are scaled to unit
-// variance internally. Remove offsets first (removeOffsets): the model has no constant term.
-// Errors: too few samples, a constant or not persistently exciting input, a singular problem.
+// variance internally. Remove offsets first or estimate the input offset: the model has no
+// other constant term. Errors: too few samples, a constant or not persistently exciting input,
+// a singular problem.
 Expected<SubspaceResult> subspaceIdentify(const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
                                           double ts, const SubspaceOptions& options = {});
 Expected<SubspaceResult> subspaceIdentify(const Dataset& d, const SubspaceOptions& options = {});
 
-// B, D (optional) and x0 (optional) of a discrete model with given A, C by linear least
-// squares on the data; B, D, x0 are written into `model` / x0. rss: weighted residual sum.
-Error estimateBDx0(model::StateSpaceXd& model, const Eigen::Ref<const Eigen::MatrixXd>& u,
-                   const Eigen::Ref<const Eigen::MatrixXd>& y, bool estimate_d, bool estimate_x0,
-                   Eigen::VectorXd& x0, double* rss = nullptr, Eigen::Index block_size = 2048);
+// What estimateLinearPart estimates besides B (always).
+struct LinearPartOptions {
+  bool estimate_d = false;
+  bool estimate_x0 = true;
+  bool estimate_input_offset = false;
+};
+struct LinearPart {
+  Eigen::VectorXd x0;
+  Eigen::VectorXd input_offset;  // u0 (zero if not estimated)
+  double rss = 0;                // residual sum of squares of the simulation
+};
+// B, D (optional), x0 (optional) and a constant input offset (optional) of a discrete model with
+// given A, C by linear least squares on the data (one pass, memory independent of N); B and D
+// are written into `model`. The offset is estimated as a free state offset b0 (and output
+// offset d0 with D) and returned as the u0 with [B; D] u0 closest to -[b0; d0].
+Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& model,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& u,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& y,
+                                        const LinearPartOptions& options = {});
 
 }  // namespace motorlab::ident

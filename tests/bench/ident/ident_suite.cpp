@@ -52,8 +52,8 @@ int main(int argc, char** argv) {
     std::printf("    order by %s; %s\n", o.result.order_criterion.c_str(),
                 o.result.decimation_reason.c_str());
     for (const auto& r : o.result.orders)
-      std::printf("      order %2d: criterion %12.1f  sv %10.4g  fit %7.2f %%\n", r.order, r.criterion,
-                  r.singular_value, r.fit);
+      std::printf("      order %2d: sv %10.4g  fit %7.2f %% (horizon %d)\n", r.order,
+                  r.singular_value, r.fit, r.horizon);
     for (const auto& r : o.result.candidates)
       std::printf("      %-5s i=%2d order %d: %s\n", motorlab::ident::weightingName(r.weighting),
                   r.horizon, r.order, r.note.c_str());

@@ -47,8 +47,8 @@ TEST(IdentRecovery, PaperModelNoiseFree) {
   EXPECT_EQ(r->subspace.order, 4);
   Expected<Comparison> c = compare(r->discrete(), val.u, val.y);
   ASSERT_TRUE(c.ok()) << c.error().message;
-  std::printf("subspace fit %.5f %.5f  pem fit est %.5f %.5f  val %.5f %.5f iters %d evals %d\n",
-              r->subspace_fit[0], r->subspace_fit[1], r->fit[0], r->fit[1], c->fit[0], c->fit[1],
+  std::printf("subspace fit %.5f  pem fit est %.5f %.5f  val %.5f %.5f iters %d evals %d\n",
+              r->subspace_fit, r->fit[0], r->fit[1], c->fit[0], c->fit[1],
               r->pem.iterations, r->pem.evaluations);
   EXPECT_GE(c->fit[0], 99.9);
   EXPECT_GE(c->fit[1], 99.9);
@@ -136,7 +136,7 @@ TEST(IdentRecovery, ExactIntegratorIsKept) {
   EXPECT_NEAR(poleNearestZero(r->pem.continuous), 0.0, 1e-6);
   EXPECT_GE(heldOutFit(r->discrete(), val).minCoeff(), 99.99);
 
-  // With noise, pinned (integrators = 1): exactly zero; and the kinematic structure.
+  // With noise, pinned (integrators = 1): exactly zero.
   const Dataset noisy = test::simulateDataset(truth, kTs, est.u, Eigen::Vector2d(0.02, 0.02), 23);
   IdentifyOptions io;
   io.pem.integrators = 1;
@@ -145,15 +145,6 @@ TEST(IdentRecovery, ExactIntegratorIsKept) {
   EXPECT_EQ(poleNearestZero(pinned->pem.continuous), 0.0);
   EXPECT_GE(heldOutFit(pinned->discrete(), val).minCoeff(), 99.0);
 
-  io.pem.structure = Structure::kKinematic;
-  Expected<IdentifyResult> kin = identify(noisy, io);
-  ASSERT_TRUE(kin.ok()) << kin.error().message;
-  const model::StateSpaceXd& k = kin->pem.continuous;
-  EXPECT_EQ(poleNearestZero(k), 0.0);
-  // speed output = d/dt position output: C[1] = C[0] A and C[0] B = 0.
-  EXPECT_LT((k.C.row(1) - k.C.row(0) * k.A).norm(), 1e-9 * k.C.row(1).norm());
-  EXPECT_LT(std::abs((k.C.row(0) * k.B)(0, 0)), 1e-12);
-  EXPECT_GE(heldOutFit(kin->discrete(), val).minCoeff(), 99.0);
 }
 
 TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
