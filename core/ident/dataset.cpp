@@ -4,8 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
-#include <sstream>
 
 namespace motorlab::ident {
 namespace {
@@ -130,216 +130,329 @@ Error checkSamplesFor(const Dataset& d, int order, int horizon) {
   return {};
 }
 
-Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options) {
-  Dataset d;
-  std::vector<std::string> units;
-  std::vector<std::string> roles;
-  std::vector<std::string> header;
-  size_t header_line = 0;
-  std::optional<double> header_ts;
-  std::vector<std::vector<double>> cols;
-  std::vector<size_t> row_line;  // source line of each data row, for time errors
+namespace {
 
+// The CSV reader, fed one line at a time (the whole text, or a file in chunks): the header
+// block and the column-name row are parsed as they come, the columns chosen then, and each data
+// row parses only the chosen cells straight into the sample-major storage of u, y and time.
+class CsvReader {
+ public:
+  explicit CsvReader(const CsvOptions& options, size_t size_hint) : opt_(options), hint_(size_hint) {}
+
+  Error line(std::string_view raw, size_t line_no) {
+    std::string_view line = trimView(raw);
+    if (line.empty()) return skipped(line_no);
+    if (line[0] == '#') {
+      if (!header_.empty()) return skipped(line_no);  // comments after the header are ignored
+      return headerLine(line, line_no);
+    }
+    if (header_.empty()) return columnNames(line, line_no);
+    return dataRow(line, line_no);
+  }
+
+  Expected<Dataset> finish() {
+    if (header_.empty()) return makeError(ErrorCode::kParse, "no column-name row found");
+    const size_t n = rows_;
+    if (n < 2)
+      return makeError(ErrorCode::kInvalidArgument,
+                       "too few samples: " + std::to_string(n) + " data rows, need at least 2");
+    d_.time = Eigen::Map<const Eigen::VectorXd>(time_.data(), static_cast<Eigen::Index>(n));
+    std::vector<double>().swap(time_);
+    const std::string& tname = header_[static_cast<size_t>(time_col_)];
+    for (size_t k = 1; k < n; ++k) {
+      if (!(d_.time[k] > d_.time[k - 1])) {
+        return makeError(ErrorCode::kInvalidArgument,
+                         at(lineOf(k), time_col_ + 1, tname) + ": time " + shortNum(d_.time[k]) +
+                             " s is not after the previous " + shortNum(d_.time[k - 1]) +
+                             " s (non-increasing time)");
+      }
+    }
+    const double ts =
+        header_ts_ ? *header_ts_ : (d_.time[n - 1] - d_.time[0]) / static_cast<double>(n - 1);
+    for (size_t k = 1; k < n; ++k) {
+      const double dt = d_.time[k] - d_.time[k - 1];
+      if (std::abs(dt - ts) > opt_.time_tolerance * ts) {
+        return makeError(ErrorCode::kInvalidArgument,
+                         at(lineOf(k), time_col_ + 1, tname) + ": time step " + shortNum(dt) +
+                             " s differs from Ts = " + shortNum(ts) + " s (non-uniform sampling)");
+      }
+    }
+    d_.ts = ts;
+    const auto nu = static_cast<Eigen::Index>(in_cols_.size());
+    const auto ny = static_cast<Eigen::Index>(out_cols_.size());
+    d_.u = Eigen::Map<const Eigen::MatrixXd>(u_.data(), nu, static_cast<Eigen::Index>(n));
+    std::vector<double>().swap(u_);
+    d_.y = Eigen::Map<const Eigen::MatrixXd>(y_.data(), ny, static_cast<Eigen::Index>(n));
+    std::vector<double>().swap(y_);
+    const auto unit = [&](int c) { return units_.empty() ? std::string() : units_[static_cast<size_t>(c)]; };
+    for (int c : in_cols_) d_.inputs.push_back({header_[static_cast<size_t>(c)], unit(c)});
+    for (int c : out_cols_) d_.outputs.push_back({header_[static_cast<size_t>(c)], unit(c)});
+    return std::move(d_);
+  }
+
+ private:
+  static std::string_view trimView(std::string_view s) {
+    size_t b = 0, e = s.size();
+    while (b < e && (s[b] == ' ' || s[b] == '\t' || s[b] == '\r')) ++b;
+    while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\t' || s[e - 1] == '\r')) --e;
+    return s.substr(b, e - b);
+  }
+
+  // A line that is not a data row after the column names: later rows' line numbers shift.
+  Error skipped(size_t line_no) {
+    if (!header_.empty()) marks_.push_back({rows_, line_no + 1});
+    return {};
+  }
+  size_t lineOf(size_t row) const {
+    // The last mark at or before the row: rows after it follow line by line.
+    auto it = std::upper_bound(marks_.begin(), marks_.end(), row,
+                               [](size_t r, const Mark& m) { return r < m.row; });
+    --it;  // marks_[0] is the first data row
+    return it->line + (row - it->row);
+  }
+
+  Error headerLine(std::string_view line, size_t line_no) {
+    const std::string body = trim(line.substr(1));
+    const size_t colon = body.find(':');
+    if (colon == std::string::npos) return {};  // a free comment
+    const std::string key = trim(std::string_view(body).substr(0, colon));
+    const std::string value = trim(std::string_view(body).substr(colon + 1));
+    if (key == "Ts" || key == "ts" || key == "Ts_s") {
+      double v = 0;
+      const auto r = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (r.ec != std::errc() || r.ptr != value.data() + value.size() || !(v > 0) ||
+          !std::isfinite(v)) {
+        return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ": Ts '" + value +
+                                                "' is not a positive number");
+      }
+      header_ts_ = v;
+    } else if (key == "units") {
+      units_ = splitComma(value);
+    } else if (key == "roles") {
+      roles_ = splitComma(value);
+    } else {
+      d_.metadata.emplace_back(key, value);
+    }
+    return {};
+  }
+
+  Error columnNames(std::string_view line, size_t line_no) {
+    header_ = splitComma(line);
+    for (size_t c = 0; c < header_.size(); ++c) {
+      if (header_[c].empty())
+        return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ", column " +
+                                                std::to_string(c + 1) + ": empty column name");
+    }
+    marks_.push_back({0, line_no + 1});
+    if (Error e = resolve(line_no); e.code != ErrorCode::kOk) return e;
+    // Room for the rows the text is likely to hold, from the column-name row's length.
+    const size_t rows = hint_ / std::max<size_t>(line.size() + 1, 8) + 16;
+    time_.reserve(rows);
+    u_.reserve(rows * in_cols_.size());
+    y_.reserve(rows * out_cols_.size());
+    return {};
+  }
+
+  // Which column is time, which the inputs and outputs: from the options, else '# roles:', else
+  // time first, output last, inputs between.
+  Error resolve(size_t header_line) {
+    if (!units_.empty() && units_.size() != header_.size()) {
+      return makeError(ErrorCode::kParse, "'# units:' lists " + std::to_string(units_.size()) +
+                                              " units for " + std::to_string(header_.size()) +
+                                              " columns");
+    }
+    if (!roles_.empty() && roles_.size() != header_.size()) {
+      return makeError(ErrorCode::kParse, "'# roles:' lists " + std::to_string(roles_.size()) +
+                                              " roles for " + std::to_string(header_.size()) +
+                                              " columns");
+    }
+    const auto find = [&](const std::string& name) -> int {
+      for (size_t c = 0; c < header_.size(); ++c) {
+        if (header_[c] == name) return static_cast<int>(c);
+      }
+      return -1;
+    };
+    const auto missing = [&](const char* what, const std::string& name) {
+      return makeError(ErrorCode::kInvalidArgument,
+                       std::string("missing column: ") + what + " '" + name +
+                           "' not in the header (line " + std::to_string(header_line) + ": " +
+                           joined(header_) + ")");
+    };
+    const bool explicit_io = !opt_.input_columns.empty() || !opt_.output_columns.empty();
+    if (explicit_io) {
+      for (const auto& name : opt_.input_columns) {
+        const int c = find(name);
+        if (c < 0) return missing("input", name);
+        in_cols_.push_back(c);
+      }
+      for (const auto& name : opt_.output_columns) {
+        const int c = find(name);
+        if (c < 0) return missing("output", name);
+        out_cols_.push_back(c);
+      }
+    } else if (!roles_.empty()) {
+      for (size_t c = 0; c < roles_.size(); ++c) {
+        if (roles_[c] == "time")
+          time_col_ = static_cast<int>(c);
+        else if (roles_[c] == "input")
+          in_cols_.push_back(static_cast<int>(c));
+        else if (roles_[c] == "output")
+          out_cols_.push_back(static_cast<int>(c));
+        else if (roles_[c] != "ignore")
+          return makeError(ErrorCode::kParse, "'# roles:' column " + std::to_string(c + 1) +
+                                                  ": unknown role '" + roles_[c] +
+                                                  "' (time, input, output, ignore)");
+      }
+    } else if (header_.size() >= 3) {
+      time_col_ = 0;
+      for (size_t c = 1; c + 1 < header_.size(); ++c) in_cols_.push_back(static_cast<int>(c));
+      out_cols_.push_back(static_cast<int>(header_.size() - 1));
+    }
+    if (!opt_.time_column.empty()) {
+      time_col_ = find(opt_.time_column);
+      if (time_col_ < 0) return missing("time", opt_.time_column);
+    } else if (time_col_ < 0 && explicit_io) {
+      time_col_ = 0;
+      if (std::find(in_cols_.begin(), in_cols_.end(), 0) != in_cols_.end() ||
+          std::find(out_cols_.begin(), out_cols_.end(), 0) != out_cols_.end()) {
+        return makeError(ErrorCode::kInvalidArgument,
+                         "no time column: name it in CsvOptions::time_column");
+      }
+    }
+    if (time_col_ < 0)
+      return makeError(ErrorCode::kInvalidArgument,
+                       "no time column (give '# roles:' or CsvOptions::time_column)");
+    if (in_cols_.empty()) return makeError(ErrorCode::kInvalidArgument, "no input column selected");
+    if (out_cols_.empty())
+      return makeError(ErrorCode::kInvalidArgument, "no output column selected");
+    // Where each cell of a row goes: -1 nowhere, else a slot in `cells_`.
+    dest_.assign(header_.size(), -1);
+    dest_[static_cast<size_t>(time_col_)] = 0;
+    int slot = 1;
+    for (int c : in_cols_) dest_[static_cast<size_t>(c)] = slot++;
+    for (int c : out_cols_) dest_[static_cast<size_t>(c)] = slot++;
+    cells_.resize(static_cast<size_t>(slot));
+    return {};
+  }
+
+  Error dataRow(std::string_view line, size_t line_no) {
+    const char* p = line.data();
+    const char* end = p + line.size();
+    size_t c = 0;
+    while (true) {
+      const char* comma = static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
+      const char* stop = comma != nullptr ? comma : end;
+      if (c < dest_.size() && dest_[c] >= 0) {
+        const std::string_view cell = trimView(std::string_view(p, static_cast<size_t>(stop - p)));
+        double v = 0;
+        const auto r = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+        if (cell.empty() || r.ec != std::errc() || r.ptr != cell.data() + cell.size()) {
+          if (r.ec == std::errc::result_out_of_range) {
+            return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) + ": '" +
+                                                        std::string(cell) + "' is out of range");
+          }
+          return makeError(ErrorCode::kParse, at(line_no, c + 1, header_[c]) + ": '" +
+                                                  std::string(cell) + "' is not a number");
+        }
+        if (!std::isfinite(v)) {
+          return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) +
+                                                      ": NaN or inf ('" + std::string(cell) +
+                                                      "') is not allowed");
+        }
+        cells_[static_cast<size_t>(dest_[c])] = v;
+      }
+      ++c;
+      if (comma == nullptr) break;
+      p = comma + 1;
+    }
+    if (c != header_.size()) {
+      return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ": expected " +
+                                              std::to_string(header_.size()) + " columns, found " +
+                                              std::to_string(c));
+    }
+    time_.push_back(cells_[0]);
+    const size_t nu = in_cols_.size();
+    u_.insert(u_.end(), cells_.begin() + 1, cells_.begin() + 1 + static_cast<long>(nu));
+    y_.insert(y_.end(), cells_.begin() + 1 + static_cast<long>(nu), cells_.end());
+    ++rows_;
+    return {};
+  }
+
+  struct Mark {
+    size_t row;   // the first data row after a skipped line (or the first of all)
+    size_t line;  // its line number
+  };
+
+  const CsvOptions& opt_;
+  size_t hint_;
+  Dataset d_;
+  std::vector<std::string> units_, roles_, header_;
+  std::optional<double> header_ts_;
+  int time_col_ = -1;
+  std::vector<int> in_cols_, out_cols_, dest_;
+  std::vector<double> cells_, time_, u_, y_;  // u_, y_ sample-major (Eigen's column-major)
+  size_t rows_ = 0;
+  std::vector<Mark> marks_;
+};
+
+}  // namespace
+
+Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options) {
+  CsvReader reader(options, text.size());
   size_t line_no = 0;
   size_t pos = 0;
   while (pos <= text.size()) {
     size_t eol = text.find('\n', pos);
     if (eol == std::string::npos) eol = text.size();
-    const std::string_view raw(text.data() + pos, eol - pos);
+    if (Error e = reader.line(std::string_view(text.data() + pos, eol - pos), ++line_no);
+        e.code != ErrorCode::kOk)
+      return e;
     pos = eol + 1;
-    ++line_no;
-    const std::string line = trim(raw);
-    if (line.empty()) continue;
-    if (line[0] == '#') {
-      if (!header.empty()) continue;  // comments after the header row are ignored
-      const std::string body = trim(std::string_view(line).substr(1));
-      const size_t colon = body.find(':');
-      if (colon == std::string::npos) continue;  // a free comment
-      const std::string key = trim(std::string_view(body).substr(0, colon));
-      const std::string value = trim(std::string_view(body).substr(colon + 1));
-      if (key == "Ts" || key == "ts" || key == "Ts_s") {
-        double v = 0;
-        const auto r = std::from_chars(value.data(), value.data() + value.size(), v);
-        if (r.ec != std::errc() || r.ptr != value.data() + value.size() || !(v > 0) ||
-            !std::isfinite(v)) {
-          return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ": Ts '" + value +
-                                                  "' is not a positive number");
-        }
-        header_ts = v;
-      } else if (key == "units") {
-        units = splitComma(value);
-      } else if (key == "roles") {
-        roles = splitComma(value);
-      } else {
-        d.metadata.emplace_back(key, value);
-      }
-      continue;
-    }
-    if (header.empty()) {
-      header = splitComma(line);
-      header_line = line_no;
-      for (size_t c = 0; c < header.size(); ++c) {
-        if (header[c].empty())
-          return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ", column " +
-                                                  std::to_string(c + 1) + ": empty column name");
-      }
-      cols.assign(header.size(), {});
-      continue;
-    }
-    const std::vector<std::string> cells = splitComma(line);
-    if (cells.size() != header.size()) {
-      return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ": expected " +
-                                              std::to_string(header.size()) + " columns, found " +
-                                              std::to_string(cells.size()));
-    }
-    for (size_t c = 0; c < cells.size(); ++c) {
-      const std::string& cell = cells[c];
-      double v = 0;
-      const auto r = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-      if (cell.empty() || r.ec != std::errc() || r.ptr != cell.data() + cell.size()) {
-        if (r.ec == std::errc::result_out_of_range) {
-          return makeError(ErrorCode::kNotFinite,
-                           at(line_no, c + 1, header[c]) + ": '" + cell + "' is out of range");
-        }
-        return makeError(ErrorCode::kParse,
-                         at(line_no, c + 1, header[c]) + ": '" + cell + "' is not a number");
-      }
-      if (!std::isfinite(v)) {
-        return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header[c]) + ": NaN or inf ('" +
-                                                    cell + "') is not allowed");
-      }
-      cols[c].push_back(v);
-    }
-    row_line.push_back(line_no);
   }
-  if (header.empty()) return makeError(ErrorCode::kParse, "no column-name row found");
-  if (!units.empty() && units.size() != header.size()) {
-    return makeError(ErrorCode::kParse, "'# units:' lists " + std::to_string(units.size()) +
-                                            " units for " + std::to_string(header.size()) +
-                                            " columns");
-  }
-  if (!roles.empty() && roles.size() != header.size()) {
-    return makeError(ErrorCode::kParse, "'# roles:' lists " + std::to_string(roles.size()) +
-                                            " roles for " + std::to_string(header.size()) +
-                                            " columns");
-  }
-
-  // Resolve columns.
-  auto find = [&](const std::string& name) -> int {
-    for (size_t c = 0; c < header.size(); ++c) {
-      if (header[c] == name) return static_cast<int>(c);
-    }
-    return -1;
-  };
-  int time_col = -1;
-  std::vector<int> in_cols;
-  std::vector<int> out_cols;
-  const bool explicit_io = !options.input_columns.empty() || !options.output_columns.empty();
-  if (explicit_io) {
-    for (const auto& name : options.input_columns) {
-      const int c = find(name);
-      if (c < 0)
-        return makeError(ErrorCode::kInvalidArgument,
-                         "missing column: input '" + name + "' not in the header (line " +
-                             std::to_string(header_line) + ": " + joined(header) + ")");
-      in_cols.push_back(c);
-    }
-    for (const auto& name : options.output_columns) {
-      const int c = find(name);
-      if (c < 0)
-        return makeError(ErrorCode::kInvalidArgument,
-                         "missing column: output '" + name + "' not in the header (line " +
-                             std::to_string(header_line) + ": " + joined(header) + ")");
-      out_cols.push_back(c);
-    }
-  } else if (!roles.empty()) {
-    for (size_t c = 0; c < roles.size(); ++c) {
-      if (roles[c] == "time")
-        time_col = static_cast<int>(c);
-      else if (roles[c] == "input")
-        in_cols.push_back(static_cast<int>(c));
-      else if (roles[c] == "output")
-        out_cols.push_back(static_cast<int>(c));
-      else if (roles[c] != "ignore")
-        return makeError(ErrorCode::kParse, "'# roles:' column " + std::to_string(c + 1) +
-                                                ": unknown role '" + roles[c] +
-                                                "' (time, input, output, ignore)");
-    }
-  } else if (header.size() >= 3) {
-    time_col = 0;
-    for (size_t c = 1; c + 1 < header.size(); ++c) in_cols.push_back(static_cast<int>(c));
-    out_cols.push_back(static_cast<int>(header.size() - 1));
-  }
-  if (!options.time_column.empty()) {
-    time_col = find(options.time_column);
-    if (time_col < 0)
-      return makeError(ErrorCode::kInvalidArgument, "missing column: time '" + options.time_column +
-                                                        "' not in the header (line " +
-                                                        std::to_string(header_line) + ": " +
-                                                        joined(header) + ")");
-  } else if (time_col < 0 && explicit_io) {
-    time_col = 0;
-    if (std::find(in_cols.begin(), in_cols.end(), 0) != in_cols.end() ||
-        std::find(out_cols.begin(), out_cols.end(), 0) != out_cols.end()) {
-      return makeError(ErrorCode::kInvalidArgument,
-                       "no time column: name it in CsvOptions::time_column");
-    }
-  }
-  if (time_col < 0)
-    return makeError(ErrorCode::kInvalidArgument,
-                     "no time column (give '# roles:' or CsvOptions::time_column)");
-  if (in_cols.empty()) return makeError(ErrorCode::kInvalidArgument, "no input column selected");
-  if (out_cols.empty()) return makeError(ErrorCode::kInvalidArgument, "no output column selected");
-
-  const size_t n = cols[0].size();
-  if (n < 2)
-    return makeError(ErrorCode::kInvalidArgument,
-                     "too few samples: " + std::to_string(n) + " data rows, need at least 2");
-
-  d.time = Eigen::Map<const Eigen::VectorXd>(cols[time_col].data(), static_cast<Eigen::Index>(n));
-  // Time: strictly increasing and uniform.
-  for (size_t k = 1; k < n; ++k) {
-    if (!(d.time[k] > d.time[k - 1])) {
-      return makeError(ErrorCode::kInvalidArgument,
-                       at(row_line[k], time_col + 1, header[time_col]) + ": time " +
-                           shortNum(d.time[k]) + " s is not after the previous " +
-                           shortNum(d.time[k - 1]) + " s (non-increasing time)");
-    }
-  }
-  const double ts =
-      header_ts ? *header_ts : (d.time[n - 1] - d.time[0]) / static_cast<double>(n - 1);
-  for (size_t k = 1; k < n; ++k) {
-    const double dt = d.time[k] - d.time[k - 1];
-    if (std::abs(dt - ts) > options.time_tolerance * ts) {
-      return makeError(ErrorCode::kInvalidArgument,
-                       at(row_line[k], time_col + 1, header[time_col]) + ": time step " +
-                           shortNum(dt) + " s differs from Ts = " + shortNum(ts) +
-                           " s (non-uniform sampling)");
-    }
-  }
-  d.ts = ts;
-  auto unit = [&](int c) { return units.empty() ? std::string() : units[c]; };
-  d.u.resize(static_cast<Eigen::Index>(in_cols.size()), static_cast<Eigen::Index>(n));
-  d.y.resize(static_cast<Eigen::Index>(out_cols.size()), static_cast<Eigen::Index>(n));
-  for (size_t i = 0; i < in_cols.size(); ++i) {
-    d.u.row(static_cast<Eigen::Index>(i)) =
-        Eigen::Map<const Eigen::RowVectorXd>(cols[in_cols[i]].data(), static_cast<Eigen::Index>(n));
-    d.inputs.push_back({header[in_cols[i]], unit(in_cols[i])});
-  }
-  for (size_t i = 0; i < out_cols.size(); ++i) {
-    d.y.row(static_cast<Eigen::Index>(i)) = Eigen::Map<const Eigen::RowVectorXd>(
-        cols[out_cols[i]].data(), static_cast<Eigen::Index>(n));
-    d.outputs.push_back({header[out_cols[i]], unit(out_cols[i])});
-  }
-  return d;
+  return reader.finish();
 }
 
 Expected<Dataset> readCsv(const std::string& path, const CsvOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return makeError(ErrorCode::kIo, "cannot open '" + path + "' for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  Expected<Dataset> r = parseCsv(ss.str(), options);
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return makeError(ErrorCode::kIo, "cannot open '" + path + "' for reading");
+  const auto fail = [&](const Error& e) {
+    std::fclose(f);
+    return makeError(e.code, path + ": " + e.message);
+  };
+  size_t size = 0;
+  if (std::fseek(f, 0, SEEK_END) == 0) {
+    const long end = std::ftell(f);
+    size = end > 0 ? static_cast<size_t>(end) : 0;
+    std::rewind(f);
+  }
+  CsvReader reader(options, size);
+  // Chunks of 1 MiB; a line cut by a chunk's end is carried into the next.
+  constexpr size_t kChunk = size_t(1) << 20;
+  std::vector<char> buf(kChunk);
+  size_t kept = 0;  // bytes of an unfinished line at the front of buf
+  size_t line_no = 0;
+  while (true) {
+    if (kept == buf.size()) buf.resize(buf.size() * 2);  // a line longer than the buffer
+    const size_t got = std::fread(buf.data() + kept, 1, buf.size() - kept, f);
+    if (got == 0 && std::ferror(f)) return fail(makeError(ErrorCode::kIo, "read error"));
+    const size_t have = kept + got;
+    const bool last = got == 0;
+    size_t pos = 0;
+    while (pos < have) {
+      const char* nl = static_cast<const char*>(std::memchr(buf.data() + pos, '\n', have - pos));
+      if (nl == nullptr && !last) break;
+      const size_t eol = nl != nullptr ? static_cast<size_t>(nl - buf.data()) : have;
+      if (Error e = reader.line(std::string_view(buf.data() + pos, eol - pos), ++line_no);
+          e.code != ErrorCode::kOk)
+        return fail(e);
+      pos = eol + 1;
+    }
+    if (last) break;
+    kept = have - std::min(pos, have);
+    std::memmove(buf.data(), buf.data() + std::min(pos, have), kept);
+  }
+  std::fclose(f);
+  Expected<Dataset> r = reader.finish();
   if (!r.ok()) return makeError(r.error().code, path + ": " + r.error().message);
   return r;
 }
