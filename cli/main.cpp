@@ -124,8 +124,8 @@ const std::vector<Command>& commands() {
         join({{OptionSpec::text("data", "FILE", "the estimation recording (.csv)").needed(),
                OptionSpec::text("out", "FILE", "the model file to write (.json)").needed(),
                OptionSpec::integer("order", "N", "", "4", 1, 10,
-                                   "model order; auto: selected by BIC, checked against the "
-                                   "singular-value gap after refinement")
+                                   "model order; auto: an extra state must raise a fit by more "
+                                   "than half a point (subspace models, then refined ones)")
                    .orWord("auto", 0),
                OptionSpec::number("smooth", "HZ", "Hz", "0", 0, 1e6,
                                   "zero-phase low-pass on input and outputs alike, below the "
@@ -270,12 +270,15 @@ void referenceSettings(const ParsedOptions& o, proto::SetReference& ref, double&
   duration = o.number("duration");
 }
 
-Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d) {
+// The model file's discrete model, and the file itself for its other terms (input offset).
+Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d,
+                       motorlab::ident::ModelFile* file = nullptr) {
   const auto model = motorlab::ident::readModelJson(path.toStdString());
   if (!model.ok()) return Step::fail(kDataError, QString::fromStdString(model.error().message));
   const auto discrete = model.value().discrete();
   if (!discrete.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(path, QString::fromStdString(discrete.error().message)));
   d = discrete.value();
+  if (file != nullptr) *file = model.value();
   return {};
 }
 
@@ -312,9 +315,10 @@ int cmdSimulate(const ParsedOptions& o) {
   if (!mpcSettings(o, m, error)) return usage(error, "simulate");
   referenceSettings(o, ref, duration);
   motorlab::model::StateSpaceXd d;
-  if (Step s = loadDiscreteModel(o.text("model"), d); !s.ok()) return fail(s);
+  motorlab::ident::ModelFile file;
+  if (Step s = loadDiscreteModel(o.text("model"), d, &file); !s.ok()) return fail(s);
   QJsonObject metrics;
-  if (Step s = simulateOnModel(d, m, ref, duration, metrics); !s.ok()) return fail(s);
+  if (Step s = simulateOnModel(d, m, ref, duration, metrics, file.input_offset); !s.ok()) return fail(s);
   QStringList text;
   for (auto it = metrics.begin(); it != metrics.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
   emitResult(metrics, text.join("\n"));
@@ -406,7 +410,10 @@ int cmdTrack(const ParsedOptions& o) {
   TrackPlan plan;
   if (!mpcSettings(o, plan.mpc, error)) return usage(error, "track");
   referenceSettings(o, plan.reference, plan.duration);
-  if (Step s = loadDiscreteModel(o.text("model"), plan.model); !s.ok()) return fail(s);
+  motorlab::ident::ModelFile file;
+  if (Step s = loadDiscreteModel(o.text("model"), plan.model, &file); !s.ok()) return fail(s);
+  const QStringList limits = deviceModelLimits(file);
+  for (const QString& w : limits) std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));
   const QString out = o.text("out");
   if (QFileInfo::exists(out)) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
   plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman : proto::EstimatorKind::kSensorless;
@@ -414,9 +421,10 @@ int cmdTrack(const ParsedOptions& o) {
   if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);
-  const QJsonObject m = trackingMetrics(samples, plan.reference, plan.model.ts);
+  QJsonObject m = trackingMetrics(samples, plan.reference, plan.model.ts);
   QStringList text;
   for (auto it = m.begin(); it != m.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
+  if (!limits.isEmpty()) m["warnings"] = QJsonArray::fromStringList(limits);
   emitResult(m, text.join("\n"));
   return kOk;
 }

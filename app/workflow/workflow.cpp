@@ -141,17 +141,11 @@ Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const 
 
 void removeOffsets(IdentifySettings::Offsets offsets, ident::Dataset* estimation,
                    ident::Dataset* validation) {
-  if (offsets == IdentifySettings::Offsets::kInputMean && estimation != nullptr &&
-      estimation->size() > 0) {
-    const Eigen::VectorXd mean = estimation->u.rowwise().mean();
-    estimation->u.colwise() -= mean;
-    if (validation != nullptr && validation->nu() == mean.size()) validation->u.colwise() -= mean;
-  } else if (offsets == IdentifySettings::Offsets::kInitialOutputs) {
-    for (ident::Dataset* ds : {estimation, validation}) {
-      if (ds == nullptr || ds->size() == 0) continue;
-      const Eigen::VectorXd first = ds->y.col(0);
-      ds->y.colwise() -= first;
-    }
+  if (offsets != IdentifySettings::Offsets::kInitialOutputs) return;
+  for (ident::Dataset* ds : {estimation, validation}) {
+    if (ds == nullptr || ds->size() == 0) continue;
+    const Eigen::VectorXd first = ds->y.col(0);
+    ds->y.colwise() -= first;
   }
 }
 
@@ -214,7 +208,7 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
     return usage(QStringLiteral("smoothing: %1 Hz must be within 0 (off) and the data's Nyquist "
                                 "frequency %2 Hz").arg(s.smoothHz).arg(nyquist));
 
-  // --- Preprocessing: offsets from both runs alike, smoothing of the fitted data only ---------
+  // --- Preprocessing: output offsets from both runs alike, smoothing of the fitted data only --
   report(0.02, QStringLiteral("preprocessing"));
   ident::Dataset est = estimation;
   ident::Dataset val = validation;
@@ -233,6 +227,7 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
   if (s.horizon > 0) opt.horizons = {s.horizon};
   if (s.weighting >= 0) opt.weightings = {static_cast<ident::Weighting>(s.weighting)};
   opt.refine = s.refine;
+  opt.estimate_input_offset = s.offsets == IdentifySettings::Offsets::kEstimated;
   opt.pem.max_iterations = std::max(1, s.maxIterations);
   opt.pem.integrators = s.pinIntegrator ? 1 : 0;
   opt.auto_integrators = s.autoIntegrator;
@@ -264,13 +259,13 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
   m.continuous = res.continuous;
   if (res.pem.continuous.nx() > 0) {
     m.x0 = res.pem.x0;
-    // A predictor gain belongs to the Ts it was fitted at.
-    if (res.decimation == 1) m.K = res.pem.K;
+    m.K = res.pem.K;  // fitted at the recorded Ts
   } else {
     m.x0 = res.subspace.x0;
   }
   m.ts = estimation.ts;
-  if (s.offsets == IdentifySettings::Offsets::kInputMean) m.input_offset = estimation.u.rowwise().mean();
+  if (res.input_offset.size() > 0 && res.input_offset.cwiseAbs().maxCoeff() > 0)
+    m.input_offset = res.input_offset;
   m.inputs = estimation.inputs;
   m.outputs = estimation.outputs;
   QString method = QStringLiteral("subspace (%1, horizon %2)")
@@ -281,20 +276,18 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
   method += QStringLiteral(", order %1 (%2)").arg(res.continuous.nx()).arg(s.order > 0 ? QStringLiteral("fixed") : text(res.order_criterion));
   if (s.smoothHz > 0) method += QStringLiteral(", inputs and outputs low-passed at %1 Hz").arg(s.smoothHz);
   if (res.decimation > 1)
-    method += QStringLiteral(", decimated by %1 (fitted at Ts %2 s)").arg(res.decimation).arg(estimation.ts * res.decimation);
-  if (s.offsets == IdentifySettings::Offsets::kInputMean) method += QStringLiteral(", input mean removed");
+    method += QStringLiteral(", start on the data decimated by %1 (Ts %2 s)").arg(res.decimation).arg(estimation.ts * res.decimation);
+  if (m.input_offset.size() > 0) {
+    QStringList values;
+    for (Eigen::Index j = 0; j < m.input_offset.size(); ++j) values << QString::number(m.input_offset[j], 'g', 4);
+    method += QStringLiteral(", input offset %1 estimated").arg(values.join(QStringLiteral(", ")));
+  }
   if (s.offsets == IdentifySettings::Offsets::kInitialOutputs) method += QStringLiteral(", outputs started at 0");
   m.method = method.toStdString();
   m.dataset = estimation.metadata;
 
   // --- Judged on the unfiltered data at the recorded rate -------------------------------------
   report(0.96, QStringLiteral("validating"));
-  // The model subtracts its input offset itself: judge it on the data with only the output
-  // offsets removed, as validate and the device see them.
-  if (m.input_offset.size() > 0) {
-    est.u = estimation.u;
-    if (haveValidation) val.u = validation.u;
-  }
   auto ce = compareModel(m, est);
   if (!ce.ok())
     return fail(QStringLiteral("simulating the model on the estimation data: %1").arg(text(ce.error().message)));
@@ -345,14 +338,17 @@ QStringList describeIdentification(const IdentifyOutcome& o) {
   lines << QStringLiteral("order %1 by %2").arg(n).arg(text(r.order_criterion));
   for (const ident::OrderReport& q : r.orders) {
     if (std::abs(q.order - n) > 1) continue;  // the chosen order and its neighbours
-    lines << QStringLiteral("  order %1%2: BIC %3, singular value %4, subspace simulation fit %5 %")
+    lines << QStringLiteral("  order %1%2: singular value %3, subspace simulation fit %4 % (horizon %5)%6")
                  .arg(q.order).arg(q.order == n ? QStringLiteral(" (chosen)") : QString())
-                 .arg(q.criterion, 0, 'f', 1).arg(q.singular_value, 0, 'g', 4).arg(q.fit, 0, 'f', 2);
+                 .arg(q.singular_value, 0, 'g', 4).arg(q.fit, 0, 'f', 2).arg(q.horizon)
+                 .arg(std::isnan(q.refined_fit) ? QString() : QStringLiteral(", refined %1 %").arg(q.refined_fit, 0, 'f', 2));
   }
-  lines << QStringLiteral("decimation %1: %2").arg(r.decimation).arg(text(r.decimation_reason.empty() ? std::string("as requested") : r.decimation_reason));
+  lines << QStringLiteral("decimation %1: %2").arg(r.decimation).arg(text(r.decimation_reason));
   for (const ident::CandidateReport& c : r.candidates) {
-    lines << QStringLiteral("candidate %1 horizon %2 order %3: %4")
-                 .arg(QString::fromLatin1(ident::weightingName(c.weighting))).arg(c.horizon).arg(c.order)
+    lines << QStringLiteral("candidate %1 horizon %2%3 order %4: %5")
+                 .arg(QString::fromLatin1(ident::weightingName(c.weighting))).arg(c.horizon)
+                 .arg(c.decimation > 1 ? QStringLiteral(" at 1/%1 of the rate").arg(c.decimation) : QString())
+                 .arg(c.order)
                  .arg(c.note.empty() ? QStringLiteral("usable, fit %1 %").arg(c.fit, 0, 'f', 2) : text(c.note));
   }
   for (const std::string& note : r.notes) lines << text(note);
@@ -399,8 +395,24 @@ Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& sett
   return {};
 }
 
+QStringList deviceModelLimits(const ident::ModelFile& model) {
+  QStringList out;
+  if (model.input_offset.size() > 0 && model.input_offset.cwiseAbs().maxCoeff() > 0) {
+    QStringList values;
+    for (Eigen::Index j = 0; j < model.input_offset.size(); ++j) {
+      const std::string unit = j < static_cast<Eigen::Index>(model.inputs.size()) ? model.inputs[static_cast<std::size_t>(j)].unit : std::string();
+      values << QStringLiteral("%1 %2").arg(model.input_offset[j], 0, 'g', 4).arg(text(unit)).trimmed();
+    }
+    out << QStringLiteral("the device does not apply the model's input offset (%1): SET_MODEL carries no offset yet, so "
+                          "its estimators run the model on the raw duty and the sensorless estimate drifts by the offset's response")
+               .arg(values.join(QStringLiteral(", ")));
+  }
+  return out;
+}
+
 Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& settings,
-                     const protocol::SetReference& reference, double duration, QJsonObject& metrics) {
+                     const protocol::SetReference& reference, double duration, QJsonObject& metrics,
+                     const Eigen::VectorXd& inputOffset) {
   if (!fitsHostMpc(d)) return Step::fail(kDataError, QStringLiteral("the model exceeds the MPC's maxima"));
   signal::ReferenceSpec<double> r;
   r.kind = reference.kind == protocol::ReferenceKind::kSine ? signal::ReferenceKind::kSine : signal::ReferenceKind::kStep;
@@ -409,6 +421,7 @@ Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& setti
   mpc::ClosedLoopOptions opt;
   opt.duration = duration;
   opt.preview = (settings.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
+  opt.input_offset = inputOffset;
   mpc::ClosedLoopTrace trace;
   if (const Status s = mpc::simulateClosedLoop(d, protocol::mpcConfigFrom<mpc::HostMpc::Config>(settings, d.ny()), r, opt, trace); !s.ok()) {
     return Step::fail(kUsage, QString::fromLatin1(s.message));
@@ -547,8 +560,8 @@ std::vector<double> row(const Eigen::MatrixXd& m, Eigen::Index r) {
 // The paper's Figs 2-4 and 6-8 (Fig. 5 is the block diagram) and the encoder-feedback
 // comparison the paper has no figure for.
 Step replicationFigures(const QString& estimationCsv, const QString& validationCsv,
-                        const model::StateSpaceXd& discrete, double smoothHz, const Runs& runs,
-                        std::vector<FigureData>& figures) {
+                        const ident::ModelFile& model, const model::StateSpaceXd& discrete,
+                        double smoothHz, const Runs& runs, std::vector<FigureData>& figures) {
   const auto est = ident::readCsv(estimationCsv.toStdString());
   if (!est.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(estimationCsv, QString::fromStdString(est.error().message)));
   const auto val = ident::readCsv(validationCsv.toStdString());
@@ -556,7 +569,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
   const ident::Dataset& e = est.value();
   const ident::Dataset& v = val.value();
   if (e.u.rows() < 1 || v.y.rows() < 2) return Step::fail(kDataError, QStringLiteral("the experiments need a duty input and position and speed outputs"));
-  const auto cmp = ident::compare(discrete, v.u, v.y);
+  const auto cmp = compareModel(model, v);
   if (!cmp.ok()) return Step::fail(kDataError, QString::fromStdString(cmp.error().message));
   ident::Dataset smooth = v;
   if (const ident::Error err = ident::lowpassDataset(smooth, 2, smoothHz); err.code != ErrorCode::kOk) {
@@ -642,7 +655,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
 
 // What the MPC reaches on its own identified model (no friction, no noise, no estimation
 // error): the floor the device runs cannot beat under the same settings.
-Step modelOnlyEvidence(const model::StateSpaceXd& discrete, QJsonObject& out) {
+Step modelOnlyEvidence(const model::StateSpaceXd& discrete, const Eigen::VectorXd& inputOffset, QJsonObject& out) {
   protocol::SetReference step;
   protocol::SetReference sine;
   sine.kind = protocol::ReferenceKind::kSine;
@@ -652,9 +665,9 @@ Step modelOnlyEvidence(const model::StateSpaceXd& discrete, QJsonObject& out) {
   protocol::SetMpc preview;
   preview.flags = protocol::SetMpc::kFlagReferencePreview;
   QJsonObject m;
-  if (Step s = simulateOnModel(discrete, table1, step, 15, m); !s.ok()) return s;
+  if (Step s = simulateOnModel(discrete, table1, step, 15, m, inputOffset); !s.ok()) return s;
   out["step_table1"] = m;
-  if (Step s = simulateOnModel(discrete, preview, sine, 30, m); !s.ok()) return s;
+  if (Step s = simulateOnModel(discrete, preview, sine, 30, m, inputOffset); !s.ok()) return s;
   out["sine_preview_table1"] = m;
   // Table 1 against neighbouring tunings: which settings could meet the 10 % overshoot and
   // 0.02 m sine targets even with a perfect model.
@@ -670,9 +683,9 @@ Step modelOnlyEvidence(const model::StateSpaceXd& discrete, QJsonObject& out) {
     tuned.nc = static_cast<std::uint8_t>(t.nc);
     tuned.rWeight = static_cast<float>(t.r);
     QJsonObject st, si;
-    if (Step s = simulateOnModel(discrete, tuned, step, 15, st); !s.ok()) return s;
+    if (Step s = simulateOnModel(discrete, tuned, step, 15, st, inputOffset); !s.ok()) return s;
     tuned.flags = protocol::SetMpc::kFlagReferencePreview;
-    if (Step s = simulateOnModel(discrete, tuned, sine, 30, si); !s.ok()) return s;
+    if (Step s = simulateOnModel(discrete, tuned, sine, 30, si, inputOffset); !s.ok()) return s;
     tunings.append(QJsonObject{{"Np", t.np}, {"Nc", t.nc}, {"R", t.r}, {"step_overshoot_percent", st["overshoot_percent"]},
                                {"step_rise_time_s", st["rise_time_s"]}, {"step_settling_time_s", st["settling_time_s"]},
                                {"step_peak_duty_percent", st["peak_duty_percent"]}, {"sine_preview_rms_error_m", si["rms_error_m"]}});
@@ -724,7 +737,6 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   identifySettings.smoothHz = 8.0;
   identifySettings.decimation = 1;
   identifySettings.offsets = IdentifySettings::Offsets::kNone;
-  identifySettings.autoIntegrator = false;  // as the replication was measured (BENCHMARKS.md)
   ident::ModelFile model;
   if (Step s = identifyModel(estimation, identifySettings, model, progress); !s.ok()) return s;
   Eigen::VectorXd fit;
@@ -749,7 +761,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     for (const double seconds : {10.0, 20.0, 30.0, 60.0}) {
       const auto n = static_cast<Eigen::Index>(std::lround(seconds / discrete.value().ts));
       if (n > val.value().u.cols()) break;
-      const auto c = ident::compare(discrete.value(), val.value().u.leftCols(n), val.value().y.leftCols(n));
+      auto head = ident::trim(val.value(), 0, n);
+      if (!head.ok()) break;
+      const auto c = compareModel(model, head.value());
       if (!c.ok()) break;
       byLength.append(QJsonObject{{"seconds", seconds}, {"fit_percent", toJson(c.value().fit)}});
     }
@@ -811,13 +825,13 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
 
   // 4. The MPC on its own model: the floor for the device runs under the same settings.
   QJsonObject evidence;
-  if (Step s = modelOnlyEvidence(discrete.value(), evidence); !s.ok()) return s;
+  if (Step s = modelOnlyEvidence(discrete.value(), model.input_offset, evidence); !s.ok()) return s;
   metrics["model_only"] = evidence;
 
   // 5. The figures: data beside each, PNGs when a renderer is given.
   if (progress) progress("replicate: figures");
   std::vector<FigureData> figures;
-  if (Step s = replicationFigures(estimation, validation, discrete.value(), identifySettings.smoothHz, runs, figures); !s.ok()) return s;
+  if (Step s = replicationFigures(estimation, validation, model, discrete.value(), identifySettings.smoothHz, runs, figures); !s.ok()) return s;
   QJsonArray figureList;
   for (const FigureData& f : figures) {
     const QString csv = QStringLiteral("figures/%1.csv").arg(f.name);

@@ -51,33 +51,38 @@ Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const 
 // Identification settings, one set for the CLI and the GUI (the Identify page is a view of
 // these). The defaults are what `motorlab-cli identify` does with no options.
 struct IdentifySettings {
-  int order = 4;  // the paper's; 0: selected (BIC, checked against the singular-value gap after refinement)
+  // The paper's; 0: selected (an extra state must raise a fit by more than half a point, on
+  // the subspace models and then on the refined ones: ident::IdentifyOptions::parsimony).
+  int order = 4;
   // Zero-phase 2nd-order Butterworth low-pass [Hz] on the inputs and outputs alike before the
   // fit; 0 = off. It must lie below the data's Nyquist frequency.
   double smoothHz = 0.0;
-  // The model has no constant term. kInputMean (default): the estimation run's mean input (a
-  // friction or gravity offset) is subtracted from both runs and kept in the model
-  // (ModelFile::input_offset, which validate subtracts too); kInitialOutputs: each run's outputs
-  // start at 0.
-  enum class Offsets { kNone, kInputMean, kInitialOutputs } offsets = Offsets::kInputMean;
-  int decimation = 0;  // anti-alias decimation: 0 = chosen from a first fit, 1 = none, q >= 2
-  int horizon = 0;     // subspace block rows; 0 = try 15, 10, 20 and keep the best
-  int weighting = -1;  // an ident::Weighting; -1 = try MOESP, CVA, N4SID and keep the best
+  // The model has no other constant term. kEstimated (default): a constant input offset u0 (the
+  // model acts on u - u0: a friction or gravity force) is estimated with the dynamics when the
+  // data show one (it must raise the start's fit by 5 points) and kept in the model
+  // (ModelFile::input_offset), which every use of the model subtracts; kInitialOutputs: each
+  // run's outputs start at 0; kNone: the data as recorded, no offset term.
+  enum class Offsets { kNone, kEstimated, kInitialOutputs } offsets = Offsets::kEstimated;
+  // Anti-alias decimation of the subspace start: 0 = chosen from a first fit, 1 = none, q >= 2.
+  // The refinement always runs at the recorded rate.
+  int decimation = 0;
+  int horizon = 0;     // subspace block rows; 0 = try 10, 20, 40 and keep the best
+  int weighting = -1;  // an ident::Weighting; -1 = try MOESP and CVA and keep the best
   bool refine = true;  // prediction-error refinement after the subspace start
   bool pinIntegrator = false;  // keep the pole nearest s = 0 an exact integrator
-  // Pin an integrator when the subspace start shows one (a pole it cannot tell from z = 1).
+  // Pin an integrator when the subspace start shows one (a real pole with |s| T < 0.1).
   bool autoIntegrator = true;
   int maxIterations = 40;
 };
 
 // One identification: the model and everything that was decided on the way. The fits are
-// computed on the data with offsets removed but unfiltered, at the recorded rate, and the model
-// is continuous with the recorded Ts: a model fitted on decimated data runs at any control
-// period (ModelFile::discrete, or c2d at the device's Ts).
+// computed on the unfiltered data at the recorded rate (outputs started at 0 with
+// kInitialOutputs), through the model's input offset, and the model is continuous with the
+// recorded Ts: it runs at any control period (ModelFile::discrete, or c2d at the device's Ts).
 struct IdentifyOutcome {
   ident::ModelFile model;       // fits filled in
   ident::IdentifyResult fit;    // candidates, orders, decimation, notes
-  ident::Dataset estimationData;  // offsets removed, unfiltered
+  ident::Dataset estimationData;  // as fitted (outputs started at 0 with kInitialOutputs)
   ident::Comparison estimation;
   ident::Dataset validationData;  // size() == 0: none
   ident::Comparison validation;
@@ -87,11 +92,12 @@ struct IdentifyOutcome {
 // (fraction 0..1, what is being done); called from the fitting thread.
 using FitProgress = std::function<void(double, const QString&)>;
 
-// Removes the offsets of IdentifySettings::Offsets from the estimation data and, alike, from the
-// validation data (either may be null; the input mean needs the estimation data).
+// Starts each run's outputs at 0 for IdentifySettings::Offsets::kInitialOutputs (either may be
+// null); the other settings leave the data as recorded.
 void removeOffsets(IdentifySettings::Offsets offsets, ident::Dataset* estimation,
                    ident::Dataset* validation);
-// Simulation of a model on data from its best initial state: the comparison, or the reason.
+// Simulation of a model on data from its best initial state, through its input offset: the
+// comparison, or the reason.
 ident::Expected<ident::Comparison> compareModel(const ident::ModelFile& model,
                                                 const ident::Dataset& data);
 
@@ -115,12 +121,22 @@ Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorX
 
 // The MPC of the given settings on a discrete model: the gains and the constraint count (the
 // controller file's content; estimator and model are the caller's), or the controller's own
-// error naming the parameter.
+// error naming the parameter. A model's input offset does not enter the design: the MPC works
+// on Delta u and [Delta x; y], from which a constant offset cancels; it enters the estimator
+// (simulateOnModel, and the device: deviceModelLimits).
 Step designController(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
                       ControllerFile& out);
-// Closed loop of that MPC on the linear model itself (a design preview), with its metrics.
+// Closed loop of that MPC on the linear model itself (a design preview), with its metrics: the
+// model and its sensorless estimate act on u - inputOffset (ModelFile::input_offset; empty =
+// none), so peak_duty_percent includes the duty that holds the offset.
 Step simulateOnModel(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
-                     const protocol::SetReference& reference, double duration, QJsonObject& metrics);
+                     const protocol::SetReference& reference, double duration, QJsonObject& metrics,
+                     const Eigen::VectorXd& inputOffset = {});
+// What a device cannot apply of a model yet, one sentence each (empty: all of it). Today the
+// input offset: SET_MODEL (protocol v1) carries A, B, C and Ts only, so the device's estimators
+// run the model on the raw duty and a sensorless estimate drifts by the offset's response.
+// Every upload (Control page, track, replicate) and the rig preview report these.
+QStringList deviceModelLimits(const ident::ModelFile& model);
 
 // Closed loop on the device; the recording and its samples.
 Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,

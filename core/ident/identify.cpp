@@ -354,8 +354,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   }
 
   // The input offset, kept only when the data show one: it must raise the start's simulation
-  // fit by at least half a point (the simulated rig's symmetric friction gains 0.2 from it, a
-  // real axis with a gravity or friction force tens of points).
+  // fit by at least 5 points. On the simulated rig (symmetric friction, no offset) the offset an
+  // uneven excitation suggests raised it by 0.001 to 2.2 points over 24 runs and cost up to 4
+  // points of validation fit; on EMPS (a real force offset) it raised it by 32 to 47 points.
   bool offset = opt.estimate_input_offset;
   if (offset) {
     SubspaceProblem::ModelOptions none = mo;
@@ -374,11 +375,11 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     const double gain = plain.ok() ? start.model.fit - plain->fit : kInf;
     std::string values;
     for (Eigen::Index j = 0; j < m; ++j) values += (j ? ", " : "") + num(start.model.input_offset[j], 3);
-    if (gain < 0.5) {
+    if (gain < 5.0) {
       offset = false;
       mo.estimate_input_offset = false;
       best.notes.push_back("no input offset: estimated with the start (" + values +
-                           "), it raises its fit by " + num(gain, 2) + " points only (< 0.5)");
+                           "), it raises its fit by " + num(gain, 2) + " points only (< 5)");
       start = startAt(order);
     } else {
       best.notes.push_back("input offset estimated with the dynamics: it raises the start's fit by " +

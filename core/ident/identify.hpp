@@ -47,7 +47,7 @@ struct IdentifyOptions {
   bool auto_integrators = true;
   // The model acts on u - u0 with a constant input offset u0 estimated with the dynamics (a
   // friction or gravity force) when the data show one: it must raise the subspace start's
-  // simulation fit by at least half a point, else u0 = 0. pem.estimate_input_offset follows.
+  // simulation fit by at least 5 points, else u0 = 0. pem.estimate_input_offset follows.
   bool estimate_input_offset = false;
   PemOptions pem;
 };

@@ -19,8 +19,10 @@ struct ModelFile {
   double ts = 0.0;                 // sample time of the discrete form [s]
   Eigen::MatrixXd K;               // discrete predictor gain nx x ny (empty: none)
   Eigen::VectorXd x0;              // initial state of the estimation data (may be empty)
-  // The model acts on u - input_offset (the estimation run's mean input when it was removed:
-  // a friction or gravity force); empty = 0. JSON key "input_offset", optional.
+  // The model acts on u - input_offset (a constant offset estimated with the dynamics: a
+  // friction or gravity force); empty = 0. JSON key "input_offset", optional. Every use of the
+  // model applies it: validation and the design previews on the host; the device cannot yet
+  // (app::workflow::deviceModelLimits says so wherever a model is sent).
   Eigen::VectorXd input_offset;
   std::vector<Channel> inputs;
   std::vector<Channel> outputs;

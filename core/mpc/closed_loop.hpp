@@ -16,6 +16,10 @@ struct ClosedLoopOptions {
   bool preview = false;    // feed r(k+1..k+Np) instead of holding r(k)
   // The plant the controller acts on; empty A = the design model itself.
   model::StateSpaceXd plant;
+  // The model's constant input offset u0 (ident::ModelFile::input_offset): the plant and the
+  // sensorless estimator both act on u - u0, as the device applies it; empty = none. The
+  // controller is offset-free by construction (Delta u form) and needs no change.
+  Eigen::VectorXd input_offset;
 };
 
 struct ClosedLoopTrace {

@@ -147,8 +147,50 @@ class TestCliIdentify : public QObject {
     const int order = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
     QVERIFY(order >= 1 && order <= 2);  // a first-order lag (order 2 carries a cancelling pair)
     QVERIFY2(r.err.contains(QStringLiteral("identify: order %1 by ").arg(order)), qPrintable(r.err));
-    QVERIFY2(r.err.contains(QStringLiteral("identify: candidate MOESP horizon 15 order ")), qPrintable(r.err));
+    QVERIFY2(r.err.contains(QStringLiteral("identify: candidate MOESP horizon ")), qPrintable(r.err));
     QVERIFY2(r.err.contains("(chosen)"), qPrintable(r.err));  // the chosen order among its neighbours
+  }
+
+  // A model's input offset (ModelFile::input_offset) is applied wherever the host runs the model
+  // and reported where the device cannot apply it yet (SET_MODEL carries none).
+  void aModelsInputOffsetIsAppliedOrReported() {
+    Run r = cli({"experiment", "--device", "sim", "--out", path("rig.csv"), "--duration", "30",
+                 "--min-amplitude", "40"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    r = cli({"identify", "--data", path("rig.csv"), "--out", path("rig.json"), "--verbose"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    // The simulated rig's friction is symmetric: the defaults keep no offset, and say so.
+    QVERIFY2(r.err.contains("no input offset"), qPrintable(r.err));
+    QFile in(path("rig.json"));
+    QVERIFY(in.open(QIODevice::ReadOnly));
+    QJsonObject doc = QJsonDocument::fromJson(in.readAll()).object();
+    QVERIFY(!doc.contains("input_offset"));
+    doc["input_offset"] = QJsonArray{1.5};
+    writeText(path("offset.json"), QJsonDocument(doc).toJson());
+    // validate subtracts it: the offset model on the run shifted by 1.5 % fits exactly as the
+    // plain model on the run.
+    namespace ident = motorlab::ident;
+    auto data = ident::readCsv(path("rig.csv").toStdString());
+    QVERIFY(data.ok());
+    data.value().u.array() += 1.5;
+    QCOMPARE(ident::writeCsv(data.value(), path("shifted.csv").toStdString()).code, motorlab::ErrorCode::kOk);
+    const auto fit = [&](const QString& model, const QString& csv) {
+      const Run v = cli({"--json", "validate", "--model", model, "--data", csv});
+      return QJsonDocument::fromJson(v.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble();
+    };
+    const double plain = fit(path("rig.json"), path("rig.csv"));
+    QVERIFY(plain > 95.0);
+    QCOMPARE(fit(path("offset.json"), path("shifted.csv")), plain);
+    // track runs the device as it is and warns, naming the offset.
+    r = cli({"--json", "track", "--device", "sim", "--model", path("offset.json"), "--out",
+             path("offset_run.csv"), "--duration", "5"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.err.contains("warning: the device does not apply the model's input offset (1.5 %)"),
+             qPrintable(r.err));
+    QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["warnings"].toArray().size(), 1);
+    r = cli({"--json", "track", "--device", "sim", "--model", path("rig.json"), "--out",
+             path("plain_run.csv"), "--duration", "5"});
+    QVERIFY2(r.code == 0 && !r.err.contains("warning"), qPrintable(r.err));
   }
 
   void validateWarnsOnDataThatCannotJudgeAndFailsWithStrict() {

@@ -99,7 +99,9 @@ class TestControlPage : public QObject {
     QCOMPARE(p["device_step"].toObject()["samples"].toDouble(), 750.0);  // 15 s at 20 ms
     // The model preview scores as the CLI's app::workflow::simulateOnModel does.
     QJsonObject cli;
-    QVERIFY(wf::simulateOnModel(d.value(), proto::SetMpc{}, proto::SetReference{}, 15.0, cli).ok());
+    QVERIFY(wf::simulateOnModel(d.value(), proto::SetMpc{}, proto::SetReference{}, 15.0, cli,
+                                m_model->input_offset)
+                .ok());
     for (const char* key :
          {"final_error_m", "overshoot_percent", "rise_time_s", "settling_time_s"}) {
       QCOMPARE(p["model_step"].toObject()[QLatin1String(key)].toDouble(),

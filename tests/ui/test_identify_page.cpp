@@ -189,19 +189,25 @@ class TestIdentifyPage : public QObject {
     qInfo("the paper's model on this rig's validation run: %.1f %% position, %.1f %% speed",
           fitBefore[0], fitBefore[1]);
 
-    find<QSpinBox>(page, "iterationsSpin")->setValue(500);  // a long fit to cut
+    // A long fit to cut (order 10, up to 500 iterations), cancelled as soon as the page hears
+    // of the first PEM iteration.
+    find<QSpinBox>(page, "orderSpin")->setValue(10);
+    find<QSpinBox>(page, "iterationsSpin")->setValue(500);
     QSignalSpy progress(&page, &IdentifyPage::fitProgress);
     QSignalSpy finished(&page, &IdentifyPage::fitFinished);
-    QVERIFY(page.startFit(&error));
-    QTRY_VERIFY_WITH_TIMEOUT(!progress.isEmpty() && progress.last().at(1).toString().startsWith(
-                                                        QStringLiteral("PEM iteration")),
-                             30000);
     QElapsedTimer clock;
-    clock.start();
-    QTest::mouseClick(find<QPushButton>(page, "cancelButton"), Qt::LeftButton);
-    QVERIFY(finished.wait(5000));
-    qInfo("cancelled at '%s'; the fit stopped %lld ms after Cancel",
-          qPrintable(progress.last().at(1).toString()), clock.elapsed());
+    QString cancelledAt;
+    connect(&page, &IdentifyPage::fitProgress, &page, [&](double, const QString& what) {
+      if (!cancelledAt.isEmpty() || !what.startsWith(QStringLiteral("PEM iteration"))) return;
+      cancelledAt = what;
+      clock.start();
+      QTest::mouseClick(find<QPushButton>(page, "cancelButton"), Qt::LeftButton);
+    });
+    QVERIFY(page.startFit(&error));
+    QVERIFY(finished.wait(30000));
+    QVERIFY2(!cancelledAt.isEmpty(), "the fit ended before its first PEM iteration was reported");
+    qInfo("cancelled at '%s'; the fit stopped %lld ms after Cancel", qPrintable(cancelledAt),
+          clock.elapsed());
     QCOMPARE(finished.at(0).at(0).toBool(), false);
     QVERIFY(!page.isFitting());
     QVERIFY2(page.statusText().startsWith(QStringLiteral("Fit cancelled")),

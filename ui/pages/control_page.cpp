@@ -7,6 +7,7 @@
 #include <QFormLayout>
 #include <QGridLayout>
 #include <QGroupBox>
+#include <QJsonArray>
 #include <QHBoxLayout>
 #include <QLabel>
 #include <QPushButton>
@@ -502,6 +503,7 @@ bool ControlPage::design(QString* errorOut) {
     mpc::ClosedLoopOptions opt;
     opt.duration = r.duration;
     opt.preview = (m.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
+    opt.input_offset = file.input_offset;
     mpc::ClosedLoopTrace trace;
     if (const Status s = mpc::simulateClosedLoop(d, protocol::mpcConfigFrom<mpc::HostMpc::Config>(m, d.ny()), spec, opt, trace);
         !s.ok()) {
@@ -546,6 +548,10 @@ bool ControlPage::design(QString* errorOut) {
     r.plot->replot();
   }
   if (!rigError.isEmpty()) preview["device_error"] = rigError;
+  // What the device cannot apply of the model (its input offset): the rig preview runs the
+  // device logic as it is, so its estimate shows the consequence; say why.
+  const QStringList limits = app::workflow::deviceModelLimits(file);
+  if (!limits.isEmpty()) preview["device_limits"] = QJsonArray::fromStringList(limits);
   m_design = out;
   m_previewMetricsByRun = preview;
 
@@ -572,7 +578,8 @@ bool ControlPage::design(QString* errorOut) {
                   line("model_sine", tr("Sine on the model")),
                   line("device_sine", tr("Sine on the rig (encoder)"))}
           .join(QLatin1Char('\n')) +
-      (rigError.isEmpty() ? QString() : tr("\nRig preview: %1").arg(rigError)));
+      (rigError.isEmpty() ? QString() : tr("\nRig preview: %1").arg(rigError)) +
+      (limits.isEmpty() ? QString() : tr("\nWarning: %1").arg(limits.join(QStringLiteral("; ")))));
   // Multiply-adds of one step: predictions F·xa, the free response projected on Φ, and the
   // worst Hildreth sweep count over all constraint rows.
   const int nAug = d.nx() + d.ny();
@@ -586,11 +593,11 @@ bool ControlPage::design(QString* errorOut) {
                            .arg(itMax)
                            .arg(rows)
                            .arg(solveMaxUs, 0, 'f', 0));
-  setStatus(
-      rigError.isEmpty()
-          ? tr("Designed (not sent yet).")
-          : tr("Designed, but the device logic refused it in the rig preview: %1.").arg(rigError),
-      !rigError.isEmpty());
+  setStatus(!rigError.isEmpty()
+                ? tr("Designed, but the device logic refused it in the rig preview: %1.").arg(rigError)
+            : !limits.isEmpty() ? tr("Designed (not sent yet); %1.").arg(limits.join(QStringLiteral("; ")))
+                                : tr("Designed (not sent yet)."),
+            !rigError.isEmpty() || !limits.isEmpty());
   if (errorOut) errorOut->clear();
   updateButtons();
   return true;
@@ -736,6 +743,10 @@ void ControlPage::onSequenceDone(bool ok, const QString& message) {
             .arg(m_inFlight.mpc.outputWeight[1])
             .arg(m_inFlight.mpc.duMin)
             .arg(m_inFlight.mpc.duMax);
+    if (m_workspace.model() != nullptr) {
+      const QStringList limits = app::workflow::deviceModelLimits(*m_workspace.model());
+      if (!limits.isEmpty()) text += tr(" Warning: %1.").arg(limits.join(QStringLiteral("; ")));
+    }
   } else {
     text = tr("%1; the previous controller stays on the device.").arg(message);
   }

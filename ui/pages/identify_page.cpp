@@ -222,15 +222,16 @@ void IdentifyPage::buildUi() {
   prepForm->addRow(m_smoothLabel);
   m_offsets = new QComboBox(prep);
   m_offsets->setObjectName(QStringLiteral("offsetCombo"));
-  m_offsets->addItem(tr("keep"), static_cast<int>(IdentifySettings::Offsets::kNone));
-  m_offsets->addItem(tr("remove the input mean"),
-                     static_cast<int>(IdentifySettings::Offsets::kInputMean));
+  m_offsets->addItem(tr("none"), static_cast<int>(IdentifySettings::Offsets::kNone));
+  m_offsets->addItem(tr("estimate an input offset"),
+                     static_cast<int>(IdentifySettings::Offsets::kEstimated));
   m_offsets->addItem(tr("start the outputs at 0"),
                      static_cast<int>(IdentifySettings::Offsets::kInitialOutputs));
   m_offsets->setToolTip(
-      tr("The model has no constant term. Input mean: the estimation run's mean duty [%] (a "
-         "friction or load offset) is taken off both runs; outputs at 0: each run's position "
-         "[m] and speed [m/s] start at zero"));
+      tr("Input offset: a constant duty [%] the model subtracts (a friction or load force), "
+         "estimated with the dynamics and kept when the data show one (it must raise the fit "
+         "by 5 points); every preview and simulation applies it. Outputs at 0: each run's "
+         "position [m] and speed [m/s] start at zero. None: the data as recorded"));
   m_offsets->setCurrentIndex(m_offsets->findData(static_cast<int>(IdentifySettings{}.offsets)));
   prepForm->addRow(tr("Offsets:"), m_offsets);
   m_decimate = new QSpinBox(prep);
@@ -240,9 +241,9 @@ void IdentifyPage::buildUi() {
   m_decimate->setSpecialValueText(tr("auto"));
   m_decimate->setValue(0);
   m_decimate->setToolTip(
-      tr("Fit on every n-th sample after an anti-alias filter; auto chooses n from a first fit "
-         "when the data are oversampled for the dynamics. The model keeps the recorded sample "
-         "time, so it runs at the device's control period"));
+      tr("Fit the subspace start on every n-th sample after an anti-alias filter; auto chooses "
+         "n from a first fit when the data are oversampled for the dynamics. The refinement "
+         "always runs on the recorded data, and the model keeps the recorded sample time"));
   prepForm->addRow(tr("Decimate:"), m_decimate);
   left->addWidget(prep);
 
@@ -253,8 +254,9 @@ void IdentifyPage::buildUi() {
   m_order->setRange(0, 10);
   m_order->setSpecialValueText(tr("Auto"));
   m_order->setValue(4);
-  m_order->setToolTip(tr("Number of states (the paper's model has 4); Auto selects it by BIC, "
-                         "checked against the singular-value gap (see the singular values)"));
+  m_order->setToolTip(tr("Number of states (the paper's model has 4); Auto keeps an extra "
+                         "state only when it raises a fit by more than half a point, first on "
+                         "the subspace models, then on the refined ones"));
   methodForm->addRow(tr("Order:"), m_order);
   m_orderInfo = new QLabel(method);
   m_orderInfo->setObjectName(QStringLiteral("orderInfoLabel"));
@@ -264,14 +266,14 @@ void IdentifyPage::buildUi() {
   m_horizon = new QSpinBox(method);
   m_horizon->setObjectName(QStringLiteral("horizonSpin"));
   m_horizon->setRange(0, 50);
-  m_horizon->setSpecialValueText(tr("auto (15, 10, 20)"));
+  m_horizon->setSpecialValueText(tr("auto (10, 20, 40)"));
   m_horizon->setToolTip(
-      tr("Subspace block rows i [samples]; auto keeps the best of 15, 10 "
-         "and 20 by simulation fit"));
+      tr("Subspace block rows i [samples]; auto keeps the best of 10, 20 and 40 (at most 80 / "
+         "(inputs + outputs)) by simulation fit"));
   methodForm->addRow(tr("Horizon:"), m_horizon);
   m_weighting = new QComboBox(method);
   m_weighting->setObjectName(QStringLiteral("weightingCombo"));
-  m_weighting->addItem(tr("auto (best of MOESP, CVA, N4SID)"), -1);
+  m_weighting->addItem(tr("auto (best of MOESP, CVA)"), -1);
   m_weighting->addItem(QStringLiteral("MOESP"), static_cast<int>(ident::Weighting::kMoesp));
   m_weighting->addItem(QStringLiteral("CVA"), static_cast<int>(ident::Weighting::kCva));
   m_weighting->addItem(QStringLiteral("N4SID"), static_cast<int>(ident::Weighting::kN4sid));
@@ -740,11 +742,9 @@ void IdentifyPage::showModel(const ident::ModelFile& model, const QString& sourc
       if (tail.ok()) val = std::move(tail.value());
     }
     // A model that carries its input offset subtracts it itself (compareModel).
-    auto offsets = static_cast<IdentifySettings::Offsets>(m_offsets->currentData().toInt());
-    if (offsets == IdentifySettings::Offsets::kInputMean && d->model->input_offset.size() > 0)
-      offsets = IdentifySettings::Offsets::kNone;
-    app::workflow::removeOffsets(offsets,
-                  est ? &*est : nullptr, val ? &*val : nullptr);
+    app::workflow::removeOffsets(
+        static_cast<IdentifySettings::Offsets>(m_offsets->currentData().toInt()),
+        est ? &*est : nullptr, val ? &*val : nullptr);
     if (est) {
       auto c = app::workflow::compareModel(*d->model, *est);
       if (c.ok()) {

@@ -428,7 +428,10 @@ bool TrackPage::startTracking(QString* errorOut) {
                                             {QStringLiteral("estimator"), estimator}};
   if (!m_run->startTracking(plan, path, meta, error)) return fail(error);
   m_lastPath = path;
-  setStatus(tr("Running: %1 → %2").arg(m_lastSummary, QFileInfo(path).fileName()), false);
+  const QStringList limits = app::workflow::deviceModelLimits(file);
+  setStatus(tr("Running: %1 → %2").arg(m_lastSummary, QFileInfo(path).fileName()) +
+                (limits.isEmpty() ? QString() : tr(". Warning: %1").arg(limits.join(QStringLiteral("; ")))),
+            !limits.isEmpty());
   updateControls();
   if (errorOut) errorOut->clear();
   return true;

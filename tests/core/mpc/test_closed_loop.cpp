@@ -60,6 +60,30 @@ TEST(ClosedLoop, GivenTable1MpcWhenA2mStepThenItSettlesWithZeroErrorWithinTheDut
   EXPECT_EQ(trace.cappedSteps, 0);
 }
 
+TEST(ClosedLoop, GivenAnInputOffsetWhenA2mStepThenItLandsWithTheDutyShiftedByTheOffset) {
+  // GIVEN the paper's model acting on u - u0 with u0 = 3 % (a friction-like offset), and the
+  // same model without one
+  sig::ReferenceSpec<double> step;
+  mpc::ClosedLoopOptions plain;
+  plain.duration = 40.0;
+  mpc::ClosedLoopOptions offset = plain;
+  offset.input_offset = Eigen::VectorXd::Constant(1, 3.0);
+  mpc::ClosedLoopTrace a, b;
+  // WHEN the Table 1 MPC tracks a 2 m step on each
+  ASSERT_TRUE(mpc::simulateClosedLoop(discretePaper(), {}, step, plain, a).ok());
+  ASSERT_TRUE(mpc::simulateClosedLoop(discretePaper(), {}, step, offset, b).ok());
+  // THEN both land on 2 m, and the duty that holds it differs by exactly the offset: the plant
+  // and the estimator both saw u - u0, and the embedded integrator found u0.
+  EXPECT_NEAR(a.position.back(), 2.0, 1e-5);
+  EXPECT_NEAR(b.position.back(), 2.0, 1e-5);
+  EXPECT_NEAR(b.u.back() - a.u.back(), 3.0, 1e-5);
+  // A wrong-sized offset is refused by name.
+  offset.input_offset = Eigen::VectorXd::Zero(2);
+  const motorlab::Status s = mpc::simulateClosedLoop(discretePaper(), {}, step, offset, b);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(std::string(s.message).find("input_offset"), std::string::npos);
+}
+
 TEST(ClosedLoop, GivenTheSineWhenPreviewIsOnThenTheErrorDrops) {
   mpc::ClosedLoopOptions opt;
   opt.duration = 30.0;
