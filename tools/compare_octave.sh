@@ -47,27 +47,28 @@ mkdir -p "$tmp/dump"
 octave-cli -q "$here/compare_octave.m" "$tmp/dump" 2>&1 | grep -v 'execution_exception'
 echo "EMPS (tests/data/emps):"
 "$here/compare_octave_n4sid.sh" "$build" | grep -v '^machine:\|^octave: GNU'
-echo "identification suite (ours: default pipeline, order selected; Octave: n4sid at the true order):"
+echo "identification suite (n4sid at the true order; ours at the true order and with the order selected; least time of 3):"
 suite="$build/tests/core/ident/suite"
-"$build/tests/bench/ident/ident_suite" "$suite" --csv > "$tmp/ours.csv" || true
+"$build/tests/bench/ident/ident_suite" "$suite" --csv --true-order --repeat 3 > "$tmp/ours_true.csv" || true
+"$build/tests/bench/ident/ident_suite" "$suite" --csv --repeat 3 > "$tmp/ours_auto.csv" || true
 octave-cli -q "$here/compare_octave_suite.m" "$suite" 2>&1 | grep -v 'execution_exception' > "$tmp/octave.csv"
-python3 - "$suite/manifest.csv" "$tmp/ours.csv" "$tmp/octave.csv" <<'PY'
+python3 - "$suite/manifest.csv" "$tmp/ours_true.csv" "$tmp/ours_auto.csv" "$tmp/octave.csv" <<'PY'
 import csv, sys
 man = {r["name"]: r for r in csv.DictReader(open(sys.argv[1]))}
 ours = {r[0]: r for r in csv.reader(open(sys.argv[2])) if r}
-octv = {r[0]: r for r in csv.reader(open(sys.argv[3])) if r and r[0] in man}
-print("| case | N | true fit | ours: order, fit | ours: time | n4sid: fit (max abs z) | n4sid: time | ratio |")
-print("| --- | --- | --- | --- | --- | --- | --- | --- |")
-tot_ours = tot_oct = 0.0
+auto = {r[0]: r for r in csv.reader(open(sys.argv[3])) if r}
+octv = {r[0]: r for r in csv.reader(open(sys.argv[4])) if r and r[0] in man}
+fits = lambda row: " / ".join("%.2f" % float(x) for x in row)
+print("| case | N | true fit | n4sid: fit (max abs z), time | ours, true order: fit, time (ratio) | ours, order selected: order, fit, time (ratio) |")
+print("| --- | --- | --- | --- | --- | --- |")
+worst = {}
 for name, m in man.items():
-    o, v = ours.get(name), octv.get(name)
-    if not o or not v:
+    o, a, v = ours.get(name), auto.get(name), octv.get(name)
+    if not o or not a or not v:
         print("| %s | missing |" % name); continue
-    to, tv = float(o[3]) * 1e3, float(v[1])
-    tot_ours += to; tot_oct += tv
-    print("| %s | %s | %s | %s: %s | %.1f ms | %s (%s) | %.1f ms | %.2f |" % (
-        name, m["n"], " / ".join("%.2f" % float(x) for x in m["true_fit"].split(";")),
-        o[1], " / ".join("%.2f" % float(x) for x in o[4:]), to,
-        " / ".join("%.2f" % float(x) for x in v[3:]), v[2], tv, to / tv))
-print("total: ours %.2f s, n4sid %.2f s" % (tot_ours / 1e3, tot_oct / 1e3))
+    tv, to, ta = float(v[1]), float(o[3]) * 1e3, float(a[3]) * 1e3
+    stable = float(v[2]) < 1.0
+    print("| %s | %s | %s | %s (%s%s), %.1f ms | %s, %.1f ms (%.2f) | %s: %s, %.1f ms (%.2f) |" % (
+        name, m["n"], fits(m["true_fit"].split(";")), fits(v[3:]), v[2], "" if stable else ", unstable",
+        tv, fits(o[4:]), to, to / tv, a[1], fits(a[4:]), ta, ta / tv))
 PY

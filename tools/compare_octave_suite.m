@@ -1,7 +1,8 @@
 % Octave side of the identification suite in tools/compare_octave.sh: n4sid (control package,
 % SLICOT) at the true plant's order on every case's estimation run, simulated on its validation
 % run from the least-squares initial state (as ours), fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||)
-% per output. One CSV line per case: name,time_ms,max|z|,fit1[,fit2].
+% per output, and n4sid's least time of three calls. One CSV line per case:
+% name,time_ms,max|z|,fit1[,fit2].
 %   octave-cli -q compare_octave_suite.m SUITE_DIR
 1;
 pkg load control
@@ -44,9 +45,18 @@ while true
   v = readsuite(fullfile(dir, [name '_val.csv']));
   ue = e(:, 1 + (1:nu)); ye = e(:, 1 + nu + (1:ny));
   uv = v(:, 1 + (1:nu)); yv = v(:, 1 + nu + (1:ny));
-  tic;
-  sys = n4sid(iddata(ye, ue, ts), nx);
-  t = toc;
+  % The least time of three calls (the machine is shared; the first call of a session also
+  % loads the package's functions, so one warm-up call on the first case comes before).
+  if ~exist('warmed', 'var')
+    n4sid(iddata(ye, ue, ts), nx);
+    warmed = true;
+  end
+  t = inf;
+  for rep = 1:3
+    tic;
+    sys = n4sid(iddata(ye, ue, ts), nx);
+    t = min(t, toc);
+  end
   [a, b, c, d] = ssdata(sys);
   b = b(:, 1:nu);  % measured inputs only (drop the noise channels)
   yh = simx0(a, b, c, uv, yv);

@@ -338,9 +338,10 @@ QStringList describeIdentification(const IdentifyOutcome& o) {
   lines << QStringLiteral("order %1 by %2").arg(n).arg(text(r.order_criterion));
   for (const ident::OrderReport& q : r.orders) {
     if (std::abs(q.order - n) > 1) continue;  // the chosen order and its neighbours
-    lines << QStringLiteral("  order %1%2: singular value %3, subspace simulation fit %4 % (horizon %5)%6")
+    lines << QStringLiteral("  order %1%2: singular value %3, subspace simulation fit %4 % (horizon %5%6)%7")
                  .arg(q.order).arg(q.order == n ? QStringLiteral(" (chosen)") : QString())
                  .arg(q.singular_value, 0, 'g', 4).arg(q.fit, 0, 'f', 2).arg(q.horizon)
+                 .arg(q.decimation > 1 ? QStringLiteral(" at 1/%1 of the rate").arg(q.decimation) : QString())
                  .arg(std::isnan(q.refined_fit) ? QString() : QStringLiteral(", refined %1 %").arg(q.refined_fit, 0, 'f', 2));
   }
   lines << QStringLiteral("decimation %1: %2").arg(r.decimation).arg(text(r.decimation_reason));

@@ -97,12 +97,12 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   }
   const int m = d.nu(), l = d.ny();
   const int top_order = opt.order > 0 ? opt.order : opt.max_order;
-  // Horizons: each at least order / ny + 1, within what a 2 i (nu + ny) correlation of at most
-  // 160 rows and the data support.
+  // Horizons: 10, 20 and 40, each at least order / ny + 1, within what a 2 i (nu + ny)
+  // correlation of at most 160 rows and the data support.
   const int min_h = top_order / l + 1;
+  const int cap = std::max(min_h, 80 / (m + l));
   std::vector<int> wanted = opt.horizons;
   if (wanted.empty()) {
-    const int cap = std::max(min_h, 80 / (m + l));
     for (int h : {10, 20, 40}) wanted.push_back(std::clamp(h, min_h, cap));
   }
   const auto supported = [&](Eigen::Index n, int h) {
@@ -112,16 +112,21 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
 
   // --- Decimation of the start: from a first fit at the data's rate, unless given -----------
   Expected<SubspaceProblem> first = makeError(ErrorCode::kInvalidArgument, "too few samples");
+  Expected<SubspaceProblem::Projection> first_projection = first.error();
   int first_h = 0;
+  double slowest = kInf;  // the first fit's slowest pole but integrators, |s| [rad/s]
   int q = opt.decimation == 0 ? 1 : opt.decimation;
   if (opt.decimation == 0) {
     for (int w : wanted) {
       if (supported(d.size(), w)) first_h = std::max(first_h, w);
     }
     if (first_h > 0) first = SubspaceProblem::create(d.u, d.y, d.ts, first_h, opt.factorisation);
-    Expected<SubspaceProblem::Projection> fp =
-        first.ok() ? first->project(first_h, Weighting::kMoesp)
-                   : Expected<SubspaceProblem::Projection>(first.error());
+    if (first.ok()) {
+      first_projection = first->project(first_h, Weighting::kMoesp);
+    } else {
+      first_projection = first.error();
+    }
+    const Expected<SubspaceProblem::Projection>& fp = first_projection;
     Expected<Eigen::VectorXcd> z = makeError(ErrorCode::kInvalidArgument, "");
     int n1 = 0;
     if (fp.ok()) {
@@ -133,6 +138,11 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
     if (z.ok()) {
       q = decimationFor(z.value(), d.size(), n1 * (m + l));
+      const double run = static_cast<double>(d.size()) * d.ts;
+      for (Eigen::Index i = 0; i < z.value().size(); ++i) {
+        const double w = std::abs(std::log(std::complex<double>(z.value()[i]))) / d.ts;  // |s|
+        if (w * run >= 0.1) slowest = std::min(slowest, w);  // integrators set no time scale
+      }
       best.decimation_reason = q > 1 ? "the first fit's fastest pole needs " + num(d.ts * q, 3) +
                                            " s sampling: the start is fitted on the data "
                                            "decimated by " + std::to_string(q)
@@ -147,9 +157,10 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
                                    : "no decimation, as requested";
   }
 
-  // --- Subspace candidates at that rate and, when the data are long enough, at 4 and 16 times
-  // it: a coarser rate sees the slow modes a short horizon at the fast rate cannot (time
-  // constants decades apart). Every start is refined at the recorded rate.
+  // --- Subspace candidates at that rate and, when the longest horizon spans less than half
+  // of the slowest time constant there and the data are long enough, at 4 and 16 times it: a
+  // coarser rate sees the slow modes a short horizon at the fast rate cannot (time constants
+  // decades apart). Every start is refined at the recorded rate.
   struct Slot {
     int horizon;
     Weighting weighting;
@@ -167,7 +178,10 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   for (int f = 1; f <= 16; f *= 4) {
     Level lv;
     lv.q = q * f;
-    if (f > 1 && (opt.decimation != 0 || d.size() / lv.q < keep || lv.q > 400)) break;
+    const double window = static_cast<double>(*std::max_element(wanted.begin(), wanted.end())) *
+                          d.ts * q * (f / 4.0) * slowest;  // at the previous level
+    if (f > 1 && (opt.decimation != 0 || window >= 0.5 || d.size() / lv.q < keep || lv.q > 400))
+      break;
     if (lv.q > 1) {
       Expected<Dataset> dd = levels.empty() ? decimateDataset(d, lv.q)
                                             : decimateDataset(levels.back().of(d), lv.q / levels.back().q);
@@ -182,14 +196,31 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
     if (horizons.empty()) horizons.push_back(*std::min_element(wanted.begin(), wanted.end()));
     std::sort(horizons.begin(), horizons.end());
-    if (lv.q == 1 && first.ok() && first->maxHorizon() >= horizons.back())
+    const bool reused = lv.q == 1 && first.ok() && first->maxHorizon() >= horizons.back();
+    if (reused)
       lv.prob = std::move(first);  // the first fit's correlation serves again
     else
       lv.prob = SubspaceProblem::create(data.u, data.y, data.ts, horizons.back(), opt.factorisation);
     for (int h : horizons) {
+      // The first fit's projection too, when it is one of these.
+      std::vector<Weighting> todo;
       for (Weighting w : opt.weightings) {
-        lv.slots.push_back({h, w, lv.prob.ok() ? lv.prob->project(h, w)
-                                               : Expected<SubspaceProblem::Projection>(lv.prob.error())});
+        if (!(reused && h == first_h && w == Weighting::kMoesp && first_projection.ok()))
+          todo.push_back(w);
+      }
+      Expected<std::vector<SubspaceProblem::Projection>> pr =
+          !lv.prob.ok() ? Expected<std::vector<SubspaceProblem::Projection>>(lv.prob.error())
+          : todo.empty() ? Expected<std::vector<SubspaceProblem::Projection>>(
+                               std::vector<SubspaceProblem::Projection>{})
+                         : lv.prob->project(h, todo);
+      size_t k = 0;
+      for (Weighting w : opt.weightings) {
+        if (reused && h == first_h && w == Weighting::kMoesp && first_projection.ok()) {
+          lv.slots.push_back({h, w, first_projection});
+          continue;
+        }
+        lv.slots.push_back({h, w, pr.ok() ? Expected<SubspaceProblem::Projection>(pr.value()[k++])
+                                          : Expected<SubspaceProblem::Projection>(pr.error())});
       }
     }
     levels.push_back(std::move(lv));
@@ -205,6 +236,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   mo.estimate_d = opt.pem.estimate_d;
   mo.estimate_input_offset = opt.estimate_input_offset;
 
+  Eigen::VectorXd spread(l);  // 1 / the energy of each output about its mean
+  for (int o = 0; o < l; ++o)
+    spread[o] = 1.0 / std::max((d.y.row(o).array() - d.y.row(o).mean()).square().sum(), 1e-300);
   // The best start of order n: the best candidate of each rate by its own fit, and of those the
   // best simulation fit at the recorded rate; what became of each candidate.
   struct Start {
@@ -254,13 +288,14 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       if (!ls.ok) continue;
       double score = best_fit;
       if (levels.size() > 1) {
-        // Rates compete on the recorded data.
+        // Rates compete on the recorded data: the simulation residual from the best initial
+        // state, each output relative to its spread.
         model::StateSpaceXd ct, dm;
         score = -kInf;
-        if (model::d2cZoh(ls.model.model, ct).ok() && model::c2dZoh(ct, d.ts, dm).ok()) {
-          Expected<Comparison> c = compare(dm, d.u.colwise() - ls.model.input_offset, d.y);
-          if (c.ok() && !c->diverged) score = c->fit.mean();
-        }
+        double rss = kInf;
+        if (model::d2cZoh(ls.model.model, ct).ok() && model::c2dZoh(ct, d.ts, dm).ok() &&
+            estimateInitialState(dm, d.u.colwise() - ls.model.input_offset, d.y, spread, &rss).ok())
+          score = -rss;
       }
       if (score > best_score) {
         best_score = score;
@@ -297,10 +332,18 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   if (order == 0) {
     std::vector<double> fit_of(static_cast<size_t>(opt.max_order + 1), -kInf);
     std::vector<int> from(static_cast<size_t>(opt.max_order + 1), 0);
+    std::vector<int> rate(static_cast<size_t>(opt.max_order + 1), 1);
     const SubspaceProblem::Projection* longest = nullptr;
     for (const Level& lv : levels) {
+      // The longest horizon of each rate (the first weighting): the most it can see.
+      const Slot* widest = nullptr;
       for (const Slot& s : lv.slots) {
-        if (s.weighting != opt.weightings.front() || !s.projection.ok()) continue;
+        if (s.weighting == opt.weightings.front() && s.projection.ok() &&
+            (widest == nullptr || s.horizon > widest->horizon))
+          widest = &s;
+      }
+      if (widest != nullptr) {
+        const Slot& s = *widest;
         if (lv.q == levels.front().q) longest = &s.projection.value();
         const int top = std::min(opt.max_order, s.horizon * l - 1);
         for (int n = 1; n <= top; ++n) {
@@ -309,6 +352,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           if (r.ok() && r->fit > fit_of[static_cast<size_t>(n)]) {
             fit_of[static_cast<size_t>(n)] = r->fit;
             from[static_cast<size_t>(n)] = s.horizon;
+            rate[static_cast<size_t>(n)] = lv.q;
           }
         }
       }
@@ -319,6 +363,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       o.order = n;
       o.fit = fit_of[static_cast<size_t>(n)];
       o.horizon = from[static_cast<size_t>(n)];
+      o.decimation = rate[static_cast<size_t>(n)];
       if (longest != nullptr && n <= longest->singular_values.size())
         o.singular_value = longest->singular_values[n - 1];
       best.orders.push_back(o);
@@ -499,9 +544,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   for (std::string& n : fin.notes) best.notes.push_back(std::move(n));
   if (Status st = model::c2dZoh(best.continuous, d.ts, best.discrete_model); !st.ok())
     return makeError(st.code, std::string("identify: ") + st.message);
-  Expected<Comparison> c = compare(best.discrete_model, d.u.colwise() - best.input_offset, d.y);
-  if (!c.ok()) return c.error();
-  best.fit = c->fit;
+  best.fit = fin.fit;
   return best;
 }
 

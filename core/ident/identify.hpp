@@ -66,9 +66,10 @@ struct CandidateReport {
 // The order criterion, per order (when the order was selected).
 struct OrderReport {
   int order = 0;
-  double singular_value = 0;  // sigma_order of the weighted projection of the best horizon
-  double fit = 0;             // best subspace simulation fit of that order over the horizons [%]
-  int horizon = 0;            // where that fit came from
+  double singular_value = 0;  // sigma_order of the longest horizon's projection, first rate
+  double fit = 0;             // best subspace simulation fit of that order over the rates [%]
+  int horizon = 0;            // where that fit came from: the horizon and the rate's
+  int decimation = 1;         // decimation
   double refined_fit = std::numeric_limits<double>::quiet_NaN();  // after PEM, when refined [%]
 };
 

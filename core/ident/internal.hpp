@@ -24,6 +24,33 @@ inline void gemm(Eigen::Index rows, Eigen::Index inner, Eigen::Index cols, const
   for (Eigen::Index j = 0; j < cols; ++j) gemv(rows, inner, a, b + j * inner, c + j * rows, add);
 }
 
+template <int N>
+void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index cols) {
+  const Eigen::Map<const Eigen::Matrix<double, N, N>> am(a);
+  for (Eigen::Index j = 0; j < cols; ++j) {
+    Eigen::Map<Eigen::Matrix<double, N, 1>>(c + j * N).noalias() =
+        am * Eigen::Map<const Eigen::Matrix<double, N, 1>>(b + j * N);
+  }
+}
+// C = A B for a square n x n A and B n x cols: sizes up to 10 run on fixed-size kernels (the
+// state recursions of every pass over the data), larger ones on gemm.
+inline void squareTimes(Eigen::Index n, const double* a, const double* b, double* c,
+                        Eigen::Index cols) {
+  switch (n) {
+    case 1: return squareTimesFixed<1>(a, b, c, cols);
+    case 2: return squareTimesFixed<2>(a, b, c, cols);
+    case 3: return squareTimesFixed<3>(a, b, c, cols);
+    case 4: return squareTimesFixed<4>(a, b, c, cols);
+    case 5: return squareTimesFixed<5>(a, b, c, cols);
+    case 6: return squareTimesFixed<6>(a, b, c, cols);
+    case 7: return squareTimesFixed<7>(a, b, c, cols);
+    case 8: return squareTimesFixed<8>(a, b, c, cols);
+    case 9: return squareTimesFixed<9>(a, b, c, cols);
+    case 10: return squareTimesFixed<10>(a, b, c, cols);
+    default: return gemm(n, n, cols, a, b, c);
+  }
+}
+
 // The triangular factor R of a tall matrix given row block by row block: memory stays
 // (cols + block) x cols however many rows are added (Golub & Van Loan, sec. 5.2 updating).
 class IncrementalQr {

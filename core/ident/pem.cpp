@@ -80,6 +80,15 @@ bool convertible(const MatrixXd& a) {
   return true;
 }
 
+// Every eigenvalue of the predictor's A - K C inside the unit circle.
+bool stablePredictor(const Model& p) {
+  const Eigen::VectorXcd z = Eigen::EigenSolver<MatrixXd>(p.a - p.k * p.c, false).eigenvalues();
+  for (Index i = 0; i < z.size(); ++i) {
+    if (!(std::abs(z[i]) < 1.0)) return false;
+  }
+  return true;
+}
+
 class Problem {
  public:
   Problem(const MatrixXd& u, const MatrixXd& y, const VectorXd& w, const Layout& lay,
@@ -100,10 +109,10 @@ class Problem {
     const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
     const Index nl = linearCount();
     const MatrixXd pa = p.a - p.k * p.c;
+    const MatrixXd pat = pa.transpose();
     const MatrixXd qb = p.b - p.k * p.d;
-    const MatrixXd phi0 = p.c;
     VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
-    MatrixXd phi = p.c, phin(l, n);               // C P^k
+    MatrixXd phit = p.c.transpose(), phin(n, l);   // (C P^k)^T
     MatrixXd s = MatrixXd::Zero(n, m), sn(n, m);  // state response to a step u0 = -1
     MatrixXd cs(l, m);
     // [sqrt(w) regressors | sqrt(w) e] of a block of samples as columns, then one rank update.
@@ -125,7 +134,8 @@ class Problem {
         const double sw = sw_[o];
         Index col = 0;
         if (est_x0_) {
-          for (Index i = 0; i < n; ++i) row[col++] = sw * phi(o, i);
+          const double* ph = phit.data() + o * n;
+          for (Index i = 0; i < n; ++i) row[col++] = sw * ph[i];
         }
         if (est_u0_) {
           for (Index j = 0; j < m; ++j) row[col++] = sw * cs(o, j);
@@ -136,23 +146,23 @@ class Problem {
         gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
         filled = 0;
       }
-      internal::gemv(n, n, pa.data(), x.data(), xn.data());
+      internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
       internal::gemv(n, m, qb.data(), ut, xn.data(), true);
       internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
       x.swap(xn);
       if (est_x0_) {
-        internal::gemm(l, n, n, phi.data(), pa.data(), phin.data());
-        phi.swap(phin);
+        internal::squareTimes(n, pat.data(), phit.data(), phin.data(), l);
+        phit.swap(phin);
       }
       if (est_u0_) {
-        internal::gemm(n, n, m, pa.data(), s.data(), sn.data());
+        internal::squareTimes(n, pa.data(), s.data(), sn.data(), m);
         sn -= qb;
         s.swap(sn);
       }
       if ((t & 255) == 255) {
         if (cancelled()) return false;
         big = std::max(big, x.cwiseAbs().maxCoeff());
-        if (est_x0_) big = std::max(big, phi.cwiseAbs().maxCoeff());
+        if (est_x0_) big = std::max(big, phit.cwiseAbs().maxCoeff());
         if (!(big < 1e100)) {
           ev.cost = kInf;
           return true;
@@ -179,13 +189,15 @@ class Problem {
   // Normal equations of the residual r = sqrt(w) (y - yhat) in the search directions (columns
   // of `dirs`, parameter space) followed by x0 and u0: hess = J^T J, grad = J^T r, at x0 and u0
   // from `ev`. One pass; the sensitivity of the state along each direction is propagated
-  // beside the state itself.
+  // beside the state itself. Blocks of samples: the recursions run sample by sample, what
+  // drives them and what they output as matrix products over the block.
   bool normalEquations(const Model& p, const Evaluation& ev, const MatrixXd& dirs, MatrixXd& hess,
                        VectorXd& grad) {
     ++evaluations;
     const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
     const Index nd = dirs.cols(), nl = linearCount(), np = nd + nl;
     const MatrixXd pa = p.a - p.k * p.c;
+    const MatrixXd pat = pa.transpose();
     const MatrixXd qb = p.b - p.k * p.d;
     // Per direction: the state sensitivity is driven by [dP dQ dK] [x; u - u0; y] and the
     // output's by [dC dD] [x; u - u0].
@@ -199,64 +211,81 @@ class Problem {
       out.block(q * l, 0, l, n) = dq.c;
       out.block(q * l, n, l, m) = dq.d;
     }
-    VectorXd v(nv), r(l), dv(n * nd), ov(l * nd), xn(n);
-    MatrixXd sens = MatrixXd::Zero(n, nd), sensn(n, nd), csens(l, nd);
-    MatrixXd phi = p.c, phin(l, n);
-    MatrixXd s = MatrixXd::Zero(n, m), sn(n, m), cs(l, m);
-    v.head(n) = ev.x0;
-    // [J | r] rows of a block of samples as columns, then one rank update gives J^T J and J^T r.
     constexpr Index kBlock = 64;
-    MatrixXd rows(np + 1, kBlock * l);
-    MatrixXd gram = MatrixXd::Zero(np + 1, np + 1);
-    Index filled = 0;
-    for (Index t = 0; t < N; ++t) {
-      const double* ut = u_.data() + t * m;
-      const double* yt = y_.data() + t * l;
-      for (Index j = 0; j < m; ++j) v[n + j] = ut[j] - ev.u0[j];
-      for (Index o = 0; o < l; ++o) v[n + m + o] = yt[o];
-      internal::gemv(l, n, p.c.data(), v.data(), r.data());
-      internal::gemv(l, m, p.d.data(), v.data() + n, r.data(), true);
-      internal::gemv(l * nd, n + m, out.data(), v.data(), ov.data());
-      internal::gemm(l, n, nd, p.c.data(), sens.data(), csens.data());
-      if (est_u0_) {
-        internal::gemm(l, n, m, p.c.data(), s.data(), cs.data());
-        cs -= p.d;
-      }
-      for (Index o = 0; o < l; ++o) {
-        double* row = rows.data() + (filled * l + o) * (np + 1);
-        const double sw = sw_[o];
-        for (Index q = 0; q < nd; ++q) row[q] = -sw * (ov[q * l + o] + csens(o, q));
-        Index col = nd;
+    MatrixXd vb(nv, kBlock);              // [x; u - u0; y] per sample
+    MatrixXd phib(n * l, kBlock);         // (C P^k)^T per sample, the x0 regressors
+    MatrixXd sb(n * m, kBlock);           // state response to a step u0 = -1
+    MatrixXd db(n * nd, kBlock);          // what drives the sensitivities
+    MatrixXd sensb(n, nd * kBlock);       // the state sensitivities per sample
+    MatrixXd ob(l * nd, kBlock), csb(l, nd * kBlock), cs(l, m);
+    MatrixXd rows(np + 1, kBlock * l), gram = MatrixXd::Zero(np + 1, np + 1);
+    VectorXd x = ev.x0, xn(n);
+    MatrixXd phit = p.c.transpose(), phin(n, l);
+    MatrixXd s = MatrixXd::Zero(n, m), sn(n, m);
+    MatrixXd sens = MatrixXd::Zero(n, nd), sensn(n, nd);
+    for (Index t0 = 0; t0 < N; t0 += kBlock) {
+      const Index T = std::min(kBlock, N - t0);
+      for (Index k = 0; k < T; ++k) {
+        const Index t = t0 + k;
+        const double* ut = u_.data() + t * m;
+        const double* yt = y_.data() + t * l;
+        double* v = vb.data() + k * nv;
+        std::copy(x.data(), x.data() + n, v);
+        for (Index j = 0; j < m; ++j) v[n + j] = ut[j] - ev.u0[j];
+        std::copy(yt, yt + l, v + n + m);
+        if (est_x0_) std::copy(phit.data(), phit.data() + n * l, phib.data() + k * n * l);
+        if (est_u0_) std::copy(s.data(), s.data() + n * m, sb.data() + k * n * m);
+        internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
+        internal::gemv(n, m, qb.data(), v + n, xn.data(), true);
+        internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
+        x.swap(xn);
         if (est_x0_) {
-          for (Index i = 0; i < n; ++i) row[col++] = -sw * phi(o, i);
+          internal::squareTimes(n, pat.data(), phit.data(), phin.data(), l);
+          phit.swap(phin);
         }
         if (est_u0_) {
-          for (Index j = 0; j < m; ++j) row[col++] = -sw * cs(o, j);
+          internal::squareTimes(n, pa.data(), s.data(), sn.data(), m);
+          sn -= qb;
+          s.swap(sn);
         }
-        row[np] = sw * (yt[o] - r[o]);
       }
-      if (++filled == kBlock || t + 1 == N) {
-        gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
-        filled = 0;
+      db.leftCols(T).noalias() = drive * vb.leftCols(T);
+      ob.leftCols(T).noalias() = out * vb.topRows(n + m).leftCols(T);
+      for (Index k = 0; k < T; ++k) {
+        std::copy(sens.data(), sens.data() + n * nd, sensb.data() + k * n * nd);
+        internal::squareTimes(n, pa.data(), sens.data(), sensn.data(), nd);
+        sensn += db.col(k).reshaped(n, nd);
+        sens.swap(sensn);
       }
-      internal::gemv(n * nd, nv, drive.data(), v.data(), dv.data());
-      internal::gemm(n, n, nd, pa.data(), sens.data(), sensn.data());
-      sensn += dv.reshaped(n, nd);
-      sens.swap(sensn);
-      internal::gemv(n, n, pa.data(), v.data(), xn.data());
-      internal::gemv(n, m, qb.data(), v.data() + n, xn.data(), true);
-      internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
-      v.head(n) = xn;
-      if (est_x0_) {
-        internal::gemm(l, n, n, phi.data(), pa.data(), phin.data());
-        phi.swap(phin);
+      csb.leftCols(nd * T).noalias() = p.c * sensb.leftCols(nd * T);
+      for (Index k = 0; k < T; ++k) {
+        const double* v = vb.data() + k * nv;
+        if (est_u0_) {
+          cs.noalias() = p.c * sb.col(k).reshaped(n, m);
+          cs -= p.d;
+        }
+        for (Index o = 0; o < l; ++o) {
+          double* row = rows.data() + (k * l + o) * (np + 1);
+          const double sw = sw_[o];
+          const double* csk = csb.data() + k * nd * l;
+          const double* obk = ob.data() + k * nd * l;
+          for (Index q = 0; q < nd; ++q) row[q] = -sw * (obk[q * l + o] + csk[q * l + o]);
+          Index col = nd;
+          if (est_x0_) {
+            const double* ph = phib.data() + k * n * l + o * n;
+            for (Index i = 0; i < n; ++i) row[col++] = -sw * ph[i];
+          }
+          if (est_u0_) {
+            for (Index j = 0; j < m; ++j) row[col++] = -sw * cs(o, j);
+          }
+          double yh = 0;
+          for (Index i = 0; i < n; ++i) yh += p.c(o, i) * v[i];
+          for (Index j = 0; j < m; ++j) yh += p.d(o, j) * v[n + j];
+          row[np] = sw * (v[n + m + o] - yh);
+        }
       }
-      if (est_u0_) {
-        internal::gemm(n, n, m, pa.data(), s.data(), sn.data());
-        sn -= qb;
-        s.swap(sn);
-      }
-      if ((t & 255) == 255 && cancelled()) return false;
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(T * l));
+      if (cancelled()) return false;
     }
     hess = gram.topLeftCorner(np, np).selfadjointView<Eigen::Lower>();
     grad = gram.row(np).head(np).transpose();
@@ -494,7 +523,9 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
       const VectorXd tn = theta + dirs * step;
       const Model pn = lay.unpack(tn);
       Evaluation en;
-      if (!convertible(pn.a)) {
+      // No z-pole without a continuous equivalent; with prediction focus a stable predictor
+      // (a predictor gain that makes A - K C unstable predicts nothing beyond its data).
+      if (!convertible(pn.a) || (prediction && !stablePredictor(pn))) {
         lambda *= 8;
         continue;
       }

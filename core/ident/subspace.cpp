@@ -184,7 +184,7 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   // output), then one rank update of the normal equations [Phi y]^T [Phi y].
   constexpr Index kBlock = 128;
   MatrixXd rows = MatrixXd::Zero(p + 1, kBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
-  const double* A = mdl.A.data();
+  const MatrixXd at = mdl.A.transpose();
   Index filled = 0;
   for (Index t = 0; t < N; ++t) {
     const double* ut = u.data() + t * u.outerStride();
@@ -218,17 +218,8 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
       gram.selfadjointView<Eigen::Lower>().rankUpdate(rb);
       filled = 0;
     }
-    // z <- A^T z + C_o^T v: column c of A is row c of A^T.
-    for (Index c = 0; c < zc; ++c) {
-      const double* zcol = z.data() + c * n;
-      double* out = zn.data() + c * n;
-      for (Index i = 0; i < n; ++i) {
-        const double* ai = A + i * n;
-        double acc = 0;
-        for (Index k = 0; k < n; ++k) acc += ai[k] * zcol[k];
-        out[i] = acc;
-      }
-    }
+    // z <- A^T z + C_o^T v.
+    internal::squareTimes(n, at.data(), z.data(), zn.data(), zc);
     for (Index o = 0; o < l; ++o) {
       const double* co = ct.data() + o * n;
       Index col = o * kz + (x0s ? 1 : 0);
@@ -356,6 +347,13 @@ int SubspaceProblem::arxHorizon() const {
 }
 
 Expected<SubspaceProblem::Projection> SubspaceProblem::project(int i, Weighting weighting) const {
+  Expected<std::vector<Projection>> all = project(i, std::vector<Weighting>{weighting});
+  if (!all.ok()) return all.error();
+  return std::move(all.value().front());
+}
+
+Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
+    int i, const std::vector<Weighting>& weightings) const {
   const int m = m_, l = l_;
   if (i < 1 || i > max_horizon_)
     return makeError(ErrorCode::kInvalidArgument,
@@ -410,29 +408,37 @@ Expected<SubspaceProblem::Projection> SubspaceProblem::project(int i, Weighting 
   Eigen::CompleteOrthogonalDecomposition<MatrixXd> cod(rpp.transpose());
   cod.setThreshold(1e-10);
   const MatrixXd ob = cod.solve(rfp.transpose()).transpose() * rp;
-  MatrixXd wow = ob;
-  if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(ob.leftCols(mi2), q1);
-  MatrixXd w1i;
-  if (weighting == Weighting::kCva) {
-    MatrixXd wc = rfp * rfp.transpose();
-    wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
-    w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
-    wow = w1i.triangularView<Eigen::Lower>().solve(wow);
+  // The weightings differ only from here on.
+  std::vector<Projection> all;
+  for (Weighting weighting : weightings) {
+    MatrixXd wow = ob;
+    if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(ob.leftCols(mi2), q1);
+    MatrixXd w1i;
+    if (weighting == Weighting::kCva) {
+      MatrixXd wc = rfp * rfp.transpose();
+      wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
+      w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
+      wow = w1i.triangularView<Eigen::Lower>().solve(wow);
+    }
+    // Left singular vectors and singular values from the eigen-decomposition of wow wow^T
+    // (l i x l i): a fraction of a full SVD of the wide wow, and exact enough for the leading
+    // directions (the squared singular values keep 1e-8 of the largest).
+    Eigen::SelfAdjointEigenSolver<MatrixXd> es(wow * wow.transpose());
+    if (es.info() != Eigen::Success || !es.eigenvalues().allFinite())
+      return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
+    Projection out;
+    out.horizon = i;
+    out.weighting = weighting;
+    out.singular_values = es.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
+    out.basis = es.eigenvectors().rowwise().reverse();
+    if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
+    if (!(out.singular_values[0] > 0.0))
+      return makeError(
+          ErrorCode::kSingular,
+          "subspace: the outputs do not respond to the inputs (all singular values zero)");
+    all.push_back(std::move(out));
   }
-  Eigen::BDCSVD<MatrixXd> svd(wow, Eigen::ComputeThinU);
-  if (!svd.singularValues().allFinite())
-    return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
-  Projection out;
-  out.horizon = i;
-  out.weighting = weighting;
-  out.singular_values = svd.singularValues();
-  out.basis = svd.matrixU();
-  if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
-  if (!(out.singular_values[0] > 0.0))
-    return makeError(
-        ErrorCode::kSingular,
-        "subspace: the outputs do not respond to the inputs (all singular values zero)");
-  return out;
+  return all;
 }
 
 Expected<Eigen::VectorXcd> SubspaceProblem::poles(const Projection& pr, int n) const {

@@ -113,6 +113,10 @@ class SubspaceProblem {
   };
   // Errors: an input not persistently exciting of order 2 horizon, outputs that do not respond.
   Expected<Projection> project(int horizon, Weighting weighting) const;
+  // The same for several weightings, which share everything up to the weighting (one per
+  // weighting, in their order).
+  Expected<std::vector<Projection>> project(int horizon,
+                                            const std::vector<Weighting>& weightings) const;
 
   struct ModelOptions {
     bool estimate_d = false;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <complex>
 
+#include "core/ident/internal.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/model/analysis.hpp"
 
@@ -50,34 +51,51 @@ Error checkModelData(const model::StateSpaceXd& m, const MatrixXd& u, const Matr
 }  // namespace
 
 Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const MatrixXd& u,
-                                        const MatrixXd& y, const VectorXd& weights) {
+                                        const MatrixXd& y, const VectorXd& weights, double* rss) {
   if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
-  const Index n = m.nx(), l = m.ny(), N = u.cols();
-  MatrixXd g = MatrixXd::Zero(n, n);
-  VectorXd h = VectorXd::Zero(n);
-  VectorXd x = VectorXd::Zero(n), xn(n);
-  MatrixXd p = MatrixXd::Identity(n, n), pn(n, n), psi(l, n);
+  const Index n = m.nx(), nu = m.nu(), l = m.ny(), N = u.cols();
+  // One pass: the free response's residual e = y - yhat(x0 = 0) and the regressors C A^k of x0
+  // (propagated as rows, l n^2 per sample), into the normal equations [Phi e]^T W [Phi e].
+  VectorXd sw(l);
+  for (Index o = 0; o < l; ++o) sw[o] = std::sqrt(weights.size() == l ? weights[o] : 1.0);
+  const MatrixXd a = m.A, b = m.B, c = m.C, d = m.D;
+  VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
+  MatrixXd phi = c, phin(l, n);
+  constexpr Index kBlock = 64;
+  MatrixXd rows(n + 1, kBlock * l), gram = MatrixXd::Zero(n + 1, n + 1);
+  Index filled = 0;
   for (Index k = 0; k < N; ++k) {
-    const VectorXd e = y.col(k) - m.C * x - m.D * u.col(k);
-    psi.noalias() = m.C * p;
+    const double* uk = u.data() + k * nu;
+    internal::gemv(l, n, c.data(), x.data(), yh.data());
+    internal::gemv(l, nu, d.data(), uk, yh.data(), true);
     for (Index o = 0; o < l; ++o) {
-      const double w = weights.size() == l ? weights[o] : 1.0;
-      g.noalias() += w * psi.row(o).transpose() * psi.row(o);
-      h.noalias() += w * psi.row(o).transpose() * e[o];
+      double* row = rows.data() + (filled * l + o) * (n + 1);
+      for (Index i = 0; i < n; ++i) row[i] = sw[o] * phi(o, i);
+      row[n] = sw[o] * (y(o, k) - yh[o]);
     }
-    xn.noalias() = m.A * x + m.B * u.col(k);
+    if (++filled == kBlock || k + 1 == N) {
+      const auto rb = rows.leftCols(filled * l);
+      if (!rb.allFinite())
+        return makeError(ErrorCode::kNotFinite,
+                         "validate: the simulation overflowed (unstable model)");
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rb);
+      filled = 0;
+    }
+    internal::gemv(n, n, a.data(), x.data(), xn.data());
+    internal::gemv(n, nu, b.data(), uk, xn.data(), true);
     x.swap(xn);
-    pn.noalias() = m.A * p;
-    p.swap(pn);
-    if (!p.allFinite() || !x.allFinite())
-      return makeError(ErrorCode::kNotFinite,
-                       "validate: the simulation overflowed (unstable model)");
+    internal::gemm(l, n, n, phi.data(), a.data(), phin.data());
+    phi.swap(phin);
   }
+  MatrixXd g = gram.topLeftCorner(n, n).selfadjointView<Eigen::Lower>();
+  const VectorXd h = gram.row(n).head(n).transpose();  // the lower triangle is filled
+  const MatrixXd g0 = g;
   g.diagonal().array() += 1e-12 * std::max(g.diagonal().maxCoeff(), 1e-300);
   VectorXd x0 = g.ldlt().solve(h);
   if (!x0.allFinite())
     return makeError(ErrorCode::kSingular,
                      "validate: the initial state is not identifiable from these data");
+  if (rss != nullptr) *rss = std::max(0.0, gram(n, n) - x0.dot(2.0 * h - g0 * x0));
   return x0;
 }
 
@@ -117,10 +135,16 @@ Expected<Comparison> compare(const model::StateSpaceXd& m, const MatrixXd& u, co
   c.yhat.resize(m.ny(), N);
   const double range = std::max(1e-300, (y.maxCoeff() - y.minCoeff()));
   if (!has_k) {
+    const MatrixXd a = m.A, b = m.B, cm = m.C, d = m.D;
+    const Index nu = m.nu(), l = m.ny();
     VectorXd x = c.x0, xn(n);
     for (Index t = 0; t < N; ++t) {
-      c.yhat.col(t).noalias() = m.C * x + m.D * u.col(t);
-      xn.noalias() = m.A * x + m.B * u.col(t);
+      const double* ut = u.data() + t * nu;
+      double* yt = c.yhat.data() + t * l;
+      internal::gemv(l, n, cm.data(), x.data(), yt);
+      internal::gemv(l, nu, d.data(), ut, yt, true);
+      internal::gemv(n, n, a.data(), x.data(), xn.data());
+      internal::gemv(n, nu, b.data(), ut, xn.data(), true);
       x.swap(xn);
     }
   } else {

@@ -20,10 +20,12 @@ Eigen::VectorXd fitPercent(const Eigen::MatrixXd& y, const Eigen::MatrixXd& yhat
 Eigen::VectorXd rmse(const Eigen::MatrixXd& y, const Eigen::MatrixXd& yhat);
 
 // Least-squares initial state of a discrete model for measured (u, y): the x0 that makes
-// the simulated output closest to y (weights per output; empty = 1).
+// the simulated output closest to y (weights per output; empty = 1). rss, when given, receives
+// the weighted residual sum of squares of that simulation (one pass over the data).
 Expected<Eigen::VectorXd> estimateInitialState(const model::StateSpaceXd& discrete,
                                                const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
-                                               const Eigen::VectorXd& weights = {});
+                                               const Eigen::VectorXd& weights = {},
+                                               double* rss = nullptr);
 
 struct Comparison {
   Eigen::MatrixXd yhat;  // ny x N

@@ -3,10 +3,14 @@
 // the true plant's and the time of identify(); exit 1 when a case misses issue 13's requirement
 // (tests/core/ident/ident_suite.hpp). The test command runs the fast subset (IdentSuite in
 // test_core_ident); this runs them all:
-//   ident_suite [SUITE_DIR] [--csv] [--verbose]
+//   ident_suite [SUITE_DIR] [--csv] [--verbose] [--true-order] [--only NAME] [--repeat K]
 // (--csv: name,order,decimation,seconds,fit... for scripts; --verbose: the order criterion per
-// order and what became of every candidate)
+// order and what became of every candidate; --true-order: each case at its plant's order, as
+// Octave's n4sid is run beside it; --only: that case alone; --repeat: the least time of K runs,
+// for a machine shared with other work)
 #include <cstdio>
+#include <algorithm>
+#include <cstdlib>
 #include <cstring>
 
 #include "ident_suite.hpp"
@@ -14,12 +18,20 @@
 int main(int argc, char** argv) {
   namespace suite = motorlab::ident::suite;
   std::string dir = MOTORLAB_IDENT_SUITE_DIR;
-  bool csv = false, verbose = false;
+  bool csv = false, verbose = false, true_order = false;
+  std::string only;
+  int repeat = 1;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--csv") == 0)
       csv = true;
     else if (std::strcmp(argv[i], "--verbose") == 0)
       verbose = true;
+    else if (std::strcmp(argv[i], "--true-order") == 0)
+      true_order = true;
+    else if (std::strcmp(argv[i], "--only") == 0 && i + 1 < argc)
+      only = argv[++i];
+    else if (std::strcmp(argv[i], "--repeat") == 0 && i + 1 < argc)
+      repeat = std::max(1, std::atoi(argv[++i]));
     else
       dir = argv[i];
   }
@@ -32,7 +44,10 @@ int main(int argc, char** argv) {
   int failed = 0;
   double total = 0;
   for (const suite::Case& c : cases) {
-    const suite::Outcome o = suite::runCase(dir, c);
+    if (!only.empty() && c.name != only) continue;
+    suite::Outcome o = suite::runCase(dir, c, true_order ? c.nx : 0);
+    for (int k = 1; k < repeat; ++k)
+      o.seconds = std::min(o.seconds, suite::runCase(dir, c, true_order ? c.nx : 0).seconds);
     total += o.seconds;
     if (!o.passed()) ++failed;
     if (csv) {
@@ -52,8 +67,8 @@ int main(int argc, char** argv) {
     std::printf("    order by %s; %s\n", o.result.order_criterion.c_str(),
                 o.result.decimation_reason.c_str());
     for (const auto& r : o.result.orders)
-      std::printf("      order %2d: sv %10.4g  fit %7.2f %% (horizon %d)\n", r.order,
-                  r.singular_value, r.fit, r.horizon);
+      std::printf("      order %2d: sv %10.4g  fit %7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
+                  r.order, r.singular_value, r.fit, r.horizon, r.decimation, r.refined_fit);
     for (const auto& r : o.result.candidates)
       std::printf("      %-5s i=%2d order %d: %s\n", motorlab::ident::weightingName(r.weighting),
                   r.horizon, r.order, r.note.c_str());

@@ -88,7 +88,9 @@ struct Outcome {
   bool passed() const { return error.empty() && failures.empty(); }
 };
 
-inline Outcome runCase(const std::string& dir, const Case& c) {
+// order: 0 = selected (the default pipeline), else fixed (the true order, as Octave's n4sid is
+// given in tools/compare_octave.sh).
+inline Outcome runCase(const std::string& dir, const Case& c, int order = 0) {
   Outcome o;
   Expected<Dataset> est = readCsv(dir + "/" + c.name + "_est.csv");
   Expected<Dataset> val = readCsv(dir + "/" + c.name + "_val.csv");
@@ -97,7 +99,9 @@ inline Outcome runCase(const std::string& dir, const Case& c) {
     return o;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  Expected<IdentifyResult> r = identify(est.value(), IdentifyOptions{});
+  IdentifyOptions options;
+  options.order = order;
+  Expected<IdentifyResult> r = identify(est.value(), options);
   o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!r.ok()) {
     o.error = "no model: " + r.error().message;

@@ -172,6 +172,9 @@ TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
   ASSERT_TRUE(k1.ok());
   EXPECT_GE(k1->fit.minCoeff(), 90.0);
 
+  // Output-error data: the optimal predictor gain is near 0 and the search stops at once; with
+  // no tolerance it keeps iterating, so the cancel can land at iteration 1.
+  po.tolerance = 0;
   po.progress = [](const PemProgress& p) { return p.iteration < 1; };
   Expected<PemResult> c = pemRefine(s->model, est.u, est.y, est.ts, po);
   ASSERT_FALSE(c.ok());
