@@ -1,9 +1,12 @@
 // Identification benchmarks (figures in BENCHMARKS.md, section Identification).
-//   bench_ident --benchmark_filter='Identify|Subspace10k'      timings
+//   bench_ident --benchmark_filter='Identify|Subspace10k|ReadCsv20MB'  timings, CSV bytes/s
 //   /usr/bin/time -v bench_ident --benchmark_filter=Subspace1M    peak memory at N = 10^6
+//   /usr/bin/time -v bench_ident --benchmark_filter=ReadCsv200MB  peak memory of a 200 MB file
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
 #include <random>
+#include <string>
 
 #include "core/ident/identify.hpp"
 #include "core/ident/subspace.hpp"
@@ -44,7 +47,8 @@ Dataset paperData(Eigen::Index n) {
   return d;
 }
 
-// The default pipeline: 9 subspace candidates (3 horizons x MOESP/CVA/N4SID), AIC order, PEM.
+// The default pipeline at order 4 (Arg 4: horizons 10, 20, 26 x MOESP, CVA, then PEM at the
+// recorded rate) and with the order selected (Arg 0).
 void BM_IdentifyN3000(benchmark::State& state) {
   const Dataset d = paperData(3000);
   ident::IdentifyOptions io;
@@ -123,6 +127,54 @@ void BM_Subspace1M(benchmark::State& state) {
 void BM_Subspace1MQr(benchmark::State& state) {
   subspaceAt(state, 1000000, ident::Factorisation::kQr);
 }
+// The CSV reader on a recording like the device's (13 columns, 3 of them used), written once
+// to a temporary file of about `rows` rows: bytes per second of the file.
+std::string recordingFile(Eigen::Index rows) {
+  const std::string path = "/tmp/motorlab_bench_recording_" + std::to_string(rows) + ".csv";
+  if (std::FILE* probe = std::fopen(path.c_str(), "rb")) {
+    std::fclose(probe);
+    return path;
+  }
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) return path;
+  std::fputs("# Ts: 0.001\n# units: s,%,m,m/s,m,m/s,m,counts,-,us,-,-,us\n"
+             "# roles: time,input,output,output,ignore,ignore,ignore,ignore,ignore,ignore,ignore,"
+             "ignore,ignore\ntime,duty,position,speed,estimated_position,estimated_speed,"
+             "reference,encoder_counts,qp_iterations,solve_time,mode,status_flags,device_time\n",
+             f);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g;
+  for (Eigen::Index k = 0; k < rows; ++k) {
+    std::fprintf(f, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,0,%ld,0,1,2,0,%ld\n", 0.001 * k,
+                 60 * g(rng), g(rng), g(rng), g(rng), g(rng), static_cast<long>(k),
+                 static_cast<long>(100000 + 1000 * k));
+  }
+  std::fclose(f);
+  return path;
+}
+void readRecording(benchmark::State& state, Eigen::Index rows) {
+  const std::string path = recordingFile(rows);
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    state.SkipWithError("cannot write the recording");
+    return;
+  }
+  std::fseek(f, 0, SEEK_END);
+  const long bytes = std::ftell(f);
+  std::fclose(f);
+  for (auto _ : state) {
+    auto d = ident::readCsv(path);
+    if (!d.ok()) state.SkipWithError(d.error().message.c_str());
+    benchmark::DoNotOptimize(d);
+  }
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) * bytes);
+}
+void BM_ReadCsv20MB(benchmark::State& state) { readRecording(state, 150000); }
+BENCHMARK(BM_ReadCsv20MB)->Unit(benchmark::kMillisecond);
+// About 200 MB: run alone under /usr/bin/time -v for the peak memory.
+void BM_ReadCsv200MB(benchmark::State& state) { readRecording(state, 1500000); }
+BENCHMARK(BM_ReadCsv200MB)->Unit(benchmark::kMillisecond)->Iterations(1);
+
 // Only generates the data: the baseline for the memory figures.
 void BM_DataOnly1M(benchmark::State& state) {
   for (auto _ : state) {

@@ -1,8 +1,9 @@
 // EMPS side by side with Octave's n4sid (tools/compare_octave_n4sid.sh runs both).
 //   ident_compare DATA_DIR [OUT_DIR]
 // Prints, per rate (1 kHz, 50 Hz after anti-alias decimation) and order 2..4, the time and
-// the validation fit of our subspace estimate and of subspace + PEM; with OUT_DIR, writes the
-// exact data it used (offset-free force, decimated) as CSV for the Octave side.
+// the validation fit of our subspace estimate and of subspace + PEM (the force offset estimated
+// with the dynamics); with OUT_DIR, writes the data for the Octave side (decimated, the
+// estimation run's mean force removed, since n4sid has no offset term).
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -49,15 +50,17 @@ int main(int argc, char** argv) {
       est = e.value();
       val = v.value();
     }
-    // The force offset is a model parameter: estimated on the estimation run, removed from both.
-    const double mu = est.u.mean();
-    est.u.array() -= mu;
-    val.u.array() -= mu;
+    // Ours estimates the force offset with the dynamics from the raw runs; n4sid has no offset
+    // term, so the Octave side gets the runs with the estimation run's mean force removed.
     if (argc > 2) {
+      ident::Dataset oe = est, ov = val;
+      const double mu = est.u.mean();
+      oe.u.array() -= mu;
+      ov.u.array() -= mu;
       const std::string tag = q == 1 ? "1khz" : "50hz";
-      if (ident::writeCsv(est, std::string(argv[2]) + "/est_" + tag + ".csv").code !=
+      if (ident::writeCsv(oe, std::string(argv[2]) + "/est_" + tag + ".csv").code !=
               motorlab::ErrorCode::kOk ||
-          ident::writeCsv(val, std::string(argv[2]) + "/val_" + tag + ".csv").code !=
+          ident::writeCsv(ov, std::string(argv[2]) + "/val_" + tag + ".csv").code !=
               motorlab::ErrorCode::kOk) {
         std::fprintf(stderr, "cannot write to %s\n", argv[2]);
         return 1;
@@ -68,7 +71,7 @@ int main(int argc, char** argv) {
         ident::IdentifyOptions io;
         io.order = order;
         io.refine = refine;
-        io.pem.integrators = 1;  // force -> position integrates
+        io.estimate_input_offset = true;
         const auto t0 = std::chrono::steady_clock::now();
         auto r = ident::identify(est, io);
         const double ms =
@@ -79,7 +82,7 @@ int main(int argc, char** argv) {
                       q == 1 ? "1kHz" : "50Hz", order, r.error().message.c_str());
           continue;
         }
-        auto c = ident::compare(r->discrete(), val.u, val.y);
+        auto c = ident::compare(r->discrete(), val.u.colwise() - r->input_offset, val.y);
         std::printf("ours  %-14s %s order %d: time %8.1f ms  validation fit %7.2f %%%s\n",
                     refine ? "subspace+PEM" : "subspace", q == 1 ? "1kHz" : "50Hz", order, ms,
                     c.ok() ? c->fit[0] : -1e9, c.ok() && c->diverged ? " (diverged)" : "");

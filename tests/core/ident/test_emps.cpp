@@ -40,18 +40,23 @@ void runEmps(int q, int order, double* fit_out) {
     est = e.value();
     val = v.value();
   }
-  // The force offset (friction, gravity) is part of the model: estimated on the estimation run
-  // and removed from both runs alike.
-  const double mu = est.u.mean();
-  est.u.array() -= mu;
-  val.u.array() -= mu;
+  // The force offset (friction, gravity) is part of the model: estimated with the dynamics and
+  // applied to the validation run alike; the integrator is pinned because the start shows it.
   IdentifyOptions io;
   io.order = order;
-  io.pem.integrators = 1;  // force -> position: the axis integrates; keep it exact
+  io.estimate_input_offset = true;
   Expected<IdentifyResult> r = identify(est, io);
   ASSERT_TRUE(r.ok()) << r.error().message;
-  Expected<Comparison> cs = compare(r->subspace.model, val.u, val.y);
-  Expected<Comparison> c = compare(r->discrete(), val.u, val.y);
+  EXPECT_LT(r->input_offset[0], -0.05) << "the axis needs about -0.09 N to hold still";
+  const Eigen::MatrixXd u = val.u.colwise() - r->input_offset;
+  model::StateSpaceXd sub;
+  ASSERT_TRUE(model::c2dZoh([&] {
+                model::StateSpaceXd ct;
+                EXPECT_TRUE(model::d2cZoh(r->subspace.model, ct).ok());
+                return ct;
+              }(), val.ts, sub).ok());
+  Expected<Comparison> cs = compare(sub, val.u.colwise() - r->subspace.input_offset, val.y);
+  Expected<Comparison> c = compare(r->discrete(), u, val.y);
   ASSERT_TRUE(c.ok() && cs.ok());
   std::printf(
       "q %d order %d: %s h %d subspace val fit %.2f, pem est fit %.2f val fit %.2f (iters %d)\n", q,
