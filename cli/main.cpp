@@ -180,7 +180,8 @@ const std::vector<Command>& commands() {
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
                                   "run lengths: the paper's (4 min of device time), short (2 min, "
                                   "for real-time devices), auto (short on QEMU)")}})},
-       cmdReplicate, true},
+       cmdReplicate,
+       true},
       {{"flash", "write a firmware image to the board",
         "Flashes the image with st-flash, openocd or dfu-util and verifies it.",
         join({{OptionSpec::text("image", "FILE", "the firmware image (.bin or .elf)").needed(),
@@ -318,7 +319,8 @@ int cmdSimulate(const ParsedOptions& o) {
   motorlab::ident::ModelFile file;
   if (Step s = loadDiscreteModel(o.text("model"), d, &file); !s.ok()) return fail(s);
   QJsonObject metrics;
-  if (Step s = simulateOnModel(d, m, ref, duration, metrics, file.input_offset); !s.ok()) return fail(s);
+  if (Step s = simulateOnModel(d, m, ref, duration, metrics, file.input_offset); !s.ok())
+    return fail(s);
   QStringList text;
   for (auto it = metrics.begin(); it != metrics.end(); ++it) text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
   emitResult(metrics, text.join("\n"));
@@ -413,7 +415,8 @@ int cmdTrack(const ParsedOptions& o) {
   motorlab::ident::ModelFile file;
   if (Step s = loadDiscreteModel(o.text("model"), plan.model, &file); !s.ok()) return fail(s);
   const QStringList limits = deviceModelLimits(file);
-  for (const QString& w : limits) std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));
+  for (const QString& w : limits)
+    std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));
   const QString out = o.text("out");
   if (QFileInfo::exists(out)) return fail(Step::fail(kDataError, QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
   plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman : proto::EstimatorKind::kSensorless;

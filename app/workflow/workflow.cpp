@@ -276,10 +276,13 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
   method += QStringLiteral(", order %1 (%2)").arg(res.continuous.nx()).arg(s.order > 0 ? QStringLiteral("fixed") : text(res.order_criterion));
   if (s.smoothHz > 0) method += QStringLiteral(", inputs and outputs low-passed at %1 Hz").arg(s.smoothHz);
   if (res.decimation > 1)
-    method += QStringLiteral(", start on the data decimated by %1 (Ts %2 s)").arg(res.decimation).arg(estimation.ts * res.decimation);
+    method += QStringLiteral(", start on the data decimated by %1 (Ts %2 s)")
+                  .arg(res.decimation)
+                  .arg(estimation.ts * res.decimation);
   if (m.input_offset.size() > 0) {
     QStringList values;
-    for (Eigen::Index j = 0; j < m.input_offset.size(); ++j) values << QString::number(m.input_offset[j], 'g', 4);
+    for (Eigen::Index j = 0; j < m.input_offset.size(); ++j)
+      values << QString::number(m.input_offset[j], 'g', 4);
     method += QStringLiteral(", input offset %1 estimated").arg(values.join(QStringLiteral(", ")));
   }
   if (s.offsets == IdentifySettings::Offsets::kInitialOutputs) method += QStringLiteral(", outputs started at 0");
@@ -338,19 +341,29 @@ QStringList describeIdentification(const IdentifyOutcome& o) {
   lines << QStringLiteral("order %1 by %2").arg(n).arg(text(r.order_criterion));
   for (const ident::OrderReport& q : r.orders) {
     if (std::abs(q.order - n) > 1) continue;  // the chosen order and its neighbours
-    lines << QStringLiteral("  order %1%2: singular value %3, subspace simulation fit %4 % (horizon %5%6)%7")
-                 .arg(q.order).arg(q.order == n ? QStringLiteral(" (chosen)") : QString())
-                 .arg(q.singular_value, 0, 'g', 4).arg(q.fit, 0, 'f', 2).arg(q.horizon)
-                 .arg(q.decimation > 1 ? QStringLiteral(" at 1/%1 of the rate").arg(q.decimation) : QString())
-                 .arg(std::isnan(q.refined_fit) ? QString() : QStringLiteral(", refined %1 %").arg(q.refined_fit, 0, 'f', 2));
+    lines << QStringLiteral(
+                 "  order %1%2: singular value %3, subspace simulation fit %4 % (horizon %5%6)%7")
+                 .arg(q.order)
+                 .arg(q.order == n ? QStringLiteral(" (chosen)") : QString())
+                 .arg(q.singular_value, 0, 'g', 4)
+                 .arg(q.fit, 0, 'f', 2)
+                 .arg(q.horizon)
+                 .arg(q.decimation > 1 ? QStringLiteral(" at 1/%1 of the rate").arg(q.decimation)
+                                       : QString())
+                 .arg(std::isnan(q.refined_fit)
+                          ? QString()
+                          : QStringLiteral(", refined %1 %").arg(q.refined_fit, 0, 'f', 2));
   }
   lines << QStringLiteral("decimation %1: %2").arg(r.decimation).arg(text(r.decimation_reason));
   for (const ident::CandidateReport& c : r.candidates) {
     lines << QStringLiteral("candidate %1 horizon %2%3 order %4: %5")
-                 .arg(QString::fromLatin1(ident::weightingName(c.weighting))).arg(c.horizon)
-                 .arg(c.decimation > 1 ? QStringLiteral(" at 1/%1 of the rate").arg(c.decimation) : QString())
+                 .arg(QString::fromLatin1(ident::weightingName(c.weighting)))
+                 .arg(c.horizon)
+                 .arg(c.decimation > 1 ? QStringLiteral(" at 1/%1 of the rate").arg(c.decimation)
+                                       : QString())
                  .arg(c.order)
-                 .arg(c.note.empty() ? QStringLiteral("usable, fit %1 %").arg(c.fit, 0, 'f', 2) : text(c.note));
+                 .arg(c.note.empty() ? QStringLiteral("usable, fit %1 %").arg(c.fit, 0, 'f', 2)
+                                     : text(c.note));
   }
   for (const std::string& note : r.notes) lines << text(note);
   return lines;
@@ -401,11 +414,18 @@ QStringList deviceModelLimits(const ident::ModelFile& model) {
   if (model.input_offset.size() > 0 && model.input_offset.cwiseAbs().maxCoeff() > 0) {
     QStringList values;
     for (Eigen::Index j = 0; j < model.input_offset.size(); ++j) {
-      const std::string unit = j < static_cast<Eigen::Index>(model.inputs.size()) ? model.inputs[static_cast<std::size_t>(j)].unit : std::string();
-      values << QStringLiteral("%1 %2").arg(model.input_offset[j], 0, 'g', 4).arg(text(unit)).trimmed();
+      const std::string unit = j < static_cast<Eigen::Index>(model.inputs.size())
+                                   ? model.inputs[static_cast<std::size_t>(j)].unit
+                                   : std::string();
+      values << QStringLiteral("%1 %2")
+                    .arg(model.input_offset[j], 0, 'g', 4)
+                    .arg(text(unit))
+                    .trimmed();
     }
-    out << QStringLiteral("the device does not apply the model's input offset (%1): SET_MODEL carries no offset yet, so "
-                          "its estimators run the model on the raw duty and the sensorless estimate drifts by the offset's response")
+    out << QStringLiteral(
+               "the device does not apply the model's input offset (%1): SET_MODEL carries no "
+               "offset yet, so its estimators run the model on the raw duty and the sensorless "
+               "estimate drifts by the offset's response")
                .arg(values.join(QStringLiteral(", ")));
   }
   return out;
@@ -656,7 +676,8 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
 
 // What the MPC reaches on its own identified model (no friction, no noise, no estimation
 // error): the floor the device runs cannot beat under the same settings.
-Step modelOnlyEvidence(const model::StateSpaceXd& discrete, const Eigen::VectorXd& inputOffset, QJsonObject& out) {
+Step modelOnlyEvidence(const model::StateSpaceXd& discrete, const Eigen::VectorXd& inputOffset,
+                       QJsonObject& out) {
   protocol::SetReference step;
   protocol::SetReference sine;
   sine.kind = protocol::ReferenceKind::kSine;
@@ -832,7 +853,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   // 5. The figures: data beside each, PNGs when a renderer is given.
   if (progress) progress("replicate: figures");
   std::vector<FigureData> figures;
-  if (Step s = replicationFigures(estimation, validation, model, discrete.value(), identifySettings.smoothHz, runs, figures); !s.ok()) return s;
+  if (Step s = replicationFigures(estimation, validation, model, discrete.value(),
+                                  identifySettings.smoothHz, runs, figures);
+      !s.ok())
+    return s;
   QJsonArray figureList;
   for (const FigureData& f : figures) {
     const QString csv = QStringLiteral("figures/%1.csv").arg(f.name);

@@ -137,7 +137,8 @@ namespace {
 // row parses only the chosen cells straight into the sample-major storage of u, y and time.
 class CsvReader {
  public:
-  explicit CsvReader(const CsvOptions& options, size_t size_hint) : opt_(options), hint_(size_hint) {}
+  explicit CsvReader(const CsvOptions& options, size_t size_hint)
+      : opt_(options), hint_(size_hint) {}
 
   Error line(std::string_view raw, size_t line_no) {
     std::string_view line = trimView(raw);
@@ -184,7 +185,9 @@ class CsvReader {
     std::vector<double>().swap(u_);
     d_.y = Eigen::Map<const Eigen::MatrixXd>(y_.data(), ny, static_cast<Eigen::Index>(n));
     std::vector<double>().swap(y_);
-    const auto unit = [&](int c) { return units_.empty() ? std::string() : units_[static_cast<size_t>(c)]; };
+    const auto unit = [&](int c) {
+      return units_.empty() ? std::string() : units_[static_cast<size_t>(c)];
+    };
     for (int c : in_cols_) d_.inputs.push_back({header_[static_cast<size_t>(c)], unit(c)});
     for (int c : out_cols_) d_.outputs.push_back({header_[static_cast<size_t>(c)], unit(c)});
     return std::move(d_);
@@ -273,10 +276,10 @@ class CsvReader {
       return -1;
     };
     const auto missing = [&](const char* what, const std::string& name) {
-      return makeError(ErrorCode::kInvalidArgument,
-                       std::string("missing column: ") + what + " '" + name +
-                           "' not in the header (line " + std::to_string(header_line) + ": " +
-                           joined(header_) + ")");
+      return makeError(ErrorCode::kInvalidArgument, std::string("missing column: ") + what + " '" +
+                                                        name + "' not in the header (line " +
+                                                        std::to_string(header_line) + ": " +
+                                                        joined(header_) + ")");
     };
     const bool explicit_io = !opt_.input_columns.empty() || !opt_.output_columns.empty();
     if (explicit_io) {
@@ -340,7 +343,8 @@ class CsvReader {
     const char* end = p + line.size();
     size_t c = 0;
     while (true) {
-      const char* comma = static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
+      const char* comma =
+          static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
       const char* stop = comma != nullptr ? comma : end;
       if (c < dest_.size() && dest_[c] >= 0) {
         const std::string_view cell = trimView(std::string_view(p, static_cast<size_t>(stop - p)));

@@ -132,8 +132,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     if (fp.ok()) {
       // Every pole the data show, so that none is decimated away: the fixed order, or the
       // singular values above the noise floor.
-      n1 = opt.order > 0 ? opt.order
-                         : significantOrder(fp->singular_values, std::min(opt.max_order, first_h * l - 1));
+      n1 = opt.order > 0
+               ? opt.order
+               : significantOrder(fp->singular_values, std::min(opt.max_order, first_h * l - 1));
       z = first->poles(fp.value(), n1);
     }
     if (z.ok()) {
@@ -145,7 +146,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       }
       best.decimation_reason = q > 1 ? "the first fit's fastest pole needs " + num(d.ts * q, 3) +
                                            " s sampling: the start is fitted on the data "
-                                           "decimated by " + std::to_string(q)
+                                           "decimated by " +
+                                           std::to_string(q)
                                      : "the first fit's poles need the data's rate";
     } else {
       best.decimation_reason = "no decimation: the first fit failed (" +
@@ -183,15 +185,17 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     if (f > 1 && (opt.decimation != 0 || window >= 0.5 || d.size() / lv.q < keep || lv.q > 400))
       break;
     if (lv.q > 1) {
-      Expected<Dataset> dd = levels.empty() ? decimateDataset(d, lv.q)
-                                            : decimateDataset(levels.back().of(d), lv.q / levels.back().q);
+      Expected<Dataset> dd = levels.empty()
+                                 ? decimateDataset(d, lv.q)
+                                 : decimateDataset(levels.back().of(d), lv.q / levels.back().q);
       if (!dd.ok()) return dd.error();
       lv.data = std::move(dd.value());
     }
     const Dataset& data = lv.of(d);
     std::vector<int> horizons;
     for (int h : wanted) {
-      if (supported(data.size(), h) && std::find(horizons.begin(), horizons.end(), h) == horizons.end())
+      if (supported(data.size(), h) &&
+          std::find(horizons.begin(), horizons.end(), h) == horizons.end())
         horizons.push_back(h);
     }
     if (horizons.empty()) horizons.push_back(*std::min_element(wanted.begin(), wanted.end()));
@@ -200,7 +204,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     if (reused)
       lv.prob = std::move(first);  // the first fit's correlation serves again
     else
-      lv.prob = SubspaceProblem::create(data.u, data.y, data.ts, horizons.back(), opt.factorisation);
+      lv.prob =
+          SubspaceProblem::create(data.u, data.y, data.ts, horizons.back(), opt.factorisation);
     for (int h : horizons) {
       // The first fit's projection too, when it is one of these.
       std::vector<Weighting> todo;
@@ -209,7 +214,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           todo.push_back(w);
       }
       Expected<std::vector<SubspaceProblem::Projection>> pr =
-          !lv.prob.ok() ? Expected<std::vector<SubspaceProblem::Projection>>(lv.prob.error())
+          !lv.prob.ok()  ? Expected<std::vector<SubspaceProblem::Projection>>(lv.prob.error())
           : todo.empty() ? Expected<std::vector<SubspaceProblem::Projection>>(
                                std::vector<SubspaceProblem::Projection>{})
                          : lv.prob->project(h, todo);
@@ -219,8 +224,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           lv.slots.push_back({h, w, first_projection});
           continue;
         }
-        lv.slots.push_back({h, w, pr.ok() ? Expected<SubspaceProblem::Projection>(pr.value()[k++])
-                                          : Expected<SubspaceProblem::Projection>(pr.error())});
+        lv.slots.push_back({h, w,
+                            pr.ok() ? Expected<SubspaceProblem::Projection>(pr.value()[k++])
+                                    : Expected<SubspaceProblem::Projection>(pr.error())});
       }
     }
     levels.push_back(std::move(lv));
@@ -268,7 +274,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           rep.note = "too few samples: N = " + std::to_string(data.size()) + ", order " +
                      std::to_string(n) + " with horizon " + std::to_string(s.horizon) +
                      " needs at least " + std::to_string(minSamplesFor(m, l, n, s.horizon));
-        } else if (Expected<SubspaceResult> r = lv.prob->model(s.projection.value(), n, mo); !r.ok()) {
+        } else if (Expected<SubspaceResult> r = lv.prob->model(s.projection.value(), n, mo);
+                   !r.ok()) {
           rep.note = r.error().message;
         } else {
           rep.usable = true;
@@ -308,11 +315,13 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
     double chosen_fit = -kInf;
     for (const CandidateReport& r : st.reports) {
-      if (st.ok && r.horizon == st.horizon && r.weighting == st.weighting && r.decimation == st.decimation)
+      if (st.ok && r.horizon == st.horizon && r.weighting == st.weighting &&
+          r.decimation == st.decimation)
         chosen_fit = r.fit;
     }
     for (CandidateReport& r : st.reports) {
-      if (st.ok && r.horizon == st.horizon && r.weighting == st.weighting && r.decimation == st.decimation)
+      if (st.ok && r.horizon == st.horizon && r.weighting == st.weighting &&
+          r.decimation == st.decimation)
         r.note = "chosen" + (r.note.empty() ? std::string() : "; " + r.note);
       else if (r.usable && r.decimation == st.decimation)
         r.note = "fit " + num(r.fit) + " % below the chosen " + num(chosen_fit) + " %" +
@@ -385,7 +394,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     // One reason for all (the data are too short, not exciting): say it once.
     best.candidates = start.reports;
     bool same = true;
-    for (const CandidateReport& r : best.candidates) same = same && r.note == best.candidates[0].note;
+    for (const CandidateReport& r : best.candidates)
+      same = same && r.note == best.candidates[0].note;
     std::string why = "identify: no subspace candidate gave a model";
     if (same) {
       why += " (all " + std::to_string(best.candidates.size()) + "): " + best.candidates[0].note;
@@ -410,7 +420,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     const Level* at = nullptr;
     for (const Level& lv : levels) {
       for (const Slot& s : lv.slots) {
-        if (lv.q == start.decimation && s.horizon == start.horizon && s.weighting == start.weighting) {
+        if (lv.q == start.decimation && s.horizon == start.horizon &&
+            s.weighting == start.weighting) {
           chosen = &s;
           at = &lv;
         }
@@ -419,7 +430,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     Expected<SubspaceResult> plain = at->prob->model(chosen->projection.value(), order, none);
     const double gain = plain.ok() ? start.model.fit - plain->fit : kInf;
     std::string values;
-    for (Eigen::Index j = 0; j < m; ++j) values += (j ? ", " : "") + num(start.model.input_offset[j], 3);
+    for (Eigen::Index j = 0; j < m; ++j)
+      values += (j ? ", " : "") + num(start.model.input_offset[j], 3);
     if (gain < 5.0) {
       offset = false;
       mo.estimate_input_offset = false;
@@ -427,8 +439,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
                            "), it raises its fit by " + num(gain, 2) + " points only (< 5)");
       start = startAt(order);
     } else {
-      best.notes.push_back("input offset estimated with the dynamics: it raises the start's fit by " +
-                           num(gain, 3) + " points");
+      best.notes.push_back(
+          "input offset estimated with the dynamics: it raises the start's fit by " + num(gain, 3) +
+          " points");
     }
   }
 
@@ -457,9 +470,10 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         for (Eigen::Index i = 0; i < p.size(); ++i) {
           if (std::abs(p[i].imag()) < 1e-12 && std::abs(p[i]) * run < 0.1) {
             po.integrators = 1;
-            out.notes.push_back("PEM keeps the integrator the subspace start shows (a pole at s = " +
-                                num(p[i].real(), 3) + " 1/s, |s| T < 0.1 over the " + num(run, 3) +
-                                " s run, pinned at s = 0)");
+            out.notes.push_back(
+                "PEM keeps the integrator the subspace start shows (a pole at s = " +
+                num(p[i].real(), 3) + " 1/s, |s| T < 0.1 over the " + num(run, 3) +
+                " s run, pinned at s = 0)");
             break;
           }
         }

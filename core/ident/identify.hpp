@@ -82,8 +82,8 @@ struct IdentifyResult {
   model::StateSpaceXd continuous;      // the final model, ts = 0
   model::StateSpaceXd discrete_model;  // the final model by ZOH at the data's Ts
   Eigen::VectorXd input_offset;        // u0 the model acts on u - u0 with (zero: none)
-  Eigen::VectorXd fit;  // simulation fit of the final model on the data given [%]
-  int decimation = 1;   // the chosen start's rate: the data's divided by this (1: its own)
+  Eigen::VectorXd fit;                 // simulation fit of the final model on the data given [%]
+  int decimation = 1;  // the chosen start's rate: the data's divided by this (1: its own)
   std::string decimation_reason;
   std::string order_criterion;      // how the order was decided, with the figures
   std::vector<OrderReport> orders;  // every order tried when selected (empty when fixed)

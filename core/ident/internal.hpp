@@ -37,17 +37,28 @@ void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index 
 inline void squareTimes(Eigen::Index n, const double* a, const double* b, double* c,
                         Eigen::Index cols) {
   switch (n) {
-    case 1: return squareTimesFixed<1>(a, b, c, cols);
-    case 2: return squareTimesFixed<2>(a, b, c, cols);
-    case 3: return squareTimesFixed<3>(a, b, c, cols);
-    case 4: return squareTimesFixed<4>(a, b, c, cols);
-    case 5: return squareTimesFixed<5>(a, b, c, cols);
-    case 6: return squareTimesFixed<6>(a, b, c, cols);
-    case 7: return squareTimesFixed<7>(a, b, c, cols);
-    case 8: return squareTimesFixed<8>(a, b, c, cols);
-    case 9: return squareTimesFixed<9>(a, b, c, cols);
-    case 10: return squareTimesFixed<10>(a, b, c, cols);
-    default: return gemm(n, n, cols, a, b, c);
+    case 1:
+      return squareTimesFixed<1>(a, b, c, cols);
+    case 2:
+      return squareTimesFixed<2>(a, b, c, cols);
+    case 3:
+      return squareTimesFixed<3>(a, b, c, cols);
+    case 4:
+      return squareTimesFixed<4>(a, b, c, cols);
+    case 5:
+      return squareTimesFixed<5>(a, b, c, cols);
+    case 6:
+      return squareTimesFixed<6>(a, b, c, cols);
+    case 7:
+      return squareTimesFixed<7>(a, b, c, cols);
+    case 8:
+      return squareTimesFixed<8>(a, b, c, cols);
+    case 9:
+      return squareTimesFixed<9>(a, b, c, cols);
+    case 10:
+      return squareTimesFixed<10>(a, b, c, cols);
+    default:
+      return gemm(n, n, cols, a, b, c);
   }
 }
 

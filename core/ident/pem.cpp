@@ -93,8 +93,14 @@ class Problem {
  public:
   Problem(const MatrixXd& u, const MatrixXd& y, const VectorXd& w, const Layout& lay,
           const PemOptions& opt)
-      : u_(u), y_(y), w_(w), sw_(w.cwiseSqrt()), lay_(lay), est_x0_(opt.estimate_x0),
-        est_u0_(opt.estimate_input_offset), cancel_(opt.cancel) {}
+      : u_(u),
+        y_(y),
+        w_(w),
+        sw_(w.cwiseSqrt()),
+        lay_(lay),
+        est_x0_(opt.estimate_x0),
+        est_u0_(opt.estimate_input_offset),
+        cancel_(opt.cancel) {}
 
   std::vector<bool> fixed;  // per parameter (Layout order): held at its value
   int evaluations = 0;
@@ -112,7 +118,7 @@ class Problem {
     const MatrixXd pat = pa.transpose();
     const MatrixXd qb = p.b - p.k * p.d;
     VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
-    MatrixXd phit = p.c.transpose(), phin(n, l);   // (C P^k)^T
+    MatrixXd phit = p.c.transpose(), phin(n, l);  // (C P^k)^T
     MatrixXd s = MatrixXd::Zero(n, m), sn(n, m);  // state response to a step u0 = -1
     MatrixXd cs(l, m);
     // [sqrt(w) regressors | sqrt(w) e] of a block of samples as columns, then one rank update.
@@ -212,11 +218,11 @@ class Problem {
       out.block(q * l, n, l, m) = dq.d;
     }
     constexpr Index kBlock = 64;
-    MatrixXd vb(nv, kBlock);              // [x; u - u0; y] per sample
-    MatrixXd phib(n * l, kBlock);         // (C P^k)^T per sample, the x0 regressors
-    MatrixXd sb(n * m, kBlock);           // state response to a step u0 = -1
-    MatrixXd db(n * nd, kBlock);          // what drives the sensitivities
-    MatrixXd sensb(n, nd * kBlock);       // the state sensitivities per sample
+    MatrixXd vb(nv, kBlock);         // [x; u - u0; y] per sample
+    MatrixXd phib(n * l, kBlock);    // (C P^k)^T per sample, the x0 regressors
+    MatrixXd sb(n * m, kBlock);      // state response to a step u0 = -1
+    MatrixXd db(n * nd, kBlock);     // what drives the sensitivities
+    MatrixXd sensb(n, nd * kBlock);  // the state sensitivities per sample
     MatrixXd ob(l * nd, kBlock), csb(l, nd * kBlock), cs(l, m);
     MatrixXd rows(np + 1, kBlock * l), gram = MatrixXd::Zero(np + 1, np + 1);
     VectorXd x = ev.x0, xn(n);
@@ -315,7 +321,8 @@ class Problem {
       }
     }
     std::vector<Index> free_rows, fixed_rows;
-    for (Index i = 0; i < np; ++i) (fixed[static_cast<size_t>(i)] ? fixed_rows : free_rows).push_back(i);
+    for (Index i = 0; i < np; ++i)
+      (fixed[static_cast<size_t>(i)] ? fixed_rows : free_rows).push_back(i);
     MatrixXd allowed = tangent(free_rows, Eigen::all);
     if (!fixed_rows.empty()) {
       const MatrixXd tf = tangent(fixed_rows, Eigen::all);
@@ -329,7 +336,8 @@ class Problem {
     const Index rank = qr.rank();
     const MatrixXd q = qr.householderQ() * MatrixXd::Identity(nf, nf);
     MatrixXd dirs = MatrixXd::Zero(np, nf - rank);
-    for (Index i = 0; i < nf; ++i) dirs.row(free_rows[static_cast<size_t>(i)]) = q.row(i).tail(nf - rank);
+    for (Index i = 0; i < nf; ++i)
+      dirs.row(free_rows[static_cast<size_t>(i)]) = q.row(i).tail(nf - rank);
     return dirs;
   }
 
@@ -498,7 +506,8 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
       hr -= hlt.transpose() * ldl.solve(hlt);
       gr -= hlt.transpose() * ldl.solve(grad.tail(nl));
     }
-    const VectorXd diag = hr.diagonal().cwiseMax(1e-12 * std::max(hr.diagonal().maxCoeff(), 1e-300));
+    const VectorXd diag =
+        hr.diagonal().cwiseMax(1e-12 * std::max(hr.diagonal().maxCoeff(), 1e-300));
     // Converged when the Gauss-Newton step would improve the cost by less than the tolerance:
     // the decrease of r^T r is g^T H^-1 g.
     {

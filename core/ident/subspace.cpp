@@ -91,7 +91,9 @@ MatrixXd qrFactor(const MatrixXd& z, const Layout& lay, Index j, Index block) {
 
 // Rows of x projected onto the orthogonal complement of the row space of `basis` (both with
 // the same number of columns); q1 is an orthonormal basis of that row space.
-MatrixXd perp(const MatrixXd& x, const MatrixXd& q1) { return x - (x * q1) * q1.transpose(); }
+MatrixXd perp(const MatrixXd& x, const MatrixXd& q1) {
+  return x - (x * q1) * q1.transpose();
+}
 
 // A and C from the extended observability matrix by shift invariance.
 bool shiftInvariance(const MatrixXd& gamma, int l, int n, MatrixXd& a, MatrixXd& c) {
@@ -104,10 +106,10 @@ bool shiftInvariance(const MatrixXd& gamma, int l, int n, MatrixXd& a, MatrixXd&
 }
 
 Error tooFewSamples(Index n, int order, int horizon, Index need) {
-  return makeError(ErrorCode::kInvalidArgument,
-                   "too few samples: N = " + std::to_string(n) + ", order " +
-                       std::to_string(order) + " with horizon " + std::to_string(horizon) +
-                       " needs at least " + std::to_string(need));
+  return makeError(ErrorCode::kInvalidArgument, "too few samples: N = " + std::to_string(n) +
+                                                    ", order " + std::to_string(order) +
+                                                    " with horizon " + std::to_string(horizon) +
+                                                    " needs at least " + std::to_string(need));
 }
 
 }  // namespace
@@ -356,9 +358,9 @@ Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
     int i, const std::vector<Weighting>& weightings) const {
   const int m = m_, l = l_;
   if (i < 1 || i > max_horizon_)
-    return makeError(ErrorCode::kInvalidArgument,
-                     "subspace: horizon " + std::to_string(i) + " must be in 1.." +
-                         std::to_string(max_horizon_));
+    return makeError(ErrorCode::kInvalidArgument, "subspace: horizon " + std::to_string(i) +
+                                                      " must be in 1.." +
+                                                      std::to_string(max_horizon_));
   const Layout lay{m, l, i};
   MatrixXd L;
   if (factorisation_ == Factorisation::kQr) {
@@ -443,14 +445,16 @@ Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
 
 Expected<Eigen::VectorXcd> SubspaceProblem::poles(const Projection& pr, int n) const {
   if (n < 1 || n >= pr.horizon * l_ || n > pr.singular_values.size())
-    return makeError(ErrorCode::kInvalidArgument,
-                     "subspace: order " + std::to_string(n) + " needs horizon * ny > order (horizon " +
-                         std::to_string(pr.horizon) + ", ny " + std::to_string(l_) + ")");
+    return makeError(ErrorCode::kInvalidArgument, "subspace: order " + std::to_string(n) +
+                                                      " needs horizon * ny > order (horizon " +
+                                                      std::to_string(pr.horizon) + ", ny " +
+                                                      std::to_string(l_) + ")");
   const MatrixXd gamma = pr.basis.leftCols(n) * pr.singular_values.head(n).cwiseSqrt().asDiagonal();
   MatrixXd a, c;
   if (!shiftInvariance(gamma, l_, n, a, c))
-    return makeError(ErrorCode::kSingular, "subspace: the observability matrix is rank deficient at order " +
-                                               std::to_string(n));
+    return makeError(
+        ErrorCode::kSingular,
+        "subspace: the observability matrix is rank deficient at order " + std::to_string(n));
   stabiliseDiscrete(a, 3.0 / static_cast<double>(samples()));
   return Eigen::VectorXcd(Eigen::EigenSolver<MatrixXd>(a, false).eigenvalues());
 }
@@ -459,16 +463,18 @@ Expected<SubspaceResult> SubspaceProblem::model(const Projection& pr, int n,
                                                 const ModelOptions& opt) const {
   const int m = m_, l = l_;
   if (n < 1 || n >= pr.horizon * l || n > pr.singular_values.size())
-    return makeError(ErrorCode::kInvalidArgument,
-                     "subspace: order " + std::to_string(n) + " needs horizon * ny > order (horizon " +
-                         std::to_string(pr.horizon) + ", ny " + std::to_string(l) + ")");
+    return makeError(ErrorCode::kInvalidArgument, "subspace: order " + std::to_string(n) +
+                                                      " needs horizon * ny > order (horizon " +
+                                                      std::to_string(pr.horizon) + ", ny " +
+                                                      std::to_string(l) + ")");
   const VectorXd& sv = pr.singular_values;
   const MatrixXd gamma = pr.basis.leftCols(n) * sv.head(n).cwiseSqrt().asDiagonal();
   SubspaceResult res;
   MatrixXd a, c;
   if (!shiftInvariance(gamma, l, n, a, c))
-    return makeError(ErrorCode::kSingular, "subspace: the observability matrix is rank deficient at order " +
-                                               std::to_string(n));
+    return makeError(
+        ErrorCode::kSingular,
+        "subspace: the observability matrix is rank deficient at order " + std::to_string(n));
   if (opt.stabilise) res.stabilisation = stabiliseDiscrete(a, 3.0 / static_cast<double>(samples()));
   res.model.A = a;
   res.model.C = c;
@@ -566,7 +572,8 @@ Expected<SubspaceResult> subspaceIdentify(const MatrixXd& u, const MatrixXd& y, 
         // Residuals below 1e-10 of the output energy are rounding: exact data would otherwise
         // reward every extra state.
         const double rel = std::max(std::pow(1.0 - r->fit / 100.0, 2), 1e-10);
-        const double params = n * (m + l) + (opt.estimate_d ? l * m : 0) + (opt.estimate_x0 ? n : 0);
+        const double params =
+            n * (m + l) + (opt.estimate_d ? l * m : 0) + (opt.estimate_x0 ? n : 0);
         aic[n - 1] = nl * std::log(rel) + penalty * params;
         fit_by_order[n - 1] = r->fit;
       }

@@ -88,7 +88,7 @@ struct SubspaceResult {
   // order was selected by kAic or kBic.
   Eigen::VectorXd fit_by_order;
   Stabilisation stabilisation;  // what was moved in the chosen model
-  double fit = 0;  // simulation fit [%] of the chosen model, all outputs together
+  double fit = 0;               // simulation fit [%] of the chosen model, all outputs together
   int order = 0;
 };
 

@@ -16,8 +16,12 @@ Status simulateClosedLoop(const model::StateSpaceXd& design, const HostMpc::Conf
   const model::StateSpaceXd& plant = options.plant.A.size() == 0 ? design : options.plant;
   if (const Status s = model::validate(plant); !s.ok()) return s;
   if (plant.nu() != design.nu() || plant.ny() != design.ny() || plant.ts != design.ts) return Status::fail(ErrorCode::kDimensionMismatch, "closed loop: plant and design model differ in nu, ny or Ts");
-  if (options.input_offset.size() != 0 && (options.input_offset.size() != design.nu() || !options.input_offset.allFinite())) return Status::fail(ErrorCode::kDimensionMismatch, "closed loop: input_offset must have nu finite entries");
-  const Eigen::VectorXd u0 = options.input_offset.size() == 0 ? Eigen::VectorXd::Zero(design.nu()) : options.input_offset;
+  if (options.input_offset.size() != 0 &&
+      (options.input_offset.size() != design.nu() || !options.input_offset.allFinite()))
+    return Status::fail(ErrorCode::kDimensionMismatch,
+                        "closed loop: input_offset must have nu finite entries");
+  const Eigen::VectorXd u0 =
+      options.input_offset.size() == 0 ? Eigen::VectorXd::Zero(design.nu()) : options.input_offset;
 
   // HostMpc is large (bounded storage); keep it off the stack.
   auto mpc = std::make_unique<HostMpc>();
@@ -57,7 +61,8 @@ Status simulateClosedLoop(const model::StateSpaceXd& design, const HostMpc::Conf
     trace.status.push_back(static_cast<int>(res.status));
     if (res.status == SolveStatus::kIterationCap) ++trace.cappedSteps;
     // Apply u(k): the plant and the estimator both advance on u - u0.
-    const Eigen::VectorXd applied = Eigen::Map<const Eigen::VectorXd>(res.u.data(), res.u.size()) - u0;
+    const Eigen::VectorXd applied =
+        Eigen::Map<const Eigen::VectorXd>(res.u.data(), res.u.size()) - u0;
     x = plant.A * x + plant.B * applied;
     HostMpc::InputVector ue(applied.size());
     for (Eigen::Index j = 0; j < applied.size(); ++j) ue[j] = applied[j];

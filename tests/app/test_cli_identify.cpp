@@ -147,7 +147,8 @@ class TestCliIdentify : public QObject {
     const int order = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
     QVERIFY(order >= 1 && order <= 2);  // a first-order lag (order 2 carries a cancelling pair)
     QVERIFY2(r.err.contains(QStringLiteral("identify: order %1 by ").arg(order)), qPrintable(r.err));
-    QVERIFY2(r.err.contains(QStringLiteral("identify: candidate MOESP horizon ")), qPrintable(r.err));
+    QVERIFY2(r.err.contains(QStringLiteral("identify: candidate MOESP horizon ")),
+             qPrintable(r.err));
     QVERIFY2(r.err.contains("(chosen)"), qPrintable(r.err));  // the chosen order among its neighbours
   }
 
@@ -173,10 +174,14 @@ class TestCliIdentify : public QObject {
     auto data = ident::readCsv(path("rig.csv").toStdString());
     QVERIFY(data.ok());
     data.value().u.array() += 1.5;
-    QCOMPARE(ident::writeCsv(data.value(), path("shifted.csv").toStdString()).code, motorlab::ErrorCode::kOk);
+    QCOMPARE(ident::writeCsv(data.value(), path("shifted.csv").toStdString()).code,
+             motorlab::ErrorCode::kOk);
     const auto fit = [&](const QString& model, const QString& csv) {
       const Run v = cli({"--json", "validate", "--model", model, "--data", csv});
-      return QJsonDocument::fromJson(v.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble();
+      return QJsonDocument::fromJson(v.out.toUtf8())
+          .object()["fit_percent"]
+          .toArray()[0]
+          .toDouble();
     };
     const double plain = fit(path("rig.json"), path("rig.csv"));
     QVERIFY(plain > 95.0);

@@ -126,7 +126,8 @@ class TestReplicate : public QObject {
       return byLength[i].toObject()["fit_percent"].toArray()[0].toDouble();
     };
     QVERIFY2(positionFit(3) < positionFit(0),
-             qPrintable(QStringLiteral("%1 at 60 s, %2 at 10 s").arg(positionFit(3)).arg(positionFit(0))));
+             qPrintable(
+                 QStringLiteral("%1 at 60 s, %2 at 10 s").arg(positionFit(3)).arg(positionFit(0))));
     QCOMPARE(positionFit(3), fitPos);
 
     const double stepFinal = metric(m, "step_sensorless", "final_error_m");

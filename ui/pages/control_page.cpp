@@ -7,8 +7,8 @@
 #include <QFormLayout>
 #include <QGridLayout>
 #include <QGroupBox>
-#include <QJsonArray>
 #include <QHBoxLayout>
+#include <QJsonArray>
 #include <QLabel>
 #include <QPushButton>
 #include <QSettings>
@@ -593,11 +593,13 @@ bool ControlPage::design(QString* errorOut) {
                            .arg(itMax)
                            .arg(rows)
                            .arg(solveMaxUs, 0, 'f', 0));
-  setStatus(!rigError.isEmpty()
-                ? tr("Designed, but the device logic refused it in the rig preview: %1.").arg(rigError)
-            : !limits.isEmpty() ? tr("Designed (not sent yet); %1.").arg(limits.join(QStringLiteral("; ")))
-                                : tr("Designed (not sent yet)."),
-            !rigError.isEmpty() || !limits.isEmpty());
+  setStatus(
+      !rigError.isEmpty()
+          ? tr("Designed, but the device logic refused it in the rig preview: %1.").arg(rigError)
+      : !limits.isEmpty()
+          ? tr("Designed (not sent yet); %1.").arg(limits.join(QStringLiteral("; ")))
+          : tr("Designed (not sent yet)."),
+      !rigError.isEmpty() || !limits.isEmpty());
   if (errorOut) errorOut->clear();
   updateButtons();
   return true;

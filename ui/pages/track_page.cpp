@@ -430,7 +430,8 @@ bool TrackPage::startTracking(QString* errorOut) {
   m_lastPath = path;
   const QStringList limits = app::workflow::deviceModelLimits(file);
   setStatus(tr("Running: %1 → %2").arg(m_lastSummary, QFileInfo(path).fileName()) +
-                (limits.isEmpty() ? QString() : tr(". Warning: %1").arg(limits.join(QStringLiteral("; ")))),
+                (limits.isEmpty() ? QString()
+                                  : tr(". Warning: %1").arg(limits.join(QStringLiteral("; ")))),
             !limits.isEmpty());
   updateControls();
   if (errorOut) errorOut->clear();

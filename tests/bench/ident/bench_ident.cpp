@@ -19,7 +19,9 @@ using motorlab::ident::Dataset;
 namespace model = motorlab::model;
 namespace ident = motorlab::ident;
 
-model::StateSpaceXd paperModel() { return model::paperModel<model::StateSpaceXd>(); }
+model::StateSpaceXd paperModel() {
+  return model::paperModel<model::StateSpaceXd>();
+}
 
 // The paper's random PWM through Eq. 1 at Ts = 0.02 s, 1 % output noise.
 Dataset paperData(Eigen::Index n) {
@@ -137,11 +139,12 @@ std::string recordingFile(Eigen::Index rows) {
   }
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (f == nullptr) return path;
-  std::fputs("# Ts: 0.001\n# units: s,%,m,m/s,m,m/s,m,counts,-,us,-,-,us\n"
-             "# roles: time,input,output,output,ignore,ignore,ignore,ignore,ignore,ignore,ignore,"
-             "ignore,ignore\ntime,duty,position,speed,estimated_position,estimated_speed,"
-             "reference,encoder_counts,qp_iterations,solve_time,mode,status_flags,device_time\n",
-             f);
+  std::fputs(
+      "# Ts: 0.001\n# units: s,%,m,m/s,m,m/s,m,counts,-,us,-,-,us\n"
+      "# roles: time,input,output,output,ignore,ignore,ignore,ignore,ignore,ignore,ignore,"
+      "ignore,ignore\ntime,duty,position,speed,estimated_position,estimated_speed,"
+      "reference,encoder_counts,qp_iterations,solve_time,mode,status_flags,device_time\n",
+      f);
   std::mt19937_64 rng(7);
   std::normal_distribution<double> g;
   for (Eigen::Index k = 0; k < rows; ++k) {
@@ -169,10 +172,14 @@ void readRecording(benchmark::State& state, Eigen::Index rows) {
   }
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) * bytes);
 }
-void BM_ReadCsv20MB(benchmark::State& state) { readRecording(state, 150000); }
+void BM_ReadCsv20MB(benchmark::State& state) {
+  readRecording(state, 150000);
+}
 BENCHMARK(BM_ReadCsv20MB)->Unit(benchmark::kMillisecond);
 // About 200 MB: run alone under /usr/bin/time -v for the peak memory.
-void BM_ReadCsv200MB(benchmark::State& state) { readRecording(state, 1500000); }
+void BM_ReadCsv200MB(benchmark::State& state) {
+  readRecording(state, 1500000);
+}
 BENCHMARK(BM_ReadCsv200MB)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Only generates the data: the baseline for the memory figures.

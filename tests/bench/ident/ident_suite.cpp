@@ -8,8 +8,8 @@
 // order and what became of every candidate; --true-order: each case at its plant's order, as
 // Octave's n4sid is run beside it; --only: that case alone; --repeat: the least time of K runs,
 // for a machine shared with other work)
-#include <cstdio>
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -56,8 +56,8 @@ int main(int argc, char** argv) {
       std::printf("\n");
       continue;
     }
-    std::printf("%-24s N %6ld Ts %-7g order %d (true %d), decimation %2d, %8.1f ms, fit", c.name.c_str(),
-                c.n, c.ts, o.order, c.nx, o.decimation, 1e3 * o.seconds);
+    std::printf("%-24s N %6ld Ts %-7g order %d (true %d), decimation %2d, %8.1f ms, fit",
+                c.name.c_str(), c.n, c.ts, o.order, c.nx, o.decimation, 1e3 * o.seconds);
     for (Eigen::Index i = 0; i < o.fit.size(); ++i)
       std::printf(" %.2f (true %.2f)", o.fit[i], c.true_fit[static_cast<size_t>(i)]);
     std::printf("%s\n", o.passed() ? "" : "  FAILED");
@@ -67,8 +67,9 @@ int main(int argc, char** argv) {
     std::printf("    order by %s; %s\n", o.result.order_criterion.c_str(),
                 o.result.decimation_reason.c_str());
     for (const auto& r : o.result.orders)
-      std::printf("      order %2d: sv %10.4g  fit %7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
-                  r.order, r.singular_value, r.fit, r.horizon, r.decimation, r.refined_fit);
+      std::printf(
+          "      order %2d: sv %10.4g  fit %7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
+          r.order, r.singular_value, r.fit, r.horizon, r.decimation, r.refined_fit);
     for (const auto& r : o.result.candidates)
       std::printf("      %-5s i=%2d order %d: %s\n", motorlab::ident::weightingName(r.weighting),
                   r.horizon, r.order, r.note.c_str());

@@ -79,10 +79,10 @@ struct Outcome {
   std::string error;  // set when no model came out (or the data did not load)
   int order = 0;
   int decimation = 1;
-  Eigen::VectorXd fit;  // validation fit per output [%]
-  int integrators = 0;  // poles with |s| < 1 / T
-  double max_growth = 0;  // largest Re(s) [1/s]
-  double seconds = 0;  // identify() alone
+  Eigen::VectorXd fit;                // validation fit per output [%]
+  int integrators = 0;                // poles with |s| < 1 / T
+  double max_growth = 0;              // largest Re(s) [1/s]
+  double seconds = 0;                 // identify() alone
   std::vector<std::string> failures;  // the requirements not met, each in words
   IdentifyResult result;              // what identify() reported (orders, candidates, notes)
   bool passed() const { return error.empty() && failures.empty(); }
@@ -126,7 +126,8 @@ inline Outcome runCase(const std::string& dir, const Case& c, int order = 0) {
   char buf[200];
   for (Eigen::Index i = 0; i < o.fit.size(); ++i) {
     if (cmp->diverged || !(o.fit[i] >= c.true_fit[static_cast<size_t>(i)] - 1.0)) {
-      std::snprintf(buf, sizeof(buf), "output %d: validation fit %.2f %% < true plant's %.2f %% - 1",
+      std::snprintf(buf, sizeof(buf),
+                    "output %d: validation fit %.2f %% < true plant's %.2f %% - 1",
                     static_cast<int>(i), o.fit[i], c.true_fit[static_cast<size_t>(i)]);
       o.failures.emplace_back(buf);
     }

@@ -50,11 +50,14 @@ void runEmps(int q, int order, double* fit_out) {
   EXPECT_LT(r->input_offset[0], -0.05) << "the axis needs about -0.09 N to hold still";
   const Eigen::MatrixXd u = val.u.colwise() - r->input_offset;
   model::StateSpaceXd sub;
-  ASSERT_TRUE(model::c2dZoh([&] {
-                model::StateSpaceXd ct;
-                EXPECT_TRUE(model::d2cZoh(r->subspace.model, ct).ok());
-                return ct;
-              }(), val.ts, sub).ok());
+  ASSERT_TRUE(model::c2dZoh(
+                  [&] {
+                    model::StateSpaceXd ct;
+                    EXPECT_TRUE(model::d2cZoh(r->subspace.model, ct).ok());
+                    return ct;
+                  }(),
+                  val.ts, sub)
+                  .ok());
   Expected<Comparison> cs = compare(sub, val.u.colwise() - r->subspace.input_offset, val.y);
   Expected<Comparison> c = compare(r->discrete(), u, val.y);
   ASSERT_TRUE(c.ok() && cs.ok());
