@@ -70,7 +70,7 @@ struct IdentifySettings {
   int weighting = -1;  // an ident::Weighting; -1 = try MOESP and CVA and keep the best
   bool refine = true;  // prediction-error refinement after the subspace start
   bool pinIntegrator = false;  // keep the pole nearest s = 0 an exact integrator
-  // Pin an integrator when the subspace start shows one (a real pole with |s| T < 0.1).
+  // Pin an integrator when the subspace start shows one (ident::IdentifyOptions).
   bool autoIntegrator = true;
   int maxIterations = 40;
 };

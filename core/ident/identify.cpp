@@ -463,17 +463,15 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     if (opt.refine) {
       PemOptions po = opt.pem;
       po.estimate_input_offset = offset;
-      if (opt.auto_integrators && po.integrators == 0) {
-        // A real pole that moves the response by less than 10 % over the whole run (|s| T < 0.1,
-        // either side of 0): the data cannot tell it from an integrator.
+      // The start's integrator (a real pole the stabilisation set at z = 1, or estimated
+      // there) is pinned, so PEM does not push it unstable.
+      const bool auto_pin = opt.auto_integrators && po.integrators == 0;
+      if (auto_pin) {
         const Eigen::VectorXcd p = model::poles(out.continuous);
         for (Eigen::Index i = 0; i < p.size(); ++i) {
-          if (std::abs(p[i].imag()) < 1e-12 && std::abs(p[i]) * run < 0.1) {
+          if (std::abs(p[i].imag()) < 1e-12 && std::abs(p[i]) * run < 1e-6) {
             po.integrators = 1;
-            out.notes.push_back(
-                "PEM keeps the integrator the subspace start shows (a pole at s = " +
-                num(p[i].real(), 3) + " 1/s, |s| T < 0.1 over the " + num(run, 3) +
-                " s run, pinned at s = 0)");
+            out.notes.push_back("PEM keeps the integrator the subspace start shows (pinned at s = 0)");
             break;
           }
         }
@@ -492,6 +490,27 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       }
       po.focus = Focus::kSimulation;
       Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
+      if (pr.ok() && auto_pin && po.integrators == 0) {
+        // A free search that ends with a real pole just right of 0, one that moves the
+        // response by less than 10 % over the run, found an integrator the data cannot tell
+        // from a slow mode: refined again from there with it pinned.
+        const Eigen::VectorXcd p = model::poles(pr->continuous);
+        for (Eigen::Index i = 0; i < p.size(); ++i) {
+          if (std::abs(p[i].imag()) < 1e-12 && p[i].real() > 0 && p[i].real() * run < 0.1) {
+            PemOptions pinned = po;
+            pinned.integrators = 1;
+            Expected<PemResult> again = pemRefine(pr->continuous, d.u, d.y, d.ts, pinned);
+            if (!again.ok() && again.error().code == ErrorCode::kCancelled) return again.error();
+            if (again.ok()) {
+              out.notes.push_back("PEM found a pole at s = +" + num(p[i].real(), 3) +
+                                  " 1/s (s T < 0.1 over the " + num(run, 3) +
+                                  " s run): refined again with it pinned at s = 0");
+              pr = std::move(again);
+            }
+            break;
+          }
+        }
+      }
       if (pr.ok()) {
         out.pem = std::move(pr.value());
         out.continuous = out.pem.continuous;

@@ -42,8 +42,10 @@ struct IdentifyOptions {
   int decimation = 0;
   bool refine = true;
   bool prediction_stage = false;  // prediction focus first, then simulation focus
-  // With pem.integrators = 0: pin an integrator in PEM when the start has a real pole the run
-  // cannot tell from s = 0 (|s| T < 0.1, T the run's length), so PEM does not push it unstable.
+  // With pem.integrators = 0: pin an integrator in PEM when the start has one (a real pole at
+  // z = 1, where the stabilisation puts a pole just outside), and refine again with it pinned
+  // when the free search ends with a pole just right of s = 0 (0 < s T < 0.1, T the run's
+  // length), which the data cannot tell from an integrator.
   bool auto_integrators = true;
   // The model acts on u - u0 with a constant input offset u0 estimated with the dynamics (a
   // friction or gravity force) when the data show one: it must raise the subspace start's

@@ -155,6 +155,9 @@ TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
   ASSERT_TRUE(s.ok());
   PemOptions po;
   po.focus = Focus::kPrediction;
+  // Output-error data: the optimal predictor gain is near 0, and the search would stop at once;
+  // with no tolerance it keeps iterating (and the cancel below can land at iteration 1).
+  po.tolerance = 0;
   int calls = 0;
   po.progress = [&](const PemProgress& p) {
     ++calls;
@@ -172,9 +175,6 @@ TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
   ASSERT_TRUE(k1.ok());
   EXPECT_GE(k1->fit.minCoeff(), 90.0);
 
-  // Output-error data: the optimal predictor gain is near 0 and the search stops at once; with
-  // no tolerance it keeps iterating, so the cancel can land at iteration 1.
-  po.tolerance = 0;
   po.progress = [](const PemProgress& p) { return p.iteration < 1; };
   Expected<PemResult> c = pemRefine(s->model, est.u, est.y, est.ts, po);
   ASSERT_FALSE(c.ok());
