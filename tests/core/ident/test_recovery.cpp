@@ -148,7 +148,11 @@ TEST(IdentRecovery, ExactIntegratorIsKept) {
 }
 
 TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
-  const model::StateSpaceXd truth = integratorPlant();
+  // A stable plant: with an integrator the predictor starts marginal (A - K C = A at K = 0) and
+  // on output-error data the search's first step can leave it just unstable, which prediction
+  // focus refuses, so whether it iterates at all would hang on rounding.
+  model::StateSpaceXd truth = integratorPlant();
+  truth.A(0, 0) = -1.0;
   const Dataset est = test::simulateDataset(truth, kTs, test::randomPwm(kN, 31, 1.0),
                                             Eigen::Vector2d(0.01, 0.01), 32);
   Expected<SubspaceResult> s = subspaceIdentify(est, {});
@@ -158,6 +162,7 @@ TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
   // Output-error data: the optimal predictor gain is near 0, and the search would stop at once;
   // with no tolerance it keeps iterating (and the cancel below can land at iteration 1).
   po.tolerance = 0;
+  po.max_iterations = 5;
   int calls = 0;
   po.progress = [&](const PemProgress& p) {
     ++calls;
@@ -183,15 +188,23 @@ TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
       << c.error().message;
 
   // The two-stage pipeline (prediction focus, then simulation focus) as DESIGN.md recommends.
-  IdentifyOptions io;
+  // At the true order: the stages are compared, not the order choice.
+  IdentifyOptions single;
+  single.order = 2;
+  IdentifyOptions io = single;
   io.prediction_stage = true;
   Expected<IdentifyResult> two = identify(est, io);
   ASSERT_TRUE(two.ok()) << two.error().message;
-  Expected<IdentifyResult> one = identify(est, IdentifyOptions{});
+  Expected<IdentifyResult> one = identify(est, single);
   ASSERT_TRUE(one.ok());
-  // Fit on the noisy estimation data is bounded by the noise; the two stages do no worse.
+  // Fit on the noisy estimation data is bounded by the noise: the true plant's own fit there.
+  // The two stages do no worse than one, and within a point of the truth.
+  const Dataset clean = test::simulateDataset(truth, kTs, est.u, {}, 0);
+  const Eigen::VectorXd true_fit =
+      100.0 * (1.0 - (est.y - clean.y).rowwise().norm().array() /
+                         (est.y.colwise() - est.y.rowwise().mean()).rowwise().norm().array());
   EXPECT_GE(two->fit.minCoeff(), one->fit.minCoeff() - 0.1);
-  EXPECT_GE(two->fit.minCoeff(), 95.0);
+  EXPECT_GE(two->fit.minCoeff(), true_fit.minCoeff() - 1.0) << true_fit.transpose();
   EXPECT_EQ(two->pem.K.norm(), 0.0);  // the final stage is simulation focus
 
   std::atomic<bool> flag{true};
