@@ -1,8 +1,8 @@
 % Octave side of tools/compare_octave.sh on the files octave_compare_dump wrote:
 %   octave-cli -q compare_octave.m OUT_DIR
-% 1. n4sid (control package) at order 4 on the replication's low-passed estimation data (the
-%    data our identification got), simulated on the raw validation run from the least-squares
-%    initial state (as ours), fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||) per output.
+% 1. n4sid (control package) at order 4 on the replication's estimation data as our
+%    identification got it (low-passed only when its settings smooth; off by default),
+%    simulated on the raw validation run from the least-squares initial state (as ours), fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||) per output.
 % 2. qp (Octave core) on every QP the dump holds: the first move against the controller's, the
 %    full dU and the objective against core/mpc's Hildreth, the constraint violation, times.
 1;
@@ -36,7 +36,7 @@ sys = n4sid(iddata(e(:, 3:4), e(:, 2), ts), 4);
 t = toc;
 sysm = sys(:, 1);  % measured input only (drop the noise channels)
 yh = simx0(sysm, v(:, 2), v(:, 3:4));
-printf('octave replication order 4 (n4sid, same low-passed data): time %8.1f ms  validation fit position %6.2f %%  speed %6.2f %%  max|z| %.6f\n', ...
+printf('octave replication order 4 (n4sid, the same data): time %8.1f ms  validation fit position %6.2f %%  speed %6.2f %%  max|z| %.6f\n', ...
        1000 * t, fitp(v(:, 3), yh(:, 1)), fitp(v(:, 4), yh(:, 2)), max(abs(eig(sysm.a))));
 
 for name = {'table1', 'constrained'}

@@ -74,14 +74,23 @@ bool identification(const QString& dir, const std::string& out) {
     return false;
   }
   std::printf(
-      "ours   replication order %d (subspace + PEM, %.0f Hz low-pass): time %8.1f ms  "
+      "ours   replication order %d (subspace + PEM, %s): time %8.1f ms  "
       "validation fit position %6.2f %%  speed %6.2f %%%s\n",
-      s.order, s.smoothHz, ms, fit[0], fit[1], diverged ? " (diverged)" : "");
+      s.order,
+      s.smoothHz > 0 ? qPrintable(QStringLiteral("%1 Hz low-pass").arg(s.smoothHz))
+                     : "no low-pass",
+      ms, fit[0], fit[1], diverged ? " (diverged)" : "");
   auto e = ident::readCsv(est.toStdString());
   auto v = ident::readCsv(val.toStdString());
   if (!e.ok() || !v.ok()) return false;
+  // n4sid gets the data our identification got: low-passed only when the settings smooth (the
+  // default is off, and a 0 Hz cut-off is refused).
   ident::Dataset smooth = e.value();
-  if (ident::lowpassDataset(smooth, 2, s.smoothHz).code != motorlab::ErrorCode::kOk) return false;
+  if (s.smoothHz > 0 &&
+      ident::lowpassDataset(smooth, 2, s.smoothHz).code != motorlab::ErrorCode::kOk) {
+    std::fprintf(stderr, "low-pass at %g Hz refused\n", s.smoothHz);
+    return false;
+  }
   writeData(out + "/rep_est.csv", smooth);
   writeData(out + "/rep_val.csv", v.value());
   return true;
