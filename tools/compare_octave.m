@@ -2,7 +2,8 @@
 %   octave-cli -q compare_octave.m OUT_DIR
 % 1. n4sid (control package) at order 4 on the replication's estimation data as our
 %    identification got it (low-passed only when its settings smooth; off by default),
-%    simulated on the raw validation run from the least-squares initial state (as ours), fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||) per output.
+%    simulated on the raw validation run from the least-squares initial state (as ours),
+%    fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||) per output.
 % 2. qp (Octave core) on every QP the dump holds: the first move against the controller's, the
 %    full dU and the objective against core/mpc's Hildreth, the constraint violation, times.
 1;
