@@ -77,8 +77,7 @@ bool identification(const QString& dir, const std::string& out) {
       "ours   replication order %d (subspace + PEM, %s): time %8.1f ms  "
       "validation fit position %6.2f %%  speed %6.2f %%%s\n",
       s.order,
-      s.smoothHz > 0 ? qPrintable(QStringLiteral("%1 Hz low-pass").arg(s.smoothHz))
-                     : "no low-pass",
+      s.smoothHz > 0 ? qPrintable(QStringLiteral("%1 Hz low-pass").arg(s.smoothHz)) : "no low-pass",
       ms, fit[0], fit[1], diverged ? " (diverged)" : "");
   auto e = ident::readCsv(est.toStdString());
   auto v = ident::readCsv(val.toStdString());
