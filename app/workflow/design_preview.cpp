@@ -88,6 +88,7 @@ Step previewDesign(const model::StateSpaceXd& d, const protocol::SetMpc& m,
     mpc::ClosedLoopOptions opt;
     opt.duration = r.duration;
     opt.preview = preview;
+    opt.input_offset = options.inputOffset;
     mpc::ClosedLoopTrace trace;
     if (const Status s = mpc::simulateClosedLoop(d, config, spec, opt, trace); !s.ok()) {
       return Step::fail(kUsage, QStringLiteral("model preview: %1").arg(QString::fromLatin1(s.message)));

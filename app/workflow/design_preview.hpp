@@ -27,6 +27,9 @@ struct PreviewOptions {
   double stepSeconds = 15.0;
   double sineSeconds = 20.0;  // two periods: the metrics score the second
   bool onRig = true;          // false: the linear model only (fast)
+  // The model's input offset (ident::ModelFile::input_offset, empty = 0): the linear-model runs
+  // subtract it as every host-side use of the model does.
+  Eigen::VectorXd inputOffset;
 };
 
 // One closed-loop run of the preview.

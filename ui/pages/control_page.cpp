@@ -10,6 +10,7 @@
 #include <QGroupBox>
 #include <QHBoxLayout>
 #include <QHeaderView>
+#include <QJsonArray>
 #include <QLabel>
 #include <QProgressBar>
 #include <QPushButton>
@@ -724,6 +725,7 @@ void ControlPage::requestPreview() {
     updateButtons();
     return;
   }
+  r.options.inputOffset = m_workspace.model()->input_offset;
   r.id = ++m_previewId;
   r.mpc = mpcSettings();
   r.estimator = estimatorSettings();
@@ -758,10 +760,14 @@ void ControlPage::onPreviewFinished(int id, bool ok) {
     m_shownSettings = m_previewSettings;
     m_shownTs = m_previewTs;
     m_previewError.clear();
+    const QStringList limits = app::workflow::deviceModelLimits(*m_workspace.model());
     if (!m_shown->rigError.isEmpty()) {
       setStatus(tr("Designed, but the device logic refused it in the rig preview: %1.")
                     .arg(m_shown->rigError),
                 true);
+    } else if (!limits.isEmpty()) {
+      // The rig preview runs the device logic as it is: its estimate shows the consequence.
+      setStatus(tr("Designed (not sent yet); %1.").arg(limits.join(QStringLiteral("; "))), true);
     } else if (m_status->text().startsWith(tr("Not valid")) ||
                m_status->text().startsWith(tr("Design refused")) ||
                m_status->text().startsWith(tr("No model"))) {
@@ -1095,6 +1101,10 @@ void ControlPage::onSequenceDone(bool ok, const QString& message) {
     m_applying = false;
     const QString file = saveController(m_inFlight, what);
     text = tr("Accepted by the device (%1): %2.").arg(what, settings);
+    if (m_workspace.model() != nullptr) {
+      const QStringList limits = app::workflow::deviceModelLimits(*m_workspace.model());
+      if (!limits.isEmpty()) text += tr(" Warning: %1.").arg(limits.join(QStringLiteral("; ")));
+    }
     m_workspace.log(tr("Control: %1 %2%3 — the device accepted it%4")
                         .arg(what, settings,
                              m_sending == Send::kApply && !change.isEmpty()
@@ -1350,6 +1360,7 @@ bool ControlPage::startTune(QString* errorOut) {
   QString error;
   if (!validate(mpcSettings(), error)) return fail(error);
   if (!discreteModel(r.discrete, error)) return fail(error);
+  r.space.preview.inputOffset = m_workspace.model()->input_offset;
   r.spec = tuneSpec();
   if (r.spec.empty()) return fail(tr("state at least one limit"));
   r.base = mpcSettings();

@@ -79,16 +79,18 @@ struct Outcome {
   std::string error;  // set when no model came out (or the data did not load)
   int order = 0;
   int decimation = 1;
-  Eigen::VectorXd fit;  // validation fit per output [%]
-  int integrators = 0;  // poles with |s| < 1 / T
-  double max_growth = 0;  // largest Re(s) [1/s]
-  double seconds = 0;  // identify() alone
+  Eigen::VectorXd fit;                // validation fit per output [%]
+  int integrators = 0;                // poles with |s| < 1 / T
+  double max_growth = 0;              // largest Re(s) [1/s]
+  double seconds = 0;                 // identify() alone
   std::vector<std::string> failures;  // the requirements not met, each in words
   IdentifyResult result;              // what identify() reported (orders, candidates, notes)
   bool passed() const { return error.empty() && failures.empty(); }
 };
 
-inline Outcome runCase(const std::string& dir, const Case& c) {
+// order: 0 = selected (the default pipeline), else fixed (the true order, as Octave's n4sid is
+// given in tools/compare_octave.sh).
+inline Outcome runCase(const std::string& dir, const Case& c, int order = 0) {
   Outcome o;
   Expected<Dataset> est = readCsv(dir + "/" + c.name + "_est.csv");
   Expected<Dataset> val = readCsv(dir + "/" + c.name + "_val.csv");
@@ -97,7 +99,9 @@ inline Outcome runCase(const std::string& dir, const Case& c) {
     return o;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  Expected<IdentifyResult> r = identify(est.value(), IdentifyOptions{});
+  IdentifyOptions options;
+  options.order = order;
+  Expected<IdentifyResult> r = identify(est.value(), options);
   o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!r.ok()) {
     o.error = "no model: " + r.error().message;
@@ -122,7 +126,8 @@ inline Outcome runCase(const std::string& dir, const Case& c) {
   char buf[200];
   for (Eigen::Index i = 0; i < o.fit.size(); ++i) {
     if (cmp->diverged || !(o.fit[i] >= c.true_fit[static_cast<size_t>(i)] - 1.0)) {
-      std::snprintf(buf, sizeof(buf), "output %d: validation fit %.2f %% < true plant's %.2f %% - 1",
+      std::snprintf(buf, sizeof(buf),
+                    "output %d: validation fit %.2f %% < true plant's %.2f %% - 1",
                     static_cast<int>(i), o.fit[i], c.true_fit[static_cast<size_t>(i)]);
       o.failures.emplace_back(buf);
     }

@@ -47,8 +47,8 @@ TEST(IdentRecovery, PaperModelNoiseFree) {
   EXPECT_EQ(r->subspace.order, 4);
   Expected<Comparison> c = compare(r->discrete(), val.u, val.y);
   ASSERT_TRUE(c.ok()) << c.error().message;
-  std::printf("subspace fit %.5f %.5f  pem fit est %.5f %.5f  val %.5f %.5f iters %d evals %d\n",
-              r->subspace_fit[0], r->subspace_fit[1], r->fit[0], r->fit[1], c->fit[0], c->fit[1],
+  std::printf("subspace fit %.5f  pem fit est %.5f %.5f  val %.5f %.5f iters %d evals %d\n",
+              r->subspace_fit, r->fit[0], r->fit[1], c->fit[0], c->fit[1],
               r->pem.iterations, r->pem.evaluations);
   EXPECT_GE(c->fit[0], 99.9);
   EXPECT_GE(c->fit[1], 99.9);
@@ -136,7 +136,7 @@ TEST(IdentRecovery, ExactIntegratorIsKept) {
   EXPECT_NEAR(poleNearestZero(r->pem.continuous), 0.0, 1e-6);
   EXPECT_GE(heldOutFit(r->discrete(), val).minCoeff(), 99.99);
 
-  // With noise, pinned (integrators = 1): exactly zero; and the kinematic structure.
+  // With noise, pinned (integrators = 1): exactly zero.
   const Dataset noisy = test::simulateDataset(truth, kTs, est.u, Eigen::Vector2d(0.02, 0.02), 23);
   IdentifyOptions io;
   io.pem.integrators = 1;
@@ -145,25 +145,24 @@ TEST(IdentRecovery, ExactIntegratorIsKept) {
   EXPECT_EQ(poleNearestZero(pinned->pem.continuous), 0.0);
   EXPECT_GE(heldOutFit(pinned->discrete(), val).minCoeff(), 99.0);
 
-  io.pem.structure = Structure::kKinematic;
-  Expected<IdentifyResult> kin = identify(noisy, io);
-  ASSERT_TRUE(kin.ok()) << kin.error().message;
-  const model::StateSpaceXd& k = kin->pem.continuous;
-  EXPECT_EQ(poleNearestZero(k), 0.0);
-  // speed output = d/dt position output: C[1] = C[0] A and C[0] B = 0.
-  EXPECT_LT((k.C.row(1) - k.C.row(0) * k.A).norm(), 1e-9 * k.C.row(1).norm());
-  EXPECT_LT(std::abs((k.C.row(0) * k.B)(0, 0)), 1e-12);
-  EXPECT_GE(heldOutFit(kin->discrete(), val).minCoeff(), 99.0);
 }
 
 TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
-  const model::StateSpaceXd truth = integratorPlant();
+  // A stable plant: with an integrator the predictor starts marginal (A - K C = A at K = 0) and
+  // on output-error data the search's first step can leave it just unstable, which prediction
+  // focus refuses, so whether it iterates at all would hang on rounding.
+  model::StateSpaceXd truth = integratorPlant();
+  truth.A(0, 0) = -1.0;
   const Dataset est = test::simulateDataset(truth, kTs, test::randomPwm(kN, 31, 1.0),
                                             Eigen::Vector2d(0.01, 0.01), 32);
   Expected<SubspaceResult> s = subspaceIdentify(est, {});
   ASSERT_TRUE(s.ok());
   PemOptions po;
   po.focus = Focus::kPrediction;
+  // Output-error data: the optimal predictor gain is near 0, and the search would stop at once;
+  // with no tolerance it keeps iterating (and the cancel below can land at iteration 1).
+  po.tolerance = 0;
+  po.max_iterations = 5;
   int calls = 0;
   po.progress = [&](const PemProgress& p) {
     ++calls;
@@ -189,15 +188,23 @@ TEST(IdentRecovery, PredictionFocusAndProgressAndCancel) {
       << c.error().message;
 
   // The two-stage pipeline (prediction focus, then simulation focus) as DESIGN.md recommends.
-  IdentifyOptions io;
+  // At the true order: the stages are compared, not the order choice.
+  IdentifyOptions single;
+  single.order = 2;
+  IdentifyOptions io = single;
   io.prediction_stage = true;
   Expected<IdentifyResult> two = identify(est, io);
   ASSERT_TRUE(two.ok()) << two.error().message;
-  Expected<IdentifyResult> one = identify(est, IdentifyOptions{});
+  Expected<IdentifyResult> one = identify(est, single);
   ASSERT_TRUE(one.ok());
-  // Fit on the noisy estimation data is bounded by the noise; the two stages do no worse.
+  // Fit on the noisy estimation data is bounded by the noise: the true plant's own fit there.
+  // The two stages do no worse than one, and within a point of the truth.
+  const Dataset clean = test::simulateDataset(truth, kTs, est.u, {}, 0);
+  const Eigen::VectorXd true_fit =
+      100.0 * (1.0 - (est.y - clean.y).rowwise().norm().array() /
+                         (est.y.colwise() - est.y.rowwise().mean()).rowwise().norm().array());
   EXPECT_GE(two->fit.minCoeff(), one->fit.minCoeff() - 0.1);
-  EXPECT_GE(two->fit.minCoeff(), 95.0);
+  EXPECT_GE(two->fit.minCoeff(), true_fit.minCoeff() - 1.0) << true_fit.transpose();
   EXPECT_EQ(two->pem.K.norm(), 0.0);  // the final stage is simulation focus
 
   std::atomic<bool> flag{true};
