@@ -1,6 +1,10 @@
 // Errors as values for the portable core: no exceptions, no heap, no Qt.
 // A Status carries a code and a message with static storage duration that names the
 // offending parameter and why it is wrong, e.g. "mpc: Nc must not exceed Np".
+//
+// The device build (MOTORLAB_DEVICE_BUILD) keeps the code only: the device reports a refusal as
+// its ErrorCode (a NACK's detail), never as text, and the messages' literals would cost some
+// 3.5 KiB of its 64 KiB flash. Dropped in fail(), they are never emitted at all.
 #pragma once
 
 #include <cstdint>
@@ -34,7 +38,11 @@ struct [[nodiscard]] Status {
 
   constexpr bool ok() const { return code == ErrorCode::kOk; }
   static constexpr Status success() { return {}; }
+#ifdef MOTORLAB_DEVICE_BUILD
+  static constexpr Status fail(ErrorCode c, const char*) { return {c, ""}; }
+#else
   static constexpr Status fail(ErrorCode c, const char* what) { return {c, what}; }
+#endif
 };
 
 // A value or an error. T must be default-constructible (kept simple for the device).
