@@ -168,35 +168,43 @@ class Plant {
     senseRng_.reseed(params_.seed ^ 0x5E115E11u);
     supply_ = params_.vSupply;
     currentCode_ = supplyCode_ = sampledCurrent_ = sampledSupply_ = static_cast<T>(0);
+    senseSums_ = SenseSums{};
+    sensePhase_ = 0;
   }
 
   // Advances by dt [s] (one control period) with the duty u [%] held, clipped to ±100 %.
-  // Updates the encoder reading and the measured speed over this period.
+  // Updates the encoder reading and the measured speed over this period, and the ADC's means.
   void step(T duty, T dt) {
+    advance(duty, dt, dt);
+    finishSensePeriod();
+  }
+
+  // A slice of a control period of length `period` [s] (a board that runs the motor in slices:
+  // the host board polls its link every millisecond). The ADC's conversions keep their even
+  // spacing, period / adcSamplesPerPeriod, across the slices; finishSensePeriod() at the
+  // period's end turns the conversions since the last one into the means. The encoder reading
+  // and its measured speed are those of the slice.
+  void advance(T duty, T dt, T period) {
     if (!(dt > static_cast<T>(0))) return;
     prepare(dt);
     const T u = clamp(duty, static_cast<T>(-100), static_cast<T>(100));
     const bool driven = std::fabs(u) >= params_.deadBand;
-    // The ADC's conversions spread evenly over the period (Bresenham): the last at its end.
+    // The ADC's conversions spread evenly over the period (Bresenham over its sub-steps): the
+    // last at its end.
+    const T steps = std::round(period / h_);
+    const int perPeriod = steps < static_cast<T>(1) ? 1 : static_cast<int>(steps);
     const int conversions = params_.adcSamplesPerPeriod;
-    int phase = 0;
-    senseSums_ = SenseSums{};
     for (int k = 0; k < substeps_; ++k) {
       substep(u, driven);
-      phase += conversions;
-      while (phase >= substeps_) {
-        phase -= substeps_;
+      sensePhase_ += conversions;
+      while (sensePhase_ >= perPeriod) {
+        sensePhase_ -= perPeriod;
         convert();
       }
     }
-    const T count = static_cast<T>(senseSums_.conversions);
-    currentCode_ = static_cast<T>(senseSums_.currentCodes) / count;
-    supplyCode_ = static_cast<T>(senseSums_.supplyCodes) / count;
-    sampledCurrent_ = senseSums_.current / count;
-    sampledSupply_ = senseSums_.supply / count;
     time_ += dt;
 
-    // Encoder: the count read at the end of the period, with optional read noise.
+    // Encoder: the count read at the end of the slice, with optional read noise.
     std::int64_t read = counts_;
     if (params_.encoderNoiseCounts > static_cast<T>(0)) {
       read += static_cast<std::int64_t>(std::lround(gaussian() * params_.encoderNoiseCounts));
@@ -205,6 +213,18 @@ class Plant {
     measuredSpeed_ = static_cast<T>(read - lastReadCounts_) * metresPerCount() / dt;
     if (params_.speedNoise > static_cast<T>(0)) measuredSpeed_ += gaussian() * params_.speedNoise;
     lastReadCounts_ = read;
+  }
+
+  // Ends a sensing period: the means of its conversions (none: the last means stay).
+  void finishSensePeriod() {
+    sensePhase_ = 0;
+    if (senseSums_.conversions == 0) return;
+    const T count = static_cast<T>(senseSums_.conversions);
+    currentCode_ = static_cast<T>(senseSums_.currentCodes) / count;
+    supplyCode_ = static_cast<T>(senseSums_.supplyCodes) / count;
+    sampledCurrent_ = senseSums_.current / count;
+    sampledSupply_ = senseSums_.supply / count;
+    senseSums_ = SenseSums{};
   }
 
   // ---- What the firmware sees ----
@@ -216,6 +236,10 @@ class Plant {
   // The ADC's codes over the last period, averaged: the current sense and the supply divider.
   T currentSenseCode() const { return currentCode_; }  // [counts]
   T supplySenseCode() const { return supplyCode_; }    // [counts]
+  // The same as the voltage at the ADC pin [V] (code · Vref / 2^bits).
+  T codeVolts(T code) const {
+    return code * params_.adcReference / static_cast<T>(1u << params_.adcBits);
+  }
 
   // ---- Ground truth ----
   T position() const {  // [m]
@@ -369,6 +393,7 @@ class Plant {
   T decay_{};
   T supply_{};  // [V] at the bridge in the last sub-step
   SenseSums senseSums_{};
+  int sensePhase_ = 0;  // Bresenham phase of the conversions within the current period
   T currentCode_{};
   T supplyCode_{};
   T sampledCurrent_{};

@@ -18,6 +18,15 @@ namespace motorlab::hal {
 
 enum class Led : std::uint8_t { kHeartbeat = 0, kActive, kFault, kLink, kCount };
 
+// What the bridge's sensing gave the ADC over the last control period: the mean voltage at the
+// current-sense pin (a Hall sensor in the armature lead, a VNH5019's CS, a BTS7960's IS) and at
+// the supply divider's pin. What those volts mean in amperes and volts is the sensors' (their
+// gain, offset and ratio come with SET_ESTIMATOR); the board only converts.
+struct SenseReading {
+  float currentVolts = 0.0f;  // [V] at the current-sense pin
+  float supplyVolts = 0.0f;   // [V] at the supply divider's pin
+};
+
 class Board {
  public:
   virtual ~Board() = default;
@@ -37,6 +46,10 @@ class Board {
   // Quadrature counter on the output shaft (2000 counts/rev); wraps like a 32-bit timer.
   virtual std::int32_t encoderCounts() = 0;
   virtual std::int32_t countsPerRev() = 0;
+  // The sensing over the control period that just ended: means of conversions spread evenly over
+  // it and synchronised with the PWM (a timer-triggered ADC with DMA). False when the board has
+  // no such input or it failed; the current estimator then cannot run.
+  virtual bool readSense(SenseReading& reading) = 0;
 
   // Serial link to the host: non-blocking. read returns the bytes available (up to capacity)
   // and in arrivedUs a device time no later than the arrival of the first of them (the board

@@ -146,3 +146,85 @@ TEST(DiscoEncoder, WrapsLikeA32BitCounter) {
   }
   EXPECT_LT(total, 0);
 }
+
+// ---- Current and supply sensing: ADC1 + DMA2 (RM0090 §13, §10) ----------------------------------
+
+TEST(DiscoSense, AdcClockStaysWithin36MHz) {
+  // ADCPRE (ADC_CCR 17:16): PCLK2 / 2, 4, 6, 8.
+  EXPECT_EQ(disco::adcPrescalerField(84000000u), 1u);  // /4: 21 MHz
+  EXPECT_EQ(disco::adcClockHz(84000000u), 21000000u);
+  EXPECT_EQ(disco::adcPrescalerField(16000000u), 0u);  // the HSI fallback: /2, 8 MHz
+  EXPECT_EQ(disco::adcPrescalerField(72000000u), 0u);  // /2: exactly 36 MHz
+  EXPECT_EQ(disco::adcPrescalerField(200000000u), 2u);  // /6: 33 MHz
+  EXPECT_EQ(disco::adcPrescalerField(300000000u), 3u);  // beyond /8's reach: the largest divider
+}
+
+TEST(DiscoSense, RegularSequenceOfTwoChannels) {
+  // SQR1.L = 1 (two conversions), SQR3: SQ1 = IN8 (PB0, the current), SQ2 = IN9 (PB1, supply).
+  EXPECT_EQ(disco::adcSqr1Length(2), 0x00100000u);
+  EXPECT_EQ(disco::adcSqr3(8, 9), 8u | (9u << 5));
+  // SMPR2 holds channels 0-9 at 3 bits each (SMP8 at 26:24, SMP9 at 29:27); SMPR1 10-18.
+  EXPECT_EQ(disco::adcSampleTimeField(8, 4), 4u << 24);
+  EXPECT_EQ(disco::adcSampleTimeField(9, 4), 4u << 27);
+  EXPECT_EQ(disco::adcSampleTimeField(11, 4), 4u << 3);
+  EXPECT_EQ(disco::kAdcSampleCycles[disco::kAdcSampleCode], 84u);
+  EXPECT_EQ(disco::adcConversionCycles(disco::kAdcSampleCode), 96u);  // + 12 at 12 bits
+}
+
+TEST(DiscoSense, ControlBitsForTriggeredScanWithCircularDma) {
+  // CR1: SCAN (8), RES = 00. CR2: ADON (0), DMA (8), DDS (9), EXTSEL = 0001 TIM1_CC2 (27:24),
+  // EXTEN = 01 rising (29:28); SWSTART and CONT stay 0 (the timer starts each scan).
+  EXPECT_EQ(disco::kAdcCr1Scan, 0x00000100u);
+  EXPECT_EQ(disco::kAdcCr2TriggeredScan, 0x11000301u);
+  // DMA_SxCR: CHSEL 0 (ADC1 on DMA2 stream 0), PL high (10), MSIZE = PSIZE = 16 bits, MINC,
+  // CIRC, DIR peripheral-to-memory (00), TCIE, HTIE; EN apart.
+  EXPECT_EQ(disco::dmaStreamConfig(0), 0x00022D18u);
+  EXPECT_EQ(disco::dmaStreamConfig(1) - disco::dmaStreamConfig(0), 1u << 25);
+  EXPECT_EQ(disco::dmaStreamConfig(0) & disco::kDmaSxCrEn, 0u);
+  // LISR/LIFCR stream 0: FEIF0 0, DMEIF0 2, TEIF0 3, HTIF0 4, TCIF0 5 (bit 1 reserved).
+  EXPECT_EQ(disco::kDmaStream0All, 0x3Du);
+  EXPECT_EQ(disco::kDmaStream0Errors | disco::kDmaStream0Half | disco::kDmaStream0Complete,
+            disco::kDmaStream0All);
+}
+
+TEST(DiscoSense, ThePairConvertsWithinAPwmPeriod) {
+  // 2 x 96 cycles at 21 MHz = 9.1 us < 50 us at 20 kHz: the next trigger finds the ADC idle.
+  EXPECT_TRUE(disco::adcPairFitsPwmPeriod(84000000u, 20000u, disco::kAdcSampleCode));
+  EXPECT_TRUE(disco::adcPairFitsPwmPeriod(16000000u, 20000u, disco::kAdcSampleCode));  // 24 us
+  // 480-cycle sampling at the HSI's 8 MHz ADC clock would take 123 us: too slow.
+  EXPECT_FALSE(disco::adcPairFitsPwmPeriod(16000000u, 20000u, 7));
+}
+
+TEST(DiscoSense, TriggerSitsInTheMiddleOfTheOnTime) {
+  const std::uint32_t arr = 8399;
+  EXPECT_EQ(disco::senseCompare(disco::bridgeCommand(50.0f, arr).compare, arr), 2100u);
+  EXPECT_EQ(disco::senseCompare(disco::bridgeCommand(100.0f, arr).compare, arr), 4200u);
+  EXPECT_EQ(disco::senseCompare(840, arr), 420u);  // 10 %: at 2.5 us of its 5 us on-time
+  // No on-time (0 %, or 1 count): the middle of the period, never 0 (a PWM mode 2 reference at
+  // CCR2 = 0 never rises, so nothing would convert).
+  EXPECT_EQ(disco::senseCompare(0, arr), 4200u);
+  EXPECT_EQ(disco::senseCompare(1, arr), 4200u);
+  EXPECT_GE(disco::senseCompare(2, arr), 1u);
+}
+
+TEST(DiscoSense, AccumulatorAveragesBothHalvesIntoPinVolts) {
+  disco::SenseAccumulator a;
+  float current = -1, supply = -1;
+  EXPECT_FALSE(a.take(3.0f, 12, current, supply));  // nothing converted yet
+  EXPECT_EQ(current, -1.0f);
+  // Interleaved (current, supply) as DMA writes them: two halves of two pairs.
+  const volatile std::uint16_t first[] = {2048, 3276, 2050, 3278};
+  const volatile std::uint16_t second[] = {2046, 3280, 2052, 3274};
+  a.add(first, 2);
+  a.add(second, 2);
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply));
+  // Means 2049 and 3277 codes at 3 V / 4096.
+  EXPECT_FLOAT_EQ(current, 2049.0f * 3.0f / 4096.0f);
+  EXPECT_FLOAT_EQ(supply, 3277.0f * 3.0f / 4096.0f);
+  EXPECT_FALSE(a.take(3.0f, 12, current, supply));  // taken: a new period begins
+  // A whole 20 ms period at full scale (400 pairs of 4095) fits the sums.
+  const volatile std::uint16_t full[] = {4095, 4095};
+  for (int i = 0; i < 400; ++i) a.add(full, 1);
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply));
+  EXPECT_FLOAT_EQ(current, 4095.0f * 3.0f / 4096.0f);
+}

@@ -49,6 +49,7 @@ MOTORLAB_WEAK_HANDLER(PendSV_Handler);
 MOTORLAB_WEAK_HANDLER(SysTick_Handler);
 MOTORLAB_WEAK_HANDLER(USART2_IRQHandler);
 MOTORLAB_WEAK_HANDLER(TIM2_IRQHandler);
+MOTORLAB_WEAK_HANDLER(DMA2_Stream0_IRQHandler);
 #undef MOTORLAB_WEAK_HANDLER
 
 void Reset_Handler() {
@@ -113,6 +114,7 @@ constexpr VectorTable makeTable() {
   for (auto& h : t.irq) h = Default_Handler;
   t.irq[28] = TIM2_IRQHandler;    // TIM2 global interrupt
   t.irq[38] = USART2_IRQHandler;  // USART2 global interrupt
+  t.irq[56] = DMA2_Stream0_IRQHandler;  // DMA2 stream 0 (the ADC1 results)
   return t;
 }
 

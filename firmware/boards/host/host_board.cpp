@@ -63,9 +63,18 @@ std::size_t HostBoard::hostRead(std::uint8_t* data, std::size_t capacity) {
   return n;
 }
 
+bool HostBoard::readSense(hal::SenseReading& reading) {
+  reading.currentVolts = static_cast<float>(plant_.codeVolts(plant_.currentSenseCode()));
+  reading.supplyVolts = static_cast<float>(plant_.codeVolts(plant_.supplySenseCode()));
+  return true;
+}
+
 void HostBoard::advance(std::uint64_t dtUs) {
-  plant_.step(static_cast<double>(bridge_ ? duty_ : 0.0f), static_cast<double>(dtUs) * 1e-6);
-  nowUs_.fetch_add(dtUs, std::memory_order_relaxed);
+  constexpr double kPeriodS = static_cast<double>(kControlPeriodUs) * 1e-6;
+  plant_.advance(static_cast<double>(bridge_ ? duty_ : 0.0f), static_cast<double>(dtUs) * 1e-6,
+                 kPeriodS);
+  const std::uint64_t now = nowUs_.fetch_add(dtUs, std::memory_order_relaxed) + dtUs;
+  if (now % kControlPeriodUs == 0) plant_.finishSensePeriod();
 }
 
 SimulatedDevice::SimulatedDevice(const char* gitHash)

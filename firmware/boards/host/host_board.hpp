@@ -32,6 +32,8 @@ class HostBoard final : public hal::Board {
   void setBridgeEnabled(bool on) override { bridge_ = on; }
   std::int32_t encoderCounts() override { return plant_.encoderCounts(); }
   std::int32_t countsPerRev() override { return plant_.params().countsPerRev; }
+  // The plant's ADC codes over the control period that ended at the last tick.
+  bool readSense(hal::SenseReading& reading) override;
   std::size_t serialRead(std::uint8_t* data, std::size_t capacity,
                          std::uint64_t& arrivedUs) override;
   std::size_t serialWrite(const std::uint8_t* data, std::size_t size) override;
@@ -50,7 +52,8 @@ class HostBoard final : public hal::Board {
   void hostWrite(const std::uint8_t* data, std::size_t size);
   std::size_t hostRead(std::uint8_t* data, std::size_t capacity);
 
-  // Advances the motor by dt [µs] with the duty last set, and the clock with it.
+  // Advances the motor by dt [µs] with the duty last set, and the clock with it. The ADC's
+  // period ends at each control tick.
   void advance(std::uint64_t dtUs);
 
   // Test hook: the next control step takes dtUs longer, as if its computation had run that

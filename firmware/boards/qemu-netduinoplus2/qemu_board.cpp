@@ -39,6 +39,8 @@ void QemuBoard::onSysTick() {
       bridge_.load(std::memory_order_relaxed) ? duty_.load(std::memory_order_relaxed) : 0.0f;
   plant_.step(duty, kTickSeconds);
   counts_.store(plant_.encoderCounts(), std::memory_order_relaxed);
+  currentVolts_.store(plant_.codeVolts(plant_.currentSenseCode()), std::memory_order_relaxed);
+  supplyVolts_.store(plant_.codeVolts(plant_.supplySenseCode()), std::memory_order_relaxed);
   ticks_.fetch_add(1, std::memory_order_release);
 }
 
@@ -54,6 +56,12 @@ void QemuBoard::snapshot(std::uint32_t& ticks, std::uint32_t& elapsed) {
   }
   cm4::enableIrq();
   elapsed = kCyclesPerTick - 1u - val;  // SysTick counts down from LOAD
+}
+
+bool QemuBoard::readSense(hal::SenseReading& reading) {
+  reading.currentVolts = currentVolts_.load(std::memory_order_relaxed);
+  reading.supplyVolts = supplyVolts_.load(std::memory_order_relaxed);
+  return true;
 }
 
 std::uint32_t QemuBoard::cycleCount() {

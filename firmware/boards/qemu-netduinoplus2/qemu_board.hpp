@@ -43,6 +43,8 @@ class QemuBoard final : public hal::Board {
   void setBridgeEnabled(bool on) override { bridge_.store(on, std::memory_order_relaxed); }
   std::int32_t encoderCounts() override { return counts_.load(std::memory_order_relaxed); }
   std::int32_t countsPerRev() override { return plant_.params().countsPerRev; }
+  // The plant's ADC codes over the last tick's period.
+  bool readSense(hal::SenseReading& reading) override;
   std::size_t serialRead(std::uint8_t* data, std::size_t capacity,
                          std::uint64_t& arrivedUs) override {
     return usart_.read(data, capacity, arrivedUs);
@@ -80,6 +82,9 @@ class QemuBoard final : public hal::Board {
   std::atomic<float> duty_{0.0f};
   std::atomic<bool> bridge_{false};
   std::atomic<std::int32_t> counts_{0};
+  // The ADC's means of the last period [V at the pins], written by the tick with the counts.
+  std::atomic<float> currentVolts_{0.0f};
+  std::atomic<float> supplyVolts_{0.0f};
   std::atomic<std::uint32_t> ticks_{0};
   std::uint32_t ticksTaken_ = 0;    // main loop only
   common::MicrosecondClock clock_;  // TIM5, read with interrupts off

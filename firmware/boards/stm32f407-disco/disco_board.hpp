@@ -4,18 +4,22 @@
 //   PA2 / PA3   USART2 TX / RX, AF7: the host link at 115200 8N1
 //   PB4 / PB5   TIM3 CH1 / CH2, AF2: encoder A / B (encoder mode 3, x4: 2000 counts/rev)
 //   PE9         TIM1 CH1, AF1: H-bridge PWM, 20 kHz
+//   PB0 / PB1   ADC1 IN8 / IN9, analog: the current-sense output / the supply divider
 //   PE11        H-bridge direction (high = reverse)
 //   PE13        H-bridge enable (high = driving; low = outputs off, also on any fault)
 //   PD12..PD15  LEDs green (heartbeat), orange (run active), red (fault), blue (link)
 // Timers: TIM2's update event is the 50 Hz control tick; TIM5 runs free as the microsecond
 // clock (the device's time and the stamps of received bytes); the DWT cycle counter times the
-// control step. The independent watchdog (~100 ms) is kicked by every control step. The bridge
+// control step. ADC1 converts the current sense and the supply at every PWM period, in the middle
+// of the on-time (TIM1 compare 2), and DMA2 stream 0 moves the results into a circular buffer
+// whose halves the DMA interrupt sums (disco_logic.hpp). The independent watchdog (~100 ms) is kicked by every control step. The bridge
 // is enabled only while the device drives the motor.
 //
 // The same image runs in QEMU 7.2 (-M netduinoplus2, USART2 on the second -serial). QEMU models
 // TIM2-5 but not TIM6, and neither the RCC, GPIO, TIM1/3 functions nor the DWT, so the board
 // recognises a missing RCC (disco::ClockSource::kNoRcc) and then takes QEMU's fixed clocks,
-// reads no encoder (the counts stay 0: the wheel at rest) and times the step with TIM5. Two
+// reads no encoder (the counts stay 0: the wheel at rest), starts no ADC (QEMU has no DMA model:
+// no sensing) and times the step with TIM5. Two
 // quirks of QEMU 7.2's timer model shape the set-up on every board: it re-arms the update after
 // ARR plus its counter offset (from its reset, or from the last PSC, CNT or EGR.UG write), and
 // its CNT does not wrap at ARR. So the image leaves PSC at its reset value 0, writes none of
@@ -53,6 +57,7 @@ class DiscoBoard final : public hal::Board {
   std::int32_t encoderCounts() override;
   std::int32_t countsPerRev() override { return kCountsPerRev; }
   void setBridgeEnabled(bool on) override;
+  bool readSense(hal::SenseReading& reading) override;
   std::size_t serialRead(std::uint8_t* data, std::size_t capacity,
                          std::uint64_t& arrivedUs) override {
     return usart_.read(data, capacity, arrivedUs);
@@ -79,12 +84,20 @@ class DiscoBoard final : public hal::Board {
   void onUsart() {
     usart_.onInterrupt([this] { return timeUs(); });
   }
+  void onSenseDma();
   // Bridge off (enable low, 0 % PWM, TIM1 outputs disabled): callable from any context, also
   // before start().
   static void faultStop();
 
  private:
   static disco::ClockSource startClocks();
+  void startSensing();
+
+  // ADC results, (current, supply) pairs, as DMA2 writes them: two halves of one millisecond.
+  static constexpr std::uint32_t kSensePairsPerHalf = kPwmHz / 1000u;
+  volatile std::uint16_t senseBuffer_[2u * 2u * kSensePairsPerHalf]{};
+  disco::SenseAccumulator sense_;  // the DMA interrupt's and readSense()'s, interrupts off
+  bool sensing_ = false;           // the ADC runs and no DMA error stopped it
 
   disco::ClockTree clocks_{};
   std::uint32_t pwmReload_ = 0;

@@ -129,4 +129,113 @@ class EncoderUnwrapper {
   std::uint32_t total_ = 0;  // unsigned: wraps without undefined behaviour
 };
 
+// ---- Current and supply sensing: ADC1 + DMA2 (RM0090 §13 ADC, §10 DMA) ----------------------
+// ADC1 converts two regular channels in scan mode, the current-sense pin then the supply
+// divider's, at every TIM1 compare-2 event: TIM1 channel 2 (no pin: PE11 is a GPIO) runs in PWM
+// mode 2, whose reference rises at CCR2, in the middle of the bridge's on-time, so a high-side
+// sense output (VNH5019 CS, BTS7960 IS) reads the armature current and the ripple averages out.
+// DMA2 stream 0 channel 0 (the ADC1 request, §10.3.3 Table 43) writes each result into a circular
+// buffer and interrupts at each half, whose samples the interrupt adds to the period's sums; the
+// control tick takes the sums. 20 kHz PWM: 400 pairs per 20 ms period.
+
+// ADC_CCR.ADCPRE (§13.13.16, bits 17:16: PCLK2 / 2, 4, 6, 8): the smallest divider that keeps
+// the ADC clock within 36 MHz (the datasheet's maximum at 2.4-3.6 V).
+constexpr std::uint32_t adcPrescalerField(std::uint32_t apb2Hz) {
+  for (std::uint32_t field = 0; field < 3; ++field) {
+    if (apb2Hz / (2u * (field + 1u)) <= 36000000u) return field;
+  }
+  return 3;
+}
+constexpr std::uint32_t adcClockHz(std::uint32_t apb2Hz) {
+  return apb2Hz / (2u * (adcPrescalerField(apb2Hz) + 1u));
+}
+
+// Sampling time codes of ADC_SMPRx (§13.13.4-5): 3, 15, 28, 56, 84, 112, 144, 480 cycles.
+constexpr std::uint32_t kAdcSampleCycles[8] = {3, 15, 28, 56, 84, 112, 144, 480};
+// 84 cycles (4 us at 21 MHz): the sense outputs' source impedance (a few kOhm behind an RC
+// filter) settles within it.
+constexpr std::uint32_t kAdcSampleCode = 4;
+// One conversion at 12 bits: sampling + 12 cycles (§13.5).
+constexpr std::uint32_t adcConversionCycles(std::uint32_t sampleCode) {
+  return kAdcSampleCycles[sampleCode & 7u] + 12u;
+}
+// The two conversions end within a PWM period: the next trigger finds the ADC ready.
+constexpr bool adcPairFitsPwmPeriod(std::uint32_t apb2Hz, std::uint32_t pwmHz,
+                                    std::uint32_t sampleCode) {
+  return 2u * adcConversionCycles(sampleCode) * static_cast<std::uint64_t>(pwmHz) <
+         adcClockHz(apb2Hz);
+}
+// ADC_SMPR1 (channels 10-18) or ADC_SMPR2 (0-9): the field of one channel, 3 bits each.
+constexpr std::uint32_t adcSampleTimeField(std::uint32_t channel, std::uint32_t code) {
+  return code << (3u * (channel % 10u));
+}
+// ADC_SQR1.L (bits 23:20) = conversions - 1; ADC_SQR3: SQ1 bits 4:0, SQ2 bits 9:5.
+constexpr std::uint32_t adcSqr1Length(std::uint32_t conversions) {
+  return (conversions - 1u) << 20;
+}
+constexpr std::uint32_t adcSqr3(std::uint32_t first, std::uint32_t second) {
+  return first | (second << 5);
+}
+// ADC_CR1 (§13.13.2): SCAN (bit 8), 12-bit resolution (RES = 00, bits 25:24).
+inline constexpr std::uint32_t kAdcCr1Scan = 1u << 8;
+// ADC_CR2 (§13.13.3): ADON (0), DMA (8), DDS (9: DMA requests go on after the last transfer,
+// for a circular buffer), EXTSEL = 0001 TIM1_CC2 (bits 27:24, §13.6 Table 69), EXTEN = 01
+// rising edge (bits 29:28).
+inline constexpr std::uint32_t kAdcCr2Adon = 1u << 0;
+inline constexpr std::uint32_t kAdcCr2TriggeredScan =
+    kAdcCr2Adon | (1u << 8) | (1u << 9) | (1u << 24) | (1u << 28);
+
+// DMA_SxCR (§10.5.5): CHSEL (27:25) = channel, PL (17:16) = high, MSIZE (14:13) and PSIZE
+// (12:11) = 16 bits, MINC (10), CIRC (8), DIR (7:6) = peripheral to memory, TCIE (4), HTIE (3),
+// EN (0) set separately, last.
+constexpr std::uint32_t dmaStreamConfig(std::uint32_t channel) {
+  return (channel << 25) | (2u << 16) | (1u << 13) | (1u << 11) | (1u << 10) | (1u << 8) |
+         (1u << 4) | (1u << 3);
+}
+inline constexpr std::uint32_t kDmaSxCrEn = 1u << 0;
+// DMA_LISR / DMA_LIFCR (§10.5.1, §10.5.3), stream 0: FEIF0 (0), DMEIF0 (2), TEIF0 (3), HTIF0
+// (4), TCIF0 (5).
+inline constexpr std::uint32_t kDmaStream0Half = 1u << 4;
+inline constexpr std::uint32_t kDmaStream0Complete = 1u << 5;
+inline constexpr std::uint32_t kDmaStream0Errors = (1u << 0) | (1u << 2) | (1u << 3);
+inline constexpr std::uint32_t kDmaStream0All = 0x3Du;
+
+// TIM1 CCR2, the conversions' trigger: the middle of the on-time (CCR1 / 2), at least count 1
+// (a PWM mode 2 reference at CCR2 = 0 never rises) and, with no on-time at all, the middle of the
+// period.
+constexpr std::uint32_t senseCompare(std::uint32_t compare1, std::uint32_t reload) {
+  if (compare1 < 2u) return (reload + 1u) / 2u;
+  const std::uint32_t mid = compare1 / 2u;
+  return mid > reload ? reload : mid;
+}
+
+// The sums of one control period's conversions, fed from the DMA interrupt (one half of the
+// circular buffer at a time) and taken by the control step.
+class SenseAccumulator {
+ public:
+  // Adds `pairs` interleaved (current, supply) results.
+  void add(const volatile std::uint16_t* samples, std::uint32_t pairs) {
+    for (std::uint32_t i = 0; i < pairs; ++i) {
+      current_ += samples[2u * i];
+      supply_ += samples[2u * i + 1u];
+    }
+    count_ += pairs;
+  }
+  // The means since the last take as volts at the pins (code · vref / 2^bits), and a new
+  // period begins; false (nothing changed) when no conversion came.
+  bool take(float vref, std::uint32_t bits, float& currentVolts, float& supplyVolts) {
+    if (count_ == 0) return false;
+    const float scale = vref / (static_cast<float>(1u << bits) * static_cast<float>(count_));
+    currentVolts = static_cast<float>(current_) * scale;
+    supplyVolts = static_cast<float>(supply_) * scale;
+    current_ = supply_ = count_ = 0;
+    return true;
+  }
+
+ private:
+  std::uint32_t current_ = 0;  // 12-bit codes: 10^6 pairs before a sum could overflow
+  std::uint32_t supply_ = 0;
+  std::uint32_t count_ = 0;
+};
+
 }  // namespace motorlab::firmware::disco

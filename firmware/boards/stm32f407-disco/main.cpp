@@ -15,6 +15,9 @@ extern "C" void TIM2_IRQHandler() {
 extern "C" void USART2_IRQHandler() {
   g_board->onUsart();
 }
+extern "C" void DMA2_Stream0_IRQHandler() {
+  g_board->onSenseDma();
+}
 extern "C" void motorlab_fault_stop() {
   motorlab::firmware::DiscoBoard::faultStop();
 }

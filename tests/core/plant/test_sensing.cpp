@@ -48,6 +48,30 @@ TEST(Sensing, TheFirstPeriodAveragesTheCurrentsRiseAtItsConversionInstants) {
   EXPECT_NEAR(plant.sampledCurrent(), mean, 1e-6);
 }
 
+TEST(Sensing, APeriodRunInSlicesConvertsAtTheSameInstants) {
+  // The host board runs the motor in 1 ms slices of its 20 ms period: the conversions keep their
+  // 1 ms spacing across the slices, so the period's mean is the first period's of the test above.
+  pl::Plant<double> plant;
+  for (int slice = 0; slice < 20; ++slice) plant.advance(2.3, 1e-3, kTs);
+  plant.finishSensePeriod();
+  double mean = 0;
+  for (int j = 1; j <= 20; ++j) mean += 0.92 * (1.0 - std::exp(-(1e-3 * j) / 2.5e-3)) / 20.0;
+  EXPECT_NEAR(plant.sampledCurrent(), mean, 1e-6);
+  // And the codes are the whole-period step's, period after period.
+  pl::Plant<double> whole;
+  whole.step(2.3, kTs);
+  EXPECT_EQ(plant.currentSenseCode(), whole.currentSenseCode());
+  for (int period = 0; period < 3; ++period) {
+    for (int slice = 0; slice < 4; ++slice) plant.advance(30.0, 5e-3, kTs);
+    plant.finishSensePeriod();
+    whole.step(30.0, kTs);
+    EXPECT_EQ(plant.currentSenseCode(), whole.currentSenseCode()) << period;
+    EXPECT_EQ(plant.supplySenseCode(), whole.supplySenseCode()) << period;
+  }
+  // The pins' voltage: code * 3 V / 4096.
+  EXPECT_DOUBLE_EQ(plant.codeVolts(2048.0), 1.5);
+}
+
 TEST(Sensing, ReadingsClipAtTheAdcsRange) {
   pl::PlantParams<double> p;
   p.currentSenseGain = 2.0;  // [V/A]: -0.92 A puts the output at 1.5 - 1.84 V < 0
