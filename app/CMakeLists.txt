@@ -47,7 +47,7 @@ target_link_libraries(motorlab-demo PRIVATE motorlab_core_host motorlab_warnings
 # (cli/) share.
 if(TARGET motorlab_ident)
   add_library(motorlab_workflow STATIC workflow/workflow.cpp workflow/workflow.hpp)
-  target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident
+  target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident motorlab_plant_preset
                                           PRIVATE motorlab_warnings)
 endif()
 

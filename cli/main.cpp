@@ -52,6 +52,11 @@ OptionSpec deviceOption(const QString& defaultValue = {}) {
   return o;
 }
 
+const OptionSpec kPlant = OptionSpec::text(
+    "plant", "FILE",
+    "the simulated device's rig: a plant preset (resources/plants/*.json); only with --device "
+    "sim or sim:SCALE");
+
 const OptionSpec kClearFault = OptionSpec::flag(
     "clear-fault",
     "clear a device that an earlier stop or fault left latched (once the wheel is at rest) "
@@ -111,7 +116,7 @@ const std::vector<Command>& commands() {
   static const std::vector<Command> all{
       {{"info", "the device's HELLO_ACK: firmware, board, limits, control period",
         "Connects to the device and prints what it says about itself.",
-        join({{deviceOption().needed(), kClearFault}})},
+        join({{deviceOption().needed(), kPlant, kClearFault}})},
        cmdInfo},
       {{"experiment", "record a random-PWM excitation on the device",
         "Plays the paper's random PWM (random levels held for random times) on the device and "
@@ -125,7 +130,7 @@ const std::vector<Command>& commands() {
                OptionSpec::number("amplitude", "PCT", "%", "60", 1, 100, "largest duty level"),
                OptionSpec::number("min-amplitude", "PCT", "%", "15", 0, 100,
                                   "smallest duty level (at most --amplitude)"),
-               kClearFault}})},
+               kPlant, kClearFault}})},
        cmdExperiment},
       {{"identify", "fit a state-space model to a recording (subspace + PEM)",
         "Identifies a continuous-time state-space model from an excitation recording and writes "
@@ -177,7 +182,7 @@ const std::vector<Command>& commands() {
                OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
                OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
                                   "state estimate: the model alone, or corrected by the encoder"),
-               kClearFault},
+               kPlant, kClearFault},
               referenceOptions(),
               mpcOptions()})},
        cmdTrack},
@@ -190,7 +195,7 @@ const std::vector<Command>& commands() {
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
                                   "run lengths: the paper's (4 min of device time), short (2 min, "
                                   "for real-time devices), auto (short on QEMU)"),
-               kClearFault}})},
+               kPlant, kClearFault}})},
        cmdReplicate,
        true},
       {{"flash", "write a firmware image to the board",
@@ -301,6 +306,15 @@ Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d) {
   return {};
 }
 
+// The device of --device, on the rig of --plant when one is given.
+Step connect(const ParsedOptions& o, std::unique_ptr<DeviceLink>& link) {
+  motorlab::plant::PlantParams<double> rig;
+  if (o.isSet("plant")) {
+    if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return s;
+  }
+  return connectDevice(o.text("device"), link, 3000, o.isSet("plant") ? &rig : nullptr);
+}
+
 // --- the commands --------------------------------------------------------------------------
 
 int cmdDesign(const ParsedOptions& o) {
@@ -350,7 +364,7 @@ int cmdSimulate(const ParsedOptions& o) {
 
 int cmdInfo(const ParsedOptions& o) {
   std::unique_ptr<DeviceLink> link;
-  if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  if (Step s = connect(o, link); !s.ok()) return fail(s);
   const proto::FaultCode latch = link->deviceLatch();
   if (latch != proto::FaultCode::kNone && o.flag("clear-fault")) {
     if (Step s = armDevice(*link, true, progressLine); !s.ok()) return fail(s);
@@ -397,7 +411,7 @@ int cmdExperiment(const ParsedOptions& o) {
     return fail(Step::fail(kDataError,
                            QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
   std::unique_ptr<DeviceLink> link;
-  if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  if (Step s = connect(o, link); !s.ok()) return fail(s);
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
   if (Step s = runExperiment(*link, ex, out, progressLine); !s.ok()) return fail(s);
   emitResult(QJsonObject{{"recording", out},
@@ -482,7 +496,7 @@ int cmdTrack(const ParsedOptions& o) {
   plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
                                                         : proto::EstimatorKind::kSensorless;
   std::unique_ptr<DeviceLink> link;
-  if (Step s = connectDevice(o.text("device"), link); !s.ok()) return fail(s);
+  if (Step s = connect(o, link); !s.ok()) return fail(s);
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);
@@ -582,6 +596,11 @@ int cmdReplicate(const ParsedOptions& o) {
                                            : ReplicateOptions::Schedule::kAuto;
   options.renderFigure = &motorlab::report::savePng;
   options.clearFault = o.flag("clear-fault");
+  if (o.isSet("plant")) {
+    motorlab::plant::PlantParams<double> rig;
+    if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return fail(s);
+    options.rig = rig;
+  }
   QJsonObject metrics;
   if (Step s = replicate(o.text("device"), o.text("out"), options, progressLine, metrics); !s.ok())
     return fail(s);

@@ -17,6 +17,7 @@
 #include "core/ident/validate.hpp"
 #include "core/model/analysis.hpp"
 #include "core/mpc/closed_loop.hpp"
+#include "core/plant/preset_json.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/signal/metrics.hpp"
 
@@ -79,9 +80,22 @@ QJsonArray toJson(const Eigen::VectorXd& v) {
 
 }  // namespace
 
-Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs) {
-  if (spec == "sim" || spec.startsWith("sim:")) {
+Step loadRig(const QString& presetPath, plant::PlantParams<double>& rig) {
+  const auto preset = plant::loadPreset(presetPath.toStdString());
+  if (!preset.ok()) return Step::fail(kDataError, QString::fromStdString(preset.error().message));
+  rig = preset.value().params;
+  return {};
+}
+
+Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs,
+                   const plant::PlantParams<double>* rig) {
+  const bool simulated = spec == "sim" || spec.startsWith("sim:");
+  if (rig != nullptr && !simulated) {
+    return Step::fail(kUsage, QStringLiteral("a plant preset (--plant) is for the simulated device (sim, sim:SCALE); '%1' drives its own motor").arg(spec));
+  }
+  if (simulated) {
     auto sim = std::make_unique<SimLink>();
+    if (rig != nullptr) sim->setPlantParams(*rig);
     double scale = 50.0;
     if (spec.startsWith("sim:")) {
       bool ok = false;
@@ -744,13 +758,14 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   const bool onQemu = deviceSpec == "qemu" || deviceSpec.startsWith("qemu:");
   const bool shortSchedule = options.schedule == ReplicateOptions::Schedule::kShort ||
                              (options.schedule == ReplicateOptions::Schedule::kAuto && onQemu);
+  const plant::PlantParams<double>* rig = options.rig ? &*options.rig : nullptr;
   const QString estimation = root.filePath("experiments/estimation.csv");
   const QString validation = root.filePath("experiments/validation.csv");
   for (const QString& f : {estimation, validation}) QFile::remove(f);
 
   // 1. Two random-PWM experiments: one to estimate on, one to validate on.
   std::unique_ptr<DeviceLink> link;
-  if (Step s = connectDevice(deviceSpec, link); !s.ok()) return s;
+  if (Step s = connectDevice(deviceSpec, link, 3000, rig); !s.ok()) return s;
   if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
   metrics["device"] = link->description();
   // Random PWM held 5..25 samples, levels 40..60 % (the Experiment page's default): the rig's
@@ -811,7 +826,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   metrics["identification"] = identification;
 
   // 3. Table 1 MPC, sensorless and with encoder feedback, on a 2 m step and a 2 m sine.
-  if (Step s = connectDevice(deviceSpec, link); !s.ok()) return s;
+  if (Step s = connectDevice(deviceSpec, link, 3000, rig); !s.ok()) return s;
   if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
   QJsonObject tracking;
   QJsonArray retried;
@@ -841,7 +856,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       QFile::rename(path, path + ".failed");
       if (link->state() != DeviceLink::State::Connected) {
         link->close();
-        if (Step c = connectDevice(deviceSpec, link); !c.ok()) return c;
+        if (Step c = connectDevice(deviceSpec, link, 3000, rig); !c.ok()) return c;
       }
       waitForRest(*link, 5.0);
       // The stop latched the device: only --clear-fault re-arms it for the repeat.

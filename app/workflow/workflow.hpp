@@ -9,6 +9,7 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "app/files/controller_file.hpp"
@@ -17,6 +18,7 @@
 #include "core/ident/identify.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/ident/validate.hpp"
+#include "core/plant/plant.hpp"
 
 namespace motorlab::app::workflow {
 
@@ -42,7 +44,13 @@ using Progress = std::function<void(const QString&)>;
 
 // "sim", "sim:SCALE" (time scale, default 50), "qemu" (the firmware image in QEMU, real time;
 // the image as QemuLink finds it), "qemu:IMAGE", or a serial port path. Waits for HELLO_ACK.
-Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs = 3000);
+// `rig`: the simulated device's plant (the defaults when null); any other device has its own
+// motor, so a rig given for one is a usage error.
+Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs = 3000,
+                   const plant::PlantParams<double>* rig = nullptr);
+// A plant preset (resources/plants/*.json) for the simulated device; its errors name the file
+// and the key.
+Step loadRig(const QString& presetPath, plant::PlantParams<double>& rig);
 
 // A device latched by an earlier STOP or fault refuses to move until CLEAR_FAULT. Ok when it is
 // armed. Latched: with clearFault, sends CLEAR_FAULT (again while the wheel still turns, for a
@@ -173,6 +181,8 @@ struct ReplicateOptions {
   FigureRenderer renderFigure;  // empty: the figures' CSVs only
   // Clear a latched device (armDevice) at each connection and before a run is repeated.
   bool clearFault = false;
+  // The simulated device's rig (a plant preset); none: the defaults.
+  std::optional<plant::PlantParams<double>> rig;
 };
 
 // The whole paper replication into dir (experiments, model, runs, figures, metrics.json,
