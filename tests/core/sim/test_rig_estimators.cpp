@@ -5,9 +5,13 @@
 //
 // Debug (ASan) builds identify with one subspace candidate and 3 PEM iterations and check the
 // default rig only: the replication's full identification takes minutes there. The paper's
-// figures need the replication's own identification and are checked in optimised builds.
+// estimator is checked against the device's on whichever model the build identified.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
+#include "app/sim/host_board_client.hpp"
+#include "core/protocol/model_frame.hpp"
 #include "rig_fixture.hpp"
 
 namespace motorlab::sim::test {
@@ -54,26 +58,128 @@ void expectDrift(const IdentifiedRig& r, const plant::PlantParams<double>& param
 
 }  // namespace
 
-// 3. The paper's estimator as the replication measures it today (issue 14's table: target minus
-// encoder, 2 m step 0.003 m; 0.2 / 0.5 / 1 / 5 m: +0.10 / +0.054 / +0.022 / -0.094 m; sine
-// 0.119 m RMS; heavy_load 4.9 m/min), to the issue's rounding: the harness mirrors the device.
-TEST(RigSensorless, ReproducesTheReplicationsFigures) {
-  if (!kOptimised) GTEST_SKIP() << "needs the replication's identification: optimised builds only";
-  const IdentifiedRig& r = rig("default");
-  const double issue[] = {0.10, 0.054, 0.022, -0.003, -0.094};
-  for (int i = 0; i < 5; ++i) {
-    const double missed = -stepError(r, r.params, Estimator::kSensorless, kStepSizes[i]);
-    const double tolerance = i == 0 ? 0.005 : 0.0015;  // 0.10 is given to two digits
-    EXPECT_NEAR(std::fabs(missed), std::fabs(issue[i]), tolerance) << kStepSizes[i] << " m";
-    if (i != 3) {
-      EXPECT_GT(missed * issue[i], 0.0) << kStepSizes[i] << " m: sign";
-    }
+// 3. The paper's `sensorless` row unchanged: the paper's estimator is what it was, so its figures
+// are whatever the identified model makes of the rig. What must hold on any identification (the
+// model moves whenever identification improves; issue 13 did, and others will): the harness's
+// sensorless figures are the device's own (firmware::SimulatedDevice sent what `replicate` sends:
+// the identified model, the default SET_MPC, SET_ESTIMATOR sensorless), and the device's estimate
+// is the identified model run open loop on the duty it applied, nothing else.
+//
+// History, not a bound: issue 14's table was measured with the identification of its day (2 m
+// step 0.003 m; 0.2 / 0.5 / 1 / 5 m: +0.10 / +0.054 / +0.022 / -0.094 m; sine with preview 0.119 m
+// RMS; heavy_load 4.9 m/min). After issue 13's identification the same estimator gave 0.050 at
+// 0.5 m, 0.015 at 2 m, 0.135 at 5 m and 0.110 m RMS on the sine.
+namespace {
+
+// The device's run of the same reference: its closed-loop telemetry as a RunTrace, so the
+// replication's scores (stepFinalError, trackingRms, driftPerMinute) judge both alike.
+RunTrace deviceRun(const IdentifiedRig& r, const plant::PlantParams<double>& params,
+                   const protocol::SetReference& reference, bool preview, double seconds,
+                   std::vector<protocol::Telemetry>* telemetry = nullptr) {
+  firmware::SimulatedDevice sim;
+  EXPECT_TRUE(sim.configurePlant(params).ok());
+  app::HostBoardClient host{sim};
+  protocol::SetMpc mpc;  // Table 1, the device's defaults
+  if (preview) mpc.flags = protocol::SetMpc::kFlagReferencePreview;
+  protocol::SetEstimator estimator;
+  estimator.kind = protocol::EstimatorKind::kSensorless;
+  protocol::SetMode closed;
+  closed.mode = protocol::Mode::kClosedLoop;
+  EXPECT_TRUE(host.command(protocol::setModelFrom(r.models.linear)));
+  EXPECT_TRUE(host.command(mpc));
+  EXPECT_TRUE(host.command(estimator));
+  EXPECT_TRUE(host.command(reference));
+  host.telemetry.clear();
+  EXPECT_TRUE(host.command(closed));
+  const auto periods = static_cast<std::size_t>(std::lround(seconds / kTs));
+  host.run(static_cast<int>(periods) + 2);
+  EXPECT_EQ(host.protocolErrors, 0);
+  RunTrace trace;
+  std::vector<protocol::Telemetry> run;
+  for (const protocol::Telemetry& t : host.telemetry) {
+    if (t.mode != protocol::Mode::kClosedLoop || run.size() == periods) continue;
+    run.push_back(t);
+    trace.t.push_back(static_cast<double>(trace.t.size()) * kTs);
+    trace.reference.push_back(t.reference);
+    trace.encoder.push_back(t.measuredPosition);
+    trace.estimate.push_back(t.estimatedPosition);
+    trace.duty.push_back(t.u);
   }
-  EXPECT_NEAR(trackingRms(sine(r, r.params, Estimator::kSensorless, 30.0), 10.0), 0.119, 0.0015);
-  const IdentifiedRig& heavy = rig("heavy_load");
-  EXPECT_NEAR(
-      driftPerMinute(sine(heavy, heavy.params, Estimator::kSensorless, kDriftSeconds), 10.0), 4.9,
-      0.1);
+  EXPECT_EQ(run.size(), periods) << "closed-loop samples";
+  if (telemetry) *telemetry = std::move(run);
+  return trace;
+}
+
+protocol::SetReference stepOf(double metres) {
+  protocol::SetReference s;
+  s.kind = protocol::ReferenceKind::kStep;
+  s.amplitude = static_cast<float>(metres);
+  return s;
+}
+
+protocol::SetReference sineReference() {  // the replication's: 2 m, 10 s
+  protocol::SetReference s;
+  s.kind = protocol::ReferenceKind::kSine;
+  s.amplitude = 2.0f;
+  s.period = 10.0f;
+  return s;
+}
+
+// Harness and device run the same float MPC on the same model against the same rig; they may
+// part only by float rounding in the order of operations, far below the encoder's count
+// (2 pi 0.13 m / 2000 = 0.41 mm).
+constexpr double kSameRun = 1e-4;  // [m]
+
+}  // namespace
+
+TEST(RigSensorless, HarnessFiguresAreTheDevicesOnTheSameModel) {
+  const IdentifiedRig& r = rig("default");
+  for (double metres : kStepSizes) {
+    const double harness = stepError(r, r.params, Estimator::kSensorless, metres);
+    const double device =
+        stepFinalError(deviceRun(r, r.params, stepOf(metres), false, 15.0), metres);
+    EXPECT_NEAR(harness, device, kSameRun) << metres << " m step";
+    char key[32];
+    std::snprintf(key, sizeof key, "step_%g_m_final_error_m", metres);
+    RecordProperty(key, std::to_string(harness));
+  }
+  const double harness = trackingRms(sine(r, r.params, Estimator::kSensorless, 30.0), 10.0);
+  const double device = trackingRms(deviceRun(r, r.params, sineReference(), true, 30.0), 10.0);
+  EXPECT_NEAR(harness, device, kSameRun) << "sine with preview, tracking RMS";
+  RecordProperty("sine_preview_rms_m", std::to_string(harness));
+}
+
+TEST(RigSensorless, HeavyLoadDriftIsTheDevicesOnTheSameModel) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  const IdentifiedRig& r = rig("heavy_load");
+  const double harness =
+      driftPerMinute(sine(r, r.params, Estimator::kSensorless, kDriftSeconds), 10.0);
+  const double device =
+      driftPerMinute(deviceRun(r, r.params, sineReference(), true, kDriftSeconds), 10.0);
+  EXPECT_NEAR(harness, device, kSameRun) << "m/min";
+  RecordProperty("heavy_load_drift_m_per_min", std::to_string(harness));
+}
+
+// The device's sensorless estimate is the paper's: the identified model (double, from rest) run
+// open loop on the duty the device applied, the encoder nowhere in it. Checked on a step with
+// stiction in it (0.2 m: the wheel sticks, the model moves on) to float precision.
+TEST(RigSensorless, DevicesEstimateIsTheModelOpenLoopOnTheAppliedDuty) {
+  const IdentifiedRig& r = rig("default");
+  std::vector<protocol::Telemetry> samples;
+  deviceRun(r, r.params, stepOf(0.2), false, 15.0, &samples);
+  const model::StateSpaceXd& m = r.models.linear;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(m.A.rows());
+  double largest = 0.0, apart = 0.0;
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const double y = (m.C.row(0) * x)(0);
+    largest = std::max(largest, std::fabs(y));
+    apart = std::max(apart, std::fabs(y - samples[k].estimatedPosition));
+    x = m.A * x + m.B * static_cast<double>(samples[k].u);
+  }
+  EXPECT_GT(largest, 0.1);  // it did move
+  EXPECT_LE(apart, 1e-4 * largest) << "the estimate left the model's open-loop simulation";
+  // The wheel stuck short of where the model believes it is: the estimate is not the encoder.
+  EXPECT_GT(std::fabs(samples.back().estimatedPosition - samples.back().measuredPosition), 0.01);
 }
 
 // 1. friction: every step <= 0.02 m; sine estimate RMS <= 0.03 m, tracking within 0.02 m of
