@@ -1,11 +1,13 @@
-// What the device builds from its commands, in one place: its limits, SET_MPC -> mpc::MpcConfig
-// and START_EXCITATION -> signal::ExcitationSpec. The firmware, the host's designs and previews,
-// and the GUI's excitation preview all call these, so the host computes exactly what the
-// device will run.
+// What the device builds from its commands, in one place: its limits, SET_MPC -> mpc::MpcConfig,
+// SET_ESTIMATOR -> the estimators' configurations and START_EXCITATION -> signal::ExcitationSpec.
+// The firmware, the host's designs and previews, and the GUI's excitation preview all call these,
+// so the host computes exactly what the device will run.
 #pragma once
 
 #include <cstddef>
 
+#include "core/estimate/friction.hpp"
+#include "core/estimate/kalman.hpp"
 #include "core/mpc/mpc.hpp"
 #include "core/protocol/messages.hpp"
 #include "core/signal/excitation.hpp"
@@ -64,6 +66,41 @@ Config mpcConfigFrom(const SetMpc& m, int ny, int maxOutputSteps = mpc::DeviceMp
   c.maxIterations = m.maxIterations;
   c.tolerance = static_cast<S>(m.tolerance);
   return c;
+}
+
+// The Kalman filter of a SET_ESTIMATOR(kalman): the encoder's position measured (R =
+// positionNoise), Q = processNoise on the input and 1e-4 of it on the states.
+template <typename S, int MaxNy>
+estimate::KalmanConfig<S, MaxNy> kalmanConfigFrom(const SetEstimator& m) {
+  estimate::KalmanConfig<S, MaxNy> kc;
+  kc.measuredOutputs = 1;
+  kc.inputNoiseVariance = static_cast<S>(m.processNoise);
+  kc.stateNoiseVariance = static_cast<S>(m.processNoise) * S(1e-4);
+  kc.measurementNoiseVariance.setConstant(1, static_cast<S>(m.positionNoise));
+  kc.maxIterations = 5000;
+  kc.tolerance = S(1e-6);
+  return kc;
+}
+
+// The friction in front of the model of a SET_ESTIMATOR(friction).
+template <typename S>
+estimate::FrictionModel<S> frictionModelFrom(const SetEstimator& m) {
+  estimate::FrictionModel<S> f;
+  f.deadBand = static_cast<S>(m.deadBand);
+  f.levelPositive = static_cast<S>(m.frictionPositive);
+  f.levelNegative = static_cast<S>(m.frictionNegative);
+  return f;
+}
+
+// The SET_ESTIMATOR(friction) that runs an identified friction model (its inverse).
+template <typename S>
+SetEstimator frictionEstimatorFrom(const estimate::FrictionModel<S>& f) {
+  SetEstimator m;
+  m.kind = EstimatorKind::kFriction;
+  m.deadBand = static_cast<float>(f.deadBand);
+  m.frictionPositive = static_cast<float>(f.levelPositive);
+  m.frictionNegative = static_cast<float>(f.levelNegative);
+  return m;
 }
 
 // The excitation generator's specification for a START_EXCITATION at sample time ts.

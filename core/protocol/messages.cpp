@@ -123,6 +123,9 @@ const char* fieldName(Field f) {
       "speedNoise",
       "positionWindow",
       "maxDivergence",
+      "deadBand",
+      "frictionPositive",
+      "frictionNegative",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -397,7 +400,7 @@ Error read(Reader& r, SetMpc& m) {
 
 FieldError check(const SetEstimator& m, const DeviceLimits&) {
   if (!enumInRange(m.kind)) {
-    return fieldError(Error::kOutOfRange, Field::kEstimatorKind, "sensorless or kalman",
+    return fieldError(Error::kOutOfRange, Field::kEstimatorKind, "sensorless, kalman or friction",
                       static_cast<float>(m.kind));
   }
   if (FieldError e = checkNonNegative(m.processNoise, Field::kProcessNoise, ">= 0"); !e.ok()) {
@@ -412,7 +415,30 @@ FieldError check(const SetEstimator& m, const DeviceLimits&) {
     return fieldError(Error::kOutOfRange, Field::kPositionNoise, ">= 0, > 0 for kalman",
                       m.positionNoise);
   }
-  return checkNonNegative(m.speedNoise, Field::kSpeedNoise, ">= 0");
+  if (FieldError e = checkNonNegative(m.speedNoise, Field::kSpeedNoise, ">= 0"); !e.ok()) {
+    return e;
+  }
+  const float friction[] = {m.deadBand, m.frictionPositive, m.frictionNegative};
+  const Field frictionFields[] = {Field::kDeadBand, Field::kFrictionPositive,
+                                  Field::kFrictionNegative};
+  for (int i = 0; i < 3; ++i) {
+    if (FieldError e = checkFinite(friction[i], frictionFields[i]); !e.ok()) return e;
+  }
+  if (m.deadBand < 0.0f || m.deadBand > kMaxDuty) {
+    return fieldError(Error::kOutOfRange, Field::kDeadBand, "0 <= deadBand <= 100 [%]", m.deadBand,
+                      0.0f, kMaxDuty);
+  }
+  if (m.frictionPositive < -kMaxDuty || m.frictionPositive > kMaxDuty) {
+    return fieldError(Error::kOutOfRange, Field::kFrictionPositive,
+                      "-100 <= frictionPositive <= 100 [%]", m.frictionPositive, -kMaxDuty,
+                      kMaxDuty);
+  }
+  if (m.frictionNegative < -kMaxDuty || m.frictionNegative > m.frictionPositive) {
+    return fieldError(Error::kOutOfRange, Field::kFrictionNegative,
+                      "-100 <= frictionNegative <= frictionPositive [%]", m.frictionNegative,
+                      -kMaxDuty, m.frictionPositive);
+  }
+  return {};
 }
 Error validate(const SetEstimator& m) {
   return check(m, kWireLimits).code;
@@ -422,12 +448,18 @@ void write(Writer& w, const SetEstimator& m) {
   w.f32(m.processNoise);
   w.f32(m.positionNoise);
   w.f32(m.speedNoise);
+  w.f32(m.deadBand);
+  w.f32(m.frictionPositive);
+  w.f32(m.frictionNegative);
 }
 Error read(Reader& r, SetEstimator& m) {
   m.kind = static_cast<EstimatorKind>(r.u8());
   m.processNoise = r.f32();
   m.positionNoise = r.f32();
   m.speedNoise = r.f32();
+  m.deadBand = r.f32();
+  m.frictionPositive = r.f32();
+  m.frictionNegative = r.f32();
   return r.ok() ? Error::kOk : Error::kBadLength;
 }
 

@@ -74,7 +74,9 @@ enum class Board : std::uint8_t {
   kHost,
   kCount
 };
-enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kCount };
+// kFriction: the identified model run on the duty minus the friction it implies, with stick
+// logic (estimate::FrictionEstimator); SET_MODEL then carries the friction-aware fit's linear part.
+enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kFriction, kCount };
 enum class ExcitationKind : std::uint8_t {
   kRandomPwm = 0,
   kPrbs,
@@ -195,13 +197,17 @@ struct SetMpc {
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
 
-// payload: 13 bytes
+// payload: 25 bytes
 struct SetEstimator {
   static constexpr MessageType kType = MessageType::kSetEstimator;
   EstimatorKind kind = EstimatorKind::kSensorless;  // u8 < kCount
   float processNoise = 1e-4f;   // f32 >= 0, Kalman Q (scaled identity); unused if sensorless
   float positionNoise = 1e-6f;  // f32 >= 0 [m²], Kalman R for the position output; > 0 for Kalman
   float speedNoise = 1e-2f;     // f32 >= 0 [(m/s)²], Kalman R for the speed output
+  // The friction-aware fit (estimate::FrictionModel), used by kFriction:
+  float deadBand = 0.0f;          // f32 [%] in [0, 100]: |duty| below it drives nothing
+  float frictionPositive = 0.0f;  // f32 [%] in [-100, 100]: duty lost to friction moving forward
+  float frictionNegative = 0.0f;  // f32 [%] in [-100, frictionPositive]: ... moving backward
   friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
 };
 
@@ -447,6 +453,9 @@ enum class Field : std::uint8_t {
   kSpeedNoise,
   kPositionWindow,
   kMaxDivergence,
+  kDeadBand,
+  kFrictionPositive,
+  kFrictionNegative,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".

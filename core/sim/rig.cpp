@@ -12,6 +12,7 @@
 #include "core/ident/identify.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/mpc/mpc.hpp"
+#include "core/protocol/core_config.hpp"
 #include "core/signal/metrics.hpp"
 
 namespace motorlab::sim {
@@ -269,42 +270,25 @@ ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator)
   configured_ = false;
   Parts& p = *parts_;
   p.model = toDevice(estimator == Estimator::kFriction ? models.frictionLinear : models.linear);
+  // Table 1 with the device's SET_MPC defaults, built as the device builds it.
   Mpc::Config& c = p.config;
-  c = Mpc::Config{};
-  c.np = 30;
-  c.nc = 4;
-  c.outputWeight = Mpc::OutputVector::Zero(p.model.ny());
-  c.outputWeight[0] = 1.0f;
-  c.inputWeight = 0.1f;
-  c.uMin = Mpc::InputVector::Constant(1, -100.0f);
-  c.uMax = Mpc::InputVector::Constant(1, 100.0f);
-  c.duMin = Mpc::InputVector::Constant(1, -100.0f);
-  c.duMax = Mpc::InputVector::Constant(1, 100.0f);
-  c.maxIterations = 100;
-  c.tolerance = 1e-4f;
+  c = protocol::mpcConfigFrom<Mpc::Config>(protocol::SetMpc{}, p.model.ny());
   if (const Status s = p.mpc.setup(p.model, c); !s.ok()) return fail(s, "mpc");
   switch (estimator) {
     case Estimator::kSensorless:
       if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "sensorless");
       break;
     case Estimator::kKalman: {
-      // The device's SET_ESTIMATOR defaults (firmware/app configureEstimator).
-      estimate::KalmanConfig<float, kNy> kc;
-      kc.measuredOutputs = 1;
-      kc.inputNoiseVariance = 1e-4f;
-      kc.stateNoiseVariance = 1e-8f;
-      kc.measurementNoiseVariance.setConstant(1, 1e-6f);
-      kc.maxIterations = 5000;
-      kc.tolerance = 1e-6f;
+      // The device's SET_ESTIMATOR defaults.
+      const auto kc = protocol::kalmanConfigFrom<float, kNy>(protocol::SetEstimator{});
       if (const Status s = p.kalman.setup(p.model, kc); !s.ok()) return fail(s, "kalman");
       break;
     }
     case Estimator::kFriction: {
-      estimate::FrictionModel<float> f;
-      f.deadBand = static_cast<float>(models.friction.deadBand);
-      f.levelPositive = static_cast<float>(models.friction.levelPositive);
-      f.levelNegative = static_cast<float>(models.friction.levelNegative);
-      if (const Status s = p.friction.setup(p.model, f); !s.ok()) return fail(s, "friction");
+      const protocol::SetEstimator m = protocol::frictionEstimatorFrom(models.friction);
+      if (const Status s = p.friction.setup(p.model, protocol::frictionModelFrom<float>(m));
+          !s.ok())
+        return fail(s, "friction");
       break;
     }
     case Estimator::kCurrent: {

@@ -136,9 +136,9 @@ struct RunTrace {
 // The device's control loop: configured once (the MPC's and the estimator's setup, the slow work
 // the device does when SET_MODEL, SET_MPC and SET_ESTIMATOR arrive) and run many times, each
 // run from rest with positions relative to its start. The MPC is Table 1's (Np 30, Nc 4,
-// R 0.1, output weights 1/0) with the device's default SET_MPC bounds. `sensorless`, `kalman`
-// (encoder-corrected, the device's SET_ESTIMATOR defaults) and `current` run on the paper's
-// linear model, `friction` on the friction-aware fit's linear part.
+// R 0.1, output weights 1/0) with the device's SET_MPC defaults (protocol::mpcConfigFrom).
+// `sensorless`, `kalman` (encoder-corrected, the device's SET_ESTIMATOR defaults) and `current` run
+// on the paper's linear model, `friction` on the friction-aware fit's linear part.
 class DeviceLoop {
  public:
   DeviceLoop();

@@ -284,16 +284,15 @@ Status Device::configureMpc(const Model& model, const protocol::SetMpc& m) {
 
 Status Device::configureEstimator(const Model& model, const protocol::SetEstimator& m) {
   if (m.kind == protocol::EstimatorKind::kKalman) {
-    estimate::KalmanConfig<float, 2> kc;
-    kc.measuredOutputs = 1;  // the encoder position
-    kc.inputNoiseVariance = m.processNoise;
-    kc.stateNoiseVariance = m.processNoise * 1e-4f;
-    kc.measurementNoiseVariance.setConstant(1, m.positionNoise);
-    kc.maxIterations = 5000;
-    kc.tolerance = 1e-6f;
     // The slow part: the Riccati iteration. Only here, when the command arrives.
     ++counters_.kalmanDesigns;
-    if (const Status s = kalman_.setup(model, kc); !s.ok()) return s;
+    if (const Status s = kalman_.setup(model, protocol::kalmanConfigFrom<float, 2>(m)); !s.ok()) {
+      return s;
+    }
+  } else if (m.kind == protocol::EstimatorKind::kFriction) {
+    if (const Status s = friction_.setup(model, protocol::frictionModelFrom<float>(m)); !s.ok()) {
+      return s;
+    }
   }
   // The sensorless estimator is always kept ready: it is the paper's method and the fallback.
   return sensorless_.setup(model);
@@ -429,6 +428,7 @@ void Device::beginRun(Mode mode) {
     // Kalman gain is kept: its Riccati iteration ran when SET_ESTIMATOR or SET_MODEL arrived.
     sensorless_.setup(model_).ok();
     kalman_.reset();
+    friction_.reset();
   }
   if (mpcLoaded_) {
     mpc_.reset();
@@ -486,18 +486,34 @@ float Device::referenceAt(std::uint32_t k) {
 }
 
 const Device::Mpc::OutputVector& Device::estimate() const {
-  return estimatorMessage_.kind == protocol::EstimatorKind::kKalman ? kalman_.output()
-                                                                    : sensorless_.output();
+  switch (estimatorMessage_.kind) {
+    case protocol::EstimatorKind::kKalman:
+      return kalman_.output();
+    case protocol::EstimatorKind::kFriction:
+      return friction_.output();
+    default:
+      return sensorless_.output();
+  }
+}
+
+const Device::Mpc::StateVector& Device::estimateDelta() const {
+  switch (estimatorMessage_.kind) {
+    case protocol::EstimatorKind::kKalman:
+      return kalman_.delta();
+    case protocol::EstimatorKind::kFriction:
+      return friction_.delta();
+    default:
+      return sensorless_.delta();
+  }
 }
 
 void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags) {
-  const bool kalman = estimatorMessage_.kind == protocol::EstimatorKind::kKalman;
-  if (kalman) {
+  if (estimatorMessage_.kind == protocol::EstimatorKind::kKalman) {
     Mpc::OutputVector meas(1);
     meas[0] = measuredPosition_;
     kalman_.correct(meas).ok();
   }
-  const Mpc::StateVector& dx = kalman ? kalman_.delta() : sensorless_.delta();
+  const Mpc::StateVector& dx = estimateDelta();
   const Mpc::OutputVector& y = estimate();
   if (!dx.allFinite() || !y.allFinite()) {
     fault(FaultCode::kEstimateNotFinite, 0.0f);
@@ -649,6 +665,7 @@ void Device::controlStep(std::uint32_t periods) {
     const Mpc::InputVector uv = Mpc::InputVector::Constant(1, u);
     sensorless_.propagate(uv).ok();
     if (estimatorMessage_.kind == protocol::EstimatorKind::kKalman) kalman_.propagate(uv).ok();
+    if (estimatorMessage_.kind == protocol::EstimatorKind::kFriction) friction_.propagate(uv).ok();
   }
 
   // The step must end before the next period begins (the watchdog is kicked when it has).

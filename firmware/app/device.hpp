@@ -1,8 +1,8 @@
 // The device logic: one implementation for the STM32 firmware, the QEMU image and the simulated
 // device (DESIGN.md "One device logic, three boards"). It speaks core/protocol over the board's
 // serial link, runs the modes (idle, open-loop duty, excitation, closed loop) and the 50 Hz
-// control step (sensorless estimator or Kalman + MPC from core), streams telemetry and keeps
-// the motor safe.
+// control step (the sensorless, friction or Kalman estimator + MPC from core), streams telemetry
+// and keeps the motor safe.
 //
 // Call pattern, from the board's main loop (never from an interrupt):
 //   device.poll();                              as often as possible: bytes in, commands applied
@@ -35,6 +35,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "core/estimate/friction.hpp"
 #include "core/estimate/kalman.hpp"
 #include "core/estimate/sensorless.hpp"
 #include "core/mpc/mpc.hpp"
@@ -147,6 +148,7 @@ class Device {
   std::uint32_t runSample() const { return sampleIndex_ - runStart_; }  // of the next step
   float referenceAt(std::uint32_t index);
   const Mpc::OutputVector& estimate() const;
+  const Mpc::StateVector& estimateDelta() const;  // the chosen estimator's x(k) - x(k-1)
   void runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags);
   void checkLimits(std::uint16_t& flags);
   void sendTelemetry(protocol::Telemetry& t);  // fills the fields the device state knows
@@ -201,6 +203,7 @@ class Device {
   Mpc mpc_;
   estimate::SensorlessEstimator<float, 6, 1, 2> sensorless_;
   estimate::KalmanEstimator<float, 6, 1, 2> kalman_;
+  estimate::FrictionEstimator<float, 6, 1, 2> friction_;
 
   signal::Excitation<float> excitation_;
   signal::ReferenceSpec<float> reference_{};

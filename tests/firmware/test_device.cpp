@@ -184,6 +184,39 @@ TEST_F(DeviceTest, InvalidConfigurationIsNackedAndTheOldOneKeepsRunning) {
   EXPECT_NEAR(host.telemetry.back().estimatedPosition, 2.0f, 0.01f);
 }
 
+// SET_ESTIMATOR(friction): its fields checked by protocol::check (the field named in the NACK,
+// the running choice kept), then the rig's own friction in front of its linear physics lands a
+// 0.2 m step within issue 14's 0.02 m (the friction that holds the wheel short of it is known).
+TEST_F(DeviceTest, FrictionEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
+  loadController();
+  proto::SetEstimator friction;
+  friction.kind = proto::EstimatorKind::kFriction;
+  // DESIGN.md's rig: dead band 2 %; Coulomb torque 0.5 N·m = Kt·i at i = 0.5 / 0.504 A, held at
+  // rest by V = R·i = 0.595 V of the 24 V supply: 2.48 % of duty either way.
+  friction.deadBand = 2.0f;
+  friction.frictionPositive = 100.0f * 0.6f * (0.5f / 0.504f) / 24.0f;
+  friction.frictionNegative = 3.0f;  // above the forward level
+  EXPECT_FALSE(host.commandUnchecked(friction));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kOutOfRange);
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kFrictionNegative));
+  friction.frictionNegative = -friction.frictionPositive;
+  friction.deadBand = std::nanf("");
+  EXPECT_FALSE(host.commandUnchecked(friction));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kNotFinite);
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kDeadBand));
+  friction.deadBand = 2.0f;
+  ASSERT_TRUE(host.command(friction));
+  startStep(0.2f);
+  host.run(750);  // 15 s, the replication's step
+  const proto::Telemetry& t = host.telemetry.back();
+  EXPECT_EQ(t.mode, proto::Mode::kClosedLoop);
+  EXPECT_NEAR(t.measuredPosition, 0.2f, 0.02f);
+  EXPECT_NEAR(t.estimatedPosition, t.measuredPosition, 0.02f);
+  // Not while driving: the estimator changes only between runs.
+  EXPECT_FALSE(host.command(proto::SetEstimator{}));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);
+}
+
 TEST_F(DeviceTest, RetuneWhileRunningIsBumpless) {
   loadController(0.1f);
   startStep();

@@ -60,8 +60,8 @@ assert cobs_encode(bytes(range(1, 255))) == b"\xff" + bytes(range(1, 255))
 assert cobs_encode(bytes(range(1, 256))) == b"\xff" + bytes(range(1, 255)) + b"\x02\xff"
 
 frames = {}
-# HELLO seq 0: protocol version 2.
-frames["Hello"] = (0x01, 0, struct.pack("<H", 2))
+# HELLO seq 0: protocol version 3.
+frames["Hello"] = (0x01, 0, struct.pack("<H", 3))
 # HEARTBEAT seq 1: no payload.
 frames["Heartbeat"] = (0x02, 1, b"")
 # SET_MODE seq 7: closed loop (3), duty 12.5 %.
@@ -69,6 +69,9 @@ frames["SetMode"] = (0x04, 7, bytes([3]) + f32(12.5))
 # SET_MODEL seq 8: nx 2, nu 1, ny 2, Ts 0.02, A, B, C row-major.
 frames["SetModel"] = (0x05, 8, bytes([2, 1, 2]) + f32(0.02) + f32(1.0, 0.02, 0.0, 0.9) +
                       f32(0.001, 0.05) + f32(1.0, 0.0, 0.0, 1.0))
+# SET_ESTIMATOR seq 9: friction (2), Q 1e-4, R 1e-6 and 1e-2, dead band 2 %, Coulomb levels
+# +2.5 % and -2.25 %.
+frames["SetEstimator"] = (0x07, 9, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2.0, 2.5, -2.25))
 # SETPOINT_CHUNK seq 200: start 1000, 3 samples 0, 0.5, -2.
 frames["SetpointChunk"] = (0x0A, 200, struct.pack("<IB", 1000, 3) + f32(0.0, 0.5, -2.0))
 # NACK seq 9: refused seq 42 of type SET_MODEL, code exceeds capacity (5), detail 4.

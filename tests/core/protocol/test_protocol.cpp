@@ -238,6 +238,14 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   EXPECT_EQ(wire(model, golden::kSetModelSeq),
             Bytes(std::begin(golden::kSetModelWire), std::end(golden::kSetModelWire)));
 
+  p::SetEstimator friction;
+  friction.kind = p::EstimatorKind::kFriction;
+  friction.deadBand = 2.0f;
+  friction.frictionPositive = 2.5f;
+  friction.frictionNegative = -2.25f;
+  EXPECT_EQ(wire(friction, golden::kSetEstimatorSeq),
+            Bytes(std::begin(golden::kSetEstimatorWire), std::end(golden::kSetEstimatorWire)));
+
   p::SetpointChunk chunk;
   chunk.startIndex = 1000;
   chunk.count = 3;
@@ -392,8 +400,8 @@ TEST(Messages, EveryTypeRoundTrips) {
   mpc.tolerance = 1e-5f;
   EXPECT_EQ(roundTrip(mpc, 7, 53), mpc);
 
-  const p::SetEstimator est{p::EstimatorKind::kKalman, 1e-3f, 2e-6f, 0.05f};
-  EXPECT_EQ(roundTrip(est, 8, 13), est);
+  const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
+  EXPECT_EQ(roundTrip(est, 8, 25), est);
 
   p::StartExcitation ex;
   ex.kind = p::ExcitationKind::kChirp;
@@ -731,6 +739,30 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(e.field, p::Field::kPositionNoise);
   est.kind = p::EstimatorKind::kSensorless;  // unused there
   EXPECT_TRUE(p::check(est, disco).ok());
+  // friction: a dead band in [0, 100] %, Coulomb levels backward <= forward within +-100 %.
+  est.kind = p::EstimatorKind::kFriction;
+  est.deadBand = 2.0f;
+  est.frictionPositive = 2.5f;
+  est.frictionNegative = -2.4f;
+  EXPECT_TRUE(p::check(est, disco).ok());
+  est.deadBand = -0.5f;
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kDeadBand);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.max, 100.0f);
+  est.deadBand = 2.0f;
+  est.frictionPositive = std::nanf("");
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kFrictionPositive);
+  EXPECT_EQ(p::check(est, disco).code, p::Error::kNotFinite);
+  est.frictionPositive = 2.5f;
+  est.frictionNegative = 3.0f;  // above the forward level
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kFrictionNegative);
+  EXPECT_EQ(e.max, 2.5f);
+  EXPECT_STREQ(p::fieldName(e.field), "frictionNegative");
+  est.frictionNegative = -2.4f;
+  est.kind = static_cast<p::EstimatorKind>(3);  // beyond friction
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kEstimatorKind);
 
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
   EXPECT_EQ(p::check(p::SetLimits{1.0f, std::nanf("")}, disco).code, p::Error::kNotFinite);

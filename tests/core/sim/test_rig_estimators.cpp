@@ -11,6 +11,7 @@
 #include <cstdio>
 
 #include "app/sim/host_board_client.hpp"
+#include "core/protocol/core_config.hpp"
 #include "core/protocol/model_frame.hpp"
 #include "rig_fixture.hpp"
 
@@ -75,17 +76,21 @@ namespace {
 // replication's scores (stepFinalError, trackingRms, driftPerMinute) judge both alike.
 RunTrace deviceRun(const IdentifiedRig& r, const plant::PlantParams<double>& params,
                    const protocol::SetReference& reference, bool preview, double seconds,
-                   std::vector<protocol::Telemetry>* telemetry = nullptr) {
+                   std::vector<protocol::Telemetry>* telemetry = nullptr,
+                   Estimator e = Estimator::kSensorless) {
   firmware::SimulatedDevice sim;
   EXPECT_TRUE(sim.configurePlant(params).ok());
   app::HostBoardClient host{sim};
   protocol::SetMpc mpc;  // Table 1, the device's defaults
   if (preview) mpc.flags = protocol::SetMpc::kFlagReferencePreview;
-  protocol::SetEstimator estimator;
+  protocol::SetEstimator estimator;  // the device's defaults: the harness's kalman
   estimator.kind = protocol::EstimatorKind::kSensorless;
+  if (e == Estimator::kKalman) estimator.kind = protocol::EstimatorKind::kKalman;
+  if (e == Estimator::kFriction) estimator = protocol::frictionEstimatorFrom(r.models.friction);
   protocol::SetMode closed;
   closed.mode = protocol::Mode::kClosedLoop;
-  EXPECT_TRUE(host.command(protocol::setModelFrom(r.models.linear)));
+  EXPECT_TRUE(host.command(protocol::setModelFrom(
+      e == Estimator::kFriction ? r.models.frictionLinear : r.models.linear)));
   EXPECT_TRUE(host.command(mpc));
   EXPECT_TRUE(host.command(estimator));
   EXPECT_TRUE(host.command(reference));
@@ -139,7 +144,7 @@ TEST(RigSensorless, HarnessFiguresAreTheDevicesOnTheSameModel) {
     const double device =
         stepFinalError(deviceRun(r, r.params, stepOf(metres), false, 15.0), metres);
     EXPECT_NEAR(harness, device, kSameRun) << metres << " m step";
-    char key[32];
+    char key[48];
     std::snprintf(key, sizeof key, "step_%g_m_final_error_m", metres);
     RecordProperty(key, std::to_string(harness));
   }
@@ -180,6 +185,26 @@ TEST(RigSensorless, DevicesEstimateIsTheModelOpenLoopOnTheAppliedDuty) {
   EXPECT_LE(apart, 1e-4 * largest) << "the estimate left the model's open-loop simulation";
   // The wheel stuck short of where the model believes it is: the estimate is not the encoder.
   EXPECT_GT(std::fabs(samples.back().estimatedPosition - samples.back().measuredPosition), 0.01);
+}
+
+// The device's `friction` and `kalman` (SET_ESTIMATOR) are the harness's: the same figures on the
+// same models, so the Must show below holds for the device.
+TEST(RigDevice, FrictionAndKalmanRunAsInTheHarness) {
+  const IdentifiedRig& r = rig("default");
+  for (Estimator e : {Estimator::kFriction, Estimator::kKalman}) {
+    for (double metres : {0.2, 2.0}) {
+      const double harness = stepError(r, r.params, e, metres);
+      const double device =
+          stepFinalError(deviceRun(r, r.params, stepOf(metres), false, 15.0, nullptr, e), metres);
+      EXPECT_NEAR(harness, device, kSameRun) << estimatorName(e) << ", " << metres << " m step";
+    }
+    const RunTrace harness = sine(r, r.params, e, 30.0);
+    const RunTrace device = deviceRun(r, r.params, sineReference(), true, 30.0, nullptr, e);
+    EXPECT_NEAR(trackingRms(harness, 10.0), trackingRms(device, 10.0), kSameRun)
+        << estimatorName(e) << ", sine tracking RMS";
+    EXPECT_NEAR(estimateRms(harness), estimateRms(device), kSameRun)
+        << estimatorName(e) << ", sine estimate RMS";
+  }
 }
 
 // 1. friction: every step <= 0.02 m; sine estimate RMS <= 0.03 m, tracking within 0.02 m of
