@@ -126,6 +126,9 @@ const char* fieldName(Field f) {
       "deadBand",
       "frictionPositive",
       "frictionNegative",
+      "currentGain",
+      "currentOffset",
+      "supplyRatio",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -438,6 +441,15 @@ FieldError check(const SetEstimator& m, const DeviceLimits&) {
                       "-100 <= frictionNegative <= frictionPositive [%]", m.frictionNegative,
                       -kMaxDuty, m.frictionPositive);
   }
+  if (!finite(m.currentGain) || !(m.currentGain > 0.0f)) {
+    return fieldError(finite(m.currentGain) ? Error::kOutOfRange : Error::kNotFinite,
+                      Field::kCurrentGain, "currentGain > 0 [V/A]", m.currentGain);
+  }
+  if (FieldError e = checkFinite(m.currentOffset, Field::kCurrentOffset); !e.ok()) return e;
+  if (!finite(m.supplyRatio) || !(m.supplyRatio > 0.0f) || m.supplyRatio > 1.0f) {
+    return fieldError(finite(m.supplyRatio) ? Error::kOutOfRange : Error::kNotFinite,
+                      Field::kSupplyRatio, "0 < supplyRatio <= 1", m.supplyRatio, 0.0f, 1.0f);
+  }
   return {};
 }
 Error validate(const SetEstimator& m) {
@@ -451,6 +463,9 @@ void write(Writer& w, const SetEstimator& m) {
   w.f32(m.deadBand);
   w.f32(m.frictionPositive);
   w.f32(m.frictionNegative);
+  w.f32(m.currentGain);
+  w.f32(m.currentOffset);
+  w.f32(m.supplyRatio);
 }
 Error read(Reader& r, SetEstimator& m) {
   m.kind = static_cast<EstimatorKind>(r.u8());
@@ -460,6 +475,9 @@ Error read(Reader& r, SetEstimator& m) {
   m.deadBand = r.f32();
   m.frictionPositive = r.f32();
   m.frictionNegative = r.f32();
+  m.currentGain = r.f32();
+  m.currentOffset = r.f32();
+  m.supplyRatio = r.f32();
   return r.ok() ? Error::kOk : Error::kBadLength;
 }
 
@@ -731,6 +749,8 @@ void write(Writer& w, const Telemetry& m) {
   w.u16(m.solveTimeUs);
   w.u16(m.statusFlags);
   w.u8(static_cast<std::uint8_t>(m.latch));
+  w.f32(m.current);
+  w.f32(m.supply);
 }
 Error read(Reader& r, Telemetry& m) {
   m.timeUs = r.u64();
@@ -747,6 +767,8 @@ Error read(Reader& r, Telemetry& m) {
   m.solveTimeUs = r.u16();
   m.statusFlags = r.u16();
   m.latch = static_cast<FaultCode>(r.u8());
+  m.current = r.f32();
+  m.supply = r.f32();
   return r.ok() ? Error::kOk : Error::kBadLength;
 }
 

@@ -197,7 +197,7 @@ struct SetMpc {
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
 
-// payload: 25 bytes
+// payload: 37 bytes
 struct SetEstimator {
   static constexpr MessageType kType = MessageType::kSetEstimator;
   EstimatorKind kind = EstimatorKind::kSensorless;  // u8 < kCount
@@ -208,6 +208,10 @@ struct SetEstimator {
   float deadBand = 0.0f;          // f32 [%] in [0, 100]: |duty| below it drives nothing
   float frictionPositive = 0.0f;  // f32 [%] in [-100, 100]: duty lost to friction moving forward
   float frictionNegative = 0.0f;  // f32 [%] in [-100, frictionPositive]: ... moving backward
+  // The bridge's sensors (hal::SenseReading's pin volts into TELEMETRY's amperes and volts):
+  float currentGain = 0.045f;  // f32 [V/A] > 0 at the current-sense pin
+  float currentOffset = 1.5f;  // f32 [V] finite, the pin at zero current
+  float supplyRatio = 0.1f;    // f32 in (0, 1], the supply divider's
   friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
 };
 
@@ -341,7 +345,7 @@ struct Nack {
   friend bool operator==(const Nack&, const Nack&) = default;
 };
 
-// One control sample.                                                    payload: 48 bytes
+// One control sample.                                                    payload: 56 bytes
 struct Telemetry {
   static constexpr MessageType kType = MessageType::kTelemetry;
   std::uint64_t timeUs = 0;        // u64 [µs] device time
@@ -358,6 +362,10 @@ struct Telemetry {
   std::uint16_t solveTimeUs = 0;   // u16 [µs], saturates at 65535
   std::uint16_t statusFlags = 0;   // u16, flags::k*
   FaultCode latch = FaultCode::kNone;  // u8 < kCount, why the device is latched; kNone = armed
+  // The bridge's mean current [A] and supply [V] over the period before (SET_ESTIMATOR's sensor
+  // constants); NaN when the board has no sensing.
+  float current = 0.0f;  // f32
+  float supply = 0.0f;   // f32
   friend bool operator==(const Telemetry&, const Telemetry&) = default;
 };
 
@@ -456,6 +464,9 @@ enum class Field : std::uint8_t {
   kDeadBand,
   kFrictionPositive,
   kFrictionNegative,
+  kCurrentGain,
+  kCurrentOffset,
+  kSupplyRatio,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace motorlab::firmware {
 
@@ -598,6 +599,14 @@ void Device::controlStep(std::uint32_t periods) {
   measuredPosition_ = static_cast<float>(sinceStart) * metresPerCount;
   measuredSpeed_ =
       static_cast<float>(delta) * metresPerCount / (static_cast<float>(periods) * kControlPeriodS);
+  // The bridge's current and supply over the period that just ended, in A and V.
+  if (hal::SenseReading sense; board_.readSense(sense)) {
+    current_ =
+        (sense.currentVolts - estimatorMessage_.currentOffset) / estimatorMessage_.currentGain;
+    supply_ = sense.supplyVolts / estimatorMessage_.supplyRatio;
+  } else {
+    current_ = supply_ = std::numeric_limits<float>::quiet_NaN();
+  }
   const bool still = (delta < 0 ? -delta : delta) <= static_cast<std::int32_t>(periods);
   stillPeriods_ = still ? (stillPeriods_ < kRestPeriods ? stillPeriods_ + 1 : kRestPeriods) : 0;
 
@@ -707,6 +716,8 @@ void Device::sendTelemetry(protocol::Telemetry& t) {
   t.measuredPosition = measuredPosition_;
   t.measuredSpeed = measuredSpeed_;
   t.latch = latch_;
+  t.current = current_;
+  t.supply = supply_;
   send(t);
 }
 

@@ -188,6 +188,8 @@ class Device {
   std::uint32_t stillPeriods_ = 0;  // consecutive periods the encoder (almost) did not move
   float measuredPosition_ = 0.0f;
   float measuredSpeed_ = 0.0f;
+  float current_ = 0.0f;          // [A] the bridge's, over the last period (TELEMETRY)
+  float supply_ = 0.0f;           // [V]
   protocol::SetLimits limits_{};  // kept across runs
   float excitationLimit_ = 0.0f;  // [m] the current excitation's own |x| limit, 0 = none
   std::uint16_t runFlags_ = 0;    // latched flags of the current run (excitation done, ...)

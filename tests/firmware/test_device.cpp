@@ -217,6 +217,31 @@ TEST_F(DeviceTest, FrictionEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
   EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);
 }
 
+// TELEMETRY carries the bridge's current and supply, read through the board's ADC path and
+// turned into A and V with SET_ESTIMATOR's sensor constants. At a steady 30 % duty the rig's
+// physics sets both: i = tauC / Kt + b omega / Kt (what holds the speed against friction) and
+// the supply 24 V (no droop in the default rig).
+TEST_F(DeviceTest, TelemetryCarriesTheBridgesCurrentAndSupply) {
+  host.run(5);
+  EXPECT_NEAR(host.telemetry.back().current, 0.0f, 0.05f);  // at rest, the bridge off
+  proto::SetEstimator wrongScale;
+  wrongScale.currentGain = -0.045f;
+  EXPECT_FALSE(host.commandUnchecked(wrongScale));
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kCurrentGain));
+  proto::SetMode open;
+  open.mode = proto::Mode::kOpenLoop;
+  open.duty = 30.0f;
+  ASSERT_TRUE(host.command(open));
+  host.run(250);  // 5 s: the speed has settled (mechanical time constant J R / Ke^2 = 0.12 s)
+  const auto& plant = sim->board().plant();
+  const double omega = plant.speed() / 0.13;  // [rad/s] from the wheel's m/s
+  const double expected = (0.5 + 0.009 * omega) / 0.504;
+  const proto::Telemetry& t = host.telemetry.back();
+  EXPECT_NEAR(t.current, expected, 0.02 * expected) << "A";
+  EXPECT_NEAR(t.current, plant.current(), 0.02 * expected) << "A, against the plant's own";
+  EXPECT_NEAR(t.supply, 24.0f, 0.05f) << "V";
+}
+
 TEST_F(DeviceTest, RetuneWhileRunningIsBumpless) {
   loadController(0.1f);
   startStep();

@@ -52,7 +52,7 @@ payloads = {
     "set_model": (0x05, bytes([2, 1, 2]) + f32(0.02, 1, 0.02, 0, 0.9, 0.001, 0.05, 1, 0, 0, 1)),
     "set_mpc": (0x06, bytes([30, 4]) + f32(1, 0, 0.1, -100, 100, -100, 100) + bytes([1]) +
                 f32(-3, -6, 3, 6) + struct.pack("<H", 100) + f32(1e-4)),
-    "set_estimator": (0x07, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2, 2.5, -2.4)),
+    "set_estimator": (0x07, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2, 2.5, -2.4, 0.045, 1.5, 0.1)),
     "start_excitation": (0x08, bytes([0]) + struct.pack("<I", 42) + f32(60, 60, 15, 0) +
                          struct.pack("<HHB", 5, 25, 9) + f32(0.1, 5, 10) + bytes([5]) + f32(1.5)),
     "set_reference": (0x09, bytes([1]) + f32(2, 0, 0, 10, 0.5, 2, 3) + struct.pack("<I", 0)),
@@ -67,7 +67,8 @@ payloads = {
     "nack": (0x83, bytes([5, 0x42, 1, 0])),
     "nack_latched": (0x83, bytes([6, 0x04, 13, 2])),
     "telemetry": (0x84, struct.pack("<QIB", 1000, 1, 3) + f32(12.5) + struct.pack("<i", 100) +
-                  f32(0.04, 0.5, 0.04, 0.5, 0.05) + struct.pack("<HHHB", 3, 20, 0x80, 5)),
+                  f32(0.04, 0.5, 0.04, 0.5, 0.05) + struct.pack("<HHHB", 3, 20, 0x80, 5) +
+                  f32(1.25, 23.9)),
     "fault": (0x85, bytes([1, 3]) + struct.pack("<Q", 300000) + f32(300)),
     "log": (0x86, bytes([1]) + b"hello from the device"),
     "controller_info": (0x87, bytes([2, 2, 30, 4]) + struct.pack("<H", 16) + f32(0.7, 0, 12, -3, 0.7, 0)),

@@ -70,18 +70,19 @@ frames["SetMode"] = (0x04, 7, bytes([3]) + f32(12.5))
 frames["SetModel"] = (0x05, 8, bytes([2, 1, 2]) + f32(0.02) + f32(1.0, 0.02, 0.0, 0.9) +
                       f32(0.001, 0.05) + f32(1.0, 0.0, 0.0, 1.0))
 # SET_ESTIMATOR seq 9: friction (2), Q 1e-4, R 1e-6 and 1e-2, dead band 2 %, Coulomb levels
-# +2.5 % and -2.25 %.
-frames["SetEstimator"] = (0x07, 9, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2.0, 2.5, -2.25))
+# +2.5 % and -2.25 %; current sensor 0.066 V/A, zero at 2.5 V, supply divider 1/11.
+frames["SetEstimator"] = (0x07, 9, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2.0, 2.5, -2.25) +
+                          f32(0.066, 2.5, 1.0 / 11.0))
 # SETPOINT_CHUNK seq 200: start 1000, 3 samples 0, 0.5, -2.
 frames["SetpointChunk"] = (0x0A, 200, struct.pack("<IB", 1000, 3) + f32(0.0, 0.5, -2.0))
 # NACK seq 9: refused seq 42 of type SET_MODEL, code exceeds capacity (5), detail 4.
 frames["Nack"] = (0x83, 9, bytes([42, 0x05, 5, 4]))
 # TELEMETRY seq 255: closed loop (3), ..., flags 0x0282 (model loaded, latched, constraint
-# active: bits 9, 7, 1), latch cause 5 (overrun).
+# active: bits 9, 7, 1), latch cause 5 (overrun), current -3.25 A, supply 23.5 V.
 frames["Telemetry"] = (0x84, 255,
                        struct.pack("<QIB", 123456789012, 4242, 3) + f32(-37.5) +
                        struct.pack("<i", -2000) + f32(-0.8168, 1.25, -0.8, 1.2, -1.0) +
-                       struct.pack("<HHHB", 7, 35, 0x0282, 5))
+                       struct.pack("<HHHB", 7, 35, 0x0282, 5) + f32(-3.25, 23.5))
 # CLEAR_FAULT seq 3: no payload.
 frames["ClearFault"] = (0x0D, 3, b"")
 # SET_LIMITS seq 4: position window 1.5 m, divergence bound 0.25 m.

@@ -243,6 +243,9 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   friction.deadBand = 2.0f;
   friction.frictionPositive = 2.5f;
   friction.frictionNegative = -2.25f;
+  friction.currentGain = 0.066f;
+  friction.currentOffset = 2.5f;
+  friction.supplyRatio = 1.0f / 11.0f;
   EXPECT_EQ(wire(friction, golden::kSetEstimatorSeq),
             Bytes(std::begin(golden::kSetEstimatorWire), std::end(golden::kSetEstimatorWire)));
 
@@ -273,6 +276,8 @@ TEST(Golden, MessagesEncodeToTheSpecifiedBytes) {
   t.solveTimeUs = 35;
   t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded | p::flags::kLatched;
   t.latch = p::FaultCode::kOverrun;
+  t.current = -3.25f;
+  t.supply = 23.5f;
   EXPECT_EQ(wire(t, golden::kTelemetrySeq),
             Bytes(std::begin(golden::kTelemetryWire), std::end(golden::kTelemetryWire)));
 
@@ -401,7 +406,7 @@ TEST(Messages, EveryTypeRoundTrips) {
   EXPECT_EQ(roundTrip(mpc, 7, 53), mpc);
 
   const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
-  EXPECT_EQ(roundTrip(est, 8, 25), est);
+  EXPECT_EQ(roundTrip(est, 8, 37), est);
 
   p::StartExcitation ex;
   ex.kind = p::ExcitationKind::kChirp;
@@ -470,7 +475,9 @@ TEST(Messages, EveryTypeRoundTrips) {
   t.solveTimeUs = 12;
   t.statusFlags = 0xFFFF;
   t.latch = p::FaultCode::kEstimateDivergence;
-  EXPECT_EQ(roundTrip(t, 17, 48), t);
+  t.current = 12.5f;
+  t.supply = 22.75f;
+  EXPECT_EQ(roundTrip(t, 17, 56), t);
 
   const p::Fault fault{p::FaultCode::kLinkLost, p::Mode::kClosedLoop, 987654321ull, 300.0f};
   EXPECT_EQ(roundTrip(fault, 18, 14), fault);
@@ -763,6 +770,21 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   est.frictionNegative = -2.4f;
   est.kind = static_cast<p::EstimatorKind>(3);  // beyond friction
   EXPECT_EQ(p::check(est, disco).field, p::Field::kEstimatorKind);
+  est.kind = p::EstimatorKind::kSensorless;
+  est.currentGain = 0.0f;  // the sensors' constants, whatever the estimator (TELEMETRY's current)
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kCurrentGain);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  est.currentGain = 0.045f;
+  est.currentOffset = std::nanf("");
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kCurrentOffset);
+  est.currentOffset = 1.5f;
+  est.supplyRatio = 1.5f;
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kSupplyRatio);
+  EXPECT_EQ(e.max, 1.0f);
+  est.supplyRatio = 0.1f;
+  EXPECT_TRUE(p::check(est, disco).ok());
 
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
   EXPECT_EQ(p::check(p::SetLimits{1.0f, std::nanf("")}, disco).code, p::Error::kNotFinite);
@@ -1036,7 +1058,7 @@ TEST(StreamDecoder, LongRunWithByteCorruptionCountsEveryBadFrame) {
   EXPECT_GE(c.badFrames(), c.sequenceErrors);
   EXPECT_GT(c.crcErrors, 0u);
   EXPECT_GT(c.framingErrors, 0u);
-  EXPECT_EQ(expectedPayloadSizeProbe.size(), 48u);
+  EXPECT_EQ(expectedPayloadSizeProbe.size(), 56u);
 }
 
 TEST(StreamDecoder, DecodingAllocatesNothing) {
