@@ -50,7 +50,7 @@ if(TARGET motorlab_ident)
                                        workflow/design_preview.cpp workflow/design_preview.hpp
                                        workflow/tune_to_spec.cpp workflow/tune_to_spec.hpp
                                        workflow/recordings.cpp workflow/recordings.hpp)
-  target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident
+  target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident motorlab_plant_preset
                                           PRIVATE motorlab_warnings)
 endif()
 

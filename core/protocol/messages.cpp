@@ -141,6 +141,12 @@ const char* fieldName(Field f) {
       "level",
       "ky",
       "kmpc",
+      "deadBand",
+      "frictionPositive",
+      "frictionNegative",
+      "currentGain",
+      "currentOffset",
+      "supplyRatio",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -340,22 +346,42 @@ MOTORLAB_DEFINE_MESSAGE(SetMpc, kSetMpc, 53)
 
 namespace {
 constexpr const char* kPositionNoiseRule = ">= 0, > 0 for kalman";
+constexpr const char* kFrictionNegativeRule = "-100 <= frictionNegative <= frictionPositive [%]";
+constexpr const char* kSupplyRatioRule = "0 < supplyRatio <= 1";
 constexpr FieldSpec kSetEstimator[] = {
-    MOTORLAB_FIELD(SetEstimator, kind, Field::kKind, known<EstimatorKind>("sensorless or kalman")),
+    MOTORLAB_FIELD(SetEstimator, kind, Field::kKind,
+                   known<EstimatorKind>("sensorless, kalman or friction")),
     MOTORLAB_FIELD(SetEstimator, processNoise, Field::kProcessNoise, nonNegative()),
     MOTORLAB_FIELD(SetEstimator, positionNoise, Field::kPositionNoise,
                    nonNegative(kPositionNoiseRule)),
     MOTORLAB_FIELD(SetEstimator, speedNoise, Field::kSpeedNoise, nonNegative()),
+    MOTORLAB_FIELD(SetEstimator, deadBand, Field::kDeadBand, percent("0 <= deadBand <= 100 [%]")),
+    MOTORLAB_FIELD(SetEstimator, frictionPositive, Field::kFrictionPositive,
+                   duty("-100 <= frictionPositive <= 100 [%]")),
+    MOTORLAB_FIELD(SetEstimator, frictionNegative, Field::kFrictionNegative,
+                   duty(kFrictionNegativeRule)),
+    MOTORLAB_FIELD(SetEstimator, currentGain, Field::kCurrentGain,
+                   positive("currentGain > 0 [V/A]")),
+    MOTORLAB_FIELD(SetEstimator, currentOffset, Field::kCurrentOffset, finite()),
+    MOTORLAB_FIELD(SetEstimator, supplyRatio, Field::kSupplyRatio, positive(kSupplyRatioRule)),
 };
 
 FieldError related(const SetEstimator& m, const DeviceLimits&) {
   if (m.kind == EstimatorKind::kKalman && !(m.positionNoise > 0.0f)) {
     return refuse(Error::kOutOfRange, Field::kPositionNoise, kPositionNoiseRule, m.positionNoise);
   }
+  if (m.frictionNegative > m.frictionPositive) {
+    return refuse(Error::kOutOfRange, Field::kFrictionNegative, kFrictionNegativeRule,
+                  m.frictionNegative, -kMaxDuty, m.frictionPositive);
+  }
+  if (m.supplyRatio > 1.0f) {
+    return refuse(Error::kOutOfRange, Field::kSupplyRatio, kSupplyRatioRule, m.supplyRatio, 0.0f,
+                  1.0f);
+  }
   return {};
 }
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 13)
+MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 37)
 
 // ---- START_EXCITATION --------------------------------------------------------------------------
 
@@ -544,9 +570,11 @@ constexpr FieldSpec kTelemetry[] = {
     MOTORLAB_FIELD(Telemetry, solveTimeUs, Field::kNone, none()),
     MOTORLAB_FIELD(Telemetry, statusFlags, Field::kNone, none()),
     MOTORLAB_FIELD(Telemetry, latch, Field::kLatch, known<FaultCode>("a known fault or none")),
+    MOTORLAB_FIELD(Telemetry, current, Field::kNone, none()),  // NaN: the board has no sensing
+    MOTORLAB_FIELD(Telemetry, supply, Field::kNone, none()),
 };
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(Telemetry, kTelemetry, 48)
+MOTORLAB_DEFINE_MESSAGE(Telemetry, kTelemetry, 56)
 
 // ---- FAULT -------------------------------------------------------------------------------------
 

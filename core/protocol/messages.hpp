@@ -75,7 +75,9 @@ enum class Board : std::uint8_t {
   kHost,
   kCount
 };
-enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kCount };
+// kFriction: the identified model run on the duty minus the friction it implies, with stick
+// logic (estimate::FrictionEstimator); SET_MODEL then carries the friction-aware fit's linear part.
+enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kFriction, kCount };
 enum class ExcitationKind : std::uint8_t {
   kRandomPwm = 0,
   kPrbs,
@@ -196,13 +198,21 @@ struct SetMpc {
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
 
-// payload: 13 bytes
+// payload: 37 bytes
 struct SetEstimator {
   static constexpr MessageType kType = MessageType::kSetEstimator;
   EstimatorKind kind = EstimatorKind::kSensorless;  // u8 < kCount
   float processNoise = 1e-4f;   // f32 >= 0, Kalman Q (scaled identity); unused if sensorless
   float positionNoise = 1e-6f;  // f32 >= 0 [m²], Kalman R for the position output; > 0 for Kalman
   float speedNoise = 1e-2f;     // f32 >= 0 [(m/s)²], Kalman R for the speed output
+  // The friction-aware fit (estimate::FrictionModel), used by kFriction:
+  float deadBand = 0.0f;          // f32 [%] in [0, 100]: |duty| below it drives nothing
+  float frictionPositive = 0.0f;  // f32 [%] in [-100, 100]: duty lost to friction moving forward
+  float frictionNegative = 0.0f;  // f32 [%] in [-100, frictionPositive]: ... moving backward
+  // The bridge's sensors (hal::SenseReading's pin volts into TELEMETRY's amperes and volts):
+  float currentGain = 0.045f;  // f32 [V/A] > 0 at the current-sense pin
+  float currentOffset = 1.5f;  // f32 [V] finite, the pin at zero current
+  float supplyRatio = 0.1f;    // f32 in (0, 1], the supply divider's
   friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
 };
 
@@ -336,7 +346,7 @@ struct Nack {
   friend bool operator==(const Nack&, const Nack&) = default;
 };
 
-// One control sample.                                                    payload: 48 bytes
+// One control sample.                                                    payload: 56 bytes
 struct Telemetry {
   static constexpr MessageType kType = MessageType::kTelemetry;
   std::uint64_t timeUs = 0;        // u64 [µs] device time
@@ -353,6 +363,10 @@ struct Telemetry {
   std::uint16_t solveTimeUs = 0;   // u16 [µs], saturates at 65535
   std::uint16_t statusFlags = 0;   // u16, flags::k*
   FaultCode latch = FaultCode::kNone;  // u8 < kCount, why the device is latched; kNone = armed
+  // The bridge's mean current [A] and supply [V] over the period before (SET_ESTIMATOR's sensor
+  // constants); NaN when the board has no sensing.
+  float current = 0.0f;  // f32
+  float supply = 0.0f;   // f32
   friend bool operator==(const Telemetry&, const Telemetry&) = default;
 };
 
@@ -483,6 +497,12 @@ enum class Field : std::uint8_t {
   kLevel,
   kKy,
   kKmpc,
+  kDeadBand,
+  kFrictionPositive,
+  kFrictionNegative,
+  kCurrentGain,
+  kCurrentOffset,
+  kSupplyRatio,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".

@@ -304,6 +304,17 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
                                1.5f, 1200},
                golden::kSetReferenceSeq, golden::kSetReferenceWire);
 
+  p::SetEstimator friction;
+  friction.kind = p::EstimatorKind::kFriction;
+  friction.deadBand = 2.0f;
+  friction.frictionPositive = 2.5f;
+  friction.frictionNegative = -2.25f;
+  friction.currentGain = 0.066f;
+  friction.currentOffset = 2.5f;
+  friction.supplyRatio = 1.0f / 11.0f;
+  EXPECT_EQ(wire(friction, golden::kSetEstimatorSeq),
+            Bytes(std::begin(golden::kSetEstimatorWire), std::end(golden::kSetEstimatorWire)));
+
   p::SetpointChunk chunk;
   chunk.startIndex = 1000;
   chunk.count = 3;
@@ -354,6 +365,8 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   t.solveTimeUs = 35;
   t.statusFlags = p::flags::kConstraintActive | p::flags::kModelLoaded | p::flags::kLatched;
   t.latch = p::FaultCode::kOverrun;
+  t.current = -3.25f;
+  t.supply = 23.5f;
   expectGolden(t, golden::kTelemetrySeq, golden::kTelemetryWire);
 
   expectGolden(p::Fault{p::FaultCode::kLinkLost, p::Mode::kClosedLoop, 987654321ull, 300.0f},
@@ -479,8 +492,8 @@ TEST(Messages, EveryTypeRoundTrips) {
   mpc.tolerance = 1e-5f;
   EXPECT_EQ(roundTrip(mpc, 7, 53), mpc);
 
-  const p::SetEstimator est{p::EstimatorKind::kKalman, 1e-3f, 2e-6f, 0.05f};
-  EXPECT_EQ(roundTrip(est, 8, 13), est);
+  const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
+  EXPECT_EQ(roundTrip(est, 8, 37), est);
 
   p::StartExcitation ex;
   ex.kind = p::ExcitationKind::kChirp;
@@ -549,7 +562,9 @@ TEST(Messages, EveryTypeRoundTrips) {
   t.solveTimeUs = 12;
   t.statusFlags = 0xFFFF;
   t.latch = p::FaultCode::kEstimateDivergence;
-  EXPECT_EQ(roundTrip(t, 17, 48), t);
+  t.current = 12.5f;
+  t.supply = 22.75f;
+  EXPECT_EQ(roundTrip(t, 17, 56), t);
 
   const p::Fault fault{p::FaultCode::kLinkLost, p::Mode::kClosedLoop, 987654321ull, 300.0f};
   EXPECT_EQ(roundTrip(fault, 18, 14), fault);
@@ -821,6 +836,45 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   e = p::check(est, disco);
   EXPECT_EQ(e.field, p::Field::kPositionNoise);
   est.kind = p::EstimatorKind::kSensorless;  // unused there
+  EXPECT_TRUE(p::check(est, disco).ok());
+  // friction: a dead band in [0, 100] %, Coulomb levels backward <= forward within +-100 %.
+  est.kind = p::EstimatorKind::kFriction;
+  est.deadBand = 2.0f;
+  est.frictionPositive = 2.5f;
+  est.frictionNegative = -2.4f;
+  EXPECT_TRUE(p::check(est, disco).ok());
+  est.deadBand = -0.5f;
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kDeadBand);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.max, 100.0f);
+  est.deadBand = 2.0f;
+  est.frictionPositive = std::nanf("");
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kFrictionPositive);
+  EXPECT_EQ(p::check(est, disco).code, p::Error::kNotFinite);
+  est.frictionPositive = 2.5f;
+  est.frictionNegative = 3.0f;  // above the forward level
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kFrictionNegative);
+  EXPECT_EQ(e.max, 2.5f);
+  EXPECT_STREQ(p::fieldName(e.field), "frictionNegative");
+  est.frictionNegative = -2.4f;
+  est.kind = static_cast<p::EstimatorKind>(3);  // beyond friction
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kKind);
+  est.kind = p::EstimatorKind::kSensorless;
+  est.currentGain = 0.0f;  // the sensors' constants, whatever the estimator (TELEMETRY's current)
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kCurrentGain);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  est.currentGain = 0.045f;
+  est.currentOffset = std::nanf("");
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kCurrentOffset);
+  est.currentOffset = 1.5f;
+  est.supplyRatio = 1.5f;
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kSupplyRatio);
+  EXPECT_EQ(e.max, 1.0f);
+  est.supplyRatio = 0.1f;
   EXPECT_TRUE(p::check(est, disco).ok());
 
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
@@ -1155,7 +1209,7 @@ TEST(StreamDecoder, LongRunWithByteCorruptionCountsEveryBadFrame) {
   EXPECT_GE(c.badFrames(), c.sequenceErrors);
   EXPECT_GT(c.crcErrors, 0u);
   EXPECT_GT(c.framingErrors, 0u);
-  EXPECT_EQ(expectedPayloadSizeProbe.size(), 48u);
+  EXPECT_EQ(expectedPayloadSizeProbe.size(), 56u);
 }
 
 TEST(StreamDecoder, DecodingAllocatesNothing) {
