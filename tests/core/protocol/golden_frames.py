@@ -59,8 +59,10 @@ frames["SetModelNx3Ny1"] = (0x05, 13, bytes([3, 1, 1]) + f32(0.02) +
 # flags 3 (output bounds, preview), yMin (-3, -6), yMax (3, 6), 60 iterations, tolerance 1e-5.
 frames["SetMpc"] = (0x06, 14, bytes([30, 4]) + f32(1.0, 0.05, 0.1, -80.0, 90.0, -20.0, 25.0) +
                     bytes([3]) + f32(-3.0, -6.0, 3.0, 6.0) + struct.pack("<H", 60) + f32(1e-5))
-# SET_ESTIMATOR seq 15: Kalman (1), Q 1e-3, R position 2e-6, R speed 0.05.
-frames["SetEstimator"] = (0x07, 15, bytes([1]) + f32(1e-3, 2e-6, 0.05))
+# SET_ESTIMATOR seq 15: Kalman (1), Q 1e-3, R position 2e-6, R speed 0.05, no friction terms,
+# the default sensors (0.045 V/A, zero at 1.5 V, supply divider 0.1).
+frames["SetEstimatorKalman"] = (0x07, 15, bytes([1]) + f32(1e-3, 2e-6, 0.05, 0.0, 0.0, 0.0) +
+                                f32(0.045, 1.5, 0.1))
 # START_EXCITATION seq 16: chirp (2), seed 0xDEADBEEF, 60 s, amplitude 60 %, min 20 %,
 # offset -10 %, hold 2..25, PRBS order 11, f0 0.1 Hz, f1 10 Hz, period 5 s, 4 steps, limit 1.5 m.
 frames["StartExcitation"] = (0x08, 16, bytes([2]) + struct.pack("<I", 0xDEADBEEF) +

@@ -281,7 +281,7 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   expectGolden(mpc, golden::kSetMpcSeq, golden::kSetMpcWire);
 
   expectGolden(p::SetEstimator{p::EstimatorKind::kKalman, 1e-3f, 2e-6f, 0.05f},
-               golden::kSetEstimatorSeq, golden::kSetEstimatorWire);
+               golden::kSetEstimatorKalmanSeq, golden::kSetEstimatorKalmanWire);
 
   p::StartExcitation ex;
   ex.kind = p::ExcitationKind::kChirp;
@@ -312,8 +312,7 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   friction.currentGain = 0.066f;
   friction.currentOffset = 2.5f;
   friction.supplyRatio = 1.0f / 11.0f;
-  EXPECT_EQ(wire(friction, golden::kSetEstimatorSeq),
-            Bytes(std::begin(golden::kSetEstimatorWire), std::end(golden::kSetEstimatorWire)));
+  expectGolden(friction, golden::kSetEstimatorSeq, golden::kSetEstimatorWire);
 
   p::SetpointChunk chunk;
   chunk.startIndex = 1000;
