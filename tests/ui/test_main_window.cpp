@@ -97,6 +97,15 @@ class TestMainWindow : public QObject {
     QCOMPARE(device->currentData().toString(), QStringLiteral("sim"));  // the default
   }
 
+  // Connected from outside the page (motorlab --sim-speed, the demo): the page shows the speed
+  // the simulated device really runs at.
+  void aSimulatedDeviceConnectedElsewhereShowsItsSpeed() {
+    MainWindow w;
+    QVERIFY(w.links().connectSimulated(12.5));
+    QCOMPARE(find<QDoubleSpinBox>(w, "simSpeedSpin")->value(), 12.5);
+    w.links().disconnectLink();
+  }
+
   void connectShowsDeviceInfoAndTelemetryReachesTheScopes() {
     MainWindow w;
     w.show();

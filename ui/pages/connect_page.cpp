@@ -12,12 +12,14 @@
 #include <QLineEdit>
 #include <QPushButton>
 #include <QSettings>
+#include <QSignalBlocker>
 #include <QStandardItemModel>
 #include <QStandardPaths>
 #include <QVBoxLayout>
 
 #include "app/link/link_factory.hpp"
 #include "app/link/qemu_link.hpp"
+#include "app/link/sim_link.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
 
@@ -348,6 +350,11 @@ void ConnectPage::onLinkChanged(app::DeviceLink* link) {
   updateControls();
   for (QLabel* l : {m_infoFirmware, m_infoBoard, m_infoProtocol, m_infoLimits, m_infoTiming})
     l->setText(QStringLiteral("—"));
+  // A simulated device connected elsewhere (motorlab --sim-speed, the demo) shows its own speed.
+  if (app::SimLink* sim = m_links.simLink(); sim != nullptr && sim == link) {
+    const QSignalBlocker block(m_simSpeed);
+    m_simSpeed->setValue(sim->timeScale());
+  }
   if (link) {
     connect(link, &app::DeviceLink::helloReceived, this, &ConnectPage::onHello);
     connect(link, &app::DeviceLink::statisticsChanged, this, &ConnectPage::updateHealth);
