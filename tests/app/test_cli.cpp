@@ -14,6 +14,7 @@
 
 #include "fakes/flash_tools.hpp"
 #include "golden_core.hpp"  // Table 1's gains on the paper's model, from numpy (tests/core/golden)
+#include "tests/app/run_program.hpp"
 
 namespace {
 
@@ -21,36 +22,9 @@ const QString kCommands[] = {"info", "experiment", "identify", "validate", "desi
                              "simulate", "track", "replicate", "flash"};
 const QString kPaperModel = QStringLiteral(MOTORLAB_SOURCE_DIR "/resources/models/paper-eq1.json");
 
-struct Run {
-  int code = -1;
-  QString out, err;
-};
-
-Run run(const QString& program, const QStringList& args, int timeoutMs = 60000,
-        const QString& pathPrefix = {}) {
-  QProcess p;
-  if (!pathPrefix.isEmpty()) {
-    QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
-    env.insert("PATH", pathPrefix + ":" + env.value("PATH"));
-    p.setProcessEnvironment(env);
-  }
-  p.start(program, args);
-  Run r;
-  if (!p.waitForFinished(timeoutMs)) {
-    p.kill();
-    p.waitForFinished();
-    r.err = "timed out";
-    return r;
-  }
-  r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
-  r.out = QString::fromUtf8(p.readAllStandardOutput());
-  r.err = QString::fromUtf8(p.readAllStandardError());
-  return r;
-}
-
-Run cli(const QStringList& args, int timeoutMs = 60000, const QString& pathPrefix = {}) {
-  return run(QStringLiteral(MOTORLAB_CLI_EXE), args, timeoutMs, pathPrefix);
-}
+using motorlab::test::cli;
+using motorlab::test::Run;
+using motorlab::test::runProgram;
 
 // The largest difference between a JSON array and golden values, relative to the largest value.
 double relativeError(const QJsonArray& got, const double* golden, int n) {
@@ -152,16 +126,16 @@ class TestCli : public QObject {
   }
 
   void simHelpAndOptions() {
-    Run r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--help"});
+    Run r = runProgram(QStringLiteral(MOTORLAB_SIM_EXE), {"--help"});
     QCOMPARE(r.code, 0);
     QVERIFY2(r.out.simplified().contains(QRegularExpression(R"(--time-scale X +device time per wall-clock time .*\(a number in \(0, 100\]; default 1\))")),
              qPrintable(r.out));
-    r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--time-scale=0"});
+    r = runProgram(QStringLiteral(MOTORLAB_SIM_EXE), {"--time-scale=0"});
     QCOMPARE(r.code, 64);
     QVERIFY2(r.err.contains("--time-scale must be a number in (0, 100], got '0'"), qPrintable(r.err));
-    r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--plant"});
+    r = runProgram(QStringLiteral(MOTORLAB_SIM_EXE), {"--plant"});
     QCOMPARE(r.code, 64);
-    r = run(QStringLiteral(MOTORLAB_SIM_EXE), {"--speed", "3"});
+    r = runProgram(QStringLiteral(MOTORLAB_SIM_EXE), {"--speed", "3"});
     QCOMPARE(r.code, 64);
     QVERIFY2(r.err.contains("unknown option --speed"), qPrintable(r.err));
   }

@@ -9,31 +9,15 @@
 #include <QTemporaryDir>
 #include <QTest>
 
+#include "tests/app/run_program.hpp"
+
 #include "core/ident/dataset.hpp"
 #include "core/ident/preprocess.hpp"
 
 namespace {
 
-struct Run {
-  int code = -1;
-  QString out, err;
-};
-
-Run cli(const QStringList& args, int timeoutMs = 120000) {
-  QProcess p;
-  p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
-  Run r;
-  if (!p.waitForFinished(timeoutMs)) {
-    p.kill();
-    p.waitForFinished();
-    r.err = "timed out";
-    return r;
-  }
-  r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
-  r.out = QString::fromUtf8(p.readAllStandardOutput());
-  r.err = QString::fromUtf8(p.readAllStandardError());
-  return r;
-}
+using motorlab::test::cli;
+using motorlab::test::Run;
 
 // An EMPS run with the force as input and the position as output (the file has more columns),
 // at its 1 kHz or decimated by q with the anti-alias filter (scipy's decimate, as BENCHMARKS.md).

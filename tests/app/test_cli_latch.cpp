@@ -14,6 +14,8 @@
 #include <QTemporaryDir>
 #include <QTest>
 
+#include "tests/app/run_program.hpp"
+
 #include "app/link/serial_link.hpp"
 
 using motorlab::app::DeviceLink;
@@ -22,25 +24,8 @@ namespace proto = motorlab::protocol;
 
 namespace {
 
-struct Run {
-  int code = -1;
-  QString out, err;
-};
-
-Run cli(const QStringList& args) {
-  QProcess p;
-  p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
-  Run r;
-  if (!p.waitForFinished(30000)) {
-    p.kill();
-    p.waitForFinished();
-    return r;
-  }
-  r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
-  r.out = QString::fromUtf8(p.readAllStandardOutput());
-  r.err = QString::fromUtf8(p.readAllStandardError());
-  return r;
-}
+using motorlab::test::cli;
+using motorlab::test::Run;
 
 }  // namespace
 

@@ -12,28 +12,12 @@
 #include <QTemporaryDir>
 #include <QTest>
 
+#include "tests/app/run_program.hpp"
+
 namespace {
 
-struct Run {
-  int code = -1;
-  QString out, err;
-};
-
-Run cli(const QStringList& args, int timeoutMs = 120000) {
-  QProcess p;
-  p.start(QStringLiteral(MOTORLAB_CLI_EXE), args);
-  Run r;
-  if (!p.waitForFinished(timeoutMs)) {
-    p.kill();
-    p.waitForFinished();
-    r.err = "timed out";
-    return r;
-  }
-  r.code = p.exitStatus() == QProcess::NormalExit ? p.exitCode() : -2;
-  r.out = QString::fromUtf8(p.readAllStandardOutput());
-  r.err = QString::fromUtf8(p.readAllStandardError());
-  return r;
-}
+using motorlab::test::cli;
+using motorlab::test::Run;
 
 // The issue's spec: Must show 3 of issue 15.
 constexpr double kOvershootPercent = 10.0;

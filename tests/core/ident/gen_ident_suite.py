@@ -222,6 +222,8 @@ def write_csv(path, ts, u, y):
 
 
 def main():
+    if len(sys.argv) != 2 or sys.argv[1].startswith("-"):
+        sys.exit("usage: gen_ident_suite.py OUT_DIR (writes every case's runs and manifest.csv)")
     out = sys.argv[1]
     os.makedirs(out, exist_ok=True)
     rows = ["name,fast,nx,nu,ny,ts,n,integrators,input,noise,true_fit"]

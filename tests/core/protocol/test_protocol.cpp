@@ -133,6 +133,28 @@ static_assert(sameValue(p::ReferenceKind::kTrapezoid, motorlab::signal::Referenc
 static_assert(sameValue(p::ReferenceKind::kStreamed, motorlab::signal::ReferenceKind::kSamples));
 static_assert(sameValue(p::ReferenceKind::kCount, motorlab::signal::ReferenceKind::kCount));
 
+namespace {
+// A START_EXCITATION with every field away from its default (golden_frames.py's seq 16).
+p::StartExcitation chirpExcitation() {
+  p::StartExcitation ex;
+  ex.kind = p::ExcitationKind::kChirp;
+  ex.seed = 0xDEADBEEF;
+  ex.duration = 60.0f;
+  ex.amplitude = 60.0f;
+  ex.minAmplitude = 20.0f;
+  ex.offset = -10.0f;
+  ex.holdMin = 2;
+  ex.holdMax = 25;
+  ex.prbsOrder = 11;
+  ex.f0 = 0.1f;
+  ex.f1 = 10.0f;
+  ex.period = 5.0f;
+  ex.steps = 4;
+  ex.positionLimit = 1.5f;
+  return ex;
+}
+}  // namespace
+
 TEST(Messages, DefaultsMatchTheSignalSpecs) {
   const p::StartExcitation ex;
   const motorlab::signal::ExcitationSpec<float> spec;
@@ -283,21 +305,7 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   expectGolden(p::SetEstimator{p::EstimatorKind::kKalman, 1e-3f, 2e-6f, 0.05f},
                golden::kSetEstimatorKalmanSeq, golden::kSetEstimatorKalmanWire);
 
-  p::StartExcitation ex;
-  ex.kind = p::ExcitationKind::kChirp;
-  ex.seed = 0xDEADBEEF;
-  ex.duration = 60.0f;
-  ex.amplitude = 60.0f;
-  ex.minAmplitude = 20.0f;
-  ex.offset = -10.0f;
-  ex.holdMin = 2;
-  ex.holdMax = 25;
-  ex.prbsOrder = 11;
-  ex.f0 = 0.1f;
-  ex.f1 = 10.0f;
-  ex.period = 5.0f;
-  ex.steps = 4;
-  ex.positionLimit = 1.5f;
+  const p::StartExcitation ex = chirpExcitation();
   expectGolden(ex, golden::kStartExcitationSeq, golden::kStartExcitationWire);
 
   expectGolden(p::SetReference{p::ReferenceKind::kTrapezoid, 2.0f, -0.5f, 1.0f, 8.0f, 0.75f, 2.5f,
@@ -494,21 +502,7 @@ TEST(Messages, EveryTypeRoundTrips) {
   const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
   EXPECT_EQ(roundTrip(est, 8, 37), est);
 
-  p::StartExcitation ex;
-  ex.kind = p::ExcitationKind::kChirp;
-  ex.seed = 0xDEADBEEF;
-  ex.duration = 60.0f;
-  ex.amplitude = 60.0f;
-  ex.minAmplitude = 20.0f;
-  ex.offset = -10.0f;
-  ex.holdMin = 2;
-  ex.holdMax = 25;
-  ex.prbsOrder = 11;
-  ex.f0 = 0.1f;
-  ex.f1 = 10.0f;
-  ex.period = 5.0f;
-  ex.steps = 4;
-  ex.positionLimit = 1.5f;
+  const p::StartExcitation ex = chirpExcitation();
   EXPECT_EQ(roundTrip(ex, 9, 43), ex);
 
   const p::SetReference ref{
