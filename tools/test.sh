@@ -6,10 +6,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
 export QT_QPA_PLATFORM=offscreen
-# The golden-value scripts solve thousands of tiny systems: OpenBLAS threads spinning beside
-# two compilers made one of them take 60 s instead of 3.
-export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 jobs=$(nproc)
+# The golden-value scripts solve thousands of tiny systems: OpenBLAS threads spinning beside
+# two compilers made one of them take 60 s instead of 3. (Not OMP_NUM_THREADS: nproc obeys it.)
+export OPENBLAS_NUM_THREADS=1
 
 bash tools/setup.sh
 
