@@ -760,7 +760,10 @@ void ControlPage::onPreviewFinished(int id, bool ok) {
     m_shownSettings = m_previewSettings;
     m_shownTs = m_previewTs;
     m_previewError.clear();
-    const QStringList limits = app::workflow::deviceModelLimits(*m_workspace.model());
+    // The model may have gone while the preview ran (a new session): then no warning.
+    const QStringList limits = m_workspace.model() != nullptr
+                                   ? app::workflow::deviceModelLimits(*m_workspace.model())
+                                   : QStringList{};
     if (!m_shown->rigError.isEmpty()) {
       setStatus(tr("Designed, but the device logic refused it in the rig preview: %1.")
                     .arg(m_shown->rigError),
