@@ -87,6 +87,9 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
 
 MainWindow::~MainWindow() {
   qApp->removeEventFilter(this);
+  // The dock reports itself hidden while QWidget's destructor tears the window down, when this
+  // is no longer a MainWindow.
+  disconnect(m_logDock, nullptr, this, nullptr);
   // Close the link while every page that listens to it is still whole.
   m_links->disconnectLink();
 }
