@@ -39,6 +39,8 @@ const char* messageTypeName(std::uint8_t type) {
       return "CLEAR_FAULT";
     case MessageType::kSetLimits:
       return "SET_LIMITS";
+    case MessageType::kSetRig:
+      return "SET_RIG";
     case MessageType::kHelloAck:
       return "HELLO_ACK";
     case MessageType::kAck:
@@ -147,6 +149,8 @@ const char* fieldName(Field f) {
       "currentGain",
       "currentOffset",
       "supplyRatio",
+      "wheelRadius",
+      "countsPerRev",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -512,6 +516,36 @@ constexpr FieldSpec kSetLimits[] = {
 }  // namespace
 MOTORLAB_DEFINE_MESSAGE(SetLimits, kSetLimits, 8)
 
+// ---- SET_RIG -----------------------------------------------------------------------------------
+
+namespace {
+constexpr const char* kWheelRadiusRule = "0.005 < wheelRadius <= 2 [m]";
+constexpr const char* kCountsPerRevRule = "1 <= countsPerRev <= 1048576";
+constexpr FieldSpec kSetRig[] = {
+    MOTORLAB_FIELD(SetRig, wheelRadius, Field::kWheelRadius, finite(kWheelRadiusRule)),
+    MOTORLAB_FIELD(SetRig, countsPerRev, Field::kCountsPerRev, none()),
+};
+
+// The ranges, beyond the table's byte-sized rules, refused with both ends named; HELLO_ACK's
+// report of the geometry in force meets them too.
+FieldError rigGeometry(float wheelRadius, std::uint32_t countsPerRev) {
+  if (!(wheelRadius > kMinWheelRadiusM) || wheelRadius > kMaxWheelRadiusM) {
+    return refuse(Error::kOutOfRange, Field::kWheelRadius, kWheelRadiusRule, wheelRadius,
+                  kMinWheelRadiusM, kMaxWheelRadiusM);
+  }
+  if (countsPerRev < 1 || countsPerRev > kMaxCountsPerRev) {
+    return refuse(Error::kOutOfRange, Field::kCountsPerRev, kCountsPerRevRule,
+                  static_cast<float>(countsPerRev), 1.0f, static_cast<float>(kMaxCountsPerRev));
+  }
+  return {};
+}
+
+FieldError related(const SetRig& m, const DeviceLimits&) {
+  return rigGeometry(m.wheelRadius, m.countsPerRev);
+}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetRig, kSetRig, 8)
+
 // ---- HELLO_ACK ---------------------------------------------------------------------------------
 
 namespace {
@@ -531,9 +565,15 @@ constexpr FieldSpec kHelloAck[] = {
     MOTORLAB_FIELD(HelloAck, maxTelemetryRateHz, Field::kNone, none()),
     MOTORLAB_FIELD(HelloAck, maxIterations, Field::kMaxIterations, nonZero()),
     MOTORLAB_FIELD(HelloAck, latch, Field::kLatch, known<FaultCode>("a known fault or none")),
+    MOTORLAB_FIELD(HelloAck, wheelRadius, Field::kWheelRadius, finite(kWheelRadiusRule)),
+    MOTORLAB_FIELD(HelloAck, countsPerRev, Field::kCountsPerRev, none()),
 };
+
+FieldError related(const HelloAck& m, const DeviceLimits&) {
+  return rigGeometry(m.wheelRadius, m.countsPerRev);
+}
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 29)
+MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 37)
 
 // ---- ACK / NACK --------------------------------------------------------------------------------
 

@@ -33,6 +33,14 @@ inline constexpr std::size_t kMaxChunkSamples = 50;  // setpoints per SETPOINT_C
 inline constexpr std::size_t kMaxLogText = 200;      // bytes of LOG text
 inline constexpr std::size_t kGitHashSize = 8;       // short hash, ASCII, zero padded
 inline constexpr float kMaxDuty = 100.0f;            // [%] duty limit of the H-bridge
+// The rig geometries SET_RIG takes: a wheel of 5 mm to 2 m radius, an encoder of 1 to 2^20
+// counts per revolution (a 20-bit absolute encoder; the quadrature counter wraps at 2^32).
+inline constexpr float kMinWheelRadiusM = 0.005f;   // exclusive
+inline constexpr float kMaxWheelRadiusM = 2.0f;     // inclusive
+inline constexpr std::uint32_t kMaxCountsPerRev = 1u << 20;
+// The rig of DESIGN.md (the paper's): a 0.13 m wheel, a 500 P/R quadrature encoder.
+inline constexpr float kDefaultWheelRadiusM = 0.13f;
+inline constexpr std::uint32_t kDefaultCountsPerRev = 2000;
 
 // ---- Message types ----------------------------------------------------------------------------
 
@@ -52,6 +60,7 @@ enum class MessageType : std::uint8_t {
   kGetInfo = 0x0C,
   kClearFault = 0x0D,
   kSetLimits = 0x0E,
+  kSetRig = 0x0F,
 
   kHelloAck = 0x81,
   kAck = 0x82,
@@ -302,9 +311,20 @@ struct SetLimits {
   friend bool operator==(const SetLimits&, const SetLimits&) = default;
 };
 
+// The rig's geometry: what turns encoder counts into metres (position = counts · 2π r / counts
+// per revolution). Kept across runs until the next SET_RIG; after reset the device's own
+// (0.13 m and its board's counts). Refused while the motor is driven: the last good geometry
+// stays. HELLO_ACK reports the one in force.                         payload: 8 bytes
+struct SetRig {
+  static constexpr MessageType kType = MessageType::kSetRig;
+  float wheelRadius = kDefaultWheelRadiusM;         // f32 [m] in (kMinWheelRadiusM, kMaxWheelRadiusM]
+  std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32 in [1, kMaxCountsPerRev], at the wheel
+  friend bool operator==(const SetRig&, const SetRig&) = default;
+};
+
 // ---- Device -> host ---------------------------------------------------------------------------
 
-// The device's identity, limits and safety state.                   payload: 29 bytes
+// The device's identity, limits, safety state and rig geometry.      payload: 37 bytes
 struct HelloAck {
   static constexpr MessageType kType = MessageType::kHelloAck;
   std::uint16_t protocolVersion = kProtocolVersion;  // u16
@@ -322,6 +342,8 @@ struct HelloAck {
   std::uint16_t maxTelemetryRateHz = 50;     // u16 [Hz]
   std::uint16_t maxIterations = 1;           // u16 >= 1, largest SET_MPC.maxIterations
   FaultCode latch = FaultCode::kNone;        // u8 < kCount, why it is latched; kNone = armed
+  float wheelRadius = kDefaultWheelRadiusM;  // f32 [m], the rig geometry in force (SET_RIG's
+  std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32, ranges)
   friend bool operator==(const HelloAck&, const HelloAck&) = default;
 };
 
@@ -503,6 +525,8 @@ enum class Field : std::uint8_t {
   kCurrentGain,
   kCurrentOffset,
   kSupplyRatio,
+  kWheelRadius,
+  kCountsPerRev,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".
@@ -550,6 +574,7 @@ MOTORLAB_PROTOCOL_MESSAGE(SetTelemetry)
 MOTORLAB_PROTOCOL_MESSAGE(GetInfo)
 MOTORLAB_PROTOCOL_MESSAGE(ClearFault)
 MOTORLAB_PROTOCOL_MESSAGE(SetLimits)
+MOTORLAB_PROTOCOL_MESSAGE(SetRig)
 MOTORLAB_PROTOCOL_MESSAGE(HelloAck)
 MOTORLAB_PROTOCOL_MESSAGE(Ack)
 MOTORLAB_PROTOCOL_MESSAGE(Nack)
@@ -654,6 +679,8 @@ template <typename Handler>
       return detail::decodeAndCall<ClearFault>(f, handler, why);
     case MessageType::kSetLimits:
       return detail::decodeAndCall<SetLimits>(f, handler, why);
+    case MessageType::kSetRig:
+      return detail::decodeAndCall<SetRig>(f, handler, why);
     default:
       return Error::kUnknownType;
   }

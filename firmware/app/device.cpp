@@ -46,6 +46,10 @@ Device::Device(hal::Board& board, const DeviceIdentity& identity)
   board_.setBridgeEnabled(false);
   lastCounts_ = board_.encoderCounts();
   lastRxUs_ = board_.timeUs();
+  // The paper's wheel on the board's encoder, until SET_RIG says otherwise.
+  protocol::SetRig rig;
+  rig.countsPerRev = static_cast<std::uint32_t>(board_.countsPerRev());
+  if (!configureRig(rig).ok()) configureRig(protocol::SetRig{}).ok();
 }
 
 // ---- Link ------------------------------------------------------------------------------------
@@ -161,6 +165,8 @@ void Device::sendHelloAck() {
   a.maxTelemetryRateHz = static_cast<std::uint16_t>(1000000u / kControlPeriodUs);
   a.maxIterations = l.maxIterations;
   a.latch = latch_;
+  a.wheelRadius = rig_.wheelRadius;
+  a.countsPerRev = rig_.countsPerRev;
   send(a);
 }
 
@@ -413,6 +419,19 @@ Device::Answer Device::apply(const protocol::SetLimits& m) {
   return {};
 }
 
+protocol::FieldError Device::configureRig(const protocol::SetRig& m) {
+  if (driving()) return protocol::FieldError{Error::kWrongMode};  // positions change at rest
+  if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) return e;
+  rig_ = m;
+  metresPerCount_ = 2.0f * kPi * m.wheelRadius / static_cast<float>(m.countsPerRev);
+  return {};
+}
+
+Device::Answer Device::apply(const protocol::SetRig& m) {
+  const protocol::FieldError e = configureRig(m);
+  return {e.code, fieldDetail(e)};
+}
+
 // ---- Runs and stops ----------------------------------------------------------------------------
 
 void Device::beginRun(Mode mode) {
@@ -592,13 +611,12 @@ void Device::controlStep(std::uint32_t periods) {
 
   // Encoder: relative to the run start; wrap-safe through unsigned differences.
   const std::int32_t counts = board_.encoderCounts();
-  const float metresPerCount = 2.0f * kPi * kWheelRadiusM / static_cast<float>(board_.countsPerRev());
   const auto delta = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(lastCounts_));
   const auto sinceStart = static_cast<std::int32_t>(static_cast<std::uint32_t>(counts) - static_cast<std::uint32_t>(countsAtStart_));
   lastCounts_ = counts;
-  measuredPosition_ = static_cast<float>(sinceStart) * metresPerCount;
+  measuredPosition_ = static_cast<float>(sinceStart) * metresPerCount_;
   measuredSpeed_ =
-      static_cast<float>(delta) * metresPerCount / (static_cast<float>(periods) * kControlPeriodS);
+      static_cast<float>(delta) * metresPerCount_ / (static_cast<float>(periods) * kControlPeriodS);
   // The bridge's current and supply over the period that just ended, in A and V.
   if (hal::SenseReading sense; board_.readSense(sense)) {
     current_ =

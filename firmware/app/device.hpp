@@ -30,6 +30,8 @@
 //   and sent it again) is answered again, not executed again.
 // - Positions are relative to the start of each run: at a run's start the encoder offset is
 //   taken and the estimator restarts from rest.
+// - Metres come from the rig's geometry (SET_RIG: wheel radius, encoder counts per revolution),
+//   which starts as the paper's 0.13 m wheel on the board's encoder and changes only at rest.
 #pragma once
 
 #include <cstddef>
@@ -59,7 +61,6 @@ inline constexpr std::uint64_t kLinkTimeoutUs = 300000;  // device side: stopped
 // every 100 ms.
 inline constexpr std::uint64_t kLinkGuardUs = 2 * kControlPeriodUs;
 inline constexpr std::size_t kSetpointBuffer = 256;  // streamed reference samples
-inline constexpr float kWheelRadiusM = 0.13f;
 // The wheel is at rest (CLEAR_FAULT may re-arm) when the encoder moved by at most one count in
 // each of the last kRestPeriods control periods (100 ms).
 inline constexpr std::uint32_t kRestPeriods = 5;
@@ -110,6 +111,11 @@ class Device {
   bool hasMpc() const { return mpcLoaded_; }
   const Mpc& controller() const { return mpc_; }
   const protocol::SetLimits& limits() const { return limits_; }
+  // The rig's geometry in force (HELLO_ACK reports it).
+  const protocol::SetRig& rig() const { return rig_; }
+  // Takes a rig geometry, as SET_RIG does: refused (kWrongMode) while driving, or out of range
+  // (the field named); the last good one stays. The simulated device sets its plant's this way.
+  [[nodiscard]] protocol::FieldError configureRig(const protocol::SetRig& rig);
 
   // The link's silence that stops the motor: kLinkTimeoutUs of the device's own time. A host
   // that runs the simulated device faster than real time (motorlab-sim --time-scale) scales it
@@ -139,6 +145,7 @@ class Device {
   Answer apply(const protocol::GetInfo& m);
   Answer apply(const protocol::ClearFault& m);
   Answer apply(const protocol::SetLimits& m);
+  Answer apply(const protocol::SetRig& m);
 
   bool driving() const { return mode_ != protocol::Mode::kIdle; }
   bool atRest() const { return stillPeriods_ >= kRestPeriods; }
@@ -197,6 +204,8 @@ class Device {
   float current_ = 0.0f;          // [A] the bridge's, over the last period (TELEMETRY)
   float supply_ = 0.0f;           // [V]
   protocol::SetLimits limits_{};  // kept across runs
+  protocol::SetRig rig_{};        // the wheel and encoder, kept across runs
+  float metresPerCount_ = 0.0f;   // [m] 2π r / counts per revolution, of rig_
   float excitationLimit_ = 0.0f;  // [m] the current excitation's own |x| limit, 0 = none
   std::uint16_t runFlags_ = 0;    // latched flags of the current run (excitation done, ...)
   std::uint64_t stepStartUs_ = 0;

@@ -14,7 +14,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from wire_spec import f32, frame  # noqa: E402
 
 payloads = {
-    "hello": (0x01, struct.pack("<H", 2)),
+    "hello": (0x01, struct.pack("<H", 4)),
     "heartbeat": (0x02, b""),
     "stop": (0x03, b""),
     "set_mode": (0x04, bytes([1]) + f32(25.0)),
@@ -30,8 +30,10 @@ payloads = {
     "get_info": (0x0C, b""),
     "clear_fault": (0x0D, b""),
     "set_limits": (0x0E, f32(2.5, 0.3)),
-    "hello_ack": (0x81, struct.pack("<HBBB", 2, 0, 2, 0) + b"abcdef12" + bytes([3, 6, 2, 50, 6]) +
-                  struct.pack("<HIHHB", 256, 20000, 50, 100, 2)),
+    "set_rig": (0x0F, f32(0.05) + struct.pack("<I", 4096)),
+    "hello_ack": (0x81, struct.pack("<HBBB", 4, 0, 2, 0) + b"abcdef12" + bytes([3, 6, 2, 50, 6]) +
+                  struct.pack("<HIHHB", 256, 20000, 50, 100, 2) + f32(0.13) +
+                  struct.pack("<I", 2000)),
     "ack": (0x82, bytes([5, 0x04])),
     "nack": (0x83, bytes([5, 0x42, 1, 0])),
     "nack_latched": (0x83, bytes([6, 0x04, 13, 2])),

@@ -81,7 +81,24 @@ SimulatedDevice::SimulatedDevice(const char* gitHash)
     : device_(board_, DeviceIdentity{protocol::Board::kHost, gitHash}) {}
 
 Status SimulatedDevice::configurePlant(const plant::PlantParams<double>& params) {
-  return board_.plant().configure(params);
+  protocol::SetRig rig;
+  rig.wheelRadius = static_cast<float>(params.wheelRadius);
+  rig.countsPerRev = static_cast<std::uint32_t>(params.countsPerRev > 0 ? params.countsPerRev : 0);
+  // The device must be able to measure this plant: its geometry within what SET_RIG takes.
+  if (!protocol::check(rig, protocol::kDeviceLimits).ok()) {
+    return Status::fail(ErrorCode::kInvalidArgument,
+                        "plant: wheelRadius must be in (0.005, 2] m and countsPerRev in "
+                        "[1, 1048576] (what SET_RIG takes)");
+  }
+  if (device_.mode() != protocol::Mode::kIdle) {
+    return Status::fail(ErrorCode::kInvalidArgument, "plant: the device is driving the motor");
+  }
+  if (const Status s = board_.plant().configure(params); !s.ok()) return s;
+  // The device starts measuring in this plant's geometry, as a firmware set up for that rig
+  // would; a host may still send another SET_RIG (and mis-scale, as on a real rig).
+  return device_.configureRig(rig).ok()
+             ? Status::success()
+             : Status::fail(ErrorCode::kInvalidArgument, "plant: the device refused its geometry");
 }
 
 void SimulatedDevice::step(int periods) {

@@ -99,7 +99,10 @@ class SimulatedDevice {
 
   explicit SimulatedDevice(const char* gitHash = "host");
 
-  // Validates and takes new rig parameters (the motor returns to rest). On error nothing changes.
+  // Validates and takes new rig parameters (the motor returns to rest), and gives the device the
+  // plant's wheel radius and encoder counts as its rig geometry (SET_RIG's), so a plant with
+  // another wheel is measured in true metres. Refused while the device drives the motor. On
+  // error nothing changes.
   [[nodiscard]] Status configurePlant(const plant::PlantParams<double>& params);
   // Runs n control periods.
   void step(int periods = 1);

@@ -11,8 +11,8 @@ sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 from wire_spec import f32, frame  # noqa: E402
 
 frames = {}
-# HELLO seq 0: protocol version 3.
-frames["Hello"] = (0x01, 0, struct.pack("<H", 3))
+# HELLO seq 0: protocol version 4.
+frames["Hello"] = (0x01, 0, struct.pack("<H", 4))
 # HEARTBEAT seq 1: no payload.
 frames["Heartbeat"] = (0x02, 1, b"")
 # SET_MODE seq 7: closed loop (3), duty 12.5 %.
@@ -38,10 +38,14 @@ frames["Telemetry"] = (0x84, 255,
 frames["ClearFault"] = (0x0D, 3, b"")
 # SET_LIMITS seq 4: position window 1.5 m, divergence bound 0.25 m.
 frames["SetLimits"] = (0x0E, 4, f32(1.5, 0.25))
-# HELLO_ACK seq 0: protocol 2, firmware 0.2.0, git "abcd1234", board 1 (Discovery), nx 6,
-# ny 2, Np 50, Nc 6, setpoint buffer 256, 20000 us, 50 Hz, max iterations 60, latch 2 (e-stop).
-frames["HelloAck"] = (0x81, 0, struct.pack("<HBBB", 2, 0, 2, 0) + b"abcd1234" +
-                      struct.pack("<BBBBBHIHHB", 1, 6, 2, 50, 6, 256, 20000, 50, 60, 2))
+# HELLO_ACK seq 0: protocol 4, firmware 0.2.0, git "abcd1234", board 1 (Discovery), nx 6,
+# ny 2, Np 50, Nc 6, setpoint buffer 256, 20000 us, 50 Hz, max iterations 60, latch 2 (e-stop),
+# rig: wheel radius 0.13 m, 2000 counts/rev.
+frames["HelloAck"] = (0x81, 0, struct.pack("<HBBB", 4, 0, 2, 0) + b"abcd1234" +
+                      struct.pack("<BBBBBHIHHB", 1, 6, 2, 50, 6, 256, 20000, 50, 60, 2) +
+                      f32(0.13) + struct.pack("<I", 2000))
+# SET_RIG seq 24: wheel radius 0.05 m, 4096 counts/rev.
+frames["SetRig"] = (0x0F, 24, f32(0.05) + struct.pack("<I", 4096))
 # NACK seq 11: refused seq 7 of type SET_MODE, code latched (13), detail 1 (link lost).
 frames["NackLatched"] = (0x83, 11, bytes([7, 0x04, 13, 1]))
 # LINK_COUNTERS seq 12: frames, CRC, framing, dropped bytes, duplicates, lost, tx dropped.

@@ -336,7 +336,7 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   expectGolden(p::SetLimits{1.5f, 0.25f}, golden::kSetLimitsSeq, golden::kSetLimitsWire);
 
   p::HelloAck hello;
-  hello.protocolVersion = 2;
+  hello.protocolVersion = 4;
   hello.fwMinor = 2;
   std::memcpy(hello.gitHash.data(), "abcd1234", 8);
   hello.board = p::Board::kStm32f407Disco;
@@ -349,7 +349,10 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   hello.maxTelemetryRateHz = 50;
   hello.maxIterations = 60;
   hello.latch = p::FaultCode::kEstop;
+  hello.wheelRadius = 0.13f;
+  hello.countsPerRev = 2000;
   expectGolden(hello, golden::kHelloAckSeq, golden::kHelloAckWire);
+  expectGolden(p::SetRig{0.05f, 4096}, golden::kSetRigSeq, golden::kSetRigWire);
 
   expectGolden(p::Ack{200, 0x05}, golden::kAckSeq, golden::kAckWire);
   expectGolden(p::Nack{42, 0x05, p::Error::kExceedsCapacity, 4}, golden::kNackSeq,
@@ -456,6 +459,8 @@ TEST(Golden, StreamDecoderAcceptsEveryGoldenFrame) {
   EXPECT_EQ(hello.latch, p::FaultCode::kEstop);
   EXPECT_EQ(p::limitsOf(hello).maxNp, 50);
   EXPECT_EQ(p::limitsOf(hello).controlPeriodUs, 20000u);
+  EXPECT_EQ(hello.wheelRadius, 0.13f);
+  EXPECT_EQ(hello.countsPerRev, 2000u);
 }
 
 // ---- Every message round-trips ------------------------------------------------------------------
@@ -534,7 +539,10 @@ TEST(Messages, EveryTypeRoundTrips) {
   ack.maxTelemetryRateHz = 1000;
   ack.maxIterations = 500;
   ack.latch = p::FaultCode::kNonFiniteCommand;
-  EXPECT_EQ(roundTrip(ack, 14, 29), ack);
+  ack.wheelRadius = 2.0f;
+  ack.countsPerRev = p::kMaxCountsPerRev;
+  EXPECT_EQ(roundTrip(ack, 14, 37), ack);
+  EXPECT_EQ(roundTrip(p::SetRig{0.0051f, 1}, 24, 8), (p::SetRig{0.0051f, 1}));
 
   EXPECT_EQ(roundTrip(p::Ack{200, 0x05}, 15, 2), (p::Ack{200, 0x05}));
   const p::Nack nack{17, 0x44, p::Error::kUnknownType, 0};
@@ -873,6 +881,32 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
   EXPECT_EQ(p::check(p::SetLimits{1.0f, std::nanf("")}, disco).code, p::Error::kNotFinite);
   EXPECT_TRUE(p::check(p::SetLimits{0.0f, 0.0f}, disco).ok());  // both off
+
+  // SET_RIG: 0.005 m < radius <= 2 m, 1 <= counts per revolution <= 2^20.
+  EXPECT_TRUE(p::check(p::SetRig{}, disco).ok());
+  EXPECT_TRUE(p::check(p::SetRig{2.0f, 1u << 20}, disco).ok());
+  for (const float r : {0.005f, 0.0f, -0.13f, 2.001f}) {
+    e = p::check(p::SetRig{r, 2000}, disco);
+    EXPECT_EQ(e.code, p::Error::kOutOfRange) << r;
+    EXPECT_EQ(e.field, p::Field::kWheelRadius) << r;
+    EXPECT_STREQ(p::fieldName(e.field), "wheelRadius");
+    EXPECT_EQ(e.min, 0.005f);
+    EXPECT_EQ(e.max, 2.0f);
+    EXPECT_EQ(e.value, r);
+  }
+  e = p::check(p::SetRig{std::nanf(""), 2000}, disco);
+  EXPECT_EQ(e.code, p::Error::kNotFinite);
+  EXPECT_EQ(e.field, p::Field::kWheelRadius);
+  EXPECT_EQ(p::check(p::SetRig{std::numeric_limits<float>::infinity(), 2000}, disco).code,
+            p::Error::kNotFinite);
+  e = p::check(p::SetRig{0.13f, 0}, disco);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.field, p::Field::kCountsPerRev);
+  EXPECT_STREQ(p::fieldName(e.field), "countsPerRev");
+  e = p::check(p::SetRig{0.13f, (1u << 20) + 1}, disco);
+  EXPECT_EQ(e.field, p::Field::kCountsPerRev);
+  EXPECT_EQ(e.min, 1.0f);
+  EXPECT_EQ(e.max, 1048576.0f);
 }
 
 // Every message's fields are described once; a refusal of any message names its field and
@@ -933,6 +967,9 @@ TEST(Check, EveryMessageNamesTheFieldItRefuses) {
   e = p::check(hello, p::kWireLimits);
   EXPECT_EQ(e.field, p::Field::kLimitNc);
   EXPECT_EQ(e.max, 10.0f);
+  hello.maxNc = 6;
+  hello.wheelRadius = 3.0f;  // a device reporting a geometry SET_RIG would refuse
+  EXPECT_EQ(p::check(hello, p::kWireLimits).field, p::Field::kWheelRadius);
 }
 
 TEST(Check, TheDecoderNamesTheFieldItRefused) {
