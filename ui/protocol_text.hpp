@@ -36,29 +36,11 @@ inline QString boardName(protocol::Board b) {
   }
 }
 
+// protocol::faultDescription, and the code's number for one this build does not know.
 inline QString faultDescription(protocol::FaultCode c) {
-  switch (c) {
-    case protocol::FaultCode::kLinkLost:
-      return QStringLiteral("link lost (no valid frame for 300 ms)");
-    case protocol::FaultCode::kEstop:
-      return QStringLiteral("E-STOP");
-    case protocol::FaultCode::kPositionWindow:
-      return QStringLiteral("the wheel left the position window");
-    case protocol::FaultCode::kSetpointUnderrun:
-      return QStringLiteral("setpoint underrun");
-    case protocol::FaultCode::kOverrun:
-      return QStringLiteral("control period overrun");
-    case protocol::FaultCode::kEstimateNotFinite:
-      return QStringLiteral("the estimate is not finite");
-    case protocol::FaultCode::kEstimateDivergence:
-      return QStringLiteral("the estimate diverged from the encoder");
-    case protocol::FaultCode::kSolverFailure:
-      return QStringLiteral("the MPC step failed");
-    case protocol::FaultCode::kNonFiniteCommand:
-      return QStringLiteral("a non-finite duty");
-    default:
-      return QStringLiteral("fault %1").arg(static_cast<int>(c));
-  }
+  if (static_cast<unsigned>(c) >= static_cast<unsigned>(protocol::FaultCode::kCount))
+    return QStringLiteral("fault %1").arg(static_cast<int>(c));
+  return QString::fromLatin1(protocol::faultDescription(c));
 }
 
 // A FAULT for people: what happened, with its value where the code gives it one ("the wheel

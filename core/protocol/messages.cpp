@@ -61,24 +61,38 @@ const char* messageTypeName(std::uint8_t type) {
   return "UNKNOWN";
 }
 
-const char* faultName(FaultCode code) {
-  constexpr const char* kNames[] = {
-      "none",
-      "link lost",
-      "e-stop",
-      "position window",
-      "setpoint underrun",
-      "overrun",
-      "estimate not finite",
-      "estimate diverged from the encoder",
-      "solver failure",
-      "non-finite command",
-  };
-  static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(FaultCode::kCount),
-                "every FaultCode needs a name");
+namespace {
+// Every fault code's name and its description for an operator, in FaultCode order: one table,
+// so a new code cannot leave either behind. The device build keeps no descriptions (flash).
+struct FaultText {
+  const char* name;
+  const char* description;
+};
+constexpr const char* describe(const char* text) { return layout::ruleText(text); }
+constexpr FaultText kFaultTexts[] = {
+    {"none", describe("no fault")},
+    {"link lost", describe("link lost (no valid frame for 300 ms)")},
+    {"e-stop", describe("E-STOP")},
+    {"position window", describe("the wheel left the position window")},
+    {"setpoint underrun", describe("setpoint underrun")},
+    {"overrun", describe("control period overrun")},
+    {"estimate not finite", describe("the estimate is not finite")},
+    {"estimate diverged from the encoder", describe("the estimate diverged from the encoder")},
+    {"solver failure", describe("the MPC step failed")},
+    {"non-finite command", describe("a non-finite duty")},
+};
+static_assert(sizeof(kFaultTexts) / sizeof(kFaultTexts[0]) == static_cast<int>(FaultCode::kCount),
+              "every FaultCode needs a name and a description");
+constexpr FaultText kUnknownFault{"unknown", describe("an unknown fault")};
+
+const FaultText& faultText(FaultCode code) {
   const auto i = static_cast<unsigned>(code);
-  return i < static_cast<unsigned>(FaultCode::kCount) ? kNames[i] : "unknown";
+  return i < static_cast<unsigned>(FaultCode::kCount) ? kFaultTexts[i] : kUnknownFault;
 }
+}  // namespace
+
+const char* faultName(FaultCode code) { return faultText(code).name; }
+const char* faultDescription(FaultCode code) { return faultText(code).description; }
 
 const char* fieldName(Field f) {
   constexpr const char* kNames[] = {

@@ -121,6 +121,9 @@ enum class FaultCode : std::uint8_t {
 };
 // Stable name ("position window"), or "unknown".
 const char* faultName(FaultCode code);
+// What happened, for an operator ("the wheel left the position window"), or "an unknown fault";
+// "" in the device build. Names and descriptions come from one table (messages.cpp).
+const char* faultDescription(FaultCode code);
 enum class LogLevel : std::uint8_t { kDebug = 0, kInfo, kWarning, kError, kCount };
 
 // TELEMETRY status flag bits (bit 4 is unassigned since protocol 2).

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 #include <random>
+#include <set>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -997,6 +999,26 @@ TEST(Check, TheDecoderNamesTheFieldItRefused) {
   EXPECT_EQ(why.field, p::Field::kNx);
   EXPECT_STREQ(p::faultName(p::FaultCode::kPositionWindow), "position window");
   EXPECT_STREQ(p::errorName(p::Error::kLatched), "latched");
+}
+
+// Names and descriptions of faults come from one table: every code has both, and no two codes
+// share either (a new code without its texts does not build: messages.cpp's static_assert).
+TEST(Messages, EveryFaultCodeHasANameAndADescription) {
+  std::set<std::string> names, descriptions;
+  for (unsigned i = 0; i < static_cast<unsigned>(p::FaultCode::kCount); ++i) {
+    const auto code = static_cast<p::FaultCode>(i);
+    const std::string name = p::faultName(code), description = p::faultDescription(code);
+    EXPECT_FALSE(name.empty()) << i;
+    EXPECT_NE(name, "unknown") << i;
+    EXPECT_FALSE(description.empty()) << i;
+    EXPECT_NE(description, p::faultDescription(static_cast<p::FaultCode>(0xFF))) << i;
+    EXPECT_TRUE(names.insert(name).second) << "two codes named " << name;
+    EXPECT_TRUE(descriptions.insert(description).second) << "two codes described " << description;
+  }
+  EXPECT_STREQ(p::faultName(p::FaultCode::kCount), "unknown");
+  EXPECT_STREQ(p::faultDescription(p::FaultCode::kPositionWindow),
+               "the wheel left the position window");
+  EXPECT_STREQ(p::faultName(p::FaultCode::kEstop), "e-stop");
 }
 
 TEST(Messages, DispatchReportsUnknownTypesForNack) {
