@@ -23,6 +23,7 @@
 
 #include "app/command_line/command_options.hpp"
 #include "app/flash/flasher.hpp"
+#include "app/link/rig_geometry.hpp"
 #include "app/workflow/tune_to_spec.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/protocol/core_config.hpp"
@@ -57,6 +58,17 @@ const OptionSpec kPlant = OptionSpec::text(
     "plant", "FILE",
     "the simulated device's rig: a plant preset (resources/plants/*.json); only with --device "
     "sim or sim:SCALE");
+
+// The rig's geometry the device measures in (SET_RIG). Either one alone takes the other from
+// --plant, or the paper's rig (0.13 m, 2000 counts/rev); neither: --plant's for the simulated
+// device, and any other device keeps its own (info prints it).
+const OptionSpec kWheelRadius =
+    OptionSpec::number("wheel-radius", "M", "m", "", proto::kMinWheelRadiusM,
+                       proto::kMaxWheelRadiusM, "the rig's wheel radius, sent to the device")
+        .above();
+const OptionSpec kCountsPerRev =
+    OptionSpec::integer("counts-per-rev", "N", "counts/rev", "", 1, proto::kMaxCountsPerRev,
+                        "the encoder's counts per wheel revolution, sent to the device");
 
 const OptionSpec kClearFault = OptionSpec::flag(
     "clear-fault",
@@ -117,7 +129,7 @@ const std::vector<Command>& commands() {
   static const std::vector<Command> all{
       {{"info", "the device's HELLO_ACK: firmware, board, limits, control period",
         "Connects to the device and prints what it says about itself.",
-        join({{deviceOption().needed(), kPlant, kClearFault}})},
+        join({{deviceOption().needed(), kPlant, kWheelRadius, kCountsPerRev, kClearFault}})},
        cmdInfo},
       {{"experiment", "record a random-PWM excitation on the device",
         "Plays the paper's random PWM (random levels held for random times) on the device and "
@@ -131,7 +143,7 @@ const std::vector<Command>& commands() {
                OptionSpec::number("amplitude", "PCT", "%", "60", 1, 100, "largest duty level"),
                OptionSpec::number("min-amplitude", "PCT", "%", "15", 0, 100,
                                   "smallest duty level (at most --amplitude)"),
-               kPlant, kClearFault}})},
+               kPlant, kWheelRadius, kCountsPerRev, kClearFault}})},
        cmdExperiment},
       {{"identify", "fit a state-space model to a recording (subspace + PEM)",
         "Identifies a continuous-time state-space model from an excitation recording and writes "
@@ -197,7 +209,7 @@ const std::vector<Command>& commands() {
                OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
                OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
                                   "state estimate: the model alone, or corrected by the encoder"),
-               kPlant, kClearFault},
+               kPlant, kWheelRadius, kCountsPerRev, kClearFault},
               referenceOptions(),
               mpcOptions()})},
        cmdTrack},
@@ -324,13 +336,20 @@ Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d,
   return {};
 }
 
-// The device of --device, on the rig of --plant when one is given.
+// The device of --device, on the rig of --plant when one is given, told the rig's geometry of
+// --wheel-radius and --counts-per-rev when either is.
 Step connect(const ParsedOptions& o, std::unique_ptr<DeviceLink>& link) {
   motorlab::plant::PlantParams<double> rig;
   if (o.isSet("plant")) {
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return s;
   }
-  return connectDevice(o.text("device"), link, 3000, o.isSet("plant") ? &rig : nullptr);
+  proto::SetRig geometry = rigGeometryOf(rig);
+  if (o.isSet("wheel-radius")) geometry.wheelRadius = static_cast<float>(o.number("wheel-radius"));
+  if (o.isSet("counts-per-rev"))
+    geometry.countsPerRev = static_cast<std::uint32_t>(o.integer("counts-per-rev"));
+  const bool told = o.isSet("wheel-radius") || o.isSet("counts-per-rev");
+  return connectDevice(o.text("device"), link, 3000, o.isSet("plant") ? &rig : nullptr,
+                       told ? &geometry : nullptr);
 }
 
 // --- the commands --------------------------------------------------------------------------
@@ -468,18 +487,22 @@ int cmdInfo(const ParsedOptions& o) {
       {"max_np", h.maxNp},
       {"max_nc", h.maxNc},
       {"control_period_us", static_cast<double>(h.controlPeriodUs)},
+      {"wheel_radius_m", static_cast<double>(h.wheelRadius)},
+      {"counts_per_rev", static_cast<double>(h.countsPerRev)},
       {"latched", latch == proto::FaultCode::kNone || o.flag("clear-fault")
                       ? QJsonValue()
                       : QJsonValue(QString::fromLatin1(proto::faultName(latch)))}};
   emitResult(r,
              QStringLiteral(
-                 "device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us")
+                 "device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us, "
+                 "rig %9")
                  .arg(link->description(), r["firmware"].toString(), hash)
                  .arg(h.protocolVersion)
                  .arg(h.maxNx)
                  .arg(h.maxNp)
                  .arg(h.maxNc)
-                 .arg(h.controlPeriodUs));
+                 .arg(h.controlPeriodUs)
+                 .arg(rigGeometryText(reportedRigGeometry(h))));
   return kOk;
 }
 

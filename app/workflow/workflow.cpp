@@ -11,6 +11,7 @@
 
 #include "app/files/metrics_file.hpp"
 #include "app/link/qemu_link.hpp"
+#include "app/link/rig_geometry.hpp"
 #include "app/link/serial_link.hpp"
 #include "app/link/sim_link.hpp"
 #include "core/ident/preprocess.hpp"
@@ -88,7 +89,7 @@ Step loadRig(const QString& presetPath, plant::PlantParams<double>& rig) {
 }
 
 Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs,
-                   const plant::PlantParams<double>* rig) {
+                   const plant::PlantParams<double>* rig, const protocol::SetRig* geometry) {
   const bool simulated = spec == "sim" || spec.startsWith("sim:");
   if (rig != nullptr && !simulated) {
     return Step::fail(kUsage, QStringLiteral("a plant preset (--plant) is for the simulated device (sim, sim:SCALE); '%1' drives its own motor").arg(spec));
@@ -133,6 +134,16 @@ Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int t
     const QString what = link->description();
     link->close();
     return Step::fail(kDeviceError, QStringLiteral("%1 did not answer HELLO within %2 ms%3").arg(what).arg(timeoutMs).arg(why));
+  }
+  // The device measures in the rig's geometry: the one given, or the simulated plant's.
+  const auto* sim = qobject_cast<const SimLink*>(link.get());
+  const std::optional<protocol::SetRig> wanted =
+      geometry != nullptr ? std::optional(*geometry)
+      : sim != nullptr    ? std::optional(rigGeometryOf(sim->plantParams()))
+                          : std::nullopt;
+  if (QString error; wanted && !applyRigGeometry(*link, *wanted, timeoutMs, error)) {
+    link->close();
+    return Step::fail(kDeviceError, error);
   }
   return {};
 }

@@ -1,0 +1,130 @@
+#include "app/link/rig_geometry.hpp"
+
+#include <QEventLoop>
+#include <QTimer>
+
+namespace motorlab::app {
+
+protocol::SetRig rigGeometryOf(const plant::PlantParams<double>& plant) {
+  protocol::SetRig rig;
+  rig.wheelRadius = static_cast<float>(plant.wheelRadius);
+  rig.countsPerRev = plant.countsPerRev > 0 ? static_cast<std::uint32_t>(plant.countsPerRev) : 0u;
+  return rig;
+}
+
+QString rigGeometryText(float wheelRadius, std::uint32_t countsPerRev) {
+  return QStringLiteral("%1 m wheel, %2 counts/rev")
+      .arg(static_cast<double>(wheelRadius), 0, 'f', 3)
+      .arg(countsPerRev);
+}
+
+RigGeometrySync::RigGeometrySync(QObject* parent) : QObject(parent) {}
+
+void RigGeometrySync::setLink(DeviceLink* link) {
+  for (const auto& c : connections_) disconnect(c);
+  connections_.clear();
+  link_ = link;
+  inForce_ = acked_ = retryWhenIdle_ = false;
+  pendingSeq_ = -1;
+  if (link == nullptr) {
+    setState(false, tr("no device connected"));
+    return;
+  }
+  connections_ << connect(link, &DeviceLink::helloReceived, this, &RigGeometrySync::onHello);
+  connections_ << connect(link, &DeviceLink::ackReceived, this, [this](quint8 seq, quint8) {
+    if (static_cast<int>(seq) != pendingSeq_) return;
+    pendingSeq_ = -1;
+    acked_ = true;
+    link_->send(protocol::GetInfo{});  // in force once its HELLO_ACK reports it
+  });
+  connections_ << connect(link, &DeviceLink::nackReceived, this, [this](const protocol::Nack& n) {
+    if (static_cast<int>(n.seq) != pendingSeq_) return;
+    pendingSeq_ = -1;
+    retryWhenIdle_ = n.code == protocol::Error::kWrongMode;
+    setState(false, retryWhenIdle_ ? tr("sent when the motor is idle")
+                                   : tr("the device refused SET_RIG: %1").arg(nackReason(n)));
+  });
+  connections_ << connect(link, &DeviceLink::telemetryReceived, this,
+                          [this](const protocol::Telemetry& t) {
+                            if (!retryWhenIdle_ || t.mode != protocol::Mode::kIdle) return;
+                            send();
+                          });
+  if (link->hasDeviceInfo()) {
+    onHello(link->deviceInfo());
+  } else {
+    setState(false, tr("waiting for the device's HELLO_ACK"));
+  }
+}
+
+void RigGeometrySync::setGeometry(const protocol::SetRig& rig) {
+  if (rig == rig_ && inForce_) return;
+  rig_ = rig;
+  inForce_ = acked_ = false;
+  if (link_ && link_->hasDeviceInfo()) {
+    send();
+  } else {
+    setState(false, tr("no device connected"));
+  }
+}
+
+void RigGeometrySync::onHello(const protocol::HelloAck& info) {
+  if (reportedRigGeometry(info) == rig_) {
+    acked_ = false;
+    if (!inForce_) setState(true, QString());
+    return;
+  }
+  if (acked_) {
+    // It took SET_RIG and reports another geometry: say so rather than send it again forever.
+    acked_ = false;
+    setState(false, tr("the device took %1 but reports %2")
+                        .arg(rigGeometryText(rig_), rigGeometryText(reportedRigGeometry(info))));
+    return;
+  }
+  if (pendingSeq_ < 0) send();  // a device that (re)started in its own geometry
+}
+
+void RigGeometrySync::send() {
+  retryWhenIdle_ = false;
+  pendingSeq_ = link_ ? link_->send(rig_) : -1;
+  if (pendingSeq_ < 0) setState(false, link_ ? link_->errorString() : tr("no device connected"));
+}
+
+void RigGeometrySync::setState(bool inForce, const QString& why) {
+  inForce_ = inForce;
+  emit stateChanged(inForce, why);
+}
+
+bool applyRigGeometry(DeviceLink& link, const protocol::SetRig& rig, int timeoutMs,
+                      QString& error) {
+  error.clear();
+  if (!link.hasDeviceInfo()) {
+    error = QStringLiteral("cannot send SET_RIG: the device has not answered HELLO");
+    return false;
+  }
+  RigGeometrySync sync;
+  sync.setGeometry(rig);
+  QEventLoop loop;
+  bool refused = false;
+  QObject::connect(&sync, &RigGeometrySync::stateChanged, &loop,
+                   [&](bool inForce, const QString& why) {
+                     if (inForce) {
+                       loop.quit();
+                     } else if (!sync.waitingForIdle()) {
+                       refused = true;
+                       error = why;
+                       loop.quit();
+                     }
+                   });
+  QTimer::singleShot(timeoutMs, &loop, &QEventLoop::quit);
+  sync.setLink(&link);
+  if (!sync.inForce() && !refused) loop.exec();
+  if (sync.inForce()) return true;
+  if (error.isEmpty()) {
+    error = QStringLiteral("the device did not take SET_RIG (%1) within %2 ms")
+                .arg(rigGeometryText(rig))
+                .arg(timeoutMs);
+  }
+  return false;
+}
+
+}  // namespace motorlab::app
