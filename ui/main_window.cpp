@@ -483,7 +483,7 @@ bool MainWindow::clearFault() {
   if (m_clearSeq < 0) {
     m_stoppedText->setText(
         tr("Stopped: %1. Clear failed: %2")
-            .arg(faultDescription(m_link->deviceLatch()), m_link->errorString()));
+            .arg(faultSummary(m_link->deviceLatch()), m_link->errorString()));
     return false;
   }
   log(tr("Clear sent (CLEAR_FAULT)"));
@@ -501,7 +501,7 @@ void MainWindow::onLatchChanged(protocol::FaultCode cause) {
     m_stoppedBanner->hide();
     return;
   }
-  m_stoppedText->setText(tr("Stopped: %1. Clear to continue.").arg(faultDescription(cause)));
+  m_stoppedText->setText(tr("Stopped: %1. Clear to continue.").arg(faultSummary(cause)));
   m_stoppedBanner->show();
 }
 
@@ -550,7 +550,7 @@ void MainWindow::onLinkChanged(app::DeviceLink* link) {
       if (static_cast<int>(n.seq) != m_clearSeq) return;
       m_clearSeq = -1;
       m_stoppedText->setText(tr("Stopped: %1. Not cleared: %2. Clear again when it has.")
-                                 .arg(faultDescription(m_link->deviceLatch()), app::nackReason(n)));
+                                 .arg(faultSummary(m_link->deviceLatch()), app::nackReason(n)));
     });
     connect(link, &app::DeviceLink::faultReceived, this, [this](const protocol::Fault& f) {
       log(LogLevel::kFault, tr("FAULT: %1 — the device stopped the motor (in %2, at %3 s of "

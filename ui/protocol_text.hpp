@@ -36,8 +36,8 @@ inline QString boardName(protocol::Board b) {
   }
 }
 
-// protocol::faultDescription, and the code's number for one this build does not know.
-inline QString faultDescription(protocol::FaultCode c) {
+// protocol::faultDescription as a QString, and the number of a code this build does not know.
+inline QString faultSummary(protocol::FaultCode c) {
   if (static_cast<unsigned>(c) >= static_cast<unsigned>(protocol::FaultCode::kCount))
     return QStringLiteral("fault %1").arg(static_cast<int>(c));
   return QString::fromLatin1(protocol::faultDescription(c));
@@ -46,7 +46,7 @@ inline QString faultDescription(protocol::FaultCode c) {
 // A FAULT for people: what happened, with its value where the code gives it one ("the wheel
 // left the position window at 10.03 m").
 inline QString faultText(const protocol::Fault& f) {
-  const QString what = faultDescription(f.code);
+  const QString what = faultSummary(f.code);
   const double v = static_cast<double>(f.value);
   switch (f.code) {
     case protocol::FaultCode::kPositionWindow:

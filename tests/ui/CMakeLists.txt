@@ -12,6 +12,12 @@ add_dependencies(test_ui_firmware_page motorlab-sim)
 target_compile_definitions(test_ui_firmware_page PRIVATE
                            MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
 
+# The Connect page's rig geometry: a serial board (motorlab-sim on a pty) takes the operator's,
+# the simulated device keeps its plant's, the settings keep it.
+motorlab_add_qt_test(test_ui_connect_rig motorlab_ui test_connect_rig.cpp)
+add_dependencies(test_ui_connect_rig motorlab-sim)
+target_compile_definitions(test_ui_connect_rig PRIVATE MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
+
 # "QEMU firmware" on the Connect page: the real image in qemu-system-arm, in real time
 # (RUN_SERIAL: QEMU's SysTick must not starve behind a parallel ctest). Skips without QEMU.
 motorlab_add_qt_test(test_ui_connect_qemu motorlab_ui test_connect_qemu.cpp)

@@ -9,7 +9,10 @@
 
 namespace motorlab::ui {
 
-LinkManager::LinkManager(QObject* parent) : QObject(parent) {}
+LinkManager::LinkManager(QObject* parent) : QObject(parent) {
+  connect(&m_rigSync, &app::RigGeometrySync::stateChanged, this,
+          &LinkManager::rigGeometryChanged);
+}
 
 LinkManager::~LinkManager() {
   // Listeners may be half destroyed by now (siblings in a widget tree): close silently.
@@ -70,8 +73,17 @@ bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, Kind kind) {
     m_limitsRetry = false;
     sendSafetyLimits();
   });
+  // The simulated device's wheel is its plant's; any other device's is the operator's.
+  const app::SimLink* sim = simLink();
+  m_rigSync.setGeometry(sim != nullptr ? app::rigGeometryOf(sim->plantParams()) : m_rig);
+  m_rigSync.setLink(l);
   emit linkChanged(l);
   return true;
+}
+
+void LinkManager::setRigGeometry(const protocol::SetRig& rig) {
+  m_rig = rig;
+  if (m_link && m_kind != Kind::Simulated) m_rigSync.setGeometry(rig);
 }
 
 void LinkManager::setSafetyLimits(const protocol::SetLimits& limits) {
@@ -97,6 +109,7 @@ void LinkManager::disconnectLink() {
   m_limitsInForce = false;
   m_limitsRetry = false;
   m_limitsSeq = -1;
+  m_rigSync.setLink(nullptr);
   old->close();
   emit linkChanged(nullptr);
   // Not deleted now: this may run inside one of its own signals (a Disconnect clicked while

@@ -13,6 +13,7 @@
 #include <QPushButton>
 #include <QSettings>
 #include <QSignalBlocker>
+#include <QSpinBox>
 #include <QStandardItemModel>
 #include <QStandardPaths>
 #include <QVBoxLayout>
@@ -134,6 +135,11 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   infoForm->addRow(tr("Protocol:"), m_infoProtocol);
   infoForm->addRow(tr("Limits:"), m_infoLimits);
   infoForm->addRow(tr("Timing:"), m_infoTiming);
+  m_infoRig = valueLabel(QStringLiteral("infoRig"),
+                         tr("The wheel radius and encoder counts per revolution the device "
+                            "measures positions with"),
+                         info);
+  infoForm->addRow(tr("Rig:"), m_infoRig);
   columns->addWidget(info, 1);
 
   // --- Link health -----------------------------------------------------------------------
@@ -213,6 +219,43 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
             m_limitsStatus->setText(inForce ? tr("in force") : tr("not yet: %1").arg(why));
           });
   top->addWidget(safety, 2);
+
+  // --- Rig geometry ------------------------------------------------------------------------
+  auto* rig = new QGroupBox(tr("Rig geometry (serial and QEMU boards)"), this);
+  auto* rigForm = new QFormLayout(rig);
+  const protocol::SetRig rigDefaults;
+  m_wheelRadius = new QDoubleSpinBox(rig);
+  m_wheelRadius->setObjectName(QStringLiteral("wheelRadiusSpin"));
+  m_wheelRadius->setDecimals(4);
+  m_wheelRadius->setRange(0.0001 + protocol::kMinWheelRadiusM, protocol::kMaxWheelRadiusM);
+  m_wheelRadius->setSingleStep(0.005);
+  m_wheelRadius->setSuffix(QStringLiteral(" m"));
+  m_wheelRadius->setValue(rigDefaults.wheelRadius);
+  m_wheelRadius->setToolTip(
+      tr("The radius of the wheel the encoder's shaft turns: every position and speed the device "
+         "reports is counts × 2π r / counts per revolution. Changed only while the motor is idle"));
+  m_countsPerRev = new QSpinBox(rig);
+  m_countsPerRev->setObjectName(QStringLiteral("countsPerRevSpin"));
+  m_countsPerRev->setRange(1, static_cast<int>(protocol::kMaxCountsPerRev));
+  m_countsPerRev->setValue(static_cast<int>(rigDefaults.countsPerRev));
+  m_countsPerRev->setToolTip(
+      tr("Encoder counts per wheel revolution (a 500 P/R quadrature encoder: 2000)"));
+  m_rigUndo = new QPushButton(tr("Undo"), rig);
+  m_rigUndo->setObjectName(QStringLiteral("rigUndoButton"));
+  m_rigUndo->setToolTip(tr("Back to the geometry before the last edit"));
+  m_rigStatus = valueLabel(QStringLiteral("rigStatus"),
+                           tr("Whether the device measures in this geometry"), rig);
+  rigForm->addRow(tr("Wheel radius:"), m_wheelRadius);
+  rigForm->addRow(tr("Counts/rev:"), m_countsPerRev);
+  rigForm->addRow(tr("On the device:"), m_rigStatus);
+  rigForm->addRow(QString(), m_rigUndo);
+  m_wheelRadius->setKeyboardTracking(false);
+  m_countsPerRev->setKeyboardTracking(false);
+  connect(m_wheelRadius, &QDoubleSpinBox::valueChanged, this, &ConnectPage::applyRigGeometry);
+  connect(m_countsPerRev, &QSpinBox::valueChanged, this, &ConnectPage::applyRigGeometry);
+  connect(m_rigUndo, &QPushButton::clicked, this, &ConnectPage::undoRigGeometry);
+  connect(&m_links, &LinkManager::rigGeometryChanged, this, &ConnectPage::updateRigStatus);
+  top->addWidget(rig, 2);
   outer->addLayout(columns);
   outer->addStretch(1);
 
@@ -340,6 +383,9 @@ void ConnectPage::updateControls() {
   m_connect->setText(open ? tr("Disconnect") : tr("Connect"));
   const bool qemuReady = choice == kQemu && qemuAvailable();
   m_connect->setEnabled(open || choice == kSim || serial || qemuReady);
+  for (QWidget* w : std::initializer_list<QWidget*>{m_wheelRadius, m_countsPerRev})
+    w->setEnabled(!m_driving);
+  m_rigUndo->setEnabled(!m_driving && !m_rigUndoStack.empty());
   m_connect->setToolTip(choice == kQemu && !open && !qemuReady
                             ? m_device->itemData(kQemuRow, Qt::ToolTipRole).toString()
                             : tr("Open the link, send HELLO and start the 100 ms heartbeat"));
@@ -347,8 +393,10 @@ void ConnectPage::updateControls() {
 
 void ConnectPage::onLinkChanged(app::DeviceLink* link) {
   m_link = link;
+  m_driving = false;
   updateControls();
-  for (QLabel* l : {m_infoFirmware, m_infoBoard, m_infoProtocol, m_infoLimits, m_infoTiming})
+  for (QLabel* l :
+       {m_infoFirmware, m_infoBoard, m_infoProtocol, m_infoLimits, m_infoTiming, m_infoRig})
     l->setText(QStringLiteral("—"));
   // A simulated device connected elsewhere (motorlab --sim-speed, the demo) shows its own speed.
   if (app::SimLink* sim = m_links.simLink(); sim != nullptr && sim == link) {
@@ -360,13 +408,60 @@ void ConnectPage::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::statisticsChanged, this, &ConnectPage::updateHealth);
     connect(link, &app::DeviceLink::stateChanged, this, &ConnectPage::updateHealth);
     connect(link, &app::DeviceLink::deviceCountersReceived, this, &ConnectPage::updateHealth);
+    connect(link, &app::DeviceLink::telemetryReceived, this, [this](const protocol::Telemetry& t) {
+      const bool driving = t.mode != protocol::Mode::kIdle;
+      if (driving == m_driving) return;
+      m_driving = driving;  // the geometry changes only at rest
+      updateControls();
+    });
   }
+  updateRigStatus(m_links.rigGeometryInForce(), link ? QString() : tr("no device connected"));
   updateHealth();
 }
 
 void ConnectPage::applySafetyLimits() {
   m_links.setSafetyLimits(protocol::SetLimits{static_cast<float>(m_positionWindow->value()),
                                               static_cast<float>(m_divergence->value())});
+}
+
+void ConnectPage::applyRigGeometry() {
+  const protocol::SetRig rig{static_cast<float>(m_wheelRadius->value()),
+                             static_cast<std::uint32_t>(m_countsPerRev->value())};
+  if (rig == m_links.rigGeometry()) return;
+  m_rigUndoStack.push_back(m_links.rigGeometry());
+  m_links.setRigGeometry(rig);
+  updateRigStatus(m_links.rigGeometryInForce(), QString());
+  updateControls();
+}
+
+void ConnectPage::undoRigGeometry() {
+  if (m_rigUndoStack.empty() || m_driving) return;
+  const protocol::SetRig previous = m_rigUndoStack.back();
+  m_rigUndoStack.pop_back();
+  showRigGeometry(previous);
+  m_links.setRigGeometry(previous);
+  updateRigStatus(m_links.rigGeometryInForce(), QString());
+  updateControls();
+}
+
+void ConnectPage::showRigGeometry(const protocol::SetRig& rig) {
+  const QSignalBlocker blockRadius(m_wheelRadius), blockCounts(m_countsPerRev);
+  m_wheelRadius->setValue(rig.wheelRadius);
+  m_countsPerRev->setValue(static_cast<int>(rig.countsPerRev));
+}
+
+void ConnectPage::updateRigStatus(bool inForce, const QString& why) {
+  const bool simulated = m_link != nullptr && m_links.simLink() == m_link;
+  const QString geometry = app::rigGeometryText(m_links.deviceRigGeometry());
+  const QString pending = why.isEmpty() ? tr("sent, waiting for the device") : why;
+  if (simulated) {
+    m_rigStatus->setText(inForce ? tr("the simulated plant's: %1").arg(geometry)
+                                 : tr("not yet: %1").arg(pending));
+  } else if (m_link == nullptr) {
+    m_rigStatus->setText(tr("no device connected"));
+  } else {
+    m_rigStatus->setText(inForce ? tr("in force") : tr("not yet: %1").arg(pending));
+  }
 }
 
 void ConnectPage::onHello(const protocol::HelloAck& h) {
@@ -379,6 +474,7 @@ void ConnectPage::onHello(const protocol::HelloAck& h) {
                             .arg(h.controlPeriodUs / 1000.0)
                             .arg(h.maxTelemetryRateHz)
                             .arg(h.setpointBuffer));
+  m_infoRig->setText(app::rigGeometryText(app::reportedRigGeometry(h)));
 }
 
 void ConnectPage::updateHealth() {
@@ -435,6 +531,8 @@ void ConnectPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("connect/qemuImage"), qemuImage());
   settings.setValue(QStringLiteral("safety/positionWindow"), m_positionWindow->value());
   settings.setValue(QStringLiteral("safety/maxDivergence"), m_divergence->value());
+  settings.setValue(QStringLiteral("rig/wheelRadius"), m_wheelRadius->value());
+  settings.setValue(QStringLiteral("rig/countsPerRev"), m_countsPerRev->value());
 }
 
 void ConnectPage::restoreSettings(const QSettings& settings) {
@@ -453,6 +551,14 @@ void ConnectPage::restoreSettings(const QSettings& settings) {
   m_divergence->setValue(
       settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
   applySafetyLimits();
+  // A stored geometry outside SET_RIG's ranges (an edited file) gives way to the default.
+  const protocol::SetRig rigDefaults;
+  protocol::SetRig rig{
+      settings.value(QStringLiteral("rig/wheelRadius"), rigDefaults.wheelRadius).toFloat(),
+      settings.value(QStringLiteral("rig/countsPerRev"), rigDefaults.countsPerRev).toUInt()};
+  if (!protocol::check(rig, protocol::kWireLimits).ok()) rig = rigDefaults;
+  showRigGeometry(rig);
+  m_links.setRigGeometry(rig);  // restored, not an edit: nothing to undo
   updateControls();
 }
 

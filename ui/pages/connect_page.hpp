@@ -10,15 +10,23 @@
 // qemuImageBrowse, baudCombo, autoReconnectCheck, refreshPortsButton, connectButton,
 // infoFirmware, infoBoard, infoProtocol, infoLimits, infoTiming, healthState, healthRate,
 // healthBytes, healthCrc, healthFraming, healthLost, healthNacks, healthRtt, healthDevice (the
-// device's own counters, LINK_COUNTERS), positionWindowSpin, divergenceSpin, limitsStatus.
+// device's own counters, LINK_COUNTERS), positionWindowSpin, divergenceSpin, limitsStatus,
+// infoRig (the geometry the device reports), wheelRadiusSpin, countsPerRevSpin, rigUndoButton,
+// rigStatus.
 //
 // Safety limits: the position window and the encoder-minus-estimate bound the device enforces
 // in every driving mode (SET_LIMITS), on by default (LinkManager::defaultSafetyLimits), 0 = off;
 // kept in the settings and sent to every device that connects.
+//
+// Rig geometry: the wheel radius and encoder counts per revolution that turn counts into metres
+// (SET_RIG), for a serial board or the QEMU firmware; kept in the settings, sent to every such
+// device that connects and whenever they change, editable only while the motor is idle, with
+// Undo back through the edits. The simulated device measures in its plant's own geometry.
 #pragma once
 
 #include <QTimer>
 #include <QWidget>
+#include <vector>
 
 #include "app/link/device_link.hpp"
 
@@ -29,6 +37,7 @@ class QLabel;
 class QLineEdit;
 class QPushButton;
 class QSettings;
+class QSpinBox;
 
 namespace motorlab::ui {
 
@@ -66,6 +75,10 @@ class ConnectPage : public QWidget {
   void updateQemuEntry();
   bool qemuAvailable() const;
   void applySafetyLimits();
+  void applyRigGeometry();
+  void undoRigGeometry();
+  void showRigGeometry(const protocol::SetRig& rig);  // into the spins, without an edit
+  void updateRigStatus(bool inForce, const QString& why);
 
   LinkManager& m_links;
   app::DeviceLink* m_link = nullptr;
@@ -88,6 +101,13 @@ class ConnectPage : public QWidget {
   QDoubleSpinBox* m_positionWindow = nullptr;
   QDoubleSpinBox* m_divergence = nullptr;
   QLabel* m_limitsStatus = nullptr;
+  QLabel* m_infoRig = nullptr;
+  QDoubleSpinBox* m_wheelRadius = nullptr;
+  QSpinBox* m_countsPerRev = nullptr;
+  QPushButton* m_rigUndo = nullptr;
+  QLabel* m_rigStatus = nullptr;
+  std::vector<protocol::SetRig> m_rigUndoStack;  // the geometry before each edit
+  bool m_driving = false;                        // the device's last telemetry was not idle
   QLabel* m_healthBytes = nullptr;
   QLabel* m_healthCrc = nullptr;
   QLabel* m_healthFraming = nullptr;
