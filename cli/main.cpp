@@ -492,17 +492,17 @@ int cmdInfo(const ParsedOptions& o) {
       {"latched", latch == proto::FaultCode::kNone || o.flag("clear-fault")
                       ? QJsonValue()
                       : QJsonValue(QString::fromLatin1(proto::faultName(latch)))}};
-  emitResult(r,
-             QStringLiteral(
-                 "device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us, "
-                 "rig %9")
-                 .arg(link->description(), r["firmware"].toString(), hash)
-                 .arg(h.protocolVersion)
-                 .arg(h.maxNx)
-                 .arg(h.maxNp)
-                 .arg(h.maxNc)
-                 .arg(h.controlPeriodUs)
-                 .arg(rigGeometryText(reportedRigGeometry(h))));
+  emitResult(
+      r, QStringLiteral(
+             "device: %1, firmware %2 (%3), protocol %4, limits nx<=%5 Np<=%6 Nc<=%7, Ts %8 us, "
+             "rig %9")
+             .arg(link->description(), r["firmware"].toString(), hash)
+             .arg(h.protocolVersion)
+             .arg(h.maxNx)
+             .arg(h.maxNp)
+             .arg(h.maxNc)
+             .arg(h.controlPeriodUs)
+             .arg(rigGeometryText(reportedRigGeometry(h))));
   return kOk;
 }
 

@@ -6,9 +6,9 @@
 // RigGeometrySync is the one way the host puts it on a device, for the GUI and the CLI alike: it
 // sends SET_RIG when the device answers HELLO (unless its HELLO_ACK already reports this
 // geometry) and whenever the geometry changes; after the ACK it asks GET_INFO, and the geometry
-// is in force once the device's HELLO_ACK reports it (so the link's device info shows it too). A device that is driving refuses it (its positions do not
-// change mid-run): it is sent again at the first idle telemetry. applyRigGeometry is the same for
-// a caller that waits (motorlab-cli).
+// is in force once the device's HELLO_ACK reports it (so the link's device info shows it too).
+// A device that is driving refuses it (its positions do not change mid-run): it is sent again at
+// the first idle telemetry. applyRigGeometry is the same for a caller that waits (motorlab-cli).
 //
 // Threading: the link's thread (the GUI's).
 #pragma once
@@ -64,7 +64,7 @@ class RigGeometrySync : public QObject {
   QList<QMetaObject::Connection> connections_;
   protocol::SetRig rig_{};
   bool inForce_ = false;
-  int pendingSeq_ = -1;       // the SET_RIG waiting for its answer
+  int pendingSeq_ = -1;         // the SET_RIG waiting for its answer
   bool retryWhenIdle_ = false;  // refused while driving
   bool acked_ = false;          // the device ACKed rig_: its HELLO_ACK must report it
 };
@@ -72,7 +72,6 @@ class RigGeometrySync : public QObject {
 // Puts the geometry on a connected device and waits (at most timeoutMs) until it is in force.
 // False with error set: the device refused it (the field named), stayed driving, or did not
 // answer.
-bool applyRigGeometry(DeviceLink& link, const protocol::SetRig& rig, int timeoutMs,
-                      QString& error);
+bool applyRigGeometry(DeviceLink& link, const protocol::SetRig& rig, int timeoutMs, QString& error);
 
 }  // namespace motorlab::app

@@ -68,7 +68,9 @@ struct FaultText {
   const char* name;
   const char* description;
 };
-constexpr const char* describe(const char* text) { return layout::ruleText(text); }
+constexpr const char* describe(const char* text) {
+  return layout::ruleText(text);
+}
 constexpr FaultText kFaultTexts[] = {
     {"none", describe("no fault")},
     {"link lost", describe("link lost (no valid frame for 300 ms)")},
@@ -91,8 +93,12 @@ const FaultText& faultText(FaultCode code) {
 }
 }  // namespace
 
-const char* faultName(FaultCode code) { return faultText(code).name; }
-const char* faultDescription(FaultCode code) { return faultText(code).description; }
+const char* faultName(FaultCode code) {
+  return faultText(code).name;
+}
+const char* faultDescription(FaultCode code) {
+  return faultText(code).description;
+}
 
 const char* fieldName(Field f) {
   constexpr const char* kNames[] = {
@@ -541,8 +547,9 @@ constexpr FieldSpec kSetRig[] = {
 };
 
 // The ranges, beyond the table's byte-sized rules, refused with both ends named; HELLO_ACK's
-// report of the geometry in force meets them too.
-FieldError rigGeometry(float wheelRadius, std::uint32_t countsPerRev) {
+// report of the geometry in force meets them too. Not inlined into its four callers: 192 bytes
+// of the device's flash.
+[[gnu::noinline]] FieldError rigGeometry(float wheelRadius, std::uint32_t countsPerRev) {
   if (!(wheelRadius > kMinWheelRadiusM) || wheelRadius > kMaxWheelRadiusM) {
     return refuse(Error::kOutOfRange, Field::kWheelRadius, kWheelRadiusRule, wheelRadius,
                   kMinWheelRadiusM, kMaxWheelRadiusM);

@@ -35,8 +35,8 @@ inline constexpr std::size_t kGitHashSize = 8;       // short hash, ASCII, zero 
 inline constexpr float kMaxDuty = 100.0f;            // [%] duty limit of the H-bridge
 // The rig geometries SET_RIG takes: a wheel of 5 mm to 2 m radius, an encoder of 1 to 2^20
 // counts per revolution (a 20-bit absolute encoder; the quadrature counter wraps at 2^32).
-inline constexpr float kMinWheelRadiusM = 0.005f;   // exclusive
-inline constexpr float kMaxWheelRadiusM = 2.0f;     // inclusive
+inline constexpr float kMinWheelRadiusM = 0.005f;  // exclusive
+inline constexpr float kMaxWheelRadiusM = 2.0f;    // inclusive
 inline constexpr std::uint32_t kMaxCountsPerRev = 1u << 20;
 // The rig of DESIGN.md (the paper's): a 0.13 m wheel, a 500 P/R quadrature encoder.
 inline constexpr float kDefaultWheelRadiusM = 0.13f;
@@ -320,7 +320,7 @@ struct SetLimits {
 // stays. HELLO_ACK reports the one in force.                         payload: 8 bytes
 struct SetRig {
   static constexpr MessageType kType = MessageType::kSetRig;
-  float wheelRadius = kDefaultWheelRadiusM;         // f32 [m] in (kMinWheelRadiusM, kMaxWheelRadiusM]
+  float wheelRadius = kDefaultWheelRadiusM;  // f32 [m] in (kMinWheelRadiusM, kMaxWheelRadiusM]
   std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32 in [1, kMaxCountsPerRev], at the wheel
   friend bool operator==(const SetRig&, const SetRig&) = default;
 };
@@ -378,7 +378,7 @@ struct Telemetry {
   std::uint32_t sampleIndex = 0;   // u32, control period counter
   Mode mode = Mode::kIdle;         // u8 < kCount
   float u = 0.0f;                  // f32 [%] applied duty, finite, in [-100, 100]
-  std::int32_t encoderCounts = 0;  // i32, 2000 counts/rev
+  std::int32_t encoderCounts = 0;  // i32, SET_RIG.countsPerRev a wheel revolution
   float measuredPosition = 0.0f;   // f32 [m]
   float measuredSpeed = 0.0f;      // f32 [m/s]
   float estimatedPosition = 0.0f;  // f32 [m] (may be non-finite if the estimator diverged)

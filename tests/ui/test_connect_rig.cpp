@@ -19,9 +19,9 @@
 #include "ui_test_util.hpp"
 
 using motorlab::app::DeviceLink;
+using motorlab::test::find;
 using motorlab::ui::ConnectPage;
 using motorlab::ui::LinkManager;
-using motorlab::test::find;
 namespace proto = motorlab::protocol;
 
 class TestConnectRig : public QObject {

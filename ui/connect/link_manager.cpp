@@ -10,8 +10,7 @@
 namespace motorlab::ui {
 
 LinkManager::LinkManager(QObject* parent) : QObject(parent) {
-  connect(&m_rigSync, &app::RigGeometrySync::stateChanged, this,
-          &LinkManager::rigGeometryChanged);
+  connect(&m_rigSync, &app::RigGeometrySync::stateChanged, this, &LinkManager::rigGeometryChanged);
 }
 
 LinkManager::~LinkManager() {

@@ -81,9 +81,10 @@ SimulatedDevice::SimulatedDevice(const char* gitHash)
     : device_(board_, DeviceIdentity{protocol::Board::kHost, gitHash}) {}
 
 Status SimulatedDevice::configurePlant(const plant::PlantParams<double>& params) {
+  if (const Status s = plant::validate(params); !s.ok()) return s;
   protocol::SetRig rig;
   rig.wheelRadius = static_cast<float>(params.wheelRadius);
-  rig.countsPerRev = static_cast<std::uint32_t>(params.countsPerRev > 0 ? params.countsPerRev : 0);
+  rig.countsPerRev = static_cast<std::uint32_t>(params.countsPerRev);  // > 0: validated
   // The device must be able to measure this plant: its geometry within what SET_RIG takes.
   if (!protocol::check(rig, protocol::kDeviceLimits).ok()) {
     return Status::fail(ErrorCode::kInvalidArgument,
