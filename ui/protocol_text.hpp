@@ -36,35 +36,17 @@ inline QString boardName(protocol::Board b) {
   }
 }
 
-inline QString faultDescription(protocol::FaultCode c) {
-  switch (c) {
-    case protocol::FaultCode::kLinkLost:
-      return QStringLiteral("link lost (no valid frame for 300 ms)");
-    case protocol::FaultCode::kEstop:
-      return QStringLiteral("E-STOP");
-    case protocol::FaultCode::kPositionWindow:
-      return QStringLiteral("the wheel left the position window");
-    case protocol::FaultCode::kSetpointUnderrun:
-      return QStringLiteral("setpoint underrun");
-    case protocol::FaultCode::kOverrun:
-      return QStringLiteral("control period overrun");
-    case protocol::FaultCode::kEstimateNotFinite:
-      return QStringLiteral("the estimate is not finite");
-    case protocol::FaultCode::kEstimateDivergence:
-      return QStringLiteral("the estimate diverged from the encoder");
-    case protocol::FaultCode::kSolverFailure:
-      return QStringLiteral("the MPC step failed");
-    case protocol::FaultCode::kNonFiniteCommand:
-      return QStringLiteral("a non-finite duty");
-    default:
-      return QStringLiteral("fault %1").arg(static_cast<int>(c));
-  }
+// protocol::faultDescription as a QString, and the number of a code this build does not know.
+inline QString faultSummary(protocol::FaultCode c) {
+  if (static_cast<unsigned>(c) >= static_cast<unsigned>(protocol::FaultCode::kCount))
+    return QStringLiteral("fault %1").arg(static_cast<int>(c));
+  return QString::fromLatin1(protocol::faultDescription(c));
 }
 
 // A FAULT for people: what happened, with its value where the code gives it one ("the wheel
 // left the position window at 10.03 m").
 inline QString faultText(const protocol::Fault& f) {
-  const QString what = faultDescription(f.code);
+  const QString what = faultSummary(f.code);
   const double v = static_cast<double>(f.value);
   switch (f.code) {
     case protocol::FaultCode::kPositionWindow:

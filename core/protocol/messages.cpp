@@ -39,6 +39,8 @@ const char* messageTypeName(std::uint8_t type) {
       return "CLEAR_FAULT";
     case MessageType::kSetLimits:
       return "SET_LIMITS";
+    case MessageType::kSetRig:
+      return "SET_RIG";
     case MessageType::kHelloAck:
       return "HELLO_ACK";
     case MessageType::kAck:
@@ -59,23 +61,43 @@ const char* messageTypeName(std::uint8_t type) {
   return "UNKNOWN";
 }
 
-const char* faultName(FaultCode code) {
-  constexpr const char* kNames[] = {
-      "none",
-      "link lost",
-      "e-stop",
-      "position window",
-      "setpoint underrun",
-      "overrun",
-      "estimate not finite",
-      "estimate diverged from the encoder",
-      "solver failure",
-      "non-finite command",
-  };
-  static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(FaultCode::kCount),
-                "every FaultCode needs a name");
+namespace {
+// Every fault code's name and its description for an operator, in FaultCode order: one table,
+// so a new code cannot leave either behind. The device build keeps no descriptions (flash).
+struct FaultText {
+  const char* name;
+  const char* description;
+};
+constexpr const char* describe(const char* text) {
+  return layout::ruleText(text);
+}
+constexpr FaultText kFaultTexts[] = {
+    {"none", describe("no fault")},
+    {"link lost", describe("link lost (no valid frame for 300 ms)")},
+    {"e-stop", describe("E-STOP")},
+    {"position window", describe("the wheel left the position window")},
+    {"setpoint underrun", describe("setpoint underrun")},
+    {"overrun", describe("control period overrun")},
+    {"estimate not finite", describe("the estimate is not finite")},
+    {"estimate diverged from the encoder", describe("the estimate diverged from the encoder")},
+    {"solver failure", describe("the MPC step failed")},
+    {"non-finite command", describe("a non-finite duty")},
+};
+static_assert(sizeof(kFaultTexts) / sizeof(kFaultTexts[0]) == static_cast<int>(FaultCode::kCount),
+              "every FaultCode needs a name and a description");
+constexpr FaultText kUnknownFault{"unknown", describe("an unknown fault")};
+
+const FaultText& faultText(FaultCode code) {
   const auto i = static_cast<unsigned>(code);
-  return i < static_cast<unsigned>(FaultCode::kCount) ? kNames[i] : "unknown";
+  return i < static_cast<unsigned>(FaultCode::kCount) ? kFaultTexts[i] : kUnknownFault;
+}
+}  // namespace
+
+const char* faultName(FaultCode code) {
+  return faultText(code).name;
+}
+const char* faultDescription(FaultCode code) {
+  return faultText(code).description;
 }
 
 const char* fieldName(Field f) {
@@ -147,6 +169,8 @@ const char* fieldName(Field f) {
       "currentGain",
       "currentOffset",
       "supplyRatio",
+      "wheelRadius",
+      "countsPerRev",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -512,6 +536,37 @@ constexpr FieldSpec kSetLimits[] = {
 }  // namespace
 MOTORLAB_DEFINE_MESSAGE(SetLimits, kSetLimits, 8)
 
+// ---- SET_RIG -----------------------------------------------------------------------------------
+
+namespace {
+constexpr const char* kWheelRadiusRule = "0.005 < wheelRadius <= 2 [m]";
+constexpr const char* kCountsPerRevRule = "1 <= countsPerRev <= 1048576";
+constexpr FieldSpec kSetRig[] = {
+    MOTORLAB_FIELD(SetRig, wheelRadius, Field::kWheelRadius, finite(kWheelRadiusRule)),
+    MOTORLAB_FIELD(SetRig, countsPerRev, Field::kCountsPerRev, none()),
+};
+
+// The ranges, beyond the table's byte-sized rules, refused with both ends named; HELLO_ACK's
+// report of the geometry in force meets them too. Not inlined into its four callers: 192 bytes
+// of the device's flash.
+[[gnu::noinline]] FieldError rigGeometry(float wheelRadius, std::uint32_t countsPerRev) {
+  if (!(wheelRadius > kMinWheelRadiusM) || wheelRadius > kMaxWheelRadiusM) {
+    return refuse(Error::kOutOfRange, Field::kWheelRadius, kWheelRadiusRule, wheelRadius,
+                  kMinWheelRadiusM, kMaxWheelRadiusM);
+  }
+  if (countsPerRev < 1 || countsPerRev > kMaxCountsPerRev) {
+    return refuse(Error::kOutOfRange, Field::kCountsPerRev, kCountsPerRevRule,
+                  static_cast<float>(countsPerRev), 1.0f, static_cast<float>(kMaxCountsPerRev));
+  }
+  return {};
+}
+
+FieldError related(const SetRig& m, const DeviceLimits&) {
+  return rigGeometry(m.wheelRadius, m.countsPerRev);
+}
+}  // namespace
+MOTORLAB_DEFINE_MESSAGE(SetRig, kSetRig, 8)
+
 // ---- HELLO_ACK ---------------------------------------------------------------------------------
 
 namespace {
@@ -531,9 +586,15 @@ constexpr FieldSpec kHelloAck[] = {
     MOTORLAB_FIELD(HelloAck, maxTelemetryRateHz, Field::kNone, none()),
     MOTORLAB_FIELD(HelloAck, maxIterations, Field::kMaxIterations, nonZero()),
     MOTORLAB_FIELD(HelloAck, latch, Field::kLatch, known<FaultCode>("a known fault or none")),
+    MOTORLAB_FIELD(HelloAck, wheelRadius, Field::kWheelRadius, finite(kWheelRadiusRule)),
+    MOTORLAB_FIELD(HelloAck, countsPerRev, Field::kCountsPerRev, none()),
 };
+
+FieldError related(const HelloAck& m, const DeviceLimits&) {
+  return rigGeometry(m.wheelRadius, m.countsPerRev);
+}
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 29)
+MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 37)
 
 // ---- ACK / NACK --------------------------------------------------------------------------------
 

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 #include <random>
+#include <set>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -336,7 +338,7 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   expectGolden(p::SetLimits{1.5f, 0.25f}, golden::kSetLimitsSeq, golden::kSetLimitsWire);
 
   p::HelloAck hello;
-  hello.protocolVersion = 2;
+  hello.protocolVersion = 4;
   hello.fwMinor = 2;
   std::memcpy(hello.gitHash.data(), "abcd1234", 8);
   hello.board = p::Board::kStm32f407Disco;
@@ -349,7 +351,10 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   hello.maxTelemetryRateHz = 50;
   hello.maxIterations = 60;
   hello.latch = p::FaultCode::kEstop;
+  hello.wheelRadius = 0.13f;
+  hello.countsPerRev = 2000;
   expectGolden(hello, golden::kHelloAckSeq, golden::kHelloAckWire);
+  expectGolden(p::SetRig{0.05f, 4096}, golden::kSetRigSeq, golden::kSetRigWire);
 
   expectGolden(p::Ack{200, 0x05}, golden::kAckSeq, golden::kAckWire);
   expectGolden(p::Nack{42, 0x05, p::Error::kExceedsCapacity, 4}, golden::kNackSeq,
@@ -456,6 +461,8 @@ TEST(Golden, StreamDecoderAcceptsEveryGoldenFrame) {
   EXPECT_EQ(hello.latch, p::FaultCode::kEstop);
   EXPECT_EQ(p::limitsOf(hello).maxNp, 50);
   EXPECT_EQ(p::limitsOf(hello).controlPeriodUs, 20000u);
+  EXPECT_EQ(hello.wheelRadius, 0.13f);
+  EXPECT_EQ(hello.countsPerRev, 2000u);
 }
 
 // ---- Every message round-trips ------------------------------------------------------------------
@@ -534,7 +541,10 @@ TEST(Messages, EveryTypeRoundTrips) {
   ack.maxTelemetryRateHz = 1000;
   ack.maxIterations = 500;
   ack.latch = p::FaultCode::kNonFiniteCommand;
-  EXPECT_EQ(roundTrip(ack, 14, 29), ack);
+  ack.wheelRadius = 2.0f;
+  ack.countsPerRev = p::kMaxCountsPerRev;
+  EXPECT_EQ(roundTrip(ack, 14, 37), ack);
+  EXPECT_EQ(roundTrip(p::SetRig{0.0051f, 1}, 24, 8), (p::SetRig{0.0051f, 1}));
 
   EXPECT_EQ(roundTrip(p::Ack{200, 0x05}, 15, 2), (p::Ack{200, 0x05}));
   const p::Nack nack{17, 0x44, p::Error::kUnknownType, 0};
@@ -873,6 +883,32 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
   EXPECT_EQ(p::check(p::SetLimits{1.0f, std::nanf("")}, disco).code, p::Error::kNotFinite);
   EXPECT_TRUE(p::check(p::SetLimits{0.0f, 0.0f}, disco).ok());  // both off
+
+  // SET_RIG: 0.005 m < radius <= 2 m, 1 <= counts per revolution <= 2^20.
+  EXPECT_TRUE(p::check(p::SetRig{}, disco).ok());
+  EXPECT_TRUE(p::check(p::SetRig{2.0f, 1u << 20}, disco).ok());
+  for (const float r : {0.005f, 0.0f, -0.13f, 2.001f}) {
+    e = p::check(p::SetRig{r, 2000}, disco);
+    EXPECT_EQ(e.code, p::Error::kOutOfRange) << r;
+    EXPECT_EQ(e.field, p::Field::kWheelRadius) << r;
+    EXPECT_STREQ(p::fieldName(e.field), "wheelRadius");
+    EXPECT_EQ(e.min, 0.005f);
+    EXPECT_EQ(e.max, 2.0f);
+    EXPECT_EQ(e.value, r);
+  }
+  e = p::check(p::SetRig{std::nanf(""), 2000}, disco);
+  EXPECT_EQ(e.code, p::Error::kNotFinite);
+  EXPECT_EQ(e.field, p::Field::kWheelRadius);
+  EXPECT_EQ(p::check(p::SetRig{std::numeric_limits<float>::infinity(), 2000}, disco).code,
+            p::Error::kNotFinite);
+  e = p::check(p::SetRig{0.13f, 0}, disco);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_EQ(e.field, p::Field::kCountsPerRev);
+  EXPECT_STREQ(p::fieldName(e.field), "countsPerRev");
+  e = p::check(p::SetRig{0.13f, (1u << 20) + 1}, disco);
+  EXPECT_EQ(e.field, p::Field::kCountsPerRev);
+  EXPECT_EQ(e.min, 1.0f);
+  EXPECT_EQ(e.max, 1048576.0f);
 }
 
 // Every message's fields are described once; a refusal of any message names its field and
@@ -933,6 +969,9 @@ TEST(Check, EveryMessageNamesTheFieldItRefuses) {
   e = p::check(hello, p::kWireLimits);
   EXPECT_EQ(e.field, p::Field::kLimitNc);
   EXPECT_EQ(e.max, 10.0f);
+  hello.maxNc = 6;
+  hello.wheelRadius = 3.0f;  // a device reporting a geometry SET_RIG would refuse
+  EXPECT_EQ(p::check(hello, p::kWireLimits).field, p::Field::kWheelRadius);
 }
 
 TEST(Check, TheDecoderNamesTheFieldItRefused) {
@@ -960,6 +999,26 @@ TEST(Check, TheDecoderNamesTheFieldItRefused) {
   EXPECT_EQ(why.field, p::Field::kNx);
   EXPECT_STREQ(p::faultName(p::FaultCode::kPositionWindow), "position window");
   EXPECT_STREQ(p::errorName(p::Error::kLatched), "latched");
+}
+
+// Names and descriptions of faults come from one table: every code has both, and no two codes
+// share either (a new code without its texts does not build: messages.cpp's static_assert).
+TEST(Messages, EveryFaultCodeHasANameAndADescription) {
+  std::set<std::string> names, descriptions;
+  for (unsigned i = 0; i < static_cast<unsigned>(p::FaultCode::kCount); ++i) {
+    const auto code = static_cast<p::FaultCode>(i);
+    const std::string name = p::faultName(code), description = p::faultDescription(code);
+    EXPECT_FALSE(name.empty()) << i;
+    EXPECT_NE(name, "unknown") << i;
+    EXPECT_FALSE(description.empty()) << i;
+    EXPECT_NE(description, p::faultDescription(static_cast<p::FaultCode>(0xFF))) << i;
+    EXPECT_TRUE(names.insert(name).second) << "two codes named " << name;
+    EXPECT_TRUE(descriptions.insert(description).second) << "two codes described " << description;
+  }
+  EXPECT_STREQ(p::faultName(p::FaultCode::kCount), "unknown");
+  EXPECT_STREQ(p::faultDescription(p::FaultCode::kPositionWindow),
+               "the wheel left the position window");
+  EXPECT_STREQ(p::faultName(p::FaultCode::kEstop), "e-stop");
 }
 
 TEST(Messages, DispatchReportsUnknownTypesForNack) {
