@@ -304,6 +304,7 @@ class CurrentEstimator {
   Scalar resistance() const { return resistance_; }  // the winding's, as tracked [Ω]
   Scalar currentOffset() const { return offset_; }   // [A]
   bool stuck() const { return stuck_; }
+  int direction() const { return direction_; }  // +1 forward, -1 backward, 0 at rest
   bool isSetUp() const { return ready_; }
 
  private:
@@ -340,6 +341,56 @@ class CurrentEstimator {
   int restPeriods_ = 0;
   int direction_ = 0;
   bool ready_ = false;
+};
+
+// The calibration at rest before a run, period by period, as the device and the host harness run
+// it: the bridge off for offsetPeriods (the current sensor's offset), then the estimator's
+// calibrationDuty() for resistancePeriods (R at rest; the first period, the current's rise, is
+// not used; none when the hold band leaves no room for a drive), then one period off, so the
+// run's first reading is of a period at rest with the bridge off.
+//
+// Per control period: step(estimator, readings of the period that just ended, duty) gives the
+// duty for the period that begins (0: the bridge off), until finished(); the next period's
+// readings are then the run's first (correct()).
+template <typename Estimator>
+class RestCalibration {
+ public:
+  using Scalar = typename Estimator::InputVector::Scalar;
+
+  explicit RestCalibration(int offsetPeriods = 25, int resistancePeriods = 6)
+      : offsetPeriods_(offsetPeriods < 1 ? 1 : offsetPeriods),
+        resistancePeriods_(resistancePeriods < 0 ? 0 : resistancePeriods) {}
+
+  // Starts over (after the estimator's restart(), which clears its offset mean).
+  void begin(const Estimator& estimator) {
+    period_ = 0;
+    duty_ = estimator.calibrationDuty();
+    driven_ = duty_ != Scalar(0) && resistancePeriods_ >= 2 ? resistancePeriods_ : 0;
+  }
+
+  bool finished() const { return period_ >= periods(); }
+  int periods() const { return offsetPeriods_ + driven_ + 1; }
+
+  // The readings [A as read, V] of the period that just ended (not used at the first call) and
+  // the duty [%] for the period that begins.
+  Status step(Estimator& estimator, Scalar current, Scalar supply, Scalar& duty) {
+    duty = Scalar(0);
+    if (finished()) return Status::success();
+    const int p = period_++;
+    const int drivenFrom = offsetPeriods_;  // the first period at the calibration duty
+    if (p >= 1 && p <= offsetPeriods_) estimator.observeOffset(current);
+    if (p >= drivenFrom + 2 && p <= drivenFrom + driven_) {
+      if (const Status s = estimator.observeCalibration(current, supply, duty_); !s.ok()) return s;
+    }
+    if (p >= drivenFrom && p < drivenFrom + driven_) duty = duty_;
+    return Status::success();
+  }
+
+ private:
+  int offsetPeriods_, resistancePeriods_;
+  int driven_ = 0;
+  int period_ = 0;
+  Scalar duty_ = Scalar(0);
 };
 
 }  // namespace motorlab::estimate

@@ -40,6 +40,17 @@ struct FrictionModel {
   Scalar drive(Scalar u) const { return std::fabs(u) < deadBand ? Scalar(0) : u; }
   // The friction level of a direction of motion (+1 forward, -1 backward).
   Scalar level(int direction) const { return direction > 0 ? levelPositive : levelNegative; }
+  // Friction feed-forward: the duty that drives a planned input u with the friction of the
+  // direction of motion (+1, -1; 0 at rest) added, so the wheel sees u as the friction-free
+  // model does. At rest the direction is the planned drive's, unless the bridge would not apply
+  // it (inside the dead band): a near-zero u at the target, whose sign noise flips, never
+  // becomes a ±level drive that breaks the wheel away (chatter), and what the MPC does not
+  // push for gets no push. The caller clamps the result to the duty limits.
+  Scalar compensate(Scalar u, int direction) const {
+    int d = direction;
+    if (d == 0) d = std::fabs(u) < deadBand ? 0 : (u > Scalar(0) ? 1 : -1);
+    return d == 0 ? u : u + level(d);
+  }
 };
 
 template <typename Scalar>

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 
+#include "core/estimate/current.hpp"
 #include "core/estimate/friction.hpp"
 #include "core/estimate/kalman.hpp"
 #include "core/mpc/mpc.hpp"
@@ -100,6 +101,38 @@ SetEstimator frictionEstimatorFrom(const estimate::FrictionModel<S>& f) {
   m.deadBand = static_cast<float>(f.deadBand);
   m.frictionPositive = static_cast<float>(f.levelPositive);
   m.frictionNegative = static_cast<float>(f.levelNegative);
+  return m;
+}
+
+// The current estimator of a SET_ESTIMATOR(current): the armature's constants, the dead band
+// and, as the band friction holds at rest, the Coulomb levels; the filter's tuning is
+// CurrentEstimatorConfig's, with a Riccati tolerance that float reaches.
+template <typename S, int MaxNy>
+estimate::CurrentEstimatorConfig<S, MaxNy> currentConfigFrom(const SetEstimator& m) {
+  estimate::CurrentEstimatorConfig<S, MaxNy> c;
+  c.motor.resistance = static_cast<S>(m.resistance);
+  c.motor.inductance = static_cast<S>(m.inductance);
+  c.motor.backEmf = static_cast<S>(m.backEmf);
+  c.motor.deadBand = static_cast<S>(m.deadBand);
+  c.motor.holdDutyPositive = static_cast<S>(m.frictionPositive);
+  c.motor.holdDutyNegative = static_cast<S>(m.frictionNegative);
+  c.currentNoise = static_cast<S>(m.currentNoise);
+  c.tolerance = S(1e-6);
+  return c;
+}
+
+// The SET_ESTIMATOR(current) that runs identified motor constants (their hold band the friction
+// levels).
+template <typename S>
+SetEstimator currentEstimatorFrom(const estimate::MotorConstants<S>& motor) {
+  SetEstimator m;
+  m.kind = EstimatorKind::kCurrent;
+  m.resistance = static_cast<float>(motor.resistance);
+  m.inductance = static_cast<float>(motor.inductance);
+  m.backEmf = static_cast<float>(motor.backEmf);
+  m.deadBand = static_cast<float>(motor.deadBand);
+  m.frictionPositive = static_cast<float>(motor.holdDutyPositive);
+  m.frictionNegative = static_cast<float>(motor.holdDutyNegative);
   return m;
 }
 

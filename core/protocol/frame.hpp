@@ -14,8 +14,9 @@ namespace motorlab::protocol {
 // Bumped on any incompatible change of framing or of a message layout. 2: CLEAR_FAULT,
 // SET_LIMITS, LINK_COUNTERS; the latch in TELEMETRY and HELLO_ACK; the new fault codes.
 // 3: SET_ESTIMATOR's friction estimator and the bridge's sensor constants; TELEMETRY's current and
-// supply.
-inline constexpr std::uint16_t kProtocolVersion = 3;
+// supply. 4: SET_ESTIMATOR's current estimator (the armature's constants) and its flags (friction
+// feed-forward); TELEMETRY's calibrating flag.
+inline constexpr std::uint16_t kProtocolVersion = 4;
 
 inline constexpr std::size_t kHeaderSize = 2;  // type, seq
 inline constexpr std::size_t kCrcSize = 2;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <limits>
 #include <type_traits>
 
@@ -78,6 +79,29 @@ const char* faultName(FaultCode code) {
   return i < static_cast<unsigned>(FaultCode::kCount) ? kNames[i] : "unknown";
 }
 
+namespace {
+constexpr const char* kEstimatorNames[] = {"sensorless", "kalman", "friction", "current"};
+static_assert(sizeof(kEstimatorNames) / sizeof(kEstimatorNames[0]) ==
+                  static_cast<int>(EstimatorKind::kCount),
+              "every EstimatorKind needs a name");
+}  // namespace
+
+const char* estimatorName(EstimatorKind kind) {
+  const auto i = static_cast<unsigned>(kind);
+  return i < static_cast<unsigned>(EstimatorKind::kCount) ? kEstimatorNames[i] : "unknown";
+}
+
+bool parseEstimatorKind(const char* name, EstimatorKind& kind) {
+  if (name == nullptr) return false;
+  for (unsigned i = 0; i < static_cast<unsigned>(EstimatorKind::kCount); ++i) {
+    if (std::strcmp(name, kEstimatorNames[i]) == 0) {
+      kind = static_cast<EstimatorKind>(i);
+      return true;
+    }
+  }
+  return false;
+}
+
 const char* fieldName(Field f) {
   constexpr const char* kNames[] = {
       "none",
@@ -147,6 +171,10 @@ const char* fieldName(Field f) {
       "currentGain",
       "currentOffset",
       "supplyRatio",
+      "resistance",
+      "inductance",
+      "backEmf",
+      "currentNoise",
   };
   static_assert(sizeof(kNames) / sizeof(kNames[0]) == static_cast<int>(Field::kCount),
                 "every Field needs a name");
@@ -348,9 +376,13 @@ namespace {
 constexpr const char* kPositionNoiseRule = ">= 0, > 0 for kalman";
 constexpr const char* kFrictionNegativeRule = "-100 <= frictionNegative <= frictionPositive [%]";
 constexpr const char* kSupplyRatioRule = "0 < supplyRatio <= 1";
+constexpr const char* kResistanceRule = ">= 0, > 0 for current [ohm]";
+constexpr const char* kBackEmfRule = ">= 0, > 0 for current [V s/m]";
+constexpr const char* kCurrentNoiseRule = ">= 0, > 0 for current [A]";
+constexpr const char* kEstimatorFlagsRule = "friction feed-forward (friction or current only)";
 constexpr FieldSpec kSetEstimator[] = {
     MOTORLAB_FIELD(SetEstimator, kind, Field::kKind,
-                   known<EstimatorKind>("sensorless, kalman or friction")),
+                   known<EstimatorKind>("sensorless, kalman, friction or current")),
     MOTORLAB_FIELD(SetEstimator, processNoise, Field::kProcessNoise, nonNegative()),
     MOTORLAB_FIELD(SetEstimator, positionNoise, Field::kPositionNoise,
                    nonNegative(kPositionNoiseRule)),
@@ -364,6 +396,13 @@ constexpr FieldSpec kSetEstimator[] = {
                    positive("currentGain > 0 [V/A]")),
     MOTORLAB_FIELD(SetEstimator, currentOffset, Field::kCurrentOffset, finite()),
     MOTORLAB_FIELD(SetEstimator, supplyRatio, Field::kSupplyRatio, positive(kSupplyRatioRule)),
+    MOTORLAB_FIELD(SetEstimator, resistance, Field::kResistance, nonNegative(kResistanceRule)),
+    MOTORLAB_FIELD(SetEstimator, inductance, Field::kInductance, nonNegative(">= 0 [H]")),
+    MOTORLAB_FIELD(SetEstimator, backEmf, Field::kBackEmf, nonNegative(kBackEmfRule)),
+    MOTORLAB_FIELD(SetEstimator, currentNoise, Field::kCurrentNoise,
+                   nonNegative(kCurrentNoiseRule)),
+    MOTORLAB_FIELD(SetEstimator, flags, Field::kFlags,
+                   flagsIn(SetEstimator::kKnownFlags, kEstimatorFlagsRule)),
 };
 
 FieldError related(const SetEstimator& m, const DeviceLimits&) {
@@ -378,10 +417,23 @@ FieldError related(const SetEstimator& m, const DeviceLimits&) {
     return refuse(Error::kOutOfRange, Field::kSupplyRatio, kSupplyRatioRule, m.supplyRatio, 0.0f,
                   1.0f);
   }
+  if (m.kind == EstimatorKind::kCurrent) {
+    if (!(m.resistance > 0.0f))
+      return refuse(Error::kOutOfRange, Field::kResistance, kResistanceRule, m.resistance);
+    if (!(m.backEmf > 0.0f))
+      return refuse(Error::kOutOfRange, Field::kBackEmf, kBackEmfRule, m.backEmf);
+    if (!(m.currentNoise > 0.0f))
+      return refuse(Error::kOutOfRange, Field::kCurrentNoise, kCurrentNoiseRule, m.currentNoise);
+  }
+  const bool frictionKnown = m.kind == EstimatorKind::kFriction || m.kind == EstimatorKind::kCurrent;
+  if ((m.flags & SetEstimator::kFlagFrictionFeedForward) != 0 && !frictionKnown) {
+    return refuse(Error::kOutOfRange, Field::kFlags, kEstimatorFlagsRule,
+                  static_cast<float>(m.flags));
+  }
   return {};
 }
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 37)
+MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 54)
 
 // ---- START_EXCITATION --------------------------------------------------------------------------
 

@@ -77,7 +77,14 @@ enum class Board : std::uint8_t {
 };
 // kFriction: the identified model run on the duty minus the friction it implies, with stick
 // logic (estimate::FrictionEstimator); SET_MODEL then carries the friction-aware fit's linear part.
-enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kFriction, kCount };
+// kCurrent: back-EMF speed from the bridge's current and supply fused with the model in a Kalman
+// filter (estimate::CurrentEstimator); SET_MODEL carries the paper's linear model.
+enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kFriction, kCurrent, kCount };
+// The estimators' names ("sensorless", "kalman", "friction", "current"): the one table every
+// host part (CLI --estimator, files, reports) reads and parses, or "unknown".
+const char* estimatorName(EstimatorKind kind);
+// The kind of a name of estimatorName(); false (kind unchanged) for any other text.
+[[nodiscard]] bool parseEstimatorKind(const char* name, EstimatorKind& kind);
 enum class ExcitationKind : std::uint8_t {
   kRandomPwm = 0,
   kPrbs,
@@ -126,6 +133,9 @@ inline constexpr std::uint16_t kLatched = 1u << 7;         // stopped, TELEMETRY
 inline constexpr std::uint16_t kExcitationDone = 1u << 8;
 inline constexpr std::uint16_t kModelLoaded = 1u << 9;
 inline constexpr std::uint16_t kMpcLoaded = 1u << 10;
+// A closed-loop run of the `current` estimator starts by calibrating at rest (the current
+// sensor's offset with the bridge off, then R at a small duty): the run's sample 0 follows.
+inline constexpr std::uint16_t kCalibrating = 1u << 11;
 }  // namespace flags
 
 // ---- Host -> device ---------------------------------------------------------------------------
@@ -198,8 +208,12 @@ struct SetMpc {
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
 
-// payload: 37 bytes
+// payload: 54 bytes
 struct SetEstimator {
+  // The MPC's applied duty adds the identified Coulomb level in the direction of motion (friction
+  // and current only): u + frictionPositive moving forward, u + frictionNegative backward.
+  static constexpr std::uint8_t kFlagFrictionFeedForward = 1u << 0;
+  static constexpr std::uint8_t kKnownFlags = kFlagFrictionFeedForward;
   static constexpr MessageType kType = MessageType::kSetEstimator;
   EstimatorKind kind = EstimatorKind::kSensorless;  // u8 < kCount
   float processNoise = 1e-4f;   // f32 >= 0, Kalman Q (scaled identity); unused if sensorless
@@ -213,6 +227,13 @@ struct SetEstimator {
   float currentGain = 0.045f;  // f32 [V/A] > 0 at the current-sense pin
   float currentOffset = 1.5f;  // f32 [V] finite, the pin at zero current
   float supplyRatio = 0.1f;    // f32 in (0, 1], the supply divider's
+  // The armature (estimate::MotorConstants, identified with the encoder), used by kCurrent with
+  // the dead band and the Coulomb levels above (the band friction holds at rest):
+  float resistance = 0.0f;      // f32 [ohm] >= 0, > 0 for current: R as identified
+  float inductance = 0.0f;      // f32 [H] >= 0
+  float backEmf = 0.0f;         // f32 [V s/m] >= 0, > 0 for current: Ke at the wheel
+  float currentNoise = 0.02f;   // f32 [A] >= 0, > 0 for current: a period's mean current, std dev
+  std::uint8_t flags = 0;       // u8, only kKnownFlags; feed-forward only for friction, current
   friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
 };
 
@@ -503,6 +524,10 @@ enum class Field : std::uint8_t {
   kCurrentGain,
   kCurrentOffset,
   kSupplyRatio,
+  kResistance,
+  kInductance,
+  kBackEmf,
+  kCurrentNoise,
   kCount
 };
 // The field's name as its struct spells it ("Np", "rWeight"), or "unknown".

@@ -62,33 +62,31 @@ struct Encoder {
 };
 
 // The bridge off for `seconds`: the mean current read meanwhile is the sensor's offset [A].
-double restAndCalibrate(Rig& rig, const SenseScale& scale, double seconds,
-                        estimate::CurrentEstimator<float, kNx, kNu, kNy>* estimator) {
+double restAndCalibrate(Rig& rig, const SenseScale& scale, double seconds) {
   const auto n = static_cast<int>(std::lround(seconds / kTs));
   double sum = 0;
   for (int k = 0; k < n; ++k) {
     rig.step(0.0, kTs);
-    const double amps = scale.amps(rig.currentSenseCode());
-    sum += amps;
-    if (estimator != nullptr) estimator->observeOffset(static_cast<float>(amps));
+    sum += scale.amps(rig.currentSenseCode());
   }
   return n > 0 ? sum / n : 0.0;
 }
 
-// The current estimator's R at rest: its calibration duty for `periods`, the first one (the
-// current's rise) not used, then the bridge off for a period.
-Status calibrateResistance(Rig& rig, const SenseScale& scale, int periods,
-                           estimate::CurrentEstimator<float, kNx, kNu, kNy>& estimator) {
-  const float duty = estimator.calibrationDuty();
-  if (duty == 0.0f || periods < 2) return Status::success();
-  for (int k = 0; k < periods; ++k) {
+using CurrentFilter = estimate::CurrentEstimator<float, kNx, kNu, kNy>;
+
+// The current estimator's calibration at rest, period by period as the device runs it.
+Status calibrateAtRest(Rig& rig, const SenseScale& scale, const RunOptions& o,
+                       CurrentFilter& estimator) {
+  estimate::RestCalibration<CurrentFilter> calibration(
+      static_cast<int>(std::lround(o.restSeconds / kTs)), o.calibrationPeriods);
+  calibration.begin(estimator);
+  float amps = 0.0f, volts = 0.0f, duty = 0.0f;
+  while (!calibration.finished()) {
+    if (const Status s = calibration.step(estimator, amps, volts, duty); !s.ok()) return s;
     rig.step(static_cast<double>(duty), kTs);
-    if (k == 0) continue;
-    const auto amps = static_cast<float>(scale.amps(rig.currentSenseCode()));
-    const auto volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
-    if (const Status s = estimator.observeCalibration(amps, volts, duty); !s.ok()) return s;
+    amps = static_cast<float>(scale.amps(rig.currentSenseCode()));
+    volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
   }
-  rig.step(0.0, kTs);
   return Status::success();
 }
 
@@ -114,20 +112,6 @@ double SenseScale::currentRange() const {
 
 double SenseScale::volts(double code) const {
   return code * adcReference / static_cast<double>(1u << adcBits) / supplyRatio;
-}
-
-const char* estimatorName(Estimator e) {
-  switch (e) {
-    case Estimator::kSensorless:
-      return "sensorless";
-    case Estimator::kFriction:
-      return "friction";
-    case Estimator::kCurrent:
-      return "current";
-    case Estimator::kKalman:
-      return "kalman";
-  }
-  return "unknown";
 }
 
 std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_t seed) {
@@ -163,7 +147,7 @@ ident::Expected<Recording> recordExperiment(
   }
   if (!(restSeconds >= 0))
     return ident::makeError(ErrorCode::kInvalidArgument, "experiment: restSeconds must be >= 0");
-  const double offset = restAndCalibrate(rig, scale, restSeconds, nullptr);
+  const double offset = restAndCalibrate(rig, scale, restSeconds);
   Recording rec;
   ident::Dataset& d = rec.motion;
   d.ts = kTs;
@@ -260,51 +244,70 @@ struct DeviceLoop::Parts {
   estimate::SensorlessEstimator<float, kNx, kNu, kNy> sensorless;
   estimate::KalmanEstimator<float, kNx, kNu, kNy> kalman;
   estimate::FrictionEstimator<float, kNx, kNu, kNy> friction;
-  estimate::CurrentEstimator<float, kNx, kNu, kNy> current;
+  CurrentFilter current;
+  estimate::FrictionModel<float> feedForward;  // the levels compensated (with feedForward_)
 };
 
 DeviceLoop::DeviceLoop() : parts_(std::make_unique<Parts>()) {}
 DeviceLoop::~DeviceLoop() = default;
 
-ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator) {
+const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator) {
+  return estimator == Estimator::kFriction ? models.frictionLinear : models.linear;
+}
+
+protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estimator,
+                                        bool frictionFeedForward) {
+  protocol::SetEstimator m;  // the device's defaults: the Kalman's tuning
+  m.kind = estimator;
+  if (estimator == Estimator::kFriction) m = protocol::frictionEstimatorFrom(models.friction);
+  if (estimator == Estimator::kCurrent) {
+    estimate::MotorConstants<double> motor;
+    motor.resistance = models.motor.resistance;
+    motor.inductance = models.motor.inductance;
+    motor.backEmf = models.motor.back_emf;
+    motor.deadBand = models.motor.dead_band;
+    motor.holdDutyPositive = models.friction.levelPositive;
+    motor.holdDutyNegative = models.friction.levelNegative;
+    m = protocol::currentEstimatorFrom(motor);
+  }
+  if (frictionFeedForward) m.flags |= protocol::SetEstimator::kFlagFrictionFeedForward;
+  return m;
+}
+
+ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator,
+                                   bool frictionFeedForward) {
   configured_ = false;
   Parts& p = *parts_;
-  p.model = toDevice(estimator == Estimator::kFriction ? models.frictionLinear : models.linear);
+  p.model = toDevice(modelFor(models, estimator));
   // Table 1 with the device's SET_MPC defaults, built as the device builds it.
   Mpc::Config& c = p.config;
   c = protocol::mpcConfigFrom<Mpc::Config>(protocol::SetMpc{}, p.model.ny());
   if (const Status s = p.mpc.setup(p.model, c); !s.ok()) return fail(s, "mpc");
+  // The SET_ESTIMATOR the device would be sent, checked as the device checks it.
+  const protocol::SetEstimator m = estimatorMessage(models, estimator, frictionFeedForward);
+  if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok())
+    return ident::makeError(ErrorCode::kInvalidArgument,
+                            std::string("SET_ESTIMATOR: ") + protocol::fieldName(e.field) + ": " +
+                                e.rule);
+  Status s;
   switch (estimator) {
-    case Estimator::kSensorless:
-      if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "sensorless");
+    case Estimator::kKalman:
+      s = p.kalman.setup(p.model, protocol::kalmanConfigFrom<float, kNy>(m));
       break;
-    case Estimator::kKalman: {
-      // The device's SET_ESTIMATOR defaults.
-      const auto kc = protocol::kalmanConfigFrom<float, kNy>(protocol::SetEstimator{});
-      if (const Status s = p.kalman.setup(p.model, kc); !s.ok()) return fail(s, "kalman");
+    case Estimator::kFriction:
+      s = p.friction.setup(p.model, protocol::frictionModelFrom<float>(m));
       break;
-    }
-    case Estimator::kFriction: {
-      const protocol::SetEstimator m = protocol::frictionEstimatorFrom(models.friction);
-      if (const Status s = p.friction.setup(p.model, protocol::frictionModelFrom<float>(m));
-          !s.ok())
-        return fail(s, "friction");
+    case Estimator::kCurrent:
+      s = p.current.setup(p.model, protocol::currentConfigFrom<float, kNy>(m));
       break;
-    }
-    case Estimator::kCurrent: {
-      estimate::CurrentEstimatorConfig<float, kNy> cc;
-      cc.motor.resistance = static_cast<float>(models.motor.resistance);
-      cc.motor.inductance = static_cast<float>(models.motor.inductance);
-      cc.motor.backEmf = static_cast<float>(models.motor.back_emf);
-      cc.motor.deadBand = static_cast<float>(models.motor.dead_band);
-      cc.motor.holdDutyPositive = static_cast<float>(models.friction.levelPositive);
-      cc.motor.holdDutyNegative = static_cast<float>(models.friction.levelNegative);
-      cc.tolerance = 1e-6f;
-      if (const Status s = p.current.setup(p.model, cc); !s.ok()) return fail(s, "current");
+    default:
+      s = p.sensorless.setup(p.model);
       break;
-    }
   }
+  if (!s.ok()) return fail(s, estimatorName(estimator));
+  p.feedForward = protocol::frictionModelFrom<float>(m);
   estimator_ = estimator;
+  feedForward_ = frictionFeedForward;
   configured_ = true;
   return {};
 }
@@ -321,9 +324,6 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
   const Estimator e = estimator_;
   // The start of a run (firmware/app beginRun): the estimate from rest at x = 0.
   switch (e) {
-    case Estimator::kSensorless:
-      if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "run: sensorless");
-      break;
     case Estimator::kKalman:
       p.kalman.reset();
       break;
@@ -333,11 +333,15 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
     case Estimator::kCurrent:
       p.current.restart();
       break;
+    default:
+      if (const Status s = p.sensorless.setup(p.model); !s.ok()) return fail(s, "run: sensorless");
+      break;
   }
-  restAndCalibrate(rig, scale, o.restSeconds, e == Estimator::kCurrent ? &p.current : nullptr);
   if (e == Estimator::kCurrent) {
-    if (const Status s = calibrateResistance(rig, scale, o.calibrationPeriods, p.current); !s.ok())
+    if (const Status s = calibrateAtRest(rig, scale, o, p.current); !s.ok())
       return fail(s, "run: calibration");
+  } else {
+    restAndCalibrate(rig, scale, o.restSeconds);
   }
   Encoder encoder;
   encoder.begin(rig);
@@ -369,10 +373,6 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
     const Mpc::StateVector* dx = nullptr;
     const Mpc::OutputVector* y = nullptr;
     switch (e) {
-      case Estimator::kSensorless:
-        dx = &p.sensorless.delta();
-        y = &p.sensorless.output();
-        break;
       case Estimator::kKalman:
         dx = &p.kalman.delta();
         y = &p.kalman.output();
@@ -384,6 +384,10 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
       case Estimator::kCurrent:
         dx = &p.current.delta();
         y = &p.current.output();
+        break;
+      default:
+        dx = &p.sensorless.delta();
+        y = &p.sensorless.output();
         break;
     }
     if (!dx->allFinite() || !y->allFinite())
@@ -407,7 +411,12 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
     float u = result.u[0];
     if (!std::isfinite(u)) u = 0.0f;
     u = std::clamp(u, p.config.uMin[0], p.config.uMax[0]);
+    // The MPC's own input is its last (its Δu); the rig gets it with the friction compensated.
     p.mpc.setLastInput(Mpc::InputVector::Constant(1, u));
+    if (feedForward_) {
+      const int direction = e == Estimator::kFriction ? p.friction.direction() : p.current.direction();
+      u = std::clamp(p.feedForward.compensate(u, direction), p.config.uMin[0], p.config.uMax[0]);
+    }
 
     trace.t.push_back(static_cast<double>(k) * kTs);
     trace.reference.push_back(reference);
@@ -422,9 +431,6 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
 
     uv[0] = u;
     switch (e) {
-      case Estimator::kSensorless:
-        s = p.sensorless.propagate(uv);
-        break;
       case Estimator::kKalman:
         s = p.kalman.propagate(uv);
         break;
@@ -433,6 +439,9 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
         break;
       case Estimator::kCurrent:
         s = p.current.propagate(uv);
+        break;
+      default:
+        s = p.sensorless.propagate(uv);
         break;
     }
     if (!s.ok()) return fail(s, "run: propagate");

@@ -29,6 +29,7 @@
 #include "core/ident/motor.hpp"
 #include "core/model/state_space.hpp"
 #include "core/plant/plant.hpp"
+#include "core/protocol/messages.hpp"
 #include "core/signal/excitation.hpp"
 #include "core/signal/reference.hpp"
 
@@ -109,15 +110,26 @@ struct RigModels {
 ident::Expected<RigModels> identifyRig(const Recording& estimation,
                                        const RigIdentifyOptions& options = {});
 
-enum class Estimator { kSensorless, kFriction, kCurrent, kKalman };
-const char* estimatorName(Estimator e);
+// The estimators are the device's (SET_ESTIMATOR's kinds, named by protocol::estimatorName).
+using Estimator = protocol::EstimatorKind;
+using protocol::estimatorName;
+
+// What the device is sent to run an estimator on identified models: the SET_MODEL's model (the
+// friction-aware fit's linear part for `friction`, else the paper's linear model) and the
+// SET_ESTIMATOR (the device's defaults for the Kalman's tuning; the friction levels for
+// `friction`; R, L, Ke, the dead band and the friction levels as the hold band for `current`;
+// the friction feed-forward flag if asked).
+const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator);
+protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estimator,
+                                        bool frictionFeedForward = false);
 
 struct RunOptions {
   signal::ReferenceSpec<float> reference;  // as the device evaluates it (float)
   bool preview = false;                    // the MPC sees r(k+1..k+Np)
   double duration = 15.0;                  // [s]
   // At rest before the run: the bridge off (the current sensor's offset), then, for `current`,
-  // calibrationPeriods at its calibration duty (R at rest).
+  // calibrationPeriods at its calibration duty (R at rest) and a period off
+  // (estimate::RestCalibration, as the device runs it).
   double restSeconds = 0.5;
   int calibrationPeriods = 6;
 };
@@ -138,7 +150,10 @@ struct RunTrace {
 // run from rest with positions relative to its start. The MPC is Table 1's (Np 30, Nc 4,
 // R 0.1, output weights 1/0) with the device's SET_MPC defaults (protocol::mpcConfigFrom).
 // `sensorless`, `kalman` (encoder-corrected, the device's SET_ESTIMATOR defaults) and `current` run
-// on the paper's linear model, `friction` on the friction-aware fit's linear part.
+// on the paper's linear model, `friction` on the friction-aware fit's linear part; each from the
+// SET_ESTIMATOR the device would be sent (protocol::frictionEstimatorFrom, currentEstimatorFrom).
+// With frictionFeedForward (friction and current only, SET_ESTIMATOR's flag) the applied duty adds
+// the identified Coulomb level in the direction of motion (FrictionModel::compensate).
 class DeviceLoop {
  public:
   DeviceLoop();
@@ -146,7 +161,8 @@ class DeviceLoop {
   DeviceLoop(const DeviceLoop&) = delete;
   DeviceLoop& operator=(const DeviceLoop&) = delete;
 
-  ident::Error configure(const RigModels& models, Estimator estimator);
+  ident::Error configure(const RigModels& models, Estimator estimator,
+                         bool frictionFeedForward = false);
   ident::Expected<RunTrace> run(Rig& rig, const RunOptions& options, const SenseScale& scale);
   Estimator estimator() const { return estimator_; }
 
@@ -154,6 +170,7 @@ class DeviceLoop {
   struct Parts;
   std::unique_ptr<Parts> parts_;
   Estimator estimator_ = Estimator::kSensorless;
+  bool feedForward_ = false;
   bool configured_ = false;
 };
 

@@ -268,8 +268,10 @@ Device::Answer Device::apply(const protocol::SetModel& m) {
     if (const Status s = configureMpc(model, mpcMessage_); !s.ok()) return rejected(s);
   }
   if (const Status s = configureEstimator(model, estimatorMessage_); !s.ok()) {
-    // Put the MPC back on the model that still runs; it was accepted before, so it succeeds.
+    // Put the MPC and the estimator back on the model that still runs; they were accepted
+    // before, so they succeed.
     if (mpcLoaded_) configureMpc(model_, mpcMessage_).ok();
+    if (modelLoaded_) configureEstimator(model_, estimatorMessage_).ok();
     return rejected(s);
   }
   model_ = model;
@@ -284,17 +286,10 @@ Status Device::configureMpc(const Model& model, const protocol::SetMpc& m) {
 }
 
 Status Device::configureEstimator(const Model& model, const protocol::SetEstimator& m) {
-  if (m.kind == protocol::EstimatorKind::kKalman) {
-    // The slow part: the Riccati iteration. Only here, when the command arrives.
+  // The slow part (a Riccati solve for kalman and current): only here, when the command arrives.
+  if (m.kind == protocol::EstimatorKind::kKalman || m.kind == protocol::EstimatorKind::kCurrent)
     ++counters_.kalmanDesigns;
-    if (const Status s = kalman_.setup(model, protocol::kalmanConfigFrom<float, 2>(m)); !s.ok()) {
-      return s;
-    }
-  } else if (m.kind == protocol::EstimatorKind::kFriction) {
-    if (const Status s = friction_.setup(model, protocol::frictionModelFrom<float>(m)); !s.ok()) {
-      return s;
-    }
-  }
+  if (const Status s = chosen_.configure(model, m); !s.ok()) return s;
   // The sensorless estimator is always kept ready: it is the paper's method and the fallback.
   return sensorless_.setup(model);
 }
@@ -319,8 +314,10 @@ Device::Answer Device::apply(const protocol::SetEstimator& m) {
     return {e.code, fieldDetail(e)};
   }
   if (!modelLoaded_) return {Error::kWrongMode};
-  // A failed Kalman setup changes nothing: the old choice stays in force.
+  // A failed setup changes nothing: the old choice is configured again (it was accepted on this
+  // model, so it succeeds) and stays in force.
   if (const Status s = configureEstimator(model_, m); !s.ok()) {
+    configureEstimator(model_, estimatorMessage_).ok();
     return {Error::kRejected, static_cast<std::uint8_t>(s.code)};
   }
   estimatorMessage_ = m;
@@ -417,26 +414,33 @@ Device::Answer Device::apply(const protocol::SetLimits& m) {
 
 void Device::beginRun(Mode mode) {
   mode_ = mode;
-  runStart_ = sampleIndex_;
-  countsAtStart_ = board_.encoderCounts();
-  lastCounts_ = countsAtStart_;
-  measuredPosition_ = 0.0f;
-  measuredSpeed_ = 0.0f;
   runFlags_ = 0;
   excitationLimit_ = 0.0f;
   if (modelLoaded_) {
     // The motor is at rest at the start of a run: the estimate starts from rest at x = 0. The
     // Kalman gain is kept: its Riccati iteration ran when SET_ESTIMATOR or SET_MODEL arrived.
     sensorless_.setup(model_).ok();
-    kalman_.reset();
-    friction_.reset();
+    chosen_.restart();
   }
+  // `current` first measures at rest what drifts (the sensor's offset, the winding's R).
+  calibrating_ = mode == Mode::kClosedLoop && modelLoaded_ &&
+                 chosen_.kind() == protocol::EstimatorKind::kCurrent;
+  if (calibrating_) calibration_.begin(chosen_.current());
+  startRunClock(sampleIndex_);  // the next step's
+  board_.setBridgeEnabled(!calibrating_);  // the offset is read with the bridge off
+  board_.setLed(hal::Led::kActive, true);
+}
+
+void Device::startRunClock(std::uint32_t firstSample) {
+  runStart_ = firstSample;
+  countsAtStart_ = board_.encoderCounts();
+  lastCounts_ = countsAtStart_;
+  measuredPosition_ = 0.0f;
+  measuredSpeed_ = 0.0f;
   if (mpcLoaded_) {
     mpc_.reset();
     mpc_.setLastInput(Mpc::InputVector::Constant(1, duty_));
   }
-  board_.setBridgeEnabled(true);
-  board_.setLed(hal::Led::kActive, true);
 }
 
 void Device::stopMotor() {
@@ -487,32 +491,37 @@ float Device::referenceAt(std::uint32_t k) {
 }
 
 const Device::Mpc::OutputVector& Device::estimate() const {
-  switch (estimatorMessage_.kind) {
-    case protocol::EstimatorKind::kKalman:
-      return kalman_.output();
-    case protocol::EstimatorKind::kFriction:
-      return friction_.output();
-    default:
-      return sensorless_.output();
-  }
+  return chosen_.kind() == protocol::EstimatorKind::kSensorless ? sensorless_.output()
+                                                                 : chosen_.output();
 }
 
 const Device::Mpc::StateVector& Device::estimateDelta() const {
-  switch (estimatorMessage_.kind) {
-    case protocol::EstimatorKind::kKalman:
-      return kalman_.delta();
-    case protocol::EstimatorKind::kFriction:
-      return friction_.delta();
-    default:
-      return sensorless_.delta();
+  return chosen_.kind() == protocol::EstimatorKind::kSensorless ? sensorless_.delta()
+                                                                 : chosen_.delta();
+}
+
+void Device::runCalibration(float& u) {
+  if (!std::isfinite(current_) || !std::isfinite(supply_)) {
+    fault(FaultCode::kEstimateNotFinite, 0.0f);  // the board gives no current to estimate from
+    return;
   }
+  if (const Status s = calibration_.step(chosen_.current(), current_, supply_, u); !s.ok()) {
+    fault(FaultCode::kEstimateNotFinite, static_cast<float>(s.code));
+    return;
+  }
+  board_.setBridgeEnabled(u != 0.0f);
 }
 
 void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags) {
-  if (estimatorMessage_.kind == protocol::EstimatorKind::kKalman) {
+  if (chosen_.kind() == protocol::EstimatorKind::kKalman) {
     Mpc::OutputVector meas(1);
     meas[0] = measuredPosition_;
-    kalman_.correct(meas).ok();
+    chosen_.kalman().correct(meas).ok();
+  } else if (chosen_.kind() == protocol::EstimatorKind::kCurrent) {
+    if (!chosen_.current().correct(current_, supply_).ok()) {
+      fault(FaultCode::kEstimateNotFinite, 0.0f);  // no current or supply reading
+      return;
+    }
   }
   const Mpc::StateVector& dx = estimateDelta();
   const Mpc::OutputVector& y = estimate();
@@ -547,6 +556,13 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
     return;
   }
   u = result.u[0];
+  if (!std::isfinite(u)) return;  // the caller faults
+  // The MPC's own input is its last one (its Δu); the motor gets it with friction compensated.
+  u = u > mpcMessage_.uMax ? mpcMessage_.uMax : (u < mpcMessage_.uMin ? mpcMessage_.uMin : u);
+  mpc_.setLastInput(Mpc::InputVector::Constant(1, u));
+  if ((estimatorMessage_.flags & protocol::SetEstimator::kFlagFrictionFeedForward) != 0) {
+    u = protocol::frictionModelFrom<float>(estimatorMessage_).compensate(u, chosen_.direction());
+  }
   iterations = static_cast<std::uint16_t>(result.iterations);
   if (result.status == mpc::SolveStatus::kIterationCap) flags |= protocol::flags::kQpIterationCap;
   if (result.activeConstraints > 0) flags |= protocol::flags::kConstraintActive;
@@ -638,8 +654,13 @@ void Device::controlStep(std::uint32_t periods) {
       }
       break;
     case Mode::kClosedLoop:
-      reference = referenceAt(runSample());
-      runClosedLoop(u, iterations, flags);
+      if (calibrating_) {
+        flags |= protocol::flags::kCalibrating;
+        runCalibration(u);
+      } else {
+        reference = referenceAt(runSample());
+        runClosedLoop(u, iterations, flags);
+      }
       break;
     default:
       break;
@@ -662,7 +683,6 @@ void Device::controlStep(std::uint32_t periods) {
   if (!driving()) u = 0.0f;
   duty_ = u;
   board_.setDuty(u);
-  if (mode_ == Mode::kClosedLoop) mpc_.setLastInput(Mpc::InputVector::Constant(1, u));
 
   // The estimate for this sample, reported before this step's input moves it on.
   float estimatedPosition = 0.0f, estimatedSpeed = 0.0f;
@@ -670,11 +690,21 @@ void Device::controlStep(std::uint32_t periods) {
     const Mpc::OutputVector& y = estimate();
     estimatedPosition = y[0];
     estimatedSpeed = y.size() > 1 ? y[1] : 0.0f;
-    // The estimate follows the input actually applied (the paper's sensorless estimator).
-    const Mpc::InputVector uv = Mpc::InputVector::Constant(1, u);
-    sensorless_.propagate(uv).ok();
-    if (estimatorMessage_.kind == protocol::EstimatorKind::kKalman) kalman_.propagate(uv).ok();
-    if (estimatorMessage_.kind == protocol::EstimatorKind::kFriction) friction_.propagate(uv).ok();
+    // The estimate follows the input actually applied (the paper's sensorless estimator); a
+    // calibration's duties hold the wheel at rest and move no estimate.
+    if (!calibrating_) {
+      const Mpc::InputVector uv = Mpc::InputVector::Constant(1, u);
+      sensorless_.propagate(uv).ok();
+      chosen_.propagate(uv).ok();
+    }
+  }
+  if (calibrating_ && (!driving() || calibration_.finished())) {
+    // The calibration is over (or the run stopped): the run's sample 0 is the next step's.
+    calibrating_ = false;
+    if (driving()) {
+      startRunClock(sampleIndex_ + periods);
+      board_.setBridgeEnabled(true);
+    }
   }
 
   // The step must end before the next period begins (the watchdog is kicked when it has).

@@ -1,8 +1,13 @@
 // The device logic: one implementation for the STM32 firmware, the QEMU image and the simulated
 // device (DESIGN.md "One device logic, three boards"). It speaks core/protocol over the board's
 // serial link, runs the modes (idle, open-loop duty, excitation, closed loop) and the 50 Hz
-// control step (the sensorless, friction or Kalman estimator + MPC from core), streams telemetry
-// and keeps the motor safe.
+// control step (the sensorless, Kalman, friction or current estimator + MPC from core), streams
+// telemetry and keeps the motor safe.
+//
+// A closed-loop run with the `current` estimator begins at rest with its calibration
+// (estimate::RestCalibration: the current sensor's offset with the bridge off, then R at a small
+// duty), flagged kCalibrating in TELEMETRY; the run's sample 0, its reference's t = 0 and its
+// encoder zero come after it.
 //
 // Call pattern, from the board's main loop (never from an interrupt):
 //   device.poll();                              as often as possible: bytes in, commands applied
@@ -35,8 +40,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/estimate/friction.hpp"
-#include "core/estimate/kalman.hpp"
+#include "core/estimate/current.hpp"
 #include "core/estimate/sensorless.hpp"
 #include "core/mpc/mpc.hpp"
 #include "core/protocol/core_config.hpp"
@@ -44,6 +48,7 @@
 #include "core/protocol/stream_decoder.hpp"
 #include "core/signal/excitation.hpp"
 #include "core/signal/reference.hpp"
+#include "firmware/app/chosen_estimator.hpp"
 #include "firmware/hal/board.hpp"
 
 namespace motorlab::firmware {
@@ -85,7 +90,8 @@ struct DeviceCounters {
   std::uint32_t missedPeriods = 0;  // ticks that passed without a control step
   std::uint32_t linkLossStops = 0;
   std::uint32_t underruns = 0;      // streamed reference samples that had not arrived
-  std::uint32_t kalmanDesigns = 0;  // Riccati iterations run (one per accepted Kalman setup)
+  // Riccati solves run (one per Kalman or current estimator setup tried), all in poll().
+  std::uint32_t kalmanDesigns = 0;
 };
 
 class Device {
@@ -109,6 +115,7 @@ class Device {
   bool hasModel() const { return modelLoaded_; }
   bool hasMpc() const { return mpcLoaded_; }
   const Mpc& controller() const { return mpc_; }
+  const ChosenEstimator& estimator() const { return chosen_; }  // kSensorless: the paper's
   const protocol::SetLimits& limits() const { return limits_; }
 
   // The link's silence that stops the motor: kLinkTimeoutUs of the device's own time. A host
@@ -150,11 +157,16 @@ class Device {
   void stopMotor();
   void estop();
   void fault(protocol::FaultCode code, float value);
-  std::uint32_t runSample() const { return sampleIndex_ - runStart_; }  // of the next step
+  // Of the next step; 0 while the run calibrates.
+  std::uint32_t runSample() const { return calibrating_ ? 0u : sampleIndex_ - runStart_; }
+  // Sample 0 of a run is the step with sampleIndex_ firstSample: the encoder's zero is taken
+  // now and the MPC starts from rest.
+  void startRunClock(std::uint32_t firstSample);
   float referenceAt(std::uint32_t index);
   const Mpc::OutputVector& estimate() const;
   const Mpc::StateVector& estimateDelta() const;  // the chosen estimator's x(k) - x(k-1)
   void runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& flags);
+  void runCalibration(float& u);
   void checkLimits(std::uint16_t& flags);
   void sendTelemetry(protocol::Telemetry& t);  // fills the fields the device state knows
   void sendHelloAck();
@@ -209,9 +221,10 @@ class Device {
   bool preview_ = false;
   protocol::SetEstimator estimatorMessage_{};
   Mpc mpc_;
-  estimate::SensorlessEstimator<float, 6, 1, 2> sensorless_;
-  estimate::KalmanEstimator<float, 6, 1, 2> kalman_;
-  estimate::FrictionEstimator<float, 6, 1, 2> friction_;
+  estimate::SensorlessEstimator<float, 6, 1, 2> sensorless_;  // always ready: the fallback
+  ChosenEstimator chosen_;  // SET_ESTIMATOR's kalman, friction or current
+  estimate::RestCalibration<ChosenEstimator::Current> calibration_;
+  bool calibrating_ = false;  // a closed-loop run of `current` calibrates at rest first
 
   signal::Excitation<float> excitation_;
   signal::ReferenceSpec<float> reference_{};

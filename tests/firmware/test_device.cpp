@@ -1,6 +1,7 @@
 // The device logic on the host board, in virtual time: modes, excitation, closed loop, safety.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -215,6 +216,95 @@ TEST_F(DeviceTest, FrictionEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
   // Not while driving: the estimator changes only between runs.
   EXPECT_FALSE(host.command(proto::SetEstimator{}));
   EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);
+}
+
+// SET_ESTIMATOR(current): its fields checked by protocol::check (the field named in the NACK, the
+// running choice kept), a setup the model cannot take refused with the choice before still in
+// force; then a closed-loop run calibrates at rest (flagged, the bridge off for the sensor's
+// offset, then a small duty for R), and on a rig whose winding runs 20 % hot and whose current
+// sensor is 50 mA off, the calibration finds both and a 0.2 m step lands within issue 14's
+// mismatch bound, 0.03 m.
+TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
+  motorlab::plant::PlantParams<double> hot;  // DESIGN.md's rig, R 0.6 -> 0.72 ohm, +50 mA
+  hot.R *= 1.2;
+  hot.currentSenseOffset += 0.05 * hot.currentSenseGain;
+  ASSERT_TRUE(sim->configurePlant(hot).ok());
+  loadController();
+  proto::SetEstimator friction;
+  friction.kind = proto::EstimatorKind::kFriction;
+  friction.deadBand = 2.0f;
+  friction.frictionPositive = 100.0f * 0.6f * (0.5f / 0.504f) / 24.0f;  // 2.48 % (see above)
+  friction.frictionNegative = -friction.frictionPositive;
+  ASSERT_TRUE(host.command(friction));
+  proto::SetEstimator current = friction;
+  current.kind = proto::EstimatorKind::kCurrent;  // R, L and Ke not given
+  EXPECT_FALSE(host.commandUnchecked(current));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kOutOfRange);
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kResistance));
+  current.resistance = 0.6f;  // as identified (cold)
+  current.inductance = 1.5e-3f;
+  current.backEmf = -3.877f;
+  EXPECT_FALSE(host.commandUnchecked(current));
+  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kBackEmf));
+  EXPECT_EQ(sim->device().estimator().kind(), proto::EstimatorKind::kFriction);
+  current.backEmf = 0.504f / 0.13f;  // [V per m/s at the wheel]
+  ASSERT_TRUE(host.command(current));
+  EXPECT_EQ(sim->device().estimator().kind(), proto::EstimatorKind::kCurrent);
+  // A model without the speed output: the current estimator cannot run on it. Refused, and the
+  // model and the estimator in force stay.
+  motorlab::model::StateSpaceXd positionOnly = motorlab::test::rigLinearModel();
+  positionOnly.C.conservativeResize(1, Eigen::NoChange);
+  positionOnly.D.conservativeResize(1, Eigen::NoChange);
+  EXPECT_FALSE(host.command(motorlab::test::toSetModel(positionOnly)));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kRejected);
+  EXPECT_EQ(sim->device().estimator().kind(), proto::EstimatorKind::kCurrent);
+
+  host.telemetry.clear();
+  startStep(0.2f);
+  // The calibration: 25 periods with the bridge off, 6 at the calibration duty, 1 off.
+  EXPECT_FALSE(sim->board().bridgeEnabled());
+  host.run(40);
+  std::size_t calibrating = 0;
+  float calibrationDuty = 0.0f;
+  for (const proto::Telemetry& t : host.telemetry) {
+    if ((t.statusFlags & proto::flags::kCalibrating) == 0) continue;
+    ++calibrating;
+    EXPECT_EQ(t.mode, proto::Mode::kClosedLoop);
+    EXPECT_EQ(t.reference, 0.0f);
+    calibrationDuty = std::max(calibrationDuty, t.u);
+  }
+  EXPECT_EQ(calibrating, 32u);
+  // Halfway between the dead band and the hold band's edge: the wheel stays put.
+  EXPECT_NEAR(calibrationDuty, 2.0f + 0.5f * (friction.frictionPositive - 2.0f), 1e-4f);
+  const auto& estimator = sim->device().estimator().current();
+  EXPECT_NEAR(estimator.currentOffset(), 0.05f, 0.01f) << "A";
+  EXPECT_NEAR(estimator.resistance(), 0.72f, 0.05f * 0.72f) << "ohm";
+  host.run(750);  // 15 s, the replication's step
+  const proto::Telemetry& t = host.telemetry.back();
+  EXPECT_EQ(t.mode, proto::Mode::kClosedLoop);
+  EXPECT_EQ(t.statusFlags & proto::flags::kCalibrating, 0);
+  EXPECT_NEAR(t.measuredPosition, 0.2f, 0.03f);
+  EXPECT_NEAR(t.estimatedPosition, t.measuredPosition, 0.03f);
+}
+
+// A board without current sensing cannot run `current`: the run stops at its first period.
+TEST_F(DeviceTest, CurrentEstimatorWithoutReadingsStopsTheMotor) {
+  loadController();
+  proto::SetEstimator current;
+  current.kind = proto::EstimatorKind::kCurrent;
+  current.resistance = 0.6f;
+  current.backEmf = 0.504f / 0.13f;
+  current.deadBand = 2.0f;
+  current.frictionPositive = 2.48f;
+  current.frictionNegative = -2.48f;
+  ASSERT_TRUE(host.command(current));
+  sim->board().setSenseAvailable(false);
+  startStep(0.2f);
+  host.run(3);
+  ASSERT_FALSE(host.faults.empty());
+  EXPECT_EQ(host.faults.back().code, proto::FaultCode::kEstimateNotFinite);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  EXPECT_FALSE(sim->board().bridgeEnabled());
 }
 
 // TELEMETRY carries the bridge's current and supply, read through the board's ADC path and

@@ -64,6 +64,7 @@ std::size_t HostBoard::hostRead(std::uint8_t* data, std::size_t capacity) {
 }
 
 bool HostBoard::readSense(hal::SenseReading& reading) {
+  if (!senseAvailable_) return false;
   reading.currentVolts = static_cast<float>(plant_.codeVolts(plant_.currentSenseCode()));
   reading.supplyVolts = static_cast<float>(plant_.codeVolts(plant_.supplySenseCode()));
   return true;

@@ -60,6 +60,8 @@ class HostBoard final : public hal::Board {
   // long (the clock and the motor run on meanwhile). A step longer than the period must end
   // in FAULT(overrun).
   void stallNextStep(std::uint64_t dtUs) { stallUs_ = dtUs; }
+  // Test hook: a board whose current and supply sensing is missing or failed (readSense false).
+  void setSenseAvailable(bool on) { senseAvailable_ = on; }
 
   plant::Plant<double>& plant() { return plant_; }
   float duty() const { return duty_; }
@@ -80,6 +82,7 @@ class HostBoard final : public hal::Board {
   std::atomic<std::uint64_t> nowUs_{0};
   std::uint64_t ticksTaken_ = 0;
   std::uint64_t stallUs_ = 0;
+  bool senseAvailable_ = true;
   float duty_ = 0.0f;
   bool bridge_ = false;
   bool leds_[static_cast<int>(hal::Led::kCount)]{};

@@ -9,6 +9,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "core/protocol/core_config.hpp"
 #include "core/protocol/frame.hpp"
 #include "core/protocol/messages.hpp"
 #include "core/protocol/stream_decoder.hpp"
@@ -322,6 +323,17 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   friction.supplyRatio = 1.0f / 11.0f;
   expectGolden(friction, golden::kSetEstimatorSeq, golden::kSetEstimatorWire);
 
+  motorlab::estimate::MotorConstants<float> motor;  // DESIGN.md's rig, its hold band a little asymmetric
+  motor.resistance = 0.6f;
+  motor.inductance = 1.5e-3f;
+  motor.backEmf = 3.877f;
+  motor.deadBand = 2.0f;
+  motor.holdDutyPositive = 2.48f;
+  motor.holdDutyNegative = -2.5f;
+  p::SetEstimator current = p::currentEstimatorFrom(motor);
+  current.flags = p::SetEstimator::kFlagFrictionFeedForward;
+  expectGolden(current, golden::kSetEstimatorCurrentSeq, golden::kSetEstimatorCurrentWire);
+
   p::SetpointChunk chunk;
   chunk.startIndex = 1000;
   chunk.count = 3;
@@ -500,7 +512,11 @@ TEST(Messages, EveryTypeRoundTrips) {
   EXPECT_EQ(roundTrip(mpc, 7, 53), mpc);
 
   const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
-  EXPECT_EQ(roundTrip(est, 8, 37), est);
+  EXPECT_EQ(roundTrip(est, 8, 54), est);
+  const p::SetEstimator current{p::EstimatorKind::kCurrent, 1e-3f, 2e-6f, 0.05f, 2.0f, 2.5f,
+                                -2.4f, 0.045f, 1.5f, 0.1f, 0.6f, 1.5e-3f, 3.877f, 0.02f,
+                                p::SetEstimator::kFlagFrictionFeedForward};
+  EXPECT_EQ(roundTrip(current, 8, 54), current);
 
   const p::StartExcitation ex = chirpExcitation();
   EXPECT_EQ(roundTrip(ex, 9, 43), ex);
@@ -852,8 +868,47 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(e.max, 2.5f);
   EXPECT_STREQ(p::fieldName(e.field), "frictionNegative");
   est.frictionNegative = -2.4f;
-  est.kind = static_cast<p::EstimatorKind>(3);  // beyond friction
+  est.kind = static_cast<p::EstimatorKind>(4);  // beyond current
   EXPECT_EQ(p::check(est, disco).field, p::Field::kKind);
+  // current: R > 0 and Ke > 0 as identified, L >= 0, the sensor's noise > 0; the hold band is
+  // friction's levels.
+  est.kind = p::EstimatorKind::kCurrent;
+  e = p::check(est, disco);  // R, L, Ke not given
+  EXPECT_EQ(e.field, p::Field::kResistance);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  EXPECT_STREQ(p::fieldName(e.field), "resistance");
+  est.resistance = 0.6f;
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kBackEmf);
+  est.backEmf = 3.877f;
+  EXPECT_TRUE(p::check(est, disco).ok());
+  est.inductance = -1e-3f;
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kInductance);
+  EXPECT_STREQ(p::fieldName(e.field), "inductance");
+  est.inductance = std::nanf("");
+  EXPECT_EQ(p::check(est, disco).code, p::Error::kNotFinite);
+  est.inductance = 1.5e-3f;
+  est.currentNoise = 0.0f;
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kCurrentNoise);
+  est.currentNoise = 0.02f;
+  est.resistance = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kResistance);
+  EXPECT_EQ(p::check(est, disco).code, p::Error::kNotFinite);
+  est.resistance = 0.6f;
+  // Friction feed-forward: friction and current only (the others know no friction); no other bit.
+  est.flags = p::SetEstimator::kFlagFrictionFeedForward;
+  EXPECT_TRUE(p::check(est, disco).ok());
+  est.kind = p::EstimatorKind::kFriction;
+  EXPECT_TRUE(p::check(est, disco).ok());
+  est.kind = p::EstimatorKind::kKalman;
+  est.positionNoise = 1e-6f;
+  e = p::check(est, disco);
+  EXPECT_EQ(e.field, p::Field::kFlags);
+  EXPECT_EQ(e.code, p::Error::kOutOfRange);
+  est.kind = p::EstimatorKind::kFriction;
+  est.flags = 0x02;
+  EXPECT_EQ(p::check(est, disco).field, p::Field::kFlags);
+  est.flags = 0;
   est.kind = p::EstimatorKind::kSensorless;
   est.currentGain = 0.0f;  // the sensors' constants, whatever the estimator (TELEMETRY's current)
   e = p::check(est, disco);
@@ -1221,4 +1276,22 @@ TEST(StreamDecoder, DecodingAllocatesNothing) {
   gCountAllocations = false;
   EXPECT_EQ(decoded, 400);
   EXPECT_EQ(gAllocations, 0);
+}
+
+// The estimators' one name table: every kind has its name and parses back; nothing else parses.
+TEST(Protocol, EstimatorNamesAreOneTableThatParsesBack) {
+  const char* names[] = {"sensorless", "kalman", "friction", "current"};
+  for (unsigned i = 0; i < static_cast<unsigned>(p::EstimatorKind::kCount); ++i) {
+    const auto kind = static_cast<p::EstimatorKind>(i);
+    EXPECT_STREQ(p::estimatorName(kind), names[i]);
+    p::EstimatorKind parsed = p::EstimatorKind::kCount;
+    ASSERT_TRUE(p::parseEstimatorKind(names[i], parsed)) << names[i];
+    EXPECT_EQ(parsed, kind);
+  }
+  EXPECT_STREQ(p::estimatorName(p::EstimatorKind::kCount), "unknown");
+  p::EstimatorKind kind = p::EstimatorKind::kKalman;
+  EXPECT_FALSE(p::parseEstimatorKind("Current", kind));  // exact, as the CLI documents it
+  EXPECT_FALSE(p::parseEstimatorKind("", kind));
+  EXPECT_FALSE(p::parseEstimatorKind(nullptr, kind));
+  EXPECT_EQ(kind, p::EstimatorKind::kKalman);
 }

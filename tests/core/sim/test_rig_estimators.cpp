@@ -77,32 +77,31 @@ namespace {
 RunTrace deviceRun(const IdentifiedRig& r, const plant::PlantParams<double>& params,
                    const protocol::SetReference& reference, bool preview, double seconds,
                    std::vector<protocol::Telemetry>* telemetry = nullptr,
-                   Estimator e = Estimator::kSensorless) {
+                   Estimator e = Estimator::kSensorless, bool frictionFeedForward = false) {
   firmware::SimulatedDevice sim;
   EXPECT_TRUE(sim.configurePlant(params).ok());
   app::HostBoardClient host{sim};
   protocol::SetMpc mpc;  // Table 1, the device's defaults
   if (preview) mpc.flags = protocol::SetMpc::kFlagReferencePreview;
-  protocol::SetEstimator estimator;  // the device's defaults: the harness's kalman
-  estimator.kind = protocol::EstimatorKind::kSensorless;
-  if (e == Estimator::kKalman) estimator.kind = protocol::EstimatorKind::kKalman;
-  if (e == Estimator::kFriction) estimator = protocol::frictionEstimatorFrom(r.models.friction);
   protocol::SetMode closed;
   closed.mode = protocol::Mode::kClosedLoop;
-  EXPECT_TRUE(host.command(protocol::setModelFrom(
-      e == Estimator::kFriction ? r.models.frictionLinear : r.models.linear)));
+  EXPECT_TRUE(host.command(protocol::setModelFrom(modelFor(r.models, e))));
   EXPECT_TRUE(host.command(mpc));
-  EXPECT_TRUE(host.command(estimator));
+  EXPECT_TRUE(host.command(estimatorMessage(r.models, e, frictionFeedForward)));
   EXPECT_TRUE(host.command(reference));
+  // The rig from rest as the harness's fresh one is, so the current sensor's noise is the same
+  // sequence in both (the calibration at rest reads it).
+  EXPECT_TRUE(sim.configurePlant(params).ok());
   host.telemetry.clear();
   EXPECT_TRUE(host.command(closed));
   const auto periods = static_cast<std::size_t>(std::lround(seconds / kTs));
-  host.run(static_cast<int>(periods) + 2);
+  host.run(static_cast<int>(periods) + 40);
   EXPECT_EQ(host.protocolErrors, 0);
   RunTrace trace;
   std::vector<protocol::Telemetry> run;
   for (const protocol::Telemetry& t : host.telemetry) {
     if (t.mode != protocol::Mode::kClosedLoop || run.size() == periods) continue;
+    if ((t.statusFlags & protocol::flags::kCalibrating) != 0) continue;
     run.push_back(t);
     trace.t.push_back(static_cast<double>(trace.t.size()) * kTs);
     trace.reference.push_back(t.reference);
@@ -187,8 +186,30 @@ TEST(RigSensorless, DevicesEstimateIsTheModelOpenLoopOnTheAppliedDuty) {
   EXPECT_GT(std::fabs(samples.back().estimatedPosition - samples.back().measuredPosition), 0.01);
 }
 
-// The device's `friction` and `kalman` (SET_ESTIMATOR) are the harness's: the same figures on the
-// same models, so the Must show below holds for the device.
+// The device's `friction`, `kalman` and `current` (SET_ESTIMATOR) are the harness's: the same
+// figures on the same models, so the Must show below holds for the device. `current` also under
+// the mismatch (R 20 % hot, 50 mA sensor offset: the device's calibration at rest is the
+// harness's).
+TEST(RigDevice, CurrentRunsAsInTheHarness) {
+  const IdentifiedRig& r = rig("default");
+  for (const plant::PlantParams<double>& params : {r.params, mismatched(r.params)}) {
+    const char* which = &params == &r.params ? "default" : "mismatch";
+    for (double metres : {0.2, 2.0}) {
+      const double harness = stepError(r, params, Estimator::kCurrent, metres);
+      const double device = stepFinalError(
+          deviceRun(r, params, stepOf(metres), false, 15.0, nullptr, Estimator::kCurrent), metres);
+      EXPECT_NEAR(harness, device, kSameRun) << which << ", " << metres << " m step";
+    }
+    const RunTrace harness = sine(r, params, Estimator::kCurrent, 30.0);
+    const RunTrace device =
+        deviceRun(r, params, sineReference(), true, 30.0, nullptr, Estimator::kCurrent);
+    EXPECT_NEAR(trackingRms(harness, 10.0), trackingRms(device, 10.0), kSameRun)
+        << which << ", sine tracking RMS";
+    EXPECT_NEAR(estimateRms(harness), estimateRms(device), kSameRun)
+        << which << ", sine estimate RMS";
+  }
+}
+
 TEST(RigDevice, FrictionAndKalmanRunAsInTheHarness) {
   const IdentifiedRig& r = rig("default");
   for (Estimator e : {Estimator::kFriction, Estimator::kKalman}) {
