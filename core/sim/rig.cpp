@@ -84,8 +84,8 @@ Status calibrateAtRest(Rig& rig, const SenseScale& scale, const RunOptions& o,
   while (!calibration.finished()) {
     if (const Status s = calibration.step(estimator, amps, volts, duty); !s.ok()) return s;
     rig.step(static_cast<double>(duty), kTs);
-    amps = static_cast<float>(scale.amps(rig.currentSenseCode()));
-    volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
+    amps = scale.deviceAmps(rig.currentSenseCode());
+    volts = scale.deviceVolts(rig.supplySenseCode());
   }
   return Status::success();
 }
@@ -108,6 +108,16 @@ double SenseScale::amps(double code) const {
 
 double SenseScale::currentRange() const {
   return std::min(currentOffset, adcReference - currentOffset) / currentGain;
+}
+
+float SenseScale::deviceAmps(double code) const {
+  const auto pin = static_cast<float>(code * adcReference / static_cast<double>(1u << adcBits));
+  return (pin - static_cast<float>(currentOffset)) / static_cast<float>(currentGain);
+}
+
+float SenseScale::deviceVolts(double code) const {
+  const auto pin = static_cast<float>(code * adcReference / static_cast<double>(1u << adcBits));
+  return pin / static_cast<float>(supplyRatio);
 }
 
 double SenseScale::volts(double code) const {
@@ -361,13 +371,13 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
   Mpc::InputVector uv(1);
   for (std::size_t k = 0; k < steps; ++k) {
     encoder.read(rig);
-    const double amps = scale.amps(rig.currentSenseCode());
+    const float amps = scale.deviceAmps(rig.currentSenseCode());
     if (e == Estimator::kKalman) {
       meas[0] = encoder.position;
       if (const Status s = p.kalman.correct(meas); !s.ok()) return fail(s, "run: kalman");
     } else if (e == Estimator::kCurrent) {
-      const auto volts = static_cast<float>(scale.volts(rig.supplySenseCode()));
-      if (const Status s = p.current.correct(static_cast<float>(amps), volts); !s.ok())
+      const float volts = scale.deviceVolts(rig.supplySenseCode());
+      if (const Status s = p.current.correct(amps, volts); !s.ok())
         return fail(s, "run: current");
     }
     const Mpc::StateVector* dx = nullptr;

@@ -1,17 +1,27 @@
-// The QP's cost per Hildreth iteration on the Cortex-M4 code, at the device's largest problem,
-// measured in QEMU: what SET_MPC.maxIterations may be capped at (core/protocol/core_config.hpp
-// kDeviceMaxIterations, BENCHMARKS.md "Firmware").
+// The control step's cost on the Cortex-M4 code, measured in QEMU (BENCHMARKS.md "Firmware"):
+// the QP's cost per Hildreth iteration at the device's largest problem, what SET_MPC.maxIterations
+// may be capped at (core/protocol/core_config.hpp kDeviceMaxIterations), and the worst control
+// step with each estimator.
 //
 //   qemu_qp_cost IMAGE [CAP...]        (default caps: 5 20 40)
+//   qemu_qp_cost --estimators IMAGE
 //
-// For each cap, boots IMAGE under qemu-system-arm -M netduinoplus2 -icount shift=0 (the virtual
-// clock advances 1 ns per guest instruction, so the firmware's solveTimeUs x 1000 is the control
-// step's instruction count to +-1000; shift=7, 128 ns, would stretch these steps past the 20 ms
-// period and the device would stop on its overrun guard), loads a 6-state model (the rig's 3 states
-// and 3 more) and the largest MPC the device takes (Np 50, Nc 6, duty, rate and output bounds at 4
-// horizon steps: 40 constraint rows) whose output bounds cannot be met, so Hildreth runs to the cap
-// at every step, and runs a 2 m step for 2 s. Prints the worst step per cap and the line through
-// them: instructions = base + perIteration x iterations.
+// Every run boots IMAGE under qemu-system-arm -M netduinoplus2 -icount shift=0 (the virtual clock
+// advances 1 ns per guest instruction, so the firmware's solveTimeUs x 1000 is the control step's
+// instruction count to +-1000; shift=7, 128 ns, would stretch the capped steps past the 20 ms
+// period and the device would stop on its overrun guard).
+//
+// Caps: a 6-state model (the rig's 3 states and 3 more) and the largest MPC the device takes
+// (Np 50, Nc 6, duty, rate and output bounds at 4 horizon steps: 40 constraint rows) whose output
+// bounds cannot be met, so Hildreth runs to the cap at every step, on a 2 m step for 2 s. Prints
+// the worst step per cap and the line through them: instructions = base + perIteration x
+// iterations.
+//
+// Estimators: sensorless, kalman, friction and current (DESIGN.md's rig: dead band 2 %, Coulomb
+// levels ±2.48 %, R 0.6 ohm, L 1.5 mH, Ke 3.877 V s/m), each on the rig's 3-state model and on
+// the 6-state one, with the Table 1 MPC (Np 30, Nc 4, R 0.1) under u in ±20 %, du in ±2 %/sample
+// (so the QP works), a 2 m step for 8 s (current: after its calibration at rest). Prints each
+// run's mean and worst step in instructions and in µs at 168 MHz and 1 CPI.
 #include <QCoreApplication>
 #include <QElapsedTimer>
 #include <QProcess>
@@ -56,6 +66,75 @@ proto::SetModel sixStateModel() {
   return proto::setModelFrom(d);
 }
 
+// A booted image behind a SerialLink, its telemetry collected.
+class QemuRun {
+ public:
+  ~QemuRun() {
+    link_.close();
+    qemu_.terminate();
+    qemu_.waitForFinished(3000);
+  }
+
+  bool boot(const QString& image) {
+    qemu_.setProcessChannelMode(QProcess::MergedChannels);
+    qemu_.start(QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")),
+                {"-M", "netduinoplus2", "-nographic", "-monitor", "none", "-kernel", image,
+                 "-serial", "null", "-serial", "pty", "-icount", "shift=0"});
+    if (!qemu_.waitForStarted(5000)) return false;
+    QString output, pty;
+    const QRegularExpression redirected(
+        QStringLiteral("char device redirected to (/dev/pts/\\d+)"));
+    waitFor(
+        [&] {
+          output += QString::fromLocal8Bit(qemu_.readAll());
+          if (const auto m = redirected.match(output); m.hasMatch()) pty = m.captured(1);
+          return !pty.isEmpty();
+        },
+        10000);
+    if (pty.isEmpty()) return false;
+    link_.setPortName(pty);
+    link_.setAutoReconnect(false);
+    QObject::connect(&link_, &motorlab::app::DeviceLink::telemetryReceived,
+                     [this](const proto::Telemetry& t) { samples.push_back(t); });
+    QObject::connect(&link_, &motorlab::app::DeviceLink::faultReceived,
+                     [](const proto::Fault& f) {
+                       std::fprintf(stderr, "qemu_qp_cost: FAULT %s\n", proto::faultName(f.code));
+                     });
+    QObject::connect(&link_, &motorlab::app::DeviceLink::nackReceived, [](const proto::Nack& n) {
+      std::fprintf(stderr, "qemu_qp_cost: the device refused %s: %s\n",
+                   proto::messageTypeName(n.type), qPrintable(motorlab::app::nackReason(n)));
+    });
+    return link_.open() &&
+           waitFor([&] { return link_.hasDeviceInfo() || !samples.empty(); }, 8000);
+  }
+
+  template <typename M>
+  bool send(const M& m) {
+    if (link_.send(m) >= 0) return true;
+    std::fprintf(stderr, "qemu_qp_cost: %s\n", qPrintable(link_.errorString()));
+    return false;
+  }
+
+  // Waits for n closed-loop samples past the calibration (or the timeout).
+  void runClosedLoop(long n, int timeoutMs) {
+    waitFor([&] { return closedLoop().size() >= static_cast<std::size_t>(n); }, timeoutMs);
+  }
+  std::vector<proto::Telemetry> closedLoop() const {
+    std::vector<proto::Telemetry> out;
+    for (const auto& t : samples) {
+      if (t.mode == proto::Mode::kClosedLoop && (t.statusFlags & proto::flags::kCalibrating) == 0)
+        out.push_back(t);
+    }
+    return out;
+  }
+
+  std::vector<proto::Telemetry> samples;
+
+ private:
+  QProcess qemu_;
+  motorlab::app::SerialLink link_;
+};
+
 struct Measured {
   int cap = 0;
   int steps = 0;       // steps at the cap
@@ -63,38 +142,8 @@ struct Measured {
 };
 
 bool measure(const QString& image, int cap, Measured& out) {
-  QProcess qemu;
-  qemu.setProcessChannelMode(QProcess::MergedChannels);
-  qemu.start(QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")),
-             {"-M", "netduinoplus2", "-nographic", "-monitor", "none", "-kernel", image, "-serial",
-              "null", "-serial", "pty", "-icount", "shift=0"});
-  if (!qemu.waitForStarted(5000)) return false;
-  QString output, pty;
-  const QRegularExpression redirected(QStringLiteral("char device redirected to (/dev/pts/\\d+)"));
-  waitFor(
-      [&] {
-        output += QString::fromLocal8Bit(qemu.readAll());
-        if (const auto m = redirected.match(output); m.hasMatch()) pty = m.captured(1);
-        return !pty.isEmpty();
-      },
-      10000);
-  if (pty.isEmpty()) return false;
-  motorlab::app::SerialLink link;
-  link.setPortName(pty);
-  link.setAutoReconnect(false);
-  std::vector<proto::Telemetry> samples;
-  QObject::connect(&link, &motorlab::app::DeviceLink::telemetryReceived,
-                   [&](const proto::Telemetry& t) { samples.push_back(t); });
-  QObject::connect(&link, &motorlab::app::DeviceLink::faultReceived, [&](const proto::Fault& f) {
-    std::fprintf(stderr, "qemu_qp_cost: FAULT %s\n", proto::faultName(f.code));
-  });
-  QObject::connect(&link, &motorlab::app::DeviceLink::nackReceived, [&](const proto::Nack& n) {
-    std::fprintf(stderr, "qemu_qp_cost: the device refused %s: %s\n",
-                 proto::messageTypeName(n.type), qPrintable(motorlab::app::nackReason(n)));
-  });
-  if (!link.open() || !waitFor([&] { return link.hasDeviceInfo() || !samples.empty(); }, 8000)) {
-    return false;
-  }
+  QemuRun run;
+  if (!run.boot(image)) return false;
   proto::SetMpc mpc;
   mpc.np = 50;
   mpc.nc = 6;
@@ -107,29 +156,91 @@ bool measure(const QString& image, int cap, Measured& out) {
   mpc.yMax = {2.05f, 0.01f};
   mpc.maxIterations = static_cast<std::uint16_t>(cap);
   mpc.tolerance = 1e-30f;
-  if (link.send(sixStateModel()) < 0 || link.send(mpc) < 0 ||
-      link.send(proto::SetReference{}) < 0 ||
-      link.send(proto::SetMode{proto::Mode::kClosedLoop, 0.0f}) < 0) {
-    std::fprintf(stderr, "qemu_qp_cost: %s\n", qPrintable(link.errorString()));
+  if (!run.send(sixStateModel()) || !run.send(mpc) || !run.send(proto::SetReference{}) ||
+      !run.send(proto::SetMode{proto::Mode::kClosedLoop, 0.0f})) {
     return false;
   }
-  waitFor(
-      [&] {
-        return std::count_if(samples.begin(), samples.end(), [](const auto& t) {
-                 return t.mode == proto::Mode::kClosedLoop;
-               }) >= 100;
-      },
-      60000);
+  run.runClosedLoop(100, 60000);
   out.cap = cap;
-  for (const auto& t : samples) {
-    if (t.mode != proto::Mode::kClosedLoop || t.qpIterations != cap) continue;
+  for (const auto& t : run.closedLoop()) {
+    if (t.qpIterations != cap) continue;
     ++out.steps;
     out.worstUs = std::max(out.worstUs, static_cast<double>(t.solveTimeUs));
   }
-  link.close();
-  qemu.terminate();
-  qemu.waitForFinished(3000);
   return out.steps > 0;
+}
+
+// The SET_ESTIMATOR of each kind for DESIGN.md's rig.
+proto::SetEstimator rigEstimator(proto::EstimatorKind kind) {
+  proto::SetEstimator m;
+  m.kind = kind;
+  m.deadBand = 2.0f;
+  m.frictionPositive = 100.0f * 0.6f * (0.5f / 0.504f) / 24.0f;  // tauC / Kt at rest: 2.48 %
+  m.frictionNegative = -m.frictionPositive;
+  m.resistance = 0.6f;
+  m.inductance = 1.5e-3f;
+  m.backEmf = 0.504f / 0.13f;
+  return m;
+}
+
+struct StepCost {
+  int steps = 0;
+  double meanUs = 0, worstUs = 0;
+  int maxIterations = 0;
+};
+
+bool measureEstimator(const QString& image, const proto::SetModel& model,
+                      proto::EstimatorKind kind, StepCost& out) {
+  QemuRun run;
+  if (!run.boot(image)) return false;
+  proto::SetMpc mpc;  // Table 1, the QP at work
+  mpc.uMin = -20.0f;
+  mpc.uMax = 20.0f;
+  mpc.duMin = -2.0f;
+  mpc.duMax = 2.0f;
+  if (!run.send(model) || !run.send(mpc) || !run.send(rigEstimator(kind)) ||
+      !run.send(proto::SetReference{}) ||
+      !run.send(proto::SetMode{proto::Mode::kClosedLoop, 0.0f})) {
+    return false;
+  }
+  run.runClosedLoop(400, 120000);
+  const std::vector<proto::Telemetry> steps = run.closedLoop();
+  for (const auto& t : steps) {
+    out.meanUs += t.solveTimeUs;
+    out.worstUs = std::max(out.worstUs, static_cast<double>(t.solveTimeUs));
+    out.maxIterations = std::max(out.maxIterations, static_cast<int>(t.qpIterations));
+  }
+  out.steps = static_cast<int>(steps.size());
+  if (out.steps > 0) out.meanUs /= out.steps;
+  return out.steps >= 400;
+}
+
+int estimators(const QString& image) {
+  const struct {
+    const char* name;
+    proto::SetModel model;
+  } models[] = {{"rig (nx 3)", motorlab::test::toSetModel(motorlab::test::rigLinearModel())},
+                {"6 states", sixStateModel()}};
+  std::printf("| estimator | model | steps | QP sweeps max | instructions mean / worst | "
+              "µs at 168 MHz, 1 CPI, worst |\n| --- | --- | --- | --- | --- | --- |\n");
+  int failures = 0;
+  for (const auto& m : models) {
+    for (unsigned k = 0; k < static_cast<unsigned>(proto::EstimatorKind::kCount); ++k) {
+      const auto kind = static_cast<proto::EstimatorKind>(k);
+      StepCost c;
+      if (!measureEstimator(image, m.model, kind, c)) {
+        std::fprintf(stderr, "qemu_qp_cost: %s on %s: only %d closed-loop steps\n",
+                     proto::estimatorName(kind), m.name, c.steps);
+        ++failures;
+        continue;
+      }
+      std::printf("| %s | %s | %d | %d | %.0f / %.0f | %.1f |\n", proto::estimatorName(kind),
+                  m.name, c.steps, c.maxIterations, c.meanUs * 1000.0, c.worstUs * 1000.0,
+                  c.worstUs * 1000.0 / 168.0);
+      std::fflush(stdout);
+    }
+  }
+  return failures == 0 ? 0 : 1;
 }
 
 }  // namespace
@@ -137,10 +248,11 @@ bool measure(const QString& image, int cap, Measured& out) {
 int main(int argc, char** argv) {
   QCoreApplication app(argc, argv);
   const QStringList args = app.arguments();
-  if (args.size() < 2) {
-    std::fprintf(stderr, "usage: qemu_qp_cost IMAGE [CAP...]\n");
+  if (args.size() < 2 || (args[1] == QStringLiteral("--estimators") && args.size() != 3)) {
+    std::fprintf(stderr, "usage: qemu_qp_cost IMAGE [CAP...] | qemu_qp_cost --estimators IMAGE\n");
     return 64;
   }
+  if (args[1] == QStringLiteral("--estimators")) return estimators(args[2]);
   std::vector<int> caps;
   for (int i = 2; i < args.size(); ++i) caps.push_back(args[i].toInt());
   if (caps.empty()) caps = {5, 20, 40};

@@ -62,10 +62,12 @@ inline plant::PlantParams<double> mismatched(const plant::PlantParams<double>& p
 
 // One run from rest on a fresh rig with the given parameters, the loop configured afresh (so an
 // adapted R never carries over from another run).
+// With feedForward, the friction feed-forward on (friction and current only).
 inline RunTrace run(const IdentifiedRig& rig, const plant::PlantParams<double>& params,
-                    Estimator estimator, const RunOptions& options) {
+                    Estimator estimator, const RunOptions& options, bool feedForward = false) {
   DeviceLoop loop;
-  if (ident::Error e = loop.configure(rig.models, estimator); e.code != ErrorCode::kOk) {
+  if (ident::Error e = loop.configure(rig.models, estimator, feedForward);
+      e.code != ErrorCode::kOk) {
     throw std::runtime_error(e.message);
   }
   Rig plant;
@@ -77,23 +79,23 @@ inline RunTrace run(const IdentifiedRig& rig, const plant::PlantParams<double>& 
 
 // A step of `metres`, 15 s (the replication's): its final error, encoder − target [m].
 inline double stepError(const IdentifiedRig& rig, const plant::PlantParams<double>& params,
-                        Estimator estimator, double metres) {
+                        Estimator estimator, double metres, bool feedForward = false) {
   RunOptions o;
   o.reference.amplitude = static_cast<float>(metres);
   o.duration = 15.0;
-  return stepFinalError(run(rig, params, estimator, o), metres);
+  return stepFinalError(run(rig, params, estimator, o, feedForward), metres);
 }
 
 // The 2 m, 10 s sine with preview over `seconds` (the replication's is 30 s).
 inline RunTrace sine(const IdentifiedRig& rig, const plant::PlantParams<double>& params,
-                     Estimator estimator, double seconds) {
+                     Estimator estimator, double seconds, bool feedForward = false) {
   RunOptions o;
   o.reference.kind = signal::ReferenceKind::kSine;
   o.reference.amplitude = 2.0f;
   o.reference.period = 10.0f;
   o.preview = true;
   o.duration = seconds;
-  return run(rig, params, estimator, o);
+  return run(rig, params, estimator, o, feedForward);
 }
 
 inline constexpr double kStepSizes[] = {0.2, 0.5, 1.0, 2.0, 5.0};

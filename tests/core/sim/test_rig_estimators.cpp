@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <string>
 
 #include "app/sim/host_board_client.hpp"
 #include "core/protocol/core_config.hpp"
@@ -32,23 +33,26 @@ const IdentifiedRig& rig(const char* preset) {
 
 // Every step size's final error within `bound` [m].
 void expectSteps(const IdentifiedRig& r, const plant::PlantParams<double>& params, Estimator e,
-                 double bound) {
+                 double bound, bool feedForward = false) {
   for (double metres : kStepSizes) {
-    const double error = stepError(r, params, e, metres);
+    const double error = stepError(r, params, e, metres, feedForward);
     EXPECT_LE(std::fabs(error), bound)
-        << estimatorName(e) << ", " << metres << " m step: " << error;
+        << estimatorName(e) << (feedForward ? " + feed-forward" : "") << ", " << metres
+        << " m step: " << error;
   }
 }
 
 // The 2 m sine with preview (30 s): estimate RMS within `estimateBound`, tracking RMS within
 // `againstKalman` of kalman's on the same rig.
 void expectSine(const IdentifiedRig& r, const plant::PlantParams<double>& params, Estimator e,
-                double estimateBound, double againstKalman) {
-  const RunTrace trace = sine(r, params, e, 30.0);
+                double estimateBound, double againstKalman, bool feedForward = false) {
+  const RunTrace trace = sine(r, params, e, 30.0, feedForward);
   const double kalman = trackingRms(sine(r, params, Estimator::kKalman, 30.0), 10.0);
-  EXPECT_LE(estimateRms(trace), estimateBound) << estimatorName(e);
+  EXPECT_LE(estimateRms(trace), estimateBound)
+      << estimatorName(e) << (feedForward ? " + feed-forward" : "");
   EXPECT_LE(trackingRms(trace, 10.0), kalman + againstKalman)
-      << estimatorName(e) << " against kalman's " << kalman;
+      << estimatorName(e) << (feedForward ? " + feed-forward" : "") << " against kalman's "
+      << kalman;
 }
 
 void expectDrift(const IdentifiedRig& r, const plant::PlantParams<double>& params, Estimator e,
@@ -226,6 +230,58 @@ TEST(RigDevice, FrictionAndKalmanRunAsInTheHarness) {
     EXPECT_NEAR(estimateRms(harness), estimateRms(device), kSameRun)
         << estimatorName(e) << ", sine estimate RMS";
   }
+}
+
+// Friction feed-forward (SET_ESTIMATOR's flag) on the device is the harness's: same figures.
+TEST(RigDevice, FrictionFeedForwardRunsAsInTheHarness) {
+  const IdentifiedRig& r = rig("default");
+  for (Estimator e : {Estimator::kFriction, Estimator::kCurrent}) {
+    for (double metres : {0.2, 2.0}) {
+      const double harness = stepError(r, r.params, e, metres, true);
+      const double device = stepFinalError(
+          deviceRun(r, r.params, stepOf(metres), false, 15.0, nullptr, e, true), metres);
+      EXPECT_NEAR(harness, device, kSameRun) << estimatorName(e) << ", " << metres << " m step";
+    }
+    const RunTrace harness = sine(r, r.params, e, 30.0, true);
+    const RunTrace device = deviceRun(r, r.params, sineReference(), true, 30.0, nullptr, e, true);
+    EXPECT_NEAR(trackingRms(harness, 10.0), trackingRms(device, 10.0), kSameRun)
+        << estimatorName(e) << ", sine tracking RMS";
+    EXPECT_NEAR(estimateRms(harness), estimateRms(device), kSameRun)
+        << estimatorName(e) << ", sine estimate RMS";
+  }
+}
+
+// What friction feed-forward does on the default rig, against the same estimator without it:
+// the bounds still hold with it on (friction: steps <= 0.02 m, sine estimate RMS <= 0.03
+// m, tracking within 0.02 m of kalman's; current: 0.01, 0.01, 0.005), and the figures of both are
+// recorded (BENCHMARKS.md).
+TEST(RigFeedForward, DefaultRig) {
+  const IdentifiedRig& r = rig("default");
+  const double kalman = trackingRms(sine(r, r.params, Estimator::kKalman, 30.0), 10.0);
+  RecordProperty("kalman_sine_preview_rms_m", std::to_string(kalman));
+  for (Estimator e : {Estimator::kFriction, Estimator::kCurrent}) {
+    for (bool on : {false, true}) {
+      const std::string key = std::string(estimatorName(e)) + (on ? "_ff" : "");
+      std::string line = key + ": steps";
+      for (double metres : kStepSizes) {
+        const double error = stepError(r, r.params, e, metres, on);
+        char text[32];
+        std::snprintf(text, sizeof text, " %+.4f", error);
+        line += text;
+        RecordProperty(key + "_step_" + std::to_string(metres), std::to_string(error));
+      }
+      const RunTrace trace = sine(r, r.params, e, 30.0, on);
+      char text[96];
+      std::snprintf(text, sizeof text, "; sine tracking %.4f, estimate %.4f m RMS",
+                    trackingRms(trace, 10.0), estimateRms(trace));
+      std::printf("%s%s (kalman %.4f)\n", line.c_str(), text, kalman);
+      RecordProperty(key + "_sine_preview_rms_m", std::to_string(trackingRms(trace, 10.0)));
+    }
+  }
+  expectSteps(r, r.params, Estimator::kFriction, 0.02, true);
+  expectSine(r, r.params, Estimator::kFriction, 0.03, 0.02, true);
+  expectSteps(r, r.params, Estimator::kCurrent, 0.01, true);
+  expectSine(r, r.params, Estimator::kCurrent, 0.01, 0.005, true);
 }
 
 // 1. friction: every step <= 0.02 m; sine estimate RMS <= 0.03 m, tracking within 0.02 m of
