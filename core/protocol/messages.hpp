@@ -211,7 +211,9 @@ struct SetMpc {
 // payload: 54 bytes
 struct SetEstimator {
   // The MPC's applied duty adds the identified Coulomb level in the direction of motion (friction
-  // and current only): u + frictionPositive moving forward, u + frictionNegative backward.
+  // and current only): u + frictionPositive moving forward, u + frictionNegative backward. The
+  // MPC then plans for a friction-free plant: SET_MODEL carries the friction-aware fit's linear
+  // part (a linear fit of the raw duty has the friction folded into its gain).
   static constexpr std::uint8_t kFlagFrictionFeedForward = 1u << 0;
   static constexpr std::uint8_t kKnownFlags = kFlagFrictionFeedForward;
   static constexpr MessageType kType = MessageType::kSetEstimator;

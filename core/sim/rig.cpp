@@ -261,8 +261,11 @@ struct DeviceLoop::Parts {
 DeviceLoop::DeviceLoop() : parts_(std::make_unique<Parts>()) {}
 DeviceLoop::~DeviceLoop() = default;
 
-const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator) {
-  return estimator == Estimator::kFriction ? models.frictionLinear : models.linear;
+const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator,
+                                    bool frictionFeedForward) {
+  const bool frictionFree = estimator == Estimator::kFriction ||
+                            (estimator == Estimator::kCurrent && frictionFeedForward);
+  return frictionFree ? models.frictionLinear : models.linear;
 }
 
 protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estimator,
@@ -288,7 +291,7 @@ ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator,
                                    bool frictionFeedForward) {
   configured_ = false;
   Parts& p = *parts_;
-  p.model = toDevice(modelFor(models, estimator));
+  p.model = toDevice(modelFor(models, estimator, frictionFeedForward));
   // Table 1 with the device's SET_MPC defaults, built as the device builds it.
   Mpc::Config& c = p.config;
   c = protocol::mpcConfigFrom<Mpc::Config>(protocol::SetMpc{}, p.model.ny());

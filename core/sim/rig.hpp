@@ -120,11 +120,14 @@ using Estimator = protocol::EstimatorKind;
 using protocol::estimatorName;
 
 // What the device is sent to run an estimator on identified models: the SET_MODEL's model (the
-// friction-aware fit's linear part for `friction`, else the paper's linear model) and the
+// friction-aware fit's linear part for `friction`, and for `current` with friction feed-forward:
+// the MPC then plans on the friction-free plant the compensation makes; else the paper's linear
+// model, whose fit folds the friction into its gain, so compensating on it overdrives) and the
 // SET_ESTIMATOR (the device's defaults for the Kalman's tuning; the friction levels for
 // `friction`; R, L, Ke, the dead band and the friction levels as the hold band for `current`;
 // the friction feed-forward flag if asked).
-const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator);
+const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator,
+                                    bool frictionFeedForward = false);
 protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estimator,
                                         bool frictionFeedForward = false);
 
@@ -154,9 +157,8 @@ struct RunTrace {
 // the device does when SET_MODEL, SET_MPC and SET_ESTIMATOR arrive) and run many times, each
 // run from rest with positions relative to its start. The MPC is Table 1's (Np 30, Nc 4,
 // R 0.1, output weights 1/0) with the device's SET_MPC defaults (protocol::mpcConfigFrom).
-// `sensorless`, `kalman` (encoder-corrected, the device's SET_ESTIMATOR defaults) and `current` run
-// on the paper's linear model, `friction` on the friction-aware fit's linear part; each from the
-// SET_ESTIMATOR the device would be sent (protocol::frictionEstimatorFrom, currentEstimatorFrom).
+// Each estimator runs on modelFor()'s model and from the SET_ESTIMATOR the device would be sent
+// (estimatorMessage(): kalman encoder-corrected with the device's defaults).
 // With frictionFeedForward (friction and current only, SET_ESTIMATOR's flag) the applied duty adds
 // the identified Coulomb level in the direction of motion (FrictionModel::compensate).
 class DeviceLoop {

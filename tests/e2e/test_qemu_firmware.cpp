@@ -6,7 +6,8 @@
 // THEN  HELLO_ACK names the QEMU board; telemetry u equals core/signal's excitation for the
 //       seed; the step converges on the rig's simulated motor; silence stops the motor within
 //       300 ms of the last frame and latches the device.
-// QEMU runs in real time (SysTick at 50 Hz), so this test takes ~15 s.
+// QEMU runs in real time (SysTick at 50 Hz), so this test takes ~15 s; the `current` estimator's
+// run on the image ~7 s more.
 //
 // The image comes from the firmware preset (build/firmware/firmware/motorlab-fw-qemu.elf, or
 // MOTORLAB_QEMU_IMAGE in the environment). The test skips, saying why, only when
@@ -149,6 +150,60 @@ class TestQemuFirmware : public QObject {
     QCOMPARE(last.mode, proto::Mode::kIdle);
     QCOMPARE(last.u, 0.0f);
     QCOMPARE(last.latch, proto::FaultCode::kLinkLost);
+  }
+
+  // The image runs the `current` estimator on its board's current and supply: SET_ESTIMATOR
+  // (current) with DESIGN.md's rig constants is taken, the closed-loop run calibrates at rest
+  // (32 periods flagged, the wheel still), then a 0.5 m step on the rig's linear model (no
+  // friction in it: the back-EMF speed and the stick logic see what the model misses) lands and
+  // the estimate follows the encoder. ~7 s in real time.
+  void currentEstimatorCalibratesAtRestThenRuns() {
+    SerialLink link;
+    link.setPortName(pty_);
+    link.setAutoReconnect(false);
+    std::vector<proto::Telemetry> samples;
+    connect(&link, &DeviceLink::telemetryReceived, this,
+            [&](const proto::Telemetry& t) { samples.push_back(t); });
+    QVERIFY2(link.open(), qPrintable(link.errorString()));
+    QVERIFY(motorlab::test::waitForHello(link, samples));
+    proto::SetEstimator current;
+    current.kind = proto::EstimatorKind::kCurrent;
+    current.deadBand = 2.0f;
+    current.frictionPositive = 100.0f * 0.6f * (0.5f / 0.504f) / 24.0f;  // tauC / Kt at rest
+    current.frictionNegative = -current.frictionPositive;
+    current.resistance = 0.6f;
+    current.inductance = 1.5e-3f;
+    current.backEmf = 0.504f / 0.13f;
+    proto::SetReference step;
+    step.amplitude = 0.5f;
+    QVERIFY(link.send(motorlab::test::toSetModel(motorlab::test::rigLinearModel())) >= 0);
+    QVERIFY(link.send(proto::SetMpc{}) >= 0);
+    QVERIFY(link.send(current) >= 0);
+    QVERIFY(link.send(step) >= 0);
+    QVERIFY(link.send(proto::SetMode{proto::Mode::kClosedLoop, 0.0f}) >= 0);
+    const auto running = [&] {
+      return std::count_if(samples.begin(), samples.end(), [](const proto::Telemetry& t) {
+        return t.mode == proto::Mode::kClosedLoop &&
+               (t.statusFlags & proto::flags::kCalibrating) == 0;
+      });
+    };
+    QTRY_VERIFY_WITH_TIMEOUT(running() >= 250, 12000);  // 5 s after the calibration
+    QCOMPARE(link.statistics().nacks, 0u);
+    int calibrating = 0;
+    for (const auto& t : samples) {
+      if ((t.statusFlags & proto::flags::kCalibrating) == 0) continue;
+      ++calibrating;
+      QCOMPARE(t.measuredPosition, 0.0f);  // the wheel stays put
+      QVERIFY(std::isfinite(t.current));
+    }
+    QCOMPARE(calibrating, 32);
+    const proto::Telemetry& last = samples.back();
+    QCOMPARE(last.mode, proto::Mode::kClosedLoop);
+    QVERIFY2(std::abs(last.measuredPosition - 0.5f) < 0.03f,
+             qPrintable(QString::number(last.measuredPosition)));
+    QVERIFY2(std::abs(last.estimatedPosition - last.measuredPosition) < 0.02f,
+             qPrintable(QString::number(last.estimatedPosition)));
+    link.send(proto::SetMode{});
   }
 };
 

@@ -131,6 +131,64 @@ TEST(CurrentEstimator, TheSensorsOffsetIsTheMeanAtRestAndEachRunTakesItAfresh) {
   EXPECT_EQ(e.backEmfSpeed(), 0.0);
 }
 
+// The calibration at rest before a run, period by period (the device's and the harness's
+// schedule): with the bridge off the offset, then the calibration duty for R, then a period off.
+TEST(RestCalibration, OffsetThenResistanceThenAPeriodOffOnTheRig) {
+  // GIVEN a current sensor reading 50 mA high and a winding 20 % hotter than identified,
+  Current e;
+  ASSERT_TRUE(e.setup(rigModel(), rigConfig(0.5)).ok());
+  est::RestCalibration<Current> calibration(25, 6);
+  calibration.begin(e);
+  EXPECT_EQ(calibration.periods(), 25 + 6 + 1);
+  motorlab::plant::Plant<double> rig;
+  std::vector<double> duties;
+  double current = 0.0, supply = 0.0, u = 0.0;
+  while (!calibration.finished()) {
+    ASSERT_TRUE(calibration.step(e, current, supply, u).ok());
+    duties.push_back(u);
+    rig.step(u, 0.02);
+    current = rig.sampledCurrent() + 0.05;
+    supply = rig.sampledSupply();
+  }
+  // THEN 25 periods off, 6 at the calibration duty, one off; the offset is the rest's 50 mA (the
+  // first reading, of the period before, is not used), R has moved most of the way from 0.5 to
+  // the winding's 0.6 ohm (the 5 periods after the current's rise, against the prior's weight),
+  // and the wheel never moved.
+  ASSERT_EQ(duties.size(), 32u);
+  for (std::size_t k = 0; k < duties.size(); ++k) {
+    EXPECT_EQ(duties[k], k >= 25 && k < 31 ? e.calibrationDuty() : 0.0) << k;
+  }
+  EXPECT_NEAR(e.currentOffset(), 0.05, 1e-9);
+  EXPECT_NEAR(e.resistance(), 0.6, 0.03 * 0.6);
+  EXPECT_TRUE(rig.stuck());
+  EXPECT_EQ(rig.position(), 0.0);
+  double after = u;
+  EXPECT_TRUE(calibration.step(e, current, supply, after).ok());  // finished: nothing more
+  EXPECT_EQ(after, 0.0);
+}
+
+TEST(RestCalibration, WithoutRoomInTheHoldBandOnlyTheOffset) {
+  // A dead band as wide as the hold band: no duty measures R at rest.
+  Current::Config c = rigConfig();
+  c.motor.deadBand = c.motor.holdDutyPositive;
+  Current e;
+  ASSERT_TRUE(e.setup(rigModel(), c).ok());
+  EXPECT_EQ(e.calibrationDuty(), 0.0);
+  est::RestCalibration<Current> calibration(25, 6);
+  calibration.begin(e);
+  EXPECT_EQ(calibration.periods(), 25 + 1);
+  double u = 1.0;
+  int periods = 0;
+  while (!calibration.finished()) {
+    ASSERT_TRUE(calibration.step(e, 0.02, 24.0, u).ok());
+    EXPECT_EQ(u, 0.0);
+    ++periods;
+  }
+  EXPECT_EQ(periods, 26);
+  EXPECT_NEAR(e.currentOffset(), 0.02, 1e-12);
+  EXPECT_EQ(e.resistance(), 0.6);
+}
+
 TEST(CurrentEstimator, RejectsBadConfigurationByName) {
   Current e;
   EXPECT_EQ(e.correct(0.0, 24.0).code, ErrorCode::kNotSetUp);

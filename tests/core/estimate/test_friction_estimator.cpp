@@ -148,3 +148,20 @@ TEST(FrictionEstimator, RejectsWhatItCannotRun) {
   ASSERT_TRUE(e.setup(rigModel(), rigFriction()).ok());
   EXPECT_EQ(e.propagate(duty(NAN)).code, ErrorCode::kNotFinite);
 }
+
+// Friction feed-forward: the level of the direction of motion on top of the planned duty; at
+// rest the planned drive's direction, but nothing for a drive the bridge would not apply.
+TEST(FrictionFeedForward, AddsTheLevelOfTheDirectionOfMotionAndNothingInsideTheDeadBandAtRest) {
+  est::FrictionModel<double> f;
+  f.deadBand = 2.0;
+  f.levelPositive = 2.5;
+  f.levelNegative = -2.25;
+  EXPECT_DOUBLE_EQ(f.compensate(10.0, +1), 12.5);
+  EXPECT_DOUBLE_EQ(f.compensate(-1.0, +1), 1.5);  // braking while moving forward: friction helps
+  EXPECT_DOUBLE_EQ(f.compensate(-10.0, -1), -12.25);
+  EXPECT_DOUBLE_EQ(f.compensate(3.0, 0), 5.5);  // at rest, driven forward: breaks away
+  EXPECT_DOUBLE_EQ(f.compensate(-2.0, 0), -4.25);
+  EXPECT_DOUBLE_EQ(f.compensate(1.9, 0), 1.9);   // at rest inside the dead band: as planned
+  EXPECT_DOUBLE_EQ(f.compensate(-0.01, 0), -0.01);
+  EXPECT_DOUBLE_EQ(f.compensate(0.0, 0), 0.0);
+}
