@@ -425,7 +425,8 @@ FieldError related(const SetEstimator& m, const DeviceLimits&) {
     if (!(m.currentNoise > 0.0f))
       return refuse(Error::kOutOfRange, Field::kCurrentNoise, kCurrentNoiseRule, m.currentNoise);
   }
-  const bool frictionKnown = m.kind == EstimatorKind::kFriction || m.kind == EstimatorKind::kCurrent;
+  const bool frictionKnown =
+      m.kind == EstimatorKind::kFriction || m.kind == EstimatorKind::kCurrent;
   if ((m.flags & SetEstimator::kFlagFrictionFeedForward) != 0 && !frictionKnown) {
     return refuse(Error::kOutOfRange, Field::kFlags, kEstimatorFlagsRule,
                   static_cast<float>(m.flags));

@@ -231,11 +231,11 @@ struct SetEstimator {
   float supplyRatio = 0.1f;    // f32 in (0, 1], the supply divider's
   // The armature (estimate::MotorConstants, identified with the encoder), used by kCurrent with
   // the dead band and the Coulomb levels above (the band friction holds at rest):
-  float resistance = 0.0f;      // f32 [ohm] >= 0, > 0 for current: R as identified
-  float inductance = 0.0f;      // f32 [H] >= 0
-  float backEmf = 0.0f;         // f32 [V s/m] >= 0, > 0 for current: Ke at the wheel
-  float currentNoise = 0.02f;   // f32 [A] >= 0, > 0 for current: a period's mean current, std dev
-  std::uint8_t flags = 0;       // u8, only kKnownFlags; feed-forward only for friction, current
+  float resistance = 0.0f;     // f32 [ohm] >= 0, > 0 for current: R as identified
+  float inductance = 0.0f;     // f32 [H] >= 0
+  float backEmf = 0.0f;        // f32 [V s/m] >= 0, > 0 for current: Ke at the wheel
+  float currentNoise = 0.02f;  // f32 [A] >= 0, > 0 for current: a period's mean current, std dev
+  std::uint8_t flags = 0;      // u8, only kKnownFlags; feed-forward only for friction, current
   friend bool operator==(const SetEstimator&, const SetEstimator&) = default;
 };
 

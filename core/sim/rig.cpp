@@ -299,9 +299,9 @@ ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator,
   // The SET_ESTIMATOR the device would be sent, checked as the device checks it.
   const protocol::SetEstimator m = estimatorMessage(models, estimator, frictionFeedForward);
   if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok())
-    return ident::makeError(ErrorCode::kInvalidArgument,
-                            std::string("SET_ESTIMATOR: ") + protocol::fieldName(e.field) + ": " +
-                                e.rule);
+    return ident::makeError(
+        ErrorCode::kInvalidArgument,
+        std::string("SET_ESTIMATOR: ") + protocol::fieldName(e.field) + ": " + e.rule);
   Status s;
   switch (estimator) {
     case Estimator::kKalman:
@@ -380,8 +380,7 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
       if (const Status s = p.kalman.correct(meas); !s.ok()) return fail(s, "run: kalman");
     } else if (e == Estimator::kCurrent) {
       const float volts = scale.deviceVolts(rig.supplySenseCode());
-      if (const Status s = p.current.correct(amps, volts); !s.ok())
-        return fail(s, "run: current");
+      if (const Status s = p.current.correct(amps, volts); !s.ok()) return fail(s, "run: current");
     }
     const Mpc::StateVector* dx = nullptr;
     const Mpc::OutputVector* y = nullptr;
@@ -427,7 +426,8 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
     // The MPC's own input is its last (its Δu); the rig gets it with the friction compensated.
     p.mpc.setLastInput(Mpc::InputVector::Constant(1, u));
     if (feedForward_) {
-      const int direction = e == Estimator::kFriction ? p.friction.direction() : p.current.direction();
+      const int direction =
+          e == Estimator::kFriction ? p.friction.direction() : p.current.direction();
       u = std::clamp(p.feedForward.compensate(u, direction), p.config.uMin[0], p.config.uMax[0]);
     }
 

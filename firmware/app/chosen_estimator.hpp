@@ -43,13 +43,16 @@ class ChosenEstimator {
     Status s = Status::success();
     switch (m.kind) {
       case protocol::EstimatorKind::kKalman:
-        s = (new (&storage_.kalman) Kalman())->setup(model, protocol::kalmanConfigFrom<float, kNy>(m));
+        s = (new (&storage_.kalman) Kalman())
+                ->setup(model, protocol::kalmanConfigFrom<float, kNy>(m));
         break;
       case protocol::EstimatorKind::kFriction:
-        s = (new (&storage_.friction) Friction())->setup(model, protocol::frictionModelFrom<float>(m));
+        s = (new (&storage_.friction) Friction())
+                ->setup(model, protocol::frictionModelFrom<float>(m));
         break;
       case protocol::EstimatorKind::kCurrent:
-        s = (new (&storage_.current) Current())->setup(model, protocol::currentConfigFrom<float, kNy>(m));
+        s = (new (&storage_.current) Current())
+                ->setup(model, protocol::currentConfigFrom<float, kNy>(m));
         break;
       default:
         return s;
@@ -62,44 +65,64 @@ class ChosenEstimator {
   // Back to rest at x = 0: the start of a run.
   void restart() {
     switch (kind_) {
-      case protocol::EstimatorKind::kKalman: storage_.kalman.reset(); break;
-      case protocol::EstimatorKind::kFriction: storage_.friction.reset(); break;
-      case protocol::EstimatorKind::kCurrent: storage_.current.restart(); break;
-      default: break;
+      case protocol::EstimatorKind::kKalman:
+        storage_.kalman.reset();
+        break;
+      case protocol::EstimatorKind::kFriction:
+        storage_.friction.reset();
+        break;
+      case protocol::EstimatorKind::kCurrent:
+        storage_.current.restart();
+        break;
+      default:
+        break;
     }
   }
 
   // The time update with the applied duty.
   Status propagate(const Kalman::InputVector& u) {
     switch (kind_) {
-      case protocol::EstimatorKind::kKalman: return storage_.kalman.propagate(u);
-      case protocol::EstimatorKind::kFriction: return storage_.friction.propagate(u);
-      case protocol::EstimatorKind::kCurrent: return storage_.current.propagate(u);
-      default: return Status::success();
+      case protocol::EstimatorKind::kKalman:
+        return storage_.kalman.propagate(u);
+      case protocol::EstimatorKind::kFriction:
+        return storage_.friction.propagate(u);
+      case protocol::EstimatorKind::kCurrent:
+        return storage_.current.propagate(u);
+      default:
+        return Status::success();
     }
   }
 
   // The estimate for the MPC (valid unless kind() is kSensorless).
   const Kalman::OutputVector& output() const {
     switch (kind_) {
-      case protocol::EstimatorKind::kFriction: return storage_.friction.output();
-      case protocol::EstimatorKind::kCurrent: return storage_.current.output();
-      default: return storage_.kalman.output();
+      case protocol::EstimatorKind::kFriction:
+        return storage_.friction.output();
+      case protocol::EstimatorKind::kCurrent:
+        return storage_.current.output();
+      default:
+        return storage_.kalman.output();
     }
   }
   const Kalman::StateVector& delta() const {
     switch (kind_) {
-      case protocol::EstimatorKind::kFriction: return storage_.friction.delta();
-      case protocol::EstimatorKind::kCurrent: return storage_.current.delta();
-      default: return storage_.kalman.delta();
+      case protocol::EstimatorKind::kFriction:
+        return storage_.friction.delta();
+      case protocol::EstimatorKind::kCurrent:
+        return storage_.current.delta();
+      default:
+        return storage_.kalman.delta();
     }
   }
   // The direction of motion it believes (+1, -1; 0 at rest): friction and current only.
   int direction() const {
     switch (kind_) {
-      case protocol::EstimatorKind::kFriction: return storage_.friction.direction();
-      case protocol::EstimatorKind::kCurrent: return storage_.current.direction();
-      default: return 0;
+      case protocol::EstimatorKind::kFriction:
+        return storage_.friction.direction();
+      case protocol::EstimatorKind::kCurrent:
+        return storage_.current.direction();
+      default:
+        return 0;
     }
   }
 
@@ -111,10 +134,17 @@ class ChosenEstimator {
  private:
   void clear() {
     switch (kind_) {
-      case protocol::EstimatorKind::kKalman: std::destroy_at(&storage_.kalman); break;
-      case protocol::EstimatorKind::kFriction: std::destroy_at(&storage_.friction); break;
-      case protocol::EstimatorKind::kCurrent: std::destroy_at(&storage_.current); break;
-      default: break;
+      case protocol::EstimatorKind::kKalman:
+        std::destroy_at(&storage_.kalman);
+        break;
+      case protocol::EstimatorKind::kFriction:
+        std::destroy_at(&storage_.friction);
+        break;
+      case protocol::EstimatorKind::kCurrent:
+        std::destroy_at(&storage_.current);
+        break;
+      default:
+        break;
     }
     kind_ = protocol::EstimatorKind::kSensorless;
   }

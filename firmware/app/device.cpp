@@ -426,7 +426,7 @@ void Device::beginRun(Mode mode) {
   calibrating_ = mode == Mode::kClosedLoop && modelLoaded_ &&
                  chosen_.kind() == protocol::EstimatorKind::kCurrent;
   if (calibrating_) calibration_.begin(chosen_.current());
-  startRunClock(sampleIndex_);  // the next step's
+  startRunClock(sampleIndex_);             // the next step's
   board_.setBridgeEnabled(!calibrating_);  // the offset is read with the bridge off
   board_.setLed(hal::Led::kActive, true);
 }
@@ -492,12 +492,12 @@ float Device::referenceAt(std::uint32_t k) {
 
 const Device::Mpc::OutputVector& Device::estimate() const {
   return chosen_.kind() == protocol::EstimatorKind::kSensorless ? sensorless_.output()
-                                                                 : chosen_.output();
+                                                                : chosen_.output();
 }
 
 const Device::Mpc::StateVector& Device::estimateDelta() const {
   return chosen_.kind() == protocol::EstimatorKind::kSensorless ? sensorless_.delta()
-                                                                 : chosen_.delta();
+                                                                : chosen_.delta();
 }
 
 void Device::runCalibration(float& u) {

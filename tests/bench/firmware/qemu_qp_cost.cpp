@@ -96,16 +96,14 @@ class QemuRun {
     link_.setAutoReconnect(false);
     QObject::connect(&link_, &motorlab::app::DeviceLink::telemetryReceived,
                      [this](const proto::Telemetry& t) { samples.push_back(t); });
-    QObject::connect(&link_, &motorlab::app::DeviceLink::faultReceived,
-                     [](const proto::Fault& f) {
-                       std::fprintf(stderr, "qemu_qp_cost: FAULT %s\n", proto::faultName(f.code));
-                     });
+    QObject::connect(&link_, &motorlab::app::DeviceLink::faultReceived, [](const proto::Fault& f) {
+      std::fprintf(stderr, "qemu_qp_cost: FAULT %s\n", proto::faultName(f.code));
+    });
     QObject::connect(&link_, &motorlab::app::DeviceLink::nackReceived, [](const proto::Nack& n) {
       std::fprintf(stderr, "qemu_qp_cost: the device refused %s: %s\n",
                    proto::messageTypeName(n.type), qPrintable(motorlab::app::nackReason(n)));
     });
-    return link_.open() &&
-           waitFor([&] { return link_.hasDeviceInfo() || !samples.empty(); }, 8000);
+    return link_.open() && waitFor([&] { return link_.hasDeviceInfo() || !samples.empty(); }, 8000);
   }
 
   template <typename M>
@@ -189,8 +187,8 @@ struct StepCost {
   int maxIterations = 0;
 };
 
-bool measureEstimator(const QString& image, const proto::SetModel& model,
-                      proto::EstimatorKind kind, StepCost& out) {
+bool measureEstimator(const QString& image, const proto::SetModel& model, proto::EstimatorKind kind,
+                      StepCost& out) {
   QemuRun run;
   if (!run.boot(image)) return false;
   proto::SetMpc mpc;  // Table 1, the QP at work
@@ -221,8 +219,9 @@ int estimators(const QString& image) {
     proto::SetModel model;
   } models[] = {{"rig (nx 3)", motorlab::test::toSetModel(motorlab::test::rigLinearModel())},
                 {"6 states", sixStateModel()}};
-  std::printf("| estimator | model | steps | QP sweeps max | instructions mean / worst | "
-              "µs at 168 MHz, 1 CPI, worst |\n| --- | --- | --- | --- | --- | --- |\n");
+  std::printf(
+      "| estimator | model | steps | QP sweeps max | instructions mean / worst | "
+      "µs at 168 MHz, 1 CPI, worst |\n| --- | --- | --- | --- | --- | --- |\n");
   int failures = 0;
   for (const auto& m : models) {
     for (unsigned k = 0; k < static_cast<unsigned>(proto::EstimatorKind::kCount); ++k) {

@@ -161,7 +161,7 @@ TEST(FrictionFeedForward, AddsTheLevelOfTheDirectionOfMotionAndNothingInsideTheD
   EXPECT_DOUBLE_EQ(f.compensate(-10.0, -1), -12.25);
   EXPECT_DOUBLE_EQ(f.compensate(3.0, 0), 5.5);  // at rest, driven forward: breaks away
   EXPECT_DOUBLE_EQ(f.compensate(-2.0, 0), -4.25);
-  EXPECT_DOUBLE_EQ(f.compensate(1.9, 0), 1.9);   // at rest inside the dead band: as planned
+  EXPECT_DOUBLE_EQ(f.compensate(1.9, 0), 1.9);  // at rest inside the dead band: as planned
   EXPECT_DOUBLE_EQ(f.compensate(-0.01, 0), -0.01);
   EXPECT_DOUBLE_EQ(f.compensate(0.0, 0), 0.0);
 }

@@ -323,7 +323,8 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   friction.supplyRatio = 1.0f / 11.0f;
   expectGolden(friction, golden::kSetEstimatorSeq, golden::kSetEstimatorWire);
 
-  motorlab::estimate::MotorConstants<float> motor;  // DESIGN.md's rig, its hold band a little asymmetric
+  // DESIGN.md's rig, its hold band a little asymmetric.
+  motorlab::estimate::MotorConstants<float> motor;
   motor.resistance = 0.6f;
   motor.inductance = 1.5e-3f;
   motor.backEmf = 3.877f;
@@ -513,9 +514,13 @@ TEST(Messages, EveryTypeRoundTrips) {
 
   const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
   EXPECT_EQ(roundTrip(est, 8, 54), est);
-  const p::SetEstimator current{p::EstimatorKind::kCurrent, 1e-3f, 2e-6f, 0.05f, 2.0f, 2.5f,
-                                -2.4f, 0.045f, 1.5f, 0.1f, 0.6f, 1.5e-3f, 3.877f, 0.02f,
-                                p::SetEstimator::kFlagFrictionFeedForward};
+  p::SetEstimator current = est;
+  current.kind = p::EstimatorKind::kCurrent;
+  current.resistance = 0.6f;
+  current.inductance = 1.5e-3f;
+  current.backEmf = 3.877f;
+  current.currentNoise = 0.03f;
+  current.flags = p::SetEstimator::kFlagFrictionFeedForward;
   EXPECT_EQ(roundTrip(current, 8, 54), current);
 
   const p::StartExcitation ex = chirpExcitation();

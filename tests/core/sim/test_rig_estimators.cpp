@@ -36,9 +36,8 @@ void expectSteps(const IdentifiedRig& r, const plant::PlantParams<double>& param
                  double bound, bool feedForward = false) {
   for (double metres : kStepSizes) {
     const double error = stepError(r, params, e, metres, feedForward);
-    EXPECT_LE(std::fabs(error), bound)
-        << estimatorName(e) << (feedForward ? " + feed-forward" : "") << ", " << metres
-        << " m step: " << error;
+    EXPECT_LE(std::fabs(error), bound) << estimatorName(e) << (feedForward ? " + feed-forward" : "")
+                                       << ", " << metres << " m step: " << error;
   }
 }
 
