@@ -29,6 +29,7 @@
 #include "core/ident/motor.hpp"
 #include "core/model/state_space.hpp"
 #include "core/plant/plant.hpp"
+#include "core/protocol/messages.hpp"
 #include "core/signal/excitation.hpp"
 #include "core/signal/reference.hpp"
 
@@ -51,6 +52,11 @@ struct SenseScale {
   static SenseScale nominal(const plant::PlantParams<double>& p);
   double amps(double code) const;
   double volts(double code) const;
+  // The same as the firmware computes them in its control step: the pin's voltage as a float
+  // (hal::SenseReading), then float arithmetic with SET_ESTIMATOR's float constants, so the
+  // harness's estimator sees the device's very numbers.
+  float deviceAmps(double code) const;
+  float deviceVolts(double code) const;
   double currentRange() const;  // [A] the smaller |current| at which the ADC clips
 };
 
@@ -109,15 +115,29 @@ struct RigModels {
 ident::Expected<RigModels> identifyRig(const Recording& estimation,
                                        const RigIdentifyOptions& options = {});
 
-enum class Estimator { kSensorless, kFriction, kCurrent, kKalman };
-const char* estimatorName(Estimator e);
+// The estimators are the device's (SET_ESTIMATOR's kinds, named by protocol::estimatorName).
+using Estimator = protocol::EstimatorKind;
+using protocol::estimatorName;
+
+// What the device is sent to run an estimator on identified models: the SET_MODEL's model (the
+// friction-aware fit's linear part for `friction`, and for `current` with friction feed-forward:
+// the MPC then plans on the friction-free plant the compensation makes; else the paper's linear
+// model, whose fit folds the friction into its gain, so compensating on it overdrives) and the
+// SET_ESTIMATOR (the device's defaults for the Kalman's tuning; the friction levels for
+// `friction`; R, L, Ke, the dead band and the friction levels as the hold band for `current`;
+// the friction feed-forward flag if asked).
+const model::StateSpaceXd& modelFor(const RigModels& models, Estimator estimator,
+                                    bool frictionFeedForward = false);
+protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estimator,
+                                        bool frictionFeedForward = false);
 
 struct RunOptions {
   signal::ReferenceSpec<float> reference;  // as the device evaluates it (float)
   bool preview = false;                    // the MPC sees r(k+1..k+Np)
   double duration = 15.0;                  // [s]
   // At rest before the run: the bridge off (the current sensor's offset), then, for `current`,
-  // calibrationPeriods at its calibration duty (R at rest).
+  // calibrationPeriods at its calibration duty (R at rest) and a period off
+  // (estimate::RestCalibration, as the device runs it).
   double restSeconds = 0.5;
   int calibrationPeriods = 6;
 };
@@ -137,8 +157,10 @@ struct RunTrace {
 // the device does when SET_MODEL, SET_MPC and SET_ESTIMATOR arrive) and run many times, each
 // run from rest with positions relative to its start. The MPC is Table 1's (Np 30, Nc 4,
 // R 0.1, output weights 1/0) with the device's SET_MPC defaults (protocol::mpcConfigFrom).
-// `sensorless`, `kalman` (encoder-corrected, the device's SET_ESTIMATOR defaults) and `current` run
-// on the paper's linear model, `friction` on the friction-aware fit's linear part.
+// Each estimator runs on modelFor()'s model and from the SET_ESTIMATOR the device would be sent
+// (estimatorMessage(): kalman encoder-corrected with the device's defaults).
+// With frictionFeedForward (friction and current only, SET_ESTIMATOR's flag) the applied duty adds
+// the identified Coulomb level in the direction of motion (FrictionModel::compensate).
 class DeviceLoop {
  public:
   DeviceLoop();
@@ -146,7 +168,8 @@ class DeviceLoop {
   DeviceLoop(const DeviceLoop&) = delete;
   DeviceLoop& operator=(const DeviceLoop&) = delete;
 
-  ident::Error configure(const RigModels& models, Estimator estimator);
+  ident::Error configure(const RigModels& models, Estimator estimator,
+                         bool frictionFeedForward = false);
   ident::Expected<RunTrace> run(Rig& rig, const RunOptions& options, const SenseScale& scale);
   Estimator estimator() const { return estimator_; }
 
@@ -154,6 +177,7 @@ class DeviceLoop {
   struct Parts;
   std::unique_ptr<Parts> parts_;
   Estimator estimator_ = Estimator::kSensorless;
+  bool feedForward_ = false;
   bool configured_ = false;
 };
 
