@@ -130,7 +130,9 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
                                  .arg(QString::fromLatin1(info.gitHash.data(), static_cast<qsizetype>(qstrnlen(info.gitHash.data(), info.gitHash.size()))))});
   }
   meta.append(qMakePair(QStringLiteral("link"), link_->description()));
-  if (!writer_.open(path, telemetryColumns(), ts_, meta, error)) return false;
+  // The columns wait for the first sample: it tells whether the board senses current and supply.
+  if (!writer_.create(path, error)) return false;
+  header_ = meta;
   samples_.clear();
   haveFirst_ = false;
   stopping_ = false;
@@ -293,7 +295,7 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
   if (stopping_) {
     // After a FAULT every sample is kept, whatever the mode, until the wheel is at rest.
     QString error;
-    if (haveFirst_ && !writer_.append(telemetryRow(t, firstSample_, ts_), error)) {
+    if (haveFirst_ && !writer_.append(telemetryRow(t, firstSample_, ts_, sensing_), error)) {
       finish(RunOutcome::Status::kFailed, error);
       return;
     }
@@ -316,11 +318,16 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
   if (!haveFirst_) {
     haveFirst_ = true;
     firstSample_ = t.sampleIndex;
+    sensing_ = hasSensing(t);
+    if (QString error; !writer_.writeHeader(telemetryColumns(sensing_), ts_, header_, error)) {
+      finish(RunOutcome::Status::kFailed, error);
+      return;
+    }
   }
   // The device is at or past this sample, so its buffer has room up to here + its size.
   if (!setpoints_.empty()) sendSetpoints(t.sampleIndex - firstSample_ + setpointBuffer_);
   QString error;
-  if (!writer_.append(telemetryRow(t, firstSample_, ts_), error)) {
+  if (!writer_.append(telemetryRow(t, firstSample_, ts_, sensing_), error)) {
     finish(RunOutcome::Status::kFailed, error);
     return;
   }
@@ -346,6 +353,9 @@ void RunRecorder::finish(RunOutcome::Status status, const QString& message) {
   outcome.message = message;
   outcome.path = writer_.path();
   outcome.rows = writer_.rows();
+  // A run that ended before its first sample still leaves a recording with its header.
+  if (QString ignored; writer_.isOpen() && !writer_.hasHeader())
+    writer_.writeHeader(telemetryColumns(false), ts_, header_, ignored);
   writer_.close();
   emit finished(outcome);
 }

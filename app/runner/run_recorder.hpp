@@ -125,6 +125,8 @@ class RunRecorder : public QObject {
 
   QPointer<DeviceLink> link_;
   RecordingWriter writer_;
+  QList<QPair<QString, QString>> header_;  // the recording's provenance, written with its columns
+  bool sensing_ = false;                   // the run's first sample carried current and supply
   bool running_ = false;
   protocol::Mode runMode_ = protocol::Mode::kIdle;
   std::uint32_t plannedSamples_ = 0;

@@ -20,14 +20,35 @@ QByteArray formatNumber(double v) {
 
 bool RecordingWriter::open(const QString& path, const QList<RecordingColumn>& columns, double ts,
                            const QList<QPair<QString, QString>>& metadata, QString& error) {
-  close();
   if (columns.isEmpty()) {
     error = QStringLiteral("recording: no columns");
     return false;
   }
+  return create(path, error) && writeHeader(columns, ts, metadata, error);
+}
+
+bool RecordingWriter::create(const QString& path, QString& error) {
+  close();
+  columns_ = 0;
+  rows_ = 0;
   file_.setFileName(path);
   if (!file_.open(QIODevice::WriteOnly | QIODevice::NewOnly | QIODevice::Text)) {
     error = QStringLiteral("cannot create %1: %2").arg(path, file_.errorString());
+    return false;
+  }
+  return true;
+}
+
+bool RecordingWriter::writeHeader(const QList<RecordingColumn>& columns, double ts,
+                                  const QList<QPair<QString, QString>>& metadata,
+                                  QString& error) {
+  if (!file_.isOpen()) {
+    error = QStringLiteral("recording is not open");
+    return false;
+  }
+  if (columns.isEmpty() || columns_ > 0) {
+    error = columns.isEmpty() ? QStringLiteral("recording: no columns")
+                              : QStringLiteral("recording: the header is written already");
     return false;
   }
   QStringList names, units, roles;
@@ -47,12 +68,11 @@ bool RecordingWriter::open(const QString& path, const QList<RecordingColumn>& co
   }
   header += names.join(',').toUtf8() + "\n";
   if (file_.write(header) != header.size() || !file_.flush()) {
-    error = QStringLiteral("cannot write %1: %2").arg(path, file_.errorString());
+    error = QStringLiteral("cannot write %1: %2").arg(file_.fileName(), file_.errorString());
     file_.close();
     return false;
   }
   columns_ = static_cast<int>(columns.size());
-  rows_ = 0;
   return true;
 }
 
@@ -83,8 +103,8 @@ void RecordingWriter::close() {
   if (file_.isOpen()) file_.close();
 }
 
-QList<RecordingColumn> telemetryColumns() {
-  return {
+QList<RecordingColumn> telemetryColumns(bool sensing) {
+  QList<RecordingColumn> columns{
       {"time", "s", "time"},
       {"duty", "%", "input"},
       {"position", "m", "output"},
@@ -99,10 +119,17 @@ QList<RecordingColumn> telemetryColumns() {
       {"status_flags", "-", "ignore"},
       {"device_time", "us", "ignore"},
   };
+  if (sensing) columns << RecordingColumn{"current", "A", "ignore"} << RecordingColumn{"supply", "V", "ignore"};
+  return columns;
 }
 
-std::vector<double> telemetryRow(const protocol::Telemetry& t, std::uint32_t firstSample, double ts) {
-  return {
+bool hasSensing(const protocol::Telemetry& t) {
+  return std::isfinite(t.current) && std::isfinite(t.supply);
+}
+
+std::vector<double> telemetryRow(const protocol::Telemetry& t, std::uint32_t firstSample, double ts,
+                                 bool sensing) {
+  std::vector<double> row{
       static_cast<double>(t.sampleIndex - firstSample) * ts,
       static_cast<double>(t.u),
       static_cast<double>(t.measuredPosition),
@@ -117,6 +144,11 @@ std::vector<double> telemetryRow(const protocol::Telemetry& t, std::uint32_t fir
       static_cast<double>(t.statusFlags),
       static_cast<double>(t.timeUs),
   };
+  if (sensing) {
+    row.push_back(static_cast<double>(t.current));
+    row.push_back(static_cast<double>(t.supply));
+  }
+  return row;
 }
 
 }  // namespace motorlab::app

@@ -30,6 +30,12 @@ class RecordingWriter {
   // Creates the file (never overwrites one) and writes the header block.
   bool open(const QString& path, const QList<RecordingColumn>& columns, double ts,
             const QList<QPair<QString, QString>>& metadata, QString& error);
+  // The same in two steps, for columns known only once the first row is: create() claims the
+  // file (never an existing one), writeHeader() writes the header block into it.
+  bool create(const QString& path, QString& error);
+  bool writeHeader(const QList<RecordingColumn>& columns, double ts,
+                   const QList<QPair<QString, QString>>& metadata, QString& error);
+  bool hasHeader() const { return columns_ > 0; }
   // One row, as many values as columns; written and flushed at once.
   bool append(const std::vector<double>& values, QString& error);
   void close();
@@ -46,7 +52,14 @@ class RecordingWriter {
 
 // The columns a telemetry recording has, and one telemetry sample as a row of them. Time is
 // the sample index relative to the first sample of the run times Ts, so gaps stay visible.
-QList<RecordingColumn> telemetryColumns();
-std::vector<double> telemetryRow(const protocol::Telemetry& t, std::uint32_t firstSample, double ts);
+// With `sensing`, two more at the end: the bridge's current [A] and supply [V] from TELEMETRY.
+// A recorder decides it from the run's first sample (a board without sensing reports NaN for
+// both and its recordings keep the columns of before; a later NaN is written "nan", which the
+// CSV reader refuses). Readers take every column by name, so files without them still load.
+QList<RecordingColumn> telemetryColumns(bool sensing = true);
+// Whether a sample carries the bridge's readings (both finite).
+bool hasSensing(const protocol::Telemetry& t);
+std::vector<double> telemetryRow(const protocol::Telemetry& t, std::uint32_t firstSample, double ts,
+                                 bool sensing = true);
 
 }  // namespace motorlab::app

@@ -14,7 +14,8 @@ bool readTelemetryRecording(const QString& path, TelemetryRecording& out, QStrin
     error = QString::fromStdString(table.error().message);
     return false;
   }
-  // Each telemetry column by name; a recording from an older version may lack some (zeros).
+  // Each telemetry column by name; a recording from an older version may lack some (zeros;
+  // current and supply NaN).
   const QList<RecordingColumn> columns = telemetryColumns();
   std::vector<int> index;
   for (const RecordingColumn& c : columns) {
@@ -61,6 +62,9 @@ bool readTelemetryRecording(const QString& path, TelemetryRecording& out, QStrin
     t.mode = static_cast<protocol::Mode>(static_cast<int>(value(10, r)));
     t.statusFlags = static_cast<decltype(t.statusFlags)>(value(11, r));
     t.timeUs = static_cast<std::uint64_t>(value(12, r));
+    // The bridge's readings: NaN (not sensed) in a recording without them.
+    t.current = index[13] < 0 ? NAN : static_cast<float>(value(13, r));
+    t.supply = index[14] < 0 ? NAN : static_cast<float>(value(14, r));
   }
   return true;
 }

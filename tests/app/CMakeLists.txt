@@ -18,7 +18,7 @@ target_compile_definitions(test_app_serial_pty PRIVATE
 
 if(TARGET motorlab_ident)
   motorlab_add_qt_test(test_app_runs motorlab_app test_runs.cpp)
-  target_link_libraries(test_app_runs PRIVATE motorlab_ident)
+  target_link_libraries(test_app_runs PRIVATE motorlab_ident motorlab_workflow)
 endif()
 
 # E-STOP injected after every command of a run's configuration, 120 interleavings on SimLink.

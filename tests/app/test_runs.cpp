@@ -8,7 +8,9 @@
 #include "app/link/sim_link.hpp"
 #include "app/runner/run_recorder.hpp"
 #include "app/session/session.hpp"
+#include "app/workflow/recordings.hpp"
 #include "core/ident/dataset.hpp"
+#include "core/plant/plant.hpp"
 #include "core/signal/excitation.hpp"
 #include "firmware/boards/host/host_board.hpp"
 #include "firmware/rig_model.hpp"
@@ -65,10 +67,69 @@ class TestRuns : public QObject {
     // The wheel moved, and the recorded position is the encoder's.
     QVERIFY(data.value().y.row(0).cwiseAbs().maxCoeff() > 0.5);
 
+    // The bridge's readings beside the motion (TELEMETRY's current and supply): the default
+    // rig's 24 V supply (no droop) within the ADC's step (3 V / 4096 / 0.1 = 7.3 mV), and a
+    // current that flows the way the armature's voltage drives it: wherever the duty was held
+    // for the period it is the mean over (and the two before, past the electrical transient)
+    // and the bridge's voltage less the back-EMF, 24 V · u / 100 − Ke · v / r, is more than
+    // 2 V either way (far beyond the 2 % dead band's 0.48 V), the current has its sign.
+    motorlab::app::workflow::TelemetryRecording rec;
+    QVERIFY2(motorlab::app::workflow::readTelemetryRecording(path, rec, error), qPrintable(error));
+    QCOMPARE(rec.samples.size(), std::size_t{1000});
+    const motorlab::plant::PlantParams<double> rig;
+    int judged = 0;
+    for (std::size_t k = 3; k < rec.samples.size(); ++k) {
+      const auto& t = rec.samples[k];
+      QVERIFY2(std::abs(t.supply - 24.0f) < 0.0074f, qPrintable(QString::number(t.supply)));
+      const float u = rec.samples[k - 1].u;
+      if (rec.samples[k - 2].u != u || rec.samples[k - 3].u != u) continue;
+      const double drive = 24.0 * u / 100.0 - rig.Ke * t.measuredSpeed / rig.wheelRadius;
+      if (std::abs(drive) < 2.0) continue;
+      ++judged;
+      QVERIFY2(drive * t.current > 0,
+               qPrintable(QStringLiteral("sample %1: %2 V, %3 A").arg(k).arg(drive).arg(t.current)));
+    }
+    QVERIFY2(judged > 300, qPrintable(QString::number(judged)));  // not a vacuous check
+
     Session reopened;
     QVERIFY2(reopened.open(dir.path(), error), qPrintable(error));
     QCOMPARE(reopened.entries().size(), 1);
     QCOMPARE(reopened.entries()[0].path, QStringLiteral("experiments/random-pwm-001.csv"));
+  }
+
+  // A recording without the current and supply columns (before them, or from a board without
+  // sensing) still loads, the readings NaN (not sensed); one with them reads them back.
+  void recordingsWithAndWithoutTheBridgesReadings() {
+    QTemporaryDir dir;
+    QString error;
+    proto::Telemetry t;
+    t.sampleIndex = 7;
+    t.u = 40.0f;
+    t.measuredPosition = 0.25f;
+    t.current = 1.5f;
+    t.supply = 23.5f;
+    for (const bool sensing : {false, true}) {
+      const QString path = dir.filePath(sensing ? "with.csv" : "without.csv");
+      {
+        RecordingWriter w;
+        QVERIFY2(w.open(path, telemetryColumns(sensing), 0.02, {}, error), qPrintable(error));
+        QVERIFY2(w.append(telemetryRow(t, 7, 0.02, sensing), error), qPrintable(error));
+      }
+      motorlab::app::workflow::TelemetryRecording rec;
+      QVERIFY2(motorlab::app::workflow::readTelemetryRecording(path, rec, error), qPrintable(error));
+      QCOMPARE(rec.samples.size(), std::size_t{1});
+      QCOMPARE(rec.samples[0].measuredPosition, 0.25f);
+      if (sensing) {
+        QCOMPARE(rec.samples[0].current, 1.5f);
+        QCOMPARE(rec.samples[0].supply, 23.5f);
+      } else {
+        QVERIFY(std::isnan(rec.samples[0].current) && std::isnan(rec.samples[0].supply));
+      }
+    }
+    proto::Telemetry unsensed = t;
+    unsensed.current = std::nanf("");
+    QVERIFY(hasSensing(t));
+    QVERIFY(!hasSensing(unsensed));
   }
 
   void linkLossMidExperimentKeepsEveryRowReceived() {
