@@ -51,6 +51,7 @@ if(TARGET motorlab_ident)
                                        workflow/tune_to_spec.cpp workflow/tune_to_spec.hpp
                                        workflow/recordings.cpp workflow/recordings.hpp)
   target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident motorlab_plant_preset
+                                                 motorlab_sim
                                           PRIVATE motorlab_warnings)
 endif()
 

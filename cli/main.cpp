@@ -26,6 +26,7 @@
 #include "app/workflow/tune_to_spec.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/protocol/core_config.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "ui/report/figures.hpp"
 
 using namespace motorlab::app;
@@ -62,6 +63,24 @@ const OptionSpec kClearFault = OptionSpec::flag(
     "clear-fault",
     "clear a device that an earlier stop or fault left latched (once the wheel is at rest) "
     "before anything moves; without it a latched device is named and the command fails");
+
+// --estimator: the words of the one estimator table (core/protocol/estimator_names.hpp).
+OptionSpec estimatorOption(const QString& help = QStringLiteral(
+                               "the state estimate: sensorless (the model alone, the paper's), "
+                               "friction (with the friction-aware fit's constants), kalman "
+                               "(corrected by the encoder), or any other this build knows")) {
+  return OptionSpec::choice("estimator", estimatorNames(), "sensorless", help);
+}
+
+// replicate --estimators.
+OptionSpec estimatorsOption() {
+  OptionSpec o = OptionSpec::text("estimators", "LIST",
+                                  "the estimators to compare (metrics.json \"estimators\", "
+                                  "report.md's table): a comma list of " +
+                                      estimatorNames().join(", ") + ", or all, or none");
+  o.defaultValue = QStringLiteral("all");
+  return o;
+}
 
 // The MPC settings of design, simulate and track: the paper's Table 1 by default. The table
 // holds the wire format's ranges; mpcSettings applies the device's own check.
@@ -195,8 +214,13 @@ const std::vector<Command>& commands() {
         join({{deviceOption().needed(),
                OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
                OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
-               OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
-                                  "state estimate: the model alone, or corrected by the encoder"),
+               estimatorOption(),
+               OptionSpec::number("dead-band", "PCT", "%", "", 0, 100,
+                                  "friction: the driver's dead band (the friction-aware fit's)"),
+               OptionSpec::number("friction-positive", "PCT", "%", "", -100, 100,
+                                  "friction: duty lost to friction moving forward"),
+               OptionSpec::number("friction-negative", "PCT", "%", "", -100, 100,
+                                  "friction: duty lost to friction moving backward"),
                kPlant, kClearFault},
               referenceOptions(),
               mpcOptions()})},
@@ -208,8 +232,11 @@ const std::vector<Command>& commands() {
         join({{OptionSpec::text("out", "DIR", "the folder to write into").needed(),
                deviceOption("sim"),
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
-                                  "run lengths: the paper's (4 min of device time), short (2 min, "
-                                  "for real-time devices), auto (short on QEMU)"),
+                                  "run lengths: the paper's (4 min of device time, and 11 min 45 s "
+                                  "per compared estimator), short (2 min and 2 min 10 s, for "
+                                  "real-time devices and tests), auto (short on QEMU)"),
+               estimatorOption("the estimator of the paper's runs (Figs. 6-8)"),
+               estimatorsOption(),
                kPlant, kClearFault}})},
        cmdReplicate,
        true},
@@ -582,8 +609,27 @@ int cmdTrack(const ParsedOptions& o) {
   if (QFileInfo::exists(out))
     return fail(Step::fail(kDataError,
                            QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
-  plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
-                                                        : proto::EstimatorKind::kSensorless;
+  proto::EstimatorKind kind{};
+  proto::estimatorFromName(o.text("estimator").toStdString(), kind);  // a choice of the table
+  EstimatorModels models;
+  models.linear = plan.model;
+  const char* frictionOptions[] = {"dead-band", "friction-positive", "friction-negative"};
+  if (kind == proto::EstimatorKind::kFriction) {
+    // The friction-aware fit: its linear part is --model, its levels and dead band these.
+    for (const char* name : frictionOptions)
+      if (!o.isSet(name))
+        return usage(QStringLiteral("--estimator friction needs --%1 (the friction-aware fit's)").arg(name), "track");
+    motorlab::ident::FrictionFit fit;
+    fit.discrete = plan.model;
+    fit.friction.deadBand = o.number("dead-band");
+    fit.friction.levelPositive = o.number("friction-positive");
+    fit.friction.levelNegative = o.number("friction-negative");
+    models.friction = fit;
+  } else {
+    for (const char* name : frictionOptions)
+      if (o.isSet(name)) return usage(QStringLiteral("--%1 needs --estimator friction").arg(name), "track");
+  }
+  if (Step s = configureEstimator(kind, models, plan); !s.ok()) return fail(s);
   std::unique_ptr<DeviceLink> link;
   if (Step s = connect(o, link); !s.ok()) return fail(s);
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
@@ -686,6 +732,9 @@ int cmdReplicate(const ParsedOptions& o) {
                                            : ReplicateOptions::Schedule::kAuto;
   options.renderFigure = &motorlab::report::savePng;
   options.clearFault = o.flag("clear-fault");
+  proto::estimatorFromName(o.text("estimator").toStdString(), options.paperEstimator);
+  if (Step s = parseEstimatorList(o.text("estimators"), options.estimators); !s.ok())
+    return usage("--estimators: " + s.message, "replicate");
   if (o.isSet("plant")) {
     motorlab::plant::PlantParams<double> rig;
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return fail(s);

@@ -1,9 +1,11 @@
 #include "app/files/metrics_file.hpp"
 
 #include <QJsonArray>
+#include <array>
 #include <cmath>
 
 #include "core/common/json_file.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "core/protocol/messages.hpp"
 
 namespace motorlab::app {
@@ -14,7 +16,9 @@ using json_file::Json;
 using json_file::Range;
 
 constexpr const char* kFormat = "motorlab-metrics";
-constexpr int kVersion = 1;
+// The step sizes of the estimator comparison [m], as its keys.
+constexpr std::array<const char*, 5> kStepSizeKeys{"0.2", "0.5", "1", "2", "5"};
+constexpr int kVersion = 2;  // 2: the estimator comparison
 
 // Qt's tree and the file library's, both ways; integral numbers stay integers in the file.
 Json toFile(const QJsonValue& v) {
@@ -76,13 +80,31 @@ void numbersOnly(const json_file::Node& n) {
 
 const Range kFit = Range::atMost(100);  // [%]; a poor model's fit is very negative
 
+// One estimator's scores (and its "mismatch" block's, without a further one).
+void estimatorScores(const json_file::Node& e, bool mismatchAllowed) {
+  std::vector<std::string_view> keys{"step_final_error_m", "sine_preview_rms_m",
+                                     "sine_estimate_rms_m", "drift_m_per_min"};
+  if (mismatchAllowed) keys.push_back("mismatch");
+  e.onlyKeys(keys);
+  const json_file::Node steps = e.get("step_final_error_m");
+  steps.onlyKeys({kStepSizeKeys.begin(), kStepSizeKeys.end()});
+  for (const char* size : kStepSizeKeys) steps.get(size).number();  // signed: encoder − target
+  e.get("sine_preview_rms_m").number(Range::atLeast(0));
+  e.get("sine_estimate_rms_m").number(Range::atLeast(0));
+  e.get("drift_m_per_min").number(Range::atLeast(0));
+  if (mismatchAllowed) {
+    if (const json_file::Node m = e.find("mismatch"); !m.absent()) estimatorScores(m, false);
+  }
+}
+
 bool fromDocument(const Json& doc, QJsonObject& out, QString& error) {
   json_file::Problem problem;
   const json_file::Node root(doc, problem);
   // Version 0: the files before the format key.
   if (root.has("format") || !doc.is_object()) json_file::formatVersion(root, kFormat, kVersion);
   root.onlyKeys({"format", "version", "device", "schedule", "mpc", "identification", "tracking",
-                 "retried_runs", "model_only", "figures"});
+                 "retried_runs", "model_only", "figures", "estimators", "estimator_runs",
+                 "friction_fit", "notes"});
   root.get("device").string();
   root.get("schedule").choice({"paper", "short"});
 
@@ -121,6 +143,32 @@ bool fromDocument(const Json& doc, QJsonObject& out, QString& error) {
   }
   if (const json_file::Node modelOnly = root.find("model_only"); !modelOnly.absent()) {
     numbersOnly(modelOnly);
+  }
+  // The estimator comparison (files before it have none of these).
+  if (const json_file::Node estimators = root.find("estimators"); !estimators.absent()) {
+    for (const std::string& name : estimators.keys()) {
+      protocol::EstimatorKind kind{};
+      if (!protocol::estimatorFromName(name, kind)) {
+        std::string known;
+        for (const auto& e : protocol::kEstimatorNames) known += std::string(known.empty() ? "" : ", ") + e.name;
+        estimators.get(name).fail("not an estimator (" + known + ")");
+        continue;
+      }
+      estimatorScores(estimators.get(name), true);
+    }
+  }
+  if (const json_file::Node runs = root.find("estimator_runs"); !runs.absent()) {
+    runs.onlyKeys({"step_s", "sine_s", "drift_s"});
+    for (const char* key : {"step_s", "sine_s", "drift_s"}) runs.get(key).number(Range::above(0));
+  }
+  if (const json_file::Node fit = root.find("friction_fit"); !fit.absent()) {
+    fit.onlyKeys({"dead_band_percent", "level_positive_percent", "level_negative_percent"});
+    fit.get("dead_band_percent").number(Range::between(0, 100));
+    fit.get("level_positive_percent").number(Range::between(-100, 100));
+    fit.get("level_negative_percent").number(Range::between(-100, 100));
+  }
+  if (const json_file::Node notes = root.find("notes"); !notes.absent()) {
+    for (std::size_t i = 0; i < notes.size(); ++i) notes.at(i).string();
   }
   const json_file::Node figures = root.get("figures");
   for (std::size_t i = 0; i < figures.size(); ++i) {

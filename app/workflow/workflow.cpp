@@ -18,7 +18,10 @@
 #include "core/model/analysis.hpp"
 #include "core/mpc/closed_loop.hpp"
 #include "core/plant/preset_json.hpp"
+#include "app/workflow/recordings.hpp"
 #include "core/protocol/core_config.hpp"
+#include "core/protocol/estimator_names.hpp"
+#include "core/sim/rig.hpp"
 #include "core/signal/metrics.hpp"
 
 namespace motorlab::app::workflow {
@@ -527,6 +530,47 @@ Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& setti
   return {};
 }
 
+QStringList estimatorNames() {
+  QStringList names;
+  for (const protocol::EstimatorName& e : protocol::kEstimatorNames) names << QString::fromLatin1(e.name);
+  return names;
+}
+
+Step parseEstimatorList(const QString& list, std::vector<protocol::EstimatorKind>& out) {
+  out.clear();
+  if (list.trimmed() == QLatin1String("none")) return {};
+  if (list.trimmed() == QLatin1String("all")) {
+    for (const protocol::EstimatorName& e : protocol::kEstimatorNames) out.push_back(e.kind);
+    return {};
+  }
+  for (const QString& word : list.split(',')) {
+    protocol::EstimatorKind kind{};
+    const QString name = word.trimmed();
+    if (!protocol::estimatorFromName(name.toStdString(), kind)) {
+      return Step::fail(kUsage, QStringLiteral("unknown estimator '%1' (this build knows %2; or all, none)")
+                                    .arg(name, estimatorNames().join(", ")));
+    }
+    if (std::find(out.begin(), out.end(), kind) == out.end()) out.push_back(kind);
+  }
+  return {};
+}
+
+Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& models,
+                        TrackPlan& plan) {
+  plan.model = models.linear;
+  plan.estimator = protocol::SetEstimator{};
+  if (kind == protocol::EstimatorKind::kFriction) {
+    if (!models.friction) {
+      return Step::fail(kDataError, QStringLiteral("the friction estimator needs the friction-aware "
+                                                   "fit (its linear part, levels and dead band)"));
+    }
+    plan.model = models.friction->discrete;
+    plan.estimator = protocol::frictionEstimatorFrom(models.friction->friction);
+  }
+  plan.estimator.kind = kind;
+  return {};
+}
+
 Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
                  const Progress& progress, std::vector<protocol::Telemetry>& samples) {
   RunRecorder run(&link);
@@ -608,21 +652,117 @@ Step writeFigureCsv(const FigureData& figure, const QString& path) {
 namespace {
 
 struct RunSpec {
-  const char* name;
+  const char* name;  // %1: the paper's estimator
   protocol::ReferenceKind kind;
   bool preview;
-  protocol::EstimatorKind estimator;
+  bool encoder;  // kalman (encoder feedback) instead of the paper's estimator
   double duration;  // [s] paper schedule
   double shortDuration;
 };
 
 constexpr RunSpec kRuns[] = {
-    {"step_sensorless", protocol::ReferenceKind::kStep, false, protocol::EstimatorKind::kSensorless, 15, 10},
-    {"sine_sensorless", protocol::ReferenceKind::kSine, false, protocol::EstimatorKind::kSensorless, 30, 20},
-    {"sine_sensorless_preview", protocol::ReferenceKind::kSine, true, protocol::EstimatorKind::kSensorless, 30, 20},
-    {"step_encoder", protocol::ReferenceKind::kStep, false, protocol::EstimatorKind::kKalman, 15, 10},
-    {"sine_encoder_preview", protocol::ReferenceKind::kSine, true, protocol::EstimatorKind::kKalman, 30, 20},
+    {"step_%1", protocol::ReferenceKind::kStep, false, false, 15, 10},
+    {"sine_%1", protocol::ReferenceKind::kSine, false, false, 30, 20},
+    {"sine_%1_preview", protocol::ReferenceKind::kSine, true, false, 30, 20},
+    {"step_encoder", protocol::ReferenceKind::kStep, false, true, 15, 10},
+    {"sine_encoder_preview", protocol::ReferenceKind::kSine, true, true, 30, 20},
 };
+
+// The estimator comparison's step sizes [m] (metrics keys: QString::number of each).
+constexpr double kComparisonSteps[] = {0.2, 0.5, 1.0, 2.0, 5.0};
+
+// Issue 14's bounds beside each estimator's row of report.md, by name (a name the table does not
+// hold yet simply has no row): steps, estimate RMS on the sine, tracking against kalman's, drift.
+struct ComparisonBounds {
+  const char* name;
+  const char* steps;
+  const char* estimateRms;
+  const char* tracking;
+  const char* drift;
+};
+constexpr ComparisonBounds kComparisonBounds[] = {
+    {"sensorless", "the paper's", "—", "—", "—"},
+    {"friction", "≤ 0.02 m", "≤ 0.03 m", "kalman's + 0.02 m", "≤ 0.5 m/min (heavy_load)"},
+    {"current", "≤ 0.01 m", "≤ 0.01 m", "kalman's + 0.005 m", "≤ 0.05 m/min"},
+    {"current, mismatch", "≤ 0.03 m", "≤ 0.03 m", "—", "≤ 0.2 m/min"},
+    {"kalman", "(encoder feedback)", "—", "the reference", "—"},
+};
+
+// The identification experiment's segments after the random PWM (core/sim's, which the harness
+// identifies the friction-aware fit and the armature from) as the device's START_EXCITATION.
+protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>& s) {
+  protocol::StartExcitation ex;
+  ex.kind = s.kind == signal::ExcitationKind::kSteps ? protocol::ExcitationKind::kSteps
+                                                     : protocol::ExcitationKind::kRandomPwm;
+  ex.seed = s.seed;
+  ex.duration = s.duration;
+  ex.amplitude = s.amplitude;
+  ex.minAmplitude = std::min(s.minAmplitude, s.amplitude);
+  ex.offset = s.offset;
+  ex.holdMin = s.holdMin;
+  ex.holdMax = std::max(s.holdMin, s.holdMax);
+  ex.steps = s.steps;
+  return ex;
+}
+
+// Experiments recorded one after another, as one core/sim Recording: positions continued across
+// the rests between them, each one's current less its first sample (read with the bridge off:
+// the sensor's offset at rest).
+Step rigRecording(const QStringList& paths, sim::Recording& out) {
+  std::vector<protocol::Telemetry> all;
+  out = sim::Recording{};
+  float carried = 0.0f;
+  for (const QString& path : paths) {
+    TelemetryRecording rec;
+    QString error;
+    if (!readTelemetryRecording(path, rec, error)) return Step::fail(kDataError, error);
+    if (rec.samples.empty()) return Step::fail(kDataError, QStringLiteral("%1: no samples").arg(path));
+    const float offset = rec.samples.front().current;
+    out.segmentStarts.push_back(static_cast<Eigen::Index>(all.size()));
+    for (protocol::Telemetry t : rec.samples) {
+      t.measuredPosition += carried;
+      t.current -= offset;
+      all.push_back(t);
+    }
+    carried = all.back().measuredPosition;
+    out.motion.ts = rec.ts;
+  }
+  const auto n = static_cast<Eigen::Index>(all.size());
+  ident::Dataset& d = out.motion;
+  d.time.resize(n);
+  d.u.resize(1, n);
+  d.y.resize(2, n);
+  d.inputs = {{"duty", "%"}};
+  d.outputs = {{"position", "m"}, {"speed", "m/s"}};
+  out.current.resize(n);
+  out.supply.resize(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const protocol::Telemetry& t = all[static_cast<std::size_t>(k)];
+    d.time[k] = static_cast<double>(k) * d.ts;
+    d.u(0, k) = t.u;
+    d.y(0, k) = t.measuredPosition;
+    d.y(1, k) = t.measuredSpeed;
+    out.current[k] = t.current;
+    out.supply[k] = t.supply;
+  }
+  out.currentRange = sim::SenseScale{}.currentRange();  // the device's nominal sensor clips there
+  return {};
+}
+
+// A run's telemetry as core/sim's trace, which the comparison's scores are defined on.
+sim::RunTrace traceOf(const std::vector<protocol::Telemetry>& samples, std::size_t count) {
+  sim::RunTrace t;
+  count = std::min(count, samples.size());
+  for (std::size_t k = 0; k < count; ++k) {
+    t.t.push_back(static_cast<double>(k) * sim::kTs);
+    t.reference.push_back(samples[k].reference);
+    t.encoder.push_back(samples[k].measuredPosition);
+    t.estimate.push_back(samples[k].estimatedPosition);
+    t.duty.push_back(samples[k].u);
+    t.current.push_back(samples[k].current);
+  }
+  return t;
+}
 
 using Runs = std::map<QString, std::vector<protocol::Telemetry>>;
 
@@ -648,7 +788,8 @@ std::vector<double> row(const Eigen::MatrixXd& m, Eigen::Index r) {
 // comparison the paper has no figure for.
 Step replicationFigures(const QString& estimationCsv, const QString& validationCsv,
                         const ident::ModelFile& model, const model::StateSpaceXd& discrete,
-                        double smoothHz, const Runs& runs, std::vector<FigureData>& figures) {
+                        double smoothHz, const Runs& runs, const QString& paperEstimator,
+                        std::vector<FigureData>& figures) {
   const auto est = ident::readCsv(estimationCsv.toStdString());
   if (!est.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(estimationCsv, QString::fromStdString(est.error().message)));
   const auto val = ident::readCsv(validationCsv.toStdString());
@@ -687,10 +828,13 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
                                        {"model", row(cmp.value().yhat, 1), true}}});
   figures.push_back(f4);
 
-  const auto run = [&](const char* name) -> const std::vector<protocol::Telemetry>& { return runs.at(name); };
+  const auto run = [&](const char* name) -> const std::vector<protocol::Telemetry>& {
+    const QString key = QString::fromLatin1(name);
+    return runs.at(key.contains("%1") ? key.arg(paperEstimator) : key);
+  };
   using T = protocol::Telemetry;
   {
-    const auto& s = run("step_sensorless");
+    const auto& s = run("step_%1");
     FigureData f{"fig6_step_tracking", "Fig. 6 - 2 m step, sensorless",
                  "Sensorless MPC (the model is the position sensor) on a 2 m step: the reference, the "
                  "model's estimate the MPC controls, and the encoder that judges it (the paper's Fig. 6).",
@@ -701,8 +845,8 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     figures.push_back(f);
   }
   {
-    const auto& plain = run("sine_sensorless");
-    const auto& preview = run("sine_sensorless_preview");
+    const auto& plain = run("sine_%1");
+    const auto& preview = run("sine_%1_preview");
     FigureData f{"fig7_sine_tracking", "Fig. 7 - 2 m sine (10 s period), sensorless, with and without preview",
                  "Sensorless MPC on a 2 m, 10 s sine: the encoder without and with reference preview, and "
                  "the estimate with preview (the paper's Fig. 7).",
@@ -721,9 +865,9 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     figures.push_back(f8);
   }
   {
-    const auto& sl = run("step_sensorless");
+    const auto& sl = run("step_%1");
     const auto& en = run("step_encoder");
-    const auto& ss = run("sine_sensorless_preview");
+    const auto& ss = run("sine_%1_preview");
     const auto& se = run("sine_encoder_preview");
     FigureData f{"fig9_encoder_feedback", "Encoder feedback against sensorless (no figure in the paper)",
                  "The same MPC with the encoder fed back through a Kalman filter against the sensorless "
@@ -797,6 +941,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   const QString estimation = root.filePath("experiments/estimation.csv");
   const QString validation = root.filePath("experiments/validation.csv");
   for (const QString& f : {estimation, validation}) QFile::remove(f);
+  QJsonArray notes;  // what the replication could not do as asked, and why
 
   // 1. Two random-PWM experiments: one to estimate on, one to validate on.
   std::unique_ptr<DeviceLink> link;
@@ -810,7 +955,15 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   protocol::StartExcitation ex;
   ex.minAmplitude = 40.0f;
   ex.seed = 1;
-  ex.duration = shortSchedule ? 30.0f : 60.0f;
+  // The estimators beyond the paper's run on the friction-aware fit and the armature's
+  // constants, identified like core/sim's harness from the estimation run and two staircases:
+  // a slow one to ±25 % (the friction map) and a fine one to ±6 % (the dead band, from the
+  // current). The friction-aware fit needs the paper's 60 s of random PWM (on the short
+  // schedule's 30 s its 2 m and 5 m steps ended 0.03 and 0.08 m off, bound 0.02), so with them
+  // the estimation run is 60 s on either schedule.
+  const bool identifyBeyond = !options.estimators.empty() ||
+                              options.paperEstimator != protocol::EstimatorKind::kSensorless;
+  ex.duration = shortSchedule && !identifyBeyond ? 30.0f : 60.0f;
   if (progress) progress(QStringLiteral("replicate: estimation experiment (%1 s random PWM)").arg(ex.duration));
   if (Step s = runExperiment(*link, ex, estimation, progress); !s.ok()) return s;
   ex.seed = 2;
@@ -818,6 +971,21 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   waitForRest(*link, 5.0);
   if (progress) progress(QStringLiteral("replicate: validation experiment (%1 s random PWM, another seed)").arg(ex.duration));
   if (Step s = runExperiment(*link, ex, validation, progress); !s.ok()) return s;
+  QStringList beyondRuns{estimation};
+  if (identifyBeyond) {
+    const auto segments = sim::identificationExperiment();
+    const char* names[] = {"friction_map", "dead_band"};
+    for (std::size_t i = 1; i < segments.size() && i <= 2; ++i) {
+      const QString path = root.filePath(QStringLiteral("experiments/%1.csv").arg(names[i - 1]));
+      QFile::remove(path);
+      const protocol::StartExcitation staircase = startExcitationOf(segments[i]);
+      waitForRest(*link, 5.0);
+      if (progress) progress(QStringLiteral("replicate: %1 experiment (%2 s staircase to ±%3 %)")
+                                 .arg(names[i - 1]).arg(staircase.duration).arg(staircase.amplitude));
+      if (Step s = runExperiment(*link, staircase, path, progress); !s.ok()) return s;
+      beyondRuns << path;
+    }
+  }
   link->close();  // identification blocks this thread; the device must not see a silent link
 
   // 2. Order-4 model, smoothed like the paper's speed (8 Hz at the device's 50 Hz), fitted at
@@ -860,6 +1028,34 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     identification["fit_validation_by_length"] = byLength;
   }
   metrics["identification"] = identification;
+  EstimatorModels estimatorModels;
+  estimatorModels.linear = discrete.value();
+  if (identifyBeyond) {
+    sim::Recording recording;
+    if (Step s = rigRecording(beyondRuns, recording); !s.ok()) return s;
+    if (progress) progress("replicate: friction-aware fit and the armature's constants");
+    sim::RigIdentifyOptions o;
+    // Its linear model is not used (the replication's is above): the cheapest fit it takes.
+    o.linearHorizons = {10};
+    o.linearPemIterations = 1;
+    if (!std::isfinite(recording.current.sum()) || !std::isfinite(recording.supply.sum())) {
+      o.deadBand = 0.0;  // a board without current sensing: the dead band cannot be measured
+      notes.append(QStringLiteral("the device reports no current: the friction fit's dead band is 0"));
+      recording.current.setZero();
+      recording.supply.setConstant(1.0);
+    }
+    const auto rigModels = sim::identifyRig(recording, o);
+    if (!rigModels.ok())
+      return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1").arg(QString::fromStdString(rigModels.error().message)));
+    ident::FrictionFit fit;
+    fit.discrete = rigModels.value().frictionLinear;
+    fit.friction = rigModels.value().friction;
+    estimatorModels.friction = fit;
+    estimatorModels.motor = rigModels.value().motor;
+    metrics["friction_fit"] = QJsonObject{{"dead_band_percent", fit.friction.deadBand},
+                                          {"level_positive_percent", fit.friction.levelPositive},
+                                          {"level_negative_percent", fit.friction.levelNegative}};
+  }
 
   // 3. Table 1 MPC, sensorless and with encoder feedback, on a 2 m step and a 2 m sine.
   if (Step s = connectDevice(deviceSpec, link, 3000, rig); !s.ok()) return s;
@@ -867,45 +1063,157 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   QJsonObject tracking;
   QJsonArray retried;
   Runs runs;
-  for (const RunSpec& r : kRuns) {
-    TrackPlan plan;
-    plan.model = discrete.value();
-    plan.mpc.flags = r.preview ? protocol::SetMpc::kFlagReferencePreview : 0;
-    plan.estimator.kind = r.estimator;
-    plan.reference.kind = r.kind;
-    plan.reference.amplitude = 2.0f;
-    plan.reference.period = 10.0f;
-    plan.duration = shortSchedule ? r.shortDuration : r.duration;
-    const QString path = root.filePath(QStringLiteral("runs/%1.csv").arg(r.name));
+  // One run from rest, recorded to path. A real-time device on a loaded host can miss heartbeats
+  // for 300 ms and stop the motor (as it must): the run is repeated once from rest, on a fresh
+  // connection if the link went; a second failure ends the replication.
+  const auto track = [&](const QString& name, const TrackPlan& plan, const QString& path,
+                         const plant::PlantParams<double>* runRig,
+                         std::vector<protocol::Telemetry>& samples) -> Step {
     QFile::remove(path);
-    if (progress) progress(QStringLiteral("replicate: %1").arg(r.name));
+    if (progress) progress(QStringLiteral("replicate: %1").arg(name));
     if (!waitForRest(*link, 5.0) && progress) progress("replicate: the wheel still moves after 5 s idle; starting anyway");
-    std::vector<protocol::Telemetry> samples;
+    samples.clear();
     if (Step s = runTracking(*link, plan, path, progress, samples); !s.ok()) {
-      // A real-time device on a loaded host can miss heartbeats for 300 ms and stop the motor
-      // (as it must). The run is repeated once from rest, on a fresh connection if the link
-      // went; a second failure ends the replication.
       if (s.exit != kDeviceError) return s;
-      if (progress) progress(QStringLiteral("replicate: %1 failed (%2); repeating it once").arg(r.name, s.message));
-      retried.append(QJsonObject{{"run", r.name}, {"reason", s.message}});
+      if (progress) progress(QStringLiteral("replicate: %1 failed (%2); repeating it once").arg(name, s.message));
+      retried.append(QJsonObject{{"run", name}, {"reason", s.message}});
       QFile::remove(path + ".failed");
       QFile::rename(path, path + ".failed");
       if (link->state() != DeviceLink::State::Connected) {
         link->close();
-        if (Step c = connectDevice(deviceSpec, link, 3000, rig); !c.ok()) return c;
+        if (Step c = connectDevice(deviceSpec, link, 3000, runRig); !c.ok()) return c;
       }
       waitForRest(*link, 5.0);
       // The stop latched the device: only --clear-fault re-arms it for the repeat.
       if (Step c = armDevice(*link, options.clearFault, progress); !c.ok()) return c;
       samples.clear();
-      if (Step again = runTracking(*link, plan, path, progress, samples); !again.ok()) return again;
+      return runTracking(*link, plan, path, progress, samples);
     }
-    tracking[r.name] = trackingMetrics(samples, plan.reference, plan.model.ts);
-    runs[r.name] = std::move(samples);
+    return {};
+  };
+  const QString paperName = QString::fromLatin1(protocol::estimatorName(options.paperEstimator));
+  for (const RunSpec& r : kRuns) {
+    TrackPlan plan;
+    if (Step s = configureEstimator(r.encoder ? protocol::EstimatorKind::kKalman : options.paperEstimator,
+                                    estimatorModels, plan);
+        !s.ok())
+      return s;
+    plan.mpc.flags = r.preview ? protocol::SetMpc::kFlagReferencePreview : 0;
+    plan.reference.kind = r.kind;
+    plan.reference.amplitude = 2.0f;
+    plan.reference.period = 10.0f;
+    plan.duration = shortSchedule ? r.shortDuration : r.duration;
+    const QString spec = QString::fromLatin1(r.name);
+    const QString name = spec.contains("%1") ? spec.arg(paperName) : spec;
+    std::vector<protocol::Telemetry> samples;
+    if (Step s = track(name, plan, root.filePath(QStringLiteral("runs/%1.csv").arg(name)), rig, samples); !s.ok())
+      return s;
+    tracking[name] = trackingMetrics(samples, plan.reference, plan.model.ts);
+    runs[name] = std::move(samples);
+  }
+
+  // 3b. The estimator comparison, judged by the encoder.
+  std::vector<FigureData> comparisonFigures;
+  if (!options.estimators.empty()) {
+    if (std::abs(discrete.value().ts - sim::kTs) > 1e-9) {
+      return Step::fail(kDeviceError, QStringLiteral("the estimator comparison's scores are defined at "
+                                                     "the 20 ms control period; the device runs %1 s")
+                                          .arg(discrete.value().ts));
+    }
+    const double stepS = shortSchedule ? 10.0 : 15.0, sineS = shortSchedule ? 20.0 : 30.0,
+                 driftS = shortSchedule ? 60.0 : 600.0;
+    metrics["estimator_runs"] = QJsonObject{{"step_s", stepS}, {"sine_s", sineS}, {"drift_s", driftS}};
+    if (!root.mkpath("runs/estimators")) return Step::fail(kDataError, QStringLiteral("cannot create %1/runs/estimators").arg(dir));
+    // Steps, then one preview sine: its first sineS seconds score the tracking and the
+    // estimate (as a sineS run would: every run starts from rest), all of it the drift.
+    const auto compare = [&](protocol::EstimatorKind kind, const QString& label,
+                             const plant::PlantParams<double>* runRig, QJsonObject& scores,
+                             FigureData* figure) -> Step {
+      TrackPlan plan;
+      if (Step s = configureEstimator(kind, estimatorModels, plan); !s.ok()) return s;
+      QJsonObject steps;
+      FigurePanel stepPanel{"step error, encoder − target [m]", {}};
+      for (const double size : kComparisonSteps) {
+        plan.mpc.flags = 0;
+        plan.reference = protocol::SetReference{};
+        plan.reference.amplitude = static_cast<float>(size);
+        plan.duration = stepS;
+        const QString name = QStringLiteral("%1_step_%2").arg(label).arg(size);
+        std::vector<protocol::Telemetry> samples;
+        if (Step s = track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)), runRig, samples); !s.ok())
+          return s;
+        const sim::RunTrace trace = traceOf(samples, samples.size());
+        steps[QString::number(size)] = sim::stepFinalError(trace, size);
+        std::vector<double> error(trace.encoder.size());
+        for (std::size_t k = 0; k < error.size(); ++k) error[k] = trace.encoder[k] - size;
+        stepPanel.series.push_back({QStringLiteral("%1 m").arg(size), error, false});
+      }
+      scores["step_final_error_m"] = steps;
+      plan.mpc.flags = protocol::SetMpc::kFlagReferencePreview;
+      plan.reference = protocol::SetReference{};
+      plan.reference.kind = protocol::ReferenceKind::kSine;
+      plan.reference.amplitude = 2.0f;
+      plan.reference.period = 10.0f;
+      plan.duration = driftS;
+      const QString name = QStringLiteral("%1_sine").arg(label);
+      std::vector<protocol::Telemetry> samples;
+      if (Step s = track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)), runRig, samples); !s.ok())
+        return s;
+      const sim::RunTrace head = traceOf(samples, static_cast<std::size_t>(std::lround(sineS / sim::kTs)));
+      scores["sine_preview_rms_m"] = sim::trackingRms(head, plan.reference.period);
+      scores["sine_estimate_rms_m"] = sim::estimateRms(head);
+      scores["drift_m_per_min"] = sim::driftPerMinute(traceOf(samples, samples.size()), plan.reference.period);
+      if (figure != nullptr) {
+        figure->name = QStringLiteral("estimator_%1").arg(label);
+        figure->title = QStringLiteral("Estimator %1 - 2 m sine with preview and the steps").arg(label);
+        figure->caption = QStringLiteral(
+            "The %1 estimator under the Table 1 MPC: the reference, the estimate and the encoder on the "
+            "first %2 s of the 2 m, 10 s sine with preview (top), and the encoder's error on the "
+            "0.2 to 5 m steps (bottom).").arg(label).arg(sineS);
+        figure->t = timeAxis(std::max(head.t.size(), static_cast<std::size_t>(std::lround(stepS / sim::kTs))), sim::kTs);
+        figure->panels.push_back({"sine position [m]", {{"reference", head.reference, true},
+                                                        {"estimate", head.estimate, false},
+                                                        {"encoder", head.encoder, false}}});
+        figure->panels.push_back(stepPanel);
+      }
+      return {};
+    };
+    QJsonObject estimators;
+    for (const protocol::EstimatorKind kind : options.estimators) {
+      const QString name = QString::fromLatin1(protocol::estimatorName(kind));
+      QJsonObject scores;
+      FigureData figure;
+      if (Step s = compare(kind, name, rig, scores, &figure); !s.ok()) return s;
+      estimators[name] = scores;
+      comparisonFigures.push_back(figure);
+    }
+    // The mismatch, for the estimator that reads the current: a hot winding and an offset current
+    // sensor, which only the simulated device's rig can be given.
+    protocol::EstimatorKind currentKind{};
+    const bool hasCurrent = protocol::estimatorFromName("current", currentKind) &&
+                            std::find(options.estimators.begin(), options.estimators.end(), currentKind) !=
+                                options.estimators.end();
+    if (hasCurrent && deviceSpec.startsWith("sim")) {
+      plant::PlantParams<double> hot = options.rig.value_or(plant::PlantParams<double>{});
+      hot.R *= 1.2;
+      hot.currentSenseOffset += 0.050 * hot.currentSenseGain;  // 50 mA
+      link->close();
+      if (Step s = connectDevice(deviceSpec, link, 3000, &hot); !s.ok()) return s;
+      if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
+      QJsonObject scores;
+      if (Step s = compare(currentKind, "current_mismatch", &hot, scores, nullptr); !s.ok()) return s;
+      QJsonObject current = estimators["current"].toObject();
+      current["mismatch"] = scores;
+      estimators["current"] = current;
+    } else if (hasCurrent) {
+      notes.append("the mismatch runs need the simulated device's rig (--device sim): not run");
+    }
+    metrics["estimators"] = estimators;
   }
   link->close();
   metrics["tracking"] = tracking;
   metrics["retried_runs"] = retried;
+  if (!notes.isEmpty()) metrics["notes"] = notes;
   metrics["schedule"] = shortSchedule ? "short" : "paper";
   QJsonObject settings;
   settings["Np"] = 30;
@@ -925,9 +1233,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   if (progress) progress("replicate: figures");
   std::vector<FigureData> figures;
   if (Step s = replicationFigures(estimation, validation, model, discrete.value(),
-                                  identifySettings.smoothHz, runs, figures);
+                                  identifySettings.smoothHz, runs, paperName, figures);
       !s.ok())
     return s;
+  figures.insert(figures.end(), comparisonFigures.begin(), comparisonFigures.end());
   QJsonArray figureList;
   for (const FigureData& f : figures) {
     const QString csv = QStringLiteral("figures/%1.csv").arg(f.name);
@@ -1015,6 +1324,53 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
   md += figure("fig7_sine_tracking");
   md += figure("fig8_sine_speed");
   md += figure("fig9_encoder_feedback");
+  if (const QJsonObject est = metrics["estimators"].toObject(); !est.isEmpty()) {
+    const QJsonObject runs = metrics["estimator_runs"].toObject();
+    md += "## Estimators beyond the paper, judged against the encoder\n\n";
+    md += QStringLiteral("The Table 1 MPC with each estimator on the identified models (the friction "
+                         "estimator on the friction-aware fit: dead band %1 %, friction %2 / %3 % of duty). "
+                         "Steps of 0.2 to 5 m (%4 s each; final error: encoder − target over the last "
+                         "second), a 2 m, 10 s sine with preview (RMS of its first %5 s after the first "
+                         "period: reference − encoder, and estimate − encoder over all of them), and the "
+                         "drift of estimate − encoder over %6 s of the same sine. Bounds: issue 14's.\n\n")
+              .arg(num(metrics["friction_fit"].toObject()["dead_band_percent"], 2),
+                   num(metrics["friction_fit"].toObject()["level_positive_percent"], 2),
+                   num(metrics["friction_fit"].toObject()["level_negative_percent"], 2))
+              .arg(runs["step_s"].toDouble()).arg(runs["sine_s"].toDouble()).arg(runs["drift_s"].toDouble());
+    md += "| estimator | 0.2 m | 0.5 m | 1 m | 2 m | 5 m | step bound | sine tracking RMS | bound | "
+          "estimate RMS | bound | drift | bound |\n";
+    md += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    const auto row = [&](const QString& label, const QJsonObject& e) {
+      const ComparisonBounds* b = nullptr;
+      for (const ComparisonBounds& c : kComparisonBounds)
+        if (label == QLatin1String(c.name)) b = &c;
+      const auto bound = [&](const char* ComparisonBounds::*field) {
+        return b != nullptr ? QString::fromUtf8(b->*field) : QStringLiteral("—");
+      };
+      QString line = "| " + label + " |";
+      const QJsonObject steps = e["step_final_error_m"].toObject();
+      for (const double size : kComparisonSteps)
+        line += QStringLiteral(" %1 m |").arg(num(steps[QString::number(size)], 4));
+      line += QStringLiteral(" %1 | %2 m | %3 | %4 m | %5 | %6 m/min | %7 |\n")
+                  .arg(bound(&ComparisonBounds::steps), num(e["sine_preview_rms_m"], 4),
+                       bound(&ComparisonBounds::tracking), num(e["sine_estimate_rms_m"], 4),
+                       bound(&ComparisonBounds::estimateRms), num(e["drift_m_per_min"], 4),
+                       bound(&ComparisonBounds::drift));
+      return line;
+    };
+    // In the table's order (estimator_names.hpp), the mismatch under its estimator.
+    for (const protocol::EstimatorName& n : protocol::kEstimatorNames) {
+      const QString name = QString::fromLatin1(n.name);
+      if (!est.contains(name)) continue;
+      md += row(name, est[name].toObject());
+      if (const QJsonObject mm = est[name].toObject()["mismatch"].toObject(); !mm.isEmpty())
+        md += row(name + ", mismatch", mm);
+    }
+    md += "\n";
+    for (const auto& v : metrics["notes"].toArray()) md += QStringLiteral("Note: %1.\n\n").arg(v.toString());
+    for (const protocol::EstimatorName& n : protocol::kEstimatorNames)
+      md += figure(QStringLiteral("estimator_%1").arg(QString::fromLatin1(n.name)));
+  }
   const QJsonObject mo = metrics["model_only"].toObject();
   if (!mo.isEmpty()) {
     md += "## The MPC on its own model (the floor for the device runs)\n\n";

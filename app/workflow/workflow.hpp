@@ -15,7 +15,9 @@
 #include "app/files/controller_file.hpp"
 #include "app/link/device_link.hpp"
 #include "app/runner/run_recorder.hpp"
+#include "core/ident/friction.hpp"
 #include "core/ident/identify.hpp"
+#include "core/ident/motor.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/ident/validate.hpp"
 #include "core/plant/plant.hpp"
@@ -156,6 +158,27 @@ QStringList deviceModelLimits(const ident::ModelFile& model);
 Step runTracking(DeviceLink& link, const TrackPlan& plan, const QString& path,
                  const Progress& progress, std::vector<protocol::Telemetry>& samples);
 
+// ---- Estimators by name (core/protocol/estimator_names.hpp, the one table) ----
+// The table's words, in its order: the CLI's choices, the Track page's list.
+QStringList estimatorNames();
+// A comma list of them ("all": every one) into kinds, in the list's order, each once; an
+// unknown word fails with kUsage naming it and the known ones.
+Step parseEstimatorList(const QString& list, std::vector<protocol::EstimatorKind>& out);
+
+// What the estimators run on, from one identification: the paper's linear model, and the
+// friction-aware fit (its linear part and friction) when there is one.
+struct EstimatorModels {
+  model::StateSpaceXd linear;  // discrete, at the device's Ts
+  std::optional<ident::FrictionFit> friction;
+  std::optional<ident::MotorFit> motor;  // R, L, Ke and the dead band (the current estimator's)
+};
+// Fills plan.model (what SET_MODEL carries) and plan.estimator (SET_ESTIMATOR: the device's
+// defaults with the constants the kind needs) for a kind. `friction` runs on the friction-aware
+// fit's linear part with its levels and dead band; the others on the linear model. Fails with
+// kDataError when the models lack what the kind needs.
+Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& models,
+                        TrackPlan& plan);
+
 // Tracking metrics of a run against the encoder (the truth), sampled every ts seconds.
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
                             const protocol::SetReference& reference, double ts);
@@ -199,6 +222,19 @@ struct ReplicateOptions {
   bool clearFault = false;
   // The simulated device's rig (a plant preset); none: the defaults.
   std::optional<plant::PlantParams<double>> rig;
+  // The estimator of the paper's runs (Figs. 6-8: "step_NAME", "sine_NAME",
+  // "sine_NAME_preview"); the paper's is sensorless.
+  protocol::EstimatorKind paperEstimator = protocol::EstimatorKind::kSensorless;
+  // The estimator comparison (metrics.json "estimators", report.md's table and a figure each):
+  // every kind listed, judged by the encoder on steps of 0.2, 0.5, 1, 2 and 5 m, a 2 m 10 s sine
+  // with preview and a long sine for the drift; empty: none. Paper schedule: 15 s steps, a 30 s
+  // sine, a 10 min drift sine (11 min 45 s of device time per estimator); short: 10 s, 20 s and
+  // 1 min (2 min 10 s); with any of them, the estimation experiment is the paper's 60 s on
+  // either schedule (the friction-aware fit needs it), and two staircases (59.2 s) follow the
+  // validation experiment. The estimator named "current", when the table has it, also runs under
+  // the mismatch (the rig's R 20 % above the identified value, a 50 mA current-sensor offset)
+  // on the simulated device.
+  std::vector<protocol::EstimatorKind> estimators;
 };
 
 // The whole paper replication into dir (experiments, model, runs, figures, metrics.json,

@@ -4,12 +4,14 @@
 // names the file (once), the key and what is allowed.
 #include <QDir>
 #include <QFile>
+#include <QJsonArray>
 #include <QTemporaryDir>
 #include <QTest>
 #include <functional>
 
 #include "app/files/controller_file.hpp"
 #include "app/files/metrics_file.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "app/session/session.hpp"
 #include "core/common/json_file.hpp"
 #include "core/ident/model_file.hpp"
@@ -263,8 +265,69 @@ class TestFileFormats : public QObject {
         kMetrics, doc, [](Json& j) { j["tracking"]["step_sensorless"]["samples"] = "many"; },
         "x4.json", "tracking.step_sensorless.samples: expected a number, got a string");
     refuses(
-        kMetrics, doc, [](Json& j) { j["version"] = 2; }, "x5.json",
-        "version: 2 is newer than this MotorLab reads (1): update MotorLab");
+        kMetrics, doc, [](Json& j) { j["version"] = 3; }, "x5.json",
+        "version: 3 is newer than this MotorLab reads (2): update MotorLab");
+    // Version 1 (before the estimator comparison) loads as it was.
+    QJsonObject v1;
+    QVERIFY2(app::readMetricsFile(kFixtures + "metrics-v1.json", v1, error), qPrintable(error));
+    QCOMPARE(v1, old);
+  }
+
+  // Version 2's estimator comparison: every key checked, named when missing, mistyped or out
+  // of range; only the table's estimator names as keys; "mismatch" one level deep.
+  void metricsEstimatorComparison() {
+    QJsonObject m;
+    QString error;
+    QVERIFY2(app::readMetricsFile(kFixtures + "metrics-v0.json", m, error), qPrintable(error));
+    const auto scores = [](double step) {
+      return QJsonObject{{"step_final_error_m",
+                          QJsonObject{{"0.2", -step}, {"0.5", step}, {"1", step}, {"2", step}, {"5", step}}},
+                         {"sine_preview_rms_m", 0.05},
+                         {"sine_estimate_rms_m", 0.01},
+                         {"drift_m_per_min", 0.25}};
+    };
+    QJsonObject friction = scores(0.002);
+    friction["mismatch"] = scores(0.02);
+    m["estimators"] = QJsonObject{{"sensorless", scores(0.1)}, {"friction", friction}};
+    m["estimator_runs"] = QJsonObject{{"step_s", 10}, {"sine_s", 20}, {"drift_s", 60}};
+    m["friction_fit"] = QJsonObject{{"dead_band_percent", 2.0},
+                                    {"level_positive_percent", 2.5},
+                                    {"level_negative_percent", -2.4}};
+    m["notes"] = QJsonArray{"a note"};
+    const QString path = dir_.filePath("e0.json");
+    QVERIFY2(app::writeMetricsFile(m, path, error), qPrintable(error));
+    QJsonObject back;
+    QVERIFY2(app::readMetricsFile(path, back, error), qPrintable(error));
+    QCOMPARE(back, m);
+    const Json doc = fixture(path);
+    QCOMPARE(doc["version"].get<int>(), 2);
+    refuses(
+        kMetrics, doc, [](Json& j) { j["estimators"]["friction"]["step_final_error_m"].erase("5"); },
+        "e1.json", "estimators.friction.step_final_error_m.5: missing");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["estimators"]["sensorless"]["sine_preview_rms_m"] = "small"; },
+        "e2.json", "estimators.sensorless.sine_preview_rms_m: expected a number, got a string");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["estimators"]["sensorless"]["drift_m_per_min"] = -1; },
+        "e3.json", "estimators.sensorless.drift_m_per_min: -1 is out of range, allowed >= 0");
+    QString known;
+    for (const auto& e : protocol::kEstimatorNames)
+      known += (known.isEmpty() ? "" : ", ") + QString::fromLatin1(e.name);
+    refuses(
+        kMetrics, doc, [](Json& j) { j["estimators"]["magic"] = j["estimators"]["sensorless"]; },
+        "e4.json", "estimators.magic: not an estimator (" + known + ")");
+    refuses(
+        kMetrics, doc,
+        [](Json& j) { j["estimators"]["friction"]["mismatch"]["mismatch"] = Json::object(); },
+        "e5.json",
+        "estimators.friction.mismatch.mismatch: unknown key (known: step_final_error_m, "
+        "sine_preview_rms_m, sine_estimate_rms_m, drift_m_per_min)");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["estimators"]["friction"]["step_final_error_m"]["3"] = 0.1; },
+        "e6.json", "estimators.friction.step_final_error_m.3: unknown key (known: 0.2, 0.5, 1, 2, 5)");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["estimator_runs"]["drift_s"] = 0; }, "e7.json",
+        "estimator_runs.drift_s: 0 is out of range, allowed > 0");
   }
 
   void duplicateKeysAreRefused() {
