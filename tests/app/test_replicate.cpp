@@ -7,6 +7,10 @@
 // comments; report.md's "MPC on its own model" section holds the evidence) so that a
 // regression still fails.
 //
+// replicateComparesTheEstimators: the estimator comparison (metrics.json "estimators", report.md's
+// table and figures) on the short schedule, against issue 14's bounds. The two above run without
+// it (--estimators none): their figures are the paper's.
+//
 // replicateOnQemuAgreesWithTheSimulatedDevice (ctest test_app_replicate_qemu, RUN_SERIAL): the
 // short schedule on the firmware image in QEMU, in real time (~2 min 20 s), against the same
 // schedule on the simulated device. It runs only when MOTORLAB_REPLICATE_QEMU=1 (that ctest
@@ -21,13 +25,15 @@
 #include <QJsonArray>
 #include <QJsonDocument>
 
-#include "app/files/metrics_file.hpp"
 #include <QJsonObject>
 #include <QProcess>
 #include <QStandardPaths>
 #include <QTemporaryDir>
 #include <QTest>
 #include <cmath>
+
+#include "app/files/metrics_file.hpp"
+#include "core/protocol/estimator_names.hpp"
 
 namespace {
 
@@ -104,7 +110,8 @@ class TestReplicate : public QObject {
   void replicateOnTheSimulatedDevice() {
     QTemporaryDir dir;
     QString error;
-    const QJsonObject m = replicate(dir.path(), {"--device", "sim"}, 180000, error);
+    const QJsonObject m =
+        replicate(dir.path(), {"--device", "sim", "--estimators", "none"}, 180000, error);
     QVERIFY2(!m.isEmpty(), qPrintable(error));
     QVERIFY(QFile::exists(dir.filePath("report.md")));
     QVERIFY(QFile::exists(dir.filePath("models/model.json")));
@@ -210,6 +217,109 @@ class TestReplicate : public QObject {
     QCOMPARE(fig2.readAll().trimmed().split('\n').size(), 1 + 3000);
   }
 
+  // The estimator comparison on the short schedule (10 s steps, the first 20 s of a 60 s preview
+  // sine, the drift over all of it): every estimator of the table, judged by the encoder against
+  // issue 14's bounds (the drift's, 0.5 m/min for friction, is the heavy_load preset's; the
+  // default rig must meet it too), the sensorless row the paper's own runs.
+  void replicateComparesTheEstimators() {
+    QTemporaryDir dir;
+    QString error;
+    const QJsonObject m =
+        replicate(dir.path(), {"--device", "sim", "--schedule", "short"}, 180000, error);
+    QVERIFY2(!m.isEmpty(), qPrintable(error));
+    QCOMPARE(m["schedule"].toString(), QStringLiteral("short"));
+    const QJsonObject runs = m["estimator_runs"].toObject();
+    QCOMPARE(runs["step_s"].toDouble(), 10.0);
+    QCOMPARE(runs["sine_s"].toDouble(), 20.0);
+    QCOMPARE(runs["drift_s"].toDouble(), 60.0);
+    const QJsonObject estimators = m["estimators"].toObject();
+    QStringList expected;
+    for (const auto& e : motorlab::protocol::kEstimatorNames) expected << e.name;
+    QStringList got = estimators.keys();
+    expected.sort();
+    QCOMPARE(got, expected);
+
+    const auto steps = [&](const char* name) {
+      return estimators[name].toObject()["step_final_error_m"].toObject();
+    };
+    const auto score = [&](const char* name, const char* key) {
+      return estimators[name].toObject()[key].toDouble(NAN);
+    };
+    QStringList misses;
+    const auto atMost = [&](const QString& what, double value, double bound) {
+      qInfo("%s: %.4f (bound %.4f)", qPrintable(what), value, bound);
+      if (!(value <= bound)) misses << QStringLiteral("%1 %2 > %3").arg(what).arg(value).arg(bound);
+    };
+    for (const char* size : {"0.2", "0.5", "1", "2", "5"}) {
+      atMost(QStringLiteral("friction %1 m step").arg(size), std::abs(steps("friction")[size].toDouble(NAN)), 0.02);
+      atMost(QStringLiteral("kalman %1 m step").arg(size), std::abs(steps("kalman")[size].toDouble(NAN)), 0.02);
+    }
+    const double kalmanTracking = score("kalman", "sine_preview_rms_m");
+    atMost("friction sine estimate RMS", score("friction", "sine_estimate_rms_m"), 0.03);
+    atMost("friction sine tracking RMS", score("friction", "sine_preview_rms_m"), kalmanTracking + 0.02);
+    atMost("friction drift [m/min]", score("friction", "drift_m_per_min"), 0.5);
+    QVERIFY2(misses.isEmpty(), qPrintable(misses.join("; ")));
+
+    // The paper's estimator: half of a 0.2 m move missed (the wheel sticks, the model believes
+    // it moved), and its 2 m step and sine are the Table 1 runs' own (same model, same device,
+    // each from rest: within a millimetre).
+    const double small = steps("sensorless")["0.2"].toDouble(NAN);
+    QVERIFY2(small < -0.05 && small > -0.15, qPrintable(QString::number(small)));
+    QVERIFY2(std::abs(std::abs(steps("sensorless")["2"].toDouble(NAN)) -
+                      metric(m, "step_sensorless", "final_error_m")) <= 1e-3,
+             qPrintable(QString::number(steps("sensorless")["2"].toDouble(NAN))));
+    QVERIFY2(std::abs(score("sensorless", "sine_preview_rms_m") -
+                      metric(m, "sine_sensorless_preview", "rms_error_m")) <= 1e-3,
+             qPrintable(QString::number(score("sensorless", "sine_preview_rms_m"))));
+    // Far worse than the estimators that see the wheel or its friction.
+    QVERIFY(score("sensorless", "sine_estimate_rms_m") > 3 * score("friction", "sine_estimate_rms_m"));
+
+    // The friction-aware fit the friction estimator ran on: the default rig's 2 % dead band and
+    // symmetric Coulomb friction (0.5 N·m: 0.5 / 0.504 · 0.6 / 24 · 100 = 2.48 % of duty).
+    const QJsonObject fit = m["friction_fit"].toObject();
+    QVERIFY2(std::abs(fit["dead_band_percent"].toDouble() - 2.0) <= 0.1, qPrintable(QString::number(fit["dead_band_percent"].toDouble())));
+    QVERIFY2(std::abs(fit["level_positive_percent"].toDouble() - 2.48) <= 0.1, qPrintable(QString::number(fit["level_positive_percent"].toDouble())));
+    QVERIFY2(std::abs(fit["level_negative_percent"].toDouble() + 2.48) <= 0.1, qPrintable(QString::number(fit["level_negative_percent"].toDouble())));
+
+    // A figure per estimator, drawn (two panels: the sine, the step errors), in report.md beside
+    // the table, which has a row per estimator.
+    const QString report = [&] {
+      QFile f(dir.filePath("report.md"));
+      return f.open(QIODevice::ReadOnly) ? QString::fromUtf8(f.readAll()) : QString();
+    }();
+    QVERIFY(report.contains("## Estimators beyond the paper"));
+    for (const auto& e : motorlab::protocol::kEstimatorNames) {
+      QVERIFY2(report.contains(QStringLiteral("\n| %1 | ").arg(e.name)), e.name);
+      const QString png = QStringLiteral("figures/estimator_%1.png").arg(e.name);
+      QImage image;
+      QVERIFY2(image.load(dir.filePath(png)), qPrintable(png));
+      QCOMPARE(image.width(), 1200);
+      QCOMPARE(image.height(), 900);
+      QVERIFY2(seriesPixels(image) > 1000, qPrintable(png));
+      QVERIFY2(report.contains(QStringLiteral("](%1)").arg(png)), qPrintable(png));
+    }
+    // The runs are kept, with the bridge's readings.
+    QFile sine(dir.filePath("runs/estimators/kalman_sine.csv"));
+    QVERIFY(sine.open(QIODevice::ReadOnly));
+    QVERIFY(sine.readAll().contains(",current,supply\n"));
+  }
+
+  // The estimator words come from the table; anything else is a usage error that names it.
+  void unknownEstimatorsAreRefusedByName() {
+    QProcess p;
+    p.start(QStringLiteral(MOTORLAB_CLI_EXE),
+            {"replicate", "--out", QDir::tempPath() + "/never", "--estimators", "sensorless,magic"});
+    QVERIFY(p.waitForFinished(10000));
+    QCOMPARE(p.exitCode(), 64);
+    const QString err = QString::fromUtf8(p.readAllStandardError());
+    QVERIFY2(err.contains("unknown estimator 'magic'"), qPrintable(err));
+    for (const auto& e : motorlab::protocol::kEstimatorNames) QVERIFY2(err.contains(e.name), qPrintable(err));
+    p.start(QStringLiteral(MOTORLAB_CLI_EXE),
+            {"replicate", "--out", QDir::tempPath() + "/never", "--estimator", "magic"});
+    QVERIFY(p.waitForFinished(10000));
+    QCOMPARE(p.exitCode(), 64);
+  }
+
   void replicateOnQemuAgreesWithTheSimulatedDevice() {
     if (qEnvironmentVariable("MOTORLAB_REPLICATE_QEMU") != "1") {
       QSKIP("runs as ctest test_app_replicate_qemu (MOTORLAB_REPLICATE_QEMU=1)");
@@ -221,11 +331,12 @@ class TestReplicate : public QObject {
     if (!QFileInfo::exists(image)) QSKIP(qPrintable(image + " not built (firmware preset)"));
     QTemporaryDir simDir, qemuDir;
     QString error;
-    const QJsonObject sim =
-        replicate(simDir.path(), {"--device", "sim", "--schedule", "short"}, 60000, error);
+    const QJsonObject sim = replicate(
+        simDir.path(), {"--device", "sim", "--schedule", "short", "--estimators", "none"}, 60000,
+        error);
     QVERIFY2(!sim.isEmpty(), qPrintable(error));
-    const QJsonObject qemu =
-        replicate(qemuDir.path(), {"--device", "qemu:" + image}, 240000, error);
+    const QJsonObject qemu = replicate(
+        qemuDir.path(), {"--device", "qemu:" + image, "--estimators", "none"}, 240000, error);
     QVERIFY2(!qemu.isEmpty(), qPrintable(error));
     QCOMPARE(qemu["schedule"].toString(), QStringLiteral("short"));  // auto on QEMU
     QVERIFY2(qemu["device"].toString().startsWith("QEMU netduinoplus2"),
