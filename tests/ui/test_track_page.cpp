@@ -6,6 +6,7 @@
 // exactly the previewed design without a duty step beyond the Δu limit, Revert restores the
 // device and the display, Undo brings the edit back unsent; a custom CSV reference is streamed
 // and followed.
+#include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QElapsedTimer>
 #include <QFile>
@@ -25,7 +26,9 @@
 #include "app/link/control_period.hpp"
 #include "app/link/sim_link.hpp"
 #include "app/workflow/design_preview.hpp"
+#include "app/workflow/recordings.hpp"
 #include "app/workflow/workflow.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "firmware/boards/host/host_board.hpp"
@@ -106,6 +109,8 @@ class TestTrackPage : public QObject {
       page.setReference(TrackPage::Reference::kSquare);
       page.setAmplitude(1.5);
       page.setDuration(22.0);
+      page.setEstimator(proto::EstimatorKind::kFriction);
+      page.setFriction(2.0, 2.5, -2.4);
       page.saveSettings(settings);
     }
     TrackPage page(links, ws);
@@ -113,6 +118,8 @@ class TestTrackPage : public QObject {
     QCOMPARE(page.reference(), TrackPage::Reference::kSquare);
     QCOMPARE(find<QDoubleSpinBox>(page, "trackAmplitudeSpin")->value(), 1.5);
     QCOMPARE(find<QDoubleSpinBox>(page, "trackDurationSpin")->value(), 22.0);
+    QCOMPARE(page.estimator(), proto::EstimatorKind::kFriction);
+    QCOMPARE(find<QDoubleSpinBox>(page, "trackFrictionNegativeSpin")->value(), -2.4);
     QString error;
     QVERIFY(!page.startTracking(&error));
     QCOMPARE(error, QStringLiteral("no device connected (Connect page)"));
@@ -172,6 +179,53 @@ class TestTrackPage : public QObject {
     QCOMPARE(data.value().y(0, 749), static_cast<double>(page.samples().back().measuredPosition));
     QTRY_COMPARE_WITH_TIMEOUT(rig.links->simLink()->device()->device().mode(), proto::Mode::kIdle,
                               2000);
+  }
+
+  // The page runs the estimator chosen on it, any of the table's, the Control page's by
+  // default: on a 0.2 m step the sensorless estimate believes it arrived while the sticking
+  // wheel stops about half way (the table: +0.10 m), and the Kalman one follows the
+  // encoder.
+  void theEstimatorChosenOnThePageIsTheOneThatRuns() {
+    Rig rig;
+    QVERIFY(makeRig(rig, "estimators", 25.0));
+    TrackPage& page = *rig.track;
+    auto* combo = find<QComboBox>(page, "trackEstimatorCombo");
+    QCOMPARE(combo->count(), static_cast<int>(std::size(proto::kEstimatorNames)));
+    for (int i = 0; i < combo->count(); ++i)
+      QCOMPARE(combo->itemText(i), QString::fromLatin1(proto::kEstimatorNames[i].name));
+    QCOMPARE(page.estimator(), proto::EstimatorKind::kSensorless);  // the Control page's
+    QVERIFY(!find<QDoubleSpinBox>(page, "trackDeadBandSpin")->isEnabled());
+    page.setEstimator(proto::EstimatorKind::kFriction);
+    QVERIFY(find<QDoubleSpinBox>(page, "trackDeadBandSpin")->isEnabled());
+    QVERIFY(find<QDoubleSpinBox>(page, "trackFrictionNegativeSpin")->isEnabled());
+
+    page.setAmplitude(0.2);
+    page.setDuration(8.0);
+    double gap[2] = {0, 0};  // |estimate − encoder| at the end
+    const proto::EstimatorKind kinds[] = {proto::EstimatorKind::kSensorless,
+                                          proto::EstimatorKind::kKalman};
+    for (int i = 0; i < 2; ++i) {
+      page.setEstimator(kinds[i]);
+      QSignalSpy finished(&page, &TrackPage::trackingFinished);
+      QString error;
+      QVERIFY2(page.startTracking(&error), qPrintable(error));
+      QVERIFY(finished.wait(20000));
+      QCOMPARE(finished.at(0).at(0).value<RunOutcome>().status, RunOutcome::Status::kCompleted);
+      const auto& last = page.samples().back();
+      gap[i] = std::abs(last.estimatedPosition - last.measuredPosition);
+      motorlab::app::workflow::TelemetryRecording rec;
+      QVERIFY2(motorlab::app::workflow::readTelemetryRecording(page.lastRunPath(), rec, error),
+               qPrintable(error));
+      QCOMPARE(rec.metadata.value("estimator"),
+               QString::fromLatin1(proto::estimatorName(kinds[i])));
+      QTRY_COMPARE_WITH_TIMEOUT(rig.links->simLink()->device()->device().mode(),
+                                proto::Mode::kIdle, 2000);
+      QTest::qWait(200);  // the wheel at rest again
+    }
+    qInfo("0.2 m step, |estimate - encoder| at the end: sensorless %.4f m, kalman %.4f m", gap[0],
+          gap[1]);
+    QVERIFY2(gap[0] > 0.05, qPrintable(QString::number(gap[0])));
+    QVERIFY2(gap[1] < 0.005, qPrintable(QString::number(gap[1])));
   }
 
   void linkCutMidRunIsShownWithinASecondAndTheRowsLoadBack() {

@@ -24,6 +24,7 @@
 #include "app/workflow/workflow.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
@@ -63,6 +64,10 @@ TrackPage::TrackPage(LinkManager& links, Workspace& workspace, QWidget* parent)
     if (m_workspace.hasController() && !isRunning()) {
       m_preview->setChecked(
           (m_workspace.controller().flags & protocol::SetMpc::kFlagReferencePreview) != 0);
+      const protocol::SetEstimator& e = m_workspace.estimator();
+      setEstimator(e.kind);
+      if (e.kind == protocol::EstimatorKind::kFriction)
+        setFriction(e.deadBand, e.frictionPositive, e.frictionNegative);
     }
     updateControls();
   });
@@ -80,7 +85,7 @@ void TrackPage::buildUi() {
   auto* left = new QVBoxLayout;
   root->addLayout(left, 0);
 
-  auto* refBox = new QGroupBox(tr("Reference"), this);
+  auto* refBox = new QGroupBox(tr("Reference and estimator"), this);
   auto* form = new QFormLayout(refBox);
   m_kind = new QComboBox;
   m_kind->setObjectName(QStringLiteral("referenceCombo"));
@@ -117,7 +122,30 @@ void TrackPage::buildUi() {
   form->addRow(tr("CSV"), csvRow);
   form->addRow(m_preview);
   form->addRow(tr("Duration"), m_duration);
+  m_estimator = new QComboBox;
+  m_estimator->setObjectName(QStringLiteral("trackEstimatorCombo"));
+  for (const protocol::EstimatorName& e : protocol::kEstimatorNames) {
+    m_estimator->addItem(QString::fromLatin1(e.name), static_cast<int>(e.kind));
+    m_estimator->setItemData(m_estimator->count() - 1, tr(e.description), Qt::ToolTipRole);
+  }
+  m_estimator->setToolTip(tr("The state estimate the MPC runs on for this run (SET_ESTIMATOR); the "
+                             "position scope plots it against the encoder. The Control page's "
+                             "choice by default."));
+  m_deadBand = makeSpin("trackDeadBandSpin", 0, 100, 0, 2, tr(" %"),
+                        tr("Friction estimator: the driver's dead band [duty %] (friction-aware fit)."));
+  m_frictionPositive = makeSpin("trackFrictionPositiveSpin", -100, 100, 0, 2, tr(" %"),
+                                tr("Friction estimator: duty lost to friction moving forward [%]."));
+  m_frictionNegative = makeSpin("trackFrictionNegativeSpin", -100, 100, 0, 2, tr(" %"),
+                                tr("Friction estimator: duty lost to friction moving backward [%] "
+                                   "(at most the forward level)."));
+  // One row for the three (the page's column stays short enough for 1280 x 800).
+  auto* frictionRow = new QHBoxLayout;
+  for (QDoubleSpinBox* spin : {m_deadBand, m_frictionPositive, m_frictionNegative})
+    frictionRow->addWidget(spin, 1);
+  form->addRow(tr("Estimator"), m_estimator);
+  form->addRow(tr("Dead band, ±"), frictionRow);
   left->addWidget(refBox);
+
 
   auto* buttons = new QHBoxLayout;
   m_start = new QPushButton(tr("&Start"));
@@ -165,6 +193,7 @@ void TrackPage::buildUi() {
   grid->setRowStretch(2, 1);
 
   connect(m_kind, &QComboBox::currentIndexChanged, this, &TrackPage::updateControls);
+  connect(m_estimator, &QComboBox::currentIndexChanged, this, &TrackPage::updateControls);
   connect(m_csvPath, &QLineEdit::textChanged, this, &TrackPage::updateControls);
   connect(m_start, &QPushButton::clicked, this, [this] { startTracking(); });
   connect(m_stop, &QPushButton::clicked, this, &TrackPage::stop);
@@ -197,6 +226,18 @@ void TrackPage::setReferencePreview(bool on) {
   m_preview->setChecked(on);
 }
 
+void TrackPage::setEstimator(protocol::EstimatorKind kind) {
+  m_estimator->setCurrentIndex(std::max(0, m_estimator->findData(static_cast<int>(kind))));
+}
+protocol::EstimatorKind TrackPage::estimator() const {
+  return static_cast<protocol::EstimatorKind>(m_estimator->currentData().toInt());
+}
+void TrackPage::setFriction(double deadBand, double levelPositive, double levelNegative) {
+  m_deadBand->setValue(deadBand);
+  m_frictionPositive->setValue(levelPositive);
+  m_frictionNegative->setValue(levelNegative);
+}
+
 void TrackPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("track/reference"), referenceName());
   settings.setValue(QStringLiteral("track/amplitude"), m_amplitude->value());
@@ -205,6 +246,10 @@ void TrackPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("track/csv"), m_csvPath->text());
   settings.setValue(QStringLiteral("track/preview"), m_preview->isChecked());
   settings.setValue(QStringLiteral("track/duration"), m_duration->value());
+  settings.setValue(QStringLiteral("track/estimator"), m_estimator->currentText());
+  settings.setValue(QStringLiteral("track/deadBand"), m_deadBand->value());
+  settings.setValue(QStringLiteral("track/frictionPositive"), m_frictionPositive->value());
+  settings.setValue(QStringLiteral("track/frictionNegative"), m_frictionNegative->value());
 }
 
 void TrackPage::restoreSettings(const QSettings& settings) {
@@ -222,6 +267,13 @@ void TrackPage::restoreSettings(const QSettings& settings) {
   m_csvPath->setText(settings.value(QStringLiteral("track/csv")).toString());
   m_preview->setChecked(settings.value(QStringLiteral("track/preview"), false).toBool());
   m_duration->setValue(settings.value(QStringLiteral("track/duration"), 15.0).toDouble());
+  protocol::EstimatorKind estimatorKind = protocol::EstimatorKind::kSensorless;
+  protocol::estimatorFromName(
+      settings.value(QStringLiteral("track/estimator")).toString().toStdString(), estimatorKind);
+  setEstimator(estimatorKind);
+  setFriction(settings.value(QStringLiteral("track/deadBand"), 0.0).toDouble(),
+              settings.value(QStringLiteral("track/frictionPositive"), 0.0).toDouble(),
+              settings.value(QStringLiteral("track/frictionNegative"), 0.0).toDouble());
   updateControls();
 }
 
@@ -361,7 +413,19 @@ bool TrackPage::startTracking(QString* errorOut) {
   plan.mpc = m_workspace.controller();
   plan.mpc.flags &= static_cast<std::uint8_t>(~protocol::SetMpc::kFlagReferencePreview);
   if (m_preview->isChecked()) plan.mpc.flags |= protocol::SetMpc::kFlagReferencePreview;
-  plan.estimator = m_workspace.estimator();
+  app::workflow::EstimatorModels models;
+  models.linear = plan.model;
+  if (estimator() == protocol::EstimatorKind::kFriction) {
+    ident::FrictionFit fit;  // the workspace's model as the fit's linear part, these its levels
+    fit.discrete = plan.model;
+    fit.friction.deadBand = m_deadBand->value();
+    fit.friction.levelPositive = m_frictionPositive->value();
+    fit.friction.levelNegative = m_frictionNegative->value();
+    models.friction = fit;
+  }
+  if (const app::workflow::Step s = app::workflow::configureEstimator(estimator(), models, plan);
+      !s.ok())
+    return fail(s.message);
   plan.reference = referenceMessage();
   plan.duration = m_duration->value();
   if (reference() == Reference::kCsv) {
@@ -388,8 +452,7 @@ bool TrackPage::startTracking(QString* errorOut) {
   m_metrics = {};
   m_metricsLabel->clear();
   m_eta->start();
-  const QString estimator =
-      plan.estimator.kind == protocol::EstimatorKind::kKalman ? tr("Kalman") : tr("sensorless");
+  const QString estimator = QString::fromLatin1(protocol::estimatorName(plan.estimator.kind));
   m_scopes->setEstimateName(tr("%1 estimate").arg(estimator));
   m_lastSummary = tr("tracking, %1, %2 s, %3 estimator%4")
                       .arg(referenceName())
@@ -597,8 +660,11 @@ void TrackPage::updateControls() {
   m_slope->setEnabled(k == Reference::kRamp);
   m_csvPath->setEnabled(k == Reference::kCsv);
   m_csvBrowse->setEnabled(k == Reference::kCsv);
-  for (QWidget* w : std::initializer_list<QWidget*>{m_kind, m_preview, m_duration})
+  for (QWidget* w : std::initializer_list<QWidget*>{m_kind, m_preview, m_duration, m_estimator})
     w->setEnabled(!running);
+  const bool friction = estimator() == protocol::EstimatorKind::kFriction;
+  for (QWidget* w : std::initializer_list<QWidget*>{m_deadBand, m_frictionPositive, m_frictionNegative})
+    w->setEnabled(!running && friction);
 }
 
 }  // namespace motorlab::ui

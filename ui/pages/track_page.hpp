@@ -3,6 +3,10 @@
 //
 // - Reference: step (2 m), sine (2 m amplitude, 10 s period), square, ramp, or a custom CSV
 //   streamed to the device in SETPOINT_CHUNKs; reference preview on/off; the run's duration.
+// - Estimator: any of the one table's (core/protocol/estimator_names.hpp), the Control page's
+//   by default; `friction` with the friction-aware fit's dead band and levels (the workspace's
+//   model is then its linear part). The position scope plots the chosen one's estimate against
+//   the encoder.
 // - Start / Stop (Stop idles the motor). Live scopes, time from the start of the run: position
 //   (reference, sensorless estimate, encoder — the paper's Figs 6–8), speed (estimate,
 //   encoder), duty, and the QP's iterations and solve time.
@@ -15,7 +19,8 @@
 //   drift from the encoder; QP iterations and solve time).
 //
 // objectNames: referenceCombo, trackAmplitudeSpin, trackPeriodSpin, trackSlopeSpin, csvPathEdit,
-// csvBrowseButton, trackPreviewCheck, trackDurationSpin, startButton, stopButton, trackProgress,
+// csvBrowseButton, trackPreviewCheck, trackDurationSpin, trackEstimatorCombo, trackDeadBandSpin,
+// trackFrictionPositiveSpin, trackFrictionNegativeSpin, startButton, stopButton, trackProgress,
 // trackStatus, metricsLabel, trackPositionScope, trackSpeedScope, trackDutyScope, trackSolverScope.
 #pragma once
 
@@ -60,6 +65,10 @@ class TrackPage : public QWidget {
   void setDuration(double seconds);
   void setCsvPath(const QString& path);
   void setReferencePreview(bool on);
+  void setEstimator(protocol::EstimatorKind kind);
+  protocol::EstimatorKind estimator() const;
+  // The friction estimator's constants [duty %]: dead band, levels moving forward / backward.
+  void setFriction(double deadBand, double levelPositive, double levelNegative);
 
   // The settings across runs of the program ("track/..." keys).
   void saveSettings(QSettings& settings) const;
@@ -120,6 +129,10 @@ class TrackPage : public QWidget {
   QPushButton* m_csvBrowse = nullptr;
   QCheckBox* m_preview = nullptr;
   QDoubleSpinBox* m_duration = nullptr;
+  QComboBox* m_estimator = nullptr;
+  QDoubleSpinBox* m_deadBand = nullptr;
+  QDoubleSpinBox* m_frictionPositive = nullptr;
+  QDoubleSpinBox* m_frictionNegative = nullptr;
   QPushButton* m_start = nullptr;
   QPushButton* m_stop = nullptr;
   QProgressBar* m_progress = nullptr;
