@@ -193,8 +193,9 @@ const std::vector<Command>& commands() {
                                 "du=PCT (any of them; a 2 m step and a 2 m, 10 s sine)"),
                OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
                                   "the estimator the rig runs with under --spec (as track's)"),
-               OptionSpec::flag("preview", "the design sees the reference's future (reference "
-                                           "preview), in the --spec runs too"),
+               OptionSpec::flag("preview",
+                                "the design sees the reference's future (reference "
+                                "preview), in the --spec runs too"),
                OptionSpec::flag("search-horizons", "with --spec, search Np and Nc as well"),
                OptionSpec::integer("rig-runs", "N", "", "16", 0, 10000,
                                    "with --spec, how many of the best weight sets on the model are "
@@ -235,8 +236,7 @@ const std::vector<Command>& commands() {
                                   "run lengths: the paper's (4 min of device time, and 11 min 45 s "
                                   "per compared estimator), short (2 min and 2 min 10 s, for "
                                   "real-time devices and tests), auto (short on QEMU)"),
-               estimatorOption("the estimator of the paper's runs (Figs. 6-8)"),
-               estimatorsOption(),
+               estimatorOption("the estimator of the paper's runs (Figs. 6-8)"), estimatorsOption(),
                kPlant, kClearFault}})},
        cmdReplicate,
        true},
@@ -618,7 +618,9 @@ int cmdTrack(const ParsedOptions& o) {
     // The friction-aware fit: its linear part is --model, its levels and dead band these.
     for (const char* name : frictionOptions)
       if (!o.isSet(name))
-        return usage(QStringLiteral("--estimator friction needs --%1 (the friction-aware fit's)").arg(name), "track");
+        return usage(
+            QStringLiteral("--estimator friction needs --%1 (the friction-aware fit's)").arg(name),
+            "track");
     motorlab::ident::FrictionFit fit;
     fit.discrete = plan.model;
     fit.friction.deadBand = o.number("dead-band");
@@ -627,7 +629,8 @@ int cmdTrack(const ParsedOptions& o) {
     models.friction = fit;
   } else {
     for (const char* name : frictionOptions)
-      if (o.isSet(name)) return usage(QStringLiteral("--%1 needs --estimator friction").arg(name), "track");
+      if (o.isSet(name))
+        return usage(QStringLiteral("--%1 needs --estimator friction").arg(name), "track");
   }
   if (Step s = configureEstimator(kind, models, plan); !s.ok()) return fail(s);
   std::unique_ptr<DeviceLink> link;

@@ -150,7 +150,8 @@ bool fromDocument(const Json& doc, QJsonObject& out, QString& error) {
       protocol::EstimatorKind kind{};
       if (!protocol::estimatorFromName(name, kind)) {
         std::string known;
-        for (const auto& e : protocol::kEstimatorNames) known += std::string(known.empty() ? "" : ", ") + e.name;
+        for (const auto& e : protocol::kEstimatorNames)
+          known += std::string(known.empty() ? "" : ", ") + e.name;
         estimators.get(name).fail("not an estimator (" + known + ")");
         continue;
       }

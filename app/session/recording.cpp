@@ -40,8 +40,7 @@ bool RecordingWriter::create(const QString& path, QString& error) {
 }
 
 bool RecordingWriter::writeHeader(const QList<RecordingColumn>& columns, double ts,
-                                  const QList<QPair<QString, QString>>& metadata,
-                                  QString& error) {
+                                  const QList<QPair<QString, QString>>& metadata, QString& error) {
   if (!file_.isOpen()) {
     error = QStringLiteral("recording is not open");
     return false;
@@ -119,7 +118,9 @@ QList<RecordingColumn> telemetryColumns(bool sensing) {
       {"status_flags", "-", "ignore"},
       {"device_time", "us", "ignore"},
   };
-  if (sensing) columns << RecordingColumn{"current", "A", "ignore"} << RecordingColumn{"supply", "V", "ignore"};
+  if (sensing)
+    columns << RecordingColumn{"current", "A", "ignore"}
+            << RecordingColumn{"supply", "V", "ignore"};
   return columns;
 }
 

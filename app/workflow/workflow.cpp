@@ -13,16 +13,16 @@
 #include "app/link/qemu_link.hpp"
 #include "app/link/serial_link.hpp"
 #include "app/link/sim_link.hpp"
+#include "app/workflow/recordings.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
 #include "core/model/analysis.hpp"
 #include "core/mpc/closed_loop.hpp"
 #include "core/plant/preset_json.hpp"
-#include "app/workflow/recordings.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/protocol/estimator_names.hpp"
-#include "core/sim/rig.hpp"
 #include "core/signal/metrics.hpp"
+#include "core/sim/rig.hpp"
 
 namespace motorlab::app::workflow {
 
@@ -532,7 +532,8 @@ Step simulateOnModel(const model::StateSpaceXd& d, const protocol::SetMpc& setti
 
 QStringList estimatorNames() {
   QStringList names;
-  for (const protocol::EstimatorName& e : protocol::kEstimatorNames) names << QString::fromLatin1(e.name);
+  for (const protocol::EstimatorName& e : protocol::kEstimatorNames)
+    names << QString::fromLatin1(e.name);
   return names;
 }
 
@@ -547,8 +548,9 @@ Step parseEstimatorList(const QString& list, std::vector<protocol::EstimatorKind
     protocol::EstimatorKind kind{};
     const QString name = word.trimmed();
     if (!protocol::estimatorFromName(name.toStdString(), kind)) {
-      return Step::fail(kUsage, QStringLiteral("unknown estimator '%1' (this build knows %2; or all, none)")
-                                    .arg(name, estimatorNames().join(", ")));
+      return Step::fail(kUsage,
+                        QStringLiteral("unknown estimator '%1' (this build knows %2; or all, none)")
+                            .arg(name, estimatorNames().join(", ")));
     }
     if (std::find(out.begin(), out.end(), kind) == out.end()) out.push_back(kind);
   }
@@ -561,8 +563,9 @@ Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& mod
   plan.estimator = protocol::SetEstimator{};
   if (kind == protocol::EstimatorKind::kFriction) {
     if (!models.friction) {
-      return Step::fail(kDataError, QStringLiteral("the friction estimator needs the friction-aware "
-                                                   "fit (its linear part, levels and dead band)"));
+      return Step::fail(kDataError,
+                        QStringLiteral("the friction estimator needs the friction-aware "
+                                       "fit (its linear part, levels and dead band)"));
     }
     plan.model = models.friction->discrete;
     plan.estimator = protocol::frictionEstimatorFrom(models.friction->friction);
@@ -655,7 +658,7 @@ struct RunSpec {
   const char* name;  // %1: the paper's estimator
   protocol::ReferenceKind kind;
   bool preview;
-  bool encoder;  // kalman (encoder feedback) instead of the paper's estimator
+  bool encoder;     // kalman (encoder feedback) instead of the paper's estimator
   double duration;  // [s] paper schedule
   double shortDuration;
 };
@@ -716,7 +719,8 @@ Step rigRecording(const QStringList& paths, sim::Recording& out) {
     TelemetryRecording rec;
     QString error;
     if (!readTelemetryRecording(path, rec, error)) return Step::fail(kDataError, error);
-    if (rec.samples.empty()) return Step::fail(kDataError, QStringLiteral("%1: no samples").arg(path));
+    if (rec.samples.empty())
+      return Step::fail(kDataError, QStringLiteral("%1: no samples").arg(path));
     const float offset = rec.samples.front().current;
     out.segmentStarts.push_back(static_cast<Eigen::Index>(all.size()));
     for (protocol::Telemetry t : rec.samples) {
@@ -961,8 +965,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   // current). The friction-aware fit needs the paper's 60 s of random PWM (on the short
   // schedule's 30 s its 2 m and 5 m steps ended 0.03 and 0.08 m off, bound 0.02), so with them
   // the estimation run is 60 s on either schedule.
-  const bool identifyBeyond = !options.estimators.empty() ||
-                              options.paperEstimator != protocol::EstimatorKind::kSensorless;
+  const bool identifyBeyond =
+      !options.estimators.empty() || options.paperEstimator != protocol::EstimatorKind::kSensorless;
   ex.duration = shortSchedule && !identifyBeyond ? 30.0f : 60.0f;
   if (progress) progress(QStringLiteral("replicate: estimation experiment (%1 s random PWM)").arg(ex.duration));
   if (Step s = runExperiment(*link, ex, estimation, progress); !s.ok()) return s;
@@ -980,8 +984,11 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       QFile::remove(path);
       const protocol::StartExcitation staircase = startExcitationOf(segments[i]);
       waitForRest(*link, 5.0);
-      if (progress) progress(QStringLiteral("replicate: %1 experiment (%2 s staircase to ±%3 %)")
-                                 .arg(names[i - 1]).arg(staircase.duration).arg(staircase.amplitude));
+      if (progress)
+        progress(QStringLiteral("replicate: %1 experiment (%2 s staircase to ±%3 %)")
+                     .arg(names[i - 1])
+                     .arg(staircase.duration)
+                     .arg(staircase.amplitude));
       if (Step s = runExperiment(*link, staircase, path, progress); !s.ok()) return s;
       beyondRuns << path;
     }
@@ -1040,13 +1047,15 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     o.linearPemIterations = 1;
     if (!std::isfinite(recording.current.sum()) || !std::isfinite(recording.supply.sum())) {
       o.deadBand = 0.0;  // a board without current sensing: the dead band cannot be measured
-      notes.append(QStringLiteral("the device reports no current: the friction fit's dead band is 0"));
+      notes.append(
+          QStringLiteral("the device reports no current: the friction fit's dead band is 0"));
       recording.current.setZero();
       recording.supply.setConstant(1.0);
     }
     const auto rigModels = sim::identifyRig(recording, o);
     if (!rigModels.ok())
-      return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1").arg(QString::fromStdString(rigModels.error().message)));
+      return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1")
+                                        .arg(QString::fromStdString(rigModels.error().message)));
     ident::FrictionFit fit;
     fit.discrete = rigModels.value().frictionLinear;
     fit.friction = rigModels.value().friction;
@@ -1071,11 +1080,14 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
                          std::vector<protocol::Telemetry>& samples) -> Step {
     QFile::remove(path);
     if (progress) progress(QStringLiteral("replicate: %1").arg(name));
-    if (!waitForRest(*link, 5.0) && progress) progress("replicate: the wheel still moves after 5 s idle; starting anyway");
+    if (!waitForRest(*link, 5.0) && progress)
+      progress("replicate: the wheel still moves after 5 s idle; starting anyway");
     samples.clear();
     if (Step s = runTracking(*link, plan, path, progress, samples); !s.ok()) {
       if (s.exit != kDeviceError) return s;
-      if (progress) progress(QStringLiteral("replicate: %1 failed (%2); repeating it once").arg(name, s.message));
+      if (progress)
+        progress(
+            QStringLiteral("replicate: %1 failed (%2); repeating it once").arg(name, s.message));
       retried.append(QJsonObject{{"run", name}, {"reason", s.message}});
       QFile::remove(path + ".failed");
       QFile::rename(path, path + ".failed");
@@ -1094,8 +1106,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   const QString paperName = QString::fromLatin1(protocol::estimatorName(options.paperEstimator));
   for (const RunSpec& r : kRuns) {
     TrackPlan plan;
-    if (Step s = configureEstimator(r.encoder ? protocol::EstimatorKind::kKalman : options.paperEstimator,
-                                    estimatorModels, plan);
+    if (Step s = configureEstimator(
+            r.encoder ? protocol::EstimatorKind::kKalman : options.paperEstimator, estimatorModels,
+            plan);
         !s.ok())
       return s;
     plan.mpc.flags = r.preview ? protocol::SetMpc::kFlagReferencePreview : 0;
@@ -1106,7 +1119,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     const QString spec = QString::fromLatin1(r.name);
     const QString name = spec.contains("%1") ? spec.arg(paperName) : spec;
     std::vector<protocol::Telemetry> samples;
-    if (Step s = track(name, plan, root.filePath(QStringLiteral("runs/%1.csv").arg(name)), rig, samples); !s.ok())
+    if (Step s =
+            track(name, plan, root.filePath(QStringLiteral("runs/%1.csv").arg(name)), rig, samples);
+        !s.ok())
       return s;
     tracking[name] = trackingMetrics(samples, plan.reference, plan.model.ts);
     runs[name] = std::move(samples);
@@ -1116,14 +1131,17 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   std::vector<FigureData> comparisonFigures;
   if (!options.estimators.empty()) {
     if (std::abs(discrete.value().ts - sim::kTs) > 1e-9) {
-      return Step::fail(kDeviceError, QStringLiteral("the estimator comparison's scores are defined at "
-                                                     "the 20 ms control period; the device runs %1 s")
-                                          .arg(discrete.value().ts));
+      return Step::fail(kDeviceError,
+                        QStringLiteral("the estimator comparison's scores are defined at "
+                                       "the 20 ms control period; the device runs %1 s")
+                            .arg(discrete.value().ts));
     }
     const double stepS = shortSchedule ? 10.0 : 15.0, sineS = shortSchedule ? 20.0 : 30.0,
                  driftS = shortSchedule ? 60.0 : 600.0;
-    metrics["estimator_runs"] = QJsonObject{{"step_s", stepS}, {"sine_s", sineS}, {"drift_s", driftS}};
-    if (!root.mkpath("runs/estimators")) return Step::fail(kDataError, QStringLiteral("cannot create %1/runs/estimators").arg(dir));
+    metrics["estimator_runs"] =
+        QJsonObject{{"step_s", stepS}, {"sine_s", sineS}, {"drift_s", driftS}};
+    if (!root.mkpath("runs/estimators"))
+      return Step::fail(kDataError, QStringLiteral("cannot create %1/runs/estimators").arg(dir));
     // Steps, then one preview sine: its first sineS seconds score the tracking and the
     // estimate (as a sineS run would: every run starts from rest), all of it the drift.
     const auto compare = [&](protocol::EstimatorKind kind, const QString& label,
@@ -1140,7 +1158,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
         plan.duration = stepS;
         const QString name = QStringLiteral("%1_step_%2").arg(label).arg(size);
         std::vector<protocol::Telemetry> samples;
-        if (Step s = track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)), runRig, samples); !s.ok())
+        if (Step s =
+                track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)),
+                      runRig, samples);
+            !s.ok())
           return s;
         const sim::RunTrace trace = traceOf(samples, samples.size());
         steps[QString::number(size)] = sim::stepFinalError(trace, size);
@@ -1157,23 +1178,36 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       plan.duration = driftS;
       const QString name = QStringLiteral("%1_sine").arg(label);
       std::vector<protocol::Telemetry> samples;
-      if (Step s = track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)), runRig, samples); !s.ok())
+      if (Step s =
+              track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)),
+                    runRig, samples);
+          !s.ok())
         return s;
-      const sim::RunTrace head = traceOf(samples, static_cast<std::size_t>(std::lround(sineS / sim::kTs)));
+      const sim::RunTrace head =
+          traceOf(samples, static_cast<std::size_t>(std::lround(sineS / sim::kTs)));
       scores["sine_preview_rms_m"] = sim::trackingRms(head, plan.reference.period);
       scores["sine_estimate_rms_m"] = sim::estimateRms(head);
-      scores["drift_m_per_min"] = sim::driftPerMinute(traceOf(samples, samples.size()), plan.reference.period);
+      scores["drift_m_per_min"] =
+          sim::driftPerMinute(traceOf(samples, samples.size()), plan.reference.period);
       if (figure != nullptr) {
         figure->name = QStringLiteral("estimator_%1").arg(label);
-        figure->title = QStringLiteral("Estimator %1 - 2 m sine with preview and the steps").arg(label);
+        figure->title =
+            QStringLiteral("Estimator %1 - 2 m sine with preview and the steps").arg(label);
         figure->caption = QStringLiteral(
-            "The %1 estimator under the Table 1 MPC: the reference, the estimate and the encoder on the "
-            "first %2 s of the 2 m, 10 s sine with preview (top), and the encoder's error on the "
-            "0.2 to 5 m steps (bottom).").arg(label).arg(sineS);
-        figure->t = timeAxis(std::max(head.t.size(), static_cast<std::size_t>(std::lround(stepS / sim::kTs))), sim::kTs);
-        figure->panels.push_back({"sine position [m]", {{"reference", head.reference, true},
-                                                        {"estimate", head.estimate, false},
-                                                        {"encoder", head.encoder, false}}});
+                              "The %1 estimator under the Table 1 MPC: the reference, the estimate "
+                              "and the encoder on the "
+                              "first %2 s of the 2 m, 10 s sine with preview (top), and the "
+                              "encoder's error on the "
+                              "0.2 to 5 m steps (bottom).")
+                              .arg(label)
+                              .arg(sineS);
+        figure->t = timeAxis(
+            std::max(head.t.size(), static_cast<std::size_t>(std::lround(stepS / sim::kTs))),
+            sim::kTs);
+        figure->panels.push_back({"sine position [m]",
+                                  {{"reference", head.reference, true},
+                                   {"estimate", head.estimate, false},
+                                   {"encoder", head.encoder, false}}});
         figure->panels.push_back(stepPanel);
       }
       return {};
@@ -1191,8 +1225,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     // sensor, which only the simulated device's rig can be given.
     protocol::EstimatorKind currentKind{};
     const bool hasCurrent = protocol::estimatorFromName("current", currentKind) &&
-                            std::find(options.estimators.begin(), options.estimators.end(), currentKind) !=
-                                options.estimators.end();
+                            std::find(options.estimators.begin(), options.estimators.end(),
+                                      currentKind) != options.estimators.end();
     if (hasCurrent && deviceSpec.startsWith("sim")) {
       plant::PlantParams<double> hot = options.rig.value_or(plant::PlantParams<double>{});
       hot.R *= 1.2;
@@ -1201,7 +1235,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       if (Step s = connectDevice(deviceSpec, link, 3000, &hot); !s.ok()) return s;
       if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
       QJsonObject scores;
-      if (Step s = compare(currentKind, "current_mismatch", &hot, scores, nullptr); !s.ok()) return s;
+      if (Step s = compare(currentKind, "current_mismatch", &hot, scores, nullptr); !s.ok())
+        return s;
       QJsonObject current = estimators["current"].toObject();
       current["mismatch"] = scores;
       estimators["current"] = current;
@@ -1327,18 +1362,22 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
   if (const QJsonObject est = metrics["estimators"].toObject(); !est.isEmpty()) {
     const QJsonObject runs = metrics["estimator_runs"].toObject();
     md += "## Estimators beyond the paper, judged against the encoder\n\n";
-    md += QStringLiteral("The Table 1 MPC with each estimator on the identified models (the friction "
-                         "estimator on the friction-aware fit: dead band %1 %, friction %2 / %3 % of duty). "
-                         "Steps of 0.2 to 5 m (%4 s each; final error: encoder − target over the last "
-                         "second), a 2 m, 10 s sine with preview (RMS of its first %5 s after the first "
-                         "period: reference − encoder, and estimate − encoder over all of them), and the "
-                         "drift of estimate − encoder over %6 s of the same sine. Bounds: issue 14's.\n\n")
+    md += QStringLiteral(
+              "The Table 1 MPC with each estimator on the identified models (the friction "
+              "estimator on the friction-aware fit: dead band %1 %, friction %2 / %3 % of duty). "
+              "Steps of 0.2 to 5 m (%4 s each; final error: encoder − target over the last "
+              "second), a 2 m, 10 s sine with preview (RMS of its first %5 s after the first "
+              "period: reference − encoder, and estimate − encoder over all of them), and the "
+              "drift of estimate − encoder over %6 s of the same sine. Bounds: issue 14's.\n\n")
               .arg(num(metrics["friction_fit"].toObject()["dead_band_percent"], 2),
                    num(metrics["friction_fit"].toObject()["level_positive_percent"], 2),
                    num(metrics["friction_fit"].toObject()["level_negative_percent"], 2))
-              .arg(runs["step_s"].toDouble()).arg(runs["sine_s"].toDouble()).arg(runs["drift_s"].toDouble());
-    md += "| estimator | 0.2 m | 0.5 m | 1 m | 2 m | 5 m | step bound | sine tracking RMS | bound | "
-          "estimate RMS | bound | drift | bound |\n";
+              .arg(runs["step_s"].toDouble())
+              .arg(runs["sine_s"].toDouble())
+              .arg(runs["drift_s"].toDouble());
+    md +=
+        "| estimator | 0.2 m | 0.5 m | 1 m | 2 m | 5 m | step bound | sine tracking RMS | bound | "
+        "estimate RMS | bound | drift | bound |\n";
     md += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     const auto row = [&](const QString& label, const QJsonObject& e) {
       const ComparisonBounds* b = nullptr;
@@ -1367,7 +1406,8 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
         md += row(name + ", mismatch", mm);
     }
     md += "\n";
-    for (const auto& v : metrics["notes"].toArray()) md += QStringLiteral("Note: %1.\n\n").arg(v.toString());
+    for (const auto& v : metrics["notes"].toArray())
+      md += QStringLiteral("Note: %1.\n\n").arg(v.toString());
     for (const protocol::EstimatorName& n : protocol::kEstimatorNames)
       md += figure(QStringLiteral("estimator_%1").arg(QString::fromLatin1(n.name)));
   }

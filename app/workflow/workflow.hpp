@@ -17,8 +17,8 @@
 #include "app/runner/run_recorder.hpp"
 #include "core/ident/friction.hpp"
 #include "core/ident/identify.hpp"
-#include "core/ident/motor.hpp"
 #include "core/ident/model_file.hpp"
+#include "core/ident/motor.hpp"
 #include "core/ident/validate.hpp"
 #include "core/plant/plant.hpp"
 

@@ -11,11 +11,11 @@
 
 #include "app/files/controller_file.hpp"
 #include "app/files/metrics_file.hpp"
-#include "core/protocol/estimator_names.hpp"
 #include "app/session/session.hpp"
 #include "core/common/json_file.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/plant/preset_json.hpp"
+#include "core/protocol/estimator_names.hpp"
 
 using namespace motorlab;
 using json_file::Json;
@@ -280,11 +280,12 @@ class TestFileFormats : public QObject {
     QString error;
     QVERIFY2(app::readMetricsFile(kFixtures + "metrics-v0.json", m, error), qPrintable(error));
     const auto scores = [](double step) {
-      return QJsonObject{{"step_final_error_m",
-                          QJsonObject{{"0.2", -step}, {"0.5", step}, {"1", step}, {"2", step}, {"5", step}}},
-                         {"sine_preview_rms_m", 0.05},
-                         {"sine_estimate_rms_m", 0.01},
-                         {"drift_m_per_min", 0.25}};
+      return QJsonObject{
+          {"step_final_error_m",
+           QJsonObject{{"0.2", -step}, {"0.5", step}, {"1", step}, {"2", step}, {"5", step}}},
+          {"sine_preview_rms_m", 0.05},
+          {"sine_estimate_rms_m", 0.01},
+          {"drift_m_per_min", 0.25}};
     };
     QJsonObject friction = scores(0.002);
     friction["mismatch"] = scores(0.02);
@@ -302,11 +303,13 @@ class TestFileFormats : public QObject {
     const Json doc = fixture(path);
     QCOMPARE(doc["version"].get<int>(), 2);
     refuses(
-        kMetrics, doc, [](Json& j) { j["estimators"]["friction"]["step_final_error_m"].erase("5"); },
-        "e1.json", "estimators.friction.step_final_error_m.5: missing");
+        kMetrics, doc,
+        [](Json& j) { j["estimators"]["friction"]["step_final_error_m"].erase("5"); }, "e1.json",
+        "estimators.friction.step_final_error_m.5: missing");
     refuses(
-        kMetrics, doc, [](Json& j) { j["estimators"]["sensorless"]["sine_preview_rms_m"] = "small"; },
-        "e2.json", "estimators.sensorless.sine_preview_rms_m: expected a number, got a string");
+        kMetrics, doc,
+        [](Json& j) { j["estimators"]["sensorless"]["sine_preview_rms_m"] = "small"; }, "e2.json",
+        "estimators.sensorless.sine_preview_rms_m: expected a number, got a string");
     refuses(
         kMetrics, doc, [](Json& j) { j["estimators"]["sensorless"]["drift_m_per_min"] = -1; },
         "e3.json", "estimators.sensorless.drift_m_per_min: -1 is out of range, allowed >= 0");
@@ -323,8 +326,9 @@ class TestFileFormats : public QObject {
         "estimators.friction.mismatch.mismatch: unknown key (known: step_final_error_m, "
         "sine_preview_rms_m, sine_estimate_rms_m, drift_m_per_min)");
     refuses(
-        kMetrics, doc, [](Json& j) { j["estimators"]["friction"]["step_final_error_m"]["3"] = 0.1; },
-        "e6.json", "estimators.friction.step_final_error_m.3: unknown key (known: 0.2, 0.5, 1, 2, 5)");
+        kMetrics, doc,
+        [](Json& j) { j["estimators"]["friction"]["step_final_error_m"]["3"] = 0.1; }, "e6.json",
+        "estimators.friction.step_final_error_m.3: unknown key (known: 0.2, 0.5, 1, 2, 5)");
     refuses(
         kMetrics, doc, [](Json& j) { j["estimator_runs"]["drift_s"] = 0; }, "e7.json",
         "estimator_runs.drift_s: 0 is out of range, allowed > 0");

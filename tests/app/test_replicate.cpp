@@ -251,12 +251,15 @@ class TestReplicate : public QObject {
       if (!(value <= bound)) misses << QStringLiteral("%1 %2 > %3").arg(what).arg(value).arg(bound);
     };
     for (const char* size : {"0.2", "0.5", "1", "2", "5"}) {
-      atMost(QStringLiteral("friction %1 m step").arg(size), std::abs(steps("friction")[size].toDouble(NAN)), 0.02);
-      atMost(QStringLiteral("kalman %1 m step").arg(size), std::abs(steps("kalman")[size].toDouble(NAN)), 0.02);
+      atMost(QStringLiteral("friction %1 m step").arg(size),
+             std::abs(steps("friction")[size].toDouble(NAN)), 0.02);
+      atMost(QStringLiteral("kalman %1 m step").arg(size),
+             std::abs(steps("kalman")[size].toDouble(NAN)), 0.02);
     }
     const double kalmanTracking = score("kalman", "sine_preview_rms_m");
     atMost("friction sine estimate RMS", score("friction", "sine_estimate_rms_m"), 0.03);
-    atMost("friction sine tracking RMS", score("friction", "sine_preview_rms_m"), kalmanTracking + 0.02);
+    atMost("friction sine tracking RMS", score("friction", "sine_preview_rms_m"),
+           kalmanTracking + 0.02);
     atMost("friction drift [m/min]", score("friction", "drift_m_per_min"), 0.5);
     QVERIFY2(misses.isEmpty(), qPrintable(misses.join("; ")));
 
@@ -272,14 +275,18 @@ class TestReplicate : public QObject {
                       metric(m, "sine_sensorless_preview", "rms_error_m")) <= 1e-3,
              qPrintable(QString::number(score("sensorless", "sine_preview_rms_m"))));
     // Far worse than the estimators that see the wheel or its friction.
-    QVERIFY(score("sensorless", "sine_estimate_rms_m") > 3 * score("friction", "sine_estimate_rms_m"));
+    QVERIFY(score("sensorless", "sine_estimate_rms_m") >
+            3 * score("friction", "sine_estimate_rms_m"));
 
     // The friction-aware fit the friction estimator ran on: the default rig's 2 % dead band and
     // symmetric Coulomb friction (0.5 N·m: 0.5 / 0.504 · 0.6 / 24 · 100 = 2.48 % of duty).
     const QJsonObject fit = m["friction_fit"].toObject();
-    QVERIFY2(std::abs(fit["dead_band_percent"].toDouble() - 2.0) <= 0.1, qPrintable(QString::number(fit["dead_band_percent"].toDouble())));
-    QVERIFY2(std::abs(fit["level_positive_percent"].toDouble() - 2.48) <= 0.1, qPrintable(QString::number(fit["level_positive_percent"].toDouble())));
-    QVERIFY2(std::abs(fit["level_negative_percent"].toDouble() + 2.48) <= 0.1, qPrintable(QString::number(fit["level_negative_percent"].toDouble())));
+    QVERIFY2(std::abs(fit["dead_band_percent"].toDouble() - 2.0) <= 0.1,
+             qPrintable(QString::number(fit["dead_band_percent"].toDouble())));
+    QVERIFY2(std::abs(fit["level_positive_percent"].toDouble() - 2.48) <= 0.1,
+             qPrintable(QString::number(fit["level_positive_percent"].toDouble())));
+    QVERIFY2(std::abs(fit["level_negative_percent"].toDouble() + 2.48) <= 0.1,
+             qPrintable(QString::number(fit["level_negative_percent"].toDouble())));
 
     // A figure per estimator, drawn (two panels: the sine, the step errors), in report.md beside
     // the table, which has a row per estimator.
@@ -307,13 +314,14 @@ class TestReplicate : public QObject {
   // The estimator words come from the table; anything else is a usage error that names it.
   void unknownEstimatorsAreRefusedByName() {
     QProcess p;
-    p.start(QStringLiteral(MOTORLAB_CLI_EXE),
-            {"replicate", "--out", QDir::tempPath() + "/never", "--estimators", "sensorless,magic"});
+    p.start(QStringLiteral(MOTORLAB_CLI_EXE), {"replicate", "--out", QDir::tempPath() + "/never",
+                                               "--estimators", "sensorless,magic"});
     QVERIFY(p.waitForFinished(10000));
     QCOMPARE(p.exitCode(), 64);
     const QString err = QString::fromUtf8(p.readAllStandardError());
     QVERIFY2(err.contains("unknown estimator 'magic'"), qPrintable(err));
-    for (const auto& e : motorlab::protocol::kEstimatorNames) QVERIFY2(err.contains(e.name), qPrintable(err));
+    for (const auto& e : motorlab::protocol::kEstimatorNames)
+      QVERIFY2(err.contains(e.name), qPrintable(err));
     p.start(QStringLiteral(MOTORLAB_CLI_EXE),
             {"replicate", "--out", QDir::tempPath() + "/never", "--estimator", "magic"});
     QVERIFY(p.waitForFinished(10000));
@@ -331,9 +339,9 @@ class TestReplicate : public QObject {
     if (!QFileInfo::exists(image)) QSKIP(qPrintable(image + " not built (firmware preset)"));
     QTemporaryDir simDir, qemuDir;
     QString error;
-    const QJsonObject sim = replicate(
-        simDir.path(), {"--device", "sim", "--schedule", "short", "--estimators", "none"}, 60000,
-        error);
+    const QJsonObject sim =
+        replicate(simDir.path(), {"--device", "sim", "--schedule", "short", "--estimators", "none"},
+                  60000, error);
     QVERIFY2(!sim.isEmpty(), qPrintable(error));
     const QJsonObject qemu = replicate(
         qemuDir.path(), {"--device", "qemu:" + image, "--estimators", "none"}, 240000, error);

@@ -86,8 +86,9 @@ class TestRuns : public QObject {
       const double drive = 24.0 * u / 100.0 - rig.Ke * t.measuredSpeed / rig.wheelRadius;
       if (std::abs(drive) < 2.0) continue;
       ++judged;
-      QVERIFY2(drive * t.current > 0,
-               qPrintable(QStringLiteral("sample %1: %2 V, %3 A").arg(k).arg(drive).arg(t.current)));
+      QVERIFY2(
+          drive * t.current > 0,
+          qPrintable(QStringLiteral("sample %1: %2 V, %3 A").arg(k).arg(drive).arg(t.current)));
     }
     QVERIFY2(judged > 300, qPrintable(QString::number(judged)));  // not a vacuous check
 
@@ -116,7 +117,8 @@ class TestRuns : public QObject {
         QVERIFY2(w.append(telemetryRow(t, 7, 0.02, sensing), error), qPrintable(error));
       }
       motorlab::app::workflow::TelemetryRecording rec;
-      QVERIFY2(motorlab::app::workflow::readTelemetryRecording(path, rec, error), qPrintable(error));
+      QVERIFY2(motorlab::app::workflow::readTelemetryRecording(path, rec, error),
+               qPrintable(error));
       QCOMPARE(rec.samples.size(), std::size_t{1});
       QCOMPARE(rec.samples[0].measuredPosition, 0.25f);
       if (sensing) {

@@ -150,9 +150,10 @@ class TestLayout : public QObject {
     QSignalSpy tracked(track, &motorlab::ui::TrackPage::trackingFinished);
     QVERIFY2(track->startTracking(&error), qPrintable(error));
     QVERIFY(tracked.wait(20000));
-    checkPage(w, 5, {"startButton", "stopButton", "trackProgress", "trackStatus", "metricsLabel",
-                     "trackEstimatorCombo", "trackDeadBandSpin", "trackFrictionPositiveSpin",
-                     "trackFrictionNegativeSpin", "trackPositionScope"});
+    checkPage(w, 5,
+              {"startButton", "stopButton", "trackProgress", "trackStatus", "metricsLabel",
+               "trackEstimatorCombo", "trackDeadBandSpin", "trackFrictionPositiveSpin",
+               "trackFrictionNegativeSpin", "trackPositionScope"});
     if (QTest::currentTestFailed()) return;
 
     // Firmware: the tools detected.

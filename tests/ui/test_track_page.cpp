@@ -6,6 +6,7 @@
 // exactly the previewed design without a duty step beyond the Δu limit, Revert restores the
 // device and the display, Undo brings the edit back unsent; a custom CSV reference is streamed
 // and followed.
+#include <qcustomplot.h>
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QElapsedTimer>
@@ -18,7 +19,6 @@
 #include <QTemporaryDir>
 #include <QTest>
 #include <QTextStream>
-#include <qcustomplot.h>
 #include <cmath>
 #include <memory>
 
@@ -28,16 +28,16 @@
 #include "app/workflow/design_preview.hpp"
 #include "app/workflow/recordings.hpp"
 #include "app/workflow/workflow.hpp"
-#include "core/protocol/estimator_names.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "firmware/boards/host/host_board.hpp"
+#include "identified_model.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/pages/control_page.hpp"
 #include "ui/pages/track_page.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/workflow/workspace.hpp"
-#include "identified_model.hpp"
 #include "ui_test_util.hpp"
 
 using motorlab::app::RunOutcome;
@@ -218,8 +218,8 @@ class TestTrackPage : public QObject {
                qPrintable(error));
       QCOMPARE(rec.metadata.value("estimator"),
                QString::fromLatin1(proto::estimatorName(kinds[i])));
-      QTRY_COMPARE_WITH_TIMEOUT(rig.links->simLink()->device()->device().mode(),
-                                proto::Mode::kIdle, 2000);
+      QTRY_COMPARE_WITH_TIMEOUT(rig.links->simLink()->device()->device().mode(), proto::Mode::kIdle,
+                                2000);
       QTest::qWait(200);  // the wheel at rest again
     }
     qInfo("0.2 m step, |estimate - encoder| at the end: sensorless %.4f m, kalman %.4f m", gap[0],

@@ -128,13 +128,16 @@ void TrackPage::buildUi() {
     m_estimator->addItem(QString::fromLatin1(e.name), static_cast<int>(e.kind));
     m_estimator->setItemData(m_estimator->count() - 1, tr(e.description), Qt::ToolTipRole);
   }
-  m_estimator->setToolTip(tr("The state estimate the MPC runs on for this run (SET_ESTIMATOR); the "
-                             "position scope plots it against the encoder. The Control page's "
-                             "choice by default."));
-  m_deadBand = makeSpin("trackDeadBandSpin", 0, 100, 0, 2, tr(" %"),
-                        tr("Friction estimator: the driver's dead band [duty %] (friction-aware fit)."));
-  m_frictionPositive = makeSpin("trackFrictionPositiveSpin", -100, 100, 0, 2, tr(" %"),
-                                tr("Friction estimator: duty lost to friction moving forward [%]."));
+  m_estimator->setToolTip(
+      tr("The state estimate the MPC runs on for this run (SET_ESTIMATOR); the "
+         "position scope plots it against the encoder. The Control page's "
+         "choice by default."));
+  m_deadBand =
+      makeSpin("trackDeadBandSpin", 0, 100, 0, 2, tr(" %"),
+               tr("Friction estimator: the driver's dead band [duty %] (friction-aware fit)."));
+  m_frictionPositive =
+      makeSpin("trackFrictionPositiveSpin", -100, 100, 0, 2, tr(" %"),
+               tr("Friction estimator: duty lost to friction moving forward [%]."));
   m_frictionNegative = makeSpin("trackFrictionNegativeSpin", -100, 100, 0, 2, tr(" %"),
                                 tr("Friction estimator: duty lost to friction moving backward [%] "
                                    "(at most the forward level)."));
@@ -145,7 +148,6 @@ void TrackPage::buildUi() {
   form->addRow(tr("Estimator"), m_estimator);
   form->addRow(tr("Dead band, ±"), frictionRow);
   left->addWidget(refBox);
-
 
   auto* buttons = new QHBoxLayout;
   m_start = new QPushButton(tr("&Start"));
@@ -663,7 +665,8 @@ void TrackPage::updateControls() {
   for (QWidget* w : std::initializer_list<QWidget*>{m_kind, m_preview, m_duration, m_estimator})
     w->setEnabled(!running);
   const bool friction = estimator() == protocol::EstimatorKind::kFriction;
-  for (QWidget* w : std::initializer_list<QWidget*>{m_deadBand, m_frictionPositive, m_frictionNegative})
+  for (QWidget* w :
+       std::initializer_list<QWidget*>{m_deadBand, m_frictionPositive, m_frictionNegative})
     w->setEnabled(!running && friction);
 }
 
