@@ -18,6 +18,7 @@
 #include <QJsonObject>
 #include <QStringList>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -723,6 +724,35 @@ QString replicationSummary(const QJsonObject& metrics, const QString& report) {
                 .arg(cell(r, "settling_time_s", "s", 2), -9)
                 .arg(cell(r, "rms_error_m", "m", 3), -10)
                 .arg(cell(r, "estimate_drift_m", "m", 3));
+  }
+  // The estimator comparison, one row each (report.md has the bounds beside them).
+  const QJsonObject estimators = metrics["estimators"].toObject();
+  if (!estimators.isEmpty()) {
+    text += QStringLiteral("\n%1 %2 %3 %4 %5\n")
+                .arg("estimator", -12)
+                .arg("worst step error", -17)
+                .arg("sine RMS", -9)
+                .arg("estimate RMS", -13)
+                .arg("drift");
+    const auto row = [&](const QString& name, const QJsonObject& e) {
+      double worst = 0;
+      const QJsonObject steps = e["step_final_error_m"].toObject();
+      for (auto it = steps.begin(); it != steps.end(); ++it)
+        worst = std::max(worst, std::abs(it.value().toDouble()));
+      text += QStringLiteral("%1 %2 %3 %4 %5\n")
+                  .arg(name, -12)
+                  .arg(QStringLiteral("%1 m").arg(worst, 0, 'f', 4), -17)
+                  .arg(QStringLiteral("%1 m").arg(e["sine_preview_rms_m"].toDouble(), 0, 'f', 3), -9)
+                  .arg(QStringLiteral("%1 m").arg(e["sine_estimate_rms_m"].toDouble(), 0, 'f', 4), -13)
+                  .arg(QStringLiteral("%1 m/min").arg(e["drift_m_per_min"].toDouble(), 0, 'f', 4));
+    };
+    for (const proto::EstimatorName& n : proto::kEstimatorNames) {
+      const QString name = QString::fromLatin1(n.name);
+      if (!estimators.contains(name)) continue;
+      row(name, estimators[name].toObject());
+      if (const QJsonObject mm = estimators[name].toObject()["mismatch"].toObject(); !mm.isEmpty())
+        row(name + ", mismatch", mm);
+    }
   }
   return text + QStringLiteral("\nreport: %1").arg(report);
 }
