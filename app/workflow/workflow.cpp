@@ -839,7 +839,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
   using T = protocol::Telemetry;
   {
     const auto& s = run("step_%1");
-    FigureData f{"fig6_step_tracking", "Fig. 6 - 2 m step, sensorless",
+    FigureData f{"fig6_step_tracking", QStringLiteral("Fig. 6 - 2 m step, %1").arg(paperEstimator),
                  "Sensorless MPC (the model is the position sensor) on a 2 m step: the reference, the "
                  "model's estimate the MPC controls, and the encoder that judges it (the paper's Fig. 6).",
                  QStringLiteral("time [s]"), timeAxis(s.size(), discrete.ts), {}};
@@ -851,7 +851,7 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
   {
     const auto& plain = run("sine_%1");
     const auto& preview = run("sine_%1_preview");
-    FigureData f{"fig7_sine_tracking", "Fig. 7 - 2 m sine (10 s period), sensorless, with and without preview",
+    FigureData f{"fig7_sine_tracking", QStringLiteral("Fig. 7 - 2 m sine (10 s period), %1, with and without preview").arg(paperEstimator),
                  "Sensorless MPC on a 2 m, 10 s sine: the encoder without and with reference preview, and "
                  "the estimate with preview (the paper's Fig. 7).",
                  QStringLiteral("time [s]"), timeAxis(std::max(plain.size(), preview.size()), discrete.ts), {}};
@@ -873,15 +873,15 @@ Step replicationFigures(const QString& estimationCsv, const QString& validationC
     const auto& en = run("step_encoder");
     const auto& ss = run("sine_%1_preview");
     const auto& se = run("sine_encoder_preview");
-    FigureData f{"fig9_encoder_feedback", "Encoder feedback against sensorless (no figure in the paper)",
+    FigureData f{"fig9_encoder_feedback", QStringLiteral("Encoder feedback against %1 (no figure in the paper)").arg(paperEstimator),
                  "The same MPC with the encoder fed back through a Kalman filter against the sensorless "
                  "runs: the encoder's position on the step (top) and the sine with preview (bottom).",
                  QStringLiteral("time [s]"), timeAxis(std::max({sl.size(), en.size(), ss.size(), se.size()}), discrete.ts), {}};
     f.panels.push_back({"step position [m]", {{"reference", column(en, &T::reference), true},
-                                              {"sensorless", column(sl, &T::measuredPosition), false},
+                                              {paperEstimator, column(sl, &T::measuredPosition), false},
                                               {"encoder feedback", column(en, &T::measuredPosition), false}}});
     f.panels.push_back({"sine position [m]", {{"reference", column(se, &T::reference), true},
-                                              {"sensorless", column(ss, &T::measuredPosition), false},
+                                              {paperEstimator, column(ss, &T::measuredPosition), false},
                                               {"encoder feedback", column(se, &T::measuredPosition), false}}});
     figures.push_back(f);
   }
