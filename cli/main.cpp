@@ -18,6 +18,7 @@
 #include <QJsonObject>
 #include <QStringList>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -27,6 +28,7 @@
 #include "app/workflow/tune_to_spec.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/protocol/core_config.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "ui/report/figures.hpp"
 
 using namespace motorlab::app;
@@ -74,6 +76,24 @@ const OptionSpec kClearFault = OptionSpec::flag(
     "clear-fault",
     "clear a device that an earlier stop or fault left latched (once the wheel is at rest) "
     "before anything moves; without it a latched device is named and the command fails");
+
+// --estimator: the words of the one estimator table (core/protocol/estimator_names.hpp).
+OptionSpec estimatorOption(const QString& help = QStringLiteral(
+                               "the state estimate: sensorless (the model alone, the paper's), "
+                               "friction (with the friction-aware fit's constants), kalman "
+                               "(corrected by the encoder), or any other this build knows")) {
+  return OptionSpec::choice("estimator", estimatorNames(), "sensorless", help);
+}
+
+// replicate --estimators.
+OptionSpec estimatorsOption() {
+  OptionSpec o = OptionSpec::text("estimators", "LIST",
+                                  "the estimators to compare (metrics.json \"estimators\", "
+                                  "report.md's table): a comma list of " +
+                                      estimatorNames().join(", ") + ", or all, or none");
+  o.defaultValue = QStringLiteral("all");
+  return o;
+}
 
 // The MPC settings of design, simulate and track: the paper's Table 1 by default. The table
 // holds the wire format's ranges; mpcSettings applies the device's own check.
@@ -186,8 +206,9 @@ const std::vector<Command>& commands() {
                                 "du=PCT (any of them; a 2 m step and a 2 m, 10 s sine)"),
                OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
                                   "the estimator the rig runs with under --spec (as track's)"),
-               OptionSpec::flag("preview", "the design sees the reference's future (reference "
-                                           "preview), in the --spec runs too"),
+               OptionSpec::flag("preview",
+                                "the design sees the reference's future (reference "
+                                "preview), in the --spec runs too"),
                OptionSpec::flag("search-horizons", "with --spec, search Np and Nc as well"),
                OptionSpec::integer("rig-runs", "N", "", "16", 0, 10000,
                                    "with --spec, how many of the best weight sets on the model are "
@@ -207,8 +228,13 @@ const std::vector<Command>& commands() {
         join({{deviceOption().needed(),
                OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
                OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
-               OptionSpec::choice("estimator", {"sensorless", "kalman"}, "sensorless",
-                                  "state estimate: the model alone, or corrected by the encoder"),
+               estimatorOption(),
+               OptionSpec::number("dead-band", "PCT", "%", "", 0, 100,
+                                  "friction: the driver's dead band (the friction-aware fit's)"),
+               OptionSpec::number("friction-positive", "PCT", "%", "", -100, 100,
+                                  "friction: duty lost to friction moving forward"),
+               OptionSpec::number("friction-negative", "PCT", "%", "", -100, 100,
+                                  "friction: duty lost to friction moving backward"),
                kPlant, kWheelRadius, kCountsPerRev, kClearFault},
               referenceOptions(),
               mpcOptions()})},
@@ -220,8 +246,10 @@ const std::vector<Command>& commands() {
         join({{OptionSpec::text("out", "DIR", "the folder to write into").needed(),
                deviceOption("sim"),
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
-                                  "run lengths: the paper's (4 min of device time), short (2 min, "
-                                  "for real-time devices), auto (short on QEMU)"),
+                                  "run lengths: the paper's (4 min of device time, and 11 min 45 s "
+                                  "per compared estimator), short (2 min and 2 min 10 s, for "
+                                  "real-time devices and tests), auto (short on QEMU)"),
+               estimatorOption("the estimator of the paper's runs (Figs. 6-8)"), estimatorsOption(),
                kPlant, kClearFault}})},
        cmdReplicate,
        true},
@@ -605,8 +633,30 @@ int cmdTrack(const ParsedOptions& o) {
   if (QFileInfo::exists(out))
     return fail(Step::fail(kDataError,
                            QStringLiteral("%1 exists; recordings are never overwritten").arg(out)));
-  plan.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
-                                                        : proto::EstimatorKind::kSensorless;
+  proto::EstimatorKind kind{};
+  proto::estimatorFromName(o.text("estimator").toStdString(), kind);  // a choice of the table
+  EstimatorModels models;
+  models.linear = plan.model;
+  const char* frictionOptions[] = {"dead-band", "friction-positive", "friction-negative"};
+  if (kind == proto::EstimatorKind::kFriction) {
+    // The friction-aware fit: its linear part is --model, its levels and dead band these.
+    for (const char* name : frictionOptions)
+      if (!o.isSet(name))
+        return usage(
+            QStringLiteral("--estimator friction needs --%1 (the friction-aware fit's)").arg(name),
+            "track");
+    motorlab::ident::FrictionFit fit;
+    fit.discrete = plan.model;
+    fit.friction.deadBand = o.number("dead-band");
+    fit.friction.levelPositive = o.number("friction-positive");
+    fit.friction.levelNegative = o.number("friction-negative");
+    models.friction = fit;
+  } else {
+    for (const char* name : frictionOptions)
+      if (o.isSet(name))
+        return usage(QStringLiteral("--%1 needs --estimator friction").arg(name), "track");
+  }
+  if (Step s = configureEstimator(kind, models, plan); !s.ok()) return fail(s);
   std::unique_ptr<DeviceLink> link;
   if (Step s = connect(o, link); !s.ok()) return fail(s);
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
@@ -698,6 +748,35 @@ QString replicationSummary(const QJsonObject& metrics, const QString& report) {
                 .arg(cell(r, "rms_error_m", "m", 3), -10)
                 .arg(cell(r, "estimate_drift_m", "m", 3));
   }
+  // The estimator comparison, one row each (report.md has the bounds beside them).
+  const QJsonObject estimators = metrics["estimators"].toObject();
+  if (!estimators.isEmpty()) {
+    text += QStringLiteral("\n%1 %2 %3 %4 %5\n")
+                .arg("estimator", -12)
+                .arg("worst step error", -17)
+                .arg("sine RMS", -9)
+                .arg("estimate RMS", -13)
+                .arg("drift");
+    const auto row = [&](const QString& name, const QJsonObject& e) {
+      double worst = 0;
+      const QJsonObject steps = e["step_final_error_m"].toObject();
+      for (auto it = steps.begin(); it != steps.end(); ++it)
+        worst = std::max(worst, std::abs(it.value().toDouble()));
+      text += QStringLiteral("%1 %2 %3 %4 %5\n")
+                  .arg(name, -12)
+                  .arg(QStringLiteral("%1 m").arg(worst, 0, 'f', 4), -17)
+                  .arg(QStringLiteral("%1 m").arg(e["sine_preview_rms_m"].toDouble(), 0, 'f', 3), -9)
+                  .arg(QStringLiteral("%1 m").arg(e["sine_estimate_rms_m"].toDouble(), 0, 'f', 4), -13)
+                  .arg(QStringLiteral("%1 m/min").arg(e["drift_m_per_min"].toDouble(), 0, 'f', 4));
+    };
+    for (const proto::EstimatorName& n : proto::kEstimatorNames) {
+      const QString name = QString::fromLatin1(n.name);
+      if (!estimators.contains(name)) continue;
+      row(name, estimators[name].toObject());
+      if (const QJsonObject mm = estimators[name].toObject()["mismatch"].toObject(); !mm.isEmpty())
+        row(name + ", mismatch", mm);
+    }
+  }
   return text + QStringLiteral("\nreport: %1").arg(report);
 }
 
@@ -709,6 +788,9 @@ int cmdReplicate(const ParsedOptions& o) {
                                            : ReplicateOptions::Schedule::kAuto;
   options.renderFigure = &motorlab::report::savePng;
   options.clearFault = o.flag("clear-fault");
+  proto::estimatorFromName(o.text("estimator").toStdString(), options.paperEstimator);
+  if (Step s = parseEstimatorList(o.text("estimators"), options.estimators); !s.ok())
+    return usage("--estimators: " + s.message, "replicate");
   if (o.isSet("plant")) {
     motorlab::plant::PlantParams<double> rig;
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return fail(s);
