@@ -17,6 +17,9 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Below this fraction of the free response's squared norm, the cost from the normal equations
+// has lost too many digits to cancellation (Problem::evaluate).
+constexpr double kCancellation = 1e-6;
 
 // The model in the search coordinates: discrete, scaled channels (u / su, y / sy).
 struct Model {
@@ -185,10 +188,40 @@ class Problem {
       theta = gr.ldlt().solve(h);
       if (!theta.allFinite()) theta.setZero();
     }
-    ev.cost = std::max(0.0, see - theta.dot(2.0 * h - g * theta)) / static_cast<double>(N * l);
-    if (!std::isfinite(ev.cost)) ev.cost = kInf;
     ev.x0 = est_x0_ ? VectorXd(theta.head(n)) : VectorXd::Zero(n);
     ev.u0 = est_u0_ ? VectorXd(theta.tail(m)) : VectorXd::Zero(m);
+    const double rest = see - theta.dot(2.0 * h - g * theta);
+    // The normal equations lose the cost to cancellation when x0 and u0 explain nearly all of
+    // the free response (an unstable mode's regressors grow by orders of magnitude over the
+    // run, and rounding can leave 0 or less): then the residual is summed directly.
+    if (nl > 0 && !(rest > kCancellation * see)) {
+      if (!residual(p, ev)) return false;
+    } else {
+      ev.cost = std::max(0.0, rest) / static_cast<double>(N * l);
+    }
+    if (!std::isfinite(ev.cost)) ev.cost = kInf;
+    return true;
+  }
+
+  // The cost at ev's x0 and u0, summed sample by sample. False when cancelled.
+  bool residual(const Model& p, Evaluation& ev) {
+    const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
+    const MatrixXd pa = p.a - p.k * p.c;
+    const MatrixXd qb = p.b - p.k * p.d;
+    VectorXd x = ev.x0, xn(n), v(m), yh(l);
+    double sum = 0;
+    for (Index t = 0; t < N; ++t) {
+      for (Index j = 0; j < m; ++j) v[j] = u_(j, t) - ev.u0[j];
+      yh.noalias() = p.c * x + p.d * v;
+      for (Index o = 0; o < l; ++o) {
+        const double e = y_(o, t) - yh[o];
+        sum += w_[o] * e * e;
+      }
+      xn.noalias() = pa * x + qb * v + p.k * y_.col(t);
+      x.swap(xn);
+      if ((t & 255) == 255 && cancelled()) return false;
+    }
+    ev.cost = sum / static_cast<double>(N * l);
     return true;
   }
 

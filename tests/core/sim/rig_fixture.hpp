@@ -22,6 +22,7 @@ inline constexpr double kMismatchOffsetA = 0.05;
 struct IdentifiedRig {
   plant::PlantParams<double> params;  // as the preset states
   SenseScale scale;                   // the sensors' nominal constants
+  Recording recording;                // the identification experiment
   RigModels models;
 };
 
@@ -49,6 +50,7 @@ inline const IdentifiedRig& identified(const std::string& preset, bool quick) {
   }
   auto models = identifyRig(rec.value(), o);
   if (!models.ok()) throw std::runtime_error(preset + ": " + models.error().message);
+  rig->recording = std::move(rec.value());
   rig->models = models.value();
   return *cache.emplace(key, std::move(rig)).first->second;
 }

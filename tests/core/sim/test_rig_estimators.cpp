@@ -11,6 +11,9 @@
 #include <cstdio>
 
 #include "app/sim/host_board_client.hpp"
+#include "core/ident/identify.hpp"
+#include "core/ident/preprocess.hpp"
+#include "core/ident/validate.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/protocol/model_frame.hpp"
 #include "rig_fixture.hpp"
@@ -271,11 +274,7 @@ TEST(RigNewPreset, FrictionHoldsTheSameBounds) {
   expectDrift(r, r.params, Estimator::kFriction, 0.5);
 }
 
-// Not met since issue 13's second identification wave was merged: on cart_18v the current
-// estimator's steps end 0.015-0.043 m off (bound 0.01), 0.065 m under the mismatch (bound 0.03);
-// on the model of the first wave they held. Kept as the requirement and disabled until the
-// cause is found (issue 14's closing note); run it with --gtest_also_run_disabled_tests.
-TEST(RigNewPreset, DISABLED_CurrentHoldsTheSameBounds) {
+TEST(RigNewPreset, CurrentHoldsTheSameBounds) {
   if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
   const IdentifiedRig& r = rig("cart_18v");
   expectSteps(r, r.params, Estimator::kCurrent, 0.01);
@@ -283,8 +282,47 @@ TEST(RigNewPreset, DISABLED_CurrentHoldsTheSameBounds) {
   expectDrift(r, r.params, Estimator::kCurrent, 0.05);
   const plant::PlantParams<double> hot = mismatched(r.params);
   expectSteps(r, hot, Estimator::kCurrent, 0.03);
-  EXPECT_LE(estimateRms(sine(r, hot, Estimator::kCurrent, 30.0)), 0.03);
   expectDrift(r, hot, Estimator::kCurrent, 0.2);
+}
+
+// Not met: under the mismatch the sine's estimate RMS is 0.037 m (bound 0.03). The winding's R
+// is learned only at rest (the calibration, the sine's reversals); the calibration's few periods
+// at 0.7 A leave it 1.5 % low (the identified R's prior), and on this rig's 1.6 A that is
+// 0.01 m/s of back-EMF speed the odometer integrates until the reversals correct R. The figure
+// depends on the noise: over 8 other seeds of the rig's noise 0.006-0.027 m (mean 0.012), and
+// on issue 13 wave 1's model (where this passed) 0.016 here but up to 0.044 on those seeds.
+// Run it with --gtest_also_run_disabled_tests.
+TEST(RigNewPreset, DISABLED_CurrentEstimateUnderTheMismatch) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  const IdentifiedRig& r = rig("cart_18v");
+  EXPECT_LE(estimateRms(sine(r, mismatched(r.params), Estimator::kCurrent, 30.0)), 0.03);
+}
+
+// The paper's linear model of every rig is a refinement of its subspace start, never a model
+// that simulates the estimation data worse. After issue 13's second wave, PEM took its cost from
+// the normal equations alone; with an unstable mode in a step of the search the cost cancelled to
+// 0, the search stopped there, and cart_18v's model simulated its own position at -62 % (start:
+// 52 %) with a pole at z = 1.008, which no estimator on it could fix.
+TEST(RigIdentification, RefinementFitsNoWorseThanItsStart) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  for (const char* preset : {"default", "heavy_load", "cart_18v"}) {
+    const IdentifiedRig& r = rig(preset);
+    // identifyRig's linear fit: the first segment, 8 Hz zero-phase low-pass, order 4.
+    auto first = ident::trim(r.recording.motion, 0, r.recording.segmentStarts[1]);
+    ASSERT_TRUE(first.ok());
+    ident::Dataset d = first.value();
+    ASSERT_EQ(ident::lowpassDataset(d, 2, 8.0).code, ErrorCode::kOk);
+    ident::IdentifyOptions io;
+    io.order = 4;
+    auto fit = ident::identify(d, io);
+    ASSERT_TRUE(fit.ok()) << preset;
+    auto start = ident::compare(fit->subspace.model, d.u, d.y);
+    auto refined = ident::compare(r.models.linear, d.u, d.y);
+    ASSERT_TRUE(start.ok() && refined.ok()) << preset;
+    for (Eigen::Index o = 0; o < d.ny(); ++o) {
+      EXPECT_GE(refined->fit[o], start->fit[o]) << preset << ", output " << o;
+    }
+  }
 }
 
 // The identification behind them recovers the rig's physics (DESIGN.md's constants).
