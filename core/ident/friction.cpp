@@ -178,6 +178,179 @@ bool simulateFrom(Simulator& sim, const Eigen::VectorXd& x0, const Eigen::Matrix
   return true;
 }
 
+// The joint refinement's model: the linear part in a basis whose first state is the position
+// integrator (A's first column e1, held there), the two levels and the initial state.
+struct Joint {
+  Eigen::MatrixXd a, b, c;
+  double positive = 0, negative = 0;
+  Eigen::VectorXd x0;
+};
+
+Eigen::VectorXd pack(const Joint& j) {
+  const Eigen::Index n = j.a.rows(), l = j.c.rows();
+  Eigen::VectorXd t(n * (n - 1) + n + l * n + 2 + n);
+  t << j.a.rightCols(n - 1).reshaped(), j.b.reshaped(), j.c.reshaped(), j.positive, j.negative,
+      j.x0;
+  return t;
+}
+
+Joint unpack(const Eigen::VectorXd& t, Eigen::Index n, Eigen::Index l) {
+  Joint j;
+  j.a = Eigen::MatrixXd::Zero(n, n);
+  j.a(0, 0) = 1.0;
+  Eigen::Index at = 0;
+  const auto take = [&](Eigen::Index count) {
+    const Eigen::VectorXd part = t.segment(at, count);
+    at += count;
+    return part;
+  };
+  j.a.rightCols(n - 1) = take(n * (n - 1)).reshaped(n, n - 1);
+  j.b = take(n).reshaped(n, 1);
+  j.c = take(l * n).reshaped(l, n);
+  j.positive = t[at++];
+  j.negative = t[at++];
+  j.x0 = take(n);
+  return j;
+}
+
+// Weighted simulation residual (outputs scaled to unit spread) of the model whose friction is
+// smooth: u_eff = dz(u) − levelPositive σ − levelNegative (1 − σ), σ = (1 + tanh(v/ε))/2 with v
+// the model's own speed (the speed output, or the position's free change over the period).
+// Empty when the simulation leaves 1e6 times the data's range.
+Eigen::VectorXd smoothResidual(const Joint& j, const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
+                               const Eigen::VectorXd& weight, const FrictionModel& f, double ts,
+                               double eps, double range) {
+  const Eigen::Index n = j.a.rows(), l = j.c.rows(), N = u.cols();
+  Eigen::VectorXd r(l * N), x = j.x0, next(n), yk(l);
+  for (Eigen::Index k = 0; k < N; ++k) {
+    yk.noalias() = j.c * x;
+    if (!yk.allFinite() || yk.cwiseAbs().maxCoeff() > 1e6 * range) return {};
+    r.segment(k * l, l) = weight.cwiseProduct(y.col(k) - yk);
+    next.noalias() = j.a * x;
+    const double v = l > 1 ? yk[1] : (j.c.row(0).dot(next) - yk[0]) / ts;
+    const double sigma = 0.5 * (1.0 + std::tanh(v / eps));
+    const double drive = f.drive(u(0, k)) - j.positive * sigma - j.negative * (1.0 - sigma);
+    next.noalias() += j.b * drive;
+    x.swap(next);
+  }
+  return r;
+}
+
+// The friction-aware model's fit on its data with its own stick logic, from its best initial
+// state: the mean over the outputs [%] (-inf when it diverges).
+double stickFit(const model::StateSpaceXd& m, const FrictionModel& f, const Dataset& d) {
+  auto c = simulateWithFriction(m, f, d.u, d.y, true);
+  if (!c.ok() || c->diverged) return -std::numeric_limits<double>::infinity();
+  return c->fit.mean();
+}
+
+// Step 4 of friction.hpp: the levels and the linear part together by Levenberg-Marquardt on the
+// simulation error with the smooth friction, ε from 0.3 to 0.01 of the RMS speed (each ε's
+// optimum starts the next), the position integrator held at z = 1. Every ε's model is scored
+// with the exact stick logic on the same data; `m` and `f` become the best of those and the
+// start. False when the start has no real pole near z = 1 to hold (nothing changes).
+bool refineJointly(const Dataset& d, const FrictionFitOptions& options, model::StateSpaceXd& m,
+                   FrictionModel& f) {
+  const Eigen::Index n = m.nx(), l = m.ny(), N = d.size();
+  if (n < 2) return false;
+  Eigen::EigenSolver<Eigen::MatrixXd> es(m.A);
+  Eigen::Index pole = 0;
+  for (Eigen::Index i = 1; i < n; ++i) {
+    if (std::abs(es.eigenvalues()[i] - 1.0) < std::abs(es.eigenvalues()[pole] - 1.0)) pole = i;
+  }
+  if (std::abs(es.eigenvalues()[pole].imag()) > 1e-9 ||
+      std::abs(es.eigenvalues()[pole] - 1.0) > 1e-2)
+    return false;
+  Eigen::VectorXd w = es.eigenvectors().col(pole).real();
+  w.normalize();
+  const Eigen::MatrixXd q = Eigen::HouseholderQR<Eigen::MatrixXd>(w).householderQ();
+  Joint j;
+  j.a = q.transpose() * m.A * q;
+  j.a.col(0).setZero();
+  j.a(0, 0) = 1.0;
+  j.b = q.transpose() * m.B;
+  j.c = m.C * q;
+  j.positive = f.levelPositive;
+  j.negative = f.levelNegative;
+  double best = -std::numeric_limits<double>::infinity();
+  j.x0 = Eigen::VectorXd::Zero(n);
+  if (auto c = simulateWithFriction(m, f, d.u, d.y, true); c.ok()) {
+    j.x0 = q.transpose() * c->x0;
+    if (!c->diverged) best = c->fit.mean();
+  }
+  Eigen::VectorXd weight(l);
+  for (Eigen::Index o = 0; o < l; ++o) {
+    const double sd = std::sqrt((d.y.row(o).array() - d.y.row(o).mean()).square().mean());
+    weight[o] = sd > 0 ? 1.0 / sd : 1.0;
+  }
+  const double range = std::max(1.0, d.y.cwiseAbs().maxCoeff());
+  const Eigen::VectorXd speed = periodSpeed(d);
+  const double speedRms = std::sqrt(speed.squaredNorm() / static_cast<double>(N));
+  if (!(speedRms > 0)) return false;
+
+  Eigen::VectorXd theta = pack(j);
+  for (double kappa : {0.3, 0.1, 0.03, 0.01}) {
+    const double eps = kappa * speedRms;
+    const auto residual = [&](const Eigen::VectorXd& t) {
+      return smoothResidual(unpack(t, n, l), d.u, d.y, weight, f, d.ts, eps, range);
+    };
+    Eigen::VectorXd r = residual(theta);
+    if (r.size() == 0) break;
+    double cost = r.squaredNorm(), lambda = 1e-3;
+    for (int it = 0; it < options.joint_iterations; ++it) {
+      Eigen::MatrixXd jac(r.size(), theta.size());
+      bool finite = true;
+      for (Eigen::Index p = 0; p < theta.size() && finite; ++p) {
+        Eigen::VectorXd t = theta;
+        const double h = 1e-6 * std::max(1.0, std::fabs(theta[p]));
+        t[p] += h;
+        const Eigen::VectorXd rp = residual(t);
+        finite = rp.size() == r.size();
+        if (finite) jac.col(p) = (rp - r) / h;
+      }
+      if (!finite) break;
+      const Eigen::MatrixXd jtj = jac.transpose() * jac;
+      const Eigen::VectorXd jtr = jac.transpose() * r;
+      bool improved = false, small = false;
+      for (int tries = 0; tries < 10 && !improved; ++tries) {
+        Eigen::MatrixXd damped = jtj;
+        damped.diagonal() +=
+            lambda * jtj.diagonal() +
+            Eigen::VectorXd::Constant(theta.size(), 1e-12 * jtj.diagonal().maxCoeff());
+        const Eigen::VectorXd t = theta - damped.ldlt().solve(jtr);
+        const Eigen::VectorXd rt = t.allFinite() ? residual(t) : Eigen::VectorXd();
+        if (rt.size() == r.size() && rt.squaredNorm() < cost) {
+          small = cost - rt.squaredNorm() < 1e-4 * cost;
+          theta = t;
+          r = rt;
+          cost = r.squaredNorm();
+          lambda = std::max(1e-9, lambda / 5);
+          improved = true;
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!improved || small) break;
+    }
+    const Joint at = unpack(theta, n, l);
+    if (at.negative > at.positive) continue;
+    model::StateSpaceXd candidate = m;
+    candidate.A = at.a;
+    candidate.B = at.b;
+    candidate.C = at.c;
+    FrictionModel levels = f;
+    levels.levelPositive = at.positive;
+    levels.levelNegative = at.negative;
+    const double score = stickFit(candidate, levels, d);
+    if (score > best) {
+      best = score;
+      m = candidate;
+      f = levels;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
@@ -197,6 +370,9 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
                      "friction fit: dead_band must be finite and >= 0");
   if (options.iterations < 0 || options.iterations > 50)
     return makeError(ErrorCode::kInvalidArgument, "friction fit: iterations must be within 0..50");
+  if (options.joint_iterations < 0 || options.joint_iterations > 200)
+    return makeError(ErrorCode::kInvalidArgument,
+                     "friction fit: joint_iterations must be within 0..200");
   if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz))
     return makeError(ErrorCode::kInvalidArgument,
                      "friction fit: lowpass_hz must be finite and >= 0");
@@ -274,6 +450,17 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
     out.continuous = refined.value().continuous;
     out.discrete = refined.value().discrete;
     out.iterations = it + 1;
+  }
+  if (options.joint) {
+    model::StateSpaceXd joint = out.discrete;
+    FrictionModel levels = friction;
+    model::StateSpaceXd continuous;
+    // Kept only with a continuous equivalent (no z-pole on the negative real axis).
+    if (refineJointly(data, options, joint, levels) && model::d2cZoh(joint, continuous).ok()) {
+      out.discrete = joint;
+      out.continuous = continuous;
+      friction = levels;
+    }
   }
   out.friction = friction;
   auto c = simulateWithFriction(out.discrete, friction, data.u, data.y, false);

@@ -214,13 +214,28 @@ TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
   EXPECT_GT(f.friction, 85.0);
 }
 
-// Issue 14, Must show 6. NOT MET, so disabled (run with --gtest_also_run_disabled_tests): in
-// open-loop simulation of closed-loop data the stick-slip model's fit swings by tens of points
-// for level changes of 0.05 (measured 2026-12-15: linear 94.19 %, friction-aware 93.59 %;
-// BENCHMARKS.md).
-TEST(FrictionFitEmps, DISABLED_BeatsTheLinearFitOnTheValidationRun) {
+// Issue 14, Must show 6: against our linear fit of the same order (the axis' physics), the force
+// offset removed and the integrator pinned, 94.20 %. The friction-aware fit's levels and linear
+// part are refined together on the estimation run (friction.hpp step 4) and it validates with
+// its stick logic at 95.41 % (BENCHMARKS.md); without step 4 it was 93.60 %. It does not reach
+// the linear fits of order 4 (96.52 % pinned, 96.16 % the CLI's defaults with the input offset).
+TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
   const EmpsFits f = empsValidation();
   EXPECT_GT(f.friction, f.linear);
+}
+
+TEST(FrictionFit, NamesWhatIsWrong) {
+  const Record r = record({randomPwm()});
+  FrictionFitOptions o;
+  o.joint_iterations = -1;
+  auto fit = identifyWithFriction(r.data, o);
+  ASSERT_FALSE(fit.ok());
+  EXPECT_NE(fit.error().message.find("joint_iterations"), std::string::npos);
+  o.joint_iterations = 30;
+  o.iterations = 51;
+  fit = identifyWithFriction(r.data, o);
+  ASSERT_FALSE(fit.ok());
+  EXPECT_NE(fit.error().message.find("iterations"), std::string::npos);
 }
 
 }  // namespace motorlab::ident
