@@ -5,6 +5,8 @@
 #include <complex>
 #include <cstdio>
 #include <limits>
+#include <map>
+#include <tuple>
 
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
@@ -14,6 +16,7 @@ namespace motorlab::ident {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr Eigen::Index kRankWindow = 20000;
 
 std::string num(double v, int precision = 4) {
   char buf[32];
@@ -241,10 +244,29 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   SubspaceProblem::ModelOptions mo;
   mo.estimate_d = opt.pem.estimate_d;
   mo.estimate_input_offset = opt.estimate_input_offset;
+  // Candidates and orders are ranked on the first kRankWindow samples of each rate (their B, D,
+  // x0 and fit); the chosen start is estimated again on all of them. On a 10^5-sample record
+  // the ranking passes were most of the time, and 20 000 samples rank simulation fits to a few
+  // hundredths of a point.
+  mo.window = kRankWindow;
+  // A subspace model per (slot, order, offset estimated), shared by the order table and the
+  // candidates.
+  std::map<std::tuple<const void*, int, bool>, Expected<SubspaceResult>> models;
+  const auto modelOf = [&](const Level& lv, const Slot& s,
+                           int n) -> const Expected<SubspaceResult>& {
+    const auto key = std::make_tuple(static_cast<const void*>(&s), n, mo.estimate_input_offset);
+    auto it = models.find(key);
+    if (it == models.end())
+      it = models.emplace(key, lv.prob->model(s.projection.value(), n, mo)).first;
+    return it->second;
+  };
 
+  const Eigen::Index rank_n = std::min(d.size(), kRankWindow);
+  const Eigen::MatrixXd u_rank = d.u.leftCols(rank_n), y_rank = d.y.leftCols(rank_n);
   Eigen::VectorXd spread(l);  // 1 / the energy of each output about its mean
   for (int o = 0; o < l; ++o)
-    spread[o] = 1.0 / std::max((d.y.row(o).array() - d.y.row(o).mean()).square().sum(), 1e-300);
+    spread[o] =
+        1.0 / std::max((y_rank.row(o).array() - y_rank.row(o).mean()).square().sum(), 1e-300);
   // The best start of order n: the best candidate of each rate by its own fit, and of those the
   // best simulation fit at the recorded rate; what became of each candidate.
   struct Start {
@@ -253,6 +275,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     Weighting weighting = Weighting::kMoesp;
     int horizon = 0;
     int decimation = 1;
+    const Level* level = nullptr;
+    const Slot* slot = nullptr;
     std::vector<CandidateReport> reports;
   };
   const auto startAt = [&](int n) {
@@ -274,8 +298,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           rep.note = "too few samples: N = " + std::to_string(data.size()) + ", order " +
                      std::to_string(n) + " with horizon " + std::to_string(s.horizon) +
                      " needs at least " + std::to_string(minSamplesFor(m, l, n, s.horizon));
-        } else if (Expected<SubspaceResult> r = lv.prob->model(s.projection.value(), n, mo);
-                   !r.ok()) {
+        } else if (const Expected<SubspaceResult>& r = modelOf(lv, s, n); !r.ok()) {
           rep.note = r.error().message;
         } else {
           rep.usable = true;
@@ -284,10 +307,12 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           if (rep.fit > best_fit) {
             best_fit = rep.fit;
             ls.ok = true;
-            ls.model = std::move(r.value());
+            ls.model = r.value();
             ls.weighting = s.weighting;
             ls.horizon = s.horizon;
             ls.decimation = lv.q;
+            ls.level = &lv;
+            ls.slot = &s;
           }
         }
         st.reports.push_back(rep);
@@ -301,7 +326,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         score = -kInf;
         double rss = kInf;
         if (model::d2cZoh(ls.model.model, ct).ok() && model::c2dZoh(ct, d.ts, dm).ok() &&
-            estimateInitialState(dm, d.u.colwise() - ls.model.input_offset, d.y, spread, &rss).ok())
+            estimateInitialState(dm, u_rank.colwise() - ls.model.input_offset, y_rank, spread, &rss)
+                .ok())
           score = -rss;
       }
       if (score > best_score) {
@@ -311,7 +337,17 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         st.weighting = ls.weighting;
         st.horizon = ls.horizon;
         st.decimation = ls.decimation;
+        st.level = ls.level;
+        st.slot = ls.slot;
       }
+    }
+    if (st.ok && st.level->of(d).size() > mo.window) {
+      // The chosen candidate on all the data.
+      SubspaceProblem::ModelOptions all = mo;
+      all.window = 0;
+      if (Expected<SubspaceResult> r = st.level->prob->model(st.slot->projection.value(), n, all);
+          r.ok())
+        st.model = std::move(r.value());
     }
     double chosen_fit = -kInf;
     for (const CandidateReport& r : st.reports) {
@@ -342,29 +378,51 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     std::vector<double> fit_of(static_cast<size_t>(opt.max_order + 1), -kInf);
     std::vector<int> from(static_cast<size_t>(opt.max_order + 1), 0);
     std::vector<int> rate(static_cast<size_t>(opt.max_order + 1), 1);
+    std::vector<bool> tried(static_cast<size_t>(opt.max_order + 1), false);
+    // The longest horizon of each rate (the first weighting): the most it can see.
+    std::vector<std::pair<const Level*, const Slot*>> widest;
     const SubspaceProblem::Projection* longest = nullptr;
     for (const Level& lv : levels) {
-      // The longest horizon of each rate (the first weighting): the most it can see.
-      const Slot* widest = nullptr;
+      const Slot* w = nullptr;
       for (const Slot& s : lv.slots) {
         if (s.weighting == opt.weightings.front() && s.projection.ok() &&
-            (widest == nullptr || s.horizon > widest->horizon))
-          widest = &s;
+            (w == nullptr || s.horizon > w->horizon))
+          w = &s;
       }
-      if (widest != nullptr) {
-        const Slot& s = *widest;
-        if (lv.q == levels.front().q) longest = &s.projection.value();
-        const int top = std::min(opt.max_order, s.horizon * l - 1);
-        for (int n = 1; n <= top; ++n) {
-          if (lv.of(d).size() < minSamplesFor(m, l, n, s.horizon)) break;
-          Expected<SubspaceResult> r = lv.prob->model(s.projection.value(), n, mo);
-          if (r.ok() && r->fit > fit_of[static_cast<size_t>(n)]) {
-            fit_of[static_cast<size_t>(n)] = r->fit;
-            from[static_cast<size_t>(n)] = s.horizon;
-            rate[static_cast<size_t>(n)] = lv.q;
-          }
+      if (w == nullptr) continue;
+      widest.emplace_back(&lv, w);
+      if (lv.q == levels.front().q) longest = &w->projection.value();
+    }
+    const auto fitAt = [&](int n) {  // the table's entry of order n, computed once
+      const auto k = static_cast<size_t>(n);
+      if (tried[k]) return fit_of[k];
+      tried[k] = true;
+      for (const auto& [lv, s] : widest) {
+        if (n > std::min(opt.max_order, s->horizon * l - 1) ||
+            lv->of(d).size() < minSamplesFor(m, l, n, s->horizon))
+          continue;
+        const Expected<SubspaceResult>& r = modelOf(*lv, *s, n);
+        if (r.ok() && r->fit > fit_of[k]) {
+          fit_of[k] = r->fit;
+          from[k] = s->horizon;
+          rate[k] = lv->q;
         }
       }
+      return fit_of[k];
+    };
+    // An order k > n beats n when fit(k) - fit(n) > margin (k - n); a fit is at most 100 %, so
+    // only k < n + (100 - fit(n)) / margin can: the table stops there (and shows at least the
+    // next order).
+    for (int n = 1; n <= opt.max_order && order == 0; ++n) {
+      const double fn = fitAt(n);
+      if (fn == -kInf) continue;
+      int reach = opt.max_order;
+      if (margin > 0)
+        reach = static_cast<int>(std::min<double>(
+            opt.max_order, std::max<double>(n + 1, std::ceil(n + (100.0 - fn) / margin))));
+      bool beaten = false;
+      for (int k = n + 1; k <= reach && !beaten; ++k) beaten = fitAt(k) - fn > margin * (k - n);
+      if (!beaten) order = n;
     }
     for (int n = 1; n <= opt.max_order; ++n) {
       if (fit_of[static_cast<size_t>(n)] == -kInf) continue;
@@ -376,16 +434,6 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       if (longest != nullptr && n <= longest->singular_values.size())
         o.singular_value = longest->singular_values[n - 1];
       best.orders.push_back(o);
-    }
-    for (const OrderReport& o : best.orders) {
-      bool beaten = false;
-      for (const OrderReport& k : best.orders) {
-        if (k.order > o.order && k.fit - o.fit > margin * (k.order - o.order)) beaten = true;
-      }
-      if (!beaten) {
-        order = o.order;
-        break;
-      }
     }
     if (order == 0) order = best.orders.empty() ? 1 : best.orders.back().order;
   }
@@ -416,6 +464,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   if (offset) {
     SubspaceProblem::ModelOptions none = mo;
     none.estimate_input_offset = false;
+    none.window = 0;  // as the start's own fit
     const Slot* chosen = nullptr;
     const Level* at = nullptr;
     for (const Level& lv : levels) {
@@ -531,35 +580,17 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   Expected<Refined> chosen = refine(std::move(start));
   if (!chosen.ok()) return chosen.error();
   if (opt.order == 0) {
-    // Up from the subspace table's order while a refined model of one more state raises some
-    // output's fit by more than the margin (a subspace start can miss what PEM then finds, e.g.
-    // time constants three decades apart).
-    const auto mean = [](const Eigen::VectorXd& f) { return f.mean(); };
-    const auto report = [&](int n, const Eigen::VectorXd& fit) {
-      for (OrderReport& o : best.orders) {
-        if (o.order == n) o.refined_fit = mean(fit);
-      }
-    };
-    report(order, chosen->fit);
-    std::string tried = std::to_string(order) + ": " + num(mean(chosen->fit), 5) + " %";
-    for (int n = order + 1; n <= opt.max_order; ++n) {
-      Start next = startAt(n);
-      if (!next.ok) break;
-      Expected<Refined> r = refine(std::move(next));
-      if (!r.ok()) {
-        if (r.error().code == ErrorCode::kCancelled) return r.error();
-        break;
-      }
-      report(n, r->fit);
-      tried += ", " + std::to_string(n) + ": " + num(mean(r->fit), 5) + " %";
-      if (!((r->fit - chosen->fit).maxCoeff() > margin)) break;
-      chosen = std::move(r);
-      order = n;
+    // Only the chosen order is refined (as MATLAB's ssest does): refining the next order too
+    // doubled the time of every selected fit and, over the whole suite, never changed the
+    // choice by more than its margin (tests/bench/ident, BENCHMARKS.md issue 13 wave 3).
+    for (OrderReport& o : best.orders) {
+      if (o.order == order) o.refined_fit = chosen->fit.mean();
     }
     best.order_criterion =
         "the smallest order no higher order beats by more than " + num(margin, 3) +
-        " fit points per added state on some output: " + std::to_string(order) +
-        " (subspace table, then refined, mean fit over the outputs, " + tried + ")";
+        " fit points per added state (subspace simulation fits, all outputs together): " +
+        std::to_string(order) + ", refined to " + num(chosen->fit.mean(), 5) +
+        " % (mean over the outputs)";
   } else {
     best.order_criterion = "fixed";
   }

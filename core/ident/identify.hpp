@@ -30,11 +30,10 @@ struct IdentifyOptions {
   int order = 0;  // 0: selected
   int max_order = 10;
   // Order selection: an extra state must raise a simulation fit by more than this many points
-  // [%] to be kept. First on the subspace models (all outputs together: the smallest order n
-  // that no order k > n beats by more than parsimony (k - n)), then on the refined ones, one
-  // state at a time while the next raises some output's fit by more than parsimony. What a
-  // state buys on a nonlinear plant (friction, a dead band) is a few tenths; a missing mode
-  // costs points.
+  // [%] to be kept, on the subspace models (all outputs together): the smallest order n that no
+  // order k > n beats by more than parsimony (k - n). Only that order is refined. What a state
+  // buys on a nonlinear plant (friction, a dead band) is a few tenths; a missing mode costs
+  // points.
   double parsimony = 0.5;
   Factorisation factorisation = Factorisation::kCorrelation;
   // Anti-alias decimation of the subspace start: 0 = chosen from a first fit (decimationFor),
@@ -61,7 +60,7 @@ struct CandidateReport {
   Weighting weighting = Weighting::kMoesp;
   int order = 0;
   bool usable = false;
-  double fit = 0;    // simulation fit on the fitted data [%] (usable only)
+  double fit = 0;    // simulation fit on (the first 20 000 samples of) the fitted data [%]
   std::string note;  // why it was not usable, or what stabilisation moved
 };
 

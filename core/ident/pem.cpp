@@ -483,6 +483,10 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   const Index nl = prob.linearCount();
   double lambda = 1e-3;
   int it = 0;
+  // The fit after each accepted step (points), for the stall test.
+  const double mean_w = w.mean();
+  const auto fitOf = [mean_w](double cost) { return 100.0 * (1.0 - std::sqrt(cost / mean_w)); };
+  std::vector<double> fits{fitOf(ev.cost)};
   for (; it < opt.max_iterations; ++it) {
     if (opt.progress && !opt.progress(PemProgress{it, ev.cost, lambda})) return cancelled(it);
     const Model p = lay.unpack(theta);
@@ -550,7 +554,11 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
       }
       lambda *= 8;
     }
-    if (!accepted || small) {
+    if (accepted) fits.push_back(fitOf(ev.cost));
+    const auto k = static_cast<size_t>(std::max(1, opt.stall_iterations));
+    const bool stalled = opt.stall_fit_gain > 0 && fits.size() > k &&
+                         fits.back() - fits[fits.size() - 1 - k] < opt.stall_fit_gain;
+    if (!accepted || small || stalled) {
       res.converged = true;
       ++it;
       break;

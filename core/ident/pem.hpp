@@ -56,6 +56,12 @@ struct PemOptions {
   // Converged when the Gauss-Newton step promises, or a step achieves, a relative decrease of
   // the cost below this (MATLAB ssest's SearchOptions.Tolerance, 0.01 %).
   double tolerance = 1e-4;
+  // Also converged when the last `stall_iterations` accepted steps together raised the
+  // simulation fit (100 (1 - sqrt(cost)) on the scaled channels, in points) by less than
+  // `stall_fit_gain`: a search that crawls along a shallow valley (a mode the order cannot hold,
+  // time constants decades apart) buys hundredths of a point per pass over the data. 0: off.
+  double stall_fit_gain = 0.01;
+  int stall_iterations = 4;
   // Called once per iteration; return false to cancel. May be empty.
   std::function<bool(const PemProgress&)> progress;
   // Polled during every pass over the data; true cancels. May be null.

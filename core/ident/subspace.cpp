@@ -483,9 +483,11 @@ Expected<SubspaceResult> SubspaceProblem::model(const Projection& pr, int n,
   lo.estimate_d = opt.estimate_d;
   lo.estimate_x0 = opt.estimate_x0;
   lo.estimate_input_offset = opt.estimate_input_offset;
-  Expected<LinearPart> lp = estimateLinearPart(res.model, z_.topRows(m), z_.bottomRows(l), lo);
+  const Index w = opt.window > 0 ? std::min(opt.window, z_.cols()) : z_.cols();
+  Expected<LinearPart> lp =
+      estimateLinearPart(res.model, z_.topRows(m).leftCols(w), z_.bottomRows(l).leftCols(w), lo);
   if (!lp.ok()) return lp.error();
-  const MatrixXd ys = z_.bottomRows(l);
+  const MatrixXd ys = z_.bottomRows(l).leftCols(w);
   const double energy = (ys.colwise() - ys.rowwise().mean()).squaredNorm();
   res.fit = energy > 0 ? 100.0 * (1.0 - std::sqrt(lp->rss / energy)) : 0.0;
   res.x0 = lp->x0;

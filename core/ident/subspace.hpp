@@ -123,6 +123,10 @@ class SubspaceProblem {
     bool estimate_x0 = true;
     bool estimate_input_offset = false;
     bool stabilise = true;
+    // B, D, x0, u0 and the fit from the first this many samples only (0 or more than the
+    // data: all of them). Ranking many candidates on long records needs no more than a window;
+    // the chosen one is then estimated on all the data.
+    Eigen::Index window = 0;
   };
   // The model of order n (1 <= n < horizon * ny) from a projection, in the data's units; fit and
   // stabilisation filled. Errors: a rank-deficient observability matrix, an overflow.

@@ -66,6 +66,8 @@ int main(int argc, char** argv) {
     if (!verbose) continue;
     std::printf("    order by %s; %s\n", o.result.order_criterion.c_str(),
                 o.result.decimation_reason.c_str());
+    std::printf("    PEM: %d iterations, %d passes over the data%s\n", o.result.pem.iterations,
+                o.result.pem.evaluations, o.result.pem.converged ? "" : ", not converged");
     for (const auto& r : o.result.orders)
       std::printf(
           "      order %2d: sv %10.4g  fit %7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
