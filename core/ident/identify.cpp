@@ -116,6 +116,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   // --- Decimation of the start: from a first fit at the data's rate, unless given -----------
   Expected<SubspaceProblem> first = makeError(ErrorCode::kInvalidArgument, "too few samples");
   Expected<SubspaceProblem::Projection> first_projection = first.error();
+  // The first fit's projection in every weighting the candidates use: they share everything
+  // up to the weighting, and the level at the data's rate takes them over.
+  std::vector<std::pair<Weighting, Expected<SubspaceProblem::Projection>>> first_others;
   int first_h = 0;
   double slowest = kInf;  // the first fit's slowest pole but integrators, |s| [rad/s]
   int q = opt.decimation == 0 ? 1 : opt.decimation;
@@ -125,7 +128,17 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
     if (first_h > 0) first = SubspaceProblem::create(d.u, d.y, d.ts, first_h, opt.factorisation);
     if (first.ok()) {
-      first_projection = first->project(first_h, Weighting::kMoesp);
+      std::vector<Weighting> ws{Weighting::kMoesp};
+      for (Weighting w : opt.weightings) {
+        if (w != Weighting::kMoesp) ws.push_back(w);
+      }
+      Expected<std::vector<SubspaceProblem::Projection>> all = first->project(first_h, ws);
+      if (all.ok()) {
+        first_projection = all.value()[0];
+        for (size_t k = 1; k < ws.size(); ++k) first_others.emplace_back(ws[k], all.value()[k]);
+      } else {
+        first_projection = all.error();
+      }
     } else {
       first_projection = first.error();
     }
@@ -209,12 +222,19 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     else
       lv.prob =
           SubspaceProblem::create(data.u, data.y, data.ts, horizons.back(), opt.factorisation);
+    // The first fit's projections too, when they are among these.
+    const auto earlier = [&](int h, Weighting w) -> const Expected<SubspaceProblem::Projection>* {
+      if (!reused || h != first_h || !first_projection.ok()) return nullptr;
+      if (w == Weighting::kMoesp) return &first_projection;
+      for (const auto& [fw, fp] : first_others) {
+        if (fw == w) return &fp;
+      }
+      return nullptr;
+    };
     for (int h : horizons) {
-      // The first fit's projection too, when it is one of these.
       std::vector<Weighting> todo;
       for (Weighting w : opt.weightings) {
-        if (!(reused && h == first_h && w == Weighting::kMoesp && first_projection.ok()))
-          todo.push_back(w);
+        if (earlier(h, w) == nullptr) todo.push_back(w);
       }
       Expected<std::vector<SubspaceProblem::Projection>> pr =
           !lv.prob.ok()  ? Expected<std::vector<SubspaceProblem::Projection>>(lv.prob.error())
@@ -223,8 +243,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
                          : lv.prob->project(h, todo);
       size_t k = 0;
       for (Weighting w : opt.weightings) {
-        if (reused && h == first_h && w == Weighting::kMoesp && first_projection.ok()) {
-          lv.slots.push_back({h, w, first_projection});
+        if (const Expected<SubspaceProblem::Projection>* e = earlier(h, w); e != nullptr) {
+          lv.slots.push_back({h, w, *e});
           continue;
         }
         lv.slots.push_back({h, w,
