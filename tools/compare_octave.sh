@@ -5,7 +5,10 @@
 #      against Octave's n4sid on the same low-passed data, both scored on the validation run;
 #   2. the same on the EMPS data (tests/data/emps) via tools/compare_octave_n4sid.sh;
 #   3. the identification suite (tests/core/ident/gen_ident_suite.py): ours (the default
-#      pipeline, ident_suite) beside Octave's n4sid at the true order, fit and time per case;
+#      pipeline, ident_suite, at the true order and with the order selected) beside Octave's
+#      n4sid at the true order (its automatic order, n4sid(dat) without n, asks on stdin which
+#      order to use and proposes n = 667 on resonance_zeta003: no usable anchor), fit and time
+#      per case, the ratio ours / n4sid and issue 13's bound (<= 3x at N <= 10^4, <= 2x above);
 #   4. every QP of the replication controller closing a 2 m step, with Table 1's limits and
 #      constrained (duty +-30 %, rate +-3 %/sample): the controller's moves and core/mpc's
 #      Hildreth against Octave's qp on the same H, f, A, b.
@@ -47,10 +50,10 @@ mkdir -p "$tmp/dump"
 octave-cli -q "$here/compare_octave.m" "$tmp/dump" 2>&1 | grep -v 'execution_exception'
 echo "EMPS (tests/data/emps):"
 "$here/compare_octave_n4sid.sh" "$build" | grep -v '^machine:\|^octave: GNU'
-echo "identification suite (n4sid at the true order; ours at the true order and with the order selected; least time of 3):"
+echo "identification suite (n4sid at the true order; ours at the true order and with the order selected; least time of 5):"
 suite="$build/tests/core/ident/suite"
-"$build/tests/bench/ident/ident_suite" "$suite" --csv --true-order --repeat 3 > "$tmp/ours_true.csv" || true
-"$build/tests/bench/ident/ident_suite" "$suite" --csv --repeat 3 > "$tmp/ours_auto.csv" || true
+"$build/tests/bench/ident/ident_suite" "$suite" --csv --true-order --repeat 5 > "$tmp/ours_true.csv" || true
+"$build/tests/bench/ident/ident_suite" "$suite" --csv --repeat 5 > "$tmp/ours_auto.csv" || true
 octave-cli -q "$here/compare_octave_suite.m" "$suite" 2>&1 | grep -v 'execution_exception' > "$tmp/octave.csv"
 python3 - "$suite/manifest.csv" "$tmp/ours_true.csv" "$tmp/ours_auto.csv" "$tmp/octave.csv" <<'PY'
 import csv, sys
@@ -58,17 +61,25 @@ man = {r["name"]: r for r in csv.DictReader(open(sys.argv[1]))}
 ours = {r[0]: r for r in csv.reader(open(sys.argv[2])) if r}
 auto = {r[0]: r for r in csv.reader(open(sys.argv[3])) if r}
 octv = {r[0]: r for r in csv.reader(open(sys.argv[4])) if r and r[0] in man}
-fits = lambda row: " / ".join("%.2f" % float(x) for x in row)
-print("| case | N | true fit | n4sid: fit (max abs z), time | ours, true order: fit, time (ratio) | ours, order selected: order, fit, time (ratio) |")
-print("| --- | --- | --- | --- | --- | --- |")
-worst = {}
+fits = lambda row: " / ".join("diverges" if not float(x) > -1000 else "%.2f" % float(x) for x in row)
+# Times: CPU [ms] (wall in brackets); the ratio is of CPU times, which other work on a shared
+# machine moves far less than wall times.
+print("| case | N | true fit | n4sid: fit (max abs z), CPU (wall) | ours, true order: fit, CPU (wall), ratio | ours, order selected: order, fit, CPU (wall), ratio | bound |")
+print("| --- | --- | --- | --- | --- | --- | --- |")
+missed = []
 for name, m in man.items():
     o, a, v = ours.get(name), auto.get(name), octv.get(name)
     if not o or not a or not v:
         print("| %s | missing |" % name); continue
-    tv, to, ta = float(v[1]), float(o[3]) * 1e3, float(a[3]) * 1e3
-    stable = float(v[2]) < 1.0
-    print("| %s | %s | %s | %s (%s%s), %.1f ms | %s, %.1f ms (%.2f) | %s: %s, %.1f ms (%.2f) |" % (
-        name, m["n"], fits(m["true_fit"].split(";")), fits(v[3:]), v[2], "" if stable else ", unstable",
-        tv, fits(o[4:]), to, to / tv, a[1], fits(a[4:]), ta, ta / tv))
+    vw, vc = float(v[1]), float(v[2])
+    ow, oc, aw, ac = (float(x) * 1e3 for x in (o[3], o[4], a[3], a[4]))
+    stable = float(v[3]) < 1.0
+    bound = 3.0 if int(m["n"]) <= 10000 else 2.0
+    mark = lambda r: "%.2f%s" % (r, "" if r <= bound else " **over**")
+    print("| %s | %s | %s | %s (%s%s), %.1f (%.1f) ms | %s, %.1f (%.1f) ms, %s | %s: %s, %.1f (%.1f) ms, %s | %gx |" % (
+        name, m["n"], fits(m["true_fit"].split(";")), fits(v[4:]), v[3], "" if stable else ", unstable",
+        vc, vw, fits(o[5:]), oc, ow, mark(oc / vc), a[1], fits(a[5:]), ac, aw, mark(ac / vc), bound))
+    if ac / vc > bound: missed.append(name)
+print("\ntime bound (CPU, order selected) met on %d of %d cases%s" % (
+    len(man) - len(missed), len(man), (": not on " + ", ".join(missed)) if missed else ""))
 PY

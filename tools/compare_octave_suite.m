@@ -1,8 +1,8 @@
 % Octave side of the identification suite in tools/compare_octave.sh: n4sid (control package,
 % SLICOT) at the true plant's order on every case's estimation run, simulated on its validation
 % run from the least-squares initial state (as ours), fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||)
-% per output, and n4sid's least time of three calls. One CSV line per case:
-% name,time_ms,max|z|,fit1[,fit2].
+% per output, and n4sid's least wall and CPU time (cputime: every thread of the process, so
+% OpenBLAS's too) of five calls. One CSV line per case: name,wall_ms,cpu_ms,max|z|,fit1[,fit2].
 %   octave-cli -q compare_octave_suite.m SUITE_DIR
 1;
 pkg load control
@@ -45,22 +45,23 @@ while true
   v = readsuite(fullfile(dir, [name '_val.csv']));
   ue = e(:, 1 + (1:nu)); ye = e(:, 1 + nu + (1:ny));
   uv = v(:, 1 + (1:nu)); yv = v(:, 1 + nu + (1:ny));
-  % The least time of three calls (the machine is shared; the first call of a session also
+  % The least time of five calls (the machine is shared; the first call of a session also
   % loads the package's functions, so one warm-up call on the first case comes before).
   if ~exist('warmed', 'var')
     n4sid(iddata(ye, ue, ts), nx);
     warmed = true;
   end
-  t = inf;
-  for rep = 1:3
-    tic;
+  t = inf; tc = inf;
+  for rep = 1:5
+    tic; c0 = cputime;
     sys = n4sid(iddata(ye, ue, ts), nx);
+    tc = min(tc, cputime - c0);
     t = min(t, toc);
   end
   [a, b, c, d] = ssdata(sys);
   b = b(:, 1:nu);  % measured inputs only (drop the noise channels)
   yh = simx0(a, b, c, uv, yv);
-  printf('%s,%.3f,%.6f', name, 1000 * t, max(abs(eig(a))));
+  printf('%s,%.3f,%.3f,%.6f', name, 1000 * t, 1000 * tc, max(abs(eig(a))));
   for o = 1:ny
     printf(',%.4f', fitp(yv(:, o), yh(:, o)));
   end

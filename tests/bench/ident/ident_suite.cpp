@@ -4,7 +4,7 @@
 // (tests/core/ident/ident_suite.hpp). The test command runs the fast subset (IdentSuite in
 // test_core_ident); this runs them all:
 //   ident_suite [SUITE_DIR] [--csv] [--verbose] [--true-order] [--only NAME] [--repeat K]
-// (--csv: name,order,decimation,seconds,fit... for scripts; --verbose: the order criterion per
+// (--csv: name,order,decimation,seconds,cpu_seconds,fit... for scripts; --verbose: the order criterion per
 // order and what became of every candidate; --true-order: each case at its plant's order, as
 // Octave's n4sid is run beside it; --only: that case alone; --repeat: the least time of K runs,
 // for a machine shared with other work)
@@ -46,12 +46,16 @@ int main(int argc, char** argv) {
   for (const suite::Case& c : cases) {
     if (!only.empty() && c.name != only) continue;
     suite::Outcome o = suite::runCase(dir, c, true_order ? c.nx : 0);
-    for (int k = 1; k < repeat; ++k)
-      o.seconds = std::min(o.seconds, suite::runCase(dir, c, true_order ? c.nx : 0).seconds);
+    for (int k = 1; k < repeat; ++k) {
+      const suite::Outcome again = suite::runCase(dir, c, true_order ? c.nx : 0);
+      o.seconds = std::min(o.seconds, again.seconds);
+      o.cpu_seconds = std::min(o.cpu_seconds, again.cpu_seconds);
+    }
     total += o.seconds;
     if (!o.passed()) ++failed;
     if (csv) {
-      std::printf("%s,%d,%d,%.6f", c.name.c_str(), o.order, o.decimation, o.seconds);
+      std::printf("%s,%d,%d,%.6f,%.6f", c.name.c_str(), o.order, o.decimation, o.seconds,
+                  o.cpu_seconds);
       for (Eigen::Index i = 0; i < o.fit.size(); ++i) std::printf(",%.4f", o.fit[i]);
       std::printf("\n");
       continue;

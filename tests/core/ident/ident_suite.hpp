@@ -9,6 +9,7 @@
 #pragma once
 
 #include <chrono>
+#include <ctime>
 #include <complex>
 #include <fstream>
 #include <sstream>
@@ -82,7 +83,8 @@ struct Outcome {
   Eigen::VectorXd fit;                // validation fit per output [%]
   int integrators = 0;                // poles with |s| < 1 / T
   double max_growth = 0;              // largest Re(s) [1/s]
-  double seconds = 0;                 // identify() alone
+  double seconds = 0;                 // identify() alone, wall time
+  double cpu_seconds = 0;             // and its CPU time (less moved by other work on the machine)
   std::vector<std::string> failures;  // the requirements not met, each in words
   IdentifyResult result;              // what identify() reported (orders, candidates, notes)
   bool passed() const { return error.empty() && failures.empty(); }
@@ -99,10 +101,12 @@ inline Outcome runCase(const std::string& dir, const Case& c, int order = 0) {
     return o;
   }
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   IdentifyOptions options;
   options.order = order;
   Expected<IdentifyResult> r = identify(est.value(), options);
   o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.cpu_seconds = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   if (!r.ok()) {
     o.error = "no model: " + r.error().message;
     return o;
