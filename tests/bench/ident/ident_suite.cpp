@@ -4,7 +4,7 @@
 // (tests/core/ident/ident_suite.hpp). The test command runs the fast subset (IdentSuite in
 // test_core_ident); this runs them all:
 //   ident_suite [SUITE_DIR] [--csv] [--verbose] [--true-order] [--only NAME] [--repeat K]
-// (--csv: name,order,decimation,seconds,fit... for scripts; --verbose: the order criterion per
+// (--csv: name,order,decimation,seconds,cpu_seconds,fit... for scripts; --verbose: the order criterion per
 // order and what became of every candidate; --true-order: each case at its plant's order, as
 // Octave's n4sid is run beside it; --only: that case alone; --repeat: the least time of K runs,
 // for a machine shared with other work)
@@ -46,12 +46,16 @@ int main(int argc, char** argv) {
   for (const suite::Case& c : cases) {
     if (!only.empty() && c.name != only) continue;
     suite::Outcome o = suite::runCase(dir, c, true_order ? c.nx : 0);
-    for (int k = 1; k < repeat; ++k)
-      o.seconds = std::min(o.seconds, suite::runCase(dir, c, true_order ? c.nx : 0).seconds);
+    for (int k = 1; k < repeat; ++k) {
+      const suite::Outcome again = suite::runCase(dir, c, true_order ? c.nx : 0);
+      o.seconds = std::min(o.seconds, again.seconds);
+      o.cpu_seconds = std::min(o.cpu_seconds, again.cpu_seconds);
+    }
     total += o.seconds;
     if (!o.passed()) ++failed;
     if (csv) {
-      std::printf("%s,%d,%d,%.6f", c.name.c_str(), o.order, o.decimation, o.seconds);
+      std::printf("%s,%d,%d,%.6f,%.6f", c.name.c_str(), o.order, o.decimation, o.seconds,
+                  o.cpu_seconds);
       for (Eigen::Index i = 0; i < o.fit.size(); ++i) std::printf(",%.4f", o.fit[i]);
       std::printf("\n");
       continue;
@@ -66,6 +70,8 @@ int main(int argc, char** argv) {
     if (!verbose) continue;
     std::printf("    order by %s; %s\n", o.result.order_criterion.c_str(),
                 o.result.decimation_reason.c_str());
+    std::printf("    PEM: %d iterations, %d passes over the data%s\n", o.result.pem.iterations,
+                o.result.pem.evaluations, o.result.pem.converged ? "" : ", not converged");
     for (const auto& r : o.result.orders)
       std::printf(
           "      order %2d: sv %10.4g  fit %7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
