@@ -24,6 +24,8 @@ inline constexpr EstimatorName kEstimatorNames[] = {
      "the identified model run open loop on the applied duty (the paper's)"},
     {EstimatorKind::kFriction, "friction",
      "the friction-aware fit run on the duty minus the friction it implies, with stick logic"},
+    {EstimatorKind::kCurrent, "current",
+     "back-EMF speed from the bridge's current and supply fused with the model in a Kalman filter"},
     {EstimatorKind::kKalman, "kalman", "the model corrected by the encoder in a Kalman filter"},
 };
 static_assert(std::size(kEstimatorNames) == static_cast<std::size_t>(EstimatorKind::kCount),

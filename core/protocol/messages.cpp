@@ -101,29 +101,6 @@ const char* faultDescription(FaultCode code) {
   return faultText(code).description;
 }
 
-namespace {
-constexpr const char* kEstimatorNames[] = {"sensorless", "kalman", "friction", "current"};
-static_assert(sizeof(kEstimatorNames) / sizeof(kEstimatorNames[0]) ==
-                  static_cast<int>(EstimatorKind::kCount),
-              "every EstimatorKind needs a name");
-}  // namespace
-
-const char* estimatorName(EstimatorKind kind) {
-  const auto i = static_cast<unsigned>(kind);
-  return i < static_cast<unsigned>(EstimatorKind::kCount) ? kEstimatorNames[i] : "unknown";
-}
-
-bool parseEstimatorKind(const char* name, EstimatorKind& kind) {
-  if (name == nullptr) return false;
-  for (unsigned i = 0; i < static_cast<unsigned>(EstimatorKind::kCount); ++i) {
-    if (std::strcmp(name, kEstimatorNames[i]) == 0) {
-      kind = static_cast<EstimatorKind>(i);
-      return true;
-    }
-  }
-  return false;
-}
-
 const char* fieldName(Field f) {
   constexpr const char* kNames[] = {
       "none",

@@ -89,11 +89,7 @@ enum class Board : std::uint8_t {
 // kCurrent: back-EMF speed from the bridge's current and supply fused with the model in a Kalman
 // filter (estimate::CurrentEstimator); SET_MODEL carries the paper's linear model.
 enum class EstimatorKind : std::uint8_t { kSensorless = 0, kKalman, kFriction, kCurrent, kCount };
-// The estimators' names ("sensorless", "kalman", "friction", "current"): the one table every
-// host part (CLI --estimator, files, reports) reads and parses, or "unknown".
-const char* estimatorName(EstimatorKind kind);
-// The kind of a name of estimatorName(); false (kind unchanged) for any other text.
-[[nodiscard]] bool parseEstimatorKind(const char* name, EstimatorKind& kind);
+// Their names and descriptions: the one table in estimator_names.hpp.
 enum class ExcitationKind : std::uint8_t {
   kRandomPwm = 0,
   kPrbs,

@@ -29,6 +29,7 @@
 #include "core/ident/motor.hpp"
 #include "core/model/state_space.hpp"
 #include "core/plant/plant.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "core/protocol/messages.hpp"
 #include "core/signal/excitation.hpp"
 #include "core/signal/reference.hpp"

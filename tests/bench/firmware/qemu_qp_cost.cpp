@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "app/link/serial_link.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "firmware/rig_model.hpp"
 
 namespace proto = motorlab::protocol;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/protocol/core_config.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "core/protocol/frame.hpp"
 #include "core/protocol/messages.hpp"
 #include "core/protocol/stream_decoder.hpp"
@@ -1349,13 +1350,12 @@ TEST(Protocol, EstimatorNamesAreOneTableThatParsesBack) {
     const auto kind = static_cast<p::EstimatorKind>(i);
     EXPECT_STREQ(p::estimatorName(kind), names[i]);
     p::EstimatorKind parsed = p::EstimatorKind::kCount;
-    ASSERT_TRUE(p::parseEstimatorKind(names[i], parsed)) << names[i];
+    ASSERT_TRUE(p::estimatorFromName(names[i], parsed)) << names[i];
     EXPECT_EQ(parsed, kind);
   }
   EXPECT_STREQ(p::estimatorName(p::EstimatorKind::kCount), "unknown");
   p::EstimatorKind kind = p::EstimatorKind::kKalman;
-  EXPECT_FALSE(p::parseEstimatorKind("Current", kind));  // exact, as the CLI documents it
-  EXPECT_FALSE(p::parseEstimatorKind("", kind));
-  EXPECT_FALSE(p::parseEstimatorKind(nullptr, kind));
+  EXPECT_FALSE(p::estimatorFromName("Current", kind));  // exact, as the CLI documents it
+  EXPECT_FALSE(p::estimatorFromName("", kind));
   EXPECT_EQ(kind, p::EstimatorKind::kKalman);
 }
