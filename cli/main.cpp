@@ -744,7 +744,7 @@ QString replicationSummary(const QJsonObject& metrics, const QString& report) {
                   .arg(QStringLiteral("%1 m").arg(worst, 0, 'f', 4), -17)
                   .arg(QStringLiteral("%1 m").arg(e["sine_preview_rms_m"].toDouble(), 0, 'f', 3), -9)
                   .arg(QStringLiteral("%1 m").arg(e["sine_estimate_rms_m"].toDouble(), 0, 'f', 4), -13)
-                  .arg(QStringLiteral("%1 m/min").arg(e["drift_m_per_min"].toDouble(), 0, 'f', 4));
+                  .arg(QStringLiteral("%1 m/min").arg(e["drift_m_per_min"].toDouble(), 0, 'g', 3));
     };
     for (const proto::EstimatorName& n : proto::kEstimatorNames) {
       const QString name = QString::fromLatin1(n.name);

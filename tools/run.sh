@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main command: installs what is missing, builds, and starts the ground station (motorlab)
 # on the simulated device. Without a display it runs the project's job headless instead: the
-# paper replication on the simulated device (motorlab-cli replicate, ~10 s), which prints its
-# summary table and the path of report.md (into MOTORLAB_RUN_DIR, default build/replication).
+# paper replication on the simulated device (motorlab-cli replicate, ~1 min with the estimator
+# comparison), which prints its summary table and the path of report.md (into MOTORLAB_RUN_DIR,
+# default build/replication).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
