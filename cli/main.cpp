@@ -768,6 +768,8 @@ int cmdReplicate(const ParsedOptions& o) {
   proto::estimatorFromName(o.text("estimator").toStdString(), options.paperEstimator);
   if (Step s = parseEstimatorList(o.text("estimators"), options.estimators); !s.ok())
     return usage("--estimators: " + s.message, "replicate");
+  // "all": every one this device takes; a list names what must run.
+  options.skipRefusedEstimators = o.text("estimators").trimmed() == "all";
   if (o.isSet("plant")) {
     motorlab::plant::PlantParams<double> rig;
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return fail(s);

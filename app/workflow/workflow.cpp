@@ -21,6 +21,7 @@
 #include "core/plant/preset_json.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/protocol/estimator_names.hpp"
+#include "core/protocol/model_frame.hpp"
 #include "core/signal/metrics.hpp"
 #include "core/sim/rig.hpp"
 
@@ -753,6 +754,27 @@ Step rigRecording(const QStringList& paths, sim::Recording& out) {
   return {};
 }
 
+// Whether the device takes a plan's estimator: SET_MODEL and SET_ESTIMATOR with nothing moving
+// (HELLO_ACK does not list a device's estimators; firmware older than a kind refuses it).
+bool deviceTakes(DeviceLink& link, const TrackPlan& plan, QString& why) {
+  CommandSequence sequence(&link);
+  sequence.add(protocol::setModelFrom(plan.model));
+  sequence.add(plan.estimator);
+  QEventLoop loop;
+  bool taken = false;
+  QObject::connect(&sequence, &CommandSequence::completed, &loop, [&] {
+    taken = true;
+    loop.quit();
+  });
+  QObject::connect(&sequence, &CommandSequence::failed, &loop, [&](const QString& m) {
+    why = m;
+    loop.quit();
+  });
+  if (!sequence.start(why)) return false;
+  loop.exec();  // the sequence's own answer timeout ends it when the device is silent
+  return taken;
+}
+
 // A run's telemetry as core/sim's trace, which the comparison's scores are defined on.
 sim::RunTrace traceOf(const std::vector<protocol::Telemetry>& samples, std::size_t count) {
   sim::RunTrace t;
@@ -1213,8 +1235,20 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       return {};
     };
     QJsonObject estimators;
+    std::vector<protocol::EstimatorKind> compared;
     for (const protocol::EstimatorKind kind : options.estimators) {
       const QString name = QString::fromLatin1(protocol::estimatorName(kind));
+      TrackPlan probe;
+      if (Step s = configureEstimator(kind, estimatorModels, probe); !s.ok()) return s;
+      waitForRest(*link, 5.0);  // idle: a refusal then is the estimator's
+      if (QString why; !deviceTakes(*link, probe, why)) {
+        if (!options.skipRefusedEstimators || !why.startsWith("the device refused SET_ESTIMATOR"))
+          return Step::fail(kDeviceError, QStringLiteral("the %1 estimator: %2").arg(name, why));
+        notes.append(QStringLiteral("the device does not take the %1 estimator (%2): not compared")
+                         .arg(name, why));
+        continue;
+      }
+      compared.push_back(kind);
       QJsonObject scores;
       FigureData figure;
       if (Step s = compare(kind, name, rig, scores, &figure); !s.ok()) return s;
@@ -1225,8 +1259,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     // sensor, which only the simulated device's rig can be given.
     protocol::EstimatorKind currentKind{};
     const bool hasCurrent = protocol::estimatorFromName("current", currentKind) &&
-                            std::find(options.estimators.begin(), options.estimators.end(),
-                                      currentKind) != options.estimators.end();
+                            std::find(compared.begin(), compared.end(), currentKind) !=
+                                compared.end();
     if (hasCurrent && deviceSpec.startsWith("sim")) {
       plant::PlantParams<double> hot = options.rig.value_or(plant::PlantParams<double>{});
       hot.R *= 1.2;

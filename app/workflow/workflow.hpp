@@ -235,6 +235,9 @@ struct ReplicateOptions {
   // the mismatch (the rig's R 20 % above the identified value, a 50 mA current-sensor offset)
   // on the simulated device.
   std::vector<protocol::EstimatorKind> estimators;
+  // A listed estimator the device refuses (firmware that does not know the kind): skipped with a
+  // note in metrics.json and report.md; false: the replication fails naming it.
+  bool skipRefusedEstimators = false;
 };
 
 // The whole paper replication into dir (experiments, model, runs, figures, metrics.json,
