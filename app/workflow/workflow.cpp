@@ -1172,7 +1172,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       TrackPlan plan;
       if (Step s = configureEstimator(kind, estimatorModels, plan); !s.ok()) return s;
       QJsonObject steps;
-      FigurePanel stepPanel{"step error, encoder − target [m]", {}};
+      // The smallest and the largest step, each as a fraction of its size (the table has every
+      // final error): a sticking wheel shows as a response that stops short of 1.
+      FigurePanel stepPanel{"encoder / step size [-]", {}};
       for (const double size : kComparisonSteps) {
         plan.mpc.flags = 0;
         plan.reference = protocol::SetReference{};
@@ -1187,9 +1189,13 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
           return s;
         const sim::RunTrace trace = traceOf(samples, samples.size());
         steps[QString::number(size)] = sim::stepFinalError(trace, size);
-        std::vector<double> error(trace.encoder.size());
-        for (std::size_t k = 0; k < error.size(); ++k) error[k] = trace.encoder[k] - size;
-        stepPanel.series.push_back({QStringLiteral("%1 m").arg(size), error, false});
+        if (size == kComparisonSteps[0] || size == std::end(kComparisonSteps)[-1]) {
+          std::vector<double> fraction(trace.encoder.size());
+          for (std::size_t k = 0; k < fraction.size(); ++k) fraction[k] = trace.encoder[k] / size;
+          if (stepPanel.series.empty())
+            stepPanel.series.push_back({"reference", std::vector<double>(fraction.size(), 1.0), true});
+          stepPanel.series.push_back({QStringLiteral("encoder, %1 m step").arg(size), fraction, false});
+        }
       }
       scores["step_final_error_m"] = steps;
       plan.mpc.flags = protocol::SetMpc::kFlagReferencePreview;
@@ -1219,8 +1225,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
                               "The %1 estimator under the Table 1 MPC: the reference, the estimate "
                               "and the encoder on the "
                               "first %2 s of the 2 m, 10 s sine with preview (top), and the "
-                              "encoder's error on the "
-                              "0.2 to 5 m steps (bottom).")
+                              "encoder on the 0.2 and 5 m steps as a fraction of the step "
+                              "(bottom; every step's final error is in the table).")
                               .arg(label)
                               .arg(sineS);
         figure->t = timeAxis(
