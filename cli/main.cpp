@@ -230,12 +230,13 @@ const std::vector<Command>& commands() {
       {{"replicate", "the paper end to end, with report.md",
         "Two random-PWM experiments, order-4 identification and validation, the Table 1 MPC "
         "sensorless and with encoder feedback on a 2 m step and a 2 m sine; writes the data, the "
-        "paper's figures (PNG and CSV), metrics.json and report.md into --out.",
+        "paper's figures (PNG and CSV), metrics.json and report.md into --out; then the estimator "
+        "comparison (--estimators) against the encoder on five steps and a long sine.",
         join({{OptionSpec::text("out", "DIR", "the folder to write into").needed(),
                deviceOption("sim"),
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
-                                  "run lengths: the paper's (4 min of device time, and 11 min 45 s "
-                                  "per compared estimator), short (2 min and 2 min 10 s, for "
+                                  "run lengths: the paper's (4 min of device time, and 11 min 15 s "
+                                  "per compared estimator), short (2 min and 1 min 50 s, for "
                                   "real-time devices and tests), auto (short on QEMU)"),
                estimatorOption("the estimator of the paper's runs (Figs. 6-8)"), estimatorsOption(),
                kPlant, kClearFault}})},

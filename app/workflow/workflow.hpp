@@ -226,10 +226,11 @@ struct ReplicateOptions {
   // "sine_NAME_preview"); the paper's is sensorless.
   protocol::EstimatorKind paperEstimator = protocol::EstimatorKind::kSensorless;
   // The estimator comparison (metrics.json "estimators", report.md's table and a figure each):
-  // every kind listed, judged by the encoder on steps of 0.2, 0.5, 1, 2 and 5 m, a 2 m 10 s sine
-  // with preview and a long sine for the drift; empty: none. Paper schedule: 15 s steps, a 30 s
-  // sine, a 10 min drift sine (11 min 45 s of device time per estimator); short: 10 s, 20 s and
-  // 1 min (2 min 10 s); with any of them, the estimation experiment is the paper's 60 s on
+  // every kind listed, judged by the encoder on steps of 0.2, 0.5, 1, 2 and 5 m and one 2 m,
+  // 10 s sine with preview: its first 30 s score the tracking and the estimate, all of it the
+  // drift; empty: none. Paper schedule: 15 s steps, a 10 min sine (11 min 15 s of device time per
+  // estimator); short: 10 s steps, a 1 min sine scored on its first 20 s (1 min 50 s); with any
+  // of them, the estimation experiment is the paper's 60 s on
   // either schedule (the friction-aware fit needs it), and two staircases (59.2 s) follow the
   // validation experiment. The estimator named "current", when the table has it, also runs under
   // the mismatch (the rig's R 20 % above the identified value, a 50 mA current-sensor offset)
