@@ -242,12 +242,13 @@ const std::vector<Command>& commands() {
       {{"replicate", "the paper end to end, with report.md",
         "Two random-PWM experiments, order-4 identification and validation, the Table 1 MPC "
         "sensorless and with encoder feedback on a 2 m step and a 2 m sine; writes the data, the "
-        "paper's figures (PNG and CSV), metrics.json and report.md into --out.",
+        "paper's figures (PNG and CSV), metrics.json and report.md into --out; then the estimator "
+        "comparison (--estimators) against the encoder on five steps and a long sine.",
         join({{OptionSpec::text("out", "DIR", "the folder to write into").needed(),
                deviceOption("sim"),
                OptionSpec::choice("schedule", {"auto", "paper", "short"}, "auto",
-                                  "run lengths: the paper's (4 min of device time, and 11 min 45 s "
-                                  "per compared estimator), short (2 min and 2 min 10 s, for "
+                                  "run lengths: the paper's (4 min of device time, and 11 min 15 s "
+                                  "per compared estimator), short (2 min and 1 min 50 s, for "
                                   "real-time devices and tests), auto (short on QEMU)"),
                estimatorOption("the estimator of the paper's runs (Figs. 6-8)"), estimatorsOption(),
                kPlant, kClearFault}})},
@@ -767,7 +768,7 @@ QString replicationSummary(const QJsonObject& metrics, const QString& report) {
                   .arg(QStringLiteral("%1 m").arg(worst, 0, 'f', 4), -17)
                   .arg(QStringLiteral("%1 m").arg(e["sine_preview_rms_m"].toDouble(), 0, 'f', 3), -9)
                   .arg(QStringLiteral("%1 m").arg(e["sine_estimate_rms_m"].toDouble(), 0, 'f', 4), -13)
-                  .arg(QStringLiteral("%1 m/min").arg(e["drift_m_per_min"].toDouble(), 0, 'f', 4));
+                  .arg(QStringLiteral("%1 m/min").arg(e["drift_m_per_min"].toDouble(), 0, 'g', 3));
     };
     for (const proto::EstimatorName& n : proto::kEstimatorNames) {
       const QString name = QString::fromLatin1(n.name);
@@ -791,6 +792,8 @@ int cmdReplicate(const ParsedOptions& o) {
   proto::estimatorFromName(o.text("estimator").toStdString(), options.paperEstimator);
   if (Step s = parseEstimatorList(o.text("estimators"), options.estimators); !s.ok())
     return usage("--estimators: " + s.message, "replicate");
+  // "all": every one this device takes; a list names what must run.
+  options.skipRefusedEstimators = o.text("estimators").trimmed() == "all";
   if (o.isSet("plant")) {
     motorlab::plant::PlantParams<double> rig;
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return fail(s);

@@ -22,6 +22,7 @@
 #include "core/plant/preset_json.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/protocol/estimator_names.hpp"
+#include "core/protocol/model_frame.hpp"
 #include "core/signal/metrics.hpp"
 #include "core/sim/rig.hpp"
 
@@ -764,6 +765,27 @@ Step rigRecording(const QStringList& paths, sim::Recording& out) {
   return {};
 }
 
+// Whether the device takes a plan's estimator: SET_MODEL and SET_ESTIMATOR with nothing moving
+// (HELLO_ACK does not list a device's estimators; firmware older than a kind refuses it).
+bool deviceTakes(DeviceLink& link, const TrackPlan& plan, QString& why) {
+  CommandSequence sequence(&link);
+  sequence.add(protocol::setModelFrom(plan.model));
+  sequence.add(plan.estimator);
+  QEventLoop loop;
+  bool taken = false;
+  QObject::connect(&sequence, &CommandSequence::completed, &loop, [&] {
+    taken = true;
+    loop.quit();
+  });
+  QObject::connect(&sequence, &CommandSequence::failed, &loop, [&](const QString& m) {
+    why = m;
+    loop.quit();
+  });
+  if (!sequence.start(why)) return false;
+  loop.exec();  // the sequence's own answer timeout ends it when the device is silent
+  return taken;
+}
+
 // A run's telemetry as core/sim's trace, which the comparison's scores are defined on.
 sim::RunTrace traceOf(const std::vector<protocol::Telemetry>& samples, std::size_t count) {
   sim::RunTrace t;
@@ -1161,7 +1183,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       TrackPlan plan;
       if (Step s = configureEstimator(kind, estimatorModels, plan); !s.ok()) return s;
       QJsonObject steps;
-      FigurePanel stepPanel{"step error, encoder − target [m]", {}};
+      // The smallest and the largest step, each as a fraction of its size (the table has every
+      // final error): a sticking wheel shows as a response that stops short of 1.
+      FigurePanel stepPanel{"encoder / step size [-]", {}};
       for (const double size : kComparisonSteps) {
         plan.mpc.flags = 0;
         plan.reference = protocol::SetReference{};
@@ -1176,9 +1200,13 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
           return s;
         const sim::RunTrace trace = traceOf(samples, samples.size());
         steps[QString::number(size)] = sim::stepFinalError(trace, size);
-        std::vector<double> error(trace.encoder.size());
-        for (std::size_t k = 0; k < error.size(); ++k) error[k] = trace.encoder[k] - size;
-        stepPanel.series.push_back({QStringLiteral("%1 m").arg(size), error, false});
+        if (size == kComparisonSteps[0] || size == std::end(kComparisonSteps)[-1]) {
+          std::vector<double> fraction(trace.encoder.size());
+          for (std::size_t k = 0; k < fraction.size(); ++k) fraction[k] = trace.encoder[k] / size;
+          if (stepPanel.series.empty())
+            stepPanel.series.push_back({"reference", std::vector<double>(fraction.size(), 1.0), true});
+          stepPanel.series.push_back({QStringLiteral("encoder, %1 m step").arg(size), fraction, false});
+        }
       }
       scores["step_final_error_m"] = steps;
       plan.mpc.flags = protocol::SetMpc::kFlagReferencePreview;
@@ -1208,8 +1236,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
                               "The %1 estimator under the Table 1 MPC: the reference, the estimate "
                               "and the encoder on the "
                               "first %2 s of the 2 m, 10 s sine with preview (top), and the "
-                              "encoder's error on the "
-                              "0.2 to 5 m steps (bottom).")
+                              "encoder on the 0.2 and 5 m steps as a fraction of the step "
+                              "(bottom; every step's final error is in the table).")
                               .arg(label)
                               .arg(sineS);
         figure->t = timeAxis(
@@ -1224,8 +1252,20 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       return {};
     };
     QJsonObject estimators;
+    std::vector<protocol::EstimatorKind> compared;
     for (const protocol::EstimatorKind kind : options.estimators) {
       const QString name = QString::fromLatin1(protocol::estimatorName(kind));
+      TrackPlan probe;
+      if (Step s = configureEstimator(kind, estimatorModels, probe); !s.ok()) return s;
+      waitForRest(*link, 5.0);  // idle: a refusal then is the estimator's
+      if (QString why; !deviceTakes(*link, probe, why)) {
+        if (!options.skipRefusedEstimators || !why.startsWith("the device refused SET_ESTIMATOR"))
+          return Step::fail(kDeviceError, QStringLiteral("the %1 estimator: %2").arg(name, why));
+        notes.append(QStringLiteral("the device does not take the %1 estimator (%2): not compared")
+                         .arg(name, why));
+        continue;
+      }
+      compared.push_back(kind);
       QJsonObject scores;
       FigureData figure;
       if (Step s = compare(kind, name, rig, scores, &figure); !s.ok()) return s;
@@ -1236,8 +1276,8 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     // sensor, which only the simulated device's rig can be given.
     protocol::EstimatorKind currentKind{};
     const bool hasCurrent = protocol::estimatorFromName("current", currentKind) &&
-                            std::find(options.estimators.begin(), options.estimators.end(),
-                                      currentKind) != options.estimators.end();
+                            std::find(compared.begin(), compared.end(), currentKind) !=
+                                compared.end();
     if (hasCurrent && deviceSpec.startsWith("sim")) {
       plant::PlantParams<double> hot = options.rig.value_or(plant::PlantParams<double>{});
       hot.R *= 1.2;
