@@ -451,7 +451,9 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
     out.discrete = refined.value().discrete;
     out.iterations = it + 1;
   }
-  if (options.joint) {
+  // The steady-state map measured the levels where the data settle; step 4 is for data that
+  // never do (closed-loop records).
+  if (options.joint && !out.steady_state) {
     model::StateSpaceXd joint = out.discrete;
     FrictionModel levels = friction;
     model::StateSpaceXd continuous;

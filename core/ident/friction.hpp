@@ -16,9 +16,10 @@
 //      − g levelNegative G[s−] + O x0 (m: moving, s±: moving forward/backward), by linear least
 //      squares; then the model refined by prediction error (pemRefine) on the new u_eff; 3
 //      repeated. Data with no settled holds (closed-loop records) need these iterations;
-//   4. (joint, on by default) the levels and the linear part together by the simulation error:
-//      the stick logic's fit is not smooth in the levels (a level moves where the simulated axis
-//      stops, and from there on the position), so the search runs on a smooth friction,
+//   4. (joint, on by default) when the levels did not come from the steady-state map, the
+//      levels and the linear part together by the simulation error. The stick logic's fit is not
+//      smooth in the levels (a level moves where the simulated axis stops, and from there on the
+//      position), so the search runs on a smooth friction,
 //      u_eff = dz(u) − levelPositive σ − levelNegative (1 − σ), σ = (1 + tanh(v/ε))/2, v the
 //      model's own speed, with ε shrinking from 0.3 to 0.01 of the RMS speed (continuation),
 //      the position integrator held at z = 1 (the stick logic rests on it); the result is the
@@ -50,7 +51,7 @@ struct FrictionFitOptions {
   // |speed| at or below which a sample counts as at rest [output unit/s]; 0: 1 % of the RMS.
   double rest_speed = 0;
   int iterations = 0;         // least squares of the levels + PEM, after the first fit
-  bool joint = true;          // step 4
+  bool joint = true;          // step 4 (data without settled holds only)
   int joint_iterations = 30;  // Levenberg-Marquardt iterations per ε, >= 0
   double lowpass_hz = 0;      // zero-phase Butterworth on u_eff and y; 0 = none
   int lowpass_order = 2;

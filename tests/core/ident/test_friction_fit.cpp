@@ -172,7 +172,7 @@ struct EmpsFits {
   FrictionModel levels;
 };
 
-EmpsFits empsValidation() {
+EmpsFits fitEmps() {
   Dataset est = loadEmps("emps_estimation.csv");
   const Dataset val = loadEmps("emps_validation.csv");
   EmpsFits out;
@@ -200,10 +200,16 @@ EmpsFits empsValidation() {
   return out;
 }
 
+// Both tests judge the same fits, made once (seconds under ASan).
+const EmpsFits& empsValidation() {
+  static const EmpsFits fits = fitEmps();
+  return fits;
+}
+
 }  // namespace
 
 TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
-  const EmpsFits f = empsValidation();
+  const EmpsFits& f = empsValidation();
   std::printf("EMPS 50 Hz order 2: linear %.2f %%, friction-aware %.2f %% (levels %+.3f / %+.3f)\n",
               f.linear, f.friction, f.levels.levelPositive, f.levels.levelNegative);
   // The axis' friction: a Coulomb level each way around a negative offset (the benchmark's
@@ -220,7 +226,7 @@ TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
 // its stick logic at 95.41 % (BENCHMARKS.md); without step 4 it was 93.60 %. It does not reach
 // the linear fits of order 4 (96.52 % pinned, 96.16 % the CLI's defaults with the input offset).
 TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
-  const EmpsFits f = empsValidation();
+  const EmpsFits& f = empsValidation();
   EXPECT_GT(f.friction, f.linear);
 }
 
