@@ -140,7 +140,7 @@ const std::vector<Command>& commands() {
                OptionSpec::text("out", "FILE", "the model file to write (.json)").needed(),
                OptionSpec::integer("order", "N", "", "4", 1, 10,
                                    "model order; auto: an extra state must raise a fit by more "
-                                   "than half a point (subspace models, then refined ones)")
+                                   "than half a point (subspace models; the chosen one refined)")
                    .orWord("auto", 0),
                OptionSpec::number("smooth", "HZ", "Hz", "0", 0, 1e6,
                                   "zero-phase low-pass on input and outputs alike, below the "

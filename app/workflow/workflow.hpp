@@ -65,8 +65,8 @@ Step runExperiment(DeviceLink& link, const protocol::StartExcitation& ex, const 
 // Identification settings, one set for the CLI and the GUI (the Identify page is a view of
 // these). The defaults are what `motorlab-cli identify` does with no options.
 struct IdentifySettings {
-  // The paper's; 0: selected (an extra state must raise a fit by more than half a point, on
-  // the subspace models and then on the refined ones: ident::IdentifyOptions::parsimony).
+  // The paper's; 0: selected (an extra state must raise a fit by more than half a point on
+  // the subspace models; the chosen order is refined: ident::IdentifyOptions::parsimony).
   int order = 4;
   // Zero-phase 2nd-order Butterworth low-pass [Hz] on the inputs and outputs alike before the
   // fit; 0 = off. It must lie below the data's Nyquist frequency.

@@ -272,8 +272,8 @@ void IdentifyPage::buildUi() {
   m_order->setValue(4);
   m_order->setToolTip(
       tr("Number of states (the paper's model has 4); Auto keeps an extra "
-         "state only when it raises a fit by more than half a point, first on "
-         "the subspace models, then on the refined ones"));
+         "state only when it raises a fit by more than half a point on the "
+         "subspace models; only the chosen order is refined"));
   methodForm->addRow(tr("Order:"), m_order);
   m_orderInfo = new QLabel(method);
   m_orderInfo->setObjectName(QStringLiteral("orderInfoLabel"));
