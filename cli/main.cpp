@@ -72,6 +72,10 @@ const OptionSpec kCountsPerRev =
     OptionSpec::integer("counts-per-rev", "N", "counts/rev", "", 1, proto::kMaxCountsPerRev,
                         "the encoder's counts per wheel revolution, sent to the device");
 
+const OptionSpec kFrictionFeedForward = OptionSpec::flag(
+    "friction-feed-forward",
+    "add the friction-aware fit's Coulomb level to the applied duty in the direction of motion "
+    "(friction and current estimators; off: the paper's MPC)");
 const OptionSpec kClearFault = OptionSpec::flag(
     "clear-fault",
     "clear a device that an earlier stop or fault left latched (once the wheel is at rest) "
@@ -235,7 +239,14 @@ const std::vector<Command>& commands() {
                                   "friction: duty lost to friction moving forward"),
                OptionSpec::number("friction-negative", "PCT", "%", "", -100, 100,
                                   "friction: duty lost to friction moving backward"),
-               kPlant, kWheelRadius, kCountsPerRev, kClearFault},
+               OptionSpec::number("resistance", "OHM", "Ω", "", 1e-6, 1e3,
+                                  "current: the armature's resistance R (identified)"),
+               OptionSpec::number("inductance", "H", "H", "", 0, 10,
+                                  "current: the armature's inductance L (identified)"),
+               OptionSpec::number("back-emf", "V/(M/S)", "V per m/s", "", 1e-6, 1e3,
+                                  "current: the back-EMF constant Ke in volts per m/s of the "
+                                  "wheel (identified)"),
+               kFrictionFeedForward, kPlant, kWheelRadius, kCountsPerRev, kClearFault},
               referenceOptions(),
               mpcOptions()})},
        cmdTrack},
@@ -251,7 +262,7 @@ const std::vector<Command>& commands() {
                                   "per compared estimator), short (2 min and 1 min 50 s, for "
                                   "real-time devices and tests), auto (short on QEMU)"),
                estimatorOption("the estimator of the paper's runs (Figs. 6-8)"), estimatorsOption(),
-               kPlant, kClearFault}})},
+               kFrictionFeedForward, kPlant, kClearFault}})},
        cmdReplicate,
        true},
       {{"flash", "write a firmware image to the board",
@@ -638,26 +649,51 @@ int cmdTrack(const ParsedOptions& o) {
   proto::estimatorFromName(o.text("estimator").toStdString(), kind);  // a choice of the table
   EstimatorModels models;
   models.linear = plan.model;
+  // The friction-aware fit (friction; current's hold band): its linear part is --model, its
+  // levels and dead band these; the armature's constants (current) the next three.
   const char* frictionOptions[] = {"dead-band", "friction-positive", "friction-negative"};
-  if (kind == proto::EstimatorKind::kFriction) {
-    // The friction-aware fit: its linear part is --model, its levels and dead band these.
-    for (const char* name : frictionOptions)
-      if (!o.isSet(name))
-        return usage(
-            QStringLiteral("--estimator friction needs --%1 (the friction-aware fit's)").arg(name),
-            "track");
+  const char* motorOptions[] = {"resistance", "inductance", "back-emf"};
+  const bool needsFriction = kind == proto::EstimatorKind::kFriction ||
+                             kind == proto::EstimatorKind::kCurrent;
+  const bool needsMotor = kind == proto::EstimatorKind::kCurrent;
+  const QString estimatorWord = o.text("estimator");
+  const auto checkGroup = [&](const char* const* names, std::size_t count, bool needed,
+                              const QString& what) -> QString {
+    for (std::size_t i = 0; i < count; ++i) {
+      if (needed && !o.isSet(names[i]))
+        return QStringLiteral("--estimator %1 needs --%2 (%3)").arg(estimatorWord, names[i], what);
+      if (!needed && o.isSet(names[i]))
+        return QStringLiteral("--%1 is not used by --estimator %2").arg(names[i], estimatorWord);
+    }
+    return {};
+  };
+  if (QString e = checkGroup(frictionOptions, 3, needsFriction, "the friction-aware fit's");
+      !e.isEmpty())
+    return usage(e, "track");
+  if (QString e = checkGroup(motorOptions, 3, needsMotor, "the armature's constants");
+      !e.isEmpty())
+    return usage(e, "track");
+  if (needsFriction) {
     motorlab::ident::FrictionFit fit;
     fit.discrete = plan.model;
     fit.friction.deadBand = o.number("dead-band");
     fit.friction.levelPositive = o.number("friction-positive");
     fit.friction.levelNegative = o.number("friction-negative");
     models.friction = fit;
-  } else {
-    for (const char* name : frictionOptions)
-      if (o.isSet(name))
-        return usage(QStringLiteral("--%1 needs --estimator friction").arg(name), "track");
   }
-  if (Step s = configureEstimator(kind, models, plan); !s.ok()) return fail(s);
+  if (needsMotor) {
+    motorlab::ident::MotorFit motor;
+    motor.resistance = o.number("resistance");
+    motor.inductance = o.number("inductance");
+    motor.back_emf = o.number("back-emf");
+    motor.dead_band = o.number("dead-band");
+    models.motor = motor;
+  }
+  if (o.flag("friction-feed-forward") && !needsFriction)
+    return usage(QStringLiteral("--friction-feed-forward needs --estimator friction or current"),
+                 "track");
+  if (Step s = configureEstimator(kind, models, plan, o.flag("friction-feed-forward")); !s.ok())
+    return fail(s);
   std::unique_ptr<DeviceLink> link;
   if (Step s = connect(o, link); !s.ok()) return fail(s);
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
@@ -794,6 +830,7 @@ int cmdReplicate(const ParsedOptions& o) {
     return usage("--estimators: " + s.message, "replicate");
   // "all": every one this device takes; a list names what must run.
   options.skipRefusedEstimators = o.text("estimators").trimmed() == "all";
+  options.frictionFeedForward = o.flag("friction-feed-forward");
   if (o.isSet("plant")) {
     motorlab::plant::PlantParams<double> rig;
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return fail(s);

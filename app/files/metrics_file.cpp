@@ -159,8 +159,9 @@ bool fromDocument(const Json& doc, QJsonObject& out, QString& error) {
     }
   }
   if (const json_file::Node runs = root.find("estimator_runs"); !runs.absent()) {
-    runs.onlyKeys({"step_s", "sine_s", "drift_s"});
+    runs.onlyKeys({"step_s", "sine_s", "drift_s", "friction_feed_forward"});
     for (const char* key : {"step_s", "sine_s", "drift_s"}) runs.get(key).number(Range::above(0));
+    if (const json_file::Node ff = runs.find("friction_feed_forward"); !ff.absent()) ff.boolean();
   }
   if (const json_file::Node fit = root.find("friction_fit"); !fit.absent()) {
     fit.onlyKeys({"dead_band_percent", "level_positive_percent", "level_negative_percent"});

@@ -570,19 +570,35 @@ Step parseEstimatorList(const QString& list, std::vector<protocol::EstimatorKind
 }
 
 Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& models,
-                        TrackPlan& plan) {
-  plan.model = models.linear;
-  plan.estimator = protocol::SetEstimator{};
-  if (kind == protocol::EstimatorKind::kFriction) {
-    if (!models.friction) {
-      return Step::fail(kDataError,
-                        QStringLiteral("the friction estimator needs the friction-aware "
-                                       "fit (its linear part, levels and dead band)"));
-    }
-    plan.model = models.friction->discrete;
-    plan.estimator = protocol::frictionEstimatorFrom(models.friction->friction);
+                        TrackPlan& plan, bool frictionFeedForward) {
+  using protocol::EstimatorKind;
+  const QString name = QString::fromLatin1(protocol::estimatorName(kind));
+  if (frictionFeedForward && kind != EstimatorKind::kFriction && kind != EstimatorKind::kCurrent)
+    return Step::fail(kUsage, QStringLiteral("friction feed-forward needs the friction or the "
+                                             "current estimator, not %1")
+                                  .arg(name));
+  // current holds a stuck wheel within the friction levels: both need the friction-aware fit.
+  const bool needsFriction = kind == EstimatorKind::kFriction || kind == EstimatorKind::kCurrent;
+  if (needsFriction && !models.friction) {
+    return Step::fail(kDataError,
+                      QStringLiteral("the %1 estimator needs the friction-aware fit (its linear "
+                                     "part, levels and dead band)")
+                          .arg(name));
   }
-  plan.estimator.kind = kind;
+  if (kind == EstimatorKind::kCurrent && !models.motor) {
+    return Step::fail(kDataError,
+                      QStringLiteral("the current estimator needs the armature's constants "
+                                     "(R, L, Ke)"));
+  }
+  // The harness's own choice of model and message (core/sim), so the device runs what the
+  // estimators' tests judged.
+  sim::RigModels rig;
+  rig.linear = models.linear;
+  rig.frictionLinear = models.friction ? models.friction->discrete : models.linear;
+  if (models.friction) rig.friction = models.friction->friction;
+  if (models.motor) rig.motor = *models.motor;
+  plan.model = sim::modelFor(rig, kind, frictionFeedForward);
+  plan.estimator = sim::estimatorMessage(rig, kind, frictionFeedForward);
   return {};
 }
 
@@ -1172,7 +1188,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     const double stepS = shortSchedule ? 10.0 : 15.0, sineS = shortSchedule ? 20.0 : 30.0,
                  driftS = shortSchedule ? 60.0 : 600.0;
     metrics["estimator_runs"] =
-        QJsonObject{{"step_s", stepS}, {"sine_s", sineS}, {"drift_s", driftS}};
+        QJsonObject{{"step_s", stepS},
+                    {"sine_s", sineS},
+                    {"drift_s", driftS},
+                    {"friction_feed_forward", options.frictionFeedForward}};
     if (!root.mkpath("runs/estimators"))
       return Step::fail(kDataError, QStringLiteral("cannot create %1/runs/estimators").arg(dir));
     // Steps, then one preview sine: its first sineS seconds score the tracking and the
@@ -1181,7 +1200,11 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
                              const plant::PlantParams<double>* runRig, QJsonObject& scores,
                              FigureData* figure) -> Step {
       TrackPlan plan;
-      if (Step s = configureEstimator(kind, estimatorModels, plan); !s.ok()) return s;
+      const bool feedForward = options.frictionFeedForward &&
+                               (kind == protocol::EstimatorKind::kFriction ||
+                                kind == protocol::EstimatorKind::kCurrent);
+      if (Step s = configureEstimator(kind, estimatorModels, plan, feedForward); !s.ok())
+        return s;
       QJsonObject steps;
       // The smallest and the largest step, each as a fraction of its size (the table has every
       // final error): a sticking wheel shows as a response that stops short of 1.

@@ -176,11 +176,14 @@ struct EstimatorModels {
   std::optional<ident::MotorFit> motor;  // R, L, Ke and the dead band (the current estimator's)
 };
 // Fills plan.model (what SET_MODEL carries) and plan.estimator (SET_ESTIMATOR: the device's
-// defaults with the constants the kind needs) for a kind. `friction` runs on the friction-aware
-// fit's linear part with its levels and dead band; the others on the linear model. Fails with
-// kDataError when the models lack what the kind needs.
+// defaults with the constants the kind needs) for a kind, as the harness does (sim::modelFor,
+// sim::estimatorMessage): `friction` runs on the friction-aware fit's linear part with its
+// levels and dead band; `current` on the linear model with R, L, Ke and the levels as its hold
+// band; with frictionFeedForward (friction and current only; kUsage otherwise) the applied duty
+// adds the Coulomb level in the direction of motion and the MPC plans on the friction-free part.
+// Fails with kDataError when the models lack what the kind needs.
 Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& models,
-                        TrackPlan& plan);
+                        TrackPlan& plan, bool frictionFeedForward = false);
 
 // Tracking metrics of a run against the encoder (the truth), sampled every ts seconds.
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
@@ -239,6 +242,9 @@ struct ReplicateOptions {
   // the mismatch (the rig's R 20 % above the identified value, a 50 mA current-sensor offset)
   // on the simulated device.
   std::vector<protocol::EstimatorKind> estimators;
+  // The comparison's friction and current runs with friction feed-forward (SET_ESTIMATOR's flag;
+  // the paper's runs never use it).
+  bool frictionFeedForward = false;
   // A listed estimator the device refuses (firmware that does not know the kind): skipped with a
   // note in metrics.json and report.md; false: the replication fails naming it.
   bool skipRefusedEstimators = false;
