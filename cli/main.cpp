@@ -653,8 +653,8 @@ int cmdTrack(const ParsedOptions& o) {
   // levels and dead band these; the armature's constants (current) the next three.
   const char* frictionOptions[] = {"dead-band", "friction-positive", "friction-negative"};
   const char* motorOptions[] = {"resistance", "inductance", "back-emf"};
-  const bool needsFriction = kind == proto::EstimatorKind::kFriction ||
-                             kind == proto::EstimatorKind::kCurrent;
+  const bool needsFriction =
+      kind == proto::EstimatorKind::kFriction || kind == proto::EstimatorKind::kCurrent;
   const bool needsMotor = kind == proto::EstimatorKind::kCurrent;
   const QString estimatorWord = o.text("estimator");
   const auto checkGroup = [&](const char* const* names, std::size_t count, bool needed,
@@ -670,8 +670,7 @@ int cmdTrack(const ParsedOptions& o) {
   if (QString e = checkGroup(frictionOptions, 3, needsFriction, "the friction-aware fit's");
       !e.isEmpty())
     return usage(e, "track");
-  if (QString e = checkGroup(motorOptions, 3, needsMotor, "the armature's constants");
-      !e.isEmpty())
+  if (QString e = checkGroup(motorOptions, 3, needsMotor, "the armature's constants"); !e.isEmpty())
     return usage(e, "track");
   if (needsFriction) {
     motorlab::ident::FrictionFit fit;

@@ -1187,11 +1187,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     }
     const double stepS = shortSchedule ? 10.0 : 15.0, sineS = shortSchedule ? 20.0 : 30.0,
                  driftS = shortSchedule ? 60.0 : 600.0;
-    metrics["estimator_runs"] =
-        QJsonObject{{"step_s", stepS},
-                    {"sine_s", sineS},
-                    {"drift_s", driftS},
-                    {"friction_feed_forward", options.frictionFeedForward}};
+    metrics["estimator_runs"] = QJsonObject{{"step_s", stepS},
+                                            {"sine_s", sineS},
+                                            {"drift_s", driftS},
+                                            {"friction_feed_forward", options.frictionFeedForward}};
     if (!root.mkpath("runs/estimators"))
       return Step::fail(kDataError, QStringLiteral("cannot create %1/runs/estimators").arg(dir));
     // Steps, then one preview sine: its first sineS seconds score the tracking and the
@@ -1200,11 +1199,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
                              const plant::PlantParams<double>* runRig, QJsonObject& scores,
                              FigureData* figure) -> Step {
       TrackPlan plan;
-      const bool feedForward = options.frictionFeedForward &&
-                               (kind == protocol::EstimatorKind::kFriction ||
-                                kind == protocol::EstimatorKind::kCurrent);
-      if (Step s = configureEstimator(kind, estimatorModels, plan, feedForward); !s.ok())
-        return s;
+      const bool feedForward =
+          options.frictionFeedForward &&
+          (kind == protocol::EstimatorKind::kFriction || kind == protocol::EstimatorKind::kCurrent);
+      if (Step s = configureEstimator(kind, estimatorModels, plan, feedForward); !s.ok()) return s;
       QJsonObject steps;
       // The smallest and the largest step, each as a fraction of its size (the table has every
       // final error): a sticking wheel shows as a response that stops short of 1.
