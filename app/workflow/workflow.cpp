@@ -738,7 +738,8 @@ protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>&
 
 // Experiments recorded one after another, as one core/sim Recording: positions continued across
 // the rests between them, each one's current less its first sample (read with the bridge off:
-// the sensor's offset at rest).
+// the sensor's offset at rest), each one a run of its own (the armature fit must not read one's
+// last duty against the next one's first current: that made R 21 % low).
 Step rigRecording(const QStringList& paths, sim::Recording& out) {
   std::vector<protocol::Telemetry> all;
   out = sim::Recording{};
@@ -751,6 +752,7 @@ Step rigRecording(const QStringList& paths, sim::Recording& out) {
       return Step::fail(kDataError, QStringLiteral("%1: no samples").arg(path));
     const float offset = rec.samples.front().current;
     out.segmentStarts.push_back(static_cast<Eigen::Index>(all.size()));
+    if (!all.empty()) out.runStarts.push_back(static_cast<Eigen::Index>(all.size()));
     for (protocol::Telemetry t : rec.samples) {
       t.measuredPosition += carried;
       t.current -= offset;

@@ -59,9 +59,16 @@ Expected<MotorFit> fitMotor(const Eigen::VectorXd& duty, const Eigen::VectorXd& 
   const double limit = options.current_range > 0 ? 0.95 * options.current_range
                                                  : std::numeric_limits<double>::infinity();
 
-  // Row k: period k - 1, its duty held since period k - 3, periods k - 1 .. k read in range.
+  // Row k: period k - 1, its duty held since period k - 3, periods k - 1 .. k read in range,
+  // all in the run that holds k.
+  std::vector<Eigen::Index> starts = options.run_starts;
+  std::sort(starts.begin(), starts.end());
+  auto nextStart = starts.begin();
+  Eigen::Index runStart = 0;
   std::vector<Sample> held;
   for (Eigen::Index k = 3; k < n; ++k) {
+    while (nextStart != starts.end() && *nextStart <= k) runStart = *nextStart++;
+    if (k - 3 < runStart) continue;
     const bool steady = duty[k - 1] == duty[k - 2] && duty[k - 2] == duty[k - 3];
     const bool inRange = std::fabs(current[k]) < limit && std::fabs(current[k - 1]) < limit;
     if (steady && inRange && duty[k - 1] != 0.0) held.push_back({k, duty[k - 1]});

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "core/ident/expected.hpp"
 
@@ -39,6 +40,9 @@ struct MotorFitOptions {
   // [A] the current sensor's range: periods whose mean comes within 5 % of it may hold clipped
   // conversions and are left out with their neighbours; 0: no limit.
   double current_range = 0;
+  // Samples where a separately recorded run begins (experiments joined with rests between):
+  // a row's history (the three periods before it) must not reach across one.
+  std::vector<Eigen::Index> run_starts;
 };
 
 struct MotorFit {

@@ -224,6 +224,7 @@ ident::Expected<RigModels> identifyRig(const Recording& estimation,
   mo.estimate_dead_band = options.deadBand < 0;
   mo.dead_band = std::max(0.0, options.deadBand);
   mo.current_range = estimation.currentRange;
+  mo.run_starts = estimation.runStarts;
   auto motor = ident::fitMotor(estimation.motion.u.row(0).transpose(), estimation.supply,
                                estimation.current, estimation.motion.y.row(1).transpose(), mo);
   if (!motor.ok()) return motor.error();

@@ -69,6 +69,9 @@ struct Recording {
   Eigen::VectorXd current;  // [A], the sensor's offset calibrated at rest before the run
   Eigen::VectorXd supply;   // [V]
   std::vector<Eigen::Index> segmentStarts;  // first sample of each excitation segment
+  // Samples where a separately recorded experiment begins (the device rested between, unseen):
+  // empty when the segments ran back to back.
+  std::vector<Eigen::Index> runStarts;
   double currentRange = 0;  // [A] where the current sensor clips (SenseScale::currentRange)
 };
 

@@ -263,10 +263,8 @@ class TestReplicate : public QObject {
     atMost("friction drift [m/min]", score("friction", "drift_m_per_min"), 0.5);
     QVERIFY2(misses.isEmpty(), qPrintable(misses.join("; ")));
 
-    // current (Must show 2), nominal and under the mismatch. Known to miss through replicate: its
-    // armature fit from the replication's own experiments comes out R 0.47 Ω, Ke 3.95 V/(m/s)
-    // where the rig has 0.6 / 3.877 (core/sim's harness fits 0.599 / 3.8775 and meets every
-    // bound); the cause is open. An expected failure, so a fix shows up as XPASS and fails here.
+    // current (Must show 2), nominal and under the mismatch (the rig's R 20 % hot, a 50 mA
+    // current-sensor offset), on the armature fit replicate takes from its own experiments.
     const QJsonObject mismatch = estimators["current"].toObject()["mismatch"].toObject();
     for (const char* size : {"0.2", "0.5", "1", "2", "5"}) {
       atMost(QStringLiteral("current %1 m step").arg(size),
@@ -281,9 +279,7 @@ class TestReplicate : public QObject {
     atMost("current sine estimate RMS, mismatch", mismatch["sine_estimate_rms_m"].toDouble(NAN),
            0.03);
     atMost("current drift, mismatch [m/min]", mismatch["drift_m_per_min"].toDouble(NAN), 0.2);
-    QEXPECT_FAIL("", "current's armature fit through replicate is off (see above)", Continue);
     QVERIFY2(misses.isEmpty(), qPrintable(misses.join("; ")));
-    misses.clear();
 
     // The paper's estimator: half of a 0.2 m move missed (the wheel sticks, the model believes
     // it moved), and its 2 m step and sine are the Table 1 runs' own (same model, same device,

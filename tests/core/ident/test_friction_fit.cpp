@@ -139,6 +139,32 @@ TEST(MotorFit, RecoversTheArmaturesConstantsAndTheDeadBand) {
   EXPECT_NEAR(fit->dead_band, 2.0, 0.1);
 }
 
+TEST(MotorFit, ReadsRunsRecordedApartEachOnItsOwn) {
+  // GIVEN random PWM and the fine staircase recorded as two runs, each from rest, joined (the
+  // replication's experiments: the first ends driven, the second starts with nothing flowing),
+  const Record a = record({randomPwm()});
+  const Record b = record({staircase(6, 60, 4)});
+  const Eigen::Index na = a.data.u.cols(), nb = b.data.u.cols();
+  const auto join = [&](const Eigen::VectorXd& x, const Eigen::VectorXd& y) {
+    Eigen::VectorXd j(na + nb);
+    j << x, y;
+    return j;
+  };
+  ASSERT_NE(a.data.u(0, na - 1), 0.0);  // the first run ends driven
+  MotorFitOptions o;
+  o.estimate_dead_band = true;
+  o.run_starts = {na};
+  // WHEN the fit is told where the second run starts,
+  auto fit = fitMotor(join(a.data.u.row(0).transpose(), b.data.u.row(0).transpose()),
+                      join(a.supply, b.supply), join(a.current, b.current),
+                      join(a.data.y.row(1).transpose(), b.data.y.row(1).transpose()), o);
+  ASSERT_TRUE(fit.ok()) << fit.error().message;
+  // THEN it reads the armature as from one continuous record (the physics' R and Ke).
+  EXPECT_NEAR(fit->resistance, 0.6, 0.005 * 0.6);
+  EXPECT_NEAR(fit->back_emf, 0.504 / 0.13, 0.002 * 0.504 / 0.13);
+  EXPECT_NEAR(fit->dead_band, 2.0, 0.1);
+}
+
 TEST(MotorFit, NamesWhatIsWrong) {
   const Eigen::VectorXd four = Eigen::VectorXd::Ones(4);
   EXPECT_NE(
