@@ -172,7 +172,10 @@ class TestMainWindow : public QObject {
     MainWindow w;
     w.show();
     QVERIFY(QTest::qWaitForWindowExposed(&w));
-    QVERIFY(connectSim(w, 5.0));
+    // Real time, from 2 m/s: the wheel coasts for about 1.5 s, so the refused Clear below finds
+    // it still turning however loaded the host (at 5x from 1 m/s it coasted 0.15 s of wall time,
+    // and a loaded host saw it at rest first).
+    QVERIFY(connectSim(w, 1.0));
     auto* sim = w.links().simLink();
     QSignalSpy hello(sim, &DeviceLink::helloReceived);
     QVERIFY(sim->hasDeviceInfo() || hello.wait(2000));
@@ -181,7 +184,7 @@ class TestMainWindow : public QObject {
     auto* clear = find<QPushButton>(w, "clearFaultButton");
     QVERIFY(!banner->isVisible());
     QVERIFY(sim->send(proto::SetMode{proto::Mode::kOpenLoop, 60.0f}) >= 0);
-    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->board().plant().speed() > 1.0, 3000);
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->board().plant().speed() > 2.0, 5000);
     QTest::mouseClick(find<QPushButton>(w, "estopButton"), Qt::LeftButton);
     QTRY_VERIFY_WITH_TIMEOUT(banner->isVisible(), 1000);
     QCOMPARE(text->text(), QStringLiteral("Stopped: E-STOP. Clear to continue."));
@@ -198,7 +201,7 @@ class TestMainWindow : public QObject {
     QVERIFY(banner->isVisible());
     // At rest, Clear (its key) re-arms: the banner goes and the motor can run again.
     QTRY_VERIFY_WITH_TIMEOUT(std::abs(sim->device()->board().plant().speed()) < 1e-6, 5000);
-    QTest::qWait(60);  // the device's 100 ms of stillness, at 5x
+    QTest::qWait(150);  // the device's 100 ms of stillness
     w.activateWindow();
     QVERIFY(QTest::qWaitForWindowActive(&w));
     QTest::keyClick(&w, Qt::Key_R, Qt::ControlModifier | Qt::ShiftModifier);
