@@ -51,7 +51,7 @@ QJsonObject replicate(const QString& dir, const QStringList& extra, int timeoutM
     error = QStringLiteral("replicate %1 exited %2: %3")
                 .arg(extra.join(' '))
                 .arg(p.exitCode())
-                .arg(QString::fromUtf8(p.readAllStandardError()));
+                .arg(QString::fromUtf8(p.readAllStandardError()).right(600));  // the cause is last
     return {};
   }
   // Through the format's own strict reader: what replicate writes must read back.
