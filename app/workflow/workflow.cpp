@@ -1197,6 +1197,13 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       return Step::fail(kDataError, QStringLiteral("cannot create %1/runs/estimators").arg(dir));
     // Steps, then one preview sine: its first sineS seconds score the tracking and the
     // estimate (as a sineS run would: every run starts from rest), all of it the drift.
+    // One comparison run, recorded under runs/estimators/NAME.csv.
+    const auto trackEstimatorRun = [&](const QString& name, const TrackPlan& plan,
+                                       const plant::PlantParams<double>* runRig,
+                                       std::vector<protocol::Telemetry>& samples) {
+      return track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)),
+                   runRig, samples);
+    };
     const auto compare = [&](protocol::EstimatorKind kind, const QString& label,
                              const plant::PlantParams<double>* runRig, QJsonObject& scores,
                              FigureData* figure) -> Step {
@@ -1216,11 +1223,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
         plan.duration = stepS;
         const QString name = QStringLiteral("%1_step_%2").arg(label).arg(size);
         std::vector<protocol::Telemetry> samples;
-        if (Step s =
-                track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)),
-                      runRig, samples);
-            !s.ok())
-          return s;
+        if (Step s = trackEstimatorRun(name, plan, runRig, samples); !s.ok()) return s;
         const sim::RunTrace trace = traceOf(samples, samples.size());
         steps[QString::number(size)] = sim::stepFinalError(trace, size);
         if (size == kComparisonSteps[0] || size == std::end(kComparisonSteps)[-1]) {
@@ -1240,11 +1243,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       plan.duration = driftS;
       const QString name = QStringLiteral("%1_sine").arg(label);
       std::vector<protocol::Telemetry> samples;
-      if (Step s =
-              track(name, plan, root.filePath(QStringLiteral("runs/estimators/%1.csv").arg(name)),
-                    runRig, samples);
-          !s.ok())
-        return s;
+      if (Step s = trackEstimatorRun(name, plan, runRig, samples); !s.ok()) return s;
       const sim::RunTrace head =
           traceOf(samples, static_cast<std::size_t>(std::lround(sineS / sim::kTs)));
       scores["sine_preview_rms_m"] = sim::trackingRms(head, plan.reference.period);
