@@ -13,6 +13,8 @@
 //    "estimator_runs": {"step_s": 15, "sine_s": 30, "drift_s": 600},
 //    "friction_fit": {"dead_band_percent": 2, "level_positive_percent": 2.5,
 //                     "level_negative_percent": -2.5},
+//    "armature": {"resistance_ohm": 0.6, "inductance_h": 0.0015, "back_emf_v_s_per_m": 3.88,
+//                 "residual_rms_v": 0.05},
 //    "notes": ["..."]}
 //
 // "estimators" (optional: files before the comparison have none) is keyed by the names of

@@ -1115,6 +1115,11 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     metrics["friction_fit"] = QJsonObject{{"dead_band_percent", fit.friction.deadBand},
                                           {"level_positive_percent", fit.friction.levelPositive},
                                           {"level_negative_percent", fit.friction.levelNegative}};
+    const ident::MotorFit& motor = rigModels.value().motor;
+    metrics["armature"] = QJsonObject{{"resistance_ohm", motor.resistance},
+                                      {"inductance_h", motor.inductance},
+                                      {"back_emf_v_s_per_m", motor.back_emf},
+                                      {"residual_rms_v", motor.residual_rms}};
   }
 
   // 3. Table 1 MPC, sensorless and with encoder feedback, on a 2 m step and a 2 m sine.
@@ -1448,6 +1453,13 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
               .arg(runs["step_s"].toDouble())
               .arg(runs["sine_s"].toDouble())
               .arg(runs["drift_s"].toDouble());
+    if (const QJsonObject a = metrics["armature"].toObject(); !a.isEmpty()) {
+      md += QStringLiteral(
+                "The current estimator's armature, fitted to the same experiments: R %1 Ω, "
+                "L %2 mH, Ke %3 V/(m/s) (residual %4 V RMS).\n\n")
+                .arg(num(a["resistance_ohm"], 3), num(a["inductance_h"].toDouble() * 1e3, 2),
+                     num(a["back_emf_v_s_per_m"], 3), num(a["residual_rms_v"], 3));
+    }
     md +=
         "| estimator | 0.2 m | 0.5 m | 1 m | 2 m | 5 m | step bound | sine tracking RMS | bound | "
         "estimate RMS | bound | drift | bound |\n";

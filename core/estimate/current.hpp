@@ -16,7 +16,10 @@
 // on the duty, whatever R); it breaks away when the drive leaves the band and the current shows
 // the drive (inside the dead band the bridge applies none). Moving, it stops when the drive is
 // inside the band (so friction decelerates it) and the back-EMF speed has fallen to what noise
-// and a small resistance error explain. At rest the speed is 0 and the odometer stands still.
+// and a small resistance error explain (near the band's edges, where friction decelerates
+// slowly, once that has held for a few periods). At rest the speed is 0 and the odometer stands
+// still. A duty at the dead band's edge is read as applied or not, whichever continues the
+// speed (the identified band is a little off the bridge's).
 //
 // The winding resistance is the constant that drifts in use (copper: +0.4 %/K), and a wrong R
 // turns every ampere into a speed error of ΔR i/Ke. It is measured wherever the wheel is known
@@ -63,6 +66,9 @@ struct CurrentEstimatorConfig {
   // The hold band is narrowed by this fraction of its width for the stop test, in [0, 0.5):
   // near the band's edges friction hardly decelerates the wheel.
   Scalar holdMargin = Scalar(0.1);
+  // Between the narrowed band and the band's edge the wheel stops too, only more slowly: the
+  // stop test passes there once this many periods in a row read a speed at rest, >= 1.
+  int slowStopPeriods = 10;
   // At rest, a drive beyond the hold band breaks away once the current reaches this fraction of
   // the band's edge in current (a drive inside the dead band draws none), in (0, 1].
   Scalar breakawayCurrentFraction = Scalar(0.5);
@@ -70,6 +76,11 @@ struct CurrentEstimatorConfig {
   Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
   Scalar resistancePriorWeight = Scalar(0.25);  // [A²] weight of the identified R, > 0
   Scalar minAdaptCurrent = Scalar(0.2);         // [A] smaller rest currents do not adapt R
+  // [duty %] how far the identified dead band may be from the bridge's, >= 0. A duty that close
+  // to its edge may have been applied or not, and the two differ by the whole drive (at 2 % of
+  // 24 V, 0.12 m/s of back-EMF speed on the paper's rig): of the two the speed nearer the last
+  // one is taken, since inertia allows no jump within a period.
+  Scalar deadBandUncertainty = Scalar(0.25);
   int maxIterations = 100;                      // Riccati doubling steps (setup only)
   Scalar tolerance = Scalar(1e-9);
 };
@@ -106,7 +117,8 @@ class CurrentEstimator {
                           config.breakawayCurrentFraction,
                           config.resistanceMemory,
                           config.resistancePriorWeight,
-                          config.minAdaptCurrent};
+                          config.minAdaptCurrent,
+                          config.deadBandUncertainty};
     for (Scalar v : all) {
       if (!std::isfinite(v))
         return Status::fail(ErrorCode::kNotFinite, "current estimator: a constant is NaN or inf");
@@ -139,6 +151,9 @@ class CurrentEstimator {
     if (config.holdMargin < Scalar(0) || config.holdMargin >= Scalar(0.5))
       return Status::fail(ErrorCode::kInvalidArgument,
                           "current estimator: holdMargin must be within [0, 0.5)");
+    if (config.slowStopPeriods < 1)
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: slowStopPeriods must be >= 1");
     if (!(config.breakawayCurrentFraction > Scalar(0)) ||
         config.breakawayCurrentFraction > Scalar(1))
       return Status::fail(ErrorCode::kInvalidArgument,
@@ -152,6 +167,9 @@ class CurrentEstimator {
     if (config.minAdaptCurrent < Scalar(0))
       return Status::fail(ErrorCode::kInvalidArgument,
                           "current estimator: minAdaptCurrent must be >= 0");
+    if (config.deadBandUncertainty < Scalar(0))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: deadBandUncertainty must be >= 0");
 
     KalmanConfig<Scalar, MaxNy> kc;
     kc.measuredOutputs = 2;
@@ -187,10 +205,11 @@ class CurrentEstimator {
     filter_.reset();
     measured_.setZero(2);
     odometer_ = speed_ = Scalar(0);
-    lastDrive_ = previousDrive_ = lastCurrent_ = Scalar(0);
+    lastDrive_ = previousDrive_ = lastDuty_ = lastCurrent_ = Scalar(0);
     haveCurrent_ = false;
     stuck_ = true;
     restPeriods_ = 1;  // a run starts at rest
+    slowPeriods_ = 0;
     direction_ = 0;
   }
 
@@ -243,8 +262,21 @@ class CurrentEstimator {
     const Scalar di = haveCurrent_ ? i - lastCurrent_ : Scalar(0);
     lastCurrent_ = i;
     haveCurrent_ = true;
-    const Scalar emf = supply * d / Scalar(100) - m.inductance * di / ts_;
-    const Scalar v = (emf - resistance_ * i) / m.backEmf;
+    Scalar emf = supply * d / Scalar(100) - m.inductance * di / ts_;
+    Scalar v = (emf - resistance_ * i) / m.backEmf;
+    const bool nearDeadBand =
+        std::fabs(std::fabs(lastDuty_) - m.deadBand) <= config_.deadBandUncertainty;
+    if (nearDeadBand) {
+      // Applied or not: the other hypothesis, kept if its speed continues the last one better
+      // (the linear model's prediction would not do: it knows neither stiction nor braking).
+      const Scalar other = (d == Scalar(0) ? supply * lastDuty_ / Scalar(100) : Scalar(0)) -
+                           m.inductance * di / ts_;
+      const Scalar vOther = (other - resistance_ * i) / m.backEmf;
+      if (std::fabs(vOther - speed_) < std::fabs(v - speed_)) {
+        emf = other;
+        v = vOther;
+      }
+    }
     // What noise and the allowed resistance error explain of a back-EMF speed at rest.
     const Scalar still =
         Scalar(3) * speedSigma_ + config_.resistanceTolerance * std::fabs(emf) / m.backEmf;
@@ -262,12 +294,18 @@ class CurrentEstimator {
         stuck_ = false;
         direction_ = d > Scalar(0) ? 1 : -1;
       }
-    } else if (d >= stopLow_ && d <= stopHigh_ && Scalar(direction_) * v <= still) {
-      stuck_ = true;
-      restPeriods_ = 0;
-      direction_ = 0;
-    } else if (Scalar(direction_) * v < -still) {
-      direction_ = -direction_;  // driven through zero speed without sticking
+    } else {
+      const bool held = d >= m.holdDutyNegative && d <= m.holdDutyPositive;
+      slowPeriods_ = held && std::fabs(v) <= still ? slowPeriods_ + 1 : 0;
+      if ((d >= stopLow_ && d <= stopHigh_ && Scalar(direction_) * v <= still) ||
+          slowPeriods_ >= config_.slowStopPeriods) {
+        stuck_ = true;
+        restPeriods_ = 0;
+        slowPeriods_ = 0;
+        direction_ = 0;
+      } else if (Scalar(direction_) * v < -still) {
+        direction_ = -direction_;  // driven through zero speed without sticking
+      }
     }
     if (stuck_) {
       // R is learned from periods at rest after the one that stopped (it still held motion),
@@ -292,6 +330,7 @@ class CurrentEstimator {
       return Status::fail(ErrorCode::kNotSetUp, "current estimator: propagate() before setup()");
     if (const Status s = filter_.propagate(u); !s.ok()) return s;
     previousDrive_ = lastDrive_;
+    lastDuty_ = u[0];
     lastDrive_ = std::fabs(u[0]) < config_.motor.deadBand ? Scalar(0) : u[0];
     return Status::success();
   }
@@ -334,11 +373,13 @@ class CurrentEstimator {
   Scalar rSum_ = Scalar(0), iSum_ = Scalar(0);
   Scalar odometer_ = Scalar(0), speed_ = Scalar(0);
   Scalar lastDrive_ = Scalar(0), previousDrive_ = Scalar(0), lastCurrent_ = Scalar(0);
+  Scalar lastDuty_ = Scalar(0);  // [%] as commanded, before the dead band
   bool haveCurrent_ = false;
   Scalar offsetSum_ = Scalar(0), offset_ = Scalar(0);
   int offsetSamples_ = 0;
   bool stuck_ = true;
   int restPeriods_ = 0;
+  int slowPeriods_ = 0;  // moving, in a row with the drive in the hold band and no speed
   int direction_ = 0;
   bool ready_ = false;
 };
@@ -357,7 +398,7 @@ class RestCalibration {
  public:
   using Scalar = typename Estimator::InputVector::Scalar;
 
-  explicit RestCalibration(int offsetPeriods = 25, int resistancePeriods = 6)
+  explicit RestCalibration(int offsetPeriods = 50, int resistancePeriods = 25)
       : offsetPeriods_(offsetPeriods < 1 ? 1 : offsetPeriods),
         resistancePeriods_(resistancePeriods < 0 ? 0 : resistancePeriods) {}
 

@@ -142,8 +142,8 @@ struct RunOptions {
   // At rest before the run: the bridge off (the current sensor's offset), then, for `current`,
   // calibrationPeriods at its calibration duty (R at rest) and a period off
   // (estimate::RestCalibration, as the device runs it).
-  double restSeconds = 0.5;
-  int calibrationPeriods = 6;
+  double restSeconds = 1.0;
+  int calibrationPeriods = 25;
 };
 
 struct RunTrace {

@@ -154,9 +154,9 @@ class TestQemuFirmware : public QObject {
 
   // The image runs the `current` estimator on its board's current and supply: SET_ESTIMATOR
   // (current) with DESIGN.md's rig constants is taken, the closed-loop run calibrates at rest
-  // (32 periods flagged, the wheel still), then a 0.5 m step on the rig's linear model (no
+  // (76 periods flagged, the wheel still), then a 0.5 m step on the rig's linear model (no
   // friction in it: the back-EMF speed and the stick logic see what the model misses) lands and
-  // the estimate follows the encoder. ~7 s in real time.
+  // the estimate follows the encoder. ~8 s in real time.
   void currentEstimatorCalibratesAtRestThenRuns() {
     SerialLink link;
     link.setPortName(pty_);
@@ -187,7 +187,7 @@ class TestQemuFirmware : public QObject {
                (t.statusFlags & proto::flags::kCalibrating) == 0;
       });
     };
-    QTRY_VERIFY_WITH_TIMEOUT(running() >= 250, 12000);  // 5 s after the calibration
+    QTRY_VERIFY_WITH_TIMEOUT(running() >= 250, 13000);  // 5 s after the calibration
     QCOMPARE(link.statistics().nacks, 0u);
     int calibrating = 0;
     for (const auto& t : samples) {
@@ -196,7 +196,7 @@ class TestQemuFirmware : public QObject {
       QCOMPARE(t.measuredPosition, 0.0f);  // the wheel stays put
       QVERIFY(std::isfinite(t.current));
     }
-    QCOMPARE(calibrating, 32);
+    QCOMPARE(calibrating, 76);
     const proto::Telemetry& last = samples.back();
     QCOMPARE(last.mode, proto::Mode::kClosedLoop);
     QVERIFY2(std::abs(last.measuredPosition - 0.5f) < 0.03f,

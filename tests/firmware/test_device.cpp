@@ -261,9 +261,9 @@ TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
 
   host.telemetry.clear();
   startStep(0.2f);
-  // The calibration: 25 periods with the bridge off, 6 at the calibration duty, 1 off.
+  // The calibration: 50 periods with the bridge off, 25 at the calibration duty, 1 off.
   EXPECT_FALSE(sim->board().bridgeEnabled());
-  host.run(40);
+  host.run(84);
   std::size_t calibrating = 0;
   float calibrationDuty = 0.0f;
   for (const proto::Telemetry& t : host.telemetry) {
@@ -273,7 +273,7 @@ TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
     EXPECT_EQ(t.reference, 0.0f);
     calibrationDuty = std::max(calibrationDuty, t.u);
   }
-  EXPECT_EQ(calibrating, 32u);
+  EXPECT_EQ(calibrating, 76u);
   // Halfway between the dead band and the hold band's edge: the wheel stays put.
   EXPECT_NEAR(calibrationDuty, 2.0f + 0.5f * (friction.frictionPositive - 2.0f), 1e-4f);
   const auto& estimator = sim->device().estimator().current();

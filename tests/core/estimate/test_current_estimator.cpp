@@ -117,6 +117,37 @@ TEST(CurrentEstimator, AStuckWheelStaysStuckUntilTheCurrentShowsABreakaway) {
   EXPECT_FALSE(e.stuck());
 }
 
+// A duty between the identified dead band and the bridge's (the fit resolves the band to 0.1 %)
+// was either applied or not, and the two readings of the current differ by the whole drive: at
+// 2 % of 24 V, 0.12 m/s, 2.4 mm of odometer in one period. Whichever way the identification
+// erred, the estimate keeps to the speed the wheel's inertia allows.
+TEST(CurrentEstimator, ADutyAtTheDeadBandsEdgeReadsAsTheBridgeAppliedIt) {
+  // GIVEN the wheel at speed on 20 %, WHEN the drive ramps down through the bridge's 2 % dead
+  // band in 0.1 % steps to -10 % (the MPC bringing it to a stop: 2.05 applied, 1.95 braked),
+  std::vector<double> u(60, 20.0);
+  for (int k = 0; k <= 200; ++k) u.push_back(10.05 - 0.1 * k);
+  const auto odometerError = [&](double identifiedDeadBand) {
+    Current::Config c = rigConfig();
+    c.motor.deadBand = identifiedDeadBand;
+    Current e;
+    EXPECT_TRUE(e.setup(rigModel(), c).ok());
+    motorlab::plant::Plant<double> rig;
+    for (const double duty_k : u) {
+      EXPECT_TRUE(e.correct(rig.sampledCurrent(), rig.sampledSupply()).ok());
+      EXPECT_TRUE(e.propagate(duty(duty_k)).ok());
+      rig.step(duty_k, 0.02);
+    }
+    EXPECT_TRUE(e.correct(rig.sampledCurrent(), rig.sampledSupply()).ok());
+    return e.odometer() - rig.position();
+  };
+  // THEN with the band identified 0.1 % narrow or wide the odometer ends within 1 mm of where
+  // the exact band leaves it (read the identified band's way, the period at 1.95 % adds 3 mm;
+  // what stays is R learned at rest from other periods).
+  const double exact = odometerError(2.0);
+  EXPECT_NEAR(odometerError(1.9), exact, 1e-3);
+  EXPECT_NEAR(odometerError(2.1), exact, 1e-3);
+}
+
 TEST(CurrentEstimator, TheSensorsOffsetIsTheMeanAtRestAndEachRunTakesItAfresh) {
   Current e;
   ASSERT_TRUE(e.setup(rigModel(), rigConfig()).ok());
