@@ -372,14 +372,11 @@ TEST(RigNewPreset, CurrentHoldsTheSameBounds) {
   expectDrift(r, hot, Estimator::kCurrent, 0.2);
 }
 
-// Not met: under the mismatch the sine's estimate RMS is 0.037 m (bound 0.03). The winding's R
-// is learned only at rest (the calibration, the sine's reversals); the calibration's few periods
-// at 0.7 A leave it 1.5 % low (the identified R's prior), and on this rig's 1.6 A that is
-// 0.01 m/s of back-EMF speed the odometer integrates until the reversals correct R. The figure
-// depends on the noise: over 8 other seeds of the rig's noise 0.006-0.027 m (mean 0.012), and
-// on issue 13 wave 1's model (where this passed) 0.016 here but up to 0.044 on those seeds.
-// Run it with --gtest_also_run_disabled_tests.
-TEST(RigNewPreset, DISABLED_CurrentEstimateUnderTheMismatch) {
+// Under the mismatch the sine's estimate RMS within 0.03 m. Before the calibration at rest took
+// 25 periods at its duty (it took 6) this missed at 0.037 m: the few periods at 0.7 A left R 1.5 %
+// low (the identified R's prior), 0.01 m/s of back-EMF speed on this rig's 1.6 A. Now, over this
+// seed and 8 others of the rig's noise: 0.004-0.027 m (steps <= 0.018 m, drift <= 0.052 m/min).
+TEST(RigNewPreset, CurrentEstimateUnderTheMismatch) {
   if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
   const IdentifiedRig& r = rig("cart_18v");
   EXPECT_LE(estimateRms(sine(r, mismatched(r.params), Estimator::kCurrent, 30.0)), 0.03);
