@@ -157,7 +157,7 @@ class Problem {
       }
       internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
       internal::gemv(n, m, qb.data(), ut, xn.data(), true);
-      internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
+      if (lay_.has_k) internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
       x.swap(xn);
       if (est_x0_) {
         internal::squareTimes(n, pat.data(), phit.data(), phin.data(), l);
@@ -239,14 +239,14 @@ class Problem {
     const MatrixXd pat = pa.transpose();
     const MatrixXd qb = p.b - p.k * p.d;
     // Per direction: the state sensitivity is driven by [dP dQ dK] [x; u - u0; y] and the
-    // output's by [dC dD] [x; u - u0].
-    const Index nv = n + m + l;
+    // output's by [dC dD] [x; u - u0]; with simulation focus (K = 0, no dK) y drives nothing.
+    const Index nv = n + m + (lay_.has_k ? l : 0);
     MatrixXd drive(n * nd, nv), out(l * nd, n + m);
     for (Index q = 0; q < nd; ++q) {
       const Model dq = lay_.unpack(dirs.col(q));
       drive.block(q * n, 0, n, n) = dq.a - dq.k * p.c - p.k * dq.c;
       drive.block(q * n, n, n, m) = dq.b - dq.k * p.d - p.k * dq.d;
-      drive.block(q * n, n + m, n, l) = dq.k;
+      if (lay_.has_k) drive.block(q * n, n + m, n, l) = dq.k;
       out.block(q * l, 0, l, n) = dq.c;
       out.block(q * l, n, l, m) = dq.d;
     }
@@ -271,12 +271,12 @@ class Problem {
         double* v = vb.data() + k * nv;
         std::copy(x.data(), x.data() + n, v);
         for (Index j = 0; j < m; ++j) v[n + j] = ut[j] - ev.u0[j];
-        std::copy(yt, yt + l, v + n + m);
+        if (lay_.has_k) std::copy(yt, yt + l, v + n + m);
         if (est_x0_) std::copy(phit.data(), phit.data() + n * l, phib.data() + k * n * l);
         if (est_u0_) std::copy(s.data(), s.data() + n * m, sb.data() + k * n * m);
         internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
         internal::gemv(n, m, qb.data(), v + n, xn.data(), true);
-        internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
+        if (lay_.has_k) internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
         x.swap(xn);
         if (est_x0_) {
           internal::squareTimes(n, pat.data(), phit.data(), phin.data(), l);
@@ -320,7 +320,7 @@ class Problem {
           double yh = 0;
           for (Index i = 0; i < n; ++i) yh += p.c(o, i) * v[i];
           for (Index j = 0; j < m; ++j) yh += p.d(o, j) * v[n + j];
-          row[np] = sw * (v[n + m + o] - yh);
+          row[np] = sw * (y_(o, t0 + k) - yh);
         }
       }
       gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(T * l));
@@ -470,20 +470,37 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
     return makeError(ErrorCode::kNotFinite,
                      "pem: the initial model's response overflowed (unstable initial model)");
 
-  // Whiten the states of the initial model on these data, for a well-scaled search.
+  // Whiten the states of the initial model on these data, for a well-scaled search. The
+  // transform leaves the cost where it is and moves x0 to L^-1 x0.
   {
     MatrixXd cov = MatrixXd::Zero(n, n);
-    VectorXd x = ev.x0, xn(n);
     const MatrixXd pa = p0.a - p0.k * p0.c, qb = p0.b - p0.k * p0.d;
-    for (Index t = 0; t < N && x.allFinite(); ++t) {
-      cov.noalias() += x * x.transpose();
-      xn.noalias() = pa * x + qb * (us.col(t) - ev.u0) + p0.k * ys.col(t);
+    constexpr Index kBlock = 64;
+    MatrixXd xb(n, kBlock);
+    VectorXd x = ev.x0, xn(n), v(m);
+    Index filled = 0;
+    for (Index t = 0; t < N; ++t) {
+      xb.col(filled) = x;
+      if (++filled == kBlock || t + 1 == N) {
+        cov.selfadjointView<Eigen::Lower>().rankUpdate(xb.leftCols(filled));
+        filled = 0;
+        if (!x.allFinite()) break;
+      }
+      for (Index j = 0; j < m; ++j) v[j] = us(j, t) - ev.u0[j];
+      internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
+      internal::gemv(n, m, qb.data(), v.data(), xn.data(), true);
+      if (lay.has_k) internal::gemv(n, l, p0.k.data(), ys.data() + t * l, xn.data(), true);
       x.swap(xn);
     }
+    cov = cov.selfadjointView<Eigen::Lower>();
     cov /= static_cast<double>(N);
     cov.diagonal().array() += 1e-9 * cov.diagonal().maxCoeff() + 1e-300;
     Eigen::LLT<MatrixXd> llt(cov);
-    if (llt.info() == Eigen::Success && cov.allFinite()) transform(p0, llt.matrixL());
+    if (llt.info() == Eigen::Success && cov.allFinite()) {
+      const MatrixXd t = llt.matrixL();
+      transform(p0, t);
+      ev.x0 = t.triangularView<Eigen::Lower>().solve(ev.x0);
+    }
   }
   // Pin an integrator: the real pole nearest z = 1 becomes exactly 1, in a basis where it is
   // the first state (the first column of a is e1, and stays so).
@@ -506,10 +523,12 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   }
 
   VectorXd theta = lay.pack(p0);
-  if (!prob.evaluate(p0, ev)) return cancelled(0);
-  if (!std::isfinite(ev.cost))
-    return makeError(ErrorCode::kNotFinite,
-                     "pem: the initial model's response overflowed (unstable initial model)");
+  if (opt.integrators == 1) {  // the pinned pole moved the model: its cost again
+    if (!prob.evaluate(p0, ev)) return cancelled(0);
+    if (!std::isfinite(ev.cost))
+      return makeError(ErrorCode::kNotFinite,
+                       "pem: the initial model's response overflowed (unstable initial model)");
+  }
   PemResult res;
   res.initial_cost = ev.cost;
 
