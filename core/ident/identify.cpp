@@ -17,6 +17,12 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr Eigen::Index kRankWindow = 20000;
+// Subspace candidates and the order table are fitted (B, D, x0 and the fit) on the first this
+// many samples of each rate: on the suite 5 000 samples chose the same orders and starts as
+// 20 000 (tests/bench/ident, BENCHMARKS.md issue 13 wave 4). The rates compete on kRankWindow.
+constexpr Eigen::Index kModelRankWindow = 5000;
+// A long record's refinement probes on its first kPemWindow samples first.
+constexpr Eigen::Index kPemWindow = 10000;
 
 std::string num(double v, int precision = 4) {
   char buf[32];
@@ -264,11 +270,10 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   SubspaceProblem::ModelOptions mo;
   mo.estimate_d = opt.pem.estimate_d;
   mo.estimate_input_offset = opt.estimate_input_offset;
-  // Candidates and orders are ranked on the first kRankWindow samples of each rate (their B, D,
-  // x0 and fit); the chosen start is estimated again on all of them. On a 10^5-sample record
-  // the ranking passes were most of the time, and 20 000 samples rank simulation fits to a few
-  // hundredths of a point.
-  mo.window = kRankWindow;
+  // Candidates and orders are ranked on the first kModelRankWindow samples of each rate (their
+  // B, D, x0 and fit); the chosen start is estimated again on all of them. On a 10^5-sample
+  // record the ranking passes were most of the time.
+  mo.window = kModelRankWindow;
   // A subspace model per (slot, order, offset estimated), shared by the order table and the
   // candidates.
   std::map<std::tuple<const void*, int, bool>, Expected<SubspaceResult>> models;
@@ -558,6 +563,17 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         }
       }
       po.focus = Focus::kSimulation;
+      if (d.size() >= 2 * kPemWindow) {
+        // A search that crawls along a shallow valley (a mode the order cannot hold) spends
+        // most of its passes there; the first kPemWindow samples place that optimum at a
+        // fraction of the cost. A start the probe leaves after one or two steps was already next
+        // to the optimum (closer than the window's own optimum is to the record's): the
+        // record's search then runs from it.
+        Expected<PemResult> pw = pemRefine(from, d.u.leftCols(kPemWindow),
+                                           d.y.leftCols(kPemWindow), d.ts, po);
+        if (!pw.ok() && pw.error().code == ErrorCode::kCancelled) return pw.error();
+        if (pw.ok() && pw->iterations >= 3) from = pw->continuous;
+      }
       Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
       if (pr.ok() && auto_pin && po.integrators == 0) {
         // A free search that ends with a real pole just right of 0, one that moves the

@@ -254,7 +254,6 @@ class Problem {
     MatrixXd vb(nv, kBlock);         // [x; u - u0; y] per sample
     MatrixXd phib(n * l, kBlock);    // (C P^k)^T per sample, the x0 regressors
     MatrixXd sb(n * m, kBlock);      // state response to a step u0 = -1
-    MatrixXd db(n * nd, kBlock);     // what drives the sensitivities
     MatrixXd sensb(n, nd * kBlock);  // the state sensitivities per sample
     MatrixXd ob(l * nd, kBlock), csb(l, nd * kBlock), cs(l, m);
     MatrixXd rows(np + 1, kBlock * l), gram = MatrixXd::Zero(np + 1, np + 1);
@@ -288,12 +287,13 @@ class Problem {
           s.swap(sn);
         }
       }
-      db.leftCols(T).noalias() = drive * vb.leftCols(T);
       ob.leftCols(T).noalias() = out * vb.topRows(n + m).leftCols(T);
       for (Index k = 0; k < T; ++k) {
         std::copy(sens.data(), sens.data() + n * nd, sensb.data() + k * n * nd);
         internal::squareTimes(n, pa.data(), sens.data(), sensn.data(), nd);
-        sensn += db.col(k).reshaped(n, nd);
+        // What drives them, sum_j v_j drive.col(j): long axpys (a block product at an inner
+        // size of n + m cost several times more in packing).
+        internal::gemv(n * nd, nv, drive.data(), vb.data() + k * nv, sensn.data(), true);
         sens.swap(sensn);
       }
       csb.leftCols(nd * T).noalias() = p.c * sensb.leftCols(nd * T);
