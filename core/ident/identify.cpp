@@ -18,9 +18,9 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr Eigen::Index kRankWindow = 20000;
 // Subspace candidates and the order table are fitted (B, D, x0 and the fit) on the first this
-// many samples of each rate: on the suite 5 000 samples chose the same orders and starts as
-// 20 000 (tests/bench/ident, BENCHMARKS.md issue 13 wave 4). The rates compete on kRankWindow.
-constexpr Eigen::Index kModelRankWindow = 5000;
+// many samples of each rate: on the suite and EMPS 10 000 samples chose the same orders and starts
+// as 20 000 (5 000 lost 2 points on EMPS at 1 kHz) (tests/bench/ident, BENCHMARKS.md issue 13 wave 4). The rates compete on kRankWindow.
+constexpr Eigen::Index kModelRankWindow = 10000;
 // A long record's refinement probes on its first kPemWindow samples first.
 constexpr Eigen::Index kPemWindow = 10000;
 
@@ -572,7 +572,11 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         Expected<PemResult> pw = pemRefine(from, d.u.leftCols(kPemWindow),
                                            d.y.leftCols(kPemWindow), d.ts, po);
         if (!pw.ok() && pw.error().code == ErrorCode::kCancelled) return pw.error();
-        if (pw.ok() && pw->iterations >= 3) from = pw->continuous;
+        // A probe that drove a pole into the right half-plane (a slow mode or an integrator the
+        // short window cannot tell apart) is no start for the record.
+        if (pw.ok() && pw->iterations >= 3 &&
+            (model::poles(pw->continuous).real().array() <= 0.0).all())
+          from = pw->continuous;
       }
       Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
       if (pr.ok() && auto_pin && po.integrators == 0) {

@@ -31,16 +31,9 @@ MatrixXd correlation(const MatrixXd& z, const Layout& lay, Index j) {
   const int w = lay.m + lay.l;
   const int blocks = 2 * lay.i;
   MatrixXd phi(lay.size(), lay.size());
-  // Lag products as dot products of contiguous channels: a w x j times j x w product costs
-  // several times more in packing than in arithmetic.
-  const MatrixXd zt = z.transpose();
-  std::vector<MatrixXd> g(static_cast<size_t>(blocks), MatrixXd(w, w));
-  for (int d = 0; d < blocks; ++d) {
-    for (int c1 = 0; c1 < w; ++c1) {
-      for (int c2 = 0; c2 < w; ++c2)
-        g[static_cast<size_t>(d)](c1, c2) = zt.col(c1).head(j).dot(zt.col(c2).segment(d, j));
-    }
-  }
+  std::vector<MatrixXd> g(static_cast<size_t>(blocks));
+  for (int d = 0; d < blocks; ++d)
+    g[static_cast<size_t>(d)].noalias() = z.middleCols(0, j) * z.middleCols(d, j).transpose();
   for (int a = 0; a < blocks; ++a) {
     for (int d = 0; a + d < blocks; ++d) {
       MatrixXd& gd = g[static_cast<size_t>(d)];  // G(a, a + d)
