@@ -70,7 +70,7 @@ missed = []
 for name, m in man.items():
     o, a, v = ours.get(name), auto.get(name), octv.get(name)
     if not o or not a or not v:
-        print("| %s | missing |" % name); continue
+        print("| %s | missing |" % name); missed.append(name + " (missing)"); continue
     vw, vc = float(v[1]), float(v[2])
     ow, oc, aw, ac = (float(x) * 1e3 for x in (o[3], o[4], a[3], a[4]))
     stable = float(v[3]) < 1.0

@@ -48,7 +48,7 @@ while true
   % The least time of five calls (the machine is shared; the first call of a session also
   % loads the package's functions, so one warm-up call on the first case comes before).
   if ~exist('warmed', 'var')
-    n4sid(iddata(ye, ue, ts), nx);
+    sys = n4sid(iddata(ye, ue, ts), nx);  % with an output: without one it plots
     warmed = true;
   end
   t = inf; tc = inf;
