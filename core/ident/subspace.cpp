@@ -193,16 +193,17 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
     for (Index o = 0; o < l; ++o) {
       double* row = rows.data() + (filled * l + o) * (p + 1);
       const double* zo = z.data() + o * kz * n;
-      Index col = 0;
-      if (x0s) std::copy(zo, zo + n, row + ox), ++col;
-      std::copy(zo + col * n, zo + (col + m) * n, row + ob);
-      col += m;
+      // x0 and B regressors are contiguous in z and in the row (plain loops: a library copy
+      // call costs more than these few values).
+      const Index lead = (x0s ? 1 : 0) + m;
+      for (Index i = 0; i < lead * n; ++i) row[i] = zo[i];
+      Index col = lead;
       if (ds) {
         std::fill(row + od, row + od + l * m, 0.0);
         for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
       }
       if (off) {
-        std::copy(zo + col * n, zo + (col + 1) * n, row + o_b0);
+        for (Index i = 0; i < n; ++i) row[o_b0 + i] = zo[col * n + i];
         if (ds) {
           std::fill(row + o_d0, row + o_d0 + l, 0.0);
           row[o_d0 + o] = 1.0;

@@ -55,12 +55,13 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
   if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
   const Index n = m.nx(), nu = m.nu(), l = m.ny(), N = u.cols();
   // One pass: the free response's residual e = y - yhat(x0 = 0) and the regressors C A^k of x0
-  // (propagated as rows, l n^2 per sample), into the normal equations [Phi e]^T W [Phi e].
+  // (propagated transposed, (A^T)^k C^T, on the small square kernels: l n^2 per sample), into
+  // the normal equations [Phi e]^T W [Phi e].
   VectorXd sw(l);
   for (Index o = 0; o < l; ++o) sw[o] = std::sqrt(weights.size() == l ? weights[o] : 1.0);
-  const MatrixXd a = m.A, b = m.B, c = m.C, d = m.D;
+  const MatrixXd a = m.A, b = m.B, c = m.C, d = m.D, at = m.A.transpose();
   VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
-  MatrixXd phi = c, phin(l, n);
+  MatrixXd phit = c.transpose(), phin(n, l);
   constexpr Index kBlock = 64;
   MatrixXd rows(n + 1, kBlock * l), gram = MatrixXd::Zero(n + 1, n + 1);
   Index filled = 0;
@@ -70,7 +71,8 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
     internal::gemv(l, nu, d.data(), uk, yh.data(), true);
     for (Index o = 0; o < l; ++o) {
       double* row = rows.data() + (filled * l + o) * (n + 1);
-      for (Index i = 0; i < n; ++i) row[i] = sw[o] * phi(o, i);
+      const double* ph = phit.data() + o * n;
+      for (Index i = 0; i < n; ++i) row[i] = sw[o] * ph[i];
       row[n] = sw[o] * (y(o, k) - yh[o]);
     }
     if (++filled == kBlock || k + 1 == N) {
@@ -84,8 +86,8 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
     internal::gemv(n, n, a.data(), x.data(), xn.data());
     internal::gemv(n, nu, b.data(), uk, xn.data(), true);
     x.swap(xn);
-    internal::gemm(l, n, n, phi.data(), a.data(), phin.data());
-    phi.swap(phin);
+    internal::squareTimes(n, at.data(), phit.data(), phin.data(), l);
+    phit.swap(phin);
   }
   MatrixXd g = gram.topLeftCorner(n, n).selfadjointView<Eigen::Lower>();
   const VectorXd h = gram.row(n).head(n).transpose();  // the lower triangle is filled
