@@ -17,11 +17,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr Eigen::Index kRankWindow = 20000;
-// Subspace candidates and the order table are fitted (B, D, x0 and the fit) on the first this
-// many samples of each rate: on the suite and EMPS 10 000 samples chose the same orders and starts
-// as 20 000 (5 000 lost 2 points on EMPS at 1 kHz) (tests/bench/ident, BENCHMARKS.md issue 13 wave 4). The rates compete on kRankWindow.
-constexpr Eigen::Index kModelRankWindow = 10000;
-// A long record's refinement probes on its first kPemWindow samples first.
+// A long record (at least 4 kPemWindow samples) refines on its first kPemWindow samples first.
 constexpr Eigen::Index kPemWindow = 10000;
 
 std::string num(double v, int precision = 4) {
@@ -270,10 +266,12 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   SubspaceProblem::ModelOptions mo;
   mo.estimate_d = opt.pem.estimate_d;
   mo.estimate_input_offset = opt.estimate_input_offset;
-  // Candidates and orders are ranked on the first kModelRankWindow samples of each rate (their
-  // B, D, x0 and fit); the chosen start is estimated again on all of them. On a 10^5-sample
-  // record the ranking passes were most of the time.
-  mo.window = kModelRankWindow;
+  // Candidates and orders are ranked on the first kRankWindow samples of each rate (their B, D,
+  // x0 and fit); the chosen start is estimated again on all of them. On a 10^5-sample record
+  // the ranking passes were most of the time, and 20 000 samples rank simulation fits to a few
+  // hundredths of a point (10 000 flipped ties between starts: on motor_2khz_1e5 to one without
+  // the integrator, which doubled the refinement).
+  mo.window = kRankWindow;
   // A subspace model per (slot, order, offset estimated), shared by the order table and the
   // candidates.
   std::map<std::tuple<const void*, int, bool>, Expected<SubspaceResult>> models;
@@ -563,7 +561,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         }
       }
       po.focus = Focus::kSimulation;
-      if (d.size() >= 2 * kPemWindow) {
+      if (d.size() >= 4 * kPemWindow) {
         // A search that crawls along a shallow valley (a mode the order cannot hold) spends
         // most of its passes there; the first kPemWindow samples place that optimum at a
         // fraction of the cost. A start the probe leaves after one or two steps was already next
