@@ -251,7 +251,7 @@ class Problem {
       out.block(q * l, n, l, m) = dq.d;
     }
     constexpr Index kBlock = 64;
-    MatrixXd vb(nv, kBlock);         // [x; u - u0; y] per sample
+    MatrixXd vb(nv, kBlock);         // [x; u - u0] (and y with K) per sample
     MatrixXd phib(n * l, kBlock);    // (C P^k)^T per sample, the x0 regressors
     MatrixXd sb(n * m, kBlock);      // state response to a step u0 = -1
     MatrixXd sensb(n, nd * kBlock);  // the state sensitivities per sample
