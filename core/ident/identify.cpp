@@ -17,6 +17,8 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr Eigen::Index kRankWindow = 20000;
+// A long record (at least 4 kPemWindow samples) refines on its first kPemWindow samples first.
+constexpr Eigen::Index kPemWindow = 10000;
 
 std::string num(double v, int precision = 4) {
   char buf[32];
@@ -267,7 +269,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   // Candidates and orders are ranked on the first kRankWindow samples of each rate (their B, D,
   // x0 and fit); the chosen start is estimated again on all of them. On a 10^5-sample record
   // the ranking passes were most of the time, and 20 000 samples rank simulation fits to a few
-  // hundredths of a point.
+  // hundredths of a point (10 000 flipped ties between starts: on motor_2khz_1e5 to one without
+  // the integrator, which doubled the refinement).
   mo.window = kRankWindow;
   // A subspace model per (slot, order, offset estimated), shared by the order table and the
   // candidates.
@@ -558,6 +561,21 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         }
       }
       po.focus = Focus::kSimulation;
+      if (d.size() >= 4 * kPemWindow) {
+        // A search that crawls along a shallow valley (a mode the order cannot hold) spends
+        // most of its passes there; the first kPemWindow samples place that optimum at a
+        // fraction of the cost. A start the probe leaves after one or two steps was already next
+        // to the optimum (closer than the window's own optimum is to the record's): the
+        // record's search then runs from it.
+        Expected<PemResult> pw = pemRefine(from, d.u.leftCols(kPemWindow),
+                                           d.y.leftCols(kPemWindow), d.ts, po);
+        if (!pw.ok() && pw.error().code == ErrorCode::kCancelled) return pw.error();
+        // A probe that drove a pole into the right half-plane (a slow mode or an integrator the
+        // short window cannot tell apart) is no start for the record.
+        if (pw.ok() && pw->iterations >= 3 &&
+            (model::poles(pw->continuous).real().array() <= 0.0).all())
+          from = pw->continuous;
+      }
       Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
       if (pr.ok() && auto_pin && po.integrators == 0) {
         // A free search that ends with a real pole just right of 0, one that moves the
