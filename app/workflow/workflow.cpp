@@ -737,30 +737,40 @@ protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>&
 }
 
 // Experiments recorded one after another, as one core/sim Recording: positions continued across
-// the rests between them, each one's current less its first sample (read with the bridge off:
-// the sensor's offset at rest), each one a run of its own (the armature fit must not read one's
-// last duty against the next one's first current: that made R 21 % low).
+// the rests between them, the current less the sensor's offset at rest, each one a run of its
+// own (the armature fit must not read one's last duty against the next one's first current:
+// that made R 21 % low). The offset is the mean current of every run's periods at rest before
+// its first drive (its first sample reads the period before it, the bridge off): one sample alone
+// left the random-PWM run's currents up to 30 mA off on heavy_load's sensor noise, and its
+// armature fit R 1.2 % low and L 0.
 Step rigRecording(const QStringList& paths, sim::Recording& out) {
   std::vector<protocol::Telemetry> all;
   out = sim::Recording{};
   float carried = 0.0f;
+  double restSum = 0.0;
+  int restSamples = 0;
   for (const QString& path : paths) {
     TelemetryRecording rec;
     QString error;
     if (!readTelemetryRecording(path, rec, error)) return Step::fail(kDataError, error);
     if (rec.samples.empty())
       return Step::fail(kDataError, QStringLiteral("%1: no samples").arg(path));
-    const float offset = rec.samples.front().current;
+    for (std::size_t k = 0; k < rec.samples.size(); ++k) {
+      restSum += rec.samples[k].current;
+      ++restSamples;
+      if (rec.samples[k].u != 0.0f) break;  // the next sample reads this period's drive
+    }
     out.segmentStarts.push_back(static_cast<Eigen::Index>(all.size()));
     if (!all.empty()) out.runStarts.push_back(static_cast<Eigen::Index>(all.size()));
     for (protocol::Telemetry t : rec.samples) {
       t.measuredPosition += carried;
-      t.current -= offset;
       all.push_back(t);
     }
     carried = all.back().measuredPosition;
     out.motion.ts = rec.ts;
   }
+  const auto offset = static_cast<float>(restSum / restSamples);
+  for (protocol::Telemetry& t : all) t.current -= offset;
   const auto n = static_cast<Eigen::Index>(all.size());
   ident::Dataset& d = out.motion;
   d.time.resize(n);
