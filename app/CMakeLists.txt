@@ -11,7 +11,7 @@ add_library(motorlab_app STATIC
   link/control_period.cpp link/control_period.hpp
   link/device_link.cpp link/device_link.hpp
   link/link_factory.cpp link/link_factory.hpp
-  link/rig_geometry.cpp link/rig_geometry.hpp
+  link/rig_sync.cpp link/rig_sync.hpp
   link/serial_link.cpp link/serial_link.hpp
   link/sim_link.cpp link/sim_link.hpp
   runner/run_recorder.cpp runner/run_recorder.hpp

@@ -20,11 +20,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <vector>
 
 #include "app/command_line/command_options.hpp"
 #include "app/flash/flasher.hpp"
-#include "app/link/rig_geometry.hpp"
+#include "app/link/rig_sync.hpp"
 #include "app/workflow/tune_to_spec.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/protocol/core_config.hpp"
@@ -61,9 +62,10 @@ const OptionSpec kPlant = OptionSpec::text(
     "the simulated device's rig: a plant preset (resources/plants/*.json); only with --device "
     "sim or sim:SCALE");
 
-// The rig's geometry the device measures in (SET_RIG). Either one alone takes the other from
-// --plant, or the paper's rig (0.13 m, 2000 counts/rev); neither: --plant's for the simulated
-// device, and any other device keeps its own (info prints it).
+// The rig the device measures with (SET_RIG): its geometry and its bridge's sensors. Any of them
+// alone takes the others from --plant, or the paper's rig (0.13 m, 2000 counts/rev, 0.045 V/A
+// at 1.5 V, 0.1); none: --plant's for the simulated device, and any other device keeps its own
+// (info prints it).
 const OptionSpec kWheelRadius =
     OptionSpec::number("wheel-radius", "M", "m", "", proto::kMinWheelRadiusM,
                        proto::kMaxWheelRadiusM, "the rig's wheel radius, sent to the device")
@@ -71,6 +73,20 @@ const OptionSpec kWheelRadius =
 const OptionSpec kCountsPerRev =
     OptionSpec::integer("counts-per-rev", "N", "counts/rev", "", 1, proto::kMaxCountsPerRev,
                         "the encoder's counts per wheel revolution, sent to the device");
+constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+const OptionSpec kCurrentGain =
+    OptionSpec::number("current-gain", "G", "V/A", "", 0, kUnbounded,
+                       "the current sensor's gain at the ADC pin, sent to the device")
+        .above();
+const OptionSpec kCurrentOffset =
+    OptionSpec::number("current-offset", "V", "V", "", -kUnbounded, kUnbounded,
+                       "the current sensor's pin voltage at zero current, sent to the device");
+const OptionSpec kSupplyRatio =
+    OptionSpec::number("supply-ratio", "K", "", "", 0, 1,
+                       "the supply divider's ratio (pin volts per supply volt), sent to the device")
+        .above();
+const std::vector<OptionSpec> kRigOptions{kWheelRadius, kCountsPerRev, kCurrentGain,
+                                          kCurrentOffset, kSupplyRatio};
 
 const OptionSpec kFrictionFeedForward = OptionSpec::flag(
     "friction-feed-forward",
@@ -153,7 +169,7 @@ const std::vector<Command>& commands() {
   static const std::vector<Command> all{
       {{"info", "the device's HELLO_ACK: firmware, board, limits, control period",
         "Connects to the device and prints what it says about itself.",
-        join({{deviceOption().needed(), kPlant, kWheelRadius, kCountsPerRev, kClearFault}})},
+        join({{deviceOption().needed(), kPlant, kClearFault}, kRigOptions})},
        cmdInfo},
       {{"experiment", "record a random-PWM excitation on the device",
         "Plays the paper's random PWM (random levels held for random times) on the device and "
@@ -167,7 +183,7 @@ const std::vector<Command>& commands() {
                OptionSpec::number("amplitude", "PCT", "%", "60", 1, 100, "largest duty level"),
                OptionSpec::number("min-amplitude", "PCT", "%", "15", 0, 100,
                                   "smallest duty level (at most --amplitude)"),
-               kPlant, kWheelRadius, kCountsPerRev, kClearFault}})},
+               kPlant, kClearFault}, kRigOptions})},
        cmdExperiment},
       {{"identify", "fit a state-space model to a recording (subspace + PEM)",
         "Identifies a continuous-time state-space model from an excitation recording and writes "
@@ -246,7 +262,7 @@ const std::vector<Command>& commands() {
                OptionSpec::number("back-emf", "V/(M/S)", "V per m/s", "", 1e-6, 1e3,
                                   "current: the back-EMF constant Ke in volts per m/s of the "
                                   "wheel (identified)"),
-               kFrictionFeedForward, kPlant, kWheelRadius, kCountsPerRev, kClearFault},
+               kFrictionFeedForward, kPlant, kClearFault}, kRigOptions,
               referenceOptions(),
               mpcOptions()})},
        cmdTrack},
@@ -376,20 +392,48 @@ Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d,
   return {};
 }
 
-// The device of --device, on the rig of --plant when one is given, told the rig's geometry of
-// --wheel-radius and --counts-per-rev when either is.
+// The device of --device, on the rig of --plant when one is given, told the rig of
+// --wheel-radius, --counts-per-rev, --current-gain, --current-offset and --supply-ratio when any
+// is (the others from --plant or the defaults). A value SET_RIG would refuse as a float (1e-50
+// V/A) is a usage error naming its option, as the option's own range is.
 Step connect(const ParsedOptions& o, std::unique_ptr<DeviceLink>& link) {
   motorlab::plant::PlantParams<double> rig;
   if (o.isSet("plant")) {
     if (Step s = loadRig(o.text("plant"), rig); !s.ok()) return s;
   }
-  proto::SetRig geometry = rigGeometryOf(rig);
-  if (o.isSet("wheel-radius")) geometry.wheelRadius = static_cast<float>(o.number("wheel-radius"));
-  if (o.isSet("counts-per-rev"))
-    geometry.countsPerRev = static_cast<std::uint32_t>(o.integer("counts-per-rev"));
-  const bool told = o.isSet("wheel-radius") || o.isSet("counts-per-rev");
+  proto::SetRig told = rigOf(rig);
+  bool anyTold = false;
+  const auto number = [&](const char* name, float& field) {
+    if (!o.isSet(name)) return;
+    field = static_cast<float>(o.number(name));
+    anyTold = true;
+  };
+  number("wheel-radius", told.wheelRadius);
+  if (o.isSet("counts-per-rev")) {
+    told.countsPerRev = static_cast<std::uint32_t>(o.integer("counts-per-rev"));
+    anyTold = true;
+  }
+  number("current-gain", told.currentGain);
+  number("current-offset", told.currentOffset);
+  number("supply-ratio", told.supplyRatio);
+  if (const proto::FieldError e = proto::check(told, proto::kWireLimits); anyTold && !e.ok()) {
+    static const std::pair<proto::Field, const char*> kOptionOf[] = {
+        {proto::Field::kWheelRadius, "--wheel-radius"},
+        {proto::Field::kCountsPerRev, "--counts-per-rev"},
+        {proto::Field::kCurrentGain, "--current-gain"},
+        {proto::Field::kCurrentOffset, "--current-offset"},
+        {proto::Field::kSupplyRatio, "--supply-ratio"}};
+    const auto* option = std::find_if(std::begin(kOptionOf), std::end(kOptionOf),
+                                      [&](const auto& p) { return p.first == e.field; });
+    return Step::fail(kUsage, QStringLiteral("%1: %2 (%3 as the device's float)")
+                                  .arg(QString::fromLatin1(option != std::end(kOptionOf)
+                                                               ? option->second
+                                                               : proto::fieldName(e.field)),
+                                       QString::fromLatin1(e.rule))
+                                  .arg(static_cast<double>(e.value)));
+  }
   return connectDevice(o.text("device"), link, 3000, o.isSet("plant") ? &rig : nullptr,
-                       told ? &geometry : nullptr);
+                       anyTold ? &told : nullptr);
 }
 
 // --- the commands --------------------------------------------------------------------------
@@ -529,6 +573,9 @@ int cmdInfo(const ParsedOptions& o) {
       {"control_period_us", static_cast<double>(h.controlPeriodUs)},
       {"wheel_radius_m", static_cast<double>(h.wheelRadius)},
       {"counts_per_rev", static_cast<double>(h.countsPerRev)},
+      {"current_gain_v_per_a", static_cast<double>(h.currentGain)},
+      {"current_offset_v", static_cast<double>(h.currentOffset)},
+      {"supply_ratio", static_cast<double>(h.supplyRatio)},
       {"latched", latch == proto::FaultCode::kNone || o.flag("clear-fault")
                       ? QJsonValue()
                       : QJsonValue(QString::fromLatin1(proto::faultName(latch)))}};
@@ -542,7 +589,7 @@ int cmdInfo(const ParsedOptions& o) {
              .arg(h.maxNp)
              .arg(h.maxNc)
              .arg(h.controlPeriodUs)
-             .arg(rigGeometryText(reportedRigGeometry(h))));
+             .arg(rigText(reportedRig(h))));
   return kOk;
 }
 

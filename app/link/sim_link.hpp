@@ -44,7 +44,7 @@ class SimLink final : public DeviceLink {
 
   // Before open(): rig parameters (validated on open) and pacing.
   void setPlantParams(const plant::PlantParams<double>& params) { params_ = params; }
-  // The simulated rig (its wheel and encoder are the device's geometry: rigGeometryOf).
+  // The simulated rig (its wheel, encoder and sensors are the device's rig: rigOf).
   const plant::PlantParams<double>& plantParams() const { return params_; }
   void setTimeScale(double scale);
   double timeScale() const { return timeScale_; }

@@ -11,7 +11,7 @@
 
 #include "app/files/metrics_file.hpp"
 #include "app/link/qemu_link.hpp"
-#include "app/link/rig_geometry.hpp"
+#include "app/link/rig_sync.hpp"
 #include "app/link/serial_link.hpp"
 #include "app/link/sim_link.hpp"
 #include "app/workflow/recordings.hpp"
@@ -93,7 +93,7 @@ Step loadRig(const QString& presetPath, plant::PlantParams<double>& rig) {
 }
 
 Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs,
-                   const plant::PlantParams<double>* rig, const protocol::SetRig* geometry) {
+                   const plant::PlantParams<double>* rig, const protocol::SetRig* told) {
   const bool simulated = spec == "sim" || spec.startsWith("sim:");
   if (rig != nullptr && !simulated) {
     return Step::fail(kUsage, QStringLiteral("a plant preset (--plant) is for the simulated device (sim, sim:SCALE); '%1' drives its own motor").arg(spec));
@@ -139,13 +139,14 @@ Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int t
     link->close();
     return Step::fail(kDeviceError, QStringLiteral("%1 did not answer HELLO within %2 ms%3").arg(what).arg(timeoutMs).arg(why));
   }
-  // The device measures in the rig's geometry: the one given, or the simulated plant's.
+  // The device measures with the rig: the one given, or the simulated plant's (sent as to any
+  // board, though the simulated device starts with it).
   const auto* sim = qobject_cast<const SimLink*>(link.get());
-  const std::optional<protocol::SetRig> wanted =
-      geometry != nullptr ? std::optional(*geometry)
-      : sim != nullptr    ? std::optional(rigGeometryOf(sim->plantParams()))
-                          : std::nullopt;
-  if (QString error; wanted && !applyRigGeometry(*link, *wanted, timeoutMs, error)) {
+  const std::optional<protocol::SetRig> wanted = told != nullptr ? std::optional(*told)
+                                                 : sim != nullptr
+                                                     ? std::optional(rigOf(sim->plantParams()))
+                                                     : std::nullopt;
+  if (QString error; wanted && !applyRig(*link, *wanted, timeoutMs, error)) {
     link->close();
     return Step::fail(kDeviceError, error);
   }
@@ -739,8 +740,9 @@ protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>&
 // Experiments recorded one after another, as one core/sim Recording: positions continued across
 // the rests between them, each one's current less its first sample (read with the bridge off:
 // the sensor's offset at rest), each one a run of its own (the armature fit must not read one's
-// last duty against the next one's first current: that made R 21 % low).
-Step rigRecording(const QStringList& paths, sim::Recording& out) {
+// last duty against the next one's first current: that made R 21 % low). `rig`: the one the
+// device read them with (its current sensor clips where the armature fit must not look).
+Step rigRecording(const QStringList& paths, const protocol::SetRig& rig, sim::Recording& out) {
   std::vector<protocol::Telemetry> all;
   out = sim::Recording{};
   float carried = 0.0f;
@@ -779,7 +781,10 @@ Step rigRecording(const QStringList& paths, sim::Recording& out) {
     out.current[k] = t.current;
     out.supply[k] = t.supply;
   }
-  out.currentRange = sim::SenseScale{}.currentRange();  // the device's nominal sensor clips there
+  sim::SenseScale scale;  // the device's ADC with the rig's current sensor
+  scale.currentGain = rig.currentGain;
+  scale.currentOffset = rig.currentOffset;
+  out.currentRange = scale.currentRange();
   return {};
 }
 
@@ -1003,6 +1008,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   if (Step s = connectDevice(deviceSpec, link, 3000, rig); !s.ok()) return s;
   if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
   metrics["device"] = link->description();
+  const protocol::SetRig rigInForce = reportedRig(link->deviceInfo());
   // Random PWM held 5..25 samples, levels 40..60 % (the Experiment page's default): the rig's
   // Coulomb friction costs ~2.5 % of duty at any level, which levels close to one another turn
   // into a near-constant gain loss a linear model absorbs; the paper's 15..60 % validates at
@@ -1090,7 +1096,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   estimatorModels.linear = discrete.value();
   if (identifyBeyond) {
     sim::Recording recording;
-    if (Step s = rigRecording(beyondRuns, recording); !s.ok()) return s;
+    if (Step s = rigRecording(beyondRuns, rigInForce, recording); !s.ok()) return s;
     if (progress) progress("replicate: friction-aware fit and the armature's constants");
     sim::RigIdentifyOptions o;
     // Its linear model is not used (the replication's is above): the cheapest fit it takes.
@@ -1115,6 +1121,11 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     metrics["friction_fit"] = QJsonObject{{"dead_band_percent", fit.friction.deadBand},
                                           {"level_positive_percent", fit.friction.levelPositive},
                                           {"level_negative_percent", fit.friction.levelNegative}};
+    // What the current estimator runs on (a rig preset's own R and Ke to compare with).
+    const ident::MotorFit& motor = rigModels.value().motor;
+    metrics["armature"] = QJsonObject{{"resistance_ohm", motor.resistance},
+                                      {"inductance_h", motor.inductance},
+                                      {"back_emf_v_s_per_m", motor.back_emf}};
   }
 
   // 3. Table 1 MPC, sensorless and with encoder feedback, on a 2 m step and a 2 m sine.
@@ -1123,6 +1134,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   QJsonObject tracking;
   QJsonArray retried;
   Runs runs;
+  // The rig the simulated device is told when it is not its plant's own (the mismatch: the
+  // sensor's datasheet constants on an offset sensor); null: its plant's.
+  const protocol::SetRig* told = nullptr;
   // One run from rest, recorded to path. A real-time device on a loaded host can miss heartbeats
   // for 300 ms and stop the motor (as it must): the run is repeated once from rest, on a fresh
   // connection if the link went; a second failure ends the replication.
@@ -1144,7 +1158,7 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
       QFile::rename(path, path + ".failed");
       if (link->state() != DeviceLink::State::Connected) {
         link->close();
-        if (Step c = connectDevice(deviceSpec, link, 3000, runRig); !c.ok()) return c;
+        if (Step c = connectDevice(deviceSpec, link, 3000, runRig, told); !c.ok()) return c;
       }
       waitForRest(*link, 5.0);
       // The stop latched the device: only --clear-fault re-arms it for the repeat.
@@ -1301,15 +1315,19 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
                             std::find(compared.begin(), compared.end(), currentKind) !=
                                 compared.end();
     if (hasCurrent && deviceSpec.startsWith("sim")) {
-      plant::PlantParams<double> hot = options.rig.value_or(plant::PlantParams<double>{});
+      const plant::PlantParams<double> nominal = options.rig.value_or(plant::PlantParams<double>{});
+      plant::PlantParams<double> hot = nominal;
       hot.R *= 1.2;
       hot.currentSenseOffset += 0.050 * hot.currentSenseGain;  // 50 mA
+      const protocol::SetRig datasheet = rigOf(nominal);  // the device knows the nominal sensor
+      told = &datasheet;
       link->close();
-      if (Step s = connectDevice(deviceSpec, link, 3000, &hot); !s.ok()) return s;
+      if (Step s = connectDevice(deviceSpec, link, 3000, &hot, told); !s.ok()) return s;
       if (Step s = armDevice(*link, options.clearFault, progress); !s.ok()) return s;
       QJsonObject scores;
       if (Step s = compare(currentKind, "current_mismatch", &hot, scores, nullptr); !s.ok())
         return s;
+      told = nullptr;  // datasheet ends here
       QJsonObject current = estimators["current"].toObject();
       current["mismatch"] = scores;
       estimators["current"] = current;

@@ -47,12 +47,12 @@ using Progress = std::function<void(const QString&)>;
 // "sim", "sim:SCALE" (time scale, default 50), "qemu" (the firmware image in QEMU, real time;
 // the image as QemuLink finds it), "qemu:IMAGE", or a serial port path. Waits for HELLO_ACK.
 // `rig`: the simulated device's plant (the defaults when null); any other device has its own
-// motor, so a rig given for one is a usage error. `geometry`: the wheel radius and encoder
-// counts the device is told (SET_RIG, app/link/rig_geometry), waited for; when null, the
+// motor, so a rig given for one is a usage error. `told`: the wheel, encoder and sensor
+// constants the device is told (SET_RIG, app/link/rig_sync), waited for; when null, the
 // simulated device's are its plant's and any other device keeps its own.
 Step connectDevice(const QString& spec, std::unique_ptr<DeviceLink>& link, int timeoutMs = 3000,
                    const plant::PlantParams<double>* rig = nullptr,
-                   const protocol::SetRig* geometry = nullptr);
+                   const protocol::SetRig* told = nullptr);
 // A plant preset (resources/plants/*.json) for the simulated device; its errors name the file
 // and the key.
 Step loadRig(const QString& presetPath, plant::PlantParams<double>& rig);

@@ -16,8 +16,9 @@ namespace motorlab::protocol {
 // 3: SET_ESTIMATOR's friction estimator and the bridge's sensor constants; TELEMETRY's current and
 // supply. 4: SET_RIG (the wheel radius and encoder counts per revolution), reported in HELLO_ACK;
 // SET_ESTIMATOR's current estimator (the armature's constants) and its flags (friction
-// feed-forward); TELEMETRY's calibrating flag.
-inline constexpr std::uint16_t kProtocolVersion = 4;
+// feed-forward); TELEMETRY's calibrating flag. 5: the bridge's sensor constants move from
+// SET_ESTIMATOR to SET_RIG (experiments run before any estimator), HELLO_ACK reports them.
+inline constexpr std::uint16_t kProtocolVersion = 5;
 
 inline constexpr std::size_t kHeaderSize = 2;  // type, seq
 inline constexpr std::size_t kCrcSize = 2;

@@ -376,7 +376,6 @@ MOTORLAB_DEFINE_MESSAGE(SetMpc, kSetMpc, 53)
 namespace {
 constexpr const char* kPositionNoiseRule = ">= 0, > 0 for kalman";
 constexpr const char* kFrictionNegativeRule = "-100 <= frictionNegative <= frictionPositive [%]";
-constexpr const char* kSupplyRatioRule = "0 < supplyRatio <= 1";
 constexpr const char* kResistanceRule = ">= 0, > 0 for current [ohm]";
 constexpr const char* kBackEmfRule = ">= 0, > 0 for current [V s/m]";
 constexpr const char* kCurrentNoiseRule = ">= 0, > 0 for current [A]";
@@ -393,10 +392,6 @@ constexpr FieldSpec kSetEstimator[] = {
                    duty("-100 <= frictionPositive <= 100 [%]")),
     MOTORLAB_FIELD(SetEstimator, frictionNegative, Field::kFrictionNegative,
                    duty(kFrictionNegativeRule)),
-    MOTORLAB_FIELD(SetEstimator, currentGain, Field::kCurrentGain,
-                   positive("currentGain > 0 [V/A]")),
-    MOTORLAB_FIELD(SetEstimator, currentOffset, Field::kCurrentOffset, finite()),
-    MOTORLAB_FIELD(SetEstimator, supplyRatio, Field::kSupplyRatio, positive(kSupplyRatioRule)),
     MOTORLAB_FIELD(SetEstimator, resistance, Field::kResistance, nonNegative(kResistanceRule)),
     MOTORLAB_FIELD(SetEstimator, inductance, Field::kInductance, nonNegative(">= 0 [H]")),
     MOTORLAB_FIELD(SetEstimator, backEmf, Field::kBackEmf, nonNegative(kBackEmfRule)),
@@ -413,10 +408,6 @@ FieldError related(const SetEstimator& m, const DeviceLimits&) {
   if (m.frictionNegative > m.frictionPositive) {
     return refuse(Error::kOutOfRange, Field::kFrictionNegative, kFrictionNegativeRule,
                   m.frictionNegative, -kMaxDuty, m.frictionPositive);
-  }
-  if (m.supplyRatio > 1.0f) {
-    return refuse(Error::kOutOfRange, Field::kSupplyRatio, kSupplyRatioRule, m.supplyRatio, 0.0f,
-                  1.0f);
   }
   if (m.kind == EstimatorKind::kCurrent) {
     if (!(m.resistance > 0.0f))
@@ -435,7 +426,7 @@ FieldError related(const SetEstimator& m, const DeviceLimits&) {
   return {};
 }
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 54)
+MOTORLAB_DEFINE_MESSAGE(SetEstimator, kSetEstimator, 42)
 
 // ---- START_EXCITATION --------------------------------------------------------------------------
 
@@ -571,15 +562,21 @@ MOTORLAB_DEFINE_MESSAGE(SetLimits, kSetLimits, 8)
 namespace {
 constexpr const char* kWheelRadiusRule = "0.005 < wheelRadius <= 2 [m]";
 constexpr const char* kCountsPerRevRule = "1 <= countsPerRev <= 1048576";
+constexpr const char* kCurrentGainRule = "currentGain > 0 [V/A]";
+constexpr const char* kSupplyRatioRule = "0 < supplyRatio <= 1";
 constexpr FieldSpec kSetRig[] = {
     MOTORLAB_FIELD(SetRig, wheelRadius, Field::kWheelRadius, finite(kWheelRadiusRule)),
     MOTORLAB_FIELD(SetRig, countsPerRev, Field::kCountsPerRev, none()),
+    MOTORLAB_FIELD(SetRig, currentGain, Field::kCurrentGain, positive(kCurrentGainRule)),
+    MOTORLAB_FIELD(SetRig, currentOffset, Field::kCurrentOffset, finite()),
+    MOTORLAB_FIELD(SetRig, supplyRatio, Field::kSupplyRatio, positive(kSupplyRatioRule)),
 };
 
 // The ranges, beyond the table's byte-sized rules, refused with both ends named; HELLO_ACK's
-// report of the geometry in force meets them too. Not inlined into its four callers: 192 bytes
-// of the device's flash.
-[[gnu::noinline]] FieldError rigGeometry(float wheelRadius, std::uint32_t countsPerRev) {
+// report of the rig in force meets them too. Not inlined into its four callers: 192 bytes of the
+// device's flash.
+[[gnu::noinline]] FieldError rigRanges(float wheelRadius, std::uint32_t countsPerRev,
+                                       float supplyRatio) {
   if (!(wheelRadius > kMinWheelRadiusM) || wheelRadius > kMaxWheelRadiusM) {
     return refuse(Error::kOutOfRange, Field::kWheelRadius, kWheelRadiusRule, wheelRadius,
                   kMinWheelRadiusM, kMaxWheelRadiusM);
@@ -588,14 +585,18 @@ constexpr FieldSpec kSetRig[] = {
     return refuse(Error::kOutOfRange, Field::kCountsPerRev, kCountsPerRevRule,
                   static_cast<float>(countsPerRev), 1.0f, static_cast<float>(kMaxCountsPerRev));
   }
+  if (supplyRatio > 1.0f) {
+    return refuse(Error::kOutOfRange, Field::kSupplyRatio, kSupplyRatioRule, supplyRatio, 0.0f,
+                  1.0f);
+  }
   return {};
 }
 
 FieldError related(const SetRig& m, const DeviceLimits&) {
-  return rigGeometry(m.wheelRadius, m.countsPerRev);
+  return rigRanges(m.wheelRadius, m.countsPerRev, m.supplyRatio);
 }
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(SetRig, kSetRig, 8)
+MOTORLAB_DEFINE_MESSAGE(SetRig, kSetRig, 20)
 
 // ---- HELLO_ACK ---------------------------------------------------------------------------------
 
@@ -618,13 +619,16 @@ constexpr FieldSpec kHelloAck[] = {
     MOTORLAB_FIELD(HelloAck, latch, Field::kLatch, known<FaultCode>("a known fault or none")),
     MOTORLAB_FIELD(HelloAck, wheelRadius, Field::kWheelRadius, finite(kWheelRadiusRule)),
     MOTORLAB_FIELD(HelloAck, countsPerRev, Field::kCountsPerRev, none()),
+    MOTORLAB_FIELD(HelloAck, currentGain, Field::kCurrentGain, positive(kCurrentGainRule)),
+    MOTORLAB_FIELD(HelloAck, currentOffset, Field::kCurrentOffset, finite()),
+    MOTORLAB_FIELD(HelloAck, supplyRatio, Field::kSupplyRatio, positive(kSupplyRatioRule)),
 };
 
 FieldError related(const HelloAck& m, const DeviceLimits&) {
-  return rigGeometry(m.wheelRadius, m.countsPerRev);
+  return rigRanges(m.wheelRadius, m.countsPerRev, m.supplyRatio);
 }
 }  // namespace
-MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 37)
+MOTORLAB_DEFINE_MESSAGE(HelloAck, kHelloAck, 49)
 
 // ---- ACK / NACK --------------------------------------------------------------------------------
 

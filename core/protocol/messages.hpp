@@ -38,9 +38,13 @@ inline constexpr float kMaxDuty = 100.0f;            // [%] duty limit of the H-
 inline constexpr float kMinWheelRadiusM = 0.005f;  // exclusive
 inline constexpr float kMaxWheelRadiusM = 2.0f;    // inclusive
 inline constexpr std::uint32_t kMaxCountsPerRev = 1u << 20;
-// The rig of DESIGN.md (the paper's): a 0.13 m wheel, a 500 P/R quadrature encoder.
+// The rig of DESIGN.md (the paper's): a 0.13 m wheel, a 500 P/R quadrature encoder, and the
+// bridge's sensors the firmware assumed before SET_RIG carried them (45 mV/A about 1.5 V, 1:10).
 inline constexpr float kDefaultWheelRadiusM = 0.13f;
 inline constexpr std::uint32_t kDefaultCountsPerRev = 2000;
+inline constexpr float kDefaultCurrentGain = 0.045f;   // [V/A]
+inline constexpr float kDefaultCurrentOffset = 1.5f;   // [V]
+inline constexpr float kDefaultSupplyRatio = 0.1f;     // [-]
 
 // ---- Message types ----------------------------------------------------------------------------
 
@@ -216,7 +220,7 @@ struct SetMpc {
   friend bool operator==(const SetMpc&, const SetMpc&) = default;
 };
 
-// payload: 54 bytes
+// payload: 42 bytes
 struct SetEstimator {
   // The MPC's applied duty adds the identified Coulomb level in the direction of motion (friction
   // and current only): u + frictionPositive moving forward, u + frictionNegative backward. The
@@ -233,10 +237,6 @@ struct SetEstimator {
   float deadBand = 0.0f;          // f32 [%] in [0, 100]: |duty| below it drives nothing
   float frictionPositive = 0.0f;  // f32 [%] in [-100, 100]: duty lost to friction moving forward
   float frictionNegative = 0.0f;  // f32 [%] in [-100, frictionPositive]: ... moving backward
-  // The bridge's sensors (hal::SenseReading's pin volts into TELEMETRY's amperes and volts):
-  float currentGain = 0.045f;  // f32 [V/A] > 0 at the current-sense pin
-  float currentOffset = 1.5f;  // f32 [V] finite, the pin at zero current
-  float supplyRatio = 0.1f;    // f32 in (0, 1], the supply divider's
   // The armature (estimate::MotorConstants, identified with the encoder), used by kCurrent with
   // the dead band and the Coulomb levels above (the band friction holds at rest):
   float resistance = 0.0f;     // f32 [ohm] >= 0, > 0 for current: R as identified
@@ -333,20 +333,24 @@ struct SetLimits {
   friend bool operator==(const SetLimits&, const SetLimits&) = default;
 };
 
-// The rig's geometry: what turns encoder counts into metres (position = counts · 2π r / counts
-// per revolution). Kept across runs until the next SET_RIG; after reset the device's own
-// (0.13 m and its board's counts). Refused while the motor is driven: the last good geometry
-// stays. HELLO_ACK reports the one in force.                         payload: 8 bytes
+// The rig: its geometry, what turns encoder counts into metres (position = counts · 2π r / counts
+// per revolution), and its bridge's sensors, what turns hal::SenseReading's pin volts into
+// TELEMETRY's amperes and volts. Kept across runs until the next SET_RIG; after reset the
+// device's own (0.13 m, its board's counts, the defaults' sensors). Refused while the motor is
+// driven: the last good rig stays. HELLO_ACK reports the one in force.   payload: 20 bytes
 struct SetRig {
   static constexpr MessageType kType = MessageType::kSetRig;
   float wheelRadius = kDefaultWheelRadiusM;  // f32 [m] in (kMinWheelRadiusM, kMaxWheelRadiusM]
   std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32 in [1, kMaxCountsPerRev], at the wheel
+  float currentGain = kDefaultCurrentGain;      // f32 [V/A] > 0 at the current-sense pin
+  float currentOffset = kDefaultCurrentOffset;  // f32 [V] finite, the pin at zero current
+  float supplyRatio = kDefaultSupplyRatio;      // f32 in (0, 1], the supply divider's
   friend bool operator==(const SetRig&, const SetRig&) = default;
 };
 
 // ---- Device -> host ---------------------------------------------------------------------------
 
-// The device's identity, limits, safety state and rig geometry.      payload: 37 bytes
+// The device's identity, limits, safety state and rig.               payload: 49 bytes
 struct HelloAck {
   static constexpr MessageType kType = MessageType::kHelloAck;
   std::uint16_t protocolVersion = kProtocolVersion;  // u16
@@ -364,8 +368,12 @@ struct HelloAck {
   std::uint16_t maxTelemetryRateHz = 50;     // u16 [Hz]
   std::uint16_t maxIterations = 1;           // u16 >= 1, largest SET_MPC.maxIterations
   FaultCode latch = FaultCode::kNone;        // u8 < kCount, why it is latched; kNone = armed
-  float wheelRadius = kDefaultWheelRadiusM;  // f32 [m], the rig geometry in force (SET_RIG's
-  std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32, ranges)
+  // The rig in force, SET_RIG's fields in its order and ranges:
+  float wheelRadius = kDefaultWheelRadiusM;           // f32 [m]
+  std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32
+  float currentGain = kDefaultCurrentGain;            // f32 [V/A]
+  float currentOffset = kDefaultCurrentOffset;        // f32 [V]
+  float supplyRatio = kDefaultSupplyRatio;            // f32 [-]
   friend bool operator==(const HelloAck&, const HelloAck&) = default;
 };
 
@@ -407,7 +415,7 @@ struct Telemetry {
   std::uint16_t solveTimeUs = 0;   // u16 [µs], saturates at 65535
   std::uint16_t statusFlags = 0;   // u16, flags::k*
   FaultCode latch = FaultCode::kNone;  // u8 < kCount, why the device is latched; kNone = armed
-  // The bridge's mean current [A] and supply [V] over the period before (SET_ESTIMATOR's sensor
+  // The bridge's mean current [A] and supply [V] over the period before (SET_RIG's sensor
   // constants); NaN when the board has no sensing.
   float current = 0.0f;  // f32
   float supply = 0.0f;   // f32

@@ -54,7 +54,7 @@ struct SenseScale {
   double amps(double code) const;
   double volts(double code) const;
   // The same as the firmware computes them in its control step: the pin's voltage as a float
-  // (hal::SenseReading), then float arithmetic with SET_ESTIMATOR's float constants, so the
+  // (hal::SenseReading), then float arithmetic with SET_RIG's float constants, so the
   // harness's estimator sees the device's very numbers.
   float deviceAmps(double code) const;
   float deviceVolts(double code) const;

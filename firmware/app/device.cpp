@@ -46,7 +46,7 @@ Device::Device(hal::Board& board, const DeviceIdentity& identity)
   board_.setBridgeEnabled(false);
   lastCounts_ = board_.encoderCounts();
   lastRxUs_ = board_.timeUs();
-  // The paper's wheel on the board's encoder, until SET_RIG says otherwise.
+  // The paper's wheel on the board's encoder and the default sensors, until SET_RIG says otherwise.
   protocol::SetRig rig;
   rig.countsPerRev = static_cast<std::uint32_t>(board_.countsPerRev());
   if (!configureRig(rig).ok()) configureRig(protocol::SetRig{}).ok();
@@ -167,6 +167,9 @@ void Device::sendHelloAck() {
   a.latch = latch_;
   a.wheelRadius = rig_.wheelRadius;
   a.countsPerRev = rig_.countsPerRev;
+  a.currentGain = rig_.currentGain;
+  a.currentOffset = rig_.currentOffset;
+  a.supplyRatio = rig_.supplyRatio;
   send(a);
 }
 
@@ -417,7 +420,7 @@ Device::Answer Device::apply(const protocol::SetLimits& m) {
 }
 
 protocol::FieldError Device::configureRig(const protocol::SetRig& m) {
-  if (driving()) return protocol::FieldError{Error::kWrongMode};  // positions change at rest
+  if (driving()) return protocol::FieldError{Error::kWrongMode};  // a run's units stay its own
   if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) return e;
   rig_ = m;
   metresPerCount_ = 2.0f * kPi * m.wheelRadius / static_cast<float>(m.countsPerRev);
@@ -635,9 +638,8 @@ void Device::controlStep(std::uint32_t periods) {
       static_cast<float>(delta) * metresPerCount_ / (static_cast<float>(periods) * kControlPeriodS);
   // The bridge's current and supply over the period that just ended, in A and V.
   if (hal::SenseReading sense; board_.readSense(sense)) {
-    current_ =
-        (sense.currentVolts - estimatorMessage_.currentOffset) / estimatorMessage_.currentGain;
-    supply_ = sense.supplyVolts / estimatorMessage_.supplyRatio;
+    current_ = (sense.currentVolts - rig_.currentOffset) / rig_.currentGain;
+    supply_ = sense.supplyVolts / rig_.supplyRatio;
   } else {
     current_ = supply_ = std::numeric_limits<float>::quiet_NaN();
   }

@@ -35,8 +35,10 @@
 //   and sent it again) is answered again, not executed again.
 // - Positions are relative to the start of each run: at a run's start the encoder offset is
 //   taken and the estimator restarts from rest.
-// - Metres come from the rig's geometry (SET_RIG: wheel radius, encoder counts per revolution),
-//   which starts as the paper's 0.13 m wheel on the board's encoder and changes only at rest.
+// - Metres, amperes and volts come from the rig (SET_RIG: wheel radius, encoder counts per
+//   revolution, the current sensor's gain and offset, the supply divider's ratio), which starts
+//   as the paper's 0.13 m wheel on the board's encoder with the default sensors and changes
+//   only at rest.
 #pragma once
 
 #include <cstddef>
@@ -118,10 +120,10 @@ class Device {
   const Mpc& controller() const { return mpc_; }
   const ChosenEstimator& estimator() const { return chosen_; }  // kSensorless: the paper's
   const protocol::SetLimits& limits() const { return limits_; }
-  // The rig's geometry in force (HELLO_ACK reports it).
+  // The rig in force (HELLO_ACK reports it).
   const protocol::SetRig& rig() const { return rig_; }
-  // Takes a rig geometry, as SET_RIG does: refused (kWrongMode) while driving, or out of range
-  // (the field named); the last good one stays. The simulated device sets its plant's this way.
+  // Takes a rig, as SET_RIG does: refused (kWrongMode) while driving, or out of range (the field
+  // named); the last good one stays. The simulated device sets its plant's this way.
   [[nodiscard]] protocol::FieldError configureRig(const protocol::SetRig& rig);
 
   // The link's silence that stops the motor: kLinkTimeoutUs of the device's own time. A host
@@ -216,7 +218,7 @@ class Device {
   float current_ = 0.0f;          // [A] the bridge's, over the last period (TELEMETRY)
   float supply_ = 0.0f;           // [V]
   protocol::SetLimits limits_{};  // kept across runs
-  protocol::SetRig rig_{};        // the wheel and encoder, kept across runs
+  protocol::SetRig rig_{};        // the wheel, encoder and sensors, kept across runs
   float metresPerCount_ = 0.0f;   // [m] 2π r / counts per revolution, of rig_
   float excitationLimit_ = 0.0f;  // [m] the current excitation's own |x| limit, 0 = none
   std::uint16_t runFlags_ = 0;    // latched flags of the current run (excitation done, ...)

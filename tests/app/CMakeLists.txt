@@ -49,10 +49,11 @@ if(TARGET motorlab-cli)
   add_dependencies(test_app_cli_latch motorlab-cli motorlab-sim)
   target_compile_definitions(test_app_cli_latch PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
                              MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
-  # The rig's geometry (SET_RIG) from the host: SimLink on a 0.05 m wheel, the sync, the CLI.
-  motorlab_add_qt_test(test_app_rig_geometry motorlab_workflow test_rig_geometry.cpp)
-  add_dependencies(test_app_rig_geometry motorlab-cli)
-  target_compile_definitions(test_app_rig_geometry PRIVATE
+  # The rig (SET_RIG) from the host: SimLink on a 0.05 m wheel and on cart_18v's sensors, the
+  # sync, the CLI's options (about 15 s: a 6 s experiment in real time).
+  motorlab_add_qt_test(test_app_rig_sync motorlab_workflow test_rig_sync.cpp)
+  add_dependencies(test_app_rig_sync motorlab-cli)
+  target_compile_definitions(test_app_rig_sync PRIVATE
                              MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
                              MOTORLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   motorlab_add_qt_test(test_app_replicate motorlab_app test_replicate.cpp)

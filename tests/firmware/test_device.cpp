@@ -229,6 +229,7 @@ TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
   hot.R *= 1.2;
   hot.currentSenseOffset += 0.05 * hot.currentSenseGain;
   ASSERT_TRUE(sim->configurePlant(hot).ok());
+  ASSERT_TRUE(host.command(proto::SetRig{}));  // the sensor's datasheet zero: 50 mA off
   loadController();
   proto::SetEstimator friction;
   friction.kind = proto::EstimatorKind::kFriction;
@@ -308,16 +309,12 @@ TEST_F(DeviceTest, CurrentEstimatorWithoutReadingsStopsTheMotor) {
 }
 
 // TELEMETRY carries the bridge's current and supply, read through the board's ADC path and
-// turned into A and V with SET_ESTIMATOR's sensor constants. At a steady 30 % duty the rig's
+// turned into A and V with SET_RIG's sensor constants (test_device_rig: other constants). At a steady 30 % duty the rig's
 // physics sets both: i = tauC / Kt + b omega / Kt (what holds the speed against friction) and
 // the supply 24 V (no droop in the default rig).
 TEST_F(DeviceTest, TelemetryCarriesTheBridgesCurrentAndSupply) {
   host.run(5);
   EXPECT_NEAR(host.telemetry.back().current, 0.0f, 0.05f);  // at rest, the bridge off
-  proto::SetEstimator wrongScale;
-  wrongScale.currentGain = -0.045f;
-  EXPECT_FALSE(host.commandUnchecked(wrongScale));
-  EXPECT_EQ(host.nacks.back().detail, static_cast<std::uint8_t>(proto::Field::kCurrentGain));
   proto::SetMode open;
   open.mode = proto::Mode::kOpenLoop;
   open.duty = 30.0f;

@@ -1,7 +1,9 @@
-// The rig's geometry on the device (SET_RIG): the wheel radius and encoder counts per revolution
-// that turn counts into metres. Taken only at rest, range-checked with the field named, reported
-// in HELLO_ACK, and what every measured position and speed follow. The simulated device measures
-// its plant in the plant's own geometry, so a preset with another wheel is right in metres.
+// The rig on the device (SET_RIG): the wheel radius and encoder counts per revolution that turn
+// counts into metres, and the bridge's sensor constants that turn pin volts into amperes and
+// volts. Taken only at rest, range-checked with the field named, reported in HELLO_ACK, and what
+// every measured position, speed, current and supply follow. The simulated device measures its
+// plant in the plant's own geometry and with its sensors' constants, so a preset with another
+// wheel or sensor is right in metres and amperes.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -45,7 +47,9 @@ struct RigTest : ::testing::Test {
     host.run(100);  // 2 s: the wheel coasts to rest
   }
   void expectNack(const proto::SetRig& rig, proto::Error code, proto::Field field) {
-    EXPECT_FALSE(host.commandUnchecked(rig)) << rig.wheelRadius << " m, " << rig.countsPerRev;
+    EXPECT_FALSE(host.commandUnchecked(rig))
+        << rig.wheelRadius << " m, " << rig.countsPerRev << ", " << rig.currentGain << " V/A, "
+        << rig.currentOffset << " V, " << rig.supplyRatio;
     EXPECT_EQ(host.lastNack().code, code);
     EXPECT_EQ(host.lastNack().detail, static_cast<std::uint8_t>(field));
     EXPECT_EQ(host.lastNack().type, static_cast<std::uint8_t>(proto::MessageType::kSetRig));
@@ -180,4 +184,76 @@ TEST_F(RigTest, AOneMetreStepOnASmallerWheelLandsOnOneMetre) {
   EXPECT_EQ(t.mode, proto::Mode::kClosedLoop);
   EXPECT_NEAR(t.measuredPosition, 1.0f, 0.02f);
   EXPECT_NEAR(sim->board().plant().position() - start, 1.0, 0.02);
+}
+
+// GIVEN a bridge whose current sensor reads 90 mV/A about 1.65 V and whose supply divider is 1:8
+// (the default plant otherwise: 24 V, no sensor noise), WHEN the device is told the defaults'
+// constants (45 mV/A about 1.5 V, 1:10) and the motor runs at a steady 30 %, THEN TELEMETRY reads
+// what those constants make of the pins: (1.65 + 0.09 i - 1.5) / 0.045 = 2 i + 3.33 A and
+// 24 * 0.125 / 0.1 = 30 V; told the sensors' own constants it reads the plant's true current and
+// 24 V. While driving a new rig is refused and the last good one stays in force.
+TEST_F(RigTest, CurrentAndSupplyFollowTheRigsSensorConstants) {
+  motorlab::plant::PlantParams<double> sensed;
+  sensed.currentSenseGain = 0.09;
+  sensed.currentSenseOffset = 1.65;
+  sensed.supplySenseRatio = 0.125;
+  ASSERT_TRUE(sim->configurePlant(sensed).ok());
+  const proto::SetRig own{0.13f, 2000, 0.09f, 1.65f, 0.125f};
+  EXPECT_EQ(sim->device().rig(), own);  // the simulated device starts with its plant's sensors
+  proto::HelloAck h = hello();
+  EXPECT_FLOAT_EQ(h.currentGain, 0.09f);
+  EXPECT_FLOAT_EQ(h.currentOffset, 1.65f);
+  EXPECT_FLOAT_EQ(h.supplyRatio, 0.125f);
+
+  ASSERT_TRUE(host.command(proto::SetRig{}));  // the defaults' sensors
+  openLoopRun(250);  // 5 s: the speed has settled (J R / Ke^2 = 0.12 s)
+  double truth = sim->board().plant().current();
+  ASSERT_GT(truth, 0.5);
+  // Telemetry's mean over the last period against the plant's current at its end: the steady
+  // state's ripple is well under 1 %.
+  EXPECT_NEAR(host.telemetry.back().current, 2.0 * truth + 0.15 / 0.045, 0.02 * truth) << "A";
+  EXPECT_NEAR(host.telemetry.back().supply, 30.0f, 0.05f) << "V";
+
+  // Driving: refused, and the run keeps reading with the rig it started with.
+  EXPECT_FALSE(host.commandUnchecked(own));
+  EXPECT_EQ(host.lastNack().code, proto::Error::kWrongMode);
+  EXPECT_EQ(sim->device().rig(), proto::SetRig{});
+  host.run(5);
+  EXPECT_NEAR(host.telemetry.back().supply, 30.0f, 0.05f) << "V";
+  stopAndRest();
+
+  ASSERT_TRUE(host.command(own));
+  h = hello();
+  EXPECT_FLOAT_EQ(h.currentGain, 0.09f);
+  openLoopRun(250);
+  truth = sim->board().plant().current();
+  EXPECT_NEAR(host.telemetry.back().current, truth, 0.01 * truth) << "A";
+  EXPECT_NEAR(host.telemetry.back().supply, 24.0f, 0.05f) << "V";
+  stopAndRest();
+}
+
+TEST_F(RigTest, SensorConstantsOutsideTheirRangesAreNackedNamingTheFieldAndChangeNothing) {
+  const proto::SetRig good{0.05f, 4096, 0.09f, 1.65f, 0.125f};
+  ASSERT_TRUE(host.command(good));
+  proto::SetRig bad = good;
+  for (const float gain : {0.0f, -0.09f}) {
+    bad.currentGain = gain;
+    expectNack(bad, proto::Error::kOutOfRange, proto::Field::kCurrentGain);
+  }
+  bad.currentGain = std::nanf("");
+  expectNack(bad, proto::Error::kNotFinite, proto::Field::kCurrentGain);
+  bad = good;
+  bad.currentOffset = INFINITY;
+  expectNack(bad, proto::Error::kNotFinite, proto::Field::kCurrentOffset);
+  bad = good;
+  for (const float ratio : {0.0f, -0.125f, 1.25f}) {
+    bad.supplyRatio = ratio;
+    expectNack(bad, proto::Error::kOutOfRange, proto::Field::kSupplyRatio);
+  }
+  EXPECT_EQ(sim->device().rig(), good);
+  const proto::HelloAck h = hello();
+  EXPECT_FLOAT_EQ(h.currentGain, 0.09f);
+  EXPECT_FLOAT_EQ(h.supplyRatio, 0.125f);
+  // The ranges' ends are taken: a unity divider, any finite offset.
+  EXPECT_TRUE(host.command(proto::SetRig{0.13f, 2000, 1e-3f, -0.5f, 1.0f}));
 }

@@ -14,14 +14,15 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from wire_spec import f32, frame  # noqa: E402
 
 payloads = {
-    "hello": (0x01, struct.pack("<H", 4)),
+    "hello": (0x01, struct.pack("<H", 5)),
     "heartbeat": (0x02, b""),
     "stop": (0x03, b""),
     "set_mode": (0x04, bytes([1]) + f32(25.0)),
     "set_model": (0x05, bytes([2, 1, 2]) + f32(0.02, 1, 0.02, 0, 0.9, 0.001, 0.05, 1, 0, 0, 1)),
     "set_mpc": (0x06, bytes([30, 4]) + f32(1, 0, 0.1, -100, 100, -100, 100) + bytes([1]) +
                 f32(-3, -6, 3, 6) + struct.pack("<H", 100) + f32(1e-4)),
-    "set_estimator": (0x07, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2, 2.5, -2.4, 0.045, 1.5, 0.1)),
+    "set_estimator": (0x07, bytes([3]) + f32(1e-4, 1e-6, 1e-2, 2, 2.5, -2.4, 0.6, 1.5e-3, 3.9, 0.02) +
+                      bytes([1])),
     "start_excitation": (0x08, bytes([0]) + struct.pack("<I", 42) + f32(60, 60, 15, 0) +
                          struct.pack("<HHB", 5, 25, 9) + f32(0.1, 5, 10) + bytes([5]) + f32(1.5)),
     "set_reference": (0x09, bytes([1]) + f32(2, 0, 0, 10, 0.5, 2, 3) + struct.pack("<I", 0)),
@@ -30,10 +31,10 @@ payloads = {
     "get_info": (0x0C, b""),
     "clear_fault": (0x0D, b""),
     "set_limits": (0x0E, f32(2.5, 0.3)),
-    "set_rig": (0x0F, f32(0.05) + struct.pack("<I", 4096)),
-    "hello_ack": (0x81, struct.pack("<HBBB", 4, 0, 2, 0) + b"abcdef12" + bytes([3, 6, 2, 50, 6]) +
+    "set_rig": (0x0F, f32(0.05) + struct.pack("<I", 4096) + f32(0.09, 1.5, 0.125)),
+    "hello_ack": (0x81, struct.pack("<HBBB", 5, 0, 2, 0) + b"abcdef12" + bytes([3, 6, 2, 50, 6]) +
                   struct.pack("<HIHHB", 256, 20000, 50, 100, 2) + f32(0.13) +
-                  struct.pack("<I", 2000)),
+                  struct.pack("<I", 2000) + f32(0.045, 1.5, 0.1)),
     "ack": (0x82, bytes([5, 0x04])),
     "nack": (0x83, bytes([5, 0x42, 1, 0])),
     "nack_latched": (0x83, bytes([6, 0x04, 13, 2])),

@@ -10,7 +10,7 @@
 namespace motorlab::ui {
 
 LinkManager::LinkManager(QObject* parent) : QObject(parent) {
-  connect(&m_rigSync, &app::RigGeometrySync::stateChanged, this, &LinkManager::rigGeometryChanged);
+  connect(&m_rigSync, &app::RigSync::stateChanged, this, &LinkManager::rigChanged);
 }
 
 LinkManager::~LinkManager() {
@@ -72,17 +72,17 @@ bool LinkManager::adopt(std::unique_ptr<app::DeviceLink> link, Kind kind) {
     m_limitsRetry = false;
     sendSafetyLimits();
   });
-  // The simulated device's wheel is its plant's; any other device's is the operator's.
+  // The simulated device's rig is its plant's; any other device's is the operator's.
   const app::SimLink* sim = simLink();
-  m_rigSync.setGeometry(sim != nullptr ? app::rigGeometryOf(sim->plantParams()) : m_rig);
+  m_rigSync.setRig(sim != nullptr ? app::rigOf(sim->plantParams()) : m_rig);
   m_rigSync.setLink(l);
   emit linkChanged(l);
   return true;
 }
 
-void LinkManager::setRigGeometry(const protocol::SetRig& rig) {
+void LinkManager::setRig(const protocol::SetRig& rig) {
   m_rig = rig;
-  if (m_link && m_kind != Kind::Simulated) m_rigSync.setGeometry(rig);
+  if (m_link && m_kind != Kind::Simulated) m_rigSync.setRig(rig);
 }
 
 void LinkManager::setSafetyLimits(const protocol::SetLimits& limits) {

@@ -8,9 +8,9 @@
 // again whenever they change; a device that is driving refuses them until it is idle, when
 // they are sent again.
 //
-// The rig's geometry (SET_RIG: wheel radius, encoder counts per revolution) goes the same way
-// through app::RigGeometrySync: the operator's setting to a serial board or the QEMU firmware,
-// the plant's own to the simulated device (whose wheel is its plant's).
+// The rig (SET_RIG: wheel radius, encoder counts per revolution, the bridge's sensor constants)
+// goes the same way through app::RigSync: the operator's setting to a serial board or the QEMU
+// firmware, the plant's own to the simulated device (whose wheel and sensors are its plant's).
 //
 // Threading: GUI thread only, like the links it owns.
 #pragma once
@@ -20,7 +20,7 @@
 #include <memory>
 
 #include "app/link/device_link.hpp"
-#include "app/link/rig_geometry.hpp"
+#include "app/link/rig_sync.hpp"
 
 namespace motorlab::app {
 class QemuLink;
@@ -66,12 +66,12 @@ class LinkManager : public QObject {
   // The device has acknowledged the current limits.
   bool safetyLimitsInForce() const { return m_limitsInForce; }
 
-  // The operator's rig geometry, for devices that are not the simulated one.
-  void setRigGeometry(const protocol::SetRig& rig);
-  const protocol::SetRig& rigGeometry() const { return m_rig; }
+  // The operator's rig, for devices that are not the simulated one.
+  void setRig(const protocol::SetRig& rig);
+  const protocol::SetRig& rig() const { return m_rig; }
   // What the current device is kept on: the operator's, or the simulated plant's.
-  const protocol::SetRig& deviceRigGeometry() const { return m_rigSync.geometry(); }
-  bool rigGeometryInForce() const { return m_rigSync.inForce(); }
+  const protocol::SetRig& deviceRig() const { return m_rigSync.rig(); }
+  bool rigInForce() const { return m_rigSync.inForce(); }
 
  signals:
   // After a link was created and opened (link != null) or closed and destroyed (null).
@@ -79,8 +79,8 @@ class LinkManager : public QObject {
   void errorOccurred(const QString& message);
   // The device took the safety limits (inForce), or has not yet (why: not connected, driving).
   void safetyLimitsChanged(bool inForce, const QString& why);
-  // The device measures in deviceRigGeometry() (inForce), or has not yet (why).
-  void rigGeometryChanged(bool inForce, const QString& why);
+  // The device measures in deviceRig() (inForce), or has not yet (why).
+  void rigChanged(bool inForce, const QString& why);
 
  private:
   bool adopt(std::unique_ptr<app::DeviceLink> link, Kind kind);
@@ -94,7 +94,7 @@ class LinkManager : public QObject {
   int m_limitsSeq = -1;        // the SET_LIMITS waiting for its answer
   bool m_limitsRetry = false;  // refused while driving: sent again at the next idle sample
   protocol::SetRig m_rig{};
-  app::RigGeometrySync m_rigSync;
+  app::RigSync m_rigSync;
 };
 
 }  // namespace motorlab::ui

@@ -220,8 +220,8 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
           });
   top->addWidget(safety, 2);
 
-  // --- Rig geometry ------------------------------------------------------------------------
-  auto* rig = new QGroupBox(tr("Rig geometry (serial and QEMU boards)"), this);
+  // --- Rig: geometry and sensors ------------------------------------------------------------
+  auto* rig = new QGroupBox(tr("Rig (serial and QEMU boards)"), this);
   auto* rigForm = new QFormLayout(rig);
   const protocol::SetRig rigDefaults;
   m_wheelRadius = new QDoubleSpinBox(rig);
@@ -240,21 +240,56 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   m_countsPerRev->setValue(static_cast<int>(rigDefaults.countsPerRev));
   m_countsPerRev->setToolTip(
       tr("Encoder counts per wheel revolution (a 500 P/R quadrature encoder: 2000)"));
+  // The bridge's sensors: what turns the ADC pins' volts into TELEMETRY's amperes and volts.
+  m_currentGain = new QDoubleSpinBox(rig);
+  m_currentGain->setObjectName(QStringLiteral("currentGainSpin"));
+  m_currentGain->setDecimals(4);
+  m_currentGain->setRange(0.0001, 10.0);
+  m_currentGain->setSingleStep(0.005);
+  m_currentGain->setSuffix(QStringLiteral(" V/A"));
+  m_currentGain->setValue(rigDefaults.currentGain);
+  m_currentGain->setToolTip(
+      tr("The current sensor's gain at its ADC pin (an ACS711-like 15 A sensor: 0.09 V/A). Every "
+         "current the device reports, and the current estimator's, is (pin − offset) / gain"));
+  m_currentOffset = new QDoubleSpinBox(rig);
+  m_currentOffset->setObjectName(QStringLiteral("currentOffsetSpin"));
+  m_currentOffset->setDecimals(3);
+  m_currentOffset->setRange(-10.0, 10.0);
+  m_currentOffset->setSingleStep(0.05);
+  m_currentOffset->setSuffix(QStringLiteral(" V"));
+  m_currentOffset->setValue(rigDefaults.currentOffset);
+  m_currentOffset->setToolTip(
+      tr("The current sensor's pin voltage at zero current (mid-supply for a bidirectional "
+         "Hall sensor); the current estimator calibrates what is left of it at rest"));
+  m_supplyRatio = new QDoubleSpinBox(rig);
+  m_supplyRatio->setObjectName(QStringLiteral("supplyRatioSpin"));
+  m_supplyRatio->setDecimals(4);
+  m_supplyRatio->setRange(0.0001, 1.0);
+  m_supplyRatio->setSingleStep(0.005);
+  m_supplyRatio->setValue(rigDefaults.supplyRatio);
+  m_supplyRatio->setToolTip(
+      tr("The supply divider's ratio, pin volts per supply volt (90 k / 10 k: 0.1)"));
   m_rigUndo = new QPushButton(tr("Undo"), rig);
   m_rigUndo->setObjectName(QStringLiteral("rigUndoButton"));
-  m_rigUndo->setToolTip(tr("Back to the geometry before the last edit"));
+  m_rigUndo->setToolTip(tr("Back to the rig before the last edit"));
   m_rigStatus = valueLabel(QStringLiteral("rigStatus"),
-                           tr("Whether the device measures in this geometry"), rig);
+                           tr("Whether the device measures with this rig"), rig);
+  m_rigStatus->setWordWrap(true);
   rigForm->addRow(tr("Wheel radius:"), m_wheelRadius);
   rigForm->addRow(tr("Counts/rev:"), m_countsPerRev);
+  rigForm->addRow(tr("Current sensor:"), m_currentGain);
+  rigForm->addRow(tr("… at zero current:"), m_currentOffset);
+  rigForm->addRow(tr("Supply divider:"), m_supplyRatio);
   rigForm->addRow(tr("On the device:"), m_rigStatus);
   rigForm->addRow(QString(), m_rigUndo);
-  m_wheelRadius->setKeyboardTracking(false);
   m_countsPerRev->setKeyboardTracking(false);
-  connect(m_wheelRadius, &QDoubleSpinBox::valueChanged, this, &ConnectPage::applyRigGeometry);
-  connect(m_countsPerRev, &QSpinBox::valueChanged, this, &ConnectPage::applyRigGeometry);
-  connect(m_rigUndo, &QPushButton::clicked, this, &ConnectPage::undoRigGeometry);
-  connect(&m_links, &LinkManager::rigGeometryChanged, this, &ConnectPage::updateRigStatus);
+  connect(m_countsPerRev, &QSpinBox::valueChanged, this, &ConnectPage::applyRigEdit);
+  for (QDoubleSpinBox* spin : {m_wheelRadius, m_currentGain, m_currentOffset, m_supplyRatio}) {
+    spin->setKeyboardTracking(false);
+    connect(spin, &QDoubleSpinBox::valueChanged, this, &ConnectPage::applyRigEdit);
+  }
+  connect(m_rigUndo, &QPushButton::clicked, this, &ConnectPage::undoRigEdit);
+  connect(&m_links, &LinkManager::rigChanged, this, &ConnectPage::updateRigStatus);
   top->addWidget(rig, 2);
   outer->addLayout(columns);
   outer->addStretch(1);
@@ -383,7 +418,8 @@ void ConnectPage::updateControls() {
   m_connect->setText(open ? tr("Disconnect") : tr("Connect"));
   const bool qemuReady = choice == kQemu && qemuAvailable();
   m_connect->setEnabled(open || choice == kSim || serial || qemuReady);
-  for (QWidget* w : std::initializer_list<QWidget*>{m_wheelRadius, m_countsPerRev})
+  for (QWidget* w : std::initializer_list<QWidget*>{m_wheelRadius, m_countsPerRev, m_currentGain,
+                                                    m_currentOffset, m_supplyRatio})
     w->setEnabled(!m_driving);
   m_rigUndo->setEnabled(!m_driving && !m_rigUndoStack.empty());
   m_connect->setToolTip(choice == kQemu && !open && !qemuReady
@@ -411,11 +447,11 @@ void ConnectPage::onLinkChanged(app::DeviceLink* link) {
     connect(link, &app::DeviceLink::telemetryReceived, this, [this](const protocol::Telemetry& t) {
       const bool driving = t.mode != protocol::Mode::kIdle;
       if (driving == m_driving) return;
-      m_driving = driving;  // the geometry changes only at rest
+      m_driving = driving;  // the rig changes only at rest
       updateControls();
     });
   }
-  updateRigStatus(m_links.rigGeometryInForce(), link ? QString() : tr("no device connected"));
+  updateRigStatus(m_links.rigInForce(), link ? QString() : tr("no device connected"));
   updateHealth();
 }
 
@@ -424,38 +460,45 @@ void ConnectPage::applySafetyLimits() {
                                               static_cast<float>(m_divergence->value())});
 }
 
-void ConnectPage::applyRigGeometry() {
+void ConnectPage::applyRigEdit() {
   const protocol::SetRig rig{static_cast<float>(m_wheelRadius->value()),
-                             static_cast<std::uint32_t>(m_countsPerRev->value())};
-  if (rig == m_links.rigGeometry()) return;
-  m_rigUndoStack.push_back(m_links.rigGeometry());
-  m_links.setRigGeometry(rig);
-  updateRigStatus(m_links.rigGeometryInForce(), QString());
+                             static_cast<std::uint32_t>(m_countsPerRev->value()),
+                             static_cast<float>(m_currentGain->value()),
+                             static_cast<float>(m_currentOffset->value()),
+                             static_cast<float>(m_supplyRatio->value())};
+  if (rig == m_links.rig()) return;
+  m_rigUndoStack.push_back(m_links.rig());
+  m_links.setRig(rig);
+  updateRigStatus(m_links.rigInForce(), QString());
   updateControls();
 }
 
-void ConnectPage::undoRigGeometry() {
+void ConnectPage::undoRigEdit() {
   if (m_rigUndoStack.empty() || m_driving) return;
   const protocol::SetRig previous = m_rigUndoStack.back();
   m_rigUndoStack.pop_back();
-  showRigGeometry(previous);
-  m_links.setRigGeometry(previous);
-  updateRigStatus(m_links.rigGeometryInForce(), QString());
+  showRig(previous);
+  m_links.setRig(previous);
+  updateRigStatus(m_links.rigInForce(), QString());
   updateControls();
 }
 
-void ConnectPage::showRigGeometry(const protocol::SetRig& rig) {
-  const QSignalBlocker blockRadius(m_wheelRadius), blockCounts(m_countsPerRev);
+void ConnectPage::showRig(const protocol::SetRig& rig) {
+  const QSignalBlocker blockRadius(m_wheelRadius), blockCounts(m_countsPerRev),
+      blockGain(m_currentGain), blockOffset(m_currentOffset), blockRatio(m_supplyRatio);
   m_wheelRadius->setValue(rig.wheelRadius);
   m_countsPerRev->setValue(static_cast<int>(rig.countsPerRev));
+  m_currentGain->setValue(rig.currentGain);
+  m_currentOffset->setValue(rig.currentOffset);
+  m_supplyRatio->setValue(rig.supplyRatio);
 }
 
 void ConnectPage::updateRigStatus(bool inForce, const QString& why) {
   const bool simulated = m_link != nullptr && m_links.simLink() == m_link;
-  const QString geometry = app::rigGeometryText(m_links.deviceRigGeometry());
+  const QString own = app::rigText(m_links.deviceRig());
   const QString pending = why.isEmpty() ? tr("sent, waiting for the device") : why;
   if (simulated) {
-    m_rigStatus->setText(inForce ? tr("the simulated plant's: %1").arg(geometry)
+    m_rigStatus->setText(inForce ? tr("the simulated plant's: %1").arg(own)
                                  : tr("not yet: %1").arg(pending));
   } else if (m_link == nullptr) {
     m_rigStatus->setText(tr("no device connected"));
@@ -474,7 +517,7 @@ void ConnectPage::onHello(const protocol::HelloAck& h) {
                             .arg(h.controlPeriodUs / 1000.0)
                             .arg(h.maxTelemetryRateHz)
                             .arg(h.setpointBuffer));
-  m_infoRig->setText(app::rigGeometryText(app::reportedRigGeometry(h)));
+  m_infoRig->setText(app::rigText(app::reportedRig(h)));
 }
 
 void ConnectPage::updateHealth() {
@@ -533,6 +576,9 @@ void ConnectPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("safety/maxDivergence"), m_divergence->value());
   settings.setValue(QStringLiteral("rig/wheelRadius"), m_wheelRadius->value());
   settings.setValue(QStringLiteral("rig/countsPerRev"), m_countsPerRev->value());
+  settings.setValue(QStringLiteral("rig/currentGain"), m_currentGain->value());
+  settings.setValue(QStringLiteral("rig/currentOffset"), m_currentOffset->value());
+  settings.setValue(QStringLiteral("rig/supplyRatio"), m_supplyRatio->value());
 }
 
 void ConnectPage::restoreSettings(const QSettings& settings) {
@@ -551,14 +597,17 @@ void ConnectPage::restoreSettings(const QSettings& settings) {
   m_divergence->setValue(
       settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
   applySafetyLimits();
-  // A stored geometry outside SET_RIG's ranges (an edited file) gives way to the default.
+  // A stored rig outside SET_RIG's ranges (an edited file) gives way to the default.
   const protocol::SetRig rigDefaults;
   protocol::SetRig rig{
       settings.value(QStringLiteral("rig/wheelRadius"), rigDefaults.wheelRadius).toFloat(),
-      settings.value(QStringLiteral("rig/countsPerRev"), rigDefaults.countsPerRev).toUInt()};
+      settings.value(QStringLiteral("rig/countsPerRev"), rigDefaults.countsPerRev).toUInt(),
+      settings.value(QStringLiteral("rig/currentGain"), rigDefaults.currentGain).toFloat(),
+      settings.value(QStringLiteral("rig/currentOffset"), rigDefaults.currentOffset).toFloat(),
+      settings.value(QStringLiteral("rig/supplyRatio"), rigDefaults.supplyRatio).toFloat()};
   if (!protocol::check(rig, protocol::kWireLimits).ok()) rig = rigDefaults;
-  showRigGeometry(rig);
-  m_links.setRigGeometry(rig);  // restored, not an edit: nothing to undo
+  showRig(rig);
+  m_links.setRig(rig);  // restored, not an edit: nothing to undo
   updateControls();
 }
 

@@ -11,17 +11,20 @@
 // infoFirmware, infoBoard, infoProtocol, infoLimits, infoTiming, healthState, healthRate,
 // healthBytes, healthCrc, healthFraming, healthLost, healthNacks, healthRtt, healthDevice (the
 // device's own counters, LINK_COUNTERS), positionWindowSpin, divergenceSpin, limitsStatus,
-// infoRig (the geometry the device reports), wheelRadiusSpin, countsPerRevSpin, rigUndoButton,
+// infoRig (the rig the device reports), wheelRadiusSpin, countsPerRevSpin, currentGainSpin,
+// currentOffsetSpin, supplyRatioSpin, rigUndoButton,
 // rigStatus.
 //
 // Safety limits: the position window and the encoder-minus-estimate bound the device enforces
 // in every driving mode (SET_LIMITS), on by default (LinkManager::defaultSafetyLimits), 0 = off;
 // kept in the settings and sent to every device that connects.
 //
-// Rig geometry: the wheel radius and encoder counts per revolution that turn counts into metres
-// (SET_RIG), for a serial board or the QEMU firmware; kept in the settings, sent to every such
-// device that connects and whenever they change, editable only while the motor is idle, with
-// Undo back through the edits. The simulated device measures in its plant's own geometry.
+// Rig: the wheel radius and encoder counts per revolution that turn counts into metres, and the
+// bridge's current-sensor gain and offset and supply-divider ratio that turn pin volts into
+// amperes and volts (SET_RIG), for a serial board or the QEMU firmware; kept in the settings,
+// sent to every such device that connects and whenever they change (before any experiment),
+// editable only while the motor is idle, with Undo back through the edits. The simulated device
+// measures with its plant's own rig.
 #pragma once
 
 #include <QTimer>
@@ -75,9 +78,9 @@ class ConnectPage : public QWidget {
   void updateQemuEntry();
   bool qemuAvailable() const;
   void applySafetyLimits();
-  void applyRigGeometry();
-  void undoRigGeometry();
-  void showRigGeometry(const protocol::SetRig& rig);  // into the spins, without an edit
+  void applyRigEdit();
+  void undoRigEdit();
+  void showRig(const protocol::SetRig& rig);  // into the spins, without an edit
   void updateRigStatus(bool inForce, const QString& why);
 
   LinkManager& m_links;
@@ -104,9 +107,12 @@ class ConnectPage : public QWidget {
   QLabel* m_infoRig = nullptr;
   QDoubleSpinBox* m_wheelRadius = nullptr;
   QSpinBox* m_countsPerRev = nullptr;
+  QDoubleSpinBox* m_currentGain = nullptr;
+  QDoubleSpinBox* m_currentOffset = nullptr;
+  QDoubleSpinBox* m_supplyRatio = nullptr;
   QPushButton* m_rigUndo = nullptr;
   QLabel* m_rigStatus = nullptr;
-  std::vector<protocol::SetRig> m_rigUndoStack;  // the geometry before each edit
+  std::vector<protocol::SetRig> m_rigUndoStack;  // the rig before each edit
   bool m_driving = false;                        // the device's last telemetry was not idle
   QLabel* m_healthBytes = nullptr;
   QLabel* m_healthCrc = nullptr;

@@ -86,21 +86,25 @@ Status SimulatedDevice::configurePlant(const plant::PlantParams<double>& params)
   protocol::SetRig rig;
   rig.wheelRadius = static_cast<float>(params.wheelRadius);
   rig.countsPerRev = static_cast<std::uint32_t>(params.countsPerRev);  // > 0: validated
-  // The device must be able to measure this plant: its geometry within what SET_RIG takes.
-  if (!protocol::check(rig, protocol::kDeviceLimits).ok()) {
+  rig.currentGain = static_cast<float>(params.currentSenseGain);
+  rig.currentOffset = static_cast<float>(params.currentSenseOffset);
+  rig.supplyRatio = static_cast<float>(params.supplySenseRatio);
+  // The device must be able to measure this plant: its rig within what SET_RIG takes.
+  if (const protocol::FieldError e = protocol::check(rig, protocol::kDeviceLimits); !e.ok()) {
     return Status::fail(ErrorCode::kInvalidArgument,
-                        "plant: wheelRadius must be in (0.005, 2] m and countsPerRev in "
-                        "[1, 1048576] (what SET_RIG takes)");
+                        "plant: wheelRadius must be in (0.005, 2] m, countsPerRev in [1, 1048576], "
+                        "currentSenseGain > 0 and supplySenseRatio in (0, 1] (what SET_RIG takes)");
   }
   if (device_.mode() != protocol::Mode::kIdle) {
     return Status::fail(ErrorCode::kInvalidArgument, "plant: the device is driving the motor");
   }
   if (const Status s = board_.plant().configure(params); !s.ok()) return s;
-  // The device starts measuring in this plant's geometry, as a firmware set up for that rig
-  // would; a host may still send another SET_RIG (and mis-scale, as on a real rig).
+  // The device starts measuring in this plant's geometry and with its sensors' nominal constants
+  // (core/sim's SenseScale::nominal), as a firmware set up for that rig would; a host may still
+  // send another SET_RIG (and mis-scale, as on a real rig).
   return device_.configureRig(rig).ok()
              ? Status::success()
-             : Status::fail(ErrorCode::kInvalidArgument, "plant: the device refused its geometry");
+             : Status::fail(ErrorCode::kInvalidArgument, "plant: the device refused its rig");
 }
 
 void SimulatedDevice::step(int periods) {

@@ -11,8 +11,8 @@ sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 from wire_spec import f32, frame  # noqa: E402
 
 frames = {}
-# HELLO seq 0: protocol version 4.
-frames["Hello"] = (0x01, 0, struct.pack("<H", 4))
+# HELLO seq 0: protocol version 5.
+frames["Hello"] = (0x01, 0, struct.pack("<H", 5))
 # HEARTBEAT seq 1: no payload.
 frames["Heartbeat"] = (0x02, 1, b"")
 # SET_MODE seq 7: closed loop (3), duty 12.5 %.
@@ -21,16 +21,14 @@ frames["SetMode"] = (0x04, 7, bytes([3]) + f32(12.5))
 frames["SetModel"] = (0x05, 8, bytes([2, 1, 2]) + f32(0.02) + f32(1.0, 0.02, 0.0, 0.9) +
                       f32(0.001, 0.05) + f32(1.0, 0.0, 0.0, 1.0))
 # SET_ESTIMATOR seq 9: friction (2), Q 1e-4, R 1e-6 and 1e-2, dead band 2 %, Coulomb levels
-# +2.5 % and -2.25 %; current sensor 0.066 V/A, zero at 2.5 V, supply divider 1/11; no motor
-# constants (R 0, L 0, Ke 0), current noise 0.02 A, no flags.
+# +2.5 % and -2.25 %; no motor constants (R 0, L 0, Ke 0), current noise 0.02 A, no flags.
 frames["SetEstimator"] = (0x07, 9, bytes([2]) + f32(1e-4, 1e-6, 1e-2, 2.0, 2.5, -2.25) +
-                          f32(0.066, 2.5, 1.0 / 11.0) + f32(0.0, 0.0, 0.0, 0.02) + bytes([0]))
+                          f32(0.0, 0.0, 0.0, 0.02) + bytes([0]))
 # SET_ESTIMATOR seq 21: current (3), the default Kalman terms, dead band 2 %, hold band +2.48 %
-# and -2.5 %, the default sensors, R 0.6 ohm, L 1.5 mH, Ke 3.877 V s/m, current noise 0.02 A,
-# flags 1 (friction feed-forward).
+# and -2.5 %, R 0.6 ohm, L 1.5 mH, Ke 3.877 V s/m, current noise 0.02 A, flags 1 (friction
+# feed-forward).
 frames["SetEstimatorCurrent"] = (0x07, 21, bytes([3]) + f32(1e-4, 1e-6, 1e-2, 2.0, 2.48, -2.5) +
-                                 f32(0.045, 1.5, 0.1) + f32(0.6, 1.5e-3, 3.877, 0.02) +
-                                 bytes([1]))
+                                 f32(0.6, 1.5e-3, 3.877, 0.02) + bytes([1]))
 # SETPOINT_CHUNK seq 200: start 1000, 3 samples 0, 0.5, -2.
 frames["SetpointChunk"] = (0x0A, 200, struct.pack("<IB", 1000, 3) + f32(0.0, 0.5, -2.0))
 # NACK seq 9: refused seq 42 of type SET_MODEL, code exceeds capacity (5), detail 4.
@@ -45,14 +43,16 @@ frames["Telemetry"] = (0x84, 255,
 frames["ClearFault"] = (0x0D, 3, b"")
 # SET_LIMITS seq 4: position window 1.5 m, divergence bound 0.25 m.
 frames["SetLimits"] = (0x0E, 4, f32(1.5, 0.25))
-# HELLO_ACK seq 0: protocol 4, firmware 0.2.0, git "abcd1234", board 1 (Discovery), nx 6,
+# HELLO_ACK seq 0: protocol 5, firmware 0.2.0, git "abcd1234", board 1 (Discovery), nx 6,
 # ny 2, Np 50, Nc 6, setpoint buffer 256, 20000 us, 50 Hz, max iterations 60, latch 2 (e-stop),
-# rig: wheel radius 0.13 m, 2000 counts/rev.
-frames["HelloAck"] = (0x81, 0, struct.pack("<HBBB", 4, 0, 2, 0) + b"abcd1234" +
+# rig: wheel radius 0.13 m, 2000 counts/rev, current sensor 0.09 V/A zero at 1.65 V, supply
+# divider 0.125.
+frames["HelloAck"] = (0x81, 0, struct.pack("<HBBB", 5, 0, 2, 0) + b"abcd1234" +
                       struct.pack("<BBBBBHIHHB", 1, 6, 2, 50, 6, 256, 20000, 50, 60, 2) +
-                      f32(0.13) + struct.pack("<I", 2000))
-# SET_RIG seq 24: wheel radius 0.05 m, 4096 counts/rev.
-frames["SetRig"] = (0x0F, 24, f32(0.05) + struct.pack("<I", 4096))
+                      f32(0.13) + struct.pack("<I", 2000) + f32(0.09, 1.65, 0.125))
+# SET_RIG seq 24: wheel radius 0.05 m, 4096 counts/rev, current sensor 0.066 V/A zero at 2.5 V,
+# supply divider 1/11.
+frames["SetRig"] = (0x0F, 24, f32(0.05) + struct.pack("<I", 4096) + f32(0.066, 2.5, 1.0 / 11.0))
 # NACK seq 11: refused seq 7 of type SET_MODE, code latched (13), detail 1 (link lost).
 frames["NackLatched"] = (0x83, 11, bytes([7, 0x04, 13, 1]))
 # LINK_COUNTERS seq 12: frames, CRC, framing, dropped bytes, duplicates, lost, tx dropped.
@@ -71,10 +71,9 @@ frames["SetModelNx3Ny1"] = (0x05, 13, bytes([3, 1, 1]) + f32(0.02) +
 frames["SetMpc"] = (0x06, 14, bytes([30, 4]) + f32(1.0, 0.05, 0.1, -80.0, 90.0, -20.0, 25.0) +
                     bytes([3]) + f32(-3.0, -6.0, 3.0, 6.0) + struct.pack("<H", 60) + f32(1e-5))
 # SET_ESTIMATOR seq 15: Kalman (1), Q 1e-3, R position 2e-6, R speed 0.05, no friction terms,
-# the default sensors (0.045 V/A, zero at 1.5 V, supply divider 0.1), no motor constants,
-# current noise 0.02 A, no flags.
+# no motor constants, current noise 0.02 A, no flags.
 frames["SetEstimatorKalman"] = (0x07, 15, bytes([1]) + f32(1e-3, 2e-6, 0.05, 0.0, 0.0, 0.0) +
-                                f32(0.045, 1.5, 0.1) + f32(0.0, 0.0, 0.0, 0.02) + bytes([0]))
+                                f32(0.0, 0.0, 0.0, 0.02) + bytes([0]))
 # START_EXCITATION seq 16: chirp (2), seed 0xDEADBEEF, 60 s, amplitude 60 %, min 20 %,
 # offset -10 %, hold 2..25, PRBS order 11, f0 0.1 Hz, f1 10 Hz, period 5 s, 4 steps, limit 1.5 m.
 frames["StartExcitation"] = (0x08, 16, bytes([2]) + struct.pack("<I", 0xDEADBEEF) +

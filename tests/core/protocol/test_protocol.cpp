@@ -321,9 +321,6 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   friction.deadBand = 2.0f;
   friction.frictionPositive = 2.5f;
   friction.frictionNegative = -2.25f;
-  friction.currentGain = 0.066f;
-  friction.currentOffset = 2.5f;
-  friction.supplyRatio = 1.0f / 11.0f;
   expectGolden(friction, golden::kSetEstimatorSeq, golden::kSetEstimatorWire);
 
   // DESIGN.md's rig, its hold band a little asymmetric.
@@ -352,7 +349,7 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   expectGolden(p::SetLimits{1.5f, 0.25f}, golden::kSetLimitsSeq, golden::kSetLimitsWire);
 
   p::HelloAck hello;
-  hello.protocolVersion = 4;
+  hello.protocolVersion = 5;
   hello.fwMinor = 2;
   std::memcpy(hello.gitHash.data(), "abcd1234", 8);
   hello.board = p::Board::kStm32f407Disco;
@@ -367,8 +364,12 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
   hello.latch = p::FaultCode::kEstop;
   hello.wheelRadius = 0.13f;
   hello.countsPerRev = 2000;
+  hello.currentGain = 0.09f;
+  hello.currentOffset = 1.65f;
+  hello.supplyRatio = 0.125f;
   expectGolden(hello, golden::kHelloAckSeq, golden::kHelloAckWire);
-  expectGolden(p::SetRig{0.05f, 4096}, golden::kSetRigSeq, golden::kSetRigWire);
+  expectGolden(p::SetRig{0.05f, 4096, 0.066f, 2.5f, 1.0f / 11.0f}, golden::kSetRigSeq,
+               golden::kSetRigWire);
 
   expectGolden(p::Ack{200, 0x05}, golden::kAckSeq, golden::kAckWire);
   expectGolden(p::Nack{42, 0x05, p::Error::kExceedsCapacity, 4}, golden::kNackSeq,
@@ -521,7 +522,7 @@ TEST(Messages, EveryTypeRoundTrips) {
   EXPECT_EQ(roundTrip(mpc, 7, 53), mpc);
 
   const p::SetEstimator est{p::EstimatorKind::kFriction, 1e-3f, 2e-6f, 0.05f, 1.5f, 2.5f, -3.0f};
-  EXPECT_EQ(roundTrip(est, 8, 54), est);
+  EXPECT_EQ(roundTrip(est, 8, 42), est);
   p::SetEstimator current = est;
   current.kind = p::EstimatorKind::kCurrent;
   current.resistance = 0.6f;
@@ -529,7 +530,7 @@ TEST(Messages, EveryTypeRoundTrips) {
   current.backEmf = 3.877f;
   current.currentNoise = 0.03f;
   current.flags = p::SetEstimator::kFlagFrictionFeedForward;
-  EXPECT_EQ(roundTrip(current, 8, 54), current);
+  EXPECT_EQ(roundTrip(current, 8, 42), current);
 
   const p::StartExcitation ex = chirpExcitation();
   EXPECT_EQ(roundTrip(ex, 9, 43), ex);
@@ -565,8 +566,12 @@ TEST(Messages, EveryTypeRoundTrips) {
   ack.latch = p::FaultCode::kNonFiniteCommand;
   ack.wheelRadius = 2.0f;
   ack.countsPerRev = p::kMaxCountsPerRev;
-  EXPECT_EQ(roundTrip(ack, 14, 37), ack);
-  EXPECT_EQ(roundTrip(p::SetRig{0.0051f, 1}, 24, 8), (p::SetRig{0.0051f, 1}));
+  ack.currentGain = 1e-3f;
+  ack.currentOffset = -0.25f;
+  ack.supplyRatio = 1.0f;
+  EXPECT_EQ(roundTrip(ack, 14, 49), ack);
+  EXPECT_EQ(roundTrip(p::SetRig{0.0051f, 1, 2.0f, 0.0f, 1e-3f}, 24, 20),
+            (p::SetRig{0.0051f, 1, 2.0f, 0.0f, 1e-3f}));
 
   EXPECT_EQ(roundTrip(p::Ack{200, 0x05}, 15, 2), (p::Ack{200, 0x05}));
   const p::Nack nack{17, 0x44, p::Error::kUnknownType, 0};
@@ -926,19 +931,6 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(p::check(est, disco).field, p::Field::kFlags);
   est.flags = 0;
   est.kind = p::EstimatorKind::kSensorless;
-  est.currentGain = 0.0f;  // the sensors' constants, whatever the estimator (TELEMETRY's current)
-  e = p::check(est, disco);
-  EXPECT_EQ(e.field, p::Field::kCurrentGain);
-  EXPECT_EQ(e.code, p::Error::kOutOfRange);
-  est.currentGain = 0.045f;
-  est.currentOffset = std::nanf("");
-  EXPECT_EQ(p::check(est, disco).field, p::Field::kCurrentOffset);
-  est.currentOffset = 1.5f;
-  est.supplyRatio = 1.5f;
-  e = p::check(est, disco);
-  EXPECT_EQ(e.field, p::Field::kSupplyRatio);
-  EXPECT_EQ(e.max, 1.0f);
-  est.supplyRatio = 0.1f;
   EXPECT_TRUE(p::check(est, disco).ok());
 
   EXPECT_EQ(p::check(p::SetLimits{-1.0f, 0.0f}, disco).field, p::Field::kPositionWindow);
@@ -970,6 +962,34 @@ TEST(Check, NamesTheFieldAndTheRangeForTheDevicesLimits) {
   EXPECT_EQ(e.field, p::Field::kCountsPerRev);
   EXPECT_EQ(e.min, 1.0f);
   EXPECT_EQ(e.max, 1048576.0f);
+  // Its sensors: current gain > 0 [V/A], a finite offset [V], a supply ratio in (0, 1].
+  p::SetRig rig;
+  for (const float gain : {0.0f, -0.045f}) {
+    rig.currentGain = gain;
+    e = p::check(rig, disco);
+    EXPECT_EQ(e.code, p::Error::kOutOfRange) << gain;
+    EXPECT_EQ(e.field, p::Field::kCurrentGain) << gain;
+    EXPECT_STREQ(p::fieldName(e.field), "currentGain");
+  }
+  rig.currentGain = std::nanf("");
+  EXPECT_EQ(p::check(rig, disco).code, p::Error::kNotFinite);
+  rig.currentGain = 0.09f;
+  rig.currentOffset = std::numeric_limits<float>::infinity();
+  e = p::check(rig, disco);
+  EXPECT_EQ(e.code, p::Error::kNotFinite);
+  EXPECT_EQ(e.field, p::Field::kCurrentOffset);
+  rig.currentOffset = -0.5f;  // any finite pin voltage at zero current
+  EXPECT_TRUE(p::check(rig, disco).ok());
+  for (const float ratio : {0.0f, -0.1f, 1.001f}) {
+    rig.supplyRatio = ratio;
+    e = p::check(rig, disco);
+    EXPECT_EQ(e.code, p::Error::kOutOfRange) << ratio;
+    EXPECT_EQ(e.field, p::Field::kSupplyRatio) << ratio;
+    EXPECT_STREQ(p::fieldName(e.field), "supplyRatio");
+  }
+  EXPECT_EQ(e.max, 1.0f);  // the range's upper end named
+  rig.supplyRatio = 1.0f;
+  EXPECT_TRUE(p::check(rig, disco).ok());
 }
 
 // Every message's fields are described once; a refusal of any message names its field and
@@ -1033,6 +1053,12 @@ TEST(Check, EveryMessageNamesTheFieldItRefuses) {
   hello.maxNc = 6;
   hello.wheelRadius = 3.0f;  // a device reporting a geometry SET_RIG would refuse
   EXPECT_EQ(p::check(hello, p::kWireLimits).field, p::Field::kWheelRadius);
+  hello.wheelRadius = 0.13f;
+  hello.supplyRatio = 2.0f;  // ... or sensors
+  EXPECT_EQ(p::check(hello, p::kWireLimits).field, p::Field::kSupplyRatio);
+  hello.supplyRatio = 0.1f;
+  hello.currentGain = 0.0f;
+  EXPECT_EQ(p::check(hello, p::kWireLimits).field, p::Field::kCurrentGain);
 }
 
 TEST(Check, TheDecoderNamesTheFieldItRefused) {

@@ -98,6 +98,13 @@ RunTrace deviceRun(const IdentifiedRig& r, const plant::PlantParams<double>& par
   // The rig from rest as the harness's fresh one is, so the current sensor's noise is the same
   // sequence in both (the calibration at rest reads it).
   EXPECT_TRUE(sim.configurePlant(params).ok());
+  // The device converts with the harness's constants (SenseScale, the preset's nominal ones): a
+  // mismatched sensor is known to neither. Set directly, as SET_RIG would, without a period run.
+  protocol::SetRig told = sim.device().rig();
+  told.currentGain = static_cast<float>(r.scale.currentGain);
+  told.currentOffset = static_cast<float>(r.scale.currentOffset);
+  told.supplyRatio = static_cast<float>(r.scale.supplyRatio);
+  EXPECT_TRUE(sim.device().configureRig(told).ok());
   host.telemetry.clear();
   EXPECT_TRUE(host.command(closed));
   const auto periods = static_cast<std::size_t>(std::lround(seconds / kTs));

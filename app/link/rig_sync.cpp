@@ -1,26 +1,32 @@
-#include "app/link/rig_geometry.hpp"
+#include "app/link/rig_sync.hpp"
 
 #include <QEventLoop>
 #include <QTimer>
 
 namespace motorlab::app {
 
-protocol::SetRig rigGeometryOf(const plant::PlantParams<double>& plant) {
+protocol::SetRig rigOf(const plant::PlantParams<double>& plant) {
   protocol::SetRig rig;
   rig.wheelRadius = static_cast<float>(plant.wheelRadius);
   rig.countsPerRev = plant.countsPerRev > 0 ? static_cast<std::uint32_t>(plant.countsPerRev) : 0u;
+  rig.currentGain = static_cast<float>(plant.currentSenseGain);
+  rig.currentOffset = static_cast<float>(plant.currentSenseOffset);
+  rig.supplyRatio = static_cast<float>(plant.supplySenseRatio);
   return rig;
 }
 
-QString rigGeometryText(float wheelRadius, std::uint32_t countsPerRev) {
-  return QStringLiteral("%1 m wheel, %2 counts/rev")
-      .arg(static_cast<double>(wheelRadius), 0, 'f', 3)
-      .arg(countsPerRev);
+QString rigText(const protocol::SetRig& rig) {
+  return QStringLiteral("%1 m wheel, %2 counts/rev, current %3 V/A at %4 V, supply 1:%5")
+      .arg(static_cast<double>(rig.wheelRadius), 0, 'f', 3)
+      .arg(rig.countsPerRev)
+      .arg(static_cast<double>(rig.currentGain), 0, 'g', 4)
+      .arg(static_cast<double>(rig.currentOffset), 0, 'f', 3)
+      .arg(1.0 / static_cast<double>(rig.supplyRatio), 0, 'g', 4);
 }
 
-RigGeometrySync::RigGeometrySync(QObject* parent) : QObject(parent) {}
+RigSync::RigSync(QObject* parent) : QObject(parent) {}
 
-void RigGeometrySync::setLink(DeviceLink* link) {
+void RigSync::setLink(DeviceLink* link) {
   for (const auto& c : connections_) disconnect(c);
   connections_.clear();
   link_ = link;
@@ -30,7 +36,7 @@ void RigGeometrySync::setLink(DeviceLink* link) {
     setState(false, tr("no device connected"));
     return;
   }
-  connections_ << connect(link, &DeviceLink::helloReceived, this, &RigGeometrySync::onHello);
+  connections_ << connect(link, &DeviceLink::helloReceived, this, &RigSync::onHello);
   connections_ << connect(link, &DeviceLink::ackReceived, this, [this](quint8 seq, quint8) {
     if (static_cast<int>(seq) != pendingSeq_) return;
     pendingSeq_ = -1;
@@ -56,7 +62,7 @@ void RigGeometrySync::setLink(DeviceLink* link) {
   }
 }
 
-void RigGeometrySync::setGeometry(const protocol::SetRig& rig) {
+void RigSync::setRig(const protocol::SetRig& rig) {
   if (rig == rig_ && inForce_) return;
   rig_ = rig;
   inForce_ = acked_ = false;
@@ -67,45 +73,44 @@ void RigGeometrySync::setGeometry(const protocol::SetRig& rig) {
   }
 }
 
-void RigGeometrySync::onHello(const protocol::HelloAck& info) {
-  if (reportedRigGeometry(info) == rig_) {
+void RigSync::onHello(const protocol::HelloAck& info) {
+  if (reportedRig(info) == rig_) {
     acked_ = false;
     if (!inForce_) setState(true, QString());
     return;
   }
   if (acked_) {
-    // It took SET_RIG and reports another geometry: say so rather than send it again forever.
+    // It took SET_RIG and reports another rig: say so rather than send it again forever.
     acked_ = false;
     setState(false, tr("the device took %1 but reports %2")
-                        .arg(rigGeometryText(rig_), rigGeometryText(reportedRigGeometry(info))));
+                        .arg(rigText(rig_), rigText(reportedRig(info))));
     return;
   }
-  if (pendingSeq_ < 0) send();  // a device that (re)started in its own geometry
+  if (pendingSeq_ < 0) send();  // a device that (re)started with its own rig
 }
 
-void RigGeometrySync::send() {
+void RigSync::send() {
   retryWhenIdle_ = false;
   pendingSeq_ = link_ ? link_->send(rig_) : -1;
   if (pendingSeq_ < 0) setState(false, link_ ? link_->errorString() : tr("no device connected"));
 }
 
-void RigGeometrySync::setState(bool inForce, const QString& why) {
+void RigSync::setState(bool inForce, const QString& why) {
   inForce_ = inForce;
   emit stateChanged(inForce, why);
 }
 
-bool applyRigGeometry(DeviceLink& link, const protocol::SetRig& rig, int timeoutMs,
-                      QString& error) {
+bool applyRig(DeviceLink& link, const protocol::SetRig& rig, int timeoutMs, QString& error) {
   error.clear();
   if (!link.hasDeviceInfo()) {
     error = QStringLiteral("cannot send SET_RIG: the device has not answered HELLO");
     return false;
   }
-  RigGeometrySync sync;
-  sync.setGeometry(rig);
+  RigSync sync;
+  sync.setRig(rig);
   QEventLoop loop;
   bool refused = false;
-  QObject::connect(&sync, &RigGeometrySync::stateChanged, &loop,
+  QObject::connect(&sync, &RigSync::stateChanged, &loop,
                    [&](bool inForce, const QString& why) {
                      if (inForce) {
                        loop.quit();
@@ -121,7 +126,7 @@ bool applyRigGeometry(DeviceLink& link, const protocol::SetRig& rig, int timeout
   if (sync.inForce()) return true;
   if (error.isEmpty()) {
     error = QStringLiteral("the device did not take SET_RIG (%1) within %2 ms")
-                .arg(rigGeometryText(rig))
+                .arg(rigText(rig))
                 .arg(timeoutMs);
   }
   return false;
