@@ -10,6 +10,7 @@
 #include <QSignalSpy>
 #include <QTemporaryDir>
 #include <QTest>
+#include <algorithm>
 #include <cmath>
 
 #include "app/link/rig_sync.hpp"
@@ -96,10 +97,12 @@ class TestRigSync : public QObject {
   // identification experiment (random PWM 40..60 %, held 5..25 samples) runs before any
   // SET_ESTIMATOR, THEN TELEMETRY's current and supply are the plant's own: each sample against
   // the plant's true current and supply averaged over the same period's conversions. The bound,
-  // 0.02 A mean absolute error (0.1 V for the supply), is five times what the sensor's noise
-  // leaves in a period's mean (0.06 A / sqrt(200 conversions) = 0.004 A) and quantisation (8 mA
-  // a code, dithered by that noise); read with the default 45 mV/A the current is twice the
-  // truth, off by its mean magnitude (about 1 A here), and the supply 22.5 V for 18 V.
+  // 0.02 A mean absolute error (0.1 V for the supply), is twice what the sensor's noise leaves in
+  // a period's mean (0.06 A / sqrt(20 conversions) = 0.013 A std, 0.011 A mean absolute; a code's
+  // 8 mA of quantisation adds under 1 mA); read with the default 45 mV/A the current is twice the
+  // truth, off by its mean magnitude (about 4.5 A here), and the supply 22.5 V for 18 V. Periods
+  // beyond 90 % of the sensor's range (1.5 V / 0.09 V/A = 16.7 A, reached at the reversals) are
+  // left out, as the armature fit leaves them out: their conversions clip.
   void anExperimentsCurrentOnCart18vIsThePlantsArmatureCurrent() {
     const auto preset =
         motorlab::plant::loadPreset(MOTORLAB_SOURCE_DIR "/resources/plants/cart_18v.json");
@@ -114,14 +117,17 @@ class TestRigSync : public QObject {
     QCOMPARE(link->deviceInfo().supplyRatio, 0.125f);
     auto* sim = static_cast<SimLink*>(link.get());
     auto& board = sim->device()->board();
-    double currentError = 0, supplyError = 0, magnitude = 0;
+    double currentError = 0, supplyError = 0, magnitude = 0, worst = 0;
     int compared = 0;
     QObject::connect(link.get(), &DeviceLink::telemetryReceived, link.get(),
                      [&](const proto::Telemetry& t) {
                        if (t.mode != proto::Mode::kExcitation) return;
                        // The truth of the period before t, until the plant ends the next one.
                        if (board.timeUs() >= t.timeUs + 20000) return;
-                       currentError += std::abs(t.current - board.plant().sampledCurrent());
+                       if (std::abs(board.plant().sampledCurrent()) > 0.9 * 1.5 / 0.09) return;
+                       const double error = std::abs(t.current - board.plant().sampledCurrent());
+                       currentError += error;
+                       worst = std::max(worst, error);
                        supplyError += std::abs(t.supply - board.plant().sampledSupply());
                        magnitude += std::abs(board.plant().sampledCurrent());
                        ++compared;
@@ -135,10 +141,10 @@ class TestRigSync : public QObject {
     QTemporaryDir dir;
     const workflow::Step run = workflow::runExperiment(*link, ex, dir.filePath("pwm.csv"), {});
     QVERIFY2(run.ok(), qPrintable(run.message));
-    qInfo("%d samples compared: mean |current| %.3f A, mean abs error current %.4f A, supply "
-          "%.4f V",
-          compared, magnitude / compared, currentError / compared, supplyError / compared);
-    QVERIFY2(compared >= 60, qPrintable(QString::number(compared)));  // of 300
+    qInfo("%d samples compared: mean |current| %.3f A, mean abs error current %.4f A (worst "
+          "%.4f A), supply %.4f V",
+          compared, magnitude / compared, currentError / compared, worst, supplyError / compared);
+    QVERIFY2(compared >= 60, qPrintable(QString::number(compared)));  // of 300, fewer clipped
     QVERIFY2(magnitude / compared > 0.3, qPrintable(QString::number(magnitude / compared)));
     QVERIFY2(currentError / compared < 0.02, qPrintable(QString::number(currentError / compared)));
     QVERIFY2(supplyError / compared < 0.1, qPrintable(QString::number(supplyError / compared)));
