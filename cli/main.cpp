@@ -85,8 +85,8 @@ const OptionSpec kSupplyRatio =
     OptionSpec::number("supply-ratio", "K", "", "", 0, 1,
                        "the supply divider's ratio (pin volts per supply volt), sent to the device")
         .above();
-const std::vector<OptionSpec> kRigOptions{kWheelRadius, kCountsPerRev, kCurrentGain,
-                                          kCurrentOffset, kSupplyRatio};
+const std::vector<OptionSpec> kRigOptions{kWheelRadius, kCountsPerRev, kCurrentGain, kCurrentOffset,
+                                          kSupplyRatio};
 
 const OptionSpec kFrictionFeedForward = OptionSpec::flag(
     "friction-feed-forward",
@@ -183,7 +183,8 @@ const std::vector<Command>& commands() {
                OptionSpec::number("amplitude", "PCT", "%", "60", 1, 100, "largest duty level"),
                OptionSpec::number("min-amplitude", "PCT", "%", "15", 0, 100,
                                   "smallest duty level (at most --amplitude)"),
-               kPlant, kClearFault}, kRigOptions})},
+               kPlant, kClearFault},
+              kRigOptions})},
        cmdExperiment},
       {{"identify", "fit a state-space model to a recording (subspace + PEM)",
         "Identifies a continuous-time state-space model from an excitation recording and writes "
@@ -262,7 +263,8 @@ const std::vector<Command>& commands() {
                OptionSpec::number("back-emf", "V/(M/S)", "V per m/s", "", 1e-6, 1e3,
                                   "current: the back-EMF constant Ke in volts per m/s of the "
                                   "wheel (identified)"),
-               kFrictionFeedForward, kPlant, kClearFault}, kRigOptions,
+               kFrictionFeedForward, kPlant, kClearFault},
+              kRigOptions,
               referenceOptions(),
               mpcOptions()})},
        cmdTrack},

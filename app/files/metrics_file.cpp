@@ -104,7 +104,7 @@ bool fromDocument(const Json& doc, QJsonObject& out, QString& error) {
   if (root.has("format") || !doc.is_object()) json_file::formatVersion(root, kFormat, kVersion);
   root.onlyKeys({"format", "version", "device", "schedule", "mpc", "identification", "tracking",
                  "retried_runs", "model_only", "figures", "estimators", "estimator_runs",
-                 "friction_fit", "notes"});
+                 "friction_fit", "armature", "notes"});
   root.get("device").string();
   root.get("schedule").choice({"paper", "short"});
 
@@ -168,6 +168,12 @@ bool fromDocument(const Json& doc, QJsonObject& out, QString& error) {
     fit.get("dead_band_percent").number(Range::between(0, 100));
     fit.get("level_positive_percent").number(Range::between(-100, 100));
     fit.get("level_negative_percent").number(Range::between(-100, 100));
+  }
+  if (const json_file::Node motor = root.find("armature"); !motor.absent()) {
+    motor.onlyKeys({"resistance_ohm", "inductance_h", "back_emf_v_s_per_m"});
+    motor.get("resistance_ohm").number(Range::above(0));
+    motor.get("inductance_h").number(Range::atLeast(0));
+    motor.get("back_emf_v_s_per_m").number(Range::above(0));
   }
   if (const json_file::Node notes = root.find("notes"); !notes.absent()) {
     for (std::size_t i = 0; i < notes.size(); ++i) notes.at(i).string();

@@ -13,9 +13,11 @@
 //    "estimator_runs": {"step_s": 15, "sine_s": 30, "drift_s": 600},
 //    "friction_fit": {"dead_band_percent": 2, "level_positive_percent": 2.5,
 //                     "level_negative_percent": -2.5},
+//    "armature": {"resistance_ohm": 0.6, "inductance_h": 0.0015, "back_emf_v_s_per_m": 3.877},
 //    "notes": ["..."]}
 //
-// "estimators" (optional: files before the comparison have none) is keyed by the names of
+// "armature" (optional, as "friction_fit": the current estimator's identified constants) beside
+// it. "estimators" (optional: files before the comparison have none) is keyed by the names of
 // core/protocol/estimator_names.hpp; each holds every key shown, a step's final error signed
 // (encoder − target over the run's last second), the RMS values and the drift >= 0, and
 // "current" also "mismatch" with the same keys.

@@ -82,8 +82,9 @@ void RigSync::onHello(const protocol::HelloAck& info) {
   if (acked_) {
     // It took SET_RIG and reports another rig: say so rather than send it again forever.
     acked_ = false;
-    setState(false, tr("the device took %1 but reports %2")
-                        .arg(rigText(rig_), rigText(reportedRig(info))));
+    setState(
+        false,
+        tr("the device took %1 but reports %2").arg(rigText(rig_), rigText(reportedRig(info))));
     return;
   }
   if (pendingSeq_ < 0) send();  // a device that (re)started with its own rig
@@ -110,16 +111,15 @@ bool applyRig(DeviceLink& link, const protocol::SetRig& rig, int timeoutMs, QStr
   sync.setRig(rig);
   QEventLoop loop;
   bool refused = false;
-  QObject::connect(&sync, &RigSync::stateChanged, &loop,
-                   [&](bool inForce, const QString& why) {
-                     if (inForce) {
-                       loop.quit();
-                     } else if (!sync.waitingForIdle()) {
-                       refused = true;
-                       error = why;
-                       loop.quit();
-                     }
-                   });
+  QObject::connect(&sync, &RigSync::stateChanged, &loop, [&](bool inForce, const QString& why) {
+    if (inForce) {
+      loop.quit();
+    } else if (!sync.waitingForIdle()) {
+      refused = true;
+      error = why;
+      loop.quit();
+    }
+  });
   QTimer::singleShot(timeoutMs, &loop, &QEventLoop::quit);
   sync.setLink(&link);
   if (!sync.inForce() && !refused) loop.exec();

@@ -31,8 +31,8 @@ protocol::SetRig rigOf(const plant::PlantParams<double>& plant);
 QString rigText(const protocol::SetRig& rig);
 // The rig a device reported in its HELLO_ACK.
 inline protocol::SetRig reportedRig(const protocol::HelloAck& info) {
-  return protocol::SetRig{info.wheelRadius, info.countsPerRev, info.currentGain,
-                          info.currentOffset, info.supplyRatio};
+  return protocol::SetRig{info.wheelRadius, info.countsPerRev, info.currentGain, info.currentOffset,
+                          info.supplyRatio};
 }
 
 class RigSync : public QObject {

@@ -42,9 +42,9 @@ inline constexpr std::uint32_t kMaxCountsPerRev = 1u << 20;
 // bridge's sensors the firmware assumed before SET_RIG carried them (45 mV/A about 1.5 V, 1:10).
 inline constexpr float kDefaultWheelRadiusM = 0.13f;
 inline constexpr std::uint32_t kDefaultCountsPerRev = 2000;
-inline constexpr float kDefaultCurrentGain = 0.045f;   // [V/A]
-inline constexpr float kDefaultCurrentOffset = 1.5f;   // [V]
-inline constexpr float kDefaultSupplyRatio = 0.1f;     // [-]
+inline constexpr float kDefaultCurrentGain = 0.045f;  // [V/A]
+inline constexpr float kDefaultCurrentOffset = 1.5f;  // [V]
+inline constexpr float kDefaultSupplyRatio = 0.1f;    // [-]
 
 // ---- Message types ----------------------------------------------------------------------------
 
@@ -342,9 +342,9 @@ struct SetRig {
   static constexpr MessageType kType = MessageType::kSetRig;
   float wheelRadius = kDefaultWheelRadiusM;  // f32 [m] in (kMinWheelRadiusM, kMaxWheelRadiusM]
   std::uint32_t countsPerRev = kDefaultCountsPerRev;  // u32 in [1, kMaxCountsPerRev], at the wheel
-  float currentGain = kDefaultCurrentGain;      // f32 [V/A] > 0 at the current-sense pin
-  float currentOffset = kDefaultCurrentOffset;  // f32 [V] finite, the pin at zero current
-  float supplyRatio = kDefaultSupplyRatio;      // f32 in (0, 1], the supply divider's
+  float currentGain = kDefaultCurrentGain;            // f32 [V/A] > 0 at the current-sense pin
+  float currentOffset = kDefaultCurrentOffset;        // f32 [V] finite, the pin at zero current
+  float supplyRatio = kDefaultSupplyRatio;            // f32 in (0, 1], the supply divider's
   friend bool operator==(const SetRig&, const SetRig&) = default;
 };
 

@@ -294,6 +294,8 @@ class TestFileFormats : public QObject {
     m["friction_fit"] = QJsonObject{{"dead_band_percent", 2.0},
                                     {"level_positive_percent", 2.5},
                                     {"level_negative_percent", -2.4}};
+    m["armature"] = QJsonObject{
+        {"resistance_ohm", 0.6}, {"inductance_h", 1.5e-3}, {"back_emf_v_s_per_m", 3.877}};
     m["notes"] = QJsonArray{"a note"};
     const QString path = dir_.filePath("e0.json");
     QVERIFY2(app::writeMetricsFile(m, path, error), qPrintable(error));
@@ -310,6 +312,9 @@ class TestFileFormats : public QObject {
         kMetrics, doc,
         [](Json& j) { j["estimators"]["sensorless"]["sine_preview_rms_m"] = "small"; }, "e2.json",
         "estimators.sensorless.sine_preview_rms_m: expected a number, got a string");
+    refuses(
+        kMetrics, doc, [](Json& j) { j["armature"]["resistance_ohm"] = 0; }, "e_r.json",
+        "armature.resistance_ohm: 0 is out of range, allowed > 0");
     refuses(
         kMetrics, doc, [](Json& j) { j["estimators"]["sensorless"]["drift_m_per_min"] = -1; },
         "e3.json", "estimators.sensorless.drift_m_per_min: -1 is out of range, allowed >= 0");

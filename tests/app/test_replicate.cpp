@@ -305,6 +305,13 @@ class TestReplicate : public QObject {
              qPrintable(QString::number(fit["level_positive_percent"].toDouble())));
     QVERIFY2(std::abs(fit["level_negative_percent"].toDouble() + 2.48) <= 0.1,
              qPrintable(QString::number(fit["level_negative_percent"].toDouble())));
+    // The armature the current estimator ran on: the default rig's R 0.6 ohm and Ke 0.504 / 0.13
+    // = 3.877 V/(m/s), to the 5 % and 2 % the identification's own tests hold.
+    const QJsonObject motor = m["armature"].toObject();
+    QVERIFY2(std::abs(motor["resistance_ohm"].toDouble() - 0.6) <= 0.05 * 0.6,
+             qPrintable(QString::number(motor["resistance_ohm"].toDouble())));
+    QVERIFY2(std::abs(motor["back_emf_v_s_per_m"].toDouble() - 3.877) <= 0.02 * 3.877,
+             qPrintable(QString::number(motor["back_emf_v_s_per_m"].toDouble())));
 
     // A figure per estimator, drawn (two panels: the sine, the step errors), in report.md beside
     // the table, which has a row per estimator.

@@ -141,11 +141,12 @@ class TestRigSync : public QObject {
     QTemporaryDir dir;
     const workflow::Step run = workflow::runExperiment(*link, ex, dir.filePath("pwm.csv"), {});
     QVERIFY2(run.ok(), qPrintable(run.message));
-    qInfo("%d samples compared: mean |current| %.3f A, mean abs error current %.4f A (worst "
-          "%.4f A), supply %.4f V",
-          compared, magnitude / compared, currentError / compared, worst, supplyError / compared);
+    qInfo(
+        "%d samples compared: mean |current| %.3f A, mean abs error current %.4f A (worst "
+        "%.4f A), supply %.4f V",
+        compared, magnitude / compared, currentError / compared, worst, supplyError / compared);
     QVERIFY2(compared >= 60, qPrintable(QString::number(compared)));  // of 300, fewer clipped
-    QVERIFY2(magnitude / compared > 0.3, qPrintable(QString::number(magnitude / compared)));
+    QVERIFY2(magnitude / compared > 2.0, qPrintable(QString::number(magnitude / compared)));
     QVERIFY2(currentError / compared < 0.02, qPrintable(QString::number(currentError / compared)));
     QVERIFY2(supplyError / compared < 0.1, qPrintable(QString::number(supplyError / compared)));
   }

@@ -309,9 +309,9 @@ TEST_F(DeviceTest, CurrentEstimatorWithoutReadingsStopsTheMotor) {
 }
 
 // TELEMETRY carries the bridge's current and supply, read through the board's ADC path and
-// turned into A and V with SET_RIG's sensor constants (test_device_rig: other constants). At a steady 30 % duty the rig's
-// physics sets both: i = tauC / Kt + b omega / Kt (what holds the speed against friction) and
-// the supply 24 V (no droop in the default rig).
+// turned into A and V with SET_RIG's sensor constants (test_device_rig: other constants). At a
+// steady 30 % duty the rig's physics sets both: i = tauC / Kt + b omega / Kt (what holds the speed
+// against friction) and the supply 24 V (no droop in the default rig).
 TEST_F(DeviceTest, TelemetryCarriesTheBridgesCurrentAndSupply) {
   host.run(5);
   EXPECT_NEAR(host.telemetry.back().current, 0.0f, 0.05f);  // at rest, the bridge off

@@ -206,7 +206,7 @@ TEST_F(RigTest, CurrentAndSupplyFollowTheRigsSensorConstants) {
   EXPECT_FLOAT_EQ(h.supplyRatio, 0.125f);
 
   ASSERT_TRUE(host.command(proto::SetRig{}));  // the defaults' sensors
-  openLoopRun(250);  // 5 s: the speed has settled (J R / Ke^2 = 0.12 s)
+  openLoopRun(250);                            // 5 s: the speed has settled (J R / Ke^2 = 0.12 s)
   double truth = sim->board().plant().current();
   ASSERT_GT(truth, 0.5);
   // Telemetry's mean over the last period against the plant's current at its end: the steady

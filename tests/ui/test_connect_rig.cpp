@@ -26,7 +26,8 @@ namespace proto = motorlab::protocol;
 
 namespace {
 // The HELLO_ACK's rig as infoRig shows it, the default sensors unless given.
-QString rigInfo(const char* geometry, const char* sensors = "current 0.045 V/A at 1.500 V, supply 1:10") {
+QString rigInfo(const char* geometry,
+                const char* sensors = "current 0.045 V/A at 1.500 V, supply 1:10") {
   return QStringLiteral("%1, %2").arg(QLatin1String(geometry), QLatin1String(sensors));
 }
 }  // namespace

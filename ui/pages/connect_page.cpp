@@ -272,8 +272,8 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
   m_rigUndo = new QPushButton(tr("Undo"), rig);
   m_rigUndo->setObjectName(QStringLiteral("rigUndoButton"));
   m_rigUndo->setToolTip(tr("Back to the rig before the last edit"));
-  m_rigStatus = valueLabel(QStringLiteral("rigStatus"),
-                           tr("Whether the device measures with this rig"), rig);
+  m_rigStatus =
+      valueLabel(QStringLiteral("rigStatus"), tr("Whether the device measures with this rig"), rig);
   m_rigStatus->setWordWrap(true);
   rigForm->addRow(tr("Wheel radius:"), m_wheelRadius);
   rigForm->addRow(tr("Counts/rev:"), m_countsPerRev);
