@@ -17,7 +17,8 @@
 //                 "residual_rms_v": 0.05},
 //    "notes": ["..."]}
 //
-// "estimators" (optional: files before the comparison have none) is keyed by the names of
+// "armature" (optional, as "friction_fit": the current estimator's identified constants) beside
+// it. "estimators" (optional: files before the comparison have none) is keyed by the names of
 // core/protocol/estimator_names.hpp; each holds every key shown, a step's final error signed
 // (encoder − target over the run's last second), the RMS values and the drift >= 0, and
 // "current" also "mismatch" with the same keys.
