@@ -315,6 +315,10 @@ void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
     }
     return;
   }
+  // A `current` run's calibration at rest comes first (flagged): the run, its sample 0 (the
+  // reference's t = 0, the encoder's zero) and its planned length begin after it.
+  if (runMode_ == protocol::Mode::kClosedLoop && (t.statusFlags & protocol::flags::kCalibrating) != 0)
+    return;
   if (!haveFirst_) {
     haveFirst_ = true;
     firstSample_ = t.sampleIndex;

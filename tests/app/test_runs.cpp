@@ -202,6 +202,39 @@ class TestRuns : public QObject {
              qPrintable(outcome.message));
   }
 
+  // A `current` run calibrates at rest first (76 periods flagged): the run's planned length, its
+  // sample 0 and its reference's t = 0 come after that, as on the device and in the harness.
+  // Counted from the first flagged sample, a 4 s step kept 2.5 s of run.
+  void aCurrentRunsCalibrationAtRestIsNotPartOfTheRun() {
+    QTemporaryDir dir;
+    SimLink link;
+    QVERIFY(openSim(link, 25.0));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    TrackPlan plan;
+    plan.model = motorlab::test::rigLinearModel();
+    plan.duration = 4.0;
+    plan.estimator.kind = proto::EstimatorKind::kCurrent;
+    plan.estimator.resistance = 0.6f;
+    plan.estimator.inductance = 1.5e-3f;
+    plan.estimator.backEmf = 0.504f / 0.13f;
+    plan.estimator.deadBand = 2.0f;
+    plan.estimator.frictionPositive = 2.48f;
+    plan.estimator.frictionNegative = -2.48f;
+    plan.reference.amplitude = 0.5f;
+    QString error;
+    QVERIFY2(run.startTracking(plan, dir.filePath("current.csv"), {}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kCompleted);
+    QCOMPARE(outcome.rows, 200);
+    for (const proto::Telemetry& t : run.samples())
+      QCOMPARE(t.statusFlags & proto::flags::kCalibrating, 0);
+    // The first row is the run's first period: the wheel at rest, the step's reference applied.
+    QCOMPARE(run.samples().front().reference, 0.5f);
+    QVERIFY(std::abs(run.samples().back().measuredPosition - 0.5f) < 0.05f);
+  }
+
   void aRunThatGetsAFaultRecordsTheCoastDownUntilTheWheelIsAtRest() {
     QTemporaryDir dir;
     SimLink link;
