@@ -2,6 +2,8 @@
 
 #include <cctype>
 #include <charconv>
+#include <cmath>
+#include <cstdint>
 
 #include "core/common/json_file.hpp"
 
@@ -11,7 +13,7 @@ namespace {
 using json_file::Json;
 
 constexpr const char* kFormat = "motorlab-model";
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;  // 2: "friction" and "armature"
 
 // Shortest text that reads back as the same double (the exports are meant to round-trip).
 std::string formatNumber(double v) {
@@ -139,6 +141,46 @@ Expected<Json> modelToDocument(const ModelFile& m) {
   for (const auto& kv : m.dataset) provenance[kv.first] = kv.second;
   root["dataset"] = std::move(provenance);
   if (!m.notes.empty()) root["notes"] = m.notes;
+  if (m.friction) {
+    const ModelFriction& f = *m.friction;
+    if (Status s = estimate::validate(f.friction); !s.ok())
+      return makeError(s.code, std::string("model file: ") + s.message);
+    if (Status s = model::validate(f.discrete); !s.ok())
+      return makeError(s.code, std::string("model file: friction: ") + s.message);
+    if (f.discrete.nu() != m.continuous.nu() || f.discrete.ny() != m.continuous.ny())
+      return makeError(ErrorCode::kDimensionMismatch,
+                       "model file: the friction-aware fit's inputs and outputs differ from the "
+                       "model's");
+    for (const auto* v : {&f.discrete.A, &f.discrete.B, &f.discrete.C, &f.discrete.D}) {
+      if (!v->allFinite())
+        return makeError(ErrorCode::kNotFinite, "model file: friction: a matrix is not finite");
+    }
+    root["friction"] = Json{{"dead_band", f.friction.deadBand},
+                            {"level_positive", f.friction.levelPositive},
+                            {"level_negative", f.friction.levelNegative},
+                            {"discrete", Json{{"A", matrixJson(f.discrete.A)},
+                                              {"B", matrixJson(f.discrete.B)},
+                                              {"C", matrixJson(f.discrete.C)},
+                                              {"D", matrixJson(f.discrete.D)}}},
+                            {"fit_percent", vectorJson(f.fit)}};
+  }
+  if (m.armature) {
+    const MotorFit& a = *m.armature;
+    for (double v : {a.resistance, a.inductance, a.back_emf, a.dead_band, a.residual_rms}) {
+      if (!std::isfinite(v))
+        return makeError(ErrorCode::kNotFinite, "model file: an armature constant is not finite");
+    }
+    if (a.resistance <= 0 || a.back_emf <= 0 || a.inductance < 0 || a.dead_band < 0)
+      return makeError(ErrorCode::kInvalidArgument,
+                       "model file: the armature needs R > 0, Ke > 0, L >= 0 and a dead band >= 0");
+    root["armature"] = Json{{"resistance_ohm", a.resistance},
+                            {"inductance_h", a.inductance},
+                            {"back_emf", a.back_emf},
+                            {"dead_band", a.dead_band},
+                            {"dead_band_estimated", a.dead_band_estimated},
+                            {"residual_rms_v", a.residual_rms},
+                            {"rows", static_cast<std::int64_t>(a.rows)}};
+  }
   for (const auto* v : {&m.K, &m.continuous.A, &m.continuous.B, &m.continuous.C, &m.continuous.D}) {
     if (!v->allFinite()) return makeError(ErrorCode::kNotFinite, "model file: a matrix is not finite");
   }
@@ -150,12 +192,51 @@ Expected<Json> modelToDocument(const ModelFile& m) {
   return root;
 }
 
+// "friction" (version 2): its linear part has the model's inputs and outputs, any order.
+ModelFriction readFriction(const json_file::Node& f, const ModelFile& m) {
+  f.onlyKeys({"dead_band", "level_positive", "level_negative", "discrete", "fit_percent"});
+  ModelFriction out;
+  out.friction.deadBand = f.get("dead_band").number(json_file::Range::atLeast(0));
+  out.friction.levelPositive = f.get("level_positive").number();
+  const json_file::Node negative = f.get("level_negative");
+  out.friction.levelNegative = negative.number(json_file::Range::atMost(out.friction.levelPositive));
+  const json_file::Node d = f.get("discrete");
+  d.onlyKeys({"A", "B", "C", "D"});
+  const auto nu = static_cast<int>(m.continuous.nu());
+  const auto ny = static_cast<int>(m.continuous.ny());
+  const Eigen::MatrixXd a = readMatrix(d.get("A"), -1, -1);
+  const auto n = static_cast<int>(a.rows());
+  if (n < 1 || a.cols() != n) d.get("A").fail("must be square and non-empty");
+  out.discrete.A = a;
+  out.discrete.B = readMatrix(d.get("B"), n, nu);
+  out.discrete.C = readMatrix(d.get("C"), ny, n);
+  out.discrete.D = readMatrix(d.get("D"), ny, nu);
+  out.discrete.ts = m.ts;
+  out.fit = readVector(f.find("fit_percent"), json_file::Range::atMost(100));
+  return out;
+}
+
+MotorFit readArmature(const json_file::Node& a) {
+  a.onlyKeys({"resistance_ohm", "inductance_h", "back_emf", "dead_band", "dead_band_estimated",
+              "residual_rms_v", "rows"});
+  MotorFit out;
+  out.resistance = a.get("resistance_ohm").number(json_file::Range::above(0));
+  out.inductance = a.get("inductance_h").number(json_file::Range::atLeast(0));
+  out.back_emf = a.get("back_emf").number(json_file::Range::above(0));
+  out.dead_band = a.get("dead_band").number(json_file::Range::atLeast(0));
+  out.dead_band_estimated = a.find("dead_band_estimated").boolean();
+  out.residual_rms = a.find("residual_rms_v").number(json_file::Range::atLeast(0));
+  out.rows = static_cast<Eigen::Index>(a.find("rows").integer(0, INT64_MAX));
+  return out;
+}
+
 Expected<ModelFile> modelFromDocument(const Json& doc) {
   json_file::Problem problem;
   const json_file::Node root(doc, problem);
   json_file::formatVersion(root, kFormat, kVersion);
   root.onlyKeys({"format", "version", "method", "inputs", "outputs", "continuous", "Ts_s",
-                 "discrete", "fit_percent", "dataset", "notes", "input_offset"});
+                 "discrete", "fit_percent", "dataset", "notes", "input_offset", "friction",
+                 "armature"});
   ModelFile m;
   m.ts = root.get("Ts_s").number(json_file::Range{0, 3600, true});
   const json_file::Node ct = root.get("continuous");
@@ -201,6 +282,9 @@ Expected<ModelFile> modelFromDocument(const Json& doc) {
   if (const json_file::Node notes = root.find("notes"); !notes.absent()) {
     for (std::size_t i = 0; i < notes.size(); ++i) m.notes.push_back(notes.at(i).string());
   }
+  if (const json_file::Node fr = root.find("friction"); !fr.absent() && problem.ok())
+    m.friction = readFriction(fr, m);
+  if (const json_file::Node arm = root.find("armature"); !arm.absent()) m.armature = readArmature(arm);
   if (!problem.ok()) return makeError(ErrorCode::kParse, problem.message);
   if (Status s = model::validate(m.continuous); !s.ok()) return makeError(s.code, s.message);
   return m;

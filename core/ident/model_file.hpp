@@ -4,15 +4,26 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "core/ident/dataset.hpp"
+#include "core/estimate/friction.hpp"
 #include "core/ident/expected.hpp"
+#include "core/ident/motor.hpp"
 #include "core/model/state_space.hpp"
 
 namespace motorlab::ident {
+
+// The friction-aware fit kept with a model (ident::identifyWithFriction): its own linear part,
+// identified on the input less the friction, which the `friction` estimator runs on.
+struct ModelFriction {
+  estimate::FrictionModel<double> friction;  // dead band and levels [input unit]
+  model::StateSpaceXd discrete;              // the linear part at the file's Ts
+  Eigen::VectorXd fit;  // [%] per output: its stick-logic simulation on the estimation data
+};
 
 struct ModelFile {
   model::StateSpaceXd continuous;  // ts = 0
@@ -31,13 +42,18 @@ struct ModelFile {
   std::string method;              // e.g. "MOESP i=15 + PEM (simulation focus)"
   std::vector<std::pair<std::string, std::string>> dataset;  // provenance of the estimation data
   std::vector<std::string> notes;  // free text kept with the model (the paper's file has some)
+  // Beyond the paper's linear model (version 2, both optional): the friction-aware fit, and the
+  // armature's constants (ident::fitMotor: R, L, Ke, the dead band; rows and residual as fitted).
+  std::optional<ModelFriction> friction;
+  std::optional<MotorFit> armature;
 
   // ZOH discretisation at ts (C, D unchanged).
   Expected<model::StateSpaceXd> discrete() const;
 };
 
-// The model file format "motorlab-model", version 1 (the only one so far): every key checked,
-// a missing one, a wrong type, a value out of range or an unknown key is an error naming it.
+// The model file format "motorlab-model", version 2 (version 1 files, which have no "friction"
+// or "armature", still load): every key checked, a missing one, a wrong type, a value out of
+// range or an unknown key is an error naming it.
 // readModelJson's messages start with the path, once.
 Expected<std::string> modelToJson(const ModelFile& m);
 Expected<ModelFile> modelFromJson(const std::string& text);
