@@ -25,6 +25,7 @@
 #include "app/command_line/command_options.hpp"
 #include "app/flash/flasher.hpp"
 #include "app/link/rig_geometry.hpp"
+#include "app/workflow/estimator_fits.hpp"
 #include "app/workflow/tune_to_spec.hpp"
 #include "app/workflow/workflow.hpp"
 #include "core/protocol/core_config.hpp"
@@ -133,6 +134,21 @@ std::vector<OptionSpec> join(std::vector<std::vector<OptionSpec>> groups) {
   return all;
 }
 
+// experiment --excitation: the identification experiment's runs (app/workflow/estimator_fits).
+QStringList excitationChoices() {
+  QStringList names;
+  for (const ExperimentRun& r : identificationRuns()) names << r.name;
+  return names;
+}
+QString excitationHelp() {
+  QStringList lines;
+  for (const ExperimentRun& r : identificationRuns())
+    lines << QStringLiteral("%1: %2").arg(r.name, r.description);
+  return QStringLiteral("one run of the identification experiment instead of --seed, --duration, "
+                        "--amplitude, --min-amplitude: ") +
+         lines.join("; ");
+}
+
 struct Command {
   CommandSpec spec;
   int (*run)(const ParsedOptions&);
@@ -157,10 +173,14 @@ const std::vector<Command>& commands() {
        cmdInfo},
       {{"experiment", "record a random-PWM excitation on the device",
         "Plays the paper's random PWM (random levels held for random times) on the device and "
-        "streams the recording into a CSV file with its units and provenance.",
+        "streams the recording into a CSV file with its units and provenance. --excitation "
+        "plays one run of the identification experiment instead (its parameters are fixed): "
+        "record random-pwm, friction-map and dead-band and give the last two to identify "
+        "--friction-data for the friction and current estimators.",
         join({{deviceOption().needed(),
                OptionSpec::text("out", "FILE", "the CSV recording to write (never overwritten)")
                    .needed(),
+               OptionSpec::choice("excitation", excitationChoices(), "", excitationHelp()),
                OptionSpec::integer("seed", "N", "", "1", 0, 4294967295.0,
                                    "seed of the random sequence (the same on host and device)"),
                OptionSpec::number("duration", "S", "s", "60", 0.02, 3600, "length"),
@@ -181,6 +201,13 @@ const std::vector<Command>& commands() {
                OptionSpec::number("smooth", "HZ", "Hz", "0", 0, 1e6,
                                   "zero-phase low-pass on input and outputs alike, below the "
                                   "data's Nyquist frequency; 0 = none"),
+               OptionSpec::text(
+                   "friction-data", "FILES",
+                   "also fit the friction-aware model (levels per direction, dead band, its own "
+                   "linear part) and the armature's constants (R, L, Ke; from the current and "
+                   "supply columns) on --data and these recordings, a comma list: the "
+                   "identification experiment's friction-map and dead-band runs (experiment "
+                   "--excitation); printed beside the linear fit and saved in the model file"),
                OptionSpec::flag("verbose",
                                 "print the order decision with its neighbouring orders and what "
                                 "became of every subspace candidate")}})},
@@ -234,18 +261,23 @@ const std::vector<Command>& commands() {
                OptionSpec::text("out", "FILE", "the CSV run to write (never overwritten)").needed(),
                estimatorOption(),
                OptionSpec::number("dead-band", "PCT", "%", "", 0, 100,
-                                  "friction: the driver's dead band (the friction-aware fit's)"),
+                                  "friction, current: the driver's dead band (default: the model "
+                                  "file's friction-aware fit)"),
                OptionSpec::number("friction-positive", "PCT", "%", "", -100, 100,
-                                  "friction: duty lost to friction moving forward"),
+                                  "friction, current: duty lost to friction moving forward "
+                                  "(default: the model file's)"),
                OptionSpec::number("friction-negative", "PCT", "%", "", -100, 100,
-                                  "friction: duty lost to friction moving backward"),
+                                  "friction, current: duty lost to friction moving backward "
+                                  "(default: the model file's)"),
                OptionSpec::number("resistance", "OHM", "Ω", "", 1e-6, 1e3,
-                                  "current: the armature's resistance R (identified)"),
+                                  "current: the armature's resistance R (default: the model "
+                                  "file's armature)"),
                OptionSpec::number("inductance", "H", "H", "", 0, 10,
-                                  "current: the armature's inductance L (identified)"),
+                                  "current: the armature's inductance L (default: the model "
+                                  "file's)"),
                OptionSpec::number("back-emf", "V/(M/S)", "V per m/s", "", 1e-6, 1e3,
                                   "current: the back-EMF constant Ke in volts per m/s of the "
-                                  "wheel (identified)"),
+                                  "wheel (default: the model file's)"),
                kFrictionFeedForward, kPlant, kWheelRadius, kCountsPerRev, kClearFault},
               referenceOptions(),
               mpcOptions()})},
@@ -554,6 +586,21 @@ int cmdExperiment(const ParsedOptions& o) {
   ex.duration = static_cast<float>(o.number("duration"));
   ex.amplitude = static_cast<float>(o.number("amplitude"));
   ex.minAmplitude = static_cast<float>(o.number("min-amplitude"));
+  QString what = QStringLiteral("random PWM (seed %1)").arg(ex.seed);
+  if (o.isSet("excitation")) {
+    for (const char* own : {"seed", "duration", "amplitude", "min-amplitude"}) {
+      if (o.isSet(own))
+        return usage(QStringLiteral("--%1 is not used with --excitation (its runs are fixed)")
+                         .arg(own),
+                     "experiment");
+    }
+    for (const ExperimentRun& r : identificationRuns()) {
+      if (r.name == o.text("excitation")) {
+        ex = r.excitation;
+        what = r.name;
+      }
+    }
+  }
   const QString out = o.text("out");
   if (QFileInfo::exists(out))
     return fail(Step::fail(kDataError,
@@ -563,12 +610,11 @@ int cmdExperiment(const ParsedOptions& o) {
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
   if (Step s = runExperiment(*link, ex, out, progressLine); !s.ok()) return fail(s);
   emitResult(QJsonObject{{"recording", out},
+                         {"excitation", o.isSet("excitation") ? o.text("excitation")
+                                                              : QStringLiteral("random")},
                          {"seed", static_cast<double>(ex.seed)},
-                         {"duration_s", o.number("duration")}},
-             QStringLiteral("recorded %1 s of random PWM (seed %2) to %3")
-                 .arg(o.number("duration"))
-                 .arg(ex.seed)
-                 .arg(out));
+                         {"duration_s", static_cast<double>(ex.duration)}},
+             QStringLiteral("recorded %1 s of %2 to %3").arg(ex.duration).arg(what, out));
   return kOk;
 }
 
@@ -584,20 +630,63 @@ int cmdIdentify(const ParsedOptions& o) {
     for (const QString& line : describeIdentification(outcome))
       progressLine(QStringLiteral("identify: %1").arg(line));
   }
+  QStringList warnings;
+  if (o.isSet("friction-data")) {
+    QStringList recordings{o.text("data")};
+    for (const QString& path : o.text("friction-data").split(',', Qt::SkipEmptyParts))
+      recordings << path.trimmed();
+    if (Step st = identifyEstimatorFits(recordings, model, progressLine, &warnings); !st.ok())
+      return fail(st);
+    for (const QString& w : warnings)
+      std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));
+  }
   if (const auto e = motorlab::ident::writeModelJson(model, o.text("out").toStdString());
       e.code != motorlab::ErrorCode::kOk) {
     return fail(Step::fail(kDataError, QString::fromStdString(e.message)));
   }
   const auto order = static_cast<int>(model.continuous.nx());
-  emitResult(QJsonObject{{"model", o.text("out")},
-                         {"order", order},
-                         {"order_criterion", QString::fromStdString(outcome.fit.order_criterion)},
-                         {"decimation", outcome.fit.decimation},
-                         {"fit_estimation_percent", toJson(model.fit_estimation)}},
-             QStringLiteral("order-%1 model written to %2; fit on the estimation data: %3 %")
-                 .arg(order)
-                 .arg(o.text("out"))
-                 .arg(model.fit_estimation.size() > 0 ? model.fit_estimation[0] : 0.0, 0, 'f', 2));
+  const auto percent = [](const Eigen::VectorXd& fit) {
+    QStringList parts;
+    for (Eigen::Index i = 0; i < fit.size(); ++i) parts << QString::number(fit[i], 'f', 2);
+    return parts.join(" / ") + QStringLiteral(" %");
+  };
+  QJsonObject result{{"model", o.text("out")},
+                     {"order", order},
+                     {"order_criterion", QString::fromStdString(outcome.fit.order_criterion)},
+                     {"decimation", outcome.fit.decimation},
+                     {"fit_estimation_percent", toJson(model.fit_estimation)}};
+  QStringList text{QStringLiteral("order-%1 model written to %2")
+                       .arg(order)
+                       .arg(o.text("out")),
+                   QStringLiteral("linear fit on the estimation data (position / speed): %1")
+                       .arg(percent(model.fit_estimation))};
+  if (model.friction) {
+    const auto& f = model.friction->friction;
+    result["friction"] = QJsonObject{{"fit_estimation_percent", toJson(model.friction->fit)},
+                                     {"dead_band_percent", f.deadBand},
+                                     {"level_positive_percent", f.levelPositive},
+                                     {"level_negative_percent", f.levelNegative}};
+    text << QStringLiteral("friction-aware fit on the estimation data: %1; friction %2 % "
+                           "forward, %3 % backward, dead band %4 %")
+                .arg(percent(model.friction->fit))
+                .arg(f.levelPositive, 0, 'f', 2)
+                .arg(f.levelNegative, 0, 'f', 2)
+                .arg(f.deadBand, 0, 'f', 2);
+  }
+  if (model.armature) {
+    const auto& a = *model.armature;
+    result["armature"] = QJsonObject{{"resistance_ohm", a.resistance},
+                                     {"inductance_h", a.inductance},
+                                     {"back_emf_v_per_m_s", a.back_emf},
+                                     {"dead_band_percent", a.dead_band}};
+    text << QStringLiteral("armature: R %1 Ω, L %2 mH, Ke %3 V per m/s, dead band %4 %")
+                .arg(a.resistance, 0, 'g', 4)
+                .arg(a.inductance * 1e3, 0, 'g', 4)
+                .arg(a.back_emf, 0, 'g', 4)
+                .arg(a.dead_band, 0, 'f', 2);
+  }
+  if (!warnings.isEmpty()) result["warnings"] = QJsonArray::fromStringList(warnings);
+  emitResult(result, text.join('\n'));
   return kOk;
 }
 
@@ -648,9 +737,10 @@ int cmdTrack(const ParsedOptions& o) {
   proto::EstimatorKind kind{};
   proto::estimatorFromName(o.text("estimator").toStdString(), kind);  // a choice of the table
   EstimatorModels models;
-  models.linear = plan.model;
-  // The friction-aware fit (friction; current's hold band): its linear part is --model, its
-  // levels and dead band these; the armature's constants (current) the next three.
+  if (Step s = estimatorModelsOf(file, models); !s.ok()) return fail(s);
+  // The friction-aware fit (friction; current's hold band) and the armature's constants
+  // (current) come from the model file (identify --friction-data); each option overrides its
+  // value. Without the file's fit every option of the group is needed.
   const char* frictionOptions[] = {"dead-band", "friction-positive", "friction-negative"};
   const char* motorOptions[] = {"resistance", "inductance", "back-emf"};
   const bool needsFriction =
@@ -658,35 +748,47 @@ int cmdTrack(const ParsedOptions& o) {
   const bool needsMotor = kind == proto::EstimatorKind::kCurrent;
   const QString estimatorWord = o.text("estimator");
   const auto checkGroup = [&](const char* const* names, std::size_t count, bool needed,
-                              const QString& what) -> QString {
+                              bool inFile, const QString& what) -> QString {
     for (std::size_t i = 0; i < count; ++i) {
-      if (needed && !o.isSet(names[i]))
-        return QStringLiteral("--estimator %1 needs --%2 (%3)").arg(estimatorWord, names[i], what);
+      if (needed && !inFile && !o.isSet(names[i]))
+        return QStringLiteral("--estimator %1 needs --%2 (%3): %4 has none (identify "
+                              "--friction-data fits it)")
+            .arg(estimatorWord, names[i], what, o.text("model"));
       if (!needed && o.isSet(names[i]))
         return QStringLiteral("--%1 is not used by --estimator %2").arg(names[i], estimatorWord);
     }
     return {};
   };
-  if (QString e = checkGroup(frictionOptions, 3, needsFriction, "the friction-aware fit's");
+  if (QString e = checkGroup(frictionOptions, 3, needsFriction, models.friction.has_value(),
+                             "the friction-aware fit's");
       !e.isEmpty())
     return usage(e, "track");
-  if (QString e = checkGroup(motorOptions, 3, needsMotor, "the armature's constants"); !e.isEmpty())
+  if (QString e = checkGroup(motorOptions, 3, needsMotor, models.motor.has_value(),
+                             "the armature's constants");
+      !e.isEmpty())
     return usage(e, "track");
-  if (needsFriction) {
+  if (needsFriction && !models.friction) {
+    // Levels typed in without the file's fit: its linear part is the model's.
     motorlab::ident::FrictionFit fit;
-    fit.discrete = plan.model;
-    fit.friction.deadBand = o.number("dead-band");
-    fit.friction.levelPositive = o.number("friction-positive");
-    fit.friction.levelNegative = o.number("friction-negative");
+    fit.discrete = models.linear;
     models.friction = fit;
   }
+  if (needsFriction) {
+    auto& f = models.friction->friction;
+    if (o.isSet("dead-band")) f.deadBand = o.number("dead-band");
+    if (o.isSet("friction-positive")) f.levelPositive = o.number("friction-positive");
+    if (o.isSet("friction-negative")) f.levelNegative = o.number("friction-negative");
+  }
   if (needsMotor) {
-    motorlab::ident::MotorFit motor;
-    motor.resistance = o.number("resistance");
-    motor.inductance = o.number("inductance");
-    motor.back_emf = o.number("back-emf");
-    motor.dead_band = o.number("dead-band");
-    models.motor = motor;
+    if (!models.motor) {
+      models.motor = motorlab::ident::MotorFit{};
+      models.motor->dead_band = models.friction->friction.deadBand;
+    }
+    auto& motor = *models.motor;
+    if (o.isSet("resistance")) motor.resistance = o.number("resistance");
+    if (o.isSet("inductance")) motor.inductance = o.number("inductance");
+    if (o.isSet("back-emf")) motor.back_emf = o.number("back-emf");
+    if (o.isSet("dead-band")) motor.dead_band = o.number("dead-band");
   }
   if (o.flag("friction-feed-forward") && !needsFriction)
     return usage(QStringLiteral("--friction-feed-forward needs --estimator friction or current"),

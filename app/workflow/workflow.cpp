@@ -719,6 +719,8 @@ constexpr ComparisonBounds kComparisonBounds[] = {
     {"kalman", "(encoder feedback)", "—", "the reference", "—"},
 };
 
+}  // namespace
+
 // The identification experiment's segments after the random PWM (core/sim's, which the harness
 // identifies the friction-aware fit and the armature from) as the device's START_EXCITATION.
 protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>& s) {
@@ -782,6 +784,8 @@ Step rigRecording(const QStringList& paths, sim::Recording& out) {
   out.currentRange = sim::SenseScale{}.currentRange();  // the device's nominal sensor clips there
   return {};
 }
+
+namespace {
 
 // Whether the device takes a plan's estimator: SET_MODEL and SET_ESTIMATOR with nothing moving
 // (HELLO_ACK does not list a device's estimators; firmware older than a kind refuses it).

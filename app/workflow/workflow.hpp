@@ -21,6 +21,11 @@
 #include "core/ident/motor.hpp"
 #include "core/ident/validate.hpp"
 #include "core/plant/plant.hpp"
+#include "core/signal/excitation.hpp"
+
+namespace motorlab::sim {
+struct Recording;
+}
 
 namespace motorlab::app::workflow {
 
@@ -184,6 +189,14 @@ struct EstimatorModels {
 // Fails with kDataError when the models lack what the kind needs.
 Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& models,
                         TrackPlan& plan, bool frictionFeedForward = false);
+
+// An excitation of core/sim (signal::ExcitationSpec) as the device's START_EXCITATION.
+protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>& s);
+// Experiments recorded one after another (run CSVs), as one core/sim Recording: positions
+// continued across the rests between them, each one's current less its first sample (the
+// sensor's offset at rest), each one a run of its own; current and supply NaN where the
+// recordings have no such columns.
+Step rigRecording(const QStringList& paths, sim::Recording& out);
 
 // Tracking metrics of a run against the encoder (the truth), sampled every ts seconds.
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
