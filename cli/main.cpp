@@ -579,6 +579,11 @@ int cmdInfo(const ParsedOptions& o) {
 }
 
 int cmdExperiment(const ParsedOptions& o) {
+  for (const char* own : {"seed", "duration", "amplitude", "min-amplitude"}) {
+    if (o.isSet("excitation") && o.isSet(own))
+      return usage(QStringLiteral("--%1 is not used with --excitation (its runs are fixed)").arg(own),
+                   "experiment");
+  }
   if (o.number("min-amplitude") > o.number("amplitude"))
     return usage("--min-amplitude must not exceed --amplitude", "experiment");
   proto::StartExcitation ex;
@@ -588,12 +593,6 @@ int cmdExperiment(const ParsedOptions& o) {
   ex.minAmplitude = static_cast<float>(o.number("min-amplitude"));
   QString what = QStringLiteral("random PWM (seed %1)").arg(ex.seed);
   if (o.isSet("excitation")) {
-    for (const char* own : {"seed", "duration", "amplitude", "min-amplitude"}) {
-      if (o.isSet(own))
-        return usage(QStringLiteral("--%1 is not used with --excitation (its runs are fixed)")
-                         .arg(own),
-                     "experiment");
-    }
     for (const ExperimentRun& r : identificationRuns()) {
       if (r.name == o.text("excitation")) {
         ex = r.excitation;

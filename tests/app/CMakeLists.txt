@@ -55,6 +55,17 @@ if(TARGET motorlab-cli)
   target_compile_definitions(test_app_rig_geometry PRIVATE
                              MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
                              MOTORLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # experiment --excitation, identify --friction-data and track from the model file on the
+  # heavy_load rig, against the preset's physics (golden/gen_rig_truth.py); about 20 s.
+  motorlab_golden(golden_rig_truth.hpp golden/gen_rig_truth.py
+                  "${PROJECT_SOURCE_DIR}/resources/plants/heavy_load.json")
+  motorlab_add_qt_test(test_app_cli_friction_fit motorlab_app test_cli_friction_fit.cpp
+                       "${CMAKE_CURRENT_BINARY_DIR}/golden_rig_truth.hpp")
+  add_dependencies(test_app_cli_friction_fit motorlab-cli)
+  target_include_directories(test_app_cli_friction_fit PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
+  target_compile_definitions(test_app_cli_friction_fit PRIVATE
+                             MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
+                             MOTORLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   motorlab_add_qt_test(test_app_replicate motorlab_app test_replicate.cpp)
   add_dependencies(test_app_replicate motorlab-cli)
   target_compile_definitions(test_app_replicate PRIVATE

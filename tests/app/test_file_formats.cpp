@@ -95,6 +95,7 @@ class TestFileFormats : public QObject {
     QCOMPARE(old->x0.size(), Eigen::Index{2});
     QCOMPARE(old->fit_estimation[1], 91.25);
     QCOMPARE(old->dataset[1].second, std::string("11"));
+    QVERIFY(!old->friction && !old->armature);  // version 1 has neither
     const Json doc = fixture("model-v1.json");
     refuses(
         kModel, doc, [](Json& j) { j["continuous"].erase("B"); }, "m1.json",
@@ -109,8 +110,8 @@ class TestFileFormats : public QObject {
         kModel, doc, [](Json& j) { j["fit_percent"]["estimation"][0] = 120; }, "m4.json",
         "fit_percent.estimation[0]: 120 is out of range, allowed <= 100");
     refuses(
-        kModel, doc, [](Json& j) { j["version"] = 2; }, "m5.json",
-        "version: 2 is newer than this MotorLab reads (1): update MotorLab");
+        kModel, doc, [](Json& j) { j["version"] = 3; }, "m5.json",
+        "version: 3 is newer than this MotorLab reads (2): update MotorLab");
     refuses(
         kModel, doc, [](Json& j) { j.erase("format"); }, "m6.json", "format: missing");
     // A syntax error names its line and column.
@@ -121,6 +122,71 @@ class TestFileFormats : public QObject {
     QVERIFY2(
         kModel(bad.fileName()).startsWith(bad.fileName() + ": line 3, column 16: syntax error"),
         qPrintable(kModel(bad.fileName())));
+  }
+
+  void modelFilesBeyondTheLinearFit() {
+    // Version 2: the friction-aware fit (its own discrete linear part) and the armature's
+    // constants round-trip, and are written as version 2.
+    auto m = ident::readModelJson((kFixtures + "model-v1.json").toStdString());
+    QVERIFY(m.ok());
+    ident::ModelFriction f;
+    f.friction.deadBand = 2.0;
+    f.friction.levelPositive = 5.5;
+    f.friction.levelNegative = -2.5;
+    f.discrete = m->discrete().value();
+    f.discrete.B *= 1.1;
+    f.fit = Eigen::Vector2d(99.5, 98.25);
+    m->friction = f;
+    ident::MotorFit a;
+    a.resistance = 0.6;
+    a.inductance = 0.0015;
+    a.back_emf = 3.88;
+    a.dead_band = 1.95;
+    a.dead_band_estimated = true;
+    a.residual_rms = 0.07;
+    a.rows = 4766;
+    m->armature = a;
+    const QString path = dir_.filePath("m10.json");
+    QVERIFY(ident::writeModelJson(m.value(), path.toStdString()).code == ErrorCode::kOk);
+    const auto back = ident::readModelJson(path.toStdString());
+    QVERIFY2(back.ok(), back.ok() ? "" : back.error().message.c_str());
+    QVERIFY(back->friction && back->armature);
+    QCOMPARE(back->friction->friction.levelNegative, -2.5);
+    QCOMPARE(back->friction->discrete.B(1, 0), f.discrete.B(1, 0));
+    QCOMPARE(back->friction->discrete.ts, 0.02);
+    QCOMPARE(back->friction->fit[1], 98.25);
+    QCOMPARE(back->armature->resistance, 0.6);
+    QCOMPARE(back->armature->back_emf, 3.88);
+    QCOMPARE(back->armature->rows, Eigen::Index{4766});
+    QVERIFY(back->armature->dead_band_estimated);
+    const Json doc = fixture(path);
+    QCOMPARE(doc["version"].get<int>(), 2);
+    refuses(
+        kModel, doc, [](Json& j) { j["friction"]["level_negative"] = 6; }, "m11.json",
+        "friction.level_negative: 6 is out of range, allowed <= 5.5");
+    refuses(
+        kModel, doc, [](Json& j) { j["friction"]["dead_band"] = -1; }, "m12.json",
+        "friction.dead_band: -1 is out of range, allowed >= 0");
+    refuses(
+        kModel, doc, [](Json& j) { j["friction"]["discrete"]["B"] = Json::array({Json::array({1})}); },
+        "m13.json", "friction.discrete.B: must be 2 x 1, is 1 x 1");
+    refuses(
+        kModel, doc, [](Json& j) { j["friction"]["levels"] = 1; }, "m14.json",
+        "friction.levels: unknown key (known: dead_band, level_positive, level_negative, discrete, "
+        "fit_percent)");
+    refuses(
+        kModel, doc, [](Json& j) { j["armature"]["resistance_ohm"] = 0; }, "m15.json",
+        "armature.resistance_ohm: 0 is out of range, allowed > 0");
+    refuses(
+        kModel, doc, [](Json& j) { j["armature"].erase("back_emf"); }, "m16.json",
+        "armature.back_emf: missing");
+    refuses(
+        kModel, doc, [](Json& j) { j["armature"]["R"] = 0.6; }, "m17.json",
+        "armature.R: unknown key (known: resistance_ohm, inductance_h, back_emf, dead_band, "
+        "dead_band_estimated, residual_rms_v, rows)");
+    refuses(
+        kModel, doc, [](Json& j) { j["friction"]["fit_percent"][0] = 101; }, "m18.json",
+        "friction.fit_percent[0]: 101 is out of range, allowed <= 100");
   }
 
   void presetFiles() {
