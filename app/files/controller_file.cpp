@@ -1,6 +1,7 @@
 #include "app/files/controller_file.hpp"
 
 #include "core/common/json_file.hpp"
+#include "core/protocol/estimator_names.hpp"
 
 namespace motorlab::app {
 
@@ -10,7 +11,7 @@ using json_file::Json;
 using json_file::Range;
 
 constexpr const char* kFormat = "motorlab-controller";
-constexpr int kVersion = 2;
+constexpr int kVersion = 3;  // 3: any estimator of the table (2: sensorless, kalman)
 
 Json pair(float a, float b) {
   return Json::array({a, b});
@@ -35,7 +36,10 @@ bool fromDocument(const Json& doc, ControllerFile& out, QString& error) {
                           : json_file::formatVersion(root, kFormat, kVersion);
   root.onlyKeys({"format", "version", "Np", "Nc", "R", "output_weights", "u_limits_percent",
                  "du_limits_percent", "reference_preview", "y_min", "y_max", "estimator", "Ts_s",
-                 "constraints", "Ky", "Kmpc", "model"});
+                 "constraints", "Ky", "Kmpc", "model", "friction_feed_forward"});
+  if (version < 3 && root.has("friction_feed_forward"))
+    root.get("friction_feed_forward").fail("is version 3's (this file says version " +
+                                           std::to_string(version) + ")");
   ControllerFile c;
   protocol::SetMpc& m = c.mpc;
   m.np = static_cast<std::uint8_t>(root.get("Np").integer(1, protocol::kMaxNp));
@@ -71,10 +75,23 @@ bool fromDocument(const Json& doc, ControllerFile& out, QString& error) {
     }
     m.flags |= protocol::SetMpc::kFlagOutputBounds;
   }
-  c.estimator.kind =
-      optional("estimator").choice({"sensorless", "kalman"}, "sensorless") == "kalman"
-          ? protocol::EstimatorKind::kKalman
-          : protocol::EstimatorKind::kSensorless;
+  if (version >= 3) {
+    const json_file::Node estimator = root.get("estimator");
+    const std::string name = estimator.string();
+    if (problem.ok() && !protocol::estimatorFromName(name, c.estimator.kind)) {
+      std::string known;
+      for (const protocol::EstimatorName& e : protocol::kEstimatorNames)
+        known += std::string(known.empty() ? "" : ", ") + e.name;
+      estimator.fail("'" + name + "' is not one of " + known);
+    }
+    if (optional("friction_feed_forward").boolean(false))
+      c.estimator.flags |= protocol::SetEstimator::kFlagFrictionFeedForward;
+  } else {
+    c.estimator.kind =
+        optional("estimator").choice({"sensorless", "kalman"}, "sensorless") == "kalman"
+            ? protocol::EstimatorKind::kKalman
+            : protocol::EstimatorKind::kSensorless;
+  }
   c.ts = root.get("Ts_s").number(Range{0, 3600, true});
   c.constraints = static_cast<int>(root.get("constraints").integer(0, 100000));
   c.ky = root.get("Ky").numbers();
@@ -107,7 +124,9 @@ Json toDocument(const ControllerFile& c) {
     doc["y_min"] = pair(m.yMin[0], m.yMin[1]);
     doc["y_max"] = pair(m.yMax[0], m.yMax[1]);
   }
-  doc["estimator"] = c.estimator.kind == protocol::EstimatorKind::kKalman ? "kalman" : "sensorless";
+  doc["estimator"] = protocol::estimatorName(c.estimator.kind);
+  doc["friction_feed_forward"] =
+      (c.estimator.flags & protocol::SetEstimator::kFlagFrictionFeedForward) != 0;
   doc["Ts_s"] = c.ts;
   doc["constraints"] = c.constraints;
   doc["Ky"] = c.ky;

@@ -4,6 +4,7 @@
 
 #include "core/ident/friction.hpp"
 #include "core/ident/preprocess.hpp"
+#include "core/model/analysis.hpp"
 #include "core/sim/rig.hpp"
 
 namespace motorlab::app::workflow {
@@ -116,14 +117,28 @@ Step identifyEstimatorFits(const QStringList& recordings, ident::ModelFile& mode
   return {};
 }
 
-Step estimatorModelsOf(const ident::ModelFile& model, EstimatorModels& out) {
-  const auto discrete = model.discrete();
+Step estimatorModelsOf(const ident::ModelFile& model, EstimatorModels& out, double ts) {
+  ident::ModelFile at = model;
+  if (ts > 0) at.ts = ts;
+  const auto discrete = at.discrete();
   if (!discrete.ok()) return Step::fail(kDataError, QString::fromStdString(discrete.error().message));
   out = EstimatorModels{};
   out.linear = discrete.value();
   if (model.friction) {
     ident::FrictionFit fit;
     fit.discrete = model.friction->discrete;
+    if (std::abs(at.ts - model.ts) > 1e-12 * model.ts) {
+      model::StateSpaceXd continuous;
+      Status s = model::d2cZoh(model.friction->discrete, continuous);
+      if (s.ok()) s = model::c2dZoh(continuous, at.ts, fit.discrete);
+      if (!s.ok())
+        return Step::fail(kDataError,
+                          QStringLiteral("the friction-aware fit (at Ts %1 s) cannot be resampled "
+                                         "at the device's %2 s: %3")
+                              .arg(model.ts)
+                              .arg(at.ts)
+                              .arg(QString::fromLatin1(s.message)));
+    }
     fit.friction = model.friction->friction;
     fit.fit = model.friction->fit;
     out.friction = fit;

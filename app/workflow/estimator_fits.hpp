@@ -42,8 +42,10 @@ inline constexpr double kSlowHoldSeconds = 0.8;  // [s]
 Step identifyEstimatorFits(const QStringList& recordings, ident::ModelFile& model,
                            const Progress& progress, QStringList* notes = nullptr);
 
-// The estimators' models from a model file: the linear model at the file's Ts, the friction-aware
-// fit and the armature's constants when the file has them (configureEstimator's input).
-Step estimatorModelsOf(const ident::ModelFile& model, EstimatorModels& out);
+// The estimators' models from a model file (configureEstimator's input): the linear model, the
+// friction-aware fit and the armature's constants when the file has them, discrete at ts (the
+// device's control period; 0: the file's Ts). The friction-aware fit's linear part, kept at the
+// file's Ts, is resampled (d2c, c2d) when they differ; fails with kDataError when it cannot be.
+Step estimatorModelsOf(const ident::ModelFile& model, EstimatorModels& out, double ts = 0);
 
 }  // namespace motorlab::app::workflow

@@ -235,7 +235,32 @@ class TestFileFormats : public QObject {
     QCOMPARE(old.estimator.kind, protocol::EstimatorKind::kKalman);
     QVERIFY((old.mpc.flags & protocol::SetMpc::kFlagReferencePreview) != 0);
     QCOMPARE(old.kmpc.size(), std::size_t{6});
-    // Version 2 round-trips.
+    // Version 2 (estimator sensorless or kalman) loads; a kind it did not know is refused.
+    app::ControllerFile v2;
+    QVERIFY2(app::readControllerFile(kFixtures + "controller-v2.json", v2, error),
+             qPrintable(error));
+    QCOMPARE(v2.estimator.kind, protocol::EstimatorKind::kKalman);
+    QCOMPARE(v2.mpc.np, std::uint8_t{30});
+    refuses(
+        kController, fixture("controller-v2.json"), [](Json& j) { j["estimator"] = "friction"; },
+        "c7.json", "estimator: 'friction' is not one of sensorless, kalman");
+    refuses(
+        kController, fixture("controller-v2.json"),
+        [](Json& j) { j["friction_feed_forward"] = true; }, "c8.json",
+        "friction_feed_forward: is version 3's (this file says version 2)");
+    // Version 3 round-trips, with every estimator of the table.
+    for (const protocol::EstimatorName& e : protocol::kEstimatorNames) {
+      app::ControllerFile c = old;
+      c.estimator.kind = e.kind;
+      c.estimator.flags = protocol::SetEstimator::kFlagFrictionFeedForward;
+      const QString path = dir_.filePath(QStringLiteral("e-%1.json").arg(e.name));
+      QVERIFY2(app::writeControllerFile(c, path, error), qPrintable(error));
+      app::ControllerFile back;
+      QVERIFY2(app::readControllerFile(path, back, error), qPrintable(error));
+      QCOMPARE(back.estimator.kind, e.kind);
+      QCOMPARE(back.estimator.flags, protocol::SetEstimator::kFlagFrictionFeedForward);
+      QCOMPARE(fixture(path)["estimator"].get<std::string>(), std::string(e.name));
+    }
     app::ControllerFile c = old;
     c.mpc.flags |= protocol::SetMpc::kFlagOutputBounds;
     c.mpc.yMin = {-3.0f, -6.0f};
@@ -248,9 +273,12 @@ class TestFileFormats : public QObject {
     QVERIFY(back.kmpc == c.kmpc);
     QCOMPARE(back.model, c.model);
     const Json doc = fixture(path);
-    QCOMPARE(doc["version"].get<int>(), 2);
+    QCOMPARE(doc["version"].get<int>(), 3);
     refuses(
         kController, doc, [](Json& j) { j.erase("estimator"); }, "c1.json", "estimator: missing");
+    refuses(
+        kController, doc, [](Json& j) { j["estimator"] = "ekf"; }, "c9.json",
+        "estimator: 'ekf' is not one of sensorless, friction, current, kalman");
     refuses(
         kController, doc, [](Json& j) { j["Np"] = "30"; }, "c2.json",
         "Np: expected an integer, got a string");
@@ -268,8 +296,8 @@ class TestFileFormats : public QObject {
         },
         "c5.json", "u_limits_percent: the low limit must be below the high one");
     refuses(
-        kController, doc, [](Json& j) { j["version"] = 3; }, "c6.json",
-        "version: 3 is newer than this MotorLab reads (2): update MotorLab");
+        kController, doc, [](Json& j) { j["version"] = 4; }, "c6.json",
+        "version: 4 is newer than this MotorLab reads (3): update MotorLab");
   }
 
   void sessionFiles() {
