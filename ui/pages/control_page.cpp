@@ -25,8 +25,10 @@
 
 #include "app/link/control_period.hpp"
 #include "app/runner/run_recorder.hpp"
+#include "app/workflow/estimator_fits.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/protocol/core_config.hpp"
+#include "core/protocol/estimator_names.hpp"
 #include "core/protocol/model_frame.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/protocol_text.hpp"
@@ -210,12 +212,15 @@ QWidget* ControlPage::buildDesignTab() {
   auto* of = new QFormLayout(options);
   m_estimator = new QComboBox;
   m_estimator->setObjectName(QStringLiteral("estimatorCombo"));
-  m_estimator->addItem(tr("Sensorless (model only)"),
-                       static_cast<int>(protocol::EstimatorKind::kSensorless));
-  m_estimator->addItem(tr("Kalman (encoder)"), static_cast<int>(protocol::EstimatorKind::kKalman));
+  for (const protocol::EstimatorName& e : protocol::kEstimatorNames) {
+    m_estimator->addItem(QString::fromLatin1(e.name), static_cast<int>(e.kind));
+    m_estimator->setItemData(m_estimator->count() - 1, tr(e.description), Qt::ToolTipRole);
+  }
   m_estimator->setToolTip(
-      tr("Sensorless: the paper's estimator, the model driven by the applied "
-         "duty. Kalman: corrected by the encoder position."));
+      tr("The state estimate the MPC runs on (SET_ESTIMATOR). sensorless is the paper's; "
+         "friction and current run on the model's friction-aware fit (current also on its "
+         "armature constants), which the Identify page fits with \"Friction-aware fit and "
+         "armature\"; kalman is corrected by the encoder."));
   m_preview = new QCheckBox(tr("Reference preview"));
   m_preview->setObjectName(QStringLiteral("controlPreviewCheck"));
   m_preview->setToolTip(tr("Use the future reference r(k+1..k+Np) instead of holding r(k)."));
@@ -551,9 +556,35 @@ protocol::SetMpc ControlPage::mpcSettings() const {
 }
 
 protocol::SetEstimator ControlPage::estimatorSettings() const {
-  protocol::SetEstimator e;
+  app::TrackPlan plan;
+  QString error;
+  if (estimatorPlan(plan, error)) return plan.estimator;
+  protocol::SetEstimator e;  // what discreteModel() refuses, with the reason
   e.kind = static_cast<protocol::EstimatorKind>(m_estimator->currentData().toInt());
   return e;
+}
+
+bool ControlPage::estimatorPlan(app::TrackPlan& plan, QString& error) const {
+  if (m_workspace.model() == nullptr) {
+    error = tr("no model: identify one on the Identify page (or load one) first");
+    return false;
+  }
+  app::workflow::EstimatorModels models;
+  if (const app::workflow::Step s =
+          app::workflow::estimatorModelsOf(*m_workspace.model(), models, deviceTs());
+      !s.ok()) {
+    error = tr("the model cannot be discretised: %1").arg(s.message);
+    return false;
+  }
+  const auto kind = static_cast<protocol::EstimatorKind>(m_estimator->currentData().toInt());
+  if (const app::workflow::Step s = app::workflow::configureEstimator(kind, models, plan);
+      !s.ok()) {
+    error = tr("%1: fit it on the Identify page (Friction-aware fit and armature, with the "
+               "identification experiment's staircases) or choose another estimator")
+                .arg(s.message);
+    return false;
+  }
+  return true;
 }
 
 void ControlPage::applyToWidgets(const Settings& s) {
@@ -677,19 +708,9 @@ bool ControlPage::validate(const protocol::SetMpc& m, QString& error) const {
 }
 
 bool ControlPage::discreteModel(model::StateSpaceXd& out, QString& error) const {
-  if (m_workspace.model() == nullptr) {
-    error = tr("no model: identify one on the Identify page (or load one) first");
-    return false;
-  }
-  ident::ModelFile file = *m_workspace.model();
-  file.ts = deviceTs();
-  const auto discrete = file.discrete();
-  if (!discrete.ok()) {
-    error = tr("the model cannot be discretised: %1")
-                .arg(QString::fromStdString(discrete.error().message));
-    return false;
-  }
-  out = discrete.value();
+  app::TrackPlan plan;
+  if (!estimatorPlan(plan, error)) return false;
+  out = plan.model;
   return true;
 }
 

@@ -3,8 +3,10 @@
 //
 // - Settings (the "Design" tab): Np, Nc (the paper's Table 1: 30, 4), Ts (shown from the
 //   device's HELLO_ACK; the model is discretised at it), R on Δu (0.1), output weights
-//   (position 1, speed 0), duty and Δu limits, optional position limits, the estimator and
-//   reference preview. Spin ranges are wider than what is valid, so a typo is named ("R must
+//   (position 1, speed 0), duty and Δu limits, optional position limits, the estimator (any of
+//   core/protocol/estimator_names.hpp; friction and current take their constants, and friction
+//   its linear part, from the model's fits, app::workflow::configureEstimator, and are refused
+//   naming the missing fit) and reference preview. Spin ranges are wider than what is valid, so a typo is named ("R must
 //   be > 0") instead of silently clamped, and Upload and Apply say why they wait.
 // - Preview: every edit is designed and previewed in a worker thread (PreviewWorker, debounced
 //   by kPreviewDebounceMs): the gains (app::workflow::previewDesign), a 2 m step and a 2 m,
@@ -47,6 +49,7 @@
 
 #include "app/files/controller_file.hpp"
 #include "app/link/device_link.hpp"
+#include "app/runner/run_recorder.hpp"
 #include "app/workflow/design_preview.hpp"
 #include "app/workflow/tune_to_spec.hpp"
 
@@ -85,6 +88,9 @@ class ControlPage : public QWidget {
 
   // The settings the widgets hold, and setting them all at once (one undo step, previewed).
   protocol::SetMpc mpcSettings() const;
+  // The combo's estimator as SET_ESTIMATOR, with the constants it needs from the Workspace
+  // model's fits (app::workflow::configureEstimator); just the kind when they are missing (the
+  // previews, design and upload then refuse it, saying which fit to make).
   protocol::SetEstimator estimatorSettings() const;
   void setSettings(const protocol::SetMpc& mpc, const protocol::SetEstimator& estimator);
 
@@ -173,7 +179,10 @@ class ControlPage : public QWidget {
   double deviceTs() const;
   bool validate(const protocol::SetMpc& m, QString& error) const;
   // The Workspace's model at the device's control period, or the reason there is none.
+  // The model SET_MODEL carries for the chosen estimator (the friction-aware fit's linear part
+  // for friction), at the device's Ts; false with the reason (no model, a fit it needs missing).
   bool discreteModel(model::StateSpaceXd& out, QString& error) const;
+  bool estimatorPlan(app::TrackPlan& plan, QString& error) const;
   void schedulePreview();
   void requestPreview();
   void onPreviewFinished(int id, bool ok);

@@ -19,6 +19,7 @@
 #include <cmath>
 
 #include "app/link/control_period.hpp"
+#include "app/workflow/estimator_fits.hpp"
 #include "core/protocol/core_config.hpp"
 #include "core/signal/excitation.hpp"
 #include "ui/connect/link_manager.hpp"
@@ -106,6 +107,21 @@ void ExperimentPage::buildUi() {
   auto* design = new QGroupBox(tr("Excitation"), this);
   auto* form = new QFormLayout(design);
   m_form = form;
+  m_preset = new QComboBox(design);
+  m_preset->setObjectName(QStringLiteral("presetCombo"));
+  m_preset->addItem(tr("Custom"));
+  const auto runs = app::workflow::identificationRuns();
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    m_preset->addItem(tr("Identification %1/%2: %3").arg(i + 1).arg(runs.size()).arg(runs[i].name),
+                      runs[i].name);
+    m_preset->setItemData(m_preset->count() - 1, runs[i].description, Qt::ToolTipRole);
+  }
+  m_preset->setToolTip(
+      tr("The identification experiment, one run each (core/sim's, the replication's): random "
+         "PWM for the linear fit, then the friction map and the dead band staircases for the "
+         "friction-aware fit and the armature (the friction and current estimators). Each "
+         "recording is named after its run, so the Identify page finds them."));
+  form->addRow(tr("Preset:"), m_preset);
   m_kind = new QComboBox(design);
   m_kind->setObjectName(QStringLiteral("kindCombo"));
   for (const KindInfo& k : kKinds) m_kind->addItem(tr(k.label), static_cast<int>(k.kind));
@@ -237,6 +253,9 @@ void ExperimentPage::buildUi() {
   right->addLayout(plots, 1);
   outer->addLayout(right, 1);
 
+  connect(m_preset, qOverload<int>(&QComboBox::activated), this, [this](int i) {
+    if (i > 0) applyPreset(m_preset->itemData(i).toString());
+  });
   // Every field change re-validates and re-draws the preview.
   connect(m_kind, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int) {
     updateFieldStates();
@@ -249,6 +268,28 @@ void ExperimentPage::buildUi() {
     connect(s, qOverload<int>(&QSpinBox::valueChanged), this, [this] { updatePreview(); });
   connect(m_runButton, &QPushButton::clicked, this, [this] { startExperiment(); });
   connect(m_abortButton, &QPushButton::clicked, this, &ExperimentPage::abort);
+}
+
+bool ExperimentPage::presetMatches() const {
+  protocol::StartExcitation now = excitation();
+  for (const app::workflow::ExperimentRun& r : app::workflow::identificationRuns()) {
+    if (r.name != preset()) continue;
+    protocol::StartExcitation ex = r.excitation;
+    ex.positionLimit = now.positionLimit;
+    // The fields the kind does not use are the page's, not the preset's.
+    if (ex.kind != protocol::ExcitationKind::kRandomPwm) {
+      ex.holdMax = now.holdMax;
+      ex.minAmplitude = now.minAmplitude;
+      ex.seed = now.seed;
+    }
+    ex.prbsOrder = now.prbsOrder;
+    ex.f0 = now.f0;
+    ex.f1 = now.f1;
+    ex.period = now.period;
+    if (ex.kind != protocol::ExcitationKind::kSteps) ex.steps = now.steps;
+    return ex == now;
+  }
+  return false;
 }
 
 protocol::StartExcitation ExperimentPage::excitation() const {
@@ -290,6 +331,23 @@ void ExperimentPage::setExcitation(const protocol::StartExcitation& m) {
   m_period->setValue(m.period);
   m_steps->setValue(m.steps);
   m_positionLimit->setValue(m.positionLimit);
+}
+
+void ExperimentPage::applyPreset(const QString& name) {
+  for (const app::workflow::ExperimentRun& r : app::workflow::identificationRuns()) {
+    if (r.name != name) continue;
+    protocol::StartExcitation ex = r.excitation;
+    ex.positionLimit = static_cast<float>(m_positionLimit->value());  // the operator's limit stays
+    m_applyingPreset = true;
+    setExcitation(ex);
+    m_applyingPreset = false;
+    m_preset->setCurrentIndex(m_preset->findData(name));
+    updatePreview();
+  }
+}
+
+QString ExperimentPage::preset() const {
+  return m_preset->currentData().toString();
 }
 
 void ExperimentPage::setDutyCap(double percent) {
@@ -375,6 +433,9 @@ void ExperimentPage::updateFieldStates() {
 }
 
 void ExperimentPage::updatePreview() {
+  if (m_applyingPreset) return;  // once, when the preset's fields are all in
+  // A field edited by hand is no longer the preset's run.
+  if (m_preset->currentIndex() > 0 && !presetMatches()) m_preset->setCurrentIndex(0);
   // The connected device's period (HELLO_ACK), the firmware's before one has answered.
   const float ts = static_cast<float>(app::controlPeriodS(m_link));
   m_preview.clear();
@@ -437,8 +498,8 @@ bool ExperimentPage::startExperiment(QString* error) {
 
   const protocol::StartExcitation ex = excitation();
   const KindInfo& info = kKinds[static_cast<std::size_t>(ex.kind)];
-  const QString path =
-      m_workspace.newPath(QStringLiteral("experiment"), QString::fromLatin1(info.stem), "csv");
+  const QString stem = preset().isEmpty() ? QString::fromLatin1(info.stem) : preset();
+  const QString path = m_workspace.newPath(QStringLiteral("experiment"), stem, "csv");
   if (path.isEmpty()) return fail(tr("Cannot create a recording in the session folder."));
 
   if (m_run) m_run->deleteLater();

@@ -16,7 +16,10 @@
 // and the device stops the motor by itself on the same timeout. When the link comes back, the
 // page sends SET_MODE idle once more.
 //
-// Widgets by objectName: kindCombo, amplitudeSpin, minAmplitudeSpin, offsetSpin, holdMinSpin,
+// Presets: the identification experiment's runs (random PWM, the friction map and dead-band
+// staircases: app::workflow::identificationRuns), each recorded under its run's name.
+//
+// Widgets by objectName: presetCombo, kindCombo, amplitudeSpin, minAmplitudeSpin, offsetSpin, holdMinSpin,
 // holdMaxSpin, prbsOrderSpin, f0Spin, f1Spin, periodSpin, stepsSpin, durationSpin, seedSpin,
 // dutyCapSpin, positionLimitSpin, runButton, abortButton, runProgress, statusLabel, motorLabel,
 // previewPlot, previewLabel, experimentDutyScope, experimentPositionScope, experimentSpeedScope.
@@ -60,6 +63,12 @@ class ExperimentPage : public QWidget {
   protocol::StartExcitation excitation() const;
   // Sets every field (values outside a field's range are clamped by its spin box).
   void setExcitation(const protocol::StartExcitation& excitation);
+  // The identification experiment's run of that name (app::workflow::identificationRuns:
+  // random-pwm, friction-map, dead-band) into the fields, the position limit kept; what the
+  // preset combo does. The recording is then named after the run.
+  void applyPreset(const QString& name);
+  // The preset the fields hold (empty: custom; editing a field makes them custom).
+  QString preset() const;
   // Safety limit: the largest |offset| + amplitude allowed [duty %].
   void setDutyCap(double percent);
   double dutyCap() const;
@@ -93,6 +102,7 @@ class ExperimentPage : public QWidget {
   void onFinished(const app::RunOutcome& outcome);
   void onWatchdog();
   void updatePreview();
+  bool presetMatches() const;
   void updateFieldStates();
   void updateButtons();
   void setStatus(const QString& text, bool warning);
@@ -103,7 +113,9 @@ class ExperimentPage : public QWidget {
   QPointer<app::RunRecorder> m_run;
 
   QFormLayout* m_form = nullptr;
+  QComboBox* m_preset = nullptr;
   QComboBox* m_kind = nullptr;
+  bool m_applyingPreset = false;
   QDoubleSpinBox* m_amplitude = nullptr;
   QDoubleSpinBox* m_minAmplitude = nullptr;
   QDoubleSpinBox* m_offset = nullptr;

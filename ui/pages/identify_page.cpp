@@ -24,6 +24,7 @@
 #include <QTabWidget>
 #include <QTableWidget>
 #include <QVBoxLayout>
+#include <algorithm>
 #include <cmath>
 #include <optional>
 
@@ -100,6 +101,29 @@ QString formatPoles(const Eigen::VectorXcd& p) {
 QString channelName(const std::vector<ident::Channel>& channels, std::size_t i, const char* dflt) {
   return i < channels.size() && !channels[i].name.empty() ? text(channels[i].name)
                                                           : QString::fromLatin1(dflt);
+}
+
+// The friction-aware fit and the armature's constants of a model, one line each.
+QString frictionText(const ident::ModelFile& m) {
+  QStringList lines;
+  if (m.friction) {
+    const auto& f = m.friction->friction;
+    lines << QObject::tr("Friction: %1 % forward, %2 % backward, dead band %3 %")
+                 .arg(f.levelPositive, 0, 'f', 2)
+                 .arg(f.levelNegative, 0, 'f', 2)
+                 .arg(f.deadBand, 0, 'f', 2);
+  } else {
+    lines << QObject::tr("No friction-aware fit (the friction and current estimators need one).");
+  }
+  if (m.armature) {
+    lines << QObject::tr("Armature: R %1 Ω, L %2 mH, Ke %3 V per m/s")
+                 .arg(m.armature->resistance, 0, 'g', 4)
+                 .arg(m.armature->inductance * 1e3, 0, 'g', 3)
+                 .arg(m.armature->back_emf, 0, 'g', 4);
+  } else if (m.friction) {
+    lines << QObject::tr("No armature constants (the current estimator needs R, L, Ke).");
+  }
+  return lines.join(QLatin1Char('\n'));
 }
 
 }  // namespace
@@ -313,6 +337,30 @@ void IdentifyPage::buildUi() {
   methodForm->addRow(tr("Iterations:"), m_iterations);
   left->addWidget(method);
 
+  auto* frictionBox = new QGroupBox(tr("Beyond the linear fit"), leftWidget);
+  frictionBox->setObjectName(QStringLiteral("frictionBox"));
+  auto* frictionForm = new QFormLayout(frictionBox);
+  m_frictionCheck = new QCheckBox(tr("Friction-aware fit and armature"), frictionBox);
+  m_frictionCheck->setObjectName(QStringLiteral("frictionCheck"));
+  m_frictionCheck->setToolTip(
+      tr("After the linear fit, fit the friction-aware model (Coulomb level per direction, dead "
+         "band, its own linear part) and the armature's R, L, Ke from the estimation run and the "
+         "identification experiment's staircases: what the friction and current estimators run "
+         "on"));
+  frictionForm->addRow(m_frictionCheck);
+  m_frictionMapCombo = new QComboBox(frictionBox);
+  m_frictionMapCombo->setObjectName(QStringLiteral("frictionMapCombo"));
+  m_frictionMapCombo->setToolTip(
+      tr("The slow staircase to ±25 % (the Experiment page's identification preset, "
+         "friction-map): the friction levels"));
+  frictionForm->addRow(tr("Friction map:"), m_frictionMapCombo);
+  m_deadBandCombo = new QComboBox(frictionBox);
+  m_deadBandCombo->setObjectName(QStringLiteral("deadBandCombo"));
+  m_deadBandCombo->setToolTip(
+      tr("The fine staircase to ±6 % (dead-band): the driver's dead band, from the current"));
+  frictionForm->addRow(tr("Dead band:"), m_deadBandCombo);
+  left->addWidget(frictionBox);
+
   auto* fit = new QGroupBox(tr("Fit"), this);
   auto* fitLayout = new QVBoxLayout(fit);
   auto* fitButtons = new QHBoxLayout;
@@ -337,9 +385,10 @@ void IdentifyPage::buildUi() {
   m_status->setWordWrap(true);
   m_status->setTextInteractionFlags(Qt::TextSelectableByMouse);
   fitLayout->addWidget(m_status);
-  m_fitTable = new QTableWidget(2, 2, fit);
+  m_fitTable = new QTableWidget(2, 3, fit);
   m_fitTable->setObjectName(QStringLiteral("fitTable"));
-  m_fitTable->setHorizontalHeaderLabels({tr("estimation [%]"), tr("validation [%]")});
+  m_fitTable->setHorizontalHeaderLabels(
+      {tr("estimation [%]"), tr("validation [%]"), tr("friction-aware, est. [%]")});
   m_fitTable->setVerticalHeaderLabels({tr("position"), tr("speed")});
   m_fitTable->setToolTip(
       tr("Simulation fit 100·(1 − ‖y − ŷ‖ / ‖y − mean y‖) [%] on the raw "
@@ -352,6 +401,14 @@ void IdentifyPage::buildUi() {
   m_fitTable->setFixedHeight(m_fitTable->horizontalHeader()->sizeHint().height() +
                              m_fitTable->verticalHeader()->length() + 2 * m_fitTable->frameWidth());
   fitLayout->addWidget(m_fitTable);
+  m_frictionLabel = new QLabel(fit);
+  m_frictionLabel->setObjectName(QStringLiteral("frictionLabel"));
+  m_frictionLabel->setWordWrap(true);
+  m_frictionLabel->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  m_frictionLabel->setToolTip(
+      tr("The friction-aware fit (its stick-logic simulation on the estimation data, beside the "
+         "linear fit) and the armature's constants, kept with the model"));
+  fitLayout->addWidget(m_frictionLabel);
 
   auto* model = new QGroupBox(tr("Model"), this);
   auto* modelLayout = new QVBoxLayout(model);
@@ -494,7 +551,43 @@ void IdentifyPage::buildUi() {
 
 // --- Data ------------------------------------------------------------------------------------
 
+namespace {
+
+// The identification experiment's staircases, by their recordings' names (the Experiment
+// page's preset names them friction-map-*.csv and dead-band-*.csv).
+bool isStaircase(const QString& path, const char* stem) {
+  return QFileInfo(path).fileName().startsWith(QLatin1String(stem));
+}
+bool isStaircase(const QString& path) {
+  return isStaircase(path, "friction-map") || isStaircase(path, "dead-band");
+}
+
+}  // namespace
+
+void IdentifyPage::rebuildFrictionChoices() {
+  const QStringList exps = m_workspace.experiments();
+  const std::pair<QComboBox*, const char*> combos[] = {{m_frictionMapCombo, "friction-map"},
+                                                       {m_deadBandCombo, "dead-band"}};
+  for (const auto& [c, stem] : combos) {
+    const QString was = c->currentData().toString();
+    const QSignalBlocker block(c);
+    c->clear();
+    c->addItem(tr("(none)"), QString());
+    QString latest;
+    for (const QString& path : exps) {
+      c->addItem(QFileInfo(path).fileName(), path);
+      c->setItemData(c->count() - 1, path, Qt::ToolTipRole);
+      if (isStaircase(path, stem)) latest = path;
+    }
+    const int keep = was.isEmpty() ? -1 : c->findData(was);
+    c->setCurrentIndex(keep >= 0 ? keep : std::max(0, c->findData(latest)));
+  }
+  // The staircases recorded: the fit that needs them is on.
+  if (m_frictionMapCombo->currentIndex() > 0) m_frictionCheck->setChecked(true);
+}
+
 void IdentifyPage::rebuildDataChoices() {
+  rebuildFrictionChoices();
   for (QComboBox* c : {m_estimationCombo, m_validationCombo}) {
     const QSignalBlocker block(c);
     c->clear();
@@ -504,10 +597,13 @@ void IdentifyPage::rebuildDataChoices() {
       c->setItemData(c->count() - 1, path, Qt::ToolTipRole);
     }
   }
-  const QStringList exps = m_workspace.experiments();
-  // Keep what is loaded if it is still there; otherwise the first two experiments.
+  QStringList exps = m_workspace.experiments();
+  // Keep what is loaded if it is still there; otherwise the first two experiments that are not
+  // the friction fit's staircases.
   if (d->estimation && !exps.contains(d->estimationPath)) d->estimation.reset();
   if (d->validation && !exps.contains(d->validationPath)) d->validation.reset();
+  exps.erase(std::remove_if(exps.begin(), exps.end(), [](const QString& p) { return isStaircase(p); }),
+             exps.end());
   if (!d->estimation && !exps.isEmpty()) loadData(true, exps[0], nullptr);
   if (!d->validation && exps.size() > 1) loadData(false, exps[1], nullptr);
   selectInCombo(m_estimationCombo, d->estimation ? d->estimationPath : QString());
@@ -522,6 +618,8 @@ void IdentifyPage::onExperimentAdded(const QString& path) {
     c->addItem(QFileInfo(path).fileName(), path);
     c->setItemData(c->count() - 1, path, Qt::ToolTipRole);
   }
+  rebuildFrictionChoices();
+  if (isStaircase(path)) return;
   if (!d->estimation)
     loadData(true, path, nullptr);
   else if (!d->validation && path != d->estimationPath)
@@ -655,6 +753,16 @@ bool IdentifyPage::startFit(QString* error) {
     r.estimation = *d->estimation;
     if (d->validation) r.validation = *d->validation;
   }
+  if (m_frictionCheck->isChecked()) {
+    const QString map = m_frictionMapCombo->currentData().toString();
+    if (map.isEmpty())
+      return fail(tr("The friction-aware fit needs the friction map: record the identification "
+                     "experiment's friction-map run on the Experiment page and choose it, or "
+                     "untick the friction-aware fit."));
+    r.frictionRecordings << d->estimationPath << map;
+    const QString deadBand = m_deadBandCombo->currentData().toString();
+    if (!deadBand.isEmpty()) r.frictionRecordings << deadBand;
+  }
   IdentifySettings& s = r.settings;
   s.order = m_order->value();
   s.smoothHz = m_smooth->value();
@@ -727,14 +835,17 @@ void IdentifyPage::onFitFinished(bool ok) {
   else
     figures = tr("no validation data; estimation fit %1 %")
                   .arg(r.estimation.fit.size() ? r.estimation.fit[0] : 0.0, 0, 'f', 2);
-  setStatus(tr("Fitted order %1 in %2 s (%3, %4 PEM iterations): %5. Next: Accept to use it "
+  const QStringList& notes = m_worker->frictionNotes();
+  setStatus(tr("Fitted order %1 in %2 s (%3, %4 PEM iterations): %5.%6 Next: Accept to use it "
                "on the Control page.")
                 .arg(r.model.continuous.nx())
                 .arg(r.seconds, 0, 'f', 2)
                 .arg(d->singularNote)
                 .arg(r.fit.pem.iterations)
-                .arg(figures),
-            false);
+                .arg(figures)
+                .arg(notes.isEmpty() ? QString() : QStringLiteral(" ") + notes.join(QStringLiteral("; ")) + QLatin1Char('.')),
+            !notes.isEmpty());
+  for (const QString& n : notes) m_workspace.log(LogLevel::kWarning, tr("Identify: %1").arg(n));
   m_workspace.log(tr("Identify: fitted order %1 in %2 s: %3 (not accepted yet)")
                       .arg(r.model.continuous.nx())
                       .arg(r.seconds, 0, 'f', 2)
@@ -804,10 +915,16 @@ void IdentifyPage::showModel(const ident::ModelFile& model, const QString& sourc
     if (c->diverged) return tr("diverged");
     return QString::number(c->fit[row], 'f', 2);
   };
+  const ident::ModelFriction* friction = d->model->friction ? &*d->model->friction : nullptr;
   for (int row = 0; row < 2; ++row) {
     m_fitTable->setItem(row, 0, new QTableWidgetItem(cell(d->estCmp, row)));
     m_fitTable->setItem(row, 1, new QTableWidgetItem(cell(d->valCmp, row)));
+    m_fitTable->setItem(row, 2,
+                        new QTableWidgetItem(friction && row < friction->fit.size()
+                                                 ? QString::number(friction->fit[row], 'f', 2)
+                                                 : QStringLiteral("—")));
   }
+  m_frictionLabel->setText(frictionText(*d->model));
 
   // Matrices and poles.
   const model::StateSpaceXd& c = d->model->continuous;

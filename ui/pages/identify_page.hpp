@@ -13,9 +13,16 @@
 //   app::workflow::IdentifySettings, the same settings and pipeline as motorlab-cli identify.
 // - Fit in a worker thread (IdentifyWorker) with a progress bar and Cancel; a cancelled or
 //   failed fit leaves the model shown and the session's model as they were.
+// - Beyond the linear fit (for the friction and current estimators): with "Friction-aware fit
+//   and armature", the fit also runs app::workflow::identifyEstimatorFits on the estimation run
+//   and the identification experiment's staircases (friction map, dead band; preselected by
+//   their recordings' names), as motorlab-cli identify --friction-data does; a failure there
+//   leaves the linear fit, with the reason shown.
 // - Results: A, B, C, D, poles (s and z plane), the simulation fit [%] per output on the
-//   estimation and the validation data (always on the unfiltered recordings), measured vs model
-//   position and speed (the paper's Figs 3-4) and the residuals.
+//   estimation and the validation data (always on the unfiltered recordings) beside the
+//   friction-aware fit's on the estimation data, its levels and dead band and the armature's
+//   R, L, Ke (kept with the model: Accept saves them), measured vs model position and speed
+//   (the paper's Figs 3-4) and the residuals.
 // - Accept writes the model into the session (models/*.json, ident::writeModelJson) and makes
 //   it the Workspace's model; Export writes JSON, an Octave/MATLAB script (.m) or a C header
 //   (.h); Load reads a model JSON; "Paper model (Eq. 1)" loads the paper's identified model.
@@ -23,7 +30,8 @@
 // Widgets by objectName: estimationCombo, estimationBrowseButton, validationCombo,
 // validationBrowseButton, splitCheck, splitFractionSpin, dataLabel, smoothSpin, smoothLabel,
 // offsetCombo, decimateSpin, orderSpin, orderInfoLabel, horizonSpin, weightingCombo, pemCheck, integratorCheck,
-// iterationsSpin, fitButton, cancelButton, fitProgress, fitStatus, fitTable, modelLabel,
+// iterationsSpin, frictionBox, frictionCheck, frictionMapCombo, deadBandCombo, fitButton,
+// cancelButton, fitProgress, fitStatus, fitTable, frictionLabel, modelLabel,
 // acceptButton, exportButton, loadButton, paperButton, resultTabs, positionPlot, speedPlot,
 // positionResidualPlot, speedResidualPlot, singularValuePlot, matricesText.
 #pragma once
@@ -109,6 +117,7 @@ class IdentifyPage : public QWidget {
 
   void buildUi();
   void rebuildDataChoices();
+  void rebuildFrictionChoices();
   void onExperimentAdded(const QString& path);
   bool loadData(bool estimation, const QString& path, QString* error);
   void selectInCombo(QComboBox* combo, const QString& path);
@@ -147,6 +156,10 @@ class IdentifyPage : public QWidget {
   QCheckBox* m_pem = nullptr;
   QCheckBox* m_integrator = nullptr;
   QSpinBox* m_iterations = nullptr;
+  QCheckBox* m_frictionCheck = nullptr;
+  QComboBox* m_frictionMapCombo = nullptr;
+  QComboBox* m_deadBandCombo = nullptr;
+  QLabel* m_frictionLabel = nullptr;
   QPushButton* m_fitButton = nullptr;
   QPushButton* m_cancelButton = nullptr;
   QProgressBar* m_progress = nullptr;

@@ -25,6 +25,7 @@
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/protocol/estimator_names.hpp"
+#include "app/workflow/estimator_fits.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
@@ -59,6 +60,7 @@ TrackPage::TrackPage(LinkManager& links, Workspace& workspace, QWidget* parent)
     : QWidget(parent), m_links(links), m_workspace(workspace) {
   qRegisterMetaType<motorlab::app::RunOutcome>();
   buildUi();
+  prefillFromModel();
   connect(&links, &LinkManager::linkChanged, this, &TrackPage::onLinkChanged);
   connect(&workspace, &Workspace::controllerChanged, this, [this] {
     if (m_workspace.hasController() && !isRunning()) {
@@ -66,12 +68,17 @@ TrackPage::TrackPage(LinkManager& links, Workspace& workspace, QWidget* parent)
           (m_workspace.controller().flags & protocol::SetMpc::kFlagReferencePreview) != 0);
       const protocol::SetEstimator& e = m_workspace.estimator();
       setEstimator(e.kind);
-      if (e.kind == protocol::EstimatorKind::kFriction)
+      if (e.kind == protocol::EstimatorKind::kFriction || e.kind == protocol::EstimatorKind::kCurrent)
         setFriction(e.deadBand, e.frictionPositive, e.frictionNegative);
+      if (e.kind == protocol::EstimatorKind::kCurrent)
+        setArmature(e.resistance, e.inductance, e.backEmf);
     }
     updateControls();
   });
-  connect(&workspace, &Workspace::modelChanged, this, &TrackPage::updateControls);
+  connect(&workspace, &Workspace::modelChanged, this, [this] {
+    if (!isRunning()) prefillFromModel();
+    updateControls();
+  });
   connect(&workspace, &Workspace::sessionChanged, this, &TrackPage::showLastRun);
   onLinkChanged(links.link());
 }
@@ -141,12 +148,23 @@ void TrackPage::buildUi() {
   m_frictionNegative = makeSpin("trackFrictionNegativeSpin", -100, 100, 0, 2, tr(" %"),
                                 tr("Friction estimator: duty lost to friction moving backward [%] "
                                    "(at most the forward level)."));
-  // One row for the three (the page's column stays short enough for 1280 x 800).
+  m_resistance = makeSpin("trackResistanceSpin", 0, 1000, 0, 4, tr(" Ω"),
+                          tr("Current estimator: the armature's resistance R [Ω] (identified)."));
+  m_inductance = makeSpin("trackInductanceSpin", 0, 10000, 0, 3, tr(" mH"),
+                          tr("Current estimator: the armature's inductance L [mH] (identified)."));
+  m_backEmf = makeSpin("trackBackEmfSpin", 0, 1000, 0, 4, tr(" V·s/m"),
+                       tr("Current estimator: the back-EMF constant Ke in volts per m/s of the "
+                          "wheel (identified)."));
+  // One row for each three (the page's column stays short enough for 1280 x 800).
   auto* frictionRow = new QHBoxLayout;
   for (QDoubleSpinBox* spin : {m_deadBand, m_frictionPositive, m_frictionNegative})
     frictionRow->addWidget(spin, 1);
+  auto* armatureRow = new QHBoxLayout;
+  for (QDoubleSpinBox* spin : {m_resistance, m_inductance, m_backEmf})
+    armatureRow->addWidget(spin, 1);
   form->addRow(tr("Estimator"), m_estimator);
   form->addRow(tr("Dead band, ±"), frictionRow);
+  form->addRow(tr("R, L, Ke"), armatureRow);
   left->addWidget(refBox);
 
   auto* buttons = new QHBoxLayout;
@@ -240,6 +258,23 @@ void TrackPage::setFriction(double deadBand, double levelPositive, double levelN
   m_frictionNegative->setValue(levelNegative);
 }
 
+void TrackPage::setArmature(double resistance, double inductance, double backEmf) {
+  m_resistance->setValue(resistance);
+  m_inductance->setValue(inductance * 1e3);
+  m_backEmf->setValue(backEmf);
+}
+
+void TrackPage::prefillFromModel() {
+  const ident::ModelFile* m = m_workspace.model();
+  if (m == nullptr) return;
+  if (m->friction) {
+    const auto& f = m->friction->friction;
+    setFriction(f.deadBand, f.levelPositive, f.levelNegative);
+  }
+  if (m->armature)
+    setArmature(m->armature->resistance, m->armature->inductance, m->armature->back_emf);
+}
+
 void TrackPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("track/reference"), referenceName());
   settings.setValue(QStringLiteral("track/amplitude"), m_amplitude->value());
@@ -252,6 +287,9 @@ void TrackPage::saveSettings(QSettings& settings) const {
   settings.setValue(QStringLiteral("track/deadBand"), m_deadBand->value());
   settings.setValue(QStringLiteral("track/frictionPositive"), m_frictionPositive->value());
   settings.setValue(QStringLiteral("track/frictionNegative"), m_frictionNegative->value());
+  settings.setValue(QStringLiteral("track/resistance"), m_resistance->value());
+  settings.setValue(QStringLiteral("track/inductanceMh"), m_inductance->value());
+  settings.setValue(QStringLiteral("track/backEmf"), m_backEmf->value());
 }
 
 void TrackPage::restoreSettings(const QSettings& settings) {
@@ -276,6 +314,9 @@ void TrackPage::restoreSettings(const QSettings& settings) {
   setFriction(settings.value(QStringLiteral("track/deadBand"), 0.0).toDouble(),
               settings.value(QStringLiteral("track/frictionPositive"), 0.0).toDouble(),
               settings.value(QStringLiteral("track/frictionNegative"), 0.0).toDouble());
+  setArmature(settings.value(QStringLiteral("track/resistance"), 0.0).toDouble(),
+              settings.value(QStringLiteral("track/inductanceMh"), 0.0).toDouble() * 1e-3,
+              settings.value(QStringLiteral("track/backEmf"), 0.0).toDouble());
   updateControls();
 }
 
@@ -405,27 +446,42 @@ bool TrackPage::startTracking(QString* errorOut) {
     return fail(tr("no controller: design one on the Control page and upload it"));
   }
   app::TrackPlan plan;
-  ident::ModelFile file = *m_workspace.model();
-  if (m_link->hasDeviceInfo()) file.ts = m_link->deviceInfo().controlPeriodUs * 1e-6;
-  const auto discrete = file.discrete();
-  if (!discrete.ok())
-    return fail(tr("the model cannot be discretised: %1")
-                    .arg(QString::fromStdString(discrete.error().message)));
-  plan.model = discrete.value();
+  const double ts = m_link->hasDeviceInfo() ? m_link->deviceInfo().controlPeriodUs * 1e-6 : 0.0;
+  app::workflow::EstimatorModels models;
+  if (const app::workflow::Step s =
+          app::workflow::estimatorModelsOf(*m_workspace.model(), models, ts);
+      !s.ok())
+    return fail(tr("the model cannot be discretised: %1").arg(s.message));
+  plan.model = models.linear;
   plan.mpc = m_workspace.controller();
   plan.mpc.flags &= static_cast<std::uint8_t>(~protocol::SetMpc::kFlagReferencePreview);
   if (m_preview->isChecked()) plan.mpc.flags |= protocol::SetMpc::kFlagReferencePreview;
-  app::workflow::EstimatorModels models;
-  models.linear = plan.model;
-  if (estimator() == protocol::EstimatorKind::kFriction) {
-    ident::FrictionFit fit;  // the workspace's model as the fit's linear part, these its levels
-    fit.discrete = plan.model;
-    fit.friction.deadBand = m_deadBand->value();
-    fit.friction.levelPositive = m_frictionPositive->value();
-    fit.friction.levelNegative = m_frictionNegative->value();
-    models.friction = fit;
+  // The fields (prefilled from the model's fits) are what runs: friction and current take the
+  // levels, current R, L and Ke. Without the model's friction-aware fit its linear part is the
+  // model.
+  const protocol::EstimatorKind kind = estimator();
+  if (kind == protocol::EstimatorKind::kFriction || kind == protocol::EstimatorKind::kCurrent) {
+    if (!models.friction) {
+      ident::FrictionFit fit;
+      fit.discrete = models.linear;
+      models.friction = fit;
+    }
+    models.friction->friction.deadBand = m_deadBand->value();
+    models.friction->friction.levelPositive = m_frictionPositive->value();
+    models.friction->friction.levelNegative = m_frictionNegative->value();
   }
-  if (const app::workflow::Step s = app::workflow::configureEstimator(estimator(), models, plan);
+  if (kind == protocol::EstimatorKind::kCurrent) {
+    if (m_resistance->value() <= 0 || m_backEmf->value() <= 0)
+      return fail(tr("the current estimator needs R > 0 and Ke > 0: fit the armature on the "
+                     "Identify page (Friction-aware fit and armature) or type them in"));
+    ident::MotorFit motor = models.motor.value_or(ident::MotorFit{});
+    motor.resistance = m_resistance->value();
+    motor.inductance = m_inductance->value() * 1e-3;
+    motor.back_emf = m_backEmf->value();
+    motor.dead_band = m_deadBand->value();
+    models.motor = motor;
+  }
+  if (const app::workflow::Step s = app::workflow::configureEstimator(kind, models, plan);
       !s.ok())
     return fail(s.message);
   plan.reference = referenceMessage();
@@ -664,10 +720,13 @@ void TrackPage::updateControls() {
   m_csvBrowse->setEnabled(k == Reference::kCsv);
   for (QWidget* w : std::initializer_list<QWidget*>{m_kind, m_preview, m_duration, m_estimator})
     w->setEnabled(!running);
-  const bool friction = estimator() == protocol::EstimatorKind::kFriction;
+  const bool current = estimator() == protocol::EstimatorKind::kCurrent;
+  const bool friction = estimator() == protocol::EstimatorKind::kFriction || current;
   for (QWidget* w :
        std::initializer_list<QWidget*>{m_deadBand, m_frictionPositive, m_frictionNegative})
     w->setEnabled(!running && friction);
+  for (QWidget* w : std::initializer_list<QWidget*>{m_resistance, m_inductance, m_backEmf})
+    w->setEnabled(!running && current);
 }
 
 }  // namespace motorlab::ui

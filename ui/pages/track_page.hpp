@@ -4,9 +4,11 @@
 // - Reference: step (2 m), sine (2 m amplitude, 10 s period), square, ramp, or a custom CSV
 //   streamed to the device in SETPOINT_CHUNKs; reference preview on/off; the run's duration.
 // - Estimator: any of the one table's (core/protocol/estimator_names.hpp), the Control page's
-//   by default; `friction` with the friction-aware fit's dead band and levels (the workspace's
-//   model is then its linear part). The position scope plots the chosen one's estimate against
-//   the encoder.
+//   by default; `friction` and `current` with the friction-aware fit's dead band and levels,
+//   `current` also with the armature's R, L, Ke: the fields are prefilled from the Workspace
+//   model's fits (and the Control page's upload) and what is in them runs; the friction-aware
+//   fit's linear part is SET_MODEL's for friction when the model has one, else the model. The
+//   position scope plots the chosen one's estimate against the encoder.
 // - Start / Stop (Stop idles the motor). Live scopes, time from the start of the run: position
 //   (reference, sensorless estimate, encoder — the paper's Figs 6–8), speed (estimate,
 //   encoder), duty, and the QP's iterations and solve time.
@@ -20,7 +22,8 @@
 //
 // objectNames: referenceCombo, trackAmplitudeSpin, trackPeriodSpin, trackSlopeSpin, csvPathEdit,
 // csvBrowseButton, trackPreviewCheck, trackDurationSpin, trackEstimatorCombo, trackDeadBandSpin,
-// trackFrictionPositiveSpin, trackFrictionNegativeSpin, startButton, stopButton, trackProgress,
+// trackFrictionPositiveSpin, trackFrictionNegativeSpin, trackResistanceSpin, trackInductanceSpin,
+// trackBackEmfSpin, startButton, stopButton, trackProgress,
 // trackStatus, metricsLabel, trackPositionScope, trackSpeedScope, trackDutyScope, trackSolverScope.
 #pragma once
 
@@ -69,6 +72,8 @@ class TrackPage : public QWidget {
   protocol::EstimatorKind estimator() const;
   // The friction estimator's constants [duty %]: dead band, levels moving forward / backward.
   void setFriction(double deadBand, double levelPositive, double levelNegative);
+  // The current estimator's armature: R [Ω], L [H], Ke [V per m/s].
+  void setArmature(double resistance, double inductance, double backEmf);
 
   // The settings across runs of the program ("track/..." keys).
   void saveSettings(QSettings& settings) const;
@@ -106,6 +111,7 @@ class TrackPage : public QWidget {
   QString referenceName() const;
   void setStatus(const QString& text, bool error);
   void updateControls();
+  void prefillFromModel();  // the friction and armature fields from the Workspace model
   void showMetrics(double seconds);  // m_metrics on the page; seconds: the run's length
   void showLastRun();
 
@@ -133,6 +139,9 @@ class TrackPage : public QWidget {
   QDoubleSpinBox* m_deadBand = nullptr;
   QDoubleSpinBox* m_frictionPositive = nullptr;
   QDoubleSpinBox* m_frictionNegative = nullptr;
+  QDoubleSpinBox* m_resistance = nullptr;
+  QDoubleSpinBox* m_inductance = nullptr;  // [mH]
+  QDoubleSpinBox* m_backEmf = nullptr;
   QPushButton* m_start = nullptr;
   QPushButton* m_stop = nullptr;
   QProgressBar* m_progress = nullptr;

@@ -25,6 +25,11 @@ struct IdentifyRequest {
   ident::Dataset estimation;
   ident::Dataset validation;  // size() == 0: none
   IdentifySettings settings;
+  // Non-empty: after the linear fit, the friction-aware fit and the armature's constants
+  // (app::workflow::identifyEstimatorFits) on these recordings, the estimation run first; they
+  // go into the result's model, their notes (and why they failed, if they did: the linear fit
+  // stands) into frictionNotes.
+  QStringList frictionRecordings;
 };
 
 class IdentifyWorker : public QObject {
@@ -41,6 +46,8 @@ class IdentifyWorker : public QObject {
 
   // Valid after finished(true).
   const IdentifyResult& result() const { return *m_result; }
+  // What the friction-aware fit of the last request noted (no current columns, ...).
+  const QStringList& frictionNotes() const { return m_frictionNotes; }
   // After finished(false): why, and whether it was a cancel.
   QString errorString() const { return m_error; }
   bool wasCancelled() const { return m_cancelled; }
@@ -54,6 +61,7 @@ class IdentifyWorker : public QObject {
   std::atomic<bool> m_cancel{false};
   std::shared_ptr<IdentifyResult> m_result = std::make_shared<IdentifyResult>();
   QString m_error;
+  QStringList m_frictionNotes;
   bool m_cancelled = false;
 };
 
