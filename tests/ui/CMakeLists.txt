@@ -34,6 +34,11 @@ motorlab_add_qt_test(test_ui_experiment_page motorlab_ui test_experiment_page.cp
 # The Identify page: fits in its worker thread on experiments the Experiment page records.
 motorlab_add_qt_test(test_ui_identify_page motorlab_ui test_identify_page.cpp)
 
+# Every estimator from the GUI on the simulated device: the identification experiment's
+# presets, the friction-aware fit on the Identify page, the Control page's combo, the Track
+# page's current and friction runs; PNGs of the pages at 1280 x 800.
+motorlab_add_qt_test(test_ui_estimator_fits motorlab_ui test_estimator_fits.cpp)
+
 # The whole operator workflow in the main window on the simulated device (experiments, fit,
 # design, upload, tracking, the session folder) and E-STOP from every page.
 motorlab_add_qt_test(test_ui_workflow motorlab_ui test_workflow.cpp)

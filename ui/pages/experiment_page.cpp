@@ -120,7 +120,9 @@ void ExperimentPage::buildUi() {
       tr("The identification experiment, one run each (core/sim's, the replication's): random "
          "PWM for the linear fit, then the friction map and the dead band staircases for the "
          "friction-aware fit and the armature (the friction and current estimators). Each "
-         "recording is named after its run, so the Identify page finds them."));
+         "recording is named after its run, so the Identify page finds them. The friction map "
+         "travels about 12 m out and back on the default rig: widen the position window to "
+         "15 m on the Connect page (the default is 10 m) and the position limit here."));
   form->addRow(tr("Preset:"), m_preset);
   m_kind = new QComboBox(design);
   m_kind->setObjectName(QStringLiteral("kindCombo"));
@@ -287,6 +289,8 @@ bool ExperimentPage::presetMatches() const {
     ex.f1 = now.f1;
     ex.period = now.period;
     if (ex.kind != protocol::ExcitationKind::kSteps) ex.steps = now.steps;
+    // The duration spin shows tenths of a second: 19.2 s is not the float the preset computed.
+    if (std::abs(ex.duration - now.duration) < 0.05f) ex.duration = now.duration;
     return ex == now;
   }
   return false;

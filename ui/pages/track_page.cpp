@@ -529,7 +529,7 @@ bool TrackPage::startTracking(QString* errorOut) {
       {QStringLiteral("estimator"), estimator}};
   if (!m_run->startTracking(plan, path, meta, error)) return fail(error);
   m_lastPath = path;
-  const QStringList limits = app::workflow::deviceModelLimits(file);
+  const QStringList limits = app::workflow::deviceModelLimits(*m_workspace.model());
   setStatus(tr("Running: %1 → %2").arg(m_lastSummary, QFileInfo(path).fileName()) +
                 (limits.isEmpty() ? QString()
                                   : tr(". Warning: %1").arg(limits.join(QStringLiteral("; ")))),
