@@ -176,7 +176,7 @@ class TestEstimatorFits : public QObject {
     QCOMPARE(track.estimator(), proto::EstimatorKind::kCurrent);
     QVERIFY(find<QDoubleSpinBox>(track, "trackResistanceSpin")->isEnabled());
     QCOMPARE(find<QDoubleSpinBox>(track, "trackResistanceSpin")->value(),
-             std::round(shown->armature->resistance * 1e4) / 1e4);
+             std::round(shown->armature->resistance * 1e3) / 1e3);
     double error2m = step(track, error);
     qInfo("current: 2 m step, final error %.4f m", error2m);
     QVERIFY2(std::isfinite(error2m), qPrintable(error));

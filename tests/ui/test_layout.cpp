@@ -119,7 +119,7 @@ class TestLayout : public QObject {
     QSignalSpy recorded(experiment, &motorlab::ui::ExperimentPage::experimentFinished);
     QVERIFY2(experiment->startExperiment(&error), qPrintable(error));
     QVERIFY(recorded.wait(20000));
-    checkPage(w, 2, {"runButton", "abortButton", "runProgress", "statusLabel",
+    checkPage(w, 2, {"presetCombo", "runButton", "abortButton", "runProgress", "statusLabel",
                      "experimentSpeedScope"});
     if (QTest::currentTestFailed()) return;
 
@@ -127,7 +127,8 @@ class TestLayout : public QObject {
     w.showPage(3);
     QTest::mouseClick(find<QPushButton>(w, "paperButton"), Qt::LeftButton);
     QTRY_VERIFY_WITH_TIMEOUT(w.workspace().model() != nullptr, 2000);
-    checkPage(w, 3, {"fitButton", "fitStatus", "acceptButton", "modelLabel"});
+    checkPage(w, 3, {"fitButton", "fitStatus", "acceptButton", "modelLabel", "fitTable",
+                     "frictionLabel", "frictionCheck", "frictionMapCombo", "deadBandCombo"});
     if (QTest::currentTestFailed()) return;
 
     // Control: the Table 1 design previewed and uploaded.
@@ -153,7 +154,8 @@ class TestLayout : public QObject {
     checkPage(w, 5,
               {"startButton", "stopButton", "trackProgress", "trackStatus", "metricsLabel",
                "trackEstimatorCombo", "trackDeadBandSpin", "trackFrictionPositiveSpin",
-               "trackFrictionNegativeSpin", "trackPositionScope"});
+               "trackFrictionNegativeSpin", "trackResistanceSpin", "trackInductanceSpin",
+               "trackBackEmfSpin", "trackPositionScope"});
     if (QTest::currentTestFailed()) return;
 
     // Firmware: the tools detected.

@@ -359,7 +359,7 @@ void IdentifyPage::buildUi() {
   m_deadBandCombo->setToolTip(
       tr("The fine staircase to ±6 % (dead-band): the driver's dead band, from the current"));
   frictionForm->addRow(tr("Dead band:"), m_deadBandCombo);
-  left->addWidget(frictionBox);
+  left->insertWidget(left->indexOf(dataBox) + 1, frictionBox);  // the data it needs, first
 
   auto* fit = new QGroupBox(tr("Fit"), this);
   auto* fitLayout = new QVBoxLayout(fit);
@@ -388,7 +388,10 @@ void IdentifyPage::buildUi() {
   m_fitTable = new QTableWidget(2, 3, fit);
   m_fitTable->setObjectName(QStringLiteral("fitTable"));
   m_fitTable->setHorizontalHeaderLabels(
-      {tr("estimation [%]"), tr("validation [%]"), tr("friction-aware, est. [%]")});
+      {tr("estimation [%]"), tr("validation [%]"), tr("friction fit [%]")});
+  m_fitTable->horizontalHeaderItem(2)->setToolTip(
+      tr("The friction-aware fit's stick-logic simulation on the estimation data, beside the "
+         "linear fit's"));
   m_fitTable->setVerticalHeaderLabels({tr("position"), tr("speed")});
   m_fitTable->setToolTip(
       tr("Simulation fit 100·(1 − ‖y − ŷ‖ / ‖y − mean y‖) [%] on the raw "
@@ -846,6 +849,8 @@ void IdentifyPage::onFitFinished(bool ok) {
                 .arg(notes.isEmpty() ? QString() : QStringLiteral(" ") + notes.join(QStringLiteral("; ")) + QLatin1Char('.')),
             !notes.isEmpty());
   for (const QString& n : notes) m_workspace.log(LogLevel::kWarning, tr("Identify: %1").arg(n));
+  if (r.model.friction)
+    m_workspace.log(tr("Identify: %1").arg(frictionText(r.model).replace(QLatin1Char('\n'), QStringLiteral("; "))));
   m_workspace.log(tr("Identify: fitted order %1 in %2 s: %3 (not accepted yet)")
                       .arg(r.model.continuous.nx())
                       .arg(r.seconds, 0, 'f', 2)

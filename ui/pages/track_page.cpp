@@ -148,11 +148,11 @@ void TrackPage::buildUi() {
   m_frictionNegative = makeSpin("trackFrictionNegativeSpin", -100, 100, 0, 2, tr(" %"),
                                 tr("Friction estimator: duty lost to friction moving backward [%] "
                                    "(at most the forward level)."));
-  m_resistance = makeSpin("trackResistanceSpin", 0, 1000, 0, 4, tr(" Ω"),
+  m_resistance = makeSpin("trackResistanceSpin", 0, 100, 0, 3, tr(" Ω"),
                           tr("Current estimator: the armature's resistance R [Ω] (identified)."));
-  m_inductance = makeSpin("trackInductanceSpin", 0, 10000, 0, 3, tr(" mH"),
+  m_inductance = makeSpin("trackInductanceSpin", 0, 1000, 0, 2, tr(" mH"),
                           tr("Current estimator: the armature's inductance L [mH] (identified)."));
-  m_backEmf = makeSpin("trackBackEmfSpin", 0, 1000, 0, 4, tr(" V·s/m"),
+  m_backEmf = makeSpin("trackBackEmfSpin", 0, 100, 0, 3, tr(" V·s/m"),
                        tr("Current estimator: the back-EMF constant Ke in volts per m/s of the "
                           "wheel (identified)."));
   // One row for each three (the page's column stays short enough for 1280 x 800).
