@@ -318,7 +318,8 @@ class TestControlPage : public QObject {
       find<QSpinBox>(page, "npSpin")->setValue(25);
       find<QDoubleSpinBox>(page, "rSpin")->setValue(0.25);
       find<QDoubleSpinBox>(page, "duMaxSpin")->setValue(12.5);
-      find<QComboBox>(page, "estimatorCombo")->setCurrentIndex(1);
+      auto* estimators = find<QComboBox>(page, "estimatorCombo");  // the table's order
+      estimators->setCurrentIndex(estimators->findData(static_cast<int>(proto::EstimatorKind::kKalman)));
       page.saveSettings(settings);
     }
     ControlPage page(links, *ws);
