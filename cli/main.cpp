@@ -85,8 +85,11 @@ const OptionSpec kClearFault = OptionSpec::flag(
 // --estimator: the words of the one estimator table (core/protocol/estimator_names.hpp).
 OptionSpec estimatorOption(const QString& help = QStringLiteral(
                                "the state estimate: sensorless (the model alone, the paper's), "
-                               "friction (with the friction-aware fit's constants), kalman "
-                               "(corrected by the encoder), or any other this build knows")) {
+                               "friction (the friction-aware fit), current (back-EMF from the "
+                               "bridge's current; the fit and the armature's R, L, Ke), kalman "
+                               "(corrected by the encoder), or any other this build knows; "
+                               "friction and current take their constants from the model file "
+                               "(identify --friction-data) unless given below")) {
   return OptionSpec::choice("estimator", estimatorNames(), "sensorless", help);
 }
 
