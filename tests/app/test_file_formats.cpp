@@ -125,6 +125,17 @@ class TestFileFormats : public QObject {
   }
 
   void modelFilesBeyondTheLinearFit() {
+    // The version 2 fixture (written by hand): the fits beyond the linear model, the armature's
+    // optional keys absent.
+    const auto fixed = ident::readModelJson((kFixtures + "model-v2.json").toStdString());
+    QVERIFY2(fixed.ok(), fixed.ok() ? "" : fixed.error().message.c_str());
+    QVERIFY(fixed->friction && fixed->armature);
+    QCOMPARE(fixed->friction->friction.levelNegative, -2.4);
+    QCOMPARE(fixed->friction->discrete.B(1, 0), 0.0032);
+    QCOMPARE(fixed->friction->discrete.ts, 0.02);
+    QCOMPARE(fixed->armature->back_emf, 3.846);
+    QCOMPARE(fixed->armature->rows, Eigen::Index{0});
+    QVERIFY(!fixed->armature->dead_band_estimated);
     // Version 2: the friction-aware fit (its own discrete linear part) and the armature's
     // constants round-trip, and are written as version 2.
     auto m = ident::readModelJson((kFixtures + "model-v1.json").toStdString());
