@@ -52,7 +52,8 @@ Step identifyEstimatorFits(const QStringList& recordings, ident::ModelFile& mode
   if (recordings.isEmpty())
     return Step::fail(kUsage, QStringLiteral("the friction-aware fit needs recordings"));
   sim::Recording recording;
-  if (Step s = rigRecording(recordings, recording); !s.ok()) return s;
+  // A run CSV does not say which sensor read it: the clipping range is the default sensor's.
+  if (Step s = rigRecording(recordings, protocol::SetRig{}, recording); !s.ok()) return s;
   if (!hasSlowSegment(recording.motion)) {
     return Step::fail(
         kDataError,

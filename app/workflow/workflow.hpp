@@ -193,10 +193,11 @@ Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& mod
 // An excitation of core/sim (signal::ExcitationSpec) as the device's START_EXCITATION.
 protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>& s);
 // Experiments recorded one after another (run CSVs), as one core/sim Recording: positions
-// continued across the rests between them, each one's current less its first sample (the
-// sensor's offset at rest), each one a run of its own; current and supply NaN where the
-// recordings have no such columns.
-Step rigRecording(const QStringList& paths, sim::Recording& out);
+// continued across the rests between them, the current less the sensor's offset (the mean of
+// every run's periods at rest before its first drive), each one a run of its own; current and
+// supply NaN where the recordings have no such columns. `rig`: the sensors the device read them
+// with (where its current sensor clips, which the armature fit leaves out).
+Step rigRecording(const QStringList& paths, const protocol::SetRig& rig, sim::Recording& out);
 
 // Tracking metrics of a run against the encoder (the truth), sampled every ts seconds.
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
