@@ -179,7 +179,8 @@ class TestFileFormats : public QObject {
         kModel, doc, [](Json& j) { j["friction"]["dead_band"] = -1; }, "m12.json",
         "friction.dead_band: -1 is out of range, allowed >= 0");
     refuses(
-        kModel, doc, [](Json& j) { j["friction"]["discrete"]["B"] = Json::array({Json::array({1})}); },
+        kModel, doc,
+        [](Json& j) { j["friction"]["discrete"]["B"] = Json::array({Json::array({1})}); },
         "m13.json", "friction.discrete.B: must be 2 x 1, is 1 x 1");
     refuses(
         kModel, doc, [](Json& j) { j["friction"]["levels"] = 1; }, "m14.json",
@@ -399,8 +400,10 @@ class TestFileFormats : public QObject {
     m["friction_fit"] = QJsonObject{{"dead_band_percent", 2.0},
                                     {"level_positive_percent", 2.5},
                                     {"level_negative_percent", -2.4}};
-    m["armature"] = QJsonObject{
-        {"resistance_ohm", 0.6}, {"inductance_h", 1.5e-3}, {"back_emf_v_s_per_m", 3.877}};
+    m["armature"] = QJsonObject{{"resistance_ohm", 0.6},
+                                {"inductance_h", 1.5e-3},
+                                {"back_emf_v_s_per_m", 3.877},
+                                {"residual_rms_v", 0.03}};
     m["notes"] = QJsonArray{"a note"};
     const QString path = dir_.filePath("e0.json");
     QVERIFY2(app::writeMetricsFile(m, path, error), qPrintable(error));
