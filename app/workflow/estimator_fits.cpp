@@ -69,42 +69,20 @@ Step identifyEstimatorFits(const QStringList& recordings, ident::ModelFile& mode
   // identifyRig's own linear model is not used (the caller's is): the cheapest fit it takes.
   options.linearHorizons = {10};
   options.linearPemIterations = 1;
-  const bool sensesCurrent =
-      std::isfinite(recording.current.sum()) && std::isfinite(recording.supply.sum());
+  if (progress)
+    progress(QStringLiteral("identify: friction-aware fit and the armature's constants"));
+  const auto fitted = sim::identifyRig(recording, options);
+  if (!fitted.ok())
+    return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1")
+                                      .arg(QString::fromStdString(fitted.error().message)));
   ident::ModelFriction friction;
-  if (sensesCurrent) {
-    if (progress)
-      progress(QStringLiteral("identify: friction-aware fit and the armature's constants"));
-    const auto fitted = sim::identifyRig(recording, options);
-    if (!fitted.ok())
-      return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1")
-                                        .arg(QString::fromStdString(fitted.error().message)));
-    friction.friction = fitted.value().friction;
-    friction.discrete = fitted.value().frictionLinear;
-    model.armature = fitted.value().motor;
-  } else {
-    // identifyRig fits the armature first; without the current only its friction-aware fit,
-    // with its settings and a dead band of 0 (it cannot be measured without the current).
-    if (notes != nullptr)
-      *notes << QStringLiteral(
-          "the recordings have no current and supply columns (a board without current sensing): "
-          "the friction fit's dead band is 0 and there are no armature constants (R, L, Ke)");
-    if (progress) progress(QStringLiteral("identify: friction-aware fit"));
-    ident::FrictionFitOptions fo;
-    fo.identify.order = options.order;
-    fo.lowpass_hz = options.smoothHz;
-    fo.iterations = options.frictionIterations;
-    fo.identify.horizons = options.frictionHorizons;
-    fo.identify.weightings = {ident::Weighting::kMoesp};
-    fo.identify.pem.max_iterations = options.frictionPemIterations;
-    const auto fitted = ident::identifyWithFriction(recording.motion, fo);
-    if (!fitted.ok())
-      return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1")
-                                        .arg(QString::fromStdString(fitted.error().message)));
-    friction.friction = fitted.value().friction;
-    friction.discrete = fitted.value().discrete;
-    model.armature.reset();
-  }
+  friction.friction = fitted.value().friction;
+  friction.discrete = fitted.value().frictionLinear;
+  model.armature = fitted.value().motor;
+  if (!model.armature && notes != nullptr)
+    *notes << QStringLiteral(
+        "the recordings have no current and supply columns (a board without current sensing): "
+        "the friction fit's dead band is 0 and there are no armature constants (R, L, Ke)");
   // Its fit on the estimation run (the first recording), where the linear model's is reported.
   const Eigen::Index first = recording.segmentStarts.size() > 1 ? recording.segmentStarts[1]
                                                                 : recording.motion.u.cols();

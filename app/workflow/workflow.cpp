@@ -597,7 +597,7 @@ Step configureEstimator(protocol::EstimatorKind kind, const EstimatorModels& mod
   rig.linear = models.linear;
   rig.frictionLinear = models.friction ? models.friction->discrete : models.linear;
   if (models.friction) rig.friction = models.friction->friction;
-  if (models.motor) rig.motor = *models.motor;
+  rig.motor = models.motor;
   plan.model = sim::modelFor(rig, kind, frictionFeedForward);
   plan.estimator = sim::estimatorMessage(rig, kind, frictionFeedForward);
   return {};
@@ -1117,13 +1117,6 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     // Its linear model is not used (the replication's is above): the cheapest fit it takes.
     o.linearHorizons = {10};
     o.linearPemIterations = 1;
-    if (!std::isfinite(recording.current.sum()) || !std::isfinite(recording.supply.sum())) {
-      o.deadBand = 0.0;  // a board without current sensing: the dead band cannot be measured
-      notes.append(
-          QStringLiteral("the device reports no current: the friction fit's dead band is 0"));
-      recording.current.setZero();
-      recording.supply.setConstant(1.0);
-    }
     const auto rigModels = sim::identifyRig(recording, o);
     if (!rigModels.ok())
       return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1")
@@ -1136,12 +1129,16 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     metrics["friction_fit"] = QJsonObject{{"dead_band_percent", fit.friction.deadBand},
                                           {"level_positive_percent", fit.friction.levelPositive},
                                           {"level_negative_percent", fit.friction.levelNegative}};
-    // What the current estimator runs on (a rig preset's own R and Ke to compare with).
-    const ident::MotorFit& motor = rigModels.value().motor;
-    metrics["armature"] = QJsonObject{{"resistance_ohm", motor.resistance},
-                                      {"inductance_h", motor.inductance},
-                                      {"back_emf_v_s_per_m", motor.back_emf},
-                                      {"residual_rms_v", motor.residual_rms}};
+    if (const auto& motor = rigModels.value().motor) {
+      // What the current estimator runs on (a rig preset's own R and Ke to compare with).
+      metrics["armature"] = QJsonObject{{"resistance_ohm", motor->resistance},
+                                        {"inductance_h", motor->inductance},
+                                        {"back_emf_v_s_per_m", motor->back_emf},
+                                        {"residual_rms_v", motor->residual_rms}};
+    } else {
+      notes.append(QStringLiteral("the device reports no current: the friction fit's dead band "
+                                  "is 0 and there is no armature for the current estimator"));
+    }
   }
 
   // 3. Table 1 MPC, sensorless and with encoder feedback, on a 2 m step and a 2 m sine.
@@ -1307,6 +1304,10 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     std::vector<protocol::EstimatorKind> compared;
     for (const protocol::EstimatorKind kind : options.estimators) {
       const QString name = QString::fromLatin1(protocol::estimatorName(kind));
+      if (kind == protocol::EstimatorKind::kCurrent && !estimatorModels.motor) {
+        notes.append(QStringLiteral("the current estimator is not compared: no current readings"));
+        continue;
+      }
       TrackPlan probe;
       if (Step s = configureEstimator(kind, estimatorModels, probe); !s.ok()) return s;
       waitForRest(*link, 5.0);  // idle: a refusal then is the estimator's

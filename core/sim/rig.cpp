@@ -219,20 +219,29 @@ ident::Expected<RigModels> identifyRig(const Recording& estimation,
     return ident::makeError(linear.error().code, "linear fit: " + linear.error().message);
   out.linear = linear.value().discrete();
 
-  ident::MotorFitOptions mo;
-  mo.ts = estimation.motion.ts;
-  mo.estimate_dead_band = options.deadBand < 0;
-  mo.dead_band = std::max(0.0, options.deadBand);
-  mo.current_range = estimation.currentRange;
-  mo.run_starts = estimation.runStarts;
-  auto motor = ident::fitMotor(estimation.motion.u.row(0).transpose(), estimation.supply,
-                               estimation.current, estimation.motion.y.row(1).transpose(), mo);
-  if (!motor.ok()) return motor.error();
-  out.motor = motor.value();
+  // A board without current sensing records none (NaN): no armature, and the dead band is 0
+  // unless given.
+  const bool sensed = estimation.current.size() == estimation.motion.u.cols() &&
+                      estimation.supply.size() == estimation.motion.u.cols() &&
+                      estimation.current.allFinite() && estimation.supply.allFinite();
+  double deadBand = std::max(0.0, options.deadBand);
+  if (sensed) {
+    ident::MotorFitOptions mo;
+    mo.ts = estimation.motion.ts;
+    mo.estimate_dead_band = options.deadBand < 0;
+    mo.dead_band = deadBand;
+    mo.current_range = estimation.currentRange;
+    mo.run_starts = estimation.runStarts;
+    auto motor = ident::fitMotor(estimation.motion.u.row(0).transpose(), estimation.supply,
+                                 estimation.current, estimation.motion.y.row(1).transpose(), mo);
+    if (!motor.ok()) return motor.error();
+    out.motor = motor.value();
+    deadBand = out.motor->dead_band;
+  }
 
   ident::FrictionFitOptions fo;
   fo.identify.order = options.order;
-  fo.dead_band = out.motor.dead_band;
+  fo.dead_band = deadBand;
   fo.lowpass_hz = options.smoothHz;
   fo.iterations = options.frictionIterations;
   if (!options.frictionHorizons.empty()) {
@@ -274,12 +283,12 @@ protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estim
   protocol::SetEstimator m;  // the device's defaults: the Kalman's tuning
   m.kind = estimator;
   if (estimator == Estimator::kFriction) m = protocol::frictionEstimatorFrom(models.friction);
-  if (estimator == Estimator::kCurrent) {
+  if (estimator == Estimator::kCurrent && models.motor) {
     estimate::MotorConstants<double> motor;
-    motor.resistance = models.motor.resistance;
-    motor.inductance = models.motor.inductance;
-    motor.backEmf = models.motor.back_emf;
-    motor.deadBand = models.motor.dead_band;
+    motor.resistance = models.motor->resistance;
+    motor.inductance = models.motor->inductance;
+    motor.backEmf = models.motor->back_emf;
+    motor.deadBand = models.motor->dead_band;
     motor.holdDutyPositive = models.friction.levelPositive;
     motor.holdDutyNegative = models.friction.levelNegative;
     m = protocol::currentEstimatorFrom(motor);
@@ -291,6 +300,9 @@ protocol::SetEstimator estimatorMessage(const RigModels& models, Estimator estim
 ident::Error DeviceLoop::configure(const RigModels& models, Estimator estimator,
                                    bool frictionFeedForward) {
   configured_ = false;
+  if (estimator == Estimator::kCurrent && !models.motor)
+    return ident::makeError(ErrorCode::kInvalidArgument,
+                            "current: no armature constants (the recording had no current)");
   Parts& p = *parts_;
   p.model = toDevice(modelFor(models, estimator, frictionFeedForward));
   // Table 1 with the device's SET_MPC defaults, built as the device builds it.

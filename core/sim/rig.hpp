@@ -20,6 +20,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "core/estimate/current.hpp"
@@ -96,7 +97,7 @@ struct RigIdentifyOptions {
   std::vector<int> linearHorizons;
   int linearPemIterations = 0;
   // The driver's dead band [duty %]: estimated from the current (ident::fitMotor) unless a value
-  // >= 0 is given.
+  // >= 0 is given; 0 without current readings (they alone show it).
   double deadBand = -1.0;
   int frictionIterations = 0;  // ident::FrictionFitOptions::iterations
   // The friction-aware fit's linear part: it starts from the steady-state map's levels, and one
@@ -113,7 +114,9 @@ struct RigModels {
   model::StateSpaceXd linear;          // discrete: the paper's linear model
   model::StateSpaceXd frictionLinear;  // discrete: the linear part of the friction-aware fit
   estimate::FrictionModel<double> friction;
-  ident::MotorFit motor;  // R, L, Ke and the dead band
+  // R, L, Ke and the dead band; none from a recording without current and supply readings (a
+  // board without current sensing: the current estimator cannot run there).
+  std::optional<ident::MotorFit> motor;
 };
 
 ident::Expected<RigModels> identifyRig(const Recording& estimation,

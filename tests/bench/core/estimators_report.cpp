@@ -65,8 +65,8 @@ int main(int argc, char** argv) {
         "%s: identified in %.2f s CPU (experiment, linear fit, friction-aware fit, motor fit); "
         "friction levels %+.3f / %+.3f %%, dead band %.2f %%, R %.4f ohm, Ke %.4f V/(m/s)\n",
         preset.c_str(), cpuSeconds() - t0, r.models.friction.levelPositive,
-        r.models.friction.levelNegative, r.models.motor.dead_band, r.models.motor.resistance,
-        r.models.motor.back_emf);
+        r.models.friction.levelNegative, r.models.motor->dead_band, r.models.motor->resistance,
+        r.models.motor->back_emf);
     const double t1 = cpuSeconds();
     Row kalman{};
     for (Estimator e :

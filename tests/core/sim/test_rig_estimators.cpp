@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <limits>
 #include <string>
 
 #include "app/sim/host_board_client.hpp"
@@ -346,7 +347,8 @@ TEST(RigCurrent, DefaultRigUnderTheMismatch) {
   EXPECT_LE(estimateRms(trace), 0.03);
   // The estimator found the hot winding: its R went from the identified 0.6 ohm to within 3 %
   // of the rig's 0.72 (at rest before the run and at the sine's reversals).
-  EXPECT_NEAR(r.models.motor.resistance, 0.6, 0.01 * 0.6);
+  ASSERT_TRUE(r.models.motor);
+  EXPECT_NEAR(r.models.motor->resistance, 0.6, 0.01 * 0.6);
   EXPECT_NEAR(trace.resistance.back(), hot.R, 0.03 * hot.R);
   expectDrift(r, hot, Estimator::kCurrent, 0.2);
 }
@@ -425,9 +427,37 @@ TEST(RigIdentification, RecoversTheDefaultRigsConstants) {
   const double level = 100.0 * 0.6 * 0.5 / (0.504 * 24.0);
   EXPECT_NEAR(m.friction.levelPositive, level, 0.02 * level);
   EXPECT_NEAR(m.friction.levelNegative, -level, 0.02 * level);
-  EXPECT_NEAR(m.motor.dead_band, 2.0, 0.1);
-  EXPECT_NEAR(m.motor.resistance, 0.6, 0.01 * 0.6);
-  EXPECT_NEAR(m.motor.back_emf, 0.504 / 0.13, 0.005 * 0.504 / 0.13);
+  ASSERT_TRUE(m.motor);
+  EXPECT_NEAR(m.motor->dead_band, 2.0, 0.1);
+  EXPECT_NEAR(m.motor->resistance, 0.6, 0.01 * 0.6);
+  EXPECT_NEAR(m.motor->back_emf, 0.504 / 0.13, 0.005 * 0.504 / 0.13);
+}
+
+// A board without current sensing records no current (NaN in the run CSVs): the friction-aware
+// fit still comes, with the dead band 0 (only the current shows it), and no armature, so the
+// current estimator is refused by name and the friction estimator runs. (Until now the
+// armature fit ran on the readings replicate had zeroed, and failed.)
+TEST(RigIdentification, WithoutCurrentReadingsTheFrictionFitAlone) {
+  const IdentifiedRig& r = rig("default");
+  Recording unsensed = r.recording;
+  unsensed.current.setConstant(std::numeric_limits<double>::quiet_NaN());
+  unsensed.supply.setConstant(std::numeric_limits<double>::quiet_NaN());
+  RigIdentifyOptions o;
+  o.linearHorizons = {15};
+  o.linearPemIterations = 3;
+  o.frictionPemIterations = kOptimised ? 10 : 3;
+  const auto models = identifyRig(unsensed, o);
+  ASSERT_TRUE(models.ok()) << models.error().message;
+  EXPECT_FALSE(models.value().motor);
+  EXPECT_EQ(models.value().friction.deadBand, 0.0);
+  // The levels as the sensed fit has them (the steady-state map reads them in duty, from the
+  // motion alone).
+  EXPECT_NEAR(models.value().friction.levelPositive, r.models.friction.levelPositive, 0.5);
+  EXPECT_NEAR(models.value().friction.levelNegative, r.models.friction.levelNegative, 0.5);
+  DeviceLoop loop;
+  const ident::Error refused = loop.configure(models.value(), Estimator::kCurrent);
+  EXPECT_NE(refused.message.find("no armature"), std::string::npos) << refused.message;
+  EXPECT_EQ(loop.configure(models.value(), Estimator::kFriction).code, ErrorCode::kOk);
 }
 
 }  // namespace motorlab::sim::test
