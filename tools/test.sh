@@ -11,24 +11,27 @@ jobs=$(nproc)
 # two compilers made one of them take 60 s instead of 3. (Not OMP_NUM_THREADS: nproc obeys it.)
 export OPENBLAS_NUM_THREADS=1
 
+# Each phase says when it starts, so a slow run shows where its time went.
+phase() { echo "== [$(( $(date +%s) - start )) s] $*"; }
+
 bash tools/setup.sh
 
-echo "== layers: every #include points down (DESIGN.md)"
+phase "layers: every #include points down (DESIGN.md)"
 bash tools/check-layers.sh
 
 # First, so that the host tests find the QEMU image (tests/e2e runs it under qemu-system-arm).
-echo "== Cortex-M4F cross build: core/ and the firmware images (size and budget checked at link)"
+phase "Cortex-M4F cross build: core/ and the firmware images (size and budget checked at link)"
 cmake --preset firmware
 cmake --build --preset firmware -j "$jobs"
 bash tools/check-device-lib.sh build/firmware/core/libmotorlab_core.a
 
-echo "== host release: build and test"
+phase "host release: build and test"
 cmake --preset host-release
 cmake --build --preset host-release -j "$jobs"
 MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
   ctest --preset host-release -j "$jobs"
 
-echo "== the main command without a display (tools/run.sh): the replication on the simulated device"
+phase "the main command without a display (tools/run.sh): the replication on the simulated device"
 run_dir=$(mktemp -d)
 env -u DISPLAY -u WAYLAND_DISPLAY MOTORLAB_RUN_DIR="$run_dir/replication" bash tools/run.sh \
   >"$run_dir/stdout"
@@ -39,7 +42,7 @@ grep -q "^step_sensorless " "$run_dir/stdout"
 [ -s "$run_dir/replication/report.md" ]
 rm -rf "$run_dir"
 
-echo "== host debug with AddressSanitizer + UndefinedBehaviorSanitizer: build and test"
+phase "host debug with AddressSanitizer + UndefinedBehaviorSanitizer: build and test"
 echo "   (every test but the real-time QEMU replication, label realtime, which ran above)"
 cmake --preset host-debug
 cmake --build --preset host-debug -j "$jobs"
@@ -47,7 +50,7 @@ MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --preset host-debug -j "$jobs" -LE realtime
 
 if [ -x tools/fuzz.sh ]; then
-  echo "== protocol decoder fuzzing (bounded)"
+  phase "protocol decoder fuzzing (bounded)"
   bash tools/fuzz.sh "${MOTORLAB_FUZZ_SECONDS:-60}"
 fi
 
