@@ -15,7 +15,9 @@ std::vector<ExperimentRun> identificationRuns() {
       {QStringLiteral("random-pwm"),
        QStringLiteral("random PWM, levels 40..60 % held 5..25 samples, 60 s (the linear fit)"), {}},
       {QStringLiteral("friction-map"),
-       QStringLiteral("slow staircase to ±25 %, 1 s per level, 40 s (the friction levels)"), {}},
+       QStringLiteral("slow pairs of levels alternating in sign to ±25 %, 1 s each, 40 s (the "
+                      "friction levels)"),
+       {}},
       {QStringLiteral("dead-band"),
        QStringLiteral("fine staircase to ±6 % in 0.1 % steps, 19.2 s (the dead band, from the "
                       "current)"),

@@ -726,16 +726,16 @@ constexpr ComparisonBounds kComparisonBounds[] = {
 // identifies the friction-aware fit and the armature from) as the device's START_EXCITATION.
 protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>& s) {
   protocol::StartExcitation ex;
-  ex.kind = s.kind == signal::ExcitationKind::kSteps ? protocol::ExcitationKind::kSteps
-                                                     : protocol::ExcitationKind::kRandomPwm;
+  ex.kind = static_cast<protocol::ExcitationKind>(s.kind);  // the same values (test_protocol)
   ex.seed = s.seed;
   ex.duration = s.duration;
   ex.amplitude = s.amplitude;
   ex.minAmplitude = std::min(s.minAmplitude, s.amplitude);
   ex.offset = s.offset;
-  ex.holdMin = s.holdMin;
-  ex.holdMax = std::max(s.holdMin, s.holdMax);
-  ex.steps = s.steps;
+  // core/sim's segments are within the wire's ranges (u16 holds, u8 steps).
+  ex.holdMin = static_cast<std::uint16_t>(s.holdMin);
+  ex.holdMax = static_cast<std::uint16_t>(std::max(s.holdMin, s.holdMax));
+  ex.steps = static_cast<std::uint8_t>(s.steps);
   return ex;
 }
 
@@ -1121,14 +1121,15 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     if (!rigModels.ok())
       return Step::fail(kDataError, QStringLiteral("friction-aware fit: %1")
                                         .arg(QString::fromStdString(rigModels.error().message)));
-    ident::FrictionFit fit;
-    fit.discrete = rigModels.value().frictionLinear;
-    fit.friction = rigModels.value().friction;
-    estimatorModels.friction = fit;
+    ident::FrictionFit frictionFit;
+    frictionFit.discrete = rigModels.value().frictionLinear;
+    frictionFit.friction = rigModels.value().friction;
+    estimatorModels.friction = frictionFit;
     estimatorModels.motor = rigModels.value().motor;
-    metrics["friction_fit"] = QJsonObject{{"dead_band_percent", fit.friction.deadBand},
-                                          {"level_positive_percent", fit.friction.levelPositive},
-                                          {"level_negative_percent", fit.friction.levelNegative}};
+    const estimate::FrictionModel<double>& levels = frictionFit.friction;
+    metrics["friction_fit"] = QJsonObject{{"dead_band_percent", levels.deadBand},
+                                          {"level_positive_percent", levels.levelPositive},
+                                          {"level_negative_percent", levels.levelNegative}};
     if (const auto& motor = rigModels.value().motor) {
       // What the current estimator runs on (a rig preset's own R and Ke to compare with).
       metrics["armature"] = QJsonObject{{"resistance_ohm", motor->resistance},

@@ -376,6 +376,8 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
   if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz))
     return makeError(ErrorCode::kInvalidArgument,
                      "friction fit: lowpass_hz must be finite and >= 0");
+  if (options.linear_samples < 0)
+    return makeError(ErrorCode::kInvalidArgument, "friction fit: linear_samples must be >= 0");
 
   Sos sos;
   const bool smooth = options.lowpass_hz > 0;
@@ -417,7 +419,13 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
     if (Error e = lowpass(regressors, sos); e.code != ErrorCode::kOk) return e;
   }
 
-  auto first = identify(work, options.identify);
+  Dataset linearData = work;
+  if (options.linear_samples > 0 && options.linear_samples < work.size()) {
+    auto head = trim(work, 0, options.linear_samples);
+    if (!head.ok()) return makeError(head.error().code, "friction fit: " + head.error().message);
+    linearData = head.value();
+  }
+  auto first = identify(linearData, options.identify);
   if (!first.ok())
     return makeError(first.error().code,
                      "friction fit, first linear fit: " + first.error().message);

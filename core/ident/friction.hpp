@@ -10,7 +10,7 @@
 //   1. levels from the steady-state friction map, where the data hold the input long enough
 //      for the speed to settle (a slow staircase, the classic constant-velocity friction test):
 //      u = a v + levelPositive [v > 0] + levelNegative [v < 0]; else levels 0;
-//   2. the linear model on u_eff (identify());
+//   2. the linear model on u_eff (identify()), on the first linear_samples if given;
 //   3. optionally (iterations > 0), with the model's dynamics fixed the output is linear in its
 //      gain, the two levels and the initial state: y = g G[dz(u) m] − g levelPositive G[s+]
 //      − g levelNegative G[s−] + O x0 (m: moving, s±: moving forward/backward), by linear least
@@ -55,6 +55,10 @@ struct FrictionFitOptions {
   int joint_iterations = 30;  // Levenberg-Marquardt iterations per ε, >= 0
   double lowpass_hz = 0;      // zero-phase Butterworth on u_eff and y; 0 = none
   int lowpass_order = 2;
+  // Step 2 on the first samples only (> 0): the excitation that spans the operating range,
+  // where a friction map's slow levels and reversals would set the gain (the friction
+  // estimator integrates a 1 % gain error into 5 cm over a 5 m move); 0 = all of the data.
+  Eigen::Index linear_samples = 0;
 };
 
 struct FrictionFit {

@@ -145,6 +145,9 @@ signal::ExcitationSpec<S> excitationSpecFrom(const StartExcitation& m, S ts) {
     case ExcitationKind::kChirp: s.kind = signal::ExcitationKind::kChirp; break;
     case ExcitationKind::kMultisine: s.kind = signal::ExcitationKind::kMultisine; break;
     case ExcitationKind::kSteps: s.kind = signal::ExcitationKind::kSteps; break;
+    case ExcitationKind::kAlternatingSteps:
+      s.kind = signal::ExcitationKind::kAlternatingSteps;
+      break;
     default: s.kind = signal::ExcitationKind::kRandomPwm; break;
   }
   s.ts = ts;

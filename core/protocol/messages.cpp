@@ -436,7 +436,8 @@ constexpr const char* kOffsetRule = "|offset| + amplitude <= 100 [%]";
 constexpr const char* kHoldMaxRule = "holdMax >= holdMin [samples]";
 constexpr FieldSpec kStartExcitation[] = {
     MOTORLAB_FIELD(StartExcitation, kind, Field::kKind,
-                   known<ExcitationKind>("random PWM, PRBS, chirp, multisine or steps")),
+                   known<ExcitationKind>(
+                       "random PWM, PRBS, chirp, multisine, steps or alternating steps")),
     MOTORLAB_FIELD(StartExcitation, seed, Field::kNone, none()),
     MOTORLAB_FIELD(StartExcitation, duration, Field::kDuration, positive("duration > 0 [s]")),
     MOTORLAB_FIELD(StartExcitation, amplitude, Field::kAmplitude,

@@ -100,6 +100,7 @@ enum class ExcitationKind : std::uint8_t {
   kChirp,
   kMultisine,
   kSteps,
+  kAlternatingSteps,
   kCount
 };
 enum class ReferenceKind : std::uint8_t {
@@ -267,7 +268,7 @@ struct StartExcitation {
   float f0 = 0.1f;             // f32 [Hz] >= 0, chirp start
   float f1 = 5.0f;             // f32 [Hz] >= 0, chirp end; multisine highest harmonic
   float period = 10.0f;        // f32 [s] > 0, multisine period
-  std::uint8_t steps = 5;      // u8 >= 1, staircase levels on each side of zero
+  std::uint8_t steps = 5;      // u8 >= 1, (alternating) staircase levels each side of zero
   float positionLimit = 0.0f;  // f32 [m] >= 0, |x| limit of this experiment on top of SET_LIMITS'
                                // position window; 0 = none. Raises FAULT(position window).
   friend bool operator==(const StartExcitation&, const StartExcitation&) = default;

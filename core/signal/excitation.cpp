@@ -21,6 +21,19 @@ std::uint32_t parity(std::uint32_t v) {
   v ^= v >> 1;
   return v & 1u;
 }
+
+// The alternating staircase's way out, hold j = 1 .. 2 n, in steps of amplitude / n: pairs of
+// levels of one sign, then the same pair of the other, growing: +1, +2, -1, -2, +3, +4, -3, -4
+// ... (an odd n ends +n, -n). The second of each pair follows a step of the same sign, so it
+// settles as a staircase's level does, where a sign reversal may not within the hold on a
+// slow axis; and no run of one sign lasts more than two holds.
+std::int32_t alternatingLevel(std::int32_t j, std::int32_t n) {
+  const std::int32_t pair = (j - 1) / 4, slot = (j - 1) % 4;
+  const std::int32_t low = 2 * pair + 1;
+  if (low + 1 > n) return slot == 0 ? n : -n;
+  const std::int32_t magnitude = low + slot % 2;
+  return slot < 2 ? magnitude : -magnitude;
+}
 }  // namespace
 
 template <typename Scalar>
@@ -51,6 +64,7 @@ Status validate(const ExcitationSpec<Scalar>& s) {
       if (s.f1 * s.period > Scalar(200)) return Status::fail(ErrorCode::kInvalidArgument, "excitation: multisine has more than 200 harmonics");
       break;
     case ExcitationKind::kSteps:
+    case ExcitationKind::kAlternatingSteps:
       if (s.steps < 1 || s.steps > 100) return Status::fail(ErrorCode::kInvalidArgument, "excitation: steps must be within 1..100");
       if (s.holdMin < 1) return Status::fail(ErrorCode::kInvalidArgument, "excitation: holdMin (the step hold) must be >= 1");
       break;
@@ -151,6 +165,14 @@ Scalar Excitation<Scalar>::next() {
       --holdLeft_;
       u = level_;
       break;
+    case ExcitationKind::kAlternatingSteps: {
+      // Hold j of each cycle of 4 n: 0; j = 1 .. 2 n the way out, the way back mirrored.
+      const std::int32_t n = spec_.steps;
+      const std::int32_t j = (index_ / spec_.holdMin) % (4 * n);
+      const std::int32_t level = j == 0 ? 0 : alternatingLevel(j <= 2 * n ? j : 4 * n - j, n);
+      u = spec_.amplitude * Scalar(level) / Scalar(n);
+      break;
+    }
     case ExcitationKind::kCount: break;
   }
   ++index_;

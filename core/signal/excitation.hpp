@@ -16,6 +16,11 @@ enum class ExcitationKind : std::uint8_t {
   kChirp,      // linear frequency sweep f0 -> f1 over the duration
   kMultisine,  // harmonics of 1/period up to f1, Schroeder phases, scaled to peak = amplitude
   kSteps,      // staircase from -amplitude to +amplitude and back, each level held
+  // Pairs of levels alternating in sign, growing to +-amplitude and back (0, +1, +2, -1, -2,
+  // +3, +4, -3, -4 .. +-n, then the way back mirrored; steps of amplitude/n), each held: a
+  // friction map whose travel stays within a few holds' worth, where a staircase's runs out one
+  // way for half its duration.
+  kAlternatingSteps,
   kCount
 };
 
@@ -32,7 +37,7 @@ struct ExcitationSpec {
   Scalar f0 = Scalar(0.1);           // chirp start; multisine base = 1/period [Hz]
   Scalar f1 = Scalar(5);             // chirp end; multisine highest harmonic [Hz]
   Scalar period = Scalar(10);        // multisine period [s]
-  std::int32_t steps = 5;            // staircase levels on each side of zero
+  std::int32_t steps = 5;            // (alternating) staircase levels on each side of zero
   Scalar duration = Scalar(60);      // [s]; the chirp needs it, others stop producing after it
   std::uint32_t seed = 1;
 };

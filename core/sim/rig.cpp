@@ -131,11 +131,11 @@ std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_
   pwm.seed = seed;
   pwm.duration = 60.0f;
   signal::ExcitationSpec<float> friction;
-  friction.kind = signal::ExcitationKind::kSteps;
+  friction.kind = signal::ExcitationKind::kAlternatingSteps;
   friction.amplitude = 25.0f;
   friction.steps = 10;
   friction.holdMin = 50;
-  friction.duration = 4.0f * 10.0f * 50.0f * kTsF;  // 0 -> +25 -> -25 -> 0
+  friction.duration = 4.0f * 10.0f * 50.0f * kTsF;  // 0, +2.5, -2.5 .. +25, -25 .. -2.5, 0
   signal::ExcitationSpec<float> deadBand = friction;
   deadBand.amplitude = 6.0f;
   deadBand.steps = 60;
@@ -244,6 +244,9 @@ ident::Expected<RigModels> identifyRig(const Recording& estimation,
   fo.dead_band = deadBand;
   fo.lowpass_hz = options.smoothHz;
   fo.iterations = options.frictionIterations;
+  // The linear part, as the paper's model, on the random PWM (the steps' range of duty); the
+  // levels from the friction map.
+  if (estimation.segmentStarts.size() > 1) fo.linear_samples = estimation.segmentStarts[1];
   if (!options.frictionHorizons.empty()) {
     fo.identify.horizons = options.frictionHorizons;
     fo.identify.weightings = {ident::Weighting::kMoesp};

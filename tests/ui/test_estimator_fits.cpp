@@ -103,11 +103,10 @@ class TestEstimatorFits : public QObject {
     ExperimentPage& experiment = *w.experimentPage();
     auto* preset = find<QComboBox>(experiment, "presetCombo");
     QCOMPARE(preset->count(), 4);  // custom and the three runs
-    // The friction map travels 12.3 m out and back on the default rig, beyond the GUI's default
-    // 10 m position window (LinkManager::defaultSafetyLimits): the operator widens it.
-    proto::SetLimits limits = w.links().safetyLimits();
-    limits.positionWindow = 15.0f;
-    w.links().setSafetyLimits(limits);
+    // With the GUI's default safety limits (LinkManager::defaultSafetyLimits: a 10 m position
+    // window): the friction map's levels alternate in sign, so it stays inside (a staircase ran
+    // 12.3 m out and faulted).
+    QVERIFY(w.links().safetyLimits() == motorlab::ui::LinkManager::defaultSafetyLimits());
     QTRY_VERIFY_WITH_TIMEOUT(w.links().safetyLimitsInForce(), 3000);
     for (const auto& run : motorlab::app::workflow::identificationRuns()) {
       experiment.applyPreset(run.name);

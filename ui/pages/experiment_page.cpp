@@ -47,6 +47,8 @@ constexpr KindInfo kKinds[] = {
     {protocol::ExcitationKind::kMultisine, QT_TRANSLATE_NOOP("ExperimentPage", "Multisine"),
      "multisine"},
     {protocol::ExcitationKind::kSteps, QT_TRANSLATE_NOOP("ExperimentPage", "Steps"), "steps"},
+    {protocol::ExcitationKind::kAlternatingSteps,
+     QT_TRANSLATE_NOOP("ExperimentPage", "Alternating steps"), "alternating-steps"},
 };
 static_assert(std::size(kKinds) == static_cast<std::size_t>(protocol::ExcitationKind::kCount));
 
@@ -121,8 +123,8 @@ void ExperimentPage::buildUi() {
          "PWM for the linear fit, then the friction map and the dead band staircases for the "
          "friction-aware fit and the armature (the friction and current estimators). Each "
          "recording is named after its run, so the Identify page finds them. The friction map "
-         "travels about 12 m out and back on the default rig: widen the position window to "
-         "15 m on the Connect page (the default is 10 m) and the position limit here."));
+         "alternates direction at every level, so it stays within a few metres of its start "
+         "(2.3 m on the default rig, 4.5 m on cart_18v) inside the default 10 m window."));
   form->addRow(tr("Preset:"), m_preset);
   m_kind = new QComboBox(design);
   m_kind->setObjectName(QStringLiteral("kindCombo"));
@@ -130,7 +132,9 @@ void ExperimentPage::buildUi() {
   m_kind->setToolTip(
       tr("Random PWM (the paper's): random levels held for random times; PRBS: ±amplitude "
          "maximum-length sequence; chirp: linear sweep f0 → f1; multisine: harmonics of "
-         "1/period up to f1; steps: a staircase up and down"));
+         "1/period up to f1; steps: a staircase up and down; alternating steps: pairs of "
+         "levels alternating in sign, growing to ±amplitude and back (a friction map within a "
+         "short travel)"));
   form->addRow(tr("Kind:"), m_kind);
   m_amplitude = doubleSpin(design, "amplitudeSpin", 0, 100, 1, QStringLiteral(" %"), 60,
                            tr("Largest |u| [duty %]"));
@@ -288,7 +292,9 @@ bool ExperimentPage::presetMatches() const {
     ex.f0 = now.f0;
     ex.f1 = now.f1;
     ex.period = now.period;
-    if (ex.kind != protocol::ExcitationKind::kSteps) ex.steps = now.steps;
+    if (ex.kind != protocol::ExcitationKind::kSteps &&
+        ex.kind != protocol::ExcitationKind::kAlternatingSteps)
+      ex.steps = now.steps;
     // The duration spin shows tenths of a second: 19.2 s is not the float the preset computed.
     if (std::abs(ex.duration - now.duration) < 0.05f) ex.duration = now.duration;
     return ex == now;
@@ -426,13 +432,14 @@ void ExperimentPage::updateFieldStates() {
     field->setEnabled(used);
   };
   show(m_minAmplitude, k == K::kRandomPwm);
-  show(m_holdMin, k == K::kRandomPwm || k == K::kPrbs || k == K::kSteps);
+  const bool staircase = k == K::kSteps || k == K::kAlternatingSteps;
+  show(m_holdMin, k == K::kRandomPwm || k == K::kPrbs || staircase);
   show(m_holdMax, k == K::kRandomPwm);
   show(m_prbsOrder, k == K::kPrbs);
   show(m_f0, k == K::kChirp);
   show(m_f1, k == K::kChirp || k == K::kMultisine);
   show(m_period, k == K::kMultisine);
-  show(m_steps, k == K::kSteps);
+  show(m_steps, staircase);
   show(m_seed, k == K::kRandomPwm || k == K::kPrbs);  // PRBS: the register's start
 }
 

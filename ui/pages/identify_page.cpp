@@ -351,8 +351,8 @@ void IdentifyPage::buildUi() {
   m_frictionMapCombo = new QComboBox(frictionBox);
   m_frictionMapCombo->setObjectName(QStringLiteral("frictionMapCombo"));
   m_frictionMapCombo->setToolTip(
-      tr("The slow staircase to ±25 % (the Experiment page's identification preset, "
-         "friction-map): the friction levels"));
+      tr("The slow pairs of levels alternating in sign to ±25 % (the Experiment page's "
+         "identification preset, friction-map): the friction levels"));
   frictionForm->addRow(tr("Friction map:"), m_frictionMapCombo);
   m_deadBandCombo = new QComboBox(frictionBox);
   m_deadBandCombo->setObjectName(QStringLiteral("deadBandCombo"));

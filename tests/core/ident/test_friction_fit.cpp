@@ -268,6 +268,11 @@ TEST(FrictionFit, NamesWhatIsWrong) {
   fit = identifyWithFriction(r.data, o);
   ASSERT_FALSE(fit.ok());
   EXPECT_NE(fit.error().message.find("iterations"), std::string::npos);
+  o.iterations = 0;
+  o.linear_samples = -1;
+  fit = identifyWithFriction(r.data, o);
+  ASSERT_FALSE(fit.ok());
+  EXPECT_NE(fit.error().message.find("linear_samples"), std::string::npos);
 }
 
 }  // namespace motorlab::ident

@@ -11,8 +11,8 @@ sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 from wire_spec import f32, frame  # noqa: E402
 
 frames = {}
-# HELLO seq 0: protocol version 5.
-frames["Hello"] = (0x01, 0, struct.pack("<H", 5))
+# HELLO seq 0: protocol version 6.
+frames["Hello"] = (0x01, 0, struct.pack("<H", 6))
 # HEARTBEAT seq 1: no payload.
 frames["Heartbeat"] = (0x02, 1, b"")
 # SET_MODE seq 7: closed loop (3), duty 12.5 %.
@@ -79,6 +79,12 @@ frames["SetEstimatorKalman"] = (0x07, 15, bytes([1]) + f32(1e-3, 2e-6, 0.05, 0.0
 frames["StartExcitation"] = (0x08, 16, bytes([2]) + struct.pack("<I", 0xDEADBEEF) +
                              f32(60.0, 60.0, 20.0, -10.0) + struct.pack("<HHB", 2, 25, 11) +
                              f32(0.1, 10.0, 5.0) + bytes([4]) + f32(1.5))
+# START_EXCITATION seq 24: alternating steps (5, protocol 6), seed 1, 40 s, amplitude 25 %, min
+# 15 %, offset 0, hold 50..50, PRBS order 9, f0 0.1 Hz, f1 5 Hz, period 10 s, 10 steps, no limit.
+frames["StartExcitationAlternating"] = (0x08, 24, bytes([5]) + struct.pack("<I", 1) +
+                                        f32(40.0, 25.0, 15.0, 0.0) +
+                                        struct.pack("<HHB", 50, 50, 9) + f32(0.1, 5.0, 10.0) +
+                                        bytes([10]) + f32(0.0))
 # SET_REFERENCE seq 17: trapezoid (4), amplitude 2, offset -0.5, start 1, period 8, slope 0.75,
 # ramp 2.5, hold 1.5, 1200 samples.
 frames["SetReference"] = (0x09, 17, bytes([4]) + f32(2.0, -0.5, 1.0, 8.0, 0.75, 2.5, 1.5) +

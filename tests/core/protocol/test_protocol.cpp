@@ -128,6 +128,8 @@ static_assert(sameValue(p::ExcitationKind::kChirp, motorlab::signal::ExcitationK
 static_assert(sameValue(p::ExcitationKind::kMultisine,
                         motorlab::signal::ExcitationKind::kMultisine));
 static_assert(sameValue(p::ExcitationKind::kSteps, motorlab::signal::ExcitationKind::kSteps));
+static_assert(sameValue(p::ExcitationKind::kAlternatingSteps,
+                        motorlab::signal::ExcitationKind::kAlternatingSteps));
 static_assert(sameValue(p::ExcitationKind::kCount, motorlab::signal::ExcitationKind::kCount));
 static_assert(sameValue(p::ReferenceKind::kStep, motorlab::signal::ReferenceKind::kStep));
 static_assert(sameValue(p::ReferenceKind::kSine, motorlab::signal::ReferenceKind::kSine));
@@ -311,6 +313,19 @@ TEST(Golden, EveryMessageTypeEncodesToAndDecodesFromTheSpecifiedBytes) {
 
   const p::StartExcitation ex = chirpExcitation();
   expectGolden(ex, golden::kStartExcitationSeq, golden::kStartExcitationWire);
+  p::StartExcitation map;  // the identification experiment's friction map (core/sim)
+  map.kind = p::ExcitationKind::kAlternatingSteps;
+  map.seed = 1;
+  map.duration = 40.0f;
+  map.amplitude = 25.0f;
+  map.minAmplitude = 15.0f;
+  map.offset = 0.0f;
+  map.holdMin = 50;
+  map.holdMax = 50;
+  map.steps = 10;
+  map.positionLimit = 0.0f;
+  expectGolden(map, golden::kStartExcitationAlternatingSeq,
+               golden::kStartExcitationAlternatingWire);
 
   expectGolden(p::SetReference{p::ReferenceKind::kTrapezoid, 2.0f, -0.5f, 1.0f, 8.0f, 0.75f, 2.5f,
                                1.5f, 1200},

@@ -173,6 +173,39 @@ TEST(Steps, StaircaseVisitsEveryLevel) {
   EXPECT_EQ(*levels.rbegin(), 40.0);
 }
 
+// The levels hold by hold, as excitation.hpp specifies them (amplitude/n per step): 0, then
+// pairs of one sign and the same pair of the other, growing (+1, +2, -1, -2, ...; an odd n
+// ends +n, -n), and the way out mirrored back; the cycle repeats.
+TEST(AlternatingSteps, PairsOfLevelsAlternateInSignOutAndBack) {
+  const auto expectCycles = [](int steps, std::vector<double> cycle, int cycles) {
+    sig::ExcitationSpec<double> s;
+    s.kind = sig::ExcitationKind::kAlternatingSteps;
+    s.steps = steps;
+    s.amplitude = 10.0 * steps;
+    s.holdMin = 3;
+    s.duration = static_cast<double>(cycles * cycle.size() * 3) * 0.02;
+    sig::Excitation<double> ex;
+    ASSERT_TRUE(ex.reset(s).ok());
+    for (int c = 0; c < cycles; ++c)
+      for (double level : cycle)
+        for (int k = 0; k < s.holdMin; ++k)
+          EXPECT_EQ(ex.next(), level) << steps << " steps, cycle " << c;
+    EXPECT_TRUE(ex.finished());
+  };
+  expectCycles(4, {0, 10, 20, -10, -20, 30, 40, -30, -40, -30, 40, 30, -20, -10, 20, 10}, 2);
+  expectCycles(3, {0, 10, 20, -10, -20, 30, -30, 30, -20, -10, 20, 10}, 1);
+  expectCycles(1, {0, 10, -10, 10}, 1);
+  // The staircase's checks hold for it too.
+  sig::ExcitationSpec<double> s;
+  s.kind = sig::ExcitationKind::kAlternatingSteps;
+  s.steps = 0;
+  sig::Excitation<double> ex;
+  EXPECT_NE(std::strstr(ex.reset(s).message, "steps"), nullptr);
+  s.steps = 3;
+  s.holdMin = 0;
+  EXPECT_NE(std::strstr(ex.reset(s).message, "hold"), nullptr);
+}
+
 TEST(Excitation, BadSpecsAreNamed) {
   sig::Excitation<double> ex;
   sig::ExcitationSpec<double> s;

@@ -433,6 +433,29 @@ TEST(RigIdentification, RecoversTheDefaultRigsConstants) {
   EXPECT_NEAR(m.motor->back_emf, 0.504 / 0.13, 0.005 * 0.504 / 0.13);
 }
 
+// The friction map runs as its own experiment from the Experiment page, inside the device's
+// position window, which is 10 m by default (LinkManager::defaultSafetyLimits) and counts from
+// the run's start. A staircase 0 -> +25 -> -25 -> 0 % ran 12.3 m out on the default rig and
+// faulted there; pairs of levels alternating in sign stay within a few holds' travel.
+TEST(RigIdentification, FrictionMapStaysInsideTheDefaultPositionWindow) {
+  const double window = 10.0;
+  const auto segments = identificationExperiment();
+  for (const char* preset : {"default", "heavy_load", "cart_18v"}) {
+    const IdentifiedRig& r = rig(preset);
+    const Eigen::Index from = r.recording.segmentStarts[1], to = r.recording.segmentStarts[2];
+    const auto position = r.recording.motion.y.row(0);
+    double farthest = 0;
+    for (Eigen::Index k = from; k < to; ++k)
+      farthest = std::max(farthest, std::fabs(position[k] - position[from]));
+    std::printf("%s: the friction map travels at most %.2f m from its start\n", preset, farthest);
+    EXPECT_LT(farthest, window) << preset;
+    // and still moves at every level past the friction (its purpose): the largest level drives
+    // far more than the encoder's resolution
+    EXPECT_GT(farthest, 0.1) << preset;
+  }
+  EXPECT_EQ(segments[1].kind, signal::ExcitationKind::kAlternatingSteps);
+}
+
 // A board without current sensing records no current (NaN in the run CSVs): the friction-aware
 // fit still comes, with the dead band 0 (only the current shows it), and no armature, so the
 // current estimator is refused by name and the friction estimator runs. (Until now the
