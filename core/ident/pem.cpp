@@ -230,8 +230,12 @@ class Problem {
   // from `ev`. One pass; the sensitivity of the state along each direction is propagated
   // beside the state itself. Blocks of samples: the recursions run sample by sample, what
   // drives them and what they output as matrix products over the block.
+  // With `at_p` the same pass also evaluates p: the residual is linear in x0 and u0, so their
+  // optimum at p and the cost there follow from the pass's own x0 | u0 block (an accepted trial
+  // point is not simulated twice). The normal equations are then linearised at ev's x0 and u0,
+  // not at p's optimum; the reduced system in pemRefine eliminates the difference.
   bool normalEquations(const Model& p, const Evaluation& ev, const MatrixXd& dirs, MatrixXd& hess,
-                       VectorXd& grad) {
+                       VectorXd& grad, Evaluation* at_p = nullptr) {
     ++evaluations;
     const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
     const Index nd = dirs.cols(), nl = linearCount(), np = nd + nl;
@@ -328,6 +332,33 @@ class Problem {
     }
     hess = gram.topLeftCorner(np, np).selfadjointView<Eigen::Lower>();
     grad = gram.row(np).head(np).transpose();
+    if (at_p != nullptr) return costFromNormalEquations(p, ev, hess, grad, gram(np, np), *at_p);
+    return true;
+  }
+
+  // The cost of p at its optimal x0 and u0 from the normal equations of a pass linearised at
+  // ev's x0 and u0 (hess, grad: directions then x0 | u0; see: the residual's sum of squares).
+  // The x0 | u0 block gives the step delta = -H^-1 g to the optimum and the cost see + g^T
+  // delta. False when cancelled.
+  bool costFromNormalEquations(const Model& p, const Evaluation& ev, const MatrixXd& hess,
+                               const VectorXd& grad, double see, Evaluation& out) {
+    const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols(), nl = linearCount();
+    VectorXd delta = VectorXd::Zero(nl);
+    if (nl > 0) {
+      MatrixXd hll = hess.bottomRightCorner(nl, nl);
+      hll.diagonal().array() += 1e-12 * std::max(hll.diagonal().maxCoeff(), 1e-300);
+      delta = -hll.ldlt().solve(grad.tail(nl));
+      if (!delta.allFinite()) delta.setZero();
+    }
+    out.x0 = est_x0_ ? VectorXd(ev.x0 + delta.head(n)) : VectorXd::Zero(n);
+    out.u0 = est_u0_ ? VectorXd(ev.u0 + delta.tail(m)) : VectorXd::Zero(m);
+    const double rest = see + grad.tail(nl).dot(delta);
+    out.cost = kInf;
+    if (!std::isfinite(see) || !hess.allFinite() || !grad.allFinite()) return true;
+    // As in evaluate: the cost lost to cancellation is summed sample by sample.
+    if (nl > 0 && !(rest > kCancellation * see)) return residual(p, out);
+    out.cost = std::max(0.0, rest) / static_cast<double>(N * l);
+    if (!std::isfinite(out.cost)) out.cost = kInf;
     return true;
   }
 
@@ -539,19 +570,36 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   const double mean_w = w.mean();
   const auto fitOf = [mean_w](double cost) { return 100.0 * (1.0 - std::sqrt(cost / mean_w)); };
   std::vector<double> fits{fitOf(ev.cost)};
+  // The normal equations at theta (with dirs), when the accepted trial's pass left them.
+  MatrixXd dirs, hess;
+  VectorXd grad;
+  bool linearised = false;
+  // The first trial of an iteration runs as a normal-equations pass (its cost from the same
+  // pass) when the last step was accepted at its first trial and achieved at least kFuseGain of
+  // the decrease its Gauss-Newton model promised: the next step is then likely accepted too. A
+  // refused fused trial costs a normal-equations pass for a cost; a search whose damping
+  // alternates between refused and accepted trials (three_decades: a refusal after nearly
+  // every first trial, whatever the gain before it) keeps the plain evaluations. kFuseGain from
+  // the suite: at 0.75 three_decades' full-rate search refuses a fused trial after a step
+  // with 0.87 of its promise; steps that converge quadratically achieve 0.94-1.03.
+  constexpr double kFuseGain = 0.9;
+  bool fuse = true;
   for (; it < opt.max_iterations; ++it) {
     if (opt.progress && !opt.progress(PemProgress{it, ev.cost, lambda})) return cancelled(it);
-    const Model p = lay.unpack(theta);
-    const MatrixXd dirs = prob.localDirections(p);
+    if (!linearised) {
+      const Model p = lay.unpack(theta);
+      dirs = prob.localDirections(p);
+      if (dirs.cols() == 0) break;
+      if (!prob.normalEquations(p, ev, dirs, hess, grad)) return cancelled(it);
+    }
+    linearised = false;
     const Index nd = dirs.cols();
     res.directions = static_cast<int>(nd);
-    if (nd == 0) break;
-    MatrixXd hess;
-    VectorXd grad;
-    if (!prob.normalEquations(p, ev, dirs, hess, grad)) return cancelled(it);
     if (!hess.allFinite() || !grad.allFinite())
       return makeError(ErrorCode::kNotFinite, "pem: the Jacobian is not finite");
-    // Eliminate x0 and u0 (their block is at its optimum): the reduced Gauss-Newton system.
+    // Eliminate x0 and u0: the reduced Gauss-Newton system. Their block is at its optimum, or
+    // (normal equations from an accepted trial's pass) one Gauss-Newton step from it, which the
+    // reduction takes.
     MatrixXd hr = hess.topLeftCorner(nd, nd);
     VectorXd gr = grad.head(nd);
     if (nl > 0) {
@@ -576,7 +624,7 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
         break;
       }
     }
-    bool accepted = false, small = false;
+    bool accepted = false, small = false, first = true;
     for (int tries = 0; tries < 12; ++tries) {
       MatrixXd aug = hr;
       aug.diagonal() += lambda * diag;
@@ -594,14 +642,33 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
         lambda *= 8;
         continue;
       }
-      if (!prob.evaluate(pn, en)) return cancelled(it);
+      const bool first_trial = first, fused = fuse && first;
+      first = false;
+      MatrixXd dirs_n, hess_n;
+      VectorXd grad_n;
+      if (fused) {
+        dirs_n = prob.localDirections(pn);
+        if (!prob.normalEquations(pn, ev, dirs_n, hess_n, grad_n, &en)) return cancelled(it);
+      } else if (!prob.evaluate(pn, en)) {
+        return cancelled(it);
+      }
       if (std::isfinite(en.cost) && en.cost < ev.cost) {
         const double rel = (ev.cost - en.cost) / ev.cost;
+        // The decrease of r^T r the reduced Gauss-Newton model promised for this step.
+        const double promised = -(2.0 * gr.dot(step) + step.dot(hr * step));
+        const double achieved = (ev.cost - en.cost) * static_cast<double>(N * l);
         theta = tn;
         ev = en;
         lambda = std::max(lambda / 5, 1e-9);
         accepted = true;
         small = rel < opt.tolerance;
+        fuse = first_trial && promised > 0 && achieved >= kFuseGain * promised;
+        if (fused && dirs_n.cols() > 0) {
+          dirs = std::move(dirs_n);
+          hess = std::move(hess_n);
+          grad = std::move(grad_n);
+          linearised = true;
+        }
         break;
       }
       lambda *= 8;
