@@ -548,14 +548,27 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
     v.normalize();
     const MatrixXd q = Eigen::HouseholderQR<MatrixXd>(v).householderQ();
     transform(p0, q);
+    ev.x0 = q.transpose() * ev.x0;  // the old optimum in the new basis (q is orthogonal)
     p0.a.col(0).setZero();
     p0.a(0, 0) = 1.0;
     for (Index r = 0; r < n; ++r) prob.fixed[static_cast<size_t>(r)] = true;
   }
 
   VectorXd theta = lay.pack(p0);
-  if (opt.integrators == 1) {  // the pinned pole moved the model: its cost again
-    if (!prob.evaluate(p0, ev)) return cancelled(0);
+  // The normal equations at theta (with dirs), when a pass that evaluated theta left them.
+  MatrixXd dirs, hess;
+  VectorXd grad;
+  bool linearised = false;
+  if (opt.integrators == 1) {
+    // The pinned pole moved the model: its cost again, from the first normal-equations pass
+    // (linearised at the old x0 and u0).
+    dirs = prob.localDirections(p0);
+    Evaluation pinned;
+    if (dirs.cols() == 0 ? !prob.evaluate(p0, pinned)
+                         : !prob.normalEquations(p0, ev, dirs, hess, grad, &pinned))
+      return cancelled(0);
+    ev = std::move(pinned);
+    linearised = dirs.cols() > 0;
     if (!std::isfinite(ev.cost))
       return makeError(ErrorCode::kNotFinite,
                        "pem: the initial model's response overflowed (unstable initial model)");
@@ -570,10 +583,6 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   const double mean_w = w.mean();
   const auto fitOf = [mean_w](double cost) { return 100.0 * (1.0 - std::sqrt(cost / mean_w)); };
   std::vector<double> fits{fitOf(ev.cost)};
-  // The normal equations at theta (with dirs), when the accepted trial's pass left them.
-  MatrixXd dirs, hess;
-  VectorXd grad;
-  bool linearised = false;
   // The first trial of an iteration runs as a normal-equations pass (its cost from the same
   // pass) when the last step was accepted at its first trial and achieved at least kFuseGain of
   // the decrease its Gauss-Newton model promised: the next step is then likely accepted too. A
