@@ -212,14 +212,15 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
       row[p] = y(o, t);
     }
     if (++filled == kBlock || t + 1 == N) {
-      const auto rb = rows.leftCols(filled * l);
-      if (!rb.allFinite()) {
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+      filled = 0;
+      // A non-finite regressor leaves its column's sum of squares non-finite: the diagonal
+      // tells (a scan of the block cost a tenth of the pass).
+      if (!gram.diagonal().allFinite()) {
         return makeError(
             ErrorCode::kNotFinite,
             "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
       }
-      gram.selfadjointView<Eigen::Lower>().rankUpdate(rb);
-      filled = 0;
     }
     // z <- A^T z + C_o^T v.
     internal::squareTimes(n, at.data(), z.data(), zn.data(), zc);
