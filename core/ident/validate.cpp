@@ -76,12 +76,13 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
       row[n] = sw[o] * (y(o, k) - yh[o]);
     }
     if (++filled == kBlock || k + 1 == N) {
-      const auto rb = rows.leftCols(filled * l);
-      if (!rb.allFinite())
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+      filled = 0;
+      // A non-finite row entry leaves its column's sum of squares non-finite (cheaper than a
+      // scan of the block).
+      if (!gram.diagonal().allFinite())
         return makeError(ErrorCode::kNotFinite,
                          "validate: the simulation overflowed (unstable model)");
-      gram.selfadjointView<Eigen::Lower>().rankUpdate(rb);
-      filled = 0;
     }
     internal::gemv(n, n, a.data(), x.data(), xn.data());
     internal::gemv(n, nu, b.data(), uk, xn.data(), true);

@@ -264,21 +264,5 @@ TEST(IdentRecovery, WeightingsAndFactorisationsAgreeOnExactData) {
   }
 }
 
-// An unstable A makes the regressors of B and x0 overflow over a long run: a clear error, not a
-// model (the check reads the normal equations' diagonal once per block of samples).
-TEST(IdentRecovery, LinearPartOfAnUnstableModelOverflowsWithAnError) {
-  model::StateSpaceXd m;
-  m.A = Eigen::MatrixXd::Constant(1, 1, 1.5);  // |z| > 1: 1.5^2000 overflows a double
-  m.B = Eigen::MatrixXd::Zero(1, 1);
-  m.C = Eigen::MatrixXd::Ones(1, 1);
-  m.D = Eigen::MatrixXd::Zero(1, 1);
-  m.ts = kTs;
-  const Eigen::MatrixXd u = Eigen::MatrixXd::Ones(1, 2000), y = Eigen::MatrixXd::Ones(1, 2000);
-  Expected<LinearPart> r = estimateLinearPart(m, u, y);
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error().code, ErrorCode::kNotFinite);
-  EXPECT_NE(r.error().message.find("overflowed"), std::string::npos) << r.error().message;
-}
-
 }  // namespace
 }  // namespace motorlab::ident

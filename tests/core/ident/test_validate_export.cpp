@@ -159,6 +159,29 @@ TEST(IdentBadInput, ModelThatWillNotConvertToContinuousTime) {
   EXPECT_TRUE(contains(big.error().message, "pem: ")) << big.error().message;
 }
 
+// An unstable model's regressors overflow over a long run: B, D, x0 by least squares and the
+// comparison's initial state each end with a clear error, not a model or a fit (both test the
+// normal equations' diagonal once per block of samples).
+TEST(IdentBadInput, UnstableModelOverflowsWithAnError) {
+  model::StateSpaceXd m;
+  m.A = Eigen::MatrixXd::Constant(1, 1, 1.5);  // 1.5^2000 overflows a double
+  m.B = Eigen::MatrixXd::Zero(1, 1);
+  m.C = Eigen::MatrixXd::Ones(1, 1);
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  m.ts = 0.02;
+  const Eigen::MatrixXd u = Eigen::MatrixXd::Ones(1, 2000), y = Eigen::MatrixXd::Ones(1, 2000);
+  model::StateSpaceXd copy = m;
+  Expected<LinearPart> lp = estimateLinearPart(copy, u, y);
+  ASSERT_FALSE(lp.ok());
+  EXPECT_EQ(lp.error().code, ErrorCode::kNotFinite);
+  EXPECT_TRUE(contains(lp.error().message, "overflowed while estimating B, D, x0"))
+      << lp.error().message;
+  Expected<Comparison> c = compare(m, u, y);
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.error().code, ErrorCode::kNotFinite);
+  EXPECT_TRUE(contains(c.error().message, "simulation overflowed")) << c.error().message;
+}
+
 ModelFile exampleModel() {
   ModelFile m;
   m.continuous = test::paperModel();
