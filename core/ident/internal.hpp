@@ -8,11 +8,23 @@ namespace motorlab::ident::internal {
 
 // Small dense kernels for the per-sample recursions (n <= ~10): plain loops over column-major
 // storage, which beat Eigen's dynamic-size dispatch at these sizes.
-// y = A x (add: y += A x); A is rows x cols, column-major.
+// y = A x (add: y += A x); A is rows x cols, column-major. Four columns per sweep over y (a
+// quarter of the loads and stores of y), each element still summed column by column in order:
+// the same rounding as one column at a time.
 inline void gemv(Eigen::Index rows, Eigen::Index cols, const double* a, const double* x, double* y,
                  bool add = false) {
   if (!add) std::fill(y, y + rows, 0.0);
-  for (Eigen::Index c = 0; c < cols; ++c) {
+  Eigen::Index c = 0;
+  for (; c + 4 <= cols; c += 4) {
+    const double x0 = x[c], x1 = x[c + 1], x2 = x[c + 2], x3 = x[c + 3];
+    const double* a0 = a + c * rows;
+    const double* a1 = a0 + rows;
+    const double* a2 = a1 + rows;
+    const double* a3 = a2 + rows;
+    for (Eigen::Index r = 0; r < rows; ++r)
+      y[r] = (((y[r] + a0[r] * x0) + a1[r] * x1) + a2[r] * x2) + a3[r] * x3;
+  }
+  for (; c < cols; ++c) {
     const double xc = x[c];
     const double* ac = a + c * rows;
     for (Eigen::Index r = 0; r < rows; ++r) y[r] += ac[r] * xc;
