@@ -434,15 +434,16 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       return fit_of[k];
     };
     // An order k > n beats n when fit(k) - fit(n) > margin (k - n); a fit is at most 100 %, so
-    // only k < n + (100 - fit(n)) / margin can: the table stops there (and shows at least the
-    // next order).
+    // only k < n + (100 - fit(n)) / margin can: the table stops at the last such k (and shows at
+    // least the next order). The first k at or past that bound cannot beat n; it was computed
+    // until wave 5 (on motor_2khz_1e5 order 9 at both rates, a fifth of the least squares).
     for (int n = 1; n <= opt.max_order && order == 0; ++n) {
       const double fn = fitAt(n);
       if (fn == -kInf) continue;
       int reach = opt.max_order;
       if (margin > 0)
         reach = static_cast<int>(std::min<double>(
-            opt.max_order, std::max<double>(n + 1, std::ceil(n + (100.0 - fn) / margin))));
+            opt.max_order, std::max<double>(n + 1, n + std::ceil((100.0 - fn) / margin) - 1)));
       bool beaten = false;
       for (int k = n + 1; k <= reach && !beaten; ++k) beaten = fitAt(k) - fn > margin * (k - n);
       if (!beaten) order = n;
