@@ -435,8 +435,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     };
     // An order k > n beats n when fit(k) - fit(n) > margin (k - n); a fit is at most 100 %, so
     // only k < n + (100 - fit(n)) / margin can: the table stops at the last such k (and shows at
-    // least the next order). The first k at or past that bound cannot beat n; it was computed
-    // until wave 5 (on motor_2khz_1e5 order 9 at both rates, a fifth of the least squares).
+    // least the next order).
     for (int n = 1; n <= opt.max_order && order == 0; ++n) {
       const double fn = fitAt(n);
       if (fn == -kInf) continue;

@@ -585,12 +585,11 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   std::vector<double> fits{fitOf(ev.cost)};
   // The first trial of an iteration runs as a normal-equations pass (its cost from the same
   // pass) when the last step was accepted at its first trial and achieved at least kFuseGain of
-  // the decrease its Gauss-Newton model promised: the next step is then likely accepted too. A
-  // refused fused trial costs a normal-equations pass for a cost; a search whose damping
-  // alternates between refused and accepted trials (three_decades: a refusal after nearly
-  // every first trial, whatever the gain before it) keeps the plain evaluations. kFuseGain from
-  // the suite: at 0.75 three_decades' full-rate search refuses a fused trial after a step
-  // with 0.87 of its promise; steps that converge quadratically achieve 0.94-1.03.
+  // the decrease its Gauss-Newton model promised: the next step, at a fifth of the damping, is
+  // then likely accepted too. A refused fused trial costs a sensitivity pass for a cost.
+  // kFuseGain from the suite: converging searches achieve 0.94-1.03 of the promise; the damping
+  // of three_decades' search alternates between refusals and acceptances, and at 0.75 its
+  // full-rate search refused a fused trial after a step that achieved 0.87.
   constexpr double kFuseGain = 0.9;
   bool fuse = true;
   for (; it < opt.max_iterations; ++it) {
