@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
@@ -16,6 +17,15 @@ namespace {
 
 using estimate::FrictionEstimator;
 using Simulator = FrictionEstimator<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
+
+// The input-side friction's own dynamics: the position integrator and one mechanical pole.
+constexpr int kPhysicsOrder = 2;
+
+std::string fixed(double value, int digits) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", digits, value);
+  return text;
+}
 
 // Mean speed over the period each sample's input drives: the next speed sample (a speed output
 // is a count difference over the period before it), or the position's change to the next one.
@@ -351,54 +361,28 @@ bool refineJointly(const Dataset& d, const FrictionFitOptions& options, model::S
   return true;
 }
 
-}  // namespace
-
-Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
-                               const FrictionFitOptions& options, Eigen::VectorXd* moving_sign) {
-  const Eigen::VectorXd v = periodSpeed(d);
-  return effectiveInput(d.u, v, restSpeed(v, options), f, moving_sign);
+// The largest |z| of the linear part's poles but the one nearest z = 1 (the position
+// integrator); 0 for a first-order model.
+double driftingPole(const model::StateSpaceXd& m) {
+  const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(m.A).eigenvalues();
+  Eigen::Index integrator = 0;
+  for (Eigen::Index i = 1; i < z.size(); ++i)
+    if (std::abs(z[i] - 1.0) < std::abs(z[integrator] - 1.0)) integrator = i;
+  double largest = 0;
+  for (Eigen::Index i = 0; i < z.size(); ++i)
+    if (i != integrator) largest = std::max(largest, std::abs(z[i]));
+  return largest;
 }
 
-Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFitOptions& options) {
-  if (const Error e = validateDataset(data); e.code != ErrorCode::kOk) return e;
-  if (data.nu() != 1)
-    return makeError(ErrorCode::kDimensionMismatch,
-                     "friction fit: the data need exactly one input (the duty), got " +
-                         std::to_string(data.nu()));
-  if (!(options.dead_band >= 0) || !std::isfinite(options.dead_band))
-    return makeError(ErrorCode::kInvalidArgument,
-                     "friction fit: dead_band must be finite and >= 0");
-  if (options.iterations < 0 || options.iterations > 50)
-    return makeError(ErrorCode::kInvalidArgument, "friction fit: iterations must be within 0..50");
-  if (options.joint_iterations < 0 || options.joint_iterations > 200)
-    return makeError(ErrorCode::kInvalidArgument,
-                     "friction fit: joint_iterations must be within 0..200");
-  if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz))
-    return makeError(ErrorCode::kInvalidArgument,
-                     "friction fit: lowpass_hz must be finite and >= 0");
-
-  Sos sos;
+// Steps 2..4 of friction.hpp at the order options.identify.order, from the given levels (the
+// steady-state map's, the cascade's lower order's, or 0), on validated data and options.
+Expected<FrictionFit> fitAtOrder(const Dataset& data, const FrictionFitOptions& options,
+                                 const Sos& sos, FrictionModel friction, bool steady_state,
+                                 int steady_points) {
   const bool smooth = options.lowpass_hz > 0;
-  if (smooth) {
-    const double wn = options.lowpass_hz / (0.5 / data.ts);
-    auto s = butterworthSos(options.lowpass_order, wn);
-    if (!s.ok())
-      return makeError(ErrorCode::kInvalidArgument,
-                       "friction fit: lowpass_hz: " + s.error().message);
-    sos = s.value();
-  }
-
-  FrictionModel friction;
-  friction.deadBand = options.dead_band;
-  const Eigen::VectorXd speed = periodSpeed(data);
-  const double rest = restSpeed(speed, options);
-  Levels start;
   FrictionFit out;
-  out.steady_state = steadyStateLevels(data, rest, friction, start, &out.steady_points);
-  if (out.steady_state) {
-    friction.levelPositive = start.positive;
-    friction.levelNegative = std::min(start.negative, start.positive);
-  }
+  out.steady_state = steady_state;
+  out.steady_points = steady_points;
   Eigen::VectorXd sign;
   Dataset work = data;
   work.u.row(0) = effectiveInput(data, friction, options, &sign).transpose();
@@ -469,6 +453,100 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
   if (!c.ok()) return makeError(c.error().code, "friction fit: " + c.error().message);
   out.fit = c.value().fit;
   return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
+                               const FrictionFitOptions& options, Eigen::VectorXd* moving_sign) {
+  const Eigen::VectorXd v = periodSpeed(d);
+  return effectiveInput(d.u, v, restSpeed(v, options), f, moving_sign);
+}
+
+Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFitOptions& options) {
+  if (const Error e = validateDataset(data); e.code != ErrorCode::kOk) return e;
+  if (data.nu() != 1)
+    return makeError(ErrorCode::kDimensionMismatch,
+                     "friction fit: the data need exactly one input (the duty), got " +
+                         std::to_string(data.nu()));
+  if (!(options.dead_band >= 0) || !std::isfinite(options.dead_band))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "friction fit: dead_band must be finite and >= 0");
+  if (options.iterations < 0 || options.iterations > 50)
+    return makeError(ErrorCode::kInvalidArgument, "friction fit: iterations must be within 0..50");
+  if (options.joint_iterations < 0 || options.joint_iterations > 200)
+    return makeError(ErrorCode::kInvalidArgument,
+                     "friction fit: joint_iterations must be within 0..200");
+  if (options.lowpass_hz < 0 || !std::isfinite(options.lowpass_hz))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "friction fit: lowpass_hz must be finite and >= 0");
+
+  Sos sos;
+  if (options.lowpass_hz > 0) {
+    const double wn = options.lowpass_hz / (0.5 / data.ts);
+    auto s = butterworthSos(options.lowpass_order, wn);
+    if (!s.ok())
+      return makeError(ErrorCode::kInvalidArgument,
+                       "friction fit: lowpass_hz: " + s.error().message);
+    sos = s.value();
+  }
+
+  FrictionModel friction;
+  friction.deadBand = options.dead_band;
+  const Eigen::VectorXd speed = periodSpeed(data);
+  Levels mapped;
+  int steady_points = 0;
+  const bool steady =
+      steadyStateLevels(data, restSpeed(speed, options), friction, mapped, &steady_points);
+  if (steady) {
+    friction.levelPositive = mapped.positive;
+    friction.levelNegative = std::min(mapped.negative, mapped.positive);
+  }
+  const int order = options.identify.order;
+  if (steady || (order > 0 && order <= kPhysicsOrder))
+    return fitAtOrder(data, options, sos, friction, steady, steady_points);
+
+  // The cascade (friction.hpp step 5): the physics' order first; the asked order from its
+  // levels and from 0 (step 2's own start); the best stick-logic replay of the data among the
+  // candidates whose linear part does not drift.
+  FrictionFitOptions physics = options;
+  physics.identify.order = kPhysicsOrder;
+  auto best = fitAtOrder(data, physics, sos, friction, false, steady_points);
+  if (!best.ok()) return fitAtOrder(data, options, sos, friction, false, steady_points);
+  const double physicsFit = stickFit(best->discrete, best->friction, data);
+  double bestFit = physicsFit;
+  const std::string physicsName = "order " + std::to_string(kPhysicsOrder);
+  const std::string named = order > 0 ? "order " + std::to_string(order) : "the selected order";
+  std::vector<std::string> notes;
+  FrictionModel seeded = friction;
+  seeded.levelPositive = best->friction.levelPositive;
+  seeded.levelNegative = best->friction.levelNegative;
+  for (const auto& [start, from] : {std::pair{seeded, std::string(" from ") + physicsName +
+                                                          "'s levels"},
+                                    std::pair{friction, std::string(" from levels 0")}}) {
+    auto asked = fitAtOrder(data, options, sos, start, false, steady_points);
+    if (!asked.ok()) {
+      notes.push_back(named + from + " failed: " + asked.error().message);
+      continue;
+    }
+    if (const double drift = driftingPole(asked->discrete); drift >= 1.0) {
+      notes.push_back(named + from + " has a pole at |z| = " + fixed(drift, 5) +
+                      " besides the integrator (a drift, not a friction-free axis)");
+      continue;
+    }
+    const double askedFit = stickFit(asked->discrete, asked->friction, data);
+    notes.push_back(named + from + " replays the data with its stick logic at " +
+                    fixed(askedFit, 2) + " % (" + physicsName + ": " + fixed(physicsFit, 2) +
+                    " %)");
+    if (askedFit > bestFit) {
+      bestFit = askedFit;
+      best = std::move(asked);
+    }
+  }
+  if (best->discrete.nx() == kPhysicsOrder && order != kPhysicsOrder)
+    notes.push_back(physicsName + "'s fit kept");
+  best->notes = notes;
+  return best;
 }
 
 Expected<Comparison> simulateWithFriction(const model::StateSpaceXd& discrete,

@@ -23,7 +23,16 @@
 //      u_eff = dz(u) − levelPositive σ − levelNegative (1 − σ), σ = (1 + tanh(v/ε))/2, v the
 //      model's own speed, with ε shrinking from 0.3 to 0.01 of the RMS speed (continuation),
 //      the position integrator held at z = 1 (the stick logic rests on it); the result is the
-//      model, of the start and each ε's, whose stick-logic simulation fits the data best.
+//      model, of the start and each ε's, whose stick-logic simulation fits the data best;
+//   5. (the cascade) without the steady-state map, at an order above 2 (or the selected one),
+//      steps 2..4 run first at order 2, the input-side friction's own dynamics (the position
+//      integrator and one mechanical pole), then at the asked order twice: from order 2's levels
+//      and from levels 0. An asked order's model is a candidate only when its linear part has no
+//      pole on or outside the unit circle besides the integrator; the result is the candidate
+//      (or order 2's, then of nx 2) whose stick-logic simulation fits the data best, each
+//      candidate's figure in `notes`. Without it, at order 3 and 4 on EMPS the first fit (levels
+//      0, the force offset unexplained) grew a pole at z = 1.002 that later steps kept: a drift
+//      that validated at 18.7 / -44.5 %.
 // The dead band is the driver's (a firmware or datasheet value): the experiments of the
 // paper's kind (|u| of 40..60 %) never enter it, so the data cannot tell it.
 //
@@ -32,6 +41,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <string>
+#include <vector>
 
 #include "core/estimate/friction.hpp"
 #include "core/ident/dataset.hpp"
@@ -66,6 +77,7 @@ struct FrictionFit {
   int steady_points = 0;      // settled holds found for it
   Eigen::VectorXd fit;        // [%] per output: simulateWithFriction on the estimation data
   int iterations = 0;
+  std::vector<std::string> notes;  // the cascade's candidates and choice (step 5)
 };
 
 // The effective input of measured data: direction from the measured motion. Columns of u;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <vector>
 
 #include "core/ident/friction.hpp"
@@ -102,6 +103,32 @@ TEST(FrictionFit, TheSteadyStateMapFindsTheRigsCoulombLevels) {
   EXPECT_GT(fit->fit[0], 99.0);
 }
 
+TEST(FrictionFit, AtOrder4WithoutSettledHoldsFindsTheRigsCoulombLevels) {
+  // GIVEN low random PWM (5..15 %, held 5..25 samples: the wheel sticks and breaks away often),
+  // no hold long enough to settle,
+  signal::ExcitationSpec<double> low = randomPwm();
+  low.minAmplitude = 5;
+  low.amplitude = 15;
+  const Record r = record({low});
+  FrictionFitOptions o;
+  o.dead_band = 2.0;
+  o.identify.order = 4;
+  o.iterations = 3;
+  // WHEN the friction-aware fit runs at the CLI's order (the cascade from order 2, step 5),
+  auto fit = identifyWithFriction(r.data, o);
+  ASSERT_TRUE(fit.ok()) << fit.error().message;
+  for (const std::string& note : fit->notes) std::printf("%s\n", note.c_str());
+  // THEN the levels are the physics' to a tenth (0.25 % of duty, the CLI test's bound; before
+  // the cascade: +1.44 / -1.54), and the model replays the record with its stick logic.
+  EXPECT_FALSE(fit->steady_state);
+  EXPECT_NEAR(fit->friction.levelPositive, kLevel, 0.1 * kLevel);
+  EXPECT_NEAR(fit->friction.levelNegative, -kLevel, 0.1 * kLevel);
+  auto replay = simulateWithFriction(fit->discrete, fit->friction, r.data.u, r.data.y);
+  ASSERT_TRUE(replay.ok());
+  EXPECT_GT(replay->fit[0], 95.0);
+  EXPECT_GT(replay->fit[1], 95.0);
+}
+
 TEST(FrictionFit, TheEffectiveInputIsTheDriveLessTheLevelOfTheMotionsDirection) {
   Dataset d;
   d.ts = kTs;
@@ -198,7 +225,7 @@ struct EmpsFits {
   FrictionModel levels;
 };
 
-EmpsFits fitEmps() {
+EmpsFits fitEmps(int order) {
   Dataset est = loadEmps("emps_estimation.csv");
   const Dataset val = loadEmps("emps_validation.csv");
   EmpsFits out;
@@ -207,7 +234,7 @@ EmpsFits fitEmps() {
   const double mu = est.u.mean();
   centred.u.array() -= mu;
   IdentifyOptions io;
-  io.order = 2;
+  io.order = order;
   io.pem.integrators = 1;
   auto linear = identify(centred, io);
   EXPECT_TRUE(linear.ok());
@@ -226,10 +253,11 @@ EmpsFits fitEmps() {
   return out;
 }
 
-// Both tests judge the same fits, made once (seconds under ASan).
-const EmpsFits& empsValidation() {
-  static const EmpsFits fits = fitEmps();
-  return fits;
+// The tests judge the same fits, made once per order (seconds under ASan).
+const EmpsFits& empsValidation(int order = 2) {
+  static std::map<int, EmpsFits> fits;
+  if (fits.count(order) == 0) fits[order] = fitEmps(order);
+  return fits[order];
 }
 
 }  // namespace
@@ -254,6 +282,23 @@ TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
 TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
   const EmpsFits& f = empsValidation();
   EXPECT_GT(f.friction, f.linear);
+}
+
+// Order 4 is the CLI's default (identify, identifyRig). Without a steady-state map the fit runs
+// order 2 first (friction.hpp step 5); at order 3 and 4 it was 18.71 / -44.46 % on the validation
+// run (a pole at z = 1.002 besides the integrator, grown by the first fit). A higher order must
+// never validate worse than the physics' order 2 it started from, to within half a point. (It
+// does not reach the linear fit of order 4, 96.52 %: BENCHMARKS.md says why.)
+TEST(FrictionFitEmps, AHigherOrderDoesNotFallBelowThePhysicsOrder) {
+  const EmpsFits& physics = empsValidation(2);
+  for (int order : {3, 4}) {
+    const EmpsFits& f = empsValidation(order);
+    std::printf("EMPS 50 Hz order %d: linear %.2f %%, friction-aware %.2f %% (levels %+.3f / %+.3f)\n",
+                order, f.linear, f.friction, f.levels.levelPositive, f.levels.levelNegative);
+    EXPECT_GE(f.friction, physics.friction - 0.5) << "order " << order;
+    EXPECT_GT(f.levels.levelPositive, 0.2) << "order " << order;
+    EXPECT_LT(f.levels.levelNegative, -0.3) << "order " << order;
+  }
 }
 
 TEST(FrictionFit, NamesWhatIsWrong) {
