@@ -521,9 +521,9 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
   FrictionModel seeded = friction;
   seeded.levelPositive = best->friction.levelPositive;
   seeded.levelNegative = best->friction.levelNegative;
-  for (const auto& [start, from] : {std::pair{seeded, std::string(" from ") + physicsName +
-                                                          "'s levels"},
-                                    std::pair{friction, std::string(" from levels 0")}}) {
+  for (const auto& [start, from] :
+       {std::pair{seeded, std::string(" from ") + physicsName + "'s levels"},
+        std::pair{friction, std::string(" from levels 0")}}) {
     auto asked = fitAtOrder(data, options, sos, start, false, steady_points);
     if (!asked.ok()) {
       notes.push_back(named + from + " failed: " + asked.error().message);

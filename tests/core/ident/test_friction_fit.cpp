@@ -278,7 +278,7 @@ TEST(FrictionFitEmps, FindsAsymmetricCoulombFrictionAroundTheForceOffset) {
 // offset removed and the integrator pinned, 94.20 %. The friction-aware fit's levels and linear
 // part are refined together on the estimation run (friction.hpp step 4) and it validates with
 // its stick logic at 95.41 % (BENCHMARKS.md); without step 4 it was 93.60 %. It does not reach
-// the linear fits of order 4 (96.52 % pinned, 96.16 % the CLI's defaults with the input offset).
+// the linear fits of order 4 (96.53 % pinned, 96.16 % the CLI's defaults with the input offset).
 TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
   const EmpsFits& f = empsValidation();
   EXPECT_GT(f.friction, f.linear);
@@ -288,13 +288,15 @@ TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
 // order 2 first (friction.hpp step 5); at order 3 and 4 it was 18.71 / -44.46 % on the validation
 // run (a pole at z = 1.002 besides the integrator, grown by the first fit). A higher order must
 // never validate worse than the physics' order 2 it started from, to within half a point. (It
-// does not reach the linear fit of order 4, 96.52 %: BENCHMARKS.md says why.)
+// does not reach the linear fit of order 4, 96.53 %, whose extra poles are a 0.55 Hz resonance
+// that absorbs the friction of this periodic run: BENCHMARKS.md, emps_friction_report.)
 TEST(FrictionFitEmps, AHigherOrderDoesNotFallBelowThePhysicsOrder) {
   const EmpsFits& physics = empsValidation(2);
   for (int order : {3, 4}) {
     const EmpsFits& f = empsValidation(order);
-    std::printf("EMPS 50 Hz order %d: linear %.2f %%, friction-aware %.2f %% (levels %+.3f / %+.3f)\n",
-                order, f.linear, f.friction, f.levels.levelPositive, f.levels.levelNegative);
+    std::printf(
+        "EMPS 50 Hz order %d: linear %.2f %%, friction-aware %.2f %% (levels %+.3f / %+.3f)\n",
+        order, f.linear, f.friction, f.levels.levelPositive, f.levels.levelNegative);
     EXPECT_GE(f.friction, physics.friction - 0.5) << "order " << order;
     EXPECT_GT(f.levels.levelPositive, 0.2) << "order " << order;
     EXPECT_LT(f.levels.levelNegative, -0.3) << "order " << order;
