@@ -72,7 +72,7 @@ struct FrictionFit {
   model::StateSpaceXd discrete;  // the linear part, identified on u_eff
   model::StateSpaceXd continuous;
   FrictionModel friction;
-  IdentifyResult first;       // the first linear fit (levels from the steady map, or 0)
+  IdentifyResult first;       // the first linear fit (levels from the steady map, order 2, or 0)
   bool steady_state = false;  // the levels started from the steady-state map
   int steady_points = 0;      // settled holds found for it
   Eigen::VectorXd fit;        // [%] per output: simulateWithFriction on the estimation data
