@@ -104,11 +104,12 @@ TEST(FrictionFit, TheSteadyStateMapFindsTheRigsCoulombLevels) {
 }
 
 TEST(FrictionFit, AtOrder4WithoutSettledHoldsFindsTheRigsCoulombLevels) {
-  // GIVEN low random PWM (5..15 %, held 5..25 samples: the wheel sticks and breaks away often),
-  // no hold long enough to settle,
+  // GIVEN low random PWM (5..15 %, held 5..25 samples: the wheel sticks and breaks away often;
+  // no hold long enough to settle),
   signal::ExcitationSpec<double> low = randomPwm();
   low.minAmplitude = 5;
   low.amplitude = 15;
+  low.duration = test::kOptimised ? 30 : 15;  // ASan builds: half (both pass the same bounds)
   const Record r = record({low});
   FrictionFitOptions o;
   o.dead_band = 2.0;
@@ -291,6 +292,7 @@ TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
 // does not reach the linear fit of order 4, 96.53 %, whose extra poles are a 0.55 Hz resonance
 // that absorbs the friction of this periodic run: BENCHMARKS.md, emps_friction_report.)
 TEST(FrictionFitEmps, AHigherOrderDoesNotFallBelowThePhysicsOrder) {
+  if (!test::kOptimised) GTEST_SKIP() << "optimised builds only (three fits per order under ASan)";
   const EmpsFits& physics = empsValidation(2);
   for (int order : {3, 4}) {
     const EmpsFits& f = empsValidation(order);
