@@ -42,13 +42,19 @@ struct FrictionModel {
   Scalar level(int direction) const { return direction > 0 ? levelPositive : levelNegative; }
   // Friction feed-forward: the duty that drives a planned input u with the friction of the
   // direction of motion (+1, -1; 0 at rest) added, so the wheel sees u as the friction-free
-  // model does. At rest the direction is the planned drive's, unless the bridge would not apply
-  // it (inside the dead band): a near-zero u at the target, whose sign noise flips, never
-  // becomes a ±level drive that breaks the wheel away (chatter), and what the MPC does not
-  // push for gets no push. The caller clamps the result to the duty limits.
+  // model does. At rest the direction is the planned drive's once it exceeds a tenth of the
+  // larger of the dead band and that direction's level: a near-zero u at the target, whose sign
+  // noise flips, never becomes a ±level drive (chatter on a level identified a little high).
+  // The gate was the whole dead band: a planned 2 % then broke away with 2 % to spare, and at
+  // every step's target the wheel hunted 1-3 cm. The caller clamps the result to the duty
+  // limits.
   Scalar compensate(Scalar u, int direction) const {
     int d = direction;
-    if (d == 0) d = std::fabs(u) < deadBand ? 0 : (u > Scalar(0) ? 1 : -1);
+    if (d == 0) {
+      const int planned = u > Scalar(0) ? 1 : -1;
+      const Scalar gate = Scalar(0.1) * std::fmax(deadBand, std::fabs(level(planned)));
+      d = std::fabs(u) <= gate ? 0 : planned;
+    }
     return d == 0 ? u : u + level(d);
   }
 };

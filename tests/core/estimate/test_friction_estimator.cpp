@@ -150,8 +150,9 @@ TEST(FrictionEstimator, RejectsWhatItCannotRun) {
 }
 
 // Friction feed-forward: the level of the direction of motion on top of the planned duty; at
-// rest the planned drive's direction, but nothing for a drive the bridge would not apply.
-TEST(FrictionFeedForward, AddsTheLevelOfTheDirectionOfMotionAndNothingInsideTheDeadBandAtRest) {
+// rest the planned drive's direction once it passes a tenth of the larger of the dead band and
+// that direction's level (here 0.25 % forward, 0.225 % backward), nothing below.
+TEST(FrictionFeedForward, AddsTheLevelOfTheDirectionOfMotionAndNothingForANearZeroDriveAtRest) {
   est::FrictionModel<double> f;
   f.deadBand = 2.0;
   f.levelPositive = 2.5;
@@ -161,7 +162,15 @@ TEST(FrictionFeedForward, AddsTheLevelOfTheDirectionOfMotionAndNothingInsideTheD
   EXPECT_DOUBLE_EQ(f.compensate(-10.0, -1), -12.25);
   EXPECT_DOUBLE_EQ(f.compensate(3.0, 0), 5.5);  // at rest, driven forward: breaks away
   EXPECT_DOUBLE_EQ(f.compensate(-2.0, 0), -4.25);
-  EXPECT_DOUBLE_EQ(f.compensate(1.9, 0), 1.9);  // at rest inside the dead band: as planned
+  EXPECT_DOUBLE_EQ(f.compensate(1.9, 0), 4.4);  // inside the dead band, past the gate
+  EXPECT_DOUBLE_EQ(f.compensate(0.3, 0), 2.8);
+  EXPECT_DOUBLE_EQ(f.compensate(0.25, 0), 0.25);  // at the gate: as planned
+  EXPECT_DOUBLE_EQ(f.compensate(-0.23, 0), -2.48);
+  EXPECT_DOUBLE_EQ(f.compensate(-0.2, 0), -0.2);
   EXPECT_DOUBLE_EQ(f.compensate(-0.01, 0), -0.01);
   EXPECT_DOUBLE_EQ(f.compensate(0.0, 0), 0.0);
+  // Without a dead band (a board without current sensing) the gate is the level's tenth.
+  f.deadBand = 0.0;
+  EXPECT_DOUBLE_EQ(f.compensate(0.2, 0), 0.2);
+  EXPECT_DOUBLE_EQ(f.compensate(0.3, 0), 2.8);
 }

@@ -264,12 +264,12 @@ TEST(RigDevice, FrictionFeedForwardRunsAsInTheHarness) {
 // What friction feed-forward does on the default rig, against the same estimator without it:
 // the issue's sine bounds still hold with it on (friction: estimate RMS <= 0.03 m, tracking
 // within 0.02 m of kalman's; current: 0.01, 0.005) and friction's steps (0.02 m); the figures of
-// both are printed and recorded (BENCHMARKS.md). Feed-forward is off by default and the issue
-// bounds no step with it: at a step's target it hunts (the MPC's integral action winds up to the
-// dead band at rest, the compensation adds the friction level on top, the wheel breaks away and
-// stops 1-3 cm on), so a step's final error is where that cycle stands at 15 s, 0.011-0.013 m for
-// `current`. What is asserted for `current` there is its estimate: estimate - encoder at the end
-// of each step within the 0.01 m step bound, and the landing within friction's 0.02 m.
+// both are printed and recorded (BENCHMARKS.md). Feed-forward is off by default; with it the
+// steps hold their estimators' bounds too (friction 0.02 m, current 0.01 m). Until the
+// compensation at rest was gated at a tenth of the dead band or the level (compensate), not at
+// the whole dead band, the wheel hunted at every step's target (the MPC's integral action wound
+// up to the dead band, the level went on top, the wheel broke away and stopped 1-3 cm on):
+// `current` missed by 0.011-0.013 m.
 TEST(RigFeedForward, DefaultRig) {
   const IdentifiedRig& r = rig("default");
   const double kalman = trackingRms(sine(r, r.params, Estimator::kKalman, 30.0), 10.0);
@@ -295,13 +295,7 @@ TEST(RigFeedForward, DefaultRig) {
   }
   expectSteps(r, r.params, Estimator::kFriction, 0.02, true);
   expectSine(r, r.params, Estimator::kFriction, 0.03, 0.02, true);
-  expectSteps(r, r.params, Estimator::kCurrent, 0.02, true);
-  for (double metres : kStepSizes) {
-    RunOptions o;
-    o.reference.amplitude = static_cast<float>(metres);
-    const RunTrace t = run(r, r.params, Estimator::kCurrent, o, true);
-    EXPECT_LE(std::fabs(t.estimate.back() - t.encoder.back()), 0.01) << metres << " m step";
-  }
+  expectSteps(r, r.params, Estimator::kCurrent, 0.01, true);
   expectSine(r, r.params, Estimator::kCurrent, 0.01, 0.005, true);
 }
 
