@@ -68,6 +68,8 @@ Step identifyEstimatorFits(const QStringList& recordings, ident::ModelFile& mode
             .arg(kSlowHoldSeconds));
   }
   sim::RigIdentifyOptions options;  // the replication's
+  // The friction-aware fit at the linear model's order (--order, or the one selected).
+  if (model.continuous.nx() > 0) options.order = static_cast<int>(model.continuous.nx());
   // identifyRig's own linear model is not used (the caller's is): the cheapest fit it takes.
   options.linearHorizons = {10};
   options.linearPemIterations = 1;

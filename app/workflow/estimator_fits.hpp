@@ -36,8 +36,9 @@ inline constexpr double kSlowHoldSeconds = 0.8;  // [s]
 // The friction-aware fit and the armature's constants from `recordings` (run CSVs; the first is
 // the estimation run the linear model was fitted on, on which the friction-aware fit's fit % is
 // computed, beside the linear one). Fills model.friction and model.armature; the linear part of
-// `model` is not changed. Recordings without current and supply columns (a board without
-// current sensing): the friction fit with a dead band of 0, no armature, and a note saying so.
+// `model` is not changed; the friction-aware fit's has its order. Recordings without current
+// and supply columns (a board without current sensing): the friction fit with a dead band of 0,
+// no armature, and a note saying so.
 // Fails with kDataError naming the problem: an unreadable recording, no slow low-amplitude
 // segment (which experiment records one), a fit that does not converge.
 Step identifyEstimatorFits(const QStringList& recordings, ident::ModelFile& model,

@@ -102,6 +102,26 @@ class TestCliFrictionFit : public QObject {
              qPrintable(text.out));
   }
 
+  // The friction-aware fit takes the linear model's order (it was 4 whatever --order said).
+  void theFrictionAwareFitTakesTheLinearModelsOrder() {
+    const Run r = cli({"identify", "--data", path("random-pwm.csv"), "--smooth", "8", "--order",
+                       "3", "--friction-data",
+                       path("friction-map.csv") + "," + path("dead-band.csv"), "--out",
+                       path("model-order3.json")});
+    QVERIFY2(r.code == 0, qPrintable(describe(r)));
+    QFile file(path("model-order3.json"));
+    QVERIFY(file.open(QIODevice::ReadOnly));
+    const QJsonObject m = QJsonDocument::fromJson(file.readAll()).object();
+    const QJsonObject friction = m["friction"].toObject();
+    QCOMPARE(friction["discrete"].toObject()["A"].toArray().size(), 3);
+    QCOMPARE(m["continuous"].toObject()["A"].toArray().size(), 3);
+    // The levels as at order 4 (identifyFitsTheFrictionAndTheArmature's bound).
+    QVERIFY2(std::abs(friction["level_positive"].toDouble() - golden_rig::kLevelPositive) <= 0.25,
+             qPrintable(r.out));
+    QVERIFY2(std::abs(friction["level_negative"].toDouble() - golden_rig::kLevelNegative) <= 0.25,
+             qPrintable(r.out));
+  }
+
   void trackTakesTheFitsFromTheModelFile() {
     // friction: every step within 0.02 m; current: within 0.01 m (issue 14's bounds).
     const std::pair<const char*, double> cases[] = {{"friction", 0.02}, {"current", 0.01}};
