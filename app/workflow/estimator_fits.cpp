@@ -19,8 +19,8 @@ std::vector<ExperimentRun> identificationRuns() {
                       "friction levels)"),
        {}},
       {QStringLiteral("dead-band"),
-       QStringLiteral("fine staircase to ±6 % in 0.1 % steps, 19.2 s (the dead band, from the "
-                      "current)"),
+       QStringLiteral("fine alternating pairs to ±6 % in 0.1 % steps, 19.2 s (the dead band, "
+                      "from the current)"),
        {}},
   };
   std::vector<ExperimentRun> out;

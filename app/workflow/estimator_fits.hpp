@@ -18,7 +18,7 @@ namespace motorlab::app::workflow {
 // The identification experiment (core/sim identificationExperiment) as the device's runs, in
 // order: "random-pwm" (the replication's estimation run: 60 s, levels 40..60 %), "friction-map"
 // (slow pairs of levels alternating in sign to ±25 % held 1 s each: the Coulomb level per
-// direction) and "dead-band" (a fine staircase to ±6 % in 0.1 % steps: the dead band, from the
+// direction) and "dead-band" (the same to ±6 % in 0.1 % steps: the dead band, from the
 // current).
 struct ExperimentRun {
   QString name;

@@ -135,8 +135,8 @@ std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_
   friction.amplitude = 25.0f;
   friction.steps = 10;
   friction.holdMin = 50;
-  friction.duration = 4.0f * 10.0f * 50.0f * kTsF;  // 0, +2.5, -2.5 .. +25, -25 .. -2.5, 0
-  signal::ExcitationSpec<float> deadBand = friction;
+  friction.duration = 4.0f * 10.0f * 50.0f * kTsF;  // 0, +2.5, +5, -2.5, -5 .. ±25 and back
+  signal::ExcitationSpec<float> deadBand = friction;  // alternating too, 0.1 % steps
   deadBand.amplitude = 6.0f;
   deadBand.steps = 60;
   deadBand.holdMin = 4;

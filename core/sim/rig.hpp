@@ -80,7 +80,7 @@ struct Recording {
 // (levels 40..60 %, held 5..25 samples, 60 s, the paper's model is fitted on it alone), slow
 // pairs of levels alternating in sign to ±25 %, 1 s each (the steady-state friction map: Coulomb
 // level per direction; alternating, it travels 2.3 m where a staircase ran 12.3 m out)
-// and a fine staircase to ±6 % in 0.1 % steps held 0.08 s (the dead band, from the current).
+// and the same finer, to ±6 % in 0.1 % steps held 0.08 s (the dead band, from the current).
 // 119 s in all.
 std::vector<signal::ExcitationSpec<float>> identificationExperiment(std::uint32_t seed = 1);
 

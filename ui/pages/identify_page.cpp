@@ -357,7 +357,8 @@ void IdentifyPage::buildUi() {
   m_deadBandCombo = new QComboBox(frictionBox);
   m_deadBandCombo->setObjectName(QStringLiteral("deadBandCombo"));
   m_deadBandCombo->setToolTip(
-      tr("The fine staircase to ±6 % (dead-band): the driver's dead band, from the current"));
+      tr("The fine alternating pairs to ±6 % (dead-band): the driver's dead band, from the "
+         "current"));
   frictionForm->addRow(tr("Dead band:"), m_deadBandCombo);
   left->insertWidget(left->indexOf(dataBox) + 1, frictionBox);  // the data it needs, first
 
