@@ -104,8 +104,8 @@ class TestEstimatorFits : public QObject {
     auto* preset = find<QComboBox>(experiment, "presetCombo");
     QCOMPARE(preset->count(), 4);  // custom and the three runs
     // With the GUI's default safety limits (LinkManager::defaultSafetyLimits: a 10 m position
-    // window): the friction map's levels alternate in sign, so it stays inside (a staircase ran
-    // 12.3 m out and faulted).
+    // window): the friction map's levels alternate in sign in pairs, so it stays inside (a
+    // staircase ran 12.3 m out and faulted).
     QVERIFY(w.links().safetyLimits() == motorlab::ui::LinkManager::defaultSafetyLimits());
     QTRY_VERIFY_WITH_TIMEOUT(w.links().safetyLimitsInForce(), 3000);
     for (const auto& run : motorlab::app::workflow::identificationRuns()) {

@@ -123,7 +123,7 @@ void ExperimentPage::buildUi() {
          "PWM for the linear fit, then the friction map and the dead band staircases for the "
          "friction-aware fit and the armature (the friction and current estimators). Each "
          "recording is named after its run, so the Identify page finds them. The friction map "
-         "alternates direction at every level, so it stays within a few metres of its start "
+         "alternates direction every two levels, so it stays within a few metres of its start "
          "(2.3 m on the default rig, 4.5 m on cart_18v) inside the default 10 m window."));
   form->addRow(tr("Preset:"), m_preset);
   m_kind = new QComboBox(design);
