@@ -254,11 +254,24 @@ double stickFit(const model::StateSpaceXd& m, const FrictionModel& f, const Data
   return c->fit.mean();
 }
 
+// The largest |z| of the linear part's poles but the one nearest z = 1 (the position
+// integrator); 0 for a first-order model.
+double driftingPole(const model::StateSpaceXd& m) {
+  const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(m.A).eigenvalues();
+  Eigen::Index integrator = 0;
+  for (Eigen::Index i = 1; i < z.size(); ++i)
+    if (std::abs(z[i] - 1.0) < std::abs(z[integrator] - 1.0)) integrator = i;
+  double largest = 0;
+  for (Eigen::Index i = 0; i < z.size(); ++i)
+    if (i != integrator) largest = std::max(largest, std::abs(z[i]));
+  return largest;
+}
+
 // Step 4 of friction.hpp: the levels and the linear part together by Levenberg-Marquardt on the
 // simulation error with the smooth friction, ε from 0.3 to 0.01 of the RMS speed (each ε's
-// optimum starts the next), the position integrator held at z = 1. Every ε's model is scored
-// with the exact stick logic on the same data; `m` and `f` become the best of those and the
-// start. False when the start has no real pole near z = 1 to hold (nothing changes).
+// optimum starts the next), the position integrator held at z = 1. Every ε's model whose other
+// poles stay inside the unit circle is scored with the exact stick logic on the same data; `m`
+// and `f` become the best of those and the start. False when the start has no real pole near z = 1 to hold (nothing changes).
 bool refineJointly(const Dataset& d, const FrictionFitOptions& options, model::StateSpaceXd& m,
                    FrictionModel& f) {
   const Eigen::Index n = m.nx(), l = m.ny(), N = d.size();
@@ -352,6 +365,7 @@ bool refineJointly(const Dataset& d, const FrictionFitOptions& options, model::S
     levels.levelPositive = at.positive;
     levels.levelNegative = at.negative;
     const double score = stickFit(candidate, levels, d);
+    if (driftingPole(candidate) >= 1.0) continue;
     if (score > best) {
       best = score;
       m = candidate;
@@ -359,19 +373,6 @@ bool refineJointly(const Dataset& d, const FrictionFitOptions& options, model::S
     }
   }
   return true;
-}
-
-// The largest |z| of the linear part's poles but the one nearest z = 1 (the position
-// integrator); 0 for a first-order model.
-double driftingPole(const model::StateSpaceXd& m) {
-  const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(m.A).eigenvalues();
-  Eigen::Index integrator = 0;
-  for (Eigen::Index i = 1; i < z.size(); ++i)
-    if (std::abs(z[i] - 1.0) < std::abs(z[integrator] - 1.0)) integrator = i;
-  double largest = 0;
-  for (Eigen::Index i = 0; i < z.size(); ++i)
-    if (i != integrator) largest = std::max(largest, std::abs(z[i]));
-  return largest;
 }
 
 // Steps 2..4 of friction.hpp at the order options.identify.order, from the given levels (the
@@ -461,6 +462,33 @@ Expected<FrictionFit> fitAtOrder(const Dataset& data, const FrictionFitOptions& 
   return out;
 }
 
+// Step 4 from the linear model of the asked order on the raw input less its mean, that mean
+// both levels (a friction-free start that replays the linear fit while the axis moves).
+Expected<FrictionFit> fitFromLinear(const Dataset& data, const FrictionFitOptions& options,
+                                    FrictionModel friction) {
+  Dataset centred = data;
+  const double mean = data.u.mean();
+  centred.u.array() -= mean;
+  auto first = identify(centred, options.identify);
+  if (!first.ok())
+    return makeError(first.error().code, "friction fit, linear start: " + first.error().message);
+  FrictionFit out;
+  out.first = first.value();
+  out.discrete = out.first.discrete();
+  const double offset = out.first.input_offset.size() > 0 ? out.first.input_offset[0] : 0.0;
+  friction.levelPositive = friction.levelNegative = mean + offset;
+  if (!refineJointly(data, options, out.discrete, friction))
+    return makeError(ErrorCode::kNoConvergence,
+                     "friction fit, linear start: no position integrator to hold");
+  if (const Status s = model::d2cZoh(out.discrete, out.continuous); !s.ok())
+    return makeError(s.code, std::string("friction fit, linear start: ") + s.message);
+  out.friction = friction;
+  auto c = simulateWithFriction(out.discrete, friction, data.u, data.y, false);
+  if (!c.ok()) return makeError(c.error().code, "friction fit: " + c.error().message);
+  out.fit = c.value().fit;
+  return out;
+}
+
 }  // namespace
 
 Eigen::VectorXd effectiveInput(const Dataset& d, const FrictionModel& f,
@@ -529,10 +557,19 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
   FrictionModel seeded = friction;
   seeded.levelPositive = best->friction.levelPositive;
   seeded.levelNegative = best->friction.levelNegative;
-  for (const auto& [start, from] :
-       {std::pair{seeded, std::string(" from ") + physicsName + "'s levels"},
-        std::pair{friction, std::string(" from levels 0")}}) {
-    auto asked = fitAtOrder(data, options, sos, start, false, steady_points);
+  std::string kept = physicsName + "'s fit kept";
+  struct Start {
+    FrictionModel levels;
+    std::string from;
+    bool linear;
+  };
+  for (const Start& start :
+       {Start{seeded, std::string(" from ") + physicsName + "'s levels", false},
+        Start{friction, std::string(" from levels 0"), false},
+        Start{friction, std::string(" from its linear fit"), true}}) {
+    const std::string& from = start.from;
+    auto asked = start.linear ? fitFromLinear(data, options, start.levels)
+                              : fitAtOrder(data, options, sos, start.levels, false, steady_points);
     if (!asked.ok()) {
       notes.push_back(named + from + " failed: " + asked.error().message);
       continue;
@@ -549,10 +586,13 @@ Expected<FrictionFit> identifyWithFriction(const Dataset& data, const FrictionFi
     if (askedFit > bestFit) {
       bestFit = askedFit;
       best = std::move(asked);
+      kept = named + from + " kept" +
+             (start.linear ? " (at this order the data favour no friction beyond the input's "
+                             "mean, one level for both directions)"
+                           : "");
     }
   }
-  if (best->discrete.nx() == kPhysicsOrder && order != kPhysicsOrder)
-    notes.push_back(physicsName + "'s fit kept");
+  notes.push_back(kept);
   best->notes = notes;
   return best;
 }

@@ -26,13 +26,16 @@
 //      model, of the start and each ε's, whose stick-logic simulation fits the data best;
 //   5. (the cascade) without the steady-state map, at an order above 2 (or the selected one),
 //      steps 2..4 run first at order 2, the input-side friction's own dynamics (the position
-//      integrator and one mechanical pole), then at the asked order twice: from order 2's levels
-//      and from levels 0. An asked order's model is a candidate only when its linear part has no
-//      pole on or outside the unit circle besides the integrator; the result is the candidate
-//      (or order 2's, then of nx 2) whose stick-logic simulation fits the data best, each
-//      candidate's figure in `notes`. Without it, at order 3 and 4 on EMPS the first fit (levels
-//      0, the force offset unexplained) grew a pole at z = 1.002 that later steps kept: a drift
-//      that validated at 18.7 / -44.5 %.
+//      integrator and one mechanical pole), then at the asked order three times: from order 2's
+//      levels, from levels 0, and from the linear fit of the raw input less its mean (that mean
+//      both levels: friction-free while the axis moves) through step 4. An asked order's model is
+//      a candidate only when its linear part has no pole on or outside the unit circle besides
+//      the integrator (step 4 skips such models too); the result is the candidate (or order
+//      2's, then of nx 2) whose stick-logic simulation fits the data best, each candidate's
+//      figure and the choice in `notes`. Without the cascade, at order 3 and 4 on EMPS the first
+//      fit (levels 0, the force offset unexplained) grew a pole at z = 1.002 that later steps
+//      kept: a drift that validated at 18.7 / -44.5 %. Without the linear start, order 4 kept
+//      order 2's fit, 1.1 points under the linear fit of order 4 on the validation run.
 // The dead band is the driver's (a firmware or datasheet value): the experiments of the
 // paper's kind (|u| of 40..60 %) never enter it, so the data cannot tell it.
 //

@@ -1,5 +1,5 @@
-// Why the friction-aware fit keeps order 2 on EMPS and where the linear order-4 fit's lead comes
-// from (BENCHMARKS.md, Must show 6): the figures behind the evidence, printed. 50 Hz as the
+// Why the friction-aware fit keeps order 2 on EMPS up to order 3, the friction-free linear start
+// at order 4, and where the linear order-4 fit's lead comes from (BENCHMARKS.md, Must show 6): the figures behind the evidence, printed. 50 Hz as the
 // tests (tests/core/ident/test_friction_fit.cpp). Not a test.
 #include <Eigen/Eigenvalues>
 #include <cmath>

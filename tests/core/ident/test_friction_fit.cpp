@@ -287,12 +287,14 @@ TEST(FrictionFitEmps, BeatsTheLinearFitOnTheValidationRun) {
 
 // Order 4 is the CLI's default (identify, identifyRig). Without a steady-state map the fit runs
 // order 2 first (friction.hpp step 5); at order 3 and 4 it was 18.71 / -44.46 % on the validation
-// run (a pole at z = 1.002 besides the integrator, grown by the first fit). A higher order must
-// never validate worse than the physics' order 2 it started from, to within half a point. (It
-// does not reach the linear fit of order 4, 96.53 %, whose extra poles are a 0.55 Hz resonance
-// that absorbs the friction of this periodic run: BENCHMARKS.md, emps_friction_report.)
-TEST(FrictionFitEmps, AHigherOrderDoesNotFallBelowThePhysicsOrder) {
-  if (!test::kOptimised) GTEST_SKIP() << "optimised builds only (three fits per order under ASan)";
+// run (a pole at z = 1.002 besides the integrator, grown by the first fit). Then it kept order 2
+// (95.41 %) where the linear fit of order 4 validates at 96.52 %: its extra poles, a 0.55 Hz
+// resonance, absorb the friction of this periodic run (BENCHMARKS.md, emps_friction_report).
+// A higher order must validate no worse than the physics' order 2 it started from, to within
+// half a point, nor than the linear fit of its own order, to within 0.05 point (the friction-free
+// start, step 5, is one of its candidates).
+TEST(FrictionFitEmps, AHigherOrderDoesNotFallBelowThePhysicsOrderNorItsLinearFit) {
+  if (!test::kOptimised) GTEST_SKIP() << "optimised builds only (four fits per order under ASan)";
   const EmpsFits& physics = empsValidation(2);
   for (int order : {3, 4}) {
     const EmpsFits& f = empsValidation(order);
@@ -300,8 +302,7 @@ TEST(FrictionFitEmps, AHigherOrderDoesNotFallBelowThePhysicsOrder) {
         "EMPS 50 Hz order %d: linear %.2f %%, friction-aware %.2f %% (levels %+.3f / %+.3f)\n",
         order, f.linear, f.friction, f.levels.levelPositive, f.levels.levelNegative);
     EXPECT_GE(f.friction, physics.friction - 0.5) << "order " << order;
-    EXPECT_GT(f.levels.levelPositive, 0.2) << "order " << order;
-    EXPECT_LT(f.levels.levelNegative, -0.3) << "order " << order;
+    EXPECT_GE(f.friction, f.linear - 0.05) << "order " << order;
   }
 }
 
