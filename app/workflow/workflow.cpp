@@ -1032,9 +1032,9 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
   ex.minAmplitude = 40.0f;
   ex.seed = 1;
   // The estimators beyond the paper's run on the friction-aware fit and the armature's
-  // constants, identified like core/sim's harness from the estimation run and two staircases:
-  // a slow one to ±25 % (the friction map) and a fine one to ±6 % (the dead band, from the
-  // current). The friction-aware fit needs the paper's 60 s of random PWM (on the short
+  // constants, identified like core/sim's harness from the estimation run and two runs of
+  // steps in pairs alternating in sign: slow ones to ±25 % (the friction map) and fine ones to
+  // ±6 % (the dead band, from the current). The friction-aware fit needs the paper's 60 s of random PWM (on the short
   // schedule's 30 s its 2 m and 5 m steps ended 0.03 and 0.08 m off, bound 0.02), so with them
   // the estimation run is 60 s on either schedule.
   const bool identifyBeyond =
@@ -1054,14 +1054,15 @@ Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOpt
     for (std::size_t i = 1; i < segments.size() && i <= 2; ++i) {
       const QString path = root.filePath(QStringLiteral("experiments/%1.csv").arg(names[i - 1]));
       QFile::remove(path);
-      const protocol::StartExcitation staircase = startExcitationOf(segments[i]);
+      const protocol::StartExcitation steps = startExcitationOf(segments[i]);
       waitForRest(*link, 5.0);
       if (progress)
-        progress(QStringLiteral("replicate: %1 experiment (%2 s staircase to ±%3 %)")
+        progress(QStringLiteral("replicate: %1 experiment (%2 s of steps to ±%3 %, in pairs "
+                                "alternating in sign)")
                      .arg(names[i - 1])
-                     .arg(staircase.duration)
-                     .arg(staircase.amplitude));
-      if (Step s = runExperiment(*link, staircase, path, progress); !s.ok()) return s;
+                     .arg(steps.duration)
+                     .arg(steps.amplitude));
+      if (Step s = runExperiment(*link, steps, path, progress); !s.ok()) return s;
       beyondRuns << path;
     }
   }

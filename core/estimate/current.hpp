@@ -81,7 +81,7 @@ struct CurrentEstimatorConfig {
   // 24 V, 0.12 m/s of back-EMF speed on the paper's rig): of the two the speed nearer the last
   // one is taken, since inertia allows no jump within a period.
   Scalar deadBandUncertainty = Scalar(0.25);
-  int maxIterations = 100;                      // Riccati doubling steps (setup only)
+  int maxIterations = 100;                      // Riccati solver steps (setup only)
   Scalar tolerance = Scalar(1e-9);
 };
 

@@ -2,13 +2,14 @@
 // The first nm outputs of the model are measured (position first: the encoder). Process noise is
 // an input disturbance plus a small state term: Qn = var_u B B' + var_x I; measurement noise
 // Rn = diag(var_y). The gain comes from the discrete Riccati equation for the a-priori
-// covariance, solved by structure-preserving doubling in setup(); step work is two
-// matrix-vector products.
+// covariance, solved by Newton's method in setup(); step work is two matrix-vector products.
 //
 // Per control period k:  correct(y_meas(k)) -> delta()/output() -> MPC u(k) -> propagate(u(k)).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/common/status.hpp"
 #include "core/model/cholesky.hpp"
@@ -23,7 +24,7 @@ struct KalmanConfig {
   Scalar stateNoiseVariance = Scalar(1e-8);
   // Per measured output [unit^2]. Empty: an encoder's quantisation, (2 pi 0.13 / 2000)^2 / 12.
   model::BoundedVector<Scalar, MaxNy> measurementNoiseVariance;
-  int maxIterations = 20000;  // Riccati doubling steps (each doubles the horizon: ~10 do)
+  int maxIterations = 20000;  // Newton (or, until the gain stabilises, Riccati) steps: ~10 do
   Scalar tolerance = Scalar(1e-9);
 };
 
@@ -37,8 +38,10 @@ class KalmanEstimator {
   using OutputVector = typename Model::OutputVector;
   using Gain = model::BoundedMatrix<Scalar, MaxNx, MaxNy>;
 
-  Status setup(const Model& discrete, const Config& config,
-               const StateVector& x0 = StateVector()) {
+  // Cold: it runs once per SET_MODEL / SET_ESTIMATOR, so GCC builds it for size (the device's
+  // flash), not speed.
+  [[gnu::cold]] Status setup(const Model& discrete, const Config& config,
+                             const StateVector& x0 = StateVector()) {
     if (const Status s = model::validate(discrete); !s.ok()) return s;
     if (!discrete.isDiscrete()) return Status::fail(ErrorCode::kInvalidArgument, "kalman: the model must be discrete (Ts > 0)");
     const int n = discrete.nx();
@@ -60,65 +63,97 @@ class KalmanEstimator {
     qn.noalias() = discrete.B.lazyProduct(discrete.B.transpose());
     qn *= config.inputNoiseVariance;
     qn.diagonal().array() += config.stateNoiseVariance;
-    // The a-priori covariance P solves P = A P (I + G P)^-1 A' + Qn with G = Cm' Rn^-1 Cm (the
-    // filter DARE). Structure-preserving doubling (E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A
-    // structure-preserving doubling algorithm for continuous-time algebraic Riccati equations",
-    // and its discrete form, Lin Alg Appl 396, 2005): with Ak = A', Gk = G, Hk = Qn,
-    //   W = I + Gk Hk,   Ak+1 = Ak W^-1 Ak,
-    //   Gk+1 = Gk + Ak W^-1 Gk Ak',   Hk+1 = Hk + Ak' Hk W^-1 Ak,
-    // Hk converges to P quadratically where plain fixed-point iteration crawls (a model with
-    // poles near z = 1 and little process noise takes 10^5 iterations).
-    Covariance ak = discrete.A.transpose();
-    Covariance gk(n, n);
+    // The a-priori covariance P solves P = A P A' + Qn - A P Cm' (Cm P Cm' + Rn)^-1 Cm P A' (the
+    // filter DARE), by Newton's method (G. A. Hewer, IEEE TAC 16, 1971) from doublingStart():
+    // for the gain K of P, if its closed loop M = A (I - K Cm) is stable, the next P solves the
+    // Lyapunov equation P = M P M' + Qn + A K Rn K' A' (Smith's doubling: a sum of positive
+    // terms, so P stays positive in float too); quadratically convergent near the solution.
+    // Doubling alone lost float's precision on a model with two poles at z = 1, silently (gains
+    // up to 32x off on random such models) or without converging. Until a gain stabilises,
+    // steps of the Riccati recursion, the loop's stability tried at steps 0, 1, 2, 4, ... and
+    // then every 64th.
+    Covariance p(n, n), m(n, n), q(n, n), tmp(n, n);
+    Gain k(n, nm), ak(n, nm), akr(n, nm);  // K, A K, A K Rn
+    const auto gainOf = [&]() __attribute__((cold)) {
+      const model::BoundedMatrix<Scalar, MaxNx, MaxNy> pct = p.lazyProduct(cm.transpose());
+      model::BoundedMatrix<Scalar, MaxNy, MaxNy> sInn = cm.lazyProduct(pct);
+      sInn.diagonal() += rn;  // the innovation covariance Cm P Cm' + Rn, SPD
+      if (!model::choleskyInPlace(sInn)) return false;
+      model::BoundedMatrix<Scalar, MaxNy, MaxNx> kt = pct.transpose();
+      model::choleskySolveInPlace(sInn, kt);
+      k = kt.transpose();
+      ak.noalias() = discrete.A.lazyProduct(k);
+      akr = ak;
+      for (int j = 0; j < nm; ++j) akr.col(j) *= rn[j];
+      m = discrete.A;
+      m.noalias() -= ak.lazyProduct(cm);
+      return true;
+    };
+    // The covariance of gain K: the Lyapunov solution in p, or (loop not stable, or not tried)
+    // the Riccati recursion's step from p; true in the first case.
+    const auto covarianceOf = [&](bool tryLoop) __attribute__((cold)) {
+      q = qn;
+      q.noalias() += akr.lazyProduct(ak.transpose());
+      Covariance loop = m;
+      if (tryLoop && lyapunovInPlace(loop, q, tmp)) {
+        p = q;
+        return true;
+      }
+      q = qn;  // the doubling used q
+      q.noalias() += akr.lazyProduct(ak.transpose());
+      tmp.noalias() = m.lazyProduct(p);
+      q.noalias() += tmp.lazyProduct(m.transpose());
+      p = (q + q.transpose()).eval() * Scalar(0.5);
+      return false;
+    };
     {
+      Covariance gn(n, n);  // Cm' Rn^-1 Cm
       model::BoundedMatrix<Scalar, MaxNx, MaxNy> ct = cm.transpose();
       for (int j = 0; j < nm; ++j) ct.col(j) /= rn[j];
-      gk.noalias() = ct.lazyProduct(cm);
+      gn.noalias() = ct.lazyProduct(cm);
+      p = doublingStart(discrete, qn, gn);
     }
-    Covariance hk = qn;
-    Covariance w(n, n), s1(n, n), s2(n, n), tmp(n, n);
-    bool converged = false;
-    for (int it = 0; it < config.maxIterations && !converged; ++it) {
-      w.setIdentity();
-      w.noalias() += gk.lazyProduct(hk);
-      s1 = ak;  // W^-1 Ak
-      tmp.noalias() = gk.lazyProduct(ak.transpose());
-      s2 = tmp;  // W^-1 Gk Ak'
-      if (!luSolveInPlace(w, s1, s2))
+    bool stabilised = false, converged = false, atFloor = false;
+    // Newton's steps shrink (quadratically near the solution) until rounding: one no smaller
+    // than the last is Scalar's floor (float resolves a DARE with poles near z = 1 to ~3e-4
+    // only), accepted within 1e-3 of P.
+    const Scalar floorTolerance = std::max(config.tolerance, Scalar(1e-3));
+    Scalar lastChange = std::numeric_limits<Scalar>::infinity();
+    for (int it = 0; it < config.maxIterations && !converged && !atFloor; ++it) {
+      if (!gainOf())
         return Status::fail(ErrorCode::kSingular,
-                            "kalman: the Riccati doubling met a singular step (is the measured "
-                            "output detectable?)");
-      Covariance nextH = hk;
-      tmp.noalias() = hk.lazyProduct(s1);
-      nextH.noalias() += ak.transpose().lazyProduct(tmp);
-      nextH = (nextH + nextH.transpose()).eval() * Scalar(0.5);
-      gk.noalias() += ak.lazyProduct(s2);
-      gk = (gk + gk.transpose()).eval() * Scalar(0.5);
-      tmp.noalias() = ak.lazyProduct(s1);
-      ak = tmp;
-      if (!nextH.allFinite() || !gk.allFinite() || !ak.allFinite())
-        return Status::fail(
-            ErrorCode::kNoConvergence,
-            "kalman: the Riccati doubling diverged (is the measured output observable?)");
-      const Scalar change = (nextH - hk).cwiseAbs().maxCoeff();
-      converged = change <= config.tolerance * std::max(Scalar(1e-30), nextH.cwiseAbs().maxCoeff());
-      hk = nextH;
+                            "kalman: the innovation covariance is not positive definite");
+      if (!stabilised) {
+        const bool tryLoop = (it & (it - 1)) == 0 || it % 64 == 0;
+        stabilised = covarianceOf(tryLoop);  // then p is Newton's start
+        if (!p.allFinite()) break;
+        continue;
+      }
+      const Covariance last = p;
+      if (!covarianceOf(true)) {
+        // In float a barely stabilising start can give a next gain that is not: back to the
+        // recursion (covarianceOf took its step).
+        stabilised = false;
+        lastChange = std::numeric_limits<Scalar>::infinity();
+        continue;
+      }
+      const Scalar change = (p - last).cwiseAbs().maxCoeff();
+      const Scalar size = std::max(Scalar(1e-30), p.cwiseAbs().maxCoeff());
+      converged = change <= config.tolerance * size;
+      atFloor = change >= lastChange && change <= floorTolerance * size;
+      lastChange = change;
     }
-    Covariance p = hk;
-    // Innovation covariance S = Cm P Cm' + Rn and filter gain K = P Cm' S^-1 (Cholesky: S is SPD).
-    const model::BoundedMatrix<Scalar, MaxNx, MaxNy> pct = p.lazyProduct(cm.transpose());
-    model::BoundedMatrix<Scalar, MaxNy, MaxNy> sInn = cm.lazyProduct(pct);
-    sInn.diagonal() += rn;
-    if (!model::choleskyInPlace(sInn))
+    if (!p.allFinite())
+      return Status::fail(ErrorCode::kNoConvergence,
+                          "kalman: the Riccati solution diverged (is the measured output "
+                          "detectable?)");
+    if (!converged && !atFloor)
+      return Status::fail(ErrorCode::kNoConvergence,
+                          "kalman: the Riccati solution did not converge within maxIterations "
+                          "(is the measured output detectable?)");
+    if (!gainOf())
       return Status::fail(ErrorCode::kSingular,
                           "kalman: the innovation covariance is not positive definite");
-    model::BoundedMatrix<Scalar, MaxNy, MaxNx> kt = pct.transpose();
-    model::choleskySolveInPlace(sInn, kt);
-    Gain k = kt.transpose();
-    if (!converged)
-      return Status::fail(ErrorCode::kNoConvergence,
-                          "kalman: the Riccati doubling did not converge within maxIterations");
-
     model_ = discrete;
     config_ = config;
     config_.measurementNoiseVariance = rn;
@@ -188,7 +223,7 @@ class KalmanEstimator {
 
   // Solves W X = B1 and W X = B2 in place by Gaussian elimination with partial pivoting (W is
   // overwritten; no heap). False if W is numerically singular.
-  static bool luSolveInPlace(Covariance& w, Covariance& b1, Covariance& b2) {
+  [[gnu::cold]] static bool luSolveInPlace(Covariance& w, Covariance& b1, Covariance& b2) {
     const Eigen::Index n = w.rows();
     for (Eigen::Index c = 0; c < n; ++c) {
       Eigen::Index pivot = c;
@@ -218,6 +253,62 @@ class KalmanEstimator {
       b2.row(r) /= w(r, r);
     }
     return true;
+  }
+  // D = M D M' + Q by Smith's doubling, Q given in d, M overwritten: D_{j+1} = D_j + M_j D_j M_j',
+  // M_{j+1} = M_j^2. False when M is not stable (its powers do not die out within 2^64 steps).
+  [[gnu::cold]] static bool lyapunovInPlace(Covariance& m, Covariance& d, Covariance& tmp) {
+    // Once |M_j| < sqrt(eps) / 10 the next term is below eps |D| / 100.
+    const Scalar small = Scalar(0.1) * std::sqrt(std::numeric_limits<Scalar>::epsilon());
+    for (int j = 0; j < 64; ++j) {
+      tmp.noalias() = m.lazyProduct(d);
+      d.noalias() += tmp.lazyProduct(m.transpose());
+      d = (d + d.transpose()).eval() * Scalar(0.5);
+      tmp.noalias() = m.lazyProduct(m);
+      m = tmp;
+      const Scalar size = m.cwiseAbs().maxCoeff();
+      if (!(size < Scalar(1e10)) || !d.allFinite()) return false;
+      if (size < small) return true;
+    }
+    return false;
+  }
+  // The start of Newton's method: structure-preserving doubling on the DARE (E. K.-W. Chu,
+  // H.-Y. Fan, W.-W. Lin, Lin Alg Appl 396, 2005), with Ak = A', Gk = Cm' Rn^-1 Cm, Hk = Qn:
+  //   W = I + Gk Hk,   Ak+1 = Ak W^-1 Ak,
+  //   Gk+1 = Gk + Ak W^-1 Gk Ak',   Hk+1 = Hk + Ak' Hk W^-1 Ak,
+  // Hk -> P quadratically (each step doubles the horizon), where the Riccati recursion takes
+  // thousands of steps to a stabilising gain on a model with two poles near z = 1. In float
+  // its W can grow ill-conditioned and the iterates wander: the one that changed least (of 40
+  // steps at most) is returned, for Newton to finish; Qn if none.
+  [[gnu::cold]] static Covariance doublingStart(const Model& discrete, const Covariance& qn, const Covariance& gn) {
+    const int n = discrete.nx();
+    Covariance ak = discrete.A.transpose(), gk = gn, hk = qn, best = qn;
+    Covariance w(n, n), s1(n, n), s2(n, n), tmp(n, n), nextH(n, n);
+    Scalar bestChange = std::numeric_limits<Scalar>::infinity();
+    for (int it = 0; it < 40; ++it) {
+      w.setIdentity();
+      w.noalias() += gk.lazyProduct(hk);
+      s1 = ak;  // W^-1 Ak
+      tmp.noalias() = gk.lazyProduct(ak.transpose());
+      s2 = tmp;  // W^-1 Gk Ak'
+      if (!luSolveInPlace(w, s1, s2)) break;
+      nextH = hk;
+      tmp.noalias() = hk.lazyProduct(s1);
+      nextH.noalias() += ak.transpose().lazyProduct(tmp);
+      nextH = (nextH + nextH.transpose()).eval() * Scalar(0.5);
+      gk.noalias() += ak.lazyProduct(s2);
+      gk = (gk + gk.transpose()).eval() * Scalar(0.5);
+      tmp.noalias() = ak.lazyProduct(s1);
+      ak = tmp;
+      if (!nextH.allFinite() || !gk.allFinite() || !ak.allFinite()) break;
+      const Scalar change = (nextH - hk).cwiseAbs().maxCoeff();
+      hk = nextH;
+      if (change < bestChange) {
+        bestChange = change;
+        best = hk;
+      }
+      if (change <= std::numeric_limits<Scalar>::epsilon() * hk.cwiseAbs().maxCoeff()) break;
+    }
+    return best;
   }
   Model model_{};
   Config config_{};

@@ -99,8 +99,9 @@ class Mpc {
 
   // Validates the discrete plant model and the configuration and precomputes the gains and
   // QP matrices. On failure the previous setup stays in force. A successful retune keeps the
-  // last applied input, so the next du starts from it: the switch is bumpless.
-  Status setup(const Model& discretePlant, const Config& config);
+  // last applied input, so the next du starts from it: the switch is bumpless. Cold (it and its
+  // helpers run once per design, not per step): GCC builds them for size, the device's flash.
+  [[gnu::cold]] Status setup(const Model& discretePlant, const Config& config);
 
   // One control step from the augmented state [dx(k); y(k)] and a constant reference r
   // (ny values; entries with zero weight are ignored).
@@ -136,9 +137,9 @@ class Mpc {
   const model::BoundedMatrix<Scalar, kMaxConstraints, kMaxMoves>& M() const { return m_; }
 
  private:
-  Status validateConfig(const Model& plant, Config& config) const;
-  void buildPredictionMatrices(const Model& plant, const Config& config);
-  void buildConstraints(const Config& config);
+  [[gnu::cold]] Status validateConfig(const Model& plant, Config& config) const;
+  [[gnu::cold]] void buildPredictionMatrices(const Model& plant, const Config& config);
+  [[gnu::cold]] void buildConstraints(const Config& config);
   Status solve(Result& result);
   void fillConstraintBounds();
 

@@ -107,6 +107,16 @@ TEST(DiscoTick, MicrosecondClockExtendsTheCounterAcrossItsWrap) {
   EXPECT_EQ(c.update(raw), (340u + 200u * 1680000u) / 84u);
   motorlab::firmware::common::MicrosecondClock qemu(1000, 0);
   EXPECT_EQ(qemu.update(20000000u), 20000u);  // 20 ms at 1 GHz
+  // Readings that each leave a remainder: the remainders carry, as one division of the total.
+  motorlab::firmware::common::MicrosecondClock odd(84, 0);
+  std::uint64_t total = 0;
+  std::uint32_t at = 0;
+  for (std::uint32_t i = 1; i <= 1000; ++i) {
+    const std::uint32_t step = 83u * i + 41u;  // never a whole number of microseconds
+    at += step;
+    total += step;
+    ASSERT_EQ(odd.update(at), total / 84u) << "reading " << i;
+  }
 }
 
 TEST(DiscoEncoder, UnwrapsThe16BitCounterBothWays) {

@@ -13,16 +13,25 @@ class MicrosecondClock {
  public:
   explicit MicrosecondClock(std::uint32_t countsPerUs = 1, std::uint32_t first = 0)
       : countsPerUs_(countsPerUs), last_(first) {}
+  // Whole microseconds and the counts left over, each delta divided in 32 bits (the M4's UDIV):
+  // the same figure as total counts / countsPerUs, without the 700-byte 64-bit division.
   std::uint64_t update(std::uint32_t raw) {
-    counts_ += static_cast<std::uint32_t>(raw - last_);
+    const std::uint32_t delta = raw - last_;
     last_ = raw;
-    return counts_ / countsPerUs_;
+    us_ += delta / countsPerUs_;
+    rest_ += delta % countsPerUs_;
+    if (rest_ >= countsPerUs_) {
+      rest_ -= countsPerUs_;
+      ++us_;
+    }
+    return us_;
   }
 
  private:
   std::uint32_t countsPerUs_;
   std::uint32_t last_;
-  std::uint64_t counts_ = 0;
+  std::uint32_t rest_ = 0;  // < countsPerUs_
+  std::uint64_t us_ = 0;
 };
 
 }  // namespace motorlab::firmware::common

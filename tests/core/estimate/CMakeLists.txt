@@ -1,7 +1,7 @@
 motorlab_golden(golden_estimators.hpp golden_estimators.py)
 motorlab_add_test(test_core_estimate
   SOURCES test_estimate.cpp test_friction_estimator.cpp test_current_estimator.cpp
-    test_kalman_doubling.cpp "${CMAKE_CURRENT_BINARY_DIR}/golden_estimators.hpp"
+    test_kalman_riccati.cpp "${CMAKE_CURRENT_BINARY_DIR}/golden_estimators.hpp"
   LIBS motorlab_core_host)
 add_dependencies(test_core_estimate golden_core)
 target_include_directories(test_core_estimate PRIVATE "${MOTORLAB_GOLDEN_CORE_DIR}")

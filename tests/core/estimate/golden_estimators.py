@@ -11,7 +11,11 @@ Writes a C++ header (argument 1):
   - a model with two poles near z = 1 (1.00015 and 0.99986, as identified on a rig with a load)
     and its steady-state Kalman gain with both outputs measured, by
     scipy.linalg.solve_discrete_are: the case plain Riccati fixed-point iteration needs 10^5
-    iterations for.
+    iterations for;
+  - a model identified at order 4 on a 12 V bench rig with a load torque (a preset made to try
+    replicate on a rig nobody here made), poles 1 (the integrator), 1.0000214, 0.957 and 0.851,
+    and its gain as the current estimator sets it up (position and back-EMF speed measured, R 2
+    ohm, Ke 5 V/(m/s), 0.02 A current noise): doubling on the DARE lost float's precision there.
 """
 import sys
 
@@ -62,6 +66,18 @@ def near_integrators():
     return a, b, c, k
 
 
+def bench_rig_integrators():
+    a = np.array([[1.0, -0.009128415986395612, 0.001433161540135606, -0.012226767938806227], [0.0, 0.9533770128778878, 0.0008969177428309887, -0.001527462590178941], [0.0, 0.10315800494446645, 0.9793367820877668, 0.183921752632777], [0.0, -0.11941762825036432, 0.01475658080718471, 0.8758158942152758]])
+    b = np.array([[0.0002650713786312559], [0.0015851986834528712], [-0.003011995802130415], [0.002779019740192382]])
+    c = np.array([[-1.8799448245140595, 0.24136131799723035, -0.33357560098020117, -0.3042976673254036], [0.0040939989496642255, 0.4532308651227287, -0.0073050918649540265, -0.016174786626623975]])
+    q = b @ b.T * 1.0 + 1e-8 * np.eye(4)
+    speed_sigma = 2.0 * 0.02 / 5.0  # R * current noise / Ke [m/s]
+    rn = np.diag([1e-8, speed_sigma**2])
+    p = sla.solve_discrete_are(a.T, c.T, q, rn)
+    k = p @ c.T @ np.linalg.inv(c @ p @ c.T + rn)
+    return a, b, c, k
+
+
 def emit(f, name, m):
     m = np.atleast_2d(m)
     vals = ", ".join(repr(float(x)) for x in m.ravel())
@@ -82,6 +98,11 @@ def main():
         emit(f, "kNearB", b)
         emit(f, "kNearC", c)
         emit(f, "kNearGain", k)
+        a, b, c, k = bench_rig_integrators()
+        emit(f, "kBenchA", a)
+        emit(f, "kBenchB", b)
+        emit(f, "kBenchC", c)
+        emit(f, "kBenchGain", k)
         f.write("}  // namespace golden_estimators\n")
 
 
