@@ -22,11 +22,20 @@
 // speed (the identified band is a little off the bridge's).
 //
 // The winding resistance is the constant that drifts in use (copper: +0.4 %/K), and a wrong R
-// turns every ampere into a speed error of ΔR i/Ke. It is measured wherever the wheel is known
-// to rest with a drive inside the hold band, R = (V̄ − L Δī/T)/ī: in a calibration at rest before
-// a run (calibrationDuty(), observeCalibration()) and whenever the wheel sticks during a run,
-// by least squares with exponential forgetting. The current sensor's offset is calibrated at
-// rest with the bridge off (observeOffset()).
+// turns every ampere into a speed error of ΔR i/Ke; an error δ in the current sensor's offset
+// is one of R δ/Ke. Both are measured wherever the wheel is known to rest: the offset with the
+// bridge off (i = 0), R with a drive inside the hold band, in a calibration at rest before a
+// run (observeOffset(), calibrationDuty(), observeCalibration()) and whenever the wheel sticks
+// during a run. At rest the period's mean current lags a change of the drive, and the lag is
+// all there is to it: the current settles within the period (L/R is a few ms), so
+//   V̄(k) = R ī(k) + c (V̄(k) − V̄(k−1)),
+// c the share of the step that the mean misses (≈ L/(R T), less as the ADC's conversions sit
+// at the period's end). R and c are fitted together by least squares with exponential
+// forgetting, c from the drive's steps into and out of the dead band at rest. The identified L
+// will not do for it: the drive ramps at every reversal (0.1 V a period at rest, on 0.8 V), and
+// an L identified at half the ADC's effective one read R 0.5 % high, 0.03 m/min of drift on
+// cart_18v's load current. Nor do the first periods after the stop test passes: the wheel may
+// still creep there (0.02 m/s, 2 % of a rest drive's volts), so learning waits restSettlePeriods.
 //
 // Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) ->
 // propagate(u(k)), where ī(k) and supply(k) are the means over the period that u(k-1) drove.
@@ -75,7 +84,14 @@ struct CurrentEstimatorConfig {
   bool adaptResistance = true;
   Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
   Scalar resistancePriorWeight = Scalar(0.25);  // [A²] weight of the identified R, > 0
-  Scalar minAdaptCurrent = Scalar(0.2);         // [A] smaller rest currents do not adapt R
+  Scalar lagPriorWeight = Scalar(0.25);  // [V²] weight of the lag c = L/(R T) as identified, > 0
+  Scalar minAdaptCurrent = Scalar(0.2);  // [A] smaller driven rest currents do not adapt R
+  // [periods] after the stop test passes before a period counts as at rest for R and the
+  // offset (the wheel may still creep), >= 1.
+  int restSettlePeriods = 3;
+  // [samples] of the offset's running mean at rest with the bridge off, >= 1 (the calibration's
+  // are its first).
+  int offsetMemory = 1000;
   // [duty %] how far the identified dead band may be from the bridge's, >= 0. A duty that close
   // to its edge may have been applied or not, and the two differ by the whole drive (at 2 % of
   // 24 V, 0.12 m/s of back-EMF speed on the paper's rig): of the two the speed nearer the last
@@ -117,6 +133,7 @@ class CurrentEstimator {
                           config.breakawayCurrentFraction,
                           config.resistanceMemory,
                           config.resistancePriorWeight,
+                          config.lagPriorWeight,
                           config.minAdaptCurrent,
                           config.deadBandUncertainty};
     for (Scalar v : all) {
@@ -164,6 +181,15 @@ class CurrentEstimator {
     if (!(config.resistancePriorWeight > Scalar(0)))
       return Status::fail(ErrorCode::kInvalidArgument,
                           "current estimator: resistancePriorWeight must be > 0");
+    if (!(config.lagPriorWeight > Scalar(0)))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: lagPriorWeight must be > 0");
+    if (config.restSettlePeriods < 1)
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: restSettlePeriods must be >= 1");
+    if (config.offsetMemory < 1)
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "current estimator: offsetMemory must be >= 1 sample");
     if (config.minAdaptCurrent < Scalar(0))
       return Status::fail(ErrorCode::kInvalidArgument,
                           "current estimator: minAdaptCurrent must be >= 0");
@@ -189,10 +215,14 @@ class CurrentEstimator {
     speedSigma_ = speedSigma;
     forget_ = Scalar(1) - Scalar(1) / config.resistanceMemory;
     resistance_ = m.resistance;
-    rSum_ = m.resistance * config.resistancePriorWeight;
-    iSum_ = config.resistancePriorWeight;
+    lag_ = m.inductance / (m.resistance * ts_);
+    iiSum_ = config.resistancePriorWeight;
+    stepSum_ = config.lagPriorWeight;
+    iStepSum_ = Scalar(0);
+    viSum_ = m.resistance * config.resistancePriorWeight;
+    vStepSum_ = lag_ * config.lagPriorWeight;
     offsetSamples_ = 0;
-    offsetSum_ = offset_ = Scalar(0);
+    offset_ = Scalar(0);
     ready_ = true;
     restart();
     return Status::success();
@@ -201,14 +231,14 @@ class CurrentEstimator {
   // Back to rest at position 0 (the start of a run); the tracked resistance and the sensor's
   // offset are kept, and the next observeOffset() starts a new mean.
   void restart() {
-    offsetSamples_ = 0;
+    newOffsetMean_ = true;
     filter_.reset();
     measured_.setZero(2);
     odometer_ = speed_ = Scalar(0);
-    lastDrive_ = previousDrive_ = lastDuty_ = lastCurrent_ = Scalar(0);
+    lastDrive_ = previousDrive_ = lastDuty_ = previousDuty_ = lastCurrent_ = Scalar(0);
     haveCurrent_ = false;
     stuck_ = true;
-    restPeriods_ = 1;  // a run starts at rest
+    restPeriods_ = config_.restSettlePeriods;  // a run starts at rest, settled
     slowPeriods_ = 0;
     direction_ = 0;
   }
@@ -217,10 +247,9 @@ class CurrentEstimator {
   // rest: the readings' mean becomes the sensor's offset.
   void observeOffset(Scalar current) {
     if (!std::isfinite(current)) return;
-    if (offsetSamples_ == 0) offsetSum_ = Scalar(0);
-    ++offsetSamples_;
-    offsetSum_ += current;
-    offset_ = offsetSum_ / static_cast<Scalar>(offsetSamples_);
+    if (newOffsetMean_) offsetSamples_ = 0;
+    newOffsetMean_ = false;
+    trackOffset(current);
   }
 
   // The duty [%] that measures R at rest: halfway between the dead band and the hold band's
@@ -245,7 +274,12 @@ class CurrentEstimator {
     if (d < config_.motor.holdDutyNegative || d > config_.motor.holdDutyPositive)
       return Status::fail(ErrorCode::kInvalidArgument,
                           "current estimator: the calibration duty is outside the hold band");
-    learnResistance(supply * d / Scalar(100), current - offset_);
+    const Scalar volts = supply * d / Scalar(100);
+    learnAtRest(volts, Scalar(0), current - offset_);
+    // The calibration's last driven period is the one before the run's first reading (a period
+    // off): that reading holds the current's tail.
+    previousDrive_ = d;
+    previousDuty_ = duty;
     return Status::success();
   }
 
@@ -308,11 +342,20 @@ class CurrentEstimator {
       }
     }
     if (stuck_) {
-      // R is learned from periods at rest after the one that stopped (it still held motion),
-      // driven and continuing a drive from the period before: across a step into or out of the
-      // dead band the electrical transient inside the period is not what L Δī/T describes.
-      if (restPeriods_ >= 1 && d != Scalar(0) && previousDrive_ != Scalar(0))
-        learnResistance(emf, i);
+      // Settled at rest and the bridge's drive in this period and the one before known (a duty
+      // at the dead band's edge may or may not have been applied): the bridge off in both reads
+      // the sensor's offset, any drive R and the lag.
+      const bool known = std::fabs(std::fabs(previousDuty_) - m.deadBand) >
+                             config_.deadBandUncertainty &&
+                         !nearDeadBand;
+      if (restPeriods_ >= config_.restSettlePeriods && known) {
+        if (d == Scalar(0) && previousDrive_ == Scalar(0)) {
+          trackOffset(current);
+        } else {
+          const Scalar volts = supply * d / Scalar(100);
+          learnAtRest(volts, volts - supply * previousDrive_ / Scalar(100), i);
+        }
+      }
       ++restPeriods_;
       speed_ = Scalar(0);
     } else {
@@ -330,6 +373,7 @@ class CurrentEstimator {
       return Status::fail(ErrorCode::kNotSetUp, "current estimator: propagate() before setup()");
     if (const Status s = filter_.propagate(u); !s.ok()) return s;
     previousDrive_ = lastDrive_;
+    previousDuty_ = lastDuty_;
     lastDuty_ = u[0];
     lastDrive_ = std::fabs(u[0]) < config_.motor.deadBand ? Scalar(0) : u[0];
     return Status::success();
@@ -341,23 +385,39 @@ class CurrentEstimator {
   Scalar odometer() const { return odometer_; }      // integrated back-EMF speed [position unit]
   Scalar backEmfSpeed() const { return speed_; }     // of the last period, 0 at rest
   Scalar resistance() const { return resistance_; }  // the winding's, as tracked [Ω]
+  Scalar currentLag() const { return lag_; }  // c: the share of a drive step the mean misses
   Scalar currentOffset() const { return offset_; }   // [A]
   bool stuck() const { return stuck_; }
   int direction() const { return direction_; }  // +1 forward, -1 backward, 0 at rest
   bool isSetUp() const { return ready_; }
 
  private:
-  // One period at rest: (V − L di/dt) = R i, by least squares with exponential forgetting. The
-  // estimate stays within [R/2, 2 R] of the identified R (copper's +0.4 %/K: 2 R is 250 K hotter)
-  // whatever a wrong sample claims.
-  void learnResistance(Scalar volts, Scalar current) {
-    if (!config_.adaptResistance || !(std::fabs(current) >= config_.minAdaptCurrent) ||
-        volts == Scalar(0))
+  // One period at rest with the bridge off since the period before: i = 0, the reading is the
+  // sensor's offset (a running mean over the last offsetMemory such periods).
+  void trackOffset(Scalar current) {
+    if (offsetSamples_ < config_.offsetMemory) ++offsetSamples_;
+    offset_ += (current - offset_) / static_cast<Scalar>(offsetSamples_);
+  }
+
+  // One period at rest: V = R i + c ΔV (the drive V and its change since the period before),
+  // R and c by least squares with exponential forgetting, from the identified values' priors.
+  // A driven period with too little current says little of R and is left out; the bridge going
+  // off still shows the lag (V = 0, the current's tail c ΔV/R). R stays within [R/2, 2 R] of the
+  // identified R (copper's +0.4 %/K: 2 R is 250 K hotter) whatever a wrong sample claims.
+  void learnAtRest(Scalar volts, Scalar step, Scalar current) {
+    if (!config_.adaptResistance) return;
+    if (volts != Scalar(0) ? !(std::fabs(current) >= config_.minAdaptCurrent) : step == Scalar(0))
       return;
-    rSum_ = forget_ * rSum_ + volts * current;
-    iSum_ = forget_ * iSum_ + current * current;
+    iiSum_ = forget_ * iiSum_ + current * current;
+    iStepSum_ = forget_ * iStepSum_ + current * step;
+    stepSum_ = forget_ * stepSum_ + step * step;
+    viSum_ = forget_ * viSum_ + volts * current;
+    vStepSum_ = forget_ * vStepSum_ + volts * step;
+    const Scalar det = iiSum_ * stepSum_ - iStepSum_ * iStepSum_;
+    if (!(det > Scalar(0))) return;
     const Scalar r0 = config_.motor.resistance;
-    const Scalar r = rSum_ / iSum_;
+    const Scalar r = (stepSum_ * viSum_ - iStepSum_ * vStepSum_) / det;
+    lag_ = (iiSum_ * vStepSum_ - iStepSum_ * viSum_) / det;
     resistance_ =
         r < Scalar(0.5) * r0 ? Scalar(0.5) * r0 : (r > Scalar(2) * r0 ? Scalar(2) * r0 : r);
   }
@@ -370,13 +430,17 @@ class CurrentEstimator {
   Scalar speedSigma_ = Scalar(0);
   Scalar resistance_ = Scalar(0);
   Scalar forget_ = Scalar(1);
-  Scalar rSum_ = Scalar(0), iSum_ = Scalar(0);
+  Scalar lag_ = Scalar(0);
+  // The normal equations of V = R i + c ΔV at rest, with forgetting: Σi², ΣiΔV, ΣΔV², ΣVi, ΣVΔV.
+  Scalar iiSum_ = Scalar(0), iStepSum_ = Scalar(0), stepSum_ = Scalar(0);
+  Scalar viSum_ = Scalar(0), vStepSum_ = Scalar(0);
   Scalar odometer_ = Scalar(0), speed_ = Scalar(0);
   Scalar lastDrive_ = Scalar(0), previousDrive_ = Scalar(0), lastCurrent_ = Scalar(0);
-  Scalar lastDuty_ = Scalar(0);  // [%] as commanded, before the dead band
+  Scalar lastDuty_ = Scalar(0), previousDuty_ = Scalar(0);  // [%] as commanded
   bool haveCurrent_ = false;
-  Scalar offsetSum_ = Scalar(0), offset_ = Scalar(0);
+  Scalar offset_ = Scalar(0);
   int offsetSamples_ = 0;
+  bool newOffsetMean_ = true;
   bool stuck_ = true;
   int restPeriods_ = 0;
   int slowPeriods_ = 0;  // moving, in a row with the drive in the hold band and no speed

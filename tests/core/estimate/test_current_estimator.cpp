@@ -102,6 +102,51 @@ TEST(CurrentEstimator, AtRestItMeasuresTheWindingsResistance) {
   EXPECT_EQ(e.observeCalibration(0.0, 24.0, 10.0).code, ErrorCode::kInvalidArgument);
 }
 
+// At every reversal the MPC ramps the drive through the hold band while the wheel rests, and the
+// period's mean current lags each step of it (L/R = 2.5 ms here, on 20 ms periods). R taken as
+// (V - L dI/T)/I with the identified L reads that lag wherever the L is off: with an L at half
+// the ADC's effective one (cart_18v's identification) it read R 0.5-1 % high, 0.03-0.06 m/min of
+// drift on that rig's load current. The lag is fitted beside R from the drive's steps at rest.
+TEST(CurrentEstimator, AtRestARampingDriveReadsTheWindingsResistanceWhateverTheIdentifiedL) {
+  // GIVEN a rig whose friction holds the wheel up to 7.4 % duty, the estimator told an L of half
+  // the effective one (and, in a second run, none),
+  motorlab::plant::PlantParams<double> p;
+  p.tauC = 1.5;
+  const double hold = 100.0 * p.R * p.tauC / (p.Ke * p.vSupply);
+  for (const double inductanceShare : {0.5, 0.0}) {
+    Current::Config c = rigConfig();
+    c.motor.inductance *= inductanceShare;
+    c.motor.holdDutyPositive = hold;
+    c.motor.holdDutyNegative = -hold;
+    Current e;
+    ASSERT_TRUE(e.setup(rigModel(), c).ok());
+    motorlab::plant::Plant<double> rig;
+    ASSERT_TRUE(rig.configure(p).ok());
+    // WHEN the drive rests off, then ramps 0.4 % a period from the dead band to 7 % and drops
+    // off again, 20 times, alternating in sign (the wheel never moves),
+    std::vector<double> u;
+    for (int ramp = 0; ramp < 20; ++ramp) {
+      u.insert(u.end(), 5, 0.0);
+      for (double d = 2.2; d <= 7.0; d += 0.4) u.push_back(ramp % 2 == 0 ? d : -d);
+    }
+    u.insert(u.end(), 5, 0.0);
+    for (const double duty_k : u) {
+      ASSERT_TRUE(e.correct(rig.sampledCurrent(), rig.sampledSupply()).ok());
+      ASSERT_TRUE(e.propagate(duty(duty_k)).ok());
+      rig.step(duty_k, 0.02);
+    }
+    ASSERT_TRUE(rig.stuck());
+    ASSERT_EQ(rig.position(), 0.0);
+    // THEN R is the winding's within 0.1 % and the lag is the ADC's: the mean of 20 conversions
+    // at 1 ms spacing, the last at the period's end, misses sum_j exp(-j ms / tau) / 20 of a step.
+    EXPECT_NEAR(e.resistance(), p.R, 1e-3 * p.R) << "L share " << inductanceShare;
+    const double tau = p.L / p.R;
+    double lag = 0.0;
+    for (int j = 1; j <= 20; ++j) lag += std::exp(-j * 1e-3 / tau) / 20.0;
+    EXPECT_NEAR(e.currentLag(), lag, 0.05 * lag) << "L share " << inductanceShare;
+  }
+}
+
 TEST(CurrentEstimator, AStuckWheelStaysStuckUntilTheCurrentShowsABreakaway) {
   Current e;
   ASSERT_TRUE(e.setup(rigModel(), rigConfig()).ok());
