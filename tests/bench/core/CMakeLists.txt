@@ -7,3 +7,9 @@ target_link_libraries(estimators_report PRIVATE motorlab_sim motorlab_plant_pres
 target_include_directories(estimators_report PRIVATE "${PROJECT_SOURCE_DIR}/tests/core/sim")
 target_compile_definitions(estimators_report PRIVATE
                            MOTORLAB_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
+# Issue 14's `current` bounds over 8 noise seeds per preset and under the mismatch (BENCHMARKS.md).
+add_executable(current_seed_sweep current_seed_sweep.cpp)
+target_link_libraries(current_seed_sweep PRIVATE motorlab_sim motorlab_plant_preset motorlab_warnings)
+target_include_directories(current_seed_sweep PRIVATE "${PROJECT_SOURCE_DIR}/tests/core/sim")
+target_compile_definitions(current_seed_sweep PRIVATE
+                           MOTORLAB_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")

@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <map>
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -29,14 +31,15 @@ struct IdentifiedRig {
 // The preset (resources/plants/NAME.json), its identification experiment run on it and the
 // models fitted to it; `quick` fits the linear models with one subspace candidate and 3 PEM
 // iterations (debug builds: the replication's full search takes minutes under ASan).
-inline const IdentifiedRig& identified(const std::string& preset, bool quick) {
-  static std::map<std::string, std::unique_ptr<IdentifiedRig>> cache;
-  const std::string key = preset + (quick ? ":quick" : "");
-  if (auto it = cache.find(key); it != cache.end()) return *it->second;
+// With `seed`, the plant's noise seed replaces the preset's (a copy of the preset with another
+// "seed": another realisation of the sensors' noise), for the experiment and the runs.
+inline std::unique_ptr<IdentifiedRig> identify(const std::string& preset, bool quick,
+                                               std::optional<std::uint32_t> seed = {}) {
   auto p = plant::loadPreset(std::string(MOTORLAB_RESOURCES_DIR) + "/plants/" + preset + ".json");
   if (!p.ok()) throw std::runtime_error(p.error().message);
   auto rig = std::make_unique<IdentifiedRig>();
   rig->params = p.value().params;
+  if (seed) rig->params.seed = *seed;
   rig->scale = SenseScale::nominal(rig->params);
   Rig plant;
   if (!plant.configure(rig->params).ok()) throw std::runtime_error(preset + ": bad plant");
@@ -52,7 +55,14 @@ inline const IdentifiedRig& identified(const std::string& preset, bool quick) {
   if (!models.ok()) throw std::runtime_error(preset + ": " + models.error().message);
   rig->recording = std::move(rec.value());
   rig->models = models.value();
-  return *cache.emplace(key, std::move(rig)).first->second;
+  return rig;
+}
+
+inline const IdentifiedRig& identified(const std::string& preset, bool quick) {
+  static std::map<std::string, std::unique_ptr<IdentifiedRig>> cache;
+  const std::string key = preset + (quick ? ":quick" : "");
+  if (auto it = cache.find(key); it != cache.end()) return *it->second;
+  return *cache.emplace(key, identify(preset, quick)).first->second;
 }
 
 inline plant::PlantParams<double> mismatched(const plant::PlantParams<double>& p) {

@@ -8,6 +8,7 @@
 // estimator is checked against the device's on whichever model the build identified.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <string>
@@ -373,6 +374,26 @@ TEST(RigNewPreset, CurrentHoldsTheSameBounds) {
   const plant::PlantParams<double> hot = mismatched(r.params);
   expectSteps(r, hot, Estimator::kCurrent, 0.03);
   expectDrift(r, hot, Estimator::kCurrent, 0.2);
+}
+
+// The same step and drift bounds over eight other realisations of the rig's noise (the preset's
+// "seed" 11-18, each identified afresh, as `replicate --plant` on a copy of the preset would),
+// with 10-minute drifts. Before the current estimator fitted the current's lag at rest beside R
+// and waited for the wheel to settle after a stop, its R ran 0.4-1.1 % high on every one of
+// them (1.0044-1.0110 ohm against 1.0) and seed 18 missed: drift 0.097 m/min, 1 m step 0.0109 m.
+// The sine's estimate RMS is not asserted here: on some seeds it is set by the noise of the
+// calibration at rest before the run (BENCHMARKS.md, issue 14 wave 6).
+TEST(RigNewPreset, CurrentHoldsItsStepsAndDriftOverNoiseSeeds) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  for (std::uint32_t seed = 11; seed <= 18; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const auto r = identify("cart_18v", false, seed);
+    expectSteps(*r, r->params, Estimator::kCurrent, 0.01);
+    EXPECT_LE(driftPerMinute(sine(*r, r->params, Estimator::kCurrent, 600.0), 10.0), 0.05);
+    const plant::PlantParams<double> hot = mismatched(r->params);
+    expectSteps(*r, hot, Estimator::kCurrent, 0.03);
+    EXPECT_LE(driftPerMinute(sine(*r, hot, Estimator::kCurrent, 600.0), 10.0), 0.2);
+  }
 }
 
 // Under the mismatch the sine's estimate RMS within 0.03 m. Before the calibration at rest took
