@@ -83,7 +83,10 @@ struct CurrentEstimatorConfig {
   Scalar breakawayCurrentFraction = Scalar(0.5);
   bool adaptResistance = true;
   Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
-  Scalar resistancePriorWeight = Scalar(0.25);  // [A²] weight of the identified R, > 0
+  // [A²] weight of the identified R, > 0: a regulariser, not a belief. Against the calibration's
+  // 24 periods at 0.8 A (15 A²), 0.25 A² held a 20 % hotter winding 0.3 % low, 0.001 m/s of
+  // back-EMF speed on cart_18v's 1.1 A.
+  Scalar resistancePriorWeight = Scalar(0.01);
   Scalar lagPriorWeight = Scalar(0.25);  // [V²] weight of the lag c = L/(R T) as identified, > 0
   Scalar minAdaptCurrent = Scalar(0.2);  // [A] smaller driven rest currents do not adapt R
   // [periods] after the stop test passes before a period counts as at rest for R and the

@@ -95,10 +95,11 @@ TEST(CurrentEstimator, AtRestItMeasuresTheWindingsResistance) {
     rig.step(cal, 0.02);
     ASSERT_TRUE(e.observeCalibration(rig.sampledCurrent(), rig.sampledSupply(), cal).ok());
   }
-  // THEN the 20 % error is down to 2 % (what is left is the identified R's small prior weight;
-  // samples at rest during the run take it further), and the wheel never moved.
+  // THEN the 20 % error is down to 0.5 % (a 0.75 % error is cart_18v's 0.05 m/min of drift on
+  // its load current; what is left is the identified R's small prior weight), and the wheel
+  // never moved.
   EXPECT_TRUE(rig.stuck());
-  EXPECT_NEAR(e.resistance(), 0.6, 0.02 * 0.6);
+  EXPECT_NEAR(e.resistance(), 0.6, 0.005 * 0.6);
   EXPECT_EQ(e.observeCalibration(0.0, 24.0, 10.0).code, ErrorCode::kInvalidArgument);
 }
 

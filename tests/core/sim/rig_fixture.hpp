@@ -4,8 +4,8 @@
 #pragma once
 
 #include <cmath>
-#include <map>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>
