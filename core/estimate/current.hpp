@@ -84,8 +84,8 @@ struct CurrentEstimatorConfig {
   bool adaptResistance = true;
   Scalar resistanceMemory = Scalar(200);  // [samples at rest] of the least-squares window, >= 1
   // [A²] weight of the identified R, > 0: a regulariser, not a belief. Against the calibration's
-  // 24 periods at 0.8 A (15 A²), 0.25 A² held a 20 % hotter winding 0.3 % low, 0.001 m/s of
-  // back-EMF speed on cart_18v's 1.1 A.
+  // 24 periods at a 20 % hotter winding's 0.67 A (11 A²), 0.25 A² held it 0.4 % low, 0.0015 m/s
+  // of back-EMF speed on cart_18v's 1.1 A.
   Scalar resistancePriorWeight = Scalar(0.01);
   Scalar lagPriorWeight = Scalar(0.25);  // [V²] weight of the lag c = L/(R T) as identified, > 0
   Scalar minAdaptCurrent = Scalar(0.2);  // [A] smaller driven rest currents do not adapt R
