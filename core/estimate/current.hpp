@@ -100,7 +100,7 @@ struct CurrentEstimatorConfig {
   // 24 V, 0.12 m/s of back-EMF speed on the paper's rig): of the two the speed nearer the last
   // one is taken, since inertia allows no jump within a period.
   Scalar deadBandUncertainty = Scalar(0.25);
-  int maxIterations = 100;                      // Riccati doubling steps (setup only)
+  int maxIterations = 100;  // Riccati doubling steps (setup only)
   Scalar tolerance = Scalar(1e-9);
 };
 
@@ -306,8 +306,8 @@ class CurrentEstimator {
     if (nearDeadBand) {
       // Applied or not: the other hypothesis, kept if its speed continues the last one better
       // (the linear model's prediction would not do: it knows neither stiction nor braking).
-      const Scalar other = (d == Scalar(0) ? supply * lastDuty_ / Scalar(100) : Scalar(0)) -
-                           m.inductance * di / ts_;
+      const Scalar other =
+          (d == Scalar(0) ? supply * lastDuty_ / Scalar(100) : Scalar(0)) - m.inductance * di / ts_;
       const Scalar vOther = (other - resistance_ * i) / m.backEmf;
       if (std::fabs(vOther - speed_) < std::fabs(v - speed_)) {
         emf = other;
@@ -348,9 +348,9 @@ class CurrentEstimator {
       // Settled at rest and the bridge's drive in this period and the one before known (a duty
       // at the dead band's edge may or may not have been applied): the bridge off in both reads
       // the sensor's offset, any drive R and the lag.
-      const bool known = std::fabs(std::fabs(previousDuty_) - m.deadBand) >
-                             config_.deadBandUncertainty &&
-                         !nearDeadBand;
+      const bool known =
+          std::fabs(std::fabs(previousDuty_) - m.deadBand) > config_.deadBandUncertainty &&
+          !nearDeadBand;
       if (restPeriods_ >= config_.restSettlePeriods && known) {
         if (d == Scalar(0) && previousDrive_ == Scalar(0)) {
           trackOffset(current);
@@ -388,7 +388,7 @@ class CurrentEstimator {
   Scalar odometer() const { return odometer_; }      // integrated back-EMF speed [position unit]
   Scalar backEmfSpeed() const { return speed_; }     // of the last period, 0 at rest
   Scalar resistance() const { return resistance_; }  // the winding's, as tracked [Ω]
-  Scalar currentLag() const { return lag_; }  // c: the share of a drive step the mean misses
+  Scalar currentLag() const { return lag_; }         // c: the share of a drive step the mean misses
   Scalar currentOffset() const { return offset_; }   // [A]
   bool stuck() const { return stuck_; }
   int direction() const { return direction_; }  // +1 forward, -1 backward, 0 at rest

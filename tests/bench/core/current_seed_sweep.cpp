@@ -5,7 +5,8 @@
 // must hold on every seed. Prints one row per seed and the worst per case; exits 1 if a bound
 // fails. Not a ctest entry: ~1.5 s CPU per seed and case (10-minute drift runs).
 //
-//   current_seed_sweep [first_seed [count [preset ...]]]   (default: 11 8 default heavy_load cart_18v)
+//   current_seed_sweep [first_seed [count [preset ...]]]   (default: 11 8 default heavy_load
+//   cart_18v)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -28,8 +29,8 @@ Score score(const sim::test::IdentifiedRig& r, const motorlab::plant::PlantParam
             bool mismatch) {
   Score s;
   for (double metres : sim::test::kStepSizes)
-    s.worstStep =
-        std::max(s.worstStep, std::fabs(sim::test::stepError(r, params, Estimator::kCurrent, metres)));
+    s.worstStep = std::max(s.worstStep,
+                           std::fabs(sim::test::stepError(r, params, Estimator::kCurrent, metres)));
   const sim::RunTrace sine = sim::test::sine(r, params, Estimator::kCurrent, 30.0);
   s.estimateRms = sim::estimateRms(sine);
   if (!mismatch) {
@@ -52,7 +53,8 @@ int main(int argc, char** argv) {
   if (argc > 3) presets.assign(argv + 3, argv + argc);
   int failures = 0;
   std::printf(
-      "| rig | seed | worst step [m] | estimate RMS [m] | tracking - kalman's [m] | drift [m/min] | "
+      "| rig | seed | worst step [m] | estimate RMS [m] | tracking - kalman's [m] | drift [m/min] "
+      "| "
       "tracked R / rig's |\n| --- | --- | --- | --- | --- | --- | --- |\n");
   for (const std::string& preset : presets) {
     for (bool mismatch : {false, true}) {
@@ -66,8 +68,8 @@ int main(int argc, char** argv) {
         const auto params = mismatch ? sim::test::mismatched(r.params) : r.params;
         const Score s = score(r, params, mismatch);
         const std::string rig = preset + (mismatch ? " (mismatch)" : "");
-        std::printf("| %s | %u | %.4f | %.4f | %s | %.4f | %.4f |\n", rig.c_str(), seed, s.worstStep,
-                    s.estimateRms,
+        std::printf("| %s | %u | %.4f | %.4f | %s | %.4f | %.4f |\n", rig.c_str(), seed,
+                    s.worstStep, s.estimateRms,
                     mismatch ? "-" : (std::to_string(s.trackingOverKalman).substr(0, 7)).c_str(),
                     s.drift, s.resistance);
         std::fflush(stdout);
