@@ -44,6 +44,14 @@ Score score(const sim::test::IdentifiedRig& r, const motorlab::plant::PlantParam
   return s;
 }
 
+// The tracking column: against kalman's on the same rig, none under the mismatch (the issue
+// bounds it for the nominal rig only).
+std::string trackingCell(bool mismatch, double overKalman) {
+  char cell[16];
+  std::snprintf(cell, sizeof cell, "%+.4f", overKalman);
+  return mismatch ? "-" : cell;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -70,8 +78,7 @@ int main(int argc, char** argv) {
         const std::string rig = preset + (mismatch ? " (mismatch)" : "");
         std::printf("| %s | %u | %.4f | %.4f | %s | %.4f | %.4f |\n", rig.c_str(), seed,
                     s.worstStep, s.estimateRms,
-                    mismatch ? "-" : (std::to_string(s.trackingOverKalman).substr(0, 7)).c_str(),
-                    s.drift, s.resistance);
+                    trackingCell(mismatch, s.trackingOverKalman).c_str(), s.drift, s.resistance);
         std::fflush(stdout);
         const double stepBound = mismatch ? 0.03 : 0.01, rmsBound = mismatch ? 0.03 : 0.01,
                      driftBound = mismatch ? 0.2 : 0.05;
@@ -90,8 +97,7 @@ int main(int argc, char** argv) {
       }
       std::printf("| **%s%s, worst of %d** | | %.4f | %.4f | %s | %.4f | %.4f-%.4f |\n",
                   preset.c_str(), mismatch ? " (mismatch)" : "", count, worst.worstStep,
-                  worst.estimateRms,
-                  mismatch ? "-" : (std::to_string(worst.trackingOverKalman).substr(0, 7)).c_str(),
+                  worst.estimateRms, trackingCell(mismatch, worst.trackingOverKalman).c_str(),
                   worst.drift, rLow, rHigh);
     }
   }
