@@ -3,8 +3,10 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "core/ident/internal.hpp"
 
@@ -25,15 +27,61 @@ struct Layout {
   Index size() const { return Index(2) * i * (m + l); }
 };
 
+// Two doubles as one SSE register (GCC/Clang vector extension; elsewhere two scalars): lane by
+// lane the same multiply and add as scalars.
+typedef double Pair __attribute__((vector_size(16), aligned(8), may_alias));
+
+// The lag products g[d] = z(:, 0 : j) z(:, d : d + j)^T for d < blocks, in one sweep over the
+// data, summed exactly as the library's product z.middleCols(0, j) * z.middleCols(d, j)^T sums
+// them (each entry in time order within the library's depth blocks of kc samples, the blocks'
+// sums added in order): the same values to the last bit. The library's product ran once per
+// lag and spent most of its instructions packing 2 or 3 rows; a change of rounding here flips
+// EMPS's start at 1 kHz (BENCHMARKS.md, issue 13 wave 4).
+std::vector<MatrixXd> lagProducts(const MatrixXd& z, int blocks, Index j) {
+  const Index w = z.rows();
+  std::vector<MatrixXd> g(static_cast<size_t>(blocks), MatrixXd::Zero(w, w));
+  Index kc = j, mc = w, nc = w;
+  Eigen::internal::computeProductBlockingSizes<double, double, 1, Index>(kc, mc, nc, 1);
+  const MatrixXd zt = z.transpose();  // each channel contiguous
+  constexpr int kTile = 8;            // lags summed side by side, in four pairs
+  for (Index k0 = 0; k0 < j; k0 += kc) {
+    const Index k1 = std::min(j, k0 + kc);
+    for (Index c1 = 0; c1 < w; ++c1) {
+      const double* a = zt.data() + c1 * zt.rows();
+      for (Index c2 = 0; c2 < w; ++c2) {
+        const double* b = zt.data() + c2 * zt.rows();
+        int d0 = 0;
+        for (; d0 + kTile <= blocks; d0 += kTile) {
+          Pair s0 = {0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
+          for (Index t = k0; t < k1; ++t) {
+            const Pair at = {a[t], a[t]};
+            const Pair* bt = reinterpret_cast<const Pair*>(b + t + d0);
+            s0 += at * bt[0];
+            s1 += at * bt[1];
+            s2 += at * bt[2];
+            s3 += at * bt[3];
+          }
+          const double sums[kTile] = {s0[0], s0[1], s1[0], s1[1], s2[0], s2[1], s3[0], s3[1]};
+          for (int q = 0; q < kTile; ++q) g[static_cast<size_t>(d0 + q)](c1, c2) += sums[q];
+        }
+        for (; d0 < blocks; ++d0) {
+          double s = 0.0;
+          for (Index t = k0; t < k1; ++t) s += a[t] * b[t + d0];
+          g[static_cast<size_t>(d0)](c1, c2) += s;
+        }
+      }
+    }
+  }
+  return g;
+}
+
 // H H^T / j for the 2i-block Hankel matrix H of z = [u; y], j = N - 2i + 1 columns, by a lag
 // recursion over the 2i block lags.
 MatrixXd correlation(const MatrixXd& z, const Layout& lay, Index j) {
   const int w = lay.m + lay.l;
   const int blocks = 2 * lay.i;
   MatrixXd phi(lay.size(), lay.size());
-  std::vector<MatrixXd> g(static_cast<size_t>(blocks));
-  for (int d = 0; d < blocks; ++d)
-    g[static_cast<size_t>(d)].noalias() = z.middleCols(0, j) * z.middleCols(d, j).transpose();
+  std::vector<MatrixXd> g = lagProducts(z, blocks, j);
   for (int a = 0; a < blocks; ++a) {
     for (int d = 0; a + d < blocks; ++d) {
       MatrixXd& gd = g[static_cast<size_t>(d)];  // G(a, a + d)
