@@ -431,9 +431,15 @@ Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
   const Index mi = Index(m) * i, li = Index(l) * i, mi2 = 2 * mi, r = lay.size();
 
   // Persistency of excitation: the 2i-block input Hankel matrix must have full row rank.
-  // Its singular values are the square roots of the eigenvalues of L_uu L_uu^T.
-  {
-    const MatrixXd luu = L.topLeftCorner(mi2, mi2);
+  // Its singular values are the square roots of the eigenvalues of L_uu L_uu^T. L_uu is
+  // triangular, and lambda_max <= |L_uu|_F^2, lambda_min >= 1 / |L_uu^-1|_F^2: a product of the
+  // two a decade inside the test's 1e12 (far above the eigenvalues' rounding) passes it without
+  // them, at a fraction of the instructions.
+  const MatrixXd luu = L.topLeftCorner(mi2, mi2);
+  const MatrixXd luu_inv =
+      luu.triangularView<Eigen::Lower>().solve(MatrixXd::Identity(mi2, mi2));
+  const double bound = luu.squaredNorm() * luu_inv.squaredNorm();
+  if (!(bound < 1e11)) {
     Eigen::SelfAdjointEigenSolver<MatrixXd> es(luu * luu.transpose(), Eigen::EigenvaluesOnly);
     const VectorXd s = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
     Index rank = 0;
