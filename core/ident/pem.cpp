@@ -622,17 +622,27 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
         hr.diagonal().cwiseMax(1e-12 * std::max(hr.diagonal().maxCoeff(), 1e-300));
     // Converged when the Gauss-Newton step would improve the cost by less than the tolerance:
     // the decrease of r^T r is g^T H^-1 g.
+    double expected = kInf;
     {
       MatrixXd hg = hr;
       hg.diagonal() += 1e-10 * diag;
-      const double expected = gr.dot(hg.ldlt().solve(gr));
+      expected = gr.dot(hg.ldlt().solve(gr));
       if (std::isfinite(expected) &&
           expected < opt.tolerance * ev.cost * static_cast<double>(N * l)) {
         res.converged = true;
         break;
       }
     }
-    bool accepted = false, small = false, first = true;
+    // A last step: the Gauss-Newton model promises less than kLastStep tolerances. A step that
+    // achieves at least kFuseGain of that promise leaves less than the tolerance (over the
+    // suite the promise after such a step was at most 0.27 of the one before), so the search
+    // stops there: the trial is costed by a plain pass instead of a normal-equations pass whose
+    // only use would be to find it converged.
+    constexpr double kLastStep = 3.0;
+    const bool last =
+        std::isfinite(expected) &&
+        expected < kLastStep * opt.tolerance * ev.cost * static_cast<double>(N * l);
+    bool accepted = false, small = false, first = true, done = false;
     for (int tries = 0; tries < 12; ++tries) {
       MatrixXd aug = hr;
       aug.diagonal() += lambda * diag;
@@ -650,7 +660,7 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
         lambda *= 8;
         continue;
       }
-      const bool first_trial = first, fused = fuse && first;
+      const bool first_trial = first, fused = fuse && first && !last;
       first = false;
       MatrixXd dirs_n, hess_n;
       VectorXd grad_n;
@@ -671,6 +681,7 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
         accepted = true;
         small = rel < opt.tolerance;
         fuse = first_trial && promised > 0 && achieved >= kFuseGain * promised;
+        done = last && achieved >= kFuseGain * expected;
         if (fused && dirs_n.cols() > 0) {
           dirs = std::move(dirs_n);
           hess = std::move(hess_n);
@@ -685,7 +696,7 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
     const auto k = static_cast<size_t>(std::max(1, opt.stall_iterations));
     const bool stalled = opt.stall_fit_gain > 0 && fits.size() > k &&
                          fits.back() - fits[fits.size() - 1 - k] < opt.stall_fit_gain;
-    if (!accepted || small || stalled) {
+    if (!accepted || small || stalled || done) {
       res.converged = true;
       ++it;
       break;
