@@ -132,6 +132,21 @@ void lfilterInPlace(const Eigen::VectorXd& b, const Eigen::VectorXd& a, Eigen::V
   Eigen::VectorXd aa = Eigen::VectorXd::Zero(n);
   bb.head(b.size()) = b / a[0];
   aa.head(a.size()) = a / a[0];
+  if (n == 3) {
+    // A second-order section (every section of sosfiltfilt): the loop below with its state in
+    // registers, the same operations in the same order (a third of the instructions).
+    const double b0 = bb[0], b1 = bb[1], b2 = bb[2], a1 = aa[1], a2 = aa[2];
+    double z0 = z[0], z1 = z[1];
+    double* xs = x.data();
+    for (Eigen::Index k = 0; k < x.size(); ++k) {
+      const double xi = xs[k];
+      const double yi = b0 * xi + z0;
+      z0 = b1 * xi + z1 - a1 * yi;
+      z1 = b2 * xi - a2 * yi;
+      xs[k] = yi;
+    }
+    return;
+  }
   for (Eigen::Index k = 0; k < x.size(); ++k) {
     const double xi = x[k];
     const double yi = bb[0] * xi + (n > 1 ? z[0] : 0.0);
