@@ -529,6 +529,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   const double run = static_cast<double>(d.size()) * d.ts;
   const auto refine = [&](Start st) -> Expected<Refined> {
     Refined out;
+    bool refined = false;  // PEM's model, with its initial state
     if (Status e = model::d2cZoh(st.model.model, out.continuous); !e.ok())
       return makeError(e.code, std::string("identify: the chosen subspace model: ") + e.message);
     out.input_offset = offset ? st.model.input_offset : Eigen::VectorXd::Zero(m);
@@ -602,6 +603,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         out.pem = std::move(pr.value());
         out.continuous = out.pem.continuous;
         out.input_offset = out.pem.input_offset;
+        refined = true;
       } else {
         if (pr.error().code == ErrorCode::kCancelled) return pr.error();
         out.notes.push_back("PEM failed (" + pr.error().message + "); the subspace model is kept");
@@ -610,7 +612,13 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     model::StateSpaceXd dm;
     if (Status e = model::c2dZoh(out.continuous, d.ts, dm); !e.ok())
       return makeError(e.code, std::string("identify: ") + e.message);
-    Expected<Comparison> c = compare(dm, d.u.colwise() - out.input_offset, d.y);
+    // PEM's search ended at its least-squares x0 (weighted as the search was): the fit is
+    // that simulation, not a least-squares pass for x0 of its own (a tenth of the time on the
+    // oversampled cases). The subspace start is judged from the best x0.
+    const Eigen::MatrixXd u_eff = d.u.colwise() - out.input_offset;
+    Expected<Comparison> c = refined && out.pem.x0.size() == dm.nx()
+                                 ? compareFrom(dm, u_eff, d.y, out.pem.x0)
+                                 : compare(dm, u_eff, d.y);
     out.fit = c.ok() && !c->diverged ? c->fit : Eigen::VectorXd::Constant(l, -kInf);
     out.start = std::move(st);
     return out;

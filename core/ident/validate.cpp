@@ -102,6 +102,40 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
   return x0;
 }
 
+namespace {
+
+// Divergence, fit and RMSE of c.yhat against y.
+void judge(const MatrixXd& y, Comparison& c) {
+  const double range = std::max(1e-300, (y.maxCoeff() - y.minCoeff()));
+  c.diverged =
+      !c.yhat.allFinite() || (c.yhat.cwiseAbs().maxCoeff() > 1e6 * range + y.cwiseAbs().maxCoeff());
+  if (!c.yhat.allFinite())
+    c.yhat = c.yhat.unaryExpr([](double v) { return std::isfinite(v) ? v : 0.0; });
+  c.fit = fitPercent(y, c.yhat);
+  c.rmse = rmse(y, c.yhat);
+}
+
+// The simulation of m from c.x0, judged against y.
+void simulateFrom(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixXd& y,
+                  Comparison& c) {
+  const Index n = m.nx(), N = u.cols(), nu = m.nu(), l = m.ny();
+  c.yhat.resize(l, N);
+  const MatrixXd a = m.A, b = m.B, cm = m.C, d = m.D;
+  VectorXd x = c.x0, xn(n);
+  for (Index t = 0; t < N; ++t) {
+    const double* ut = u.data() + t * nu;
+    double* yt = c.yhat.data() + t * l;
+    internal::gemv(l, n, cm.data(), x.data(), yt);
+    internal::gemv(l, nu, d.data(), ut, yt, true);
+    internal::gemv(n, n, a.data(), x.data(), xn.data());
+    internal::gemv(n, nu, b.data(), ut, xn.data(), true);
+    x.swap(xn);
+  }
+  judge(y, c);
+}
+
+}  // namespace
+
 Expected<Comparison> compare(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixXd& y,
                              int k, const MatrixXd& K) {
   if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
@@ -135,45 +169,39 @@ Expected<Comparison> compare(const model::StateSpaceXd& m, const MatrixXd& u, co
     if (!x0.ok()) return x0.error();
     c.x0 = x0.value();
   }
-  c.yhat.resize(m.ny(), N);
-  const double range = std::max(1e-300, (y.maxCoeff() - y.minCoeff()));
   if (!has_k) {
-    const MatrixXd a = m.A, b = m.B, cm = m.C, d = m.D;
-    const Index nu = m.nu(), l = m.ny();
-    VectorXd x = c.x0, xn(n);
-    for (Index t = 0; t < N; ++t) {
-      const double* ut = u.data() + t * nu;
-      double* yt = c.yhat.data() + t * l;
-      internal::gemv(l, n, cm.data(), x.data(), yt);
-      internal::gemv(l, nu, d.data(), ut, yt, true);
-      internal::gemv(n, n, a.data(), x.data(), xn.data());
-      internal::gemv(n, nu, b.data(), ut, xn.data(), true);
+    simulateFrom(m, u, y, c);
+    return c;
+  }
+  c.yhat.resize(m.ny(), N);
+  // xp[t] = x(t | t-1) from the one-step predictor, then k - 1 open-loop steps.
+  MatrixXd xp(n, N + 1);
+  xp.col(0) = c.x0;
+  for (Index t = 0; t < N; ++t) {
+    xp.col(t + 1).noalias() = pred.A * xp.col(t) + pred.B * u.col(t) + K * y.col(t);
+  }
+  VectorXd x(n), xn(n);
+  for (Index t = 0; t < N; ++t) {
+    const Index s = std::max<Index>(0, t - (k - 1));
+    x = xp.col(s);
+    for (Index q = s; q < t; ++q) {
+      xn.noalias() = m.A * x + m.B * u.col(q);
       x.swap(xn);
     }
-  } else {
-    // xp[t] = x(t | t-1) from the one-step predictor, then k - 1 open-loop steps.
-    MatrixXd xp(n, N + 1);
-    xp.col(0) = c.x0;
-    for (Index t = 0; t < N; ++t) {
-      xp.col(t + 1).noalias() = pred.A * xp.col(t) + pred.B * u.col(t) + K * y.col(t);
-    }
-    VectorXd x(n), xn(n);
-    for (Index t = 0; t < N; ++t) {
-      const Index s = std::max<Index>(0, t - (k - 1));
-      x = xp.col(s);
-      for (Index q = s; q < t; ++q) {
-        xn.noalias() = m.A * x + m.B * u.col(q);
-        x.swap(xn);
-      }
-      c.yhat.col(t).noalias() = m.C * x + m.D * u.col(t);
-    }
+    c.yhat.col(t).noalias() = m.C * x + m.D * u.col(t);
   }
-  c.diverged =
-      !c.yhat.allFinite() || (c.yhat.cwiseAbs().maxCoeff() > 1e6 * range + y.cwiseAbs().maxCoeff());
-  if (!c.yhat.allFinite())
-    c.yhat = c.yhat.unaryExpr([](double v) { return std::isfinite(v) ? v : 0.0; });
-  c.fit = fitPercent(y, c.yhat);
-  c.rmse = rmse(y, c.yhat);
+  judge(y, c);
+  return c;
+}
+
+Expected<Comparison> compareFrom(const model::StateSpaceXd& m, const MatrixXd& u,
+                                 const MatrixXd& y, const VectorXd& x0) {
+  if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
+  if (x0.size() != m.nx())
+    return makeError(ErrorCode::kDimensionMismatch, "compare: x0 must have nx entries");
+  Comparison c;
+  c.x0 = x0;
+  simulateFrom(m, u, y, c);
   return c;
 }
 

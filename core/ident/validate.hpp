@@ -40,6 +40,9 @@ struct Comparison {
 // x(t+1|t) = A x + B u + K (y - C x - D u), then k - 1 open-loop steps.
 Expected<Comparison> compare(const model::StateSpaceXd& discrete, const Eigen::MatrixXd& u,
                              const Eigen::MatrixXd& y, int k = 0, const Eigen::MatrixXd& K = {});
+// The simulation from a given initial state x0 (nx), judged as compare judges it.
+Expected<Comparison> compareFrom(const model::StateSpaceXd& discrete, const Eigen::MatrixXd& u,
+                                 const Eigen::MatrixXd& y, const Eigen::VectorXd& x0);
 
 // Why a data set cannot judge a discrete model (empty: it can), one sentence each naming the
 // channel: too short (fewer than max(50, 10 nx) samples: the least-squares initial state
