@@ -118,8 +118,9 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
   // --- Decimation of the start: from a first fit at the data's rate, unless given -----------
   Expected<SubspaceProblem> first = makeError(ErrorCode::kInvalidArgument, "too few samples");
   Expected<SubspaceProblem::Projection> first_projection = first.error();
-  // The first fit's projection in every weighting the candidates use: they share everything
-  // up to the weighting, and the level at the data's rate takes them over.
+  // The first fit's projection in the other weightings the candidates use, from its oblique
+  // projection, when the level at the data's rate takes them over (not decimated).
+  Expected<SubspaceProblem::Oblique> first_oblique = first.error();
   std::vector<std::pair<Weighting, Expected<SubspaceProblem::Projection>>> first_others;
   int first_h = 0;
   double slowest = kInf;  // the first fit's slowest pole but integrators, |s| [rad/s]
@@ -130,17 +131,10 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
     if (first_h > 0) first = SubspaceProblem::create(d.u, d.y, d.ts, first_h, opt.factorisation);
     if (first.ok()) {
-      std::vector<Weighting> ws{Weighting::kMoesp};
-      for (Weighting w : opt.weightings) {
-        if (w != Weighting::kMoesp) ws.push_back(w);
-      }
-      Expected<std::vector<SubspaceProblem::Projection>> all = first->project(first_h, ws);
-      if (all.ok()) {
-        first_projection = all.value()[0];
-        for (size_t k = 1; k < ws.size(); ++k) first_others.emplace_back(ws[k], all.value()[k]);
-      } else {
-        first_projection = all.error();
-      }
+      first_oblique = first->oblique(first_h);
+      first_projection = first_oblique.ok() ? first->weigh(first_oblique.value(), Weighting::kMoesp)
+                                            : Expected<SubspaceProblem::Projection>(
+                                                  first_oblique.error());
     } else {
       first_projection = first.error();
     }
@@ -157,6 +151,12 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
     if (z.ok()) {
       q = decimationFor(z.value(), d.size(), n1 * (m + l));
+      if (q == 1) {
+        for (Weighting w : opt.weightings) {
+          if (w != Weighting::kMoesp)
+            first_others.emplace_back(w, first->weigh(first_oblique.value(), w));
+        }
+      }
       const double run = static_cast<double>(d.size()) * d.ts;
       for (Eigen::Index i = 0; i < z.value().size(); ++i) {
         const double w = std::abs(std::log(std::complex<double>(z.value()[i]))) / d.ts;  // |s|

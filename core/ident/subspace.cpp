@@ -406,6 +406,18 @@ Expected<SubspaceProblem::Projection> SubspaceProblem::project(int i, Weighting 
 
 Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
     int i, const std::vector<Weighting>& weightings) const {
+  Expected<Oblique> o = oblique(i);
+  if (!o.ok()) return o.error();
+  std::vector<Projection> all;
+  for (Weighting weighting : weightings) {
+    Expected<Projection> p = weigh(o.value(), weighting);
+    if (!p.ok()) return p.error();
+    all.push_back(std::move(p.value()));
+  }
+  return all;
+}
+
+Expected<SubspaceProblem::Oblique> SubspaceProblem::oblique(int i) const {
   const int m = m_, l = l_;
   if (i < 1 || i > max_horizon_)
     return makeError(ErrorCode::kInvalidArgument, "subspace: horizon " + std::to_string(i) +
@@ -465,38 +477,43 @@ Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
   // Oblique projection of the future outputs along the future inputs onto the past.
   Eigen::CompleteOrthogonalDecomposition<MatrixXd> cod(rpp.transpose());
   cod.setThreshold(1e-10);
-  const MatrixXd ob = cod.solve(rfp.transpose()).transpose() * rp;
-  // The weightings differ only from here on.
-  std::vector<Projection> all;
-  for (Weighting weighting : weightings) {
-    MatrixXd wow = ob;
-    if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(ob.leftCols(mi2), q1);
-    MatrixXd w1i;
-    if (weighting == Weighting::kCva) {
-      MatrixXd wc = rfp * rfp.transpose();
-      wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
-      w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
-      wow = w1i.triangularView<Eigen::Lower>().solve(wow);
-    }
-    // Left singular vectors and singular values from the eigen-decomposition of wow wow^T
-    // (l i x l i): a fraction of a full SVD of the wide wow, and exact enough for the leading
-    // directions (the squared singular values keep 1e-8 of the largest).
-    Eigen::SelfAdjointEigenSolver<MatrixXd> es(wow * wow.transpose());
-    if (es.info() != Eigen::Success || !es.eigenvalues().allFinite())
-      return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
-    Projection out;
-    out.horizon = i;
-    out.weighting = weighting;
-    out.singular_values = es.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
-    out.basis = es.eigenvectors().rowwise().reverse();
-    if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
-    if (!(out.singular_values[0] > 0.0))
-      return makeError(
-          ErrorCode::kSingular,
-          "subspace: the outputs do not respond to the inputs (all singular values zero)");
-    all.push_back(std::move(out));
+  Oblique o;
+  o.horizon = i;
+  o.ob = cod.solve(rfp.transpose()).transpose() * rp;
+  o.rfp = std::move(rfp);
+  o.q1 = q1;
+  return o;
+}
+
+Expected<SubspaceProblem::Projection> SubspaceProblem::weigh(const Oblique& o,
+                                                             Weighting weighting) const {
+  const Index mi2 = o.q1.rows();
+  MatrixXd wow = o.ob;
+  if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(o.ob.leftCols(mi2), o.q1);
+  MatrixXd w1i;
+  if (weighting == Weighting::kCva) {
+    MatrixXd wc = o.rfp * o.rfp.transpose();
+    wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
+    w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
+    wow = w1i.triangularView<Eigen::Lower>().solve(wow);
   }
-  return all;
+  // Left singular vectors and singular values from the eigen-decomposition of wow wow^T
+  // (l i x l i): a fraction of a full SVD of the wide wow, and exact enough for the leading
+  // directions (the squared singular values keep 1e-8 of the largest).
+  Eigen::SelfAdjointEigenSolver<MatrixXd> es(wow * wow.transpose());
+  if (es.info() != Eigen::Success || !es.eigenvalues().allFinite())
+    return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
+  Projection out;
+  out.horizon = o.horizon;
+  out.weighting = weighting;
+  out.singular_values = es.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
+  out.basis = es.eigenvectors().rowwise().reverse();
+  if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
+  if (!(out.singular_values[0] > 0.0))
+    return makeError(
+        ErrorCode::kSingular,
+        "subspace: the outputs do not respond to the inputs (all singular values zero)");
+  return out;
 }
 
 Expected<Eigen::VectorXcd> SubspaceProblem::poles(const Projection& pr, int n) const {

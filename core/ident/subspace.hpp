@@ -117,6 +117,17 @@ class SubspaceProblem {
   // weighting, in their order).
   Expected<std::vector<Projection>> project(int horizon,
                                             const std::vector<Weighting>& weightings) const;
+  // What every weighting at one horizon shares (the oblique projection), so that a weighting
+  // can be added later without computing it again: project(i, ws) is oblique(i) then weigh()
+  // for each of ws.
+  struct Oblique {
+    int horizon = 0;
+    Eigen::MatrixXd ob;   // oblique projection of the future outputs, l i x 2 i (nu + ny)
+    Eigen::MatrixXd rfp;  // future outputs orthogonal to the future inputs
+    Eigen::MatrixXd q1;   // orthonormal basis of the future inputs' row space
+  };
+  Expected<Oblique> oblique(int horizon) const;
+  Expected<Projection> weigh(const Oblique& o, Weighting weighting) const;
 
   struct ModelOptions {
     bool estimate_d = false;
