@@ -222,40 +222,32 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   const Index ox = 0, ob = ox + (x0s ? n : 0), od = ob + n * m, o_b0 = od + (ds ? l * m : 0);
   const Index o_d0 = o_b0 + (off ? n : 0), p = o_d0 + (off && ds ? l : 0);
   // Per output o, the regressors of its row are states of x+ = A^T x + C_o^T v driven by
-  // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): one n x kz block per output.
-  const Index kz = (x0s ? 1 : 0) + m + (off ? 1 : 0);
-  const Index zc = l * kz;
-  MatrixXd z = MatrixXd::Zero(n, zc), zn(n, zc);
-  for (Index o = 0; o < l; ++o) {
-    if (x0s) z.col(o * kz) = mdl.C.row(o).transpose();
-  }
+  // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): n-vectors that live in the row itself
+  // (x0 and B contiguous from 0, b0 at o_b0), the recursion reading sample t's row and writing
+  // sample t + 1's.
+  const Index lead = (x0s ? 1 : 0) + m;
   const MatrixXd ct = mdl.C.transpose();  // column o = C_o^T
   // Rows of the regression for a block of samples, stored as columns (one per sample and
   // output), then one rank update of the normal equations [Phi y]^T [Phi y].
   constexpr Index kBlock = 128;
   MatrixXd rows = MatrixXd::Zero(p + 1, kBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
+  for (Index o = 0; o < l; ++o) {
+    if (x0s) rows.col(o).head(n) = ct.col(o);
+  }
   const MatrixXd at = mdl.A.transpose();
   Index filled = 0;
   for (Index t = 0; t < N; ++t) {
     const double* ut = u.data() + t * u.outerStride();
+    const Index cur = filled;
     for (Index o = 0; o < l; ++o) {
-      double* row = rows.data() + (filled * l + o) * (p + 1);
-      const double* zo = z.data() + o * kz * n;
-      // x0 and B regressors are contiguous in z and in the row (plain loops: a library copy
-      // call costs more than these few values).
-      const Index lead = (x0s ? 1 : 0) + m;
-      for (Index i = 0; i < lead * n; ++i) row[i] = zo[i];
-      Index col = lead;
+      double* row = rows.data() + (cur * l + o) * (p + 1);
       if (ds) {
         std::fill(row + od, row + od + l * m, 0.0);
         for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
       }
-      if (off) {
-        for (Index i = 0; i < n; ++i) row[o_b0 + i] = zo[col * n + i];
-        if (ds) {
-          std::fill(row + o_d0, row + o_d0 + l, 0.0);
-          row[o_d0 + o] = 1.0;
-        }
+      if (off && ds) {
+        std::fill(row + o_d0, row + o_d0 + l, 0.0);
+        row[o_d0 + o] = 1.0;
       }
       row[p] = y(o, t);
     }
@@ -270,21 +262,22 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
             "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
       }
     }
-    // z <- A^T z + C_o^T v.
-    internal::squareTimes(n, at.data(), z.data(), zn.data(), zc);
+    if (t + 1 == N) break;
+    // The next sample's regressors: z <- A^T z + C_o^T v.
     for (Index o = 0; o < l; ++o) {
+      const double* zc = rows.data() + (cur * l + o) * (p + 1);
+      double* zn = rows.data() + (filled * l + o) * (p + 1);
+      internal::squareTimes(n, at.data(), zc, zn, lead);
+      if (off) internal::squareTimes(n, at.data(), zc + o_b0, zn + o_b0, 1);
       const double* co = ct.data() + o * n;
-      Index col = o * kz + (x0s ? 1 : 0);
-      for (Index j = 0; j < m; ++j, ++col) {
-        double* out = zn.data() + col * n;
+      double* out = zn + (x0s ? n : 0);
+      for (Index j = 0; j < m; ++j, out += n) {
         for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
       }
       if (off) {
-        double* out = zn.data() + col * n;
-        for (Index i = 0; i < n; ++i) out[i] += co[i];
+        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
       }
     }
-    z.swap(zn);
   }
   gram = gram.selfadjointView<Eigen::Lower>();
   // Minimum-norm solution of the equilibrated normal equations (rank-deficient columns, such as
