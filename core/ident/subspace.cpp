@@ -3,8 +3,10 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "core/ident/internal.hpp"
 
@@ -25,15 +27,61 @@ struct Layout {
   Index size() const { return Index(2) * i * (m + l); }
 };
 
+// Two doubles as one SSE register (GCC/Clang vector extension; elsewhere two scalars): lane by
+// lane the same multiply and add as scalars.
+typedef double Pair __attribute__((vector_size(16), aligned(8), may_alias));
+
+// The lag products g[d] = z(:, 0 : j) z(:, d : d + j)^T for d < blocks, in one sweep over the
+// data, summed exactly as the library's product z.middleCols(0, j) * z.middleCols(d, j)^T sums
+// them (each entry in time order within the library's depth blocks of kc samples, the blocks'
+// sums added in order): the same values to the last bit. The library's product ran once per
+// lag and spent most of its instructions packing 2 or 3 rows; a change of rounding here flips
+// EMPS's start at 1 kHz (BENCHMARKS.md, issue 13 wave 4).
+std::vector<MatrixXd> lagProducts(const MatrixXd& z, int blocks, Index j) {
+  const Index w = z.rows();
+  std::vector<MatrixXd> g(static_cast<size_t>(blocks), MatrixXd::Zero(w, w));
+  Index kc = j, mc = w, nc = w;
+  Eigen::internal::computeProductBlockingSizes<double, double, 1, Index>(kc, mc, nc, 1);
+  const MatrixXd zt = z.transpose();  // each channel contiguous
+  constexpr int kTile = 8;            // lags summed side by side, in four pairs
+  for (Index k0 = 0; k0 < j; k0 += kc) {
+    const Index k1 = std::min(j, k0 + kc);
+    for (Index c1 = 0; c1 < w; ++c1) {
+      const double* a = zt.data() + c1 * zt.rows();
+      for (Index c2 = 0; c2 < w; ++c2) {
+        const double* b = zt.data() + c2 * zt.rows();
+        int d0 = 0;
+        for (; d0 + kTile <= blocks; d0 += kTile) {
+          Pair s0 = {0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
+          for (Index t = k0; t < k1; ++t) {
+            const Pair at = {a[t], a[t]};
+            const Pair* bt = reinterpret_cast<const Pair*>(b + t + d0);
+            s0 += at * bt[0];
+            s1 += at * bt[1];
+            s2 += at * bt[2];
+            s3 += at * bt[3];
+          }
+          const double sums[kTile] = {s0[0], s0[1], s1[0], s1[1], s2[0], s2[1], s3[0], s3[1]};
+          for (int q = 0; q < kTile; ++q) g[static_cast<size_t>(d0 + q)](c1, c2) += sums[q];
+        }
+        for (; d0 < blocks; ++d0) {
+          double s = 0.0;
+          for (Index t = k0; t < k1; ++t) s += a[t] * b[t + d0];
+          g[static_cast<size_t>(d0)](c1, c2) += s;
+        }
+      }
+    }
+  }
+  return g;
+}
+
 // H H^T / j for the 2i-block Hankel matrix H of z = [u; y], j = N - 2i + 1 columns, by a lag
 // recursion over the 2i block lags.
 MatrixXd correlation(const MatrixXd& z, const Layout& lay, Index j) {
   const int w = lay.m + lay.l;
   const int blocks = 2 * lay.i;
   MatrixXd phi(lay.size(), lay.size());
-  std::vector<MatrixXd> g(static_cast<size_t>(blocks));
-  for (int d = 0; d < blocks; ++d)
-    g[static_cast<size_t>(d)].noalias() = z.middleCols(0, j) * z.middleCols(d, j).transpose();
+  std::vector<MatrixXd> g = lagProducts(z, blocks, j);
   for (int a = 0; a < blocks; ++a) {
     for (int d = 0; a + d < blocks; ++d) {
       MatrixXd& gd = g[static_cast<size_t>(d)];  // G(a, a + d)
@@ -174,40 +222,32 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   const Index ox = 0, ob = ox + (x0s ? n : 0), od = ob + n * m, o_b0 = od + (ds ? l * m : 0);
   const Index o_d0 = o_b0 + (off ? n : 0), p = o_d0 + (off && ds ? l : 0);
   // Per output o, the regressors of its row are states of x+ = A^T x + C_o^T v driven by
-  // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): one n x kz block per output.
-  const Index kz = (x0s ? 1 : 0) + m + (off ? 1 : 0);
-  const Index zc = l * kz;
-  MatrixXd z = MatrixXd::Zero(n, zc), zn(n, zc);
-  for (Index o = 0; o < l; ++o) {
-    if (x0s) z.col(o * kz) = mdl.C.row(o).transpose();
-  }
+  // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): n-vectors that live in the row itself
+  // (x0 and B contiguous from 0, b0 at o_b0), the recursion reading sample t's row and writing
+  // sample t + 1's.
+  const Index lead = (x0s ? 1 : 0) + m;
   const MatrixXd ct = mdl.C.transpose();  // column o = C_o^T
   // Rows of the regression for a block of samples, stored as columns (one per sample and
   // output), then one rank update of the normal equations [Phi y]^T [Phi y].
   constexpr Index kBlock = 128;
   MatrixXd rows = MatrixXd::Zero(p + 1, kBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
+  for (Index o = 0; o < l; ++o) {
+    if (x0s) rows.col(o).head(n) = ct.col(o);
+  }
   const MatrixXd at = mdl.A.transpose();
   Index filled = 0;
   for (Index t = 0; t < N; ++t) {
     const double* ut = u.data() + t * u.outerStride();
+    const Index cur = filled;
     for (Index o = 0; o < l; ++o) {
-      double* row = rows.data() + (filled * l + o) * (p + 1);
-      const double* zo = z.data() + o * kz * n;
-      // x0 and B regressors are contiguous in z and in the row (plain loops: a library copy
-      // call costs more than these few values).
-      const Index lead = (x0s ? 1 : 0) + m;
-      for (Index i = 0; i < lead * n; ++i) row[i] = zo[i];
-      Index col = lead;
+      double* row = rows.data() + (cur * l + o) * (p + 1);
       if (ds) {
         std::fill(row + od, row + od + l * m, 0.0);
         for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
       }
-      if (off) {
-        for (Index i = 0; i < n; ++i) row[o_b0 + i] = zo[col * n + i];
-        if (ds) {
-          std::fill(row + o_d0, row + o_d0 + l, 0.0);
-          row[o_d0 + o] = 1.0;
-        }
+      if (off && ds) {
+        std::fill(row + o_d0, row + o_d0 + l, 0.0);
+        row[o_d0 + o] = 1.0;
       }
       row[p] = y(o, t);
     }
@@ -222,21 +262,22 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
             "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
       }
     }
-    // z <- A^T z + C_o^T v.
-    internal::squareTimes(n, at.data(), z.data(), zn.data(), zc);
+    if (t + 1 == N) break;
+    // The next sample's regressors: z <- A^T z + C_o^T v.
     for (Index o = 0; o < l; ++o) {
+      const double* zc = rows.data() + (cur * l + o) * (p + 1);
+      double* zn = rows.data() + (filled * l + o) * (p + 1);
+      internal::squareTimes(n, at.data(), zc, zn, lead);
+      if (off) internal::squareTimes(n, at.data(), zc + o_b0, zn + o_b0, 1);
       const double* co = ct.data() + o * n;
-      Index col = o * kz + (x0s ? 1 : 0);
-      for (Index j = 0; j < m; ++j, ++col) {
-        double* out = zn.data() + col * n;
+      double* out = zn + (x0s ? n : 0);
+      for (Index j = 0; j < m; ++j, out += n) {
         for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
       }
       if (off) {
-        double* out = zn.data() + col * n;
-        for (Index i = 0; i < n; ++i) out[i] += co[i];
+        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
       }
     }
-    z.swap(zn);
   }
   gram = gram.selfadjointView<Eigen::Lower>();
   // Minimum-norm solution of the equilibrated normal equations (rank-deficient columns, such as
@@ -358,6 +399,18 @@ Expected<SubspaceProblem::Projection> SubspaceProblem::project(int i, Weighting 
 
 Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
     int i, const std::vector<Weighting>& weightings) const {
+  Expected<Oblique> o = oblique(i);
+  if (!o.ok()) return o.error();
+  std::vector<Projection> all;
+  for (Weighting weighting : weightings) {
+    Expected<Projection> p = weigh(o.value(), weighting);
+    if (!p.ok()) return p.error();
+    all.push_back(std::move(p.value()));
+  }
+  return all;
+}
+
+Expected<SubspaceProblem::Oblique> SubspaceProblem::oblique(int i) const {
   const int m = m_, l = l_;
   if (i < 1 || i > max_horizon_)
     return makeError(ErrorCode::kInvalidArgument, "subspace: horizon " + std::to_string(i) +
@@ -383,9 +436,15 @@ Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
   const Index mi = Index(m) * i, li = Index(l) * i, mi2 = 2 * mi, r = lay.size();
 
   // Persistency of excitation: the 2i-block input Hankel matrix must have full row rank.
-  // Its singular values are the square roots of the eigenvalues of L_uu L_uu^T.
-  {
-    const MatrixXd luu = L.topLeftCorner(mi2, mi2);
+  // Its singular values are the square roots of the eigenvalues of L_uu L_uu^T. L_uu is
+  // triangular, and lambda_max <= |L_uu|_F^2, lambda_min >= 1 / |L_uu^-1|_F^2: a product of the
+  // two a decade inside the test's 1e12 (far above the eigenvalues' rounding) passes it without
+  // them, at a fraction of the instructions.
+  const MatrixXd luu = L.topLeftCorner(mi2, mi2);
+  const MatrixXd luu_inv =
+      luu.triangularView<Eigen::Lower>().solve(MatrixXd::Identity(mi2, mi2));
+  const double bound = luu.squaredNorm() * luu_inv.squaredNorm();
+  if (!(bound < 1e11)) {
     Eigen::SelfAdjointEigenSolver<MatrixXd> es(luu * luu.transpose(), Eigen::EigenvaluesOnly);
     const VectorXd s = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
     Index rank = 0;
@@ -411,38 +470,43 @@ Expected<std::vector<SubspaceProblem::Projection>> SubspaceProblem::project(
   // Oblique projection of the future outputs along the future inputs onto the past.
   Eigen::CompleteOrthogonalDecomposition<MatrixXd> cod(rpp.transpose());
   cod.setThreshold(1e-10);
-  const MatrixXd ob = cod.solve(rfp.transpose()).transpose() * rp;
-  // The weightings differ only from here on.
-  std::vector<Projection> all;
-  for (Weighting weighting : weightings) {
-    MatrixXd wow = ob;
-    if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(ob.leftCols(mi2), q1);
-    MatrixXd w1i;
-    if (weighting == Weighting::kCva) {
-      MatrixXd wc = rfp * rfp.transpose();
-      wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
-      w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
-      wow = w1i.triangularView<Eigen::Lower>().solve(wow);
-    }
-    // Left singular vectors and singular values from the eigen-decomposition of wow wow^T
-    // (l i x l i): a fraction of a full SVD of the wide wow, and exact enough for the leading
-    // directions (the squared singular values keep 1e-8 of the largest).
-    Eigen::SelfAdjointEigenSolver<MatrixXd> es(wow * wow.transpose());
-    if (es.info() != Eigen::Success || !es.eigenvalues().allFinite())
-      return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
-    Projection out;
-    out.horizon = i;
-    out.weighting = weighting;
-    out.singular_values = es.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
-    out.basis = es.eigenvectors().rowwise().reverse();
-    if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
-    if (!(out.singular_values[0] > 0.0))
-      return makeError(
-          ErrorCode::kSingular,
-          "subspace: the outputs do not respond to the inputs (all singular values zero)");
-    all.push_back(std::move(out));
+  Oblique o;
+  o.horizon = i;
+  o.ob = cod.solve(rfp.transpose()).transpose() * rp;
+  o.rfp = std::move(rfp);
+  o.q1 = q1;
+  return o;
+}
+
+Expected<SubspaceProblem::Projection> SubspaceProblem::weigh(const Oblique& o,
+                                                             Weighting weighting) const {
+  const Index mi2 = o.q1.rows();
+  MatrixXd wow = o.ob;
+  if (weighting != Weighting::kN4sid) wow.leftCols(mi2) = perp(o.ob.leftCols(mi2), o.q1);
+  MatrixXd w1i;
+  if (weighting == Weighting::kCva) {
+    MatrixXd wc = o.rfp * o.rfp.transpose();
+    wc.diagonal().array() += 1e-10 * wc.diagonal().mean();
+    w1i = Eigen::LLT<MatrixXd>(wc).matrixL();
+    wow = w1i.triangularView<Eigen::Lower>().solve(wow);
   }
-  return all;
+  // Left singular vectors and singular values from the eigen-decomposition of wow wow^T
+  // (l i x l i): a fraction of a full SVD of the wide wow, and exact enough for the leading
+  // directions (the squared singular values keep 1e-8 of the largest).
+  Eigen::SelfAdjointEigenSolver<MatrixXd> es(wow * wow.transpose());
+  if (es.info() != Eigen::Success || !es.eigenvalues().allFinite())
+    return makeError(ErrorCode::kSingular, "subspace: the SVD of the weighted projection failed");
+  Projection out;
+  out.horizon = o.horizon;
+  out.weighting = weighting;
+  out.singular_values = es.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
+  out.basis = es.eigenvectors().rowwise().reverse();
+  if (weighting == Weighting::kCva) out.basis = w1i * out.basis;
+  if (!(out.singular_values[0] > 0.0))
+    return makeError(
+        ErrorCode::kSingular,
+        "subspace: the outputs do not respond to the inputs (all singular values zero)");
+  return out;
 }
 
 Expected<Eigen::VectorXcd> SubspaceProblem::poles(const Projection& pr, int n) const {
