@@ -18,6 +18,11 @@ constexpr double kCoastDownS = 5.0;
 
 // ---- CommandSequence -------------------------------------------------------------------------
 
+void CommandSequence::addModel(const model::StateSpaceXd& discrete) {
+  add(protocol::SetEstimator{});  // kind sensorless
+  add(protocol::setModelFrom(discrete));
+}
+
 CommandSequence::CommandSequence(DeviceLink* link, QObject* parent) : QObject(parent), link_(link) {
   answerTimeout_.setSingleShot(true);
   connect(&answerTimeout_, &QTimer::timeout, this, [this] {
@@ -231,7 +236,7 @@ bool RunRecorder::startTracking(const TrackPlan& plan, const QString& path,
   protocol::SetMode closed;
   closed.mode = protocol::Mode::kClosedLoop;
   sequence_->add(idle);
-  sequence_->add(protocol::setModelFrom(plan.model));
+  sequence_->addModel(plan.model);
   sequence_->add(plan.mpc);
   sequence_->add(plan.estimator);
   if (streamed) {

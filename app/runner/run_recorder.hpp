@@ -61,6 +61,11 @@ class CommandSequence : public QObject {
     queue_.push_back([this, m] { return link_->send(m); });
     names_.push_back(QString::fromLatin1(protocol::messageTypeName(static_cast<std::uint8_t>(M::kType))));
   }
+  // A new model, the paper's estimator first: the device checks the estimator in force against
+  // a new model, and the one in force may not run on it (the friction estimator on a model with
+  // two poles at z = 1: no unique rest state), though the one sent after would. The paper's
+  // runs on any model the device takes. The estimator wanted follows SET_MODEL (and SET_MPC).
+  void addModel(const model::StateSpaceXd& discrete);
   // Sends the first command. False (nothing pending) if the link is not connected or the first
   // command cannot be sent; an empty sequence completes at once.
   bool start(QString& error);

@@ -47,7 +47,9 @@ RigPreview previewOnRig(const model::StateSpaceXd& discrete, const protocol::Set
   host.drain();
   protocol::SetMode closed;
   closed.mode = protocol::Mode::kClosedLoop;
-  if (!accepted(protocol::setModelFrom(discrete)) || !accepted(mpc) || !accepted(estimator) ||
+  // The paper's estimator before the model, as CommandSequence::addModel sends it.
+  if (!accepted(protocol::SetEstimator{}) || !accepted(protocol::setModelFrom(discrete)) ||
+      !accepted(mpc) || !accepted(estimator) ||
       !accepted(reference) || !accepted(closed)) {
     return out;
   }

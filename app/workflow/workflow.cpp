@@ -803,11 +803,11 @@ Step rigRecording(const QStringList& paths, const protocol::SetRig& rig, sim::Re
 
 namespace {
 
-// Whether the device takes a plan's estimator: SET_MODEL and SET_ESTIMATOR with nothing moving
+// Whether the device takes a plan's estimator: its model and SET_ESTIMATOR with nothing moving
 // (HELLO_ACK does not list a device's estimators; firmware older than a kind refuses it).
 bool deviceTakes(DeviceLink& link, const TrackPlan& plan, QString& why) {
   CommandSequence sequence(&link);
-  sequence.add(protocol::setModelFrom(plan.model));
+  sequence.addModel(plan.model);
   sequence.add(plan.estimator);
   QEventLoop loop;
   bool taken = false;

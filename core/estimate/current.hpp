@@ -466,7 +466,10 @@ class RestCalibration {
  public:
   using Scalar = typename Estimator::InputVector::Scalar;
 
-  explicit RestCalibration(int offsetPeriods = 50, int resistancePeriods = 25)
+  // 100 / 50: over noise seeds of three rigs the calibration's own noise (the offset to
+  // sigma 1.9 mA, R to 0.34 % at 50 / 25 on cart_18v) was what missed a sine's 0.01 m estimate
+  // RMS: 6 of 48 runs at 50 / 25, 3 at 100 / 50 (BENCHMARKS.md, issue 14 wave 6), for 1.5 s.
+  explicit RestCalibration(int offsetPeriods = 100, int resistancePeriods = 50)
       : offsetPeriods_(offsetPeriods < 1 ? 1 : offsetPeriods),
         resistancePeriods_(resistancePeriods < 0 ? 0 : resistancePeriods) {}
 

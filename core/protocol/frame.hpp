@@ -18,7 +18,7 @@ namespace motorlab::protocol {
 // SET_ESTIMATOR's current estimator (the armature's constants) and its flags (friction
 // feed-forward); TELEMETRY's calibrating flag. 5: the bridge's sensor constants move from
 // SET_ESTIMATOR to SET_RIG (experiments run before any estimator), HELLO_ACK reports them.
-inline constexpr std::uint16_t kProtocolVersion = 6;
+inline constexpr std::uint16_t kProtocolVersion = 7;
 
 inline constexpr std::size_t kHeaderSize = 2;  // type, seq
 inline constexpr std::size_t kCrcSize = 2;

@@ -145,9 +145,9 @@ struct RunOptions {
   double duration = 15.0;                  // [s]
   // At rest before the run: the bridge off (the current sensor's offset), then, for `current`,
   // calibrationPeriods at its calibration duty (R at rest) and a period off
-  // (estimate::RestCalibration, as the device runs it).
-  double restSeconds = 1.0;
-  int calibrationPeriods = 25;
+  // (estimate::RestCalibration, as the device runs it, with its defaults: 100 and 50 periods).
+  double restSeconds = 2.0;
+  int calibrationPeriods = 50;
 };
 
 struct RunTrace {

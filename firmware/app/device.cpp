@@ -322,7 +322,13 @@ Device::Answer Device::apply(const protocol::SetEstimator& m) {
   if (const protocol::FieldError e = protocol::check(m, protocol::kDeviceLimits); !e.ok()) {
     return {e.code, fieldDetail(e)};
   }
-  if (!modelLoaded_) return {Error::kWrongMode};
+  if (!modelLoaded_) {
+    // The paper's estimator needs nothing but the model, built when SET_MODEL comes: hosts send
+    // it before every new model (the estimator in force is checked against a new model).
+    if (m.kind != protocol::EstimatorKind::kSensorless) return {Error::kWrongMode};
+    estimatorMessage_ = m;
+    return {};
+  }
   // A failed setup changes nothing: the old choice is configured again (it was accepted on this
   // model, so it succeeds) and stays in force.
   if (const Status s = configureEstimator(model_, m); !s.ok()) {

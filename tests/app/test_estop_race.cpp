@@ -1,6 +1,7 @@
 // E-STOP against a run still being configured, on the simulated device (SimLink): a STOP
-// injected after each command of a configuration sequence (SET_MODE idle, SET_MODEL, SET_MPC,
-// SET_ESTIMATOR, SET_REFERENCE, the setpoint chunks, SET_MODE closed loop), at every position,
+// injected after each command of a configuration sequence (SET_MODE idle, SET_ESTIMATOR
+// sensorless, SET_MODEL, SET_MPC, SET_ESTIMATOR, SET_REFERENCE, the setpoint chunks, SET_MODE
+// closed loop), at every position,
 // with random delays before the STOP and on the device's answers so that ACKs, queued commands
 // and the STOP interleave differently each time. Half the trials are a tracking run
 // (RunRecorder), half a bare CommandSequence as the Control page's upload uses it.
@@ -66,14 +67,14 @@ class TestEstopRace : public QObject {
     std::uniform_int_distribution<int> answerDelayMs(0, 4);
     std::bernoulli_distribution streamed(0.5);
     constexpr int kTrials = 120;
-    int positionsSeen[8] = {};
+    int positionsSeen[9] = {};
     for (int trial = 0; trial < kTrials; ++trial) {
       const bool bare = trial % 2 == 1;
       TrackPlan plan;
       plan.model = motorlab::test::rigLinearModel();
       plan.duration = 2.0;
       if (!bare && streamed(rng)) plan.setpoints.assign(120, 1.0f);  // + SET_REFERENCE, 3 chunks
-      const int commands = plan.setpoints.empty() ? 6 : 8;
+      const int commands = plan.setpoints.empty() ? 7 : 9;
       const int position = (trial / 2) % commands;  // STOP after this command's ACK (0 = first)
       const int delay = delayMs(rng);
       link.setDelayMs(answerDelayMs(rng));
@@ -87,7 +88,7 @@ class TestEstopRace : public QObject {
       QString error;
       if (bare) {
         upload.add(proto::SetMode{});
-        upload.add(proto::setModelFrom(plan.model));
+        upload.addModel(plan.model);
         upload.add(plan.mpc);
         upload.add(plan.estimator);
         upload.add(plan.reference);
@@ -147,7 +148,7 @@ class TestEstopRace : public QObject {
           },
           3000));
     }
-    for (int p = 0; p < 6; ++p) QVERIFY2(positionsSeen[p] >= 10, qPrintable(QString::number(p)));
+    for (int p = 0; p < 7; ++p) QVERIFY2(positionsSeen[p] >= 8, qPrintable(QString::number(p)));
   }
 };
 

@@ -202,9 +202,9 @@ class TestRuns : public QObject {
              qPrintable(outcome.message));
   }
 
-  // A `current` run calibrates at rest first (76 periods flagged): the run's planned length, its
+  // A `current` run calibrates at rest first (151 periods flagged): the run's planned length, its
   // sample 0 and its reference's t = 0 come after that, as on the device and in the harness.
-  // Counted from the first flagged sample, a 4 s step kept 2.5 s of run.
+  // Counted from the first flagged sample, a 4 s step kept 1 s of run.
   void aCurrentRunsCalibrationAtRestIsNotPartOfTheRun() {
     QTemporaryDir dir;
     SimLink link;

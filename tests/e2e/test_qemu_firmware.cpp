@@ -154,7 +154,7 @@ class TestQemuFirmware : public QObject {
 
   // The image runs the `current` estimator on its board's current and supply: SET_ESTIMATOR
   // (current) with DESIGN.md's rig constants is taken, the closed-loop run calibrates at rest
-  // (76 periods flagged, the wheel still), then a 0.5 m step on the rig's linear model (no
+  // (151 periods flagged, the wheel still), then a 0.5 m step on the rig's linear model (no
   // friction in it: the back-EMF speed and the stick logic see what the model misses) lands and
   // the estimate follows the encoder. ~8 s in real time.
   void currentEstimatorCalibratesAtRestThenRuns() {
@@ -196,7 +196,7 @@ class TestQemuFirmware : public QObject {
       QCOMPARE(t.measuredPosition, 0.0f);  // the wheel stays put
       QVERIFY(std::isfinite(t.current));
     }
-    QCOMPARE(calibrating, 76);
+    QCOMPARE(calibrating, 151);
     const proto::Telemetry& last = samples.back();
     QCOMPARE(last.mode, proto::Mode::kClosedLoop);
     QVERIFY2(std::abs(last.measuredPosition - 0.5f) < 0.03f,

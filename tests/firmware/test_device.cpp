@@ -218,6 +218,32 @@ TEST_F(DeviceTest, FrictionEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
   EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);
 }
 
+// A new model is checked against the estimator in force, which may not run on it though the
+// estimator sent after would: on a bench rig the friction estimator in force refused a model
+// with two poles at z = 1 (SET_MODEL: rejected (singular)) that current then took. Hosts send
+// SET_ESTIMATOR(sensorless) before every new model (CommandSequence::addModel), which a fresh
+// device takes too (protocol 7); any other kind still needs a model first.
+TEST_F(DeviceTest, TheSensorlessEstimatorBeforeANewModelLetsTheDeviceTakeIt) {
+  proto::SetEstimator kalman;
+  kalman.kind = proto::EstimatorKind::kKalman;
+  EXPECT_FALSE(host.commandUnchecked(kalman));  // fresh: no model yet
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kWrongMode);
+  ASSERT_TRUE(host.command(proto::SetEstimator{}));  // sensorless: taken before any model
+  loadController();
+  proto::SetEstimator friction;
+  friction.kind = proto::EstimatorKind::kFriction;
+  friction.frictionPositive = 2.5f;
+  friction.frictionNegative = -2.5f;
+  ASSERT_TRUE(host.command(friction));
+  // A model without the position integrator: the friction estimator has no rest state on it.
+  motorlab::model::StateSpaceXd drifting = motorlab::test::rigLinearModel();
+  drifting.A *= 0.99;
+  EXPECT_FALSE(host.commandUnchecked(motorlab::test::toSetModel(drifting)));
+  EXPECT_EQ(host.nacks.back().code, proto::Error::kRejected);
+  ASSERT_TRUE(host.command(proto::SetEstimator{}));
+  EXPECT_TRUE(host.command(motorlab::test::toSetModel(drifting)));
+}
+
 // SET_ESTIMATOR(current): its fields checked by protocol::check (the field named in the NACK, the
 // running choice kept), a setup the model cannot take refused with the choice before still in
 // force; then a closed-loop run calibrates at rest (flagged, the bridge off for the sensor's
@@ -262,9 +288,9 @@ TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
 
   host.telemetry.clear();
   startStep(0.2f);
-  // The calibration: 50 periods with the bridge off, 25 at the calibration duty, 1 off.
+  // The calibration: 100 periods with the bridge off, 50 at the calibration duty, 1 off.
   EXPECT_FALSE(sim->board().bridgeEnabled());
-  host.run(84);
+  host.run(159);
   std::size_t calibrating = 0;
   float calibrationDuty = 0.0f;
   for (const proto::Telemetry& t : host.telemetry) {
@@ -274,7 +300,7 @@ TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
     EXPECT_EQ(t.reference, 0.0f);
     calibrationDuty = std::max(calibrationDuty, t.u);
   }
-  EXPECT_EQ(calibrating, 76u);
+  EXPECT_EQ(calibrating, 151u);
   // Halfway between the dead band and the hold band's edge: the wheel stays put.
   EXPECT_NEAR(calibrationDuty, 2.0f + 0.5f * (friction.frictionPositive - 2.0f), 1e-4f);
   const auto& estimator = sim->device().estimator().current();

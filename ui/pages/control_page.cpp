@@ -1069,7 +1069,7 @@ bool ControlPage::sendToDevice(Send what, const Accepted& design, QString& error
   if (!discreteModel(discrete, error)) return false;
   auto* seq = new app::CommandSequence(m_link, this);
   const bool mpcOnly = what == Send::kApply || (what == Send::kRevert && deviceInClosedLoop());
-  if (!mpcOnly) seq->add(protocol::setModelFrom(discrete));
+  if (!mpcOnly) seq->addModel(discrete);
   seq->add(design.settings.mpc);
   if (!mpcOnly) seq->add(design.settings.estimator);
   connect(seq, &app::CommandSequence::completed, this, [this] { onSequenceDone(true, QString()); });

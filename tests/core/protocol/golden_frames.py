@@ -11,8 +11,8 @@ sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 from wire_spec import f32, frame  # noqa: E402
 
 frames = {}
-# HELLO seq 0: protocol version 6.
-frames["Hello"] = (0x01, 0, struct.pack("<H", 6))
+# HELLO seq 0: protocol version 7.
+frames["Hello"] = (0x01, 0, struct.pack("<H", 7))
 # HEARTBEAT seq 1: no payload.
 frames["Heartbeat"] = (0x02, 1, b"")
 # SET_MODE seq 7: closed loop (3), duty 12.5 %.

@@ -110,7 +110,7 @@ RunTrace deviceRun(const IdentifiedRig& r, const plant::PlantParams<double>& par
   host.telemetry.clear();
   EXPECT_TRUE(host.command(closed));
   const auto periods = static_cast<std::size_t>(std::lround(seconds / kTs));
-  host.run(static_cast<int>(periods) + 100);  // and the current estimator's 76 at rest
+  host.run(static_cast<int>(periods) + 200);  // and the current estimator's 151 at rest
   EXPECT_EQ(host.protocolErrors, 0);
   RunTrace trace;
   std::vector<protocol::Telemetry> run;
