@@ -92,15 +92,15 @@ class KalmanEstimator {
     // The covariance of gain K: the Lyapunov solution in p, or (loop not stable, or not tried)
     // the Riccati recursion's step from p; true in the first case.
     const auto covarianceOf = [&](bool tryLoop) __attribute__((cold)) {
-      q = qn;
-      q.noalias() += akr.lazyProduct(ak.transpose());
+      Covariance driven = qn;  // Qn + A K Rn K' A'
+      driven.noalias() += akr.lazyProduct(ak.transpose());
+      q = driven;
       Covariance loop = m;
       if (tryLoop && lyapunovInPlace(loop, q, tmp)) {
         p = q;
         return true;
       }
-      q = qn;  // the doubling used q
-      q.noalias() += akr.lazyProduct(ak.transpose());
+      q = driven;  // the doubling used q
       tmp.noalias() = m.lazyProduct(p);
       q.noalias() += tmp.lazyProduct(m.transpose());
       p = (q + q.transpose()).eval() * Scalar(0.5);
@@ -279,7 +279,8 @@ class KalmanEstimator {
   // thousands of steps to a stabilising gain on a model with two poles near z = 1. In float
   // its W can grow ill-conditioned and the iterates wander: the one that changed least (of 40
   // steps at most) is returned, for Newton to finish; Qn if none.
-  [[gnu::cold]] static Covariance doublingStart(const Model& discrete, const Covariance& qn, const Covariance& gn) {
+  [[gnu::cold]] static Covariance doublingStart(const Model& discrete, const Covariance& qn,
+                                                const Covariance& gn) {
     const int n = discrete.nx();
     Covariance ak = discrete.A.transpose(), gk = gn, hk = qn, best = qn;
     Covariance w(n, n), s1(n, n), s2(n, n), tmp(n, n), nextH(n, n);

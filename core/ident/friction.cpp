@@ -271,7 +271,8 @@ double driftingPole(const model::StateSpaceXd& m) {
 // simulation error with the smooth friction, ε from 0.3 to 0.01 of the RMS speed (each ε's
 // optimum starts the next), the position integrator held at z = 1. Every ε's model whose other
 // poles stay inside the unit circle is scored with the exact stick logic on the same data; `m`
-// and `f` become the best of those and the start. False when the start has no real pole near z = 1 to hold (nothing changes).
+// and `f` become the best of those and the start. False when the start has no real pole near
+// z = 1 to hold (nothing changes).
 bool refineJointly(const Dataset& d, const FrictionFitOptions& options, model::StateSpaceXd& m,
                    FrictionModel& f) {
   const Eigen::Index n = m.nx(), l = m.ny(), N = d.size();

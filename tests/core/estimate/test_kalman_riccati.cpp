@@ -88,26 +88,28 @@ est::KalmanConfig<S, 2> currentEstimatorsFilter() {
   return c;
 }
 
-TEST(KalmanRiccati, TwoPolesAtOneOfABenchRigMatchScipyDare) {
-  using Kalman = est::KalmanEstimator<double, 8, 1, 2>;
+// The gain set up on the bench rig's model, relative to scipy's (largest entry's scale).
+template <typename Kalman>
+void expectBenchGainWithin(const est::KalmanConfig<typename Kalman::Model::Scalar, 2>& c,
+                           double relative) {
   Kalman kf;
-  const motorlab::Status s = kf.setup(benchRig<Kalman>(), currentEstimatorsFilter<double>());
-  ASSERT_TRUE(s.ok()) << s.message;
-  const Eigen::MatrixXd expected =
-      motorlab::test::fromRowMajor(golden_estimators::kBenchGain, 4, 2);
-  EXPECT_LT(motorlab::test::maxAbsDiff(kf.gain(), expected) / expected.cwiseAbs().maxCoeff(), 1e-6);
-}
-
-TEST(KalmanRiccati, TwoPolesAtOneOfABenchRigSetUpInFloatAsOnTheDevice) {
-  using Kalman = est::KalmanEstimator<float, 6, 1, 2>;
-  Kalman kf;
-  est::KalmanConfig<float, 2> c = currentEstimatorsFilter<float>();
-  c.tolerance = 1e-6f;  // the device's (protocol/core_config.hpp)
   const motorlab::Status s = kf.setup(benchRig<Kalman>(), c);
   ASSERT_TRUE(s.ok()) << s.message;
   const Eigen::MatrixXd expected =
       motorlab::test::fromRowMajor(golden_estimators::kBenchGain, 4, 2);
-  EXPECT_LT(motorlab::test::maxAbsDiff(kf.gain(), expected) / expected.cwiseAbs().maxCoeff(), 1e-2);
+  EXPECT_LT(motorlab::test::maxAbsDiff(kf.gain(), expected) / expected.cwiseAbs().maxCoeff(),
+            relative);
+}
+
+TEST(KalmanRiccati, TwoPolesAtOneOfABenchRigMatchScipyDare) {
+  expectBenchGainWithin<est::KalmanEstimator<double, 8, 1, 2>>(currentEstimatorsFilter<double>(),
+                                                               1e-6);
+}
+
+TEST(KalmanRiccati, TwoPolesAtOneOfABenchRigSetUpInFloatAsOnTheDevice) {
+  est::KalmanConfig<float, 2> c = currentEstimatorsFilter<float>();
+  c.tolerance = 1e-6f;  // the device's (protocol/core_config.hpp)
+  expectBenchGainWithin<est::KalmanEstimator<float, 6, 1, 2>>(c, 1e-2);
 }
 
 // No stabilising gain exists when an integrator is not seen by the measured output: the setup
