@@ -68,6 +68,8 @@ QJsonValue fromFile(const Json& j) {
 
 // Every leaf under n is a number (metrics tables: objects of numbers, arrays of them).
 void numbersOnly(const json_file::Node& n) {
+  // After the first problem the reader hands out absent nodes: nothing more to check.
+  if (n.absent()) return;
   const Json& j = *n.json();
   if (j.is_object()) {
     for (const std::string& k : n.keys()) numbersOnly(n.get(k));

@@ -371,6 +371,13 @@ class TestFileFormats : public QObject {
         kMetrics, doc, [](Json& j) { j["tracking"]["step_sensorless"]["samples"] = "many"; },
         "x4.json", "tracking.step_sensorless.samples: expected a number, got a string");
     refuses(
+        kMetrics, doc,
+        [](Json& j) {
+          j["model_only"] = {{"step_table1", {{"samples", "many"}, {"final_error_m", 0.1}}},
+                             {"sine_preview_table1", {{"rms_error_m", 0.1}}}};
+        },
+        "x6.json", "model_only.step_table1.samples: expected a number, got a string");
+    refuses(
         kMetrics, doc, [](Json& j) { j["version"] = 3; }, "x5.json",
         "version: 3 is newer than this MotorLab reads (2): update MotorLab");
     // Version 1 (before the estimator comparison) loads as it was.
