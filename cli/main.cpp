@@ -535,6 +535,11 @@ int cmdDesign(const ParsedOptions& o) {
   }
   ControllerFile design;
   if (Step s = designController(d, m, design); !s.ok()) return fail(s);
+  LoopVerdict loop;
+  if (Step s = loopVerdict(d, m, loop); !s.ok()) return fail(s);
+  // Said on stderr whatever the output format: a design that cannot hold its own model.
+  if (!loop.stable())
+    std::fprintf(stderr, "motorlab-cli: warning: the design is %s\n", qPrintable(loop.text()));
   design.model = o.text("model");
   design.estimator.kind = o.text("estimator") == "kalman" ? proto::EstimatorKind::kKalman
                                                           : proto::EstimatorKind::kSensorless;
@@ -557,13 +562,13 @@ int cmdDesign(const ParsedOptions& o) {
   QStringList ky, kmpc;
   for (double v : design.ky) ky << QString::number(v, 'g', 5);
   for (double v : design.kmpc) kmpc << QString::number(v, 'g', 5);
-  print(QStringLiteral("Np %1 Nc %2 R %3 weights %4 / %5\nKy   = [%6]\nKmpc = [%7]")
+  print(QStringLiteral("Np %1 Nc %2 R %3 weights %4 / %5\nKy   = [%6]\nKmpc = [%7]\nloop: %8")
             .arg(m.np)
             .arg(m.nc)
             .arg(m.rWeight)
             .arg(m.outputWeight[0])
             .arg(m.outputWeight[1])
-            .arg(ky.join(", "), kmpc.join(", ")));
+            .arg(ky.join(", "), kmpc.join(", "), loop.text()));
   return rc;
 }
 

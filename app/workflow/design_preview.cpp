@@ -34,7 +34,7 @@ bool cancelled(const std::atomic<bool>* cancel) {
 }  // namespace
 
 QJsonObject DesignPreview::metrics() const {
-  QJsonObject m{{"model_step", step.model}, {"model_sine", sine.model}};
+  QJsonObject m{{"loop", loop.toJson()}, {"model_step", step.model}, {"model_sine", sine.model}};
   if (!step.rig.isEmpty()) m["device_step"] = step.rig;
   if (!sine.rig.isEmpty()) m["device_sine"] = sine.rig;
   if (!rigError.isEmpty()) m["device_error"] = rigError;
@@ -63,6 +63,7 @@ Step previewDesign(const model::StateSpaceXd& d, const protocol::SetMpc& m,
   out.mpc = m;
   out.estimator = est;
   if (Step s = designController(d, m, out.design); !s.ok()) return s;
+  if (Step s = loopVerdict(d, m, out.loop); !s.ok()) return s;
   out.design.estimator = est;
   const bool preview = (m.flags & protocol::SetMpc::kFlagReferencePreview) != 0;
   const auto config = protocol::mpcConfigFrom<mpc::HostMpc::Config>(m, d.ny());

@@ -45,6 +45,7 @@ struct DesignPreview {
   protocol::SetMpc mpc;
   protocol::SetEstimator estimator;
   ControllerFile design;  // gains, constraint count, Ts; estimator filled in, model not
+  LoopVerdict loop;       // whether the design holds its own model with no constraint active
   PreviewTrace step, sine;
   // Why a rig run is missing: the device logic refused the design or stopped the run (named
   // with its fault). The design itself still stands: the connected device decides in the end.
@@ -52,8 +53,8 @@ struct DesignPreview {
   int qpSweepsMax = 0;         // most QP iterations of one step on the rig
   double hostSolveUsMax = 0;   // the host's slowest step on the rig [µs]
   double stm32SolveUs = 0;     // estimated worst step on the STM32F407 [µs]
-  // {model_step, model_sine, device_step, device_sine} (each a PreviewTrace's metrics) and
-  // device_error when rigError is set.
+  // {loop (LoopVerdict::toJson), model_step, model_sine, device_step, device_sine} (each run a
+  // PreviewTrace's metrics) and device_error when rigError is set.
   QJsonObject metrics() const;
 };
 

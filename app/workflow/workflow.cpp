@@ -491,6 +491,90 @@ Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& sett
   return {};
 }
 
+Step loopVerdict(const model::StateSpaceXd& d, const protocol::SetMpc& settings, LoopVerdict& out) {
+  if (!fitsHostMpc(d)) return Step::fail(kDataError, QStringLiteral("the model (nx %1, ny %2) exceeds the MPC's maxima").arg(d.nx()).arg(d.ny()));
+  const auto config = protocol::mpcConfigFrom<mpc::HostMpc::Config>(settings, d.ny());
+  out = LoopVerdict{};
+  out.ts = d.ts;
+  if (const Status s = mpc::unconstrainedLoopRadius(d, config, out.radius); !s.ok())
+    return Step::fail(kUsage, QString::fromLatin1(s.message));
+  out.np = settings.np;
+  if (out.stable()) return {};
+  out.stableFromNp = mpc::shortestStableHorizon(d, config, protocol::kDeviceLimits.maxNp,
+                                                &out.stableFromNpRadius);
+  if (out.stableFromNp > 0) return {};
+  for (int k = 1; k <= 8; ++k) {
+    mpc::HostMpc::Config cheaper = config;
+    // As SET_MPC carries it.
+    cheaper.inputWeight = static_cast<float>(settings.rWeight * std::pow(10.0, -0.5 * k));
+    double r = 0;
+    if (mpc::unconstrainedLoopRadius(d, cheaper, r).ok() && r < 1.0) {
+      out.stableR = cheaper.inputWeight;
+      out.stableRRadius = r;
+      break;
+    }
+  }
+  return {};
+}
+
+namespace {
+// The time a pole of modulus r takes to shrink (r < 1) or grow (r > 1) by e [s].
+double modeSeconds(double radius, double ts) { return ts / std::abs(std::log(radius)); }
+}  // namespace
+
+QString LoopVerdict::text() const {
+  if (stable())
+    return QStringLiteral("stable on the model with no constraint active (largest pole |z| %1, "
+                          "slowest mode %2 s)")
+        .arg(radius, 0, 'f', 4)
+        .arg(modeSeconds(radius, ts), 0, 'g', 3);
+  QString s = radius == 1.0
+                  ? QStringLiteral("UNSTABLE on its own model: a pole on the unit circle (|z| 1)")
+                  : QStringLiteral("UNSTABLE on its own model: a pole at |z| %1 grows by e every %2 s")
+                        .arg(radius, 0, 'f', 4)
+                        .arg(modeSeconds(radius, ts), 0, 'g', 3);
+  if (stableFromNp > 0)
+    return s + QStringLiteral("; the shortest stable Np with these weights is %1 (|z| %2, slowest "
+                              "mode %3 s)")
+                   .arg(stableFromNp)
+                   .arg(stableFromNpRadius, 0, 'f', 4)
+                   .arg(modeSeconds(stableFromNpRadius, ts), 0, 'g', 3);
+  s += QStringLiteral("; no Np up to the device's %1 is stable with these weights")
+           .arg(protocol::kDeviceLimits.maxNp);
+  if (stableR > 0)
+    return s + QStringLiteral("; R %1 holds it at Np %2 (|z| %3, slowest mode %4 s)")
+                   .arg(stableR, 0, 'g', 3)
+                   .arg(np)
+                   .arg(stableRRadius, 0, 'f', 4)
+                   .arg(modeSeconds(stableRRadius, ts), 0, 'g', 3);
+  return s;
+}
+
+QJsonObject LoopVerdict::toJson() const {
+  QJsonObject o{{"largest_pole_modulus", radius}};
+  if (stable()) o["slowest_mode_s"] = modeSeconds(radius, ts);
+  else if (radius > 1.0) o["growth_s"] = modeSeconds(radius, ts);
+  if (!stable()) {
+    o["stable_from_Np"] = stableFromNp;
+    o["stable_from_Np_modulus"] = stableFromNpRadius;
+    o["stable_R"] = stableR;
+    o["stable_R_modulus"] = stableRRadius;
+  }
+  return o;
+}
+
+LoopVerdict LoopVerdict::fromJson(const QJsonObject& o, double ts, int np) {
+  LoopVerdict v;
+  v.ts = ts;
+  v.np = np;
+  v.radius = o["largest_pole_modulus"].toDouble();
+  v.stableFromNp = o["stable_from_Np"].toInt();
+  v.stableFromNpRadius = o["stable_from_Np_modulus"].toDouble();
+  v.stableR = o["stable_R"].toDouble();
+  v.stableRRadius = o["stable_R_modulus"].toDouble();
+  return v;
+}
+
 QStringList deviceModelLimits(const ident::ModelFile& model) {
   QStringList out;
   if (model.input_offset.size() > 0 && model.input_offset.cwiseAbs().maxCoeff() > 0) {
@@ -971,6 +1055,9 @@ Step modelOnlyEvidence(const model::StateSpaceXd& discrete, const Eigen::VectorX
   protocol::SetMpc table1;
   protocol::SetMpc preview;
   preview.flags = protocol::SetMpc::kFlagReferencePreview;
+  LoopVerdict loop;
+  if (Step s = loopVerdict(discrete, table1, loop); !s.ok()) return s;
+  out["loop_table1"] = loop.toJson();
   QJsonObject m;
   if (Step s = simulateOnModel(discrete, table1, step, 15, m, inputOffset); !s.ok()) return s;
   out["step_table1"] = m;
@@ -1534,6 +1621,11 @@ Step writeReport(const QString& path, const QJsonObject& metrics) {
     md += "The Table 1 MPC closed around the identified linear model itself: no friction, no dead band, "
           "no noise, the state known exactly. What it does here is what the tuning does; the device "
           "runs add the plant's nonlinearity and the estimate's error on top.\n\n";
+    if (mo.contains("loop_table1"))
+      md += QStringLiteral("Table 1's loop is %1.\n\n")
+                .arg(LoopVerdict::fromJson(mo["loop_table1"].toObject(),
+                                           metrics["mpc"].toObject()["Ts_s"].toDouble(), 30)
+                         .text());
     const QJsonObject st = mo["step_table1"].toObject(), si = mo["sine_preview_table1"].toObject();
     md += "| run on the model | overshoot | rise | settling | RMS error | peak duty |\n| --- | --- | --- | --- | --- | --- |\n";
     md += QStringLiteral("| 2 m step, Table 1 | %1 % | %2 s | %3 s | — | %4 % |\n")

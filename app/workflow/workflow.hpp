@@ -150,6 +150,31 @@ Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorX
 // (simulateOnModel, and the device: deviceModelLimits).
 Step designController(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
                       ControllerFile& out);
+// Whether that MPC holds its own model while no constraint binds (mpc::unconstrainedLoopPoles):
+// the largest |z| of the loop's poles, and when it is 1 or more, what would hold it with the
+// other settings kept: the shortest Np the device takes, or else the largest R of R·10^(-k/2),
+// k = 1..8 (a finite horizon with no terminal cost is not stable by construction; a longer one
+// or a cheaper move restores it). Table 1's Np 30 spans 0.6 s; on a rig whose mechanical time
+// constant is longer than that it can be unstable before friction or an estimate enter.
+struct LoopVerdict {
+  double radius = 0;
+  double ts = 0;
+  int np = 0;
+  int stableFromNp = 0;           // radius >= 1 only: the shortest stable Np, 0 = none
+  double stableFromNpRadius = 0;  // that Np's radius
+  double stableR = 0;             // no Np did: the largest stable R at this Np, 0 = none
+  double stableRRadius = 0;
+  bool stable() const { return radius < 1.0; }
+  // "stable on the model (largest pole |z| 0.9892, slowest mode 1.83 s)", or what is unstable
+  // and which Np would hold it.
+  QString text() const;
+  // Numbers only (metrics.json's model_only holds nothing else): largest_pole_modulus, and
+  // slowest_mode_s or growth_s, stable_from_Np and stable_R when unstable.
+  QJsonObject toJson() const;
+  static LoopVerdict fromJson(const QJsonObject& o, double ts, int np);
+};
+Step loopVerdict(const model::StateSpaceXd& discrete, const protocol::SetMpc& settings,
+                 LoopVerdict& out);
 // Closed loop of that MPC on the linear model itself (a design preview), with its metrics: the
 // model and its sensorless estimate act on u - inputOffset (ModelFile::input_offset; empty =
 // none), so peak_duty_percent includes the duty that holds the offset.

@@ -1,7 +1,10 @@
 #include "core/mpc/closed_loop.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <numeric>
 
 #include "core/estimate/sensorless.hpp"
 
@@ -69,6 +72,65 @@ Status simulateClosedLoop(const model::StateSpaceXd& design, const HostMpc::Conf
     if (const Status e = est.propagate(ue); !e.ok()) return e;
   }
   return Status::success();
+}
+
+Status unconstrainedLoopPoles(const model::StateSpaceXd& design, const HostMpc::Config& config,
+                              Eigen::VectorXcd& poles) {
+  if (const Status s = model::validate(design); !s.ok()) return s;
+  if (design.nx() > HostMpc::kMaxNx || design.ny() > HostMpc::kMaxNy ||
+      design.nu() > HostMpc::kMaxNu)
+    return Status::fail(ErrorCode::kExceedsCapacity,
+                        "closed loop: the model exceeds the host MPC's maxima");
+  auto mpc = std::make_unique<HostMpc>();
+  HostMpc::Model m;
+  m.A = design.A; m.B = design.B; m.C = design.C; m.D = design.D; m.ts = design.ts;
+  if (const Status s = mpc->setup(m, config); !s.ok()) return s;
+  const Eigen::Index nx = design.nx(), ny = design.ny(), nu = design.nu(), na = nx + ny;
+  Eigen::MatrixXd aa = Eigen::MatrixXd::Zero(na, na);
+  aa.topLeftCorner(nx, nx) = design.A;
+  aa.bottomLeftCorner(ny, nx) = design.C * design.A;
+  aa.bottomRightCorner(ny, ny).setIdentity();
+  Eigen::MatrixXd ba(na, nu);
+  ba.topRows(nx) = design.B;
+  ba.bottomRows(ny) = design.C * design.B;
+  Eigen::MatrixXd kmpc(nu, na);
+  for (Eigen::Index i = 0; i < nu; ++i)
+    for (Eigen::Index j = 0; j < na; ++j) kmpc(i, j) = mpc->Kmpc()(i, j);
+  const Eigen::EigenSolver<Eigen::MatrixXd> solver(aa - ba * kmpc, false);
+  if (solver.info() != Eigen::Success)
+    return Status::fail(ErrorCode::kNoConvergence, "closed loop: the loop's eigenvalues did not converge");
+  const Eigen::VectorXcd all = solver.eigenvalues();
+  // Leave out the ny - nu poles nearest z = 1: the consistency modes above.
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(na));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  std::stable_sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+    return std::abs(all[a] - 1.0) < std::abs(all[b] - 1.0);
+  });
+  const Eigen::Index drop = std::max<Eigen::Index>(ny - nu, 0);
+  poles.resize(na - drop);
+  for (Eigen::Index i = drop; i < na; ++i) poles[i - drop] = all[order[static_cast<std::size_t>(i)]];
+  return Status::success();
+}
+
+Status unconstrainedLoopRadius(const model::StateSpaceXd& design, const HostMpc::Config& config,
+                               double& radius) {
+  Eigen::VectorXcd poles;
+  if (const Status s = unconstrainedLoopPoles(design, config, poles); !s.ok()) return s;
+  radius = poles.size() == 0 ? 0.0 : poles.cwiseAbs().maxCoeff();
+  return Status::success();
+}
+
+int shortestStableHorizon(const model::StateSpaceXd& design, HostMpc::Config config, int maxNp,
+                          double* radius) {
+  for (int np = std::max(config.nc, 1); np <= std::min(maxNp, HostMpc::kMaxNp); ++np) {
+    config.np = np;
+    double r = 0;
+    if (unconstrainedLoopRadius(design, config, r).ok() && r < 1.0) {
+      if (radius != nullptr) *radius = r;
+      return np;
+    }
+  }
+  return 0;
 }
 
 }  // namespace motorlab::mpc

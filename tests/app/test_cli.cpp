@@ -125,6 +125,66 @@ class TestCli : public QObject {
     QVERIFY2(r.out.contains(QStringLiteral("Kmpc = [%1, %2").arg(golden::kKmpc[0], 0, 'g', 5).arg(golden::kKmpc[1], 0, 'g', 5)), qPrintable(r.out));
   }
 
+  void designSaysWhenTheLoopCannotHoldItsModel() {
+    // The paper's model under Table 1: stable, its largest pole the reference's.
+    Run r = cli({"design", "--model", kPaperModel});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.out.contains(QStringLiteral("loop: stable on the model with no constraint active "
+                                           "(largest pole |z| %1")
+                                .arg(golden::kLoopPaperRadius, 0, 'f', 4)),
+             qPrintable(r.out));
+    QVERIFY(r.err.isEmpty());
+    // Motors slower than Table 1's Np 30 (0.6 s) spans: tau 0.57 s and 1 s, 0.02 m/s per %.
+    const auto motor = [&](const QString& name, const QString& pole, const QString& gain) {
+      QFile f(path(name));
+      if (!f.open(QIODevice::WriteOnly)) return QString();
+      f.write(QStringLiteral(R"({"format": "motorlab-model", "version": 1, "method": "test",
+        "inputs": [{"name": "duty", "unit": "%"}],
+        "outputs": [{"name": "position", "unit": "m"}, {"name": "speed", "unit": "m/s"}],
+        "continuous": {"A": [[0, 1], [0, %1]], "B": [[0], [%2]], "C": [[1, 0], [0, 1]],
+                       "D": [[0], [0]]}, "Ts_s": 0.02})")
+                  .arg(pole, gain)
+                  .toUtf8());
+      return path(name);
+    };
+    const QString mid = motor("mid.json", "-1.754385964912281", "0.03508771929824561");
+    const QString slow = motor("slow.json", "-1", "0.02");
+    // The 0.57 s one: a longer horizon within the device's 50 holds it.
+    r = cli({"design", "--model", mid});
+    QCOMPARE(r.code, 0);  // the gains are still what was asked for; the warning says the rest
+    QVERIFY2(r.err.contains(QStringLiteral("motorlab-cli: warning: the design is UNSTABLE on its "
+                                           "own model: a pole at |z| %1")
+                                .arg(golden::kMidRadiusNp30, 0, 'f', 4)),
+             qPrintable(r.err));
+    QVERIFY2(r.err.contains(QStringLiteral("the shortest stable Np with these weights is %1 (")
+                                .arg(golden::kMidStableFromNp)),
+             qPrintable(r.err));
+    r = cli({"design", "--model", mid, "--np", QString::number(golden::kMidStableFromNp)});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.err.isEmpty(), qPrintable(r.err));
+    QVERIFY(r.out.contains("loop: stable on the model"));
+    // The 1 s one: no Np the device takes holds it (the first is 51), a cheaper move does.
+    r = cli({"design", "--model", slow});
+    QCOMPARE(r.code, 0);
+    const QString verdict =
+        QStringLiteral("UNSTABLE on its own model: a pole at |z| %1 grows by e every ")
+            .arg(golden::kSlowRadiusNp30, 0, 'f', 4);
+    QVERIFY2(r.out.contains("loop: " + verdict), qPrintable(r.out));
+    QVERIFY2(r.err.contains(QStringLiteral("no Np up to the device's 50 is stable with these "
+                                           "weights; R %1 holds it at Np 30 (|z| %2")
+                                .arg(golden::kSlowStableR, 0, 'g', 3)
+                                .arg(golden::kSlowStableRRadius, 0, 'f', 4)),
+             qPrintable(r.err));
+    // The JSON form is the controller file alone; the warning still reaches stderr.
+    r = cli({"--json", "design", "--model", slow});
+    QCOMPARE(r.code, 0);
+    QVERIFY(QJsonDocument::fromJson(r.out.toUtf8()).isObject());
+    QVERIFY(r.err.contains(verdict));
+    r = cli({"design", "--model", slow, "--r", QString::number(golden::kSlowStableR, 'g', 3)});
+    QCOMPARE(r.code, 0);
+    QVERIFY2(r.err.isEmpty(), qPrintable(r.err));
+  }
+
   void simHelpAndOptions() {
     Run r = runProgram(QStringLiteral(MOTORLAB_SIM_EXE), {"--help"});
     QCOMPARE(r.code, 0);

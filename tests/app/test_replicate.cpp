@@ -174,6 +174,10 @@ class TestReplicate : public QObject {
       }
     }
     QVERIFY(retuneMeetsBoth);
+    // That overshoot is not a loop on the edge of stability: Table 1 holds the identified
+    // model, and report.md says so.
+    const double modulus = modelOnly["loop_table1"].toObject()["largest_pole_modulus"].toDouble();
+    QVERIFY2(modulus > 0.5 && modulus < 1.0, qPrintable(QString::number(modulus)));
 
     // The figures: every one drawn, decodable, at its size, not blank, its data beside it.
     const QJsonArray figures = m["figures"].toArray();
@@ -187,6 +191,10 @@ class TestReplicate : public QObject {
       QFile f(dir.filePath("report.md"));
       return f.open(QIODevice::ReadOnly) ? QString::fromUtf8(f.readAll()) : QString();
     }();
+    QVERIFY2(report.contains(QStringLiteral("Table 1's loop is stable on the model with no "
+                                            "constraint active (largest pole |z| %1")
+                                 .arg(modulus, 0, 'f', 4)),
+             qPrintable(report));
     for (const auto& v : figures) {
       const QJsonObject f = v.toObject();
       const QString name = f["name"].toString();

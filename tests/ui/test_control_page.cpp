@@ -8,6 +8,7 @@
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
+#include <QFile>
 #include <QJsonArray>
 #include <QLabel>
 #include <QPushButton>
@@ -132,6 +133,44 @@ class TestControlPage : public QObject {
     const QString solve = table->item(table->rowCount() - 1, 1)->text();
     bool isNumber = false;
     QVERIFY2(solve.toDouble(&isNumber) > 0 && isNumber, qPrintable(solve));
+  }
+
+  void aDesignThatCannotHoldItsModelIsSaidAndTheFixClearsIt() {
+    // GIVEN a motor with a 1 s mechanical time constant: Table 1's Np 30 (0.6 s) cannot hold it
+    // on the model itself, and no Np the device takes can (tests/core/golden: from Np 51)
+    QFile f(m_dir.filePath(QStringLiteral("slow.json")));
+    QVERIFY(f.open(QIODevice::WriteOnly));
+    f.write(R"({"format": "motorlab-model", "version": 1, "method": "test: a slow motor",
+      "inputs": [{"name": "duty", "unit": "%"}],
+      "outputs": [{"name": "position", "unit": "m"}, {"name": "speed", "unit": "m/s"}],
+      "continuous": {"A": [[0, 1], [0, -1]], "B": [[0], [0.02]], "C": [[1, 0], [0, 1]],
+                     "D": [[0], [0]]}, "Ts_s": 0.02})");
+    f.close();
+    const auto slow = motorlab::ident::readModelJson(f.fileName().toStdString());
+    QVERIFY(slow.ok());
+    Workspace ws;
+    QString error;
+    QVERIFY2(ws.createSession(m_dir.filePath(QStringLiteral("slow")), QStringLiteral("slow"), error),
+             qPrintable(error));
+    ws.setModel(slow.value(), QString());
+    LinkManager links;
+    ControlPage page(links, ws);
+    // WHEN the Table 1 design is previewed
+    QVERIFY2(designAndWait(page, &error), qPrintable(error));
+    // THEN the page says so in its status and beside the gains, with what would hold it
+    auto* status = find<QLabel>(page, "controlStatus");
+    QVERIFY2(status->text().startsWith(QStringLiteral("Designed, but it is UNSTABLE on its own model")),
+             qPrintable(status->text()));
+    QVERIFY2(status->text().contains(QStringLiteral("R 0.001 holds it at Np 30")),
+             qPrintable(status->text()));
+    QVERIFY(find<QLabel>(page, "gainsLabel")->text().contains(QStringLiteral("Loop: UNSTABLE")));
+    QVERIFY(page.previewResult()["loop"].toObject()["largest_pole_modulus"].toDouble() > 1.0);
+    // AND WHEN R is set to what it names, the warning goes
+    find<QDoubleSpinBox>(page, "rSpin")->setValue(0.001);
+    QVERIFY2(designAndWait(page, &error), qPrintable(error));
+    QVERIFY2(!status->text().contains(QStringLiteral("UNSTABLE")), qPrintable(status->text()));
+    QVERIFY(find<QLabel>(page, "gainsLabel")->text().contains(QStringLiteral("Loop: stable")));
+    QVERIFY(page.previewResult()["loop"].toObject()["largest_pole_modulus"].toDouble() < 1.0);
   }
 
   void invalidSettingsAreRefusedNamingTheFieldAndNothingIsSent() {

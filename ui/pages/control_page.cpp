@@ -785,7 +785,10 @@ void ControlPage::onPreviewFinished(int id, bool ok) {
     const QStringList limits = m_workspace.model() != nullptr
                                    ? app::workflow::deviceModelLimits(*m_workspace.model())
                                    : QStringList{};
-    if (!m_shown->rigError.isEmpty()) {
+    if (!m_shown->loop.stable()) {
+      // Before anything else: no estimator or rig run makes up for it.
+      setStatus(tr("Designed, but it is %1.").arg(m_shown->loop.text()), true);
+    } else if (!m_shown->rigError.isEmpty()) {
       setStatus(tr("Designed, but the device logic refused it in the rig preview: %1.")
                     .arg(m_shown->rigError),
                 true);
@@ -794,6 +797,7 @@ void ControlPage::onPreviewFinished(int id, bool ok) {
       setStatus(tr("Designed (not sent yet); %1.").arg(limits.join(QStringLiteral("; "))), true);
     } else if (m_status->text().startsWith(tr("Not valid")) ||
                m_status->text().startsWith(tr("Design refused")) ||
+               m_status->text().startsWith(tr("Designed, but")) ||
                m_status->text().startsWith(tr("No model"))) {
       setStatus(QString(), false);
     }
@@ -872,10 +876,11 @@ void ControlPage::showPreview() {
     m_gains->setText(m_workspace.model() == nullptr ? tr("No design yet: no model.")
                                                     : tr("No design yet."));
   } else {
-    m_gains->setText(tr("Gains: Ky = %1, Kmpc = %2; %3 constraints, Ts %4 s.")
+    m_gains->setText(tr("Gains: Ky = %1, Kmpc = %2; %3 constraints, Ts %4 s.\nLoop: %5.")
                          .arg(vectorText(p->design.ky), vectorText(p->design.kmpc))
                          .arg(p->design.constraints)
-                         .arg(p->design.ts));
+                         .arg(p->design.ts)
+                         .arg(p->loop.text()));
   }
   showComparison();
 }

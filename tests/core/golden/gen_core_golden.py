@@ -60,6 +60,20 @@ def wang(ad, bd, cd, np_, nc, q, r):
     return dict(aa=aa, ba=ba, F=f, Phi=phi, H=h, Kfull=kfull, Ky=ky, Kmpc=kmpc)
 
 
+def loop_radius(ad, bd, cd, np_, nc, q, r):
+    """Largest |z| of the unconstrained receding-horizon loop, built in the plant's own
+    coordinates s = [x(k); x(k-1); u(k-1)] (no augmented model): u(k) = u(k-1) + du(k) with
+    du(k) = -Kx (x(k) - x(k-1)) - Ky' C x(k). Its nx extra poles are at 0 (a state that breaks
+    x(k) = A x(k-1) + B u(k-1) is gone after one step), so they leave the radius alone."""
+    w = wang(ad, bd, cd, np_, nc, q, r)
+    nx, nu = bd.shape
+    kx, ky = w["Kmpc"][:, :nx], w["Kmpc"][:, nx:]
+    gu = np.hstack([-kx - ky @ cd, kx, np.eye(nu)])
+    top = np.hstack([ad, np.zeros((nx, nx + nu))]) + bd @ gu
+    shift = np.hstack([np.eye(nx), np.zeros((nx, nx + nu))])
+    return float(np.abs(np.linalg.eigvals(np.vstack([top, shift, gu]))).max())
+
+
 def qp_exact(e, f, m, g, max_active=None):
     """min 1/2 x'Ex + f'x s.t. Mx <= g, by enumerating active sets (strictly convex QP)."""
     n = e.shape[0]
@@ -251,6 +265,54 @@ def main():
     rn = np.array([[(2 * np.pi * 0.13 / 2000) ** 2 / 12]])
     p = sla.solve_discrete_are(ad.T, cm.T, qn, rn)
     out.arr("kKalmanGain", p @ cm.T @ np.linalg.inv(cm @ p @ cm.T + rn))
+
+    # The unconstrained loop's spectral radius: the paper's model under Table 1, with both
+    # outputs weighted, and a slow motor (tau 1 s, 0.02 m/s per % duty) on which Np 30 is too short;
+    # the shortest Np of SET_MPC's 1..60 that holds it.
+    out.scalar("kLoopPaperRadius", loop_radius(ad, bd, c, NP, NC, Q_OUT, R_WEIGHT))
+    out.scalar("kLoopPaperBothRadius", loop_radius(ad, bd, c, NP, NC, np.array([1.0, 0.5]), R_WEIGHT))
+    tau, gain = 1.0, 0.02
+    slow_ad, slow_bd = zoh(np.array([[0.0, 1.0], [0.0, -1.0 / tau]]), np.array([[0.0], [gain / tau]]), TS)
+    out.arr("kSlowAd", slow_ad)
+    out.arr("kSlowBd", slow_bd)
+    out.scalar("kSlowRadiusNp30", loop_radius(slow_ad, slow_bd, np.eye(2), NP, NC, Q_OUT, R_WEIGHT))
+    out.scalar("kSlowStableFromNp", next(n for n in range(NC, 61)
+                                         if loop_radius(slow_ad, slow_bd, np.eye(2), n, NC, Q_OUT, R_WEIGHT) < 1.0), "int")
+    # The device takes Np <= 50, where none holds it: the largest R of 0.1 * 10^(-k/2),
+    # k = 1..8, that holds it at Np 30 (R goes to the device in single precision).
+    slow_r = next(float(np.float32(R_WEIGHT * 10 ** (-k / 2))) for k in range(1, 9)
+                  if loop_radius(slow_ad, slow_bd, np.eye(2), NP, NC, Q_OUT,
+                                 float(np.float32(R_WEIGHT * 10 ** (-k / 2)))) < 1.0)
+    out.scalar("kSlowStableR", slow_r)
+    out.scalar("kSlowStableRRadius", loop_radius(slow_ad, slow_bd, np.eye(2), NP, NC, Q_OUT, slow_r))
+    # A motor with tau 0.57 s (3.5 cm/s per %): Np 30 too short, a longer one within 50 holds it.
+    tau = 0.57
+    mid_ad, mid_bd = zoh(np.array([[0.0, 1.0], [0.0, -1.0 / tau]]), np.array([[0.0], [gain / tau]]), TS)
+    out.scalar("kMidRadiusNp30", loop_radius(mid_ad, mid_bd, np.eye(2), NP, NC, Q_OUT, R_WEIGHT))
+    out.scalar("kMidStableFromNp", next(n for n in range(NC, 51)
+                                        if loop_radius(mid_ad, mid_bd, np.eye(2), n, NC, Q_OUT, R_WEIGHT) < 1.0), "int")
+    # Random discrete models (orders 1-4, one or two outputs, some with an unweighted output),
+    # horizons and weights: the radius in the plant's coordinates against the C++ augmented form.
+    rng_loop = np.random.default_rng(20261225)
+    loop = {"dims": [], "A": [], "B": [], "C": [], "q": [], "radius": []}
+    for _ in range(40):
+        nx_, ny_ = int(rng_loop.integers(1, 5)), int(rng_loop.integers(1, 3))
+        a_ = rng_loop.normal(size=(nx_, nx_))
+        a_ *= rng_loop.uniform(0.3, 1.05) / max(1e-9, np.abs(np.linalg.eigvals(a_)).max())
+        b_, c_ = rng_loop.normal(size=(nx_, 1)), rng_loop.normal(size=(ny_, nx_))
+        q_ = np.append(rng_loop.uniform(0.1, 1.0, size=1), rng_loop.choice([0.0, 0.7], size=ny_ - 1))
+        np_ = int(rng_loop.integers(5, 41))
+        nc_ = int(rng_loop.integers(1, min(np_, 6) + 1))
+        r_ = float(rng_loop.choice([0.01, 0.1, 1.0]))
+        loop["dims"] += [nx_, ny_, np_, nc_]
+        loop["A"] += list(a_.reshape(-1))
+        loop["B"] += list(b_.reshape(-1))
+        loop["C"] += list(c_.reshape(-1))
+        loop["q"] += list(q_) + [r_]
+        loop["radius"].append(loop_radius(a_, b_, c_, np_, nc_, q_, r_))
+    out.arr("kLoopDims", loop["dims"], "int")
+    for k in ("A", "B", "C", "q", "radius"):
+        out.arr("kLoop" + k, loop[k])
 
     out.arr("kXoshiroSeed1", xoshiro128pp(1, 8), "std::uint32_t")
     out.arr("kXoshiroSeed12345", xoshiro128pp(12345, 8), "std::uint32_t")
