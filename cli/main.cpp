@@ -701,10 +701,17 @@ int cmdIdentify(const ParsedOptions& o) {
     return fail(Step::fail(kDataError, QString::fromStdString(e.message)));
   }
   const auto order = static_cast<int>(model.continuous.nx());
-  const auto percent = [](const Eigen::VectorXd& fit) {
+  // Each output by the data's name for it (y0, position, ...), as validate prints them.
+  const auto percent = [&model](const Eigen::VectorXd& fit) {
     QStringList parts;
-    for (Eigen::Index i = 0; i < fit.size(); ++i) parts << QString::number(fit[i], 'f', 2);
-    return parts.join(" / ") + QStringLiteral(" %");
+    for (Eigen::Index i = 0; i < fit.size(); ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      parts << QStringLiteral("%1 %2 %")
+                   .arg(k < model.outputs.size() ? QString::fromStdString(model.outputs[k].name)
+                                                 : QString::number(i))
+                   .arg(fit[i], 0, 'f', 2);
+    }
+    return parts.join(", ");
   };
   QJsonObject result{{"model", o.text("out")},
                      {"order", order},
@@ -714,7 +721,7 @@ int cmdIdentify(const ParsedOptions& o) {
   QStringList text{QStringLiteral("order-%1 model written to %2")
                        .arg(order)
                        .arg(o.text("out")),
-                   QStringLiteral("linear fit on the estimation data (position / speed): %1")
+                   QStringLiteral("linear fit on the estimation data: %1")
                        .arg(percent(model.fit_estimation))};
   if (model.friction) {
     const auto& f = model.friction->friction;

@@ -97,7 +97,9 @@ class TestCliFrictionFit : public QObject {
     const Run text = cli({"identify", "--data", path("random-pwm.csv"), "--smooth", "8",
                           "--friction-data", path("friction-map.csv") + "," + path("dead-band.csv"),
                           "--out", path("model-text.json")});
-    QVERIFY2(text.out.contains("friction-aware fit on the estimation data") &&
+    QVERIFY2(text.out.contains(QStringLiteral("linear fit on the estimation data: position %1 %")
+                                   .arg(linear, 0, 'f', 2)) &&
+                 text.out.contains("friction-aware fit on the estimation data: position ") &&
                  text.out.contains("armature: R "),
              qPrintable(text.out));
   }
