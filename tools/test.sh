@@ -43,7 +43,8 @@ grep -q "^step_sensorless " "$run_dir/stdout"
 rm -rf "$run_dir"
 
 phase "host debug with AddressSanitizer + UndefinedBehaviorSanitizer: build and test"
-echo "   (every test but the real-time QEMU replication, label realtime, which ran above)"
+echo "   (every test but the real-time QEMU replication, label realtime, and the two malloc-blocker"
+echo "   tests, *_no_malloc, which ran above)"
 cmake --preset host-debug
 cmake --build --preset host-debug -j "$jobs"
 MOTORLAB_QEMU_IMAGE="$PWD/build/firmware/firmware/motorlab-fw-qemu.elf" \
