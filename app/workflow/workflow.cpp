@@ -492,7 +492,10 @@ Step designController(const model::StateSpaceXd& d, const protocol::SetMpc& sett
 }
 
 Step loopVerdict(const model::StateSpaceXd& d, const protocol::SetMpc& settings, LoopVerdict& out) {
-  if (!fitsHostMpc(d)) return Step::fail(kDataError, QStringLiteral("the model (nx %1, ny %2) exceeds the MPC's maxima").arg(d.nx()).arg(d.ny()));
+  if (!fitsHostMpc(d))
+    return Step::fail(kDataError, QStringLiteral("the model (nx %1, ny %2) exceeds the MPC's maxima")
+                                      .arg(d.nx())
+                                      .arg(d.ny()));
   const auto config = protocol::mpcConfigFrom<mpc::HostMpc::Config>(settings, d.ny());
   out = LoopVerdict{};
   out.ts = d.ts;
@@ -530,7 +533,8 @@ QString LoopVerdict::text() const {
         .arg(modeSeconds(radius, ts), 0, 'g', 3);
   QString s = radius == 1.0
                   ? QStringLiteral("UNSTABLE on its own model: a pole on the unit circle (|z| 1)")
-                  : QStringLiteral("UNSTABLE on its own model: a pole at |z| %1 grows by e every %2 s")
+                  : QStringLiteral("UNSTABLE on its own model: a pole at |z| %1 grows by e "
+                                   "every %2 s")
                         .arg(radius, 0, 'f', 4)
                         .arg(modeSeconds(radius, ts), 0, 'g', 3);
   if (stableFromNp > 0)

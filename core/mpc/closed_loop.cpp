@@ -98,7 +98,8 @@ Status unconstrainedLoopPoles(const model::StateSpaceXd& design, const HostMpc::
     for (Eigen::Index j = 0; j < na; ++j) kmpc(i, j) = mpc->Kmpc()(i, j);
   const Eigen::EigenSolver<Eigen::MatrixXd> solver(aa - ba * kmpc, false);
   if (solver.info() != Eigen::Success)
-    return Status::fail(ErrorCode::kNoConvergence, "closed loop: the loop's eigenvalues did not converge");
+    return Status::fail(ErrorCode::kNoConvergence,
+                        "closed loop: the loop's eigenvalues did not converge");
   const Eigen::VectorXcd all = solver.eigenvalues();
   // Leave out the ny - nu poles nearest z = 1: the consistency modes above.
   std::vector<Eigen::Index> order(static_cast<std::size_t>(na));

@@ -150,8 +150,9 @@ class TestControlPage : public QObject {
     QVERIFY(slow.ok());
     Workspace ws;
     QString error;
-    QVERIFY2(ws.createSession(m_dir.filePath(QStringLiteral("slow")), QStringLiteral("slow"), error),
-             qPrintable(error));
+    QVERIFY2(
+        ws.createSession(m_dir.filePath(QStringLiteral("slow")), QStringLiteral("slow"), error),
+        qPrintable(error));
     ws.setModel(slow.value(), QString());
     LinkManager links;
     ControlPage page(links, ws);
@@ -159,7 +160,8 @@ class TestControlPage : public QObject {
     QVERIFY2(designAndWait(page, &error), qPrintable(error));
     // THEN the page says so in its status and beside the gains, with what would hold it
     auto* status = find<QLabel>(page, "controlStatus");
-    QVERIFY2(status->text().startsWith(QStringLiteral("Designed, but it is UNSTABLE on its own model")),
+    QVERIFY2(status->text().startsWith(
+                 QStringLiteral("Designed, but it is UNSTABLE on its own model")),
              qPrintable(status->text()));
     QVERIFY2(status->text().contains(QStringLiteral("R 0.001 holds it at Np 30")),
              qPrintable(status->text()));

@@ -104,7 +104,8 @@ TEST(LoopStability, OnASlowMotorNp30IsUnstableAndTheShortestStableHorizonIsFound
   EXPECT_NEAR(radius, golden::kSlowRadiusNp30, 1e-9);
   EXPECT_GT(radius, 1.0);
   double stableRadius = 0;
-  EXPECT_EQ(mpc::shortestStableHorizon(motor, table1, 60, &stableRadius), golden::kSlowStableFromNp);
+  EXPECT_EQ(mpc::shortestStableHorizon(motor, table1, 60, &stableRadius),
+            golden::kSlowStableFromNp);
   EXPECT_LT(stableRadius, 1.0);
   // No horizon up to 40 holds it.
   EXPECT_EQ(mpc::shortestStableHorizon(motor, table1, 40), 0);
