@@ -122,13 +122,15 @@ void Device::handleFrame(const protocol::Frame& f, std::uint64_t arrivedUs) {
 
 const Device::RecentFrame* Device::findRecent(std::uint8_t seq, std::uint16_t crc) const {
   for (std::size_t i = 0; i < recentCount_; ++i) {
-    if (recent_[i].seq == seq && recent_[i].crc == crc) return &recent_[i];
+    const RecentFrame& r = recent_[i];
+    if (r.seq == seq && r.crc == crc && counters_.commands - r.received <= kRepeatWindowFrames)
+      return &r;
   }
   return nullptr;
 }
 
 void Device::remember(std::uint8_t seq, std::uint16_t crc, const Answer& a) {
-  recent_[recentNext_] = RecentFrame{crc, seq, a};
+  recent_[recentNext_] = RecentFrame{crc, seq, counters_.commands, a};
   recentNext_ = (recentNext_ + 1) % kRecentFrames;
   if (recentCount_ < kRecentFrames) ++recentCount_;
 }

@@ -31,8 +31,9 @@
 // - Configuration is checked by protocol::check() against this device's limits: a refused
 //   SET_MODEL / SET_MPC / SET_ESTIMATOR is NACKed with the field as detail and the previous
 //   configuration stays in force; a retune keeps the applied input (bumpless).
-// - A frame that repeats one of the last few (same seq, same bytes: the host missed the answer
-//   and sent it again) is answered again, not executed again.
+// - A frame that repeats one of the last few commands (same seq, same bytes, within
+//   kRepeatWindowFrames frames: the host missed the answer and sent it again) is answered
+//   again, not executed again.
 // - Positions are relative to the start of each run: at a run's start the encoder offset is
 //   taken and the estimator restarts from rest.
 // - Metres, amperes and volts come from the rig (SET_RIG: wheel radius, encoder counts per
@@ -74,6 +75,10 @@ inline constexpr std::uint32_t kRestPeriods = 5;
 // Commands remembered to recognise a repeat (a host resends after a timeout; heartbeats, which
 // come between, are not remembered).
 inline constexpr std::size_t kRecentFrames = 4;
+// A repeat comes within this many frames of the command it repeats (heartbeats counted: 1.6 s
+// of them). Older, the same seq and bytes are a new command from a host whose seq has wrapped:
+// without the bound, SET_MODE idle 256 frames after an earlier one was answered and dropped.
+inline constexpr std::uint32_t kRepeatWindowFrames = 16;
 inline constexpr std::uint8_t kFirmwareMajor = 0;
 inline constexpr std::uint8_t kFirmwareMinor = 2;
 inline constexpr std::uint8_t kFirmwarePatch = 0;
@@ -196,6 +201,7 @@ class Device {
   struct RecentFrame {
     std::uint16_t crc = 0;
     std::uint8_t seq = 0;
+    std::uint32_t received = 0;  // counters_.commands when it came
     Answer answer;
   };
   RecentFrame recent_[kRecentFrames]{};

@@ -183,6 +183,46 @@ TEST_F(SafetyTest, ARepeatedFrameIsAnsweredAgainButNotExecutedAgain) {
   EXPECT_EQ(sim->device().counters().duplicates, 1u);
 }
 
+TEST_F(SafetyTest, TheSameBytesAfterTheHostsSeqWrappedAreANewCommand) {
+  // GIVEN SET_MODE idle, then open loop at 30 %: two of the device's last four commands
+  const std::uint8_t idleSeq = host.send(proto::SetMode{});
+  const std::vector<std::uint8_t> idle = host.lastFrame;
+  host.run(1);
+  ASSERT_TRUE(host.command(openLoop(30.0f)));
+  // WHEN heartbeats bring the host's seq round to the idle frame's again and it sends SET_MODE
+  // idle, byte for byte the first one
+  while (host.seq != idleSeq) {
+    host.send(proto::Heartbeat{});
+    host.run(1, false);
+  }
+  ASSERT_EQ(host.send(proto::SetMode{}), idleSeq);
+  ASSERT_EQ(host.lastFrame, idle);
+  host.run(2);
+  // THEN it is executed: the motor stops, and nothing was counted as a repeat
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  EXPECT_EQ(sim->board().duty(), 0.0f);
+  EXPECT_EQ(sim->device().counters().duplicates, 0u);
+}
+
+TEST_F(SafetyTest, ALimitsWindowIdenticalToAnOldOneIsAppliedAfterTheSeqWrapped) {
+  // GIVEN SET_LIMITS 0.5 m, then SET_LIMITS off
+  const std::uint8_t windowSeq = host.send(proto::SetLimits{0.5f, 0.0f});
+  host.run(1);
+  ASSERT_TRUE(host.command(proto::SetLimits{0.0f, 0.0f}));
+  // WHEN the seq wraps and the 0.5 m window is sent again, the same bytes
+  while (host.seq != windowSeq) {
+    host.send(proto::Heartbeat{});
+    host.run(1, false);
+  }
+  ASSERT_TRUE(host.command(proto::SetLimits{0.5f, 0.0f}));
+  EXPECT_EQ(sim->device().limits().positionWindow, 0.5f);
+  // THEN the window holds: open loop at 30 % trips it at 0.5 m
+  ASSERT_TRUE(host.command(openLoop(30.0f)));
+  ASSERT_TRUE(runUntilFault(500));
+  EXPECT_EQ(host.faults.back().code, proto::FaultCode::kPositionWindow);
+  EXPECT_LT(std::abs(host.faults.back().value), 0.6f);
+}
+
 // ---- Each fault kind latches, in every mode that drives the motor ---------------------------
 
 TEST_F(SafetyTest, PositionWindowStopsOpenLoopClosedLoopAndExcitation) {
