@@ -96,7 +96,8 @@ const OptionSpec kFrictionFeedForward = OptionSpec::flag(
 const OptionSpec kClearFault = OptionSpec::flag(
     "clear-fault",
     "clear a device that an earlier stop or fault left latched (once the wheel is at rest) "
-    "before anything moves; without it a latched device is named and the command fails");
+    "before anything moves; without it a latched device is named, and a command that would move "
+    "the motor fails (info still answers)");
 
 // --estimator: the words of the one estimator table (core/protocol/estimator_names.hpp).
 OptionSpec estimatorOption(const QString& help = QStringLiteral(

@@ -567,18 +567,28 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
       ++counters_.underruns;
     }
   }
+  // The QP in float keeps its constraints and its direction for position errors up to about
+  // 1e5 m; a reference farther than kMaxReferenceReach from the estimate is seen at that reach,
+  // which changes nothing a rig can do (the duty saturates metres before). One that overflowed
+  // float stays infinite, for the MPC to refuse (a solver failure).
+  const auto reachable = [&](float r) {
+    if (!std::isfinite(r)) return r;
+    const float low = y[0] - kMaxReferenceReach, high = y[0] + kMaxReferenceReach;
+    return r < low ? low : (r > high ? high : r);
+  };
+  const float uPrev = mpc_.lastInput()[0];
   Mpc::Result result;
   Status s;
   if (preview_) {
     const int ny = mpc_.ny();
     trajectory_.setZero(mpc_.np() * ny);
     for (int i = 0; i < mpc_.np(); ++i) {
-      trajectory_[i * ny] = referenceAt(k + 1u + static_cast<std::uint32_t>(i));
+      trajectory_[i * ny] = reachable(referenceAt(k + 1u + static_cast<std::uint32_t>(i)));
     }
     s = mpc_.stepPreview(dx, y, trajectory_, result);
   } else {
     Mpc::OutputVector r = Mpc::OutputVector::Zero(mpc_.ny());
-    r[0] = referenceAt(k);
+    r[0] = reachable(referenceAt(k));
     s = mpc_.step(dx, y, r, result);
   }
   if (!s.ok()) {
@@ -588,6 +598,9 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
   u = result.u[0];
   if (!std::isfinite(u)) return;  // the caller faults
   // The MPC's own input is its last one (its Δu); the motor gets it with friction compensated.
+  // Its bounds on u and Δu hold whatever the QP's rounding left.
+  const float duLow = uPrev + mpcMessage_.duMin, duHigh = uPrev + mpcMessage_.duMax;
+  u = u > duHigh ? duHigh : (u < duLow ? duLow : u);
   u = u > mpcMessage_.uMax ? mpcMessage_.uMax : (u < mpcMessage_.uMin ? mpcMessage_.uMin : u);
   mpc_.setLastInput(Mpc::InputVector::Constant(1, u));
   if ((estimatorMessage_.flags & protocol::SetEstimator::kFlagFrictionFeedForward) != 0) {

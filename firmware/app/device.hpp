@@ -79,6 +79,8 @@ inline constexpr std::size_t kRecentFrames = 4;
 // of them). Older, the same seq and bytes are a new command from a host whose seq has wrapped:
 // without the bound, SET_MODE idle 256 frames after an earlier one was answered and dropped.
 inline constexpr std::uint32_t kRepeatWindowFrames = 16;
+// How far from the estimate a reference is taken at face value [m] (Device::runClosedLoop).
+inline constexpr float kMaxReferenceReach = 1000.0f;
 inline constexpr std::uint8_t kFirmwareMajor = 0;
 inline constexpr std::uint8_t kFirmwareMinor = 2;
 inline constexpr std::uint8_t kFirmwarePatch = 0;

@@ -223,6 +223,40 @@ TEST_F(SafetyTest, ALimitsWindowIdenticalToAnOldOneIsAppliedAfterTheSeqWrapped) 
   EXPECT_LT(std::abs(host.faults.back().value), 0.6f);
 }
 
+TEST_F(SafetyTest, AReferenceFarBeyondTheRigIsDrivenTowardsWithinTheMovesBounds) {
+  // GIVEN the rig's model and Table 1 with moves limited to 10 % per sample
+  ASSERT_TRUE(host.command(motorlab::test::toSetModel(motorlab::test::rigLinearModel())));
+  proto::SetMpc mpc;
+  mpc.duMin = -10.0f;
+  mpc.duMax = 10.0f;
+  ASSERT_TRUE(host.command(mpc));
+  for (const float target : {1e9f, -1e30f, 3e38f}) {
+    // WHEN a step to a position no rig reaches is run (finite, so the protocol takes it)
+    proto::SetReference ref;
+    ref.amplitude = target;
+    ASSERT_TRUE(host.command(ref));
+    const std::size_t first = host.telemetry.size();
+    ASSERT_TRUE(host.command(closedLoop()));
+    host.run(20);
+    // THEN the duty heads for the target, 10 % a sample, and stays at the bound: the float QP
+    // lost both its direction and its Δu bound on such errors (-100 % at once for +1e9 m)
+    float last = 0.0f;
+    int driving = 0;
+    for (std::size_t i = first; i < host.telemetry.size(); ++i) {
+      const proto::Telemetry& t = host.telemetry[i];
+      if (t.mode != proto::Mode::kClosedLoop) continue;
+      EXPECT_LE(std::abs(t.u - last), 10.0f + 1e-4f) << target << " sample " << driving;
+      EXPECT_GE(t.u * target, 0.0f) << target << " sample " << driving;
+      last = t.u;
+      ++driving;
+    }
+    EXPECT_GE(driving, 15);
+    EXPECT_EQ(std::abs(last), 100.0f) << target;
+    ASSERT_TRUE(host.command(proto::SetMode{}));
+    host.run(100);  // at rest again
+  }
+}
+
 // ---- Each fault kind latches, in every mode that drives the motor ---------------------------
 
 TEST_F(SafetyTest, PositionWindowStopsOpenLoopClosedLoopAndExcitation) {
