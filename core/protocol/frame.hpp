@@ -18,6 +18,8 @@ namespace motorlab::protocol {
 // SET_ESTIMATOR's current estimator (the armature's constants) and its flags (friction
 // feed-forward); TELEMETRY's calibrating flag. 5: the bridge's sensor constants move from
 // SET_ESTIMATOR to SET_RIG (experiments run before any estimator), HELLO_ACK reports them.
+// 6: the excitation kind `alternating steps`. 7: SET_ESTIMATOR(sensorless) is taken before any
+// SET_MODEL (no layout changed; a version-6 device answered WRONG_MODE).
 inline constexpr std::uint16_t kProtocolVersion = 7;
 
 inline constexpr std::size_t kHeaderSize = 2;  // type, seq

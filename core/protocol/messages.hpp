@@ -214,7 +214,8 @@ struct SetMpc {
   float duMin = -100.0f;  // f32 [%/sample], duMin < 0 < duMax
   float duMax = 100.0f;
   std::uint8_t flags = 0;             // u8, only kKnownFlags bits
-  std::array<float, kMaxNy> yMin{};   // f32 x2 [m, m/s], yMin <= yMax; on the wire always
+  std::array<float, kMaxNy> yMin{};   // f32 x2 [m, m/s], on the wire always; yMin <= yMax
+                                      // checked when kFlagOutputBounds is set
   std::array<float, kMaxNy> yMax{};   // f32 x2
   std::uint16_t maxIterations = 50;   // u16 in [1, the device's cap], Hildreth's iteration cap
   float tolerance = 1e-4f;            // f32 > 0, Hildreth's convergence tolerance

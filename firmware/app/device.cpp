@@ -240,8 +240,9 @@ Device::Answer Device::apply(const protocol::SetMode& m) {
       if (!modelLoaded_ || !mpcLoaded_) return {Error::kWrongMode};  // SET_MODEL + SET_MPC first
       if (mode_ != Mode::kClosedLoop) beginRun(Mode::kClosedLoop);
       return {};
-    default:
-      return {Error::kWrongMode};  // an excitation starts with START_EXCITATION
+    default:  // an excitation starts with START_EXCITATION; latched, say that first
+      if (const Answer a = motionAllowed(); a.code != Error::kOk) return a;
+      return {Error::kWrongMode};
   }
 }
 

@@ -61,11 +61,13 @@ struct SafetyTest : ::testing::Test {
     host.run(2);
     EXPECT_NE(host.telemetry.back().statusFlags & proto::flags::kLatched, 0);
     EXPECT_EQ(host.telemetry.back().latch, cause);
-    for (int which = 0; which < 3; ++which) {
+    for (int which = 0; which < 4; ++which) {
       bool accepted = true;
       if (which == 0) accepted = host.command(openLoop(20.0f));
       if (which == 1) accepted = host.command(excitation());
       if (which == 2) accepted = host.command(closedLoop());
+      // SET_MODE's excitation, which is never taken (START_EXCITATION is), says latched first.
+      if (which == 3) accepted = host.command(proto::SetMode{proto::Mode::kExcitation, 0.0f});
       EXPECT_FALSE(accepted) << "motion command " << which;
       EXPECT_EQ(host.lastNack().code, proto::Error::kLatched);
       EXPECT_EQ(host.lastNack().detail, static_cast<std::uint8_t>(cause));
