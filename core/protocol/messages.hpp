@@ -404,17 +404,17 @@ struct Nack {
 struct Telemetry {
   static constexpr MessageType kType = MessageType::kTelemetry;
   std::uint64_t timeUs = 0;        // u64 [µs] device time
-  std::uint32_t sampleIndex = 0;   // u32, control period counter
+  std::uint32_t sampleIndex = 0;   // u32, control periods since reset (not per run)
   Mode mode = Mode::kIdle;         // u8 < kCount
   float u = 0.0f;                  // f32 [%] applied duty, finite, in [-100, 100]
-  std::int32_t encoderCounts = 0;  // i32, SET_RIG.countsPerRev a wheel revolution
-  float measuredPosition = 0.0f;   // f32 [m]
+  std::int32_t encoderCounts = 0;  // i32, since reset; SET_RIG.countsPerRev a wheel revolution
+  float measuredPosition = 0.0f;   // f32 [m], from the encoder's count at the run's start
   float measuredSpeed = 0.0f;      // f32 [m/s]
   float estimatedPosition = 0.0f;  // f32 [m] (may be non-finite if the estimator diverged)
   float estimatedSpeed = 0.0f;     // f32 [m/s]
   float reference = 0.0f;          // f32 [m]
   std::uint16_t qpIterations = 0;  // u16
-  std::uint16_t solveTimeUs = 0;   // u16 [µs], saturates at 65535
+  std::uint16_t solveTimeUs = 0;   // u16 [µs] of the control step (any mode), saturates
   std::uint16_t statusFlags = 0;   // u16, flags::k*
   FaultCode latch = FaultCode::kNone;  // u8 < kCount, why the device is latched; kNone = armed
   // The bridge's mean current [A] and supply [V] over the period before (SET_RIG's sensor
