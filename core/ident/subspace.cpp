@@ -160,6 +160,77 @@ Error tooFewSamples(Index n, int order, int horizon, Index need) {
                                                     " needs at least " + std::to_string(need));
 }
 
+// Where estimateLinearPart's parameters live in a regression row (see there), and what it
+// estimates; its rows are ranked into the normal equations kRegressorBlock samples at a time.
+constexpr Index kRegressorBlock = 128;
+struct RegressorLayout {
+  Index n, m, l, p, od, o_d0, o_b0;
+  bool x0s, ds, off;
+};
+
+// estimateLinearPart's pass over the data: the regression rows of a block of samples, then one
+// rank update of the normal equations. N > 0 fixes the state dimension at compile time (the
+// per-sample loops unrolled: the pass's own loops were a third of its instructions), N = 0
+// takes it at run time; the same operations in the same order either way. False when a
+// regressor overflowed.
+template <int N>
+bool accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const MatrixXd& ct,
+                          const Eigen::Ref<const MatrixXd>& u, const Eigen::Ref<const MatrixXd>& y,
+                          MatrixXd& rows, MatrixXd& gram) {
+  const Index n = N > 0 ? N : r.n, m = r.m, l = r.l, p = r.p, od = r.od, o_d0 = r.o_d0,
+              o_b0 = r.o_b0, total = u.cols();
+  const bool x0s = r.x0s, ds = r.ds, off = r.off;
+  const Index lead = (x0s ? 1 : 0) + m;
+  const auto times = [&](const double* b, double* c, Index cols) {
+    if constexpr (N > 0) {
+      internal::squareTimesFixed<N>(at.data(), b, c, cols);
+    } else {
+      internal::squareTimes(n, at.data(), b, c, cols);
+    }
+  };
+  Index filled = 0;
+  for (Index t = 0; t < total; ++t) {
+    const double* ut = u.data() + t * u.outerStride();
+    const Index cur = filled;
+    for (Index o = 0; o < l; ++o) {
+      double* row = rows.data() + (cur * l + o) * (p + 1);
+      if (ds) {
+        std::fill(row + od, row + od + l * m, 0.0);
+        for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
+      }
+      if (off && ds) {
+        std::fill(row + o_d0, row + o_d0 + l, 0.0);
+        row[o_d0 + o] = 1.0;
+      }
+      row[p] = y(o, t);
+    }
+    if (++filled == kRegressorBlock || t + 1 == total) {
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+      filled = 0;
+      // A non-finite regressor leaves its column's sum of squares non-finite: the diagonal
+      // tells (a scan of the block cost a tenth of the pass).
+      if (!gram.diagonal().allFinite()) return false;
+    }
+    if (t + 1 == total) break;
+    // The next sample's regressors: z <- A^T z + C_o^T v.
+    for (Index o = 0; o < l; ++o) {
+      const double* zc = rows.data() + (cur * l + o) * (p + 1);
+      double* zn = rows.data() + (filled * l + o) * (p + 1);
+      times(zc, zn, lead);
+      if (off) times(zc + o_b0, zn + o_b0, 1);
+      const double* co = ct.data() + o * n;
+      double* out = zn + (x0s ? n : 0);
+      for (Index j = 0; j < m; ++j, out += n) {
+        for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
+      }
+      if (off) {
+        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 Stabilisation stabiliseDiscrete(MatrixXd& a, double integrator_tol) {
@@ -216,7 +287,7 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
                                         const Eigen::Ref<const MatrixXd>& u,
                                         const Eigen::Ref<const MatrixXd>& y,
                                         const LinearPartOptions& opt) {
-  const Index n = mdl.nx(), m = u.rows(), l = y.rows(), N = u.cols();
+  const Index n = mdl.nx(), m = u.rows(), l = y.rows();
   const bool x0s = opt.estimate_x0, ds = opt.estimate_d, off = opt.estimate_input_offset;
   // Parameters: x0 | B (column by column) | D (column by column) | b0 | d0, then the target.
   const Index ox = 0, ob = ox + (x0s ? n : 0), od = ob + n * m, o_b0 = od + (ds ? l * m : 0);
@@ -225,59 +296,33 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): n-vectors that live in the row itself
   // (x0 and B contiguous from 0, b0 at o_b0), the recursion reading sample t's row and writing
   // sample t + 1's.
-  const Index lead = (x0s ? 1 : 0) + m;
   const MatrixXd ct = mdl.C.transpose();  // column o = C_o^T
   // Rows of the regression for a block of samples, stored as columns (one per sample and
   // output), then one rank update of the normal equations [Phi y]^T [Phi y].
-  constexpr Index kBlock = 128;
-  MatrixXd rows = MatrixXd::Zero(p + 1, kBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
+  MatrixXd rows = MatrixXd::Zero(p + 1, kRegressorBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
   for (Index o = 0; o < l; ++o) {
     if (x0s) rows.col(o).head(n) = ct.col(o);
   }
   const MatrixXd at = mdl.A.transpose();
-  Index filled = 0;
-  for (Index t = 0; t < N; ++t) {
-    const double* ut = u.data() + t * u.outerStride();
-    const Index cur = filled;
-    for (Index o = 0; o < l; ++o) {
-      double* row = rows.data() + (cur * l + o) * (p + 1);
-      if (ds) {
-        std::fill(row + od, row + od + l * m, 0.0);
-        for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
-      }
-      if (off && ds) {
-        std::fill(row + o_d0, row + o_d0 + l, 0.0);
-        row[o_d0 + o] = 1.0;
-      }
-      row[p] = y(o, t);
-    }
-    if (++filled == kBlock || t + 1 == N) {
-      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
-      filled = 0;
-      // A non-finite regressor leaves its column's sum of squares non-finite: the diagonal
-      // tells (a scan of the block cost a tenth of the pass).
-      if (!gram.diagonal().allFinite()) {
-        return makeError(
-            ErrorCode::kNotFinite,
-            "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
-      }
-    }
-    if (t + 1 == N) break;
-    // The next sample's regressors: z <- A^T z + C_o^T v.
-    for (Index o = 0; o < l; ++o) {
-      const double* zc = rows.data() + (cur * l + o) * (p + 1);
-      double* zn = rows.data() + (filled * l + o) * (p + 1);
-      internal::squareTimes(n, at.data(), zc, zn, lead);
-      if (off) internal::squareTimes(n, at.data(), zc + o_b0, zn + o_b0, 1);
-      const double* co = ct.data() + o * n;
-      double* out = zn + (x0s ? n : 0);
-      for (Index j = 0; j < m; ++j, out += n) {
-        for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
-      }
-      if (off) {
-        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
-      }
-    }
+  const RegressorLayout lay{n, m, l, p, od, o_d0, o_b0, x0s, ds, off};
+  bool finite = false;
+  switch (n) {
+    case 1: finite = accumulateRegressors<1>(lay, at, ct, u, y, rows, gram); break;
+    case 2: finite = accumulateRegressors<2>(lay, at, ct, u, y, rows, gram); break;
+    case 3: finite = accumulateRegressors<3>(lay, at, ct, u, y, rows, gram); break;
+    case 4: finite = accumulateRegressors<4>(lay, at, ct, u, y, rows, gram); break;
+    case 5: finite = accumulateRegressors<5>(lay, at, ct, u, y, rows, gram); break;
+    case 6: finite = accumulateRegressors<6>(lay, at, ct, u, y, rows, gram); break;
+    case 7: finite = accumulateRegressors<7>(lay, at, ct, u, y, rows, gram); break;
+    case 8: finite = accumulateRegressors<8>(lay, at, ct, u, y, rows, gram); break;
+    case 9: finite = accumulateRegressors<9>(lay, at, ct, u, y, rows, gram); break;
+    case 10: finite = accumulateRegressors<10>(lay, at, ct, u, y, rows, gram); break;
+    default: finite = accumulateRegressors<0>(lay, at, ct, u, y, rows, gram); break;
+  }
+  if (!finite) {
+    return makeError(
+        ErrorCode::kNotFinite,
+        "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
   }
   gram = gram.selfadjointView<Eigen::Lower>();
   // Minimum-norm solution of the equilibrated normal equations (rank-deficient columns, such as
