@@ -402,6 +402,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     std::vector<int> from(static_cast<size_t>(opt.max_order + 1), 0);
     std::vector<int> rate(static_cast<size_t>(opt.max_order + 1), 1);
     std::vector<bool> tried(static_cast<size_t>(opt.max_order + 1), false);
+    std::vector<bool> bound(static_cast<size_t>(opt.max_order + 1), false);  // fit_of: a bound
     // The longest horizon of each rate (the first weighting): the most it can see.
     std::vector<std::pair<const Level*, const Slot*>> widest;
     const SubspaceProblem::Projection* longest = nullptr;
@@ -416,17 +417,38 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       widest.emplace_back(&lv, w);
       if (lv.q == levels.front().q) longest = &w->projection.value();
     }
-    const auto fitAt = [&](int n) {  // the table's entry of order n, computed once
+    // The table's entry of order n. With a finite `beat` only whether it exceeds beat matters:
+    // each rate's least squares stops once its first samples show that it cannot, and the
+    // entry is then an upper bound <= beat (the orders that only confirm the choice cost a
+    // fraction of a pass: they were most of the table's time at N = 10^5).
+    const auto fitAt = [&](int n, double beat) {
       const auto k = static_cast<size_t>(n);
-      if (tried[k]) return fit_of[k];
+      if (tried[k] && (!bound[k] || (beat < kInf && fit_of[k] <= beat))) return fit_of[k];
       tried[k] = true;
+      fit_of[k] = -kInf;
+      bound[k] = false;
       for (const auto& [lv, s] : widest) {
         if (n > std::min(opt.max_order, s->horizon * l - 1) ||
             lv->of(d).size() < minSamplesFor(m, l, n, s->horizon))
           continue;
-        const Expected<SubspaceResult>& r = modelOf(*lv, *s, n);
-        if (r.ok() && r->fit > fit_of[k]) {
-          fit_of[k] = r->fit;
+        const auto key = std::make_tuple(static_cast<const void*>(s), n, mo.estimate_input_offset);
+        Expected<SubspaceResult> bounded = makeError(ErrorCode::kInvalidArgument, "");
+        const Expected<SubspaceResult>* r = nullptr;
+        if (beat == kInf || models.count(key) > 0) {
+          r = &modelOf(*lv, *s, n);
+        } else {
+          SubspaceProblem::ModelOptions mb = mo;
+          mb.beat_fit = beat;
+          bounded = lv->prob->model(s->projection.value(), n, mb);
+          if (bounded.ok() && !bounded->fit_bound) {
+            r = &models.emplace(key, std::move(bounded)).first->second;
+          } else {
+            r = &bounded;
+          }
+        }
+        if (r->ok() && r->value().fit > fit_of[k]) {
+          fit_of[k] = r->value().fit;
+          bound[k] = r->value().fit_bound;
           from[k] = s->horizon;
           rate[k] = lv->q;
         }
@@ -437,14 +459,16 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     // only k < n + (100 - fit(n)) / margin can: the table stops at the last such k (and shows at
     // least the next order).
     for (int n = 1; n <= opt.max_order && order == 0; ++n) {
-      const double fn = fitAt(n);
+      const double fn = fitAt(n, kInf);
       if (fn == -kInf) continue;
       int reach = opt.max_order;
       if (margin > 0)
         reach = static_cast<int>(std::min<double>(
             opt.max_order, std::max<double>(n + 1, n + std::ceil((100.0 - fn) / margin) - 1)));
       bool beaten = false;
-      for (int k = n + 1; k <= reach && !beaten; ++k) beaten = fitAt(k) - fn > margin * (k - n);
+      // n + 1 exactly (the neighbour the reports show), beyond it only whether k beats n.
+      for (int k = n + 1; k <= reach && !beaten; ++k)
+        beaten = fitAt(k, k == n + 1 ? kInf : fn + margin * (k - n)) - fn > margin * (k - n);
       if (!beaten) order = n;
     }
     for (int n = 1; n <= opt.max_order; ++n) {
@@ -452,6 +476,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
       OrderReport o;
       o.order = n;
       o.fit = fit_of[static_cast<size_t>(n)];
+      o.fit_bound = bound[static_cast<size_t>(n)];
       o.horizon = from[static_cast<size_t>(n)];
       o.decimation = rate[static_cast<size_t>(n)];
       if (longest != nullptr && n <= longest->singular_values.size())

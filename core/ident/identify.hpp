@@ -69,6 +69,9 @@ struct OrderReport {
   int order = 0;
   double singular_value = 0;  // sigma_order of the longest horizon's projection, first rate
   double fit = 0;             // best subspace simulation fit of that order over the rates [%]
+  // fit is an upper bound: past the chosen order + 1 the table only tells whether an order beats
+  // the chosen one, and its least squares stopped once its first samples showed it cannot.
+  bool fit_bound = false;
   int horizon = 0;            // where that fit came from: the horizon and the rate's
   int decimation = 1;         // decimation
   double refined_fit = std::numeric_limits<double>::quiet_NaN();  // after PEM, when refined [%]

@@ -168,15 +168,42 @@ struct RegressorLayout {
   bool x0s, ds, off;
 };
 
+// The minimum-norm solution of equilibrated normal equations [Phi y]^T [Phi y] given by their
+// lower triangle (rank-deficient columns, such as the x0 of a state the data never see, get 0),
+// and its residual sum of squares. False when singular.
+bool solveNormalEquations(MatrixXd gram, VectorXd& theta, double& rss) {
+  const Index p = gram.rows() - 1;
+  gram = gram.selfadjointView<Eigen::Lower>();
+  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
+  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+  const MatrixXd gs = scale.asDiagonal() * gram.topLeftCorner(p, p) * scale.asDiagonal();
+  const VectorXd hs = scale.asDiagonal() * gram.col(p).head(p);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> es(gs);
+  if (es.info() != Eigen::Success) return false;
+  const VectorXd ev = es.eigenvalues();
+  const double floor = 1e-12 * std::max(ev.maxCoeff(), 1e-300);
+  VectorXd coef = es.eigenvectors().transpose() * hs;
+  for (Index i = 0; i < p; ++i) coef[i] = ev[i] > floor ? coef[i] / ev[i] : 0.0;
+  theta = scale.asDiagonal() * (es.eigenvectors() * coef);
+  if (!theta.allFinite()) return false;
+  rss = std::max(0.0, gram(p, p) - theta.dot(gram.col(p).head(p)));
+  return true;
+}
+
+enum class PassEnd { kDone, kOverflow, kAboveStop };
+
 // estimateLinearPart's pass over the data: the regression rows of a block of samples, then one
 // rank update of the normal equations. N > 0 fixes the state dimension at compile time (the
 // per-sample loops unrolled: the pass's own loops were a third of its instructions), N = 0
-// takes it at run time; the same operations in the same order either way. False when a
-// regressor overflowed.
+// takes it at run time; the same operations in the same order either way. With a finite
+// stop_rss the least squares of the samples so far is solved at 1/32, 1/16, ..., 1/2 and 3/4 of
+// them: their residual only grows with more samples, so once it is above stop_rss the pass
+// ends (kAboveStop, `rss` that lower bound).
 template <int N>
-bool accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const MatrixXd& ct,
-                          const Eigen::Ref<const MatrixXd>& u, const Eigen::Ref<const MatrixXd>& y,
-                          MatrixXd& rows, MatrixXd& gram) {
+PassEnd accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const MatrixXd& ct,
+                             const Eigen::Ref<const MatrixXd>& u,
+                             const Eigen::Ref<const MatrixXd>& y, double stop_rss, MatrixXd& rows,
+                             MatrixXd& gram, double& rss) {
   const Index n = N > 0 ? N : r.n, m = r.m, l = r.l, p = r.p, od = r.od, o_d0 = r.o_d0,
               o_b0 = r.o_b0, total = u.cols();
   const bool x0s = r.x0s, ds = r.ds, off = r.off;
@@ -188,6 +215,8 @@ bool accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const Ma
       internal::squareTimes(n, at.data(), b, c, cols);
     }
   };
+  const bool stops = std::isfinite(stop_rss);
+  Index checkpoint = std::max<Index>(total / 32, 1), eighths = 0;  // the next; eighths past 1/2
   Index filled = 0;
   for (Index t = 0; t < total; ++t) {
     const double* ut = u.data() + t * u.outerStride();
@@ -209,7 +238,17 @@ bool accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const Ma
       filled = 0;
       // A non-finite regressor leaves its column's sum of squares non-finite: the diagonal
       // tells (a scan of the block cost a tenth of the pass).
-      if (!gram.diagonal().allFinite()) return false;
+      if (!gram.diagonal().allFinite()) return PassEnd::kOverflow;
+      if (stops && t + 1 >= checkpoint && t + 1 < total) {
+        VectorXd theta;
+        if (solveNormalEquations(gram, theta, rss) && rss > stop_rss) return PassEnd::kAboveStop;
+        if (checkpoint < total / 2) {
+          checkpoint *= 2;
+        } else {
+          eighths += 2;
+          checkpoint = total / 2 + eighths * (total / 8);
+        }
+      }
     }
     if (t + 1 == total) break;
     // The next sample's regressors: z <- A^T z + C_o^T v.
@@ -228,7 +267,7 @@ bool accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const Ma
       }
     }
   }
-  return true;
+  return PassEnd::kDone;
 }
 
 }  // namespace
@@ -305,50 +344,42 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   }
   const MatrixXd at = mdl.A.transpose();
   const RegressorLayout lay{n, m, l, p, od, o_d0, o_b0, x0s, ds, off};
-  bool finite = false;
+  const double stop = opt.stop_rss;
+  LinearPart out;
+  PassEnd end = PassEnd::kDone;
   switch (n) {
-    case 1: finite = accumulateRegressors<1>(lay, at, ct, u, y, rows, gram); break;
-    case 2: finite = accumulateRegressors<2>(lay, at, ct, u, y, rows, gram); break;
-    case 3: finite = accumulateRegressors<3>(lay, at, ct, u, y, rows, gram); break;
-    case 4: finite = accumulateRegressors<4>(lay, at, ct, u, y, rows, gram); break;
-    case 5: finite = accumulateRegressors<5>(lay, at, ct, u, y, rows, gram); break;
-    case 6: finite = accumulateRegressors<6>(lay, at, ct, u, y, rows, gram); break;
-    case 7: finite = accumulateRegressors<7>(lay, at, ct, u, y, rows, gram); break;
-    case 8: finite = accumulateRegressors<8>(lay, at, ct, u, y, rows, gram); break;
-    case 9: finite = accumulateRegressors<9>(lay, at, ct, u, y, rows, gram); break;
-    case 10: finite = accumulateRegressors<10>(lay, at, ct, u, y, rows, gram); break;
-    default: finite = accumulateRegressors<0>(lay, at, ct, u, y, rows, gram); break;
+    case 1: end = accumulateRegressors<1>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 2: end = accumulateRegressors<2>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 3: end = accumulateRegressors<3>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 4: end = accumulateRegressors<4>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 5: end = accumulateRegressors<5>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 6: end = accumulateRegressors<6>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 7: end = accumulateRegressors<7>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 8: end = accumulateRegressors<8>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 9: end = accumulateRegressors<9>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    case 10: end = accumulateRegressors<10>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
+    default: end = accumulateRegressors<0>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
   }
-  if (!finite) {
+  if (end == PassEnd::kOverflow) {
     return makeError(
         ErrorCode::kNotFinite,
         "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
   }
-  gram = gram.selfadjointView<Eigen::Lower>();
-  // Minimum-norm solution of the equilibrated normal equations (rank-deficient columns, such as
-  // the x0 of a state the data never see, get 0).
-  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
-  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
-  const MatrixXd gs = scale.asDiagonal() * gram.topLeftCorner(p, p) * scale.asDiagonal();
-  const VectorXd hs = scale.asDiagonal() * gram.col(p).head(p);
-  Eigen::SelfAdjointEigenSolver<MatrixXd> es(gs);
-  if (es.info() != Eigen::Success)
+  out.x0 = VectorXd::Zero(n);
+  out.input_offset = VectorXd::Zero(m);
+  if (end == PassEnd::kAboveStop) {
+    out.stopped = true;
+    mdl.B = MatrixXd::Zero(n, m);
+    mdl.D = MatrixXd::Zero(l, m);
+    return out;
+  }
+  VectorXd theta;
+  if (!solveNormalEquations(gram, theta, out.rss))
     return makeError(ErrorCode::kSingular,
                      "subspace: the least-squares problem for B, D, x0 is singular");
-  const VectorXd ev = es.eigenvalues();
-  const double floor = 1e-12 * std::max(ev.maxCoeff(), 1e-300);
-  VectorXd coef = es.eigenvectors().transpose() * hs;
-  for (Index i = 0; i < p; ++i) coef[i] = ev[i] > floor ? coef[i] / ev[i] : 0.0;
-  const VectorXd theta = scale.asDiagonal() * (es.eigenvectors() * coef);
-  if (!theta.allFinite())
-    return makeError(ErrorCode::kSingular,
-                     "subspace: the least-squares problem for B, D, x0 is singular");
-  LinearPart out;
-  out.rss = std::max(0.0, gram(p, p) - theta.dot(gram.col(p).head(p)));
-  out.x0 = x0s ? VectorXd(theta.segment(ox, n)) : VectorXd::Zero(n);
+  if (x0s) out.x0 = theta.segment(ox, n);
   mdl.B = theta.segment(ob, n * m).reshaped(n, m);
   mdl.D = ds ? MatrixXd(theta.segment(od, l * m).reshaped(l, m)) : MatrixXd::Zero(l, m);
-  out.input_offset = VectorXd::Zero(m);
   if (off) {
     MatrixXd bd(n + (ds ? l : 0), m);
     VectorXd c(bd.rows());
@@ -595,12 +626,24 @@ Expected<SubspaceResult> SubspaceProblem::model(const Projection& pr, int n,
   lo.estimate_x0 = opt.estimate_x0;
   lo.estimate_input_offset = opt.estimate_input_offset;
   const Index w = opt.window > 0 ? std::min(opt.window, z_.cols()) : z_.cols();
-  Expected<LinearPart> lp =
-      estimateLinearPart(res.model, z_.topRows(m).leftCols(w), z_.bottomRows(l).leftCols(w), lo);
-  if (!lp.ok()) return lp.error();
   const MatrixXd ys = z_.bottomRows(l).leftCols(w);
   const double energy = (ys.colwise() - ys.rowwise().mean()).squaredNorm();
+  // fit <= beat_fit exactly when rss >= energy (1 - beat_fit / 100)^2; the pass stops 1 % above
+  // that (a margin over the rounding of the two solutions).
+  if (opt.beat_fit < 100.0 && energy > 0) {
+    const double rel = std::max(0.0, 1.0 - opt.beat_fit / 100.0);
+    lo.stop_rss = 1.01 * energy * rel * rel;
+  }
+  Expected<LinearPart> lp =
+      estimateLinearPart(res.model, z_.topRows(m).leftCols(w), ys, lo);
+  if (!lp.ok()) return lp.error();
   res.fit = energy > 0 ? 100.0 * (1.0 - std::sqrt(lp->rss / energy)) : 0.0;
+  if (lp->stopped) {
+    res.fit_bound = true;
+    res.order = n;
+    res.singular_values = sv;
+    return res;
+  }
   res.x0 = lp->x0;
   res.input_offset = lp->input_offset.cwiseProduct(su_);
   res.singular_values = sv;

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -89,6 +90,7 @@ struct SubspaceResult {
   Eigen::VectorXd fit_by_order;
   Stabilisation stabilisation;  // what was moved in the chosen model
   double fit = 0;               // simulation fit [%] of the chosen model, all outputs together
+  bool fit_bound = false;       // fit is an upper bound, no model (ModelOptions::beat_fit)
   int order = 0;
 };
 
@@ -138,6 +140,10 @@ class SubspaceProblem {
     // data: all of them). Ranking many candidates on long records needs no more than a window;
     // the chosen one is then estimated on all the data.
     Eigen::Index window = 0;
+    // Only whether the fit exceeds this matters (the order table: can a higher order beat the
+    // one it is tested against): the least squares stops once its first samples show it cannot,
+    // and the result has only `fit`, an upper bound (fit_bound), and the singular values.
+    double beat_fit = std::numeric_limits<double>::infinity();
   };
   // The model of order n (1 <= n < horizon * ny) from a projection, in the data's units; fit and
   // stabilisation filled. Errors: a rank-deficient observability matrix, an overflow.
@@ -179,11 +185,15 @@ struct LinearPartOptions {
   bool estimate_d = false;
   bool estimate_x0 = true;
   bool estimate_input_offset = false;
+  // Only whether the residual sum of squares is below this matters: the pass stops once the
+  // samples so far leave more (then `stopped`, and rss is that lower bound).
+  double stop_rss = std::numeric_limits<double>::infinity();
 };
 struct LinearPart {
   Eigen::VectorXd x0;
   Eigen::VectorXd input_offset;  // u0 (zero if not estimated)
   double rss = 0;                // residual sum of squares of the simulation
+  bool stopped = false;          // above stop_rss: B, D, x0 and u0 not estimated (zero)
 };
 // B, D (optional), x0 (optional) and a constant input offset (optional) of a discrete model with
 // given A, C by linear least squares on the data (one pass, memory independent of N); B and D

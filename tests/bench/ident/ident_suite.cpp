@@ -74,8 +74,9 @@ int main(int argc, char** argv) {
                 o.result.pem.evaluations, o.result.pem.converged ? "" : ", not converged");
     for (const auto& r : o.result.orders)
       std::printf(
-          "      order %2d: sv %10.4g  fit %7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
-          r.order, r.singular_value, r.fit, r.horizon, r.decimation, r.refined_fit);
+          "      order %2d: sv %10.4g  fit %s%7.2f %% (horizon %d, rate /%d), refined %.2f %%\n",
+          r.order, r.singular_value, r.fit_bound ? "<=" : "  ", r.fit, r.horizon, r.decimation,
+          r.refined_fit);
     for (const auto& r : o.result.candidates)
       std::printf("      %-5s i=%2d order %d: %s\n", motorlab::ident::weightingName(r.weighting),
                   r.horizon, r.order, r.note.c_str());
