@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <type_traits>
 
 namespace motorlab::ident::internal {
 
@@ -71,6 +72,36 @@ inline void squareTimes(Eigen::Index n, const double* a, const double* b, double
       return squareTimesFixed<10>(a, b, c, cols);
     default:
       return gemm(n, n, cols, a, b, c);
+  }
+}
+
+// f(std::integral_constant<int, N>{}) with N = n for 1 <= n <= 10 and N = 0 (a run-time size)
+// otherwise: the per-sample passes over the data take their state dimension as a compile-time
+// constant where they can (their small loops unrolled; the same operations in the same order).
+template <class F>
+decltype(auto) withFixedOrder(Eigen::Index n, F&& f) {
+  switch (n) {
+    case 1: return f(std::integral_constant<int, 1>{});
+    case 2: return f(std::integral_constant<int, 2>{});
+    case 3: return f(std::integral_constant<int, 3>{});
+    case 4: return f(std::integral_constant<int, 4>{});
+    case 5: return f(std::integral_constant<int, 5>{});
+    case 6: return f(std::integral_constant<int, 6>{});
+    case 7: return f(std::integral_constant<int, 7>{});
+    case 8: return f(std::integral_constant<int, 8>{});
+    case 9: return f(std::integral_constant<int, 9>{});
+    case 10: return f(std::integral_constant<int, 10>{});
+    default: return f(std::integral_constant<int, 0>{});
+  }
+}
+// C = A B as squareTimes, for N = n fixed at compile time (N = 0: n at run time).
+template <int N>
+void squareTimesOf(Eigen::Index n, const double* a, const double* b, double* c,
+                   Eigen::Index cols) {
+  if constexpr (N > 0) {
+    squareTimesFixed<N>(a, b, c, cols);
+  } else {
+    squareTimes(n, a, b, c, cols);
   }
 }
 

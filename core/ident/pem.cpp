@@ -114,8 +114,14 @@ class Problem {
   // free response e = y - yhat(x0 = 0, u0 = 0) and the regressors of x0 (C P^k) and u0 (the
   // negated step response) accumulate into normal equations. False when cancelled.
   bool evaluate(const Model& p, Evaluation& ev) {
+    return internal::withFixedOrder(
+        lay_.n, [&](auto order) { return evaluateOf<decltype(order)::value>(p, ev); });
+  }
+  // evaluate with the state dimension Nx fixed at compile time (0: at run time).
+  template <int Nx>
+  bool evaluateOf(const Model& p, Evaluation& ev) {
     ++evaluations;
-    const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
+    const Index n = Nx > 0 ? Nx : lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
     const Index nl = linearCount();
     const MatrixXd pa = p.a - p.k * p.c;
     const MatrixXd pat = pa.transpose();
@@ -132,10 +138,11 @@ class Problem {
     for (Index t = 0; t < N; ++t) {
       const double* ut = u_.data() + t * m;
       const double* yt = y_.data() + t * l;
-      internal::gemv(l, n, p.c.data(), x.data(), yh.data());
+      // (lay_.n, not n: with n fixed at 8 GCC 12 warns of a loop past the end in gemv.)
+      internal::gemv(l, lay_.n, p.c.data(), x.data(), yh.data());
       internal::gemv(l, m, p.d.data(), ut, yh.data(), true);
       if (est_u0_) {
-        internal::gemm(l, n, m, p.c.data(), s.data(), cs.data());
+        internal::gemm(l, lay_.n, m, p.c.data(), s.data(), cs.data());
         cs -= p.d;
       }
       for (Index o = 0; o < l; ++o) {
@@ -155,16 +162,16 @@ class Problem {
         gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
         filled = 0;
       }
-      internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
+      internal::squareTimesOf<Nx>(n, pa.data(), x.data(), xn.data(), 1);
       internal::gemv(n, m, qb.data(), ut, xn.data(), true);
       if (lay_.has_k) internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
       x.swap(xn);
       if (est_x0_) {
-        internal::squareTimes(n, pat.data(), phit.data(), phin.data(), l);
+        internal::squareTimesOf<Nx>(n, pat.data(), phit.data(), phin.data(), l);
         phit.swap(phin);
       }
       if (est_u0_) {
-        internal::squareTimes(n, pa.data(), s.data(), sn.data(), m);
+        internal::squareTimesOf<Nx>(n, pa.data(), s.data(), sn.data(), m);
         sn -= qb;
         s.swap(sn);
       }
@@ -236,8 +243,16 @@ class Problem {
   // not at p's optimum; the reduced system in pemRefine eliminates the difference.
   bool normalEquations(const Model& p, const Evaluation& ev, const MatrixXd& dirs, MatrixXd& hess,
                        VectorXd& grad, Evaluation* at_p = nullptr) {
+    return internal::withFixedOrder(lay_.n, [&](auto order) {
+      return normalEquationsOf<decltype(order)::value>(p, ev, dirs, hess, grad, at_p);
+    });
+  }
+  // normalEquations with the state dimension Nx fixed at compile time (0: at run time).
+  template <int Nx>
+  bool normalEquationsOf(const Model& p, const Evaluation& ev, const MatrixXd& dirs,
+                         MatrixXd& hess, VectorXd& grad, Evaluation* at_p) {
     ++evaluations;
-    const Index n = lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
+    const Index n = Nx > 0 ? Nx : lay_.n, m = lay_.m, l = lay_.l, N = u_.cols();
     const Index nd = dirs.cols(), nl = linearCount(), np = nd + nl;
     const MatrixXd pa = p.a - p.k * p.c;
     const MatrixXd pat = pa.transpose();
@@ -277,16 +292,16 @@ class Problem {
         if (lay_.has_k) std::copy(yt, yt + l, v + n + m);
         if (est_x0_) std::copy(phit.data(), phit.data() + n * l, phib.data() + k * n * l);
         if (est_u0_) std::copy(s.data(), s.data() + n * m, sb.data() + k * n * m);
-        internal::squareTimes(n, pa.data(), x.data(), xn.data(), 1);
+        internal::squareTimesOf<Nx>(n, pa.data(), x.data(), xn.data(), 1);
         internal::gemv(n, m, qb.data(), v + n, xn.data(), true);
         if (lay_.has_k) internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
         x.swap(xn);
         if (est_x0_) {
-          internal::squareTimes(n, pat.data(), phit.data(), phin.data(), l);
+          internal::squareTimesOf<Nx>(n, pat.data(), phit.data(), phin.data(), l);
           phit.swap(phin);
         }
         if (est_u0_) {
-          internal::squareTimes(n, pa.data(), s.data(), sn.data(), m);
+          internal::squareTimesOf<Nx>(n, pa.data(), s.data(), sn.data(), m);
           sn -= qb;
           s.swap(sn);
         }
@@ -294,7 +309,7 @@ class Problem {
       ob.leftCols(T).noalias() = out * vb.topRows(n + m).leftCols(T);
       for (Index k = 0; k < T; ++k) {
         std::copy(sens.data(), sens.data() + n * nd, sensb.data() + k * n * nd);
-        internal::squareTimes(n, pa.data(), sens.data(), sensn.data(), nd);
+        internal::squareTimesOf<Nx>(n, pa.data(), sens.data(), sensn.data(), nd);
         // What drives them, sum_j v_j drive.col(j): long axpys (a block product at an inner
         // size of n + m cost several times more in packing).
         internal::gemv(n * nd, nv, drive.data(), vb.data() + k * nv, sensn.data(), true);

@@ -209,11 +209,7 @@ PassEnd accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const
   const bool x0s = r.x0s, ds = r.ds, off = r.off;
   const Index lead = (x0s ? 1 : 0) + m;
   const auto times = [&](const double* b, double* c, Index cols) {
-    if constexpr (N > 0) {
-      internal::squareTimesFixed<N>(at.data(), b, c, cols);
-    } else {
-      internal::squareTimes(n, at.data(), b, c, cols);
-    }
+    internal::squareTimesOf<N>(n, at.data(), b, c, cols);
   };
   const bool stops = std::isfinite(stop_rss);
   Index checkpoint = std::max<Index>(total / 32, 1), eighths = 0;  // the next; eighths past 1/2
@@ -344,22 +340,11 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   }
   const MatrixXd at = mdl.A.transpose();
   const RegressorLayout lay{n, m, l, p, od, o_d0, o_b0, x0s, ds, off};
-  const double stop = opt.stop_rss;
   LinearPart out;
-  PassEnd end = PassEnd::kDone;
-  switch (n) {
-    case 1: end = accumulateRegressors<1>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 2: end = accumulateRegressors<2>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 3: end = accumulateRegressors<3>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 4: end = accumulateRegressors<4>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 5: end = accumulateRegressors<5>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 6: end = accumulateRegressors<6>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 7: end = accumulateRegressors<7>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 8: end = accumulateRegressors<8>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 9: end = accumulateRegressors<9>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    case 10: end = accumulateRegressors<10>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-    default: end = accumulateRegressors<0>(lay, at, ct, u, y, stop, rows, gram, out.rss); break;
-  }
+  const PassEnd end = internal::withFixedOrder(n, [&](auto fixed) {
+    return accumulateRegressors<decltype(fixed)::value>(lay, at, ct, u, y, opt.stop_rss, rows,
+                                                        gram, out.rss);
+  });
   if (end == PassEnd::kOverflow) {
     return makeError(
         ErrorCode::kNotFinite,
