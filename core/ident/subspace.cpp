@@ -190,6 +190,26 @@ bool solveNormalEquations(MatrixXd gram, VectorXd& theta, double& rss) {
   return true;
 }
 
+// The residual sum of squares that the same least squares leaves, for the early stop: the
+// equilibrated normal equations by LDLT with a 1e-12 ridge on their unit diagonal (a tenth of
+// the eigendecomposition's cost at p = 30; the ridge can only raise the residual by rounding
+// levels, well inside the stop's 1 % margin). -inf when it fails.
+double residualOf(const MatrixXd& gram) {
+  const Index p = gram.rows() - 1;
+  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
+  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+  MatrixXd gs = scale.asDiagonal() *
+                MatrixXd(gram.topLeftCorner(p, p).selfadjointView<Eigen::Lower>()) *
+                scale.asDiagonal();
+  gs.diagonal().array() += 1e-12;
+  const VectorXd hs = scale.asDiagonal() * gram.row(p).head(p).transpose();
+  const Eigen::LDLT<MatrixXd> ldlt(gs);
+  const VectorXd theta = ldlt.solve(hs);
+  if (ldlt.info() != Eigen::Success || !theta.allFinite())
+    return -std::numeric_limits<double>::infinity();
+  return gram(p, p) - hs.dot(theta);
+}
+
 enum class PassEnd { kDone, kOverflow, kAboveStop };
 
 // estimateLinearPart's pass over the data: the regression rows of a block of samples, then one
@@ -236,8 +256,8 @@ PassEnd accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const
       // tells (a scan of the block cost a tenth of the pass).
       if (!gram.diagonal().allFinite()) return PassEnd::kOverflow;
       if (stops && t + 1 >= checkpoint && t + 1 < total) {
-        VectorXd theta;
-        if (solveNormalEquations(gram, theta, rss) && rss > stop_rss) return PassEnd::kAboveStop;
+        rss = residualOf(gram);
+        if (rss > stop_rss) return PassEnd::kAboveStop;
         if (checkpoint < total / 2) {
           checkpoint *= 2;
         } else {
