@@ -161,7 +161,7 @@ Error tooFewSamples(Index n, int order, int horizon, Index need) {
 }
 
 // Where estimateLinearPart's parameters live in a regression row (see there), and what it
-// estimates; its rows are ranked into the normal equations kRegressorBlock samples at a time.
+// estimates; its rows enter the normal equations kRegressorBlock samples at a time.
 constexpr Index kRegressorBlock = 128;
 struct RegressorLayout {
   Index n, m, l, p, od, o_d0, o_b0;
@@ -191,9 +191,9 @@ bool solveNormalEquations(MatrixXd gram, VectorXd& theta, double& rss) {
 }
 
 // The residual sum of squares that the same least squares leaves, for the early stop: the
-// equilibrated normal equations by LDLT with a 1e-12 ridge on their unit diagonal (a tenth of
-// the eigendecomposition's cost at p = 30; the ridge can only raise the residual by rounding
-// levels, well inside the stop's 1 % margin). -inf when it fails.
+// equilibrated normal equations by LDLT with a 1e-12 ridge on their unit diagonal (at p = 30
+// and N = 2000 the eigendecomposition at every checkpoint cost more than the stop saved; the
+// ridge raises the residual by far less than the stop's 1 % margin). -inf when it fails.
 double residualOf(const MatrixXd& gram) {
   const Index p = gram.rows() - 1;
   VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
