@@ -160,6 +160,132 @@ Error tooFewSamples(Index n, int order, int horizon, Index need) {
                                                     " needs at least " + std::to_string(need));
 }
 
+// Where estimateLinearPart's parameters live in a regression row (see there), and what it
+// estimates; its rows enter the normal equations kRegressorBlock samples at a time.
+constexpr Index kRegressorBlock = 128;
+struct RegressorLayout {
+  Index n, m, l, p, od, o_d0, o_b0;
+  bool x0s, ds, off;
+};
+
+// The minimum-norm solution of equilibrated normal equations [Phi y]^T [Phi y] given by their
+// lower triangle (rank-deficient columns, such as the x0 of a state the data never see, get 0),
+// and its residual sum of squares. False when singular.
+bool solveNormalEquations(MatrixXd gram, VectorXd& theta, double& rss) {
+  const Index p = gram.rows() - 1;
+  gram = gram.selfadjointView<Eigen::Lower>();
+  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
+  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+  const MatrixXd gs = scale.asDiagonal() * gram.topLeftCorner(p, p) * scale.asDiagonal();
+  const VectorXd hs = scale.asDiagonal() * gram.col(p).head(p);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> es(gs);
+  if (es.info() != Eigen::Success) return false;
+  const VectorXd ev = es.eigenvalues();
+  const double floor = 1e-12 * std::max(ev.maxCoeff(), 1e-300);
+  VectorXd coef = es.eigenvectors().transpose() * hs;
+  for (Index i = 0; i < p; ++i) coef[i] = ev[i] > floor ? coef[i] / ev[i] : 0.0;
+  theta = scale.asDiagonal() * (es.eigenvectors() * coef);
+  if (!theta.allFinite()) return false;
+  rss = std::max(0.0, gram(p, p) - theta.dot(gram.col(p).head(p)));
+  return true;
+}
+
+// The residual sum of squares that the same least squares leaves, for the early stop: the
+// equilibrated normal equations by LDLT with a 1e-12 ridge on their unit diagonal (at p = 30
+// and N = 2000 the eigendecomposition at every checkpoint cost more than the stop saved; the
+// ridge raises the residual by far less than the stop's 1 % margin). -inf when it fails.
+double residualOf(const MatrixXd& gram) {
+  const Index p = gram.rows() - 1;
+  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
+  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+  MatrixXd gs = scale.asDiagonal() *
+                MatrixXd(gram.topLeftCorner(p, p).selfadjointView<Eigen::Lower>()) *
+                scale.asDiagonal();
+  gs.diagonal().array() += 1e-12;
+  const VectorXd hs = scale.asDiagonal() * gram.row(p).head(p).transpose();
+  const Eigen::LDLT<MatrixXd> ldlt(gs);
+  const VectorXd theta = ldlt.solve(hs);
+  if (ldlt.info() != Eigen::Success || !theta.allFinite())
+    return -std::numeric_limits<double>::infinity();
+  return gram(p, p) - hs.dot(theta);
+}
+
+enum class PassEnd { kDone, kOverflow, kAboveStop };
+
+// estimateLinearPart's pass over the data: the regression rows of a block of samples, then one
+// rank update of the normal equations. N > 0 fixes the state dimension at compile time (the
+// per-sample loops unrolled: the pass's own loops were a third of its instructions), N = 0
+// takes it at run time; the same operations in the same order either way. With a finite
+// stop_rss the least squares of the samples so far is solved at 1/32, 1/16, ..., 1/2 and 3/4 of
+// them: their residual only grows with more samples, so once it is above stop_rss the pass
+// ends (kAboveStop, `rss` that lower bound).
+template <int N>
+PassEnd accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const MatrixXd& ct,
+                             const Eigen::Ref<const MatrixXd>& u,
+                             const Eigen::Ref<const MatrixXd>& y, double stop_rss, MatrixXd& rows,
+                             MatrixXd& gram, double& rss) {
+  const Index n = N > 0 ? N : r.n, m = r.m, l = r.l, p = r.p, od = r.od, o_d0 = r.o_d0,
+              o_b0 = r.o_b0, total = u.cols();
+  const bool x0s = r.x0s, ds = r.ds, off = r.off;
+  const Index lead = (x0s ? 1 : 0) + m;
+  const auto times = [&](const double* b, double* c, Index cols) {
+    internal::squareTimesOf<N>(n, at.data(), b, c, cols);
+  };
+  const bool stops = std::isfinite(stop_rss);
+  Index checkpoint = std::max<Index>(total / 32, 1), eighths = 0;  // the next; eighths past 1/2
+  Index filled = 0;
+  for (Index t = 0; t < total; ++t) {
+    const double* ut = u.data() + t * u.outerStride();
+    const Index cur = filled;
+    for (Index o = 0; o < l; ++o) {
+      double* row = rows.data() + (cur * l + o) * (p + 1);
+      if (ds) {
+        std::fill(row + od, row + od + l * m, 0.0);
+        for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
+      }
+      if (off && ds) {
+        std::fill(row + o_d0, row + o_d0 + l, 0.0);
+        row[o_d0 + o] = 1.0;
+      }
+      row[p] = y(o, t);
+    }
+    if (++filled == kRegressorBlock || t + 1 == total) {
+      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+      filled = 0;
+      // A non-finite regressor leaves its column's sum of squares non-finite: the diagonal
+      // tells (a scan of the block cost a tenth of the pass).
+      if (!gram.diagonal().allFinite()) return PassEnd::kOverflow;
+      if (stops && t + 1 >= checkpoint && t + 1 < total) {
+        rss = residualOf(gram);
+        if (rss > stop_rss) return PassEnd::kAboveStop;
+        if (checkpoint < total / 2) {
+          checkpoint *= 2;
+        } else {
+          eighths += 2;
+          checkpoint = total / 2 + eighths * (total / 8);
+        }
+      }
+    }
+    if (t + 1 == total) break;
+    // The next sample's regressors: z <- A^T z + C_o^T v.
+    for (Index o = 0; o < l; ++o) {
+      const double* zc = rows.data() + (cur * l + o) * (p + 1);
+      double* zn = rows.data() + (filled * l + o) * (p + 1);
+      times(zc, zn, lead);
+      if (off) times(zc + o_b0, zn + o_b0, 1);
+      const double* co = ct.data() + o * n;
+      double* out = zn + (x0s ? n : 0);
+      for (Index j = 0; j < m; ++j, out += n) {
+        for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
+      }
+      if (off) {
+        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
+      }
+    }
+  }
+  return PassEnd::kDone;
+}
+
 }  // namespace
 
 Stabilisation stabiliseDiscrete(MatrixXd& a, double integrator_tol) {
@@ -216,7 +342,7 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
                                         const Eigen::Ref<const MatrixXd>& u,
                                         const Eigen::Ref<const MatrixXd>& y,
                                         const LinearPartOptions& opt) {
-  const Index n = mdl.nx(), m = u.rows(), l = y.rows(), N = u.cols();
+  const Index n = mdl.nx(), m = u.rows(), l = y.rows();
   const bool x0s = opt.estimate_x0, ds = opt.estimate_d, off = opt.estimate_input_offset;
   // Parameters: x0 | B (column by column) | D (column by column) | b0 | d0, then the target.
   const Index ox = 0, ob = ox + (x0s ? n : 0), od = ob + n * m, o_b0 = od + (ds ? l * m : 0);
@@ -225,85 +351,40 @@ Expected<LinearPart> estimateLinearPart(model::StateSpaceXd& mdl,
   // v = 0 (x0: C_o A^k), u_j (column j of B), 1 (b0): n-vectors that live in the row itself
   // (x0 and B contiguous from 0, b0 at o_b0), the recursion reading sample t's row and writing
   // sample t + 1's.
-  const Index lead = (x0s ? 1 : 0) + m;
   const MatrixXd ct = mdl.C.transpose();  // column o = C_o^T
   // Rows of the regression for a block of samples, stored as columns (one per sample and
   // output), then one rank update of the normal equations [Phi y]^T [Phi y].
-  constexpr Index kBlock = 128;
-  MatrixXd rows = MatrixXd::Zero(p + 1, kBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
+  MatrixXd rows = MatrixXd::Zero(p + 1, kRegressorBlock * l), gram = MatrixXd::Zero(p + 1, p + 1);
   for (Index o = 0; o < l; ++o) {
     if (x0s) rows.col(o).head(n) = ct.col(o);
   }
   const MatrixXd at = mdl.A.transpose();
-  Index filled = 0;
-  for (Index t = 0; t < N; ++t) {
-    const double* ut = u.data() + t * u.outerStride();
-    const Index cur = filled;
-    for (Index o = 0; o < l; ++o) {
-      double* row = rows.data() + (cur * l + o) * (p + 1);
-      if (ds) {
-        std::fill(row + od, row + od + l * m, 0.0);
-        for (Index j = 0; j < m; ++j) row[od + j * l + o] = ut[j];
-      }
-      if (off && ds) {
-        std::fill(row + o_d0, row + o_d0 + l, 0.0);
-        row[o_d0 + o] = 1.0;
-      }
-      row[p] = y(o, t);
-    }
-    if (++filled == kBlock || t + 1 == N) {
-      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
-      filled = 0;
-      // A non-finite regressor leaves its column's sum of squares non-finite: the diagonal
-      // tells (a scan of the block cost a tenth of the pass).
-      if (!gram.diagonal().allFinite()) {
-        return makeError(
-            ErrorCode::kNotFinite,
-            "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
-      }
-    }
-    if (t + 1 == N) break;
-    // The next sample's regressors: z <- A^T z + C_o^T v.
-    for (Index o = 0; o < l; ++o) {
-      const double* zc = rows.data() + (cur * l + o) * (p + 1);
-      double* zn = rows.data() + (filled * l + o) * (p + 1);
-      internal::squareTimes(n, at.data(), zc, zn, lead);
-      if (off) internal::squareTimes(n, at.data(), zc + o_b0, zn + o_b0, 1);
-      const double* co = ct.data() + o * n;
-      double* out = zn + (x0s ? n : 0);
-      for (Index j = 0; j < m; ++j, out += n) {
-        for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
-      }
-      if (off) {
-        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
-      }
-    }
-  }
-  gram = gram.selfadjointView<Eigen::Lower>();
-  // Minimum-norm solution of the equilibrated normal equations (rank-deficient columns, such as
-  // the x0 of a state the data never see, get 0).
-  VectorXd scale = gram.diagonal().head(p).cwiseSqrt();
-  for (Index i = 0; i < p; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
-  const MatrixXd gs = scale.asDiagonal() * gram.topLeftCorner(p, p) * scale.asDiagonal();
-  const VectorXd hs = scale.asDiagonal() * gram.col(p).head(p);
-  Eigen::SelfAdjointEigenSolver<MatrixXd> es(gs);
-  if (es.info() != Eigen::Success)
-    return makeError(ErrorCode::kSingular,
-                     "subspace: the least-squares problem for B, D, x0 is singular");
-  const VectorXd ev = es.eigenvalues();
-  const double floor = 1e-12 * std::max(ev.maxCoeff(), 1e-300);
-  VectorXd coef = es.eigenvectors().transpose() * hs;
-  for (Index i = 0; i < p; ++i) coef[i] = ev[i] > floor ? coef[i] / ev[i] : 0.0;
-  const VectorXd theta = scale.asDiagonal() * (es.eigenvectors() * coef);
-  if (!theta.allFinite())
-    return makeError(ErrorCode::kSingular,
-                     "subspace: the least-squares problem for B, D, x0 is singular");
+  const RegressorLayout lay{n, m, l, p, od, o_d0, o_b0, x0s, ds, off};
   LinearPart out;
-  out.rss = std::max(0.0, gram(p, p) - theta.dot(gram.col(p).head(p)));
-  out.x0 = x0s ? VectorXd(theta.segment(ox, n)) : VectorXd::Zero(n);
+  const PassEnd end = internal::withFixedOrder(n, [&](auto fixed) {
+    return accumulateRegressors<decltype(fixed)::value>(lay, at, ct, u, y, opt.stop_rss, rows,
+                                                        gram, out.rss);
+  });
+  if (end == PassEnd::kOverflow) {
+    return makeError(
+        ErrorCode::kNotFinite,
+        "subspace: the model's response overflowed while estimating B, D, x0 (unstable A)");
+  }
+  out.x0 = VectorXd::Zero(n);
+  out.input_offset = VectorXd::Zero(m);
+  if (end == PassEnd::kAboveStop) {
+    out.stopped = true;
+    mdl.B = MatrixXd::Zero(n, m);
+    mdl.D = MatrixXd::Zero(l, m);
+    return out;
+  }
+  VectorXd theta;
+  if (!solveNormalEquations(gram, theta, out.rss))
+    return makeError(ErrorCode::kSingular,
+                     "subspace: the least-squares problem for B, D, x0 is singular");
+  if (x0s) out.x0 = theta.segment(ox, n);
   mdl.B = theta.segment(ob, n * m).reshaped(n, m);
   mdl.D = ds ? MatrixXd(theta.segment(od, l * m).reshaped(l, m)) : MatrixXd::Zero(l, m);
-  out.input_offset = VectorXd::Zero(m);
   if (off) {
     MatrixXd bd(n + (ds ? l : 0), m);
     VectorXd c(bd.rows());
@@ -550,12 +631,24 @@ Expected<SubspaceResult> SubspaceProblem::model(const Projection& pr, int n,
   lo.estimate_x0 = opt.estimate_x0;
   lo.estimate_input_offset = opt.estimate_input_offset;
   const Index w = opt.window > 0 ? std::min(opt.window, z_.cols()) : z_.cols();
-  Expected<LinearPart> lp =
-      estimateLinearPart(res.model, z_.topRows(m).leftCols(w), z_.bottomRows(l).leftCols(w), lo);
-  if (!lp.ok()) return lp.error();
   const MatrixXd ys = z_.bottomRows(l).leftCols(w);
   const double energy = (ys.colwise() - ys.rowwise().mean()).squaredNorm();
+  // fit <= beat_fit exactly when rss >= energy (1 - beat_fit / 100)^2; the pass stops 1 % above
+  // that (a margin over the rounding of the two solutions).
+  if (opt.beat_fit < 100.0 && energy > 0) {
+    const double rel = std::max(0.0, 1.0 - opt.beat_fit / 100.0);
+    lo.stop_rss = 1.01 * energy * rel * rel;
+  }
+  Expected<LinearPart> lp =
+      estimateLinearPart(res.model, z_.topRows(m).leftCols(w), ys, lo);
+  if (!lp.ok()) return lp.error();
   res.fit = energy > 0 ? 100.0 * (1.0 - std::sqrt(lp->rss / energy)) : 0.0;
+  if (lp->stopped) {
+    res.fit_bound = true;
+    res.order = n;
+    res.singular_values = sv;
+    return res;
+  }
   res.x0 = lp->x0;
   res.input_offset = lp->input_offset.cwiseProduct(su_);
   res.singular_values = sv;
