@@ -37,6 +37,17 @@
 // cart_18v's load current. Nor do the first periods after the stop test passes: the wheel may
 // still creep there (0.02 m/s, 2 % of a rest drive's volts), so learning waits restSettlePeriods.
 //
+// A sensor clips: a period whose conversions read the ADC's rail (hard accelerations on a sensor
+// with a small range, an ACS712's 2.5 V zero into a 3 V ADC leaves +2.7 A) has a mean that only
+// bounds the current, and its back-EMF speed would be wrong by R Δi / Ke. Such a period measures
+// nothing: the filter runs on the model (its prediction, the odometer following it), nothing
+// is learnt at rest, and at rest the current's sign alone shows a drive beyond the hold band.
+// The model's speed error at the first measured period after such a stretch is taken to have
+// grown linearly over it: half of it times the stretch's length goes to the odometer. On
+// tests/data/plants/bench_12v.json, a 2 m step's final error went from -0.020 (the model alone)
+// to -0.008 m with it, a 1 m square wave's drift from 0.126 to 0.039 m/min (before any of this,
+// taking the clipped readings as true: -0.014 m and 0.064 m/min).
+//
 // Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) ->
 // propagate(u(k)), where ī(k) and supply(k) are the means over the period that u(k-1) drove.
 #pragma once
@@ -244,6 +255,7 @@ class CurrentEstimator {
     stuck_ = true;
     restPeriods_ = config_.restSettlePeriods;  // a run starts at rest, settled
     slowPeriods_ = 0;
+    clippedRun_ = 0;
     direction_ = 0;
   }
 
@@ -287,8 +299,9 @@ class CurrentEstimator {
     return Status::success();
   }
 
-  // Measurement update with the period's mean current [A, as read] and supply [V].
-  Status correct(Scalar current, Scalar supply) {
+  // Measurement update with the period's mean current [A, as read] and supply [V]; `clipped`:
+  // some conversion of the period read the ADC's rail (hal::SenseReading::currentClipped).
+  Status correct(Scalar current, Scalar supply, bool clipped = false) {
     if (!ready_)
       return Status::fail(ErrorCode::kNotSetUp, "current estimator: correct() before setup()");
     if (!std::isfinite(current) || !std::isfinite(supply))
@@ -297,6 +310,8 @@ class CurrentEstimator {
     const MotorConstants<Scalar>& m = config_.motor;
     const Scalar i = current - offset_;
     const Scalar d = lastDrive_;
+    // After a clipped period its reading stands in for the current it bounds: of the same sign
+    // and nearer the truth than no change (L Δi / Ke of position is all a wrong Δi costs).
     const Scalar di = haveCurrent_ ? i - lastCurrent_ : Scalar(0);
     lastCurrent_ = i;
     haveCurrent_ = true;
@@ -315,6 +330,7 @@ class CurrentEstimator {
         v = vOther;
       }
     }
+    if (clipped) return correctClipped(i, d);
     // What noise and the allowed resistance error explain of a back-EMF speed at rest.
     const Scalar still =
         Scalar(3) * speedSigma_ + config_.resistanceTolerance * std::fabs(emf) / m.backEmf;
@@ -324,13 +340,11 @@ class CurrentEstimator {
       // were identified with. A drive the bridge did not apply (the dead band's edge) draws no
       // current; and a back-EMF speed alone never counts, since from rest inertia forbids a
       // jump to speed.
-      const bool beyond = d > m.holdDutyPositive || d < m.holdDutyNegative;
       const Scalar edge = (d > Scalar(0) ? m.holdDutyPositive : m.holdDutyNegative) * supply /
                           (Scalar(100) * m.resistance);
-      if (beyond && std::fabs(i) >= config_.breakawayCurrentFraction * std::fabs(edge) &&
+      if (beyondHold(d) && std::fabs(i) >= config_.breakawayCurrentFraction * std::fabs(edge) &&
           i * d > Scalar(0)) {
-        stuck_ = false;
-        direction_ = d > Scalar(0) ? 1 : -1;
+        breakAway(d);
       }
     } else {
       const bool held = d >= m.holdDutyNegative && d <= m.holdDutyPositive;
@@ -368,7 +382,14 @@ class CurrentEstimator {
     odometer_ += speed_ * ts_;
     measured_[0] = odometer_;
     measured_[1] = speed_;
-    return filter_.correct(measured_);
+    const Status s = filter_.correct(measured_);
+    if (s.ok() && clippedRun_ > 0 && !stuck_) {
+      // The model's speed error at the clipped stretch's end, grown from none at its start (a
+      // ramp, e k / (N + 1) in its N periods): what the odometer missed over them.
+      odometer_ += filter_.innovation()[1] * ts_ * Scalar(clippedRun_) / Scalar(2);
+    }
+    clippedRun_ = 0;
+    return s;
   }
 
   // Time update with the applied duty u(k) [%].
@@ -387,7 +408,8 @@ class CurrentEstimator {
   const StateVector& delta() const { return filter_.delta(); }
   const OutputVector& output() const { return filter_.output(); }
   Scalar odometer() const { return odometer_; }      // integrated back-EMF speed [position unit]
-  Scalar backEmfSpeed() const { return speed_; }     // of the last period, 0 at rest
+  // Of the last period, 0 at rest; the model's where the current clipped.
+  Scalar backEmfSpeed() const { return speed_; }
   Scalar resistance() const { return resistance_; }  // the winding's, as tracked [Ω]
   Scalar currentLag() const { return lag_; }         // c: the share of a drive step the mean misses
   Scalar currentOffset() const { return offset_; }   // [A]
@@ -396,6 +418,40 @@ class CurrentEstimator {
   bool isSetUp() const { return ready_; }
 
  private:
+  bool beyondHold(Scalar drive) const {
+    return drive > config_.motor.holdDutyPositive || drive < config_.motor.holdDutyNegative;
+  }
+  void breakAway(Scalar drive) {
+    stuck_ = false;
+    direction_ = drive > Scalar(0) ? 1 : -1;
+  }
+
+  // A period whose current clipped: its mean i [A] is only a bound on the current's, so there is
+  // no back-EMF speed to measure and nothing at rest to learn from. At rest a drive beyond the
+  // hold band that the clipped current shows (its sign) breaks away: the current is at least
+  // the rail's, and at rest i = V/R beyond the band's edge whatever the sensor's range. Moving,
+  // the filter runs on the model alone (its prediction is the period's estimate) and the odometer
+  // follows it, so the next measured period continues the position from there (and corrects
+  // it: correct()); the stop test waits for a speed to test. (The clipped back-EMF speed bounds
+  // the speed on the current's side, but loosely: on bench_12v, taken as a measurement where the
+  // model passed it, it made the 2 m step's error worse, -0.012 against -0.008 m.)
+  Status correctClipped(Scalar i, Scalar d) {
+    if (stuck_ && beyondHold(d) && i * d > Scalar(0)) breakAway(d);
+    slowPeriods_ = 0;
+    if (!stuck_) {
+      filter_.withoutMeasurement();
+      ++clippedRun_;
+      odometer_ = filter_.output()[0];
+      speed_ = filter_.output()[1];
+      return Status::success();
+    }
+    ++restPeriods_;
+    speed_ = Scalar(0);
+    measured_[0] = odometer_;
+    measured_[1] = speed_;
+    return filter_.correct(measured_);
+  }
+
   // One period at rest with the bridge off since the period before: i = 0, the reading is the
   // sensor's offset (a running mean over the last offsetMemory such periods).
   void trackOffset(Scalar current) {
@@ -448,6 +504,7 @@ class CurrentEstimator {
   bool stuck_ = true;
   int restPeriods_ = 0;
   int slowPeriods_ = 0;  // moving, in a row with the drive in the hold band and no speed
+  int clippedRun_ = 0;   // moving, in a row whose current clipped
   int direction_ = 0;
   bool ready_ = false;
 };
@@ -460,7 +517,9 @@ class CurrentEstimator {
 //
 // Per control period: step(estimator, readings of the period that just ended, duty) gives the
 // duty for the period that begins (0: the bridge off), until finished(); the next period's
-// readings are then the run's first (correct()).
+// readings are then the run's first (correct()). A clipped reading that the calibration would
+// use refuses it: at rest, the bridge off or at a drive friction holds, the current is small,
+// so the sensor's zero or range does not fit the ADC, and neither offset nor R can be measured.
 template <typename Estimator>
 class RestCalibration {
  public:
@@ -483,15 +542,20 @@ class RestCalibration {
   bool finished() const { return period_ >= periods(); }
   int periods() const { return offsetPeriods_ + driven_ + 1; }
 
-  // The readings [A as read, V] of the period that just ended (not used at the first call) and
-  // the duty [%] for the period that begins.
-  Status step(Estimator& estimator, Scalar current, Scalar supply, Scalar& duty) {
+  // The readings [A as read, V, whether the current clipped] of the period that just ended (not
+  // used at the first call) and the duty [%] for the period that begins.
+  Status step(Estimator& estimator, Scalar current, Scalar supply, bool clipped, Scalar& duty) {
     duty = Scalar(0);
     if (finished()) return Status::success();
     const int p = period_++;
     const int drivenFrom = offsetPeriods_;  // the first period at the calibration duty
-    if (p >= 1 && p <= offsetPeriods_) estimator.observeOffset(current);
-    if (p >= drivenFrom + 2 && p <= drivenFrom + driven_) {
+    const bool offsetPeriod = p >= 1 && p <= offsetPeriods_;
+    const bool resistancePeriod = p >= drivenFrom + 2 && p <= drivenFrom + driven_;
+    if (clipped && (offsetPeriod || resistancePeriod))
+      return Status::fail(ErrorCode::kInvalidArgument,
+                          "rest calibration: the current sensor read the ADC's rail at rest");
+    if (offsetPeriod) estimator.observeOffset(current);
+    if (resistancePeriod) {
       if (const Status s = estimator.observeCalibration(current, supply, duty_); !s.ok()) return s;
     }
     if (p >= drivenFrom && p < drivenFrom + driven_) duty = duty_;

@@ -199,6 +199,17 @@ class KalmanEstimator {
     return Status::success();
   }
 
+  // A period without a measurement (the sensor could not say): the model's prediction stands,
+  // x(k|k) = x(k|k-1), and the gain stays the steady state's.
+  void withoutMeasurement() {
+    if (!ready_) return;
+    innovation_.setZero(config_.measuredOutputs);
+    xPrevPost_ = x_;
+    x_ = xPrior_;
+    dx_ = x_ - xPrevPost_;
+    y_.noalias() = model_.C.lazyProduct(x_);
+  }
+
   // Time update with the applied input: x(k+1|k) = A x(k|k) + B u(k).
   Status propagate(const InputVector& u) {
     if (!ready_) return Status::fail(ErrorCode::kNotSetUp, "kalman: propagate() before setup()");

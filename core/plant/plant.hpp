@@ -168,6 +168,7 @@ class Plant {
     senseRng_.reseed(params_.seed ^ 0x5E115E11u);
     supply_ = params_.vSupply;
     currentCode_ = supplyCode_ = sampledCurrent_ = sampledSupply_ = static_cast<T>(0);
+    currentClipped_ = false;
     senseSums_ = SenseSums{};
     sensePhase_ = 0;
   }
@@ -224,6 +225,7 @@ class Plant {
     supplyCode_ = static_cast<T>(senseSums_.supplyCodes) / count;
     sampledCurrent_ = senseSums_.current / count;
     sampledSupply_ = senseSums_.supply / count;
+    currentClipped_ = senseSums_.currentClipped;
     senseSums_ = SenseSums{};
   }
 
@@ -236,6 +238,9 @@ class Plant {
   // The ADC's codes over the last period, averaged: the current sense and the supply divider.
   T currentSenseCode() const { return currentCode_; }  // [counts]
   T supplySenseCode() const { return supplyCode_; }    // [counts]
+  // Whether any of the last period's current conversions read a rail (code 0 or 2^bits − 1): its
+  // mean is then only a bound on the current's.
+  bool currentSenseClipped() const { return currentClipped_; }
   // The same as the voltage at the ADC pin [V] (code · Vref / 2^bits).
   T codeVolts(T code) const {
     return code * params_.adcReference / static_cast<T>(1u << params_.adcBits);
@@ -334,7 +339,9 @@ class Plant {
       vCurrent += p.currentSenseGain * p.currentSenseNoise * g1;
       vSupply += p.supplySenseNoise * g2;
     }
-    senseSums_.currentCodes += adcCode(vCurrent);
+    const std::uint32_t currentCode = adcCode(vCurrent);
+    senseSums_.currentClipped |= currentCode == 0u || currentCode == (1u << params_.adcBits) - 1u;
+    senseSums_.currentCodes += currentCode;
     senseSums_.supplyCodes += adcCode(vSupply);
     senseSums_.current += current_;
     senseSums_.supply += supply_;
@@ -372,6 +379,7 @@ class Plant {
     T current{};
     T supply{};
     int conversions = 0;
+    bool currentClipped = false;
   };
 
   Params params_{};
@@ -395,6 +403,7 @@ class Plant {
   SenseSums senseSums_{};
   int sensePhase_ = 0;  // Bresenham phase of the conversions within the current period
   T currentCode_{};
+  bool currentClipped_ = false;
   T supplyCode_{};
   T sampledCurrent_{};
   T sampledSupply_{};

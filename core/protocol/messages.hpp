@@ -149,6 +149,11 @@ inline constexpr std::uint16_t kMpcLoaded = 1u << 10;
 // A closed-loop run of the `current` estimator starts by calibrating at rest (the current
 // sensor's offset with the bridge off, then R at a small duty): the run's sample 0 follows.
 inline constexpr std::uint16_t kCalibrating = 1u << 11;
+// Some conversion of the period's current read the ADC's rail (code 0 or full scale): the
+// reading (TELEMETRY.current) only bounds the current, and `current` measured no speed from it.
+// Set in every mode. Added within protocol 7: the layout is unchanged and hosts ignore bits
+// they do not know.
+inline constexpr std::uint16_t kCurrentClipped = 1u << 12;
 }  // namespace flags
 
 // ---- Host -> device ---------------------------------------------------------------------------

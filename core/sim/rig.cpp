@@ -81,11 +81,14 @@ Status calibrateAtRest(Rig& rig, const SenseScale& scale, const RunOptions& o,
       static_cast<int>(std::lround(o.restSeconds / kTs)), o.calibrationPeriods);
   calibration.begin(estimator);
   float amps = 0.0f, volts = 0.0f, duty = 0.0f;
+  bool clipped = false;
   while (!calibration.finished()) {
-    if (const Status s = calibration.step(estimator, amps, volts, duty); !s.ok()) return s;
+    if (const Status s = calibration.step(estimator, amps, volts, clipped, duty); !s.ok())
+      return s;
     rig.step(static_cast<double>(duty), kTs);
     amps = scale.deviceAmps(rig.currentSenseCode());
     volts = scale.deviceVolts(rig.supplySenseCode());
+    clipped = rig.currentSenseClipped();
   }
   return Status::success();
 }
@@ -396,7 +399,8 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
       if (const Status s = p.kalman.correct(meas); !s.ok()) return fail(s, "run: kalman");
     } else if (e == Estimator::kCurrent) {
       const float volts = scale.deviceVolts(rig.supplySenseCode());
-      if (const Status s = p.current.correct(amps, volts); !s.ok()) return fail(s, "run: current");
+      if (const Status s = p.current.correct(amps, volts, rig.currentSenseClipped()); !s.ok())
+        return fail(s, "run: current");
     }
     const Mpc::StateVector* dx = nullptr;
     const Mpc::OutputVector* y = nullptr;
@@ -453,6 +457,7 @@ ident::Expected<RunTrace> DeviceLoop::run(Rig& rig, const RunOptions& o, const S
     trace.estimate.push_back((*y)[0]);
     trace.duty.push_back(u);
     trace.current.push_back(amps);
+    trace.clippedPeriods += rig.currentSenseClipped() ? 1 : 0;
     if (e == Estimator::kCurrent) {
       trace.resistance.push_back(p.current.resistance());
       trace.emfSpeed.push_back(p.current.backEmfSpeed());

@@ -533,7 +533,8 @@ void Device::runCalibration(float& u) {
     fault(FaultCode::kEstimateNotFinite, 0.0f);  // the board gives no current to estimate from
     return;
   }
-  if (const Status s = calibration_.step(chosen_.current(), current_, supply_, u); !s.ok()) {
+  if (const Status s = calibration_.step(chosen_.current(), current_, supply_, currentClipped_, u);
+      !s.ok()) {
     fault(FaultCode::kEstimateNotFinite, static_cast<float>(s.code));
     return;
   }
@@ -546,7 +547,7 @@ void Device::runClosedLoop(float& u, std::uint16_t& iterations, std::uint16_t& f
     meas[0] = measuredPosition_;
     chosen_.kalman().correct(meas).ok();
   } else if (chosen_.kind() == protocol::EstimatorKind::kCurrent) {
-    if (!chosen_.current().correct(current_, supply_).ok()) {
+    if (!chosen_.current().correct(current_, supply_, currentClipped_).ok()) {
       fault(FaultCode::kEstimateNotFinite, 0.0f);  // no current or supply reading
       return;
     }
@@ -646,13 +647,16 @@ void Device::controlStep(std::uint32_t periods) {
   if (hal::SenseReading sense; board_.readSense(sense)) {
     current_ = (sense.currentVolts - rig_.currentOffset) / rig_.currentGain;
     supply_ = sense.supplyVolts / rig_.supplyRatio;
+    currentClipped_ = sense.currentClipped;
   } else {
     current_ = supply_ = std::numeric_limits<float>::quiet_NaN();
+    currentClipped_ = false;
   }
   const bool still = (delta < 0 ? -delta : delta) <= static_cast<std::int32_t>(periods);
   stillPeriods_ = still ? (stillPeriods_ < kRestPeriods ? stillPeriods_ + 1 : kRestPeriods) : 0;
 
   std::uint16_t flags = runFlags_;
+  if (currentClipped_) flags |= protocol::flags::kCurrentClipped;
   // Liveness: the motor never runs on a silent link. Stop at the last tick that still precedes
   // the deadline (last valid frame + 300 ms, less the guard), not at the first one after it.
   const std::uint64_t silence = now > lastRxUs_ ? now - lastRxUs_ : 0u;

@@ -217,6 +217,7 @@ class Device {
   float measuredSpeed_ = 0.0f;
   float current_ = 0.0f;          // [A] the bridge's, over the last period (TELEMETRY)
   float supply_ = 0.0f;           // [V]
+  bool currentClipped_ = false;   // the current sensor read the ADC's rail in that period
   protocol::SetLimits limits_{};  // kept across runs
   protocol::SetRig rig_{};        // the wheel, encoder and sensors, kept across runs
   float metresPerCount_ = 0.0f;   // [m] 2π r / counts per revolution, of rig_

@@ -25,6 +25,9 @@ enum class Led : std::uint8_t { kHeartbeat = 0, kActive, kFault, kLink, kCount }
 struct SenseReading {
   float currentVolts = 0.0f;  // [V] at the current-sense pin
   float supplyVolts = 0.0f;   // [V] at the supply divider's pin
+  // Some current conversion of the period read the ADC's rail (code 0 or full scale): the mean
+  // is then only a bound on the current's (the sensor's range, whatever its gain and zero).
+  bool currentClipped = false;
 };
 
 class Board {

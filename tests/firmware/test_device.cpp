@@ -355,6 +355,66 @@ TEST_F(DeviceTest, TelemetryCarriesTheBridgesCurrentAndSupply) {
   EXPECT_NEAR(t.supply, 24.0f, 0.05f) << "V";
 }
 
+// An ACS712-like sensor (185 mV/A around 2.5 V) into the 3 V ADC reads up to +2.7 A, and a 40 %
+// drive from rest draws 24 V x 0.4 / 0.6 ohm = 16 A: TELEMETRY flags the periods whose
+// conversions read the rail (current_clipped), in open loop as in every mode, and clears the
+// flag once the current is back in range (the steady 40 % draws 1.1 A).
+TEST_F(DeviceTest, TelemetryFlagsThePeriodsWhoseCurrentReadTheAdcsRail) {
+  motorlab::plant::PlantParams<double> acs712;
+  acs712.currentSenseGain = 0.185;
+  acs712.currentSenseOffset = 2.5;
+  ASSERT_TRUE(sim->configurePlant(acs712).ok());  // the device reads with the plant's constants
+  host.run(5);
+  ASSERT_FALSE(host.telemetry.empty());
+  EXPECT_EQ(host.telemetry.back().statusFlags & proto::flags::kCurrentClipped, 0) << "at rest";
+  host.telemetry.clear();
+  proto::SetMode open;
+  open.mode = proto::Mode::kOpenLoop;
+  open.duty = 40.0f;
+  ASSERT_TRUE(host.command(open));
+  host.run(250);
+  int clipped = 0;
+  for (const proto::Telemetry& t : host.telemetry) {
+    if ((t.statusFlags & proto::flags::kCurrentClipped) == 0) continue;
+    ++clipped;
+    EXPECT_GE(t.current, 2.0f) << "a clipped reading is near the top rail, (3 - 2.5) / 0.185 A";
+  }
+  EXPECT_GE(clipped, 3);
+  EXPECT_LT(clipped, 50);
+  const proto::Telemetry& last = host.telemetry.back();
+  EXPECT_EQ(last.statusFlags & proto::flags::kCurrentClipped, 0);
+  EXPECT_LT(last.current, 2.0f);
+}
+
+// A sensor whose zero sits on the ADC's rail (3 V into the 3 V ADC): the calibration at rest of
+// a `current` run cannot measure its offset, and the run stops there (the estimate's fault, the
+// step's TELEMETRY flagged calibrating and current_clipped, from which the host names the cause).
+TEST_F(DeviceTest, CurrentEstimatorsCalibrationRefusesAClippedSensorAtRest) {
+  motorlab::plant::PlantParams<double> railed;
+  railed.currentSenseOffset = 3.0;
+  ASSERT_TRUE(sim->configurePlant(railed).ok());
+  loadController();
+  proto::SetEstimator current;
+  current.kind = proto::EstimatorKind::kCurrent;
+  current.resistance = 0.6f;
+  current.inductance = 1.5e-3f;
+  current.backEmf = 0.504f / 0.13f;
+  current.deadBand = 2.0f;
+  current.frictionPositive = 2.48f;
+  current.frictionNegative = -2.48f;
+  ASSERT_TRUE(host.command(current));
+  host.telemetry.clear();
+  startStep(0.2f);
+  host.run(5);
+  ASSERT_FALSE(host.faults.empty());
+  EXPECT_EQ(host.faults.back().code, proto::FaultCode::kEstimateNotFinite);
+  EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
+  EXPECT_FALSE(sim->board().bridgeEnabled());
+  const std::uint16_t both = proto::flags::kCalibrating | proto::flags::kCurrentClipped;
+  EXPECT_TRUE(std::any_of(host.telemetry.begin(), host.telemetry.end(),
+                          [&](const proto::Telemetry& t) { return (t.statusFlags & both) == both; }));
+}
+
 TEST_F(DeviceTest, RetuneWhileRunningIsBumpless) {
   loadController(0.1f);
   startStep();

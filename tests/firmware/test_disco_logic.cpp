@@ -220,21 +220,53 @@ TEST(DiscoSense, TriggerSitsInTheMiddleOfTheOnTime) {
 TEST(DiscoSense, AccumulatorAveragesBothHalvesIntoPinVolts) {
   disco::SenseAccumulator a;
   float current = -1, supply = -1;
-  EXPECT_FALSE(a.take(3.0f, 12, current, supply));  // nothing converted yet
+  bool clipped = true;
+  EXPECT_FALSE(a.take(3.0f, 12, current, supply, clipped));  // nothing converted yet
   EXPECT_EQ(current, -1.0f);
   // Interleaved (current, supply) as DMA writes them: two halves of two pairs.
   const volatile std::uint16_t first[] = {2048, 3276, 2050, 3278};
   const volatile std::uint16_t second[] = {2046, 3280, 2052, 3274};
   a.add(first, 2);
   a.add(second, 2);
-  ASSERT_TRUE(a.take(3.0f, 12, current, supply));
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply, clipped));
   // Means 2049 and 3277 codes at 3 V / 4096.
   EXPECT_FLOAT_EQ(current, 2049.0f * 3.0f / 4096.0f);
   EXPECT_FLOAT_EQ(supply, 3277.0f * 3.0f / 4096.0f);
-  EXPECT_FALSE(a.take(3.0f, 12, current, supply));  // taken: a new period begins
+  EXPECT_FALSE(clipped);
+  EXPECT_FALSE(a.take(3.0f, 12, current, supply, clipped));  // taken: a new period begins
   // A whole 20 ms period at full scale (400 pairs of 4095) fits the sums.
   const volatile std::uint16_t full[] = {4095, 4095};
   for (int i = 0; i < 400; ++i) a.add(full, 1);
-  ASSERT_TRUE(a.take(3.0f, 12, current, supply));
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply, clipped));
   EXPECT_FLOAT_EQ(current, 4095.0f * 3.0f / 4096.0f);
+  EXPECT_TRUE(clipped);
+}
+
+// The current sensor clipped when any of the period's current conversions read a rail of the
+// 12-bit result (RM0090 §13.13.3, right-aligned: 0 and 4095), in either half of the buffer; the
+// supply's rails do not count, and the next period starts unclipped.
+TEST(DiscoSense, AccumulatorFlagsACurrentConversionAtEitherRail) {
+  EXPECT_EQ(disco::kAdcFullScaleCode, (1u << 12) - 1u);
+  disco::SenseAccumulator a;
+  float current = 0, supply = 0;
+  bool clipped = false;
+  const volatile std::uint16_t inside[] = {1, 2000, 4094, 2000};
+  const volatile std::uint16_t top[] = {3000, 2000, 4095, 2000};
+  const volatile std::uint16_t bottom[] = {0, 2000, 10, 2000};
+  const volatile std::uint16_t supplyAtRails[] = {2000, 0, 2000, 4095};
+  a.add(inside, 2);
+  a.add(inside, 2);
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply, clipped));
+  EXPECT_FALSE(clipped) << "1 and 4094 are inside the range";
+  a.add(inside, 2);
+  a.add(top, 2);  // the second half's last conversion at full scale
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply, clipped));
+  EXPECT_TRUE(clipped);
+  a.add(bottom, 2);
+  a.add(inside, 2);
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply, clipped));
+  EXPECT_TRUE(clipped);
+  a.add(supplyAtRails, 2);
+  ASSERT_TRUE(a.take(3.0f, 12, current, supply, clipped));
+  EXPECT_FALSE(clipped) << "the supply's rails are not the current's";
 }

@@ -67,6 +67,7 @@ bool HostBoard::readSense(hal::SenseReading& reading) {
   if (!senseAvailable_) return false;
   reading.currentVolts = static_cast<float>(plant_.codeVolts(plant_.currentSenseCode()));
   reading.supplyVolts = static_cast<float>(plant_.codeVolts(plant_.supplySenseCode()));
+  reading.currentClipped = plant_.currentSenseClipped();
   return true;
 }
 

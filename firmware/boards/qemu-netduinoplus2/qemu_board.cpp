@@ -41,6 +41,7 @@ void QemuBoard::onSysTick() {
   counts_.store(plant_.encoderCounts(), std::memory_order_relaxed);
   currentVolts_.store(plant_.codeVolts(plant_.currentSenseCode()), std::memory_order_relaxed);
   supplyVolts_.store(plant_.codeVolts(plant_.supplySenseCode()), std::memory_order_relaxed);
+  currentClipped_.store(plant_.currentSenseClipped(), std::memory_order_relaxed);
   ticks_.fetch_add(1, std::memory_order_release);
 }
 
@@ -61,6 +62,7 @@ void QemuBoard::snapshot(std::uint32_t& ticks, std::uint32_t& elapsed) {
 bool QemuBoard::readSense(hal::SenseReading& reading) {
   reading.currentVolts = currentVolts_.load(std::memory_order_relaxed);
   reading.supplyVolts = supplyVolts_.load(std::memory_order_relaxed);
+  reading.currentClipped = currentClipped_.load(std::memory_order_relaxed);
   return true;
 }
 

@@ -85,6 +85,7 @@ class QemuBoard final : public hal::Board {
   // The ADC's means of the last period [V at the pins], written by the tick with the counts.
   std::atomic<float> currentVolts_{0.0f};
   std::atomic<float> supplyVolts_{0.0f};
+  std::atomic<bool> currentClipped_{false};
   std::atomic<std::uint32_t> ticks_{0};
   std::uint32_t ticksTaken_ = 0;    // main loop only
   common::MicrosecondClock clock_;  // TIM5, read with interrupts off

@@ -301,7 +301,7 @@ void DiscoBoard::onSenseDma() {
 bool DiscoBoard::readSense(hal::SenseReading& reading) {
   cm4::disableIrq();
   const bool ok = sensing_ && sense_.take(kAdcReferenceVolts, kAdcBits, reading.currentVolts,
-                                          reading.supplyVolts);
+                                          reading.supplyVolts, reading.currentClipped);
   cm4::enableIrq();
   return ok;
 }

@@ -178,6 +178,9 @@ constexpr std::uint32_t adcSqr3(std::uint32_t first, std::uint32_t second) {
 }
 // ADC_CR1 (§13.13.2): SCAN (bit 8), 12-bit resolution (RES = 00, bits 25:24).
 inline constexpr std::uint32_t kAdcCr1Scan = 1u << 8;
+// The largest 12-bit result (right-aligned, ADC_CR2.ALIGN = 0, §13.13.3): a conversion at it or
+// at 0 is at a rail, where the pin's voltage may be beyond what the code says.
+inline constexpr std::uint32_t kAdcFullScaleCode = 4095u;
 // ADC_CR2 (§13.13.3): ADON (0), DMA (8), DDS (9: DMA requests go on after the last transfer,
 // for a circular buffer), EXTSEL = 0001 TIM1_CC2 (bits 27:24, §13.6 Table 69), EXTEN = 01
 // rising edge (bits 29:28).
@@ -210,25 +213,33 @@ constexpr std::uint32_t senseCompare(std::uint32_t compare1, std::uint32_t reloa
 }
 
 // The sums of one control period's conversions, fed from the DMA interrupt (one half of the
-// circular buffer at a time) and taken by the control step.
+// circular buffer at a time) and taken by the control step, and whether a current conversion
+// read a rail (code 0 or kAdcFullScaleCode): the current sensor clipped.
 class SenseAccumulator {
  public:
   // Adds `pairs` interleaved (current, supply) results.
   void add(const volatile std::uint16_t* samples, std::uint32_t pairs) {
+    bool rail = false;
     for (std::uint32_t i = 0; i < pairs; ++i) {
-      current_ += samples[2u * i];
+      const std::uint16_t current = samples[2u * i];
+      rail |= (current == 0u) | (current == kAdcFullScaleCode);  // no branch per sample
+      current_ += current;
       supply_ += samples[2u * i + 1u];
     }
+    currentClipped_ |= rail;
     count_ += pairs;
   }
-  // The means since the last take as volts at the pins (code · vref / 2^bits), and a new
-  // period begins; false (nothing changed) when no conversion came.
-  bool take(float vref, std::uint32_t bits, float& currentVolts, float& supplyVolts) {
+  // The means since the last take as volts at the pins (code · vref / 2^bits) and whether the
+  // current clipped, and a new period begins; false (nothing changed) when no conversion came.
+  bool take(float vref, std::uint32_t bits, float& currentVolts, float& supplyVolts,
+            bool& currentClipped) {
     if (count_ == 0) return false;
     const float scale = vref / (static_cast<float>(1u << bits) * static_cast<float>(count_));
     currentVolts = static_cast<float>(current_) * scale;
     supplyVolts = static_cast<float>(supply_) * scale;
+    currentClipped = currentClipped_;
     current_ = supply_ = count_ = 0;
+    currentClipped_ = false;
     return true;
   }
 
@@ -236,6 +247,7 @@ class SenseAccumulator {
   std::uint32_t current_ = 0;  // 12-bit codes: 10^6 pairs before a sum could overflow
   std::uint32_t supply_ = 0;
   std::uint32_t count_ = 0;
+  bool currentClipped_ = false;
 };
 
 }  // namespace motorlab::firmware::disco

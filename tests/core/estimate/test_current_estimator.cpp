@@ -221,7 +221,7 @@ TEST(RestCalibration, OffsetThenResistanceThenAPeriodOffOnTheRig) {
   std::vector<double> duties;
   double current = 0.0, supply = 0.0, u = 0.0;
   while (!calibration.finished()) {
-    ASSERT_TRUE(calibration.step(e, current, supply, u).ok());
+    ASSERT_TRUE(calibration.step(e, current, supply, false, u).ok());
     duties.push_back(u);
     rig.step(u, 0.02);
     current = rig.sampledCurrent() + 0.05;
@@ -240,7 +240,7 @@ TEST(RestCalibration, OffsetThenResistanceThenAPeriodOffOnTheRig) {
   EXPECT_TRUE(rig.stuck());
   EXPECT_EQ(rig.position(), 0.0);
   double after = u;
-  EXPECT_TRUE(calibration.step(e, current, supply, after).ok());  // finished: nothing more
+  EXPECT_TRUE(calibration.step(e, current, supply, false, after).ok());  // finished: nothing more
   EXPECT_EQ(after, 0.0);
 }
 
@@ -257,13 +257,139 @@ TEST(RestCalibration, WithoutRoomInTheHoldBandOnlyTheOffset) {
   double u = 1.0;
   int periods = 0;
   while (!calibration.finished()) {
-    ASSERT_TRUE(calibration.step(e, 0.02, 24.0, u).ok());
+    ASSERT_TRUE(calibration.step(e, 0.02, 24.0, false, u).ok());
     EXPECT_EQ(u, 0.0);
     ++periods;
   }
   EXPECT_EQ(periods, 26);
   EXPECT_NEAR(e.currentOffset(), 0.02, 1e-12);
   EXPECT_EQ(e.resistance(), 0.6);
+}
+
+// A current sensor that clips: an ACS712-like 185 mV/A around 2.5 V into the 3 V ADC reads at
+// most +2.7 A, and the rig at rest draws 24 V x 40 % / 0.6 ohm = 16 A. The readings are the
+// ADC's (core/plant's codes and its rail flag), converted with the sensor's constants.
+namespace {
+
+struct ClippingSensor {
+  motorlab::plant::Plant<double> rig;
+  ClippingSensor() {
+    motorlab::plant::PlantParams<double> p;
+    p.currentSenseGain = 0.185;
+    p.currentSenseOffset = 2.5;
+    EXPECT_TRUE(rig.configure(p).ok());
+    rig.step(0.0, 0.02);  // a period at rest: the ADC's first means
+  }
+  double amps() const { return (rig.codeVolts(rig.currentSenseCode()) - 2.5) / 0.185; }
+  double volts() const { return rig.codeVolts(rig.supplySenseCode()) / 0.1; }
+  bool clipped() const { return rig.currentSenseClipped(); }
+};
+
+// |odometer - position| [m] at rest after a hard start (40 %, then a hold at 10 % and a stop),
+// the readings' rail flag passed on or not (as the estimator took them before), and the periods
+// that clipped.
+double errorAfterAHardStart(bool flagged, int& clippedPeriods) {
+  Current e;
+  EXPECT_TRUE(e.setup(rigModel(), rigConfig()).ok());
+  ClippingSensor sensor;
+  std::vector<double> u(15, 40.0);
+  u.resize(65, 10.0);
+  u.resize(115, 0.0);
+  double worst = 0;
+  clippedPeriods = 0;
+  for (const double duty_k : u) {
+    clippedPeriods += sensor.clipped() ? 1 : 0;
+    EXPECT_TRUE(e.correct(sensor.amps(), sensor.volts(), flagged && sensor.clipped()).ok());
+    worst = std::max(worst, std::fabs(e.odometer() - sensor.rig.position()));
+    EXPECT_TRUE(e.propagate(duty(duty_k)).ok());
+    sensor.rig.step(duty_k, 0.02);
+  }
+  EXPECT_TRUE(e.stuck());
+  std::printf("%s: worst %.4f m, at the end %+.4f m of %.3f m\n", flagged ? "flagged" : "unflagged", worst,
+              e.odometer() - sensor.rig.position(), sensor.rig.position());
+  return std::fabs(e.odometer() - sensor.rig.position());
+}
+
+}  // namespace
+
+TEST(CurrentEstimator, AClippedPeriodMeasuresNoSpeedTheModelCarriesTheEstimate) {
+  // GIVEN the clipping sensor, WHEN a 40 % drive starts the wheel from rest (its current at the
+  // rail for a run of periods) and it then holds 10 % and stops,
+  int clipped = 0, clippedUnflagged = 0;
+  const double flagged = errorAfterAHardStart(true, clipped);
+  const double unflagged = errorAfterAHardStart(false, clippedUnflagged);
+  // THEN the sensor did clip (14 periods), the estimate with the rail flag ends within 5 mm of
+  // the wheel after a run of 1.1 m (half the 0.01 m a step must end within; within the clipped
+  // stretch the model alone ran 26 mm ahead, and the speed measured after it took that back),
+  // and taking the clipped readings as true (the estimator before the flag) ends off by more
+  // than 10 times that (0.18 m).
+  EXPECT_GE(clipped, 10);
+  EXPECT_EQ(clipped, clippedUnflagged);
+  EXPECT_LT(flagged, 0.005);
+  EXPECT_GT(unflagged, 10 * flagged);
+}
+
+TEST(CurrentEstimator, AClippedPeriodAtRestLearnsNothing) {
+  Current e;
+  ASSERT_TRUE(e.setup(rigModel(), rigConfig()).ok());
+  // Settled at rest with the bridge off: a clipped reading is no offset,
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(e.correct(0.0, 24.0).ok());
+  ASSERT_TRUE(e.correct(2.7, 24.0, true).ok());
+  EXPECT_EQ(e.currentOffset(), 0.0);
+  EXPECT_EQ(e.backEmfSpeed(), 0.0);
+  // and a drive inside the hold band whose current clips (a tiny range) is no R: the wheel is
+  // held whatever the reading, and the resistance stays the identified one.
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_TRUE(e.propagate(duty(2.3)).ok());
+    ASSERT_TRUE(e.correct(0.1, 24.0, true).ok());
+    EXPECT_TRUE(e.stuck());
+  }
+  EXPECT_EQ(e.resistance(), 0.6);
+  EXPECT_NEAR(e.currentLag(), rigConfig().motor.inductance / (0.6 * 0.02), 1e-12);
+  EXPECT_EQ(e.odometer(), 0.0);
+}
+
+TEST(CurrentEstimator, AClippedCurrentInTheDrivesDirectionBreaksAway) {
+  // At rest a drive beyond the hold band: a reading at the rail below the breakaway current
+  // (half the band's edge, 0.6 A here: a 0.3 A sensor) still says the current is at least that,
+  // so the wheel is driven hard;
+  Current e;
+  ASSERT_TRUE(e.setup(rigModel(), rigConfig()).ok());
+  ASSERT_TRUE(e.propagate(duty(40.0)).ok());
+  ASSERT_TRUE(e.correct(0.3, 24.0, true).ok());
+  EXPECT_FALSE(e.stuck());
+  EXPECT_EQ(e.direction(), 1);
+  // a reading at the other rail (against the drive) shows no drive: still at rest.
+  Current other;
+  ASSERT_TRUE(other.setup(rigModel(), rigConfig()).ok());
+  ASSERT_TRUE(other.propagate(duty(40.0)).ok());
+  ASSERT_TRUE(other.correct(-0.3, 24.0, true).ok());
+  EXPECT_TRUE(other.stuck());
+}
+
+TEST(RestCalibration, RefusesAClippedReadingByName) {
+  // A sensor whose zero sits on the ADC's rail: the calibration at rest cannot measure the offset
+  // and says why, in the offset's periods and in R's.
+  for (const int clippedPeriod : {3, 27}) {
+    Current e;
+    ASSERT_TRUE(e.setup(rigModel(), rigConfig()).ok());
+    est::RestCalibration<Current> calibration(25, 6);
+    calibration.begin(e);
+    double u = 0.0;
+    motorlab::Status last = motorlab::Status::success();
+    for (int p = 0; p <= clippedPeriod && last.ok(); ++p)
+      last = calibration.step(e, 0.02, 24.0, p == clippedPeriod, u);
+    EXPECT_EQ(last.code, ErrorCode::kInvalidArgument) << clippedPeriod;
+    EXPECT_NE(std::strstr(last.message, "rail"), nullptr) << last.message;
+    EXPECT_EQ(e.resistance(), 0.6);
+  }
+  // The first reading (of the period before the calibration) is not used: no refusal.
+  Current e;
+  ASSERT_TRUE(e.setup(rigModel(), rigConfig()).ok());
+  est::RestCalibration<Current> calibration(25, 6);
+  calibration.begin(e);
+  double u = 0.0;
+  EXPECT_TRUE(calibration.step(e, 2.7, 24.0, true, u).ok());
 }
 
 TEST(CurrentEstimator, RejectsBadConfigurationByName) {

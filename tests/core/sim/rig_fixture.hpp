@@ -28,21 +28,20 @@ struct IdentifiedRig {
   RigModels models;
 };
 
-// The preset (resources/plants/NAME.json), its identification experiment run on it and the
-// models fitted to it; `quick` fits the linear models with one subspace candidate and 3 PEM
+// The preset file at `path`, its identification experiment run on it and the models fitted to it; `quick` fits the linear models with one subspace candidate and 3 PEM
 // iterations (debug builds: the replication's full search takes minutes under ASan).
 // With `seed`, the plant's noise seed replaces the preset's (a copy of the preset with another
 // "seed": another realisation of the sensors' noise), for the experiment and the runs.
-inline std::unique_ptr<IdentifiedRig> identify(const std::string& preset, bool quick,
-                                               std::optional<std::uint32_t> seed = {}) {
-  auto p = plant::loadPreset(std::string(MOTORLAB_RESOURCES_DIR) + "/plants/" + preset + ".json");
+inline std::unique_ptr<IdentifiedRig> identifyFile(const std::string& path, bool quick,
+                                                   std::optional<std::uint32_t> seed = {}) {
+  auto p = plant::loadPreset(path);
   if (!p.ok()) throw std::runtime_error(p.error().message);
   auto rig = std::make_unique<IdentifiedRig>();
   rig->params = p.value().params;
   if (seed) rig->params.seed = *seed;
   rig->scale = SenseScale::nominal(rig->params);
   Rig plant;
-  if (!plant.configure(rig->params).ok()) throw std::runtime_error(preset + ": bad plant");
+  if (!plant.configure(rig->params).ok()) throw std::runtime_error(path + ": bad plant");
   auto rec = recordExperiment(plant, identificationExperiment(), rig->scale);
   if (!rec.ok()) throw std::runtime_error(rec.error().message);
   RigIdentifyOptions o;
@@ -52,10 +51,17 @@ inline std::unique_ptr<IdentifiedRig> identify(const std::string& preset, bool q
     o.frictionPemIterations = 3;
   }
   auto models = identifyRig(rec.value(), o);
-  if (!models.ok()) throw std::runtime_error(preset + ": " + models.error().message);
+  if (!models.ok()) throw std::runtime_error(path + ": " + models.error().message);
   rig->recording = std::move(rec.value());
   rig->models = models.value();
   return rig;
+}
+
+// The same for resources/plants/NAME.json.
+inline std::unique_ptr<IdentifiedRig> identify(const std::string& preset, bool quick,
+                                               std::optional<std::uint32_t> seed = {}) {
+  return identifyFile(std::string(MOTORLAB_RESOURCES_DIR) + "/plants/" + preset + ".json", quick,
+                      seed);
 }
 
 inline const IdentifiedRig& identified(const std::string& preset, bool quick) {

@@ -498,4 +498,42 @@ TEST(RigIdentification, WithoutCurrentReadingsTheFrictionFitAlone) {
   EXPECT_EQ(loop.configure(models.value(), Estimator::kFriction).code, ErrorCode::kOk);
 }
 
+// A rig whose current sensor clips (tests/data/plants/bench_12v.json: a 12 V bench motor, an
+// ACS712-like 185 mV/A around 2.5 V into the 3 V ADC: +2.7 A, where a 12 V stall draws 12 A).
+// Its mechanical time constant is the paper's rig's (0.13 s against 0.12 s), so Table 1's MPC
+// holds it: `kalman` ends its 2 m step at +0.0009 m. The 2 m step clips its first 10 periods
+// of acceleration, a 1 m square wave (6 s period) every edge. Taking the clipped readings as
+// true, `current` ended the 2 m step at -0.014 m and drifted 0.064 m/min over the square wave;
+// the bounds (steps <= 0.01 m, drift <= 0.05 m/min) hold now that a clipped period
+// measures no speed (-0.008 m, 0.039 m/min). What is left: the 5 m step (100 % duty, 15 periods
+// clipped) ends at -0.029 m, from -0.27 m: the filter enters the clipped stretch with the
+// back-EMF speed of the current's rise, whose L di/dt the identified L (0 here) misses, and the
+// model carries that error through. The sine's 2 m / 10 s never clips here.
+TEST(RigClippingSensor, CurrentHoldsTheStepAndDriftThroughClippedPeriods) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  static const auto r =
+      identifyFile(std::string(MOTORLAB_TEST_PLANTS_DIR) + "/bench_12v.json", false);
+  EXPECT_NEAR(r->scale.currentRange(), (3.0 - 2.5) / 0.185, 1e-9);
+  RunOptions step;
+  step.reference.amplitude = 2.0f;
+  const RunTrace kalman = run(*r, r->params, Estimator::kKalman, step);
+  EXPECT_LE(std::fabs(stepFinalError(kalman, 2.0)), 0.01) << "Table 1 holds the rig";
+  const RunTrace current = run(*r, r->params, Estimator::kCurrent, step);
+  EXPECT_GE(current.clippedPeriods, 5) << "the step's acceleration clips";
+  EXPECT_LE(std::fabs(stepFinalError(current, 2.0)), 0.01);
+  RecordProperty("step_2_m_final_error_m", std::to_string(stepFinalError(current, 2.0)));
+
+  RunOptions square;
+  square.reference.kind = signal::ReferenceKind::kSquare;
+  square.reference.amplitude = 1.0f;
+  square.reference.period = 6.0f;
+  square.duration = kDriftSeconds;
+  const RunTrace edges = run(*r, r->params, Estimator::kCurrent, square);
+  EXPECT_GE(edges.clippedPeriods, 100) << "every edge clips";
+  const double drift = driftPerMinute(edges, 6.0);
+  EXPECT_LE(drift, 0.05) << "[m/min]";
+  RecordProperty("square_drift_m_per_min", std::to_string(drift));
+  expectDrift(*r, r->params, Estimator::kCurrent, 0.05);
+}
+
 }  // namespace motorlab::sim::test
