@@ -855,7 +855,10 @@ int cmdTrack(const ParsedOptions& o) {
   QStringList text;
   for (auto it = m.begin(); it != m.end(); ++it)
     text << QStringLiteral("%1 %2").arg(it.key()).arg(it.value().toDouble(), 0, 'g', 4);
-  if (!limits.isEmpty()) m["warnings"] = QJsonArray::fromStringList(limits);
+  const QStringList flagged = runWarnings(m);
+  for (const QString& w : flagged) text << QStringLiteral("warning: %1").arg(w);
+  if (!limits.isEmpty() || !flagged.isEmpty())
+    m["warnings"] = QJsonArray::fromStringList(limits + flagged);
   emitResult(m, text.join("\n"));
   return kOk;
 }

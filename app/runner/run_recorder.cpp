@@ -142,6 +142,7 @@ bool RunRecorder::begin(const QString& path, const QList<QPair<QString, QString>
   haveFirst_ = false;
   stopping_ = false;
   faultMessage_.clear();
+  clippedAtRestNoted_ = false;
   running_ = true;
   if (sequence_ != nullptr) sequence_->deleteLater();
   sequence_ = new CommandSequence(link_, this);
@@ -298,6 +299,16 @@ void RunRecorder::abort() {
 void RunRecorder::onTelemetry(const protocol::Telemetry& t) {
   if (!running_) return;
   if (stopping_) {
+    // A `current` run's calibration at rest refuses a clipped reading (the fault says only that
+    // the estimate failed); the step that faulted reports both flags.
+    constexpr std::uint16_t kClippedAtRest =
+        protocol::flags::kCalibrating | protocol::flags::kCurrentClipped;
+    if ((t.statusFlags & kClippedAtRest) == kClippedAtRest && !clippedAtRestNoted_) {
+      clippedAtRestNoted_ = true;
+      faultMessage_ += QStringLiteral(
+          " (the current sensor read the ADC's rail in the calibration at rest: its zero or gain "
+          "does not fit the ADC's range)");
+    }
     // After a FAULT every sample is kept, whatever the mode, until the wheel is at rest.
     QString error;
     if (haveFirst_ && !writer_.append(telemetryRow(t, firstSample_, ts_, sensing_), error)) {

@@ -138,6 +138,7 @@ class RunRecorder : public QObject {
   // After a FAULT: the run fails with this message once the wheel is seen at rest.
   bool stopping_ = false;
   QString faultMessage_;
+  bool clippedAtRestNoted_ = false;  // faultMessage_ says the calibration's current clipped
   QTimer restTimeout_;  // ... or when the device never reports rest
   bool haveFirst_ = false;
   std::uint32_t firstSample_ = 0;

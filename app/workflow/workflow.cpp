@@ -623,7 +623,10 @@ QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
   if (n == 0) return m;
   std::vector<double> meas(n), est(n), ref(n);
   double itMax = 0, itSum = 0, solveMax = 0, solveSum = 0;
+  int dutyLimited = 0, currentClipped = 0;
   for (std::size_t k = 0; k < n; ++k) {
+    dutyLimited += (samples[k].statusFlags & protocol::flags::kDutyLimited) != 0 ? 1 : 0;
+    currentClipped += (samples[k].statusFlags & protocol::flags::kCurrentClipped) != 0 ? 1 : 0;
     meas[k] = samples[k].measuredPosition;
     est[k] = samples[k].estimatedPosition;
     ref[k] = samples[k].reference;
@@ -652,7 +655,26 @@ QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
   m["qp_iterations_mean"] = itSum / static_cast<double>(n);
   m["solve_time_us_max"] = solveMax;
   m["solve_time_us_mean"] = solveSum / static_cast<double>(n);
+  m["duty_limited_periods"] = dutyLimited;
+  m["current_clipped_periods"] = currentClipped;
   return m;
+}
+
+QStringList runWarnings(const QJsonObject& metrics) {
+  QStringList warnings;
+  const int samples = metrics["samples"].toInt();
+  if (const int n = metrics["duty_limited_periods"].toInt(); n > 0)
+    warnings << QStringLiteral("the duty was limited in %1 of %2 periods (the MPC asked for more "
+                               "than its duty limits allow)")
+                    .arg(n)
+                    .arg(samples);
+  if (const int n = metrics["current_clipped_periods"].toInt(); n > 0)
+    warnings << QStringLiteral("the current sensor read the ADC's rail in %1 of %2 periods: there "
+                               "the reading only bounds the current, and the current estimator "
+                               "ran on the model (a sensor with more range, or less drive)")
+                    .arg(n)
+                    .arg(samples);
+  return warnings;
 }
 
 Step writeFigureCsv(const FigureData& figure, const QString& path) {

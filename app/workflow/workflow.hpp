@@ -199,9 +199,13 @@ protocol::StartExcitation startExcitationOf(const signal::ExcitationSpec<float>&
 // with (where its current sensor clips, which the armature fit leaves out).
 Step rigRecording(const QStringList& paths, const protocol::SetRig& rig, sim::Recording& out);
 
-// Tracking metrics of a run against the encoder (the truth), sampled every ts seconds.
+// Tracking metrics of a run against the encoder (the truth), sampled every ts seconds; with the
+// periods TELEMETRY flagged duty-limited and current-clipped.
 QJsonObject trackingMetrics(const std::vector<protocol::Telemetry>& samples,
                             const protocol::SetReference& reference, double ts);
+// What an operator should know of a run from its metrics' flagged periods: the duty limited,
+// the current sensor clipped; empty when neither happened.
+QStringList runWarnings(const QJsonObject& metrics);
 
 // report.md: the settings beside the paper's Table 1, every metric as tables, and the figures
 // listed in metrics["figures"] beside them.

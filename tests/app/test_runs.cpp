@@ -9,6 +9,7 @@
 #include "app/runner/run_recorder.hpp"
 #include "app/session/session.hpp"
 #include "app/workflow/recordings.hpp"
+#include "app/workflow/workflow.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/plant/plant.hpp"
 #include "core/signal/excitation.hpp"
@@ -233,6 +234,62 @@ class TestRuns : public QObject {
     // The first row is the run's first period: the wheel at rest, the step's reference applied.
     QCOMPARE(run.samples().front().reference, 0.5f);
     QVERIFY(std::abs(run.samples().back().measuredPosition - 0.5f) < 0.05f);
+  }
+
+  // A sensor whose zero sits on the ADC's rail (3 V into the 3 V ADC): the device's calibration
+  // at rest refuses it and stops, and the run's failure names the clipped sensor, not only the
+  // estimate's fault.
+  void aCurrentRunOnASensorAtTheAdcsRailFailsNamingTheClip() {
+    QTemporaryDir dir;
+    SimLink link;
+    motorlab::plant::PlantParams<double> railed;
+    railed.currentSenseOffset = 3.0;
+    link.setPlantParams(railed);
+    QVERIFY(openSim(link, 25.0));
+    RunRecorder run(&link);
+    QSignalSpy done(&run, &RunRecorder::finished);
+    TrackPlan plan;
+    plan.model = motorlab::test::rigLinearModel();
+    plan.duration = 4.0;
+    plan.estimator.kind = proto::EstimatorKind::kCurrent;
+    plan.estimator.resistance = 0.6f;
+    plan.estimator.inductance = 1.5e-3f;
+    plan.estimator.backEmf = 0.504f / 0.13f;
+    plan.estimator.deadBand = 2.0f;
+    plan.estimator.frictionPositive = 2.48f;
+    plan.estimator.frictionNegative = -2.48f;
+    QString error;
+    QVERIFY2(run.startTracking(plan, dir.filePath("railed.csv"), {}, error), qPrintable(error));
+    QVERIFY(done.wait(10000));
+    const auto outcome = done.at(0).at(0).value<RunOutcome>();
+    QCOMPARE(outcome.status, RunOutcome::Status::kFailed);
+    QVERIFY2(outcome.message.startsWith("device fault: estimate not finite") &&
+                 outcome.message.contains("current sensor read the ADC's rail in the calibration"),
+             qPrintable(outcome.message));
+  }
+
+  // The operator is told of the flagged periods of a run: the duty limited and the current
+  // clipped, counted in the metrics and said in words (the CLI's track and the Track page).
+  void theMetricsCountTheFlaggedPeriodsAndSayWhatTheyMean() {
+    std::vector<proto::Telemetry> samples(10);
+    samples[2].statusFlags = proto::flags::kCurrentClipped | proto::flags::kModelLoaded;
+    samples[3].statusFlags = proto::flags::kCurrentClipped | proto::flags::kDutyLimited;
+    samples[7].statusFlags = proto::flags::kDutyLimited;
+    samples[8].statusFlags = proto::flags::kDutyLimited;
+    proto::SetReference step;
+    step.amplitude = 1.0f;
+    const QJsonObject m = workflow::trackingMetrics(samples, step, 0.02);
+    QCOMPARE(m["current_clipped_periods"].toInt(), 2);
+    QCOMPARE(m["duty_limited_periods"].toInt(), 3);
+    const QStringList warnings = workflow::runWarnings(m);
+    QCOMPARE(warnings.size(), 2);
+    QVERIFY2(warnings[0].startsWith("the duty was limited in 3 of 10 periods"),
+             qPrintable(warnings[0]));
+    QVERIFY2(warnings[1].startsWith("the current sensor read the ADC's rail in 2 of 10 periods"),
+             qPrintable(warnings[1]));
+    QVERIFY(workflow::runWarnings(workflow::trackingMetrics(std::vector<proto::Telemetry>(5), step,
+                                                            0.02))
+                .isEmpty());
   }
 
   void aRunThatGetsAFaultRecordsTheCoastDownUntilTheWheelIsAtRest() {

@@ -631,6 +631,8 @@ void TrackPage::showMetrics(double seconds) {
                       number(m_metrics, "qp_iterations_max", 0),
                       number(m_metrics, "solve_time_us_mean", 0),
                       number(m_metrics, "solve_time_us_max", 0));
+    for (const QString& w : app::workflow::runWarnings(m_metrics))
+      lines << tr("Warning: %1").arg(w);
   }
   m_metricsLabel->setText(lines.join(QLatin1Char('\n')));
 }
