@@ -434,8 +434,9 @@ class CurrentEstimator {
   // follows it, so the next measured period continues the position from there (and corrects
   // it: correct()); the stop test waits for a speed to test. (The clipped back-EMF speed bounds
   // the speed on the current's side, but loosely: on bench_12v, taken as a measurement where the
-  // model passed it, it made the 2 m step's error worse, -0.012 against -0.008 m.)
-  Status correctClipped(Scalar i, Scalar d) {
+  // model passed it, it made the 2 m step's error worse, -0.012 against -0.008 m.) Cold: rare
+  // periods, built for size (the device's flash); they do less than a measured one.
+  [[gnu::cold]] Status correctClipped(Scalar i, Scalar d) {
     if (stuck_ && beyondHold(d) && i * d > Scalar(0)) breakAway(d);
     slowPeriods_ = 0;
     if (!stuck_) {

@@ -200,8 +200,8 @@ class KalmanEstimator {
   }
 
   // A period without a measurement (the sensor could not say): the model's prediction stands,
-  // x(k|k) = x(k|k-1), and the gain stays the steady state's.
-  void withoutMeasurement() {
+  // x(k|k) = x(k|k-1), and the gain stays the steady state's. Cold: rare, built for size.
+  [[gnu::cold]] void withoutMeasurement() {
     if (!ready_) return;
     innovation_.setZero(config_.measuredOutputs);
     xPrevPost_ = x_;
