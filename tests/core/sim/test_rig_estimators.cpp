@@ -508,7 +508,9 @@ TEST(RigIdentification, WithoutCurrentReadingsTheFrictionFitAlone) {
 // measures no speed (-0.008 m, 0.039 m/min). What is left: the 5 m step (100 % duty, 15 periods
 // clipped) ends at -0.029 m, from -0.27 m: the filter enters the clipped stretch with the
 // back-EMF speed of the current's rise, whose L di/dt the identified L (0 here) misses, and the
-// model carries that error through. The sine's 2 m / 10 s never clips here.
+// model carries that error through. The sine's 2 m / 10 s never clips here. Over the preset's
+// noise seeds 22-28 (BENCHMARKS.md) the margins are thin: the 2 m step misses on 2 of 7
+// (-0.015, -0.012 m), the square wave's drift on 2 (0.050, 0.073 m/min).
 TEST(RigClippingSensor, CurrentHoldsTheStepAndDriftThroughClippedPeriods) {
   if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
   static const auto r =
