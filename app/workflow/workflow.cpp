@@ -664,14 +664,16 @@ QStringList runWarnings(const QJsonObject& metrics) {
   QStringList warnings;
   const int samples = metrics["samples"].toInt();
   if (const int n = metrics["duty_limited_periods"].toInt(); n > 0)
-    warnings << QStringLiteral("the duty was limited in %1 of %2 periods (the MPC asked for more "
-                               "than its duty limits allow)")
+    warnings << QStringLiteral(
+                    "the duty was limited in %1 of %2 periods (the MPC asked for more "
+                    "than its duty limits allow)")
                     .arg(n)
                     .arg(samples);
   if (const int n = metrics["current_clipped_periods"].toInt(); n > 0)
-    warnings << QStringLiteral("the current sensor read the ADC's rail in %1 of %2 periods: there "
-                               "the reading only bounds the current, and the current estimator "
-                               "ran on the model (a sensor with more range, or less drive)")
+    warnings << QStringLiteral(
+                    "the current sensor read the ADC's rail in %1 of %2 periods: there "
+                    "the reading only bounds the current, and the current estimator "
+                    "ran on the model (a sensor with more range, or less drive)")
                     .arg(n)
                     .arg(samples);
   return warnings;

@@ -83,8 +83,7 @@ Status calibrateAtRest(Rig& rig, const SenseScale& scale, const RunOptions& o,
   float amps = 0.0f, volts = 0.0f, duty = 0.0f;
   bool clipped = false;
   while (!calibration.finished()) {
-    if (const Status s = calibration.step(estimator, amps, volts, clipped, duty); !s.ok())
-      return s;
+    if (const Status s = calibration.step(estimator, amps, volts, clipped, duty); !s.ok()) return s;
     rig.step(static_cast<double>(duty), kTs);
     amps = scale.deviceAmps(rig.currentSenseCode());
     volts = scale.deviceVolts(rig.supplySenseCode());

@@ -157,7 +157,7 @@ struct RunTrace {
   std::vector<double> estimate;    // [m] the estimator's position, before this sample's input
   std::vector<double> duty;        // [%] applied
   std::vector<double> current;     // [A] the bridge's mean current over the period before, as read
-  int clippedPeriods = 0;          // whose current read the ADC's rail (the estimator measured none)
+  int clippedPeriods = 0;          // whose current read the ADC's rail: no speed measured
   std::vector<double> resistance;  // [Ω] the current estimator's tracked R (empty otherwise)
   std::vector<double> emfSpeed;    // [m/s] its back-EMF speed, 0 while it holds the wheel stuck
 };

@@ -287,8 +287,8 @@ class TestRuns : public QObject {
              qPrintable(warnings[0]));
     QVERIFY2(warnings[1].startsWith("the current sensor read the ADC's rail in 2 of 10 periods"),
              qPrintable(warnings[1]));
-    QVERIFY(workflow::runWarnings(workflow::trackingMetrics(std::vector<proto::Telemetry>(5), step,
-                                                            0.02))
+    QVERIFY(workflow::runWarnings(
+                workflow::trackingMetrics(std::vector<proto::Telemetry>(5), step, 0.02))
                 .isEmpty());
   }
 

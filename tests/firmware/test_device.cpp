@@ -411,8 +411,9 @@ TEST_F(DeviceTest, CurrentEstimatorsCalibrationRefusesAClippedSensorAtRest) {
   EXPECT_EQ(sim->device().mode(), proto::Mode::kIdle);
   EXPECT_FALSE(sim->board().bridgeEnabled());
   const std::uint16_t both = proto::flags::kCalibrating | proto::flags::kCurrentClipped;
-  EXPECT_TRUE(std::any_of(host.telemetry.begin(), host.telemetry.end(),
-                          [&](const proto::Telemetry& t) { return (t.statusFlags & both) == both; }));
+  EXPECT_TRUE(
+      std::any_of(host.telemetry.begin(), host.telemetry.end(),
+                  [&](const proto::Telemetry& t) { return (t.statusFlags & both) == both; }));
 }
 
 TEST_F(DeviceTest, RetuneWhileRunningIsBumpless) {

@@ -305,8 +305,8 @@ double errorAfterAHardStart(bool flagged, int& clippedPeriods) {
     sensor.rig.step(duty_k, 0.02);
   }
   EXPECT_TRUE(e.stuck());
-  std::printf("%s: worst %.4f m, at the end %+.4f m of %.3f m\n", flagged ? "flagged" : "unflagged", worst,
-              e.odometer() - sensor.rig.position(), sensor.rig.position());
+  std::printf("%s: worst %.4f m, at the end %+.4f m of %.3f m\n", flagged ? "flagged" : "unflagged",
+              worst, e.odometer() - sensor.rig.position(), sensor.rig.position());
   return std::fabs(e.odometer() - sensor.rig.position());
 }
 

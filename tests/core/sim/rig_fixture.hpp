@@ -28,10 +28,11 @@ struct IdentifiedRig {
   RigModels models;
 };
 
-// The preset file at `path`, its identification experiment run on it and the models fitted to it; `quick` fits the linear models with one subspace candidate and 3 PEM
-// iterations (debug builds: the replication's full search takes minutes under ASan).
-// With `seed`, the plant's noise seed replaces the preset's (a copy of the preset with another
-// "seed": another realisation of the sensors' noise), for the experiment and the runs.
+// The preset file at `path`, its identification experiment run on it and the models fitted to it;
+// `quick` fits the linear models with one subspace candidate and 3 PEM iterations (debug builds:
+// the replication's full search takes minutes under ASan). With `seed`, the plant's noise seed
+// replaces the preset's (a copy of the preset with another "seed": another realisation of the
+// sensors' noise), for the experiment and the runs.
 inline std::unique_ptr<IdentifiedRig> identifyFile(const std::string& path, bool quick,
                                                    std::optional<std::uint32_t> seed = {}) {
   auto p = plant::loadPreset(path);
