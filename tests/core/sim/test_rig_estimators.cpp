@@ -506,9 +506,10 @@ TEST(RigIdentification, WithoutCurrentReadingsTheFrictionFitAlone) {
 // true, `current` ended the 2 m step at -0.014 m and drifted 0.064 m/min over the square wave;
 // the bounds (steps <= 0.01 m, drift <= 0.05 m/min) hold now that a clipped period
 // measures no speed (-0.008 m, 0.039 m/min). What is left: the 5 m step (100 % duty, 15 periods
-// clipped) ends at -0.029 m, from -0.27 m: the filter enters the clipped stretch with the
-// back-EMF speed of the current's rise, whose L di/dt the identified L (0 here) misses, and the
-// model carries that error through. The sine's 2 m / 10 s never clips here. Over the preset's
+// clipped) ends at -0.029 m, from -0.27 m: through the clipped stretch the identified linear
+// model runs ahead of the wheel (by about 0.1 m/s of 1-4 m/s, the shape of its response to a
+// hard acceleration: at the stretch's end the speeds agree again, so the correction there finds
+// little). The sine's 2 m / 10 s never clips here. Over the preset's
 // noise seeds 22-28 (BENCHMARKS.md) the margins are thin: the 2 m step misses on 2 of 7
 // (-0.015, -0.012 m), the square wave's drift on 2 (0.050, 0.073 m/min).
 TEST(RigClippingSensor, CurrentHoldsTheStepAndDriftThroughClippedPeriods) {
