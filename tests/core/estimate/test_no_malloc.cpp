@@ -46,7 +46,9 @@ void runBothUnderTheBlocker() {
     u[0] = k < 100 ? S(8) : (k < 200 ? S(-12) : (k < 300 ? S(1) : S(6)));
     ASSERT_TRUE(friction.propagate(u).ok());
     const S amps = u[0] * S(0.24) / S(0.6) - S(0.1) * friction.output()[1];
-    ASSERT_TRUE(current.correct(amps, S(24)).ok());
+    // Every fifth period clipped (at rest and moving): the model's path, and the measured period
+    // after it.
+    ASSERT_TRUE(current.correct(amps, S(24), k % 5 == 0).ok());
     ASSERT_TRUE(current.propagate(u).ok());
     (friction.stuck() ? stuck : moving) += 1;
     friction.reset(friction.output()[0]);  // also checked: reset and restart on the step path
