@@ -32,7 +32,8 @@ if(CMAKE_CROSSCOMPILING)
   endif()
 
   add_library(motorlab_board_common OBJECT boards/common/startup.cpp
-                                           boards/common/float_to_int64.cpp)
+                                           boards/common/float_to_int64.cpp
+                                           boards/common/float_trig.cpp)
   target_include_directories(motorlab_board_common PUBLIC "${PROJECT_SOURCE_DIR}")
   target_link_libraries(motorlab_board_common PRIVATE motorlab_warnings)
 
