@@ -26,6 +26,22 @@ bool openSim(SimLink& link, double timeScale) {
   QSignalSpy hello(&link, &DeviceLink::helloReceived);
   return link.open() && hello.wait(2000);
 }
+
+// A 4 s step on the rig's model with the `current` estimator and the rig's armature constants
+// (DESIGN.md: R 0.6 ohm, L 1.5 mH, Ke 0.504 V s/rad on the 0.13 m wheel).
+TrackPlan currentPlan() {
+  TrackPlan plan;
+  plan.model = motorlab::test::rigLinearModel();
+  plan.duration = 4.0;
+  plan.estimator.kind = proto::EstimatorKind::kCurrent;
+  plan.estimator.resistance = 0.6f;
+  plan.estimator.inductance = 1.5e-3f;
+  plan.estimator.backEmf = 0.504f / 0.13f;
+  plan.estimator.deadBand = 2.0f;
+  plan.estimator.frictionPositive = 2.48f;
+  plan.estimator.frictionNegative = -2.48f;
+  return plan;
+}
 }  // namespace
 
 class TestRuns : public QObject {
@@ -212,16 +228,7 @@ class TestRuns : public QObject {
     QVERIFY(openSim(link, 25.0));
     RunRecorder run(&link);
     QSignalSpy done(&run, &RunRecorder::finished);
-    TrackPlan plan;
-    plan.model = motorlab::test::rigLinearModel();
-    plan.duration = 4.0;
-    plan.estimator.kind = proto::EstimatorKind::kCurrent;
-    plan.estimator.resistance = 0.6f;
-    plan.estimator.inductance = 1.5e-3f;
-    plan.estimator.backEmf = 0.504f / 0.13f;
-    plan.estimator.deadBand = 2.0f;
-    plan.estimator.frictionPositive = 2.48f;
-    plan.estimator.frictionNegative = -2.48f;
+    TrackPlan plan = currentPlan();
     plan.reference.amplitude = 0.5f;
     QString error;
     QVERIFY2(run.startTracking(plan, dir.filePath("current.csv"), {}, error), qPrintable(error));
@@ -248,16 +255,7 @@ class TestRuns : public QObject {
     QVERIFY(openSim(link, 25.0));
     RunRecorder run(&link);
     QSignalSpy done(&run, &RunRecorder::finished);
-    TrackPlan plan;
-    plan.model = motorlab::test::rigLinearModel();
-    plan.duration = 4.0;
-    plan.estimator.kind = proto::EstimatorKind::kCurrent;
-    plan.estimator.resistance = 0.6f;
-    plan.estimator.inductance = 1.5e-3f;
-    plan.estimator.backEmf = 0.504f / 0.13f;
-    plan.estimator.deadBand = 2.0f;
-    plan.estimator.frictionPositive = 2.48f;
-    plan.estimator.frictionNegative = -2.48f;
+    TrackPlan plan = currentPlan();
     QString error;
     QVERIFY2(run.startTracking(plan, dir.filePath("railed.csv"), {}, error), qPrintable(error));
     QVERIFY(done.wait(10000));
