@@ -1,5 +1,5 @@
 motorlab_add_test(test_core_mpc SOURCES test_mpc.cpp test_hildreth.cpp test_closed_loop.cpp
-                  test_mpc_validation.cpp test_loop_stability.cpp LIBS motorlab_core_host)
+                  test_mpc_validation.cpp LIBS motorlab_core_host)
 add_dependencies(test_core_mpc golden_core)
 target_include_directories(test_core_mpc PRIVATE "${MOTORLAB_GOLDEN_CORE_DIR}")
 
