@@ -29,6 +29,19 @@ struct DeviceTest : ::testing::Test {
     mpc.duMax = 20.0f;
     ASSERT_TRUE(host.command(mpc));
   }
+  // `current` on DESIGN.md's rig as the identification gives it: R, L, Ke at the wheel, and the
+  // friction levels that hold it (2.48 % = 100 x R x tauC / Kt / 24 V).
+  static proto::SetEstimator paperRigCurrentEstimator() {
+    proto::SetEstimator current;
+    current.kind = proto::EstimatorKind::kCurrent;
+    current.resistance = 0.6f;
+    current.inductance = 1.5e-3f;
+    current.backEmf = 0.504f / 0.13f;  // [V per m/s at the wheel]
+    current.deadBand = 2.0f;
+    current.frictionPositive = 2.48f;
+    current.frictionNegative = -2.48f;
+    return current;
+  }
   void startStep(float amplitude = 2.0f) {
     proto::SetReference ref;
     ref.kind = proto::ReferenceKind::kStep;
@@ -317,14 +330,7 @@ TEST_F(DeviceTest, CurrentEstimatorIsChosenBySetEstimatorAndItsFieldsChecked) {
 // A board without current sensing cannot run `current`: the run stops at its first period.
 TEST_F(DeviceTest, CurrentEstimatorWithoutReadingsStopsTheMotor) {
   loadController();
-  proto::SetEstimator current;
-  current.kind = proto::EstimatorKind::kCurrent;
-  current.resistance = 0.6f;
-  current.backEmf = 0.504f / 0.13f;
-  current.deadBand = 2.0f;
-  current.frictionPositive = 2.48f;
-  current.frictionNegative = -2.48f;
-  ASSERT_TRUE(host.command(current));
+  ASSERT_TRUE(host.command(paperRigCurrentEstimator()));
   sim->board().setSenseAvailable(false);
   startStep(0.2f);
   host.run(3);
@@ -394,15 +400,7 @@ TEST_F(DeviceTest, CurrentEstimatorsCalibrationRefusesAClippedSensorAtRest) {
   railed.currentSenseOffset = 3.0;
   ASSERT_TRUE(sim->configurePlant(railed).ok());
   loadController();
-  proto::SetEstimator current;
-  current.kind = proto::EstimatorKind::kCurrent;
-  current.resistance = 0.6f;
-  current.inductance = 1.5e-3f;
-  current.backEmf = 0.504f / 0.13f;
-  current.deadBand = 2.0f;
-  current.frictionPositive = 2.48f;
-  current.frictionNegative = -2.48f;
-  ASSERT_TRUE(host.command(current));
+  ASSERT_TRUE(host.command(paperRigCurrentEstimator()));
   host.telemetry.clear();
   startStep(0.2f);
   host.run(5);
