@@ -39,7 +39,8 @@ inline float cosPoly(float r) {
 // sin(x) for quarter = 0, cos(x) for quarter = 1: the angle x + quarter * pi/2.
 inline float sinOfQuarter(float x, std::uint32_t quarter) {
   if (!std::isfinite(x)) return x - x;  // NaN
-  // Beyond 2^30 the quadrant count leaves int32; such angles carry no phase in float anyway.
+  // The quadrant count x 2/pi fits int32 up to pi 2^30 rad; 2^30 keeps a margin. Angles that
+  // large carry no phase in float anyway.
   if (std::fabs(x) >= 1073741824.0f) x = 0.0f;
   const float qf = x * kTwoOverPi;
   const auto q = static_cast<std::int32_t>(qf < 0.0f ? qf - 0.5f : qf + 0.5f);
