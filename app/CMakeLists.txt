@@ -51,7 +51,8 @@ if(TARGET motorlab_ident)
                                        workflow/design_preview.cpp workflow/design_preview.hpp
                                        workflow/tune_to_spec.cpp workflow/tune_to_spec.hpp
                                        workflow/recordings.cpp workflow/recordings.hpp
-                                       workflow/estimator_fits.cpp workflow/estimator_fits.hpp)
+                                       workflow/estimator_fits.cpp workflow/estimator_fits.hpp
+                                       workflow/csv_columns.cpp workflow/csv_columns.hpp)
   target_link_libraries(motorlab_workflow PUBLIC motorlab_app motorlab_ident motorlab_plant_preset
                                                  motorlab_sim
                                           PRIVATE motorlab_warnings)

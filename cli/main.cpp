@@ -169,6 +169,17 @@ QString excitationHelp() {
          lines.join("; ");
 }
 
+// identify / validate: which columns of a CSV recording (app/workflow/csv_columns.hpp).
+const std::vector<OptionSpec> kColumnOptions{
+    OptionSpec::text("time", "NAME",
+                     "the time column; default the file's '# roles:' time, else its first column"),
+    OptionSpec::text("input", "NAMES",
+                     "the input columns, a comma list (with --output); default the file's "
+                     "'# roles:' line, else every column between the first and the last"),
+    OptionSpec::text("output", "NAMES",
+                     "the output columns, a comma list (with --input); default the file's "
+                     "'# roles:' line, else its last column")};
+
 struct Command {
   CommandSpec spec;
   int (*run)(const ParsedOptions&);
@@ -231,7 +242,8 @@ const std::vector<Command>& commands() {
                    "--excitation); printed beside the linear fit and saved in the model file"),
                OptionSpec::flag("verbose",
                                 "print the order decision with its neighbouring orders and what "
-                                "became of every subspace candidate")}})},
+                                "became of every subspace candidate")},
+              kColumnOptions})},
        cmdIdentify},
       {{"validate", "a model's simulation fit on another recording",
         "Simulates the model on a recording from an estimated initial state and prints the fit "
@@ -243,7 +255,8 @@ const std::vector<Command>& commands() {
                OptionSpec::flag("strict",
                                 "exit 1 when the data cannot judge the model (too short, a "
                                 "constant input, no excitation in the model's band); without "
-                                "it that is a warning")}})},
+                                "it that is a warning")},
+              kColumnOptions})},
        cmdValidate},
       {{"design", "the MPC's gains on a model, or weights tuned to a spec",
         "Designs Wang's embedded-integrator MPC on the model discretised at its Ts and prints the "
@@ -675,13 +688,37 @@ int cmdExperiment(const ParsedOptions& o) {
   return kOk;
 }
 
+// --time, --input, --output; false with the usage error.
+bool columnOptions(const ParsedOptions& o, motorlab::ident::CsvOptions& out, QString& error) {
+  if (o.isSet("input") != o.isSet("output")) {
+    error = QStringLiteral("--input and --output go together");
+    return false;
+  }
+  const auto list = [](const QString& text) {
+    std::vector<std::string> names;
+    for (const QString& name : text.split(',', Qt::SkipEmptyParts))
+      if (!name.trimmed().isEmpty()) names.push_back(name.trimmed().toStdString());
+    return names;
+  };
+  out.time_column = o.text("time").trimmed().toStdString();
+  out.input_columns = list(o.text("input"));
+  out.output_columns = list(o.text("output"));
+  if (o.isSet("input") && (out.input_columns.empty() || out.output_columns.empty())) {
+    error = QStringLiteral("--input and --output each name at least one column");
+    return false;
+  }
+  return true;
+}
+
 int cmdIdentify(const ParsedOptions& o) {
+  motorlab::ident::CsvOptions columns;
+  if (QString error; !columnOptions(o, columns, error)) return usage(error, "identify");
   IdentifySettings s;
   s.order = static_cast<int>(o.integer("order"));  // 0: the library selects it
   s.smoothHz = o.number("smooth");
   motorlab::ident::ModelFile model;
   IdentifyOutcome outcome;
-  if (Step st = identifyModel(o.text("data"), s, model, progressLine, &outcome); !st.ok())
+  if (Step st = identifyModel(o.text("data"), s, model, progressLine, &outcome, columns); !st.ok())
     return fail(st);
   if (o.flag("verbose")) {
     for (const QString& line : describeIdentification(outcome))
@@ -755,13 +792,17 @@ int cmdIdentify(const ParsedOptions& o) {
 }
 
 int cmdValidate(const ParsedOptions& o) {
+  motorlab::ident::CsvOptions columns;
+  if (QString error; !columnOptions(o, columns, error)) return usage(error, "validate");
   const auto model = motorlab::ident::readModelJson(o.text("model").toStdString());
   if (!model.ok())
     return fail(Step::fail(kDataError, QString::fromStdString(model.error().message)));
   Eigen::VectorXd fit;
   bool diverged = false;
   QStringList warnings;
-  if (Step s = validateModel(model.value(), o.text("data"), fit, diverged, &warnings); !s.ok())
+  if (Step s = validateModel(model.value(), o.text("data"), fit, diverged, &warnings, columns,
+                             progressLine);
+      !s.ok())
     return fail(s);
   for (const QString& w : warnings)
     std::fprintf(stderr, "motorlab-cli: warning: %s\n", qPrintable(w));

@@ -14,6 +14,7 @@
 #include "app/link/rig_sync.hpp"
 #include "app/link/serial_link.hpp"
 #include "app/link/sim_link.hpp"
+#include "app/workflow/csv_columns.hpp"
 #include "app/workflow/recordings.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/ident/validate.hpp"
@@ -395,9 +396,14 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
 }
 
 Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFile& out,
-                   const Progress& progress, IdentifyOutcome* outcome) {
-  auto data = ident::readCsv(csv.toStdString());
+                   const Progress& progress, IdentifyOutcome* outcome,
+                   const ident::CsvOptions& columns) {
+  ColumnChoice chosen;
+  QString error;
+  if (!chooseColumns(csv, columns, nullptr, chosen, error)) return Step::fail(kDataError, error);
+  auto data = ident::readCsv(csv.toStdString(), chosen.options);
   if (!data.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, text(data.error().message)));
+  if (progress) progress(QStringLiteral("identify: %1").arg(describeColumns(csv, data.value(), chosen)));
   IdentifyOutcome o;
   int lastIteration = -1;
   const Step st = identify(data.value(), ident::Dataset{}, s, o, [&](double, const QString& t) {
@@ -410,6 +416,9 @@ Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFi
     }
     progress(QStringLiteral("identify: %1").arg(t));
   });
+  // A guess of which column is which is the first suspect of a fit that failed.
+  if (!st.ok() && chosen.source == ColumnSource::kGuessed)
+    return Step::fail(st.exit, QStringLiteral("%1; %2").arg(st.message, describeColumns(csv, data.value(), chosen)));
   if (!st.ok()) return st;
   out = o.model;
   if (outcome != nullptr) *outcome = std::move(o);
@@ -452,9 +461,13 @@ QStringList describeIdentification(const IdentifyOutcome& o) {
 }
 
 Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit, bool& diverged,
-                   QStringList* warnings) {
-  const auto data = ident::readCsv(csv.toStdString());
+                   QStringList* warnings, const ident::CsvOptions& columns, const Progress& progress) {
+  ColumnChoice chosen;
+  QString error;
+  if (!chooseColumns(csv, columns, &m, chosen, error)) return Step::fail(kDataError, error);
+  const auto data = ident::readCsv(csv.toStdString(), chosen.options);
   if (!data.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, text(data.error().message)));
+  if (progress) progress(QStringLiteral("validate: %1").arg(describeColumns(csv, data.value(), chosen)));
   const auto d = m.discrete();
   if (!d.ok()) return Step::fail(kDataError, text(d.error().message));
   if (std::abs(data.value().ts - m.ts) > 1e-9) return Step::fail(kDataError, QStringLiteral("%1: Ts %2 s differs from the model's %3 s").arg(csv).arg(data.value().ts).arg(m.ts));

@@ -131,17 +131,23 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
               const IdentifySettings& s, IdentifyOutcome& out, const FitProgress& progress,
               const std::atomic<bool>* cancel = nullptr);
 // Estimation data file -> model (fits on the estimation data; validation filled by validate).
+// columns: the operator's choice of time, input and output columns; empty: the file's own
+// (app/workflow/csv_columns.hpp). The columns read are one progress line.
 Step identifyModel(const QString& csv, const IdentifySettings& s, ident::ModelFile& out,
-                   const Progress& progress, IdentifyOutcome* outcome = nullptr);
+                   const Progress& progress, IdentifyOutcome* outcome = nullptr,
+                   const ident::CsvOptions& columns = {});
 // What was decided, one line each: the order and its criterion with the neighbouring orders,
 // the decimation, every candidate and what became of it, the notes (motorlab-cli --verbose).
 QStringList describeIdentification(const IdentifyOutcome& o);
 
 // Simulation fit [%] per output on a data set from an estimated initial state. warnings: why
 // these data cannot judge the model (too short, a constant input, no excitation in its band;
-// ident::validationDataProblems); the fit is still computed.
+// ident::validationDataProblems); the fit is still computed. columns as identifyModel's; when
+// empty, the model's own channel names where the file has them all. The columns read are one
+// progress line.
 Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorXd& fit,
-                   bool& diverged, QStringList* warnings = nullptr);
+                   bool& diverged, QStringList* warnings = nullptr,
+                   const ident::CsvOptions& columns = {}, const Progress& progress = {});
 
 // The MPC of the given settings on a discrete model: the gains and the constraint count (the
 // controller file's content; estimator and model are the caller's), or the controller's own

@@ -2,6 +2,7 @@
 // 50 Hz), and every way they refuse or warn about data, each with its exit code and message.
 #include <QDir>
 #include <QFile>
+#include <QFileInfo>
 #include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
@@ -100,6 +101,53 @@ class TestCliIdentify : public QObject {
     const double slow = empsFit(20, order);
     qInfo("EMPS 50 Hz, defaults: order %d, validation fit %.3f %%", order, slow);
     QVERIFY2(slow >= 94.2, qPrintable(QString::number(slow)));
+  }
+
+  // EMPS as the benchmark gives it: four columns (time, force, position, the loop's reference)
+  // and no '# roles:' line. The reader's guess (time first, output last) takes the reference as
+  // the output and the position as an input; the failure says so. Named, the columns give the
+  // model issue 13 asks for (>= 94.2 %), and validate finds them by the model's names in the
+  // validation run's five columns.
+  void empsAsRecordedWithItsColumnsNamed() {
+    const QString est = QStringLiteral(MOTORLAB_EMPS_DIR "/emps_estimation.csv");
+    const QString val = QStringLiteral(MOTORLAB_EMPS_DIR "/emps_validation.csv");
+    Run r = cli({"identify", "--data", est, "--out", path("guessed.json")});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("inputs force_in_N, position_m; output reference_m (guessed: the file "
+                            "has no '# roles:' line"),
+             qPrintable(r.err));
+    QVERIFY(!QFileInfo::exists(path("guessed.json")));
+
+    r = cli({"--json", "identify", "--data", est, "--out", path("named.json"), "--input",
+             "force_in_N", "--output", "position_m"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m\n"), qPrintable(r.err));
+    r = cli({"--json", "validate", "--model", path("named.json"), "--data", val, "--strict"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m (the model's names)"),
+             qPrintable(r.err));
+    const double fit =
+        QJsonDocument::fromJson(r.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble();
+    qInfo("EMPS 1 kHz as recorded, columns named: validation fit %.3f %%", fit);
+    QVERIFY2(fit >= 94.2, qPrintable(QString::number(fit)));
+
+    // Columns that are not there, or half a choice: named, nothing written.
+    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", "force",
+             "--output", "position_m"});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("no input column 'force' (its columns: time_s, force_in_N, position_m, "
+                            "reference_m)"),
+             qPrintable(r.err));
+    r = cli({"validate", "--model", path("named.json"), "--data", val, "--time", "t"});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("no time column 't'"), qPrintable(r.err));
+    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", "force_in_N"});
+    QCOMPARE(r.code, 64);
+    QVERIFY2(r.err.contains("--input and --output go together"), qPrintable(r.err));
+    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", ",",
+             "--output", "position_m"});
+    QCOMPARE(r.code, 64);
+    QVERIFY(!QFileInfo::exists(path("bad.json")));
   }
 
   void identifyRefusesBadDataWithExitCodesAndMessages() {
