@@ -25,6 +25,7 @@
 
 #include "app/command_line/command_options.hpp"
 #include "app/flash/flasher.hpp"
+#include "app/link/control_period.hpp"
 #include "app/link/rig_sync.hpp"
 #include "app/workflow/estimator_fits.hpp"
 #include "app/workflow/tune_to_spec.hpp"
@@ -872,36 +873,50 @@ int cmdTrack(const ParsedOptions& o) {
                              "the armature's constants");
       !e.isEmpty())
     return usage(e, "track");
-  if (needsFriction && !models.friction) {
-    // Levels typed in without the file's fit: its linear part is the model's.
-    motorlab::ident::FrictionFit fit;
-    fit.discrete = models.linear;
-    models.friction = fit;
-  }
-  if (needsFriction) {
-    auto& f = models.friction->friction;
-    if (o.isSet("dead-band")) f.deadBand = o.number("dead-band");
-    if (o.isSet("friction-positive")) f.levelPositive = o.number("friction-positive");
-    if (o.isSet("friction-negative")) f.levelNegative = o.number("friction-negative");
-  }
-  if (needsMotor) {
-    if (!models.motor) {
-      models.motor = motorlab::ident::MotorFit{};
-      models.motor->dead_band = models.friction->friction.deadBand;
-    }
-    auto& motor = *models.motor;
-    if (o.isSet("resistance")) motor.resistance = o.number("resistance");
-    if (o.isSet("inductance")) motor.inductance = o.number("inductance");
-    if (o.isSet("back-emf")) motor.back_emf = o.number("back-emf");
-    if (o.isSet("dead-band")) motor.dead_band = o.number("dead-band");
-  }
   if (o.flag("friction-feed-forward") && !needsFriction)
     return usage(QStringLiteral("--friction-feed-forward needs --estimator friction or current"),
                  "track");
-  if (Step s = configureEstimator(kind, models, plan, o.flag("friction-feed-forward")); !s.ok())
-    return fail(s);
+  // The plan from the file's models with the options' overrides, at the model's Ts to check it
+  // before connecting, and again at the device's period when that differs.
+  const auto planAt = [&](double ts) -> Step {
+    if (Step s = estimatorModelsOf(file, models, ts); !s.ok()) return s;
+    if (needsFriction && !models.friction) {
+      // Levels typed in without the file's fit: its linear part is the model's.
+      motorlab::ident::FrictionFit fit;
+      fit.discrete = models.linear;
+      models.friction = fit;
+    }
+    if (needsFriction) {
+      auto& f = models.friction->friction;
+      if (o.isSet("dead-band")) f.deadBand = o.number("dead-band");
+      if (o.isSet("friction-positive")) f.levelPositive = o.number("friction-positive");
+      if (o.isSet("friction-negative")) f.levelNegative = o.number("friction-negative");
+    }
+    if (needsMotor) {
+      if (!models.motor) {
+        models.motor = motorlab::ident::MotorFit{};
+        models.motor->dead_band = models.friction->friction.deadBand;
+      }
+      auto& motor = *models.motor;
+      if (o.isSet("resistance")) motor.resistance = o.number("resistance");
+      if (o.isSet("inductance")) motor.inductance = o.number("inductance");
+      if (o.isSet("back-emf")) motor.back_emf = o.number("back-emf");
+      if (o.isSet("dead-band")) motor.dead_band = o.number("dead-band");
+    }
+    return configureEstimator(kind, models, plan, o.flag("friction-feed-forward"));
+  };
+  if (Step s = planAt(0); !s.ok()) return fail(s);
   std::unique_ptr<DeviceLink> link;
   if (Step s = connect(o, link); !s.ok()) return fail(s);
+  // A model identified at another rate (its file is continuous) runs at the device's period.
+  if (const double deviceTs = reportedControlPeriodS(link.get());
+      deviceTs > 0 && std::abs(deviceTs - file.ts) > 1e-9 * deviceTs) {
+    if (Step s = planAt(deviceTs); !s.ok()) return fail(s);
+    progressLine(QStringLiteral("track: the model (Ts %1 s) discretised at the device's control "
+                                "period, %2 s")
+                     .arg(file.ts)
+                     .arg(deviceTs));
+  }
   if (Step s = armDevice(*link, o.flag("clear-fault"), progressLine); !s.ok()) return fail(s);
   std::vector<proto::Telemetry> samples;
   if (Step s = runTracking(*link, plan, out, progressLine, samples); !s.ok()) return fail(s);

@@ -38,7 +38,8 @@ if(TARGET motorlab-cli)
   motorlab_add_qt_test(test_app_cli_identify motorlab_workflow test_cli_identify.cpp)
   add_dependencies(test_app_cli_identify motorlab-cli)
   target_compile_definitions(test_app_cli_identify PRIVATE MOTORLAB_CLI_EXE="$<TARGET_FILE:motorlab-cli>"
-                             MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
+                             MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps"
+                             MOTORLAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # design --spec on the rig's identified model: met with kalman and confirmed on the device,
   # what sensorless reaches, malformed specs refused (about 10 s).
   motorlab_add_qt_test(test_app_cli_tune motorlab_app test_cli_tune.cpp)

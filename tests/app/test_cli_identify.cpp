@@ -9,10 +9,13 @@
 #include <QProcess>
 #include <QTemporaryDir>
 #include <QTest>
+#include <cmath>
 
 #include "tests/app/run_program.hpp"
+#include "tests/firmware/rig_model.hpp"
 
 #include "core/ident/dataset.hpp"
+#include "core/ident/model_file.hpp"
 #include "core/ident/preprocess.hpp"
 
 namespace {
@@ -148,6 +151,44 @@ class TestCliIdentify : public QObject {
              "--output", "position_m"});
     QCOMPARE(r.code, 64);
     QVERIFY(!QFileInfo::exists(path("bad.json")));
+  }
+
+  // A model identified at another rate than the device's 50 Hz (its file is continuous): track
+  // runs it discretised at the device's period and says so. The rig's linear physics written at
+  // Ts 0.01 s runs the simulated rig's 2 m step as the same physics written at 0.02 s does.
+  void trackRunsAModelOfAnotherRateAtTheDevicesPeriod() {
+    motorlab::ident::ModelFile physics;
+    physics.continuous = motorlab::test::rigLinearPhysics();
+    physics.inputs = {{"duty", "%"}};
+    physics.outputs = {{"position", "m"}, {"speed", "m/s"}};
+    const auto finalError = [&](double ts) -> double {
+      physics.ts = ts;
+      const QString name = QStringLiteral("physics_%1").arg(ts);
+      if (motorlab::ident::writeModelJson(physics, path(name + ".json").toStdString()).code !=
+          motorlab::ErrorCode::kOk)
+        return NAN;
+      const Run r = cli({"--json", "track", "--device", "sim", "--model", path(name + ".json"),
+                         "--out", path(name + ".csv"), "--duration", "10"});
+      if (r.code != 0 || (ts != 0.02) != r.err.contains(QStringLiteral(
+                                              "the model (Ts %1 s) discretised at the device's "
+                                              "control period, 0.02 s")
+                                              .arg(ts))) {
+        qWarning("%s", qPrintable(r.err));
+        return NAN;
+      }
+      QFile recording(path(name + ".csv"));
+      if (!recording.open(QIODevice::ReadOnly) ||
+          !QString::fromUtf8(recording.readAll()).contains("# Ts: 0.02\n"))
+        return NAN;
+      return QJsonDocument::fromJson(r.out.toUtf8()).object()["final_error_m"].toDouble();
+    };
+    const double atDevice = finalError(0.02);
+    const double faster = finalError(0.01);
+    qInfo("2 m step, the rig's physics at 0.02 s: %.4f m; written at 0.01 s: %.4f m", atDevice,
+          faster);
+    QVERIFY(std::isfinite(atDevice));
+    QVERIFY(std::isfinite(faster));
+    QVERIFY2(std::abs(faster - atDevice) < 1e-3, "the same discrete model, to rounding");
   }
 
   void identifyRefusesBadDataWithExitCodesAndMessages() {

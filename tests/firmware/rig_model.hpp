@@ -11,9 +11,9 @@ namespace motorlab::test {
 // A SET_MODEL frame from a discrete double model.
 inline protocol::SetModel toSetModel(const model::StateSpaceXd& d) { return protocol::setModelFrom(d); }
 
-// The rig's linear physics (DESIGN.md defaults, Coulomb friction and dead band left out):
-// states [i, omega, theta], input duty [%], outputs position [m] and speed [m/s].
-inline model::StateSpaceXd rigLinearModel() {
+// The rig's linear physics (DESIGN.md defaults, Coulomb friction and dead band left out), in
+// continuous time: states [i, omega, theta], input duty [%], outputs position [m] and speed [m/s].
+inline model::StateSpaceXd rigLinearPhysics() {
   const double R = 0.6, L = 1.5e-3, Ke = 0.504, J = 0.05, b = 0.009, r = 0.13, V = 24.0;
   model::StateSpaceXd c;
   c.A = Eigen::MatrixXd::Zero(3, 3);
@@ -24,8 +24,13 @@ inline model::StateSpaceXd rigLinearModel() {
   c.C(0, 2) = r;
   c.C(1, 1) = r;
   c.D = Eigen::MatrixXd::Zero(2, 1);
+  return c;
+}
+
+// The same at the device's 20 ms.
+inline model::StateSpaceXd rigLinearModel() {
   model::StateSpaceXd d;
-  if (!model::c2dZoh(c, 0.02, d).ok()) std::abort();  // constant, valid input
+  if (!model::c2dZoh(rigLinearPhysics(), 0.02, d).ok()) std::abort();  // constant, valid input
   return d;
 }
 
