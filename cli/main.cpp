@@ -137,6 +137,13 @@ std::vector<OptionSpec> mpcOptions() {
   };
 }
 
+// design and simulate: the sample time the model is discretised at.
+const OptionSpec kSampleTime = OptionSpec::number(
+    "ts", "S", "s", "", 0, 10,
+    "discretise the model at this sample time instead of its file's (the device runs at its "
+    "control period, 0.02 s; track discretises there by itself)")
+                                   .above();
+
 // The reference of simulate and track.
 std::vector<OptionSpec> referenceOptions() {
   return {
@@ -265,7 +272,7 @@ const std::vector<Command>& commands() {
         "speed weight (and with --search-horizons Np and Nc) for a design that meets the limits "
         "on the model and on the simulated rig (the device logic on the nonlinear plant, judged by "
         "the encoder), prints the trade-off and designs the best; it exits 1 when none meets them.",
-        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(),
+        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(), kSampleTime,
                OptionSpec::text("out", "FILE", "also write the design as a controller file"),
                OptionSpec::text("spec", "LIMITS",
                                 "tune to these limits: overshoot=PCT,settling=S,rms=M,duty=PCT,"
@@ -284,7 +291,7 @@ const std::vector<Command>& commands() {
       {{"simulate", "the MPC in closed loop on the linear model itself",
         "Closes the loop around the model (a design preview: no friction, no noise) and prints "
         "the tracking metrics.",
-        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed()},
+        join({{OptionSpec::text("model", "FILE", "the model file (.json)").needed(), kSampleTime},
               referenceOptions(),
               mpcOptions()})},
        cmdSimulate},
@@ -430,11 +437,13 @@ void referenceSettings(const ParsedOptions& o, proto::SetReference& ref, double&
   duration = o.number("duration");
 }
 
-// The model file's discrete model, and the file itself for its other terms (input offset).
+// The model file's discrete model, and the file itself for its other terms (input offset). ts > 0:
+// discretised at that sample time instead of the file's (the file's model is continuous).
 Step loadDiscreteModel(const QString& path, motorlab::model::StateSpaceXd& d,
-                       motorlab::ident::ModelFile* file = nullptr) {
-  const auto model = motorlab::ident::readModelJson(path.toStdString());
+                       motorlab::ident::ModelFile* file = nullptr, double ts = 0) {
+  auto model = motorlab::ident::readModelJson(path.toStdString());
   if (!model.ok()) return Step::fail(kDataError, QString::fromStdString(model.error().message));
+  if (ts > 0) model.value().ts = ts;
   const auto discrete = model.value().discrete();
   if (!discrete.ok())
     return Step::fail(kDataError, QStringLiteral("%1: %2").arg(
@@ -542,8 +551,11 @@ int cmdDesign(const ParsedOptions& o) {
   for (const char* tuneOnly : {"search-horizons", "rig-runs"})
     if (o.isSet(tuneOnly) && !o.isSet("spec"))
       return usage(QStringLiteral("--%1 needs --spec").arg(tuneOnly), "design");
+  if (o.isSet("ts") && o.isSet("spec"))
+    return usage("--spec runs on the simulated rig at its own period: no --ts with it", "design");
   motorlab::model::StateSpaceXd d;
-  if (Step s = loadDiscreteModel(o.text("model"), d); !s.ok()) return fail(s);
+  if (Step s = loadDiscreteModel(o.text("model"), d, nullptr, o.number("ts")); !s.ok())
+    return fail(s);
   TuneResult tuned;
   if (o.isSet("spec")) {
     if (const int rc = tuneDesign(o, d, m, tuned); rc != kOk) return rc;
@@ -596,7 +608,7 @@ int cmdSimulate(const ParsedOptions& o) {
   referenceSettings(o, ref, duration);
   motorlab::model::StateSpaceXd d;
   motorlab::ident::ModelFile file;
-  if (Step s = loadDiscreteModel(o.text("model"), d, &file); !s.ok()) return fail(s);
+  if (Step s = loadDiscreteModel(o.text("model"), d, &file, o.number("ts")); !s.ok()) return fail(s);
   QJsonObject metrics;
   if (Step s = simulateOnModel(d, m, ref, duration, metrics, file.input_offset); !s.ok())
     return fail(s);

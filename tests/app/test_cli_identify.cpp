@@ -156,7 +156,7 @@ class TestCliIdentify : public QObject {
   // A model identified at another rate than the device's 50 Hz (its file is continuous): track
   // runs it discretised at the device's period and says so. The rig's linear physics written at
   // Ts 0.01 s runs the simulated rig's 2 m step as the same physics written at 0.02 s does.
-  void trackRunsAModelOfAnotherRateAtTheDevicesPeriod() {
+  void aModelOfAnotherRateRunsAtTheDevicesPeriod() {
     motorlab::ident::ModelFile physics;
     physics.continuous = motorlab::test::rigLinearPhysics();
     physics.inputs = {{"duty", "%"}};
@@ -189,6 +189,25 @@ class TestCliIdentify : public QObject {
     QVERIFY(std::isfinite(atDevice));
     QVERIFY(std::isfinite(faster));
     QVERIFY2(std::abs(faster - atDevice) < 1e-3, "the same discrete model, to rounding");
+    // design and simulate discretise where --ts says (by default at the file's Ts).
+    const auto simulated = [&](const QStringList& extra) {
+      const Run r = cli(QStringList{"--json", "simulate", "--model", path("physics_0.01.json")} + extra);
+      return r.code == 0 ? QJsonDocument::fromJson(r.out.toUtf8()).object()["settling_time_s"].toDouble()
+                         : NAN;
+    };
+    const Run reference =
+        cli({"--json", "simulate", "--model", path("physics_0.02.json")});
+    QCOMPARE(reference.code, 0);
+    const double at20ms =
+        QJsonDocument::fromJson(reference.out.toUtf8()).object()["settling_time_s"].toDouble();
+    const double resampled = simulated({"--ts", "0.02"}), asWritten = simulated({});
+    qInfo("simulate, 2 m step settling time: written at 0.02 s %.3f s, at 0.01 s with --ts 0.02 %.3f s, "
+          "as written %.3f s", at20ms, resampled, asWritten);
+    QVERIFY(std::abs(resampled - at20ms) < 1e-9);
+    QVERIFY2(std::abs(asWritten - at20ms) > 1e-3, "Np 30 at 10 ms is another controller");
+    QCOMPARE(cli({"design", "--model", path("physics_0.01.json"), "--ts", "0.02", "--spec",
+                  "rms=0.1"}).code,
+             64);
   }
 
   void identifyRefusesBadDataWithExitCodesAndMessages() {
