@@ -26,7 +26,8 @@ struct ColumnChoice {
 bool chooseColumns(const QString& csv, const ident::CsvOptions& given,
                    const ident::ModelFile* model, ColumnChoice& out, QString& error);
 
-// "columns of FILE: time t; input u; outputs p, v" and, when guessed, why.
+// "columns of FILE: time t; input u; outputs p, v; N samples at Ts X s", what the reader
+// assumed (a time unit, jittered stamps) and, when the columns were guessed, why.
 QString describeColumns(const QString& csv, const ident::Dataset& data, const ColumnChoice& c);
 
 }  // namespace motorlab::app::workflow

@@ -232,6 +232,11 @@ void removeOffsets(IdentifySettings::Offsets offsets, ident::Dataset* estimation
   }
 }
 
+namespace {
+// One rate: two logs whose stamps jitter about one grid differ in Ts in the last digits.
+bool sameTs(double a, double b) { return std::abs(a - b) <= 1e-6 * b; }
+}  // namespace
+
 ident::Expected<ident::Comparison> compareModel(const ident::ModelFile& model,
                                                 const ident::Dataset& data) {
   if (data.nu() != model.continuous.nu() || data.ny() != model.continuous.ny()) {
@@ -241,7 +246,7 @@ ident::Expected<ident::Comparison> compareModel(const ident::ModelFile& model,
                             std::to_string(model.continuous.nu()) + " and " +
                             std::to_string(model.continuous.ny())};
   }
-  if (std::abs(data.ts - model.ts) > 1e-9 * model.ts) {
+  if (!sameTs(data.ts, model.ts)) {
     return ident::Error{ErrorCode::kInvalidArgument, "the data's Ts " + std::to_string(data.ts) +
                                                          " s differs from the model's " +
                                                          std::to_string(model.ts) + " s"};
@@ -278,7 +283,7 @@ Step identify(const ident::Dataset& estimation, const ident::Dataset& validation
       return fail(QStringLiteral("validation data: %1 input(s) and %2 output(s), the estimation "
                                  "data %3 and %4")
                       .arg(validation.nu()).arg(validation.ny()).arg(estimation.nu()).arg(estimation.ny()));
-    if (std::abs(validation.ts - estimation.ts) > 1e-9 * estimation.ts)
+    if (!sameTs(validation.ts, estimation.ts))
       return fail(QStringLiteral("validation data: Ts %1 s differs from the estimation data's %2 s")
                       .arg(validation.ts).arg(estimation.ts));
   }
@@ -470,7 +475,7 @@ Step validateModel(const ident::ModelFile& m, const QString& csv, Eigen::VectorX
   if (progress) progress(QStringLiteral("validate: %1").arg(describeColumns(csv, data.value(), chosen)));
   const auto d = m.discrete();
   if (!d.ok()) return Step::fail(kDataError, text(d.error().message));
-  if (std::abs(data.value().ts - m.ts) > 1e-9) return Step::fail(kDataError, QStringLiteral("%1: Ts %2 s differs from the model's %3 s").arg(csv).arg(data.value().ts).arg(m.ts));
+  if (!sameTs(data.value().ts, m.ts)) return Step::fail(kDataError, QStringLiteral("%1: Ts %2 s differs from the model's %3 s").arg(csv).arg(data.value().ts).arg(m.ts));
   const auto c = compareModel(m, data.value());
   if (!c.ok()) return Step::fail(kDataError, QStringLiteral("%1: %2").arg(csv, text(c.error().message)));
   fit = c.value().fit;

@@ -1,6 +1,7 @@
 #include "core/ident/dataset.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -19,11 +20,11 @@ std::string trim(std::string_view s) {
   return std::string(s.substr(b, e - b));
 }
 
-std::vector<std::string> splitComma(std::string_view line) {
+std::vector<std::string> splitComma(std::string_view line, char delimiter = ',') {
   std::vector<std::string> out;
   size_t start = 0;
   while (true) {
-    const size_t comma = line.find(',', start);
+    const size_t comma = line.find(delimiter, start);
     if (comma == std::string_view::npos) {
       out.push_back(trim(line.substr(start)));
       break;
@@ -49,6 +50,35 @@ std::string shortNum(double v) {
 
 std::string at(size_t line, size_t col, const std::string& name) {
   return "line " + std::to_string(line) + ", column " + std::to_string(col) + " ('" + name + "')";
+}
+
+// Seconds per unit of a time column: from its '# units:' entry, else from its name's suffix
+// (t_ms, time [ms], time(us)); 1 for seconds or when neither says. `from` names the source.
+double secondsPerTimeUnit(const std::string& name, const std::string& unit, std::string& from) {
+  const auto scaleOf = [](const std::string& u) {
+    if (u == "ms") return 1e-3;
+    if (u == "us" || u == "\xc2\xb5s" || u == "\xce\xbcs") return 1e-6;  // us, micro sign, mu
+    return 0.0;
+  };
+  if (!unit.empty()) {
+    from = "its unit";
+    const double k = scaleOf(unit);
+    return k > 0 ? k : 1.0;
+  }
+  std::string lower;
+  for (char c : name) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* u : {"ms", "us", "\xc2\xb5s", "\xce\xbcs"}) {
+    const std::string unitName(u);
+    for (const std::string& form :
+         {"_" + unitName, "[" + unitName + "]", "(" + unitName + ")", " " + unitName}) {
+      if (lower.size() > form.size() &&
+          lower.compare(lower.size() - form.size(), form.size(), form) == 0) {
+        from = "its name";
+        return scaleOf(unitName);
+      }
+    }
+  }
+  return 1.0;
 }
 
 std::string joined(const std::vector<std::string>& names) {
@@ -164,6 +194,14 @@ class CsvReader {
     d_.time = Eigen::Map<const Eigen::VectorXd>(time_.data(), static_cast<Eigen::Index>(n));
     std::vector<double>().swap(time_);
     const std::string& tname = header_[static_cast<size_t>(time_col_)];
+    std::string unitFrom;
+    const double perUnit = secondsPerTimeUnit(
+        tname, units_.empty() ? std::string() : units_[static_cast<size_t>(time_col_)], unitFrom);
+    if (perUnit != 1.0) {
+      d_.time *= perUnit;
+      d_.reading_notes.push_back("time '" + tname + "' read in " +
+                                 (perUnit == 1e-3 ? "ms" : "us") + " (" + unitFrom + ")");
+    }
     for (size_t k = 1; k < n; ++k) {
       if (!(d_.time[k] > d_.time[k - 1])) {
         return makeError(ErrorCode::kInvalidArgument,
@@ -172,11 +210,16 @@ class CsvReader {
                              " s (non-increasing time)");
       }
     }
-    const double ts =
+    double ts =
         header_ts_ ? *header_ts_ : (d_.time[n - 1] - d_.time[0]) / static_cast<double>(n - 1);
     for (size_t k = 1; k < n; ++k) {
       const double dt = d_.time[k] - d_.time[k - 1];
       if (std::abs(dt - ts) > opt_.time_tolerance * ts) {
+        const std::optional<double> uniform = jitteredGrid(n);
+        if (uniform) {
+          ts = *uniform;
+          break;
+        }
         return makeError(ErrorCode::kInvalidArgument,
                          at(lineOf(k), time_col_ + 1, tname) + ": time step " + shortNum(dt) +
                              " s differs from Ts = " + shortNum(ts) + " s (non-uniform sampling)");
@@ -195,6 +238,44 @@ class CsvReader {
     for (int c : in_cols_) d_.inputs.push_back({header_[static_cast<size_t>(c)], unit(c)});
     for (int c : out_cols_) d_.outputs.push_back({header_[static_cast<size_t>(c)], unit(c)});
     return std::move(d_);
+  }
+
+  // Timestamps a logger took with jitter: the samples are uniform when every stamp lies within
+  // a quarter period of one grid t0 + k Ts (no sample missing or doubled), Ts the header's or the
+  // least-squares slope. Returns that Ts and notes the largest deviation; nullopt otherwise.
+  std::optional<double> jitteredGrid(size_t n) {
+    const double kMid = 0.5 * static_cast<double>(n - 1);
+    double ts = 0;
+    if (header_ts_) {
+      ts = *header_ts_;
+    } else {
+      double num = 0, den = 0;
+      for (size_t k = 0; k < n; ++k) {
+        const double dk = static_cast<double>(k) - kMid;
+        num += dk * (d_.time[static_cast<Eigen::Index>(k)] - d_.time[0]);
+        den += dk * dk;
+      }
+      ts = num / den;
+    }
+    if (!(ts > 0)) return std::nullopt;
+    double offset = 0;
+    for (size_t k = 0; k < n; ++k)
+      offset += d_.time[static_cast<Eigen::Index>(k)] - d_.time[0] - static_cast<double>(k) * ts;
+    offset /= static_cast<double>(n);
+    double worst = 0;
+    for (size_t k = 0; k < n; ++k) {
+      const double e = d_.time[static_cast<Eigen::Index>(k)] - d_.time[0] -
+                       static_cast<double>(k) * ts - offset;
+      worst = std::max(worst, std::abs(e));
+    }
+    if (worst > 0.25 * ts) return std::nullopt;
+    char buf[160];
+    std::snprintf(buf, sizeof(buf),
+                  "timestamps jitter by up to %.3g %% of Ts about a uniform grid: taken as uniform "
+                  "at Ts = %.9g s",
+                  100.0 * worst / ts, ts);
+    d_.reading_notes.emplace_back(buf);
+    return ts;
   }
 
   Expected<CsvTable> finishTable() {
@@ -253,7 +334,18 @@ class CsvReader {
   }
 
   Error columnNames(std::string_view line, size_t line_no) {
-    header_ = splitComma(line);
+    // Commas, or what a spreadsheet in another locale writes: semicolons or tabs.
+    if (line.find(',') == std::string_view::npos) {
+      if (line.find(';') != std::string_view::npos)
+        delimiter_ = ';';
+      else if (line.find('\t') != std::string_view::npos)
+        delimiter_ = '\t';
+    }
+    header_ = splitComma(line, delimiter_);
+    for (std::string& name : header_) {  // "time" as a spreadsheet quotes it
+      if (name.size() >= 2 && name.front() == '"' && name.back() == '"')
+        name = trim(std::string_view(name).substr(1, name.size() - 2));
+    }
     for (size_t c = 0; c < header_.size(); ++c) {
       if (header_[c].empty())
         return makeError(ErrorCode::kParse, "line " + std::to_string(line_no) + ", column " +
@@ -356,7 +448,9 @@ class CsvReader {
     }
     if (time_col_ < 0)
       return makeError(ErrorCode::kInvalidArgument,
-                       "no time column (give '# roles:' or CsvOptions::time_column)");
+                       "no time column among " + joined(header_) +
+                           " (the first of three or more is time unless a '# roles:' line or "
+                           "the caller names one)");
     if (in_cols_.empty()) return makeError(ErrorCode::kInvalidArgument, "no input column selected");
     if (out_cols_.empty())
       return makeError(ErrorCode::kInvalidArgument, "no output column selected");
@@ -376,7 +470,7 @@ class CsvReader {
     size_t c = 0;
     while (true) {
       const char* comma =
-          static_cast<const char*>(std::memchr(p, ',', static_cast<size_t>(end - p)));
+          static_cast<const char*>(std::memchr(p, delimiter_, static_cast<size_t>(end - p)));
       const char* stop = comma != nullptr ? comma : end;
       if (c < dest_.size() && dest_[c] >= 0) {
         const std::string_view cell = trimView(std::string_view(p, static_cast<size_t>(stop - p)));
@@ -387,8 +481,12 @@ class CsvReader {
             return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) + ": '" +
                                                         std::string(cell) + "' is out of range");
           }
-          return makeError(ErrorCode::kParse, at(line_no, c + 1, header_[c]) + ": '" +
-                                                  std::string(cell) + "' is not a number");
+          const bool decimalComma =
+              delimiter_ != ',' && cell.find(',') != std::string_view::npos;
+          return makeError(ErrorCode::kParse,
+                           at(line_no, c + 1, header_[c]) + ": '" + std::string(cell) +
+                               "' is not a number" +
+                               (decimalComma ? " (a decimal comma? numbers take a point)" : ""));
         }
         if (!std::isfinite(v)) {
           return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) +
@@ -429,6 +527,7 @@ class CsvReader {
   Dataset d_;
   std::vector<std::string> units_, roles_, header_;
   std::optional<double> header_ts_;
+  char delimiter_ = ',';
   int time_col_ = -1;
   std::vector<int> in_cols_, out_cols_, dest_;
   std::vector<double> cells_, time_, u_, y_;  // u_, y_ sample-major (Eigen's column-major)

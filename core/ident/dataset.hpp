@@ -27,6 +27,9 @@ struct Dataset {
   double ts = 0.0;  // sample time [s]
   // Provenance, in file order: source, plant, seed, firmware, and anything else.
   std::vector<std::pair<std::string, std::string>> metadata;
+  // What the CSV reader took on trust, for the caller to say: a time column in ms or us, and
+  // timestamps that jitter about a uniform grid.
+  std::vector<std::string> reading_notes;
 
   Eigen::Index size() const { return time.size(); }
   int nu() const { return static_cast<int>(u.rows()); }
@@ -73,7 +76,11 @@ Expected<CsvTable> readCsvTable(const std::string& path);
 
 // Parses CSV text. Header lines '# key: value' before the column-name row; recognised keys:
 // 'Ts' [s], 'units' (comma list, one per column), 'roles' (time|input|output|ignore per
-// column); other keys become metadata. Errors give the line (1-based) and column.
+// column); other keys become metadata. Errors give the line (1-based) and column. Cells are
+// separated by commas, or by semicolons or tabs when the column-name row has no comma. A time
+// column in ms or us (its unit, or a name such as t_ms or time [us]) is read in seconds; stamps
+// that jitter by up to a quarter period about a uniform grid are taken as uniform (both noted in
+// Dataset::reading_notes).
 Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options = {});
 Expected<Dataset> readCsv(const std::string& path, const CsvOptions& options = {});
 

@@ -63,6 +63,19 @@ QByteArray lagData(int n, bool constantInput, double holdSeconds = 0.3) {
   return s;
 }
 
+// lagData as a logger on a PC writes it: semicolons, time in ms, stamps off the 20 ms grid by
+// up to +-0.5 ms (a deterministic pattern: the seed picks its phase).
+QByteArray loggedLagData(int n, int seed) {
+  const QList<QByteArray> lines = lagData(n, false).split('\n');
+  QByteArray s = "t_ms;u;y\n";
+  for (int k = 0; k < n; ++k) {
+    const QList<QByteArray> cells = lines[3 + k].split(',');
+    const double jitterMs = 0.5 * std::sin(0.7 * (k + seed) * (k % 7 + 1));
+    s += QByteArray::number(20.0 * k + jitterMs, 'f', 3) + ";" + cells[1] + ";" + cells[2] + "\n";
+  }
+  return s;
+}
+
 }  // namespace
 
 class TestCliIdentify : public QObject {
@@ -116,18 +129,21 @@ class TestCliIdentify : public QObject {
     const QString val = QStringLiteral(MOTORLAB_EMPS_DIR "/emps_validation.csv");
     Run r = cli({"identify", "--data", est, "--out", path("guessed.json")});
     QCOMPARE(r.code, 65);
-    QVERIFY2(r.err.contains("inputs force_in_N, position_m; output reference_m (guessed: the file "
-                            "has no '# roles:' line"),
+    QVERIFY2(r.err.contains("inputs force_in_N, position_m; output reference_m; 24841 samples at "
+                            "Ts 0.001 s (guessed: the file has no '# roles:' line"),
              qPrintable(r.err));
     QVERIFY(!QFileInfo::exists(path("guessed.json")));
 
     r = cli({"--json", "identify", "--data", est, "--out", path("named.json"), "--input",
              "force_in_N", "--output", "position_m"});
     QVERIFY2(r.code == 0, qPrintable(r.err));
-    QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m\n"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m; 24841 samples at Ts "
+                            "0.001 s\n"),
+             qPrintable(r.err));
     r = cli({"--json", "validate", "--model", path("named.json"), "--data", val, "--strict"});
     QVERIFY2(r.code == 0, qPrintable(r.err));
-    QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m (the model's names)"),
+    QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m; 24841 samples at Ts "
+                            "0.001 s (the model's names)"),
              qPrintable(r.err));
     const double fit =
         QJsonDocument::fromJson(r.out.toUtf8()).object()["fit_percent"].toArray()[0].toDouble();
@@ -208,6 +224,21 @@ class TestCliIdentify : public QObject {
     QCOMPARE(cli({"design", "--model", path("physics_0.01.json"), "--ts", "0.02", "--spec",
                   "rms=0.1"}).code,
              64);
+  }
+
+  // What the reader assumed is said, and the two logs (each its own jitter) are one rate.
+  void aLoggersCsvIsReadAsUniformSecondsAndSaysSo() {
+    writeText(path("log_est.csv"), loggedLagData(600, 1));
+    writeText(path("log_val.csv"), loggedLagData(600, 5));
+    Run r = cli({"--json", "identify", "--data", path("log_est.csv"), "--out", path("log.json"),
+                 "--order", "1"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.err.contains("time 't_ms' read in ms (its name)"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("timestamps jitter by up to"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("600 samples at Ts 0.02 s"), qPrintable(r.err));
+    r = cli({"--json", "validate", "--model", path("log.json"), "--data", path("log_val.csv"),
+             "--min-fit", "95"});
+    QVERIFY2(r.code == 0, qPrintable(r.err + r.out));
   }
 
   void identifyRefusesBadDataWithExitCodesAndMessages() {

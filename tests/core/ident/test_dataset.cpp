@@ -83,6 +83,74 @@ struct BadCase {
   std::vector<std::string> parts;  // the message must name all of these
 };
 
+// What spreadsheets and loggers write: semicolons or tabs, quoted names, a time column in ms or
+// us, timestamps with jitter. Each is read as the same data, and the reader says what it assumed.
+TEST(IdentDataset, ReadsOtherDelimitersTimeUnitsAndJitteredStamps) {
+  const std::string rows[] = {"0", "0.5", "1.5", "1.0", "2.5", "1.0", "-1", "2.0"};
+  const auto table = [&](const std::string& head, char sep, double timeScale,
+                         const double* jitter) {
+    std::string text = head;
+    for (int k = 0; k < 4; ++k) {
+      const double t = (0.01 * k + (jitter ? jitter[k] : 0.0)) * timeScale;
+      char cell[32];
+      std::snprintf(cell, sizeof(cell), "%.9g", t);
+      text += std::string(cell) + sep + rows[2 * k] + sep + rows[2 * k + 1] + "\n";
+    }
+    return text;
+  };
+  const auto expectSame = [](const Expected<Dataset>& d, const char* what) {
+    ASSERT_TRUE(d.ok()) << what << ": " << d.error().message;
+    EXPECT_EQ(d->size(), 4) << what;
+    EXPECT_NEAR(d->ts, 0.01, 1e-12) << what;
+    ASSERT_EQ(d->nu(), 1) << what;
+    EXPECT_EQ(d->inputs[0].name, "u") << what;
+    EXPECT_EQ(d->outputs[0].name, "y") << what;
+    EXPECT_DOUBLE_EQ(d->u(0, 3), -1.0) << what;
+    EXPECT_DOUBLE_EQ(d->y(0, 2), 1.0) << what;
+  };
+  Expected<Dataset> d = parseCsv(table("time;u;y\n", ';', 1, nullptr));
+  expectSame(d, "semicolons");
+  EXPECT_TRUE(d->reading_notes.empty());
+  expectSame(parseCsv(table("time\tu\ty\n", '\t', 1, nullptr)), "tabs");
+  expectSame(parseCsv(table("\"time\",\"u\",\"y\"\n", ',', 1, nullptr)), "quoted names");
+
+  d = parseCsv(table("t_ms,u,y\n", ',', 1e3, nullptr));
+  expectSame(d, "ms by name");
+  ASSERT_EQ(d->reading_notes.size(), 1u);
+  EXPECT_EQ(d->reading_notes[0], "time 't_ms' read in ms (its name)");
+  EXPECT_NEAR(d->time[3], 0.03, 1e-12);
+  d = parseCsv(table("time [us],u,y\n", ',', 1e6, nullptr));
+  expectSame(d, "us by name");
+  d = parseCsv("# units: ms, %, m\n" + table("stamp,u,y\n", ',', 1e3, nullptr));
+  expectSame(d, "ms by unit");
+  ASSERT_EQ(d->reading_notes.size(), 1u);
+  EXPECT_EQ(d->reading_notes[0], "time 'stamp' read in ms (its unit)");
+  expectSame(parseCsv("# units: s, %, m\n" + table("t_ms,u,y\n", ',', 1, nullptr)),
+             "the unit wins over the name");
+
+  // Stamps off the grid (a logger's clock): uniform, Ts the least-squares slope of the stamps,
+  // the deviation from the grid through their mean noted. t = 0, 0.012, 0.018, 0.030: slope
+  // sum (k - 1.5) t_k / sum (k - 1.5)^2 = 0.048 / 5 = 0.0096; t_k - k Ts = 0, 0.0024, -0.0012,
+  // 0.0012, mean 0.0006; the largest deviation 0.0018 = 18.75 % of Ts.
+  const double jitter[] = {0.0, 0.002, -0.002, 0.0};
+  d = parseCsv(table("time,u,y\n", ',', 1, jitter));
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_NEAR(d->ts, 0.0096, 1e-12);
+  ASSERT_EQ(d->reading_notes.size(), 1u);
+  EXPECT_TRUE(contains(d->reading_notes[0], "timestamps jitter by up to 18.8 % of Ts"))
+      << d->reading_notes[0];
+  // A missing sample is not jitter: refused as before.
+  const double gap[] = {0.0, 0.0, 0.0, 0.01};
+  d = parseCsv(table("time,u,y\n", ',', 1, gap));
+  ASSERT_FALSE(d.ok());
+  EXPECT_TRUE(contains(d.error().message, "non-uniform sampling")) << d.error().message;
+  // A decimal comma behind semicolons is named.
+  d = parseCsv("time;u;y\n0;1,5;2\n0.01;1;2\n");
+  ASSERT_FALSE(d.ok());
+  EXPECT_TRUE(contains(d.error().message, "'1,5' is not a number (a decimal comma?"))
+      << d.error().message;
+}
+
 TEST(IdentDataset, EveryBadInputNamesItsLineAndColumn) {
   const std::string head = "# roles: time, input, output\ntime,u,y\n";
   CsvOptions missing;
