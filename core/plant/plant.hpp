@@ -53,7 +53,7 @@ struct PlantParams {
   T encoderNoiseCounts = static_cast<T>(0.0);  // [counts] std dev added to the read count, >= 0
   T speedNoise = static_cast<T>(0.0);          // [m/s] std dev added to the measured speed, >= 0
   std::uint32_t seed = 1;                      // noise PRNG seed
-  T maxSubstep = static_cast<T>(1e-4);         // [s] longest integration sub-step, in (0, 1e-3]
+  T maxSubstep = static_cast<T>(1e-4);         // [s] longest integration sub-step, in [1e-6, 1e-3]
 
   // Current and supply sensing. The defaults: a ratiometric bidirectional Hall sensor
   // (ACS711-like: 45 mV/A, zero at half of its 3 V supply, ±33 A before the ADC clips) and a
@@ -115,8 +115,9 @@ template <typename T>
   if (p.countsPerRev <= 0) return bad("plant.countsPerRev: must be positive");
   if (p.encoderNoiseCounts < zero) return bad("plant.encoderNoiseCounts: must not be negative");
   if (p.speedNoise < zero) return bad("plant.speedNoise: must not be negative");
-  if (!(p.maxSubstep > zero) || p.maxSubstep > static_cast<T>(1e-3)) {
-    return bad("plant.maxSubstep: must be in (0, 1e-3] s");
+  // At most 20 000 sub-steps a 20 ms period: a preset of 1e-12 s would stall the simulation.
+  if (!(p.maxSubstep >= static_cast<T>(1e-6)) || p.maxSubstep > static_cast<T>(1e-3)) {
+    return bad("plant.maxSubstep: must be in [1e-6, 1e-3] s");
   }
   if (!(p.adcReference > zero)) return bad("plant.adcReference: must be positive");
   if (!(p.currentSenseGain > zero)) return bad("plant.currentSenseGain: must be positive");

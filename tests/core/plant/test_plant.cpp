@@ -274,6 +274,11 @@ TEST(Plant, ValidationNamesTheParameter) {
   p.deadBand = 50.0;
   EXPECT_TRUE(pl::validate(p).ok());
   p = {};
+  p.maxSubstep = 1e-12;  // 2e10 sub-steps a period: refused, not a stalled simulation
+  EXPECT_STREQ(pl::validate(p).message, "plant.maxSubstep: must be in [1e-6, 1e-3] s");
+  p.maxSubstep = 1e-6;
+  EXPECT_TRUE(pl::validate(p).ok());
+  p = {};
   p.R = std::nan("");
   EXPECT_EQ(pl::validate(p).code, motorlab::ErrorCode::kNotFinite);
   p = {};
