@@ -72,6 +72,13 @@ std::string nonFinite(const Json& j, const std::string& path) {
 }  // namespace
 
 Expected<Json> parse(const std::string& text) {
+  // The two files a parser's "unexpected end of input" would misname.
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    return makeError(ErrorCode::kParse, "the file is empty: no JSON in it");
+  if (const auto nul = text.find('\0'); nul != std::string::npos) {
+    return makeError(ErrorCode::kParse, "a NUL byte at offset " + std::to_string(nul) +
+                                            ": a binary file, not JSON text");
+  }
   Json doc;
   StrictDom dom(doc);
   const bool ok = Json::sax_parse(text, &dom, nlohmann::detail::input_format_t::json, true);

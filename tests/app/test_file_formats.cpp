@@ -124,6 +124,24 @@ class TestFileFormats : public QObject {
         qPrintable(kModel(bad.fileName())));
   }
 
+  // An empty file and a binary one are named as such by every JSON reader (the parser alone
+  // says "unexpected end of input" for both).
+  void emptyAndBinaryFilesAreNamedAsSuch() {
+    const QString empty = dir_.filePath("empty.json"), binary = dir_.filePath("binary.json");
+    QFile e(empty);
+    QVERIFY(e.open(QIODevice::WriteOnly));
+    e.write(" \n");
+    e.close();
+    QFile b(binary);
+    QVERIFY(b.open(QIODevice::WriteOnly));
+    b.write(QByteArray("{\"format\"", 9) + QByteArray(1, '\0') + QByteArray(16, '\xff'));
+    b.close();
+    for (const Reader& read : {kModel, kPreset, kController, kMetrics}) {
+      QCOMPARE(read(empty), empty + ": the file is empty: no JSON in it");
+      QCOMPARE(read(binary), binary + ": a NUL byte at offset 9: a binary file, not JSON text");
+    }
+  }
+
   void modelFilesBeyondTheLinearFit() {
     // The version 2 fixture (written by hand): the fits beyond the linear model, the armature's
     // optional keys absent.
