@@ -175,6 +175,8 @@ class CsvReader {
   explicit CsvReader(TableMode) : opt_(kNoOptions), hint_(0), table_(CsvTable{}) {}
 
   Error line(std::string_view raw, size_t line_no) {
+    // A spreadsheet's UTF-8 byte order mark would become part of the first column's name.
+    if (line_no == 1 && raw.substr(0, 3) == "\xEF\xBB\xBF") raw.remove_prefix(3);
     std::string_view line = trimView(raw);
     if (line.empty()) return skipped(line_no);
     if (line[0] == '#') {

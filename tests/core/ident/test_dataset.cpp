@@ -113,6 +113,11 @@ TEST(IdentDataset, ReadsOtherDelimitersTimeUnitsAndJitteredStamps) {
   EXPECT_TRUE(d->reading_notes.empty());
   expectSame(parseCsv(table("time\tu\ty\n", '\t', 1, nullptr)), "tabs");
   expectSame(parseCsv(table("\"time\",\"u\",\"y\"\n", ',', 1, nullptr)), "quoted names");
+  d = parseCsv(table("\xEF\xBB\xBFtime,u,y\n", ',', 1, nullptr));
+  expectSame(d, "a byte order mark");
+  Expected<CsvTable> head = parseCsvTable("\xEF\xBB\xBFtime,u,y\n");
+  ASSERT_TRUE(head.ok());
+  EXPECT_EQ(head->columns[0], "time");
 
   d = parseCsv(table("t_ms,u,y\n", ',', 1e3, nullptr));
   expectSame(d, "ms by name");
