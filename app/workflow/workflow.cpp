@@ -1139,6 +1139,19 @@ Step modelOnlyEvidence(const model::StateSpaceXd& discrete, const Eigen::VectorX
 Step replicate(const QString& deviceSpec, const QString& dir, const ReplicateOptions& options,
                const Progress& progress, QJsonObject& metrics) {
   QDir root(dir);
+  // Nothing the operator keeps there is overwritten: a new or empty folder, or an earlier
+  // replication's (its metrics.json reads as one), which is replaced.
+  if (root.exists() && !root.isEmpty(QDir::AllEntries | QDir::NoDotAndDotDot | QDir::Hidden)) {
+    QJsonObject earlier;
+    QString why;
+    if (!readMetricsFile(root.filePath("metrics.json"), earlier, why)) {
+      return Step::fail(kDataError,
+                        QStringLiteral("%1 is not empty and holds no earlier replication (%2): "
+                                       "give a new or empty folder, nothing in it is overwritten")
+                            .arg(dir, why));
+    }
+    if (progress) progress(QStringLiteral("replicate: replacing the earlier replication in %1").arg(dir));
+  }
   if (!root.mkpath("experiments") || !root.mkpath("models") || !root.mkpath("runs") || !root.mkpath("figures")) {
     return Step::fail(kDataError, QStringLiteral("cannot create %1").arg(dir));
   }

@@ -235,6 +235,19 @@ class TestCli : public QObject {
     r = cli({"validate", "--model", path("nope.json"), "--data", path("bad.csv")});
     QCOMPARE(r.code, 65);
     QVERIFY(r.err.contains("nope.json"));
+    // replicate never writes over what an operator keeps: a folder that is not empty and not an
+    // earlier replication is refused before anything runs, and its file stays as it was.
+    QVERIFY(QDir(path("kept")).mkpath("."));
+    QFile kept(path("kept/report.md"));
+    QVERIFY(kept.open(QIODevice::WriteOnly));
+    kept.write("my notes\n");
+    kept.close();
+    r = cli({"replicate", "--out", path("kept"), "--schedule", "short"});
+    QCOMPARE(r.code, 65);
+    QVERIFY2(r.err.contains("kept is not empty and holds no earlier replication"), qPrintable(r.err));
+    QVERIFY(kept.open(QIODevice::ReadOnly));
+    QCOMPARE(kept.readAll(), QByteArray("my notes\n"));
+    QCOMPARE(QDir(path("kept")).entryList(QDir::AllEntries | QDir::NoDotAndDotDot).size(), 1);
   }
 
   void aDeviceThatDoesNotAnswerExitsWith69() {
