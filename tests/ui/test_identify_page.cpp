@@ -3,7 +3,8 @@
 // an order-4 fit in the worker thread validates at >= 95 % position and >= 85 % speed on the
 // other run while the GUI thread keeps serving the link; Accept writes a model JSON that
 // readModelJson loads; Cancel mid-fit leaves the previous model; a malformed CSV is refused
-// naming its line; a split, decimated run, the paper preset and the exports work.
+// naming its line, an empty, binary or garbled one as such, and a refused file leaves what was
+// loaded; a split, decimated run, the paper preset and the exports work.
 #include <qcustomplot.h>
 #include <QComboBox>
 #include <QFile>
@@ -252,6 +253,69 @@ class TestIdentifyPage : public QObject {
     QVERIFY2(error.startsWith(QStringLiteral("Validation data refused")), qPrintable(error));
     QVERIFY(!page.loadModel(m_dir.filePath(QStringLiteral("missing.json")), &error));
     QVERIFY2(error.contains(QStringLiteral("missing.json")), qPrintable(error));
+  }
+
+  // Files an operator picks by mistake: each refusal names the file and what is wrong with it
+  // in a few readable words (never the file's raw bytes, which widened the page past the
+  // window), and the data and model already loaded stay loaded.
+  void emptyBinaryAndGarbledFilesAreNamedAndTheLoadedDataStays() {
+    const auto write = [&](const char* name, const QByteArray& bytes) {
+      const QString path = m_dir.filePath(QString::fromLatin1(name));
+      QFile f(path);
+      if (!f.open(QIODevice::WriteOnly) || f.write(bytes) != bytes.size()) qWarning("cannot write %s", name);
+      return path;
+    };
+    QByteArray binary("\x7f" "ELF\x02\x01\x01", 7);
+    binary.append(QByteArray(9, '\0'));
+    for (int i = 0; i < 3000; ++i) binary.append(static_cast<char>((i * 37) % 256));
+    // A text file whose duty cell is 3000 characters with no comma.
+    const QByteArray garbled = "# Ts: 0.02\ntime,duty,position,speed\n0," + QByteArray(3000, 'x') +
+                               ",0,0\n";
+    const QString emptyCsv = write("empty.csv", {});
+    const QString binaryCsv = write("binary.csv", binary);
+    const QString garbledCsv = write("garbled.csv", garbled);
+    const QString emptyJson = write("empty.json", {});
+    const QString binaryJson = write("binary.json", binary);
+
+    Workspace ws;
+    QVERIFY(openSession(ws));
+    IdentifyPage page(ws);
+    page.resize(1200, 700);
+    QVERIFY(page.setEstimationData(m_estimation));
+    QVERIFY(page.loadPaperModel());
+    const int widthBefore = page.minimumSizeHint().width();
+    auto* combo = find<QComboBox>(page, "estimationCombo");
+
+    const struct {
+      QString path;
+      bool model;
+      QString says;
+    } cases[] = {
+        {emptyCsv, false, emptyCsv + QStringLiteral(": the file is empty")},
+        {binaryCsv, false, binaryCsv + QStringLiteral(": not a text file (it holds binary data)")},
+        {garbledCsv, false,
+         garbledCsv + QStringLiteral(": line 3, column 2 ('duty'): '") + QString(40, QLatin1Char('x')) +
+             QStringLiteral("…' is not a number")},
+        {emptyJson, true, emptyJson + QStringLiteral(": the file is empty")},
+        {binaryJson, true, binaryJson + QStringLiteral(": not a text file (it holds binary data)")},
+    };
+    for (const auto& c : cases) {
+      QString error;
+      QVERIFY(!(c.model ? page.loadModel(c.path, &error) : page.setEstimationData(c.path, &error)));
+      QVERIFY2(error.endsWith(c.says), qPrintable(error));
+      QCOMPARE(error.count(c.path), 1);  // the path once
+      QCOMPARE(page.statusText(), error);
+      QVERIFY2(page.minimumSizeHint().width() <= widthBefore,
+               qPrintable(QStringLiteral("%1 px wide after %2, %3 before")
+                              .arg(page.minimumSizeHint().width())
+                              .arg(c.path)
+                              .arg(widthBefore)));
+      // What was loaded before is still what is loaded.
+      QCOMPARE(combo->currentData().toString(), m_estimation);
+      QVERIFY(find<QPushButton>(page, "fitButton")->isEnabled());
+      QVERIFY(page.model() != nullptr);
+      QCOMPARE(page.model()->continuous.nx(), 4);
+    }
   }
 
   void oneRunSplitAndDecimatedFitsAndValidatesOnItsTail() {

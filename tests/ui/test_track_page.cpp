@@ -447,6 +447,13 @@ class TestTrackPage : public QObject {
     QVERIFY(!TrackPage::readReferenceCsv(bad.fileName(), 0.02, ref, error));
     QVERIFY2(error == bad.fileName() + QStringLiteral(": line 3, column 2 ('x'): 'oops' is not a number"),
              qPrintable(error));
+    // A binary file picked by mistake is named as one, not quoted byte by byte.
+    QFile binary(m_dir.filePath(QStringLiteral("binary.csv")));
+    QVERIFY(binary.open(QIODevice::WriteOnly));
+    binary.write(QByteArray("\x7f" "ELF\x02\x01\x01\0\0\0,\n\xff\xfe", 15).repeated(200));
+    binary.close();
+    QVERIFY(!TrackPage::readReferenceCsv(binary.fileName(), 0.02, ref, error));
+    QCOMPARE(error, binary.fileName() + QStringLiteral(": not a text file (it holds binary data)"));
 
     Rig rig;
     QVERIFY(makeRig(rig, "csv", 25.0));

@@ -34,6 +34,7 @@
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"
+#include "ui/file_refusal.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/widget_state.hpp"
 #include "ui/workflow/identify_worker.hpp"
@@ -663,12 +664,10 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
   }
   auto loaded = ident::readCsv(path.toStdString());
   if (!loaded.ok()) {
-    const QString message = tr("%1 refused: %2: %3").arg(role, path, text(loaded.error().message));
-    slot.reset();
-    slotPath.clear();
-    selectInCombo(combo, QString());
-    updateDataLabel();
-    updateButtons();
+    // What was loaded stays: a mistaken pick costs the operator nothing.
+    const QString message =
+        tr("%1 refused: %2").arg(role, fileRefusal(path, loaded.error().message));
+    selectInCombo(combo, slot ? slotPath : QString());
     setStatus(message, true);
     if (error) *error = message;
     return false;
@@ -1125,7 +1124,7 @@ bool IdentifyPage::exportModel(const QString& path, QString* error) {
 bool IdentifyPage::loadModel(const QString& path, QString* error) {
   const auto m = ident::readModelJson(path.toStdString());
   if (!m.ok()) {
-    const QString message = tr("Cannot load the model %1: %2").arg(path, text(m.error().message));
+    const QString message = tr("Cannot load the model %1").arg(fileRefusal(path, m.error().message));
     setStatus(message, true);
     if (error) *error = message;
     return false;

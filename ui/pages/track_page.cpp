@@ -27,6 +27,7 @@
 #include "core/protocol/estimator_names.hpp"
 #include "app/workflow/estimator_fits.hpp"
 #include "ui/connect/link_manager.hpp"
+#include "ui/file_refusal.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/scope/telemetry_scopes.hpp"
@@ -376,7 +377,7 @@ bool TrackPage::readReferenceCsv(const QString& path, double ts, std::vector<flo
   // The one CSV reader (core/ident's table layer): header block, column names, numbers.
   const auto table = ident::readCsvTable(path.toStdString());
   if (!table.ok()) {
-    error = QString::fromStdString(table.error().message);
+    error = fileRefusal(path, table.error().message);
     return false;
   }
   const std::size_t columns = table->columns.size();
