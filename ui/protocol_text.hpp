@@ -64,6 +64,12 @@ inline QString faultText(const protocol::Fault& f) {
   }
 }
 
+// Why nothing may drive the motor while the device is latched (the banner's Clear re-arms it).
+inline QString latchedReason(protocol::FaultCode cause) {
+  return QStringLiteral("the device is stopped (%1): Clear it first (Ctrl+Shift+R)")
+      .arg(faultSummary(cause));
+}
+
 inline QString firmwareVersion(const protocol::HelloAck& h) {
   QString hash;
   for (char c : h.gitHash) {

@@ -2,7 +2,8 @@
 // random-PWM experiment lands in the session with the duty core/signal generates for the seed
 // (and the preview shows the same samples); invalid settings are refused by field and never
 // reach the device; abort keeps the rows; a link cut mid-run (at real time) shows at once, ends
-// the run within the link's 1 s timeout and leaves every row received on disk.
+// the run within the link's 1 s timeout and leaves every row received on disk; while the device
+// is latched after STOP nothing starts until Clear.
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QElapsedTimer>
@@ -231,6 +232,36 @@ class TestExperimentPage : public QObject {
              qPrintable(page.statusText()));
     QTRY_COMPARE_WITH_TIMEOUT(links.simLink()->device()->board().duty(), 0.0f, 2000);
     QTRY_VERIFY_WITH_TIMEOUT(page.motorText().startsWith(QStringLiteral("Motor: stopped")), 2000);
+  }
+
+  // After STOP the device is latched: Run says so, a start is refused before anything is sent
+  // or a recording is made, and Clear (CLEAR_FAULT) makes it possible again.
+  void whileStoppedRunIsRefusedUntilClear() {
+    LinkManager links;
+    Workspace ws;
+    QVERIFY(newSession(ws, "latched"));
+    ExperimentPage page(links, ws);
+    QVERIFY(connectSim(links, 10.0));
+    QVERIFY(links.emergencyStop());
+    QTRY_VERIFY_WITH_TIMEOUT(links.link()->deviceLatch() == proto::FaultCode::kEstop, 2000);
+    auto* run = find<QPushButton>(page, "runButton");
+    QVERIFY(!run->isEnabled());
+    const QString why = motorlab::ui::disabledReason(run);
+    QVERIFY2(why.startsWith(QStringLiteral("the device is stopped")) &&
+                 why.endsWith(QStringLiteral("Clear it first (Ctrl+Shift+R)")),
+             qPrintable(why));
+    QString error;
+    QVERIFY(!page.startExperiment(&error));
+    QVERIFY2(error.contains(why), qPrintable(error));
+    QVERIFY(ws.experiments().isEmpty());
+    QVERIFY(QDir(ws.session().root() + "/experiments").entryList(QDir::Files).isEmpty());
+
+    QVERIFY(links.link()->send(proto::ClearFault{}) >= 0);
+    QTRY_VERIFY_WITH_TIMEOUT(run->isEnabled(), 2000);
+    QSignalSpy done(&page, &ExperimentPage::experimentFinished);
+    QVERIFY2(page.startExperiment(&error), qPrintable(error));
+    page.abort();
+    QCOMPARE(done.size(), 1);
   }
 
   // At real time (scale 1) so the times are the operator's.

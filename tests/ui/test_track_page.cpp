@@ -5,7 +5,7 @@
 // tracking: an edit shows the new design's gains and preview and sends nothing, Apply sends
 // exactly the previewed design without a duty step beyond the Δu limit, Revert restores the
 // device and the display, Undo brings the edit back unsent; a custom CSV reference is streamed
-// and followed.
+// and followed; while the device is latched after STOP nothing starts until Clear.
 #include <qcustomplot.h>
 #include <QComboBox>
 #include <QDoubleSpinBox>
@@ -13,6 +13,7 @@
 #include <QFile>
 #include <QLabel>
 #include <QProgressBar>
+#include <QPushButton>
 #include <QSettings>
 #include <QSignalSpy>
 #include <QStandardPaths>
@@ -37,6 +38,7 @@
 #include "ui/pages/control_page.hpp"
 #include "ui/pages/track_page.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui/widget_state.hpp"
 #include "ui/workflow/workspace.hpp"
 #include "ui_test_util.hpp"
 
@@ -131,6 +133,35 @@ class TestTrackPage : public QObject {
     QCOMPARE(error, QStringLiteral("no controller: design one on the Control page and upload it"));
     QVERIFY(find<QLabel>(page, "trackStatus")->text().contains(error));
     QCOMPARE(links.simLink()->device()->device().mode(), proto::Mode::kIdle);
+  }
+
+  // After STOP the device is latched: Start says so and a start is refused before a recording
+  // is made (it used to leave an empty run in the session and the device's NACK as its story);
+  // after Clear it runs.
+  void whileStoppedStartIsRefusedUntilClear() {
+    Rig rig;
+    QVERIFY(makeRig(rig, "latched", 10.0));
+    TrackPage& page = *rig.track;
+    QVERIFY(rig.links->emergencyStop());
+    QTRY_VERIFY_WITH_TIMEOUT(rig.links->link()->deviceLatch() == proto::FaultCode::kEstop, 2000);
+    auto* start = find<QPushButton>(page, "startButton");
+    QVERIFY(!start->isEnabled());
+    const QString why = motorlab::ui::disabledReason(start);
+    QVERIFY2(why.startsWith(QStringLiteral("the device is stopped")) &&
+                 why.endsWith(QStringLiteral("Clear it first (Ctrl+Shift+R)")),
+             qPrintable(why));
+    QString error;
+    QVERIFY(!page.startTracking(&error));
+    QCOMPARE(error, why);
+    for (const auto& e : rig.ws->session().entries()) QVERIFY2(e.kind != QLatin1String("run"), qPrintable(e.path));
+
+    QVERIFY(rig.links->link()->send(proto::ClearFault{}) >= 0);
+    QTRY_VERIFY_WITH_TIMEOUT(start->isEnabled(), 2000);
+    QSignalSpy finished(&page, &TrackPage::trackingFinished);
+    page.setDuration(1.0);
+    QVERIFY2(page.startTracking(&error), qPrintable(error));
+    QVERIFY(finished.wait(10000));
+    QCOMPARE(finished.at(0).at(0).value<RunOutcome>().status, RunOutcome::Status::kCompleted);
   }
 
   void stepLandsAndTheRunIsInTheSession() {

@@ -505,6 +505,8 @@ bool ExperimentPage::startExperiment(QString* error) {
   app::DeviceLink* link = m_links.link();
   if (link == nullptr || link->state() != app::DeviceLink::State::Connected)
     return fail(tr("No device connected: connect on the Connect page first."));
+  if (link->deviceLatch() != protocol::FaultCode::kNone)
+    return fail(tr("Not started: %1.").arg(latchedReason(link->deviceLatch())));
   if (!m_workspace.ensureSession(why)) return fail(tr("No session to record into: %1").arg(why));
 
   const protocol::StartExcitation ex = excitation();
@@ -646,6 +648,7 @@ void ExperimentPage::onLinkChanged(app::DeviceLink* link) {
   m_haveTelemetry = false;
   if (link != nullptr) {
     connect(link, &app::DeviceLink::stateChanged, this, &ExperimentPage::onLinkState);
+    connect(link, &app::DeviceLink::latchChanged, this, &ExperimentPage::updateButtons);
     connect(link, &app::DeviceLink::telemetryReceived, this, [this](const protocol::Telemetry& t) {
       m_lastTelemetry = t;
       m_haveTelemetry = true;
@@ -704,6 +707,8 @@ void ExperimentPage::updateButtons() {
   validateSettings(&invalid);
   enableFor(m_runButton, !connected ? tr("no device connected (Connect page)")
                          : running  ? tr("an experiment is running")
+                         : m_link->deviceLatch() != protocol::FaultCode::kNone
+                             ? latchedReason(m_link->deviceLatch())
                          : !invalid.isEmpty() ? invalid
                                               : QString());
   enableFor(m_abortButton, running ? QString() : tr("no experiment is running"));

@@ -28,6 +28,7 @@
 #include "app/workflow/estimator_fits.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/file_refusal.hpp"
+#include "ui/protocol_text.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
 #include "ui/scope/telemetry_scopes.hpp"
@@ -442,6 +443,8 @@ bool TrackPage::startTracking(QString* errorOut) {
   if (m_link == nullptr || m_link->state() != app::DeviceLink::State::Connected) {
     return fail(tr("no device connected (Connect page)"));
   }
+  if (m_link->deviceLatch() != protocol::FaultCode::kNone)
+    return fail(latchedReason(m_link->deviceLatch()));
   if (m_workspace.model() == nullptr) return fail(tr("no model: identify or load one first"));
   if (!m_workspace.hasController()) {
     return fail(tr("no controller: design one on the Control page and upload it"));
@@ -683,6 +686,7 @@ void TrackPage::onLinkChanged(app::DeviceLink* link) {
   if (link != nullptr) {
     connect(link, &app::DeviceLink::helloReceived, this,
             [this](const protocol::HelloAck& h) { m_scopes->setIterationCap(h.maxIterations); });
+    connect(link, &app::DeviceLink::latchChanged, this, &TrackPage::updateControls);
     connect(link, &app::DeviceLink::stateChanged, this, [this](app::DeviceLink::State s) {
       // A run shows its own end; outside one the loss is still worth saying.
       const QString lost = tr("Link lost.");
@@ -708,6 +712,8 @@ void TrackPage::updateControls() {
   const bool connected = m_link != nullptr && m_link->state() == app::DeviceLink::State::Connected;
   enableFor(m_start, running ? tr("a run is in progress")
                      : !connected ? tr("no device connected (Connect page)")
+                     : m_link->deviceLatch() != protocol::FaultCode::kNone
+                         ? latchedReason(m_link->deviceLatch())
                      : m_workspace.model() == nullptr ? tr("no model: identify or load one first")
                      : !m_workspace.hasController()
                          ? tr("no controller: design one on the Control page and upload it")
