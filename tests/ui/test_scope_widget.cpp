@@ -1,5 +1,6 @@
 // ScopeWidget with real widgets offscreen: bounded plotted points, pause keeps capturing,
-// CSV export of the visible range, readout, capped redraw rate.
+// CSV export of the visible range, readout, capped redraw rate, value labels apart on a short
+// scope.
 #include <qcustomplot.h>
 #include <QComboBox>
 #include <QFile>
@@ -44,6 +45,44 @@ class TestScopeWidget : public QObject {
     QVERIFY(scope.plot()->yAxis->range().upper >= 50.0);
     // Nothing new: no redraw.
     QVERIFY(!scope.redrawNow());
+  }
+
+  // A short scope (the Track page's speed and duty at 1280 x 800) and the right-hand axis too:
+  // the value labels stay at least a text line apart, where seven used to overlap; a tall one
+  // keeps its five or more.
+  void valueLabelsDoNotOverlapOnAShortScope() {
+    const auto labelGap = [](QCPAxis* axis) {
+      const QVector<double> ticks = axis->tickVector();
+      double gap = 1e9;
+      for (qsizetype i = 1; i < ticks.size(); ++i)
+        gap = std::min(gap, std::abs(axis->coordToPixel(ticks[i]) - axis->coordToPixel(ticks[i - 1])));
+      return gap;
+    };
+    for (const int height : {150, 500}) {
+      ScopeWidget scope(QStringLiteral("speed"), QStringLiteral("speed [m/s]"));
+      scope.resize(340, height);
+      scope.show();
+      QVERIFY(QTest::qWaitForWindowExposed(&scope));
+      const int left = scope.addChannel(QStringLiteral("encoder"), QStringLiteral("m/s"), Qt::blue);
+      const int right = scope.addChannel(QStringLiteral("solve time"), QStringLiteral("us"),
+                                         QPen(Qt::red), ScopeWidget::Axis::kRight);
+      for (int i = 0; i <= 1000; ++i) {
+        scope.append(left, i * 0.02, -2.1 + 3.2 * std::sin(i * 0.01));
+        scope.append(right, i * 0.02, 150.0 * (i % 7) / 6.0);
+      }
+      QVERIFY(scope.redrawNow());
+      QTest::qWait(50);  // the replot the new tick count asks for
+      for (QCPAxis* axis : {scope.plot()->yAxis, scope.plot()->yAxis2}) {
+        const int line = QFontMetrics(axis->tickLabelFont()).height();
+        QVERIFY2(axis->tickVector().size() >= (height > 300 ? 5 : 2),
+                 qPrintable(QString::number(axis->tickVector().size())));
+        QVERIFY2(labelGap(axis) >= line,
+                 qPrintable(QStringLiteral("%1 px tall: labels %2 px apart, a line is %3 px")
+                                .arg(scope.plot()->axisRect()->height())
+                                .arg(labelGap(axis))
+                                .arg(line)));
+      }
+    }
   }
 
   void pauseFreezesTheDisplayButKeepsCapturing() {

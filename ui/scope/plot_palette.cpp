@@ -1,5 +1,7 @@
 #include "ui/scope/plot_palette.hpp"
 
+#include <algorithm>
+
 namespace motorlab::ui {
 
 using namespace series;
@@ -111,8 +113,29 @@ void applyPlotPalette(QCustomPlot& plot, const QPalette& palette, Qt::PenStyle g
   }
 }
 
+void keepTickLabelsApart(QCustomPlot& plot) {
+  QObject::connect(&plot, &QCustomPlot::afterLayout, &plot, [&plot] {
+    bool changed = false;
+    for (QCPAxisRect* rect : plot.axisRects()) {
+      for (QCPAxis* axis : rect->axes(QCPAxis::atLeft | QCPAxis::atRight)) {
+        // A label every 2.5 text lines: the ticker's rounding to 1, 2, 2.5 or 5 may add a tick
+        // or two, and they stay a line apart.
+        const int line = QFontMetrics(axis->tickLabelFont()).height();
+        const int fits = std::clamp(rect->height() * 2 / (5 * std::max(1, line)), 2, 5);
+        if (axis->ticker()->tickCount() != fits) {
+          axis->ticker()->setTickCount(fits);
+          changed = true;
+        }
+      }
+    }
+    // The ticks of this replot are already made: the next one uses the new count.
+    if (changed) plot.replot(QCustomPlot::rpQueuedReplot);
+  });
+}
+
 PalettePlot::PalettePlot(QWidget* parent) : QCustomPlot(parent) {
   applyPlotPalette(*this, palette());
+  keepTickLabelsApart(*this);
 }
 
 void PalettePlot::changeEvent(QEvent* event) {

@@ -56,6 +56,12 @@ void putLegendAbove(QCustomPlot& plot);
 void applyPlotPalette(QCustomPlot& plot, const QPalette& palette,
                       Qt::PenStyle gridStyle = Qt::DotLine);
 
+// The value axes get as many ticks as their height has room for (at most the default five), so
+// a short plot (the Track page's speed and duty scopes, the Identify page's speed) shows a few
+// readable labels instead of seven on top of each other. Re-evaluated after every layout.
+void keepTickLabelsApart(QCustomPlot& plot);
+
+// Applies the palette (and keeps applying it on a theme switch) and keepTickLabelsApart().
 class PalettePlot : public QCustomPlot {
   Q_OBJECT
 

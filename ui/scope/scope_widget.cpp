@@ -101,6 +101,7 @@ ScopeWidget::ScopeWidget(const QString& title, const QString& valueUnit, QWidget
   m_plot->legend->setFont(font());
   m_plot->legend->setRowSpacing(0);
   putLegendAbove(*m_plot);
+  keepTickLabelsApart(*m_plot);
   m_plot->xAxis->setRange(0, m_window);
   m_cursor = new QCPItemStraightLine(m_plot);
   m_cursor->setVisible(false);
