@@ -2,7 +2,7 @@
 // device: after each page's main action (connect, a short experiment, the paper model, a design
 // and its upload, a short step, tool detection) the page's outcome label and primary buttons lie
 // inside the visible part of the page without scrolling, and none is squeezed below its own
-// minimum size (a clipped button or a wrapped label cut off).
+// minimum size (a clipped button or a wrapped label cut off); no page scrolls sideways.
 #include <QAbstractScrollArea>
 #include <QDoubleSpinBox>
 #include <QLabel>
@@ -78,6 +78,12 @@ class TestLayout : public QObject {
     w.showPage(index);
     QTest::qWait(50);  // the layouts settle
     QStringList wrong;
+    // No page is wider than the window has room for: its right edge would be cut off.
+    for (auto* scroll : w.findChildren<QAbstractScrollArea*>(QString(), Qt::FindChildrenRecursively)) {
+      if (scroll->isVisible() && scroll->objectName().endsWith(QLatin1String("PageScroll")) &&
+          scroll->horizontalScrollBar()->maximum() > 0)
+        wrong << QStringLiteral("%1 scrolls %2 px sideways").arg(scroll->objectName()).arg(scroll->horizontalScrollBar()->maximum());
+    }
     for (const char* n : names)
       if (const QString why = notInView(w, n); !why.isEmpty()) wrong << why;
     QVERIFY2(wrong.isEmpty(), qPrintable(QStringLiteral("page %1: ").arg(index) +
@@ -106,6 +112,12 @@ class TestLayout : public QObject {
     // Connect: the simulated device, 10 times real time (slow enough that a loaded machine does
     // not starve the link while the window paints).
     QVERIFY(motorlab::test::connectSim(w.links(), 10.0));
+    // As the operator sees it a few seconds on: the device's own link counters (whose frame
+    // count only grows) shown at three digits.
+    QTRY_VERIFY_WITH_TIMEOUT(w.links().link()->hasDeviceCounters() &&
+                                 w.links().link()->deviceCounters().frames >= 200,
+                             5000);
+    QTest::qWait(600);  // the page's next health update shows them
     checkPage(w, 0, {"deviceCombo", "connectButton", "limitsStatus"});
     if (QTest::currentTestFailed()) return;
 

@@ -37,6 +37,8 @@ QLabel* valueLabel(const QString& name, const QString& tip, QWidget* parent) {
   l->setObjectName(name);
   l->setToolTip(tip);
   l->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  // Wrapped: the device's rig and its link counters (which grow all day) fit a 1280 px window.
+  l->setWordWrap(true);
   return l;
 }
 }  // namespace
