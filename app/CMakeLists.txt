@@ -7,6 +7,7 @@ add_subdirectory(flash)
 
 add_library(motorlab_app STATIC
   files/controller_file.cpp files/controller_file.hpp
+  files/file_refusal.cpp files/file_refusal.hpp
   files/metrics_file.cpp files/metrics_file.hpp
   link/control_period.cpp link/control_period.hpp
   link/device_link.cpp link/device_link.hpp

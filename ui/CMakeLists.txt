@@ -31,7 +31,6 @@ add_library(motorlab_ui STATIC
   workflow/design_worker.cpp workflow/design_worker.hpp
   workflow/progress_eta.cpp workflow/progress_eta.hpp
   workflow/workflow_bar.cpp workflow/workflow_bar.hpp
-  file_refusal.cpp file_refusal.hpp
   widget_state.cpp widget_state.hpp
   theme.cpp theme.hpp
   main_window.cpp main_window.hpp

@@ -3,6 +3,7 @@
 #include <QDir>
 #include <QFileInfo>
 
+#include "app/files/file_refusal.hpp"
 #include "core/common/json_file.hpp"
 
 namespace motorlab::app {
@@ -59,7 +60,7 @@ bool Session::open(const QString& folder, QString& error) {
   const QString path = QDir(folder).filePath(kManifest);
   const auto doc = json_file::readFile(path.toStdString());
   if (!doc.ok()) {
-    error = QStringLiteral("%1: %2").arg(path, text(doc.error().message));
+    error = fileRefusal(path, doc.error().message);
     return false;
   }
   json_file::Problem problem;

@@ -1,11 +1,13 @@
 // The main window offscreen on the simulated device, driven through its widgets (found by
 // objectName): connect on the Connect page, telemetry reaches the four scopes, E-STOP stops
 // the motor and latches it until Clear, Esc on an open drop-down stops only while the motor is
-// driven, link loss is in the status bar within 1 s, the connection choice persists.
+// driven, link loss is in the status bar within 1 s, the connection choice persists; a broken
+// session file is named as such.
 #include <QApplication>
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
+#include <QDir>
 #include <QFileInfo>
 #include <QLabel>
 #include <QPlainTextEdit>
@@ -13,6 +15,7 @@
 #include <QSettings>
 #include <QSignalSpy>
 #include <QStandardPaths>
+#include <QTemporaryDir>
 #include <QTest>
 
 #include "app/link/qemu_link.hpp"
@@ -23,6 +26,7 @@
 #include "ui/pages/experiment_page.hpp"
 #include "ui/pages/monitor_panel.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui/workflow/workspace.hpp"
 #include "ui_test_util.hpp"
 
 using motorlab::app::DeviceLink;
@@ -283,6 +287,49 @@ class TestMainWindow : public QObject {
     // The device noticed too and reported a FAULT once the cable is back; the log shows it.
     sim->setCommLost(false);
     QTRY_VERIFY_WITH_TIMEOUT(status->text().contains(QStringLiteral("connected")), 2000);
+  }
+
+  // Session > Open on a folder whose session.json is empty or binary, or whose model is: the
+  // message (the dialog's, the log's) names the file and says what it is, not what the JSON
+  // parser made of its first byte.
+  void aBrokenSessionFileIsNamedAsSuch() {
+    QTemporaryDir dir;
+    QVERIFY(dir.isValid());
+    const auto write = [&](const QString& path, const QByteArray& bytes) {
+      QVERIFY(QDir().mkpath(QFileInfo(path).path()));
+      QFile f(path);
+      QVERIFY(f.open(QIODevice::WriteOnly));
+      f.write(bytes);
+    };
+    QByteArray binary("\x7f" "ELF\x02\x01\x01\0\0\0{\n", 12);
+    binary = binary.repeated(100);
+    const QString empty = dir.filePath(QStringLiteral("empty/session.json"));
+    const QString bin = dir.filePath(QStringLiteral("binary/session.json"));
+    write(empty, {});
+    write(bin, binary);
+    for (const auto& [manifest, says] :
+         {std::pair{empty, QStringLiteral("the file is empty")},
+          std::pair{bin, QStringLiteral("not a text file (it holds binary data)")}}) {
+      motorlab::ui::Workspace ws;
+      QString error;
+      QVERIFY(!ws.openSession(QFileInfo(manifest).path(), error));
+      QCOMPARE(error, manifest + QStringLiteral(": ") + says);
+    }
+    // A good manifest with a binary model: the session opens, the model is refused by name.
+    const QString folder = dir.filePath(QStringLiteral("model"));
+    write(folder + QStringLiteral("/session.json"),
+          R"({"format": "motorlab-session", "version": 1, "name": "m",
+              "created": "2026-12-25T10:00:00Z",
+              "entries": [{"kind": "model", "path": "models/m.json", "summary": "",
+                           "created": "2026-12-25T10:00:00Z"}]})");
+    write(folder + QStringLiteral("/models/m.json"), binary);
+    motorlab::ui::Workspace ws;
+    QString error;
+    QVERIFY2(ws.openSession(folder, error), qPrintable(error));
+    QCOMPARE(ws.refusedFiles(),
+             QStringList{QDir(folder).filePath(QStringLiteral("models/m.json")) +
+                         QStringLiteral(": not a text file (it holds binary data)")});
+    QVERIFY(ws.model() == nullptr);
   }
 
   void connectionChoiceAndLayoutPersist() {

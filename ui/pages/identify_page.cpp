@@ -28,13 +28,13 @@
 #include <cmath>
 #include <optional>
 
+#include "app/files/file_refusal.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/ident/preprocess.hpp"
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"
-#include "ui/file_refusal.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/widget_state.hpp"
 #include "ui/workflow/identify_worker.hpp"
@@ -666,7 +666,7 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
   if (!loaded.ok()) {
     // What was loaded stays: a mistaken pick costs the operator nothing.
     const QString message =
-        tr("%1 refused: %2").arg(role, fileRefusal(path, loaded.error().message));
+        tr("%1 refused: %2").arg(role, app::fileRefusal(path, loaded.error().message));
     selectInCombo(combo, slot ? slotPath : QString());
     setStatus(message, true);
     if (error) *error = message;
@@ -1124,7 +1124,7 @@ bool IdentifyPage::exportModel(const QString& path, QString* error) {
 bool IdentifyPage::loadModel(const QString& path, QString* error) {
   const auto m = ident::readModelJson(path.toStdString());
   if (!m.ok()) {
-    const QString message = tr("Cannot load the model %1").arg(fileRefusal(path, m.error().message));
+    const QString message = tr("Cannot load the model %1").arg(app::fileRefusal(path, m.error().message));
     setStatus(message, true);
     if (error) *error = message;
     return false;

@@ -18,6 +18,7 @@
 #include <QVBoxLayout>
 #include <cmath>
 
+#include "app/files/file_refusal.hpp"
 #include "app/link/control_period.hpp"
 #include "app/workflow/design_preview.hpp"
 #include "app/workflow/recordings.hpp"
@@ -27,7 +28,6 @@
 #include "core/protocol/estimator_names.hpp"
 #include "app/workflow/estimator_fits.hpp"
 #include "ui/connect/link_manager.hpp"
-#include "ui/file_refusal.hpp"
 #include "ui/protocol_text.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/scope/scope_widget.hpp"
@@ -378,7 +378,7 @@ bool TrackPage::readReferenceCsv(const QString& path, double ts, std::vector<flo
   // The one CSV reader (core/ident's table layer): header block, column names, numbers.
   const auto table = ident::readCsvTable(path.toStdString());
   if (!table.ok()) {
-    error = fileRefusal(path, table.error().message);
+    error = app::fileRefusal(path, table.error().message);
     return false;
   }
   const std::size_t columns = table->columns.size();

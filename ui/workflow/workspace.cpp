@@ -8,8 +8,8 @@
 #include <QTextStream>
 
 #include "app/files/controller_file.hpp"
+#include "app/files/file_refusal.hpp"
 #include "core/ident/model_file.hpp"
-#include "ui/file_refusal.hpp"
 
 namespace motorlab::ui {
 
@@ -155,7 +155,7 @@ void Workspace::reloadLatest() {
         m_model = std::make_unique<ident::ModelFile>(m.value());
         m_modelPath = path;
       } else {
-        m_refused << fileRefusal(path, m.error().message);
+        m_refused << app::fileRefusal(path, m.error().message);
       }
     } else if (e.kind == QLatin1String("controller")) {
       app::ControllerFile c;

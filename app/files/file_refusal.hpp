@@ -8,10 +8,10 @@
 #include <QString>
 #include <string>
 
-namespace motorlab::ui {
+namespace motorlab::app {
 
 inline constexpr int kMaxQuoted = 40;
 
 QString fileRefusal(const QString& path, const std::string& readerMessage);
 
-}  // namespace motorlab::ui
+}  // namespace motorlab::app

@@ -1,10 +1,10 @@
-#include "ui/file_refusal.hpp"
+#include "app/files/file_refusal.hpp"
 
 #include <QCoreApplication>
 #include <QFile>
 #include <QRegularExpression>
 
-namespace motorlab::ui {
+namespace motorlab::app {
 
 namespace {
 
@@ -47,4 +47,4 @@ QString fileRefusal(const QString& path, const std::string& readerMessage) {
   return message.contains(path) ? message : QStringLiteral("%1: %2").arg(path, message);
 }
 
-}  // namespace motorlab::ui
+}  // namespace motorlab::app
