@@ -208,6 +208,42 @@ QString Flasher::message(FlashError e, FlashTool tool, const QString& detail) {
   return m;
 }
 
+QString firmwareImageProblem(const QString& path) {
+  QFile file(path);
+  if (!file.open(QIODevice::ReadOnly)) return QStringLiteral("%1: cannot be read").arg(path);
+  const QByteArray head = file.read(64);
+  const auto u16 = [&](int at) {
+    return static_cast<quint16>(static_cast<quint8>(head[at]) | static_cast<quint8>(head[at + 1]) << 8);
+  };
+  const auto u32 = [&](int at) { return static_cast<quint32>(u16(at)) | static_cast<quint32>(u16(at + 2)) << 16; };
+  if (QFileInfo(path).suffix().compare(QLatin1String("elf"), Qt::CaseInsensitive) == 0) {
+    if (head.size() < 20 || !head.startsWith("\x7f" "ELF"))
+      return QStringLiteral("%1: not an ELF file (it does not start with the ELF header)").arg(path);
+    constexpr quint16 kArm = 40;  // e_machine EM_ARM
+    if (head[4] != 1 || u16(18) != kArm)
+      return QStringLiteral("%1: an ELF file for another machine (%2-bit, e_machine %3), not the "
+                            "STM32's 32-bit ARM")
+          .arg(path)
+          .arg(head[4] == 2 ? 64 : 32)
+          .arg(u16(18));
+    return {};
+  }
+  constexpr qint64 kFlashBytes = 1024 * 1024;  // STM32F407VG
+  if (file.size() > kFlashBytes)
+    return QStringLiteral("%1: %2 KiB, more than the STM32F407's 1024 KiB of flash")
+        .arg(path)
+        .arg(file.size() / 1024);
+  const bool stackInRam = head.size() >= 8 && ((u32(0) > 0x20000000u && u32(0) <= 0x20020000u) ||
+                                               (u32(0) > 0x10000000u && u32(0) <= 0x10010000u));
+  const bool resetInFlash = head.size() >= 8 && (u32(4) & 1u) != 0 && u32(4) >= 0x08000000u &&
+                            u32(4) < 0x08000000u + kFlashBytes;
+  if (!stackInRam || !resetInFlash)
+    return QStringLiteral("%1: not an STM32F4 firmware image: it does not start with a vector "
+                          "table (stack pointer in RAM, reset address in flash at 0x08000000)")
+        .arg(path);
+  return {};
+}
+
 bool Flasher::start(const FlashRequest& request) {
   if (isRunning()) {
     errorString_ = QStringLiteral("a flashing job is already running");

@@ -72,6 +72,14 @@ class FlashOutputParser {
   int erasedSectors_ = 0;
 };
 
+// Why `path` is not an image for the Discovery board's STM32F407 (empty when it looks like
+// one): an .elf must be a 32-bit ARM ELF file; a .bin, at most the 1 MiB of flash, must start
+// with a Cortex-M vector table for flash at 0x08000000 (initial stack pointer in SRAM or CCM, a
+// Thumb reset address in flash), so a text file or a picture is not written to the board.
+// The Firmware page asks before it flashes; Flasher::start does not, so the fakes of the
+// tools' tests flash any bytes.
+QString firmwareImageProblem(const QString& path);
+
 class Flasher : public QObject {
   Q_OBJECT
 

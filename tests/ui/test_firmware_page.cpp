@@ -5,7 +5,8 @@
 // GIVEN the page over a LinkManager
 // WHEN  the tools are detected and Flash is clicked
 // THEN  the tool list says what is on PATH with versions; the progress bar reaches 100 % on
-//       success; each failure shows its message; a serial link to the board is closed first.
+//       success; each failure shows its message; a serial link to the board is closed first;
+//       a file that is not firmware for the board is named as such and not flashed.
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDir>
@@ -106,12 +107,18 @@ class TestFirmwarePage : public QObject {
     }
     bin_ = QDir(images_).filePath(FirmwarePage::kBoardImageBin);
     elf_ = QDir(images_).filePath(FirmwarePage::kBoardImageElf);
+    // Patterned bytes behind what the page checks: the .bin's vector table (stack at the top
+    // of SRAM, a Thumb reset address in flash), the .elf's header (32-bit, little-endian, ARM).
     QByteArray bytes(43420, '\0');
     for (int i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>(i * 31 + 7);
-    for (const QString& path : {bin_, elf_}) {
+    QByteArray bin = bytes;
+    bin.replace(0, 8, QByteArray("\x00\x00\x02\x20\x89\x01\x00\x08", 8));
+    QByteArray elf = bytes;
+    elf.replace(0, 20, QByteArray("\x7f" "ELF\x01\x01\x01\0\0\0\0\0\0\0\0\0\x02\0\x28\0", 20));
+    for (const auto& [path, content] : {std::pair{bin_, bin}, std::pair{elf_, elf}}) {
       QFile f(path);
       QVERIFY(f.open(QIODevice::WriteOnly));
-      f.write(bytes);
+      f.write(content);
     }
     oldPath_ = qgetenv("PATH");
     qputenv("PATH", tools_.toLocal8Bit());
@@ -319,6 +326,52 @@ class TestFirmwarePage : public QObject {
     QVERIFY(find<QLabel>(page, "imageInfo")->text().contains("not there"));
     QVERIFY(!page.startFlash(&error));
     QVERIFY2(error.startsWith("firmware image not found or empty"), qPrintable(error));
+  }
+
+  // Files that are not firmware for the board, chosen by mistake: each is named with what is
+  // wrong, beside the file and on Flash, and no tool is run.
+  void aFileThatIsNotFirmwareIsNotFlashed() {
+    installAllTools();
+    LinkManager links;
+    FirmwarePage page(links);
+    waitDetected(page);
+    const auto write = [&](const char* name, const QByteArray& bytes) {
+      const QString path = dir_.filePath(QString::fromLatin1(name));
+      QFile f(path);
+      if (!f.open(QIODevice::WriteOnly)) qWarning("cannot write %s", name);
+      f.write(bytes);
+      return path;
+    };
+    QByteArray x86Elf("\x7f" "ELF\x02\x01\x01\0\0\0\0\0\0\0\0\0\x03\0\x3e\0", 20);
+    x86Elf.append(QByteArray(200, '\0'));
+    const struct {
+      QString path;
+      FlashTool tool;
+      QString says;
+    } cases[] = {
+        {write("notes.bin", "hello, this is a text file\n"), FlashTool::kStFlash,
+         QStringLiteral("not an STM32F4 firmware image: it does not start with a vector table "
+                        "(stack pointer in RAM, reset address in flash at 0x08000000)")},
+        {write("notes.elf", "hello, this is a text file\n"), FlashTool::kOpenOcd,
+         QStringLiteral("not an ELF file (it does not start with the ELF header)")},
+        {write("ls.elf", x86Elf), FlashTool::kOpenOcd,
+         QStringLiteral("an ELF file for another machine (64-bit, e_machine 62), not the STM32's "
+                        "32-bit ARM")},
+        {write("huge.bin", QByteArray("\x00\x00\x02\x20\x89\x01\x00\x08", 8) +
+                               QByteArray(1088 * 1024 - 8, '\xff')),
+         FlashTool::kStFlash, QStringLiteral("1088 KiB, more than the STM32F407's 1024 KiB of flash")},
+    };
+    for (const auto& c : cases) {
+      page.setImagePath(c.path);
+      QVERIFY(page.selectTool(c.tool));
+      const QString info = find<QLabel>(page, "imageInfo")->text();
+      QVERIFY2(info.endsWith(QStringLiteral("Not flashed: ") + c.says + QLatin1Char('.')), qPrintable(info));
+      QString error;
+      QVERIFY(!page.startFlash(&error));
+      QCOMPARE(error, c.path + QStringLiteral(": ") + c.says);
+      QCOMPARE(find<QLabel>(page, "flashStatus")->text(), QStringLiteral("Failed: ") + error);
+      QVERIFY(!page.isFlashing());
+    }
   }
 
   void cancelStopsTheTool() {

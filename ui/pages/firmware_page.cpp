@@ -358,6 +358,8 @@ void FirmwarePage::updateImageInfo() {
       tr("%1\n%2 KiB, %3")
           .arg(path, kib(f.size()), f.lastModified().toString(QStringLiteral("yyyy-MM-dd HH:mm")));
   if (isElf(path)) text += tr("; an ELF file: only openocd writes it (the others take the .bin)");
+  if (const QString problem = app::firmwareImageProblem(path); !problem.isEmpty())
+    text += tr("\nNot flashed: %1.").arg(problem.mid(path.size() + 2));
   m_imageInfo->setText(text);
 }
 
@@ -526,6 +528,8 @@ bool FirmwarePage::startFlash(QString* error) {
   const QFileInfo f(image);
   if (!f.isFile() || f.size() == 0)
     return refuse(Flasher::message(FlashError::kImageMissing, tool) + QStringLiteral(": ") + image);
+  if (const QString problem = app::firmwareImageProblem(image); !problem.isEmpty())
+    return refuse(problem);
   if (Flasher::findTool(tool).isEmpty())
     return refuse(Flasher::message(FlashError::kToolMissing, tool));
   if (isElf(image) && tool != FlashTool::kOpenOcd)
