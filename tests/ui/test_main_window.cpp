@@ -1,8 +1,8 @@
 // The main window offscreen on the simulated device, driven through its widgets (found by
 // objectName): connect on the Connect page, telemetry reaches the four scopes, E-STOP stops
 // the motor and latches it until Clear, Esc on an open drop-down stops only while the motor is
-// driven, link loss is in the status bar within 1 s, the connection choice persists; a broken
-// session file is named as such.
+// driven, link loss is in the status bar within 1 s, the connection choice persists; the safety
+// limits have Undo; a broken session file is named as such.
 #include <QApplication>
 #include <QCheckBox>
 #include <QComboBox>
@@ -265,6 +265,44 @@ class TestMainWindow : public QObject {
         3000);
     QVERIFY(find<QLabel>(w, "statusErrors")->text().contains(QStringLiteral("device: CRC 0")));
     QSettings().clear();
+  }
+
+  // A mistyped limit is one Undo from the last good one, on the device too; restoring the
+  // settings at start is not an edit.
+  void safetyLimitsHaveUndo() {
+    MainWindow w;
+    w.show();
+    QVERIFY(connectSim(w, 10.0));
+    auto* sim = w.links().simLink();
+    const proto::SetLimits defaults = motorlab::ui::LinkManager::defaultSafetyLimits();
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == defaults, 2000);
+    auto* undo = find<QPushButton>(w, "limitsUndoButton");
+    auto* window = find<QDoubleSpinBox>(w, "positionWindowSpin");
+    auto* divergence = find<QDoubleSpinBox>(w, "divergenceSpin");
+    QVERIFY(undo != nullptr && window != nullptr && divergence != nullptr);
+    QVERIFY(!undo->isEnabled());
+    window->setValue(0.0);  // "off": the slip an operator makes
+    divergence->setValue(3.0);
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == (proto::SetLimits{0.0f, 3.0f}), 1000);
+    QVERIFY(undo->isEnabled());
+    undo->click();
+    QCOMPARE(divergence->value(), static_cast<double>(defaults.maxDivergence));
+    QCOMPARE(window->value(), 0.0);
+    QTRY_VERIFY_WITH_TIMEOUT(
+        sim->device()->device().limits() == (proto::SetLimits{0.0f, defaults.maxDivergence}), 1000);
+    undo->click();
+    QCOMPARE(window->value(), static_cast<double>(defaults.positionWindow));
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == defaults, 1000);
+    QVERIFY(!undo->isEnabled());
+
+    QSettings settings;
+    settings.setValue(QStringLiteral("safety/positionWindow"), 4.0);
+    MainWindow restored;
+    restored.restoreSettings();
+    QCOMPARE(find<QDoubleSpinBox>(restored, "positionWindowSpin")->value(), 4.0);
+    QCOMPARE(restored.links().safetyLimits().positionWindow, 4.0f);
+    QVERIFY(!find<QPushButton>(restored, "limitsUndoButton")->isEnabled());
+    settings.remove(QStringLiteral("safety/positionWindow"));
   }
 
   void linkLossShowsInTheStatusBarWithinOneSecond() {

@@ -209,13 +209,19 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
          "design: set it to what your runs allow"));
   m_limitsStatus = valueLabel(QStringLiteral("limitsStatus"),
                               tr("Whether the device has taken these limits"), safety);
+  m_limitsUndo = new QPushButton(tr("Undo"), safety);
+  m_limitsUndo->setObjectName(QStringLiteral("limitsUndoButton"));
+  m_limitsUndo->setToolTip(tr("Back to the limits before the last edit"));
+  m_limitsUndo->setEnabled(false);
   safetyForm->addRow(tr("Position window:"), m_positionWindow);
   safetyForm->addRow(tr("Encoder − estimate:"), m_divergence);
   safetyForm->addRow(tr("On the device:"), m_limitsStatus);
+  safetyForm->addRow(QString(), m_limitsUndo);
   for (QDoubleSpinBox* spin : {m_positionWindow, m_divergence}) {
     spin->setKeyboardTracking(false);
     connect(spin, &QDoubleSpinBox::valueChanged, this, &ConnectPage::applySafetyLimits);
   }
+  connect(m_limitsUndo, &QPushButton::clicked, this, &ConnectPage::undoSafetyLimitsEdit);
   connect(&m_links, &LinkManager::safetyLimitsChanged, this,
           [this](bool inForce, const QString& why) {
             m_limitsStatus->setText(inForce ? tr("in force") : tr("not yet: %1").arg(why));
@@ -457,9 +463,30 @@ void ConnectPage::onLinkChanged(app::DeviceLink* link) {
   updateHealth();
 }
 
+protocol::SetLimits ConnectPage::shownSafetyLimits() const {
+  return protocol::SetLimits{static_cast<float>(m_positionWindow->value()),
+                             static_cast<float>(m_divergence->value())};
+}
+
 void ConnectPage::applySafetyLimits() {
-  m_links.setSafetyLimits(protocol::SetLimits{static_cast<float>(m_positionWindow->value()),
-                                              static_cast<float>(m_divergence->value())});
+  const protocol::SetLimits limits = shownSafetyLimits();
+  if (limits == m_links.safetyLimits()) return;
+  m_limitsUndoStack.push_back(m_links.safetyLimits());
+  m_links.setSafetyLimits(limits);
+  m_limitsUndo->setEnabled(true);
+}
+
+void ConnectPage::undoSafetyLimitsEdit() {
+  if (m_limitsUndoStack.empty()) return;
+  const protocol::SetLimits previous = m_limitsUndoStack.back();
+  m_limitsUndoStack.pop_back();
+  {
+    const QSignalBlocker blockWindow(m_positionWindow), blockDivergence(m_divergence);
+    m_positionWindow->setValue(previous.positionWindow);
+    m_divergence->setValue(previous.maxDivergence);
+  }
+  m_links.setSafetyLimits(previous);
+  m_limitsUndo->setEnabled(!m_limitsUndoStack.empty());
 }
 
 void ConnectPage::applyRigEdit() {
@@ -594,11 +621,14 @@ void ConnectPage::restoreSettings(const QSettings& settings) {
       settings.value(QStringLiteral("connect/autoReconnect"), true).toBool());
   m_simSpeed->setValue(settings.value(QStringLiteral("connect/simSpeed"), 1.0).toDouble());
   const protocol::SetLimits defaults = LinkManager::defaultSafetyLimits();
-  m_positionWindow->setValue(
-      settings.value(QStringLiteral("safety/positionWindow"), defaults.positionWindow).toDouble());
-  m_divergence->setValue(
-      settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
-  applySafetyLimits();
+  {
+    const QSignalBlocker blockWindow(m_positionWindow), blockDivergence(m_divergence);
+    m_positionWindow->setValue(
+        settings.value(QStringLiteral("safety/positionWindow"), defaults.positionWindow).toDouble());
+    m_divergence->setValue(
+        settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
+  }
+  m_links.setSafetyLimits(shownSafetyLimits());  // restored, not an edit: nothing to undo
   // A stored rig outside SET_RIG's ranges (an edited file) gives way to the default.
   const protocol::SetRig rigDefaults;
   protocol::SetRig rig{

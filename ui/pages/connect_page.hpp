@@ -11,13 +11,12 @@
 // infoFirmware, infoBoard, infoProtocol, infoLimits, infoTiming, healthState, healthRate,
 // healthBytes, healthCrc, healthFraming, healthLost, healthNacks, healthRtt, healthDevice (the
 // device's own counters, LINK_COUNTERS), positionWindowSpin, divergenceSpin, limitsStatus,
-// infoRig (the rig the device reports), wheelRadiusSpin, countsPerRevSpin, currentGainSpin,
-// currentOffsetSpin, supplyRatioSpin, rigUndoButton,
-// rigStatus.
+// limitsUndoButton, infoRig (the rig the device reports), wheelRadiusSpin, countsPerRevSpin,
+// currentGainSpin, currentOffsetSpin, supplyRatioSpin, rigUndoButton, rigStatus.
 //
 // Safety limits: the position window and the encoder-minus-estimate bound the device enforces
 // in every driving mode (SET_LIMITS), on by default (LinkManager::defaultSafetyLimits), 0 = off;
-// kept in the settings and sent to every device that connects.
+// kept in the settings and sent to every device that connects, with Undo back through the edits.
 //
 // Rig: the wheel radius and encoder counts per revolution that turn counts into metres, and the
 // bridge's current-sensor gain and offset and supply-divider ratio that turn pin volts into
@@ -80,6 +79,8 @@ class ConnectPage : public QWidget {
   void applySafetyLimits();
   void applyRigEdit();
   void undoRigEdit();
+  protocol::SetLimits shownSafetyLimits() const;
+  void undoSafetyLimitsEdit();
   void showRig(const protocol::SetRig& rig);  // into the spins, without an edit
   void updateRigStatus(bool inForce, const QString& why);
 
@@ -113,6 +114,8 @@ class ConnectPage : public QWidget {
   QPushButton* m_rigUndo = nullptr;
   QLabel* m_rigStatus = nullptr;
   std::vector<protocol::SetRig> m_rigUndoStack;  // the rig before each edit
+  QPushButton* m_limitsUndo = nullptr;
+  std::vector<protocol::SetLimits> m_limitsUndoStack;  // the safety limits before each edit
   bool m_driving = false;                        // the device's last telemetry was not idle
   QLabel* m_healthBytes = nullptr;
   QLabel* m_healthCrc = nullptr;
