@@ -198,13 +198,32 @@ class TestControlPage : public QObject {
 
     r->setValue(-0.1);
     QVERIFY(!page.upload(&error));
-    QCOMPARE(error, QStringLiteral("rWeight = -0.1: R > 0"));
+    QCOMPARE(error, QStringLiteral("rWeight (R on Δu) = -0.1: R > 0"));
     r->setValue(0.1);
+
+    // Which of the two output weights is wrong, as the page labels them.
+    auto* position = find<QDoubleSpinBox>(page, "positionWeightSpin");
+    auto* speed = find<QDoubleSpinBox>(page, "speedWeightSpin");
+    speed->setValue(-2.0);
+    QVERIFY(!page.upload(&error));
+    QCOMPARE(error, QStringLiteral("outputWeight (speed weight) = -2: each >= 0, one > 0"));
+    // Nor does the page say what Upload would send: it sends nothing.
+    QVERIFY2(!page.runningText().contains(QStringLiteral("will send")) &&
+                 !page.runningText().contains(QStringLiteral("Upload sends")),
+             qPrintable(page.runningText()));
+    speed->setValue(0.0);
+    position->setValue(-1.0);
+    QVERIFY(!page.upload(&error));
+    QCOMPARE(error, QStringLiteral("outputWeight (position weight) = -1: each >= 0, one > 0"));
+    position->setValue(0.0);
+    QVERIFY(!page.upload(&error));
+    QCOMPARE(error, QStringLiteral("outputWeight (position and speed weights) = 0: each >= 0, one > 0"));
+    position->setValue(1.0);
 
     uMin->setValue(50);
     uMax->setValue(20);
     QVERIFY(!page.upload(&error));
-    QCOMPARE(error, QStringLiteral("uMin = 50: -100 <= uMin < uMax [%], here -100 .. 20"));
+    QCOMPARE(error, QStringLiteral("uMin (lowest duty) = 50: -100 <= uMin < uMax [%], here -100 .. 20"));
     uMin->setValue(20);
     QVERIFY(!page.upload(&error));  // equal is refused too
     QVERIFY(error.startsWith(QStringLiteral("uMin")));

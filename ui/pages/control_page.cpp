@@ -22,6 +22,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "app/link/control_period.hpp"
 #include "app/runner/run_recorder.hpp"
@@ -43,6 +44,35 @@ namespace motorlab::ui {
 namespace wf = app::workflow;
 
 namespace {
+
+// The label on the page of the field a check refused (empty for one the page does not show).
+QString fieldLabel(const protocol::FieldError& e, const protocol::SetMpc& m) {
+  switch (e.field) {
+    case protocol::Field::kNp:
+    case protocol::Field::kNc:
+      return {};  // labelled with the field's own name
+    case protocol::Field::kRWeight:
+      return ControlPage::tr("R on Δu");
+    case protocol::Field::kOutputWeight:
+      return m.outputWeight[0] == e.value && e.value < 0.0f ? ControlPage::tr("position weight")
+             : m.outputWeight[1] == e.value && e.value < 0.0f ? ControlPage::tr("speed weight")
+                                                               : ControlPage::tr("position and speed weights");
+    case protocol::Field::kUMin:
+      return ControlPage::tr("lowest duty");
+    case protocol::Field::kUMax:
+      return ControlPage::tr("highest duty");
+    case protocol::Field::kDuMin:
+      return ControlPage::tr("largest Δu down");
+    case protocol::Field::kDuMax:
+      return ControlPage::tr("largest Δu up");
+    case protocol::Field::kYMin:
+      return ControlPage::tr("lowest position");
+    case protocol::Field::kYMax:
+      return ControlPage::tr("highest position");
+    default:
+      return {};
+  }
+}
 
 constexpr float kSpeedBound = 1000.0f;  // [m/s] the speed's side of "position limits only"
 // The preview plots' graphs, in drawing order (the running design's prediction underneath).
@@ -698,7 +728,12 @@ bool ControlPage::validate(const protocol::SetMpc& m, QString& error) const {
                                             ? protocol::limitsOf(m_link->deviceInfo())
                                             : protocol::kDeviceLimits;
   if (const protocol::FieldError e = protocol::check(m, limits); !e.ok()) {
+    // The device's words, with the field as the page labels it: "outputWeight" alone does not
+    // say whether the position or the speed weight is wrong.
     error = app::fieldErrorText(e);
+    if (const QString label = fieldLabel(e, m); !label.isEmpty())
+      error.insert(static_cast<qsizetype>(std::strlen(protocol::fieldName(e.field))),
+                   QStringLiteral(" (%1)").arg(label));
   } else if (m_workspace.model() == nullptr) {
     error = tr("no model: identify one on the Identify page (or load one) first");
   } else {
@@ -1257,7 +1292,8 @@ void ControlPage::updateRunningLabel() {
                                   "page to upload it).");
   } else if (m_accepted.empty()) {
     text = tr("The device runs none of this session's controllers yet.");
-    if (m_workspace.model() != nullptr) text += tr(" Upload sends: %1.").arg(change);
+    if (m_workspace.model() != nullptr && m_previewError.isEmpty())
+      text += tr(" Upload sends: %1.").arg(change);
   } else {
     const Accepted& a = m_accepted.back();
     text = tr("The device runs controller #%1 (%2): Np %3, Nc %4, R %5, weights %6 / %7%8.")
@@ -1271,6 +1307,8 @@ void ControlPage::updateRunningLabel() {
                .arg(deviceInClosedLoop() ? tr(", in closed loop now") : QString());
     if (change.isEmpty()) {
       text += tr(" The settings shown are what it runs.");
+    } else if (!m_previewError.isEmpty()) {
+      text += tr("\nEdited: %1; not valid, so nothing is sent.").arg(change);
     } else if (deviceInClosedLoop()) {
       text += tr("\nApply will send SET_MPC: %1.").arg(change);
     } else {
