@@ -67,9 +67,10 @@ class TestConnectQemu : public QObject {
     const QString elf = dir.filePath("motorlab-fw-qemu.elf");
     QFile f(elf);
     QVERIFY(f.open(QIODevice::WriteOnly));
-    f.write(
-        "\x7f"
-        "ELF");
+    // The header of a 32-bit ARM ELF file: the page checks that much of an image.
+    f.write(QByteArray("\x7f"
+                       "ELF\x01\x01\x01\0\0\0\0\0\0\0\0\0\x02\0\x28\0",
+                       20));
     f.close();
     image->setText(elf);
     const QByteArray path = qgetenv("PATH");

@@ -2,7 +2,8 @@
 // objectName): connect on the Connect page, telemetry reaches the four scopes, E-STOP stops
 // the motor and latches it until Clear, Esc on an open drop-down stops only while the motor is
 // driven, link loss is in the status bar within 1 s, the connection choice persists; the safety
-// limits have Undo; a broken session file is named as such.
+// limits have Undo; a broken session file and a QEMU image that is not firmware are named as
+// such.
 #include <QApplication>
 #include <QCheckBox>
 #include <QComboBox>
@@ -23,6 +24,7 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
+#include "ui/pages/connect_page.hpp"
 #include "ui/pages/experiment_page.hpp"
 #include "ui/pages/monitor_panel.hpp"
 #include "ui/scope/scope_widget.hpp"
@@ -103,6 +105,49 @@ class TestMainWindow : public QObject {
 
   // Connected from outside the page (motorlab --sim-speed, the demo): the page shows the speed
   // the simulated device really runs at.
+  // A QEMU image that is not the firmware (a text file, a host program) is refused with why,
+  // where it used to start QEMU, which crashed on the first instruction ("Lockup").
+  void qemuRefusesAnImageThatIsNotFirmware() {
+    if (QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty())
+      QSKIP("qemu-system-arm not on PATH: the entry says that first");
+    QTemporaryDir dir;
+    QVERIFY(dir.isValid());
+    const auto write = [&](const char* name, const QByteArray& bytes) {
+      const QString path = dir.filePath(QString::fromLatin1(name));
+      QFile f(path);
+      if (!f.open(QIODevice::WriteOnly)) qWarning("cannot write %s", name);
+      f.write(bytes);
+      return path;
+    };
+    const QString text = write("notes.elf", "hello\n");
+    // The header of a 32-bit little-endian ARM ELF file, as the firmware build writes it.
+    QByteArray armHeader("\x7f" "ELF\x01\x01\x01\0\0\0\0\0\0\0\0\0\x02\0\x28\0", 20);
+    const QString arm = write("firmware.elf", armHeader + QByteArray(100, '\0'));
+    MainWindow w;
+    auto* page = w.connectPage();
+    auto* device = find<QComboBox>(w, "deviceCombo");
+    const int qemu = device->findData(QStringLiteral("qemu"));
+    const auto enabled = [&] {
+      return device->model()->flags(device->model()->index(qemu, 0)).testFlag(Qt::ItemIsEnabled);
+    };
+    page->setQemuImage(text);
+    QVERIFY(!enabled());
+    QCOMPARE(device->itemData(qemu, Qt::ToolTipRole).toString(),
+             QStringLiteral("The QEMU image %1: not an ELF file (it does not start with the ELF "
+                            "header); choose the firmware image (motorlab-fw-qemu.elf)")
+                 .arg(text));
+    QVERIFY(!page->selectChoice(QStringLiteral("qemu")));
+    page->setQemuImage(arm);
+    QVERIFY(enabled());
+    QVERIFY(page->selectChoice(QStringLiteral("qemu")));
+    page->setQemuImage(text);  // chosen, then the path edited: Connect says why it is off
+    auto* connect = find<QPushButton>(w, "connectButton");
+    QVERIFY(!connect->isEnabled());
+    QVERIFY2(connect->toolTip().contains(QStringLiteral("not an ELF file")), qPrintable(connect->toolTip()));
+    QVERIFY(!page->connectCurrent());
+    QVERIFY(w.links().link() == nullptr);
+  }
+
   void aSimulatedDeviceConnectedElsewhereShowsItsSpeed() {
     MainWindow w;
     QVERIFY(w.links().connectSimulated(12.5));

@@ -18,6 +18,7 @@
 #include <QStandardPaths>
 #include <QVBoxLayout>
 
+#include "app/flash/flasher.hpp"
 #include "app/link/link_factory.hpp"
 #include "app/link/qemu_link.hpp"
 #include "app/link/sim_link.hpp"
@@ -359,33 +360,35 @@ void ConnectPage::setQemuImage(const QString& path) {
   m_qemuImage->setText(path);
 }
 
+QString ConnectPage::qemuUnavailableReason() const {
+  if (QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty())
+    return tr("qemu-system-arm not found on PATH (Debian: apt install qemu-system-arm)");
+  if (!QFileInfo(qemuImage()).isFile())
+    return tr("The QEMU firmware image %1 is not there: build it (cmake --preset firmware && "
+              "cmake --build --preset firmware) or choose one under QEMU image")
+        .arg(qemuImage().isEmpty() ? tr("(none chosen)") : qemuImage());
+  // A file that is not the firmware only makes QEMU crash on its first instruction.
+  if (const QString problem = app::firmwareImageProblem(qemuImage()); !problem.isEmpty())
+    return tr("The QEMU image %1; choose the firmware image (motorlab-fw-qemu.elf)").arg(problem);
+  return {};
+}
+
 bool ConnectPage::qemuAvailable() const {
-  return !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty() &&
-         QFileInfo(qemuImage()).isFile();
+  return qemuUnavailableReason().isEmpty();
 }
 
 void ConnectPage::updateQemuEntry() {
   auto* model = qobject_cast<QStandardItemModel*>(m_device->model());
   if (!model) return;
   QStandardItem* item = model->item(kQemuRow);
-  const bool qemu = !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty();
-  const bool image = QFileInfo(qemuImage()).isFile();
+  const QString whyNot = qemuUnavailableReason();
   const Qt::ItemFlags on = Qt::ItemIsEnabled | Qt::ItemIsSelectable;
-  item->setFlags(qemu && image ? item->flags() | on : item->flags() & ~on);
-  if (!qemu) {
-    item->setToolTip(
-        tr("qemu-system-arm not found on PATH (Debian: apt install "
-           "qemu-system-arm)"));
-  } else if (!image) {
-    item->setToolTip(
-        tr("The QEMU firmware image %1 is not there: build it (cmake --preset firmware && "
-           "cmake --build --preset firmware) or choose one under QEMU image")
-            .arg(qemuImage().isEmpty() ? tr("(none chosen)") : qemuImage()));
-  } else {
-    item->setToolTip(tr("%1 in qemu-system-arm -M netduinoplus2, in real time, over its serial "
-                        "pty")
-                         .arg(QFileInfo(qemuImage()).fileName()));
-  }
+  item->setFlags(whyNot.isEmpty() ? item->flags() | on : item->flags() & ~on);
+  item->setToolTip(whyNot.isEmpty()
+                       ? tr("%1 in qemu-system-arm -M netduinoplus2, in real time, over its "
+                            "serial pty")
+                             .arg(QFileInfo(qemuImage()).fileName())
+                       : whyNot);
 }
 
 void ConnectPage::refreshPorts() {

@@ -75,6 +75,7 @@ class ConnectPage : public QWidget {
   void updateHealth();
   void updateControls();
   void updateQemuEntry();
+  QString qemuUnavailableReason() const;  // empty when QEMU can run the chosen image
   bool qemuAvailable() const;
   void applySafetyLimits();
   void applyRigEdit();
