@@ -1,11 +1,14 @@
 // The main window offscreen on the simulated device, driven through its widgets (found by
 // objectName): connect on the Connect page, telemetry reaches the four scopes, E-STOP stops
 // the motor and latches it until Clear, Esc on an open drop-down stops only while the motor is
-// driven, link loss is in the status bar within 1 s, the connection choice persists.
+// driven, link loss is in the status bar within 1 s, the connection choice persists; the safety
+// limits have Undo; a broken session file and a QEMU image that is not firmware are named as
+// such.
 #include <QApplication>
 #include <QCheckBox>
 #include <QComboBox>
 #include <QDoubleSpinBox>
+#include <QDir>
 #include <QFileInfo>
 #include <QLabel>
 #include <QPlainTextEdit>
@@ -13,6 +16,7 @@
 #include <QSettings>
 #include <QSignalSpy>
 #include <QStandardPaths>
+#include <QTemporaryDir>
 #include <QTest>
 
 #include "app/link/qemu_link.hpp"
@@ -20,9 +24,11 @@
 #include "firmware/boards/host/host_board.hpp"
 #include "ui/connect/link_manager.hpp"
 #include "ui/main_window.hpp"
+#include "ui/pages/connect_page.hpp"
 #include "ui/pages/experiment_page.hpp"
 #include "ui/pages/monitor_panel.hpp"
 #include "ui/scope/scope_widget.hpp"
+#include "ui/workflow/workspace.hpp"
 #include "ui_test_util.hpp"
 
 using motorlab::app::DeviceLink;
@@ -99,6 +105,49 @@ class TestMainWindow : public QObject {
 
   // Connected from outside the page (motorlab --sim-speed, the demo): the page shows the speed
   // the simulated device really runs at.
+  // A QEMU image that is not the firmware (a text file, a host program) is refused with why,
+  // where it used to start QEMU, which crashed on the first instruction ("Lockup").
+  void qemuRefusesAnImageThatIsNotFirmware() {
+    if (QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty())
+      QSKIP("qemu-system-arm not on PATH: the entry says that first");
+    QTemporaryDir dir;
+    QVERIFY(dir.isValid());
+    const auto write = [&](const char* name, const QByteArray& bytes) {
+      const QString path = dir.filePath(QString::fromLatin1(name));
+      QFile f(path);
+      if (!f.open(QIODevice::WriteOnly)) qWarning("cannot write %s", name);
+      f.write(bytes);
+      return path;
+    };
+    const QString text = write("notes.elf", "hello\n");
+    // The header of a 32-bit little-endian ARM ELF file, as the firmware build writes it.
+    QByteArray armHeader("\x7f" "ELF\x01\x01\x01\0\0\0\0\0\0\0\0\0\x02\0\x28\0", 20);
+    const QString arm = write("firmware.elf", armHeader + QByteArray(100, '\0'));
+    MainWindow w;
+    auto* page = w.connectPage();
+    auto* device = find<QComboBox>(w, "deviceCombo");
+    const int qemu = device->findData(QStringLiteral("qemu"));
+    const auto enabled = [&] {
+      return device->model()->flags(device->model()->index(qemu, 0)).testFlag(Qt::ItemIsEnabled);
+    };
+    page->setQemuImage(text);
+    QVERIFY(!enabled());
+    QCOMPARE(device->itemData(qemu, Qt::ToolTipRole).toString(),
+             QStringLiteral("The QEMU image %1: not an ELF file (it does not start with the ELF "
+                            "header); choose the firmware image (motorlab-fw-qemu.elf)")
+                 .arg(text));
+    QVERIFY(!page->selectChoice(QStringLiteral("qemu")));
+    page->setQemuImage(arm);
+    QVERIFY(enabled());
+    QVERIFY(page->selectChoice(QStringLiteral("qemu")));
+    page->setQemuImage(text);  // chosen, then the path edited: Connect says why it is off
+    auto* connect = find<QPushButton>(w, "connectButton");
+    QVERIFY(!connect->isEnabled());
+    QVERIFY2(connect->toolTip().contains(QStringLiteral("not an ELF file")), qPrintable(connect->toolTip()));
+    QVERIFY(!page->connectCurrent());
+    QVERIFY(w.links().link() == nullptr);
+  }
+
   void aSimulatedDeviceConnectedElsewhereShowsItsSpeed() {
     MainWindow w;
     QVERIFY(w.links().connectSimulated(12.5));
@@ -263,6 +312,44 @@ class TestMainWindow : public QObject {
     QSettings().clear();
   }
 
+  // A mistyped limit is one Undo from the last good one, on the device too; restoring the
+  // settings at start is not an edit.
+  void safetyLimitsHaveUndo() {
+    MainWindow w;
+    w.show();
+    QVERIFY(connectSim(w, 10.0));
+    auto* sim = w.links().simLink();
+    const proto::SetLimits defaults = motorlab::ui::LinkManager::defaultSafetyLimits();
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == defaults, 2000);
+    auto* undo = find<QPushButton>(w, "limitsUndoButton");
+    auto* window = find<QDoubleSpinBox>(w, "positionWindowSpin");
+    auto* divergence = find<QDoubleSpinBox>(w, "divergenceSpin");
+    QVERIFY(undo != nullptr && window != nullptr && divergence != nullptr);
+    QVERIFY(!undo->isEnabled());
+    window->setValue(0.0);  // "off": the slip an operator makes
+    divergence->setValue(3.0);
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == (proto::SetLimits{0.0f, 3.0f}), 1000);
+    QVERIFY(undo->isEnabled());
+    undo->click();
+    QCOMPARE(divergence->value(), static_cast<double>(defaults.maxDivergence));
+    QCOMPARE(window->value(), 0.0);
+    QTRY_VERIFY_WITH_TIMEOUT(
+        sim->device()->device().limits() == (proto::SetLimits{0.0f, defaults.maxDivergence}), 1000);
+    undo->click();
+    QCOMPARE(window->value(), static_cast<double>(defaults.positionWindow));
+    QTRY_VERIFY_WITH_TIMEOUT(sim->device()->device().limits() == defaults, 1000);
+    QVERIFY(!undo->isEnabled());
+
+    QSettings settings;
+    settings.setValue(QStringLiteral("safety/positionWindow"), 4.0);
+    MainWindow restored;
+    restored.restoreSettings();
+    QCOMPARE(find<QDoubleSpinBox>(restored, "positionWindowSpin")->value(), 4.0);
+    QCOMPARE(restored.links().safetyLimits().positionWindow, 4.0f);
+    QVERIFY(!find<QPushButton>(restored, "limitsUndoButton")->isEnabled());
+    settings.remove(QStringLiteral("safety/positionWindow"));
+  }
+
   void linkLossShowsInTheStatusBarWithinOneSecond() {
     MainWindow w;
     w.show();
@@ -283,6 +370,49 @@ class TestMainWindow : public QObject {
     // The device noticed too and reported a FAULT once the cable is back; the log shows it.
     sim->setCommLost(false);
     QTRY_VERIFY_WITH_TIMEOUT(status->text().contains(QStringLiteral("connected")), 2000);
+  }
+
+  // Session > Open on a folder whose session.json is empty or binary, or whose model is: the
+  // message (the dialog's, the log's) names the file and says what it is, not what the JSON
+  // parser made of its first byte.
+  void aBrokenSessionFileIsNamedAsSuch() {
+    QTemporaryDir dir;
+    QVERIFY(dir.isValid());
+    const auto write = [&](const QString& path, const QByteArray& bytes) {
+      QVERIFY(QDir().mkpath(QFileInfo(path).path()));
+      QFile f(path);
+      QVERIFY(f.open(QIODevice::WriteOnly));
+      f.write(bytes);
+    };
+    QByteArray binary("\x7f" "ELF\x02\x01\x01\0\0\0{\n", 12);
+    binary = binary.repeated(100);
+    const QString empty = dir.filePath(QStringLiteral("empty/session.json"));
+    const QString bin = dir.filePath(QStringLiteral("binary/session.json"));
+    write(empty, {});
+    write(bin, binary);
+    for (const auto& [manifest, says] :
+         {std::pair{empty, QStringLiteral("the file is empty")},
+          std::pair{bin, QStringLiteral("not a text file (it holds binary data)")}}) {
+      motorlab::ui::Workspace ws;
+      QString error;
+      QVERIFY(!ws.openSession(QFileInfo(manifest).path(), error));
+      QCOMPARE(error, manifest + QStringLiteral(": ") + says);
+    }
+    // A good manifest with a binary model: the session opens, the model is refused by name.
+    const QString folder = dir.filePath(QStringLiteral("model"));
+    write(folder + QStringLiteral("/session.json"),
+          R"({"format": "motorlab-session", "version": 1, "name": "m",
+              "created": "2026-12-25T10:00:00Z",
+              "entries": [{"kind": "model", "path": "models/m.json", "summary": "",
+                           "created": "2026-12-25T10:00:00Z"}]})");
+    write(folder + QStringLiteral("/models/m.json"), binary);
+    motorlab::ui::Workspace ws;
+    QString error;
+    QVERIFY2(ws.openSession(folder, error), qPrintable(error));
+    QCOMPARE(ws.refusedFiles(),
+             QStringList{QDir(folder).filePath(QStringLiteral("models/m.json")) +
+                         QStringLiteral(": not a text file (it holds binary data)")});
+    QVERIFY(ws.model() == nullptr);
   }
 
   void connectionChoiceAndLayoutPersist() {

@@ -18,6 +18,7 @@
 #include <QStandardPaths>
 #include <QVBoxLayout>
 
+#include "app/flash/flasher.hpp"
 #include "app/link/link_factory.hpp"
 #include "app/link/qemu_link.hpp"
 #include "app/link/sim_link.hpp"
@@ -37,6 +38,8 @@ QLabel* valueLabel(const QString& name, const QString& tip, QWidget* parent) {
   l->setObjectName(name);
   l->setToolTip(tip);
   l->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  // Wrapped: the device's rig and its link counters (which grow all day) fit a 1280 px window.
+  l->setWordWrap(true);
   return l;
 }
 }  // namespace
@@ -207,13 +210,19 @@ ConnectPage::ConnectPage(LinkManager& links, QWidget* parent) : QWidget(parent),
          "design: set it to what your runs allow"));
   m_limitsStatus = valueLabel(QStringLiteral("limitsStatus"),
                               tr("Whether the device has taken these limits"), safety);
+  m_limitsUndo = new QPushButton(tr("Undo"), safety);
+  m_limitsUndo->setObjectName(QStringLiteral("limitsUndoButton"));
+  m_limitsUndo->setToolTip(tr("Back to the limits before the last edit"));
+  m_limitsUndo->setEnabled(false);
   safetyForm->addRow(tr("Position window:"), m_positionWindow);
   safetyForm->addRow(tr("Encoder − estimate:"), m_divergence);
   safetyForm->addRow(tr("On the device:"), m_limitsStatus);
+  safetyForm->addRow(QString(), m_limitsUndo);
   for (QDoubleSpinBox* spin : {m_positionWindow, m_divergence}) {
     spin->setKeyboardTracking(false);
     connect(spin, &QDoubleSpinBox::valueChanged, this, &ConnectPage::applySafetyLimits);
   }
+  connect(m_limitsUndo, &QPushButton::clicked, this, &ConnectPage::undoSafetyLimitsEdit);
   connect(&m_links, &LinkManager::safetyLimitsChanged, this,
           [this](bool inForce, const QString& why) {
             m_limitsStatus->setText(inForce ? tr("in force") : tr("not yet: %1").arg(why));
@@ -351,33 +360,35 @@ void ConnectPage::setQemuImage(const QString& path) {
   m_qemuImage->setText(path);
 }
 
+QString ConnectPage::qemuUnavailableReason() const {
+  if (QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty())
+    return tr("qemu-system-arm not found on PATH (Debian: apt install qemu-system-arm)");
+  if (!QFileInfo(qemuImage()).isFile())
+    return tr("The QEMU firmware image %1 is not there: build it (cmake --preset firmware && "
+              "cmake --build --preset firmware) or choose one under QEMU image")
+        .arg(qemuImage().isEmpty() ? tr("(none chosen)") : qemuImage());
+  // A file that is not the firmware only makes QEMU crash on its first instruction.
+  if (const QString problem = app::firmwareImageProblem(qemuImage()); !problem.isEmpty())
+    return tr("The QEMU image %1; choose the firmware image (motorlab-fw-qemu.elf)").arg(problem);
+  return {};
+}
+
 bool ConnectPage::qemuAvailable() const {
-  return !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty() &&
-         QFileInfo(qemuImage()).isFile();
+  return qemuUnavailableReason().isEmpty();
 }
 
 void ConnectPage::updateQemuEntry() {
   auto* model = qobject_cast<QStandardItemModel*>(m_device->model());
   if (!model) return;
   QStandardItem* item = model->item(kQemuRow);
-  const bool qemu = !QStandardPaths::findExecutable(QStringLiteral("qemu-system-arm")).isEmpty();
-  const bool image = QFileInfo(qemuImage()).isFile();
+  const QString whyNot = qemuUnavailableReason();
   const Qt::ItemFlags on = Qt::ItemIsEnabled | Qt::ItemIsSelectable;
-  item->setFlags(qemu && image ? item->flags() | on : item->flags() & ~on);
-  if (!qemu) {
-    item->setToolTip(
-        tr("qemu-system-arm not found on PATH (Debian: apt install "
-           "qemu-system-arm)"));
-  } else if (!image) {
-    item->setToolTip(
-        tr("The QEMU firmware image %1 is not there: build it (cmake --preset firmware && "
-           "cmake --build --preset firmware) or choose one under QEMU image")
-            .arg(qemuImage().isEmpty() ? tr("(none chosen)") : qemuImage()));
-  } else {
-    item->setToolTip(tr("%1 in qemu-system-arm -M netduinoplus2, in real time, over its serial "
-                        "pty")
-                         .arg(QFileInfo(qemuImage()).fileName()));
-  }
+  item->setFlags(whyNot.isEmpty() ? item->flags() | on : item->flags() & ~on);
+  item->setToolTip(whyNot.isEmpty()
+                       ? tr("%1 in qemu-system-arm -M netduinoplus2, in real time, over its "
+                            "serial pty")
+                             .arg(QFileInfo(qemuImage()).fileName())
+                       : whyNot);
 }
 
 void ConnectPage::refreshPorts() {
@@ -455,9 +466,30 @@ void ConnectPage::onLinkChanged(app::DeviceLink* link) {
   updateHealth();
 }
 
+protocol::SetLimits ConnectPage::shownSafetyLimits() const {
+  return protocol::SetLimits{static_cast<float>(m_positionWindow->value()),
+                             static_cast<float>(m_divergence->value())};
+}
+
 void ConnectPage::applySafetyLimits() {
-  m_links.setSafetyLimits(protocol::SetLimits{static_cast<float>(m_positionWindow->value()),
-                                              static_cast<float>(m_divergence->value())});
+  const protocol::SetLimits limits = shownSafetyLimits();
+  if (limits == m_links.safetyLimits()) return;
+  m_limitsUndoStack.push_back(m_links.safetyLimits());
+  m_links.setSafetyLimits(limits);
+  m_limitsUndo->setEnabled(true);
+}
+
+void ConnectPage::undoSafetyLimitsEdit() {
+  if (m_limitsUndoStack.empty()) return;
+  const protocol::SetLimits previous = m_limitsUndoStack.back();
+  m_limitsUndoStack.pop_back();
+  {
+    const QSignalBlocker blockWindow(m_positionWindow), blockDivergence(m_divergence);
+    m_positionWindow->setValue(previous.positionWindow);
+    m_divergence->setValue(previous.maxDivergence);
+  }
+  m_links.setSafetyLimits(previous);
+  m_limitsUndo->setEnabled(!m_limitsUndoStack.empty());
 }
 
 void ConnectPage::applyRigEdit() {
@@ -592,11 +624,14 @@ void ConnectPage::restoreSettings(const QSettings& settings) {
       settings.value(QStringLiteral("connect/autoReconnect"), true).toBool());
   m_simSpeed->setValue(settings.value(QStringLiteral("connect/simSpeed"), 1.0).toDouble());
   const protocol::SetLimits defaults = LinkManager::defaultSafetyLimits();
-  m_positionWindow->setValue(
-      settings.value(QStringLiteral("safety/positionWindow"), defaults.positionWindow).toDouble());
-  m_divergence->setValue(
-      settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
-  applySafetyLimits();
+  {
+    const QSignalBlocker blockWindow(m_positionWindow), blockDivergence(m_divergence);
+    m_positionWindow->setValue(
+        settings.value(QStringLiteral("safety/positionWindow"), defaults.positionWindow).toDouble());
+    m_divergence->setValue(
+        settings.value(QStringLiteral("safety/maxDivergence"), defaults.maxDivergence).toDouble());
+  }
+  m_links.setSafetyLimits(shownSafetyLimits());  // restored, not an edit: nothing to undo
   // A stored rig outside SET_RIG's ranges (an edited file) gives way to the default.
   const protocol::SetRig rigDefaults;
   protocol::SetRig rig{

@@ -28,6 +28,7 @@
 #include <cmath>
 #include <optional>
 
+#include "app/files/file_refusal.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/ident/preprocess.hpp"
@@ -663,12 +664,10 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
   }
   auto loaded = ident::readCsv(path.toStdString());
   if (!loaded.ok()) {
-    const QString message = tr("%1 refused: %2: %3").arg(role, path, text(loaded.error().message));
-    slot.reset();
-    slotPath.clear();
-    selectInCombo(combo, QString());
-    updateDataLabel();
-    updateButtons();
+    // What was loaded stays: a mistaken pick costs the operator nothing.
+    const QString message =
+        tr("%1 refused: %2").arg(role, app::fileRefusal(path, loaded.error().message));
+    selectInCombo(combo, slot ? slotPath : QString());
     setStatus(message, true);
     if (error) *error = message;
     return false;
@@ -1125,7 +1124,7 @@ bool IdentifyPage::exportModel(const QString& path, QString* error) {
 bool IdentifyPage::loadModel(const QString& path, QString* error) {
   const auto m = ident::readModelJson(path.toStdString());
   if (!m.ok()) {
-    const QString message = tr("Cannot load the model %1: %2").arg(path, text(m.error().message));
+    const QString message = tr("Cannot load the model %1").arg(app::fileRefusal(path, m.error().message));
     setStatus(message, true);
     if (error) *error = message;
     return false;
