@@ -6,7 +6,7 @@
 // fails. Not a ctest entry: ~1.5 s CPU per seed and case (10-minute drift runs).
 //
 //   current_seed_sweep [first_seed [count [preset ...]]]   (default: 11 8 default heavy_load
-//   cart_18v)
+//   cart_18v; a preset with a '/' is a file: tests/data/plants/bench_12v.json)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -71,7 +71,9 @@ int main(int argc, char** argv) {
       double rLow = 10, rHigh = 0;
       for (int n = 0; n < count; ++n) {
         const unsigned seed = first + static_cast<unsigned>(n);
-        const auto rigPtr = sim::test::identify(preset, false, seed);
+        const auto rigPtr = preset.find('/') == std::string::npos
+                                ? sim::test::identify(preset, false, seed)
+                                : sim::test::identifyFile(preset, false, seed);
         const sim::test::IdentifiedRig& r = *rigPtr;
         const auto params = mismatch ? sim::test::mismatched(r.params) : r.params;
         const Score s = score(r, params, mismatch);
