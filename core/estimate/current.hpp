@@ -18,7 +18,8 @@
 // inside the band (so friction decelerates it) and the back-EMF speed has fallen to what noise
 // and a small resistance error explain (near the band's edges, where friction decelerates
 // slowly, once that has held for a few periods). At rest the speed is 0 and the odometer stands
-// still. A duty at the dead band's edge is read as applied or not, whichever continues the
+// still once the wheel has settled (till then it may creep, and the odometer follows the back-EMF
+// speed). A duty at the dead band's edge is read as applied or not, whichever continues the
 // speed (the identified band is a little off the bridge's).
 //
 // The winding resistance is the constant that drifts in use (copper: +0.4 %/K), and a wrong R
@@ -374,8 +375,11 @@ class CurrentEstimator {
           learnAtRest(volts, volts - supply * previousDrive_ / Scalar(100), i);
         }
       }
+      // The stop test passes while the wheel may still creep (on bench_12v 0.05 m/s decelerating
+      // over four periods after a forward stroke, 2 mm of odometer a stop): until it has settled
+      // the odometer follows the back-EMF speed, whose noise is zero-mean.
+      speed_ = restPeriods_ < config_.restSettlePeriods ? v : Scalar(0);
       ++restPeriods_;
-      speed_ = Scalar(0);
     } else {
       speed_ = v;
     }

@@ -82,6 +82,41 @@ TEST(CurrentEstimator, ItsOdometerFollowsTheRigWhereTheLinearModelCannot) {
   EXPECT_EQ(e.backEmfSpeed(), 0.0);
 }
 
+// The stop test passes below what noise and a resistance error explain of a back-EMF speed (here
+// 0.02 m/s), and a wheel decelerating slowly inside the hold band still moves then. On bench_12v
+// the odometer stood still through 4 such periods after every forward stroke, 2 mm a stop.
+TEST(CurrentEstimator, TheOdometerFollowsTheWheelUntilItHasSettledAfterAStop) {
+  // GIVEN twice the friction (a hold band of +-4.96 %, wider than the 2 % dead band) and the
+  // device's default current noise, WHEN the wheel runs at 8 % and the drive drops to 3.5 %
+  // (inside the band: friction decelerates it by 0.015 m/s a period),
+  Current::Config c = rigConfig();
+  c.currentNoise = 0.02;
+  c.motor.holdDutyPositive *= 2.0;
+  c.motor.holdDutyNegative *= 2.0;
+  Current e;
+  ASSERT_TRUE(e.setup(rigModel(), c).ok());
+  motorlab::plant::PlantParams<double> p;
+  p.tauC *= 2.0;
+  motorlab::plant::Plant<double> rig;
+  ASSERT_TRUE(rig.configure(p).ok());
+  int stoppedEarly = 0;
+  for (double level : {8.0, 3.5}) {
+    for (int k = 0; k < 60; ++k) {
+      ASSERT_TRUE(e.correct(rig.sampledCurrent(), rig.sampledSupply()).ok());
+      stoppedEarly += e.stuck() && !rig.stuck() ? 1 : 0;
+      ASSERT_TRUE(e.propagate(duty(level)).ok());
+      rig.step(level, 0.02);
+    }
+  }
+  // THEN the stop test passed while the wheel still moved (0.017 m/s over that period), and the
+  // odometer at rest is within 0.05 mm of the wheel (standing still from the stop test on, it
+  // was 0.35 mm short).
+  EXPECT_GE(stoppedEarly, 1);
+  EXPECT_TRUE(e.stuck());
+  EXPECT_TRUE(rig.stuck());
+  EXPECT_NEAR(e.odometer(), rig.position(), 5e-5);
+}
+
 TEST(CurrentEstimator, AtRestItMeasuresTheWindingsResistance) {
   // GIVEN an identified R 20 % below the winding's (a hot motor), WHEN the calibration duty is
   // held at rest for a few periods,
