@@ -41,13 +41,15 @@
 // A sensor clips: a period whose conversions read the ADC's rail (hard accelerations on a sensor
 // with a small range, an ACS712's 2.5 V zero into a 3 V ADC leaves +2.7 A) has a mean that only
 // bounds the current, and its back-EMF speed would be wrong by R Δi / Ke. Such a period measures
-// nothing: the filter runs on the model (its prediction, the odometer following it), nothing
-// is learnt at rest, and at rest the current's sign alone shows a drive beyond the hold band.
-// The model's speed error at the first measured period after such a stretch is taken to have
-// grown linearly over it: half of it times the stretch's length goes to the odometer. On
-// tests/data/plants/bench_12v.json, a 2 m step's final error went from -0.020 (the model alone)
-// to -0.008 m with it, a 1 m square wave's drift from 0.126 to 0.039 m/min (before any of this,
-// taking the clipped readings as true: -0.014 m and 0.064 m/min).
+// nothing: the filter runs on the model (its prediction), nothing is learnt at rest, and at rest
+// the current's sign alone shows a drive beyond the hold band. The odometer follows the model's
+// travel less the model's lead over the speed measured before the stretch (the filter's speed
+// need not be the measured one), and the carried speed's error at the first measured period
+// after the stretch is taken to have grown linearly over it: half of it times the stretch's
+// length goes to the odometer. On tests/data/plants/bench_12v.json, seeds 21-28: the 2 m step's
+// final error +0.0023 … -0.0118 m, a 1 m square wave's drift 0.005-0.057 m/min (following the
+// model's own travel: -0.0007 … -0.0151 m and 0.019-0.073 m/min; taking the clipped readings as
+// true, seed 21: -0.014 m and 0.064 m/min).
 //
 // Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) ->
 // propagate(u(k)), where ī(k) and supply(k) are the means over the period that u(k-1) drove.
@@ -250,7 +252,7 @@ class CurrentEstimator {
     newOffsetMean_ = true;
     filter_.reset();
     measured_.setZero(2);
-    odometer_ = speed_ = Scalar(0);
+    odometer_ = speed_ = modelPosition_ = modelSpeed_ = lead_ = Scalar(0);
     lastDrive_ = previousDrive_ = lastDuty_ = previousDuty_ = lastCurrent_ = Scalar(0);
     haveCurrent_ = false;
     stuck_ = true;
@@ -388,10 +390,14 @@ class CurrentEstimator {
     measured_[1] = speed_;
     const Status s = filter_.correct(measured_);
     if (s.ok() && clippedRun_ > 0 && !stuck_) {
-      // The model's speed error at the clipped stretch's end, grown from none at its start (a
-      // ramp, e k / (N + 1) in its N periods): what the odometer missed over them.
-      odometer_ += filter_.innovation()[1] * ts_ * Scalar(clippedRun_) / Scalar(2);
+      // The carried speed's error at the clipped stretch's end (this period's measured speed
+      // against the model's prediction less its lead), grown from none at its start (a ramp,
+      // e k / (N + 1) in its N periods): what the odometer missed over them.
+      const Scalar predicted = measured_[1] - filter_.innovation()[1] - lead_;
+      odometer_ += (speed_ - predicted) * ts_ * Scalar(clippedRun_) / Scalar(2);
     }
+    modelPosition_ = filter_.output()[0];
+    modelSpeed_ = filter_.output()[1];
     clippedRun_ = 0;
     return s;
   }
@@ -444,17 +450,25 @@ class CurrentEstimator {
     if (stuck_ && beyondHold(d) && i * d > Scalar(0)) breakAway(d);
     slowPeriods_ = 0;
     if (!stuck_) {
+      // The model's travel less its lead over the last measured speed: on bench_12v the model
+      // led the wheel by 0.03 m/s as a clipped acceleration began, and by 0.1 m/s within it.
+      if (clippedRun_ == 0) lead_ = modelSpeed_ - speed_;
       filter_.withoutMeasurement();
       ++clippedRun_;
-      odometer_ = filter_.output()[0];
-      speed_ = filter_.output()[1];
+      odometer_ += filter_.output()[0] - modelPosition_ - lead_ * ts_;
+      speed_ = filter_.output()[1] - lead_;
+      modelPosition_ = filter_.output()[0];
+      modelSpeed_ = filter_.output()[1];
       return Status::success();
     }
     ++restPeriods_;
     speed_ = Scalar(0);
     measured_[0] = odometer_;
     measured_[1] = speed_;
-    return filter_.correct(measured_);
+    const Status s = filter_.correct(measured_);
+    modelPosition_ = filter_.output()[0];
+    modelSpeed_ = filter_.output()[1];
+    return s;
   }
 
   // One period at rest with the bridge off since the period before: i = 0, the reading is the
@@ -510,6 +524,9 @@ class CurrentEstimator {
   int restPeriods_ = 0;
   int slowPeriods_ = 0;  // moving, in a row with the drive in the hold band and no speed
   int clippedRun_ = 0;   // moving, in a row whose current clipped
+  // The filter's position and speed of the last period, and through a clipped stretch its
+  // speed's lead over the speed measured before it.
+  Scalar modelPosition_ = Scalar(0), modelSpeed_ = Scalar(0), lead_ = Scalar(0);
   int direction_ = 0;
   bool ready_ = false;
 };
