@@ -47,9 +47,9 @@
 // need not be the measured one), and the carried speed's error at the first measured period
 // after the stretch is taken to have grown linearly over it: half of it times the stretch's
 // length goes to the odometer. On tests/data/plants/bench_12v.json, seeds 21-28: the 2 m step's
-// final error +0.0023 … -0.0118 m, a 1 m square wave's drift 0.005-0.057 m/min (following the
-// model's own travel: -0.0007 … -0.0151 m and 0.019-0.073 m/min; taking the clipped readings as
-// true, seed 21: -0.014 m and 0.064 m/min).
+// final error -0.0011 … -0.0075 m, a 1 m square wave's drift 0.006-0.041 m/min (following the
+// model's own travel, before the calibration's length followed the noise: -0.0007 … -0.0151 m and
+// 0.019-0.073 m/min; taking the clipped readings as true, seed 21: -0.014 m and 0.064 m/min).
 //
 // Per control period k:  correct(ī(k), supply(k)) -> delta()/output() -> MPC u(k) ->
 // propagate(u(k)), where ī(k) and supply(k) are the means over the period that u(k-1) drove.
@@ -239,7 +239,8 @@ class CurrentEstimator {
     iStepSum_ = Scalar(0);
     viSum_ = m.resistance * config.resistancePriorWeight;
     vStepSum_ = lag_ * config.lagPriorWeight;
-    offsetSamples_ = 0;
+    offsetSamples_ = noiseSamples_ = 0;
+    offsetSquares_ = Scalar(0);
     offset_ = Scalar(0);
     ready_ = true;
     restart();
@@ -263,12 +264,27 @@ class CurrentEstimator {
   }
 
   // One reading of the current sensor [A, as read] while the bridge is off and the wheel at
-  // rest: the readings' mean becomes the sensor's offset.
+  // rest: the readings' mean becomes the sensor's offset, their spread the sensor's noise.
   void observeOffset(Scalar current) {
     if (!std::isfinite(current)) return;
-    if (newOffsetMean_) offsetSamples_ = 0;
+    if (newOffsetMean_) {
+      offsetSamples_ = noiseSamples_ = 0;
+      offsetSquares_ = Scalar(0);
+    }
     newOffsetMean_ = false;
+    const Scalar before = offset_;
     trackOffset(current);
+    offsetSquares_ += (current - before) * (current - offset_);  // Welford's
+    ++noiseSamples_;
+  }
+
+  // [speed unit] The back-EMF speed's standard deviation in one period at rest, R s / Ke, with s
+  // the spread of the readings of the last calibration's observeOffset() (0 before two): a mean
+  // of n such periods leaves this over sqrt(n) of speed error, from the offset or from R.
+  Scalar restSpeedNoise() const {
+    if (noiseSamples_ < 2) return Scalar(0);
+    const Scalar variance = offsetSquares_ / static_cast<Scalar>(noiseSamples_ - 1);
+    return resistance_ * std::sqrt(variance) / config_.motor.backEmf;
   }
 
   // The duty [%] that measures R at rest: halfway between the dead band and the hold band's
@@ -519,6 +535,8 @@ class CurrentEstimator {
   bool haveCurrent_ = false;
   Scalar offset_ = Scalar(0);
   int offsetSamples_ = 0;
+  int noiseSamples_ = 0;              // observeOffset()'s readings since restart()
+  Scalar offsetSquares_ = Scalar(0);  // their Σ(reading − mean)²
   bool newOffsetMean_ = true;
   bool stuck_ = true;
   int restPeriods_ = 0;
@@ -537,6 +555,14 @@ class CurrentEstimator {
 // not used; none when the hold band leaves no room for a drive), then one period off, so the
 // run's first reading is of a period at rest with the bridge off.
 //
+// Both counts are minima. A mean of n periods at rest leaves restSpeedNoise() / sqrt(n) of
+// back-EMF speed error (from the offset, or from R at the calibration's current), and a speed
+// error integrates into the position for the whole run, so the calibration goes on for as many
+// periods as that takes to reach speedTolerance, up to maxMultiple times the minima: the
+// sensor's noise, measured in the offset's periods, and R / Ke set the length, not the rig's
+// name. On bench_12v (R / Ke 0.52 V/A per V s/m, 11 mA a period) 100 / 50 periods left 0.6 mm/s
+// at one sigma, a sine's 30 s estimate RMS up to 0.0134 m over 8 seeds (bound 0.01).
+//
 // Per control period: step(estimator, readings of the period that just ended, duty) gives the
 // duty for the period that begins (0: the bridge off), until finished(); the next period's
 // readings are then the run's first (correct()). A clipped reading that the calibration would
@@ -547,22 +573,29 @@ class RestCalibration {
  public:
   using Scalar = typename Estimator::InputVector::Scalar;
 
-  // 100 / 50: over noise seeds of three rigs the calibration's own noise (the offset to
+  // 100 / 50 at least: over noise seeds of three rigs the calibration's own noise (the offset to
   // sigma 1.9 mA, R to 0.34 % at 50 / 25 on cart_18v) was what missed a sine's 0.01 m estimate
-  // RMS: 6 of 48 runs at 50 / 25, 3 at 100 / 50 (BENCHMARKS.md, issue 14 wave 6), for 1.5 s.
-  explicit RestCalibration(int offsetPeriods = 100, int resistancePeriods = 50)
+  // RMS: 6 of 48 runs at 50 / 25, 3 at 100 / 50, none at 500 / 250 (BENCHMARKS.md, issue 14
+  // wave 6). 2.5e-4 m/s is 7.5 mm over a 30 s run; the quiet default rig stays at 100 / 50. A
+  // tolerance that is not > 0 keeps the minima.
+  explicit RestCalibration(int offsetPeriods = 100, int resistancePeriods = 50, int maxMultiple = 5,
+                           Scalar speedTolerance = Scalar(2.5e-4))
       : offsetPeriods_(offsetPeriods < 1 ? 1 : offsetPeriods),
-        resistancePeriods_(resistancePeriods < 0 ? 0 : resistancePeriods) {}
+        resistancePeriods_(resistancePeriods < 0 ? 0 : resistancePeriods),
+        maxMultiple_(maxMultiple < 1 || !(speedTolerance > Scalar(0)) ? 1 : maxMultiple),
+        speedTolerance_(speedTolerance > Scalar(0) ? speedTolerance : Scalar(1)) {}
 
   // Starts over (after the estimator's restart(), which clears its offset mean).
   void begin(const Estimator& estimator) {
     period_ = 0;
+    offsets_ = offsetPeriods_;
     duty_ = estimator.calibrationDuty();
-    driven_ = duty_ != Scalar(0) && resistancePeriods_ >= 2 ? resistancePeriods_ : 0;
+    driven_ = drivenPeriods(resistancePeriods_);
   }
 
   bool finished() const { return period_ >= periods(); }
-  int periods() const { return offsetPeriods_ + driven_ + 1; }
+  // As planned so far: the offset's periods may grow until the last of them has been read.
+  int periods() const { return offsets_ + driven_ + 1; }
 
   // The readings [A as read, V, whether the current clipped] of the period that just ended (not
   // used at the first call) and the duty [%] for the period that begins.
@@ -570,22 +603,46 @@ class RestCalibration {
     duty = Scalar(0);
     if (finished()) return Status::success();
     const int p = period_++;
-    const int drivenFrom = offsetPeriods_;  // the first period at the calibration duty
-    const bool offsetPeriod = p >= 1 && p <= offsetPeriods_;
-    const bool resistancePeriod = p >= drivenFrom + 2 && p <= drivenFrom + driven_;
-    if (clipped && (offsetPeriod || resistancePeriod))
+    const bool offsetPeriod = p >= 1 && p <= offsets_;
+    if (clipped && (offsetPeriod || resistancePeriod(p)))
       return Status::fail(ErrorCode::kInvalidArgument,
                           "rest calibration: the current sensor read the ADC's rail at rest");
-    if (offsetPeriod) estimator.observeOffset(current);
-    if (resistancePeriod) {
+    if (offsetPeriod) {
+      estimator.observeOffset(current);
+      if (p == offsets_) planFromNoise(estimator.restSpeedNoise());
+    }
+    if (resistancePeriod(p)) {
       if (const Status s = estimator.observeCalibration(current, supply, duty_); !s.ok()) return s;
     }
-    if (p >= drivenFrom && p < drivenFrom + driven_) duty = duty_;
+    if (p >= offsets_ && p < offsets_ + driven_) duty = duty_;
     return Status::success();
   }
 
  private:
-  int offsetPeriods_, resistancePeriods_;
+  // The periods at the calibration duty for `wanted` of them (the first, the current's rise, is
+  // not used, so at least 2), none without a duty.
+  int drivenPeriods(int wanted) const {
+    return duty_ != Scalar(0) && resistancePeriods_ >= 2 ? wanted : 0;
+  }
+  bool resistancePeriod(int p) const { return p >= offsets_ + 2 && p <= offsets_ + driven_; }
+
+  // After the last planned offset period: the periods a mean needs for speedTolerance at this
+  // noise, within the minima and maxMultiple times them; the offset's go on by one at a time
+  // until they have as many.
+  void planFromNoise(Scalar speedNoise) {
+    const Scalar ratio = speedNoise / speedTolerance_;
+    const Scalar wanted = ratio * ratio;
+    const auto upTo = [wanted](int least, int most) {
+      return wanted <= Scalar(least) ? least
+                                     : (wanted >= Scalar(most) ? most : static_cast<int>(wanted) + 1);
+    };
+    if (upTo(offsetPeriods_, maxMultiple_ * offsetPeriods_) > offsets_) ++offsets_;
+    driven_ = drivenPeriods(upTo(resistancePeriods_, maxMultiple_ * resistancePeriods_));
+  }
+
+  int offsetPeriods_, resistancePeriods_, maxMultiple_;
+  Scalar speedTolerance_;
+  int offsets_ = 0;
   int driven_ = 0;
   int period_ = 0;
   Scalar duty_ = Scalar(0);

@@ -145,7 +145,8 @@ struct RunOptions {
   double duration = 15.0;                  // [s]
   // At rest before the run: the bridge off (the current sensor's offset), then, for `current`,
   // calibrationPeriods at its calibration duty (R at rest) and a period off
-  // (estimate::RestCalibration, as the device runs it, with its defaults: 100 and 50 periods).
+  // (estimate::RestCalibration, as the device runs it, with its defaults: at least 100 and 50
+  // periods, up to 5 times that on a noisy sensor).
   double restSeconds = 2.0;
   int calibrationPeriods = 50;
 };

@@ -301,6 +301,67 @@ TEST(RestCalibration, WithoutRoomInTheHoldBandOnlyTheOffset) {
   EXPECT_EQ(e.resistance(), 0.6);
 }
 
+// The calibration's length from the sensor's noise: a mean of n periods at rest leaves
+// R s / (Ke sqrt(n)) of back-EMF speed error (s: a period's reading's standard deviation), which
+// the run integrates into its position. On bench_12v (R / Ke 0.52, s 11 mA) 100 / 50 periods left
+// up to 0.6 mm/s, a 30 s sine's estimate RMS up to 0.014 m (bound 0.01).
+namespace {
+
+// The calibration's periods (offset, at its duty) on readings alternating +-spread about a 50 mA
+// offset with the bridge off and reading V / R + 50 mA at the duty (R as identified).
+struct CalibrationLength {
+  int offsetPeriods = 0, drivenPeriods = 0;
+  double spread = 0;  // [A] the sample standard deviation of the offset's readings
+};
+CalibrationLength calibrate(double spread) {
+  Current e;
+  EXPECT_TRUE(e.setup(rigModel(), rigConfig()).ok());
+  est::RestCalibration<Current> calibration(25, 6);
+  calibration.begin(e);
+  CalibrationLength n;
+  std::vector<double> offsetReadings;  // of the periods off before the duty's (used a step later)
+  double u = 0.0, reading = 0.0;
+  for (int p = 0; !calibration.finished() && p < 1000; ++p) {
+    EXPECT_TRUE(calibration.step(e, reading, 24.0, false, u).ok());
+    if (u == 0.0) {
+      reading = 0.05 + (p % 2 == 0 ? spread : -spread);
+      if (n.drivenPeriods == 0) offsetReadings.push_back(reading);
+    } else {
+      ++n.drivenPeriods;
+      reading = 0.05 + 24.0 * u / 100.0 / 0.6;
+    }
+  }
+  EXPECT_TRUE(calibration.finished());
+  n.offsetPeriods = static_cast<int>(offsetReadings.size());
+  double mean = 0, squares = 0;
+  for (double r : offsetReadings) mean += r / static_cast<double>(offsetReadings.size());
+  for (double r : offsetReadings) squares += (r - mean) * (r - mean);
+  n.spread = std::sqrt(squares / static_cast<double>(offsetReadings.size() - 1));
+  return n;
+}
+
+}  // namespace
+
+TEST(RestCalibration, ASensorsNoiseLengthensItUpToFiveTimes) {
+  const double speedPerAmp = 0.6 / (0.504 / 0.13), tolerance = 2.5e-4;
+  // A quiet sensor (3 mA: 0.46 mm/s a period) keeps the minima, 25 / 6 periods;
+  const CalibrationLength quiet = calibrate(0.003);
+  EXPECT_EQ(quiet.offsetPeriods, 25);
+  EXPECT_EQ(quiet.drivenPeriods, 6);
+  // a noisier one (10 mA: 1.5 mm/s) calibrates the offset until its mean is within the tolerance
+  // (40 periods), and R at the duty for as many, up to five times the minimum (30);
+  const CalibrationLength noisy = calibrate(0.01);
+  EXPECT_EQ(noisy.offsetPeriods, 40);
+  EXPECT_LE(speedPerAmp * noisy.spread / std::sqrt(noisy.offsetPeriods), tolerance);
+  EXPECT_GT(speedPerAmp * noisy.spread / std::sqrt(noisy.offsetPeriods - 1), tolerance);
+  EXPECT_EQ(noisy.drivenPeriods, 30);
+  // and a very noisy one (20 mA) stops at five times the minima (its mean then 1.1 tolerances).
+  const CalibrationLength loud = calibrate(0.02);
+  EXPECT_EQ(loud.offsetPeriods, 125);
+  EXPECT_EQ(loud.drivenPeriods, 30);
+  EXPECT_GT(speedPerAmp * loud.spread / std::sqrt(125.0), tolerance);
+}
+
 // A current sensor that clips: an ACS712-like 185 mV/A around 2.5 V into the 3 V ADC reads at
 // most +2.7 A, and the rig at rest draws 24 V x 40 % / 0.6 ohm = 16 A. The readings are the
 // ADC's (core/plant's codes and its rail flag), converted with the sensor's constants.

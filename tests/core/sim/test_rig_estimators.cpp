@@ -376,23 +376,39 @@ TEST(RigNewPreset, CurrentHoldsTheSameBounds) {
   expectDrift(r, hot, Estimator::kCurrent, 0.2);
 }
 
-// The same step and drift bounds over eight other realisations of the rig's noise (the preset's
-// "seed" 11-18, each identified afresh, as `replicate --plant` on a copy of the preset would),
-// with 10-minute drifts. Before the current estimator fitted the current's lag at rest beside R
-// and waited for the wheel to settle after a stop, its R ran 0.4-1.1 % high on every one of
-// them (1.0044-1.0110 ohm against 1.0) and seed 18 missed: drift 0.097 m/min, 1 m step 0.0109 m.
-// The sine's estimate RMS is not asserted here: on some seeds it is set by the noise of the
-// calibration at rest before the run (BENCHMARKS.md, issue 14 wave 6).
+// The same bounds over eight other realisations of the rig's noise (the preset's "seed" 11-18,
+// each identified afresh, as `replicate --plant` on a copy of the preset would), with 10-minute
+// drifts. Before the current estimator fitted the current's lag at rest beside R and waited for
+// the wheel to settle after a stop, its R ran 0.4-1.1 % high on every one of them (1.0044-1.0110
+// ohm against 1.0) and seed 18 missed: drift 0.097 m/min, 1 m step 0.0109 m. Before the
+// calibration at rest lasted as long as the sensor's noise needs (at 100 / 50 periods), the
+// calibration's noise missed the sine's estimate RMS on seeds 16 and 17 (0.0146, 0.0133 m).
 TEST(RigNewPreset, CurrentHoldsItsStepsAndDriftOverNoiseSeeds) {
   if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
   for (std::uint32_t seed = 11; seed <= 18; ++seed) {
     SCOPED_TRACE("seed " + std::to_string(seed));
     const auto r = identify("cart_18v", false, seed);
     expectSteps(*r, r->params, Estimator::kCurrent, 0.01);
+    expectSine(*r, r->params, Estimator::kCurrent, 0.01, 0.005);
     EXPECT_LE(driftPerMinute(sine(*r, r->params, Estimator::kCurrent, 600.0), 10.0), 0.05);
     const plant::PlantParams<double> hot = mismatched(r->params);
     expectSteps(*r, hot, Estimator::kCurrent, 0.03);
     EXPECT_LE(driftPerMinute(sine(*r, hot, Estimator::kCurrent, 600.0), 10.0), 0.2);
+  }
+}
+
+// heavy_load (its 17 % load current, a sagging supply, 80 mA of noise a conversion) over the same
+// seeds: at 100 / 50 periods of calibration seed 16 missed a step and the sine's estimate RMS
+// (0.0115 m at 0.2 m, 0.0110 m); now that its calibration lasts as its sensor's noise needs
+// (205-290 periods in all, of 151 before) the worst are 0.0084 and 0.0074 m (BENCHMARKS.md,
+// issue 14 wave 7).
+TEST(RigHeavyLoad, CurrentHoldsItsStepsAndSineOverNoiseSeeds) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  for (std::uint32_t seed = 11; seed <= 18; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const auto r = identify("heavy_load", false, seed);
+    expectSteps(*r, r->params, Estimator::kCurrent, 0.01);
+    expectSine(*r, r->params, Estimator::kCurrent, 0.01, 0.005);
   }
 }
 
@@ -505,13 +521,12 @@ TEST(RigIdentification, WithoutCurrentReadingsTheFrictionFitAlone) {
 // of acceleration, a 1 m square wave (6 s period) every edge. Taking the clipped readings as
 // true, `current` ended the 2 m step at -0.014 m and drifted 0.064 m/min over the square wave;
 // the issue's bounds (steps <= 0.01 m, drift <= 0.05 m/min) hold now that a clipped period
-// measures no speed (-0.008 m, 0.039 m/min). What is left: the 5 m step (100 % duty, 15 periods
-// clipped) ends at -0.029 m, from -0.27 m: through the clipped stretch the identified linear
-// model runs ahead of the wheel (by about 0.1 m/s of 1-4 m/s, the shape of its response to a
-// hard acceleration: at the stretch's end the speeds agree again, so the correction there finds
-// little). The sine's 2 m / 10 s never clips here. Over the preset's
-// noise seeds 22-28 (BENCHMARKS.md) the margins are thin: the 2 m step misses on 2 of 7
-// (-0.015, -0.012 m), the square wave's drift on 2 (0.050, 0.073 m/min).
+// measures no speed (-0.008 m, 0.039 m/min; -0.006 m, 0.035 m/min since the odometer follows the
+// model's travel less its lead). What is left: the 5 m step (100 % duty, 15 periods clipped)
+// ends at -0.03 m, from -0.27 m: through the clipped stretch the identified linear model runs
+// ahead of the wheel (by about 0.1 m/s of 1-4 m/s, the shape of its response to a hard
+// acceleration: at the stretch's end the speeds agree again, so the correction there finds
+// little). The sine's 2 m / 10 s never clips here. The preset's other noise seeds: below.
 TEST(RigClippingSensor, CurrentHoldsTheStepAndDriftThroughClippedPeriods) {
   if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
   static const auto r =
@@ -537,6 +552,31 @@ TEST(RigClippingSensor, CurrentHoldsTheStepAndDriftThroughClippedPeriods) {
   EXPECT_LE(drift, 0.05) << "[m/min]";
   RecordProperty("square_drift_m_per_min", std::to_string(drift));
   expectDrift(*r, r->params, Estimator::kCurrent, 0.05);
+}
+
+// The same rig over its noise seeds 21-28, with the sine's bounds beside the step's and the
+// square wave's. Its R / Ke (0.52 V/A per V s/m, 3.4 times the default rig's) makes each mA of
+// the current sensor's offset 0.5 mm/s of back-EMF speed: calibrated at rest over 100 / 50
+// periods the sine's estimate RMS reached 0.0134 m (3 seeds of 8 over 0.01), the 2 m step missed
+// on 2 (-0.0151, -0.0118 m) and the square wave's drift on 2 (0.050, 0.073 m/min). Now the
+// calibration lasts as the sensor's noise needs (500 / 250 periods here), the odometer follows
+// the wheel's creep after a stop, and a clipped stretch carries the model's travel less its lead.
+TEST(RigClippingSensor, CurrentHoldsTheSineStepAndSquareOverNoiseSeeds) {
+  if (!kOptimised) GTEST_SKIP() << "optimised builds only (identification under ASan)";
+  for (std::uint32_t seed = 21; seed <= 28; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const auto r =
+        identifyFile(std::string(MOTORLAB_TEST_PLANTS_DIR) + "/bench_12v.json", false, seed);
+    expectSine(*r, r->params, Estimator::kCurrent, 0.01, 0.005);
+    EXPECT_LE(std::fabs(stepError(*r, r->params, Estimator::kCurrent, 2.0)), 0.01);
+    RunOptions square;
+    square.reference.kind = signal::ReferenceKind::kSquare;
+    square.reference.amplitude = 1.0f;
+    square.reference.period = 6.0f;
+    square.duration = kDriftSeconds;
+    EXPECT_LE(driftPerMinute(run(*r, r->params, Estimator::kCurrent, square), 6.0), 0.05)
+        << "[m/min]";
+  }
 }
 
 }  // namespace motorlab::sim::test
