@@ -576,7 +576,7 @@ class RestCalibration {
   // 100 / 50 at least: over noise seeds of three rigs the calibration's own noise (the offset to
   // sigma 1.9 mA, R to 0.34 % at 50 / 25 on cart_18v) was what missed a sine's 0.01 m estimate
   // RMS: 6 of 48 runs at 50 / 25, 3 at 100 / 50, none at 500 / 250 (BENCHMARKS.md, issue 14
-  // wave 6). 2.5e-4 m/s is 7.5 mm over a 30 s run; the quiet default rig stays at 100 / 50. A
+  // wave 6). 2.5e-4 m/s is 7.5 mm over a 30 s run; the quiet default rig stays near 100 / 50. A
   // tolerance that is not > 0 keeps the minima.
   explicit RestCalibration(int offsetPeriods = 100, int resistancePeriods = 50, int maxMultiple = 5,
                            Scalar speedTolerance = Scalar(2.5e-4))
@@ -633,8 +633,9 @@ class RestCalibration {
     const Scalar ratio = speedNoise / speedTolerance_;
     const Scalar wanted = ratio * ratio;
     const auto upTo = [wanted](int least, int most) {
-      return wanted <= Scalar(least) ? least
-                                     : (wanted >= Scalar(most) ? most : static_cast<int>(wanted) + 1);
+      return wanted <= Scalar(least)
+                 ? least
+                 : (wanted >= Scalar(most) ? most : static_cast<int>(wanted) + 1);
     };
     if (upTo(offsetPeriods_, maxMultiple_ * offsetPeriods_) > offsets_) ++offsets_;
     driven_ = drivenPeriods(upTo(resistancePeriods_, maxMultiple_ * resistancePeriods_));
