@@ -81,6 +81,19 @@ double secondsPerTimeUnit(const std::string& name, const std::string& unit, std:
   return 1.0;
 }
 
+// A cell as an error quotes it: a binary file's "cell" is kilobytes of raw bytes, so at most 40
+// characters, each byte outside printable ASCII as '?'.
+std::string quotedCell(std::string_view cell) {
+  constexpr size_t kMax = 40;
+  std::string out;
+  for (size_t i = 0; i < cell.size() && i < kMax; ++i) {
+    const auto c = static_cast<unsigned char>(cell[i]);
+    out += c >= 0x20 && c < 0x7f ? static_cast<char>(c) : '?';
+  }
+  if (cell.size() > kMax) out += "...";
+  return out;
+}
+
 std::string joined(const std::vector<std::string>& names) {
   std::string s;
   for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
@@ -481,18 +494,18 @@ class CsvReader {
         if (cell.empty() || r.ec != std::errc() || r.ptr != cell.data() + cell.size()) {
           if (r.ec == std::errc::result_out_of_range) {
             return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) + ": '" +
-                                                        std::string(cell) + "' is out of range");
+                                                        quotedCell(cell) + "' is out of range");
           }
           const bool decimalComma =
               delimiter_ != ',' && cell.find(',') != std::string_view::npos;
           return makeError(ErrorCode::kParse,
-                           at(line_no, c + 1, header_[c]) + ": '" + std::string(cell) +
+                           at(line_no, c + 1, header_[c]) + ": '" + quotedCell(cell) +
                                "' is not a number" +
                                (decimalComma ? " (a decimal comma? numbers take a point)" : ""));
         }
         if (!std::isfinite(v)) {
           return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) +
-                                                      ": NaN or inf ('" + std::string(cell) +
+                                                      ": NaN or inf ('" + quotedCell(cell) +
                                                       "') is not allowed");
         }
         cells_[static_cast<size_t>(dest_[c])] = v;

@@ -228,6 +228,14 @@ TEST(IdentDataset, EveryBadInputNamesItsLineAndColumn) {
     for (const auto& part : c.parts)
       EXPECT_TRUE(contains(d.error().message, part)) << c.what << ": " << d.error().message;
   }
+  // A binary "cell" is quoted short and printable.
+  std::string junk = head + "0,1,2\n0.1,";
+  for (int b = 0; b < 3000; ++b) junk += static_cast<char>(b % 3 == 0 ? 1 + b % 8 : 128 + b % 128);
+  Expected<Dataset> binary = parseCsv(junk + ",2\n");
+  ASSERT_FALSE(binary.ok());
+  EXPECT_LT(binary.error().message.size(), 120u) << binary.error().message;
+  EXPECT_TRUE(contains(binary.error().message, "...' is not a number")) << binary.error().message;
+  for (char c : binary.error().message) EXPECT_TRUE(c >= 0x20 && c < 0x7f);
   Expected<Dataset> io = readCsv("/nonexistent/dir/file.csv");
   ASSERT_FALSE(io.ok());
   EXPECT_EQ(io.error().code, ErrorCode::kIo);
