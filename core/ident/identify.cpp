@@ -592,15 +592,22 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         // most of its passes there; the first kPemWindow samples place that optimum at a
         // fraction of the cost. A start the probe leaves after one or two steps was already next
         // to the optimum (closer than the window's own optimum is to the record's): the
-        // record's search then runs from it.
+        // record's search then runs from it, if at all.
         Expected<PemResult> pw = pemRefine(from, d.u.leftCols(kPemWindow),
                                            d.y.leftCols(kPemWindow), d.ts, po);
         if (!pw.ok() && pw.error().code == ErrorCode::kCancelled) return pw.error();
         // A probe that drove a pole into the right half-plane (a slow mode or an integrator the
-        // short window cannot tell apart) is no start for the record.
-        if (pw.ok() && pw->iterations >= 3 &&
-            (model::poles(pw->continuous).real().array() <= 0.0).all())
-          from = pw->continuous;
+        // short window cannot tell apart) is no start for the record. One that stopped after
+        // one or two steps is the record's challenger: the record's search runs only if that
+        // step lowers the record's cost too (PemOptions::challenger).
+        if (pw.ok() && pw->iterations >= 1 &&
+            (model::poles(pw->continuous).real().array() <= 0.0).all()) {
+          if (pw->iterations >= 3) {
+            from = pw->continuous;
+          } else {
+            po.challenger = pw->continuous;
+          }
+        }
       }
       Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
       if (pr.ok() && auto_pin && po.integrators == 0) {
@@ -612,6 +619,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           if (std::abs(p[i].imag()) < 1e-12 && p[i].real() > 0 && p[i].real() * run < 0.1) {
             PemOptions pinned = po;
             pinned.integrators = 1;
+            pinned.challenger.reset();  // it challenged the first start, not this one
             Expected<PemResult> again = pemRefine(pr->continuous, d.u, d.y, d.ts, pinned);
             if (!again.ok() && again.error().code == ErrorCode::kCancelled) return again.error();
             if (again.ok()) {

@@ -431,6 +431,28 @@ class Problem {
   const std::atomic<bool>* cancel_;
 };
 
+// The ZOH-discrete model at ts; `what` names it in the errors.
+Expected<model::StateSpaceXd> discreteAt(const model::StateSpaceXd& m, double ts,
+                                         const std::string& what) {
+  model::StateSpaceXd dm = m;
+  if (!m.isDiscrete() || std::abs(m.ts - ts) > 1e-12 * ts) {
+    model::StateSpaceXd ct = m;
+    if (m.isDiscrete()) {
+      if (Status s = model::d2cZoh(m, ct); !s.ok())
+        return makeError(s.code, "pem: " + what + " model: " + s.message);
+    }
+    if (Status s = model::c2dZoh(ct, ts, dm); !s.ok() || !dm.A.allFinite() || !dm.B.allFinite())
+      return makeError(ErrorCode::kNotFinite,
+                       "pem: the " + what + " model will not discretise at Ts");
+  } else if (!convertible(m.A)) {
+    model::StateSpaceXd ct;
+    const Status s = model::d2cZoh(m, ct);
+    return makeError(s.ok() ? ErrorCode::kUnsupported : s.code,
+                     "pem: " + what + " model: " + s.message);
+  }
+  return dm;
+}
+
 Error cancelled(int it) {
   return makeError(ErrorCode::kCancelled, "pem: cancelled at iteration " + std::to_string(it));
 }
@@ -465,21 +487,23 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
                                                       " for " + std::to_string(p_est) +
                                                       " parameters");
 
-  // The ZOH-discrete initial model at ts.
-  model::StateSpaceXd dm = initial;
-  if (!initial.isDiscrete() || std::abs(initial.ts - ts) > 1e-12 * ts) {
-    model::StateSpaceXd ct = initial;
-    if (initial.isDiscrete()) {
-      if (Status s = model::d2cZoh(initial, ct); !s.ok())
-        return makeError(s.code, std::string("pem: initial model: ") + s.message);
-    }
-    if (Status s = model::c2dZoh(ct, ts, dm); !s.ok() || !dm.A.allFinite() || !dm.B.allFinite())
-      return makeError(ErrorCode::kNotFinite, "pem: the initial model will not discretise at Ts");
-  } else if (!convertible(initial.A)) {
-    model::StateSpaceXd ct;
-    const Status s = model::d2cZoh(initial, ct);
-    return makeError(s.ok() ? ErrorCode::kUnsupported : s.code,
-                     std::string("pem: initial model: ") + s.message);
+  Expected<model::StateSpaceXd> discrete = discreteAt(initial, ts, "initial");
+  if (!discrete.ok()) return discrete.error();
+  const model::StateSpaceXd& dm = discrete.value();
+  model::StateSpaceXd challenger;
+  if (opt.challenger) {
+    if (prediction)
+      return makeError(ErrorCode::kInvalidArgument,
+                       "pem: a challenger is for simulation focus only");
+    const model::StateSpaceXd& c = *opt.challenger;
+    if (Status s = model::validate(c); !s.ok())
+      return makeError(s.code, std::string("pem: challenger ") + s.message);
+    if (c.nx() != n || c.nu() != m || c.ny() != l)
+      return makeError(ErrorCode::kDimensionMismatch,
+                       "pem: the challenger's nx, nu and ny differ from the initial model's");
+    Expected<model::StateSpaceXd> cd = discreteAt(c, ts, "challenger");
+    if (!cd.ok()) return cd.error();
+    challenger = std::move(cd.value());
   }
   // Channel scaling (no centring: an offset is the model's, through u0).
   VectorXd su(m), sy(l);
@@ -497,13 +521,18 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   VectorXd w = VectorXd::Ones(l);
   if (opt.output_weights.size() == l) w = opt.output_weights.cwiseProduct(sy.cwiseAbs2());
 
-  Model p0;
-  p0.a = dm.A;
-  p0.b = dm.B * su.asDiagonal();
-  p0.c = sy.cwiseInverse().asDiagonal() * dm.C;
-  p0.d = opt.estimate_d ? MatrixXd(sy.cwiseInverse().asDiagonal() * dm.D * su.asDiagonal())
-                        : MatrixXd::Zero(l, m);
-  p0.k = MatrixXd::Zero(n, l);
+  // A discrete model at ts in the search coordinates (K = 0).
+  const auto scaled = [&](const model::StateSpaceXd& dmod) {
+    Model p;
+    p.a = dmod.A;
+    p.b = dmod.B * su.asDiagonal();
+    p.c = sy.cwiseInverse().asDiagonal() * dmod.C;
+    p.d = opt.estimate_d ? MatrixXd(sy.cwiseInverse().asDiagonal() * dmod.D * su.asDiagonal())
+                         : MatrixXd::Zero(l, m);
+    p.k = MatrixXd::Zero(n, l);
+    return p;
+  };
+  Model p0 = scaled(dm);
   if (prediction && initial_k.rows() == n && initial_k.cols() == l)
     p0.k = initial_k * sy.asDiagonal();
 
@@ -570,11 +599,24 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   }
 
   VectorXd theta = lay.pack(p0);
+  // The challenger's test (PemOptions::challenger): the start's cost (again, when the pinned
+  // pole moved it) beside the challenger's.
+  bool start_holds = false;
+  if (opt.challenger) {
+    Evaluation start = ev, rival;
+    if (opt.integrators == 1 && !prob.evaluate(p0, start)) return cancelled(0);
+    if (!prob.evaluate(scaled(challenger), rival)) return cancelled(0);
+    if (std::isfinite(start.cost) && std::isfinite(rival.cost) &&
+        rival.cost >= (1.0 - opt.tolerance) * start.cost) {
+      ev = std::move(start);
+      start_holds = true;
+    }
+  }
   // The normal equations at theta (with dirs), when a pass that evaluated theta left them.
   MatrixXd dirs, hess;
   VectorXd grad;
   bool linearised = false;
-  if (opt.integrators == 1) {
+  if (opt.integrators == 1 && !start_holds) {
     // The pinned pole moved the model: its cost again, from the first normal-equations pass
     // (linearised at the old x0 and u0).
     dirs = prob.localDirections(p0);
@@ -607,7 +649,8 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   // full-rate search refused a fused trial after a step that achieved 0.87.
   constexpr double kFuseGain = 0.9;
   bool fuse = true;
-  for (; it < opt.max_iterations; ++it) {
+  res.converged = start_holds;
+  for (; !start_holds && it < opt.max_iterations; ++it) {
     if (opt.progress && !opt.progress(PemProgress{it, ev.cost, lambda})) return cancelled(it);
     if (!linearised) {
       const Model p = lay.unpack(theta);

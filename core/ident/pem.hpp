@@ -25,6 +25,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <functional>
+#include <optional>
 
 #include "core/ident/dataset.hpp"
 #include "core/ident/expected.hpp"
@@ -62,6 +63,15 @@ struct PemOptions {
   // time constants decades apart) buys hundredths of a point per pass over the data. 0: off.
   double stall_fit_gain = 0.01;
   int stall_iterations = 4;
+  // A model to try against the start before any sensitivity pass (simulation focus; continuous,
+  // or discrete at any ts): when it lowers the cost on these data by less than `tolerance`
+  // (relative), the start is returned as converged after two cost passes, with no
+  // normal-equations pass. identify passes what the search on the record's first samples
+  // reached from the same start in one or two steps: a step the record does not confirm fitted
+  // that window's noise. In the Gauss-Newton model no step lowers the cost by more than the
+  // promise that `tolerance` bounds, so a start that test finds converged passes this one too
+  // (not conversely). Otherwise, or if either cost overflows, the search runs as without.
+  std::optional<model::StateSpaceXd> challenger;
   // Called once per iteration; return false to cancel. May be empty.
   std::function<bool(const PemProgress&)> progress;
   // Polled during every pass over the data; true cancels. May be null.

@@ -245,6 +245,59 @@ TEST(IdentRecovery, OutputWeightsTradeFitBetweenOutputs) {
   EXPECT_NE(b.error().message.find("output_weights"), std::string::npos);
 }
 
+TEST(IdentRecovery, AChallengerDecidesWhetherTheSearchRuns) {
+  // Order 2 on the 4th-order paper model with noise: the subspace start is well off PEM's
+  // optimum, which the search reaches in several steps.
+  const model::StateSpaceXd truth = test::paperModel();
+  const Dataset est = test::simulateDataset(truth, kTs, test::randomPwm(kN, 61),
+                                            Eigen::Vector2d(0.01, 0.01), 62);
+  SubspaceOptions so;
+  so.order = 2;
+  Expected<SubspaceResult> s = subspaceIdentify(est, so);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  Expected<PemResult> free = pemRefine(s->model, est.u, est.y, kTs);
+  ASSERT_TRUE(free.ok()) << free.error().message;
+  ASSERT_GE(free->iterations, 2);
+  ASSERT_LT(free->cost, 0.99 * free->initial_cost);
+
+  // From the optimum, challenged by the worse start: the optimum is returned as it came, after
+  // two passes (its cost, the challenger's) and no step.
+  PemOptions po;
+  po.challenger = s->model;
+  Expected<PemResult> kept = pemRefine(free->continuous, est.u, est.y, kTs, po);
+  ASSERT_TRUE(kept.ok()) << kept.error().message;
+  EXPECT_TRUE(kept->converged);
+  EXPECT_EQ(kept->iterations, 0);
+  EXPECT_EQ(kept->evaluations, 2);
+  EXPECT_EQ(kept->cost, kept->initial_cost);
+  EXPECT_NEAR(kept->cost, free->cost, 1e-9 * free->cost);
+
+  // From the start, challenged by the optimum (which lowers the cost): the search runs as it
+  // does without a challenger, one pass more.
+  po.challenger = free->continuous;
+  Expected<PemResult> run = pemRefine(s->model, est.u, est.y, kTs, po);
+  ASSERT_TRUE(run.ok()) << run.error().message;
+  EXPECT_EQ(run->iterations, free->iterations);
+  EXPECT_EQ(run->cost, free->cost);
+  EXPECT_EQ(run->evaluations, free->evaluations + 1);
+
+  // A challenger of another order, or with prediction focus, is refused by name.
+  PemOptions other;
+  other.challenger = truth;
+  Expected<PemResult> b = pemRefine(s->model, est.u, est.y, kTs, other);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.error().code, ErrorCode::kDimensionMismatch);
+  EXPECT_NE(b.error().message.find("challenger's nx, nu and ny"), std::string::npos)
+      << b.error().message;
+  other.challenger = s->model;
+  other.focus = Focus::kPrediction;
+  b = pemRefine(s->model, est.u, est.y, kTs, other);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(b.error().message.find("challenger is for simulation focus only"), std::string::npos)
+      << b.error().message;
+}
+
 TEST(IdentRecovery, WeightingsAndFactorisationsAgreeOnExactData) {
   const model::StateSpaceXd truth = test::paperModel();
   const Dataset est = test::simulateDataset(truth, kTs, test::randomPwm(kN, 41), {}, 0);
