@@ -692,11 +692,14 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
       }
     }
     // A last step: the Gauss-Newton model promises less than kLastStep tolerances. A step that
-    // achieves at least kFuseGain of that promise leaves less than the tolerance (over the
-    // suite the promise after such a step was at most 0.27 of the one before), so the search
-    // stops there: the trial is costed by a plain pass instead of a normal-equations pass whose
-    // only use would be to find it converged.
-    constexpr double kLastStep = 3.0;
+    // achieves at least kFuseGain of that promise ends the search: the trial is costed by a
+    // plain pass instead of a normal-equations pass whose only use would be to find it
+    // converged. Over the suite and EMPS the promise after such a step was at most 0.33 of the
+    // one before (EMPS at 50 Hz; 0.27 over the suite), so the search stops with less than 2.4
+    // tolerances promised: a relative decrease of the cost below 2.4e-4 forgone, under
+    // (100 - fit) x 1.2e-4 fit points. (At 3, the tolerance itself, two_mass_spring's and
+    // mimo_noise_20's searches spent that pass after promises of 6.2 and 4.5 tolerances.)
+    constexpr double kLastStep = 7.0;
     const bool last =
         std::isfinite(expected) &&
         expected < kLastStep * opt.tolerance * ev.cost * static_cast<double>(N * l);
