@@ -138,9 +138,14 @@ class Problem {
     for (Index t = 0; t < N; ++t) {
       const double* ut = u_.data() + t * m;
       const double* yt = y_.data() + t * l;
-      // (lay_.n, not n: with n fixed at 8 GCC 12 warns of a loop past the end in gemv.)
-      internal::gemv(l, lay_.n, p.c.data(), x.data(), yh.data());
-      internal::gemv(l, m, p.d.data(), ut, yh.data(), true);
+      // yhat = C x + D u, each output summed column by column as gemv sums it (the same
+      // rounding; gemv's run-time loops were most of this pass's own instructions).
+      for (Index o = 0; o < l; ++o) {
+        double sum = 0.0;
+        for (Index i = 0; i < n; ++i) sum += p.c(o, i) * x[i];
+        for (Index j = 0; j < m; ++j) sum += p.d(o, j) * ut[j];
+        yh[o] = sum;
+      }
       if (est_u0_) {
         internal::gemm(l, lay_.n, m, p.c.data(), s.data(), cs.data());
         cs -= p.d;
@@ -163,7 +168,10 @@ class Problem {
         filled = 0;
       }
       internal::squareTimesOf<Nx>(n, pa.data(), x.data(), xn.data(), 1);
-      internal::gemv(n, m, qb.data(), ut, xn.data(), true);
+      for (Index j = 0; j < m; ++j) {
+        const double* qj = qb.data() + j * n;
+        for (Index i = 0; i < n; ++i) xn[i] += qj[i] * ut[j];
+      }
       if (lay_.has_k) internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
       x.swap(xn);
       if (est_x0_) {
