@@ -122,15 +122,29 @@ void simulateFrom(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixX
   c.yhat.resize(l, N);
   const MatrixXd a = m.A, b = m.B, cm = m.C, d = m.D;
   VectorXd x = c.x0, xn(n);
-  for (Index t = 0; t < N; ++t) {
-    const double* ut = u.data() + t * nu;
-    double* yt = c.yhat.data() + t * l;
-    internal::gemv(l, n, cm.data(), x.data(), yt);
-    internal::gemv(l, nu, d.data(), ut, yt, true);
-    internal::gemv(n, n, a.data(), x.data(), xn.data());
-    internal::gemv(n, nu, b.data(), ut, xn.data(), true);
-    x.swap(xn);
-  }
+  // Each element summed column by column as gemv sums it (the same rounding), with the state
+  // dimension fixed at compile time: gemv's run-time loops at these sizes were most of the pass.
+  internal::withFixedOrder(n, [&](auto order) {
+    constexpr int kNx = decltype(order)::value;
+    const Index nx = kNx > 0 ? kNx : n;
+    for (Index t = 0; t < N; ++t) {
+      const double* ut = u.data() + t * nu;
+      double* yt = c.yhat.data() + t * l;
+      for (Index o = 0; o < l; ++o) {
+        double sum = 0.0;
+        for (Index i = 0; i < nx; ++i) sum += cm(o, i) * x[i];
+        for (Index j = 0; j < nu; ++j) sum += d(o, j) * ut[j];
+        yt[o] = sum;
+      }
+      for (Index r = 0; r < nx; ++r) {
+        double sum = 0.0;
+        for (Index i = 0; i < nx; ++i) sum += a(r, i) * x[i];
+        for (Index j = 0; j < nu; ++j) sum += b(r, j) * ut[j];
+        xn[r] = sum;
+      }
+      x.swap(xn);
+    }
+  });
   judge(y, c);
 }
 
