@@ -575,6 +575,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         }
       }
       model::StateSpaceXd from = st.model.model;
+      bool from_start = true;  // PEM starts from the subspace model itself
       if (opt.prediction_stage) {
         PemOptions pp = po;
         pp.focus = Focus::kPrediction;
@@ -582,6 +583,7 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
         if (!pr.ok() && pr.error().code == ErrorCode::kCancelled) return pr.error();
         if (pr.ok()) {
           from = pr->continuous;
+          from_start = false;
         } else {
           out.notes.push_back("the prediction-focus stage failed (" + pr.error().message + ")");
         }
@@ -604,11 +606,15 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
             (model::poles(pw->continuous).real().array() <= 0.0).all()) {
           if (pw->iterations >= 3) {
             from = pw->continuous;
+            from_start = false;
           } else {
             po.challenger = pw->continuous;
           }
         }
       }
+      // The start's own least-squares x0 on the record serves PEM's whitening (a pass saved
+      // when PEM pins an integrator), if PEM starts from that model at that rate.
+      if (from_start && st.decimation == 1) po.initial_x0 = st.model.x0;
       Expected<PemResult> pr = pemRefine(from, d.u, d.y, d.ts, po);
       if (pr.ok() && auto_pin && po.integrators == 0) {
         // A free search that ends with a real pole just right of 0, one that moves the
@@ -619,7 +625,8 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
           if (std::abs(p[i].imag()) < 1e-12 && p[i].real() > 0 && p[i].real() * run < 0.1) {
             PemOptions pinned = po;
             pinned.integrators = 1;
-            pinned.challenger.reset();  // it challenged the first start, not this one
+            pinned.challenger.reset();  // they were the first start's, not this one's
+            pinned.initial_x0.resize(0);
             Expected<PemResult> again = pemRefine(pr->continuous, d.u, d.y, d.ts, pinned);
             if (!again.ok() && again.error().code == ErrorCode::kCancelled) return again.error();
             if (again.ok()) {

@@ -487,6 +487,9 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
     return makeError(ErrorCode::kInvalidArgument,
                      "pem: output_weights needs ny non-negative entries, not all zero");
   }
+  if (opt.initial_x0.size() != 0 && (opt.initial_x0.size() != n || !opt.initial_x0.allFinite()))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "pem: initial_x0 needs nx finite entries (or none)");
   const bool prediction = opt.focus == Focus::kPrediction;
   const Index p_est = n * (m + l) + (opt.estimate_d ? l * m : 0) + (prediction ? n * l : 0) +
                       (opt.estimate_x0 ? n : 0) + (opt.estimate_input_offset ? m : 0);
@@ -548,10 +551,16 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   Problem prob(us, ys, w, lay, opt);
   prob.fixed.assign(static_cast<size_t>(lay.size()), false);
   Evaluation ev;
-  if (!prob.evaluate(p0, ev)) return cancelled(0);
-  if (!std::isfinite(ev.cost))
-    return makeError(ErrorCode::kNotFinite,
-                     "pem: the initial model's response overflowed (unstable initial model)");
+  if (opt.integrators == 1 && opt.estimate_x0 && !opt.estimate_input_offset &&
+      opt.initial_x0.size() > 0) {
+    ev.x0 = opt.initial_x0;  // the cost is the pinned model's, below
+    ev.u0 = VectorXd::Zero(m);
+  } else {
+    if (!prob.evaluate(p0, ev)) return cancelled(0);
+    if (!std::isfinite(ev.cost))
+      return makeError(ErrorCode::kNotFinite,
+                       "pem: the initial model's response overflowed (unstable initial model)");
+  }
 
   // Whiten the states of the initial model on these data, for a well-scaled search. The
   // transform leaves the cost where it is and moves x0 to L^-1 x0.

@@ -72,6 +72,11 @@ struct PemOptions {
   // promise that `tolerance` bounds, so a start that test finds converged passes this one too
   // (not conversely). Otherwise, or if either cost overflows, the search runs as without.
   std::optional<model::StateSpaceXd> challenger;
+  // The initial model's least-squares x0 on these data (a subspace fit's), or empty. With an
+  // integrator pinned, x0 estimated and no input offset, the pinned model is costed anyway: the
+  // states are then whitened from this x0 and the initial model itself is not costed (a pass
+  // saved; the basis moves by the rounding of the two least squares).
+  Eigen::VectorXd initial_x0;
   // Called once per iteration; return false to cancel. May be empty.
   std::function<bool(const PemProgress&)> progress;
   // Polled during every pass over the data; true cancels. May be null.

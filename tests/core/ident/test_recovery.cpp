@@ -298,6 +298,38 @@ TEST(IdentRecovery, AChallengerDecidesWhetherTheSearchRuns) {
       << b.error().message;
 }
 
+TEST(IdentRecovery, ThePinnedSearchWhitensFromTheStartsX0) {
+  // An integrator pinned: the pinned model is costed by the first pass anyway, so with the
+  // start's own least-squares x0 given the initial model is not costed. Everything else is
+  // the same search: the same steps to the rounding of the two least squares for x0.
+  const model::StateSpaceXd truth = integratorPlant();
+  const Dataset est = test::simulateDataset(truth, kTs, test::randomPwm(kN, 71, 1.0),
+                                            Eigen::Vector2d(0.02, 0.02), 72);
+  SubspaceOptions so;
+  so.order = 2;
+  Expected<SubspaceResult> s = subspaceIdentify(est, so);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  PemOptions po;
+  po.integrators = 1;
+  Expected<PemResult> plain = pemRefine(s->model, est.u, est.y, kTs, po);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  po.initial_x0 = s->x0;
+  Expected<PemResult> given = pemRefine(s->model, est.u, est.y, kTs, po);
+  ASSERT_TRUE(given.ok()) << given.error().message;
+  EXPECT_EQ(given->evaluations, plain->evaluations - 1);
+  EXPECT_EQ(given->iterations, plain->iterations);
+  EXPECT_NEAR(given->cost, plain->cost, 1e-9 * plain->cost);
+  EXPECT_NEAR(given->initial_cost, plain->initial_cost, 1e-9 * plain->initial_cost);
+  EXPECT_EQ(poleNearestZero(given->continuous), 0.0);
+  // An x0 of the wrong size is refused by name.
+  po.initial_x0 = Eigen::VectorXd::Zero(3);
+  Expected<PemResult> sized = pemRefine(s->model, est.u, est.y, kTs, po);
+  ASSERT_FALSE(sized.ok());
+  EXPECT_EQ(sized.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(sized.error().message.find("initial_x0 needs nx finite entries"), std::string::npos)
+      << sized.error().message;
+}
+
 TEST(IdentRecovery, WeightingsAndFactorisationsAgreeOnExactData) {
   const model::StateSpaceXd truth = test::paperModel();
   const Dataset est = test::simulateDataset(truth, kTs, test::randomPwm(kN, 41), {}, 0);
