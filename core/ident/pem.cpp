@@ -138,9 +138,14 @@ class Problem {
     for (Index t = 0; t < N; ++t) {
       const double* ut = u_.data() + t * m;
       const double* yt = y_.data() + t * l;
-      // (lay_.n, not n: with n fixed at 8 GCC 12 warns of a loop past the end in gemv.)
-      internal::gemv(l, lay_.n, p.c.data(), x.data(), yh.data());
-      internal::gemv(l, m, p.d.data(), ut, yh.data(), true);
+      // yhat = C x + D u, each output summed column by column as gemv sums it (the same
+      // rounding; gemv's run-time loops were most of this pass's own instructions).
+      for (Index o = 0; o < l; ++o) {
+        double sum = 0.0;
+        for (Index i = 0; i < n; ++i) sum += p.c(o, i) * x[i];
+        for (Index j = 0; j < m; ++j) sum += p.d(o, j) * ut[j];
+        yh[o] = sum;
+      }
       if (est_u0_) {
         internal::gemm(l, lay_.n, m, p.c.data(), s.data(), cs.data());
         cs -= p.d;
@@ -163,7 +168,10 @@ class Problem {
         filled = 0;
       }
       internal::squareTimesOf<Nx>(n, pa.data(), x.data(), xn.data(), 1);
-      internal::gemv(n, m, qb.data(), ut, xn.data(), true);
+      for (Index j = 0; j < m; ++j) {
+        const double* qj = qb.data() + j * n;
+        for (Index i = 0; i < n; ++i) xn[i] += qj[i] * ut[j];
+      }
       if (lay_.has_k) internal::gemv(n, l, p.k.data(), yt, xn.data(), true);
       x.swap(xn);
       if (est_x0_) {
@@ -431,6 +439,28 @@ class Problem {
   const std::atomic<bool>* cancel_;
 };
 
+// The ZOH-discrete model at ts; `what` names it in the errors.
+Expected<model::StateSpaceXd> discreteAt(const model::StateSpaceXd& m, double ts,
+                                         const std::string& what) {
+  model::StateSpaceXd dm = m;
+  if (!m.isDiscrete() || std::abs(m.ts - ts) > 1e-12 * ts) {
+    model::StateSpaceXd ct = m;
+    if (m.isDiscrete()) {
+      if (Status s = model::d2cZoh(m, ct); !s.ok())
+        return makeError(s.code, "pem: " + what + " model: " + s.message);
+    }
+    if (Status s = model::c2dZoh(ct, ts, dm); !s.ok() || !dm.A.allFinite() || !dm.B.allFinite())
+      return makeError(ErrorCode::kNotFinite,
+                       "pem: the " + what + " model will not discretise at Ts");
+  } else if (!convertible(m.A)) {
+    model::StateSpaceXd ct;
+    const Status s = model::d2cZoh(m, ct);
+    return makeError(s.ok() ? ErrorCode::kUnsupported : s.code,
+                     "pem: " + what + " model: " + s.message);
+  }
+  return dm;
+}
+
 Error cancelled(int it) {
   return makeError(ErrorCode::kCancelled, "pem: cancelled at iteration " + std::to_string(it));
 }
@@ -457,6 +487,9 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
     return makeError(ErrorCode::kInvalidArgument,
                      "pem: output_weights needs ny non-negative entries, not all zero");
   }
+  if (opt.initial_x0.size() != 0 && (opt.initial_x0.size() != n || !opt.initial_x0.allFinite()))
+    return makeError(ErrorCode::kInvalidArgument,
+                     "pem: initial_x0 needs nx finite entries (or none)");
   const bool prediction = opt.focus == Focus::kPrediction;
   const Index p_est = n * (m + l) + (opt.estimate_d ? l * m : 0) + (prediction ? n * l : 0) +
                       (opt.estimate_x0 ? n : 0) + (opt.estimate_input_offset ? m : 0);
@@ -465,21 +498,23 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
                                                       " for " + std::to_string(p_est) +
                                                       " parameters");
 
-  // The ZOH-discrete initial model at ts.
-  model::StateSpaceXd dm = initial;
-  if (!initial.isDiscrete() || std::abs(initial.ts - ts) > 1e-12 * ts) {
-    model::StateSpaceXd ct = initial;
-    if (initial.isDiscrete()) {
-      if (Status s = model::d2cZoh(initial, ct); !s.ok())
-        return makeError(s.code, std::string("pem: initial model: ") + s.message);
-    }
-    if (Status s = model::c2dZoh(ct, ts, dm); !s.ok() || !dm.A.allFinite() || !dm.B.allFinite())
-      return makeError(ErrorCode::kNotFinite, "pem: the initial model will not discretise at Ts");
-  } else if (!convertible(initial.A)) {
-    model::StateSpaceXd ct;
-    const Status s = model::d2cZoh(initial, ct);
-    return makeError(s.ok() ? ErrorCode::kUnsupported : s.code,
-                     std::string("pem: initial model: ") + s.message);
+  Expected<model::StateSpaceXd> discrete = discreteAt(initial, ts, "initial");
+  if (!discrete.ok()) return discrete.error();
+  const model::StateSpaceXd& dm = discrete.value();
+  model::StateSpaceXd challenger;
+  if (opt.challenger) {
+    if (prediction)
+      return makeError(ErrorCode::kInvalidArgument,
+                       "pem: a challenger is for simulation focus only");
+    const model::StateSpaceXd& c = *opt.challenger;
+    if (Status s = model::validate(c); !s.ok())
+      return makeError(s.code, std::string("pem: challenger ") + s.message);
+    if (c.nx() != n || c.nu() != m || c.ny() != l)
+      return makeError(ErrorCode::kDimensionMismatch,
+                       "pem: the challenger's nx, nu and ny differ from the initial model's");
+    Expected<model::StateSpaceXd> cd = discreteAt(c, ts, "challenger");
+    if (!cd.ok()) return cd.error();
+    challenger = std::move(cd.value());
   }
   // Channel scaling (no centring: an offset is the model's, through u0).
   VectorXd su(m), sy(l);
@@ -497,13 +532,18 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   VectorXd w = VectorXd::Ones(l);
   if (opt.output_weights.size() == l) w = opt.output_weights.cwiseProduct(sy.cwiseAbs2());
 
-  Model p0;
-  p0.a = dm.A;
-  p0.b = dm.B * su.asDiagonal();
-  p0.c = sy.cwiseInverse().asDiagonal() * dm.C;
-  p0.d = opt.estimate_d ? MatrixXd(sy.cwiseInverse().asDiagonal() * dm.D * su.asDiagonal())
-                        : MatrixXd::Zero(l, m);
-  p0.k = MatrixXd::Zero(n, l);
+  // A discrete model at ts in the search coordinates (K = 0).
+  const auto scaled = [&](const model::StateSpaceXd& dmod) {
+    Model p;
+    p.a = dmod.A;
+    p.b = dmod.B * su.asDiagonal();
+    p.c = sy.cwiseInverse().asDiagonal() * dmod.C;
+    p.d = opt.estimate_d ? MatrixXd(sy.cwiseInverse().asDiagonal() * dmod.D * su.asDiagonal())
+                         : MatrixXd::Zero(l, m);
+    p.k = MatrixXd::Zero(n, l);
+    return p;
+  };
+  Model p0 = scaled(dm);
   if (prediction && initial_k.rows() == n && initial_k.cols() == l)
     p0.k = initial_k * sy.asDiagonal();
 
@@ -511,10 +551,16 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   Problem prob(us, ys, w, lay, opt);
   prob.fixed.assign(static_cast<size_t>(lay.size()), false);
   Evaluation ev;
-  if (!prob.evaluate(p0, ev)) return cancelled(0);
-  if (!std::isfinite(ev.cost))
-    return makeError(ErrorCode::kNotFinite,
-                     "pem: the initial model's response overflowed (unstable initial model)");
+  if (opt.integrators == 1 && opt.estimate_x0 && !opt.estimate_input_offset &&
+      opt.initial_x0.size() > 0) {
+    ev.x0 = opt.initial_x0;  // the cost is the pinned model's, below
+    ev.u0 = VectorXd::Zero(m);
+  } else {
+    if (!prob.evaluate(p0, ev)) return cancelled(0);
+    if (!std::isfinite(ev.cost))
+      return makeError(ErrorCode::kNotFinite,
+                       "pem: the initial model's response overflowed (unstable initial model)");
+  }
 
   // Whiten the states of the initial model on these data, for a well-scaled search. The
   // transform leaves the cost where it is and moves x0 to L^-1 x0.
@@ -570,11 +616,24 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   }
 
   VectorXd theta = lay.pack(p0);
+  // The challenger's test (PemOptions::challenger): the start's cost (again, when the pinned
+  // pole moved it) beside the challenger's.
+  bool start_holds = false;
+  if (opt.challenger) {
+    Evaluation start = ev, rival;
+    if (opt.integrators == 1 && !prob.evaluate(p0, start)) return cancelled(0);
+    if (!prob.evaluate(scaled(challenger), rival)) return cancelled(0);
+    if (std::isfinite(start.cost) && std::isfinite(rival.cost) &&
+        rival.cost >= (1.0 - opt.tolerance) * start.cost) {
+      ev = std::move(start);
+      start_holds = true;
+    }
+  }
   // The normal equations at theta (with dirs), when a pass that evaluated theta left them.
   MatrixXd dirs, hess;
   VectorXd grad;
   bool linearised = false;
-  if (opt.integrators == 1) {
+  if (opt.integrators == 1 && !start_holds) {
     // The pinned pole moved the model: its cost again, from the first normal-equations pass
     // (linearised at the old x0 and u0).
     dirs = prob.localDirections(p0);
@@ -607,7 +666,8 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
   // full-rate search refused a fused trial after a step that achieved 0.87.
   constexpr double kFuseGain = 0.9;
   bool fuse = true;
-  for (; it < opt.max_iterations; ++it) {
+  res.converged = start_holds;
+  for (; !start_holds && it < opt.max_iterations; ++it) {
     if (opt.progress && !opt.progress(PemProgress{it, ev.cost, lambda})) return cancelled(it);
     if (!linearised) {
       const Model p = lay.unpack(theta);
@@ -649,11 +709,14 @@ Expected<PemResult> pemRefine(const model::StateSpaceXd& initial, const MatrixXd
       }
     }
     // A last step: the Gauss-Newton model promises less than kLastStep tolerances. A step that
-    // achieves at least kFuseGain of that promise leaves less than the tolerance (over the
-    // suite the promise after such a step was at most 0.27 of the one before), so the search
-    // stops there: the trial is costed by a plain pass instead of a normal-equations pass whose
-    // only use would be to find it converged.
-    constexpr double kLastStep = 3.0;
+    // achieves at least kFuseGain of that promise ends the search: the trial is costed by a
+    // plain pass instead of a normal-equations pass whose only use would be to find it
+    // converged. Over the suite and EMPS the promise after such a step was at most 0.33 of the
+    // one before (EMPS at 50 Hz; 0.27 over the suite), so the search stops with less than 2.4
+    // tolerances promised: a relative decrease of the cost below 2.4e-4 forgone, under
+    // (100 - fit) x 1.2e-4 fit points. (At 3, the tolerance itself, two_mass_spring's and
+    // mimo_noise_20's searches spent that pass after promises of 6.2 and 4.5 tolerances.)
+    constexpr double kLastStep = 7.0;
     const bool last =
         std::isfinite(expected) &&
         expected < kLastStep * opt.tolerance * ev.cost * static_cast<double>(N * l);
