@@ -952,6 +952,11 @@ int cmdFlash(const ParsedOptions& o) {
                                           : FlashTool::kStFlash;
   request.image = o.text("image");
   request.verify = !o.flag("no-verify");
+  // As the Firmware page does: a text file or a picture is not written to the board.
+  if (QFileInfo::exists(request.image)) {
+    if (const QString problem = firmwareImageProblem(request.image); !problem.isEmpty())
+      return fail(Step::fail(kDataError, problem));
+  }
   Flasher flasher;
   int lastPercent = -1;
   QObject::connect(&flasher, &Flasher::progress, &flasher, [&](int percent, const QString& stage) {

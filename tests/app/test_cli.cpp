@@ -295,8 +295,16 @@ class TestCli : public QObject {
     QVERIFY(motorlab::test::writeFakeFlashTool(bin.path(), "st-flash"));
     QFile image(path("fw.bin"));
     QVERIFY(image.open(QIODevice::WriteOnly));
-    image.write(QByteArray(1024, '\x5a'));
+    // A Cortex-M vector table (stack pointer in SRAM, a Thumb reset address in flash), then fill.
+    image.write(QByteArray::fromHex("00180020c9010008") + QByteArray(1016, '\x5a'));
     image.close();
+    QFile text(path("notes.bin"));
+    QVERIFY(text.open(QIODevice::WriteOnly));
+    text.write("not firmware, a note someone saved with the wrong name\n");
+    text.close();
+    Run refused = cli({"flash", "--image", path("notes.bin")}, 30000, bin.path());
+    QCOMPARE(refused.code, 65);
+    QVERIFY2(refused.err.contains("notes.bin"), qPrintable(refused.err));
 
     Run r = cli({"flash", "--image", path("fw.bin")}, 30000, bin.path());
     QCOMPARE(r.code, 0);
