@@ -33,6 +33,8 @@ motorlab_add_qt_test(test_ui_experiment_page motorlab_ui test_experiment_page.cp
 
 # The Identify page: fits in its worker thread on experiments the Experiment page records.
 motorlab_add_qt_test(test_ui_identify_page motorlab_ui test_identify_page.cpp)
+target_compile_definitions(test_ui_identify_page PRIVATE
+                           MOTORLAB_EMPS_DIR="${PROJECT_SOURCE_DIR}/tests/data/emps")
 
 # Every estimator from the GUI on the simulated device: the identification experiment's
 # presets, the friction-aware fit on the Identify page, the Control page's combo, the Track

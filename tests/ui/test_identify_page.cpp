@@ -226,6 +226,25 @@ class TestIdentifyPage : public QObject {
     QVERIFY(find<QPushButton>(page, "fitButton")->isEnabled());
   }
 
+  // EMPS as the benchmark gives it: four columns and no '# roles:' line. It loads, and the page
+  // says in red which columns it took (the reference as the output) and how to say otherwise;
+  // the data line names the channels.
+  void aFileWhoseColumnsWereGuessedIsSaidInRed() {
+    Workspace ws;
+    IdentifyPage page(ws);
+    QString error;
+    QVERIFY2(page.setEstimationData(MOTORLAB_EMPS_DIR "/emps_estimation.csv", &error),
+             qPrintable(error));
+    QVERIFY2(page.statusText().contains(QStringLiteral(
+                 "inputs force_in_N, position_m; output reference_m; 24841 samples at Ts 0.001 s "
+                 "(guessed: the file has no '# roles:' line")),
+             qPrintable(page.statusText()));
+    QVERIFY2(page.statusText().contains(QStringLiteral("Add a '# roles:' line")),
+             qPrintable(page.statusText()));
+    const QString data = find<QLabel>(page, "dataLabel")->text();
+    QVERIFY2(data.contains(QStringLiteral("force_in_N, position_m → reference_m")), qPrintable(data));
+  }
+
   void malformedCsvIsRefusedNamingTheLine() {
     const QString bad = m_dir.filePath(QStringLiteral("bad.csv"));
     {

@@ -29,6 +29,7 @@
 #include <optional>
 
 #include "app/files/file_refusal.hpp"
+#include "app/workflow/csv_columns.hpp"
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
 #include "core/ident/preprocess.hpp"
@@ -662,7 +663,18 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
     updateButtons();
     return true;
   }
-  auto loaded = ident::readCsv(path.toStdString());
+  // Validation data by the model's own channel names where the file has them, as validate does.
+  app::workflow::ColumnChoice columns;
+  QString why;
+  if (!app::workflow::chooseColumns(path, {}, estimation ? nullptr : d->model.get(), columns,
+                                    why)) {
+    const QString message = tr("%1 refused: %2").arg(role, app::fileRefusal(path, why.toStdString()));
+    selectInCombo(combo, slot ? slotPath : QString());
+    setStatus(message, true);
+    if (error) *error = message;
+    return false;
+  }
+  auto loaded = ident::readCsv(path.toStdString(), columns.options);
   if (!loaded.ok()) {
     // What was loaded stays: a mistaken pick costs the operator nothing.
     const QString message =
@@ -671,6 +683,19 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
     setStatus(message, true);
     if (error) *error = message;
     return false;
+  }
+  // A guess of which column is which, over more than three columns, is said in red: the fit's
+  // failure would otherwise blame the input's excitation. What the reader assumed is said too.
+  const bool doubtful = columns.source == app::workflow::ColumnSource::kGuessed &&
+                        loaded.value().nu() + loaded.value().ny() > 2;
+  if (doubtful || !loaded.value().reading_notes.empty()) {
+    setStatus(tr("%1: %2%3")
+                  .arg(role, app::workflow::describeColumns(QFileInfo(path).fileName(),
+                                                            loaded.value(), columns),
+                       doubtful ? tr(". Add a '# roles:' line (time, input, output or ignore "
+                                     "per column) if that is not what the file holds.")
+                                : QString()),
+              doubtful);
   }
   slot = std::move(loaded.value());
   slotPath = path;
@@ -693,11 +718,15 @@ void IdentifyPage::setSplitFraction(double fraction) {
 void IdentifyPage::updateDataLabel() {
   const auto describe = [](const std::optional<ident::Dataset>& ds, const QString& path) {
     if (!ds) return tr("none");
-    return tr("%1: %2 samples (%3 s at Ts %4 s)")
+    QStringList in, out;
+    for (const ident::Channel& c : ds->inputs) in << QString::fromStdString(c.name);
+    for (const ident::Channel& c : ds->outputs) out << QString::fromStdString(c.name);
+    return tr("%1: %2 samples (%3 s at Ts %4 s), %5 → %6")
         .arg(QFileInfo(path).fileName())
         .arg(ds->size())
         .arg(static_cast<double>(ds->size()) * ds->ts)
-        .arg(ds->ts);
+        .arg(ds->ts)
+        .arg(in.join(QStringLiteral(", ")), out.join(QStringLiteral(", ")));
   };
   QString t = tr("Estimation — %1.").arg(describe(d->estimation, d->estimationPath));
   if (m_split->isChecked()) {
