@@ -102,8 +102,10 @@ bool chooseColumns(const QString& csv, const ident::CsvOptions& given,
   } else {
     out.source = roleLine(head) != nullptr ? ColumnSource::kRoles : ColumnSource::kGuessed;
   }
-  // With columns named, the reader no longer reads '# roles:': the time column goes with them.
-  if (out.options.time_column.empty() && out.source == ColumnSource::kModelNames)
+  // With columns named, the reader no longer reads '# roles:' (it would take the first column
+  // as time): the time column goes with them.
+  if (out.options.time_column.empty() &&
+      (out.source == ColumnSource::kModelNames || out.source == ColumnSource::kGiven))
     out.options.time_column = timeColumnOf(head);
   out.timeColumn = QString::fromStdString(
       out.options.time_column.empty() ? timeColumnOf(head) : out.options.time_column);

@@ -167,6 +167,20 @@ class TestCliIdentify : public QObject {
              "--output", "position_m"});
     QCOMPARE(r.code, 64);
     QVERIFY(!QFileInfo::exists(path("bad.json")));
+
+    // Columns named on a file whose '# roles:' puts time second: time stays the roles' column.
+    const QList<QByteArray> lines = lagData(600, false).split('\n');
+    QByteArray reordered = "# roles: input, time, output\nu,time,y\n";
+    for (int k = 0; k < 600; ++k) {
+      const QList<QByteArray> cells = lines[3 + k].split(',');
+      reordered += cells[1] + "," + cells[0] + "," + cells[2] + "\n";
+    }
+    writeText(path("time_second.csv"), reordered);
+    r = cli({"identify", "--data", path("time_second.csv"), "--out", path("ts.json"), "--order",
+             "1", "--input", "u", "--output", "y"});
+    QVERIFY2(r.code == 0, qPrintable(r.err));
+    QVERIFY2(r.err.contains("time time; input u; output y; 600 samples at Ts 0.02 s"),
+             qPrintable(r.err));
   }
 
   // A model identified at another rate than the device's 50 Hz (its file is continuous): track
