@@ -81,23 +81,46 @@ QByteArray loggedLagData(int n, int seed) {
 class TestCliIdentify : public QObject {
   Q_OBJECT
 
+  static constexpr const char* kEmpsEstimation = MOTORLAB_EMPS_DIR "/emps_estimation.csv";
+  static constexpr const char* kEmpsValidation = MOTORLAB_EMPS_DIR "/emps_validation.csv";
+
   QTemporaryDir dir_;
+  Run emps_as_recorded_;
   QString path(const QString& name) const { return dir_.filePath(name); }
 
+  // EMPS's 1 kHz estimation run as the benchmark ships it, its columns named, identified once:
+  // both EMPS tests read this fit (it is the slowest step of the suite under ASan).
+  const Run& empsIdentifiedAsRecorded() {
+    if (emps_as_recorded_.code < 0)
+      emps_as_recorded_ =
+          cli({"--json", "identify", "--data", QString(kEmpsEstimation), "--out",
+               path("named.json"), "--input", "force_in_N", "--output", "position_m"});
+    return emps_as_recorded_;
+  }
+
+  // The validation fit of the 1 kHz model (q 1: the file as recorded) or of the model
+  // identified on both runs decimated by q, with the defaults; -1e9 when a step failed.
   double empsFit(int q, int& order) {
-    const QString tag = QString::number(q);
-    if (!empsCsv("emps_estimation.csv", q, path("emps_est" + tag + ".csv")) ||
-        !empsCsv("emps_validation.csv", q, path("emps_val" + tag + ".csv")))
-      return -1e9;
-    Run r = cli({"--json", "identify", "--data", path("emps_est" + tag + ".csv"), "--out",
-                 path("emps" + tag + ".json")});
+    Run r;
+    QString model, validation = QString(kEmpsValidation);
+    if (q == 1) {
+      r = empsIdentifiedAsRecorded();
+      model = path("named.json");
+    } else {
+      const QString tag = QString::number(q);
+      model = path("emps" + tag + ".json");
+      validation = path("emps_val" + tag + ".csv");
+      if (!empsCsv("emps_estimation.csv", q, path("emps_est" + tag + ".csv")) ||
+          !empsCsv("emps_validation.csv", q, validation))
+        return -1e9;
+      r = cli({"--json", "identify", "--data", path("emps_est" + tag + ".csv"), "--out", model});
+    }
     if (r.code != 0) {
       qWarning("%s", qPrintable(r.err));
       return -1e9;
     }
     order = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
-    r = cli({"--json", "validate", "--model", path("emps" + tag + ".json"), "--data",
-             path("emps_val" + tag + ".csv"), "--strict"});
+    r = cli({"--json", "validate", "--model", model, "--data", validation, "--strict"});
     if (r.code != 0) {
       qWarning("%s", qPrintable(r.err));
       return -1e9;
@@ -108,7 +131,8 @@ class TestCliIdentify : public QObject {
  private slots:
   // BENCHMARKS.md's figures before issue 13 (order 2, force offset removed by hand, the
   // integrator pinned by hand): 94.20 % at 1 kHz and 94.19 % at 50 Hz. With the defaults alone
-  // the CLI must do at least as well (issue 13: >= 94.2 %).
+  // (at 1 kHz the file as recorded, its columns named) the CLI must do at least as well
+  // (issue 13: >= 94.2 %).
   void empsWithTheDefaultsAt1kHzAnd50Hz() {
     int order = 0;
     const double fast = empsFit(1, order);
@@ -125,8 +149,8 @@ class TestCliIdentify : public QObject {
   // model issue 13 asks for (>= 94.2 %), and validate finds them by the model's names in the
   // validation run's five columns.
   void empsAsRecordedWithItsColumnsNamed() {
-    const QString est = QStringLiteral(MOTORLAB_EMPS_DIR "/emps_estimation.csv");
-    const QString val = QStringLiteral(MOTORLAB_EMPS_DIR "/emps_validation.csv");
+    const QString est = QString(kEmpsEstimation);
+    const QString val = QString(kEmpsValidation);
     Run r = cli({"identify", "--data", est, "--out", path("guessed.json")});
     QCOMPARE(r.code, 65);
     QVERIFY2(r.err.contains("inputs force_in_N, position_m; output reference_m; 24841 samples at "
@@ -134,8 +158,7 @@ class TestCliIdentify : public QObject {
              qPrintable(r.err));
     QVERIFY(!QFileInfo::exists(path("guessed.json")));
 
-    r = cli({"--json", "identify", "--data", est, "--out", path("named.json"), "--input",
-             "force_in_N", "--output", "position_m"});
+    r = empsIdentifiedAsRecorded();
     QVERIFY2(r.code == 0, qPrintable(r.err));
     QVERIFY2(r.err.contains("time time_s; input force_in_N; output position_m; 24841 samples at Ts "
                             "0.001 s\n"),
@@ -151,8 +174,8 @@ class TestCliIdentify : public QObject {
     QVERIFY2(fit >= 94.2, qPrintable(QString::number(fit)));
 
     // Columns that are not there, or half a choice: named, nothing written.
-    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", "force",
-             "--output", "position_m"});
+    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", "force", "--output",
+             "position_m"});
     QCOMPARE(r.code, 65);
     QVERIFY2(r.err.contains("no input column 'force' (its columns: time_s, force_in_N, position_m, "
                             "reference_m)"),
@@ -163,8 +186,8 @@ class TestCliIdentify : public QObject {
     r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", "force_in_N"});
     QCOMPARE(r.code, 64);
     QVERIFY2(r.err.contains("--input and --output go together"), qPrintable(r.err));
-    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", ",",
-             "--output", "position_m"});
+    r = cli({"identify", "--data", est, "--out", path("bad.json"), "--input", ",", "--output",
+             "position_m"});
     QCOMPARE(r.code, 64);
     QVERIFY(!QFileInfo::exists(path("bad.json")));
 
@@ -199,10 +222,11 @@ class TestCliIdentify : public QObject {
         return NAN;
       const Run r = cli({"--json", "track", "--device", "sim", "--model", path(name + ".json"),
                          "--out", path(name + ".csv"), "--duration", "10"});
-      if (r.code != 0 || (ts != 0.02) != r.err.contains(QStringLiteral(
-                                              "the model (Ts %1 s) discretised at the device's "
-                                              "control period, 0.02 s")
-                                              .arg(ts))) {
+      if (r.code != 0 ||
+          (ts != 0.02) !=
+              r.err.contains(QStringLiteral("the model (Ts %1 s) discretised at the device's "
+                                            "control period, 0.02 s")
+                                 .arg(ts))) {
         qWarning("%s", qPrintable(r.err));
         return NAN;
       }
@@ -221,23 +245,27 @@ class TestCliIdentify : public QObject {
     QVERIFY2(std::abs(faster - atDevice) < 1e-3, "the same discrete model, to rounding");
     // design and simulate discretise where --ts says (by default at the file's Ts).
     const auto simulated = [&](const QStringList& extra) {
-      const Run r = cli(QStringList{"--json", "simulate", "--model", path("physics_0.01.json")} + extra);
-      return r.code == 0 ? QJsonDocument::fromJson(r.out.toUtf8()).object()["settling_time_s"].toDouble()
-                         : NAN;
+      const Run r =
+          cli(QStringList{"--json", "simulate", "--model", path("physics_0.01.json")} + extra);
+      return r.code == 0
+                 ? QJsonDocument::fromJson(r.out.toUtf8()).object()["settling_time_s"].toDouble()
+                 : NAN;
     };
-    const Run reference =
-        cli({"--json", "simulate", "--model", path("physics_0.02.json")});
+    const Run reference = cli({"--json", "simulate", "--model", path("physics_0.02.json")});
     QCOMPARE(reference.code, 0);
     const double at20ms =
         QJsonDocument::fromJson(reference.out.toUtf8()).object()["settling_time_s"].toDouble();
     const double resampled = simulated({"--ts", "0.02"}), asWritten = simulated({});
-    qInfo("simulate, 2 m step settling time: written at 0.02 s %.3f s, at 0.01 s with --ts 0.02 %.3f s, "
-          "as written %.3f s", at20ms, resampled, asWritten);
+    qInfo(
+        "simulate, 2 m step settling time: written at 0.02 s %.3f s, at 0.01 s with --ts 0.02 "
+        "%.3f s, as written %.3f s",
+        at20ms, resampled, asWritten);
     QVERIFY(std::abs(resampled - at20ms) < 1e-9);
     QVERIFY2(std::abs(asWritten - at20ms) > 1e-3, "Np 30 at 10 ms is another controller");
-    QCOMPARE(cli({"design", "--model", path("physics_0.01.json"), "--ts", "0.02", "--spec",
-                  "rms=0.1"}).code,
-             64);
+    QCOMPARE(
+        cli({"design", "--model", path("physics_0.01.json"), "--ts", "0.02", "--spec", "rms=0.1"})
+            .code,
+        64);
   }
 
   // What the reader assumed is said, and the two logs (each its own jitter) are one rate.
@@ -271,22 +299,27 @@ class TestCliIdentify : public QObject {
     writeText(path("ok.csv"), lagData(600, false));
     r = cli({"identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order", "2.5"});
     QCOMPARE(r.code, 64);
-    QVERIFY2(r.err.contains("--order must be an integer in [1, 10] or auto, got '2.5'"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("--order must be an integer in [1, 10] or auto, got '2.5'"),
+             qPrintable(r.err));
     r = cli({"identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order", "11"});
     QCOMPARE(r.code, 64);
     r = cli({"identify", "--data", path("ok.csv"), "--out", path("m.json"), "--smooth", "30"});
     QCOMPARE(r.code, 64);
-    QVERIFY2(r.err.contains("smoothing: 30 Hz must be within 0 (off) and the data's Nyquist frequency 25 Hz"),
+    QVERIFY2(r.err.contains(
+                 "smoothing: 30 Hz must be within 0 (off) and the data's Nyquist frequency 25 Hz"),
              qPrintable(r.err));
     // The same data identify: order auto, the decision printed with --verbose.
-    r = cli({"--json", "identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order", "auto", "--verbose"});
+    r = cli({"--json", "identify", "--data", path("ok.csv"), "--out", path("m.json"), "--order",
+             "auto", "--verbose"});
     QVERIFY2(r.code == 0, qPrintable(r.err));
     const int order = QJsonDocument::fromJson(r.out.toUtf8()).object()["order"].toInt();
     QVERIFY(order >= 1 && order <= 2);  // a first-order lag (order 2 carries a cancelling pair)
-    QVERIFY2(r.err.contains(QStringLiteral("identify: order %1 by ").arg(order)), qPrintable(r.err));
+    QVERIFY2(r.err.contains(QStringLiteral("identify: order %1 by ").arg(order)),
+             qPrintable(r.err));
     QVERIFY2(r.err.contains(QStringLiteral("identify: candidate MOESP horizon ")),
              qPrintable(r.err));
-    QVERIFY2(r.err.contains("(chosen)"), qPrintable(r.err));  // the chosen order among its neighbours
+    QVERIFY2(r.err.contains("(chosen)"),
+             qPrintable(r.err));  // the chosen order among its neighbours
   }
 
   // A model's input offset (ModelFile::input_offset) is applied wherever the host runs the model
@@ -337,10 +370,13 @@ class TestCliIdentify : public QObject {
 
   void validateWarnsOnDataThatCannotJudgeAndFailsWithStrict() {
     writeText(path("est.csv"), lagData(1500, false));
-    QCOMPARE(cli({"identify", "--data", path("est.csv"), "--out", path("lag.json"), "--order", "1"}).code, 0);
+    QCOMPARE(cli({"identify", "--data", path("est.csv"), "--out", path("lag.json"), "--order", "1"})
+                 .code,
+             0);
     // Good data: no warning, exit 0 even with --strict.
     writeText(path("val.csv"), lagData(1500, false, 0.5));
-    Run r = cli({"--json", "validate", "--model", path("lag.json"), "--data", path("val.csv"), "--strict"});
+    Run r = cli(
+        {"--json", "validate", "--model", path("lag.json"), "--data", path("val.csv"), "--strict"});
     QCOMPARE(r.code, 0);
     QVERIFY2(!r.err.contains("warning"), qPrintable(r.err));
     QVERIFY(QJsonDocument::fromJson(r.out.toUtf8()).object()["warnings"].toArray().isEmpty());
@@ -348,7 +384,8 @@ class TestCliIdentify : public QObject {
     writeText(path("ten.csv"), lagData(10, false, 0.05));
     r = cli({"--json", "validate", "--model", path("lag.json"), "--data", path("ten.csv")});
     QCOMPARE(r.code, 0);
-    QVERIFY2(r.err.contains("warning: ") && r.err.contains("too short to judge the model: 10 samples, at least 50"),
+    QVERIFY2(r.err.contains("warning: ") &&
+                 r.err.contains("too short to judge the model: 10 samples, at least 50"),
              qPrintable(r.err));
     QCOMPARE(QJsonDocument::fromJson(r.out.toUtf8()).object()["warnings"].toArray().size(), 1);
     r = cli({"validate", "--model", path("lag.json"), "--data", path("ten.csv"), "--strict"});
@@ -357,7 +394,8 @@ class TestCliIdentify : public QObject {
     writeText(path("flat.csv"), lagData(600, true));
     r = cli({"validate", "--model", path("lag.json"), "--data", path("flat.csv"), "--strict"});
     QCOMPARE(r.code, 1);
-    QVERIFY2(r.err.contains("input 'u' is constant: it excites nothing to judge the model on"), qPrintable(r.err));
+    QVERIFY2(r.err.contains("input 'u' is constant: it excites nothing to judge the model on"),
+             qPrintable(r.err));
     // An input that moves only far above the model's band (a 2 s lag, a 12.5 Hz square wave).
     QByteArray fast = "# Ts: 0.02\n# roles: time, input, output\ntime,u,y\n";
     for (int k = 0; k < 1000; ++k)
