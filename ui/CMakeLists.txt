@@ -21,6 +21,7 @@ add_library(motorlab_ui STATIC
   pages/monitor_panel.cpp pages/monitor_panel.hpp
   pages/experiment_page.cpp pages/experiment_page.hpp
   pages/identify_page.cpp pages/identify_page.hpp
+  pages/column_roles_dialog.cpp pages/column_roles_dialog.hpp
   pages/control_page.cpp pages/control_page.hpp
   pages/track_page.cpp pages/track_page.hpp
   pages/firmware_page.cpp pages/firmware_page.hpp

@@ -112,25 +112,38 @@ bool chooseColumns(const QString& csv, const ident::CsvOptions& given,
   return true;
 }
 
+bool readColumnNames(const QString& csv, QStringList& names, QString& error) {
+  ident::CsvTable head;
+  if (!readHead(csv, head, error)) return false;
+  names.clear();
+  for (const std::string& c : head.columns) names << QString::fromStdString(c);
+  return true;
+}
+
 QString describeColumns(const QString& csv, const ident::Dataset& data, const ColumnChoice& c) {
-  QString line = QStringLiteral("columns of %1: time %2; %3 %4; %5 %6")
-                     .arg(csv, c.timeColumn, data.inputs.size() == 1 ? "input" : "inputs",
-                          names(data.inputs), data.outputs.size() == 1 ? "output" : "outputs",
-                          names(data.outputs));
+  QString line =
+      QStringLiteral("columns of %1: time %2; %3 %4; %5 %6")
+          .arg(csv, c.timeColumn, data.inputs.size() == 1 ? "input" : "inputs", names(data.inputs),
+               data.outputs.size() == 1 ? "output" : "outputs", names(data.outputs));
   // The sample time the model will carry, and what the reader assumed to get it.
   line += QStringLiteral("; %1 samples at Ts %2 s").arg(data.size()).arg(data.ts, 0, 'g', 6);
   for (const std::string& note : data.reading_notes)
     line += QStringLiteral("; %1").arg(QString::fromStdString(note));
   switch (c.source) {
-    case ColumnSource::kGiven: return line;
-    case ColumnSource::kModelNames: return line + QStringLiteral(" (the model's names)");
-    case ColumnSource::kRoles: return line + QStringLiteral(" (the file's '# roles:' line)");
+    case ColumnSource::kGiven:
+      return line;
+    case ColumnSource::kModelNames:
+      return line + QStringLiteral(" (the model's names)");
+    case ColumnSource::kRoles:
+      return line + QStringLiteral(" (the file's '# roles:' line)");
     case ColumnSource::kGuessed:
       if (data.nu() + data.ny() + 1 <= 3)
-        return line + QStringLiteral(" (in the order time, input, output: the file has no "
-                                     "'# roles:' line)");
-      return line + QStringLiteral(" (guessed: the file has no '# roles:' line, so the first "
-                                   "column is time, the last the output, the rest inputs)");
+        return line + QStringLiteral(
+                          " (in the order time, input, output: the file has no "
+                          "'# roles:' line)");
+      return line + QStringLiteral(
+                        " (guessed: the file has no '# roles:' line, so the first "
+                        "column is time, the last the output, the rest inputs)");
   }
   return line;
 }

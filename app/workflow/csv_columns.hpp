@@ -7,6 +7,7 @@
 #pragma once
 
 #include <QString>
+#include <QStringList>
 
 #include "core/ident/dataset.hpp"
 #include "core/ident/model_file.hpp"
@@ -18,13 +19,16 @@ enum class ColumnSource { kGiven, kModelNames, kRoles, kGuessed };
 struct ColumnChoice {
   ident::CsvOptions options;  // what ident::readCsv is given
   ColumnSource source = ColumnSource::kGuessed;
-  QString timeColumn;         // the time column's name, for the line
+  QString timeColumn;  // the time column's name, for the line
 };
 
 // Reads only the file's header block and column-name row. False with a message naming the file
 // when that head cannot be read or a given column is not in it. model may be null.
 bool chooseColumns(const QString& csv, const ident::CsvOptions& given,
                    const ident::ModelFile* model, ColumnChoice& out, QString& error);
+
+// The file's column names, in file order, from its head alone (the Identify page's chooser).
+bool readColumnNames(const QString& csv, QStringList& names, QString& error);
 
 // "columns of FILE: time t; input u; outputs p, v; N samples at Ts X s", what the reader
 // assumed (a time unit, jittered stamps) and, when the columns were guessed, why.

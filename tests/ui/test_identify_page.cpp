@@ -6,7 +6,9 @@
 // naming its line, an empty, binary or garbled one as such, and a refused file leaves what was
 // loaded; a split, decimated run, the paper preset and the exports work.
 #include <qcustomplot.h>
+#include <QApplication>
 #include <QComboBox>
+#include <QDialogButtonBox>
 #include <QFile>
 #include <QLabel>
 #include <QPlainTextEdit>
@@ -16,22 +18,25 @@
 #include <QTableWidget>
 #include <QTemporaryDir>
 #include <QTest>
+#include <QTimer>
 
 #include "app/link/sim_link.hpp"
 #include "core/ident/model_file.hpp"
 #include "ui/connect/link_manager.hpp"
+#include "ui/pages/column_roles_dialog.hpp"
 #include "ui/pages/experiment_page.hpp"
 #include "ui/pages/identify_page.hpp"
 #include "ui/workflow/workspace.hpp"
 #include "ui_test_util.hpp"
 
 using motorlab::app::RunOutcome;
+using motorlab::test::connectSim;
+using motorlab::test::find;
+using motorlab::ui::ColumnRolesDialog;
 using motorlab::ui::ExperimentPage;
 using motorlab::ui::IdentifyPage;
 using motorlab::ui::LinkManager;
 using motorlab::ui::Workspace;
-using motorlab::test::find;
-using motorlab::test::connectSim;
 
 namespace {
 QString readAll(const QString& path) {
@@ -239,10 +244,109 @@ class TestIdentifyPage : public QObject {
                  "inputs force_in_N, position_m; output reference_m; 24841 samples at Ts 0.001 s "
                  "(guessed: the file has no '# roles:' line")),
              qPrintable(page.statusText()));
-    QVERIFY2(page.statusText().contains(QStringLiteral("Add a '# roles:' line")),
+    QVERIFY2(page.statusText().contains(QStringLiteral("choose them with Columns…")),
              qPrintable(page.statusText()));
     const QString data = find<QLabel>(page, "dataLabel")->text();
-    QVERIFY2(data.contains(QStringLiteral("force_in_N, position_m → reference_m")), qPrintable(data));
+    QVERIFY2(data.contains(QStringLiteral("force_in_N, position_m → reference_m")),
+             qPrintable(data));
+  }
+
+  // The guess corrected on the page itself: Columns… opens one role box per column, preset to
+  // what was read; the choice reads the file again and is kept for that file. A choice the
+  // reader refuses leaves the data as they were.
+  void aFileWithoutRolesHasItsColumnsChosen() {
+    Workspace ws;
+    IdentifyPage page(ws);
+    auto* columnsButton = find<QPushButton>(page, "estimationColumnsButton");
+    QVERIFY(!columnsButton->isEnabled());  // nothing loaded yet
+    QString error;
+    QVERIFY2(page.setEstimationData(MOTORLAB_EMPS_DIR "/emps_estimation.csv", &error),
+             qPrintable(error));
+    QVERIFY(columnsButton->isEnabled());
+
+    bool sawDialog = false;
+    QTimer::singleShot(0, &page, [&] {
+      auto* dialog = qobject_cast<ColumnRolesDialog*>(QApplication::activeModalWidget());
+      if (dialog == nullptr) return;
+      sawDialog = true;
+      const auto role = [&](int i) {
+        return find<QComboBox>(*dialog, qPrintable(QStringLiteral("roleCombo_%1").arg(i)))
+            ->currentData()
+            .toInt();
+      };
+      // Preset as read: time_s, force_in_N, position_m, reference_m.
+      QCOMPARE(role(0), int(ColumnRolesDialog::kTime));
+      QCOMPARE(role(1), int(ColumnRolesDialog::kInput));
+      QCOMPARE(role(2), int(ColumnRolesDialog::kInput));
+      QCOMPARE(role(3), int(ColumnRolesDialog::kOutput));
+      auto* ok = dialog->findChild<QDialogButtonBox*>()->button(QDialogButtonBox::Ok);
+      dialog->setRole(0, ColumnRolesDialog::kIgnore);
+      QVERIFY(!ok->isEnabled());
+      QCOMPARE(find<QLabel>(*dialog, "columnsProblemLabel")->text(),
+               QStringLiteral("Choose the time column."));
+      dialog->setRole(0, ColumnRolesDialog::kTime);
+      dialog->setRole(2, ColumnRolesDialog::kOutput);
+      dialog->setRole(3, ColumnRolesDialog::kIgnore);
+      QVERIFY(ok->isEnabled());
+      ok->click();
+    });
+    columnsButton->click();
+    QVERIFY(sawDialog);
+    const auto dataLabel = [&] { return find<QLabel>(page, "dataLabel")->text(); };
+    QVERIFY2(dataLabel().contains(QStringLiteral(
+                 "emps_estimation.csv: 24841 samples (24.841 s at Ts 0.001 s), force_in_N → "
+                 "position_m")),
+             qPrintable(dataLabel()));
+    QVERIFY2(!page.statusText().contains(QStringLiteral("guessed")), qPrintable(page.statusText()));
+
+    // Chosen again from the list, the file keeps its columns.
+    QVERIFY(page.setEstimationData(MOTORLAB_EMPS_DIR "/emps_estimation.csv", &error));
+    QVERIFY2(dataLabel().contains(QStringLiteral("force_in_N → position_m")),
+             qPrintable(dataLabel()));
+
+    // A column the file does not have: named, the data and the choice as they were.
+    QVERIFY(!page.setDataColumns(true, QStringLiteral("time_s"), {QStringLiteral("force")},
+                                 {QStringLiteral("position_m")}, &error));
+    QVERIFY2(error.contains(QStringLiteral("no input column 'force' (its columns: time_s, "
+                                           "force_in_N, position_m, reference_m)")),
+             qPrintable(error));
+    QVERIFY2(dataLabel().contains(QStringLiteral("force_in_N → position_m")),
+             qPrintable(dataLabel()));
+    QVERIFY(page.setEstimationData(MOTORLAB_EMPS_DIR "/emps_estimation.csv", &error));
+    QVERIFY2(dataLabel().contains(QStringLiteral("force_in_N → position_m")),
+             qPrintable(dataLabel()));
+
+    // The validation run has a fifth column; chosen the same way by the page's API.
+    QVERIFY(page.setValidationData(MOTORLAB_EMPS_DIR "/emps_validation.csv", &error));
+    QVERIFY(page.setDataColumns(false, QStringLiteral("time_s"), {QStringLiteral("force_in_N")},
+                                {QStringLiteral("position_m")}, &error));
+    QVERIFY2(dataLabel().contains(QStringLiteral("Validation — emps_validation.csv: 24841 samples "
+                                                 "(24.841 s at Ts 0.001 s), force_in_N → "
+                                                 "position_m")),
+             qPrintable(dataLabel()));
+  }
+
+  // The chooser's own rule: one time column, an input and an output, or OK stays disabled and
+  // the dialog says what is missing.
+  void theColumnChooserSaysWhatIsMissing() {
+    ColumnRolesDialog dialog(QStringLiteral("log.csv"),
+                             {QStringLiteral("t"), QStringLiteral("u"), QStringLiteral("y")},
+                             QString(), {}, {});
+    auto* ok = dialog.findChild<QDialogButtonBox*>()->button(QDialogButtonBox::Ok);
+    QCOMPARE(dialog.problem(), QStringLiteral("Choose the time column."));
+    QVERIFY(!ok->isEnabled());
+    QVERIFY(dialog.timeColumn().isEmpty());
+    dialog.setRole(0, ColumnRolesDialog::kTime);
+    dialog.setRole(1, ColumnRolesDialog::kTime);
+    QCOMPARE(dialog.problem(), QStringLiteral("One time column only (2 are chosen)."));
+    dialog.setRole(1, ColumnRolesDialog::kInput);
+    QCOMPARE(dialog.problem(), QStringLiteral("Choose at least one output."));
+    dialog.setRole(2, ColumnRolesDialog::kOutput);
+    QVERIFY(dialog.problem().isEmpty());
+    QVERIFY(ok->isEnabled());
+    QCOMPARE(dialog.timeColumn(), QStringLiteral("t"));
+    QCOMPARE(dialog.inputColumns(), QStringList{QStringLiteral("u")});
+    QCOMPARE(dialog.outputColumns(), QStringList{QStringLiteral("y")});
   }
 
   void malformedCsvIsRefusedNamingTheLine() {
@@ -281,15 +385,19 @@ class TestIdentifyPage : public QObject {
     const auto write = [&](const char* name, const QByteArray& bytes) {
       const QString path = m_dir.filePath(QString::fromLatin1(name));
       QFile f(path);
-      if (!f.open(QIODevice::WriteOnly) || f.write(bytes) != bytes.size()) qWarning("cannot write %s", name);
+      if (!f.open(QIODevice::WriteOnly) || f.write(bytes) != bytes.size())
+        qWarning("cannot write %s", name);
       return path;
     };
-    QByteArray binary("\x7f" "ELF\x02\x01\x01", 7);
+    QByteArray binary(
+        "\x7f"
+        "ELF\x02\x01\x01",
+        7);
     binary.append(QByteArray(9, '\0'));
     for (int i = 0; i < 3000; ++i) binary.append(static_cast<char>((i * 37) % 256));
     // A text file whose duty cell is 3000 characters with no comma.
-    const QByteArray garbled = "# Ts: 0.02\ntime,duty,position,speed\n0," + QByteArray(3000, 'x') +
-                               ",0,0\n";
+    const QByteArray garbled =
+        "# Ts: 0.02\ntime,duty,position,speed\n0," + QByteArray(3000, 'x') + ",0,0\n";
     const QString emptyCsv = write("empty.csv", {});
     const QString binaryCsv = write("binary.csv", binary);
     const QString garbledCsv = write("garbled.csv", garbled);
@@ -313,8 +421,8 @@ class TestIdentifyPage : public QObject {
         {emptyCsv, false, emptyCsv + QStringLiteral(": the file is empty")},
         {binaryCsv, false, binaryCsv + QStringLiteral(": not a text file (it holds binary data)")},
         {garbledCsv, false,
-         garbledCsv + QStringLiteral(": line 3, column 2 ('duty'): '") + QString(40, QLatin1Char('x')) +
-             QStringLiteral("…' is not a number")},
+         garbledCsv + QStringLiteral(": line 3, column 2 ('duty'): '") +
+             QString(40, QLatin1Char('x')) + QStringLiteral("…' is not a number")},
         {emptyJson, true, emptyJson + QStringLiteral(": the file is empty")},
         {binaryJson, true, binaryJson + QStringLiteral(": not a text file (it holds binary data)")},
     };

@@ -26,6 +26,7 @@
 #include <QVBoxLayout>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 
 #include "app/files/file_refusal.hpp"
@@ -36,6 +37,7 @@
 #include "core/ident/subspace.hpp"
 #include "core/model/analysis.hpp"
 #include "core/model/paper_model.hpp"
+#include "ui/pages/column_roles_dialog.hpp"
 #include "ui/scope/plot_palette.hpp"
 #include "ui/widget_state.hpp"
 #include "ui/workflow/identify_worker.hpp"
@@ -135,6 +137,10 @@ struct IdentifyPage::Data {
   std::optional<ident::Dataset> validation;
   QString estimationPath;
   QString validationPath;
+  // What each loaded slot's columns are, and the operator's choice per file (Columns…); a file
+  // without a choice is read by its '# roles:' line, the model's names or the guess.
+  app::workflow::ColumnChoice estimationColumns, validationColumns;
+  std::map<QString, ident::CsvOptions> chosenColumns;
 
   std::unique_ptr<ident::ModelFile> model;  // the shown model
   QString modelSource;
@@ -201,8 +207,9 @@ void IdentifyPage::buildUi() {
 
   auto* dataBox = new QGroupBox(tr("Data"), leftWidget);
   auto* dataForm = new QFormLayout(dataBox);
-  const auto dataRow = [&](QComboBox*& combo, QPushButton*& browse, const char* comboName,
-                           const char* browseName, const QString& tip) {
+  const auto dataRow = [&](QComboBox*& combo, QPushButton*& browse, QPushButton*& columns,
+                           const char* comboName, const char* browseName, const char* columnsName,
+                           const QString& tip) {
     combo = new QComboBox(dataBox);
     combo->setObjectName(QString::fromLatin1(comboName));
     combo->setToolTip(tip);
@@ -211,18 +218,25 @@ void IdentifyPage::buildUi() {
     browse = new QPushButton(tr("File…"), dataBox);
     browse->setObjectName(QString::fromLatin1(browseName));
     browse->setToolTip(tr("Choose a recording (CSV) outside the session's list"));
+    columns = new QPushButton(tr("Columns…"), dataBox);
+    columns->setObjectName(QString::fromLatin1(columnsName));
+    columns->setToolTip(
+        tr("Which of the file's columns are time, inputs and outputs (a file "
+           "without a '# roles:' line is otherwise guessed)"));
     auto* row = new QHBoxLayout;
     row->addWidget(combo, 1);
     row->addWidget(browse);
+    row->addWidget(columns);
     return row;
   };
   dataForm->addRow(tr("Estimation:"),
-                   dataRow(m_estimationCombo, m_estimationBrowse, "estimationCombo",
-                           "estimationBrowseButton", tr("The recording the model is fitted on")));
-  dataForm->addRow(
-      tr("Validation:"),
-      dataRow(m_validationCombo, m_validationBrowse, "validationCombo", "validationBrowseButton",
-              tr("Another recording the model is judged on (not fitted on)")));
+                   dataRow(m_estimationCombo, m_estimationBrowse, m_estimationColumns,
+                           "estimationCombo", "estimationBrowseButton", "estimationColumnsButton",
+                           tr("The recording the model is fitted on")));
+  dataForm->addRow(tr("Validation:"),
+                   dataRow(m_validationCombo, m_validationBrowse, m_validationColumns,
+                           "validationCombo", "validationBrowseButton", "validationColumnsButton",
+                           tr("Another recording the model is judged on (not fitted on)")));
   m_split = new QCheckBox(tr("Split the estimation run"), dataBox);
   m_split->setObjectName(QStringLiteral("splitCheck"));
   m_split->setToolTip(tr("Fit on the first part of the estimation run, validate on the rest"));
@@ -480,11 +494,13 @@ void IdentifyPage::buildUi() {
   m_positionResidualPlot = makePlot(
       residuals, "positionResidualPlot", tr("Position residual: measured − model"), tr("time [s]"),
       tr("residual [m]"), tr("Encoder position minus simulated position [m]"));
-  addGraph(m_positionResidualPlot, tr("position"), kOrange)->setPen(seriesPen(SeriesKind::kResidual));
+  addGraph(m_positionResidualPlot, tr("position"), kOrange)
+      ->setPen(seriesPen(SeriesKind::kResidual));
   m_speedResidualPlot = makePlot(
       residuals, "speedResidualPlot", tr("Speed residual: measured − model"), tr("time [s]"),
       tr("residual [m/s]"), tr("Encoder speed minus simulated speed [m/s]"));
-  addGraph(m_speedResidualPlot, tr("speed"), kVermillion)->setPen(seriesPen(SeriesKind::kResidual, 1));
+  addGraph(m_speedResidualPlot, tr("speed"), kVermillion)
+      ->setPen(seriesPen(SeriesKind::kResidual, 1));
   rLayout->addWidget(m_positionResidualPlot);
   rLayout->addWidget(m_speedResidualPlot);
   m_tabs->addTab(residuals, tr("Residuals"));
@@ -524,6 +540,8 @@ void IdentifyPage::buildUi() {
     if (!path.isEmpty()) loadData(estimation, path, nullptr);
   };
   connect(m_estimationBrowse, &QPushButton::clicked, this, [browse] { browse(true); });
+  connect(m_estimationColumns, &QPushButton::clicked, this, [this] { askColumns(true); });
+  connect(m_validationColumns, &QPushButton::clicked, this, [this] { askColumns(false); });
   connect(m_validationBrowse, &QPushButton::clicked, this, [browse] { browse(false); });
   connect(m_split, &QCheckBox::toggled, this, [this] {
     updateButtons();
@@ -608,8 +626,9 @@ void IdentifyPage::rebuildDataChoices() {
   // the friction fit's staircases.
   if (d->estimation && !exps.contains(d->estimationPath)) d->estimation.reset();
   if (d->validation && !exps.contains(d->validationPath)) d->validation.reset();
-  exps.erase(std::remove_if(exps.begin(), exps.end(), [](const QString& p) { return isStaircase(p); }),
-             exps.end());
+  exps.erase(
+      std::remove_if(exps.begin(), exps.end(), [](const QString& p) { return isStaircase(p); }),
+      exps.end());
   if (!d->estimation && !exps.isEmpty()) loadData(true, exps[0], nullptr);
   if (!d->validation && exps.size() > 1) loadData(false, exps[1], nullptr);
   selectInCombo(m_estimationCombo, d->estimation ? d->estimationPath : QString());
@@ -666,9 +685,12 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
   // Validation data by the model's own channel names where the file has them, as validate does.
   app::workflow::ColumnChoice columns;
   QString why;
-  if (!app::workflow::chooseColumns(path, {}, estimation ? nullptr : d->model.get(), columns,
-                                    why)) {
-    const QString message = tr("%1 refused: %2").arg(role, app::fileRefusal(path, why.toStdString()));
+  const auto chosen = d->chosenColumns.find(path);
+  if (!app::workflow::chooseColumns(
+          path, chosen != d->chosenColumns.end() ? chosen->second : ident::CsvOptions{},
+          estimation ? nullptr : d->model.get(), columns, why)) {
+    const QString message =
+        tr("%1 refused: %2").arg(role, app::fileRefusal(path, why.toStdString()));
     selectInCombo(combo, slot ? slotPath : QString());
     setStatus(message, true);
     if (error) *error = message;
@@ -688,22 +710,79 @@ bool IdentifyPage::loadData(bool estimation, const QString& path, QString* error
   // failure would otherwise blame the input's excitation. What the reader assumed is said too.
   const bool doubtful = columns.source == app::workflow::ColumnSource::kGuessed &&
                         loaded.value().nu() + loaded.value().ny() > 2;
-  if (doubtful || !loaded.value().reading_notes.empty()) {
+  // Columns chosen with Columns… are said too, which replaces the guess's red line.
+  if (doubtful || !loaded.value().reading_notes.empty() ||
+      columns.source == app::workflow::ColumnSource::kGiven) {
     setStatus(tr("%1: %2%3")
-                  .arg(role, app::workflow::describeColumns(QFileInfo(path).fileName(),
-                                                            loaded.value(), columns),
-                       doubtful ? tr(". Add a '# roles:' line (time, input, output or ignore "
-                                     "per column) if that is not what the file holds.")
+                  .arg(role,
+                       app::workflow::describeColumns(QFileInfo(path).fileName(), loaded.value(),
+                                                      columns),
+                       doubtful ? tr(". If that is not what the file holds, choose them with "
+                                     "Columns… (or give the file a '# roles:' line).")
                                 : QString()),
               doubtful);
   }
   slot = std::move(loaded.value());
   slotPath = path;
+  (estimation ? d->estimationColumns : d->validationColumns) = columns;
   selectInCombo(combo, path);
   updateDataLabel();
   updateButtons();
   if (d->model) showModel(*d->model, d->modelSource, nullptr);  // judge it on the new data
   return true;
+}
+
+bool IdentifyPage::setDataColumns(bool estimation, const QString& time, const QStringList& inputs,
+                                  const QStringList& outputs, QString* error) {
+  const QString path = estimation ? d->estimationPath : d->validationPath;
+  const auto fail = [&](const QString& why) {
+    setStatus(why, true);
+    if (error) *error = why;
+    return false;
+  };
+  if (path.isEmpty()) return fail(tr("Choose the data before its columns."));
+  if (time.isEmpty() || inputs.isEmpty() || outputs.isEmpty())
+    return fail(tr("Columns of %1: a time column, an input and an output are needed.")
+                    .arg(QFileInfo(path).fileName()));
+  ident::CsvOptions wanted;
+  wanted.time_column = time.toStdString();
+  for (const QString& c : inputs) wanted.input_columns.push_back(c.toStdString());
+  for (const QString& c : outputs) wanted.output_columns.push_back(c.toStdString());
+  // Tried before it is kept: a choice the reader refuses leaves the data and the choice as
+  // they were (loadData says why).
+  const auto before = d->chosenColumns.find(path);
+  const std::optional<ident::CsvOptions> previous =
+      before != d->chosenColumns.end() ? std::optional(before->second) : std::nullopt;
+  d->chosenColumns[path] = wanted;
+  if (loadData(estimation, path, error)) return true;
+  if (previous) {
+    d->chosenColumns[path] = *previous;
+  } else {
+    d->chosenColumns.erase(path);
+  }
+  return false;
+}
+
+void IdentifyPage::askColumns(bool estimation) {
+  const QString path = estimation ? d->estimationPath : d->validationPath;
+  const std::optional<ident::Dataset>& shown = estimation ? d->estimation : d->validation;
+  if (path.isEmpty() || !shown) return;
+  QStringList columns;
+  QString why;
+  if (!app::workflow::readColumnNames(path, columns, why)) {
+    setStatus(tr("Columns: %1").arg(why), true);
+    return;
+  }
+  QStringList inputs, outputs;
+  for (const ident::Channel& c : shown->inputs) inputs << QString::fromStdString(c.name);
+  for (const ident::Channel& c : shown->outputs) outputs << QString::fromStdString(c.name);
+  ColumnRolesDialog dialog(QFileInfo(path).fileName(), columns,
+                           (estimation ? d->estimationColumns : d->validationColumns).timeColumn,
+                           inputs, outputs, this);
+  dialog.setObjectName(QStringLiteral("columnRolesDialog"));
+  if (dialog.exec() != QDialog::Accepted) return;
+  setDataColumns(estimation, dialog.timeColumn(), dialog.inputColumns(), dialog.outputColumns(),
+                 nullptr);
 }
 
 void IdentifyPage::setSplitFraction(double fraction) {
@@ -742,8 +821,9 @@ void IdentifyPage::updateDataLabel() {
 void IdentifyPage::updateSmoothingLabel() {
   // The cut-off is absolute [Hz]; what it does depends on the data's rate, so say it.
   if (!d->estimation) {
-    m_smoothLabel->setText(tr("Off by default; a cut-off is shown against the data's Nyquist "
-                              "frequency once data are chosen."));
+    m_smoothLabel->setText(
+        tr("Off by default; a cut-off is shown against the data's Nyquist "
+           "frequency once data are chosen."));
     return;
   }
   const double nyquist = 0.5 / d->estimation->ts;
@@ -788,9 +868,10 @@ bool IdentifyPage::startFit(QString* error) {
   if (m_frictionCheck->isChecked()) {
     const QString map = m_frictionMapCombo->currentData().toString();
     if (map.isEmpty())
-      return fail(tr("The friction-aware fit needs the friction map: record the identification "
-                     "experiment's friction-map run on the Experiment page and choose it, or "
-                     "untick the friction-aware fit."));
+      return fail(
+          tr("The friction-aware fit needs the friction map: record the identification "
+             "experiment's friction-map run on the Experiment page and choose it, or "
+             "untick the friction-aware fit."));
     r.frictionRecordings << d->estimationPath << map;
     const QString deadBand = m_deadBandCombo->currentData().toString();
     if (!deadBand.isEmpty()) r.frictionRecordings << deadBand;
@@ -807,13 +888,14 @@ bool IdentifyPage::startFit(QString* error) {
   s.maxIterations = m_iterations->value();
   if (!m_worker->start(std::move(r))) return fail(tr("A fit is already running."));
   m_eta->start();
-  m_workspace.log(tr("Identify: fitting %1 on %2%3")
-                      .arg(s.order > 0 ? tr("order %1").arg(s.order) : tr("the selected order"),
-                           m_workspace.relative(d->estimationPath),
-                           m_split->isChecked() ? tr(" (split)")
-                           : d->validation
-                               ? tr(", validating on %1").arg(m_workspace.relative(d->validationPath))
-                               : QString()));
+  m_workspace.log(
+      tr("Identify: fitting %1 on %2%3")
+          .arg(s.order > 0 ? tr("order %1").arg(s.order) : tr("the selected order"),
+               m_workspace.relative(d->estimationPath),
+               m_split->isChecked() ? tr(" (split)")
+               : d->validation
+                   ? tr(", validating on %1").arg(m_workspace.relative(d->validationPath))
+                   : QString()));
   setStatus(s.order > 0 ? tr("Fitting order %1…").arg(s.order) : tr("Fitting, order selected…"),
             false);
   updateButtons();
@@ -839,7 +921,8 @@ void IdentifyPage::onFitFinished(bool ok) {
       m_workspace.log(tr("Identify: fit cancelled"));
     } else {
       setStatus(tr("Fit failed: %1").arg(m_worker->errorString()), true);
-      m_workspace.log(LogLevel::kWarning, tr("Identify: fit failed: %1").arg(m_worker->errorString()));
+      m_workspace.log(LogLevel::kWarning,
+                      tr("Identify: fit failed: %1").arg(m_worker->errorString()));
     }
     emit fitFinished(false);
     return;
@@ -875,11 +958,15 @@ void IdentifyPage::onFitFinished(bool ok) {
                 .arg(d->singularNote)
                 .arg(r.fit.pem.iterations)
                 .arg(figures)
-                .arg(notes.isEmpty() ? QString() : QStringLiteral(" ") + notes.join(QStringLiteral("; ")) + QLatin1Char('.')),
+                .arg(notes.isEmpty() ? QString()
+                                     : QStringLiteral(" ") + notes.join(QStringLiteral("; ")) +
+                                           QLatin1Char('.')),
             !notes.isEmpty());
   for (const QString& n : notes) m_workspace.log(LogLevel::kWarning, tr("Identify: %1").arg(n));
   if (r.model.friction)
-    m_workspace.log(tr("Identify: %1").arg(frictionText(r.model).replace(QLatin1Char('\n'), QStringLiteral("; "))));
+    m_workspace.log(
+        tr("Identify: %1")
+            .arg(frictionText(r.model).replace(QLatin1Char('\n'), QStringLiteral("; "))));
   m_workspace.log(tr("Identify: fitted order %1 in %2 s: %3 (not accepted yet)")
                       .arg(r.model.continuous.nx())
                       .arg(r.seconds, 0, 'f', 2)
@@ -1153,7 +1240,8 @@ bool IdentifyPage::exportModel(const QString& path, QString* error) {
 bool IdentifyPage::loadModel(const QString& path, QString* error) {
   const auto m = ident::readModelJson(path.toStdString());
   if (!m.ok()) {
-    const QString message = tr("Cannot load the model %1").arg(app::fileRefusal(path, m.error().message));
+    const QString message =
+        tr("Cannot load the model %1").arg(app::fileRefusal(path, m.error().message));
     setStatus(message, true);
     if (error) *error = message;
     return false;
@@ -1211,17 +1299,24 @@ void IdentifyPage::updateButtons() {
   const bool split = m_split->isChecked();
   m_validationCombo->setEnabled(!split && !fitting);
   m_validationBrowse->setEnabled(!split && !fitting);
+  enableFor(m_estimationColumns, fitting                      ? tr("a fit is running")
+                                 : !d->estimation.has_value() ? tr("no estimation data loaded")
+                                                              : QString());
+  enableFor(m_validationColumns, fitting ? tr("a fit is running")
+                                 : split ? tr("the validation data are the estimation run's end")
+                                 : !d->validation.has_value() ? tr("no validation data loaded")
+                                                              : QString());
   m_splitFraction->setEnabled(split && !fitting);
   for (QWidget* w : std::initializer_list<QWidget*>{
            m_estimationCombo, m_estimationBrowse, m_split, m_smooth, m_offsets, m_decimate, m_order,
            m_horizon, m_weighting, m_pem, m_integrator, m_iterations, m_loadButton, m_paperButton})
     w->setEnabled(!fitting);
   m_integrator->setEnabled(!fitting && m_pem->isChecked());
-  enableFor(m_acceptButton, fitting           ? tr("a fit is running")
+  enableFor(m_acceptButton, fitting               ? tr("a fit is running")
                             : d->model == nullptr ? tr("no model shown: fit or load one first")
                                                   : QString());
-  enableFor(m_exportButton, d->model == nullptr ? tr("no model shown: fit or load one first")
-                                                : QString());
+  enableFor(m_exportButton,
+            d->model == nullptr ? tr("no model shown: fit or load one first") : QString());
 }
 
 void IdentifyPage::setStatus(const QString& t, bool warning) {

@@ -4,7 +4,9 @@
 //   Workspace::experiments() and experimentAdded: the first experiment becomes the estimation
 //   data, the next the validation data) or from any CSV file; or one run split at a fraction
 //   (estimation first, validation the rest). A file that does not parse is refused with the
-//   reader's message, which names the line and column.
+//   reader's message, which names the line and column. Columns… chooses which of a file's
+//   columns are time, inputs and outputs (ColumnRolesDialog); without a choice the file's
+//   '# roles:' line, the model's names (validation) or a guess said in red decide.
 // - Preprocessing (offsets removed from both sets; zero-phase smoothing [Hz], off by default and
 //   shown as a share of the data's Nyquist frequency, and decimation, auto by default, shape the
 //   estimation data only), order (default 4, or Auto with the criterion and the neighbouring
@@ -27,15 +29,17 @@
 //   it the Workspace's model; Export writes JSON, an Octave/MATLAB script (.m) or a C header
 //   (.h); Load reads a model JSON; "Paper model (Eq. 1)" loads the paper's identified model.
 //
-// Widgets by objectName: estimationCombo, estimationBrowseButton, validationCombo,
-// validationBrowseButton, splitCheck, splitFractionSpin, dataLabel, smoothSpin, smoothLabel,
-// offsetCombo, decimateSpin, orderSpin, orderInfoLabel, horizonSpin, weightingCombo, pemCheck, integratorCheck,
-// iterationsSpin, frictionBox, frictionCheck, frictionMapCombo, deadBandCombo, fitButton,
-// cancelButton, fitProgress, fitStatus, fitTable, frictionLabel, modelLabel,
-// acceptButton, exportButton, loadButton, paperButton, resultTabs, positionPlot, speedPlot,
-// positionResidualPlot, speedResidualPlot, singularValuePlot, matricesText.
+// Widgets by objectName: estimationCombo, estimationBrowseButton, estimationColumnsButton,
+// validationCombo, validationBrowseButton, validationColumnsButton, splitCheck, splitFractionSpin,
+// dataLabel, smoothSpin, smoothLabel, offsetCombo, decimateSpin, orderSpin, orderInfoLabel,
+// horizonSpin, weightingCombo, pemCheck, integratorCheck, iterationsSpin, frictionBox,
+// frictionCheck, frictionMapCombo, deadBandCombo, fitButton, cancelButton, fitProgress, fitStatus,
+// fitTable, frictionLabel, modelLabel, acceptButton, exportButton, loadButton, paperButton,
+// resultTabs, positionPlot, speedPlot, positionResidualPlot, speedResidualPlot, singularValuePlot,
+// matricesText.
 #pragma once
 
+#include <QStringList>
 #include <QVector>
 #include <QWidget>
 #include <memory>
@@ -77,6 +81,11 @@ class IdentifyPage : public QWidget {
   // a file outside the session is added to the combo). False with the reader's message.
   bool setEstimationData(const QString& path, QString* error = nullptr);
   bool setValidationData(const QString& path, QString* error = nullptr);
+  // What the Columns… dialog's OK does: reads the estimation / validation file again with these
+  // columns (kept for that file while the page lives). False with the reason, the data and the
+  // earlier choice unchanged.
+  bool setDataColumns(bool estimation, const QString& time, const QStringList& inputs,
+                      const QStringList& outputs, QString* error = nullptr);
   // Validate on the last (1 - fraction) of the estimation run instead; 0 = use the validation
   // data. fraction in [0.5, 0.95].
   void setSplitFraction(double fraction);
@@ -120,6 +129,7 @@ class IdentifyPage : public QWidget {
   void rebuildFrictionChoices();
   void onExperimentAdded(const QString& path);
   bool loadData(bool estimation, const QString& path, QString* error);
+  void askColumns(bool estimation);  // the Columns… dialog
   void selectInCombo(QComboBox* combo, const QString& path);
   void onFitFinished(bool ok);
   // Shows a model: simulates it on the data chosen now, or takes the fit's own comparisons.
@@ -140,8 +150,10 @@ class IdentifyPage : public QWidget {
 
   QComboBox* m_estimationCombo = nullptr;
   QPushButton* m_estimationBrowse = nullptr;
+  QPushButton* m_estimationColumns = nullptr;
   QComboBox* m_validationCombo = nullptr;
   QPushButton* m_validationBrowse = nullptr;
+  QPushButton* m_validationColumns = nullptr;
   QCheckBox* m_split = nullptr;
   QDoubleSpinBox* m_splitFraction = nullptr;
   QLabel* m_dataLabel = nullptr;
