@@ -4,7 +4,8 @@
 // other run while the GUI thread keeps serving the link; Accept writes a model JSON that
 // readModelJson loads; Cancel mid-fit leaves the previous model; a malformed CSV is refused
 // naming its line, an empty, binary or garbled one as such, and a refused file leaves what was
-// loaded; a split, decimated run, the paper preset and the exports work.
+// loaded; a file without a '# roles:' line has its columns guessed in red and chosen with
+// Columns…; a split, decimated run, the paper preset and the exports work.
 #include <qcustomplot.h>
 #include <QApplication>
 #include <QComboBox>
