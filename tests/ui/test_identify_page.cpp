@@ -348,6 +348,13 @@ class TestIdentifyPage : public QObject {
     QCOMPARE(dialog.timeColumn(), QStringLiteral("t"));
     QCOMPARE(dialog.inputColumns(), QStringList{QStringLiteral("u")});
     QCOMPARE(dialog.outputColumns(), QStringList{QStringLiteral("y")});
+
+    // A logger's 60 columns: the list scrolls, the dialog fits a 1280 x 800 screen.
+    QStringList many;
+    for (int i = 0; i < 60; ++i) many << QStringLiteral("channel_%1").arg(i);
+    ColumnRolesDialog wide(QStringLiteral("logger.csv"), many, many[0], {many[1]}, {many[2]});
+    QVERIFY(wide.problem().isEmpty());
+    QVERIFY2(wide.sizeHint().height() < 700, qPrintable(QString::number(wide.sizeHint().height())));
   }
 
   void malformedCsvIsRefusedNamingTheLine() {

@@ -6,6 +6,7 @@
 #include <QLabel>
 #include <QPushButton>
 #include <QScrollArea>
+#include <QScrollBar>
 #include <QVBoxLayout>
 
 #include "ui/scope/plot_palette.hpp"
@@ -24,12 +25,12 @@ ColumnRolesDialog::ColumnRolesDialog(const QString& file, const QStringList& col
   intro->setWordWrap(true);
   outer->addWidget(intro);
 
-  // A logger may write dozens of columns: the list scrolls, the buttons stay in view.
-  auto* scroll = new QScrollArea(this);
-  scroll->setWidgetResizable(true);
-  scroll->setFrameShape(QFrame::NoFrame);
-  auto* list = new QWidget(scroll);
+  // A logger may write dozens of columns: beyond a dozen the list scrolls, the buttons stay in
+  // view.
+  constexpr int kRowsInView = 12;
+  auto* list = new QWidget(this);
   auto* form = new QFormLayout(list);
+  form->setContentsMargins(0, 0, 0, 0);
   for (int i = 0; i < columns.size(); ++i) {
     auto* role = new QComboBox(list);
     role->setObjectName(QStringLiteral("roleCombo_%1").arg(i));
@@ -46,8 +47,19 @@ ColumnRolesDialog::ColumnRolesDialog(const QString& file, const QStringList& col
     form->addRow(name, role);
     m_roles << role;
   }
-  scroll->setWidget(list);
-  outer->addWidget(scroll, 1);
+  if (columns.size() <= kRowsInView) {
+    outer->addWidget(list);
+  } else {
+    auto* scroll = new QScrollArea(this);
+    scroll->setWidgetResizable(true);
+    scroll->setFrameShape(QFrame::NoFrame);
+    scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+    const QSize all = list->sizeHint();
+    scroll->setWidget(list);
+    scroll->setMinimumSize(all.width() + scroll->verticalScrollBar()->sizeHint().width(),
+                           all.height() * kRowsInView / static_cast<int>(columns.size()));
+    outer->addWidget(scroll, 1);
+  }
 
   m_problem = new QLabel(this);
   m_problem->setObjectName(QStringLiteral("columnsProblemLabel"));
