@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include <QString>
 #include <QStringList>
@@ -131,6 +132,9 @@ int main(int argc, char** argv) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   std::uint8_t buffer[4096];
+  std::vector<std::uint8_t> toClient;  // the device's bytes the terminal has not taken yet
+  constexpr auto kNobodyReads = std::chrono::milliseconds(250);
+  auto lastDrained = Clock::now();
   while (gStop == 0) {
     // A turn per millisecond, or sooner when bytes arrive: they are stamped with the device
     // time at which they were read, and the device runs in 1 ms slices of its time.
@@ -149,8 +153,21 @@ int main(int argc, char** argv) {
     for (;;) {
       const std::size_t n = sim.board().hostRead(buffer, sizeof buffer);
       if (n == 0) break;
-      // A full terminal buffer (nobody reading) drops bytes, as a real UART would.
-      if (write(master, buffer, n) < 0) break;
+      toClient.insert(toClient.end(), buffer, buffer + n);
+    }
+    // The terminal takes a few KB at a time: what it refuses waits for the next turn, as a
+    // UART's bytes wait for the line (a burst of commands got only some of its answers, and
+    // a STOP at its end no FAULT). Refused for a while, nobody reads: drop, as a UART would.
+    while (!toClient.empty()) {
+      const ssize_t n = write(master, toClient.data(), toClient.size());
+      if (n <= 0) break;
+      toClient.erase(toClient.begin(), toClient.begin() + n);
+    }
+    const auto now = Clock::now();
+    if (toClient.empty()) {
+      lastDrained = now;
+    } else if (now - lastDrained > kNobodyReads) {
+      toClient.clear();
     }
   }
   close(slave);
