@@ -16,6 +16,13 @@ add_dependencies(test_app_serial_pty motorlab-sim)
 target_compile_definitions(test_app_serial_pty PRIVATE
                            MOTORLAB_SIM_EXE="$<TARGET_FILE:motorlab-sim>")
 
+# A client written by a stranger from core/protocol/README.md alone (python3, stdlib), against
+# motorlab-sim on its pty: every command, the latch, link loss, framing, repeats (about 17 s).
+add_test(NAME test_app_foreign_client
+         COMMAND "${MOTORLAB_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/foreign_client.py"
+                 "$<TARGET_FILE:motorlab-sim>")
+set_tests_properties(test_app_foreign_client PROPERTIES TIMEOUT 60)
+
 if(TARGET motorlab_ident)
   motorlab_add_qt_test(test_app_runs motorlab_app test_runs.cpp)
   target_link_libraries(test_app_runs PRIVATE motorlab_ident motorlab_workflow)
