@@ -132,9 +132,9 @@ int main(int argc, char** argv) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   std::uint8_t buffer[4096];
-  std::vector<std::uint8_t> toClient;  // the device's bytes the terminal has not taken yet
+  std::vector<std::uint8_t> toClient;  // read from the board, not yet taken by the terminal
   constexpr auto kNobodyReads = std::chrono::milliseconds(250);
-  auto lastDrained = Clock::now();
+  auto lastTaken = Clock::now();
   while (gStop == 0) {
     // A turn per millisecond, or sooner when bytes arrive: they are stamped with the device
     // time at which they were read, and the device runs in 1 ms slices of its time.
@@ -150,24 +150,29 @@ int main(int argc, char** argv) {
     }
     const double wallUs = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
     pacer.runUntil(sim, wallUs * timeScale);
+    // The terminal takes a few KB at a time: what it refuses waits on the board, as a UART's
+    // bytes wait for the line, and a backlog beyond the board's queue is the device's to drop
+    // and count (txDropped). Dropping it here lost a burst's answers, and the FAULT of the STOP
+    // at its end, uncounted. Nothing taken for a while, nobody reads: drop, as a UART would.
+    bool taken = false;
     for (;;) {
-      const std::size_t n = sim.board().hostRead(buffer, sizeof buffer);
-      if (n == 0) break;
-      toClient.insert(toClient.end(), buffer, buffer + n);
-    }
-    // The terminal takes a few KB at a time: what it refuses waits for the next turn, as a
-    // UART's bytes wait for the line (a burst of commands got only some of its answers, and
-    // a STOP at its end no FAULT). Refused for a while, nobody reads: drop, as a UART would.
-    while (!toClient.empty()) {
+      if (toClient.empty()) {
+        const std::size_t n = sim.board().hostRead(buffer, sizeof buffer);
+        if (n == 0) break;
+        toClient.assign(buffer, buffer + n);
+      }
       const ssize_t n = write(master, toClient.data(), toClient.size());
       if (n <= 0) break;
       toClient.erase(toClient.begin(), toClient.begin() + n);
+      taken = true;
     }
     const auto now = Clock::now();
-    if (toClient.empty()) {
-      lastDrained = now;
-    } else if (now - lastDrained > kNobodyReads) {
+    if (taken || toClient.empty()) {
+      lastTaken = now;
+    } else if (now - lastTaken > kNobodyReads) {
       toClient.clear();
+      while (sim.board().hostRead(buffer, sizeof buffer) != 0) {
+      }
     }
   }
   close(slave);
