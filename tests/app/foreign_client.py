@@ -27,7 +27,8 @@ CLEAR_FAULT, SET_LIMITS, SET_RIG = 0x0D, 0x0E, 0x0F
 HELLO_ACK, ACK, NACK, TELEMETRY, FAULT, LOG, CONTROLLER_INFO, LINK_COUNTERS = range(0x81, 0x89)
 IDLE, OPEN_LOOP, EXCITATION, CLOSED_LOOP = 0, 1, 2, 3
 LINK_LOST, ESTOP, POSITION_WINDOW = 1, 2, 3  # FaultCode (docs/safety.md)
-LATCHED_BIT = 1 << 7  # TELEMETRY status flag kLatched
+LATCHED_BIT = 1 << 7  # TELEMETRY status flags
+MODEL_AND_MPC_LOADED = (1 << 9) | (1 << 10)
 # NACK codes
 ERR_UNKNOWN_TYPE, ERR_BAD_LENGTH, ERR_OUT_OF_RANGE, ERR_NOT_FINITE, ERR_EXCEEDS = 1, 2, 3, 4, 5
 ERR_WRONG_MODE, ERROR_LATCHED, ERR_FAULT_ACTIVE = 12, 13, 14
@@ -707,7 +708,10 @@ def check_closed_loop(dev):
         f32(1.0, 0.0, 0.0, 1.0)
     kalman = bytes([1]) + f32(1e-3, 1e-6, 1e-2, 0.0, 0.0, 0.0) + f32(0.0, 0.0, 0.0, 0.02) + bytes([0])
     expect(dev.command(SET_ESTIMATOR, set_estimator_sensorless()) == ("ack", None), "sensorless before a new model")
+    m = dev.mark()
     expect(dev.command(SET_MODEL, model) == ("ack", None), "the rig's model is ACKed")
+    expect(dev.wait(lambda f: f[1] == CONTROLLER_INFO, 1.0, m) is not None,
+           "CONTROLLER_INFO follows a SET_MODEL with an MPC loaded")
     expect(dev.command(SET_ESTIMATOR, kalman) == ("ack", None), "a Kalman estimator on the model is ACKed")
     expect(dev.command(SET_MPC, set_mpc(r=0.05, u=(-60.0, 60.0), du=(-20.0, 20.0))) == ("ack", None),
            "SET_MPC with 60 % and 20 %/period bounds is ACKed")
@@ -722,6 +726,8 @@ def check_closed_loop(dev):
     expect(all(abs(t["u"]) <= 60.0 for t in run), "the closed-loop duty obeys SET_MPC's 60 % bound")
     expect(all(abs(b["u"] - a["u"]) <= 20.0 + 1e-3 for a, b in zip(run, run[1:])),
            "the closed-loop duty moves at most SET_MPC's 20 % a period")
+    expect(all(t["flags"] & MODEL_AND_MPC_LOADED == MODEL_AND_MPC_LOADED for t in run),
+           "TELEMETRY flags the model and the MPC as loaded (bits 9, 10)")
     expect(abs(run[-1]["ref"] - 0.5) < 1e-6, f"TELEMETRY's reference is the step's 0.5 m, got {run[-1]['ref']}")
     expect(abs(run[-1]["pos"] - 0.5) < 0.05, f"the wheel lands within 5 cm of the 0.5 m step in 3 s, at {run[-1]['pos']:.3f} m")
     time.sleep(0.5)
