@@ -90,10 +90,8 @@ def parse_telemetry(p):
 class Device:
     """motorlab-sim on a pty, opened raw; a reader thread decodes every frame it sends."""
 
-    def __init__(self, exe, time_scale=1.0, plant=None):
+    def __init__(self, exe, time_scale=1.0):
         args = [exe, "--time-scale", str(time_scale), "--until-stdin-closes"]
-        if plant:
-            args += ["--plant", plant]
         self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         path = self.proc.stdout.readline().decode().strip()
         assert path.startswith("/dev/"), f"motorlab-sim prints the pty's path first, got {path!r}"
@@ -143,7 +141,8 @@ class Device:
             self.proc.kill()
 
     def write(self, data):
-        os.write(self.fd, data)
+        while data:
+            data = data[os.write(self.fd, data):]
 
     def next_seq(self):
         s = self.seq
