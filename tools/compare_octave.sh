@@ -51,7 +51,8 @@ octave-cli -q "$here/compare_octave.m" "$tmp/dump" 2>&1 | grep -v 'execution_exc
 echo "EMPS (tests/data/emps):"
 "$here/compare_octave_n4sid.sh" "$build" | grep -v '^machine:\|^octave: GNU'
 echo "identification suite (n4sid at the true order; ours at the true order and with the order selected; least time of 5):"
-suite="$build/tests/core/ident/suite"
+# SUITE_DIR: another set in the suite's format (tests/bench/ident/gen_random_plants.py).
+suite="${SUITE_DIR:-$build/tests/core/ident/suite}"
 "$build/tests/bench/ident/ident_suite" "$suite" --csv --true-order --repeat 5 > "$tmp/ours_true.csv" || true
 "$build/tests/bench/ident/ident_suite" "$suite" --csv --repeat 5 > "$tmp/ours_auto.csv" || true
 octave-cli -q "$here/compare_octave_suite.m" "$suite" 2>&1 | grep -v 'execution_exception' > "$tmp/octave.csv"
@@ -66,11 +67,16 @@ fits = lambda row: " / ".join("diverges" if not float(x) > -1000 else "%.2f" % f
 # machine moves far less than wall times.
 print("| case | N | true fit | n4sid: fit (max abs z), CPU (wall) | ours, true order: fit, CPU (wall), ratio | ours, order selected: order, fit, CPU (wall), ratio | bound |")
 print("| --- | --- | --- | --- | --- | --- | --- |")
-missed = []
+missed, failed = [], []
 for name, m in man.items():
     o, a, v = ours.get(name), auto.get(name), octv.get(name)
     if not o or not a or not v:
         print("| %s | missing |" % name); missed.append(name + " (missing)"); continue
+    if v[1] == "error":
+        print("| %s | %s | %s | fails: %s | %s, %.1f ms | %s: %s, %.1f ms | - |" % (
+            name, m["n"], fits(m["true_fit"].split(";")), ",".join(v[2:]), fits(o[5:]),
+            float(o[4]) * 1e3, a[1], fits(a[5:]), float(a[4]) * 1e3))
+        failed.append(name); continue
     vw, vc = float(v[1]), float(v[2])
     ow, oc, aw, ac = (float(x) * 1e3 for x in (o[3], o[4], a[3], a[4]))
     stable = float(v[3]) < 1.0
@@ -80,6 +86,8 @@ for name, m in man.items():
         name, m["n"], fits(m["true_fit"].split(";")), fits(v[4:]), v[3], "" if stable else ", unstable",
         vc, vw, fits(o[5:]), oc, ow, mark(oc / vc), a[1], fits(a[5:]), ac, aw, mark(ac / vc), bound))
     if ac / vc > bound: missed.append(name)
-print("\ntime bound (CPU, order selected) met on %d of %d cases%s" % (
-    len(man) - len(missed), len(man), (": not on " + ", ".join(missed)) if missed else ""))
+print("\ntime bound (CPU, order selected) met on %d of %d cases%s%s" % (
+    len(man) - len(missed) - len(failed), len(man) - len(failed),
+    (": not on " + ", ".join(missed)) if missed else "",
+    ("; n4sid failed on " + ", ".join(failed)) if failed else ""))
 PY

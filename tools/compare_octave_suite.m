@@ -2,7 +2,8 @@
 % SLICOT) at the true plant's order on every case's estimation run, simulated on its validation
 % run from the least-squares initial state (as ours), fit = 100 (1 - ||y - yhat|| / ||y - mean(y)||)
 % per output, and n4sid's least wall and CPU time (cputime: every thread of the process, so
-% OpenBLAS's too) of five calls. One CSV line per case: name,wall_ms,cpu_ms,max|z|,fit1[,fit2].
+% OpenBLAS's too) of five calls. One CSV line per case: name,wall_ms,cpu_ms,max|z|,fit1[,fit2],
+% or name,error,MESSAGE when n4sid fails.
 %   octave-cli -q compare_octave_suite.m SUITE_DIR
 1;
 pkg load control
@@ -52,11 +53,18 @@ while true
     warmed = true;
   end
   t = inf; tc = inf;
-  for rep = 1:5
-    tic; c0 = cputime;
-    sys = n4sid(iddata(ye, ue, ts), nx);
-    tc = min(tc, cputime - c0);
-    t = min(t, toc);
+  try
+    for rep = 1:5
+      tic; c0 = cputime;
+      sys = n4sid(iddata(ye, ue, ts), nx);
+      tc = min(tc, cputime - c0);
+      t = min(t, toc);
+    end
+  catch err
+    % SLICOT can fail outright (IB01CD: "the SVD did not converge" on some random plants):
+    % said for this case, and the others still run.
+    printf('%s,error,%s\n', name, strrep(strtrim(err.message), ',', ';'));
+    continue;
   end
   [a, b, c, d] = ssdata(sys);
   b = b(:, 1:nu);  % measured inputs only (drop the noise channels)
