@@ -33,8 +33,9 @@ TEST(IdentSuite, FastCasesReachTheTruePlantsFitAndKeepItsIntegrators) {
     for (const OrderReport& r : o.result.orders) {
       if (r.order <= o.order) continue;
       EXPECT_LE(r.fit - fit_n, margin * (r.order - o.order)) << c.name << " order " << r.order;
-      if (r.order > o.order + 1)
+      if (r.order > o.order + 1) {
         EXPECT_LT(r.order, o.order + (100.0 - fit_n) / margin) << c.name << " order " << r.order;
+      }
     }
     std::printf("%-24s order %d (true %d), decimation %2d, %4.0f ms, fit", c.name.c_str(), o.order,
                 c.nx, o.decimation, 1e3 * o.seconds);
