@@ -327,6 +327,48 @@ class TestIdentifyPage : public QObject {
              qPrintable(dataLabel()));
   }
 
+  // A rig that measures one output: the fit's line names it by the model's channel, with the
+  // validation figure (it said "no validation data" for anything but position and speed).
+  void aSingleOutputFitIsSaidByItsChannel() {
+    const QString path = m_dir.filePath(QStringLiteral("lag.csv"));
+    {
+      QFile f(path);
+      QVERIFY(f.open(QIODevice::WriteOnly | QIODevice::Text));
+      QByteArray text = "# Ts: 0.02\n# roles: time, input, output\ntime,volts,temperature\n";
+      double y = 0;
+      for (int k = 0; k < 1500; ++k) {
+        const double u = ((k / 15) * 7919 % 13) / 6.0 - 1.0;  // a level held for 0.3 s
+        text += QByteArray::number(0.02 * k) + "," + QByteArray::number(u, 'g', 12) + "," +
+                QByteArray::number(y, 'g', 12) + "\n";
+        y += 0.02 * (-2.0 * y + 3.0 * u);
+      }
+      f.write(text);
+    }
+    Workspace ws;
+    IdentifyPage page(ws);
+    QString error;
+    QVERIFY2(page.setEstimationData(path, &error), qPrintable(error));
+    page.setSplitFraction(0.7);
+    find<QSpinBox>(page, "orderSpin")->setValue(1);
+    QSignalSpy done(&page, &IdentifyPage::fitFinished);
+    QVERIFY2(page.startFit(&error), qPrintable(error));
+    QVERIFY(done.wait(60000));
+    QCOMPARE(done.front().front().toBool(), true);
+    const QVector<double> fit = page.validationFit();
+    QCOMPARE(fit.size(), 1);
+    QVERIFY2(fit[0] > 99.0, qPrintable(QString::number(fit[0])));  // noise-free first order
+    QVERIFY2(page.statusText().contains(
+                 QStringLiteral("validation fit %1 % temperature").arg(fit[0], 0, 'f', 2)),
+             qPrintable(page.statusText()));
+    // Its plots: titled by the channel, no empty second pair for a speed it does not have.
+    auto* first = find<QCustomPlot>(page, "positionPlot");
+    auto* title = qobject_cast<QCPTextElement*>(first->plotLayout()->element(0, 0));
+    QVERIFY(title != nullptr);
+    QCOMPARE(title->text(), QStringLiteral("temperature: measured vs model"));
+    QVERIFY(find<QCustomPlot>(page, "speedPlot")->isHidden());
+    QVERIFY(find<QCustomPlot>(page, "speedResidualPlot")->isHidden());
+  }
+
   // The chooser's own rule: one time column, an input and an output, or OK stays disabled and
   // the dialog says what is missing.
   void theColumnChooserSaysWhatIsMissing() {

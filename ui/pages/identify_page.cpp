@@ -71,6 +71,10 @@ QCustomPlot* makePlot(QWidget* parent, const char* name, const QString& title,
   return plot;
 }
 
+void setPlotTitle(QCustomPlot& plot, const QString& title) {
+  if (auto* t = qobject_cast<QCPTextElement*>(plot.plotLayout()->element(0, 0))) t->setText(title);
+}
+
 QCPGraph* addGraph(QCustomPlot* plot, const QString& name, const QColor& color,
                    QCPAxis* valueAxis = nullptr) {
   QCPGraph* g = plot->addGraph(plot->xAxis, valueAxis ? valueAxis : plot->yAxis);
@@ -942,14 +946,21 @@ void IdentifyPage::onFitFinished(bool ok) {
   }
   m_orderInfo->setText(decided.join(QLatin1Char('\n')));
   showModel(r.model, tr("fit, not accepted yet"), &r);
-  QString figures;
+  // Per output by the model's own names: a rig may measure position alone, or other channels.
+  const auto perOutput = [&](const auto& fits) {
+    QStringList parts;
+    for (int i = 0; i < static_cast<int>(fits.size()); ++i) {
+      const QString name = i < static_cast<int>(r.model.outputs.size())
+                               ? QString::fromStdString(r.model.outputs[i].name)
+                               : tr("output %1").arg(i + 1);
+      parts << tr("%1 % %2").arg(fits[i], 0, 'f', 2).arg(name);
+    }
+    return parts.join(QStringLiteral(", "));
+  };
   const QVector<double> v = validationFit();
-  if (v.size() >= 2)
-    figures =
-        tr("validation fit %1 % position, %2 % speed").arg(v[0], 0, 'f', 2).arg(v[1], 0, 'f', 2);
-  else
-    figures = tr("no validation data; estimation fit %1 %")
-                  .arg(r.estimation.fit.size() ? r.estimation.fit[0] : 0.0, 0, 'f', 2);
+  const QString figures =
+      !v.isEmpty() ? tr("validation fit %1").arg(perOutput(v))
+                   : tr("no validation data; estimation fit %1").arg(perOutput(r.estimation.fit));
   const QStringList& notes = m_worker->frictionNotes();
   setStatus(tr("Fitted order %1 in %2 s (%3, %4 PEM iterations): %5.%6 Next: Accept to use it "
                "on the Control page.")
@@ -1106,8 +1117,25 @@ void IdentifyPage::showComparisons() {
       plots[o]->graph(1)->setData(t, yhat, true);
       plots[o]->graph(1)->setName(tr("model (%1 fit %2 %)").arg(which).arg(cmp->fit[o], 0, 'f', 1));
       residualPlots[o]->graph(0)->setData(t, e, true);
+      // Another rig's channels (a file chosen by hand) are titled by their own names, the
+      // session's position and speed as the paper's figures.
+      const ident::Channel& channel = ds->outputs[static_cast<size_t>(o)];
+      const bool paper = channel.name == (o == 0 ? "position" : "speed");
+      const QString name = QString::fromStdString(channel.name);
+      const QString unit = paper ? (o == 0 ? QStringLiteral("m") : QStringLiteral("m/s"))
+                                 : QString::fromStdString(channel.unit);
+      const QString title = paper ? (o == 0 ? tr("Position") : tr("Speed")) : name;
+      setPlotTitle(*plots[o], tr("%1: measured vs model").arg(title));
+      plots[o]->yAxis->setLabel(unit.isEmpty() ? name : tr("%1 [%2]").arg(name, unit));
+      setPlotTitle(*residualPlots[o], tr("%1 residual: measured − model").arg(title));
+      residualPlots[o]->yAxis->setLabel(unit.isEmpty() ? tr("residual")
+                                                       : tr("residual [%1]").arg(unit));
     }
   }
+  // A model of one output has no second pair of plots.
+  const bool second = !ds || !cmp || ds->ny() >= 2;
+  m_speedPlot->setVisible(second);
+  m_speedResidualPlot->setVisible(second);
   for (QCustomPlot* p :
        {m_positionPlot, m_speedPlot, m_positionResidualPlot, m_speedResidualPlot}) {
     p->rescaleAxes();
