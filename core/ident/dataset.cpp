@@ -52,29 +52,37 @@ std::string at(size_t line, size_t col, const std::string& name) {
   return "line " + std::to_string(line) + ", column " + std::to_string(col) + " ('" + name + "')";
 }
 
-// Seconds per unit of a time column: from its '# units:' entry, else from its name's suffix
-// (t_ms, time [ms], time(us)); 1 for seconds or when neither says. `from` names the source.
+// A time unit's seconds: 0 when it is not one.
+double secondsPer(const std::string& u) {
+  if (u.empty() || u == "s" || u == "sec" || u == "secs" || u == "second" || u == "seconds" ||
+      u == "1")
+    return 1.0;
+  if (u == "ms") return 1e-3;
+  if (u == "us" || u == "\xc2\xb5s" || u == "\xce\xbcs") return 1e-6;  // us, micro sign, mu
+  if (u == "ns") return 1e-9;
+  if (u == "min") return 60.0;
+  if (u == "h") return 3600.0;
+  return 0.0;
+}
+
+// Seconds per unit of a time column: from its '# units:' entry (0: a unit that is not a time
+// unit), else from its name's suffix (t_ms, time [ms], time(us), t_ns); 1 for seconds or when
+// neither says. `from` names the source.
 double secondsPerTimeUnit(const std::string& name, const std::string& unit, std::string& from) {
-  const auto scaleOf = [](const std::string& u) {
-    if (u == "ms") return 1e-3;
-    if (u == "us" || u == "\xc2\xb5s" || u == "\xce\xbcs") return 1e-6;  // us, micro sign, mu
-    return 0.0;
-  };
   if (!unit.empty()) {
     from = "its unit";
-    const double k = scaleOf(unit);
-    return k > 0 ? k : 1.0;
+    return secondsPer(unit);
   }
   std::string lower;
   for (char c : name) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  for (const char* u : {"ms", "us", "\xc2\xb5s", "\xce\xbcs"}) {
+  for (const char* u : {"ms", "us", "\xc2\xb5s", "\xce\xbcs", "ns"}) {
     const std::string unitName(u);
     for (const std::string& form :
          {"_" + unitName, "[" + unitName + "]", "(" + unitName + ")", " " + unitName}) {
       if (lower.size() > form.size() &&
           lower.compare(lower.size() - form.size(), form.size(), form) == 0) {
         from = "its name";
-        return scaleOf(unitName);
+        return secondsPer(unitName);
       }
     }
   }
@@ -210,12 +218,22 @@ class CsvReader {
     std::vector<double>().swap(time_);
     const std::string& tname = header_[static_cast<size_t>(time_col_)];
     std::string unitFrom;
-    const double perUnit = secondsPerTimeUnit(
-        tname, units_.empty() ? std::string() : units_[static_cast<size_t>(time_col_)], unitFrom);
+    const std::string timeUnit =
+        units_.empty() ? std::string() : units_[static_cast<size_t>(time_col_)];
+    const double perUnit = secondsPerTimeUnit(tname, timeUnit, unitFrom);
+    // A unit that is no time unit would give a model in the wrong time scale without a word.
+    if (perUnit == 0.0)
+      return makeError(ErrorCode::kInvalidArgument,
+                       "time column '" + tname + "': its unit '" + timeUnit +
+                           "' is not a time unit (s, ms, us, ns, min or h)");
     if (perUnit != 1.0) {
       d_.time *= perUnit;
-      d_.reading_notes.push_back("time '" + tname + "' read in " +
-                                 (perUnit == 1e-3 ? "ms" : "us") + " (" + unitFrom + ")");
+      const char* in = perUnit == 1e-3   ? "ms"
+                       : perUnit == 1e-6 ? "us"
+                       : perUnit == 1e-9 ? "ns"
+                       : perUnit == 60.0 ? "min"
+                                         : "h";
+      d_.reading_notes.push_back("time '" + tname + "' read in " + in + " (" + unitFrom + ")");
     }
     for (size_t k = 1; k < n; ++k) {
       if (!(d_.time[k] > d_.time[k - 1])) {
@@ -279,8 +297,8 @@ class CsvReader {
     offset /= static_cast<double>(n);
     double worst = 0;
     for (size_t k = 0; k < n; ++k) {
-      const double e = d_.time[static_cast<Eigen::Index>(k)] - d_.time[0] -
-                       static_cast<double>(k) * ts - offset;
+      const double e =
+          d_.time[static_cast<Eigen::Index>(k)] - d_.time[0] - static_cast<double>(k) * ts - offset;
       worst = std::max(worst, std::abs(e));
     }
     if (worst > 0.25 * ts) return std::nullopt;
@@ -496,8 +514,7 @@ class CsvReader {
             return makeError(ErrorCode::kNotFinite, at(line_no, c + 1, header_[c]) + ": '" +
                                                         quotedCell(cell) + "' is out of range");
           }
-          const bool decimalComma =
-              delimiter_ != ',' && cell.find(',') != std::string_view::npos;
+          const bool decimalComma = delimiter_ != ',' && cell.find(',') != std::string_view::npos;
           return makeError(ErrorCode::kParse,
                            at(line_no, c + 1, header_[c]) + ": '" + quotedCell(cell) +
                                "' is not a number" +

@@ -27,7 +27,7 @@ struct Dataset {
   double ts = 0.0;  // sample time [s]
   // Provenance, in file order: source, plant, seed, firmware, and anything else.
   std::vector<std::pair<std::string, std::string>> metadata;
-  // What the CSV reader took on trust, for the caller to say: a time column in ms or us, and
+  // What the CSV reader took on trust, for the caller to say: a time column not in seconds, and
   // timestamps that jitter about a uniform grid.
   std::vector<std::string> reading_notes;
 
@@ -78,9 +78,9 @@ Expected<CsvTable> readCsvTable(const std::string& path);
 // 'Ts' [s], 'units' (comma list, one per column), 'roles' (time|input|output|ignore per
 // column); other keys become metadata. Errors give the line (1-based) and column. Cells are
 // separated by commas, or by semicolons or tabs when the column-name row has no comma. A time
-// column in ms or us (its unit, or a name such as t_ms or time [us]) is read in seconds; stamps
-// that jitter by up to a quarter period about a uniform grid are taken as uniform (both noted in
-// Dataset::reading_notes).
+// column in ms, us or ns (its unit, or a name such as t_ms or time [us]) or in min or h (its
+// unit) is read in seconds, a time unit it does not know refused; stamps that jitter by up to a
+// quarter period about a uniform grid are taken as uniform (both noted in Dataset::reading_notes).
 Expected<Dataset> parseCsv(const std::string& text, const CsvOptions& options = {});
 Expected<Dataset> readCsv(const std::string& path, const CsvOptions& options = {});
 

@@ -83,8 +83,9 @@ struct BadCase {
   std::vector<std::string> parts;  // the message must name all of these
 };
 
-// What spreadsheets and loggers write: semicolons or tabs, quoted names, a time column in ms or
-// us, timestamps with jitter. Each is read as the same data, and the reader says what it assumed.
+// What spreadsheets and loggers write: semicolons or tabs, quoted names, a time column in ms,
+// us, ns or minutes, timestamps with jitter. Each is read as the same data, and the reader says
+// what it assumed.
 TEST(IdentDataset, ReadsOtherDelimitersTimeUnitsAndJitteredStamps) {
   const std::string rows[] = {"0", "0.5", "1.5", "1.0", "2.5", "1.0", "-1", "2.0"};
   const auto table = [&](const std::string& head, char sep, double timeScale,
@@ -132,6 +133,19 @@ TEST(IdentDataset, ReadsOtherDelimitersTimeUnitsAndJitteredStamps) {
   EXPECT_EQ(d->reading_notes[0], "time 'stamp' read in ms (its unit)");
   expectSame(parseCsv("# units: s, %, m\n" + table("t_ms,u,y\n", ',', 1, nullptr)),
              "the unit wins over the name");
+  d = parseCsv(table("t_ns,u,y\n", ',', 1e9, nullptr));
+  expectSame(d, "ns by name");
+  ASSERT_EQ(d->reading_notes.size(), 1u);
+  EXPECT_EQ(d->reading_notes[0], "time 't_ns' read in ns (its name)");
+  // A slow process logged in minutes: 0.01 s is 1/6000 min.
+  d = parseCsv("# units: min, %, m\n" + table("t,u,y\n", ',', 1.0 / 60.0, nullptr));
+  expectSame(d, "minutes by unit");
+  EXPECT_EQ(d->reading_notes[0], "time 't' read in min (its unit)");
+  // A unit that is not one of time: refused by name, not read as seconds.
+  d = parseCsv("# units: furlong, %, m\n" + table("t,u,y\n", ',', 1, nullptr));
+  ASSERT_FALSE(d.ok());
+  EXPECT_EQ(d.error().message,
+            "time column 't': its unit 'furlong' is not a time unit (s, ms, us, ns, min or h)");
 
   // Stamps off the grid (a logger's clock): uniform, Ts the least-squares slope of the stamps,
   // the deviation from the grid through their mean noted. t = 0, 0.012, 0.018, 0.030: slope
