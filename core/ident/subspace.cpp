@@ -36,24 +36,28 @@ typedef double Pair __attribute__((vector_size(16), aligned(8), may_alias));
 // them (each entry in time order within the library's depth blocks of kc samples, the blocks'
 // sums added in order): the same values to the last bit. The library's product ran once per
 // lag and spent most of its instructions packing 2 or 3 rows; a change of rounding here flips
-// EMPS's start at 1 kHz (BENCHMARKS.md, issue 13 wave 4).
+// EMPS's start at 1 kHz (BENCHMARKS.md, issue 13 wave 4). Each depth block is read transposed
+// (its samples and the blocks - 1 after them, each channel contiguous) into one buffer: a
+// transposed copy of the record was a record-sized block whose pages the allocator returned
+// and faulted in again on every call.
 std::vector<MatrixXd> lagProducts(const MatrixXd& z, int blocks, Index j) {
   const Index w = z.rows();
   std::vector<MatrixXd> g(static_cast<size_t>(blocks), MatrixXd::Zero(w, w));
   Index kc = j, mc = w, nc = w;
   Eigen::internal::computeProductBlockingSizes<double, double, 1, Index>(kc, mc, nc, 1);
-  const MatrixXd zt = z.transpose();  // each channel contiguous
-  constexpr int kTile = 8;            // lags summed side by side, in four pairs
+  constexpr int kTile = 8;  // lags summed side by side, in four pairs
+  MatrixXd zt(std::min(kc, j) + blocks - 1, w);
   for (Index k0 = 0; k0 < j; k0 += kc) {
-    const Index k1 = std::min(j, k0 + kc);
+    const Index k1 = std::min(j, k0 + kc), span = std::min(k1 - k0 + blocks - 1, z.cols() - k0);
+    zt.topRows(span) = z.middleCols(k0, span).transpose();
     for (Index c1 = 0; c1 < w; ++c1) {
-      const double* a = zt.data() + c1 * zt.rows();
+      const double* a = zt.data() + c1 * zt.rows();  // a[t]: channel c1 at sample k0 + t
       for (Index c2 = 0; c2 < w; ++c2) {
         const double* b = zt.data() + c2 * zt.rows();
         int d0 = 0;
         for (; d0 + kTile <= blocks; d0 += kTile) {
           Pair s0 = {0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
-          for (Index t = k0; t < k1; ++t) {
+          for (Index t = 0; t < k1 - k0; ++t) {
             const Pair at = {a[t], a[t]};
             const Pair* bt = reinterpret_cast<const Pair*>(b + t + d0);
             s0 += at * bt[0];
@@ -66,7 +70,7 @@ std::vector<MatrixXd> lagProducts(const MatrixXd& z, int blocks, Index j) {
         }
         for (; d0 < blocks; ++d0) {
           double s = 0.0;
-          for (Index t = k0; t < k1; ++t) s += a[t] * b[t + d0];
+          for (Index t = 0; t < k1 - k0; ++t) s += a[t] * b[t + d0];
           g[static_cast<size_t>(d0)](c1, c2) += s;
         }
       }
@@ -631,7 +635,7 @@ Expected<SubspaceResult> SubspaceProblem::model(const Projection& pr, int n,
   lo.estimate_x0 = opt.estimate_x0;
   lo.estimate_input_offset = opt.estimate_input_offset;
   const Index w = opt.window > 0 ? std::min(opt.window, z_.cols()) : z_.cols();
-  const MatrixXd ys = z_.bottomRows(l).leftCols(w);
+  const auto ys = z_.bottomRows(l).leftCols(w);  // a view: a copy was record-sized at window 0
   const double energy = (ys.colwise() - ys.rowwise().mean()).squaredNorm();
   // fit <= beat_fit exactly when rss >= energy (1 - beat_fit / 100)^2; the pass stops 1 % above
   // that (a margin over the rounding of the two solutions).
