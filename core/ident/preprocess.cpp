@@ -156,18 +156,22 @@ void lfilterInPlace(const Eigen::VectorXd& b, const Eigen::VectorXd& a, Eigen::V
   }
 }
 
-Expected<Eigen::VectorXd> oddExtend(const Eigen::VectorXd& x, Eigen::Index edge) {
+// A signal of any stride (a row of a dataset's channels, without copying it).
+using SignalRef = Eigen::Ref<const Eigen::VectorXd, 0, Eigen::InnerStride<>>;
+
+// x with `edge` samples odd-mirrored at each end, into ext (resized).
+Error oddExtend(const SignalRef& x, Eigen::Index edge, Eigen::VectorXd& ext) {
   const Eigen::Index n = x.size();
   if (n <= edge) {
     return makeError(ErrorCode::kInvalidArgument,
                      "filter: the signal has " + std::to_string(n) +
                          " samples, the zero-phase filter needs more than " + std::to_string(edge));
   }
-  Eigen::VectorXd ext(n + 2 * edge);
+  ext.resize(n + 2 * edge);
   for (Eigen::Index i = 0; i < edge; ++i) ext[i] = 2 * x[0] - x[edge - i];
   ext.segment(edge, n) = x;
   for (Eigen::Index i = 0; i < edge; ++i) ext[edge + n + i] = 2 * x[n - 1] - x[n - 2 - i];
-  return ext;
+  return {};
 }
 
 Error checkSignal(const Eigen::VectorXd& x) {
@@ -204,9 +208,8 @@ Expected<Eigen::VectorXd> filtfilt(const TransferFunction& tf, const Eigen::Vect
   if (tf.a.size() < 1 || tf.b.size() < 1 || tf.a[0] == 0.0)
     return makeError(ErrorCode::kInvalidArgument, "filtfilt: a[0] must be non-zero");
   const Eigen::Index edge = 3 * std::max(tf.a.size(), tf.b.size());
-  Expected<Eigen::VectorXd> ext = oddExtend(x, edge);
-  if (!ext.ok()) return ext;
-  Eigen::VectorXd& y = ext.value();
+  Eigen::VectorXd y;
+  if (Error e = oddExtend(x, edge, y); e.code != ErrorCode::kOk) return e;
   const Eigen::VectorXd zi = lfilterZi(tf.b, tf.a);
   lfilterInPlace(tf.b, tf.a, y, zi * y[0]);
   y.reverseInPlace();
@@ -215,8 +218,15 @@ Expected<Eigen::VectorXd> filtfilt(const TransferFunction& tf, const Eigen::Vect
   return Eigen::VectorXd(y.segment(edge, x.size()));
 }
 
-Expected<Eigen::VectorXd> sosfiltfilt(const Sos& sos, const Eigen::VectorXd& x) {
-  if (Error e = checkSignal(x); e.code != ErrorCode::kOk) return e;
+namespace {
+
+// sosfiltfilt's passes over x odd-extended by `edge` samples at each end, in y (resized; the
+// filtered signal is y.segment(edge, x.size())): the one buffer a caller that filters channel
+// after channel keeps.
+Error sosfiltfiltExtended(const Sos& sos, const SignalRef& x, Eigen::VectorXd& y,
+                          Eigen::Index& edge) {
+  if (!x.allFinite())
+    return makeError(ErrorCode::kNotFinite, "filter: the signal has a NaN or inf sample");
   const Eigen::Index ns = sos.rows();
   if (ns < 1) return makeError(ErrorCode::kInvalidArgument, "sosfiltfilt: no sections");
   Eigen::Index zb2 = 0;
@@ -225,10 +235,8 @@ Expected<Eigen::VectorXd> sosfiltfilt(const Sos& sos, const Eigen::VectorXd& x) 
     zb2 += sos(s, 2) == 0.0;
     za2 += sos(s, 5) == 0.0;
   }
-  const Eigen::Index edge = 3 * (2 * ns + 1 - std::min(zb2, za2));
-  Expected<Eigen::VectorXd> ext = oddExtend(x, edge);
-  if (!ext.ok()) return ext;
-  Eigen::VectorXd& y = ext.value();
+  edge = 3 * (2 * ns + 1 - std::min(zb2, za2));
+  if (Error e = oddExtend(x, edge, y); e.code != ErrorCode::kOk) return e;
   std::vector<Eigen::VectorXd> zi(static_cast<size_t>(ns));
   double scale = 1.0;
   for (Eigen::Index s = 0; s < ns; ++s) {
@@ -245,6 +253,18 @@ Expected<Eigen::VectorXd> sosfiltfilt(const Sos& sos, const Eigen::VectorXd& x) 
     }
     y.reverseInPlace();
   }
+  return {};
+}
+
+// decimate's anti-alias filter.
+Expected<Sos> decimationFilter(int q) { return chebyshev1Sos(8, 0.05, 0.8 / q); }
+
+}  // namespace
+
+Expected<Eigen::VectorXd> sosfiltfilt(const Sos& sos, const Eigen::VectorXd& x) {
+  Eigen::VectorXd y;
+  Eigen::Index edge = 0;
+  if (Error e = sosfiltfiltExtended(sos, x, y, edge); e.code != ErrorCode::kOk) return e;
   return Eigen::VectorXd(y.segment(edge, x.size()));
 }
 
@@ -375,33 +395,47 @@ Error appendSpeedFromPosition(Dataset& d, int position_output, const std::string
 Expected<Eigen::VectorXd> decimate(const Eigen::VectorXd& x, int q) {
   if (q < 1) return makeError(ErrorCode::kInvalidArgument, "decimate: factor must be >= 1");
   if (q == 1) return x;
-  Expected<Sos> sos = chebyshev1Sos(8, 0.05, 0.8 / q);
+  Expected<Sos> sos = decimationFilter(q);
   if (!sos.ok()) return sos.error();
-  Expected<Eigen::VectorXd> f = sosfiltfilt(sos.value(), x);
-  if (!f.ok()) return f;
+  Eigen::VectorXd f;
+  Eigen::Index edge = 0;
+  if (Error e = sosfiltfiltExtended(sos.value(), x, f, edge); e.code != ErrorCode::kOk) return e;
   const Eigen::Index m = (x.size() + q - 1) / q;
   Eigen::VectorXd out(m);
-  for (Eigen::Index k = 0; k < m; ++k) out[k] = f.value()[k * q];
+  for (Eigen::Index k = 0; k < m; ++k) out[k] = f[edge + k * q];
   return out;
 }
 
 Expected<Dataset> decimateDataset(const Dataset& d, int q) {
   if (Error e = validateDataset(d); e.code != ErrorCode::kOk) return e;
   if (q < 1) return makeError(ErrorCode::kInvalidArgument, "decimate: factor must be >= 1");
-  Dataset out = d;
+  // Everything but the samples is d's; the samples are filtered channel by channel in one
+  // buffer (copies of the record were most of the memory identify touched afresh each call).
+  Dataset out;
+  out.inputs = d.inputs;
+  out.outputs = d.outputs;
+  out.metadata = d.metadata;
+  out.reading_notes = d.reading_notes;
   const Eigen::Index m = (d.size() + q - 1) / q;
   out.time.resize(m);
   out.u.resize(d.nu(), m);
   out.y.resize(d.ny(), m);
   for (Eigen::Index k = 0; k < m; ++k) out.time[k] = d.time[k * q];
+  Expected<Sos> sos = q > 1 ? decimationFilter(q) : Expected<Sos>(Sos());
+  if (!sos.ok()) return sos.error();
+  Eigen::VectorXd f;
   for (int i = 0; i < d.nu() + d.ny(); ++i) {
-    const Eigen::VectorXd row = (i < d.nu() ? d.u.row(i) : d.y.row(i - d.nu())).transpose();
-    Expected<Eigen::VectorXd> r = decimate(row, q);
-    if (!r.ok()) return r.error();
-    if (i < d.nu())
-      out.u.row(i) = r.value().transpose();
-    else
-      out.y.row(i - d.nu()) = r.value().transpose();
+    const auto row = i < d.nu() ? d.u.row(i) : d.y.row(i - d.nu());
+    auto to = i < d.nu() ? out.u.row(i) : out.y.row(i - d.nu());
+    if (q == 1) {
+      to = row;
+      continue;
+    }
+    Eigen::Index edge = 0;
+    if (Error e = sosfiltfiltExtended(sos.value(), row.transpose(), f, edge);
+        e.code != ErrorCode::kOk)
+      return e;
+    for (Eigen::Index k = 0; k < m; ++k) to[k] = f[edge + k * q];
   }
   out.ts = d.ts * q;
   out.setMeta("decimated",

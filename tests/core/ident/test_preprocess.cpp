@@ -133,6 +133,22 @@ TEST(IdentPreprocess, TrimOffsetsSpeedAndDecimateDatasets) {
   EXPECT_EQ(g->size(), 50);
   EXPECT_DOUBLE_EQ(g->ts, 0.04);
   EXPECT_DOUBLE_EQ(g->time[1], f.time[4]);
+  // Each channel is decimate()'s (the golden-checked filter above) to the last bit, from a row of
+  // the dataset read in place; names, units and provenance are the dataset's.
+  const Eigen::VectorXd u4 = decimate(f.u.row(0).transpose(), 4).value();
+  const Eigen::VectorXd y4 = decimate(f.y.row(0).transpose(), 4).value();
+  EXPECT_EQ(g->u.row(0).transpose(), u4);
+  EXPECT_EQ(g->y.row(0).transpose(), y4);
+  EXPECT_EQ(g->outputs[0].name, "position");
+  EXPECT_EQ(g->inputs[0].unit, "%");
+  ASSERT_NE(g->meta("decimated"), nullptr);
+  Expected<Dataset> same = decimateDataset(f, 1);
+  ASSERT_TRUE(same.ok());
+  EXPECT_EQ(same->u, f.u);
+  EXPECT_EQ(same->y, f.y);
+  Dataset broken = smallDataset();
+  broken.y(0, 7) = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(decimateDataset(broken, 4).error().code, ErrorCode::kNotFinite);
 
   Dataset h = smallDataset();
   ASSERT_EQ(lowpassDataset(h, 2, 10.0).code, ErrorCode::kOk);
