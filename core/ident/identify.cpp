@@ -542,6 +542,14 @@ Expected<IdentifyResult> identify(const Dataset& d, const IdentifyOptions& opt) 
     }
   }
 
+  // The candidates' problems (a scaled copy of the data at each rate) are done with: released
+  // before the refinement scales a copy of the record of its own, which then takes their pages
+  // instead of fresh ones.
+  start.level = nullptr;
+  start.slot = nullptr;
+  models.clear();
+  levels.clear();
+
   // --- Refinement at the data's own rate ----------------------------------------------------
   struct Refined {
     Start start;
