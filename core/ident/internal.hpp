@@ -37,12 +37,57 @@ inline void gemm(Eigen::Index rows, Eigen::Index inner, Eigen::Index cols, const
   for (Eigen::Index j = 0; j < cols; ++j) gemv(rows, inner, a, b + j * inner, c + j * rows, add);
 }
 
+// Two doubles as one SSE register (GCC/Clang vector extension): lane by lane the same multiply
+// and add as scalars.
+typedef double Pair __attribute__((vector_size(16), aligned(8), may_alias));
+
+// The sum of p[S .. S + L) as the library sums a fixed-size row times a vector: split in halves.
+template <int S, int L>
+inline double halvedSum(const double* p) {
+  if constexpr (L == 1) {
+    return p[S];
+  } else {
+    return halvedSum<S, L / 2>(p) + halvedSum<S + L / 2, L - L / 2>(p);
+  }
+}
+
+// C = A B for N x N A, column by column, rounded as the library's fixed-size product
+// Map<Matrix<N, N>> * Map<Matrix<N, 1>> rounds (rows in pairs summed over k in order, an odd last
+// row summed in halves; bitwise the same for N <= 8 and 10, not 9) with a fifth fewer
+// instructions; N = 9 on the library's product.
 template <int N>
 void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index cols) {
-  const Eigen::Map<const Eigen::Matrix<double, N, N>> am(a);
-  for (Eigen::Index j = 0; j < cols; ++j) {
-    Eigen::Map<Eigen::Matrix<double, N, 1>>(c + j * N).noalias() =
-        am * Eigen::Map<const Eigen::Matrix<double, N, 1>>(b + j * N);
+  if constexpr (N == 9 || N > 10) {
+    const Eigen::Map<const Eigen::Matrix<double, N, N>> am(a);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      Eigen::Map<Eigen::Matrix<double, N, 1>>(c + j * N).noalias() =
+          am * Eigen::Map<const Eigen::Matrix<double, N, 1>>(b + j * N);
+    }
+  } else {
+    constexpr int kPairs = N / 2;
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      const double* x = b + j * N;
+      Pair acc[kPairs > 0 ? kPairs : 1];
+      const Pair x0 = {x[0], x[0]};
+      for (int r = 0; r < kPairs; ++r) acc[r] = reinterpret_cast<const Pair*>(a)[r] * x0;
+      for (int k = 1; k < N; ++k) {
+        const Pair xk = {x[k], x[k]};
+        const Pair* ak = reinterpret_cast<const Pair*>(a + k * N);
+        for (int r = 0; r < kPairs; ++r) acc[r] = ak[r] * xk + acc[r];
+      }
+      double last = 0.0;
+      if constexpr (2 * kPairs < N) {
+        double p[N];
+        for (int k = 0; k < N; ++k) p[k] = a[k * N + (N - 1)] * x[k];
+        last = halvedSum<0, N>(p);
+      }
+      double* out = c + j * N;  // written after the reads: c may be b
+      for (int r = 0; r < kPairs; ++r) {
+        out[2 * r] = acc[r][0];
+        out[2 * r + 1] = acc[r][1];
+      }
+      if constexpr (2 * kPairs < N) out[N - 1] = last;
+    }
   }
 }
 // C = A B for a square n x n A and B n x cols: sizes up to 10 run on fixed-size kernels (the

@@ -12,7 +12,7 @@ add_custom_command(
 add_custom_target(ident_suite_data DEPENDS "${MOTORLAB_IDENT_SUITE_DIR}/manifest.csv")
 motorlab_add_test(test_core_ident
   SOURCES test_dataset.cpp test_validate_export.cpp test_preprocess.cpp test_recovery.cpp test_emps.cpp
-    test_suite.cpp
+    test_suite.cpp test_kernels.cpp
     "${CMAKE_CURRENT_BINARY_DIR}/golden_filters.hpp"
   LIBS motorlab_ident motorlab_json_file)
 add_dependencies(test_core_ident ident_suite_data)

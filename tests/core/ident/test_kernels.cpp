@@ -1,0 +1,54 @@
+// The per-sample kernels of core/ident/internal.hpp against the library products whose rounding
+// they keep (the passes over the data must give the same models to the last bit).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/ident/internal.hpp"
+
+namespace motorlab::ident {
+namespace {
+
+template <int N>
+void expectLibraryRounding(std::mt19937& gen) {
+  std::normal_distribution<double> normal;
+  constexpr Eigen::Index kCols = 2000;
+  Eigen::Matrix<double, N, N> a;
+  Eigen::Matrix<double, N, Eigen::Dynamic> b(N, kCols), ours(N, kCols);
+  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(gen);
+  // Magnitudes over six decades, so that the order of the sums shows in the last bits.
+  for (Eigen::Index i = 0; i < b.size(); ++i) b.data()[i] = normal(gen) * std::exp(3 * normal(gen));
+  internal::squareTimes(N, a.data(), b.data(), ours.data(), kCols);
+  Eigen::Index differ = 0;
+  for (Eigen::Index j = 0; j < kCols; ++j) {
+    const Eigen::Matrix<double, N, 1> library = a * b.col(j);
+    differ += (library.array() != ours.col(j).array()).count();
+  }
+  EXPECT_EQ(differ, 0) << "N = " << N;
+}
+
+TEST(IdentKernels, SquareTimesRoundsAsTheLibrarysFixedSizeProduct) {
+  std::mt19937 gen(13);
+  expectLibraryRounding<1>(gen);
+  expectLibraryRounding<2>(gen);
+  expectLibraryRounding<3>(gen);
+  expectLibraryRounding<4>(gen);
+  expectLibraryRounding<5>(gen);
+  expectLibraryRounding<6>(gen);
+  expectLibraryRounding<7>(gen);
+  expectLibraryRounding<8>(gen);
+  expectLibraryRounding<9>(gen);
+  expectLibraryRounding<10>(gen);
+}
+
+TEST(IdentKernels, SquareTimesMayWriteOverItsInput) {
+  Eigen::Matrix3d a;
+  a << 1, 2, 3, 4, 5, 6, 7, 8, 10;
+  Eigen::Vector3d x(1.0, -2.0, 0.5);
+  const Eigen::Vector3d expected(1.0 * 1 - 2.0 * 2 + 0.5 * 3, 4.0 - 10.0 + 3.0, 7.0 - 16.0 + 5.0);
+  internal::squareTimes(3, a.data(), x.data(), x.data(), 1);
+  EXPECT_EQ(x, expected);
+}
+
+}  // namespace
+}  // namespace motorlab::ident
