@@ -60,36 +60,48 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
   VectorXd sw(l);
   for (Index o = 0; o < l; ++o) sw[o] = std::sqrt(weights.size() == l ? weights[o] : 1.0);
   const MatrixXd a = m.A, b = m.B, c = m.C, d = m.D, at = m.A.transpose();
-  VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
+  VectorXd x = VectorXd::Zero(n), xn(n);
   MatrixXd phit = c.transpose(), phin(n, l);
   constexpr Index kBlock = 64;
   MatrixXd rows(n + 1, kBlock * l), gram = MatrixXd::Zero(n + 1, n + 1);
-  Index filled = 0;
-  for (Index k = 0; k < N; ++k) {
-    const double* uk = u.data() + k * nu;
-    internal::gemv(l, n, c.data(), x.data(), yh.data());
-    internal::gemv(l, nu, d.data(), uk, yh.data(), true);
-    for (Index o = 0; o < l; ++o) {
-      double* row = rows.data() + (filled * l + o) * (n + 1);
-      const double* ph = phit.data() + o * n;
-      for (Index i = 0; i < n; ++i) row[i] = sw[o] * ph[i];
-      row[n] = sw[o] * (y(o, k) - yh[o]);
+  // The simulation's sums element by element as gemv sums them (the same rounding), with the
+  // state dimension fixed at compile time as simulateFrom's.
+  const bool finite = internal::withFixedOrder(n, [&](auto order) {
+    constexpr int kNx = decltype(order)::value;
+    const Index nx = kNx > 0 ? kNx : n;
+    Index filled = 0;
+    for (Index k = 0; k < N; ++k) {
+      const double* uk = u.data() + k * nu;
+      for (Index o = 0; o < l; ++o) {
+        double sum = 0.0;
+        for (Index i = 0; i < nx; ++i) sum += c(o, i) * x[i];
+        for (Index j = 0; j < nu; ++j) sum += d(o, j) * uk[j];
+        double* row = rows.data() + (filled * l + o) * (nx + 1);
+        const double* ph = phit.data() + o * nx;
+        for (Index i = 0; i < nx; ++i) row[i] = sw[o] * ph[i];
+        row[nx] = sw[o] * (y(o, k) - sum);
+      }
+      if (++filled == kBlock || k + 1 == N) {
+        gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
+        filled = 0;
+        // A non-finite row entry leaves its column's sum of squares non-finite (cheaper than a
+        // scan of the block).
+        if (!gram.diagonal().allFinite()) return false;
+      }
+      for (Index r = 0; r < nx; ++r) {
+        double sum = 0.0;
+        for (Index i = 0; i < nx; ++i) sum += a(r, i) * x[i];
+        for (Index j = 0; j < nu; ++j) sum += b(r, j) * uk[j];
+        xn[r] = sum;
+      }
+      x.swap(xn);
+      internal::squareTimesOf<kNx>(nx, at.data(), phit.data(), phin.data(), l);
+      phit.swap(phin);
     }
-    if (++filled == kBlock || k + 1 == N) {
-      gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
-      filled = 0;
-      // A non-finite row entry leaves its column's sum of squares non-finite (cheaper than a
-      // scan of the block).
-      if (!gram.diagonal().allFinite())
-        return makeError(ErrorCode::kNotFinite,
-                         "validate: the simulation overflowed (unstable model)");
-    }
-    internal::gemv(n, n, a.data(), x.data(), xn.data());
-    internal::gemv(n, nu, b.data(), uk, xn.data(), true);
-    x.swap(xn);
-    internal::squareTimes(n, at.data(), phit.data(), phin.data(), l);
-    phit.swap(phin);
-  }
+    return true;
+  });
+  if (!finite)
+    return makeError(ErrorCode::kNotFinite, "validate: the simulation overflowed (unstable model)");
   MatrixXd g = gram.topLeftCorner(n, n).selfadjointView<Eigen::Lower>();
   const VectorXd h = gram.row(n).head(n).transpose();  // the lower triangle is filled
   const MatrixXd g0 = g;
