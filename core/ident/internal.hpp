@@ -51,10 +51,42 @@ inline double halvedSum(const double* p) {
   }
 }
 
-// C = A B for N x N A, column by column, rounded as the library's fixed-size product
-// Map<Matrix<N, N>> * Map<Matrix<N, 1>> rounds (rows in pairs summed over k in order, an odd last
-// row summed in halves; bitwise the same for N <= 8 and 10, not 9) with a fifth fewer
-// instructions; N = 9 on the library's product.
+// Column j of C = A B for N x N A, plus `drive` times s when drive is given (C's column then
+// is A b + s drive, the product rounded first), rounded as the library's fixed-size product
+// Map<Matrix<N, N>> * Map<Matrix<N, 1>> rounds: rows in pairs summed over k in order, an odd
+// last row summed in halves; bitwise the same for N <= 8 and 10, not 9.
+template <int N>
+inline void productColumn(const double* a, const double* x, double* out, const double* drive,
+                          double s) {
+  constexpr int kPairs = N / 2;
+  Pair acc[kPairs > 0 ? kPairs : 1];
+  const Pair x0 = {x[0], x[0]};
+  for (int r = 0; r < kPairs; ++r) acc[r] = reinterpret_cast<const Pair*>(a)[r] * x0;
+  for (int k = 1; k < N; ++k) {
+    const Pair xk = {x[k], x[k]};
+    const Pair* ak = reinterpret_cast<const Pair*>(a + k * N);
+    for (int r = 0; r < kPairs; ++r) acc[r] = ak[r] * xk + acc[r];
+  }
+  double last = 0.0;
+  if constexpr (2 * kPairs < N) {
+    double p[N];
+    for (int k = 0; k < N; ++k) p[k] = a[k * N + (N - 1)] * x[k];
+    last = halvedSum<0, N>(p);
+  }
+  if (drive != nullptr) {
+    const Pair sp = {s, s};
+    for (int r = 0; r < kPairs; ++r) acc[r] += reinterpret_cast<const Pair*>(drive)[r] * sp;
+    if constexpr (2 * kPairs < N) last += drive[N - 1] * s;
+  }
+  for (int r = 0; r < kPairs; ++r) {  // written after the reads: out may be x
+    out[2 * r] = acc[r][0];
+    out[2 * r + 1] = acc[r][1];
+  }
+  if constexpr (2 * kPairs < N) out[N - 1] = last;
+}
+
+// C = A B for N x N A (productColumn's rounding; N = 9 on the library's product) with a fifth
+// fewer instructions than the library's.
 template <int N>
 void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index cols) {
   if constexpr (N == 9 || N > 10) {
@@ -64,30 +96,8 @@ void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index 
           am * Eigen::Map<const Eigen::Matrix<double, N, 1>>(b + j * N);
     }
   } else {
-    constexpr int kPairs = N / 2;
-    for (Eigen::Index j = 0; j < cols; ++j) {
-      const double* x = b + j * N;
-      Pair acc[kPairs > 0 ? kPairs : 1];
-      const Pair x0 = {x[0], x[0]};
-      for (int r = 0; r < kPairs; ++r) acc[r] = reinterpret_cast<const Pair*>(a)[r] * x0;
-      for (int k = 1; k < N; ++k) {
-        const Pair xk = {x[k], x[k]};
-        const Pair* ak = reinterpret_cast<const Pair*>(a + k * N);
-        for (int r = 0; r < kPairs; ++r) acc[r] = ak[r] * xk + acc[r];
-      }
-      double last = 0.0;
-      if constexpr (2 * kPairs < N) {
-        double p[N];
-        for (int k = 0; k < N; ++k) p[k] = a[k * N + (N - 1)] * x[k];
-        last = halvedSum<0, N>(p);
-      }
-      double* out = c + j * N;  // written after the reads: c may be b
-      for (int r = 0; r < kPairs; ++r) {
-        out[2 * r] = acc[r][0];
-        out[2 * r + 1] = acc[r][1];
-      }
-      if constexpr (2 * kPairs < N) out[N - 1] = last;
-    }
+    for (Eigen::Index j = 0; j < cols; ++j)
+      productColumn<N>(a, b + j * N, c + j * N, nullptr, 0.0);
   }
 }
 // C = A B for a square n x n A and B n x cols: sizes up to 10 run on fixed-size kernels (the
@@ -147,6 +157,24 @@ void squareTimesOf(Eigen::Index n, const double* a, const double* b, double* c,
     squareTimesFixed<N>(a, b, c, cols);
   } else {
     squareTimes(n, a, b, c, cols);
+  }
+}
+// C = A B as squareTimesOf, then column first + j of C += s[j] drive for j < cols - first (the
+// same two roundings, in one sweep where N allows).
+template <int N>
+void squareTimesDrivenOf(Eigen::Index n, const double* a, const double* b, double* c,
+                         Eigen::Index cols, Eigen::Index first, const double* drive,
+                         const double* s) {
+  if constexpr (N > 0 && N != 9 && N <= 10) {
+    for (Eigen::Index j = 0; j < cols; ++j)
+      productColumn<N>(a, b + j * N, c + j * N, j < first ? nullptr : drive,
+                       j < first ? 0.0 : s[j - first]);
+  } else {
+    squareTimesOf<N>(n, a, b, c, cols);
+    for (Eigen::Index j = first; j < cols; ++j) {
+      double* out = c + j * n;
+      for (Eigen::Index i = 0; i < n; ++i) out[i] += drive[i] * s[j - first];
+    }
   }
 }
 

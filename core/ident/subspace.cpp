@@ -232,9 +232,7 @@ PassEnd accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const
               o_b0 = r.o_b0, total = u.cols();
   const bool x0s = r.x0s, ds = r.ds, off = r.off;
   const Index lead = (x0s ? 1 : 0) + m;
-  const auto times = [&](const double* b, double* c, Index cols) {
-    internal::squareTimesOf<N>(n, at.data(), b, c, cols);
-  };
+  const double one = 1.0;  // the offset's regressor is driven by 1
   const bool stops = std::isfinite(stop_rss);
   Index checkpoint = std::max<Index>(total / 32, 1), eighths = 0;  // the next; eighths past 1/2
   Index filled = 0;
@@ -275,16 +273,9 @@ PassEnd accumulateRegressors(const RegressorLayout& r, const MatrixXd& at, const
     for (Index o = 0; o < l; ++o) {
       const double* zc = rows.data() + (cur * l + o) * (p + 1);
       double* zn = rows.data() + (filled * l + o) * (p + 1);
-      times(zc, zn, lead);
-      if (off) times(zc + o_b0, zn + o_b0, 1);
       const double* co = ct.data() + o * n;
-      double* out = zn + (x0s ? n : 0);
-      for (Index j = 0; j < m; ++j, out += n) {
-        for (Index i = 0; i < n; ++i) out[i] += co[i] * ut[j];
-      }
-      if (off) {
-        for (Index i = 0; i < n; ++i) zn[o_b0 + i] += co[i];
-      }
+      internal::squareTimesDrivenOf<N>(n, at.data(), zc, zn, lead, x0s ? 1 : 0, co, ut);
+      if (off) internal::squareTimesDrivenOf<N>(n, at.data(), zc + o_b0, zn + o_b0, 1, 0, co, &one);
     }
   }
   return PassEnd::kDone;

@@ -41,6 +41,48 @@ TEST(IdentKernels, SquareTimesRoundsAsTheLibrarysFixedSizeProduct) {
   expectLibraryRounding<10>(gen);
 }
 
+// squareTimesDrivenOf against the product then the drive added column by column.
+template <int N>
+void expectDrivenAsTwoSteps(std::mt19937& gen) {
+  std::normal_distribution<double> normal;
+  constexpr Eigen::Index kCols = 3, kFirst = 1;  // an undriven column, then two driven ones
+  Eigen::Matrix<double, N, N> a;
+  Eigen::Matrix<double, N, kCols> b, ours, twoSteps;
+  Eigen::Matrix<double, N, 1> drive;
+  Eigen::Vector2d s;
+  for (int trial = 0; trial < 500; ++trial) {
+    for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(gen);
+    for (Eigen::Index i = 0; i < b.size(); ++i) b.data()[i] = normal(gen) * std::exp(3 * normal(gen));
+    for (Eigen::Index i = 0; i < N; ++i) drive[i] = normal(gen);
+    s << normal(gen) * 1e3, normal(gen) * 1e-3;
+    internal::squareTimesDrivenOf<N>(N, a.data(), b.data(), ours.data(), kCols, kFirst,
+                                     drive.data(), s.data());
+    internal::squareTimes(N, a.data(), b.data(), twoSteps.data(), kCols);
+    for (Eigen::Index j = kFirst; j < kCols; ++j)
+      for (Eigen::Index i = 0; i < N; ++i) twoSteps(i, j) += drive[i] * s[j - kFirst];
+    ASSERT_EQ(ours, twoSteps) << "N = " << N;
+  }
+  // The run-time size (N = 0) takes the same two steps.
+  Eigen::Matrix<double, N, kCols> runtime;
+  internal::squareTimesDrivenOf<0>(N, a.data(), b.data(), runtime.data(), kCols, kFirst,
+                                   drive.data(), s.data());
+  EXPECT_EQ(runtime, ours) << "N = " << N;
+}
+
+TEST(IdentKernels, TheDrivenProductRoundsAsTheProductThenTheDrive) {
+  std::mt19937 gen(7);
+  expectDrivenAsTwoSteps<1>(gen);
+  expectDrivenAsTwoSteps<2>(gen);
+  expectDrivenAsTwoSteps<3>(gen);
+  expectDrivenAsTwoSteps<4>(gen);
+  expectDrivenAsTwoSteps<5>(gen);
+  expectDrivenAsTwoSteps<6>(gen);
+  expectDrivenAsTwoSteps<7>(gen);
+  expectDrivenAsTwoSteps<8>(gen);
+  expectDrivenAsTwoSteps<9>(gen);
+  expectDrivenAsTwoSteps<10>(gen);
+}
+
 TEST(IdentKernels, SquareTimesMayWriteOverItsInput) {
   Eigen::Matrix3d a;
   a << 1, 2, 3, 4, 5, 6, 7, 8, 10;
