@@ -100,6 +100,43 @@ void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index 
       productColumn<N>(a, b + j * N, c + j * N, nullptr, 0.0);
   }
 }
+// y = A x + B u for n x n A and n x nu B (column-major), each element summed from zero over A's
+// columns, then B's, in order (the rounding of the scalar loops and of gemv); for N = n fixed
+// at compile time (0: at run time) the rows in register pairs.
+template <int N>
+inline void stateStepOf(Eigen::Index n, const double* a, const double* x, const double* b,
+                        const double* u, Eigen::Index nu, double* y) {
+  if constexpr (N > 0) {
+    constexpr int kPairs = N / 2;
+    for (int r = 0; r < kPairs; ++r) {
+      Pair acc = {0.0, 0.0};
+      for (int i = 0; i < N; ++i) {
+        const Pair xi = {x[i], x[i]};
+        acc += *reinterpret_cast<const Pair*>(a + i * N + 2 * r) * xi;
+      }
+      for (Eigen::Index j = 0; j < nu; ++j) {
+        const Pair uj = {u[j], u[j]};
+        acc += *reinterpret_cast<const Pair*>(b + j * N + 2 * r) * uj;
+      }
+      y[2 * r] = acc[0];
+      y[2 * r + 1] = acc[1];
+    }
+    if constexpr (2 * kPairs < N) {
+      double sum = 0.0;
+      for (int i = 0; i < N; ++i) sum += a[i * N + N - 1] * x[i];
+      for (Eigen::Index j = 0; j < nu; ++j) sum += b[j * N + N - 1] * u[j];
+      y[N - 1] = sum;
+    }
+  } else {
+    for (Eigen::Index r = 0; r < n; ++r) {
+      double sum = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) sum += a[i * n + r] * x[i];
+      for (Eigen::Index j = 0; j < nu; ++j) sum += b[j * n + r] * u[j];
+      y[r] = sum;
+    }
+  }
+}
+
 // C = A B for a square n x n A and B n x cols: sizes up to 10 run on fixed-size kernels (the
 // state recursions of every pass over the data), larger ones on gemm.
 inline void squareTimes(Eigen::Index n, const double* a, const double* b, double* c,

@@ -88,12 +88,7 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
         // scan of the block).
         if (!gram.diagonal().allFinite()) return false;
       }
-      for (Index r = 0; r < nx; ++r) {
-        double sum = 0.0;
-        for (Index i = 0; i < nx; ++i) sum += a(r, i) * x[i];
-        for (Index j = 0; j < nu; ++j) sum += b(r, j) * uk[j];
-        xn[r] = sum;
-      }
+      internal::stateStepOf<kNx>(nx, a.data(), x.data(), b.data(), uk, nu, xn.data());
       x.swap(xn);
       internal::squareTimesOf<kNx>(nx, at.data(), phit.data(), phin.data(), l);
       phit.swap(phin);
@@ -148,12 +143,7 @@ void simulateFrom(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixX
         for (Index j = 0; j < nu; ++j) sum += d(o, j) * ut[j];
         yt[o] = sum;
       }
-      for (Index r = 0; r < nx; ++r) {
-        double sum = 0.0;
-        for (Index i = 0; i < nx; ++i) sum += a(r, i) * x[i];
-        for (Index j = 0; j < nu; ++j) sum += b(r, j) * ut[j];
-        xn[r] = sum;
-      }
+      internal::stateStepOf<kNx>(nx, a.data(), x.data(), b.data(), ut, nu, xn.data());
       x.swap(xn);
     }
   });

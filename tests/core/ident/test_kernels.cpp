@@ -83,6 +83,44 @@ TEST(IdentKernels, TheDrivenProductRoundsAsTheProductThenTheDrive) {
   expectDrivenAsTwoSteps<10>(gen);
 }
 
+// stateStepOf against y = A x + B u summed element by element from zero, A's columns then B's.
+template <int N>
+void expectStateStepInOrder(std::mt19937& gen) {
+  std::normal_distribution<double> normal;
+  constexpr Eigen::Index kInputs = 2;
+  Eigen::Matrix<double, N, N> a;
+  Eigen::Matrix<double, N, kInputs> b;
+  Eigen::Matrix<double, N, 1> x, ours, runtime, inOrder;
+  Eigen::Matrix<double, kInputs, 1> u;
+  for (int trial = 0; trial < 500; ++trial) {
+    for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(gen);
+    for (Eigen::Index i = 0; i < b.size(); ++i) b.data()[i] = normal(gen);
+    for (Eigen::Index i = 0; i < N; ++i) x[i] = normal(gen) * std::exp(3 * normal(gen));
+    u << normal(gen) * 1e3, normal(gen);
+    internal::stateStepOf<N>(N, a.data(), x.data(), b.data(), u.data(), kInputs, ours.data());
+    internal::stateStepOf<0>(N, a.data(), x.data(), b.data(), u.data(), kInputs, runtime.data());
+    for (Eigen::Index r = 0; r < N; ++r) {
+      double sum = 0.0;
+      for (Eigen::Index i = 0; i < N; ++i) sum += a(r, i) * x[i];
+      for (Eigen::Index j = 0; j < kInputs; ++j) sum += b(r, j) * u[j];
+      inOrder[r] = sum;
+    }
+    ASSERT_EQ(ours, inOrder) << "N = " << N;
+    ASSERT_EQ(runtime, inOrder) << "N = " << N;
+  }
+}
+
+TEST(IdentKernels, TheStateStepSumsInOrder) {
+  std::mt19937 gen(11);
+  expectStateStepInOrder<1>(gen);
+  expectStateStepInOrder<2>(gen);
+  expectStateStepInOrder<3>(gen);
+  expectStateStepInOrder<4>(gen);
+  expectStateStepInOrder<5>(gen);
+  expectStateStepInOrder<6>(gen);
+  expectStateStepInOrder<7>(gen);
+}
+
 TEST(IdentKernels, SquareTimesMayWriteOverItsInput) {
   Eigen::Matrix3d a;
   a << 1, 2, 3, 4, 5, 6, 7, 8, 10;
