@@ -37,14 +37,106 @@ inline void gemm(Eigen::Index rows, Eigen::Index inner, Eigen::Index cols, const
   for (Eigen::Index j = 0; j < cols; ++j) gemv(rows, inner, a, b + j * inner, c + j * rows, add);
 }
 
-template <int N>
-void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index cols) {
-  const Eigen::Map<const Eigen::Matrix<double, N, N>> am(a);
-  for (Eigen::Index j = 0; j < cols; ++j) {
-    Eigen::Map<Eigen::Matrix<double, N, 1>>(c + j * N).noalias() =
-        am * Eigen::Map<const Eigen::Matrix<double, N, 1>>(b + j * N);
+// Two doubles as one SSE register (GCC/Clang vector extension): lane by lane the same multiply
+// and add as scalars.
+typedef double Pair __attribute__((vector_size(16), aligned(8), may_alias));
+
+// The sum of p[S .. S + L) as the library sums a fixed-size row times a vector: split in halves.
+template <int S, int L>
+inline double halvedSum(const double* p) {
+  if constexpr (L == 1) {
+    return p[S];
+  } else {
+    return halvedSum<S, L / 2>(p) + halvedSum<S + L / 2, L - L / 2>(p);
   }
 }
+
+// Column j of C = A B for N x N A, plus `drive` times s when drive is given (C's column then
+// is A b + s drive, the product rounded first), rounded as the library's fixed-size product
+// Map<Matrix<N, N>> * Map<Matrix<N, 1>> rounds: rows in pairs summed over k in order, an odd
+// last row summed in halves; bitwise the same for N <= 8 and 10, not 9.
+template <int N>
+inline void productColumn(const double* a, const double* x, double* out, const double* drive,
+                          double s) {
+  constexpr int kPairs = N / 2;
+  Pair acc[kPairs > 0 ? kPairs : 1];
+  const Pair x0 = {x[0], x[0]};
+  for (int r = 0; r < kPairs; ++r) acc[r] = reinterpret_cast<const Pair*>(a)[r] * x0;
+  for (int k = 1; k < N; ++k) {
+    const Pair xk = {x[k], x[k]};
+    const Pair* ak = reinterpret_cast<const Pair*>(a + k * N);
+    for (int r = 0; r < kPairs; ++r) acc[r] = ak[r] * xk + acc[r];
+  }
+  double last = 0.0;
+  if constexpr (2 * kPairs < N) {
+    double p[N];
+    for (int k = 0; k < N; ++k) p[k] = a[k * N + (N - 1)] * x[k];
+    last = halvedSum<0, N>(p);
+  }
+  if (drive != nullptr) {
+    const Pair sp = {s, s};
+    for (int r = 0; r < kPairs; ++r) acc[r] += reinterpret_cast<const Pair*>(drive)[r] * sp;
+    if constexpr (2 * kPairs < N) last += drive[N - 1] * s;
+  }
+  for (int r = 0; r < kPairs; ++r) {  // written after the reads: out may be x
+    out[2 * r] = acc[r][0];
+    out[2 * r + 1] = acc[r][1];
+  }
+  if constexpr (2 * kPairs < N) out[N - 1] = last;
+}
+
+// C = A B for N x N A (productColumn's rounding; N = 9 on the library's product) with a fifth
+// fewer instructions than the library's.
+template <int N>
+void squareTimesFixed(const double* a, const double* b, double* c, Eigen::Index cols) {
+  if constexpr (N == 9 || N > 10) {
+    const Eigen::Map<const Eigen::Matrix<double, N, N>> am(a);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      Eigen::Map<Eigen::Matrix<double, N, 1>>(c + j * N).noalias() =
+          am * Eigen::Map<const Eigen::Matrix<double, N, 1>>(b + j * N);
+    }
+  } else {
+    for (Eigen::Index j = 0; j < cols; ++j)
+      productColumn<N>(a, b + j * N, c + j * N, nullptr, 0.0);
+  }
+}
+// y = A x + B u for n x n A and n x nu B (column-major), each element summed from zero over A's
+// columns, then B's, in order (the rounding of the scalar loops and of gemv); for N = n fixed
+// at compile time (0: at run time) the rows in register pairs.
+template <int N>
+inline void stateStepOf(Eigen::Index n, const double* a, const double* x, const double* b,
+                        const double* u, Eigen::Index nu, double* y) {
+  if constexpr (N > 0) {
+    constexpr int kPairs = N / 2;
+    for (int r = 0; r < kPairs; ++r) {
+      Pair acc = {0.0, 0.0};
+      for (int i = 0; i < N; ++i) {
+        const Pair xi = {x[i], x[i]};
+        acc += *reinterpret_cast<const Pair*>(a + i * N + 2 * r) * xi;
+      }
+      for (Eigen::Index j = 0; j < nu; ++j) {
+        const Pair uj = {u[j], u[j]};
+        acc += *reinterpret_cast<const Pair*>(b + j * N + 2 * r) * uj;
+      }
+      y[2 * r] = acc[0];
+      y[2 * r + 1] = acc[1];
+    }
+    if constexpr (2 * kPairs < N) {
+      double sum = 0.0;
+      for (int i = 0; i < N; ++i) sum += a[i * N + N - 1] * x[i];
+      for (Eigen::Index j = 0; j < nu; ++j) sum += b[j * N + N - 1] * u[j];
+      y[N - 1] = sum;
+    }
+  } else {
+    for (Eigen::Index r = 0; r < n; ++r) {
+      double sum = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) sum += a[i * n + r] * x[i];
+      for (Eigen::Index j = 0; j < nu; ++j) sum += b[j * n + r] * u[j];
+      y[r] = sum;
+    }
+  }
+}
+
 // C = A B for a square n x n A and B n x cols: sizes up to 10 run on fixed-size kernels (the
 // state recursions of every pass over the data), larger ones on gemm.
 inline void squareTimes(Eigen::Index n, const double* a, const double* b, double* c,
@@ -102,6 +194,24 @@ void squareTimesOf(Eigen::Index n, const double* a, const double* b, double* c,
     squareTimesFixed<N>(a, b, c, cols);
   } else {
     squareTimes(n, a, b, c, cols);
+  }
+}
+// C = A B as squareTimesOf, then column first + j of C += s[j] drive for j < cols - first (the
+// same two roundings, in one sweep where N allows).
+template <int N>
+void squareTimesDrivenOf(Eigen::Index n, const double* a, const double* b, double* c,
+                         Eigen::Index cols, Eigen::Index first, const double* drive,
+                         const double* s) {
+  if constexpr (N > 0 && N != 9 && N <= 10) {
+    for (Eigen::Index j = 0; j < cols; ++j)
+      productColumn<N>(a, b + j * N, c + j * N, j < first ? nullptr : drive,
+                       j < first ? 0.0 : s[j - first]);
+  } else {
+    squareTimesOf<N>(n, a, b, c, cols);
+    for (Eigen::Index j = first; j < cols; ++j) {
+      double* out = c + j * n;
+      for (Eigen::Index i = 0; i < n; ++i) out[i] += drive[i] * s[j - first];
+    }
   }
 }
 
