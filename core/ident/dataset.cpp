@@ -52,26 +52,35 @@ std::string at(size_t line, size_t col, const std::string& name) {
   return "line " + std::to_string(line) + ", column " + std::to_string(col) + " ('" + name + "')";
 }
 
-// A time unit's seconds: 0 when it is not one.
-double secondsPer(const std::string& u) {
+// A time unit: its seconds and the name the reader's note gives it.
+struct TimeUnit {
+  double seconds;
+  const char* name;
+};
+
+// The time unit a '# units:' entry or a name's suffix spells, or null when it is not one.
+const TimeUnit* timeUnitOf(const std::string& u) {
+  static constexpr TimeUnit kSeconds{1.0, "s"}, kMs{1e-3, "ms"}, kUs{1e-6, "us"}, kNs{1e-9, "ns"},
+      kMin{60.0, "min"}, kH{3600.0, "h"};
   if (u.empty() || u == "s" || u == "sec" || u == "secs" || u == "second" || u == "seconds" ||
       u == "1")
-    return 1.0;
-  if (u == "ms") return 1e-3;
-  if (u == "us" || u == "\xc2\xb5s" || u == "\xce\xbcs") return 1e-6;  // us, micro sign, mu
-  if (u == "ns") return 1e-9;
-  if (u == "min") return 60.0;
-  if (u == "h") return 3600.0;
-  return 0.0;
+    return &kSeconds;
+  if (u == "ms") return &kMs;
+  if (u == "us" || u == "\xc2\xb5s" || u == "\xce\xbcs") return &kUs;  // us, micro sign, mu
+  if (u == "ns") return &kNs;
+  if (u == "min") return &kMin;
+  if (u == "h") return &kH;
+  return nullptr;
 }
 
-// Seconds per unit of a time column: from its '# units:' entry (0: a unit that is not a time
-// unit), else from its name's suffix (t_ms, time [ms], time(us), t_ns); 1 for seconds or when
-// neither says. `from` names the source.
-double secondsPerTimeUnit(const std::string& name, const std::string& unit, std::string& from) {
+// The unit of a time column: from its '# units:' entry (null: a unit that is not a time unit),
+// else from its name's suffix (t_ms, time [ms], time(us), t_ns); seconds when neither says.
+// `from` names the source.
+const TimeUnit* timeUnitOfColumn(const std::string& name, const std::string& unit,
+                                 std::string& from) {
   if (!unit.empty()) {
     from = "its unit";
-    return secondsPer(unit);
+    return timeUnitOf(unit);
   }
   std::string lower;
   for (char c : name) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -82,11 +91,11 @@ double secondsPerTimeUnit(const std::string& name, const std::string& unit, std:
       if (lower.size() > form.size() &&
           lower.compare(lower.size() - form.size(), form.size(), form) == 0) {
         from = "its name";
-        return secondsPer(unitName);
+        return timeUnitOf(unitName);
       }
     }
   }
-  return 1.0;
+  return timeUnitOf("s");
 }
 
 // A cell as an error quotes it: a binary file's "cell" is kilobytes of raw bytes, so at most 40
@@ -220,20 +229,16 @@ class CsvReader {
     std::string unitFrom;
     const std::string timeUnit =
         units_.empty() ? std::string() : units_[static_cast<size_t>(time_col_)];
-    const double perUnit = secondsPerTimeUnit(tname, timeUnit, unitFrom);
+    const TimeUnit* timeIn = timeUnitOfColumn(tname, timeUnit, unitFrom);
     // A unit that is no time unit would give a model in the wrong time scale without a word.
-    if (perUnit == 0.0)
+    if (timeIn == nullptr)
       return makeError(ErrorCode::kInvalidArgument,
                        "time column '" + tname + "': its unit '" + timeUnit +
                            "' is not a time unit (s, ms, us, ns, min or h)");
-    if (perUnit != 1.0) {
-      d_.time *= perUnit;
-      const char* in = perUnit == 1e-3   ? "ms"
-                       : perUnit == 1e-6 ? "us"
-                       : perUnit == 1e-9 ? "ns"
-                       : perUnit == 60.0 ? "min"
-                                         : "h";
-      d_.reading_notes.push_back("time '" + tname + "' read in " + in + " (" + unitFrom + ")");
+    if (timeIn->seconds != 1.0) {
+      d_.time *= timeIn->seconds;
+      d_.reading_notes.push_back("time '" + tname + "' read in " + timeIn->name + " (" + unitFrom +
+                                 ")");
     }
     for (size_t k = 1; k < n; ++k) {
       if (!(d_.time[k] > d_.time[k - 1])) {

@@ -31,6 +31,21 @@ inline void gemv(Eigen::Index rows, Eigen::Index cols, const double* a, const do
     for (Eigen::Index r = 0; r < rows; ++r) y[r] += ac[r] * xc;
   }
 }
+// y = C x + D u for l x n C and l x nu D (column-major), each element summed from zero over C's
+// columns, then D's, as gemv sums it (the same rounding without gemv's run-time loops, which
+// were most of a pass's own instructions at these sizes); for N = n fixed at compile time (0: at
+// run time).
+template <int N>
+inline void outputOf(Eigen::Index l, Eigen::Index n, const double* c, const double* x,
+                     const double* d, const double* u, Eigen::Index nu, double* y) {
+  const Eigen::Index nx = N > 0 ? N : n;
+  for (Eigen::Index o = 0; o < l; ++o) {
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < nx; ++i) sum += c[i * l + o] * x[i];
+    for (Eigen::Index j = 0; j < nu; ++j) sum += d[j * l + o] * u[j];
+    y[o] = sum;
+  }
+}
 // C = A B (add: C += A B); A rows x inner, B inner x cols, C rows x cols, all column-major.
 inline void gemm(Eigen::Index rows, Eigen::Index inner, Eigen::Index cols, const double* a,
                  const double* b, double* c, bool add = false) {

@@ -138,14 +138,7 @@ class Problem {
     for (Index t = 0; t < N; ++t) {
       const double* ut = u_.data() + t * m;
       const double* yt = y_.data() + t * l;
-      // yhat = C x + D u, each output summed column by column as gemv sums it (the same
-      // rounding; gemv's run-time loops were most of this pass's own instructions).
-      for (Index o = 0; o < l; ++o) {
-        double sum = 0.0;
-        for (Index i = 0; i < n; ++i) sum += p.c(o, i) * x[i];
-        for (Index j = 0; j < m; ++j) sum += p.d(o, j) * ut[j];
-        yh[o] = sum;
-      }
+      internal::outputOf<Nx>(l, n, p.c.data(), x.data(), p.d.data(), ut, m, yh.data());
       if (est_u0_) {
         internal::gemm(l, lay_.n, m, p.c.data(), s.data(), cs.data());
         cs -= p.d;

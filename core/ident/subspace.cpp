@@ -27,9 +27,7 @@ struct Layout {
   Index size() const { return Index(2) * i * (m + l); }
 };
 
-// Two doubles as one SSE register (GCC/Clang vector extension; elsewhere two scalars): lane by
-// lane the same multiply and add as scalars.
-typedef double Pair __attribute__((vector_size(16), aligned(8), may_alias));
+using internal::Pair;
 
 // The lag products g[d] = z(:, 0 : j) z(:, d : d + j)^T for d < blocks, in one sweep over the
 // data, summed exactly as the library's product z.middleCols(0, j) * z.middleCols(d, j)^T sums

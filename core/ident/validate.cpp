@@ -60,26 +60,23 @@ Expected<VectorXd> estimateInitialState(const model::StateSpaceXd& m, const Matr
   VectorXd sw(l);
   for (Index o = 0; o < l; ++o) sw[o] = std::sqrt(weights.size() == l ? weights[o] : 1.0);
   const MatrixXd a = m.A, b = m.B, c = m.C, d = m.D, at = m.A.transpose();
-  VectorXd x = VectorXd::Zero(n), xn(n);
+  VectorXd x = VectorXd::Zero(n), xn(n), yh(l);
   MatrixXd phit = c.transpose(), phin(n, l);
   constexpr Index kBlock = 64;
   MatrixXd rows(n + 1, kBlock * l), gram = MatrixXd::Zero(n + 1, n + 1);
-  // The simulation's sums element by element as gemv sums them (the same rounding), with the
-  // state dimension fixed at compile time as simulateFrom's.
+  // The simulation with the state dimension fixed at compile time, as simulateFrom's.
   const bool finite = internal::withFixedOrder(n, [&](auto order) {
     constexpr int kNx = decltype(order)::value;
     const Index nx = kNx > 0 ? kNx : n;
     Index filled = 0;
     for (Index k = 0; k < N; ++k) {
       const double* uk = u.data() + k * nu;
+      internal::outputOf<kNx>(l, nx, c.data(), x.data(), d.data(), uk, nu, yh.data());
       for (Index o = 0; o < l; ++o) {
-        double sum = 0.0;
-        for (Index i = 0; i < nx; ++i) sum += c(o, i) * x[i];
-        for (Index j = 0; j < nu; ++j) sum += d(o, j) * uk[j];
         double* row = rows.data() + (filled * l + o) * (nx + 1);
         const double* ph = phit.data() + o * nx;
         for (Index i = 0; i < nx; ++i) row[i] = sw[o] * ph[i];
-        row[nx] = sw[o] * (y(o, k) - sum);
+        row[nx] = sw[o] * (y(o, k) - yh[o]);
       }
       if (++filled == kBlock || k + 1 == N) {
         gram.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled * l));
@@ -129,20 +126,14 @@ void simulateFrom(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixX
   c.yhat.resize(l, N);
   const MatrixXd a = m.A, b = m.B, cm = m.C, d = m.D;
   VectorXd x = c.x0, xn(n);
-  // Each element summed column by column as gemv sums it (the same rounding), with the state
-  // dimension fixed at compile time: gemv's run-time loops at these sizes were most of the pass.
+  // With the state dimension fixed at compile time: gemv's run-time loops at these sizes were
+  // most of the pass.
   internal::withFixedOrder(n, [&](auto order) {
     constexpr int kNx = decltype(order)::value;
     const Index nx = kNx > 0 ? kNx : n;
     for (Index t = 0; t < N; ++t) {
       const double* ut = u.data() + t * nu;
-      double* yt = c.yhat.data() + t * l;
-      for (Index o = 0; o < l; ++o) {
-        double sum = 0.0;
-        for (Index i = 0; i < nx; ++i) sum += cm(o, i) * x[i];
-        for (Index j = 0; j < nu; ++j) sum += d(o, j) * ut[j];
-        yt[o] = sum;
-      }
+      internal::outputOf<kNx>(l, nx, cm.data(), x.data(), d.data(), ut, nu, c.yhat.data() + t * l);
       internal::stateStepOf<kNx>(nx, a.data(), x.data(), b.data(), ut, nu, xn.data());
       x.swap(xn);
     }
@@ -210,8 +201,8 @@ Expected<Comparison> compare(const model::StateSpaceXd& m, const MatrixXd& u, co
   return c;
 }
 
-Expected<Comparison> compareFrom(const model::StateSpaceXd& m, const MatrixXd& u,
-                                 const MatrixXd& y, const VectorXd& x0) {
+Expected<Comparison> compareFrom(const model::StateSpaceXd& m, const MatrixXd& u, const MatrixXd& y,
+                                 const VectorXd& x0) {
   if (Error e = checkModelData(m, u, y); e.code != ErrorCode::kOk) return e;
   if (x0.size() != m.nx())
     return makeError(ErrorCode::kDimensionMismatch, "compare: x0 must have nx entries");

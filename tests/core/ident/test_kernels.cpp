@@ -3,11 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <utility>
 
 #include "core/ident/internal.hpp"
 
 namespace motorlab::ident {
 namespace {
+
+// check(std::integral_constant<int, N>) for each N of the sequence, in order.
+template <int... N, typename Check>
+void forSizes(std::integer_sequence<int, N...>, Check check) {
+  (check(std::integral_constant<int, N>{}), ...);
+}
+constexpr std::integer_sequence<int, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10> kUpTo10;
 
 template <int N>
 void expectLibraryRounding(std::mt19937& gen) {
@@ -29,16 +37,7 @@ void expectLibraryRounding(std::mt19937& gen) {
 
 TEST(IdentKernels, SquareTimesRoundsAsTheLibrarysFixedSizeProduct) {
   std::mt19937 gen(13);
-  expectLibraryRounding<1>(gen);
-  expectLibraryRounding<2>(gen);
-  expectLibraryRounding<3>(gen);
-  expectLibraryRounding<4>(gen);
-  expectLibraryRounding<5>(gen);
-  expectLibraryRounding<6>(gen);
-  expectLibraryRounding<7>(gen);
-  expectLibraryRounding<8>(gen);
-  expectLibraryRounding<9>(gen);
-  expectLibraryRounding<10>(gen);
+  forSizes(kUpTo10, [&](auto n) { expectLibraryRounding<decltype(n)::value>(gen); });
 }
 
 // squareTimesDrivenOf against the product then the drive added column by column.
@@ -52,7 +51,8 @@ void expectDrivenAsTwoSteps(std::mt19937& gen) {
   Eigen::Vector2d s;
   for (int trial = 0; trial < 500; ++trial) {
     for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = normal(gen);
-    for (Eigen::Index i = 0; i < b.size(); ++i) b.data()[i] = normal(gen) * std::exp(3 * normal(gen));
+    for (Eigen::Index i = 0; i < b.size(); ++i)
+      b.data()[i] = normal(gen) * std::exp(3 * normal(gen));
     for (Eigen::Index i = 0; i < N; ++i) drive[i] = normal(gen);
     s << normal(gen) * 1e3, normal(gen) * 1e-3;
     internal::squareTimesDrivenOf<N>(N, a.data(), b.data(), ours.data(), kCols, kFirst,
@@ -71,16 +71,7 @@ void expectDrivenAsTwoSteps(std::mt19937& gen) {
 
 TEST(IdentKernels, TheDrivenProductRoundsAsTheProductThenTheDrive) {
   std::mt19937 gen(7);
-  expectDrivenAsTwoSteps<1>(gen);
-  expectDrivenAsTwoSteps<2>(gen);
-  expectDrivenAsTwoSteps<3>(gen);
-  expectDrivenAsTwoSteps<4>(gen);
-  expectDrivenAsTwoSteps<5>(gen);
-  expectDrivenAsTwoSteps<6>(gen);
-  expectDrivenAsTwoSteps<7>(gen);
-  expectDrivenAsTwoSteps<8>(gen);
-  expectDrivenAsTwoSteps<9>(gen);
-  expectDrivenAsTwoSteps<10>(gen);
+  forSizes(kUpTo10, [&](auto n) { expectDrivenAsTwoSteps<decltype(n)::value>(gen); });
 }
 
 // stateStepOf against y = A x + B u summed element by element from zero, A's columns then B's.
@@ -112,13 +103,8 @@ void expectStateStepInOrder(std::mt19937& gen) {
 
 TEST(IdentKernels, TheStateStepSumsInOrder) {
   std::mt19937 gen(11);
-  expectStateStepInOrder<1>(gen);
-  expectStateStepInOrder<2>(gen);
-  expectStateStepInOrder<3>(gen);
-  expectStateStepInOrder<4>(gen);
-  expectStateStepInOrder<5>(gen);
-  expectStateStepInOrder<6>(gen);
-  expectStateStepInOrder<7>(gen);
+  forSizes(std::integer_sequence<int, 1, 2, 3, 4, 5, 6, 7>{},
+           [&](auto n) { expectStateStepInOrder<decltype(n)::value>(gen); });
 }
 
 TEST(IdentKernels, SquareTimesMayWriteOverItsInput) {
